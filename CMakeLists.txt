@@ -1,0 +1,28 @@
+cmake_minimum_required(VERSION 3.25)
+project(raystream VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# SIMD baseline: x86-64-v3 (AVX2 + FMA + BMI2), no runtime dispatch. Every kernel is
+# compiled once for this level; a CPU without AVX2 cannot run the binary.
+set(RAYSTREAM_ARCH "x86-64-v3" CACHE STRING "-march value for all targets")
+option(RAYSTREAM_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+
+add_compile_options(-march=${RAYSTREAM_ARCH} -Wall -Wextra -Wno-unused-parameter)
+if(RAYSTREAM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+enable_testing()
+add_subdirectory(server)
+add_subdirectory(tests)

@@ -1,0 +1,67 @@
+# Raystream render server: libraries by layer (includes point down only:
+# util/math < data < render < encode < net < cli) and the `raystream` CLI.
+
+find_package(PkgConfig REQUIRED)
+find_package(glm CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_package(TBB CONFIG REQUIRED)
+find_package(Threads REQUIRED)
+find_package(VTK 9.1 REQUIRED COMPONENTS IOXML IOImage IOLegacy)
+# OpenImageIO through pkg-config: its CMake config has packaging bugs on Debian 12.
+pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+find_package(libwebsockets CONFIG REQUIRED)
+
+set(SRC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+
+add_library(rs_base STATIC
+  src/util/format.cpp
+  src/util/args.cpp
+  src/util/json_reader.cpp
+  src/math/camera.cpp
+  src/math/bounding_viewport.cpp)
+target_include_directories(rs_base PUBLIC ${SRC})
+target_link_libraries(rs_base PUBLIC glm::glm nlohmann_json::nlohmann_json)
+target_compile_definitions(rs_base PUBLIC GLM_FORCE_CXX17 GLM_ENABLE_EXPERIMENTAL)
+
+# VTK stays behind this library: nothing else includes VTK headers.
+add_library(rs_vtkio STATIC src/data/loaders/vtk_loader.cpp)
+target_link_libraries(rs_vtkio PUBLIC rs_base TBB::tbb PRIVATE ${VTK_LIBRARIES})
+vtk_module_autoinit(TARGETS rs_vtkio MODULES ${VTK_LIBRARIES})
+
+add_library(rs_data STATIC
+  src/data/field_data.cpp
+  src/data/volume.cpp
+  src/data/tet_mesh.cpp
+  src/data/mapped_file.cpp
+  src/data/source.cpp
+  src/data/data_cache.cpp
+  src/data/loaders/raw_loader.cpp
+  src/data/generators/generators.cpp)
+target_link_libraries(rs_data PUBLIC rs_base TBB::tbb PRIVATE rs_vtkio nlohmann_json::nlohmann_json)
+
+add_library(rs_render STATIC
+  src/render/frame.cpp
+  src/render/ray_packet.cpp
+  src/render/frame_renderer.cpp
+  src/render/scene.cpp
+  src/render/scene_json.cpp
+  src/render/scene_builder.cpp
+  src/render/metrics.cpp
+  src/render/shading/colormap.cpp
+  src/render/kernels/grid_dda_kernels.cpp
+  src/render/reference/reference_renderer.cpp)
+target_link_libraries(rs_render PUBLIC rs_data TBB::tbb)
+
+# OpenImageIO stays behind this library.
+add_library(rs_encode STATIC src/encode/image_io.cpp)
+target_link_libraries(rs_encode PUBLIC rs_render PRIVATE PkgConfig::OIIO)
+
+add_executable(raystream
+  src/cli/main.cpp
+  src/cli/cmd_info.cpp
+  src/cli/cmd_render.cpp)
+target_link_libraries(raystream PRIVATE rs_render rs_encode)
+
+if(BUILD_TESTING OR NOT DEFINED BUILD_TESTING)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,157 @@
+// raystream info FILE: what a data set holds.
+#include <cstdio>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "cli/commands.h"
+#include "data/source.h"
+#include "util/args.h"
+#include "util/format.h"
+
+namespace rs {
+namespace {
+
+std::string spacingText(const Volume& v) {
+  std::ostringstream s;
+  bool allRegular = true;
+  for (int a = 0; a < 3; ++a) allRegular = allRegular && v.regular(a);
+  const std::string unit = v.unit.empty() ? "" : " " + v.unit;
+  if (!allRegular) {
+    s << "non-uniform (rectilinear):";
+    for (int a = 0; a < 3; ++a) {
+      double lo = kInf, hi = 0;
+      for (size_t i = 1; i < v.planes[a].size(); ++i) {
+        const double d = v.planes[a][i] - v.planes[a][i - 1];
+        lo = std::min(lo, d);
+        hi = std::max(hi, d);
+      }
+      s << " " << "xyz"[a] << " " << formatNumber(lo) << ".." << formatNumber(hi);
+    }
+    return s.str() + unit;
+  }
+  double sp[3];
+  for (int a = 0; a < 3; ++a) sp[a] = (v.planes[a].back() - v.planes[a].front()) / double(v.dims[a] - 1);
+  const bool iso = std::abs(sp[0] - sp[1]) <= 1e-9 * sp[0] && std::abs(sp[0] - sp[2]) <= 1e-9 * sp[0];
+  if (iso) return formatNumber(sp[0]) + unit;
+  return formatNumber(sp[0]) + " x " + formatNumber(sp[1]) + " x " + formatNumber(sp[2]) + unit;
+}
+
+void printVolume(const Volume& v) {
+  const Box3d b = v.bounds();
+  std::printf("source:   %s\n", v.source.c_str());
+  std::printf("kind:     grid\n");
+  std::printf("dims:     %lld x %lld x %lld points (%lld cells)\n", (long long)v.dims[0],
+              (long long)v.dims[1], (long long)v.dims[2], (long long)v.cellCount());
+  std::printf("spacing:  %s\n", spacingText(v).c_str());
+  std::printf("bounds:   [%s, %s] x [%s, %s] x [%s, %s]%s\n", formatNumber(b.lo.x).c_str(),
+              formatNumber(b.hi.x).c_str(), formatNumber(b.lo.y).c_str(), formatNumber(b.hi.y).c_str(),
+              formatNumber(b.lo.z).c_str(), formatNumber(b.hi.z).c_str(),
+              v.unit.empty() ? "" : (" " + v.unit).c_str());
+  std::printf("fields:\n");
+  for (const Field& f : v.fields) {
+    const ValueRange& r = f.steps.front().range();
+    std::printf("  %-16s %-8s range %s .. %s", f.name.c_str(), scalarName(f.type),
+                formatNumber(r.min).c_str(), formatNumber(r.max).c_str());
+    if (r.nonFinite) std::printf(", %llu non-finite", (unsigned long long)r.nonFinite);
+    std::printf(", %zu time step%s\n", f.steps.size(), f.steps.size() == 1 ? "" : "s");
+  }
+  const MemoryReport m = v.memory();
+  std::printf("memory:   %s (%s owned, %s memory-mapped)\n", formatBytes(m.total()).c_str(),
+              formatBytes(m.ownedBytes).c_str(), formatBytes(m.mappedBytes).c_str());
+  for (const std::string& n : v.notes) std::printf("note:     %s\n", n.c_str());
+}
+
+void printMesh(const TetMesh& m) {
+  const Box3d b = m.bounds();
+  size_t boundary = 0, degenerate = 0, inverted = 0;
+  for (const auto& nb : m.neighbors)
+    for (int32_t x : nb) boundary += x < 0;
+  for (size_t t = 0; t < m.tets.size(); ++t) {
+    const double vol = m.signedVolume(t);
+    degenerate += vol == 0.0;
+    inverted += vol < 0.0;
+  }
+  std::printf("source:   %s\n", m.source.c_str());
+  std::printf("kind:     tetrahedral mesh\n");
+  std::printf("tets:     %zu (%zu boundary faces, %zu degenerate, %zu inverted)\n", m.tets.size(), boundary,
+              degenerate, inverted);
+  std::printf("points:   %zu\n", m.points.size());
+  std::printf("bounds:   [%s, %s] x [%s, %s] x [%s, %s]\n", formatNumber(b.lo.x).c_str(),
+              formatNumber(b.hi.x).c_str(), formatNumber(b.lo.y).c_str(), formatNumber(b.hi.y).c_str(),
+              formatNumber(b.lo.z).c_str(), formatNumber(b.hi.z).c_str());
+  std::printf("fields:\n");
+  for (const MeshField& f : m.fields) {
+    const ValueRange r = f.range();
+    std::printf("  %-16s float32  range %s .. %s\n", f.name.c_str(), formatNumber(r.min).c_str(),
+                formatNumber(r.max).c_str());
+  }
+  const MemoryReport mem = m.memory();
+  std::printf("memory:   %s\n", formatBytes(mem.total()).c_str());
+  for (const std::string& n : m.notes) std::printf("note:     %s\n", n.c_str());
+}
+
+nlohmann::json volumeJson(const Volume& v) {
+  nlohmann::json j;
+  j["source"] = v.source;
+  j["kind"] = "grid";
+  j["dims"] = {v.dims[0], v.dims[1], v.dims[2]};
+  j["unit"] = v.unit;
+  j["regular"] = {v.regular(0), v.regular(1), v.regular(2)};
+  nlohmann::json spacing = nlohmann::json::array();
+  for (int a = 0; a < 3; ++a) spacing.push_back((v.planes[a].back() - v.planes[a].front()) / double(v.dims[a] - 1));
+  j["spacing"] = spacing;
+  const Box3d b = v.bounds();
+  j["bounds"] = {{b.lo.x, b.lo.y, b.lo.z}, {b.hi.x, b.hi.y, b.hi.z}};
+  for (const Field& f : v.fields) {
+    const ValueRange& r = f.steps.front().range();
+    j["fields"].push_back({{"name", f.name}, {"type", scalarName(f.type)}, {"min", r.min}, {"max", r.max},
+                           {"non_finite", r.nonFinite}, {"time_steps", f.steps.size()}});
+  }
+  const MemoryReport m = v.memory();
+  j["memory"] = {{"owned_bytes", m.ownedBytes}, {"mapped_bytes", m.mappedBytes}};
+  j["notes"] = v.notes;
+  return j;
+}
+
+nlohmann::json meshJson(const TetMesh& m) {
+  nlohmann::json j;
+  j["source"] = m.source;
+  j["kind"] = "tetmesh";
+  j["tets"] = m.tets.size();
+  j["points"] = m.points.size();
+  const Box3d b = m.bounds();
+  j["bounds"] = {{b.lo.x, b.lo.y, b.lo.z}, {b.hi.x, b.hi.y, b.hi.z}};
+  for (const MeshField& f : m.fields) {
+    const ValueRange r = f.range();
+    j["fields"].push_back({{"name", f.name}, {"type", "float32"}, {"min", r.min}, {"max", r.max}});
+  }
+  j["memory"] = {{"owned_bytes", m.memory().ownedBytes}, {"mapped_bytes", 0}};
+  j["notes"] = m.notes;
+  return j;
+}
+
+}  // namespace
+
+int runInfo(int argc, char** argv) {
+  ArgParser args("raystream info", "raystream info FILE [--json]",
+                 "Prints the grid dimensions, spacing, scalar type, value range, fields, time\n"
+                 "steps and memory of a data set (or the tets and points of a mesh).");
+  args.positional("FILE", std::string("data file or generator spec: ") + kSupportedSources);
+  args.flag("json", "print one JSON object instead of text");
+  args.option("max-bytes", "N", "memory budget for the data set (default: 3/4 of RAM)");
+  if (!args.parse(argc, argv)) return 0;
+  LoadOptions options;
+  if (args.has("max-bytes")) options.maxBytes = uint64_t(args.getInt("max-bytes", 0, 1, INT32_MAX)) ;
+  const DataSet d = openData(args.get("FILE"), options);
+  if (args.has("json")) {
+    std::printf("%s\n", (d.volume ? volumeJson(*d.volume) : meshJson(*d.mesh)).dump(2).c_str());
+  } else if (d.volume) {
+    printVolume(*d.volume);
+  } else {
+    printMesh(*d.mesh);
+  }
+  return 0;
+}
+
+}  // namespace rs

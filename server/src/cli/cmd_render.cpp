@@ -1,0 +1,155 @@
+// raystream render: a scene (and optionally a camera path) to image files.
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+
+#include <tbb/global_control.h>
+
+#include "cli/commands.h"
+#include "encode/image_io.h"
+#include "render/frame_renderer.h"
+#include "render/metrics.h"
+#include "render/reference/reference_renderer.h"
+#include "render/scene_builder.h"
+#include "render/scene_json.h"
+#include "util/args.h"
+#include "util/error.h"
+#include "util/format.h"
+
+namespace rs {
+namespace {
+
+// "x.png" + frame 3 -> "x_0003.png"; a printf pattern ("f%03d.png") is used as given.
+std::string numberedPath(const std::string& pattern, int frame, bool numbered) {
+  if (!numbered) return pattern;
+  char buf[4096];
+  if (pattern.find('%') != std::string::npos) {
+    std::snprintf(buf, sizeof buf, pattern.c_str(), frame);
+    return buf;
+  }
+  const std::filesystem::path p(pattern);
+  std::snprintf(buf, sizeof buf, "_%04d", frame);
+  return (p.parent_path() / (p.stem().string() + buf + p.extension().string())).string();
+}
+
+// The cell size that depth errors are measured in, and the value range for value errors.
+void errorUnits(const BuiltScene& scene, double& cellSize, double& valueRange) {
+  cellSize = kInf;
+  valueRange = 1.0;
+  for (size_t i = 0; i < scene.data.size(); ++i) {
+    const DataSet& d = scene.data[i];
+    const ObjectDesc& o = scene.desc.objects[i];
+    if (d.volume) {
+      cellSize = std::min(cellSize, d.volume->minCellSize());
+      if (i == 0) {
+        const ValueRange& r = d.volume->fieldStep(o.field, o.timeStep).range();
+        valueRange = std::max(1e-30, o.windowHi.value_or(r.max) - o.windowLo.value_or(r.min));
+      }
+    } else {
+      const Box3d b = d.mesh->bounds();
+      const Vec3d s = b.size();
+      cellSize = std::min(cellSize, std::cbrt(std::max(1e-300, s.x * s.y * s.z) / double(d.mesh->tetCount())));
+      if (i == 0) {
+        const ValueRange r = d.mesh->field(o.field).range();
+        valueRange = std::max(1e-30, o.windowHi.value_or(r.max) - o.windowLo.value_or(r.min));
+      }
+    }
+  }
+}
+
+}  // namespace
+
+int runRender(int argc, char** argv) {
+  ArgParser args(
+      "raystream render",
+      "raystream render --scene S.json [--camera-path P.json] [--size WxH] --out PATH [options]",
+      "Renders a scene file (schema: proto/scene.schema.json) to an image, or every camera of\n"
+      "a camera path (proto/camera_path.schema.json) to numbered images: x.png becomes\n"
+      "x_0000.png, x_0001.png, ... (or give a printf pattern such as frames/f%04d.png).");
+  args.option("scene", "S.json", "scene file (required)");
+  args.option("camera-path", "P.json", "render every camera of this path instead of the scene's camera");
+  args.option("size", "WxH", "image size (default: the scene's size, else 512x512)");
+  args.option("out", "PATH", "colour image (PNG, JPEG, TIFF, EXR by extension; required)");
+  args.option("depth-out", "PATH", "also write linear depth as a float image (EXR, channel Z)");
+  args.flag("transparent", "keep alpha in the colour image instead of compositing over the background");
+  args.flag("reference", "render with the double-precision reference renderer (slow)");
+  args.flag("compare-reference", "also render the reference and print the error against it");
+  args.option("threads", "N", "render threads (default: all cores)");
+  args.option("tile", "N", "tile size in pixels (default 32)");
+  args.option("repeat", "N", "render each frame N times and report the median time (default 1)");
+  args.flag("stats", "print one JSON line of statistics per frame");
+  if (!args.parse(argc, argv)) return 0;
+  if (!args.has("scene")) throw Error("raystream render: --scene is required");
+  if (!args.has("out")) throw Error("raystream render: --out is required");
+
+  const int threads = args.getInt("threads", 0, 1, 1024);
+  std::unique_ptr<tbb::global_control> limit;
+  if (threads > 0)
+    limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(threads));
+  RenderOptions options;
+  options.tileSize = args.getInt("tile", 32, 4, 1024);
+  const int repeat = args.getInt("repeat", 1, 1, 1000);
+
+  SceneDesc desc = loadSceneFile(args.get("scene"));
+  args.getSize("size", desc.width, desc.height);
+  std::vector<CameraDesc> cameras{desc.camera};
+  const bool path = args.has("camera-path");
+  if (path) cameras = loadCameraPathFile(args.get("camera-path")).cameras;
+
+  DataCache cache;
+  BuiltScene scene = loadScene(desc, cache);
+  const bool useReference = args.has("reference");
+  const bool compare = args.has("compare-reference");
+  if (!useReference) makeRenderers(scene);
+  std::vector<std::unique_ptr<ReferenceObject>> refObjects;
+  std::vector<const ReferenceObject*> refs;
+  if (useReference || compare) {
+    refObjects = makeReferenceObjects(scene);
+    for (const auto& r : refObjects) refs.push_back(r.get());
+  }
+  double cellSize = 1.0, valueRange = 1.0;
+  errorUnits(scene, cellSize, valueRange);
+
+  for (size_t f = 0; f < cameras.size(); ++f) {
+    const Camera camera = resolveCamera(cameras[f], scene.bounds, desc.width, desc.height);
+    Frame frame;
+    std::vector<double> times;
+    for (int r = 0; r < repeat; ++r) {
+      frame = useReference ? renderReference(refs, camera) : renderFrame(scene.objects(), camera, options);
+      times.push_back(frame.stats.ms);
+    }
+    std::sort(times.begin(), times.end());
+    const double median = times[times.size() / 2];
+    const std::string out = numberedPath(args.get("out"), int(f), path);
+    writeColorImage(out, frame, desc.background, !args.has("transparent"));
+    if (args.has("depth-out")) writeDepthImage(numberedPath(args.get("depth-out"), int(f), path), frame);
+
+    std::string errorJson;
+    double refMs = 0.0;
+    if (compare) {
+      const Frame ref = renderReference(refs, camera);
+      refMs = ref.stats.ms;
+      errorJson = compareFrames(frame, ref, camera, cellSize, valueRange).toJson();
+    }
+    if (args.has("stats") || compare) {
+      std::printf(
+          "{\"frame\": %zu, \"out\": \"%s\", \"width\": %d, \"height\": %d, \"renderer\": \"%s\", "
+          "\"ms_median\": %s, \"ms_min\": %s, \"repeat\": %d, \"rays\": %llu, \"mrays_per_s\": %s, "
+          "\"tiles_rendered\": %d, \"tiles_total\": %d",
+          f, out.c_str(), desc.width, desc.height,
+          useReference ? "reference" : scene.renderers.front()->describe().c_str(),
+          formatNumber(median).c_str(), formatNumber(times.front()).c_str(), repeat,
+          (unsigned long long)frame.stats.rays,
+          formatNumber(double(frame.stats.rays) / (median * 1e3)).c_str(), frame.stats.tilesRendered,
+          frame.stats.tilesTotal);
+      if (compare)
+        std::printf(", \"reference_ms\": %s, \"cell_size\": %s, \"error\": %s", formatNumber(refMs).c_str(),
+                    formatNumber(cellSize).c_str(), errorJson.c_str());
+      std::printf("}\n");
+      std::fflush(stdout);
+    }
+  }
+  return 0;
+}
+
+}  // namespace rs

@@ -1,0 +1,10 @@
+// The `raystream` subcommands. Each returns the process exit code; rs::Error is caught in
+// main and printed as "raystream: <message>".
+#pragma once
+
+namespace rs {
+
+int runInfo(int argc, char** argv);
+int runRender(int argc, char** argv);
+
+}  // namespace rs

@@ -1,0 +1,46 @@
+// raystream: the render server's command line (info, render; serve and bench follow).
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+
+#include "cli/commands.h"
+#include "util/error.h"
+
+namespace {
+
+const char* kUsage =
+    "usage: raystream <command> [options]\n"
+    "\n"
+    "Remote visualization of huge volumes and tetrahedral meshes, ray cast on the CPU.\n"
+    "\n"
+    "commands:\n"
+    "  info FILE        dims, spacing, type, value range, fields and memory of a data set\n"
+    "  render           render a scene (or a camera path) to image files\n"
+    "\n"
+    "Run 'raystream <command> --help' for the options of a command.\n";
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
+    std::fputs(kUsage, argc < 2 ? stderr : stdout);
+    return argc < 2 ? 2 : 0;
+  }
+  const std::string command = argv[1];
+  try {
+    if (command == "info") return rs::runInfo(argc - 2, argv + 2);
+    if (command == "render") return rs::runRender(argc - 2, argv + 2);
+    std::fprintf(stderr, "raystream: unknown command '%s'\n\n%s", command.c_str(), kUsage);
+    return 2;
+  } catch (const rs::Error& e) {
+    std::fprintf(stderr, "raystream %s: %s\n", command.c_str(), e.what());
+    return 1;
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "raystream %s: out of memory\n", command.c_str());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "raystream %s: internal error: %s\n", command.c_str(), e.what());
+    return 3;
+  }
+}

@@ -1,0 +1,30 @@
+// What a data source yields: a grid volume or a tetrahedral mesh, shared read-only.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "data/tet_mesh.h"
+#include "data/volume.h"
+
+namespace rs {
+
+struct DataSet {
+  std::shared_ptr<const Volume> volume;  // exactly one of the two is set
+  std::shared_ptr<const TetMesh> mesh;
+
+  bool isVolume() const { return volume != nullptr; }
+  bool isMesh() const { return mesh != nullptr; }
+  const std::string& source() const { return volume ? volume->source : mesh->source; }
+  MemoryReport memory() const { return volume ? volume->memory() : mesh->memory(); }
+};
+
+struct LoadOptions {
+  // Largest number of bytes one data set may occupy in memory (owned + mapped). Files
+  // or generators that would exceed it are refused before anything is allocated.
+  uint64_t maxBytes = 0;  // 0: three quarters of physical memory
+  uint64_t budget() const;
+};
+
+}  // namespace rs

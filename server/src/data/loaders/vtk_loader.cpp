@@ -1,0 +1,489 @@
+#include "data/loaders/vtk_loader.h"
+
+#include <cstring>
+#include <map>
+#include <fstream>
+#include <mutex>
+#include <new>
+#include <sstream>
+
+#include <vtkCellArray.h>
+#include <vtkCellTypes.h>
+#include <vtkDataArray.h>
+#include <vtkDataSetReader.h>
+#include <vtkGenericDataObjectReader.h>
+#include <vtkImageData.h>
+#include <vtkInformation.h>
+#include <vtkCell.h>
+#include <vtkMatrix3x3.h>
+#include <vtkMatrix4x4.h>
+#include <vtkNIFTIImageHeader.h>
+#include <vtkNIFTIImageReader.h>
+#include <vtkNew.h>
+#include <vtkOutputWindow.h>
+#include <vtkPointData.h>
+#include <vtkCellData.h>
+#include <vtkPoints.h>
+#include <vtkRectilinearGrid.h>
+#include <vtkRectilinearGridReader.h>
+#include <vtkSmartPointer.h>
+#include <vtkStreamingDemandDrivenPipeline.h>
+#include <vtkStructuredPoints.h>
+#include <vtkStructuredPointsReader.h>
+#include <vtkUnsignedCharArray.h>
+#include <vtkUnstructuredGrid.h>
+#include <vtkUnstructuredGridReader.h>
+#include <vtkXMLImageDataReader.h>
+#include <vtkXMLRectilinearGridReader.h>
+#include <vtkXMLUnstructuredGridReader.h>
+
+#include "data/mapped_file.h"
+#include "util/error.h"
+#include "util/format.h"
+
+namespace rs {
+namespace {
+
+// VTK reports problems by printing through vtkOutputWindow. This window records them
+// per thread instead, so a loader can turn them into an rs::Error.
+thread_local std::string tlsVtkErrors;
+
+class CapturingOutputWindow : public vtkOutputWindow {
+ public:
+  static CapturingOutputWindow* New();
+  vtkTypeMacro(CapturingOutputWindow, vtkOutputWindow);
+  void DisplayText(const char* text) override { record(text); }
+  void DisplayErrorText(const char* text) override { record(text); }
+  void DisplayWarningText(const char*) override {}
+  void DisplayGenericWarningText(const char*) override {}
+  void DisplayDebugText(const char*) override {}
+
+ private:
+  static void record(const char* text) {
+    // VTK messages look like "ERROR: In file.cxx, line 12\nvtkFoo (0x..): message".
+    std::string s = text ? text : "";
+    const size_t colon = s.find("): ");
+    if (colon != std::string::npos) s = s.substr(colon + 3);
+    while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
+    if (tlsVtkErrors.size() < 2000) tlsVtkErrors += (tlsVtkErrors.empty() ? "" : "; ") + s;
+  }
+};
+vtkStandardNewMacro(CapturingOutputWindow);
+
+void installOutputWindow() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    vtkNew<CapturingOutputWindow> window;
+    vtkOutputWindow::SetInstance(window);
+  });
+}
+
+// Runs a VTK step; VTK errors or allocation failures become an rs::Error about path.
+template <typename F>
+void runVtk(const std::string& path, const char* what, F&& step) {
+  installOutputWindow();
+  tlsVtkErrors.clear();
+  try {
+    step();
+  } catch (const std::bad_alloc&) {
+    throw errorf("'", path, "': out of memory while ", what);
+  }
+  if (!tlsVtkErrors.empty()) {
+    std::string msg;
+    msg.swap(tlsVtkErrors);
+    throw errorf("'", path, "': cannot read (", what, "): ", msg);
+  }
+}
+
+void checkBudget(const std::string& path, uint64_t bytes, const LoadOptions& options,
+                 const char* what) {
+  if (bytes > options.budget())
+    throw errorf("'", path, "': ", what, " need ", formatBytes(bytes),
+                 ", over the memory budget of ", formatBytes(options.budget()));
+}
+
+// VTK array -> native FieldData. Types we keep natively are copied as is; others are
+// converted (signed char -> int16; wider integers and doubles -> float32) with a note.
+FieldData fieldFromArray(vtkDataArray* array, int component, std::vector<std::string>& notes,
+                         const std::string& name) {
+  const vtkIdType n = array->GetNumberOfTuples();
+  const int comps = array->GetNumberOfComponents();
+  ScalarType type;
+  switch (array->GetDataType()) {
+    case VTK_UNSIGNED_CHAR: type = ScalarType::kUint8; break;
+    case VTK_UNSIGNED_SHORT: type = ScalarType::kUint16; break;
+    case VTK_SHORT: type = ScalarType::kInt16; break;
+    case VTK_CHAR:
+    case VTK_SIGNED_CHAR:
+      type = ScalarType::kInt16;
+      notes.push_back("field '" + name + "': int8 widened to int16");
+      break;
+    case VTK_FLOAT: type = ScalarType::kFloat32; break;
+    default:
+      type = ScalarType::kFloat32;
+      notes.push_back("field '" + name + "': " + array->GetDataTypeAsString() +
+                      " converted to float32");
+  }
+  FieldData out = FieldData::allocate(type, uint64_t(n));
+  void* dst = out.mutableData();
+  const bool native =
+      comps == 1 && ((type == ScalarType::kUint8 && array->GetDataType() == VTK_UNSIGNED_CHAR) ||
+                     (type == ScalarType::kUint16 && array->GetDataType() == VTK_UNSIGNED_SHORT) ||
+                     (type == ScalarType::kInt16 && array->GetDataType() == VTK_SHORT) ||
+                     (type == ScalarType::kFloat32 && array->GetDataType() == VTK_FLOAT));
+  if (native) {
+    std::memcpy(dst, array->GetVoidPointer(0), out.bytes());
+  } else {
+    visitScalar(type, [&](auto tag) {
+      using T = decltype(tag);
+      T* d = static_cast<T*>(dst);
+      for (vtkIdType i = 0; i < n; ++i) d[i] = T(array->GetComponent(i, component));
+    });
+  }
+  return out;
+}
+
+// Point-data arrays of a grid -> fields (one per component of vector arrays).
+void addGridFields(Volume& vol, vtkDataSet* ds, const std::string& path) {
+  vtkPointData* pd = ds->GetPointData();
+  for (int a = 0; a < pd->GetNumberOfArrays(); ++a) {
+    vtkDataArray* arr = pd->GetArray(a);
+    if (!arr) continue;  // string or other non-numeric array
+    const std::string base = arr->GetName() && *arr->GetName() ? arr->GetName()
+                                                               : "field" + std::to_string(a);
+    if (arr->GetNumberOfTuples() != vol.pointCount())
+      throw errorf("'", path, "': point array '", base, "' has ", arr->GetNumberOfTuples(),
+                   " values for ", vol.pointCount(), " points");
+    const int comps = arr->GetNumberOfComponents();
+    for (int c = 0; c < comps; ++c) {
+      const std::string name = comps == 1 ? base : base + "[" + std::to_string(c) + "]";
+      FieldData data = fieldFromArray(arr, c, vol.notes, name);
+      vol.fields.push_back({name, data.type(), {data}});
+    }
+  }
+  if (ds->GetCellData()->GetNumberOfArrays() > 0)
+    vol.notes.push_back(std::to_string(ds->GetCellData()->GetNumberOfArrays()) +
+                        " cell-data arrays ignored (fields are per grid point)");
+  if (vol.fields.empty()) throw errorf("'", path, "' has no point-data arrays to render");
+}
+
+Volume volumeFromImage(vtkImageData* img, const std::string& path) {
+  int ext[6];
+  img->GetExtent(ext);
+  double spacing[3], origin[3];
+  img->GetSpacing(spacing);
+  img->GetOrigin(origin);
+  Volume vol;
+  vol.source = path;
+  std::array<int64_t, 3> dims{};
+  Vec3d o, s;
+  for (int a = 0; a < 3; ++a) {
+    dims[size_t(a)] = int64_t(ext[2 * a + 1]) - ext[2 * a] + 1;
+    if (!(spacing[a] > 0.0) || !std::isfinite(spacing[a]))
+      throw errorf("'", path, "': spacing along ", "xyz"[a], " is ", spacing[a],
+                   "; it must be positive");
+    s[a] = spacing[a];
+    o[a] = origin[a] + ext[2 * a] * spacing[a];
+  }
+  vol.setRegularGrid(dims, o, s);
+  vtkMatrix3x3* dir = img->GetDirectionMatrix();
+  if (dir && !dir->IsIdentity()) vol.notes.push_back("direction matrix ignored (axes kept aligned)");
+  addGridFields(vol, img, path);
+  return vol;
+}
+
+Volume volumeFromRectilinear(vtkRectilinearGrid* grid, const std::string& path) {
+  Volume vol;
+  vol.source = path;
+  int dims[3];
+  grid->GetDimensions(dims);
+  vtkDataArray* coords[3] = {grid->GetXCoordinates(), grid->GetYCoordinates(),
+                             grid->GetZCoordinates()};
+  for (int a = 0; a < 3; ++a) {
+    vol.dims[size_t(a)] = dims[a];
+    if (!coords[a] || coords[a]->GetNumberOfTuples() != dims[a])
+      throw errorf("'", path, "': ", "xyz"[a], " coordinates do not match the dimensions");
+    vol.planes[size_t(a)].resize(size_t(dims[a]));
+    for (int i = 0; i < dims[a]; ++i) vol.planes[size_t(a)][size_t(i)] = coords[a]->GetComponent(i, 0);
+  }
+  addGridFields(vol, grid, path);
+  return vol;
+}
+
+TetMesh meshFromUnstructured(vtkUnstructuredGrid* ug, const std::string& path) {
+  TetMesh mesh;
+  mesh.source = path;
+  vtkPoints* pts = ug->GetPoints();
+  if (!pts || pts->GetNumberOfPoints() == 0) throw errorf("'", path, "' has no points");
+  const vtkIdType np = pts->GetNumberOfPoints();
+  mesh.points.resize(size_t(np));
+  for (vtkIdType i = 0; i < np; ++i) {
+    double p[3];
+    pts->GetPoint(i, p);
+    mesh.points[size_t(i)] = {p[0], p[1], p[2]};
+  }
+  size_t skippedLowDim = 0;
+  std::map<int, size_t> unsupported;
+  vtkNew<vtkIdList> ids;
+  for (vtkIdType c = 0; c < ug->GetNumberOfCells(); ++c) {
+    const int type = ug->GetCellType(c);
+    if (type == VTK_TETRA) {
+      ug->GetCellPoints(c, ids);
+      mesh.tets.push_back({int32_t(ids->GetId(0)), int32_t(ids->GetId(1)), int32_t(ids->GetId(2)),
+                           int32_t(ids->GetId(3))});
+    } else if (ug->GetCell(c)->GetCellDimension() < 3) {
+      ++skippedLowDim;  // vertices, lines, boundary triangles that mesh generators add
+    } else {
+      ++unsupported[type];
+    }
+  }
+  if (!unsupported.empty()) {
+    std::string list;
+    for (auto [type, count] : unsupported)
+      list += (list.empty() ? "" : ", ") + std::to_string(count) + " " +
+              vtkCellTypes::GetClassNameFromTypeId(type);
+    throw errorf("'", path, "' has 3D cells other than tetrahedra (", list,
+                 "); only tetrahedral meshes are supported");
+  }
+  if (skippedLowDim)
+    mesh.notes.push_back(std::to_string(skippedLowDim) + " 0D/1D/2D cells ignored");
+  vtkPointData* pd = ug->GetPointData();
+  for (int a = 0; a < pd->GetNumberOfArrays(); ++a) {
+    vtkDataArray* arr = pd->GetArray(a);
+    if (!arr) continue;
+    const std::string base = arr->GetName() && *arr->GetName() ? arr->GetName()
+                                                               : "field" + std::to_string(a);
+    const int comps = arr->GetNumberOfComponents();
+    for (int c = 0; c < comps; ++c) {
+      MeshField f{comps == 1 ? base : base + "[" + std::to_string(c) + "]", {}};
+      f.values.resize(size_t(np));
+      for (vtkIdType i = 0; i < np; ++i) f.values[size_t(i)] = float(arr->GetComponent(i, c));
+      mesh.fields.push_back(std::move(f));
+    }
+  }
+  if (ug->GetCellData()->GetNumberOfArrays() > 0)
+    mesh.notes.push_back(std::to_string(ug->GetCellData()->GetNumberOfArrays()) +
+                         " cell-data arrays ignored (fields are per point)");
+  mesh.validate();
+  mesh.buildNeighbors();
+  return mesh;
+}
+
+uint64_t extentPoints(const int ext[6]) {
+  uint64_t n = 1;
+  for (int a = 0; a < 3; ++a) {
+    const int64_t d = int64_t(ext[2 * a + 1]) - ext[2 * a] + 1;
+    if (d < 1) return 0;
+    n *= uint64_t(d);
+  }
+  return n;
+}
+
+// Legacy .vtk header facts that decide how much VTK would allocate, read without VTK
+// so that a file lying about its size is refused before VTK trusts it.
+struct LegacyHeader {
+  std::string dataset;  // STRUCTURED_POINTS, RECTILINEAR_GRID, UNSTRUCTURED_GRID, ...
+  bool binary = false;
+  uint64_t dimsPoints = 0;  // from DIMENSIONS
+  uint64_t points = 0;      // from POINTS
+};
+
+LegacyHeader readLegacyHeader(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw errorf("cannot open '", path, "'");
+  LegacyHeader h;
+  std::string line;
+  std::getline(in, line);
+  if (line.rfind("# vtk DataFile", 0) != 0)
+    throw errorf("'", path, "' is not a legacy VTK file (first line must start with '# vtk DataFile')");
+  std::getline(in, line);  // title
+  // Keyword lines until the first data block; 64 lines is far more than a header has.
+  for (int i = 0; i < 64 && std::getline(in, line); ++i) {
+    std::istringstream ls(line);
+    std::string key;
+    ls >> key;
+    for (auto& ch : key) ch = char(std::toupper(static_cast<unsigned char>(ch)));
+    if (key == "BINARY") h.binary = true;
+    else if (key == "DATASET") ls >> h.dataset;
+    else if (key == "DIMENSIONS") {
+      int64_t x = 0, y = 0, z = 0;
+      ls >> x >> y >> z;
+      if (x < 1 || y < 1 || z < 1) throw errorf("'", path, "': invalid DIMENSIONS line '", line, "'");
+      h.dimsPoints = uint64_t(x) * uint64_t(y) * uint64_t(z);
+    } else if (key == "POINTS") {
+      int64_t n = -1;
+      ls >> n;
+      if (n < 0) throw errorf("'", path, "': invalid POINTS line '", line, "'");
+      h.points = uint64_t(n);
+      break;  // binary point data may follow
+    } else if (key == "POINT_DATA" || key == "CELL_DATA" || key == "X_COORDINATES") {
+      break;
+    }
+  }
+  for (auto& ch : h.dataset) ch = char(std::toupper(static_cast<unsigned char>(ch)));
+  return h;
+}
+
+void checkLegacySizes(const std::string& path, const LegacyHeader& h, const LoadOptions& options) {
+  const uint64_t bytesOnDisk = fileSize(path);
+  // Binary: at least one byte per value; ASCII: at least two ("0 "). A claimed count that
+  // cannot fit in the file is a lie or a truncation.
+  const uint64_t minBytesPerValue = h.binary ? 1 : 2;
+  if (h.dimsPoints && h.dimsPoints * minBytesPerValue > bytesOnDisk)
+    throw errorf("'", path, "': DIMENSIONS claim ", h.dimsPoints, " points but the file has only ",
+                 bytesOnDisk, " bytes (truncated or wrong header)");
+  if (h.points && h.points * 3 * minBytesPerValue > bytesOnDisk)
+    throw errorf("'", path, "': POINTS claims ", h.points, " points but the file has only ",
+                 bytesOnDisk, " bytes (truncated or wrong header)");
+  checkBudget(path, std::max(h.dimsPoints * 4, h.points * 24), options, "the claimed points");
+}
+
+}  // namespace
+
+Volume loadNifti(const std::string& path, const LoadOptions& options) {
+  fileSize(path);  // clear error for a missing file
+  vtkNew<vtkNIFTIImageReader> reader;
+  reader->SetFileName(path.c_str());
+  runVtk(path, "NIfTI header", [&] {
+    if (!reader->CanReadFile(path.c_str())) throw errorf("'", path, "' is not a NIfTI file");
+    reader->UpdateInformation();
+  });
+  vtkNIFTIImageHeader* hdr = reader->GetNIFTIHeader();
+  const int64_t nt = hdr->GetDim(0) >= 4 ? std::max<int64_t>(1, hdr->GetDim(4)) : 1;
+  if (hdr->GetDim(0) >= 5 && hdr->GetDim(5) > 1)
+    throw errorf("'", path, "': vector-valued NIfTI (dim[5] = ", hdr->GetDim(5),
+                 ") is not supported");
+  int ext[6];
+  reader->GetOutputInformation(0)->Get(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT(), ext);
+  const uint64_t points = extentPoints(ext);
+  const uint64_t voxelBytes = uint64_t(std::max(1, hdr->GetBitPix() / 8));
+  checkBudget(path, points * voxelBytes * uint64_t(nt), options, "the voxels");
+  // Refuse files whose data would be shorter than the header claims, before reading. Only
+  // possible for uncompressed files; VTK itself reports short gzip streams.
+  if (!path.ends_with(".gz")) {
+    const uint64_t need = uint64_t(hdr->GetVoxOffset()) + points * voxelBytes * uint64_t(nt);
+    if (fileSize(path) < need)
+      throw errorf("'", path, "': the header describes ", need, " bytes but the file has ",
+                   fileSize(path), " (truncated)");
+  }
+  if (nt > 1) reader->TimeAsVectorOn();
+  runVtk(path, "NIfTI voxels", [&] { reader->Update(); });
+  vtkImageData* img = reader->GetOutput();
+  if (!img || !img->GetPointData()->GetScalars())
+    throw errorf("'", path, "': no voxel data could be read");
+
+  Volume vol = volumeFromImage(img, path);
+  // One field; 4D files (time as vector components) become time steps.
+  vol.fields.clear();
+  vtkDataArray* scalars = img->GetPointData()->GetScalars();
+  Field f{"intensity", ScalarType::kUint8, {}};
+  for (int c = 0; c < scalars->GetNumberOfComponents(); ++c)
+    f.steps.push_back(fieldFromArray(scalars, c, vol.notes, "intensity"));
+  f.type = f.steps.front().type();
+  vol.fields.push_back(std::move(f));
+
+  switch (hdr->GetXYZTUnits() & 0x07) {
+    case 1: vol.unit = "m"; break;
+    case 2: vol.unit = "mm"; break;
+    case 3: vol.unit = "um"; break;
+    default:
+      // Unknown unit: files placed in a scanner or template space (qform/sform code > 0)
+      // are in millimetres by convention (MNI, Talairach, scanner coordinates).
+      if (hdr->GetQFormCode() > 0 || hdr->GetSFormCode() > 0) {
+        vol.unit = "mm";
+        vol.notes.push_back("xyzt_units gives no spatial unit; assuming mm (the file has a qform/sform space)");
+      }
+      break;
+  }
+  const auto matrixNote = [](const char* name, int code, vtkMatrix4x4* m) {
+    std::ostringstream s;
+    s << name << " (code " << code << ") not applied; grid axes are the voxel axes i, j, k";
+    if (m) {
+      s << "; matrix rows:";
+      for (int r = 0; r < 3; ++r)
+        s << " [" << m->GetElement(r, 0) << " " << m->GetElement(r, 1) << " " << m->GetElement(r, 2)
+          << " | " << m->GetElement(r, 3) << "]";
+    }
+    return s.str();
+  };
+  if (hdr->GetQFormCode() > 0)
+    vol.notes.push_back(matrixNote("qform", hdr->GetQFormCode(), reader->GetQFormMatrix()));
+  if (hdr->GetSFormCode() > 0)
+    vol.notes.push_back(matrixNote("sform", hdr->GetSFormCode(), reader->GetSFormMatrix()));
+  if (reader->GetQFac() < 0) vol.notes.push_back("qfac = -1: slice order reversed (as VTK reads it)");
+  const double slope = hdr->GetSclSlope(), inter = hdr->GetSclInter();
+  if (slope != 0.0 && (slope != 1.0 || inter != 0.0))
+    vol.notes.push_back("scl_slope " + formatNumber(slope) + ", scl_inter " + formatNumber(inter) +
+                        " not applied (values are the stored ones)");
+  vol.validate();
+  return vol;
+}
+
+DataSet loadVtkFile(const std::string& path, const LoadOptions& options) {
+  fileSize(path);
+  const auto ends = [&](const char* ext) { return path.ends_with(ext); };
+  DataSet out;
+  if (ends(".vti")) {
+    vtkNew<vtkXMLImageDataReader> reader;
+    reader->SetFileName(path.c_str());
+    runVtk(path, "image data header", [&] { reader->UpdateInformation(); });
+    int ext[6];
+    reader->GetOutputInformation(0)->Get(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT(), ext);
+    checkBudget(path, extentPoints(ext) * 4, options, "the grid points");
+    runVtk(path, "image data", [&] { reader->Update(); });
+    auto vol = std::make_shared<Volume>(volumeFromImage(reader->GetOutput(), path));
+    vol->validate();
+    out.volume = vol;
+  } else if (ends(".vtr")) {
+    vtkNew<vtkXMLRectilinearGridReader> reader;
+    reader->SetFileName(path.c_str());
+    runVtk(path, "rectilinear grid header", [&] { reader->UpdateInformation(); });
+    int ext[6];
+    reader->GetOutputInformation(0)->Get(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT(), ext);
+    checkBudget(path, extentPoints(ext) * 4, options, "the grid points");
+    runVtk(path, "rectilinear grid", [&] { reader->Update(); });
+    auto vol = std::make_shared<Volume>(volumeFromRectilinear(reader->GetOutput(), path));
+    vol->validate();
+    out.volume = vol;
+  } else if (ends(".vtu")) {
+    vtkNew<vtkXMLUnstructuredGridReader> reader;
+    reader->SetFileName(path.c_str());
+    runVtk(path, "unstructured grid header", [&] { reader->UpdateInformation(); });
+    checkBudget(path, uint64_t(std::max<vtkIdType>(0, reader->GetNumberOfPoints())) * 24 +
+                          uint64_t(std::max<vtkIdType>(0, reader->GetNumberOfCells())) * 32,
+                options, "the points and cells");
+    runVtk(path, "unstructured grid", [&] { reader->Update(); });
+    out.mesh = std::make_shared<TetMesh>(meshFromUnstructured(reader->GetOutput(), path));
+  } else if (ends(".vtk")) {
+    const LegacyHeader h = readLegacyHeader(path);
+    checkLegacySizes(path, h, options);
+    if (h.dataset == "STRUCTURED_POINTS") {
+      vtkNew<vtkStructuredPointsReader> reader;
+      reader->SetFileName(path.c_str());
+      runVtk(path, "structured points", [&] { reader->Update(); });
+      auto vol = std::make_shared<Volume>(volumeFromImage(reader->GetOutput(), path));
+      vol->validate();
+      out.volume = vol;
+    } else if (h.dataset == "RECTILINEAR_GRID") {
+      vtkNew<vtkRectilinearGridReader> reader;
+      reader->SetFileName(path.c_str());
+      runVtk(path, "rectilinear grid", [&] { reader->Update(); });
+      auto vol = std::make_shared<Volume>(volumeFromRectilinear(reader->GetOutput(), path));
+      vol->validate();
+      out.volume = vol;
+    } else if (h.dataset == "UNSTRUCTURED_GRID") {
+      vtkNew<vtkUnstructuredGridReader> reader;
+      reader->SetFileName(path.c_str());
+      runVtk(path, "unstructured grid", [&] { reader->Update(); });
+      out.mesh = std::make_shared<TetMesh>(meshFromUnstructured(reader->GetOutput(), path));
+    } else {
+      throw errorf("'", path, "': legacy VTK dataset type '", h.dataset,
+                   "' is not supported (STRUCTURED_POINTS, RECTILINEAR_GRID, UNSTRUCTURED_GRID)");
+    }
+  } else {
+    throw errorf("'", path, "': unknown VTK file extension (.vti, .vtr, .vtu, .vtk)");
+  }
+  return out;
+}
+
+}  // namespace rs

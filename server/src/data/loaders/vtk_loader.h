@@ -1,0 +1,22 @@
+// Files read through VTK: .vti, .vtr, .vtu, legacy .vtk (structured points, rectilinear
+// grid, unstructured grid) and NIfTI (.nii, .nii.gz). The only files that include VTK.
+#pragma once
+
+#include <string>
+
+#include "data/data_set.h"
+
+namespace rs {
+
+// Throws rs::Error naming the file and the problem; never lets VTK print or crash on
+// corrupt, truncated or oversized input (sizes are checked before data is allocated).
+DataSet loadVtkFile(const std::string& path, const LoadOptions& options);
+
+// NIfTI-1/2. Uses the voxel spacing (pixdim) and its unit. Orientation: the grid keeps
+// the voxel index axes (i, j, k) with voxel (0, 0, 0) at the origin; the qform/sform
+// rotation and offset are NOT applied but reported in notes (VTK reverses the slice
+// order when qfac = -1 so that i, j, k stay right-handed). 4D files become time steps.
+// scl_slope/scl_inter are not applied (values stay in their native type); reported.
+Volume loadNifti(const std::string& path, const LoadOptions& options);
+
+}  // namespace rs

@@ -1,0 +1,18 @@
+// Opens a data source by name: a generator spec ("gen:...") or a file, by extension.
+#pragma once
+
+#include <string>
+
+#include "data/data_set.h"
+
+namespace rs {
+
+// Supported: gen:..., .nii, .nii.gz, .vti, .vtr, .vtu, .vtk, and raw volumes given as
+// their JSON sidecar (x.json) or as the raw file with a sidecar next to it (x.raw + x.raw.json).
+// Throws rs::Error naming the source and the problem.
+DataSet openData(const std::string& spec, const LoadOptions& options = {});
+
+// The extensions and forms openData accepts, for help texts and error messages.
+extern const char* const kSupportedSources;
+
+}  // namespace rs

@@ -1,0 +1,48 @@
+// A tetrahedral mesh: points, tetrahedra, per-vertex fields and face neighbours.
+//
+// Face f of a tet is the face opposite its vertex f. neighbors[t][f] is the tet across
+// that face, or -1 on the mesh boundary. Immutable once built; shared read-only.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "data/volume.h"
+#include "math/types.h"
+
+namespace rs {
+
+struct MeshField {
+  std::string name;
+  std::vector<float> values;  // one per point
+  ValueRange range() const;
+};
+
+class TetMesh {
+ public:
+  std::string source;
+  std::vector<Vec3d> points;
+  std::vector<std::array<int32_t, 4>> tets;
+  std::vector<MeshField> fields;
+  std::vector<std::array<int32_t, 4>> neighbors;
+  std::vector<std::string> notes;
+
+  size_t tetCount() const { return tets.size(); }
+  Box3d bounds() const;
+  // Field by name ("" = first); throws rs::Error listing the names that exist.
+  const MeshField& field(const std::string& name) const;
+
+  // Fills neighbors by matching faces (sort by sorted vertex triple, O(n log n)).
+  // A face shared by more than two tets is reported in notes and left unmatched.
+  void buildNeighbors();
+  // Throws rs::Error naming the first inconsistency (indices, sizes, non-finite points).
+  void validate() const;
+  // Signed volume of tet t (positive when vertex 3 lies on the side that the
+  // right-handed normal of (0, 1, 2) points to).
+  double signedVolume(size_t t) const;
+  MemoryReport memory() const;
+};
+
+}  // namespace rs

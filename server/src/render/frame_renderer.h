@@ -1,0 +1,29 @@
+// Renders a frame of several objects: tiles on a work queue over all cores (thesis
+// 2.5.5), only inside each object's bounding viewport (2.5.4), results merged by depth.
+#pragma once
+
+#include <vector>
+
+#include "math/camera.h"
+#include "render/frame.h"
+#include "render/object_renderer.h"
+
+namespace rs {
+
+inline constexpr int kMaxObjects = 16;  // objects per scene (per-pixel merge is on the stack)
+
+struct RenderOptions {
+  int tileSize = 32;  // pixels per tile side
+};
+
+// Per pixel, fragments of all objects are sorted by depth and composited front to back
+// (premultiplied "over"); opaque objects thus merge by nearest depth, as the thesis merges
+// several ray casters. Depth is that of the nearest fragment with alpha > 0.
+// The image is cleared to transparent black; tiles are processed centre-out.
+Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camera& camera,
+                  const RenderOptions& options = {});
+
+// Centre-out order of the tiles of a w x h tile grid (nearest the centre first).
+std::vector<int> centreOutTileOrder(int tilesX, int tilesY);
+
+}  // namespace rs

@@ -1,0 +1,27 @@
+// Error metrics between a frame and a reference frame of the same camera.
+#pragma once
+
+#include <string>
+
+#include "math/camera.h"
+#include "render/frame.h"
+
+namespace rs {
+
+struct FrameError {
+  int64_t pixels = 0;
+  double hitMismatchFrac = 0.0;  // pixels hit in one frame and not in the other
+  // Depth error along the ray, over pixels hit in both, in units of cellSize.
+  double depthErrP50 = 0.0, depthErrP99 = 0.0, depthErrP999 = 0.0, depthErrMax = 0.0;
+  // Colour over all pixels, 8-bit premultiplied RGB: RMSE, PSNR (99 when identical), max.
+  double rmse = 0.0, psnrDb = 99.0, maxAbs = 0.0;
+  // Frame::value over pixels with a value in both, divided by valueRange.
+  double valueRmse = 0.0, valueMaxAbs = 0.0, valueMeanAbs = 0.0;
+
+  std::string toJson() const;
+};
+
+FrameError compareFrames(const Frame& test, const Frame& reference, const Camera& camera,
+                         double cellSize, double valueRange = 1.0);
+
+}  // namespace rs

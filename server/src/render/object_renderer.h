@@ -1,0 +1,41 @@
+// The kernel interface: one ObjectRenderer per scene object (data set x mode x accel).
+//
+// Thread contract: built once, then immutable; renderTile is called concurrently from all
+// render workers for different tiles and must not allocate, lock, log or throw.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "math/bounding_viewport.h"
+#include "render/ray_packet.h"
+
+namespace rs {
+
+// One object's output for a tile, tile-local row-major (index (y - y0) * stride + x - x0).
+// The frame renderer clears it (depth +inf, rgba 0, value NaN) before the call; a kernel
+// writes only pixels it hits.
+struct TileFragments {
+  int x0 = 0, y0 = 0, stride = 0;
+  float* depth = nullptr;  // linear depth t
+  float* rgba = nullptr;   // premultiplied, 4 per pixel, [0, 1]
+  float* value = nullptr;  // scalar behind the pixel (see Frame::value)
+  uint64_t rays = 0;       // kernel adds the rays it traced
+
+  size_t index(int x, int y) const { return size_t(y - y0) * size_t(stride) + size_t(x - x0); }
+};
+
+class ObjectRenderer {
+ public:
+  virtual ~ObjectRenderer() = default;
+  // World-space box that holds everything the object can draw (clip box applied).
+  virtual Box3d worldBounds() const = 0;
+  // The double-precision origin of the object's local float frame (see ray_packet.h).
+  virtual Vec3d localOrigin() const { return worldBounds().lo; }
+  // Renders the pixels of rect (inside one tile) with rays from gen (local frame).
+  virtual void renderTile(const RayGen& gen, const PixelRect& rect, TileFragments& out) const = 0;
+  // "grid-iso/none", for stats and logs.
+  virtual std::string describe() const = 0;
+};
+
+}  // namespace rs

@@ -1,0 +1,68 @@
+// Primary rays in an object's local float frame, generated in packets (thesis 2.5.1).
+//
+// Each object renders in its own frame: world minus a double-precision local origin (its
+// bounds' low corner). The subtraction happens once per frame in double, so objects far
+// from the world origin (1e6) keep full float precision near the data.
+#pragma once
+
+#include "math/bounding_viewport.h"
+#include "math/camera.h"
+#include "math/simd/packet.h"
+
+namespace rs {
+
+// Ray through pixel (x, y): origin0 + x*dOriginDx + y*dOriginDy, dir0 + x*dDirDx + y*dDirDy.
+// t is the camera's linear depth (math/camera.h) in every frame.
+struct RayGen {
+  Vec3f origin0, dOriginDx, dOriginDy;
+  Vec3f dir0, dDirDx, dDirDy;
+  float tNear = 0.0f, tFar = 0.0f;
+  bool perspective = true;
+
+  static RayGen make(const Camera& camera, const Vec3d& localOrigin);
+  void ray(int x, int y, Vec3f& origin, Vec3f& dir) const {
+    origin = origin0 + float(x) * dOriginDx + float(y) * dOriginDy;
+    dir = dir0 + float(x) * dDirDx + float(y) * dDirDy;
+  }
+};
+
+// W rays; lanes beyond the tile are inactive. Pixel (x, y) of lane i: px[i], py[i].
+template <int W>
+struct RayPacket {
+  simd::Float<W> ox, oy, oz, dx, dy, dz;
+  simd::Float<W> tNear, tFar;
+  simd::Mask<W> active;
+  int px[W], py[W];
+};
+
+// Packet shapes: 2x2 for W = 4 (the thesis' packets), 4x2 for W = 8, 1x1 for W = 1.
+template <int W>
+struct PacketShape {
+  static constexpr int kWidth = W == 1 ? 1 : (W == 4 ? 2 : (W == 8 ? 4 : W));
+  static constexpr int kHeight = W / kWidth;
+};
+
+// Fills the packet whose top-left pixel is (x0, y0); lanes outside rect are inactive.
+template <int W>
+void makePacket(const RayGen& gen, int x0, int y0, const PixelRect& rect, RayPacket<W>& p) {
+  using F = simd::Float<W>;
+  F fx, fy;
+  for (int i = 0; i < W; ++i) {
+    const int x = x0 + i % PacketShape<W>::kWidth, y = y0 + i / PacketShape<W>::kWidth;
+    p.px[i] = x;
+    p.py[i] = y;
+    p.active.set(i, rect.contains(x, y));
+    fx.set(i, float(x));
+    fy.set(i, float(y));
+  }
+  p.ox = F(gen.origin0.x) + fx * F(gen.dOriginDx.x) + fy * F(gen.dOriginDy.x);
+  p.oy = F(gen.origin0.y) + fx * F(gen.dOriginDx.y) + fy * F(gen.dOriginDy.y);
+  p.oz = F(gen.origin0.z) + fx * F(gen.dOriginDx.z) + fy * F(gen.dOriginDy.z);
+  p.dx = F(gen.dir0.x) + fx * F(gen.dDirDx.x) + fy * F(gen.dDirDy.x);
+  p.dy = F(gen.dir0.y) + fx * F(gen.dDirDx.y) + fy * F(gen.dDirDy.y);
+  p.dz = F(gen.dir0.z) + fx * F(gen.dDirDx.z) + fy * F(gen.dDirDy.z);
+  p.tNear = F(gen.tNear);
+  p.tFar = F(gen.tFar);
+}
+
+}  // namespace rs

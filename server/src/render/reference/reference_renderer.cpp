@@ -1,0 +1,489 @@
+#include "render/reference/reference_renderer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include <tbb/parallel_for.h>
+
+#include "render/shading/colormap.h"
+#include "render/shading/phong.h"
+#include "util/error.h"
+
+namespace rs {
+namespace {
+
+// Bisection to the end of double precision on a bracket [a, b] with f(a), f(b) of
+// opposite signs.
+template <typename F>
+double bisect(const F& f, double a, double b, double fa) {
+  for (int it = 0; it < 200; ++it) {
+    const double m = 0.5 * (a + b);
+    if (m <= a || m >= b) break;
+    const double fm = f(m);
+    if (fm == 0.0) return m;
+    if ((fm < 0.0) == (fa < 0.0)) {
+      a = m;
+      fa = fm;
+    } else {
+      b = m;
+    }
+  }
+  return 0.5 * (a + b);
+}
+
+// Real roots of a x^2 + b x + c in (lo, hi), ascending.
+int quadraticRoots(double a, double b, double c, double lo, double hi, double out[2]) {
+  double r[2];
+  int n = 0;
+  if (a == 0.0) {
+    if (b != 0.0) r[n++] = -c / b;
+  } else {
+    const double disc = b * b - 4.0 * a * c;
+    if (disc >= 0.0) {
+      const double q = -0.5 * (b + std::copysign(std::sqrt(disc), b));
+      if (q != 0.0) {
+        r[n++] = q / a;
+        r[n++] = c / q;
+      } else {
+        r[n++] = 0.0;  // b = c = 0
+      }
+    }
+  }
+  int m = 0;
+  for (int i = 0; i < n; ++i)
+    if (r[i] > lo && r[i] < hi) out[m++] = r[i];
+  if (m == 2 && out[0] > out[1]) std::swap(out[0], out[1]);
+  return m;
+}
+
+// Interior critical points in (0, 1) of the cubic through f at s = 0, 1/3, 2/3, 1
+// (Newton forward differences in x = 3 s).
+int cubicCriticalPoints(const double f[4], double out[2]) {
+  const double d1 = f[1] - f[0], d2 = f[2] - 2.0 * f[1] + f[0],
+               d3 = f[3] - 3.0 * f[2] + 3.0 * f[1] - f[0];
+  // dp/dx = d1 + d2 (2x - 1) / 2 + d3 (3x^2 - 6x + 2) / 6
+  double x[2];
+  const int n = quadraticRoots(0.5 * d3, d2 - d3, d1 - 0.5 * d2 + d3 / 3.0, 0.0, 3.0, x);
+  for (int i = 0; i < n; ++i) out[i] = x[i] / 3.0;
+  return n;
+}
+
+class RefGrid final : public ReferenceObject {
+ public:
+  RefGrid(std::shared_ptr<const Volume> vol, const ObjectDesc& desc, const std::vector<Light>& lights)
+      : vol_(std::move(vol)), desc_(desc), lights_(lights),
+        field_(&vol_->fieldStep(desc.field, desc.timeStep)) {
+    bounds_ = vol_->bounds();
+    if (desc_.clipBox) bounds_ = bounds_.intersect(*desc_.clipBox);
+    if (desc_.mode == RenderMode::kMip) {
+      const ValueRange& r = field_->range();
+      lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
+      hi_ = desc_.windowHi.value_or(r.valid() ? r.max : 1.0);
+    }
+    if (desc_.mode != RenderMode::kIso && desc_.mode != RenderMode::kMip)
+      throw errorf("reference: mode '", renderModeName(desc_.mode), "' is not defined for grids");
+  }
+
+  Box3d worldBounds() const override { return bounds_; }
+
+  RefFragment trace(const Ray3d& ray, double tNear, double tFar) const override {
+    double t0 = tNear, t1 = tFar;
+    RefFragment frag;
+    if (bounds_.empty() || !clipRayToBox(ray.origin, ray.dir, bounds_, t0, t1)) return frag;
+    // Every plane crossing inside (t0, t1), sorted: consecutive crossings bound one cell.
+    std::vector<double> ts{t0, t1};
+    for (int a = 0; a < 3; ++a) {
+      if (ray.dir[a] == 0.0) continue;
+      const auto& p = vol_->planes[a];
+      const double x0 = ray.origin[a] + t0 * ray.dir[a], x1 = ray.origin[a] + t1 * ray.dir[a];
+      auto it = std::upper_bound(p.begin(), p.end(), std::min(x0, x1));
+      for (; it != p.end() && *it < std::max(x0, x1); ++it) {
+        const double t = (*it - ray.origin[a]) / ray.dir[a];
+        if (t > t0 && t < t1) ts.push_back(t);
+      }
+    }
+    std::sort(ts.begin(), ts.end());
+
+    const bool mip = desc_.mode == RenderMode::kMip;
+    double best = -kInf, bestT = kInf;
+    for (size_t s = 0; s + 1 < ts.size(); ++s) {
+      const double ta = ts[s], tb = ts[s + 1];
+      if (!(tb > ta)) continue;
+      int64_t cell[3];
+      const Vec3d mid = ray.origin + 0.5 * (ta + tb) * ray.dir;
+      for (int a = 0; a < 3; ++a) {
+        const auto& p = vol_->planes[a];
+        cell[a] = std::clamp<int64_t>(
+            int64_t(std::upper_bound(p.begin(), p.end(), mid[a]) - p.begin()) - 1, 0,
+            int64_t(p.size()) - 2);
+      }
+      double c[8];
+      if (!corners(cell, c)) continue;
+      const double target = mip ? 0.0 : desc_.iso;
+      const auto f = [&](double u) {
+        return trilinearAt(cell, c, ray.origin + (ta + u * (tb - ta)) * ray.dir) - target;
+      };
+      const double samples[4] = {f(0.0), f(1.0 / 3.0), f(2.0 / 3.0), f(1.0)};
+      double crit[2];
+      const int nc = cubicCriticalPoints(samples, crit);
+      double ends[4] = {0.0};
+      int ne = 1;
+      for (int i = 0; i < nc; ++i) ends[ne++] = crit[i];
+      ends[ne++] = 1.0;
+      if (mip) {
+        for (int i = 0; i < ne; ++i) {
+          const double v = f(ends[i]);
+          if (v > best) best = v, bestT = ta + ends[i] * (tb - ta);
+        }
+        continue;
+      }
+      double fa = f(ends[0]);
+      for (int i = 0; i + 1 < ne; ++i) {
+        double u = -1.0;
+        const double fb = f(ends[i + 1]);
+        if (fa == 0.0) u = ends[i];
+        else if (fb == 0.0) u = ends[i + 1];
+        else if ((fa < 0.0) != (fb < 0.0)) u = bisect(f, ends[i], ends[i + 1], fa);
+        if (u >= 0.0) return shadeIso(ray, cell, ta + u * (tb - ta));
+        fa = fb;
+      }
+    }
+    if (mip && best > -kInf) {
+      const double g = std::clamp((best - lo_) / (hi_ > lo_ ? hi_ - lo_ : 1.0), 0.0, 1.0);
+      if (hi_ <= lo_ || g <= 0.0) return frag;
+      frag.t = bestT;
+      frag.rgba = Vec4d(g);
+      frag.value = best;
+    }
+    return frag;
+  }
+
+ private:
+  double at(int64_t i, int64_t j, int64_t k) const {
+    return field_->valueAt(uint64_t((k * vol_->dims[1] + j) * vol_->dims[0] + i));
+  }
+
+  bool corners(const int64_t cell[3], double c[8]) const {
+    for (int n = 0; n < 8; ++n) {
+      c[n] = at(cell[0] + (n & 1), cell[1] + ((n >> 1) & 1), cell[2] + ((n >> 2) & 1));
+      if (!std::isfinite(c[n])) return false;
+    }
+    return true;
+  }
+
+  Vec3d cellCoords(const int64_t cell[3], const Vec3d& p) const {
+    Vec3d u;
+    for (int a = 0; a < 3; ++a) {
+      const double lo = vol_->planes[a][size_t(cell[a])], hi = vol_->planes[a][size_t(cell[a] + 1)];
+      u[a] = std::clamp((p[a] - lo) / (hi - lo), 0.0, 1.0);
+    }
+    return u;
+  }
+
+  double trilinearAt(const int64_t cell[3], const double c[8], const Vec3d& p) const {
+    const Vec3d u = cellCoords(cell, p);
+    double v = 0.0;
+    for (int n = 0; n < 8; ++n)
+      v += c[n] * ((n & 1) ? u.x : 1.0 - u.x) * ((n & 2) ? u.y : 1.0 - u.y) *
+           ((n & 4) ? u.z : 1.0 - u.z);
+    return v;
+  }
+
+  Vec3d pointGradient(int64_t i, int64_t j, int64_t k) const {
+    const int64_t idx[3] = {i, j, k};
+    Vec3d g;
+    for (int a = 0; a < 3; ++a) {
+      int64_t lo[3] = {i, j, k}, hi[3] = {i, j, k};
+      lo[a] = std::max<int64_t>(idx[a] - 1, 0);
+      hi[a] = std::min<int64_t>(idx[a] + 1, vol_->dims[size_t(a)] - 1);
+      const auto& p = vol_->planes[a];
+      g[a] = (at(hi[0], hi[1], hi[2]) - at(lo[0], lo[1], lo[2])) / (p[size_t(hi[a])] - p[size_t(lo[a])]);
+    }
+    return g;
+  }
+
+  RefFragment shadeIso(const Ray3d& ray, const int64_t cell[3], double t) const {
+    const Vec3d p = ray.origin + t * ray.dir;
+    const Vec3d u = cellCoords(cell, p);
+    Vec3d g(0.0);
+    for (int n = 0; n < 8; ++n) {
+      const int a = n & 1, b = (n >> 1) & 1, c = (n >> 2) & 1;
+      g += ((a ? u.x : 1.0 - u.x) * (b ? u.y : 1.0 - u.y) * (c ? u.z : 1.0 - u.z)) *
+           pointGradient(cell[0] + a, cell[1] + b, cell[2] + c);
+    }
+    const Vec3d toEye = -glm::normalize(ray.dir);
+    const double len = glm::length(g);
+    const Vec3d n = len > 0.0 ? g / len : toEye;
+    const Vec3d color = shadePhong<double>(desc_.material, lights_, n, toEye, desc_.material.color);
+    RefFragment frag;
+    frag.t = t;
+    frag.rgba = Vec4d(color, 1.0);
+    frag.value = desc_.iso;
+    return frag;
+  }
+
+  std::shared_ptr<const Volume> vol_;
+  ObjectDesc desc_;
+  std::vector<Light> lights_;
+  const FieldData* field_;
+  Box3d bounds_;
+  double lo_ = 0.0, hi_ = 1.0;
+};
+
+class RefTets final : public ReferenceObject {
+ public:
+  RefTets(std::shared_ptr<const TetMesh> mesh, const ObjectDesc& desc, const std::vector<Light>& lights)
+      : mesh_(std::move(mesh)), desc_(desc), lights_(lights),
+        colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))) {
+    const MeshField& field = mesh_->field(desc_.field);
+    const ValueRange r = field.range();
+    lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
+    hi_ = desc_.windowHi.value_or(r.valid() ? r.max : 1.0);
+    bounds_ = mesh_->bounds();
+    if (desc_.clipBox) bounds_ = bounds_.intersect(*desc_.clipBox);
+    tets_.resize(mesh_->tets.size());
+    for (size_t t = 0; t < tets_.size(); ++t) tets_[t] = makeTet(t, field);
+    buildBins();
+  }
+
+  Box3d worldBounds() const override { return bounds_; }
+
+  RefFragment trace(const Ray3d& ray, double tNear, double tFar) const override {
+    RefFragment frag;
+    double t0 = tNear, t1 = tFar;
+    if (bounds_.empty() || !clipRayToBox(ray.origin, ray.dir, bounds_, t0, t1)) return frag;
+    std::vector<int32_t> candidates;
+    gatherCandidates(ray, t0, t1, candidates);
+    double bestT = kInf, best = -kInf;
+    int bestFace = -1;
+    const Tet* bestTet = nullptr;
+    for (int32_t id : candidates) {
+      const Tet& tet = tets_[size_t(id)];
+      if (!tet.valid) continue;
+      double tin = t0, tout = t1;
+      int face = -1;
+      bool miss = false;
+      for (int f = 0; f < 4 && !miss; ++f) {
+        const double num = glm::dot(tet.n[f], ray.origin - tet.v0) + tet.c[f];
+        const double den = glm::dot(tet.n[f], ray.dir);
+        if (den == 0.0) {
+          miss = num < 0.0;
+        } else if (den > 0.0) {
+          const double t = -num / den;
+          if (t > tin) tin = t, face = f;
+        } else {
+          tout = std::min(tout, -num / den);
+        }
+      }
+      if (miss || !(tin <= tout)) continue;
+      const double fin = tet.valueAt(ray.origin + tin * ray.dir);
+      const double fout = tet.valueAt(ray.origin + tout * ray.dir);
+      switch (desc_.mode) {
+        case RenderMode::kOpaque:
+          if (tin < bestT) bestT = tin, best = fin, bestFace = face, bestTet = &tet;
+          break;
+        case RenderMode::kIso: {
+          const double a = fin - desc_.iso, b = fout - desc_.iso;
+          double t = kInf;
+          if (a == 0.0) t = tin;
+          else if ((a < 0.0) != (b < 0.0) || b == 0.0) t = tin + (tout - tin) * (a / (a - b));
+          if (t < bestT) bestT = t, bestTet = &tet;
+          break;
+        }
+        case RenderMode::kMip:
+          if (fin > best) best = fin, bestT = tin;
+          if (fout > best) best = fout, bestT = tout;
+          break;
+      }
+    }
+    if (!(bestT < kInf)) return frag;
+    const Vec3d toEye = -glm::normalize(ray.dir);
+    if (desc_.mode == RenderMode::kMip) {
+      const double g = std::clamp((best - lo_) / (hi_ > lo_ ? hi_ - lo_ : 1.0), 0.0, 1.0);
+      if (g <= 0.0) return frag;
+      frag.t = bestT;
+      frag.rgba = Vec4d(g);
+      frag.value = best;
+      return frag;
+    }
+    Vec3d n, base;
+    if (desc_.mode == RenderMode::kIso) {
+      n = bestTet->grad;
+      base = desc_.material.color;
+      frag.value = desc_.iso;
+    } else {
+      n = bestFace >= 0 ? bestTet->n[bestFace] : toEye;  // entered through a clip plane
+      base = colormap_.map((best - lo_) / (hi_ > lo_ ? hi_ - lo_ : 1.0));
+      frag.value = best;
+    }
+    const double len = glm::length(n);
+    n = len > 0.0 ? n / len : toEye;
+    frag.t = bestT;
+    frag.rgba = Vec4d(shadePhong<double>(desc_.material, lights_, n, toEye, base), 1.0);
+    return frag;
+  }
+
+ private:
+  struct Tet {
+    bool valid = false;
+    Vec3d v0;         // planes and field are relative to vertex 0 (precision far from 0)
+    Vec3d n[4];       // inward face normals (unit)
+    double c[4];      // n . (p - v0) + c >= 0 inside
+    Vec3d grad;       // field gradient
+    double f0 = 0.0;  // field at v0
+    Box3d box;
+    double valueAt(const Vec3d& p) const { return f0 + glm::dot(grad, p - v0); }
+  };
+
+  Tet makeTet(size_t t, const MeshField& field) const {
+    Tet tet;
+    const auto& ids = mesh_->tets[t];
+    Vec3d v[4];
+    double f[4];
+    for (int i = 0; i < 4; ++i) {
+      v[i] = mesh_->points[size_t(ids[size_t(i)])];
+      f[i] = field.values[size_t(ids[size_t(i)])];
+      tet.box.extend(v[i]);
+    }
+    tet.v0 = v[0];
+    for (int i = 0; i < 4; ++i) v[i] -= tet.v0;
+    const glm::dmat3 m(v[1], v[2], v[3]);  // columns
+    const double det = glm::determinant(m);
+    const double scale = glm::length(v[1]) * glm::length(v[2]) * glm::length(v[3]);
+    if (!(std::abs(det) > 1e-14 * scale) || !std::isfinite(det)) return tet;  // degenerate
+    for (int face = 0; face < 4; ++face) {
+      const Vec3d& a = v[(face + 1) % 4];
+      const Vec3d& b = v[(face + 2) % 4];
+      const Vec3d& c = v[(face + 3) % 4];
+      Vec3d n = glm::normalize(glm::cross(b - a, c - a));
+      if (glm::dot(n, v[face] - a) < 0.0) n = -n;
+      tet.n[face] = n;
+      tet.c[face] = -glm::dot(n, a);
+    }
+    // grad solves (v_i - v_0) . grad = f_i - f_0 for i = 1..3.
+    tet.grad = glm::inverse(glm::transpose(m)) * Vec3d(f[1] - f[0], f[2] - f[0], f[3] - f[0]);
+    tet.f0 = f[0];
+    tet.valid = std::isfinite(f[0]) && std::isfinite(f[1]) && std::isfinite(f[2]) && std::isfinite(f[3]);
+    return tet;
+  }
+
+  // Uniform bins over the mesh bounds listing the tets whose boxes overlap them; a ray
+  // tests the tets of the bins it passes (a superset of the tets it hits).
+  void buildBins() {
+    meshBox_ = mesh_->bounds();
+    const double cells = std::max(1.0, double(tets_.size()) / 4.0);
+    const int per = std::clamp(int(std::cbrt(cells)), 1, 128);
+    nb_ = Vec3i(per);
+    binSize_ = meshBox_.size() / Vec3d(nb_);
+    for (int a = 0; a < 3; ++a)
+      if (!(binSize_[a] > 0.0)) binSize_[a] = 1.0, nb_[a] = 1;
+    std::vector<std::vector<int32_t>> bins(size_t(nb_.x) * size_t(nb_.y) * size_t(nb_.z));
+    // Boxes grown by a hair so a tet touching a bin boundary is listed on both sides.
+    const Vec3d pad = 1e-9 * meshBox_.size() + Vec3d(1e-300);
+    for (size_t t = 0; t < tets_.size(); ++t) {
+      const Vec3i lo = binOf(tets_[t].box.lo - pad), hi = binOf(tets_[t].box.hi + pad);
+      for (int z = lo.z; z <= hi.z; ++z)
+        for (int y = lo.y; y <= hi.y; ++y)
+          for (int x = lo.x; x <= hi.x; ++x)
+            bins[size_t((z * nb_.y + y) * nb_.x + x)].push_back(int32_t(t));
+    }
+    binStart_.assign(bins.size() + 1, 0);
+    for (size_t b = 0; b < bins.size(); ++b) binStart_[b + 1] = binStart_[b] + bins[b].size();
+    binTets_.reserve(binStart_.back());
+    for (const auto& b : bins) binTets_.insert(binTets_.end(), b.begin(), b.end());
+  }
+
+  Vec3i binOf(const Vec3d& p) const {
+    Vec3i b;
+    for (int a = 0; a < 3; ++a)
+      b[a] = std::clamp(int(std::floor((p[a] - meshBox_.lo[a]) / binSize_[a])), 0, nb_[a] - 1);
+    return b;
+  }
+
+  // Bins along the ray by a 3D DDA on the uniform bin grid; every tet of those bins.
+  void gatherCandidates(const Ray3d& ray, double t0, double t1, std::vector<int32_t>& out) const {
+    double tm0 = t0, tm1 = t1;
+    if (!clipRayToBox(ray.origin, ray.dir, meshBox_, tm0, tm1)) return;
+    Vec3i b = binOf(ray.origin + tm0 * ray.dir);
+    Vec3i step;
+    Vec3d tNext, tDelta;
+    for (int a = 0; a < 3; ++a) {
+      step[a] = ray.dir[a] > 0.0 ? 1 : (ray.dir[a] < 0.0 ? -1 : 0);
+      if (step[a] == 0) {
+        tNext[a] = kInf;
+        tDelta[a] = kInf;
+        continue;
+      }
+      const double edge = meshBox_.lo[a] + (b[a] + (step[a] > 0 ? 1 : 0)) * binSize_[a];
+      tNext[a] = (edge - ray.origin[a]) / ray.dir[a];
+      tDelta[a] = binSize_[a] / std::abs(ray.dir[a]);
+    }
+    for (;;) {
+      const size_t id = size_t((int64_t(b.z) * nb_.y + b.y) * nb_.x + b.x);
+      out.insert(out.end(), binTets_.begin() + int64_t(binStart_[id]),
+                 binTets_.begin() + int64_t(binStart_[id + 1]));
+      const int a = tNext.x <= tNext.y ? (tNext.x <= tNext.z ? 0 : 2) : (tNext.y <= tNext.z ? 1 : 2);
+      if (tNext[a] > tm1) break;
+      b[a] += step[a];
+      if (b[a] < 0 || b[a] >= nb_[a]) break;
+      tNext[a] += tDelta[a];
+    }
+    std::sort(out.begin(), out.end());
+    out.erase(std::unique(out.begin(), out.end()), out.end());
+  }
+
+  std::shared_ptr<const TetMesh> mesh_;
+  ObjectDesc desc_;
+  std::vector<Light> lights_;
+  ColorMap colormap_;
+  double lo_ = 0.0, hi_ = 1.0;
+  Box3d bounds_, meshBox_;
+  std::vector<Tet> tets_;
+  Vec3i nb_{1};
+  Vec3d binSize_{1.0};
+  std::vector<size_t> binStart_;
+  std::vector<int32_t> binTets_;
+};
+
+uint8_t toByte(double v) { return uint8_t(std::lround(std::clamp(v, 0.0, 1.0) * 255.0)); }
+
+}  // namespace
+
+std::unique_ptr<ReferenceObject> makeReferenceObject(const DataSet& data, const ObjectDesc& desc,
+                                                     const std::vector<Light>& lights) {
+  if (data.volume) return std::make_unique<RefGrid>(data.volume, desc, lights);
+  return std::make_unique<RefTets>(data.mesh, desc, lights);
+}
+
+Frame renderReference(const std::vector<const ReferenceObject*>& objects, const Camera& camera) {
+  const auto start = std::chrono::steady_clock::now();
+  Frame frame;
+  frame.resize(camera.width(), camera.height());
+  tbb::parallel_for(0, camera.height(), [&](int y) {
+    std::vector<RefFragment> frags;
+    for (int x = 0; x < camera.width(); ++x) {
+      const Ray3d ray = camera.ray(x, y);
+      frags.clear();
+      for (const ReferenceObject* o : objects) {
+        RefFragment f = o->trace(ray, camera.zNear(), camera.zFar());
+        if (f.t < kInf && f.rgba.a > 0.0) frags.push_back(f);
+      }
+      if (frags.empty()) continue;
+      std::stable_sort(frags.begin(), frags.end(),
+                       [](const RefFragment& a, const RefFragment& b) { return a.t < b.t; });
+      Vec4d c(0.0);
+      for (const RefFragment& f : frags) c += (1.0 - c.a) * f.rgba;
+      const size_t i = size_t(y) * size_t(camera.width()) + size_t(x);
+      for (int ch = 0; ch < 4; ++ch) frame.rgba[i * 4 + size_t(ch)] = toByte(c[ch]);
+      frame.depth[i] = float(frags.front().t);
+      frame.value[i] = float(frags.front().value);
+    }
+  });
+  frame.stats.rays = frame.pixelCount();
+  frame.stats.ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  return frame;
+}
+
+}  // namespace rs

@@ -1,0 +1,47 @@
+// The reference renderer: the oracle for accuracy tests and benchmark errors.
+//
+// Slow, brute force, double precision, and independent of the fast path: its own rays
+// (Camera::ray per pixel), its own grid traversal (all plane crossings sorted), its own
+// cubic (fitted through exact trilinear evaluations), roots and maxima found by
+// bisection to double precision.
+//   grid iso: first root along the ray of the cell cubics (sign change, or 0 at a point);
+//   grid MIP: exact maximum of the cubic over each cell segment;
+//   tets: exact, since fields are linear per tet (iso, MIP, opaque boundary).
+// Conventions shared with the fast path (so results are comparable, not copied code):
+// cells with a non-finite corner are empty; a surface at a plateau is hit where the
+// plateau starts; normals are central-difference gradients interpolated trilinearly;
+// Phong shading (render/shading/phong.h).
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "data/data_set.h"
+#include "math/camera.h"
+#include "render/frame.h"
+#include "render/scene.h"
+
+namespace rs {
+
+struct RefFragment {
+  double t = kInf;
+  Vec4d rgba{0.0};  // premultiplied
+  double value = std::numeric_limits<double>::quiet_NaN();
+};
+
+class ReferenceObject {
+ public:
+  virtual ~ReferenceObject() = default;
+  virtual Box3d worldBounds() const = 0;
+  // The fragment of the ray origin + t*dir for t in [tNear, tFar]; t = kInf: none.
+  virtual RefFragment trace(const Ray3d& ray, double tNear, double tFar) const = 0;
+};
+
+// Throws rs::Error for modes the reference does not know.
+std::unique_ptr<ReferenceObject> makeReferenceObject(const DataSet& data, const ObjectDesc& desc,
+                                                     const std::vector<Light>& lights);
+
+// Every pixel, in parallel over rows; merges objects as renderFrame does.
+Frame renderReference(const std::vector<const ReferenceObject*>& objects, const Camera& camera);
+
+}  // namespace rs

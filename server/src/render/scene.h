@@ -1,0 +1,89 @@
+// What to render: objects (a data source + mode + parameters), lights, camera, background.
+//
+// The description is plain data; render/scene_json.h reads and writes it as JSON (the
+// schema is proto/scene.schema.json). A built Scene (render/scene_builder.h) holds the
+// loaded data and one ObjectRenderer per object.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "math/types.h"
+
+namespace rs {
+
+enum class RenderMode {
+  kIso,   // iso surface of a field (grids: exact trilinear, tets: linear)
+  kMip,   // maximum intensity projection
+  kOpaque // tet meshes: the mesh boundary as an opaque surface, coloured by the field
+};
+const char* renderModeName(RenderMode mode);
+std::optional<RenderMode> parseRenderMode(const std::string& name);
+inline constexpr const char* kRenderModeNames = "iso, mip, opaque";
+
+// Which acceleration structure a grid kernel uses. kNone is the unaccelerated baseline
+// (cell-by-cell DDA); kAuto picks the cheapest structure that serves the mode.
+enum class AccelKind { kAuto, kNone };
+const char* accelName(AccelKind accel);
+std::optional<AccelKind> parseAccel(const std::string& name);
+inline constexpr const char* kAccelNames = "auto, none";
+
+struct Material {
+  Vec3d color{0.92, 0.86, 0.78};
+  double ambient = 0.12;
+  double diffuse = 0.78;
+  double specular = 0.25;
+  double shininess = 40.0;
+};
+
+struct Light {
+  enum class Type { kHeadlight, kDirectional };
+  Type type = Type::kHeadlight;
+  Vec3d direction{0.0, 0.0, -1.0};  // directional: the direction light travels, world space
+  Vec3d color{1.0, 1.0, 1.0};
+  double intensity = 1.0;
+};
+
+struct ObjectDesc {
+  std::string data;       // file path or generator spec
+  std::string field;      // "" = first field
+  int timeStep = 0;
+  RenderMode mode = RenderMode::kIso;
+  double iso = 0.5;
+  // MIP / colour window [lo, hi] mapped to [0, 1]; unset: the field's value range.
+  std::optional<double> windowLo, windowHi;
+  Material material;
+  std::string colormap = "viridis";  // value colouring where a mode colours by value
+  AccelKind accel = AccelKind::kAuto;
+  std::optional<Box3d> clipBox;  // world space; the object is cut to it
+};
+
+// Camera as the scene file gives it: explicit OpenGL matrices, or a look-at set, or
+// "auto" (thesis 3.15 view: looking at the centre of the objects' bounds from
+// `viewDirection` at a distance of one bounding-box diagonal, 45 degrees).
+struct CameraDesc {
+  enum class Kind { kAuto, kLookAt, kMatrices };
+  Kind kind = Kind::kAuto;
+  // kAuto: direction from the centre towards the eye; up vector.
+  Vec3d viewDirection{0.0, 0.0, 1.0};
+  double distanceScale = 1.0;  // eye distance in bounding-box diagonals
+  // kLookAt:
+  Vec3d eye{0.0, 0.0, 5.0}, target{0.0}, up{0.0, 1.0, 0.0};
+  bool parallel = false;
+  double fovYDeg = 45.0;
+  std::optional<double> parallelHalfHeight;  // unset: half the bounds' diagonal
+  std::optional<double> zNear, zFar;  // unset: fit to the scene bounds
+  // kMatrices (column-major, as glGetDoublev returns them):
+  Mat4d modelview{1.0}, projection{1.0};
+};
+
+struct SceneDesc {
+  std::vector<ObjectDesc> objects;
+  std::vector<Light> lights{Light{}};
+  CameraDesc camera;
+  Vec3d background{0.0, 0.0, 0.0};
+  int width = 512, height = 512;
+};
+
+}  // namespace rs

@@ -1,0 +1,102 @@
+#include "render/scene_builder.h"
+
+#include "render/kernels/grid_kernels.h"
+#include "util/error.h"
+
+namespace rs {
+
+std::vector<const ObjectRenderer*> BuiltScene::objects() const {
+  std::vector<const ObjectRenderer*> out;
+  for (const auto& r : renderers) out.push_back(r.get());
+  return out;
+}
+
+BuiltScene loadScene(const SceneDesc& desc, DataCache& cache) {
+  BuiltScene scene;
+  scene.desc = desc;
+  for (size_t i = 0; i < desc.objects.size(); ++i) {
+    const ObjectDesc& o = desc.objects[i];
+    try {
+      DataSet d = cache.get(o.data);
+      if (d.volume) {
+        d.volume->fieldStep(o.field, o.timeStep);  // throws with the names that exist
+        scene.bounds.extend(gridObjectBounds(*d.volume, o));
+      } else {
+        d.mesh->field(o.field);
+        if (o.timeStep != 0) throw errorf("meshes have one time step; 'time' ", o.timeStep, " does not exist");
+        Box3d b = d.mesh->bounds();
+        if (o.clipBox) b = b.intersect(*o.clipBox);
+        scene.bounds.extend(b);
+      }
+      scene.data.push_back(std::move(d));
+    } catch (const Error& e) {
+      throw errorf("objects[", i, "]: ", e.what());
+    }
+  }
+  return scene;
+}
+
+void makeRenderers(BuiltScene& scene) {
+  scene.renderers.clear();
+  for (size_t i = 0; i < scene.data.size(); ++i) {
+    try {
+      if (scene.data[i].volume) {
+        scene.renderers.push_back(
+            makeGridRenderer(scene.data[i].volume, scene.desc.objects[i], scene.desc.lights));
+      } else {
+        throw Error(
+            "tetrahedral meshes have no fast kernel yet (the tetrahedral-mesh issue adds the "
+            "skd-tree ray tracer); render them with the reference renderer (--reference)");
+      }
+    } catch (const Error& e) {
+      throw errorf("objects[", i, "]: ", e.what());
+    }
+  }
+}
+
+std::vector<std::unique_ptr<ReferenceObject>> makeReferenceObjects(const BuiltScene& scene) {
+  std::vector<std::unique_ptr<ReferenceObject>> out;
+  for (size_t i = 0; i < scene.data.size(); ++i) {
+    try {
+      out.push_back(makeReferenceObject(scene.data[i], scene.desc.objects[i], scene.desc.lights));
+    } catch (const Error& e) {
+      throw errorf("objects[", i, "]: ", e.what());
+    }
+  }
+  return out;
+}
+
+Camera resolveCamera(const CameraDesc& desc, const Box3d& bounds, int width, int height) {
+  if (desc.kind == CameraDesc::Kind::kMatrices)
+    return Camera::fromMatrices(desc.modelview, desc.projection, width, height);
+  const Vec3d center = bounds.empty() ? Vec3d(0.0) : bounds.center();
+  const double diag = bounds.empty() || bounds.diagonal() == 0.0 ? 1.0 : bounds.diagonal();
+  Vec3d eye = desc.eye, target = desc.target;
+  if (desc.kind == CameraDesc::Kind::kAuto) {
+    target = center;
+    eye = center + glm::normalize(desc.viewDirection) * diag * desc.distanceScale;
+  }
+  Vec3d up = desc.up;
+  if (glm::length(glm::cross(target - eye, up)) < 1e-9 * glm::length(target - eye) * glm::length(up))
+    up = std::abs(glm::normalize(target - eye).y) < 0.9 ? Vec3d(0, 1, 0) : Vec3d(0, 0, 1);
+  // Near/far from the scene box as seen along the view axis, unless given.
+  const Vec3d viewDir = glm::normalize(target - eye);
+  double nearest = kInf, farthest = -kInf;
+  for (int i = 0; i < 8; ++i) {
+    const double z = glm::dot((bounds.empty() ? center : bounds.corner(i)) - eye, viewDir);
+    nearest = std::min(nearest, z);
+    farthest = std::max(farthest, z);
+  }
+  double zNear, zFar;
+  if (desc.parallel) {
+    zNear = desc.zNear.value_or(nearest - 1e-3 * diag);
+    zFar = desc.zFar.value_or(farthest + 1e-3 * diag);
+    return Camera::lookAtParallel(eye, target, up, desc.parallelHalfHeight.value_or(0.5 * diag), zNear,
+                                  zFar, width, height);
+  }
+  zNear = desc.zNear.value_or(std::max(nearest * 0.99, 1e-3 * diag));
+  zFar = desc.zFar.value_or(std::max(farthest * 1.01, zNear * 2.0));
+  return Camera::lookAt(eye, target, up, desc.fovYDeg, zNear, zFar, width, height);
+}
+
+}  // namespace rs

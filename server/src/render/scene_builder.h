@@ -1,0 +1,35 @@
+// From a scene description to something renderable: data loaded (through a DataCache),
+// one ObjectRenderer per object, the reference objects on demand, cameras resolved.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "data/data_cache.h"
+#include "math/camera.h"
+#include "render/object_renderer.h"
+#include "render/reference/reference_renderer.h"
+#include "render/scene.h"
+
+namespace rs {
+
+struct BuiltScene {
+  SceneDesc desc;
+  std::vector<DataSet> data;  // per object
+  std::vector<std::unique_ptr<ObjectRenderer>> renderers;  // empty until makeRenderers
+  Box3d bounds;  // union of the objects' world bounds (clip boxes applied)
+
+  std::vector<const ObjectRenderer*> objects() const;
+};
+
+// Loads every object's data and checks fields and time steps. Throws rs::Error naming
+// the object ("objects[1]: ...").
+BuiltScene loadScene(const SceneDesc& desc, DataCache& cache);
+// Fast kernels for every object (mode x accel x data type).
+void makeRenderers(BuiltScene& scene);
+std::vector<std::unique_ptr<ReferenceObject>> makeReferenceObjects(const BuiltScene& scene);
+
+// kAuto / kLookAt cameras are fitted to bounds (near/far from the box when unset).
+Camera resolveCamera(const CameraDesc& desc, const Box3d& bounds, int width, int height);
+
+}  // namespace rs

@@ -1,0 +1,263 @@
+#include "render/scene_json.h"
+
+#include <filesystem>
+#include <fstream>
+
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "data/generators/generators.h"
+#include "render/frame_renderer.h"
+#include "render/shading/colormap.h"
+#include "util/error.h"
+
+namespace rs {
+namespace {
+
+using nlohmann::json;
+
+constexpr double kBig = 1e15;  // largest coordinate magnitude accepted in scene files
+
+Material parseMaterial(JsonObject& j) {
+  Material m;
+  if (auto c = j.optVec3("color", 0.0, 1.0)) m.color = *c;
+  m.ambient = j.optNumber("ambient", 0.0, 1.0).value_or(m.ambient);
+  m.diffuse = j.optNumber("diffuse", 0.0, 1.0).value_or(m.diffuse);
+  m.specular = j.optNumber("specular", 0.0, 1.0).value_or(m.specular);
+  m.shininess = j.optNumber("shininess", 1.0, 1000.0).value_or(m.shininess);
+  j.finish();
+  return m;
+}
+
+Light parseLight(JsonObject& j) {
+  Light l;
+  const std::string type = j.optString("type").value_or("headlight");
+  if (type == "headlight") {
+    l.type = Light::Type::kHeadlight;
+  } else if (type == "directional") {
+    l.type = Light::Type::kDirectional;
+    l.direction = j.optVec3("direction", -kBig, kBig).value_or(l.direction);
+    if (glm::length(l.direction) == 0.0) j.fail("direction", "must not be the zero vector");
+  } else {
+    j.fail("type", "'" + type + "' is not one of headlight, directional");
+  }
+  l.color = j.optVec3("color", 0.0, 1.0).value_or(l.color);
+  l.intensity = j.optNumber("intensity", 0.0, 10.0).value_or(l.intensity);
+  j.finish();
+  return l;
+}
+
+ObjectDesc parseObject(JsonObject& j, const std::string& baseDir) {
+  ObjectDesc o;
+  o.data = j.string("data");
+  if (o.data.empty()) j.fail("data", "must name a file or a generator (gen:NAME:SIZE)");
+  if (!isGeneratorSpec(o.data) && std::filesystem::path(o.data).is_relative() && !baseDir.empty())
+    o.data = (std::filesystem::path(baseDir) / o.data).lexically_normal().string();
+  o.field = j.optString("field").value_or("");
+  o.timeStep = int(j.optInteger("time", 0, 1000000).value_or(0));
+  const std::string mode = j.optString("mode").value_or("iso");
+  const auto m = parseRenderMode(mode);
+  if (!m) j.fail("mode", "'" + mode + "' is not one of " + kRenderModeNames);
+  o.mode = *m;
+  o.iso = j.optNumber("iso").value_or(o.iso);
+  if (j.has("window")) {
+    const std::vector<double> w = j.numbers("window", 2, 2);
+    if (!(w[1] > w[0])) j.fail("window", "needs lo < hi");
+    o.windowLo = w[0];
+    o.windowHi = w[1];
+  }
+  const std::string accel = j.optString("accel").value_or("auto");
+  const auto a = parseAccel(accel);
+  if (!a) j.fail("accel", "'" + accel + "' is not one of " + kAccelNames);
+  o.accel = *a;
+  if (auto mat = j.optObject("material")) o.material = parseMaterial(*mat);
+  if (auto cm = j.optString("colormap")) {
+    if (!ColorMap::preset(*cm)) j.fail("colormap", "'" + *cm + "' is not one of " + ColorMap::kPresetNames);
+    o.colormap = *cm;
+  }
+  if (auto clip = j.optObject("clip_box")) {
+    const std::vector<double> lo = clip->numbers("min", 3, 3, -kBig, kBig);
+    const std::vector<double> hi = clip->numbers("max", 3, 3, -kBig, kBig);
+    const Box3d b{{lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}};
+    if (b.lo.x > b.hi.x || b.lo.y > b.hi.y || b.lo.z > b.hi.z)
+      clip->fail("min", "must be <= max on every axis (a box of zero thickness is allowed)");
+    clip->finish();
+    o.clipBox = b;
+  }
+  j.finish();
+  return o;
+}
+
+}  // namespace
+
+CameraDesc parseCamera(JsonObject& j) {
+  CameraDesc c;
+  const bool matrices = j.has("modelview") || j.has("projection");
+  const bool lookAt = j.has("eye") || j.has("target");
+  if (matrices && lookAt) j.fail("modelview", "give either matrices or eye/target, not both");
+  if (matrices) {
+    c.kind = CameraDesc::Kind::kMatrices;
+    auto mv = j.optMat4("modelview");
+    auto pr = j.optMat4("projection");
+    if (!mv) j.fail("modelview", "is required with 'projection'");
+    if (!pr) j.fail("projection", "is required with 'modelview'");
+    c.modelview = *mv;
+    c.projection = *pr;
+    j.finish();
+    return c;
+  }
+  c.kind = lookAt ? CameraDesc::Kind::kLookAt : CameraDesc::Kind::kAuto;
+  if (lookAt) {
+    auto eye = j.optVec3("eye", -kBig, kBig);
+    auto target = j.optVec3("target", -kBig, kBig);
+    if (!eye) j.fail("eye", "is required with 'target'");
+    if (!target) j.fail("target", "is required with 'eye'");
+    c.eye = *eye;
+    c.target = *target;
+    if (c.eye == c.target) j.fail("eye", "must differ from 'target'");
+  } else {
+    c.viewDirection = j.optVec3("view_direction", -kBig, kBig).value_or(c.viewDirection);
+    if (glm::length(c.viewDirection) == 0.0) j.fail("view_direction", "must not be the zero vector");
+    c.distanceScale = j.optNumber("distance", 1e-6, 1e6).value_or(1.0);
+  }
+  c.up = j.optVec3("up", -kBig, kBig).value_or(c.up);
+  if (glm::length(c.up) == 0.0) j.fail("up", "must not be the zero vector");
+  const std::string projection = j.optString("projection_type").value_or("perspective");
+  if (projection != "perspective" && projection != "parallel")
+    j.fail("projection_type", "'" + projection + "' is not one of perspective, parallel");
+  c.parallel = projection == "parallel";
+  c.fovYDeg = j.optNumber("fov_y_deg", 1e-3, 179.0).value_or(c.fovYDeg);
+  if (auto h = j.optNumber("half_height", 1e-12, kBig)) c.parallelHalfHeight = *h;
+  c.zNear = j.optNumber("near", -kBig, kBig);
+  c.zFar = j.optNumber("far", -kBig, kBig);
+  if (c.zNear && c.zFar && !(*c.zFar > *c.zNear)) j.fail("far", "must be greater than 'near'");
+  j.finish();
+  return c;
+}
+
+SceneDesc parseScene(const json& root, const std::string& baseDir) {
+  JsonObject j(root, "");
+  SceneDesc s;
+  for (JsonObject& o : j.objects("objects", size_t(kMaxObjects))) s.objects.push_back(parseObject(o, baseDir));
+  if (s.objects.empty()) j.fail("objects", "needs at least one object");
+  if (j.has("lights")) {
+    s.lights.clear();
+    for (JsonObject& l : j.objects("lights", 8)) s.lights.push_back(parseLight(l));
+  }
+  if (auto cam = j.optObject("camera")) s.camera = parseCamera(*cam);
+  s.background = j.optVec3("background", 0.0, 1.0).value_or(s.background);
+  if (j.has("size")) {
+    const std::vector<double> size = j.numbers("size", 2, 2, 1, 16384);
+    if (size[0] != std::floor(size[0]) || size[1] != std::floor(size[1]))
+      j.fail("size", "width and height must be integers");
+    s.width = int(size[0]);
+    s.height = int(size[1]);
+  }
+  j.finish();
+  return s;
+}
+
+json readJsonFile(const std::string& path, const char* what) {
+  std::ifstream in(path);
+  if (!in) throw errorf("cannot open ", what, " '", path, "'");
+  try {
+    return json::parse(in);
+  } catch (const json::parse_error& e) {
+    throw errorf(what, " '", path, "' is not valid JSON: ", e.what());
+  }
+}
+
+SceneDesc loadSceneFile(const std::string& path) {
+  const json j = readJsonFile(path, "scene file");
+  try {
+    return parseScene(j, std::filesystem::path(path).parent_path().string());
+  } catch (const Error& e) {
+    throw errorf("scene file '", path, "': ", e.what());
+  }
+}
+
+std::vector<CameraDesc> orbitCameras(const CameraDesc& base, const Vec3d& axis, int frames) {
+  if (glm::length(axis) == 0.0) throw Error("orbit axis must not be the zero vector");
+  if (base.kind == CameraDesc::Kind::kMatrices)
+    throw Error("the orbit preset needs an auto or eye/target camera, not matrices");
+  std::vector<CameraDesc> out;
+  const Vec3d unitAxis = glm::normalize(axis);
+  for (int i = 0; i < frames; ++i) {
+    const double angle = 2.0 * 3.14159265358979323846 * double(i) / double(frames);
+    const glm::dmat3 r(glm::rotate(Mat4d(1.0), angle, unitAxis));
+    CameraDesc c = base;
+    c.up = r * base.up;
+    if (base.kind == CameraDesc::Kind::kAuto) c.viewDirection = r * base.viewDirection;
+    else c.eye = base.target + r * (base.eye - base.target);
+    out.push_back(c);
+  }
+  return out;
+}
+
+CameraPath parseCameraPath(const json& root) {
+  JsonObject j(root, "");
+  CameraPath path;
+  if (j.has("cameras")) {
+    for (JsonObject& c : j.objects("cameras", 100000)) path.cameras.push_back(parseCamera(c));
+    if (path.cameras.empty()) j.fail("cameras", "needs at least one camera");
+  } else if (j.has("keyframes")) {
+    const int frames = int(j.integer("frames", 1, 100000));
+    struct Key {
+      int frame;
+      CameraDesc cam;
+    };
+    std::vector<Key> keys;
+    for (JsonObject& k : j.objects("keyframes", 10000)) {
+      const int frame = int(k.integer("frame", 0, frames - 1));
+      if (!keys.empty() && frame <= keys.back().frame)
+        k.fail("frame", "keyframes must have increasing frame numbers");
+      CameraDesc c = parseCamera(k);
+      if (c.kind != CameraDesc::Kind::kLookAt) k.fail("eye", "keyframes need eye and target cameras");
+      keys.push_back({frame, c});
+    }
+    if (keys.empty()) j.fail("keyframes", "needs at least one keyframe");
+    for (int f = 0; f < frames; ++f) {
+      size_t i = 0;
+      while (i + 1 < keys.size() && keys[i + 1].frame <= f) ++i;
+      if (i + 1 >= keys.size() || f <= keys[i].frame) {
+        path.cameras.push_back(keys[i].cam);
+        continue;
+      }
+      const double u = double(f - keys[i].frame) / double(keys[i + 1].frame - keys[i].frame);
+      CameraDesc c = keys[i].cam;
+      const CameraDesc& b = keys[i + 1].cam;
+      c.eye = glm::mix(c.eye, b.eye, u);
+      c.target = glm::mix(c.target, b.target, u);
+      c.up = glm::mix(c.up, b.up, u);
+      if (glm::length(c.up) == 0.0) c.up = b.up;
+      c.fovYDeg = c.fovYDeg + (b.fovYDeg - c.fovYDeg) * u;
+      if (c.parallelHalfHeight && b.parallelHalfHeight)
+        c.parallelHalfHeight = *c.parallelHalfHeight + (*b.parallelHalfHeight - *c.parallelHalfHeight) * u;
+      path.cameras.push_back(c);
+    }
+  } else if (j.has("preset")) {
+    const std::string preset = j.string("preset");
+    if (preset != "orbit") j.fail("preset", "'" + preset + "' is not one of orbit");
+    const int frames = int(j.optInteger("frames", 1, 100000).value_or(50));
+    const Vec3d axis = j.optVec3("axis", -kBig, kBig).value_or(Vec3d(1.0, 1.0, 0.0));
+    if (glm::length(axis) == 0.0) j.fail("axis", "must not be the zero vector");
+    CameraDesc base;
+    if (auto c = j.optObject("camera")) base = parseCamera(*c);
+    if (base.kind == CameraDesc::Kind::kMatrices) j.fail("camera", "the orbit needs an auto or eye/target camera");
+    path.cameras = orbitCameras(base, axis, frames);
+  } else {
+    throw Error("camera path needs one of 'cameras', 'keyframes' or 'preset'");
+  }
+  j.finish();
+  return path;
+}
+
+CameraPath loadCameraPathFile(const std::string& path) {
+  const json j = readJsonFile(path, "camera path");
+  try {
+    return parseCameraPath(j);
+  } catch (const Error& e) {
+    throw errorf("camera path '", path, "': ", e.what());
+  }
+}
+
+}  // namespace rs

@@ -1,0 +1,34 @@
+// Phong shading with two-sided normals, shared by the fast kernels (float) and the
+// reference renderer (double).
+#pragma once
+
+#include <cmath>
+#include <vector>
+
+#include "render/scene.h"
+
+namespace rs {
+
+// n: unit normal, toEye: unit vector from the point to the viewer, base: surface colour.
+// The normal is flipped to face the viewer, so both sides of a surface are lit alike.
+template <typename Real>
+glm::vec<3, Real> shadePhong(const Material& m, const std::vector<Light>& lights,
+                             glm::vec<3, Real> n, const glm::vec<3, Real>& toEye,
+                             const glm::vec<3, Real>& base) {
+  using V = glm::vec<3, Real>;
+  if (glm::dot(n, toEye) < Real(0)) n = -n;
+  V color = Real(m.ambient) * base;
+  for (const Light& light : lights) {
+    const V l = light.type == Light::Type::kHeadlight ? toEye
+                                                      : -glm::normalize(V(light.direction));
+    const Real ndl = glm::dot(n, l);
+    if (ndl <= Real(0)) continue;
+    const V r = Real(2) * ndl * n - l;  // l mirrored about n
+    const Real rdv = glm::dot(r, toEye);
+    const Real spec = rdv > Real(0) ? Real(m.specular) * std::pow(rdv, Real(m.shininess)) : Real(0);
+    color += Real(light.intensity) * V(light.color) * (Real(m.diffuse) * ndl * base + V(spec));
+  }
+  return color;
+}
+
+}  // namespace rs
