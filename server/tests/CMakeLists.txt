@@ -1,2 +1,32 @@
 find_package(GTest CONFIG REQUIRED)
 include(GoogleTest)
+
+# One test binary per layer; every TEST becomes a ctest case.
+function(raystream_test name)
+  add_executable(${name} ${ARGN})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE rs_render rs_encode GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endfunction()
+
+raystream_test(math_tests
+  math/camera_test.cpp
+  math/bounding_viewport_test.cpp
+  math/simd_test.cpp)
+
+raystream_test(data_tests
+  data/volume_test.cpp
+  data/generators_test.cpp
+  data/loaders_test.cpp)
+
+raystream_test(render_tests
+  render/grid_kernels_test.cpp)
+target_sources(render_tests PRIVATE
+  render/iso_cubic_test.cpp
+  render/grid_dda_test.cpp
+  render/frame_renderer_test.cpp
+  render/reference_test.cpp
+  render/metrics_test.cpp)
+target_sources(render_tests PRIVATE render/scene_json_test.cpp)
+
+raystream_test(encode_tests encode/image_io_test.cpp)

@@ -124,6 +124,8 @@ int runRender(int argc, char** argv) {
     writeColorImage(out, frame, desc.background, !args.has("transparent"));
     if (args.has("depth-out")) writeDepthImage(numberedPath(args.get("depth-out"), int(f), path), frame);
 
+    size_t hitPixels = 0;
+    for (size_t i = 0; i < frame.pixelCount(); ++i) hitPixels += frame.hit(i);
     std::string errorJson;
     double refMs = 0.0;
     if (compare) {
@@ -135,13 +137,13 @@ int runRender(int argc, char** argv) {
       std::printf(
           "{\"frame\": %zu, \"out\": \"%s\", \"width\": %d, \"height\": %d, \"renderer\": \"%s\", "
           "\"ms_median\": %s, \"ms_min\": %s, \"repeat\": %d, \"rays\": %llu, \"mrays_per_s\": %s, "
-          "\"tiles_rendered\": %d, \"tiles_total\": %d",
+          "\"tiles_rendered\": %d, \"tiles_total\": %d, \"hit_pixels\": %zu",
           f, out.c_str(), desc.width, desc.height,
           useReference ? "reference" : scene.renderers.front()->describe().c_str(),
           formatNumber(median).c_str(), formatNumber(times.front()).c_str(), repeat,
           (unsigned long long)frame.stats.rays,
           formatNumber(double(frame.stats.rays) / (median * 1e3)).c_str(), frame.stats.tilesRendered,
-          frame.stats.tilesTotal);
+          frame.stats.tilesTotal, hitPixels);
       if (compare)
         std::printf(", \"reference_ms\": %s, \"cell_size\": %s, \"error\": %s", formatNumber(refMs).c_str(),
                     formatNumber(cellSize).c_str(), errorJson.c_str());

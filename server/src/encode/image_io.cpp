@@ -16,6 +16,8 @@ void writePixels(const std::string& path, int w, int h, int channels, OIIO::Type
   if (!out) throw errorf("cannot write '", path, "': ", OIIO::geterror());
   OIIO::ImageSpec spec(w, h, channels, type);
   if (channelName) spec.channelnames = {channelName};
+  // Our RGBA is already straight (unassociated) alpha: OIIO must not divide it again.
+  if (channels == 4) spec.attribute("oiio:UnassociatedAlpha", 1);
   if (type == OIIO::TypeDesc::FLOAT) spec.attribute("compression", "zip");
   if (!out->open(path, spec)) throw errorf("cannot write '", path, "': ", out->geterror());
   if (!out->write_image(type, data)) throw errorf("cannot write '", path, "': ", out->geterror());
@@ -49,7 +51,9 @@ void writeDepthImage(const std::string& path, const Frame& frame) {
 }
 
 Image8 readImage8(const std::string& path) {
-  auto in = OIIO::ImageInput::open(path);
+  OIIO::ImageSpec config;
+  config.attribute("oiio:UnassociatedAlpha", 1);  // the file's values as stored
+  auto in = OIIO::ImageInput::open(path, &config);
   if (!in) throw errorf("cannot read image '", path, "': ", OIIO::geterror());
   const OIIO::ImageSpec& spec = in->spec();
   Image8 img;
@@ -61,6 +65,17 @@ Image8 readImage8(const std::string& path) {
     throw errorf("cannot read image '", path, "': ", in->geterror());
   in->close();
   return img;
+}
+
+std::vector<float> readFloatImage(const std::string& path) {
+  auto in = OIIO::ImageInput::open(path);
+  if (!in) throw errorf("cannot read image '", path, "': ", OIIO::geterror());
+  const OIIO::ImageSpec& spec = in->spec();
+  std::vector<float> out(size_t(spec.width) * size_t(spec.height));
+  if (!in->read_image(0, 0, 0, 1, OIIO::TypeDesc::FLOAT, out.data()))
+    throw errorf("cannot read image '", path, "': ", in->geterror());
+  in->close();
+  return out;
 }
 
 }  // namespace rs

@@ -31,8 +31,10 @@ Camera Camera::fromMatrices(const Mat4d& eyeFromWorld, const Mat4d& clipFromEye,
   if (!allFinite(clipFromEye)) throw Error("projection has a non-finite (NaN or Inf) entry");
 
   // A singular modelview has no inverse: no ray origin. The threshold is relative to the
-  // matrix scale cubed (the determinant of its 3x3 block scales that way).
-  const double scale = maxAbs(eyeFromWorld);
+  // scale of the 3x3 block cubed (its determinant scales that way; translation does not).
+  double scale = 0.0;
+  for (int c = 0; c < 3; ++c)
+    for (int r = 0; r < 3; ++r) scale = std::max(scale, std::abs(eyeFromWorld[c][r]));
   const double det3 = glm::determinant(glm::dmat3(eyeFromWorld));
   if (!(std::abs(det3) > 1e-12 * scale * scale * scale))
     throw errorf("modelview is singular (determinant ", det3, ")");

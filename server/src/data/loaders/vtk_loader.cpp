@@ -14,6 +14,7 @@
 #include <vtkGenericDataObjectReader.h>
 #include <vtkImageData.h>
 #include <vtkInformation.h>
+#include <vtkLogger.h>
 #include <vtkCell.h>
 #include <vtkMatrix3x3.h>
 #include <vtkMatrix4x4.h>
@@ -44,8 +45,10 @@
 namespace rs {
 namespace {
 
-// VTK reports problems by printing through vtkOutputWindow. This window records them
-// per thread instead, so a loader can turn them into an rs::Error.
+// VTK reports problems by printing through vtkOutputWindow (and its logger). This window
+// records them per thread instead, so a loader can turn them into an rs::Error. Warnings
+// that say a read failed ("Error reading ascii data") count as errors: VTK then returns
+// arrays of the declared size with made-up values.
 thread_local std::string tlsVtkErrors;
 
 class CapturingOutputWindow : public vtkOutputWindow {
@@ -54,11 +57,14 @@ class CapturingOutputWindow : public vtkOutputWindow {
   vtkTypeMacro(CapturingOutputWindow, vtkOutputWindow);
   void DisplayText(const char* text) override { record(text); }
   void DisplayErrorText(const char* text) override { record(text); }
-  void DisplayWarningText(const char*) override {}
-  void DisplayGenericWarningText(const char*) override {}
+  void DisplayWarningText(const char* text) override { recordIfError(text); }
+  void DisplayGenericWarningText(const char* text) override { recordIfError(text); }
   void DisplayDebugText(const char*) override {}
 
  private:
+  static void recordIfError(const char* text) {
+    if (text && (std::strstr(text, "rror") || std::strstr(text, "annot"))) record(text);
+  }
   static void record(const char* text) {
     // VTK messages look like "ERROR: In file.cxx, line 12\nvtkFoo (0x..): message".
     std::string s = text ? text : "";
@@ -75,6 +81,7 @@ void installOutputWindow() {
   std::call_once(once, [] {
     vtkNew<CapturingOutputWindow> window;
     vtkOutputWindow::SetInstance(window);
+    vtkLogger::SetStderrVerbosity(vtkLogger::VERBOSITY_OFF);
   });
 }
 

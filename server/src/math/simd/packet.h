@@ -142,9 +142,9 @@ inline bool none(Mask<W> m) { return m.bits() == 0; }
 template <int W>
 inline Float<W> select(Mask<W> m, Float<W> a, Float<W> b) {
   using IV = typename Mask<W>::V;
-  const IV ia = reinterpret_cast<const IV&>(a.v), ib = reinterpret_cast<const IV&>(b.v);
-  const IV r = (ia & m.v) | (ib & ~m.v);
-  return Float<W>(reinterpret_cast<const typename Float<W>::V&>(r));
+  using FV = typename Float<W>::V;
+  // Casts between vector types of one size reinterpret the bits (GCC/Clang semantics).
+  return Float<W>((FV)(((IV)a.v & m.v) | ((IV)b.v & ~m.v)));
 }
 template <int W>
 inline Int<W> select(Mask<W> m, Int<W> a, Int<W> b) {

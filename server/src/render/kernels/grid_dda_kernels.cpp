@@ -75,12 +75,18 @@ class GridKernelBase : public ObjectRenderer {
   }
 
   // Cell-local coordinates of point p in cell (i, j, k) and the ray direction per unit.
+  // Coordinates within kSnap of a face are put on it: points where the ray crosses a face
+  // then interpolate exactly the face's values, so a surface touching a face (iso equal
+  // to voxel values, one-voxel sheets) is found at the crossing, not missed by rounding.
   void cellLocal(const CellSpan& s, const Vec3f& p, const Vec3f& d, Vec3f& u, Vec3f& du) const {
+    constexpr float kSnap = 1e-5f;  // cell fractions; ~100x float rounding of the entry point
     const int64_t idx[3] = {s.i, s.j, s.k};
     for (int a = 0; a < 3; ++a) {
       const float lo = planePtr_[a][idx[a]], hi = planePtr_[a][idx[a] + 1];
       const float inv = 1.0f / (hi - lo);
       u[a] = (p[a] - lo) * inv;
+      if (std::abs(u[a]) < kSnap) u[a] = 0.0f;
+      if (std::abs(u[a] - 1.0f) < kSnap) u[a] = 1.0f;
       du[a] = d[a] * inv;
     }
   }

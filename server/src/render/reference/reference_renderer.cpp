@@ -172,22 +172,26 @@ class RefGrid final : public ReferenceObject {
     return true;
   }
 
+  // Cell-local coordinates; within 1e-10 of a face they are put on it, so that plane
+  // crossings interpolate exactly the face's values (touching surfaces).
   Vec3d cellCoords(const int64_t cell[3], const Vec3d& p) const {
     Vec3d u;
     for (int a = 0; a < 3; ++a) {
       const double lo = vol_->planes[a][size_t(cell[a])], hi = vol_->planes[a][size_t(cell[a] + 1)];
       u[a] = std::clamp((p[a] - lo) / (hi - lo), 0.0, 1.0);
+      if (u[a] < 1e-10) u[a] = 0.0;
+      if (u[a] > 1.0 - 1e-10) u[a] = 1.0;
     }
     return u;
   }
 
+  // std::lerp is exact at both ends and for equal values, so on a face of equal corner
+  // values the interpolant is that value exactly.
   double trilinearAt(const int64_t cell[3], const double c[8], const Vec3d& p) const {
     const Vec3d u = cellCoords(cell, p);
-    double v = 0.0;
-    for (int n = 0; n < 8; ++n)
-      v += c[n] * ((n & 1) ? u.x : 1.0 - u.x) * ((n & 2) ? u.y : 1.0 - u.y) *
-           ((n & 4) ? u.z : 1.0 - u.z);
-    return v;
+    const double x00 = std::lerp(c[0], c[1], u.x), x10 = std::lerp(c[2], c[3], u.x);
+    const double x01 = std::lerp(c[4], c[5], u.x), x11 = std::lerp(c[6], c[7], u.x);
+    return std::lerp(std::lerp(x00, x10, u.y), std::lerp(x01, x11, u.y), u.z);
   }
 
   Vec3d pointGradient(int64_t i, int64_t j, int64_t k) const {

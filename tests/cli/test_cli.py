@@ -1,0 +1,207 @@
+"""The raystream CLI on real data: info, render (fast and reference), camera paths, bad input.
+
+Run by ctest (tests/CMakeLists.txt), which sets RAYSTREAM_BIN and RAYSTREAM_ROOT.
+Every test uses its own temporary folder.
+"""
+import json
+import os
+import struct
+import subprocess
+import tempfile
+import unittest
+
+BIN = os.environ.get("RAYSTREAM_BIN", "build/bin/raystream")
+ROOT = os.environ.get("RAYSTREAM_ROOT", os.path.join(os.path.dirname(__file__), "..", ".."))
+CH2BETTER = "/usr/share/mricron/templates/ch2better.nii.gz"
+DEFAULT_SCENE = os.path.join(ROOT, "configs", "scenes", "default.json")
+
+
+def run(*args, check=True):
+    p = subprocess.run([BIN, *args], capture_output=True, text=True, timeout=600)
+    # A crash (signal) is never acceptable, whatever the input.
+    assert p.returncode >= 0, f"raystream killed by signal {-p.returncode}: {args}\n{p.stderr}"
+    if check and p.returncode != 0:
+        raise AssertionError(f"raystream {' '.join(args)} failed ({p.returncode}):\n{p.stderr}")
+    return p
+
+
+def png_size(path):
+    with open(path, "rb") as f:
+        head = f.read(24)
+    assert head[:8] == b"\x89PNG\r\n\x1a\n", f"{path} is not a PNG"
+    return struct.unpack(">II", head[16:24])
+
+
+def stats_lines(stdout):
+    return [json.loads(line) for line in stdout.splitlines() if line.startswith("{")]
+
+
+class Temp(unittest.TestCase):
+    def setUp(self):
+        self._tmp = tempfile.TemporaryDirectory(prefix="raystream-cli-")
+        self.dir = self._tmp.name
+
+    def tearDown(self):
+        self._tmp.cleanup()
+
+    def path(self, name):
+        return os.path.join(self.dir, name)
+
+    def write_json(self, name, obj):
+        with open(self.path(name), "w") as f:
+            json.dump(obj, f)
+        return self.path(name)
+
+
+@unittest.skipUnless(os.path.exists(CH2BETTER), "mricron-data is not installed")
+class Info(Temp):
+    def test_ch2better(self):
+        out = run("info", CH2BETTER).stdout
+        self.assertIn("301 x 370 x 316", out)
+        self.assertIn("0.5 mm", out)
+        self.assertIn("uint8", out)
+        self.assertIn("range 0 .. 130", out)
+
+    def test_json(self):
+        info = json.loads(run("info", CH2BETTER, "--json").stdout)
+        self.assertEqual(info["dims"], [301, 370, 316])
+        self.assertEqual(info["unit"], "mm")
+        self.assertEqual(info["fields"][0]["type"], "uint8")
+        self.assertAlmostEqual(info["spacing"][0], 0.5, places=6)
+        self.assertGreater(info["memory"]["owned_bytes"], 301 * 370 * 316)
+
+    def test_generator_and_mesh(self):
+        out = run("info", "gen:tetcube:2").stdout
+        self.assertIn("320 (192 boundary faces", out)
+        out = run("info", "gen:marschner-lobb:32x16x8:type=uint16").stdout
+        self.assertIn("32 x 16 x 8", out)
+        self.assertIn("uint16", out)
+
+    def test_help(self):
+        for cmd in (["--help"], ["info", "--help"], ["render", "--help"]):
+            p = run(*cmd)
+            self.assertIn("usage:", p.stdout)
+
+
+@unittest.skipUnless(os.path.exists(CH2BETTER), "mricron-data is not installed")
+class Render(Temp):
+    def test_default_scene_matches_the_reference(self):
+        out = self.path("brain.png")
+        p = run("render", "--scene", DEFAULT_SCENE, "--size", "160x160", "--out", out,
+                "--compare-reference", "--depth-out", self.path("brain.exr"))
+        self.assertEqual(png_size(out), (160, 160))
+        with open(self.path("brain.exr"), "rb") as f:
+            self.assertEqual(f.read(4), b"\x76\x2f\x31\x01")  # OpenEXR magic
+        s = stats_lines(p.stdout)[0]
+        # The brain fills a good part of the view (the view is not empty or full).
+        self.assertGreater(s["hit_pixels"], 0.2 * 160 * 160)
+        self.assertLess(s["hit_pixels"], 0.8 * 160 * 160)
+        e = s["error"]
+        self.assertLessEqual(e["hit_mismatch_frac"], 0.002, e)
+        self.assertLessEqual(e["depth_err_p999"], 1e-3, e)
+        self.assertGreaterEqual(e["psnr_db"], 45, e)
+
+    def test_mip_matches_the_reference(self):
+        with open(DEFAULT_SCENE) as f:
+            scene = json.load(f)
+        scene["objects"][0]["mode"] = "mip"
+        path = self.write_json("mip.json", scene)
+        p = run("render", "--scene", path, "--size", "96x96", "--out", self.path("mip.png"),
+                "--compare-reference")
+        e = stats_lines(p.stdout)[0]["error"]
+        # Samples at cell exits (thesis 3.17) miss maxima inside cells; on this uint8 MRI
+        # with one-voxel edges that costs up to ~8 % at a few silhouette pixels, where the
+        # maximum is also near 0 (so a few rays differ in whether they show anything).
+        self.assertLessEqual(e["hit_mismatch_frac"], 0.002, e)
+        self.assertLessEqual(e["value_max_abs"], 0.10, e)
+        self.assertLessEqual(e["value_mean_abs"], 0.002, e)
+        self.assertGreaterEqual(e["psnr_db"], 45, e)
+
+    def test_reference_renders_tet_meshes(self):
+        scene = {"objects": [{"data": "gen:tetcube:2", "mode": "opaque"}], "size": [48, 48]}
+        path = self.write_json("tets.json", scene)
+        p = run("render", "--scene", path, "--out", self.path("tets.png"), "--reference", "--stats")
+        self.assertGreater(stats_lines(p.stdout)[0]["hit_pixels"], 200)
+        # The fast path says clearly that it has no tet kernel yet.
+        p = run("render", "--scene", path, "--out", self.path("tets2.png"), check=False)
+        self.assertEqual(p.returncode, 1)
+        self.assertIn("objects[0]: tetrahedral meshes have no fast kernel yet", p.stderr)
+
+    def test_repeat_and_threads(self):
+        scene = {"objects": [{"data": "gen:marschner-lobb:48", "iso": 0.5}], "size": [64, 64]}
+        path = self.write_json("ml.json", scene)
+        p = run("render", "--scene", path, "--out", self.path("ml.png"), "--repeat", "3",
+                "--threads", "1", "--tile", "16", "--stats")
+        s = stats_lines(p.stdout)[0]
+        self.assertEqual(s["repeat"], 3)
+        self.assertLessEqual(s["ms_min"], s["ms_median"])
+
+
+class CameraPaths(Temp):
+    def test_orbit_preset_writes_numbered_frames(self):
+        scene = self.write_json("s.json", {"objects": [{"data": "gen:sphere:24", "iso": 0.6}]})
+        path = self.write_json("orbit.json", {"preset": "orbit", "frames": 4, "axis": [1, 1, 0]})
+        p = run("render", "--scene", scene, "--camera-path", path, "--size", "40x30",
+                "--out", self.path("f.png"), "--stats")
+        lines = stats_lines(p.stdout)
+        self.assertEqual([l["frame"] for l in lines], [0, 1, 2, 3])
+        for i in range(4):
+            self.assertEqual(png_size(self.path(f"f_{i:04d}.png")), (40, 30))
+            self.assertGreater(lines[i]["hit_pixels"], 100)
+
+    def test_keyframes_and_printf_pattern(self):
+        scene = self.write_json("s.json", {"objects": [{"data": "gen:sphere:24", "iso": 0.6}]})
+        path = self.write_json("keys.json", {"frames": 3, "keyframes": [
+            {"frame": 0, "eye": [0, 0, 4], "target": [0, 0, 0]},
+            {"frame": 2, "eye": [4, 0, 0], "target": [0, 0, 0], "up": [0, 0, 1]}]})
+        run("render", "--scene", scene, "--camera-path", path, "--size", "32x32",
+            "--out", os.path.join(self.dir, "k%02d.png"))
+        for i in range(3):
+            self.assertTrue(os.path.exists(self.path(f"k{i:02d}.png")))
+
+
+class BadInput(Temp):
+    def expect_error(self, args, message):
+        p = run(*args, check=False)
+        self.assertEqual(p.returncode, 1, p.stderr)
+        self.assertIn(message, p.stderr)
+
+    def test_bad_files(self):
+        self.expect_error(["info", self.path("nothing.nii")], "does not exist")
+        with open(self.path("junk.nii"), "wb") as f:
+            f.write(os.urandom(2000))
+        self.expect_error(["info", self.path("junk.nii")], "junk.nii")
+        with open(self.path("junk.vtk"), "wb") as f:
+            f.write(b"# vtk DataFile Version 3.0\nx\nBINARY\nDATASET STRUCTURED_POINTS\nDIMENSIONS 4000 4000 4000\n")
+        self.expect_error(["info", self.path("junk.vtk")], "truncated or wrong header")
+        self.expect_error(["info", "gen:nothing:8"], "unknown generator")
+
+    def test_bad_scenes(self):
+        bad_mode = self.write_json("m.json", {"objects": [{"data": "gen:sphere:8", "mode": "dvr"}]})
+        self.expect_error(["render", "--scene", bad_mode, "--out", self.path("x.png")], "objects[0].mode")
+        missing = self.write_json("d.json", {"objects": [{"data": "no/such/file.nii"}]})
+        self.expect_error(["render", "--scene", missing, "--out", self.path("x.png")], "does not exist")
+        nan_cam = self.path("n.json")
+        with open(nan_cam, "w") as f:
+            f.write('{"objects": [{"data": "gen:sphere:8"}], "camera": {"modelview": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1],'
+                    ' "projection": [1,0,0,0, 0,1,0,0, 0,0,0,0, 0,0,0,0]}}')
+        self.expect_error(["render", "--scene", nan_cam, "--out", self.path("x.png")], "projection must be")
+        with open(self.path("broken.json"), "w") as f:
+            f.write("{ not json")
+        self.expect_error(["render", "--scene", self.path("broken.json"), "--out", self.path("x.png")],
+                          "is not valid JSON")
+
+    def test_bad_arguments(self):
+        good = self.write_json("g.json", {"objects": [{"data": "gen:sphere:8"}]})
+        self.expect_error(["render", "--scene", good], "--out is required")
+        self.expect_error(["render", "--scene", good, "--out", self.path("x.png"), "--size", "0x10"], "--size")
+        self.expect_error(["render", "--scene", good, "--out", self.path("x.png"), "--bogus"], "unknown option")
+        self.expect_error(["render", "--scene", good, "--out", self.path("x.png"), "--threads", "many"],
+                          "--threads")
+        self.expect_error(["render", "--scene", good, "--out", self.path("x.unknownext")], "x.unknownext")
+        p = run("frobnicate", check=False)
+        self.assertEqual(p.returncode, 2)
+
+
+if __name__ == "__main__":
+    unittest.main()
