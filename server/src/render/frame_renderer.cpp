@@ -14,8 +14,9 @@ namespace {
 
 // Per-worker scratch: one fragment buffer per object for the current tile.
 struct Scratch {
-  std::vector<float> depth, rgba, value;
+  std::vector<float> depth, rgba, value, limit;
   void ensure(size_t objects, size_t pixels) {
+    limit.resize(pixels);
     depth.resize(objects * pixels);
     rgba.resize(objects * pixels * 4);
     value.resize(objects * pixels);
@@ -88,27 +89,36 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
           const PixelRect tile{(t % tilesX) * ts, (t / tilesX) * ts,
                                std::min((t % tilesX + 1) * ts, camera.width()),
                                std::min((t / tilesX + 1) * ts, camera.height())};
-          // Render each object whose viewport overlaps this tile into its own buffer.
+          // Render each object whose viewport overlaps this tile into its own buffer:
+          // opaque ones first, then the others bounded by the nearest opaque depth.
           size_t usedCount = 0;
           TileFragments frags[kMaxObjects];
-          for (size_t k = 0; k < n; ++k) {
-            const PixelRect r = {std::max(tile.x0, rects[k].x0), std::max(tile.y0, rects[k].y0),
-                                 std::min(tile.x1, rects[k].x1), std::min(tile.y1, rects[k].y1)};
-            if (r.empty()) continue;
-            TileFragments& f = frags[usedCount];
-            f.x0 = tile.x0;
-            f.y0 = tile.y0;
-            f.stride = ts;
-            f.depth = s.depth.data() + usedCount * tilePixels;
-            f.rgba = s.rgba.data() + usedCount * tilePixels * 4;
-            f.value = s.value.data() + usedCount * tilePixels;
-            f.rays = 0;
-            std::fill_n(f.depth, tilePixels, std::numeric_limits<float>::infinity());
-            std::fill_n(f.rgba, tilePixels * 4, 0.0f);
-            std::fill_n(f.value, tilePixels, std::numeric_limits<float>::quiet_NaN());
-            objects[k]->renderTile(gens[k], r, f);
-            rays.local() += f.rays;
-            ++usedCount;
+          float* limit = s.limit.data();
+          std::fill_n(limit, tilePixels, std::numeric_limits<float>::infinity());
+          for (int pass = 0; pass < 2; ++pass) {
+            for (size_t k = 0; k < n; ++k) {
+              if (objects[k]->opaque() != (pass == 0)) continue;
+              const PixelRect r = {std::max(tile.x0, rects[k].x0), std::max(tile.y0, rects[k].y0),
+                                   std::min(tile.x1, rects[k].x1), std::min(tile.y1, rects[k].y1)};
+              if (r.empty()) continue;
+              TileFragments& f = frags[usedCount];
+              f.x0 = tile.x0;
+              f.y0 = tile.y0;
+              f.stride = ts;
+              f.depth = s.depth.data() + usedCount * tilePixels;
+              f.rgba = s.rgba.data() + usedCount * tilePixels * 4;
+              f.value = s.value.data() + usedCount * tilePixels;
+              f.tFarLimit = pass == 1 ? limit : nullptr;
+              f.rays = 0;
+              std::fill_n(f.depth, tilePixels, std::numeric_limits<float>::infinity());
+              std::fill_n(f.rgba, tilePixels * 4, 0.0f);
+              std::fill_n(f.value, tilePixels, std::numeric_limits<float>::quiet_NaN());
+              objects[k]->renderTile(gens[k], r, f);
+              rays.local() += f.rays;
+              ++usedCount;
+              if (pass == 0)
+                for (size_t i = 0; i < tilePixels; ++i) limit[i] = std::min(limit[i], f.depth[i]);
+            }
           }
           if (usedCount == 0) continue;
           // Merge: sort the fragments of each pixel by depth, composite front to back.

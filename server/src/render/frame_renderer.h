@@ -16,9 +16,11 @@ struct RenderOptions {
   int tileSize = 32;  // pixels per tile side
 };
 
-// Per pixel, fragments of all objects are sorted by depth and composited front to back
-// (premultiplied "over"); opaque objects thus merge by nearest depth, as the thesis merges
-// several ray casters. Depth is that of the nearest fragment with alpha > 0.
+// Merging, per pixel: opaque objects first, the nearest wins (as the thesis merges several
+// ray casters); then semi-transparent objects are traced with the nearest opaque depth as
+// their far bound (the implicit merge of thesis 2.5.3), sorted by depth and composited
+// front to back (premultiplied "over") on top. Depth is that of the nearest fragment with
+// alpha > 0.
 // The image is cleared to transparent black; tiles are processed centre-out.
 Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camera& camera,
                   const RenderOptions& options = {});

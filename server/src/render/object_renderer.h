@@ -20,6 +20,9 @@ struct TileFragments {
   float* depth = nullptr;  // linear depth t
   float* rgba = nullptr;   // premultiplied, 4 per pixel, [0, 1]
   float* value = nullptr;  // scalar behind the pixel (see Frame::value)
+  // Per-pixel far bound for the rays (the nearest opaque depth), or null: rays of
+  // semi-transparent objects stop there (thesis 2.5.3, implicit merge).
+  const float* tFarLimit = nullptr;
   uint64_t rays = 0;       // kernel adds the rays it traced
 
   size_t index(int x, int y) const { return size_t(y - y0) * size_t(stride) + size_t(x - x0); }
@@ -36,6 +39,9 @@ class ObjectRenderer {
   virtual void renderTile(const RayGen& gen, const PixelRect& rect, TileFragments& out) const = 0;
   // "grid-iso/none", for stats and logs.
   virtual std::string describe() const = 0;
+  // Opaque objects (surfaces) are rendered first; the others (MIP, later DVR, x-ray) are
+  // then traced only up to the nearest opaque depth of each pixel and composited over it.
+  virtual bool opaque() const { return true; }
 };
 
 }  // namespace rs

@@ -50,6 +50,31 @@ TEST(FrameRenderer, MipOverIsoComposites) {
   EXPECT_GE(r.error.psnrDb, 35.0) << r.error.toJson();
 }
 
+TEST(FrameRenderer, SemiTransparentRaysStopAtTheNearestOpaqueDepth) {
+  // A MIP volume behind an opaque sphere on the line of sight: where the sphere covers a
+  // pixel the MIP rays end at the sphere, so the pixel is the sphere's alone.
+  SceneDesc desc;
+  desc.objects = {object("gen:sphere:25:origin=-1", RenderMode::kIso, 0.9),
+                  object("gen:marschner-lobb:25:origin=-2.5", RenderMode::kMip)};
+  const Camera cam = Camera::lookAt(Vec3d(3, 3, 3), Vec3d(-2.5), Vec3d(0, 0, 1), 45, 0.5, 30, 64, 64);
+  const auto both = test::renderBoth(desc, cam);
+  SceneDesc sphereOnly = desc, mipOnly = desc;
+  sphereOnly.objects = {desc.objects[0]};
+  mipOnly.objects = {desc.objects[1]};
+  const auto rs = test::renderBoth(sphereOnly, cam), rm = test::renderBoth(mipOnly, cam);
+  size_t covered = 0, mipBehind = 0;
+  for (size_t i = 0; i < both.fast.pixelCount(); ++i) {
+    if (!rs.fast.hit(i)) continue;
+    ++covered;
+    mipBehind += rm.fast.hit(i);
+    for (int c = 0; c < 4; ++c) EXPECT_EQ(both.fast.rgba[i * 4 + size_t(c)], rs.fast.rgba[i * 4 + size_t(c)]);
+    for (int c = 0; c < 4; ++c) EXPECT_EQ(both.reference.rgba[i * 4 + size_t(c)], rs.reference.rgba[i * 4 + size_t(c)]);
+  }
+  EXPECT_GT(covered, 200u);
+  EXPECT_GT(mipBehind, 100u) << "the MIP volume must be behind the sphere on screen";
+  EXPECT_GE(both.error.psnrDb, 40.0) << both.error.toJson();
+}
+
 TEST(FrameRenderer, ImageDoesNotDependOnTileSize) {
   DataCache cache;
   SceneDesc desc;

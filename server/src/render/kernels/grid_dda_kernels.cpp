@@ -46,8 +46,10 @@ class GridKernelBase : public ObjectRenderer {
           if (!packet.active[lane]) continue;
           const Vec3f o(packet.ox[lane], packet.oy[lane], packet.oz[lane]);
           const Vec3f d(packet.dx[lane], packet.dy[lane], packet.dz[lane]);
-          trace(o, d, packet.tNear[lane], packet.tFar[lane],
-                out.index(packet.px[lane], packet.py[lane]), out);
+          const size_t pixel = out.index(packet.px[lane], packet.py[lane]);
+          const float tFar = out.tFarLimit ? std::min(packet.tFar[lane], out.tFarLimit[pixel])
+                                           : packet.tFar[lane];
+          trace(o, d, packet.tNear[lane], tFar, pixel, out);
           ++out.rays;
         }
       }
@@ -165,6 +167,7 @@ class GridMipDda final : public GridKernelBase<T> {
     scale_ = hi > lo ? float(1.0 / (hi - lo)) : 0.0f;
   }
   std::string describe() const override { return "grid-mip/none"; }
+  bool opaque() const override { return false; }
 
  private:
   void trace(const Vec3f& o, const Vec3f& d, float t0, float t1, size_t pixel,

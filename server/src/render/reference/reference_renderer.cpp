@@ -86,6 +86,7 @@ class RefGrid final : public ReferenceObject {
   }
 
   Box3d worldBounds() const override { return bounds_; }
+  bool opaque() const override { return desc_.mode != RenderMode::kMip; }
 
   RefFragment trace(const Ray3d& ray, double tNear, double tFar) const override {
     double t0 = tNear, t1 = tFar;
@@ -252,6 +253,7 @@ class RefTets final : public ReferenceObject {
   }
 
   Box3d worldBounds() const override { return bounds_; }
+  bool opaque() const override { return desc_.mode != RenderMode::kMip; }
 
   RefFragment trace(const Ray3d& ray, double tNear, double tFar) const override {
     RefFragment frag;
@@ -469,9 +471,15 @@ Frame renderReference(const std::vector<const ReferenceObject*>& objects, const 
     for (int x = 0; x < camera.width(); ++x) {
       const Ray3d ray = camera.ray(x, y);
       frags.clear();
-      for (const ReferenceObject* o : objects) {
-        RefFragment f = o->trace(ray, camera.zNear(), camera.zFar());
-        if (f.t < kInf && f.rgba.a > 0.0) frags.push_back(f);
+      double opaqueT = camera.zFar();
+      for (int pass = 0; pass < 2; ++pass) {
+        for (const ReferenceObject* o : objects) {
+          if (o->opaque() != (pass == 0)) continue;
+          RefFragment f = o->trace(ray, camera.zNear(), pass == 0 ? camera.zFar() : opaqueT);
+          if (!(f.t < kInf && f.rgba.a > 0.0)) continue;
+          if (pass == 0) opaqueT = std::min(opaqueT, f.t);
+          frags.push_back(f);
+        }
       }
       if (frags.empty()) continue;
       std::stable_sort(frags.begin(), frags.end(),

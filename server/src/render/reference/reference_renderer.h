@@ -35,13 +35,16 @@ class ReferenceObject {
   virtual Box3d worldBounds() const = 0;
   // The fragment of the ray origin + t*dir for t in [tNear, tFar]; t = kInf: none.
   virtual RefFragment trace(const Ray3d& ray, double tNear, double tFar) const = 0;
+  // As ObjectRenderer::opaque: non-opaque objects are traced up to the nearest opaque hit.
+  virtual bool opaque() const = 0;
 };
 
 // Throws rs::Error for modes the reference does not know.
 std::unique_ptr<ReferenceObject> makeReferenceObject(const DataSet& data, const ObjectDesc& desc,
                                                      const std::vector<Light>& lights);
 
-// Every pixel, in parallel over rows; merges objects as renderFrame does.
+// Every pixel, in parallel over rows; merges objects as renderFrame does (opaque nearest
+// first, then the semi-transparent ones bounded by it, composited over).
 Frame renderReference(const std::vector<const ReferenceObject*>& objects, const Camera& camera);
 
 }  // namespace rs
