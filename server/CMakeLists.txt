@@ -56,12 +56,16 @@ target_link_libraries(rs_render PUBLIC rs_data TBB::tbb)
 add_library(rs_encode STATIC src/encode/image_io.cpp)
 target_link_libraries(rs_encode PUBLIC rs_render PRIVATE PkgConfig::OIIO)
 
+# libwebsockets stays behind net/.
+add_library(rs_net STATIC src/net/library_versions.cpp)
+target_link_libraries(rs_net PUBLIC rs_encode PRIVATE websockets_shared)
+
 add_executable(raystream
   src/cli/main.cpp
   src/cli/cmd_info.cpp
   src/cli/cmd_render.cpp)
-target_link_libraries(raystream PRIVATE rs_render rs_encode)
+target_link_libraries(raystream PRIVATE rs_render rs_encode rs_net)
 
-if(BUILD_TESTING OR NOT DEFINED BUILD_TESTING)
+if(BUILD_TESTING)
   add_subdirectory(tests)
 endif()

@@ -4,7 +4,12 @@
 #include <exception>
 #include <string>
 
+#include <tbb/version.h>
+
 #include "cli/commands.h"
+#include "data/loaders/vtk_loader.h"
+#include "encode/image_io.h"
+#include "net/library_versions.h"
 #include "util/error.h"
 
 namespace {
@@ -17,6 +22,7 @@ const char* kUsage =
     "commands:\n"
     "  info FILE        dims, spacing, type, value range, fields and memory of a data set\n"
     "  render           render a scene (or a camera path) to image files\n"
+    "  version          versions of raystream and its libraries, and the SIMD baseline\n"
     "\n"
     "Run 'raystream <command> --help' for the options of a command.\n";
 
@@ -31,6 +37,12 @@ int main(int argc, char** argv) {
   try {
     if (command == "info") return rs::runInfo(argc - 2, argv + 2);
     if (command == "render") return rs::runRender(argc - 2, argv + 2);
+    if (command == "version" || command == "--version") {
+      std::printf("raystream 0.1.0 (protocol 0), built for x86-64-v3 (AVX2, FMA), no runtime dispatch\n");
+      std::printf("VTK %s, OpenImageIO %s, libwebsockets %s, oneTBB %s\n", rs::vtkVersion().c_str(),
+                  rs::openImageIoVersion().c_str(), rs::libwebsocketsVersion().c_str(), TBB_VERSION_STRING);
+      return 0;
+    }
     std::fprintf(stderr, "raystream: unknown command '%s'\n\n%s", command.c_str(), kUsage);
     return 2;
   } catch (const rs::Error& e) {

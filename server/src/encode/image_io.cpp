@@ -67,6 +67,8 @@ Image8 readImage8(const std::string& path) {
   return img;
 }
 
+std::string openImageIoVersion() { return OIIO_VERSION_STRING; }
+
 std::vector<float> readFloatImage(const std::string& path) {
   auto in = OIIO::ImageInput::open(path);
   if (!in) throw errorf("cannot read image '", path, "': ", OIIO::geterror());

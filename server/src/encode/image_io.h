@@ -23,6 +23,8 @@ struct Image8 {
   std::vector<uint8_t> pixels;
 };
 Image8 readImage8(const std::string& path);
+std::string openImageIoVersion();
+
 // First channel of an image as floats (e.g. a depth EXR), row-major.
 std::vector<float> readFloatImage(const std::string& path);
 

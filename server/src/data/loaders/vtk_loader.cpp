@@ -32,6 +32,7 @@
 #include <vtkStructuredPoints.h>
 #include <vtkStructuredPointsReader.h>
 #include <vtkUnsignedCharArray.h>
+#include <vtkVersion.h>
 #include <vtkUnstructuredGrid.h>
 #include <vtkUnstructuredGridReader.h>
 #include <vtkXMLImageDataReader.h>
@@ -425,6 +426,8 @@ Volume loadNifti(const std::string& path, const LoadOptions& options) {
   vol.validate();
   return vol;
 }
+
+std::string vtkVersion() { return vtkVersion::GetVTKVersion(); }
 
 DataSet loadVtkFile(const std::string& path, const LoadOptions& options) {
   fileSize(path);

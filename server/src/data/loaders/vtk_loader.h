@@ -19,4 +19,6 @@ DataSet loadVtkFile(const std::string& path, const LoadOptions& options);
 // scl_slope/scl_inter are not applied (values stay in their native type); reported.
 Volume loadNifti(const std::string& path, const LoadOptions& options);
 
+std::string vtkVersion();
+
 }  // namespace rs
