@@ -7,7 +7,7 @@ FROM debian:bookworm AS build
 COPY docker/packages.txt /tmp/packages.txt
 RUN apt-get update && \
     awk '$1 == "build" || $1 == "run" {print $2}' /tmp/packages.txt | \
-      xargs apt-get install -y --no-install-recommends && \
+      xargs apt-get install -y && \
     rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .
@@ -21,7 +21,7 @@ COPY docker/packages.txt /tmp/packages.txt
 # list runtime libraries separately later).
 RUN apt-get update && \
     awk '$1 == "build" || $1 == "run" {print $2}' /tmp/packages.txt | \
-      xargs apt-get install -y --no-install-recommends && \
+      xargs apt-get install -y && \
     rm -rf /var/lib/apt/lists/*
 COPY --from=build /src/build/bin/raystream /usr/local/bin/raystream
 COPY configs /opt/raystream/configs
