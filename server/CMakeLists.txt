@@ -35,9 +35,16 @@ add_library(rs_data STATIC
   src/data/mapped_file.cpp
   src/data/source.cpp
   src/data/data_cache.cpp
+  src/data/resample.cpp
   src/data/loaders/raw_loader.cpp
   src/data/generators/generators.cpp)
 target_link_libraries(rs_data PUBLIC rs_base TBB::tbb PRIVATE rs_vtkio nlohmann_json::nlohmann_json)
+
+# Acceleration structures (thesis ch. 3: implicit kd-trees over grids).
+add_library(rs_accel STATIC
+  src/accel/accel_cache.cpp
+  src/accel/grid/grid_trees.cpp)
+target_link_libraries(rs_accel PUBLIC rs_data TBB::tbb)
 
 add_library(rs_render STATIC
   src/render/frame.cpp
@@ -49,8 +56,9 @@ add_library(rs_render STATIC
   src/render/metrics.cpp
   src/render/shading/colormap.cpp
   src/render/kernels/grid_dda_kernels.cpp
+  src/render/kernels/grid_kernels.cpp
   src/render/reference/reference_renderer.cpp)
-target_link_libraries(rs_render PUBLIC rs_data TBB::tbb)
+target_link_libraries(rs_render PUBLIC rs_accel rs_data TBB::tbb)
 
 # OpenImageIO stays behind this library.
 add_library(rs_encode STATIC src/encode/image_io.cpp)
@@ -63,7 +71,8 @@ target_link_libraries(rs_net PUBLIC rs_encode PRIVATE websockets_shared)
 add_executable(raystream
   src/cli/main.cpp
   src/cli/cmd_info.cpp
-  src/cli/cmd_render.cpp)
+  src/cli/cmd_render.cpp
+  src/cli/cmd_bench.cpp)
 target_link_libraries(raystream PRIVATE rs_render rs_encode rs_net)
 
 if(BUILD_TESTING)

@@ -100,7 +100,8 @@ int runRender(int argc, char** argv) {
   BuiltScene scene = loadScene(desc, cache);
   const bool useReference = args.has("reference");
   const bool compare = args.has("compare-reference");
-  if (!useReference) makeRenderers(scene);
+  AccelCache accel;
+  if (!useReference) makeRenderers(scene, accel);
   std::vector<std::unique_ptr<ReferenceObject>> refObjects;
   std::vector<const ReferenceObject*> refs;
   if (useReference || compare) {

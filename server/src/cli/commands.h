@@ -6,5 +6,6 @@ namespace rs {
 
 int runInfo(int argc, char** argv);
 int runRender(int argc, char** argv);
+int runBench(int argc, char** argv);
 
 }  // namespace rs

@@ -14,6 +14,7 @@ RayGen RayGen::make(const Camera& camera, const Vec3d& localOrigin) {
   g.tNear = float(camera.zNear());
   g.tFar = float(camera.zFar());
   g.perspective = camera.projection() == Projection::kPerspective;
+  g.viewDir = Vec3f(camera.viewDirection());
   return g;
 }
 

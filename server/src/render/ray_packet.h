@@ -18,6 +18,7 @@ struct RayGen {
   Vec3f dir0, dDirDx, dDirDy;
   float tNear = 0.0f, tFar = 0.0f;
   bool perspective = true;
+  Vec3f viewDir{0.0f, 0.0f, -1.0f};  // unit viewing direction: the near plane's normal
 
   static RayGen make(const Camera& camera, const Vec3d& localOrigin);
   void ray(int x, int y, Vec3f& origin, Vec3f& dir) const {

@@ -5,6 +5,8 @@ namespace rs {
 const char* renderModeName(RenderMode mode) {
   switch (mode) {
     case RenderMode::kIso: return "iso";
+    case RenderMode::kSemiIsoAbove: return "semi-iso-above";
+    case RenderMode::kSemiIsoBelow: return "semi-iso-below";
     case RenderMode::kMip: return "mip";
     case RenderMode::kOpaque: return "opaque";
   }
@@ -13,6 +15,8 @@ const char* renderModeName(RenderMode mode) {
 
 std::optional<RenderMode> parseRenderMode(const std::string& name) {
   if (name == "iso") return RenderMode::kIso;
+  if (name == "semi-iso-above") return RenderMode::kSemiIsoAbove;
+  if (name == "semi-iso-below") return RenderMode::kSemiIsoBelow;
   if (name == "mip") return RenderMode::kMip;
   if (name == "opaque") return RenderMode::kOpaque;
   return std::nullopt;
@@ -22,6 +26,11 @@ const char* accelName(AccelKind accel) {
   switch (accel) {
     case AccelKind::kAuto: return "auto";
     case AccelKind::kNone: return "none";
+    case AccelKind::kBit: return "bit";
+    case AccelKind::kBitmask: return "bitmask";
+    case AccelKind::kMinMax: return "minmax";
+    case AccelKind::kMinMaxOpt: return "minmax-opt";
+    case AccelKind::kMaxOpt: return "max-opt";
   }
   return "?";
 }
@@ -29,6 +38,11 @@ const char* accelName(AccelKind accel) {
 std::optional<AccelKind> parseAccel(const std::string& name) {
   if (name == "auto") return AccelKind::kAuto;
   if (name == "none") return AccelKind::kNone;
+  if (name == "bit") return AccelKind::kBit;
+  if (name == "bitmask") return AccelKind::kBitmask;
+  if (name == "minmax") return AccelKind::kMinMax;
+  if (name == "minmax-opt") return AccelKind::kMinMaxOpt;
+  if (name == "max-opt") return AccelKind::kMaxOpt;
   return std::nullopt;
 }
 

@@ -14,20 +14,23 @@
 namespace rs {
 
 enum class RenderMode {
-  kIso,   // iso surface of a field (grids: exact trilinear, tets: linear)
-  kMip,   // maximum intensity projection
-  kOpaque // tet meshes: the mesh boundary as an opaque surface, coloured by the field
+  kIso,           // iso surface of a field (grids: exact trilinear, tets: linear)
+  kSemiIsoAbove,  // the region where the field is >= iso, as a solid (cut faces shown)
+  kSemiIsoBelow,  // the region where the field is <= iso
+  kMip,           // maximum intensity projection
+  kOpaque         // tet meshes: the mesh boundary as an opaque surface, coloured by the field
 };
 const char* renderModeName(RenderMode mode);
 std::optional<RenderMode> parseRenderMode(const std::string& name);
-inline constexpr const char* kRenderModeNames = "iso, mip, opaque";
+inline constexpr const char* kRenderModeNames = "iso, semi-iso-above, semi-iso-below, mip, opaque";
 
 // Which acceleration structure a grid kernel uses. kNone is the unaccelerated baseline
-// (cell-by-cell DDA); kAuto picks the cheapest structure that serves the mode.
-enum class AccelKind { kAuto, kNone };
+// (cell-by-cell DDA); kAuto picks the cheapest structure that serves the mode
+// (render/kernels/grid_kernels.h says which).
+enum class AccelKind { kAuto, kNone, kBit, kBitmask, kMinMax, kMinMaxOpt, kMaxOpt };
 const char* accelName(AccelKind accel);
 std::optional<AccelKind> parseAccel(const std::string& name);
-inline constexpr const char* kAccelNames = "auto, none";
+inline constexpr const char* kAccelNames = "auto, none, bit, bitmask, minmax, minmax-opt, max-opt";
 
 struct Material {
   Vec3d color{0.92, 0.86, 0.78};
@@ -57,6 +60,16 @@ struct ObjectDesc {
   std::string colormap = "viridis";  // value colouring where a mode colours by value
   AccelKind accel = AccelKind::kAuto;
   std::optional<Box3d> clipBox;  // world space; the object is cut to it
+  // Rays traced together through the trees: 1 (single rays), 4 (2x2) or 8 (4x2).
+  int packet = 8;
+  bool shadows = false;  // hard shadows of directional lights by shadow rays (thesis 2.6)
+  // MIP: 0 = exact maxima; N = N discretized grey levels over the window (thesis 3.17).
+  int mipLevels = 0;
+  // MIP: values at or below this are background noise, not shown (thesis 3.17).
+  std::optional<double> mipThreshold;
+  // Label fields: the labels shown (rendered as the surfaces / solids of their regions
+  // with the bitmask tree); empty: the field is scalar.
+  std::vector<int64_t> labels;
 };
 
 // Camera as the scene file gives it: explicit OpenGL matrices, or a look-at set, or

@@ -36,13 +36,13 @@ BuiltScene loadScene(const SceneDesc& desc, DataCache& cache) {
   return scene;
 }
 
-void makeRenderers(BuiltScene& scene) {
+void makeRenderers(BuiltScene& scene, AccelCache& accel) {
   scene.renderers.clear();
   for (size_t i = 0; i < scene.data.size(); ++i) {
     try {
       if (scene.data[i].volume) {
         scene.renderers.push_back(
-            makeGridRenderer(scene.data[i].volume, scene.desc.objects[i], scene.desc.lights));
+            makeGridRenderer(scene.data[i].volume, scene.desc.objects[i], scene.desc.lights, accel));
       } else {
         throw Error(
             "tetrahedral meshes have no fast kernel yet (the tetrahedral-mesh issue adds the "

@@ -5,6 +5,7 @@
 #include <memory>
 #include <vector>
 
+#include "accel/accel_cache.h"
 #include "data/data_cache.h"
 #include "math/camera.h"
 #include "render/object_renderer.h"
@@ -25,8 +26,9 @@ struct BuiltScene {
 // Loads every object's data and checks fields and time steps. Throws rs::Error naming
 // the object ("objects[1]: ...").
 BuiltScene loadScene(const SceneDesc& desc, DataCache& cache);
-// Fast kernels for every object (mode x accel x data type).
-void makeRenderers(BuiltScene& scene);
+// Fast kernels for every object (mode x accel x data type); acceleration structures come
+// from (and are built into) accel.
+void makeRenderers(BuiltScene& scene, AccelCache& accel);
 std::vector<std::unique_ptr<ReferenceObject>> makeReferenceObjects(const BuiltScene& scene);
 
 // kAuto / kLookAt cameras are fitted to bounds (near/far from the box when unset).

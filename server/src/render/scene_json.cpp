@@ -74,6 +74,17 @@ ObjectDesc parseObject(JsonObject& j, const std::string& baseDir) {
     if (!ColorMap::preset(*cm)) j.fail("colormap", "'" + *cm + "' is not one of " + ColorMap::kPresetNames);
     o.colormap = *cm;
   }
+  o.packet = int(j.optInteger("packet", 1, 8).value_or(o.packet));
+  if (o.packet != 1 && o.packet != 4 && o.packet != 8) j.fail("packet", "must be 1, 4 (2x2 rays) or 8 (4x2 rays)");
+  o.shadows = j.optBool("shadows").value_or(false);
+  o.mipLevels = int(j.optInteger("mip_levels", 0, 65536).value_or(0));
+  o.mipThreshold = j.optNumber("mip_threshold");
+  if (j.has("labels")) {
+    for (double v : j.numbers("labels", 1, 65536, -32768, 65535)) {
+      if (v != std::floor(v)) j.fail("labels", "label values must be integers");
+      o.labels.push_back(int64_t(v));
+    }
+  }
   if (auto clip = j.optObject("clip_box")) {
     const std::vector<double> lo = clip->numbers("min", 3, 3, -kBig, kBig);
     const std::vector<double> hi = clip->numbers("max", 3, 3, -kBig, kBig);

@@ -80,7 +80,7 @@ TEST(FrameRenderer, ImageDoesNotDependOnTileSize) {
   SceneDesc desc;
   desc.objects = {object("gen:marschner-lobb:25", RenderMode::kIso, 0.5)};
   BuiltScene scene = loadScene(desc, cache);
-  makeRenderers(scene);
+  makeRenderers(scene, test::accelCache());
   const Camera cam = Camera::lookAt(Vec3d(3, 1, 2), Vec3d(0), Vec3d(0, 0, 1), 45, 0.5, 10, 101, 67);
   RenderOptions o;
   o.tileSize = 16;
@@ -99,7 +99,7 @@ TEST(FrameRenderer, TilesOutsideTheBoundingViewportAreSkipped) {
   SceneDesc desc;
   desc.objects = {object("gen:sphere:17", RenderMode::kIso, 0.9)};
   BuiltScene scene = loadScene(desc, cache);
-  makeRenderers(scene);
+  makeRenderers(scene, test::accelCache());
   // The unit-ish volume seen small, off-centre.
   const Camera cam = Camera::lookAt(Vec3d(14, 5, 0), Vec3d(0, 0, 0), Vec3d(0, 0, 1), 40, 1, 30, 128, 128);
   RenderOptions o;
@@ -118,7 +118,7 @@ TEST(FrameRenderer, NothingInViewGivesAnEmptyFrame) {
   SceneDesc desc;
   desc.objects = {object("gen:sphere:9", RenderMode::kIso, 0.5)};
   BuiltScene scene = loadScene(desc, cache);
-  makeRenderers(scene);
+  makeRenderers(scene, test::accelCache());
   const Camera away = Camera::lookAt(Vec3d(5, 0, 0), Vec3d(10, 0, 0), Vec3d(0, 0, 1), 40, 0.1, 30, 32, 32);
   const Frame f = renderFrame(scene.objects(), away);
   EXPECT_EQ(f.stats.tilesRendered, 0);

@@ -11,6 +11,12 @@
 
 namespace rs::test {
 
+// Trees shared across the tests of one binary, like the data (one build per variant).
+inline AccelCache& accelCache() {
+  static AccelCache cache;
+  return cache;
+}
+
 struct Rendered {
   Frame fast, reference;
   FrameError error;
@@ -29,7 +35,7 @@ inline ObjectDesc object(const std::string& data, RenderMode mode, double iso = 
 inline Rendered renderBoth(const SceneDesc& desc, const Camera& camera, int tileSize = 16) {
   static DataCache cache;  // generated volumes shared across tests of one binary
   BuiltScene scene = loadScene(desc, cache);
-  makeRenderers(scene);
+  makeRenderers(scene, accelCache());
   auto refs = makeReferenceObjects(scene);
   std::vector<const ReferenceObject*> refPtrs;
   for (const auto& r : refs) refPtrs.push_back(r.get());

@@ -92,6 +92,7 @@ std::array<int64_t, 3> parseDims(const std::string& spec, const std::string& siz
 // or directly on grid indices for the discrete patterns.
 struct VolumeGen {
   std::function<double(double, double, double, double)> f;
+  bool labels = false;  // values are label ids, stored as is (uint8 by default)
   std::function<double(int64_t, int64_t, int64_t, const std::array<int64_t, 3>&)> discrete;
 };
 
@@ -132,6 +133,26 @@ VolumeGen volumeGenerator(const std::string& spec, const std::string& name,
     g.discrete = [](int64_t, int64_t, int64_t k, const std::array<int64_t, 3>& d) {
       return k == d[2] / 2 ? 1.0 : 0.0;
     };
+  } else if (name == "mask") {
+    // Boolean: a ball of radius 0.6 and a smaller one touching it.
+    g.f = [](double x, double y, double z, double) {
+      const double a = std::sqrt(x * x + y * y + z * z);
+      const double b = std::sqrt((x - 0.55) * (x - 0.55) + (y - 0.4) * (y - 0.4) + z * z);
+      return a < 0.6 || b < 0.3 ? 1.0 : 0.0;
+    };
+  } else if (name == "labels") {
+    // Label field: shells by radius, 1 + floor(r / 0.9 * count), 0 outside r = 0.9.
+    int count = 8;
+    if (options.count("count")) {
+      const std::string& c = options.at("count");
+      count = std::atoi(c.c_str());
+      if (count < 1 || count > 250) throw errorf("generator '", spec, "': count '", c, "' must be in 1..250");
+    }
+    g.f = [count](double x, double y, double z, double) {
+      const double r = std::sqrt(x * x + y * y + 0.7 * z * z);
+      return r < 0.9 ? 1.0 + std::floor(r / 0.9 * count) : 0.0;
+    };
+    g.labels = true;
   } else if (name == "checker") {
     g.discrete = [](int64_t i, int64_t j, int64_t k, const std::array<int64_t, 3>&) {
       return double((i + j + k) & 1);
@@ -157,7 +178,7 @@ T quantize(double v) {
 Volume generateVolume(const std::string& spec, const Spec& s, const VolumeGen& gen,
                       const LoadOptions& options) {
   const std::array<int64_t, 3> dims = parseDims(spec, s.size);
-  ScalarType type = ScalarType::kFloat32;
+  ScalarType type = gen.labels ? ScalarType::kUint8 : ScalarType::kFloat32;
   int steps = 1;
   bool nonuniform = false;
   double scale = 1.0, shift = 0.0;
@@ -177,7 +198,7 @@ Volume generateVolume(const std::string& spec, const Spec& s, const VolumeGen& g
       if (!(scale > 0.0)) throw errorf("generator '", spec, "': scale must be > 0");
     } else if (key == "origin") {
       shift = parseDouble(spec, value, "origin");
-    } else if (key != "dir") {
+    } else if (key != "dir" && key != "count") {
       throw errorf("generator '", spec, "': unknown option '", key,
                    "' (allowed: type, steps, grid, scale, origin", s.name == "ramp" ? ", dir" : "", ")");
     }
@@ -218,7 +239,7 @@ Volume generateVolume(const std::string& spec, const Spec& s, const VolumeGen& g
             const double v = gen.discrete ? gen.discrete(i, j, k, dims)
                                           : gen.f(unit[0][size_t(i)], unit[1][size_t(j)],
                                                   unit[2][size_t(k)], t);
-            out[(k * dims[1] + j) * dims[0] + i] = quantize<T>(v);
+            out[(k * dims[1] + j) * dims[0] + i] = gen.labels ? T(v) : quantize<T>(v);
           }
       });
     });
@@ -287,7 +308,7 @@ DataSet generate(const std::string& spec, const LoadOptions& options) {
   const VolumeGen gen = volumeGenerator(spec, s.name, s.options);
   if (!gen.f && !gen.discrete)
     throw errorf("unknown generator '", s.name, "' in '", spec,
-                 "' (volumes: marschner-lobb, sphere, ramp, plateau, sheet, checker; meshes: tetcube)");
+                 "' (volumes: marschner-lobb, sphere, ramp, plateau, sheet, checker, mask, labels; meshes: tetcube)");
   out.volume = std::make_shared<Volume>(generateVolume(spec, s, gen, options));
   return out;
 }

@@ -11,6 +11,9 @@
 //   plateau         radial ramp with a shell where the value is exactly 0.5 (r in [0.3, 0.6])
 //   sheet           one-voxel-thin sheet of 1 on the middle z plane, 0 elsewhere
 //   checker         checkerboard of 0 and 1 per grid point
+//   mask            boolean (0/1): a ball of radius 0.6 with a smaller ball touching it
+//   labels          label ids (uint8): shells 1 + floor(r / 0.9 * count) of an ellipsoidal
+//                   radius r, 0 outside; option count=K (default 8, up to 250)
 // Volume options: type=uint8|uint16|int16|float32 (default float32; integer types quantize
 //   [0, 1] to the type's full range), steps=T time steps (the shape breathes/moves with t),
 //   grid=uniform|nonuniform (nonuniform: quadratically graded planes on every axis),

@@ -11,6 +11,11 @@
 #include <cstdint>
 #include <cstring>
 
+#include <immintrin.h>
+
+// Forces inlining of small functions on hot paths (traversal steps, packet ops).
+#define RS_INLINE inline __attribute__((always_inline))
+
 namespace rs::simd {
 
 template <int W>
@@ -123,8 +128,14 @@ struct Mask {
   friend Mask operator!(Mask a) { return Mask(~a.v); }
   Mask& operator&=(Mask b) { v &= b.v; return *this; }
   Mask& operator|=(Mask b) { v |= b.v; return *this; }
-  // Lanes set, as bits (lane i -> bit i).
-  uint32_t bits() const {
+  // Lanes set, as bits (lane i -> bit i): one movemask where the ISA has it.
+  RS_INLINE uint32_t bits() const {
+#if defined(__AVX__)
+    if constexpr (W == 8) return uint32_t(_mm256_movemask_ps((__m256)v));
+#endif
+#if defined(__SSE__)
+    if constexpr (W == 4) return uint32_t(_mm_movemask_ps((__m128)v));
+#endif
     uint32_t r = 0;
     for (int i = 0; i < W; ++i) r |= uint32_t(v[i] != 0) << i;
     return r;

@@ -1,4 +1,11 @@
 // Grid kernels: factory by mode x acceleration x scalar type.
+//
+// accel "auto" models only what the mode needs (thesis 3.13-3.17):
+//   iso, semi-iso-below   -> minmax-opt (memory = the field's)
+//   semi-iso-above, mip   -> max-opt (half the field's)
+//   objects with labels   -> bitmask
+// Explicit choices are checked: max-opt keeps only maxima (semi-iso-above, mip); bit needs
+// a boolean field; bitmask needs labels; none is the DDA baseline for every mode.
 #pragma once
 
 #include <memory>
@@ -10,10 +17,16 @@
 
 namespace rs {
 
-// Throws rs::Error when the mode is not available for grids or the field/step is missing.
+class AccelCache;
+
+// Throws rs::Error when the mode/accel combination is not available or the field/step
+// is missing. Trees come from (and are built into) cache.
 std::unique_ptr<ObjectRenderer> makeGridRenderer(std::shared_ptr<const Volume> volume,
                                                  const ObjectDesc& desc,
-                                                 const std::vector<Light>& lights);
+                                                 const std::vector<Light>& lights, AccelCache& cache);
+
+// The accel "auto" resolves to for this object.
+AccelKind resolveGridAccel(const ObjectDesc& desc);
 
 // The world box a grid object can draw: the grid's bounds cut by the clip box.
 Box3d gridObjectBounds(const Volume& volume, const ObjectDesc& desc);

@@ -23,6 +23,32 @@ struct LocalPlanes {
   }
 };
 
+// Smooth gradient at cell-local u of cell (i, j, k): central differences at the 8 corners
+// (one-sided at the border, any plane spacing) interpolated trilinearly. at(i, j, k) gives
+// the value at a grid point.
+template <typename At>
+Vec3f smoothGradient(const At& at, const int64_t n[3], const float* const planes[3], int64_t i,
+                     int64_t j, int64_t k, const Vec3f& u) {
+  const auto pointGradient = [&](int64_t x, int64_t y, int64_t z) {
+    const int64_t p[3] = {x, y, z};
+    Vec3f g;
+    for (int a = 0; a < 3; ++a) {
+      int64_t lo[3] = {x, y, z}, hi[3] = {x, y, z};
+      lo[a] = p[a] > 0 ? p[a] - 1 : p[a];
+      hi[a] = p[a] < n[a] - 1 ? p[a] + 1 : p[a];
+      g[a] = (at(hi[0], hi[1], hi[2]) - at(lo[0], lo[1], lo[2])) / (planes[a][hi[a]] - planes[a][lo[a]]);
+    }
+    return g;
+  };
+  Vec3f g(0.0f);
+  for (int c = 0; c < 8; ++c) {
+    const int a = c & 1, b = (c >> 1) & 1, d = (c >> 2) & 1;
+    const float weight = (a ? u.x : 1.0f - u.x) * (b ? u.y : 1.0f - u.y) * (d ? u.z : 1.0f - u.z);
+    g += weight * pointGradient(i + a, j + b, k + d);
+  }
+  return g;
+}
+
 template <typename T>
 struct GridView {
   const T* data = nullptr;
@@ -32,6 +58,13 @@ struct GridView {
   const float* pz = nullptr;
 
   GridView() = default;
+  // Planes bound later (bind), e.g. by the kernel that owns them.
+  GridView(const T* d, const Volume& v) : data(d), nx(v.dims[0]), ny(v.dims[1]), nz(v.dims[2]) {}
+  void bind(const float* const planes[3]) {
+    px = planes[0];
+    py = planes[1];
+    pz = planes[2];
+  }
   GridView(const T* d, const Volume& v, const LocalPlanes& planes)
       : data(d), nx(v.dims[0]), ny(v.dims[1]), nz(v.dims[2]),
         px(planes.p[0].data()), py(planes.p[1].data()), pz(planes.p[2].data()) {}
@@ -58,29 +91,12 @@ struct GridView {
     return true;
   }
 
-  // Central-difference gradient at grid point (i, j, k) in local world units (one-sided
-  // at the border), for non-uniform spacing too.
-  Vec3f pointGradient(int64_t i, int64_t j, int64_t k) const {
-    const auto diff = [&](int64_t lo, int64_t hi, float vlo, float vhi, const float* pl) {
-      return (vhi - vlo) / (pl[hi] - pl[lo]);
-    };
-    const int64_t i0 = i > 0 ? i - 1 : i, i1 = i < nx - 1 ? i + 1 : i;
-    const int64_t j0 = j > 0 ? j - 1 : j, j1 = j < ny - 1 ? j + 1 : j;
-    const int64_t k0 = k > 0 ? k - 1 : k, k1 = k < nz - 1 ? k + 1 : k;
-    return {diff(i0, i1, at(i0, j, k), at(i1, j, k), px), diff(j0, j1, at(i, j0, k), at(i, j1, k), py),
-            diff(k0, k1, at(i, j, k0), at(i, j, k1), pz)};
-  }
-
-  // Gradient at cell-local (u, v, w) of cell (i, j, k): corner gradients interpolated
-  // trilinearly, which gives smooth shading across cells.
+  // Smooth gradient (see smoothGradient) in local world units.
   Vec3f gradient(int64_t i, int64_t j, int64_t k, float u, float v, float w) const {
-    Vec3f g(0.0f);
-    for (int n = 0; n < 8; ++n) {
-      const int a = n & 1, b = (n >> 1) & 1, c = (n >> 2) & 1;
-      const float weight = (a ? u : 1.0f - u) * (b ? v : 1.0f - v) * (c ? w : 1.0f - w);
-      g += weight * pointGradient(i + a, j + b, k + c);
-    }
-    return g;
+    const int64_t n[3] = {nx, ny, nz};
+    const float* const planes[3] = {px, py, pz};
+    return smoothGradient([this](int64_t a, int64_t b, int64_t c) { return at(a, b, c); }, n, planes, i, j, k,
+                          Vec3f(u, v, w));
   }
 };
 

@@ -81,17 +81,31 @@ class RefGrid final : public ReferenceObject {
       lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
       hi_ = desc_.windowHi.value_or(r.valid() ? r.max : 1.0);
     }
-    if (desc_.mode != RenderMode::kIso && desc_.mode != RenderMode::kMip)
+    if (desc_.mode == RenderMode::kOpaque)
       throw errorf("reference: mode '", renderModeName(desc_.mode), "' is not defined for grids");
+    if (desc_.mipThreshold) threshold_ = *desc_.mipThreshold;
   }
 
   Box3d worldBounds() const override { return bounds_; }
   bool opaque() const override { return desc_.mode != RenderMode::kMip; }
 
-  RefFragment trace(const Ray3d& ray, double tNear, double tFar) const override {
+  RefFragment trace(const Ray3d& ray, double tNear, double tFar, const Vec3d& viewDir) const override {
+    return traceRay(ray, tNear, tFar, viewDir, true);
+  }
+
+  // First surface hit (or MIP) along the ray; shade: compute colour (and shadow rays).
+  RefFragment traceRay(const Ray3d& ray, double tNear, double tFar, const Vec3d& viewDir, bool shade) const {
     double t0 = tNear, t1 = tFar;
     RefFragment frag;
     if (bounds_.empty() || !clipRayToBox(ray.origin, ray.dir, bounds_, t0, t1)) return frag;
+    // The face of the clip volume the ray enters through: the normal of a cut solid.
+    int entryAxis = -1;
+    for (int a = 0; a < 3; ++a) {
+      if (ray.dir[a] == 0.0) continue;
+      const double face = ray.dir[a] > 0.0 ? bounds_.lo[a] : bounds_.hi[a];
+      if (std::abs((face - ray.origin[a]) / ray.dir[a] - t0) <= 1e-12 * std::max(1.0, std::abs(t0))) entryAxis = a;
+    }
+    if (t0 <= tNear) entryAxis = -2;  // the near plane
     // Every plane crossing inside (t0, t1), sorted: consecutive crossings bound one cell.
     std::vector<double> ts{t0, t1};
     for (int a = 0; a < 3; ++a) {
@@ -139,18 +153,23 @@ class RefGrid final : public ReferenceObject {
         }
         continue;
       }
+      const bool semiAbove = desc_.mode == RenderMode::kSemiIsoAbove;
+      const bool semiBelow = desc_.mode == RenderMode::kSemiIsoBelow;
       double fa = f(ends[0]);
+      if ((semiAbove && fa >= 0.0) || (semiBelow && fa <= 0.0))
+        return finishSurface(ray, cell, ta, s == 0 ? entryAxis : -1, viewDir, shade);
       for (int i = 0; i + 1 < ne; ++i) {
         double u = -1.0;
         const double fb = f(ends[i + 1]);
         if (fa == 0.0) u = ends[i];
         else if (fb == 0.0) u = ends[i + 1];
         else if ((fa < 0.0) != (fb < 0.0)) u = bisect(f, ends[i], ends[i + 1], fa);
-        if (u >= 0.0) return shadeIso(ray, cell, ta + u * (tb - ta));
+        if (u >= 0.0) return finishSurface(ray, cell, ta + u * (tb - ta), -1, viewDir, shade);
         fa = fb;
       }
     }
     if (mip && best > -kInf) {
+      if (!(best > threshold_)) return frag;  // background noise (thesis 3.17)
       const double g = std::clamp((best - lo_) / (hi_ > lo_ ? hi_ - lo_ : 1.0), 0.0, 1.0);
       if (hi_ <= lo_ || g <= 0.0) return frag;
       frag.t = bestT;
@@ -208,23 +227,49 @@ class RefGrid final : public ReferenceObject {
     return g;
   }
 
-  RefFragment shadeIso(const Ray3d& ray, const int64_t cell[3], double t) const {
-    const Vec3d p = ray.origin + t * ray.dir;
-    const Vec3d u = cellCoords(cell, p);
-    Vec3d g(0.0);
-    for (int n = 0; n < 8; ++n) {
-      const int a = n & 1, b = (n >> 1) & 1, c = (n >> 2) & 1;
-      g += ((a ? u.x : 1.0 - u.x) * (b ? u.y : 1.0 - u.y) * (c ? u.z : 1.0 - u.z)) *
-           pointGradient(cell[0] + a, cell[1] + b, cell[2] + c);
-    }
-    const Vec3d toEye = -glm::normalize(ray.dir);
-    const double len = glm::length(g);
-    const Vec3d n = len > 0.0 ? g / len : toEye;
-    const Vec3d color = shadePhong<double>(desc_.material, lights_, n, toEye, desc_.material.color);
+  // A surface hit at t; clipFace >= 0: the solid was entered through that clip box face,
+  // -2: through the near plane (semi iso modes), -1: a gradient normal.
+  RefFragment finishSurface(const Ray3d& ray, const int64_t cell[3], double t, int clipFace, const Vec3d& viewDir,
+                            bool shade) const {
     RefFragment frag;
     frag.t = t;
-    frag.rgba = Vec4d(color, 1.0);
     frag.value = desc_.iso;
+    if (!shade) {
+      frag.rgba = Vec4d(1.0);
+      return frag;
+    }
+    const Vec3d p = ray.origin + t * ray.dir;
+    const Vec3d toEye = -glm::normalize(ray.dir);
+    Vec3d n;
+    if (clipFace >= 0) {
+      n = Vec3d(0.0);
+      n[clipFace] = ray.dir[clipFace] > 0.0 ? -1.0 : 1.0;
+    } else if (clipFace == -2) {
+      n = -viewDir;
+    } else {
+      const Vec3d u = cellCoords(cell, p);
+      Vec3d g(0.0);
+      for (int c = 0; c < 8; ++c) {
+        const int a = c & 1, b = (c >> 1) & 1, d = (c >> 2) & 1;
+        g += ((a ? u.x : 1.0 - u.x) * (b ? u.y : 1.0 - u.y) * (d ? u.z : 1.0 - u.z)) *
+             pointGradient(cell[0] + a, cell[1] + b, cell[2] + d);
+      }
+      const double len = glm::length(g);
+      n = len > 0.0 ? g / len : toEye;
+    }
+    uint8_t shadowed[8] = {};
+    if (desc_.shadows) {
+      const Vec3d facing = glm::dot(n, toEye) < 0.0 ? -n : n;
+      for (size_t li = 0; li < lights_.size() && li < 8; ++li) {
+        if (lights_[li].type != Light::Type::kDirectional) continue;
+        const Vec3d towards = -glm::normalize(lights_[li].direction);
+        if (glm::dot(facing, towards) <= 0.0) continue;
+        // The same offset as the fast path: a hundredth of the smallest cell.
+        const Ray3d shadow{p + 0.01 * vol_->minCellSize() * facing, towards};
+        shadowed[li] = traceRay(shadow, 0.0, kInf, viewDir, false).t < kInf;
+      }
+    }
+    frag.rgba = Vec4d(shadePhong<double>(desc_.material, lights_, n, toEye, desc_.material.color, shadowed), 1.0);
     return frag;
   }
 
@@ -234,6 +279,7 @@ class RefGrid final : public ReferenceObject {
   const FieldData* field_;
   Box3d bounds_;
   double lo_ = 0.0, hi_ = 1.0;
+  double threshold_ = -kInf;
 };
 
 class RefTets final : public ReferenceObject {
@@ -255,7 +301,7 @@ class RefTets final : public ReferenceObject {
   Box3d worldBounds() const override { return bounds_; }
   bool opaque() const override { return desc_.mode != RenderMode::kMip; }
 
-  RefFragment trace(const Ray3d& ray, double tNear, double tFar) const override {
+  RefFragment trace(const Ray3d& ray, double tNear, double tFar, const Vec3d&) const override {
     RefFragment frag;
     double t0 = tNear, t1 = tFar;
     if (bounds_.empty() || !clipRayToBox(ray.origin, ray.dir, bounds_, t0, t1)) return frag;
@@ -466,6 +512,7 @@ Frame renderReference(const std::vector<const ReferenceObject*>& objects, const 
   const auto start = std::chrono::steady_clock::now();
   Frame frame;
   frame.resize(camera.width(), camera.height());
+  const Vec3d viewDir = camera.viewDirection();
   tbb::parallel_for(0, camera.height(), [&](int y) {
     std::vector<RefFragment> frags;
     for (int x = 0; x < camera.width(); ++x) {
@@ -475,7 +522,7 @@ Frame renderReference(const std::vector<const ReferenceObject*>& objects, const 
       for (int pass = 0; pass < 2; ++pass) {
         for (const ReferenceObject* o : objects) {
           if (o->opaque() != (pass == 0)) continue;
-          RefFragment f = o->trace(ray, camera.zNear(), pass == 0 ? camera.zFar() : opaqueT);
+          RefFragment f = o->trace(ray, camera.zNear(), pass == 0 ? camera.zFar() : opaqueT, viewDir);
           if (!(f.t < kInf && f.rgba.a > 0.0)) continue;
           if (pass == 0) opaqueT = std::min(opaqueT, f.t);
           frags.push_back(f);

@@ -5,7 +5,10 @@
 // cubic (fitted through exact trilinear evaluations), roots and maxima found by
 // bisection to double precision.
 //   grid iso: first root along the ray of the cell cubics (sign change, or 0 at a point);
-//   grid MIP: exact maximum of the cubic over each cell segment;
+//   grid semi iso: the first point where the field is >= (<=) iso: the entry, if it is
+//     inside already (normal: the clip box face or the near plane), else the first root;
+//   grid MIP: exact maximum of the cubic over each cell segment (values at or below the
+//     background threshold are not shown); hard shadows by double-precision shadow rays;
 //   tets: exact, since fields are linear per tet (iso, MIP, opaque boundary).
 // Conventions shared with the fast path (so results are comparable, not copied code):
 // cells with a non-finite corner are empty; a surface at a plateau is hit where the
@@ -34,7 +37,8 @@ class ReferenceObject {
   virtual ~ReferenceObject() = default;
   virtual Box3d worldBounds() const = 0;
   // The fragment of the ray origin + t*dir for t in [tNear, tFar]; t = kInf: none.
-  virtual RefFragment trace(const Ray3d& ray, double tNear, double tFar) const = 0;
+  // viewDir: the camera's unit viewing direction (the near plane's normal).
+  virtual RefFragment trace(const Ray3d& ray, double tNear, double tFar, const Vec3d& viewDir) const = 0;
   // As ObjectRenderer::opaque: non-opaque objects are traced up to the nearest opaque hit.
   virtual bool opaque() const = 0;
 };

@@ -11,14 +11,17 @@ namespace rs {
 
 // n: unit normal, toEye: unit vector from the point to the viewer, base: surface colour.
 // The normal is flipped to face the viewer, so both sides of a surface are lit alike.
+// shadowed (optional): per light, 1 when a shadow ray found the light blocked.
 template <typename Real>
 glm::vec<3, Real> shadePhong(const Material& m, const std::vector<Light>& lights,
                              glm::vec<3, Real> n, const glm::vec<3, Real>& toEye,
-                             const glm::vec<3, Real>& base) {
+                             const glm::vec<3, Real>& base, const uint8_t* shadowed = nullptr) {
   using V = glm::vec<3, Real>;
   if (glm::dot(n, toEye) < Real(0)) n = -n;
   V color = Real(m.ambient) * base;
-  for (const Light& light : lights) {
+  for (size_t i = 0; i < lights.size(); ++i) {
+    const Light& light = lights[i];
+    if (shadowed && shadowed[i]) continue;
     const V l = light.type == Light::Type::kHeadlight ? toEye
                                                       : -glm::normalize(V(light.direction));
     const Real ndl = glm::dot(n, l);

@@ -1,0 +1,78 @@
+#include "data/resample.h"
+
+#include <cmath>
+
+#include <tbb/parallel_for.h>
+
+#include "util/error.h"
+
+namespace rs {
+
+std::shared_ptr<Volume> upsample(const Volume& v, const std::string& fieldName, int step, int factor,
+                                 uint64_t maxBytes) {
+  if (factor < 1 || factor > 16) throw errorf("upsample factor ", factor, " is outside 1..16");
+  const Field& field = v.field(fieldName);
+  const FieldData& src = v.fieldStep(fieldName, step);
+  auto out = std::make_shared<Volume>();
+  out->source = v.source + " (upsampled " + std::to_string(factor) + "x)";
+  out->unit = v.unit;
+  out->notes = v.notes;
+  out->notes.push_back("upsampled " + std::to_string(factor) + "x per axis by trilinear interpolation");
+  // Source coordinates (in points) of every new point, per axis.
+  std::array<std::vector<int64_t>, 3> i0;
+  std::array<std::vector<float>, 3> w;
+  for (int a = 0; a < 3; ++a) {
+    const int64_t n = v.dims[size_t(a)], m = n * factor;
+    out->dims[size_t(a)] = m;
+    out->planes[size_t(a)].resize(size_t(m));
+    i0[size_t(a)].resize(size_t(m));
+    w[size_t(a)].resize(size_t(m));
+    for (int64_t i = 0; i < m; ++i) {
+      const double x = double(i) * double(n - 1) / double(m - 1);
+      const int64_t base = std::min<int64_t>(int64_t(x), n - 2);
+      const double f = x - double(base);
+      i0[size_t(a)][size_t(i)] = base;
+      w[size_t(a)][size_t(i)] = float(f);
+      out->planes[size_t(a)][size_t(i)] =
+          v.planes[size_t(a)][size_t(base)] * (1.0 - f) + v.planes[size_t(a)][size_t(base + 1)] * f;
+    }
+  }
+  const uint64_t count = uint64_t(out->pointCount());
+  if (count * scalarSize(src.type()) > maxBytes)
+    throw errorf("upsampling ", factor, "x needs ", count * scalarSize(src.type()), " bytes, over the budget of ",
+                 maxBytes);
+  FieldData dst = FieldData::allocate(src.type(), count);
+  visitScalar(src.type(), [&](auto tag) {
+    using T = decltype(tag);
+    const T* s = src.as<T>();
+    T* d = static_cast<T*>(dst.mutableData());
+    const int64_t nx = v.dims[0], nxy = v.dims[0] * v.dims[1];
+    const int64_t mx = out->dims[0], my = out->dims[1];
+    tbb::parallel_for(int64_t(0), out->dims[2], [&](int64_t k) {
+      const int64_t bk = i0[2][size_t(k)];
+      const float wk = w[2][size_t(k)];
+      for (int64_t j = 0; j < my; ++j) {
+        const int64_t bj = i0[1][size_t(j)];
+        const float wj = w[1][size_t(j)];
+        for (int64_t i = 0; i < mx; ++i) {
+          const int64_t bi = i0[0][size_t(i)];
+          const float wi = w[0][size_t(i)];
+          const T* p = s + bk * nxy + bj * nx + bi;
+          const float c00 = float(p[0]) + (float(p[1]) - float(p[0])) * wi;
+          const float c10 = float(p[nx]) + (float(p[nx + 1]) - float(p[nx])) * wi;
+          const float c01 = float(p[nxy]) + (float(p[nxy + 1]) - float(p[nxy])) * wi;
+          const float c11 = float(p[nxy + nx]) + (float(p[nxy + nx + 1]) - float(p[nxy + nx])) * wi;
+          const float c0 = c00 + (c10 - c00) * wj, c1 = c01 + (c11 - c01) * wj;
+          const float value = c0 + (c1 - c0) * wk;
+          if constexpr (std::is_floating_point_v<T>) d[(k * my + j) * mx + i] = value;
+          else d[(k * my + j) * mx + i] = T(std::lround(value));
+        }
+      }
+    });
+  });
+  out->fields.push_back({field.name, src.type(), {dst}});
+  out->validate();
+  return out;
+}
+
+}  // namespace rs

@@ -1,0 +1,223 @@
+// What every grid kernel shares: the local frame (planes, clip box), clipping with the
+// entry face, cell hit tests for iso and semi iso surfaces, shading with optional shadow
+// rays, and the loop over a tile in packets.
+#pragma once
+
+#include <algorithm>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include "render/kernels/grid_kernels.h"
+#include "render/kernels/grid_view.h"
+#include "render/kernels/iso_cubic.h"
+#include "render/shading/phong.h"
+
+namespace rs {
+
+enum class SurfaceKind { kIso, kAbove, kBelow };
+
+inline SurfaceKind surfaceKindOf(RenderMode mode) {
+  return mode == RenderMode::kSemiIsoAbove ? SurfaceKind::kAbove
+         : mode == RenderMode::kSemiIsoBelow ? SurfaceKind::kBelow
+                                             : SurfaceKind::kIso;
+}
+
+// Clips [t0, t1] to the box [lo, hi]. entryAxis: the axis whose face gave t0, or -1 when
+// t0 stayed (the near plane). Direction components of +-0 are handled.
+inline bool clipToBox(const Vec3f& o, const Vec3f& d, const Vec3f& lo, const Vec3f& hi, float& t0,
+                      float& t1, int& entryAxis) {
+  entryAxis = -1;
+  for (int a = 0; a < 3; ++a) {
+    if (d[a] == 0.0f) {
+      if (o[a] < lo[a] || o[a] > hi[a]) return false;
+      continue;
+    }
+    const float inv = 1.0f / d[a];
+    float ta = (lo[a] - o[a]) * inv, tb = (hi[a] - o[a]) * inv;
+    if (ta > tb) std::swap(ta, tb);
+    if (ta > t0) {
+      t0 = ta;
+      entryAxis = a;
+    }
+    t1 = std::min(t1, tb);
+  }
+  return t0 <= t1;
+}
+
+// First s in [0, sMax] where the cell's trilinear field along the ray meets the surface:
+// iso: equals iso (Marmitt et al. 2004); above: >= iso; below: <= iso. c are the corners,
+// u0 the entry point in cell coordinates, du the direction in cell units per unit t.
+// Whether a cell with these corners can hold the surface at all.
+inline bool cellMayHold(const float c[8], float iso, SurfaceKind kind) {
+  float lo = c[0], hi = c[0];
+  for (int n = 1; n < 8; ++n) {
+    lo = std::min(lo, c[n]);
+    hi = std::max(hi, c[n]);
+  }
+  return !((kind != SurfaceKind::kBelow && iso > hi) || (kind != SurfaceKind::kAbove && iso < lo));
+}
+
+// As cellSurface, for a cell already known to pass cellMayHold.
+inline bool cellSurfaceChecked(const float c[8], const Vec3f& u0, const Vec3f& du, float sMax, float iso,
+                               SurfaceKind kind, float& s) {
+  const Cubic f = cellCubic(c, u0, du, iso);
+  if ((kind == SurfaceKind::kAbove && f.d >= 0.0f) || (kind == SurfaceKind::kBelow && f.d <= 0.0f)) {
+    s = 0.0f;
+    return true;
+  }
+  return firstRoot(f, sMax, s);
+}
+
+inline bool cellSurface(const float c[8], const Vec3f& u0, const Vec3f& du, float sMax, float iso,
+                        SurfaceKind kind, float& s) {
+  return cellMayHold(c, iso, kind) && cellSurfaceChecked(c, u0, du, sMax, iso, kind, s);
+}
+
+// Field access for leaves: native scalars, or the exact selection of labels, or a bit
+// field (the bit and bitmask trees).
+template <typename T>
+struct ScalarCorners {
+  GridView<T> view;
+  void bind(const float* const planes[3]) { view.bind(planes); }
+  bool corners(int64_t i, int64_t j, int64_t k, float c[8]) const { return view.corners(i, j, k, c); }
+  Vec3f gradient(int64_t i, int64_t j, int64_t k, const Vec3f& u) const { return view.gradient(i, j, k, u.x, u.y, u.z); }
+};
+
+template <typename T>
+class GridKernelBase : public ObjectRenderer {
+ public:
+  GridKernelBase(std::shared_ptr<const Volume> volume, const ObjectDesc& desc, const std::vector<Light>& lights)
+      : volume_(std::move(volume)), desc_(desc), lights_(lights), kind_(surfaceKindOf(desc.mode)) {
+    origin_ = volume_->bounds().lo;
+    planes_ = LocalPlanes(*volume_, origin_);
+    bounds_ = gridObjectBounds(*volume_, desc_);
+    clipLo_ = Vec3f(bounds_.lo - origin_);
+    clipHi_ = Vec3f(bounds_.hi - origin_);
+    for (int a = 0; a < 3; ++a) {
+      planePtr_[a] = planes_.p[a].data();
+      dims_[a] = volume_->dims[size_t(a)];
+    }
+    minCell_ = float(volume_->minCellSize());
+  }
+  Box3d worldBounds() const override { return bounds_; }
+  Vec3d localOrigin() const override { return origin_; }
+  bool opaque() const override { return desc_.mode != RenderMode::kMip; }
+
+ protected:
+  // Cell-local coordinates of p in cell (i, j, k) and the direction per unit t. Values
+  // within kSnap of a face are put on it, so that crossings interpolate the face exactly
+  // (surfaces that touch a face: iso equal to voxel values, one-voxel sheets).
+  void cellLocal(int64_t i, int64_t j, int64_t k, const Vec3f& p, const Vec3f& d, Vec3f& u, Vec3f& du) const {
+    constexpr float kSnap = 1e-5f;  // cell fractions; ~100x float rounding of the entry point
+    const int64_t idx[3] = {i, j, k};
+    for (int a = 0; a < 3; ++a) {
+      const float lo = planePtr_[a][idx[a]], hi = planePtr_[a][idx[a] + 1];
+      const float inv = 1.0f / (hi - lo);
+      u[a] = (p[a] - lo) * inv;
+      if (std::abs(u[a]) < kSnap) u[a] = 0.0f;
+      if (std::abs(u[a] - 1.0f) < kSnap) u[a] = 1.0f;
+      du[a] = d[a] * inv;
+    }
+  }
+
+  // Surface test of one cell span; on a hit gives t and the cell coordinates there.
+  template <typename Corners>
+  bool hitCell(const Corners& field, int64_t i, int64_t j, int64_t k, const Vec3f& o, const Vec3f& d,
+               float tEnter, float tExit, float iso, SurfaceKind kind, float& t, Vec3f& u) const {
+    float c[8];
+    if (!field.corners(i, j, k, c) || !cellMayHold(c, iso, kind)) return false;
+    return hitCorners(c, i, j, k, o, d, tEnter, tExit, iso, kind, t, u);
+  }
+
+  // The same with the corners loaded (and checked with cellMayHold) once for many rays.
+  bool hitCorners(const float c[8], int64_t i, int64_t j, int64_t k, const Vec3f& o, const Vec3f& d, float tEnter,
+                  float tExit, float iso, SurfaceKind kind, float& t, Vec3f& u) const {
+    Vec3f u0, du;
+    cellLocal(i, j, k, o + tEnter * d, d, u0, du);
+    float s;
+    if (!cellSurfaceChecked(c, u0, du, tExit - tEnter, iso, kind, s)) return false;
+    t = tEnter + s;
+    u = glm::clamp(u0 + s * du, Vec3f(0.0f), Vec3f(1.0f));
+    return true;
+  }
+
+  // Shades a hit and writes the pixel. entryAxis >= 0 with t == rayT0: the ray entered a
+  // solid (semi iso) through a face of the clip box: that face is the normal; -2: through
+  // the near plane. occluded(p, towardsLight) answers shadow rays.
+  template <typename Corners, typename Occluded>
+  void writeHit(const Corners& field, size_t pixel, TileFragments& out, const Vec3f& o, const Vec3f& d,
+                float t, int64_t i, int64_t j, int64_t k, const Vec3f& u, int clipFace, const Vec3f& viewDir,
+                const Vec3f& base, Occluded&& occluded) const {
+    const Vec3f toEye = -glm::normalize(d);
+    Vec3f n;
+    if (clipFace >= 0) {
+      n = Vec3f(0.0f);
+      n[clipFace] = d[clipFace] > 0.0f ? -1.0f : 1.0f;
+    } else if (clipFace == -2) {
+      n = -viewDir;
+    } else {
+      const Vec3f g = field.gradient(i, j, k, u);
+      const float len = glm::length(g);
+      n = len > 0.0f ? g / len : toEye;  // plateau: face the viewer
+    }
+    uint8_t shadowed[8] = {};
+    if (desc_.shadows) {
+      const Vec3f p = o + t * d;
+      const Vec3f facing = glm::dot(n, toEye) < 0.0f ? -n : n;
+      for (size_t li = 0; li < lights_.size() && li < 8; ++li) {
+        if (lights_[li].type != Light::Type::kDirectional) continue;
+        const Vec3f towards = -glm::normalize(Vec3f(lights_[li].direction));
+        if (glm::dot(facing, towards) <= 0.0f) continue;  // facing away: unlit anyway
+        // Start a hundredth of a cell off the surface (towards the light's side) so the
+        // shadow ray does not find the surface it starts on.
+        const Vec3f start = p + (0.01f * minCell_) * facing;
+        shadowed[li] = occluded(start, towards);
+      }
+    }
+    const Vec3f color = shadePhong<float>(desc_.material, lights_, n, toEye, base, shadowed);
+    out.depth[pixel] = t;
+    out.rgba[pixel * 4 + 0] = color.r;
+    out.rgba[pixel * 4 + 1] = color.g;
+    out.rgba[pixel * 4 + 2] = color.b;
+    out.rgba[pixel * 4 + 3] = 1.0f;
+  }
+
+  // Loops over the tile's pixels in packets; calls trace(o, d, t0, t1, clipFace, pixel).
+  template <int W, typename Trace>
+  void forEachRay(const RayGen& gen, const PixelRect& rect, TileFragments& out, Trace&& trace) const {
+    constexpr int pw = PacketShape<W>::kWidth, ph = PacketShape<W>::kHeight;
+    RayPacket<W> packet;
+    for (int y = rect.y0; y < rect.y1; y += ph) {
+      for (int x = rect.x0; x < rect.x1; x += pw) {
+        makePacket(gen, x, y, rect, packet);
+        for (int lane = 0; lane < W; ++lane) {
+          if (!packet.active[lane]) continue;
+          const Vec3f o(packet.ox[lane], packet.oy[lane], packet.oz[lane]);
+          const Vec3f d(packet.dx[lane], packet.dy[lane], packet.dz[lane]);
+          const size_t pixel = out.index(packet.px[lane], packet.py[lane]);
+          float t0 = packet.tNear[lane];
+          float t1 = out.tFarLimit ? std::min(packet.tFar[lane], out.tFarLimit[pixel]) : packet.tFar[lane];
+          int face;
+          ++out.rays;
+          if (!clipToBox(o, d, clipLo_, clipHi_, t0, t1, face)) continue;
+          trace(o, d, t0, t1, face < 0 ? -2 : face, pixel);
+        }
+      }
+    }
+  }
+
+  std::shared_ptr<const Volume> volume_;
+  ObjectDesc desc_;
+  std::vector<Light> lights_;
+  SurfaceKind kind_;
+  Vec3d origin_;
+  LocalPlanes planes_;
+  Box3d bounds_;
+  Vec3f clipLo_, clipHi_;
+  const float* planePtr_[3];
+  int64_t dims_[3];
+  float minCell_ = 1.0f;
+};
+
+}  // namespace rs

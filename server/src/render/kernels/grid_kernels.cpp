@@ -1,0 +1,132 @@
+#include "render/kernels/grid_kernels.h"
+
+#include "render/kernels/grid_dda_kernels.h"
+#include "render/kernels/grid_tree_kernels.h"
+
+namespace rs {
+namespace {
+
+std::string treeName(const char* tree, const ObjectDesc& desc, ScalarType type) {
+  std::string s = std::string("grid-") + renderModeName(desc.mode) + "/" + tree + " " + scalarName(type);
+  if (desc.mode != RenderMode::kMip) s += desc.packet == 1 ? " single" : " packet" + std::to_string(desc.packet);
+  return s;
+}
+
+std::string cacheName(const char* tree, const Volume& v, const ObjectDesc& d, ScalarType type) {
+  return std::string(tree) + " " + scalarName(type) + " '" + v.source + "' field '" + d.field + "' step " +
+         std::to_string(d.timeStep);
+}
+
+template <typename T>
+std::unique_ptr<ObjectRenderer> makeTreeRenderer(std::shared_ptr<const Volume> volume, const FieldData& field,
+                                                 const ObjectDesc& desc, const std::vector<Light>& lights,
+                                                 AccelCache& cache, AccelKind accel) {
+  const SurfaceKind kind = surfaceKindOf(desc.mode);
+  const ScalarType type = field.type();
+  auto scalarSurface = [&](auto treeTag) -> std::unique_ptr<ObjectRenderer> {
+    using Tree = typename decltype(treeTag)::type;
+    auto tree = cache.get<Tree>(volume, field, 0, cacheName(Tree::kName, *volume, desc, type),
+                                [&] { return Tree(*volume, field); });
+    ScalarCorners<T> corners;
+    corners.view = GridView<T>(field.as<T>(), *volume);
+    auto k = std::make_unique<GridTreeSurface<T, Tree, ScalarCorners<T>>>(
+        volume, desc, lights, tree, corners, surfaceQuery<T>(kind, desc.iso), float(desc.iso),
+        treeName(Tree::kName, desc, type));
+    return k;
+  };
+  auto mip = [&](auto treeTag) -> std::unique_ptr<ObjectRenderer> {
+    using Tree = typename decltype(treeTag)::type;
+    auto tree = cache.get<Tree>(volume, field, 0, cacheName(Tree::kName, *volume, desc, type),
+                                [&] { return Tree(*volume, field); });
+    return std::make_unique<GridTreeMip<T, Tree>>(volume, field, desc, lights, tree, treeName(Tree::kName, desc, type));
+  };
+  switch (accel) {
+    case AccelKind::kMinMax:
+      if (desc.mode == RenderMode::kMip) return mip(std::type_identity<MinMaxTree<T>>{});
+      return scalarSurface(std::type_identity<MinMaxTree<T>>{});
+    case AccelKind::kMinMaxOpt:
+      if (desc.mode == RenderMode::kMip) return mip(std::type_identity<MinMaxOptTree<T>>{});
+      return scalarSurface(std::type_identity<MinMaxOptTree<T>>{});
+    case AccelKind::kMaxOpt:
+      if (desc.mode == RenderMode::kMip) return mip(std::type_identity<MaxOptTree<T>>{});
+      if (desc.mode == RenderMode::kSemiIsoAbove) return scalarSurface(std::type_identity<MaxOptTree<T>>{});
+      throw errorf("accel 'max-opt' keeps only maxima: it serves semi-iso-above and mip, not '",
+                   renderModeName(desc.mode), "' (use minmax-opt or minmax)");
+    case AccelKind::kBit: {
+      if (desc.mode == RenderMode::kMip) throw Error("accel 'bit' serves iso and semi iso modes, not mip");
+      const BitQuery meaning = kind == SurfaceKind::kIso     ? BitQuery::kSurface
+                               : kind == SurfaceKind::kAbove ? BitQuery::kAnyOne
+                                                             : BitQuery::kAnyZero;
+      auto tree = cache.get<BitTree>(volume, field, int(meaning), cacheName("bit", *volume, desc, type),
+                                     [&] { return BitTree(*volume, field, meaning); });
+      BitCorners corners;
+      corners.tree = tree.get();
+      for (int a = 0; a < 3; ++a) corners.n[a] = volume->dims[size_t(a)];
+      return std::make_unique<GridTreeSurface<T, BitTree, BitCorners>>(
+          volume, desc, lights, tree, corners, true, 0.5f, treeName("bit", desc, type));
+    }
+    case AccelKind::kBitmask: {
+      if constexpr (std::is_floating_point_v<T>) {
+        throw Error("accel 'bitmask' needs an integer label field, not float32");
+      } else {
+        if (desc.labels.empty()) throw Error("accel 'bitmask' needs 'labels' (the label values to show)");
+        if (desc.mode == RenderMode::kMip) throw Error("labels are shown as iso or semi iso surfaces, not mip");
+        auto tree = cache.get<BitmaskTree<T>>(volume, field, 0, cacheName("bitmask", *volume, desc, type),
+                                              [&] { return BitmaskTree<T>(*volume, field); });
+        LabelSelection selection = tree->select(desc.labels);
+        LabelCorners<T> corners;
+        corners.data = field.as<T>();
+        for (int a = 0; a < 3; ++a) corners.n[a] = volume->dims[size_t(a)];
+        auto k = std::make_unique<GridTreeSurface<T, BitmaskTree<T>, LabelCorners<T>>>(
+            volume, desc, lights, tree, corners, std::move(selection), 0.5f, treeName("bitmask", desc, type));
+        return k;
+      }
+    }
+    default:
+      throw errorf("accel '", accelName(accel), "' is not a grid tree");
+  }
+}
+
+}  // namespace
+
+AccelKind resolveGridAccel(const ObjectDesc& desc) {
+  if (desc.accel != AccelKind::kAuto) return desc.accel;
+  if (!desc.labels.empty()) return AccelKind::kBitmask;
+  switch (desc.mode) {
+    case RenderMode::kSemiIsoAbove:
+    case RenderMode::kMip: return AccelKind::kMaxOpt;
+    default: return AccelKind::kMinMaxOpt;
+  }
+}
+
+Box3d gridObjectBounds(const Volume& volume, const ObjectDesc& desc) {
+  Box3d b = volume.bounds();
+  if (desc.clipBox) b = b.intersect(*desc.clipBox);
+  return b;
+}
+
+void valueWindow(const ValueRange& range, const ObjectDesc& desc, double& lo, double& hi) {
+  lo = desc.windowLo.value_or(range.valid() ? range.min : 0.0);
+  hi = desc.windowHi.value_or(range.valid() ? range.max : 1.0);
+}
+
+std::unique_ptr<ObjectRenderer> makeGridRenderer(std::shared_ptr<const Volume> volume, const ObjectDesc& desc,
+                                                 const std::vector<Light>& lights, AccelCache& cache) {
+  const FieldData& field = volume->fieldStep(desc.field, desc.timeStep);
+  if (desc.mode == RenderMode::kOpaque)
+    throw Error("mode 'opaque' is for tetrahedral meshes; grids have iso, semi-iso-above, semi-iso-below, mip");
+  if (desc.packet != 1 && desc.packet != 4 && desc.packet != 8)
+    throw errorf("packet ", desc.packet, " is not one of 1, 4 (2x2), 8 (4x2)");
+  const AccelKind accel = resolveGridAccel(desc);
+  if (!desc.labels.empty() && accel != AccelKind::kBitmask && accel != AccelKind::kNone)
+    throw errorf("objects with 'labels' use accel bitmask (or none), not '", accelName(accel), "'");
+  if (accel == AccelKind::kNone) {
+    if (!desc.labels.empty()) throw Error("labels need the bitmask tree (accel auto or bitmask)");
+    return makeGridDdaRenderer(volume, field, desc, lights);
+  }
+  return visitScalar(field.type(), [&](auto tag) {
+    return makeTreeRenderer<decltype(tag)>(volume, field, desc, lights, cache, accel);
+  });
+}
+
+}  // namespace rs

@@ -1,0 +1,351 @@
+// Grid kernels on the implicit kd-trees (thesis ch. 3): iso and semi iso surfacing (front
+// to back, single rays or packets, optional shadow rays through the same tree) and MIP
+// (highest maximum first, exact or with discretized grey levels, background threshold).
+// Internal to render/kernels: grid_kernels.cpp instantiates these per scalar type.
+#pragma once
+
+#include <cmath>
+#include <limits>
+
+#include "accel/accel_cache.h"
+#include "accel/grid/grid_trees.h"
+#include "accel/grid/tree_traversal.h"
+#include "render/kernels/grid_kernel_base.h"
+#include "util/error.h"
+
+namespace rs {
+
+// Corners of cells as the trees' leaves see them.
+// Labels: 1 where the label is selected, else 0; surfaces at 0.5 (thesis 3.10).
+template <typename T>
+struct LabelCorners {
+  const T* data = nullptr;
+  const uint8_t* selected = nullptr;  // by label key
+  int64_t n[3] = {0, 0, 0};
+  const float* planes[3] = {nullptr, nullptr, nullptr};
+  void bind(const float* const p[3]) {
+    for (int a = 0; a < 3; ++a) planes[a] = p[a];
+  }
+  float at(int64_t i, int64_t j, int64_t k) const {
+    return selected[KeyTraits<T>::key(data[(k * n[1] + j) * n[0] + i])] ? 1.0f : 0.0f;
+  }
+  bool corners(int64_t i, int64_t j, int64_t k, float c[8]) const {
+    for (int m = 0; m < 8; ++m) c[m] = at(i + (m & 1), j + ((m >> 1) & 1), k + ((m >> 2) & 1));
+    return true;
+  }
+  Vec3f gradient(int64_t i, int64_t j, int64_t k, const Vec3f& u) const {
+    return smoothGradient([this](int64_t a, int64_t b, int64_t c) { return at(a, b, c); }, n, planes, i, j, k, u);
+  }
+  // The selected label nearest to cell-local u (largest trilinear weight).
+  T labelAt(int64_t i, int64_t j, int64_t k, const Vec3f& u) const {
+    float best = -1.0f;
+    T label = 0;
+    for (int m = 0; m < 8; ++m) {
+      const int a = m & 1, b = (m >> 1) & 1, c = (m >> 2) & 1;
+      const T v = data[((k + c) * n[1] + j + b) * n[0] + i + a];
+      if (!selected[KeyTraits<T>::key(v)]) continue;
+      const float w = (a ? u.x : 1.0f - u.x) * (b ? u.y : 1.0f - u.y) * (c ? u.z : 1.0f - u.z);
+      if (w > best) best = w, label = v;
+    }
+    return label;
+  }
+};
+
+// Boolean fields kept as bits by the BitTree.
+struct BitCorners {
+  const BitTree* tree = nullptr;
+  int64_t n[3] = {0, 0, 0};
+  const float* planes[3] = {nullptr, nullptr, nullptr};
+  void bind(const float* const p[3]) {
+    for (int a = 0; a < 3; ++a) planes[a] = p[a];
+  }
+  float at(int64_t i, int64_t j, int64_t k) const { return tree->point(i, j, k) ? 1.0f : 0.0f; }
+  bool corners(int64_t i, int64_t j, int64_t k, float c[8]) const {
+    for (int m = 0; m < 8; ++m) c[m] = at(i + (m & 1), j + ((m >> 1) & 1), k + ((m >> 2) & 1));
+    return true;
+  }
+  Vec3f gradient(int64_t i, int64_t j, int64_t k, const Vec3f& u) const {
+    return smoothGradient([this](int64_t a, int64_t b, int64_t c) { return at(a, b, c); }, n, planes, i, j, k, u);
+  }
+};
+
+// A distinct, stable colour per label (golden-ratio hues).
+inline Vec3f labelColor(int64_t label) {
+  const float h = std::fmod(float(label) * 0.6180339887f, 1.0f) * 6.0f;
+  const float s = 0.55f, v = 0.92f;
+  const int sector = int(h);
+  const float f = h - float(sector), p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
+  switch (sector % 6) {
+    case 0: return {v, t, p};
+    case 1: return {q, v, p};
+    case 2: return {p, v, t};
+    case 3: return {p, q, v};
+    case 4: return {t, p, v};
+    default: return {v, p, q};
+  }
+}
+
+// The key query of a surface kind at iso (see keys.h).
+template <typename T>
+KeyQuery surfaceQuery(SurfaceKind kind, double iso) {
+  KeyQuery q;
+  const uint64_t ceil = keyCeil<T>(iso);
+  const int64_t floor = keyFloor<T>(iso);
+  q.qLo = kind == SurfaceKind::kBelow ? 0 : ceil;
+  q.qHi = kind == SurfaceKind::kAbove ? std::numeric_limits<uint64_t>::max()
+          : floor < 0                 ? 0
+                                      : uint64_t(floor);
+  if (kind != SurfaceKind::kAbove && floor < 0) q.qLo = std::numeric_limits<uint64_t>::max();  // nothing
+  return q;
+}
+
+// iso / semi iso on Tree, with leaves read through Corners.
+template <typename T, typename Tree, typename Corners>
+class GridTreeSurface final : public GridKernelBase<T> {
+ public:
+  using Base = GridKernelBase<T>;
+  GridTreeSurface(std::shared_ptr<const Volume> v, const ObjectDesc& d, const std::vector<Light>& l,
+                  std::shared_ptr<const Tree> tree, Corners corners, typename Tree::Query query, float iso,
+                  std::string name)
+      : Base(std::move(v), d, l), tree_(std::move(tree)), field_(corners), query_(std::move(query)), iso_(iso),
+        name_(std::move(name)) {
+    field_.bind(this->planePtr_);
+    if constexpr (std::is_same_v<Corners, LabelCorners<T>>) field_.selected = query_.selected.data();
+  }
+
+  std::string describe() const override { return name_; }
+
+  void renderTile(const RayGen& gen, const PixelRect& rect, TileFragments& out) const override {
+    switch (this->desc_.packet) {
+      case 1: return renderSingle(gen, rect, out);
+      case 4: return renderPackets<4>(gen, rect, out);
+      default: return renderPackets<8>(gen, rect, out);
+    }
+  }
+
+ private:
+  // Front-to-back traversal to the first leaf with a surface.
+  bool firstHit(const Vec3f& o, const Vec3f& d, float t0, float t1, float& t, Vec3f& u, int32_t cell[3]) const {
+    bool hit = false;
+    traverseFrontToBack(*tree_, this->planePtr_, o, d, t0, t1, query_, [&](const LeafSpan& s) {
+      if (!this->hitCell(field_, s.i, s.j, s.k, o, d, s.tEnter, s.tExit, iso_, this->kind_, t, u)) return false;
+      cell[0] = s.i;
+      cell[1] = s.j;
+      cell[2] = s.k;
+      hit = true;
+      return true;
+    });
+    return hit;
+  }
+
+  bool occluded(const Vec3f& p, const Vec3f& dir) const {
+    float t0 = 0.0f, t1 = std::numeric_limits<float>::infinity();
+    int face;
+    if (!clipToBox(p, dir, this->clipLo_, this->clipHi_, t0, t1, face)) return false;
+    float t;
+    Vec3f u;
+    int32_t cell[3];
+    return firstHit(p, dir, t0, t1, t, u, cell);
+  }
+
+  void shade(const RayGen& gen, TileFragments& out, size_t pixel, const Vec3f& o, const Vec3f& d, float t,
+             float t0, int face, const int32_t cell[3], const Vec3f& u) const {
+    const int clipFace = this->kind_ != SurfaceKind::kIso && t == t0 ? face : -1;
+    Vec3f base(this->desc_.material.color);
+    if constexpr (std::is_same_v<Corners, LabelCorners<T>>) {
+      const T label = field_.labelAt(cell[0], cell[1], cell[2], u);
+      base = labelColor(int64_t(label));
+      out.value[pixel] = float(label);
+    } else {
+      out.value[pixel] = iso_;
+    }
+    this->writeHit(field_, pixel, out, o, d, t, cell[0], cell[1], cell[2], u, clipFace, gen.viewDir, base,
+                   [&](const Vec3f& p, const Vec3f& dir) { return occluded(p, dir); });
+  }
+
+  void renderSingle(const RayGen& gen, const PixelRect& rect, TileFragments& out) const {
+    this->template forEachRay<8>(gen, rect, out, [&](const Vec3f& o, const Vec3f& d, float t0, float t1, int face,
+                                                     size_t pixel) {
+      float t;
+      Vec3f u;
+      int32_t cell[3];
+      if (firstHit(o, d, t0, t1, t, u, cell)) shade(gen, out, pixel, o, d, t, t0, face, cell, u);
+    });
+  }
+
+  // W rays through the tree together (thesis 3.15: 2x2 packets); packets whose rays do not
+  // share direction signs (near the axes) fall back to single rays.
+  template <int W>
+  void renderPackets(const RayGen& gen, const PixelRect& rect, TileFragments& out) const {
+    using F = simd::Float<W>;
+    using M = simd::Mask<W>;
+    constexpr int pw = PacketShape<W>::kWidth, ph = PacketShape<W>::kHeight;
+    RayPacket<W> packet;
+    for (int y = rect.y0; y < rect.y1; y += ph) {
+      for (int x = rect.x0; x < rect.x1; x += pw) {
+        makePacket(gen, x, y, rect, packet);
+        F n = packet.tNear, f = packet.tFar;
+        M active = packet.active;
+        int faces[W];
+        size_t pixels[W];
+        Vec3f os[W], ds[W];
+        for (int lane = 0; lane < W; ++lane) {
+          if (!active[lane]) continue;
+          os[lane] = Vec3f(packet.ox[lane], packet.oy[lane], packet.oz[lane]);
+          ds[lane] = Vec3f(packet.dx[lane], packet.dy[lane], packet.dz[lane]);
+          pixels[lane] = out.index(packet.px[lane], packet.py[lane]);
+          float t0 = n[lane], t1 = f[lane];
+          if (out.tFarLimit) t1 = std::min(t1, out.tFarLimit[pixels[lane]]);
+          ++out.rays;
+          if (!clipToBox(os[lane], ds[lane], this->clipLo_, this->clipHi_, t0, t1, faces[lane])) {
+            active.set(lane, false);
+            continue;
+          }
+          if (faces[lane] < 0) faces[lane] = -2;
+          n.set(lane, t0);
+          f.set(lane, t1);
+        }
+        if (simd::none(active)) continue;
+        const F o[3] = {packet.ox, packet.oy, packet.oz}, d[3] = {packet.dx, packet.dy, packet.dz};
+        const F t0s = n;
+        if (!packetTraversable<W>(d, active)) {
+          for (int lane = 0; lane < W; ++lane) {
+            if (!active[lane]) continue;
+            float t;
+            Vec3f u;
+            int32_t cell[3];
+            if (firstHit(os[lane], ds[lane], n[lane], f[lane], t, u, cell))
+              shade(gen, out, pixels[lane], os[lane], ds[lane], t, t0s[lane], faces[lane], cell, u);
+          }
+          continue;
+        }
+        float hitT[W];
+        Vec3f hitU[W];
+        int32_t hitCellIdx[W][3];
+        M hit(false);
+        traversePacket<W>(*tree_, this->planePtr_, o, d, n, f, active, query_,
+                          [&](const LeafSpan& s, const F& nn, const F& ff, M lanes) {
+                            M done(false);
+                            float c[8];  // one load of the corners for all rays
+                            if (!field_.corners(s.i, s.j, s.k, c) || !cellMayHold(c, iso_, this->kind_))
+                              return done;
+                            for (int lane = 0; lane < W; ++lane) {
+                              if (!lanes[lane]) continue;
+                              float t;
+                              Vec3f u;
+                              if (!this->hitCorners(c, s.i, s.j, s.k, os[lane], ds[lane], nn[lane], ff[lane], iso_,
+                                                    this->kind_, t, u))
+                                continue;
+                              hitT[lane] = t;
+                              hitU[lane] = u;
+                              hitCellIdx[lane][0] = s.i;
+                              hitCellIdx[lane][1] = s.j;
+                              hitCellIdx[lane][2] = s.k;
+                              done.set(lane, true);
+                            }
+                            hit |= done;
+                            return done;
+                          });
+        for (int lane = 0; lane < W; ++lane)
+          if (hit[lane])
+            shade(gen, out, pixels[lane], os[lane], ds[lane], hitT[lane], t0s[lane], faces[lane], hitCellIdx[lane],
+                  hitU[lane]);
+      }
+    }
+  }
+
+  std::shared_ptr<const Tree> tree_;
+  Corners field_;
+  typename Tree::Query query_;
+  float iso_;
+  std::string name_;
+};
+
+// MIP on a tree holding maxima (thesis 3.17, Alg. 11): samples at cell exits (and the
+// ray's entry), highest maximum first; with N grey levels the running maximum is rounded
+// up to the next level, so nodes that cannot raise the displayed level are skipped.
+template <typename T, typename Tree>
+class GridTreeMip final : public GridKernelBase<T> {
+ public:
+  using Base = GridKernelBase<T>;
+  GridTreeMip(std::shared_ptr<const Volume> v, const FieldData& field, const ObjectDesc& d,
+              const std::vector<Light>& l, std::shared_ptr<const Tree> tree, std::string name)
+      : Base(std::move(v), d, l), tree_(std::move(tree)), name_(std::move(name)) {
+    view_ = GridView<T>(field.as<T>(), *this->volume_, this->planes_);
+    double lo, hi;
+    valueWindow(field.range(), d, lo, hi);
+    lo_ = float(lo);
+    hi_ = float(hi);
+    scale_ = hi > lo ? float(1.0 / (hi - lo)) : 0.0f;
+    levels_ = d.mipLevels;
+    threshold_ = d.mipThreshold ? float(*d.mipThreshold) : -std::numeric_limits<float>::infinity();
+  }
+  std::string describe() const override { return name_; }
+
+  void renderTile(const RayGen& gen, const PixelRect& rect, TileFragments& out) const override {
+    this->template forEachRay<8>(gen, rect, out, [&](const Vec3f& o, const Vec3f& d, float t0, float t1, int,
+                                                     size_t pixel) { trace(o, d, t0, t1, pixel, out); });
+  }
+
+ private:
+  // The next grey level at or above v (levels evenly over the window).
+  float ceilLevel(float v) const {
+    if (levels_ <= 0 || scale_ == 0.0f) return v;
+    const float x = std::ceil((v - lo_) * scale_ * float(levels_) - 1e-6f);
+    return lo_ + std::max(0.0f, x) / (scale_ * float(levels_));
+  }
+
+  void trace(const Vec3f& o, const Vec3f& d, float t0, float t1, size_t pixel, TileFragments& out) const {
+    // The value at the ray's entry (Alg. 11 starts from it).
+    float best = -std::numeric_limits<float>::infinity(), bestT = t0;
+    {
+      const Vec3f p = o + t0 * d;
+      int64_t cell[3];
+      for (int a = 0; a < 3; ++a) {
+        const float* pl = this->planePtr_[a];
+        cell[a] = std::clamp<int64_t>(int64_t(std::upper_bound(pl, pl + this->dims_[a], p[a]) - pl) - 1, 0,
+                                      this->dims_[a] - 2);
+      }
+      float c[8];
+      if (view_.corners(cell[0], cell[1], cell[2], c)) {
+        Vec3f u, du;
+        this->cellLocal(cell[0], cell[1], cell[2], p, d, u, du);
+        u = glm::clamp(u, Vec3f(0.0f), Vec3f(1.0f));
+        best = trilinear(c, u.x, u.y, u.z);
+      }
+    }
+    float current = std::max(ceilLevel(best), threshold_);
+    KeyQuery q;
+    q.qHi = std::numeric_limits<uint64_t>::max();
+    q.qLo = uint64_t(keyFloor<T>(current) + 1);  // nodes whose maximum exceeds current
+    traverseMaxFirst(*tree_, this->planePtr_, o, d, t0, t1, q, [](const auto& node) { return node.hi; },
+                     [&](const LeafSpan& s) {
+                       float c[8];
+                       if (!view_.corners(s.i, s.j, s.k, c)) return;
+                       Vec3f u, du;
+                       this->cellLocal(s.i, s.j, s.k, o + s.tExit * d, d, u, du);
+                       u = glm::clamp(u, Vec3f(0.0f), Vec3f(1.0f));
+                       const float v = trilinear(c, u.x, u.y, u.z);
+                       if (v > best) best = v, bestT = s.tExit;
+                       if (v > current) {
+                         current = ceilLevel(v);
+                         q.qLo = uint64_t(keyFloor<T>(current) + 1);
+                       }
+                     });
+    if (!(best > threshold_)) return;
+    const float shown = levels_ > 0 ? std::min(current, std::max(hi_, best)) : best;
+    const float g = std::clamp((shown - lo_) * scale_, 0.0f, 1.0f);
+    if (g <= 0.0f) return;
+    out.depth[pixel] = bestT;
+    for (int ch = 0; ch < 4; ++ch) out.rgba[pixel * 4 + size_t(ch)] = g;
+    out.value[pixel] = shown;
+  }
+
+  std::shared_ptr<const Tree> tree_;
+  std::string name_;
+  GridView<T> view_;
+  float lo_ = 0.0f, hi_ = 1.0f, scale_ = 1.0f, threshold_ = 0.0f;
+  int levels_ = 0;
+};
+
+}  // namespace rs
