@@ -137,6 +137,79 @@ class Render(Temp):
         self.assertLessEqual(s["ms_min"], s["ms_median"])
 
 
+AAL = "/usr/share/mricron/templates/aal.nii.gz"
+BENCH_KEYS = ["mode", "accel", "width", "height", "frames", "threads", "fps", "ms_per_frame_median",
+              "mrays_per_s", "build_s", "data_bytes", "accel_bytes"]
+ERROR_KEYS = ["hit_mismatch_frac", "depth_err_p50", "depth_err_p999", "rmse", "psnr_db", "max_abs"]
+
+
+def bench(*args):
+    return json.loads(run("bench", *args, "--json").stdout)
+
+
+class Bench(Temp):
+    def test_json_fields_and_reference_error(self):
+        b = bench("--data", "gen:marschner-lobb:40", "--mode", "iso", "--iso", "0.5", "--frames", "3",
+                  "--size", "64x64", "--reference", "--reference-frames", "2")
+        for key in BENCH_KEYS:
+            self.assertIn(key, b)
+        for key in ERROR_KEYS:
+            self.assertIn(key, b["error"])
+        self.assertEqual((b["mode"], b["accel"], b["width"], b["frames"]), ("iso", "minmax-opt", 64, 3))
+        self.assertLessEqual(b["error"]["hit_mismatch_frac"], 0.002)
+        self.assertLessEqual(b["error"]["depth_err_p999"], 1e-3)
+        self.assertGreater(b["fps"], 0)
+        self.assertLessEqual(b["accel_bytes"], b["data_bytes"])
+
+    def test_every_accel_and_mode(self):
+        runs = [
+            ("gen:marschner-lobb:32", "iso", "none", []), ("gen:marschner-lobb:32", "iso", "minmax", []),
+            ("gen:marschner-lobb:32", "semi-iso-below", "minmax-opt", []),
+            ("gen:marschner-lobb:32", "semi-iso-above", "max-opt", ["--shadows"]),
+            ("gen:marschner-lobb:32", "mip", "max-opt", ["--mip-levels", "32"]),
+            ("gen:mask:32", "iso", "bit", []), ("gen:labels:32", "iso", "bitmask", ["--labels", "2,3"]),
+        ]
+        for data, mode, accel, extra in runs:
+            with self.subTest(mode=mode, accel=accel):
+                b = bench("--data", data, "--mode", mode, "--accel", accel, "--frames", "2", "--size", "48x48",
+                          "--packet", "4", "--reference", "--reference-frames", "1", *extra)
+                self.assertEqual(b["accel"], accel)
+                e = b["error"]
+                self.assertLessEqual(e["hit_mismatch_frac"], 0.003, e)
+                if mode == "mip":
+                    self.assertLessEqual(e["max_abs"], 1 / 32 + 0.06, e)
+                else:
+                    self.assertLessEqual(e["depth_err_p999"], 1e-3, e)
+
+    def test_upsample_keeps_the_surface(self):
+        b = bench("--data", "gen:sphere:20", "--mode", "iso", "--iso", "0.6", "--frames", "1", "--size", "48x48",
+                  "--upsample", "2")
+        self.assertEqual(b["dims"], [40, 40, 40])
+
+    @unittest.skipUnless(os.path.exists(CH2BETTER) and os.path.exists(AAL), "mricron-data is not installed")
+    def test_real_data(self):
+        b = bench("--data", CH2BETTER, "--mode", "iso", "--iso", "50", "--frames", "2", "--size", "96x96",
+                  "--reference", "--reference-frames", "1")
+        self.assertEqual(b["dims"], [301, 370, 316])
+        self.assertLessEqual(b["error"]["hit_mismatch_frac"], 0.002)
+        self.assertLessEqual(b["error"]["depth_err_p999"], 1e-3)
+        self.assertLessEqual(b["accel_to_data"], 1.0)
+        m = bench("--data", CH2BETTER, "--mode", "mip", "--frames", "2", "--size", "64x64")
+        self.assertLessEqual(m["accel_to_data"], 0.5)
+        l = bench("--data", AAL, "--mode", "iso", "--labels", "37,38", "--frames", "2", "--size", "64x64")
+        self.assertEqual(l["accel"], "bitmask")
+
+    def test_bad_arguments(self):
+        p = run("bench", "--data", "gen:sphere:8", "--mode", "dvr", check=False)
+        self.assertEqual(p.returncode, 1)
+        self.assertIn("--mode 'dvr'", p.stderr)
+        p = run("bench", "--data", "gen:sphere:8", "--mode", "iso", "--accel", "max-opt", check=False)
+        self.assertEqual(p.returncode, 1)
+        self.assertIn("keeps only maxima", p.stderr)
+        p = run("bench", "--data", "gen:sphere:8", "--mode", "iso", "--accel", "bit", check=False)
+        self.assertIn("needs a boolean field", p.stderr)
+
+
 class CameraPaths(Temp):
     def test_orbit_preset_writes_numbered_frames(self):
         scene = self.write_json("s.json", {"objects": [{"data": "gen:sphere:24", "iso": 0.6}]})

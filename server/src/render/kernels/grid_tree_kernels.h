@@ -11,6 +11,7 @@
 #include "accel/grid/grid_trees.h"
 #include "accel/grid/tree_traversal.h"
 #include "render/kernels/grid_kernel_base.h"
+#include "render/shading/colormap.h"
 #include "util/error.h"
 
 namespace rs {
@@ -68,22 +69,6 @@ struct BitCorners {
     return smoothGradient([this](int64_t a, int64_t b, int64_t c) { return at(a, b, c); }, n, planes, i, j, k, u);
   }
 };
-
-// A distinct, stable colour per label (golden-ratio hues).
-inline Vec3f labelColor(int64_t label) {
-  const float h = std::fmod(float(label) * 0.6180339887f, 1.0f) * 6.0f;
-  const float s = 0.55f, v = 0.92f;
-  const int sector = int(h);
-  const float f = h - float(sector), p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
-  switch (sector % 6) {
-    case 0: return {v, t, p};
-    case 1: return {q, v, p};
-    case 2: return {p, v, t};
-    case 3: return {p, q, v};
-    case 4: return {t, p, v};
-    default: return {v, p, q};
-  }
-}
 
 // The key query of a surface kind at iso (see keys.h).
 template <typename T>

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <set>
 
 #include <tbb/parallel_for.h>
 
@@ -84,6 +85,10 @@ class RefGrid final : public ReferenceObject {
     if (desc_.mode == RenderMode::kOpaque)
       throw errorf("reference: mode '", renderModeName(desc_.mode), "' is not defined for grids");
     if (desc_.mipThreshold) threshold_ = *desc_.mipThreshold;
+    // Label fields: the surfaces of the selected labels' regions, i.e. the iso 0.5 surface
+    // of the indicator (1 on selected labels), as the bitmask kernels define it.
+    selected_.insert(desc_.labels.begin(), desc_.labels.end());
+    if (!selected_.empty()) desc_.iso = 0.5;
   }
 
   Box3d worldBounds() const override { return bounds_; }
@@ -180,8 +185,13 @@ class RefGrid final : public ReferenceObject {
   }
 
  private:
-  double at(int64_t i, int64_t j, int64_t k) const {
+  double raw(int64_t i, int64_t j, int64_t k) const {
     return field_->valueAt(uint64_t((k * vol_->dims[1] + j) * vol_->dims[0] + i));
+  }
+  double at(int64_t i, int64_t j, int64_t k) const {
+    const double v = raw(i, j, k);
+    if (selected_.empty()) return v;
+    return selected_.count(int64_t(v)) ? 1.0 : 0.0;
   }
 
   bool corners(const int64_t cell[3], double c[8]) const {
@@ -269,7 +279,20 @@ class RefGrid final : public ReferenceObject {
         shadowed[li] = traceRay(shadow, 0.0, kInf, viewDir, false).t < kInf;
       }
     }
-    frag.rgba = Vec4d(shadePhong<double>(desc_.material, lights_, n, toEye, desc_.material.color, shadowed), 1.0);
+    Vec3d base = desc_.material.color;
+    if (!selected_.empty()) {  // the selected label nearest to the hit (largest trilinear weight)
+      const Vec3d u = cellCoords(cell, p);
+      double best = -1.0;
+      for (int c = 0; c < 8; ++c) {
+        const int a = c & 1, b = (c >> 1) & 1, d = (c >> 2) & 1;
+        const double v = raw(cell[0] + a, cell[1] + b, cell[2] + d);
+        if (!selected_.count(int64_t(v))) continue;
+        const double w = (a ? u.x : 1.0 - u.x) * (b ? u.y : 1.0 - u.y) * (d ? u.z : 1.0 - u.z);
+        if (w > best) best = w, frag.value = v;
+      }
+      base = Vec3d(labelColor(int64_t(frag.value)));
+    }
+    frag.rgba = Vec4d(shadePhong<double>(desc_.material, lights_, n, toEye, base, shadowed), 1.0);
     return frag;
   }
 
@@ -280,6 +303,7 @@ class RefGrid final : public ReferenceObject {
   Box3d bounds_;
   double lo_ = 0.0, hi_ = 1.0;
   double threshold_ = -kInf;
+  std::set<int64_t> selected_;
 };
 
 class RefTets final : public ReferenceObject {

@@ -39,4 +39,19 @@ Vec3d ColorMap::map(double x) const {
   return stops_.back().rgb;
 }
 
+Vec3f labelColor(int64_t label) {
+  const float h = std::fmod(float(label) * 0.6180339887f, 1.0f) * 6.0f;
+  const float s = 0.55f, v = 0.92f;
+  const int sector = int(h);
+  const float f = h - float(sector), p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
+  switch (sector % 6) {
+    case 0: return {v, t, p};
+    case 1: return {q, v, p};
+    case 2: return {p, v, t};
+    case 3: return {p, q, v};
+    case 4: return {t, p, v};
+    default: return {v, p, q};
+  }
+}
+
 }  // namespace rs

@@ -26,4 +26,7 @@ class ColorMap {
   std::vector<Stop> stops_;
 };
 
+// A distinct, stable colour per label (golden-ratio hues), for label fields.
+Vec3f labelColor(int64_t label);
+
 }  // namespace rs
