@@ -27,14 +27,15 @@ void maybeParallel(int64_t volume, L&& left, R&& right) {
 }
 
 // Per-cell key ranges (the min and max over each cell's 8 corners), x fastest, computed by
-// a separable pass: pairs along x, then y within a slice, then the two slices of a cell
-// layer. Vectorizes and reads the field once; the trees then read one key per leaf.
-// Cells with a non-finite corner (float fields) are empty: min = max key, max = 0.
+// a separable pass: the four points of each cell face in a slice, then the two slices of a
+// cell layer. Plain loops over keys that the compiler vectorizes; the trees then read one
+// key per leaf. Cells with a non-finite corner (float fields) are empty: lo = max key,
+// hi = 0.
 template <typename T>
 struct CellKeys {
   using Key = typename KeyTraits<T>::Key;
   static constexpr Key kMaxKey = std::numeric_limits<Key>::max();
-  std::vector<Key> lo, hi;
+  PodBuffer<Key> lo, hi;
   int64_t cx = 0, cy = 0, cz = 0;
 
   CellKeys(const Volume& v, const FieldData& f, bool wantLo, bool wantHi) {
@@ -43,67 +44,93 @@ struct CellKeys {
     cy = ny - 1;
     cz = nz - 1;
     const int64_t sliceCells = cx * cy;
-    if (wantLo) lo.resize(size_t(sliceCells * cz));
-    if (wantHi) hi.resize(size_t(sliceCells * cz));
+    if (wantLo) lo = PodBuffer<Key>(size_t(sliceCells * cz));
+    if (wantHi) hi = PodBuffer<Key>(size_t(sliceCells * cz));
     const T* data = f.as<T>();
     const bool poison = std::is_floating_point_v<T> && f.range().nonFinite > 0;
-    const auto keyOf = [poison](T x, bool forMin) -> Key {
-      if constexpr (std::is_floating_point_v<T>) {
-        if (poison && !std::isfinite(x)) return forMin ? Key(0) : kMaxKey;
-      }
-      return KeyTraits<T>::key(x);
-    };
-    // Reduces one point slice k to its (cx * cy) xy-ranges.
-    const auto slice = [&](int64_t k, Key* sLo, Key* sHi) {
-      const T* p = data + k * nx * ny;
-      for (int64_t j = 0; j < cy; ++j) {
-        const T* r0 = p + j * nx;
-        const T* r1 = r0 + nx;
-        Key* oLo = sLo ? sLo + j * cx : nullptr;
-        Key* oHi = sHi ? sHi + j * cx : nullptr;
-        for (int64_t i = 0; i < cx; ++i) {
-          const Key a = keyOf(r0[i], true), b = keyOf(r0[i + 1], true), c = keyOf(r1[i], true),
-                    d = keyOf(r1[i + 1], true);
-          if (oLo) oLo[i] = std::min(std::min(a, b), std::min(c, d));
-          if (oHi) {
-            const Key e = keyOf(r0[i], false), g = keyOf(r0[i + 1], false), h = keyOf(r1[i], false),
-                      m = keyOf(r1[i + 1], false);
-            oHi[i] = std::max(std::max(e, g), std::max(h, m));
+    tbb::parallel_for(tbb::blocked_range<int64_t>(0, cz, 4), [&](const tbb::blocked_range<int64_t>& range) {
+      std::vector<Key> keys(static_cast<size_t>(nx)), keysNext(static_cast<size_t>(nx));
+      std::vector<Key> aLo(size_t(wantLo ? sliceCells : 0)), aHi(size_t(wantHi ? sliceCells : 0));
+      std::vector<Key> bLo(aLo.size()), bHi(aHi.size());
+      // Keys of a row of points; non-finite floats become 0 for min and max key for max
+      // (both flagged below), decided per value so the loop has no other branch.
+      const auto rowKeys = [&](const T* row, Key* out, bool forMin) {
+        for (int64_t i = 0; i < nx; ++i) {
+          Key k = KeyTraits<T>::key(row[i]);
+          if constexpr (std::is_floating_point_v<T>)
+            if (poison && !std::isfinite(row[i])) k = forMin ? Key(0) : kMaxKey;
+          out[i] = k;
+        }
+      };
+      const auto slice = [&](int64_t k, Key* sLo, Key* sHi) {
+        const T* p = data + k * nx * ny;
+        for (int pass = 0; pass < 2; ++pass) {
+          Key* out = pass == 0 ? sLo : sHi;
+          if (!out) continue;
+          const bool forMin = pass == 0;
+          rowKeys(p, keys.data(), forMin);
+          for (int64_t j = 0; j < cy; ++j) {
+            rowKeys(p + (j + 1) * nx, keysNext.data(), forMin);
+            const Key* __restrict r0 = keys.data();
+            const Key* __restrict r1 = keysNext.data();
+            Key* __restrict o = out + j * cx;
+            if (forMin)
+              for (int64_t i = 0; i < cx; ++i) o[i] = std::min(std::min(r0[i], r0[i + 1]), std::min(r1[i], r1[i + 1]));
+            else
+              for (int64_t i = 0; i < cx; ++i) o[i] = std::max(std::max(r0[i], r0[i + 1]), std::max(r1[i], r1[i + 1]));
+            std::swap(keys, keysNext);
           }
         }
-      }
-    };
-    // Cell layers in parallel chunks; each chunk carries its previous slice along.
-    tbb::parallel_for(tbb::blocked_range<int64_t>(0, cz, 8), [&](const tbb::blocked_range<int64_t>& range) {
-      std::vector<Key> aLo(wantLo ? size_t(sliceCells) : 0), aHi(wantHi ? size_t(sliceCells) : 0);
-      std::vector<Key> bLo(aLo.size()), bHi(aHi.size());
+      };
       slice(range.begin(), wantLo ? aLo.data() : nullptr, wantHi ? aHi.data() : nullptr);
       for (int64_t k = range.begin(); k < range.end(); ++k) {
         slice(k + 1, wantLo ? bLo.data() : nullptr, wantHi ? bHi.data() : nullptr);
         const size_t base = size_t(k * sliceCells);
-        for (int64_t i = 0; i < sliceCells; ++i) {
-          if (wantLo) {
-            Key m = std::min(aLo[size_t(i)], bLo[size_t(i)]);
-            if (poison && m == 0) m = kMaxKey;  // a non-finite corner: empty
-            lo[base + size_t(i)] = m;
-          }
-          if (wantHi) {
-            Key m = std::max(aHi[size_t(i)], bHi[size_t(i)]);
-            if (poison && m == kMaxKey) m = 0;
-            hi[base + size_t(i)] = m;
-          }
+        if (wantLo) {
+          Key* __restrict o = lo.data() + base;
+          const Key* __restrict a = aLo.data();
+          const Key* __restrict b = bLo.data();
+          for (int64_t i = 0; i < sliceCells; ++i) o[i] = std::min(a[i], b[i]);
+        }
+        if (wantHi) {
+          Key* __restrict o = hi.data() + base;
+          const Key* __restrict a = aHi.data();
+          const Key* __restrict b = bHi.data();
+          for (int64_t i = 0; i < sliceCells; ++i) o[i] = std::max(a[i], b[i]);
         }
         std::swap(aLo, bLo);
         std::swap(aHi, bHi);
       }
     });
-    if (poison && wantLo && wantHi)  // a cell empty in one array must be empty in both
-      for (size_t i = 0; i < lo.size(); ++i)
-        if (lo[i] == kMaxKey || hi[i] == 0) lo[i] = kMaxKey, hi[i] = 0;
+    if (poison) {  // flagged cells (a non-finite corner) become empty in both arrays
+      const size_t n = size_t(sliceCells * cz);
+      for (size_t i = 0; i < n; ++i) {
+        const bool bad = (wantLo && lo[i] == 0) || (wantHi && hi[i] == kMaxKey);
+        if (!bad) continue;
+        if (wantLo) lo[i] = kMaxKey;
+        if (wantHi) hi[i] = 0;
+      }
+    }
   }
 
   size_t index(int32_t i, int32_t j, int32_t k) const { return size_t((int64_t(k) * cy + j) * cx + i); }
   bool real(const IBox& c) const { return c.lo[0] < cx && c.lo[1] < cy && c.lo[2] < cz; }
+
+  // The two cells of a box of volume 2 (a pair, the bottom of the optimized trees):
+  // their keys, or fallback for padding cells.
+  template <bool kHi>
+  RS_INLINE void pairKeys(const IBox& b, Key fallback, Key& first, Key& second) const {
+    const int axis = b.extent(0) == 2 ? 0 : (b.extent(1) == 2 ? 1 : 2);
+    const PodBuffer<Key>& keys = kHi ? hi : lo;
+    const int32_t i = b.lo[0], j = b.lo[1], k = b.lo[2];
+    const bool inside = i < cx && j < cy && k < cz;
+    const size_t at = inside ? index(i, j, k) : 0;
+    first = inside ? keys[at] : fallback;
+    const int32_t c2[3] = {i + (axis == 0), j + (axis == 1), k + (axis == 2)};
+    const bool inside2 = c2[0] < cx && c2[1] < cy && c2[2] < cz;
+    const int64_t stride = axis == 0 ? 1 : (axis == 1 ? cx : cx * cy);
+    second = inside2 ? keys[at + size_t(stride)] : fallback;
+  }
 };
 
 }  // namespace
@@ -120,7 +147,7 @@ std::array<int32_t, 3> cellDims(const Volume& v) {
 template <typename T>
 MinMaxTree<T>::MinMaxTree(const Volume& volume, const FieldData& field) : cells_(cellDims(volume)) {
   const IBox root = rootBox(cells_.data());
-  attr_.resize(size_t(std::max<int64_t>(root.volume() - 1, 0)) * 2);
+  attr_ = PodBuffer<Key>(size_t(std::max<int64_t>(root.volume() - 1, 0)) * 2);
   const CellKeys<T> cells(volume, field, true, true);
   struct Range {
     Key lo, hi;
@@ -153,49 +180,65 @@ template <typename T>
 MinMaxOptTree<T>::MinMaxOptTree(const Volume& volume, const FieldData& field) : cells_(cellDims(volume)) {
   for (int a = 0; a < 3; ++a) padded_[size_t(a)] = roundUpEven(cells_[size_t(a)]);
   const IBox root = rootBox(padded_.data());
-  slots_.resize(size_t(root.volume()));
+  slots_ = PodBuffer<Key>(size_t(root.volume()));
   const CellKeys<T> cells(volume, field, true, true);
   constexpr Key kMaxKey = std::numeric_limits<Key>::max();
   struct Range {
     Key lo, hi;
   };
-  const auto cell = [&](const IBox& c) {
-    if (!cells.real(c)) return Range{kMaxKey, 0};  // padding cells are empty
-    const size_t i = cells.index(c.lo[0], c.lo[1], c.lo[2]);
-    return Range{cells.lo[i], cells.hi[i]};
-  };
-  // merge of Alg. 10: the returned range is discretized conservatively (min down to
-  // even, max up to odd); the stored values flag their child in the lowest bit.
-  const auto parentRange = [](const Range& L, const Range& R) {
-    return Range{floorEven(std::min(L.lo, R.lo)), Key(floorEven(std::max(L.hi, R.hi)) + 1)};
-  };
-  const auto store = [&](int64_t pos, const Range& L, const Range& R) {
-    slots_[size_t(pos)] = L.lo < R.lo ? floorEven(R.lo) : Key(floorEven(L.lo) + 1);
-    slots_[size_t(pos) + 1] = L.hi > R.hi ? floorEven(R.hi) : Key(floorEven(L.hi) + 1);
-  };
-  // A box of two cells: its range from the cells (no slots).
-  const auto pair = [&](const IBox& b) {
-    const int axis = longestAxis(b);
-    IBox l, r;
-    splitBox(b, axis, evenSplit(b, axis), l, r);
-    return parentRange(cell(l), cell(r));
-  };
-  auto assign = [&](auto&& self, const IBox& b, int64_t pos) -> Range {
-    const int axis = longestAxis(b);
-    IBox l, r;
-    splitBox(b, axis, evenSplit(b, axis), l, r);
-    if (b.volume() <= 2) return parentRange(cell(l), cell(r));
-    Range L, R;
-    if (b.volume() == 4) {  // two pairs: handled here, without recursion
-      L = pair(l);
-      R = pair(r);
-    } else {
-      maybeParallel(b.volume(), [&] { L = self(self, l, pos + 2); },
-                    [&] { R = self(self, r, pos + l.volume()); });
+  struct Builder {
+    const CellKeys<T>& cells;
+    Key* slots;
+    Range cell(const IBox& c) const {
+      if (!cells.real(c)) return Range{kMaxKey, 0};  // padding cells are empty
+      const size_t i = cells.index(c.lo[0], c.lo[1], c.lo[2]);
+      return Range{cells.lo[i], cells.hi[i]};
     }
-    store(pos, L, R);
-    return parentRange(L, R);
-  };
+    // merge of Alg. 10: the returned range is discretized conservatively (min down to
+    // even, max up to odd); the stored values flag their child in the lowest bit.
+    static Range parentRange(const Range& L, const Range& R) {
+      return Range{floorEven(std::min(L.lo, R.lo)), Key(floorEven(std::max(L.hi, R.hi)) + 1)};
+    }
+    RS_INLINE Range pair(const IBox& b) const {
+      if (b.vol == 1) return parentRange(cell(b), cell(b));
+      Key lo0, lo1, hi0, hi1;
+      cells.template pairKeys<false>(b, kMaxKey, lo0, lo1);  // padding: empty
+      cells.template pairKeys<true>(b, Key(0), hi0, hi1);
+      return parentRange(Range{lo0, hi0}, Range{lo1, hi1});
+    }
+    RS_INLINE void store(int64_t pos, const Range& L, const Range& R) {
+      slots[pos] = L.lo < R.lo ? floorEven(R.lo) : Key(floorEven(L.lo) + 1);
+      slots[pos + 1] = L.hi > R.hi ? floorEven(R.hi) : Key(floorEven(L.hi) + 1);
+    }
+    RS_INLINE Range quad(const IBox& b, int64_t pos) {
+      const int axis = longestAxis(b);
+      IBox l, r;
+      splitBox(b, axis, evenSplit(b, axis), l, r);
+      const Range L = pair(l), R = pair(r);
+      store(pos, L, R);
+      return parentRange(L, R);
+    }
+    Range build(const IBox& b, int64_t pos) {
+      if (b.vol <= 2) return pair(b);
+      if (b.vol == 4) return quad(b, pos);
+      const int axis = longestAxis(b);
+      IBox l, r;
+      splitBox(b, axis, evenSplit(b, axis), l, r);
+      Range L, R;
+      if (b.vol == 8) {  // two quads, without recursion
+        L = quad(l, pos + 2);
+        R = quad(r, pos + l.vol);
+      } else if (b.vol > kParallelCells) {
+        tbb::parallel_invoke([&] { L = build(l, pos + 2); }, [&] { R = build(r, pos + l.vol); });
+      } else {
+        L = build(l, pos + 2);
+        R = build(r, pos + l.vol);
+      }
+      store(pos, L, R);
+      return parentRange(L, R);
+    }
+  } builder{cells, slots_.data()};
+  auto assign = [&](auto&&, const IBox& b, int64_t pos) { return builder.build(b, pos); };
   const Range top = assign(assign, root, 2);
   slots_[0] = top.lo;
   slots_[1] = top.hi;
@@ -209,33 +252,51 @@ template <typename T>
 MaxOptTree<T>::MaxOptTree(const Volume& volume, const FieldData& field) : cells_(cellDims(volume)) {
   for (int a = 0; a < 3; ++a) padded_[size_t(a)] = roundUpEven(cells_[size_t(a)]);
   const IBox root = rootBox(padded_.data());
-  slots_.resize(size_t(root.volume() / 2));
+  slots_ = PodBuffer<Key>(size_t(root.volume() / 2));
   const CellKeys<T> cells(volume, field, false, true);
-  const auto cellMax = [&](const IBox& c) -> Key {
-    return cells.real(c) ? cells.hi[cells.index(c.lo[0], c.lo[1], c.lo[2])] : Key(0);  // padding: empty
-  };
-  const auto pair = [&](const IBox& b) -> Key {
-    const int axis = longestAxis(b);
-    IBox l, r;
-    splitBox(b, axis, evenSplit(b, axis), l, r);
-    return Key(floorEven(std::max(cellMax(l), cellMax(r))) + 1);
-  };
-  auto assign = [&](auto&& self, const IBox& b, int64_t pos) -> Key {
-    const int axis = longestAxis(b);
-    IBox l, r;
-    splitBox(b, axis, evenSplit(b, axis), l, r);
-    if (b.volume() <= 2) return Key(floorEven(std::max(cellMax(l), cellMax(r))) + 1);
-    Key L = 0, R = 0;
-    if (b.volume() == 4) {  // two pairs: handled here, without recursion
-      L = pair(l);
-      R = pair(r);
-    } else {
-      maybeParallel(b.volume(), [&] { L = self(self, l, pos + 1); },
-                    [&] { R = self(self, r, pos + l.volume() / 2); });
+  struct Builder {
+    const CellKeys<T>& cells;
+    Key* slots;
+    Key cellMax(const IBox& c) const {
+      return cells.real(c) ? cells.hi[cells.index(c.lo[0], c.lo[1], c.lo[2])] : Key(0);  // padding: empty
     }
-    slots_[size_t(pos)] = L > R ? floorEven(R) : Key(floorEven(L) + 1);
-    return Key(floorEven(std::max(L, R)) + 1);
-  };
+    // Max of a box of two cells (no slots).
+    RS_INLINE Key pair(const IBox& b) const {
+      if (b.vol == 1) return Key(floorEven(cellMax(b)) + 1);
+      Key a, c;
+      cells.template pairKeys<true>(b, Key(0), a, c);  // padding: empty
+      return Key(floorEven(std::max(a, c)) + 1);
+    }
+    // A node of 4 cells: two pairs and one slot.
+    RS_INLINE Key quad(const IBox& b, int64_t pos) {
+      const int axis = longestAxis(b);
+      IBox l, r;
+      splitBox(b, axis, evenSplit(b, axis), l, r);
+      const Key L = pair(l), R = pair(r);
+      slots[pos] = L > R ? floorEven(R) : Key(floorEven(L) + 1);
+      return Key(floorEven(std::max(L, R)) + 1);
+    }
+    Key build(const IBox& b, int64_t pos) {
+      if (b.vol <= 2) return pair(b);
+      if (b.vol == 4) return quad(b, pos);
+      const int axis = longestAxis(b);
+      IBox l, r;
+      splitBox(b, axis, evenSplit(b, axis), l, r);
+      Key L, R;
+      if (b.vol == 8) {  // two quads, without recursion
+        L = quad(l, pos + 1);
+        R = quad(r, pos + l.vol / 2);
+      } else if (b.vol > kParallelCells) {
+        tbb::parallel_invoke([&] { L = build(l, pos + 1); }, [&] { R = build(r, pos + l.vol / 2); });
+      } else {
+        L = build(l, pos + 1);
+        R = build(r, pos + l.vol / 2);
+      }
+      slots[pos] = L > R ? floorEven(R) : Key(floorEven(L) + 1);
+      return Key(floorEven(std::max(L, R)) + 1);
+    }
+  } builder{cells, slots_.data()};
+  auto assign = [&](auto&&, const IBox& b, int64_t pos) { return builder.build(b, pos); };
   slots_[0] = assign(assign, root, 1);
 }
 

@@ -30,6 +30,7 @@
 #include "accel/grid/keys.h"
 #include "math/simd/packet.h"
 #include "data/volume.h"
+#include "util/pod_buffer.h"
 
 #include <limits>
 
@@ -62,7 +63,7 @@ class MinMaxTree {
 
  private:
   std::array<int32_t, 3> cells_;
-  std::vector<Key> attr_;  // pairs (min, max) per inner node
+  PodBuffer<Key> attr_;  // pairs (min, max) per inner node
 };
 
 template <typename T>
@@ -92,7 +93,7 @@ class MinMaxOptTree {
 
  private:
   std::array<int32_t, 3> cells_, padded_;
-  std::vector<Key> slots_;
+  PodBuffer<Key> slots_;
 };
 
 template <typename T>
@@ -123,7 +124,7 @@ class MaxOptTree {
 
  private:
   std::array<int32_t, 3> cells_, padded_;
-  std::vector<Key> slots_;
+  PodBuffer<Key> slots_;
 };
 
 // Packed bits, 64 per word.

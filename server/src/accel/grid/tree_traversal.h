@@ -204,16 +204,16 @@ void traversePacket(const Tree& tree, const float* const planes[3], const simd::
       const Node& farChild = positive[axis] ? r : l;
       const bool toNear = simd::any(m & (t >= n));
       const bool toFar = simd::any(m & (t <= f));
-      if (toNear && toFar) {
-        stack[sp++] = Entry{farChild, simd::max(n, t), f};
+      // The far child is written to the stack in any case and kept only when both
+      // children are on the rays: one predictable branch instead of three ways.
+      stack[sp] = Entry{farChild, simd::max(n, t), f};
+      sp += int(toNear & toFar);
+      if (toNear) {
         node = nearChild;
         f = simd::min(f, t);
-      } else if (toFar) {
+      } else {
         node = farChild;
         n = simd::max(n, t);
-      } else {
-        node = nearChild;
-        f = simd::min(f, t);
       }
     }
     if (sp == 0) return;

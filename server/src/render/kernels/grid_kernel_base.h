@@ -74,6 +74,61 @@ inline bool cellSurface(const float c[8], const Vec3f& u0, const Vec3f& du, floa
   return cellMayHold(c, iso, kind) && cellSurfaceChecked(c, u0, du, sMax, iso, kind, s);
 }
 
+// SIMD pre-filter of cellSurfaceChecked for W rays in one cell: the lanes whose cubic may
+// meet the surface in [0, sMax]. The cubic and its extrema are evaluated as the scalar test
+// does; values within a small margin of zero count as "may", so that rounding differences
+// between the vector and the scalar code can only cost a scalar test, never drop a hit.
+template <int W>
+simd::Mask<W> cellSurfaceMay(const float c[8], const simd::Float<W> u0[3], const simd::Float<W> du[3],
+                             const simd::Float<W>& sMax, float iso, SurfaceKind kind, simd::Mask<W> lanes) {
+  using F = simd::Float<W>;
+  using M = simd::Mask<W>;
+  // cellCubic, vectorized over rays (the corners are shared).
+  F e[4], g[4];
+  for (int jk = 0; jk < 4; ++jk) {
+    const F lo(c[2 * jk]), diff(c[2 * jk + 1] - c[2 * jk]);
+    e[jk] = lo + diff * u0[0];
+    g[jk] = diff * du[0];
+  }
+  F q0[2], q1[2], q2[2];
+  for (int k = 0; k < 2; ++k) {
+    const F e0 = e[2 * k], g0 = g[2 * k], e1 = e[2 * k + 1], g1 = g[2 * k + 1];
+    q0[k] = e0 + (e1 - e0) * u0[1];
+    q1[k] = g0 + (g1 - g0) * u0[1] + (e1 - e0) * du[1];
+    q2[k] = (g1 - g0) * du[1];
+  }
+  const F d = q0[0] + (q0[1] - q0[0]) * u0[2] - F(iso);
+  const F cc = q1[0] + (q1[1] - q1[0]) * u0[2] + (q0[1] - q0[0]) * du[2];
+  const F b = q2[0] + (q2[1] - q2[0]) * u0[2] + (q1[1] - q1[0]) * du[2];
+  const F a = (q2[1] - q2[0]) * du[2];
+  const auto eval = [&](const F& t) { return ((a * t + b) * t + cc) * t + d; };
+  float scale = std::abs(iso);
+  for (int n = 0; n < 8; ++n) scale = std::max(scale, std::abs(c[n]));
+  const F margin(1e-5f * scale + 1e-30f);
+  M may(false);
+  if (kind == SurfaceKind::kAbove) may = d >= -margin;
+  if (kind == SurfaceKind::kBelow) may = d <= margin;
+  // Extrema (roots of 3a t^2 + 2b t + c), clamped into [0, sMax].
+  const F qa = F(3.0f) * a, qb = F(2.0f) * b;
+  const F disc = qb * qb - F(4.0f) * qa * cc;
+  const F root = simd::sqrt(simd::max(disc, F(0.0f)));
+  const F q = F(-0.5f) * (qb + simd::select(qb < F(0.0f), -root, root));
+  const M quad = (qa != F(0.0f)) & (disc > F(0.0f)) & (q != F(0.0f));
+  const M lin = (qa == F(0.0f)) & (qb != F(0.0f));
+  F r1 = simd::select(quad, q / simd::select(quad, qa, F(1.0f)), simd::select(lin, -cc / simd::select(lin, qb, F(1.0f)), F(0.0f)));
+  F r2 = simd::select(quad, cc / simd::select(quad, q, F(1.0f)), r1);
+  r1 = simd::min(simd::max(r1, F(0.0f)), sMax);
+  r2 = simd::min(simd::max(r2, F(0.0f)), sMax);
+  const F x1 = simd::min(r1, r2), x2 = simd::max(r1, r2);
+  const F f1 = eval(x1), f2 = eval(x2), f3 = eval(sMax);
+  // A sign change between consecutive breakpoints, or a value near zero.
+  const auto nearZero = [&](const F& v) { return simd::abs(v) <= margin; };
+  const M pos0 = d > F(0.0f), pos1 = f1 > F(0.0f), pos2 = f2 > F(0.0f), pos3 = f3 > F(0.0f);
+  may |= (pos0 ^ pos1) | (pos1 ^ pos2) | (pos2 ^ pos3);
+  may |= nearZero(d) | nearZero(f1) | nearZero(f2) | nearZero(f3);
+  return may & lanes;
+}
+
 // Field access for leaves: native scalars, or the exact selection of labels, or a bit
 // field (the bit and bitmask trees).
 template <typename T>
@@ -128,6 +183,19 @@ class GridKernelBase : public ObjectRenderer {
     float c[8];
     if (!field.corners(i, j, k, c) || !cellMayHold(c, iso, kind)) return false;
     return hitCorners(c, i, j, k, o, d, tEnter, tExit, iso, kind, t, u);
+  }
+
+  // Cell coordinates of the entry points of W rays and their directions per unit t.
+  template <int W>
+  void cellLocalPacket(int64_t i, int64_t j, int64_t k, const simd::Float<W> o[3], const simd::Float<W> d[3],
+                       const simd::Float<W>& t, simd::Float<W> u[3], simd::Float<W> du[3]) const {
+    const int64_t idx[3] = {i, j, k};
+    for (int a = 0; a < 3; ++a) {
+      const float lo = planePtr_[a][idx[a]], hi = planePtr_[a][idx[a] + 1];
+      const simd::Float<W> inv(1.0f / (hi - lo));
+      u[a] = (o[a] + t * d[a] - simd::Float<W>(lo)) * inv;
+      du[a] = d[a] * inv;
+    }
   }
 
   // The same with the corners loaded (and checked with cellMayHold) once for many rays.

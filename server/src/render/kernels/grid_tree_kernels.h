@@ -214,8 +214,11 @@ class GridTreeSurface final : public GridKernelBase<T> {
                             float c[8];  // one load of the corners for all rays
                             if (!field_.corners(s.i, s.j, s.k, c) || !cellMayHold(c, iso_, this->kind_))
                               return done;
+                            F u0[3], du[3];
+                            this->template cellLocalPacket<W>(s.i, s.j, s.k, o, d, nn, u0, du);
+                            const M may = cellSurfaceMay<W>(c, u0, du, ff - nn, iso_, this->kind_, lanes);
                             for (int lane = 0; lane < W; ++lane) {
-                              if (!lanes[lane]) continue;
+                              if (!may[lane]) continue;
                               float t;
                               Vec3f u;
                               if (!this->hitCorners(c, s.i, s.j, s.k, os[lane], ds[lane], nn[lane], ff[lane], iso_,
