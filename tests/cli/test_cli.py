@@ -175,10 +175,13 @@ class Bench(Temp):
                           "--packet", "4", "--reference", "--reference-frames", "1", *extra)
                 self.assertEqual(b["accel"], accel)
                 e = b["error"]
-                self.assertLessEqual(e["hit_mismatch_frac"], 0.003, e)
                 if mode == "mip":
+                    # Maxima in the lowest of 32 levels show black (no pixel): coverage differs
+                    # at the faint rim of the volume.
+                    self.assertLessEqual(e["hit_mismatch_frac"], 0.01, e)
                     self.assertLessEqual(e["max_abs"], 1 / 32 + 0.06, e)
                 else:
+                    self.assertLessEqual(e["hit_mismatch_frac"], 0.003, e)
                     self.assertLessEqual(e["depth_err_p999"], 1e-3, e)
 
     def test_upsample_keeps_the_surface(self):

@@ -67,6 +67,7 @@ void checkTree(const char* spec) {
     traverseMaxFirst(tree, s.p, o, d, float(t0), float(t1), all, [](const auto& n) { return n.hi; },
                      [&](const LeafSpan& l) {
                        if (l.tExit - l.tEnter > 1e-5f) maxFirst.push_back({l.i, l.j, l.k});
+                       return false;
                      });
     std::sort(maxFirst.begin(), maxFirst.end());
     auto sorted = expect;

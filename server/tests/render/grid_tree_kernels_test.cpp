@@ -4,7 +4,8 @@
 // Stated tolerances: as grid_kernels_test.cpp for iso (mismatch <= 0.2 %, depth p99.9
 // <= 1e-3 cell, PSNR >= 45 dB); tree vs DDA (the same leaf test, other t arithmetic):
 // mismatch <= 0.1 %, depth p99.9 <= 1e-4 cell. MIP exact: as the DDA; MIP with N levels:
-// value error <= 1/N + the exit-sampling error (0.06), mean <= 1/N.
+// value error <= 1/N + the exit-sampling error (0.06), mean <= 1/N; pixels whose maximum
+// lies in the lowest level are black (coverage may differ on <= 0.5 % of the pixels).
 #include <gtest/gtest.h>
 
 #include "accel/accel_cache.h"
@@ -159,7 +160,8 @@ TEST(GridTreeKernels, MipGreyLevelsBoundTheError) {
     ObjectDesc o = with(object("gen:marschner-lobb:41", RenderMode::kMip), AccelKind::kMaxOpt);
     o.mipLevels = levels;
     const auto r = test::renderBoth(o, cam);
-    EXPECT_EQ(r.error.hitMismatchFrac, 0.0) << levels;
+    // A maximum inside the lowest level is shown at its lower boundary: black, no pixel.
+    EXPECT_LE(r.error.hitMismatchFrac, 0.005) << levels;
     EXPECT_LE(r.error.valueMaxAbs, 1.0 / levels + 0.06) << levels << " " << r.error.toJson();
     EXPECT_LE(r.error.valueMeanAbs, 1.0 / levels) << levels << " " << r.error.toJson();
   }

@@ -8,7 +8,8 @@
 //   traverseMaxFirst     one ray, "highest maximum first" (Alg. 11, MIP): of two children
 //                        both on the ray, the one with the lower maximum is stacked; the
 //                        query is re-read at every node, so raising it (the ray's current
-//                        maximum) prunes the stack as the maximum grows.
+//                        maximum) prunes the stack as the maximum grows. The visitor returns
+//                        true to stop (nothing higher is possible).
 //   traversePacket       W rays together (2x2 as in the thesis, or 4x2 for AVX2) front to
 //                        back; needs the same direction sign per axis in all active lanes
 //                        (packetTraversable checks); the visitor returns the lanes that are
@@ -109,7 +110,7 @@ void traverseMaxFirst(const Tree& tree, const float* const planes[3], const Vec3
   for (;;) {
     while (tree.important(node, q)) {
       if (tree.isLeaf(node)) {
-        if (tree.realCell(node)) visit(LeafSpan{node.box.lo[0], node.box.lo[1], node.box.lo[2], n, f});
+        if (tree.realCell(node) && visit(LeafSpan{node.box.lo[0], node.box.lo[1], node.box.lo[2], n, f})) return;
         break;
       }
       const int axis = longestAxis(node.box);

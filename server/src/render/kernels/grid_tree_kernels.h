@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cmath>
+#include <atomic>
 #include <limits>
 
 #include "accel/accel_cache.h"
@@ -15,7 +16,7 @@
 #include "util/error.h"
 
 namespace rs {
-
+inline std::atomic<uint64_t> gMipLeaves{0}, gMipRays{0}; inline std::atomic<double> gMipSum{0};
 // Corners of cells as the trees' leaves see them.
 // Labels: 1 where the label is selected, else 0; surfaces at 0.5 (thesis 3.10).
 template <typename T>
@@ -267,6 +268,7 @@ class GridTreeMip final : public GridKernelBase<T> {
     scale_ = hi > lo ? float(1.0 / (hi - lo)) : 0.0f;
     levels_ = d.mipLevels;
     threshold_ = d.mipThreshold ? float(*d.mipThreshold) : -std::numeric_limits<float>::infinity();
+    fieldMax_ = float(field.range().max);
   }
   std::string describe() const override { return name_; }
 
@@ -276,11 +278,22 @@ class GridTreeMip final : public GridKernelBase<T> {
   }
 
  private:
-  // The next grey level at or above v (levels evenly over the window).
-  float ceilLevel(float v) const {
-    if (levels_ <= 0 || scale_ == 0.0f) return v;
-    const float x = std::ceil((v - lo_) * scale_ * float(levels_) - 1e-6f);
+  // Grey levels (thesis 3.17): the window is cut into N levels of width w and a maximum
+  // is shown as the lower boundary of its level, so a ray only needs nodes whose maximum
+  // reaches the next boundary. That prunes values within a level (background noise below
+  // the first boundary among them) and absorbs the one-bit rounding of the optimized
+  // trees' maxima. Error: less than one level (w), never more.
+  float levelOf(float v) const {  // lower boundary of v's level
+    const float x = std::floor((v - lo_) * scale_ * float(levels_));
     return lo_ + std::max(0.0f, x) / (scale_ * float(levels_));
+  }
+
+  // Keys of nodes that can still change the result: maximum > current (exact), or >= the
+  // next level boundary.
+  uint64_t needed(float current) const {
+    if (levels_ <= 0 || scale_ == 0.0f) return uint64_t(keyFloor<T>(current) + 1);
+    const float next = levelOf(current) + 1.0f / (scale_ * float(levels_));
+    return keyCeil<T>(double(next) - 1e-6 * double(hi_ - lo_));
   }
 
   void trace(const Vec3f& o, const Vec3f& d, float t0, float t1, size_t pixel, TileFragments& out) const {
@@ -302,26 +315,33 @@ class GridTreeMip final : public GridKernelBase<T> {
         best = trilinear(c, u.x, u.y, u.z);
       }
     }
-    float current = std::max(ceilLevel(best), threshold_);
+    // current: what a node must exceed to matter (the running maximum, at least the
+    // background threshold).
+    float current = std::max(best, threshold_);
     KeyQuery q;
     q.qHi = std::numeric_limits<uint64_t>::max();
-    q.qLo = uint64_t(keyFloor<T>(current) + 1);  // nodes whose maximum exceeds current
+    q.qLo = needed(current);
+    // A ray whose maximum reached the field's maximum (or its level) is done: nothing can
+    // raise it, although stored maxima are rounded up.
+    const float done = levels_ > 0 ? levelOf(fieldMax_) : fieldMax_;
+    if (current >= done) q.qLo = q.qHi;
     traverseMaxFirst(*tree_, this->planePtr_, o, d, t0, t1, q, [](const auto& node) { return node.hi; },
                      [&](const LeafSpan& s) {
                        float c[8];
-                       if (!view_.corners(s.i, s.j, s.k, c)) return;
+                       if (!view_.corners(s.i, s.j, s.k, c)) return false;
                        Vec3f u, du;
                        this->cellLocal(s.i, s.j, s.k, o + s.tExit * d, d, u, du);
                        u = glm::clamp(u, Vec3f(0.0f), Vec3f(1.0f));
                        const float v = trilinear(c, u.x, u.y, u.z);
                        if (v > best) best = v, bestT = s.tExit;
                        if (v > current) {
-                         current = ceilLevel(v);
-                         q.qLo = uint64_t(keyFloor<T>(current) + 1);
+                         current = v;
+                         q.qLo = needed(current);
                        }
+                       return (levels_ > 0 ? levelOf(current) : current) >= done;
                      });
     if (!(best > threshold_)) return;
-    const float shown = levels_ > 0 ? std::min(current, std::max(hi_, best)) : best;
+    const float shown = levels_ > 0 ? levelOf(best) : best;
     const float g = std::clamp((shown - lo_) * scale_, 0.0f, 1.0f);
     if (g <= 0.0f) return;
     out.depth[pixel] = bestT;
@@ -332,7 +352,7 @@ class GridTreeMip final : public GridKernelBase<T> {
   std::shared_ptr<const Tree> tree_;
   std::string name_;
   GridView<T> view_;
-  float lo_ = 0.0f, hi_ = 1.0f, scale_ = 1.0f, threshold_ = 0.0f;
+  float lo_ = 0.0f, hi_ = 1.0f, scale_ = 1.0f, threshold_ = 0.0f, fieldMax_ = 0.0f;
   int levels_ = 0;
 };
 
