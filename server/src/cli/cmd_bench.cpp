@@ -20,7 +20,6 @@
 #include "data/source.h"
 #include "render/frame_renderer.h"
 #include "render/kernels/grid_kernels.h"
-#include "render/kernels/grid_tree_kernels.h"
 #include "render/metrics.h"
 #include "render/reference/reference_renderer.h"
 #include "render/scene_builder.h"
@@ -191,7 +190,6 @@ int runBench(int argc, char** argv) {
     if (std::find(compare.begin(), compare.end(), f) != compare.end()) kept[size_t(f)] = std::move(frame);
   }
   const double medianMs = median(ms);
-  std::fprintf(stderr, "mip rays %llu leaves/ray %.1f mean max %.2f\n", (unsigned long long)gMipRays.load(), double(gMipLeaves.load())/std::max<uint64_t>(1,gMipRays.load()), gMipSum.load()/std::max<uint64_t>(1,gMipRays.load()));
 
 
   nlohmann::json out;

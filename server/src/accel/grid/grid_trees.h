@@ -60,6 +60,7 @@ class MinMaxTree {
   void prefetch(const Node& n) const { __builtin_prefetch(attr_.data() + 2 * n.pos); }
   uint64_t bytes() const { return uint64_t(attr_.size()) * sizeof(Key); }
   static constexpr const char* kName = "minmax";
+  static constexpr int kMaxSlack = 0;  // maxima are exact
 
  private:
   std::array<int32_t, 3> cells_;
@@ -90,6 +91,7 @@ class MinMaxOptTree {
   void prefetch(const Node& n) const { __builtin_prefetch(slots_.data() + n.pos); }
   uint64_t bytes() const { return uint64_t(slots_.size()) * sizeof(Key); }
   static constexpr const char* kName = "minmax-opt";
+  static constexpr int kMaxSlack = 1;  // maxima rounded up by up to one key step (3.12)
 
  private:
   std::array<int32_t, 3> cells_, padded_;
@@ -119,6 +121,7 @@ class MaxOptTree {
   void prefetch(const Node& n) const { __builtin_prefetch(slots_.data() + n.pos); }
   uint64_t bytes() const { return uint64_t(slots_.size()) * sizeof(Key); }
   static constexpr const char* kName = "max-opt";
+  static constexpr int kMaxSlack = 1;
   // The max of a node's children, for the MIP priority order (Alg. 11).
   static Key maxOf(const Node& n) { return n.hi; }
 

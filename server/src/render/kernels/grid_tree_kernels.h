@@ -289,9 +289,12 @@ class GridTreeMip final : public GridKernelBase<T> {
   }
 
   // Keys of nodes that can still change the result: maximum > current (exact), or >= the
-  // next level boundary.
+  // next level boundary. The optimized trees round maxima up by up to one key step (the
+  // bit they store the child flag in); exact MIP on them skips nodes that could raise the
+  // maximum by at most that step, so its error bound grows by one key step (1/255 of
+  // the range for uint8, an ulp for float32), well below the cell-exit sampling error.
   uint64_t needed(float current) const {
-    if (levels_ <= 0 || scale_ == 0.0f) return uint64_t(keyFloor<T>(current) + 1);
+    if (levels_ <= 0 || scale_ == 0.0f) return uint64_t(keyFloor<T>(current) + 1 + Tree::kMaxSlack);
     const float next = levelOf(current) + 1.0f / (scale_ * float(levels_));
     return keyCeil<T>(double(next) - 1e-6 * double(hi_ - lo_));
   }
