@@ -5,7 +5,6 @@
 #pragma once
 
 #include <cmath>
-#include <atomic>
 #include <limits>
 
 #include "accel/accel_cache.h"
@@ -16,7 +15,6 @@
 #include "util/error.h"
 
 namespace rs {
-inline std::atomic<uint64_t> gMipLeaves{0}, gMipRays{0}; inline std::atomic<double> gMipSum{0};
 // Corners of cells as the trees' leaves see them.
 // Labels: 1 where the label is selected, else 0; surfaces at 0.5 (thesis 3.10).
 template <typename T>
