@@ -184,7 +184,7 @@ TEST(GridTrees, BitmaskNodesHoldTheirLabelsAndHashBeyond64) {
     const DataSet d = openData(spec);
     const Volume& v = *d.volume;
     const BitmaskTree<uint8_t> tree(v, v.fields[0].steps[0]);
-    EXPECT_EQ(tree.maskBits(), std::string(spec).find("count=100") != std::string::npos ? 64 : 16);
+    EXPECT_EQ(tree.maskBits(), std::string(spec).find("count=100") != std::string::npos ? 32 : 16);
     const uint8_t* data = v.fields[0].steps[0].as<uint8_t>();
     forEachNode(tree, tree.rootNode(), [&](const BitmaskTree<uint8_t>::Node& n) {
       if (tree.isLeaf(n)) return;

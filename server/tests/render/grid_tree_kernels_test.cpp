@@ -135,7 +135,10 @@ TEST(GridTreeKernels, ShadowRaysMatchTheReference) {
   EXPECT_GE(compareFrames(r.fast, dda.fast, cam, 1.0).psnrDb, 40.0);
 }
 
-TEST(GridTreeKernels, MipExactEqualsTheDdaOnEveryMaxTree) {
+TEST(GridTreeKernels, MipExactMatchesTheReferenceOnEveryMaxTree) {
+  // The tree kernels take the exact maximum inside each visited cell, so they match the
+  // reference up to float rounding and one key step of the optimized trees, and are never
+  // below the DDA's samples at cell exits.
   const Camera cam = orbitCamera(1.1, 0.3, 3.2);
   for (AccelKind a : {AccelKind::kMaxOpt, AccelKind::kMinMaxOpt, AccelKind::kMinMax}) {
     for (const char* data : {"gen:marschner-lobb:33", "gen:sphere:25x30x17:type=uint16,grid=nonuniform"}) {
@@ -145,11 +148,11 @@ TEST(GridTreeKernels, MipExactEqualsTheDdaOnEveryMaxTree) {
       const auto rt = test::renderBoth(t, cam), rd = test::renderBoth(d, cam);
       const std::string what = std::string(data) + " " + accelName(a);
       EXPECT_EQ(rt.error.hitMismatchFrac, 0.0) << what << rt.error.toJson();
-      EXPECT_LE(rt.error.valueMaxAbs, 0.06) << what << rt.error.toJson();
-      const FrameError e = compareFrames(rt.fast, rd.fast, cam, 1.0, 1.0);
-      double range = 1.0;
-      if (std::string(data).find("uint16") != std::string::npos) range = 65535.0;
-      EXPECT_LE(e.valueMaxAbs / range, 1e-5) << what << " vs dda " << e.toJson();
+      EXPECT_LE(rt.error.valueMaxAbs, 2e-4) << what << rt.error.toJson();
+      EXPECT_LT(rt.error.valueMaxAbs, rd.error.valueMaxAbs + 1e-9) << what << ": not closer than the DDA";
+      const double range = std::string(data).find("uint16") != std::string::npos ? 65535.0 : 1.0;
+      for (size_t i = 0; i < rt.fast.pixelCount(); ++i)
+        if (rd.fast.hit(i)) EXPECT_GE(rt.fast.value[i], rd.fast.value[i] - 1e-5 * range) << what;
     }
   }
 }

@@ -357,7 +357,9 @@ BitmaskTree<T>::BitmaskTree(const Volume& volume, const FieldData& field) : cell
   const Key maxKey = KeyTraits<T>::key(T(range.max));
   minKey_ = KeyTraits<T>::key(T(range.min));
   const uint64_t span = uint64_t(maxKey - minKey_) + 1;  // labels in use
-  maskBytes_ = span <= 8 ? 1 : span <= 16 ? 2 : span <= 32 ? 4 : 8;
+  // More than 32 labels share bits (label modulo 32): 64-bit masks would cost 8x a uint8
+  // field for little pruning gained; leaves test the exact labels either way.
+  maskBytes_ = span <= 8 ? 1 : span <= 16 ? 2 : 4;
   const IBox root = rootBox(cells_.data());
   attr_.resize(size_t(std::max<int64_t>(root.volume() - 1, 0)) * size_t(maskBytes_));
   const T* data = field.as<T>();

@@ -8,8 +8,8 @@
 //   BitTree       (3.9)  boolean fields: the field as 1 bit per point plus 1 bit per node
 //   BitmaskTree   (3.10) label fields: per node the OR of its labels' bits; the importance
 //                 mask is chosen per frame. Labels map to bits modulo the mask width
-//                 (8..64 bits, the smallest that fits the labels); more than 64 labels
-//                 share bits, which only costs speed: leaves test the exact labels.
+//                 (8, 16 or 32 bits, the smallest that fits the labels); more than 32
+//                 labels share bits, which only costs speed: leaves test the exact labels.
 //
 // Leaves are grid cells (8 corner values); leaf attributes are never stored: a leaf test
 // reads the corners. Thread contract: built once, then immutable and shared.

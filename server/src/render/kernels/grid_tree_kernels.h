@@ -248,9 +248,10 @@ class GridTreeSurface final : public GridKernelBase<T> {
   std::string name_;
 };
 
-// MIP on a tree holding maxima (thesis 3.17, Alg. 11): samples at cell exits (and the
-// ray's entry), highest maximum first; with N grey levels the running maximum is rounded
-// up to the next level, so nodes that cannot raise the displayed level are skipped.
+// MIP on a tree holding maxima (thesis 3.17, Alg. 11): the exact maximum of the trilinear
+// field in every cell visited (the thesis samples at cell exits; the DDA baseline still
+// does), highest maximum first; with N grey levels nodes that cannot raise the displayed
+// level are skipped.
 template <typename T, typename Tree>
 class GridTreeMip final : public GridKernelBase<T> {
  public:
@@ -292,9 +293,47 @@ class GridTreeMip final : public GridKernelBase<T> {
   // maximum by at most that step, so its error bound grows by one key step (1/255 of
   // the range for uint8, an ulp for float32), well below the cell-exit sampling error.
   uint64_t needed(float current) const {
-    if (levels_ <= 0 || scale_ == 0.0f) return uint64_t(keyFloor<T>(current) + 1 + Tree::kMaxSlack);
+    const uint64_t exact = uint64_t(keyFloor<T>(current) + 1 + Tree::kMaxSlack);
+    if (levels_ <= 0 || scale_ == 0.0f) return exact;
     const float next = levelOf(current) + 1.0f / (scale_ * float(levels_));
-    return keyCeil<T>(double(next) - 1e-6 * double(hi_ - lo_));
+    return std::max(exact, keyCeil<T>(double(next) - 1e-6 * double(hi_ - lo_)));
+  }
+
+  // The maximum of the trilinear field along the ray inside a cell: the cubic of
+  // Marmitt et al. at the segment's ends and its interior extrema (exact, unlike samples
+  // at the cell exits; the traversal visits few cells, so it costs little). t: where.
+  float cellMax(const float c[8], int64_t i, int64_t j, int64_t k, const Vec3f& o, const Vec3f& d, float tEnter,
+                float tExit, float& t) const {
+    Vec3f u0, du;
+    this->cellLocal(i, j, k, o + tEnter * d, d, u0, du);
+    const Cubic f = cellCubic(c, u0, du, 0.0f);
+    const float sMax = tExit - tEnter;
+    float best = f.eval(0.0f), at = 0.0f;
+    const float e = f.eval(sMax);
+    if (e > best) best = e, at = sMax;
+    const float qa = 3.0f * f.a, qb = 2.0f * f.b, qc = f.c;
+    float crit[2];
+    int n = 0;
+    if (qa != 0.0f) {
+      const float disc = qb * qb - 4.0f * qa * qc;
+      if (disc >= 0.0f) {
+        const float q = -0.5f * (qb + std::copysign(std::sqrt(disc), qb));
+        crit[n++] = q / qa;
+        if (q != 0.0f) crit[n++] = qc / q;
+      }
+    } else if (qb != 0.0f) {
+      crit[n++] = -qc / qb;
+    }
+    for (int m = 0; m < n; ++m) {
+      if (!(crit[m] > 0.0f && crit[m] < sMax)) continue;
+      const float v = f.eval(crit[m]);
+      if (v > best) best = v, at = crit[m];
+    }
+    t = tEnter + at;
+    // The trilinear field never leaves the corners' range: clamp rounding overshoot.
+    float lo = c[0], hi = c[0];
+    for (int m = 1; m < 8; ++m) lo = std::min(lo, c[m]), hi = std::max(hi, c[m]);
+    return std::clamp(best, lo, hi);
   }
 
   void trace(const Vec3f& o, const Vec3f& d, float t0, float t1, size_t pixel, TileFragments& out) const {
@@ -330,11 +369,9 @@ class GridTreeMip final : public GridKernelBase<T> {
                      [&](const LeafSpan& s) {
                        float c[8];
                        if (!view_.corners(s.i, s.j, s.k, c)) return false;
-                       Vec3f u, du;
-                       this->cellLocal(s.i, s.j, s.k, o + s.tExit * d, d, u, du);
-                       u = glm::clamp(u, Vec3f(0.0f), Vec3f(1.0f));
-                       const float v = trilinear(c, u.x, u.y, u.z);
-                       if (v > best) best = v, bestT = s.tExit;
+                       float at;
+                       const float v = cellMax(c, s.i, s.j, s.k, o, d, s.tEnter, s.tExit, at);
+                       if (v > best) best = v, bestT = at;
                        if (v > current) {
                          current = v;
                          q.qLo = needed(current);
