@@ -251,6 +251,30 @@ TEST(GridTreeKernels, ChangingIsoClipModeOrLabelsCostsNoRebuild) {
   EXPECT_EQ(cache.entries().size(), 3u);  // + one bitmask tree for every selection
 }
 
+TEST(GridTreeKernels, TimeStepsHaveOneTreeEach) {
+  // Thesis 3.14: 4D data as one tree per time step; the sphere moves with time.
+  const Camera cam = orbitCamera(0.2, 0.3, 3.2);
+  Frame frames[3];
+  for (int step = 0; step < 3; ++step) {
+    SceneDesc s;
+    s.objects = {with(object("gen:sphere:25:steps=3", RenderMode::kIso, 0.5), AccelKind::kMinMaxOpt)};
+    s.objects[0].timeStep = step;
+    const auto r = test::renderBoth(s, cam);
+    expectSurface(r, "step " + std::to_string(step));
+    frames[step] = r.fast;
+  }
+  EXPECT_GT(compareFrames(frames[0], frames[1], cam, 1.0).hitMismatchFrac, 0.01);
+  AccelCache cache;
+  const DataSet d = openData("gen:sphere:17:steps=4");
+  std::vector<std::unique_ptr<ObjectRenderer>> rs;
+  for (int step = 0; step < 4; ++step) {
+    ObjectDesc o = with(object("x", RenderMode::kMip), AccelKind::kMaxOpt);
+    o.timeStep = step;
+    rs.push_back(makeGridRenderer(d.volume, o, {Light{}}, cache));
+  }
+  EXPECT_EQ(cache.entries().size(), 4u);
+}
+
 TEST(GridTreeKernels, InvalidCombinationsAreExplained) {
   AccelCache cache;
   const DataSet d = openData("gen:sphere:9");
