@@ -60,9 +60,14 @@ add_library(rs_render STATIC
   src/render/reference/reference_renderer.cpp)
 target_link_libraries(rs_render PUBLIC rs_accel rs_data TBB::tbb)
 
-# OpenImageIO stays behind this library.
-add_library(rs_encode STATIC src/encode/image_io.cpp)
-target_link_libraries(rs_encode PUBLIC rs_render PRIVATE PkgConfig::OIIO)
+pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
+find_package(ZLIB REQUIRED)
+find_package(zstd CONFIG REQUIRED)
+
+# OpenImageIO, libjpeg-turbo, zlib and zstd stay behind this library.
+add_library(rs_encode STATIC src/encode/image_io.cpp src/encode/tile_codec.cpp)
+target_link_libraries(rs_encode PUBLIC rs_render
+  PRIVATE PkgConfig::OIIO PkgConfig::TURBOJPEG ZLIB::ZLIB zstd::libzstd_shared)
 
 # libwebsockets stays behind net/.
 add_library(rs_net STATIC src/net/library_versions.cpp)

@@ -29,7 +29,7 @@ target_sources(render_tests PRIVATE
   render/metrics_test.cpp)
 target_sources(render_tests PRIVATE render/scene_json_test.cpp render/grid_tree_kernels_test.cpp)
 
-raystream_test(encode_tests encode/image_io_test.cpp)
+raystream_test(encode_tests encode/image_io_test.cpp encode/tile_codec_test.cpp)
 
 raystream_test(accel_tests
   accel/grid_trees_test.cpp
