@@ -70,14 +70,22 @@ target_link_libraries(rs_encode PUBLIC rs_render
   PRIVATE PkgConfig::OIIO PkgConfig::TURBOJPEG ZLIB::ZLIB zstd::libzstd_shared)
 
 # libwebsockets stays behind net/.
-add_library(rs_net STATIC src/net/library_versions.cpp)
-target_link_libraries(rs_net PUBLIC rs_encode PRIVATE websockets_shared)
+add_library(rs_net STATIC
+  src/net/library_versions.cpp
+  src/net/server_config.cpp
+  src/net/data_access.cpp
+  src/net/metrics.cpp
+  src/net/session.cpp
+  src/net/scheduler.cpp
+  src/net/server.cpp)
+target_link_libraries(rs_net PUBLIC rs_encode Threads::Threads PRIVATE websockets_shared)
 
 add_executable(raystream
   src/cli/main.cpp
   src/cli/cmd_info.cpp
   src/cli/cmd_render.cpp
-  src/cli/cmd_bench.cpp)
+  src/cli/cmd_bench.cpp
+  src/cli/cmd_serve.cpp)
 target_link_libraries(raystream PRIVATE rs_render rs_encode rs_net)
 
 if(BUILD_TESTING)

@@ -10,6 +10,14 @@ std::vector<AccelInfo> AccelCache::entries() const {
   return out;
 }
 
+void AccelCache::purgeExpired() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (auto it = entries_.begin(); it != entries_.end();) {
+    if (it->second->tree && it->second->volume.expired()) it = entries_.erase(it);
+    else ++it;
+  }
+}
+
 uint64_t AccelCache::bytes() const {
   uint64_t total = 0;
   for (const AccelInfo& i : entries()) total += i.bytes;

@@ -56,6 +56,8 @@ class AccelCache {
 
   std::vector<AccelInfo> entries() const;
   uint64_t bytes() const;
+  // Frees the trees of volumes that no longer exist.
+  void purgeExpired();
 
  private:
   using Key = std::tuple<const void*, const void*, std::type_index, int>;

@@ -7,5 +7,6 @@ namespace rs {
 int runInfo(int argc, char** argv);
 int runRender(int argc, char** argv);
 int runBench(int argc, char** argv);
+int runServe(int argc, char** argv);
 
 }  // namespace rs

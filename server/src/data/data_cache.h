@@ -18,6 +18,10 @@ class DataCache {
   explicit DataCache(LoadOptions options = {}) : options_(options) {}
   DataSet get(const std::string& spec);  // throws rs::Error from the loader
   size_t size() const;
+  // Memory of the loaded data sets (owned + mapped).
+  uint64_t bytes() const;
+  // Drops data sets nobody else holds (sessions keep theirs alive); returns bytes freed.
+  uint64_t evictUnused();
 
  private:
   struct Entry {

@@ -68,6 +68,8 @@ struct TileHeader {
 class TileHistory {
  public:
   void reset(int width, int height, int tileSize);
+  // Forgets everything: the next frame sends every non-empty tile.
+  void clear() { width_ = height_ = tileSize_ = -1; hashes_.clear(); }
   // True when the tile changed since the last call for it (and records the new hash).
   bool changed(size_t tile, uint64_t hash);
   bool matches(int width, int height, int tileSize) const {

@@ -52,40 +52,63 @@ ObjectDesc parseObject(JsonObject& j, const std::string& baseDir) {
   if (o.data.empty()) j.fail("data", "must name a file or a generator (gen:NAME:SIZE)");
   if (!isGeneratorSpec(o.data) && std::filesystem::path(o.data).is_relative() && !baseDir.empty())
     o.data = (std::filesystem::path(baseDir) / o.data).lexically_normal().string();
-  o.field = j.optString("field").value_or("");
-  o.timeStep = int(j.optInteger("time", 0, 1000000).value_or(0));
-  const std::string mode = j.optString("mode").value_or("iso");
-  const auto m = parseRenderMode(mode);
-  if (!m) j.fail("mode", "'" + mode + "' is not one of " + kRenderModeNames);
-  o.mode = *m;
-  o.iso = j.optNumber("iso").value_or(o.iso);
-  if (j.has("window")) {
+  applyObjectParams(o, j);
+  j.finish();
+  return o;
+}
+
+}  // namespace
+
+void applyObjectParams(ObjectDesc& o, JsonObject& j) {
+  const auto isNull = [&](const char* key) { return j.has(key) && j.raw(key).is_null(); };
+  if (j.has("field")) o.field = j.string("field");
+  if (j.has("time")) o.timeStep = int(j.integer("time", 0, 1000000));
+  if (j.has("mode")) {
+    const std::string mode = j.string("mode");
+    const auto m = parseRenderMode(mode);
+    if (!m) j.fail("mode", "'" + mode + "' is not one of " + kRenderModeNames);
+    o.mode = *m;
+  }
+  if (j.has("iso")) o.iso = j.number("iso");
+  if (isNull("window")) {
+    o.windowLo.reset();
+    o.windowHi.reset();
+  } else if (j.has("window")) {
     const std::vector<double> w = j.numbers("window", 2, 2);
     if (!(w[1] > w[0])) j.fail("window", "needs lo < hi");
     o.windowLo = w[0];
     o.windowHi = w[1];
   }
-  const std::string accel = j.optString("accel").value_or("auto");
-  const auto a = parseAccel(accel);
-  if (!a) j.fail("accel", "'" + accel + "' is not one of " + kAccelNames);
-  o.accel = *a;
-  if (auto mat = j.optObject("material")) o.material = parseMaterial(*mat);
-  if (auto cm = j.optString("colormap")) {
-    if (!ColorMap::preset(*cm)) j.fail("colormap", "'" + *cm + "' is not one of " + ColorMap::kPresetNames);
-    o.colormap = *cm;
+  if (j.has("accel")) {
+    const std::string accel = j.string("accel");
+    const auto a = parseAccel(accel);
+    if (!a) j.fail("accel", "'" + accel + "' is not one of " + kAccelNames);
+    o.accel = *a;
   }
-  o.packet = int(j.optInteger("packet", 1, 8).value_or(o.packet));
-  if (o.packet != 1 && o.packet != 4 && o.packet != 8) j.fail("packet", "must be 1, 4 (2x2 rays) or 8 (4x2 rays)");
-  o.shadows = j.optBool("shadows").value_or(false);
-  o.mipLevels = int(j.optInteger("mip_levels", 0, 65536).value_or(0));
-  o.mipThreshold = j.optNumber("mip_threshold");
+  if (auto mat = j.optObject("material")) o.material = parseMaterial(*mat);
+  if (j.has("colormap")) {
+    const std::string cm = j.string("colormap");
+    if (!ColorMap::preset(cm)) j.fail("colormap", "'" + cm + "' is not one of " + ColorMap::kPresetNames);
+    o.colormap = cm;
+  }
+  if (j.has("packet")) {
+    o.packet = int(j.integer("packet", 1, 8));
+    if (o.packet != 1 && o.packet != 4 && o.packet != 8) j.fail("packet", "must be 1, 4 (2x2 rays) or 8 (4x2 rays)");
+  }
+  if (j.has("shadows")) o.shadows = *j.optBool("shadows");
+  if (j.has("mip_levels")) o.mipLevels = int(j.integer("mip_levels", 0, 65536));
+  if (isNull("mip_threshold")) o.mipThreshold.reset();
+  else if (j.has("mip_threshold")) o.mipThreshold = j.number("mip_threshold");
   if (j.has("labels")) {
-    for (double v : j.numbers("labels", 1, 65536, -32768, 65535)) {
+    o.labels.clear();
+    for (double v : j.numbers("labels", 0, 65536, -32768, 65535)) {
       if (v != std::floor(v)) j.fail("labels", "label values must be integers");
       o.labels.push_back(int64_t(v));
     }
   }
-  if (auto clip = j.optObject("clip_box")) {
+  if (isNull("clip_box")) {
+    o.clipBox.reset();
+  } else if (auto clip = j.optObject("clip_box")) {
     const std::vector<double> lo = clip->numbers("min", 3, 3, -kBig, kBig);
     const std::vector<double> hi = clip->numbers("max", 3, 3, -kBig, kBig);
     const Box3d b{{lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}};
@@ -94,11 +117,7 @@ ObjectDesc parseObject(JsonObject& j, const std::string& baseDir) {
     clip->finish();
     o.clipBox = b;
   }
-  j.finish();
-  return o;
 }
-
-}  // namespace
 
 CameraDesc parseCamera(JsonObject& j) {
   CameraDesc c;

@@ -19,6 +19,11 @@ SceneDesc loadSceneFile(const std::string& path);
 
 CameraDesc parseCamera(JsonObject& j);
 
+// Sets the fields of o that j names (every object key of the scene schema except "data");
+// null clears window, mip_threshold and clip_box. Throws rs::Error naming the field. The
+// caller decides about unknown keys (j.finish()).
+void applyObjectParams(ObjectDesc& o, JsonObject& j);
+
 // A camera path, one camera per frame, from any of:
 //   {"cameras": [camera, ...]}                              explicit
 //   {"keyframes": [{"frame": i, camera...}, ...], "frames": N}  look-at cameras linearly

@@ -1,0 +1,141 @@
+#include "net/data_access.h"
+
+#include <algorithm>
+#include <filesystem>
+
+#include "data/generators/generators.h"
+#include "render/scene_json.h"
+
+namespace fs = std::filesystem;
+
+namespace rs {
+namespace {
+
+bool hasDataExtension(const std::string& name) {
+  for (const char* ext : {".nii", ".nii.gz", ".vti", ".vtr", ".vtu", ".vtk", ".json"})
+    if (name.ends_with(ext)) return true;
+  return false;
+}
+
+bool matches(const std::string& pattern, const std::string& name) {
+  if (pattern == "*") return true;
+  if (pattern.size() >= 2 && pattern.ends_with("*"))
+    return name.rfind(pattern.substr(0, pattern.size() - 1), 0) == 0;
+  return pattern == name;
+}
+
+}  // namespace
+
+DataAccess::DataAccess(const ServerConfig& config)
+    : scenesDir_(config.scenesDir), allowGenerators_(config.allowGenerators) {
+  std::error_code ec;
+  const fs::path root = fs::canonical(config.dataRoot, ec);
+  if (ec || !fs::is_directory(root)) throw errorf("data root '", config.dataRoot, "' is not a readable folder");
+  root_ = root.string();
+}
+
+bool DataAccess::allowed(const std::string& name, const TokenGrant* grant) const {
+  if (!grant) return true;
+  for (const std::string& p : grant->datasets)
+    if (matches(p, name)) return true;
+  return false;
+}
+
+std::string DataAccess::relativeName(const std::string& absolute) const {
+  return fs::path(absolute).lexically_relative(root_).string();
+}
+
+std::string DataAccess::resolve(const std::string& source, const TokenGrant* grant, const std::string& field) const {
+  if (source.empty()) throw ProtocolError("invalid_field", field + ": the data source is empty", field);
+  if (source.size() > 1024) throw ProtocolError("invalid_field", field + ": the data source name is too long", field);
+  if (isGeneratorSpec(source)) {
+    if (!allowGenerators_) throw ProtocolError("forbidden", field + ": generators are disabled on this server", field);
+    if (!allowed(source, grant) && !allowed("gen:*", grant))
+      throw ProtocolError("forbidden", field + ": this token may not open '" + source + "'", field);
+    return source;
+  }
+  const fs::path p(source);
+  if (p.is_absolute())
+    throw ProtocolError("invalid_path", field + ": '" + source + "' is absolute; give a path relative to the data root",
+                        field);
+  for (const auto& part : p)
+    if (part == "..") throw ProtocolError("invalid_path", field + ": '" + source + "' contains '..'", field);
+  std::error_code ec;
+  const fs::path full = fs::weakly_canonical(fs::path(root_) / p, ec);
+  const std::string resolved = full.string();
+  if (ec || resolved.rfind(root_ + "/", 0) != 0)
+    throw ProtocolError("invalid_path", field + ": '" + source + "' leads outside the data root", field);
+  if (!fs::is_regular_file(full, ec))
+    throw ProtocolError("not_found", field + ": '" + source + "' does not exist in the data root", field);
+  if (!allowed(relativeName(resolved), grant))
+    throw ProtocolError("forbidden", field + ": this token may not open '" + source + "'", field);
+  return resolved;
+}
+
+std::vector<std::string> DataAccess::datasets(const TokenGrant* grant) const {
+  std::vector<std::string> out;
+  std::error_code ec;
+  for (fs::recursive_directory_iterator it(root_, fs::directory_options::none, ec), end; it != end && !ec;
+       it.increment(ec)) {
+    if (it.depth() > 4) {
+      it.disable_recursion_pending();
+      continue;
+    }
+    if (!it->is_regular_file(ec)) continue;
+    const std::string rel = relativeName(it->path().string());
+    if (hasDataExtension(rel) && allowed(rel, grant)) out.push_back(rel);
+    if (out.size() >= 1000) break;
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::vector<std::string> DataAccess::scenes(const TokenGrant* grant) const {
+  std::vector<std::string> out;
+  std::error_code ec;
+  for (fs::directory_iterator it(scenesDir_, ec), end; it != end && !ec; it.increment(ec)) {
+    if (it->path().extension() != ".json") continue;
+    const std::string name = it->path().stem().string();
+    try {
+      scene(name, grant);  // only scenes whose data the token may open
+      out.push_back(name);
+    } catch (const Error&) {
+    }
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+SceneDesc DataAccess::scene(const std::string& name, const TokenGrant* grant) const {
+  if (name.empty() || name.find('/') != std::string::npos || name.find("..") != std::string::npos)
+    throw ProtocolError("invalid_field", "scene: '" + name + "' is not a scene name", "scene");
+  const fs::path file = fs::path(scenesDir_) / (name + ".json");
+  std::error_code ec;
+  if (!fs::is_regular_file(file, ec)) throw ProtocolError("not_found", "scene: no scene named '" + name + "'", "scene");
+  SceneDesc s;
+  try {
+    s = parseScene(readJsonFile(file.string(), "scene file"), "");
+  } catch (const Error& e) {
+    throw ProtocolError("internal", std::string("scene '") + name + "' is broken: " + e.what());
+  }
+  for (size_t i = 0; i < s.objects.size(); ++i) {
+    std::string& data = s.objects[i].data;
+    const std::string field = "scene '" + name + "' objects[" + std::to_string(i) + "].data";
+    if (fs::path(data).is_absolute()) {
+      const std::string canon = fs::weakly_canonical(data, ec).string();
+      if (canon.rfind(root_ + "/", 0) != 0) throw ProtocolError("forbidden", field + ": outside the data root");
+      data = relativeName(canon);
+    }
+    // A grant of "scene:NAME" covers the scene's data; otherwise each source must be granted.
+    const bool sceneGranted = grant && allowed("scene:" + name, grant);
+    data = resolve(data, sceneGranted ? nullptr : grant, field);
+  }
+  return s;
+}
+
+void DataAccess::resolveScene(SceneDesc& s, const TokenGrant* grant) const {
+  for (size_t i = 0; i < s.objects.size(); ++i)
+    s.objects[i].data = resolve(s.objects[i].data, grant, "scene.objects[" + std::to_string(i) + "].data");
+}
+
+}  // namespace rs

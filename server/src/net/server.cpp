@@ -1,0 +1,296 @@
+#include "net/server.h"
+
+#include <libwebsockets.h>
+
+#include <unistd.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <tbb/info.h>
+
+#include "data/mapped_file.h"
+#include "util/error.h"
+
+namespace rs {
+namespace {
+
+// Per-connection data, zeroed by libwebsockets; the C++ members live on the heap.
+struct Pss {
+  std::string* rx;         // WebSocket message being reassembled from fragments
+  bool rxTooLarge;
+  size_t rxBytes;
+  std::string* httpBody;   // response of a dynamic HTTP request
+  const char* httpType;
+};
+
+std::string header(lws* wsi, lws_token_indexes token) {
+  const int n = lws_hdr_total_length(wsi, token);
+  if (n <= 0 || n > 4096) return "";
+  std::string s(size_t(n) + 1, '\0');
+  if (lws_hdr_copy(wsi, s.data(), n + 1, token) < 0) return "";
+  s.resize(size_t(n));
+  return s;
+}
+
+uint64_t residentBytes() {
+  std::ifstream in("/proc/self/statm");
+  uint64_t pages = 0, resident = 0;
+  in >> pages >> resident;
+  return resident * uint64_t(sysconf(_SC_PAGESIZE));
+}
+
+lws_protocols kProtocols[] = {
+    {"raystream", nullptr, sizeof(Pss), 64 * 1024, 0, nullptr, 0},
+    {"raystream-http", nullptr, sizeof(Pss), 0, 0, nullptr, 0},
+    {nullptr, nullptr, 0, 0, 0, nullptr, 0},
+};
+
+}  // namespace
+
+Server::Server(ServerConfig config)
+    : config_(std::move(config)),
+      access_(config_),
+      data_(LoadOptions{config_.memoryBudget ? config_.memoryBudget : LoadOptions{}.budget()}),
+      context_{config_, access_, data_, accel_, metrics_, nullptr, nullptr, 0} {
+  context_.memoryBudget = config_.memoryBudget ? config_.memoryBudget : LoadOptions{}.budget();
+  context_.wakeNetwork = [this] {
+    if (lws_) lws_cancel_service(lws_);
+  };
+  context_.wakeWorkers = [this] {
+    if (scheduler_) scheduler_->notify();
+  };
+  std::error_code ec;
+  webRoot_ = std::filesystem::absolute(config_.webRoot, ec).string();
+}
+
+Server::~Server() {
+  if (scheduler_) scheduler_->stop();
+  if (lws_) lws_context_destroy(lws_);
+}
+
+void Server::start() {
+  lws_set_log_level(LLL_ERR, nullptr);
+  for (auto& p : kProtocols)
+    if (p.name) p.callback = [](lws* wsi, lws_callback_reasons reason, void* user, void* in, size_t len) {
+      return Server::callback(wsi, int(reason), user, in, len);
+    };
+  // Mounts: dynamic /healthz and /metrics, the web client as files at "/".
+  static lws_http_mount files{}, health{}, metrics{};
+  files.mountpoint = "/";
+  files.mountpoint_len = 1;
+  files.origin = webRoot_.c_str();
+  files.def = "index.html";
+  files.origin_protocol = LWSMPRO_FILE;
+  health.mount_next = &files;
+  health.mountpoint = "/healthz";
+  health.mountpoint_len = 8;
+  health.origin = "raystream-http";
+  health.origin_protocol = LWSMPRO_CALLBACK;
+  metrics.mount_next = &health;
+  metrics.mountpoint = "/metrics";
+  metrics.mountpoint_len = 8;
+  metrics.origin = "raystream-http";
+  metrics.origin_protocol = LWSMPRO_CALLBACK;
+
+  lws_context_creation_info info;
+  std::memset(&info, 0, sizeof info);
+  info.port = config_.port;
+  info.iface = config_.bind.c_str();
+  info.protocols = kProtocols;
+  info.mounts = &metrics;
+  info.user = this;
+  info.vhost_name = "raystream";
+  info.options = LWS_SERVER_OPTION_VALIDATE_UTF8 | LWS_SERVER_OPTION_DISABLE_IPV6;
+  info.pt_serv_buf_size = 64 * 1024;
+  info.timeout_secs = 30;
+  lws_ = lws_create_context(&info);
+  if (!lws_)
+    throw errorf("cannot listen on ", config_.bind, ":", config_.port, " (port in use or interface not available)");
+  lws_vhost* vhost = lws_get_vhost_by_name(lws_, "raystream");
+  port_ = vhost ? lws_get_vhost_listen_port(vhost) : config_.port;
+  const int workers = std::max(2, tbb::info::default_concurrency());
+  scheduler_ = std::make_unique<Scheduler>(workers);
+  started_ = std::chrono::steady_clock::now();
+}
+
+void Server::run() {
+  while (!stopping_.load()) lws_service(lws_, 0);
+  scheduler_->stop();
+}
+
+void Server::stop() {
+  stopping_.store(true);
+  if (lws_) lws_cancel_service(lws_);
+}
+
+int Server::callback(lws* wsi, int reason, void* user, void* in, size_t len) {
+  lws_context* ctx = lws_get_context(wsi);
+  auto* server = ctx ? static_cast<Server*>(lws_context_user(ctx)) : nullptr;
+  if (!server) return lws_callback_http_dummy(wsi, lws_callback_reasons(reason), user, in, len);
+  try {
+    return server->onCallback(wsi, reason, user, in, len);
+  } catch (const std::exception&) {
+    // Nothing throws through a libwebsockets callback: drop the connection instead.
+    return -1;
+  }
+}
+
+bool Server::originAllowed(const std::string& origin) const {
+  if (origin.empty()) return true;  // not a browser
+  if (!config_.origins.empty())
+    return std::find(config_.origins.begin(), config_.origins.end(), origin) != config_.origins.end();
+  const std::string p = ":" + std::to_string(port_);
+  return origin == "http://localhost" + p || origin == "http://127.0.0.1" + p || origin == "http://" + config_.bind + p;
+}
+
+int Server::onCallback(lws* wsi, int reason, void* user, void* in, size_t len) {
+  Pss* pss = static_cast<Pss*>(user);
+  switch (reason) {
+    case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION: {
+      const std::string uri = header(wsi, WSI_TOKEN_GET_URI);
+      if (uri != "/ws" || !originAllowed(header(wsi, WSI_TOKEN_ORIGIN)) ||
+          int(sessions_.size()) >= config_.limits.maxSessions) {
+        ++metrics_.rejectedConnections;
+        return 1;  // refuse the upgrade
+      }
+      return 0;
+    }
+    case LWS_CALLBACK_ESTABLISHED: {
+      auto session = std::make_shared<Session>(nextId_++, context_, header(wsi, WSI_TOKEN_ORIGIN));
+      sessions_[wsi] = session;
+      ++metrics_.sessions;
+      ++metrics_.sessionsTotal;
+      scheduler_->add(session);
+      return 0;
+    }
+    case LWS_CALLBACK_RECEIVE: {
+      auto it = sessions_.find(wsi);
+      if (it == sessions_.end()) return -1;
+      if (!pss->rx) pss->rx = new std::string();
+      pss->rxBytes += len;
+      if (pss->rxBytes > config_.limits.maxMessageBytes) pss->rxTooLarge = true;
+      if (!pss->rxTooLarge) pss->rx->append(static_cast<const char*>(in), len);
+      if (!lws_is_final_fragment(wsi) || lws_remaining_packet_payload(wsi) > 0) return 0;
+      const std::shared_ptr<Session>& s = it->second;
+      if (pss->rxTooLarge) s->onTooLarge(pss->rxBytes);
+      else if (lws_frame_is_binary(wsi)) s->onBinary();
+      else s->onText(*pss->rx);
+      pss->rx->clear();
+      pss->rxBytes = 0;
+      pss->rxTooLarge = false;
+      return 0;
+    }
+    case LWS_CALLBACK_SERVER_WRITEABLE: {
+      auto it = sessions_.find(wsi);
+      if (it == sessions_.end()) return 0;
+      OutMessage m;
+      if (!it->second->popOutgoing(m)) return 0;
+      const int n = lws_write(wsi, m.bytes.data() + kWirePadding, m.size(), m.binary ? LWS_WRITE_BINARY : LWS_WRITE_TEXT);
+      if (n < int(m.size())) return -1;
+      it->second->onWritten(m);
+      if (it->second->hasOutgoing()) lws_callback_on_writable(wsi);
+      return 0;
+    }
+    case LWS_CALLBACK_EVENT_WAIT_CANCELLED: {
+      for (auto& [w, s] : sessions_)
+        if (s->hasOutgoing()) lws_callback_on_writable(w);
+      return 0;
+    }
+    case LWS_CALLBACK_CLOSED: {
+      auto it = sessions_.find(wsi);
+      if (it != sessions_.end()) {
+        it->second->onClosed();
+        scheduler_->remove(it->second->id());
+        sessions_.erase(it);
+        --metrics_.sessions;
+      }
+      delete pss->rx;
+      pss->rx = nullptr;
+      return 0;
+    }
+    case LWS_CALLBACK_HTTP: {
+      const std::string uri = header(wsi, WSI_TOKEN_GET_URI);
+      std::string body;
+      const char* type = "text/plain; version=0.0.4";
+      if (uri == "/metrics") {
+        body = metricsText();
+      } else if (uri == "/healthz") {
+        body = healthText();
+        type = "application/json";
+      } else {
+        return lws_return_http_status(wsi, HTTP_STATUS_NOT_FOUND, nullptr) ? -1 : lws_http_transaction_completed(wsi);
+      }
+      uint8_t buf[LWS_PRE + 1024];
+      uint8_t *start = buf + LWS_PRE, *p = start, *end = buf + sizeof(buf) - 1;
+      if (lws_add_http_common_headers(wsi, HTTP_STATUS_OK, type, body.size(), &p, end)) return 1;
+      if (lws_finalize_write_http_header(wsi, start, &p, end)) return 1;
+      pss->httpBody = new std::string(std::string(LWS_PRE, '\0') + body);
+      pss->httpType = type;
+      lws_callback_on_writable(wsi);
+      return 0;
+    }
+    case LWS_CALLBACK_HTTP_WRITEABLE: {
+      if (!pss || !pss->httpBody) break;
+      std::string* body = pss->httpBody;
+      pss->httpBody = nullptr;
+      const size_t n = body->size() - LWS_PRE;
+      const int written = lws_write(wsi, reinterpret_cast<unsigned char*>(body->data()) + LWS_PRE, n, LWS_WRITE_HTTP_FINAL);
+      delete body;
+      if (written < int(n)) return -1;
+      return lws_http_transaction_completed(wsi) ? -1 : 0;
+    }
+    case LWS_CALLBACK_HTTP_DROP_PROTOCOL:
+    case LWS_CALLBACK_CLOSED_HTTP:
+      if (pss) {
+        delete pss->httpBody;
+        pss->httpBody = nullptr;
+      }
+      break;
+    default: break;
+  }
+  return lws_callback_http_dummy(wsi, lws_callback_reasons(reason), user, in, len);
+}
+
+std::string Server::healthText() const {
+  std::ostringstream s;
+  s << "{\"status\": \"ok\", \"sessions\": " << metrics_.sessions.load() << ", \"uptime_s\": "
+    << std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count() << "}\n";
+  return s.str();
+}
+
+std::string Server::metricsText() const {
+  std::ostringstream s;
+  const auto gauge = [&](const char* name, const char* help, double v) {
+    s << "# HELP " << name << " " << help << "\n# TYPE " << name << " gauge\n" << name << " " << v << "\n";
+  };
+  const auto counter = [&](const char* name, const char* help, uint64_t v) {
+    s << "# HELP " << name << " " << help << "\n# TYPE " << name << " counter\n" << name << " " << v << "\n";
+  };
+  gauge("raystream_sessions", "Open WebSocket sessions.", double(metrics_.sessions.load()));
+  counter("raystream_sessions_total", "Sessions opened since start.", metrics_.sessionsTotal.load());
+  counter("raystream_connections_rejected_total", "WebSocket upgrades refused (path, origin, limit).",
+          metrics_.rejectedConnections.load());
+  s << "# HELP raystream_frames_total Frames rendered and queued, by quality.\n# TYPE raystream_frames_total counter\n"
+    << "raystream_frames_total{quality=\"full\"} " << metrics_.framesFull.load() << "\n"
+    << "raystream_frames_total{quality=\"coarse\"} " << metrics_.framesCoarse.load() << "\n"
+    << "raystream_frames_total{quality=\"path\"} " << metrics_.framesPath.load() << "\n";
+  counter("raystream_tiles_sent_total", "Binary tile messages written.", metrics_.tilesSent.load());
+  counter("raystream_bytes_sent_total", "WebSocket payload bytes written.", metrics_.bytesSent.load());
+  counter("raystream_messages_received_total", "Client messages received.", metrics_.messagesReceived.load());
+  counter("raystream_errors_total", "Error messages sent to clients.", metrics_.errors.load());
+  s << metrics_.renderSeconds.text("raystream_frame_render_seconds", "Time to render a frame.");
+  s << metrics_.encodeSeconds.text("raystream_frame_encode_seconds", "Time to encode a frame's tiles.");
+  s << metrics_.latencySeconds.text("raystream_frame_latency_seconds",
+                                    "From a camera message to the last tile of its frame written.");
+  gauge("raystream_data_bytes", "Memory of loaded data sets.", double(data_.bytes()));
+  gauge("raystream_accel_bytes", "Memory of acceleration structures.", double(accel_.bytes()));
+  gauge("raystream_memory_budget_bytes", "Budget for data sets and acceleration structures.",
+        double(context_.memoryBudget));
+  gauge("raystream_process_resident_bytes", "Resident memory of the server process.", double(residentBytes()));
+  return s.str();
+}
+
+}  // namespace rs

@@ -1,0 +1,55 @@
+// The server's configuration (configs/server.json; schema proto/server_config.schema.json).
+// Command-line flags override it.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "encode/tile_codec.h"
+
+namespace rs {
+
+struct TokenGrant {
+  std::string token;
+  // Data sets this token may open: "*" everything, "gen:*" generators, "scene:NAME" a
+  // scene, a path relative to the data root, or "dir/*" everything below dir.
+  std::vector<std::string> datasets;
+};
+
+struct ServerConfig {
+  int port = 8080;
+  std::string bind = "127.0.0.1";
+  std::string dataRoot = "/usr/share/mricron/templates";
+  std::string webRoot = "web/dist";
+  std::string scenesDir = "configs/scenes";
+  int threads = 0;             // render threads; 0 = all cores
+  uint64_t memoryBudget = 0;   // bytes for data sets + trees; 0 = 3/4 of RAM
+  bool allowGenerators = true;
+  // Auth: required = "auto" (when binding to anything but loopback), "always", "never".
+  std::string authRequired = "auto";
+  std::vector<TokenGrant> tokens;
+  // Allowed Origin headers of browser connections; empty: this server's own origins
+  // (http://localhost:PORT, http://127.0.0.1:PORT, http://BIND:PORT). Clients sending no
+  // Origin (scripts) are always allowed.
+  std::vector<std::string> origins;
+  struct Limits {
+    int maxSessions = 32;
+    uint64_t maxMessageBytes = 1 << 20;
+    int maxWidth = 4096, maxHeight = 4096;
+    double maxFps = 60.0;
+    int maxPathFrames = 10000;
+    int maxObjects = 16;
+  } limits;
+  StreamSettings stream;
+  bool progressive = true;      // coarse frames while the camera moves
+  double refineAfterMs = 150.0; // full quality this long after the last camera change
+
+  bool authIsRequired() const;
+};
+
+// Throws rs::Error naming the file and field.
+ServerConfig loadServerConfig(const std::string& path);
+ServerConfig parseServerConfig(const std::string& jsonText, const std::string& what);
+
+}  // namespace rs

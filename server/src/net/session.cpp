@@ -1,0 +1,689 @@
+#include "net/session.h"
+
+#include <cmath>
+
+#include "data/data_set.h"
+#include "render/frame_renderer.h"
+#include "render/kernels/grid_kernels.h"
+#include "render/scene_json.h"
+#include "util/format.h"
+#include "util/json_reader.h"
+
+namespace rs {
+namespace {
+
+using nlohmann::json;
+
+json matrixJson(const Mat4d& m) {
+  json a = json::array();
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 4; ++r) a.push_back(m[c][r]);
+  return a;
+}
+
+std::vector<uint8_t> wireBytes(const void* data, size_t n) {
+  std::vector<uint8_t> b(kWirePadding + n);
+  std::memcpy(b.data() + kWirePadding, data, n);
+  return b;
+}
+
+// Rough bytes a grid object's trees will take (thesis 3.11-3.13), for the memory budget.
+uint64_t treeBytesEstimate(const Volume& v, const ObjectDesc& o) {
+  const FieldData& f = v.fieldStep(o.field, o.timeStep);
+  switch (resolveGridAccel(o)) {
+    case AccelKind::kNone: return 0;
+    case AccelKind::kMaxOpt: return f.bytes() / 2;
+    case AccelKind::kMinMaxOpt: return f.bytes();
+    case AccelKind::kMinMax: return 2 * f.bytes();
+    case AccelKind::kBitmask: return 4 * uint64_t(v.cellCount());
+    case AccelKind::kBit: return uint64_t(v.pointCount()) / 4;
+    default: return f.bytes();
+  }
+}
+
+}  // namespace
+
+Session::Session(uint64_t id, ServerContext& ctx, std::string origin)
+    : id_(id), ctx_(ctx), origin_(std::move(origin)), stream_(ctx.config.stream), progressive_(ctx.config.progressive) {}
+
+// ---- service thread ----------------------------------------------------------------------
+
+void Session::queueJsonLocked(const json& j) {
+  const std::string s = j.dump(-1, ' ', false, json::error_handler_t::replace);
+  OutMessage m;
+  m.bytes = wireBytes(s.data(), s.size());
+  out_.push_back(std::move(m));
+}
+
+void Session::sendJson(const json& j) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (closed_) return;
+    queueJsonLocked(j);
+  }
+  ctx_.wakeNetwork();
+}
+
+void Session::sendError(const std::string& code, const std::string& message, const std::string& field,
+                        const std::string& request) {
+  ++ctx_.metrics.errors;
+  json e = {{"type", "error"}, {"code", code}, {"message", message}};
+  if (!field.empty()) e["field"] = field;
+  if (!request.empty()) e["request"] = request;
+  sendJson(e);
+}
+
+void Session::onBinary() {
+  sendError("bad_message", "binary messages are not part of the client protocol; send JSON text", "", "");
+}
+
+void Session::onTooLarge(size_t bytes) {
+  sendError("too_large",
+            "message of " + std::to_string(bytes) + " bytes exceeds the limit of " +
+                std::to_string(ctx_.config.limits.maxMessageBytes),
+            "", "");
+}
+
+void Session::onText(const std::string& text) {
+  ++ctx_.metrics.messagesReceived;
+  json raw;
+  try {
+    raw = json::parse(text);
+  } catch (const json::parse_error& e) {
+    return sendError("bad_json", std::string("message is not valid JSON: ") + e.what(), "", "");
+  }
+  std::string type;
+  try {
+    JsonObject j(raw, "");
+    type = j.string("type", 64);
+    handle(type, j, raw);
+  } catch (const ProtocolError& e) {
+    sendError(e.code(), e.what(), e.field(), type);
+  } catch (const Error& e) {
+    // The JSON readers name the field first ("viewport: ..."); keep it as the field.
+    const std::string msg = e.what();
+    const size_t colon = msg.find(':');
+    sendError("invalid_field", msg, colon != std::string::npos && colon < 80 ? msg.substr(0, colon) : "", type);
+  }
+}
+
+void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
+  const ServerConfig& cfg = ctx_.config;
+  if (type == "hello") {
+    const int64_t protocol = j.integer("protocol", 0, 1000);
+    if (protocol != kProtocolVersion)
+      throw ProtocolError("unsupported_protocol",
+                          "protocol " + std::to_string(protocol) + " is not supported; this server speaks " +
+                              std::to_string(kProtocolVersion),
+                          "protocol");
+    const std::optional<std::string> token = j.optString("token", 256);
+    j.optString("client", 256);
+    j.finish();
+    const TokenGrant* grant = nullptr;
+    if (token) {
+      for (const TokenGrant& g : cfg.tokens)
+        if (g.token == *token) grant = &g;
+      if (!grant) throw ProtocolError("not_authenticated", "token: not a valid token", "token");
+    } else if (cfg.authIsRequired()) {
+      throw ProtocolError("not_authenticated", "token: this server requires a token", "token");
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      helloDone_ = true;
+      grant_ = grant;
+    }
+    sendJson({{"type", "welcome"},
+              {"protocol", kProtocolVersion},
+              {"server", "raystream 0.1.0"},
+              {"session", id_},
+              {"scenes", ctx_.access.scenes(grant)},
+              {"datasets", ctx_.access.datasets(grant)},
+              {"generators", cfg.allowGenerators},
+              {"limits",
+               {{"max_width", cfg.limits.maxWidth},
+                {"max_height", cfg.limits.maxHeight},
+                {"max_message_bytes", cfg.limits.maxMessageBytes},
+                {"max_fps", cfg.limits.maxFps},
+                {"max_path_frames", cfg.limits.maxPathFrames}}},
+              {"stream",
+               {{"tile_size", stream_.tileSize},
+                {"color", colorEncodingName(stream_.color)},
+                {"jpeg_quality", stream_.jpegQuality},
+                {"depth", depthEncodingName(stream_.depth)},
+                {"depth_compression", compressionName(stream_.depthCompression)},
+                {"progressive", progressive_}}}});
+    return;
+  }
+  const TokenGrant* grant;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!helloDone_) throw ProtocolError("not_authenticated", "send 'hello' first", "type");
+    grant = grant_;
+  }
+  if (type == "ping") {
+    json pong = {{"type", "pong"}};
+    if (raw.contains("t")) pong["t"] = j.number("t", -1e300, 1e300);
+    j.finish();
+    sendJson(pong);
+    return;
+  }
+  if (type == "open") {
+    std::optional<std::array<int, 2>> viewport;
+    if (j.has("viewport")) {
+      const std::vector<double> v = j.numbers("viewport", 2, 2, 1, 16384);
+      if (v[0] > cfg.limits.maxWidth || v[1] > cfg.limits.maxHeight)
+        throw ProtocolError("limit", "viewport: larger than the server's limit", "viewport");
+      viewport = std::array<int, 2>{int(v[0]), int(v[1])};
+    }
+    SceneDesc desc;
+    const json& scene = j.raw("scene");
+    if (scene.is_string()) {
+      desc = ctx_.access.scene(scene.get<std::string>(), grant);
+    } else if (scene.is_object()) {
+      try {
+        desc = parseScene(scene, "");
+      } catch (const Error& e) {
+        throw ProtocolError("invalid_field", std::string("scene.") + e.what(), "scene");
+      }
+      ctx_.access.resolveScene(desc, grant);
+    } else {
+      throw ProtocolError("invalid_field", "scene: expected a scene name or a scene object", "scene");
+    }
+    if (int(desc.objects.size()) > cfg.limits.maxObjects)
+      throw ProtocolError("limit", "scene.objects: more objects than the server allows", "scene.objects");
+    j.finish();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      pendingOpen_ = std::make_pair(std::move(desc), viewport);
+      pendingParams_.clear();
+      path_.reset();
+    }
+    ctx_.wakeWorkers();
+    return;
+  }
+  if (type == "set_camera") {
+    CameraRequest c;
+    c.seq = uint32_t(j.integer("seq", 0, 0xffffffffll));
+    const auto mv = j.optMat4("modelview");
+    const auto pr = j.optMat4("projection");
+    if (!mv) throw ProtocolError("invalid_field", "modelview: is required", "modelview");
+    if (!pr) throw ProtocolError("invalid_field", "projection: is required", "projection");
+    const std::vector<double> v = j.numbers("viewport", 2, 2, 1, 16384);
+    if (v[0] != std::floor(v[0]) || v[1] != std::floor(v[1]))
+      throw ProtocolError("invalid_field", "viewport: width and height must be integers", "viewport");
+    if (v[0] > cfg.limits.maxWidth || v[1] > cfg.limits.maxHeight)
+      throw ProtocolError("limit",
+                          "viewport: " + formatNumber(v[0]) + "x" + formatNumber(v[1]) + " exceeds the limit of " +
+                              std::to_string(cfg.limits.maxWidth) + "x" + std::to_string(cfg.limits.maxHeight),
+                          "viewport");
+    j.finish();
+    c.modelview = *mv;
+    c.projection = *pr;
+    c.width = int(v[0]);
+    c.height = int(v[1]);
+    try {
+      Camera::fromMatrices(c.modelview, c.projection, c.width, c.height);  // validation only
+    } catch (const Error& e) {
+      const std::string msg = e.what();
+      const std::string field = msg.rfind("viewport", 0) == 0 ? "viewport"
+                                : msg.rfind("modelview", 0) == 0 ? "modelview"
+                                                                 : "projection";
+      throw ProtocolError("invalid_camera", msg, field);
+    }
+    c.at = Clock::now();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (camera_) previousCameraAt_ = camera_->at;
+      camera_ = c;
+    }
+    ctx_.wakeWorkers();
+    return;
+  }
+  if (type == "set_params") {
+    const int64_t object = j.optInteger("object", 0, 15).value_or(0);
+    // Validate on a copy now so the client hears about a bad field at once; the worker
+    // applies it to the scene in order.
+    ObjectDesc probe;
+    json params = raw;
+    params.erase("type");
+    params.erase("object");
+    JsonObject p(params, "");
+    applyObjectParams(probe, p);
+    p.finish();
+    j.has("object");
+    for (auto it = params.begin(); it != params.end(); ++it) j.has(it.key());
+    j.finish();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!sceneReady_ && !pendingOpen_) throw ProtocolError("no_scene", "open a scene first", "type");
+      pendingParams_.push_back({{"object", object}, {"params", params}});
+    }
+    ctx_.wakeWorkers();
+    return;
+  }
+  if (type == "set_stream") {
+    StreamSettings s;
+    bool progressive;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      s = stream_;
+      progressive = progressive_;
+    }
+    s.tileSize = int(j.optInteger("tile_size", 8, 1024).value_or(s.tileSize));
+    if (auto v = j.optString("color"); v && !parseColorEncoding(*v, s.color))
+      throw ProtocolError("invalid_field", "color: '" + *v + "' is not one of jpeg, png, raw, none", "color");
+    s.jpegQuality = int(j.optInteger("jpeg_quality", 1, 100).value_or(s.jpegQuality));
+    if (auto v = j.optString("depth"); v && !parseDepthEncoding(*v, s.depth))
+      throw ProtocolError("invalid_field", "depth: '" + *v + "' is not one of u16, u24, f32, none", "depth");
+    if (auto v = j.optString("depth_compression"); v && !parseCompression(*v, s.depthCompression))
+      throw ProtocolError("invalid_field", "depth_compression: '" + *v + "' is not one of deflate, zstd, none",
+                          "depth_compression");
+    progressive = j.optBool("progressive").value_or(progressive);
+    j.finish();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stream_ = s;
+      progressive_ = progressive;
+      resendAll_ = true;  // the client's tiles were in another encoding
+    }
+    sendJson({{"type", "stream"},
+              {"tile_size", s.tileSize},
+              {"color", colorEncodingName(s.color)},
+              {"jpeg_quality", s.jpegQuality},
+              {"depth", depthEncodingName(s.depth)},
+              {"depth_compression", compressionName(s.depthCompression)},
+              {"progressive", progressive}});
+    return;
+  }
+  if (type == "request_frame") {
+    const bool all = j.optBool("all").value_or(false);
+    j.finish();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!camera_) throw ProtocolError("no_camera", "send 'set_camera' first", "type");
+      fullRequested_ = true;
+      if (all) resendAll_ = true;
+    }
+    ctx_.wakeWorkers();
+    return;
+  }
+  if (type == "render_path") {
+    PathRequest r;
+    const json& id = j.raw("id");
+    if (!id.is_string() && !id.is_number_integer()) throw ProtocolError("invalid_field", "id: expected a string or an integer", "id");
+    r.id = id.is_string() ? id.get<std::string>() : std::to_string(id.get<int64_t>());
+    if (r.id.size() > 128) throw ProtocolError("invalid_field", "id: longer than 128 characters", "id");
+    const std::vector<double> v = j.numbers("viewport", 2, 2, 1, 16384);
+    if (v[0] > cfg.limits.maxWidth || v[1] > cfg.limits.maxHeight)
+      throw ProtocolError("limit", "viewport: exceeds the server's limit", "viewport");
+    r.width = int(v[0]);
+    r.height = int(v[1]);
+    try {
+      r.cameras = parseCameraPath(j.raw("path")).cameras;
+    } catch (const Error& e) {
+      throw ProtocolError("invalid_field", std::string("path.") + e.what(), "path");
+    }
+    if (int(r.cameras.size()) > cfg.limits.maxPathFrames)
+      throw ProtocolError("limit", "path: " + std::to_string(r.cameras.size()) + " frames exceed the limit of " +
+                                       std::to_string(cfg.limits.maxPathFrames), "path");
+    j.finish();
+    r.started = Clock::now();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!sceneReady_ && !pendingOpen_) throw ProtocolError("no_scene", "open a scene first", "type");
+      path_ = std::move(r);
+    }
+    ctx_.wakeWorkers();
+    return;
+  }
+  if (type == "get_stats") {
+    j.finish();
+    const Metrics& m = ctx_.metrics;
+    sendJson({{"type", "stats"},
+              {"frames_full", m.framesFull.load()},
+              {"frames_coarse", m.framesCoarse.load()},
+              {"bytes_sent", m.bytesSent.load()},
+              {"render_ms_p50", 1000 * m.renderSeconds.quantile(0.5)},
+              {"latency_ms_p50", 1000 * m.latencySeconds.quantile(0.5)},
+              {"latency_ms_p95", 1000 * m.latencySeconds.quantile(0.95)},
+              {"data_bytes", ctx_.data.bytes()},
+              {"accel_bytes", ctx_.accel.bytes()}});
+    return;
+  }
+  throw ProtocolError("unknown_type",
+                      "type: '" + type +
+                          "' is not one of hello, open, set_camera, set_params, set_stream, request_frame, "
+                          "render_path, get_stats, ping",
+                      "type");
+}
+
+bool Session::popOutgoing(OutMessage& m) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (out_.empty()) return false;
+  m = std::move(out_.front());
+  out_.pop_front();
+  return true;
+}
+
+void Session::onWritten(const OutMessage& m) {
+  ctx_.metrics.bytesSent += m.size();
+  if (m.binary) ++ctx_.metrics.tilesSent;
+  if (!m.lastOfFrame) return;
+  if (m.timed) ctx_.metrics.latencySeconds.observe(std::chrono::duration<double>(Clock::now() - m.requested).count());
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    --framesQueued_;
+  }
+  ctx_.wakeWorkers();  // room for the next frame
+}
+
+bool Session::hasOutgoing() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return !out_.empty();
+}
+
+void Session::onClosed() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  closed_ = true;
+  out_.clear();
+}
+
+// ---- workers -----------------------------------------------------------------------------
+
+bool Session::needsWork(Clock::time_point now, Clock::time_point& wakeAt) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (closed_) return false;
+  if (pendingOpen_ || !pendingParams_.empty()) return true;
+  if (!sceneReady_ || framesQueued_ >= kMaxQueuedFrames) return false;
+  if (path_) return true;
+  if (!camera_) return false;
+  const auto minInterval = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(1.0 / ctx_.config.limits.maxFps));
+  const bool fresh = !haveRendered_ || camera_->seq != renderedSeq_ || fullRequested_;
+  const bool refine = haveRendered_ && renderedCoarse_;
+  if (!fresh && !refine) return false;
+  Clock::time_point ready = lastRender_ + minInterval;
+  if (!fresh && refine) {
+    ready = std::max(ready, camera_->at + std::chrono::duration_cast<Clock::duration>(
+                                              std::chrono::duration<double, std::milli>(ctx_.config.refineAfterMs)));
+  }
+  if (now >= ready) return true;
+  wakeAt = std::min(wakeAt, ready);
+  return false;
+}
+
+void Session::work() {
+  // 1. A new scene.
+  std::optional<std::pair<SceneDesc, std::optional<std::array<int, 2>>>> open;
+  std::vector<json> params;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (closed_) return;
+    open.swap(pendingOpen_);
+    if (!open) params.swap(pendingParams_);
+  }
+  if (open) {
+    openScene(std::move(open->first), open->second);
+    return;
+  }
+  if (!params.empty()) {
+    applyParams(params);
+    return;
+  }
+  // 2. The next frame of a camera path, else the latest camera.
+  std::optional<CameraDesc> pathCamera;
+  std::string pathId;
+  size_t pathIndex = 0, pathCount = 0;
+  int pathW = 0, pathH = 0;
+  std::optional<CameraRequest> cam;
+  bool coarse = false, resend = false;
+  StreamSettings stream;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (closed_ || !sceneReady_ || framesQueued_ >= kMaxQueuedFrames) return;
+    stream = stream_;
+    resend = resendAll_;
+    resendAll_ = false;
+    if (path_) {
+      pathCamera = path_->cameras[path_->next];
+      pathId = path_->id;
+      pathIndex = path_->next;
+      pathCount = path_->cameras.size();
+      pathW = path_->width;
+      pathH = path_->height;
+      if (++path_->next >= path_->cameras.size()) path_.reset();
+    } else if (camera_) {
+      cam = camera_;
+      const bool fresh = !haveRendered_ || camera_->seq != renderedSeq_;
+      // Moving: another camera arrived shortly before this one.
+      const bool moving = fresh && !fullRequested_ && previousCameraAt_ != Clock::time_point{} &&
+                          camera_->at - previousCameraAt_ <
+                              std::chrono::duration<double, std::milli>(ctx_.config.refineAfterMs);
+      coarse = progressive_ && moving;
+      fullRequested_ = false;
+      renderedSeq_ = camera_->seq;
+      renderedCoarse_ = coarse;
+      haveRendered_ = true;
+    }
+    lastRender_ = Clock::now();
+  }
+  if (resend) history_.clear();
+  try {
+    if (pathCamera) {
+      const Camera camera = resolveCamera(*pathCamera, scene_->bounds, pathW, pathH);
+      json extra = {{"path", {{"id", pathId}, {"index", pathIndex}, {"count", pathCount}}}};
+      if (pathIndex == 0) history_.clear();
+      renderAndQueue(camera, 0, false, extra, std::nullopt);
+      ++ctx_.metrics.framesPath;
+      if (pathIndex + 1 == pathCount) sendJson({{"type", "path_done"}, {"id", pathId}, {"frames", pathCount}});
+    } else if (cam) {
+      const int w = coarse ? std::max(1, cam->width / 2) : cam->width;
+      const int h = coarse ? std::max(1, cam->height / 2) : cam->height;
+      const Camera camera = Camera::fromMatrices(cam->modelview, cam->projection, w, h);
+      renderAndQueue(camera, cam->seq, coarse, json::object(), cam->at);
+      (coarse ? ctx_.metrics.framesCoarse : ctx_.metrics.framesFull)++;
+    }
+  } catch (const Error& e) {
+    sendError("render_failed", e.what(), "", pathCamera ? "render_path" : "set_camera");
+  }
+}
+
+void Session::renderAndQueue(const Camera& camera, uint32_t seq, bool coarse, const json& extra,
+                             std::optional<Clock::time_point> requested) {
+  std::vector<const ObjectRenderer*> objects = scene_->objects();
+  if (coarse && !coarseRenderers_.empty())
+    for (size_t i = 0; i < objects.size(); ++i)
+      if (coarseRenderers_[i]) objects[i] = coarseRenderers_[i].get();
+  const Frame frame = renderFrame(objects, camera);
+  StreamSettings stream;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stream = stream_;
+  }
+  const uint8_t scale = coarse ? 2 : 1;
+  const uint32_t frameId = ++frameId_;
+  EncodedFrame encoded = encodeFrame(frame, stream, frameId, seq, scale, &history_);
+  ctx_.metrics.renderSeconds.observe(frame.stats.ms / 1000.0);
+  ctx_.metrics.encodeSeconds.observe(encoded.encodeMs / 1000.0);
+  json header = {{"type", "frame"},
+                 {"frame", frameId},
+                 {"seq", seq},
+                 {"width", camera.width()},
+                 {"height", camera.height()},
+                 {"scale", scale},
+                 {"quality", coarse ? "coarse" : "full"},
+                 {"tiles", encoded.tiles.size()},
+                 {"tiles_total", encoded.tilesTotal},
+                 {"tile_size", stream.tileSize},
+                 {"modelview", matrixJson(camera.eyeFromWorld())},
+                 {"projection", matrixJson(camera.clipFromEye())},
+                 {"near", camera.zNear()},
+                 {"far", camera.zFar()},
+                 {"render_ms", frame.stats.ms},
+                 {"encode_ms", encoded.encodeMs},
+                 {"rays", frame.stats.rays},
+                 {"bytes", encoded.bytes}};
+  for (auto it = extra.begin(); it != extra.end(); ++it) header[it.key()] = it.value();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (closed_) return;
+    queueJsonLocked(header);
+    if (encoded.tiles.empty()) out_.back().frame = frameId;
+    for (auto& t : encoded.tiles) {
+      OutMessage m;
+      m.binary = true;
+      m.frame = frameId;
+      m.bytes.resize(kWirePadding + t.size());
+      std::memcpy(m.bytes.data() + kWirePadding, t.data(), t.size());
+      out_.push_back(std::move(m));
+    }
+    out_.back().frame = frameId;
+    out_.back().lastOfFrame = true;
+    if (requested) {
+      out_.back().timed = true;
+      out_.back().requested = *requested;
+    }
+    ++framesQueued_;
+  }
+  ctx_.wakeNetwork();
+}
+
+void Session::checkBudgetForTrees(const SceneDesc& desc) {
+  // Trees not built yet would exceed the budget: refuse before building.
+  uint64_t needed = 0;
+  for (size_t i = 0; i < scene_->data.size(); ++i)
+    if (scene_->data[i].volume) needed += treeBytesEstimate(*scene_->data[i].volume, desc.objects[i]);
+  const uint64_t used = ctx_.data.bytes() + ctx_.accel.bytes();
+  if (used + needed > ctx_.memoryBudget)
+    throw ProtocolError("over_budget", "the scene's acceleration structures need about " + formatBytes(needed) +
+                                           "; with " + formatBytes(used) + " in use that exceeds the memory budget of " +
+                                           formatBytes(ctx_.memoryBudget));
+}
+
+void Session::rebuildRenderers() {
+  SceneDesc& desc = scene_->desc;
+  checkBudgetForTrees(desc);
+  // Trees are shared (AccelCache): progress messages around builds that are not cached.
+  const size_t before = ctx_.accel.entries().size();
+  const auto start = Clock::now();
+  sendJson({{"type", "progress"}, {"stage", "build"}, {"fraction", 0.0}, {"message", "acceleration structures"}});
+  makeRenderers(*scene_, ctx_.accel);
+  coarseRenderers_.clear();
+  coarseRenderers_.resize(desc.objects.size());
+  for (size_t i = 0; i < desc.objects.size(); ++i) {
+    // While the camera moves, exact MIP renders with 32 grey levels (thesis 3.17).
+    if (scene_->data[i].volume && desc.objects[i].mode == RenderMode::kMip && desc.objects[i].mipLevels == 0) {
+      ObjectDesc fast = desc.objects[i];
+      fast.mipLevels = 32;
+      coarseRenderers_[i] = makeGridRenderer(scene_->data[i].volume, fast, desc.lights, ctx_.accel);
+    }
+  }
+  const double ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+  json done = {{"type", "progress"}, {"stage", "build"}, {"fraction", 1.0}, {"elapsed_ms", ms}};
+  done["message"] = std::to_string(ctx_.accel.entries().size() - before) + " structures built";
+  sendJson(done);
+}
+
+void Session::openScene(SceneDesc desc, std::optional<std::array<int, 2>> viewport) {
+  const auto start = Clock::now();
+  try {
+    sendJson({{"type", "progress"}, {"stage", "load"}, {"fraction", 0.0}, {"message", "loading data"}});
+    const uint64_t used = ctx_.data.bytes() + ctx_.accel.bytes();
+    if (used >= ctx_.memoryBudget) {
+      ctx_.data.evictUnused();
+      ctx_.accel.purgeExpired();
+    }
+    auto built = std::make_unique<BuiltScene>(loadScene(desc, ctx_.data));
+    if (ctx_.data.bytes() + ctx_.accel.bytes() > ctx_.memoryBudget) {
+      built.reset();
+      ctx_.data.evictUnused();
+      ctx_.accel.purgeExpired();
+      throw ProtocolError("over_budget", "the scene's data exceed the memory budget of " + formatBytes(ctx_.memoryBudget));
+    }
+    sendJson({{"type", "progress"},
+              {"stage", "load"},
+              {"fraction", 1.0},
+              {"elapsed_ms", std::chrono::duration<double, std::milli>(Clock::now() - start).count()}});
+    scene_ = std::move(built);
+    rebuildRenderers();
+    history_.clear();
+    const int w = viewport ? (*viewport)[0] : scene_->desc.width;
+    const int h = viewport ? (*viewport)[1] : scene_->desc.height;
+    sendJson(openedMessage(w, h));
+    std::lock_guard<std::mutex> lock(mutex_);
+    sceneReady_ = true;
+    haveRendered_ = false;
+  } catch (const ProtocolError& e) {
+    sendError(e.code(), e.what(), e.field(), "open");
+  } catch (const Error& e) {
+    sendError("load_failed", e.what(), "", "open");
+  }
+}
+
+void Session::applyParams(const std::vector<json>& updates) {
+  if (!scene_) return;
+  SceneDesc backup = scene_->desc;
+  try {
+    for (const json& u : updates) {
+      const size_t object = u["object"].get<size_t>();
+      if (object >= scene_->desc.objects.size())
+        throw ProtocolError("invalid_field", "object: the scene has " + std::to_string(scene_->desc.objects.size()) +
+                                                 " objects", "object");
+      JsonObject p(u["params"], "");
+      applyObjectParams(scene_->desc.objects[object], p);
+      p.finish();
+    }
+    rebuildRenderers();
+    sendJson({{"type", "params"}, {"objects", nlohmann::json::array()}});
+    std::lock_guard<std::mutex> lock(mutex_);
+    fullRequested_ = true;  // a new image of the current camera
+  } catch (const Error& e) {
+    // Back to the parameters that worked; the client hears what was wrong.
+    scene_->desc = backup;
+    try {
+      rebuildRenderers();
+    } catch (const Error&) {
+    }
+    const auto* pe = dynamic_cast<const ProtocolError*>(&e);
+    sendError(pe ? pe->code() : "invalid_params", e.what(), pe ? pe->field() : "", "set_params");
+  }
+}
+
+json Session::openedMessage(int width, int height) const {
+  const Camera cam = resolveCamera(scene_->desc.camera, scene_->bounds, width, height);
+  json objects = json::array();
+  for (size_t i = 0; i < scene_->data.size(); ++i) {
+    const DataSet& d = scene_->data[i];
+    const ObjectDesc& o = scene_->desc.objects[i];
+    std::string name = d.source();
+    if (name.rfind(ctx_.access.root() + "/", 0) == 0) name = name.substr(ctx_.access.root().size() + 1);
+    json obj = {{"data", name},
+                {"mode", renderModeName(o.mode)},
+                {"renderer", scene_->renderers[i]->describe()}};
+    if (d.volume) {
+      const FieldData& f = d.volume->fieldStep(o.field, o.timeStep);
+      obj["kind"] = "grid";
+      obj["dims"] = {d.volume->dims[0], d.volume->dims[1], d.volume->dims[2]};
+      obj["type"] = scalarName(f.type());
+      obj["range"] = {f.range().min, f.range().max};
+      obj["time_steps"] = d.volume->timeSteps();
+      obj["accel"] = accelName(resolveGridAccel(o));
+      obj["iso"] = o.iso;
+    } else {
+      obj["kind"] = "tetmesh";
+      obj["tets"] = d.mesh->tetCount();
+    }
+    objects.push_back(obj);
+  }
+  const Box3d& b = scene_->bounds;
+  return {{"type", "opened"},
+          {"objects", objects},
+          {"bounds", {{"min", {b.lo.x, b.lo.y, b.lo.z}}, {"max", {b.hi.x, b.hi.y, b.hi.z}}}},
+          {"background", {scene_->desc.background.x, scene_->desc.background.y, scene_->desc.background.z}},
+          {"camera",
+           {{"modelview", matrixJson(cam.eyeFromWorld())},
+            {"projection", matrixJson(cam.clipFromEye())},
+            {"viewport", {width, height}}}}};
+}
+
+}  // namespace rs

@@ -1,0 +1,147 @@
+// One WebSocket client of the render server: its requests, its scene, its outgoing messages.
+//
+// Thread contract:
+//   - The libwebsockets service thread calls onText, popOutgoing, onWritten, onClosed.
+//   - A render worker calls work() — never two workers at once for one session (the
+//     Scheduler guarantees it) — and needsWork from any worker.
+//   - Everything both sides touch is guarded by mutex_; the scene, tile history and frame
+//     counter belong to the worker inside work().
+// Requests are validated on the service thread (errors are answered at once); slow work
+// (loading, tree builds, rendering, encoding) happens in work(). The latest camera wins:
+// a new camera replaces one not yet rendered. At most kMaxQueuedFrames frames wait in the
+// outbox; a session whose client does not read is not rendered for, so memory stays bounded.
+#pragma once
+
+#include <chrono>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "accel/accel_cache.h"
+#include "data/data_cache.h"
+#include "encode/tile_codec.h"
+#include "net/data_access.h"
+#include "net/metrics.h"
+#include "net/server_config.h"
+#include "render/scene_builder.h"
+#include "util/json_reader.h"
+
+namespace rs {
+
+using Clock = std::chrono::steady_clock;
+
+inline constexpr int kProtocolVersion = 1;
+inline constexpr size_t kWirePadding = 16;  // LWS_PRE: libwebsockets writes its header there
+
+// What a session needs from the server.
+struct ServerContext {
+  const ServerConfig& config;
+  const DataAccess& access;
+  DataCache& data;
+  AccelCache& accel;
+  Metrics& metrics;
+  std::function<void()> wakeNetwork;  // lws_cancel_service: outgoing messages are ready
+  std::function<void()> wakeWorkers;  // the scheduler: a session may have work
+  uint64_t memoryBudget = 0;
+};
+
+struct OutMessage {
+  bool binary = false;
+  std::vector<uint8_t> bytes;  // kWirePadding bytes of headroom, then the payload
+  int64_t frame = -1;          // >= 0: belongs to this frame
+  bool lastOfFrame = false;
+  bool timed = false;          // lastOfFrame of a frame answering a camera message
+  Clock::time_point requested; // when that camera message arrived
+  size_t size() const { return bytes.size() - kWirePadding; }
+};
+
+class Session {
+ public:
+  static constexpr int kMaxQueuedFrames = 2;  // one being sent, one rendered ahead (2.5.3)
+
+  Session(uint64_t id, ServerContext& context, std::string origin);
+  uint64_t id() const { return id_; }
+
+  // --- service thread ---
+  void onText(const std::string& text);
+  void onBinary();  // clients send no binary messages: answered with an error
+  void onTooLarge(size_t bytes);
+  bool popOutgoing(OutMessage& m);
+  void onWritten(const OutMessage& m);
+  void onClosed();
+  bool hasOutgoing() const;
+
+  // --- workers ---
+  bool needsWork(Clock::time_point now, Clock::time_point& wakeAt) const;
+  void work();
+
+ private:
+  struct CameraRequest {
+    Mat4d modelview{1.0}, projection{1.0};
+    int width = 0, height = 0;
+    uint32_t seq = 0;
+    Clock::time_point at;
+  };
+  struct PathRequest {
+    std::string id;
+    std::vector<CameraDesc> cameras;
+    int width = 512, height = 512;
+    size_t next = 0;
+    Clock::time_point started;
+  };
+
+  // Service-thread helpers (mutex_ held by the caller where noted).
+  void handle(const std::string& type, JsonObject& j, const nlohmann::json& raw);
+  void sendJson(const nlohmann::json& j);  // takes mutex_
+  void queueJsonLocked(const nlohmann::json& j);
+  void sendError(const std::string& code, const std::string& message, const std::string& field,
+                 const std::string& request);
+
+  // Worker helpers.
+  void openScene(SceneDesc desc, std::optional<std::array<int, 2>> viewport);
+  void applyParams(const std::vector<nlohmann::json>& updates);
+  void rebuildRenderers();
+  void renderAndQueue(const Camera& camera, uint32_t seq, bool coarse, const nlohmann::json& extra,
+                      std::optional<Clock::time_point> requested);
+  void checkBudgetForTrees(const SceneDesc& desc);
+  nlohmann::json openedMessage(int width, int height) const;
+
+  const uint64_t id_;
+  ServerContext& ctx_;
+  const std::string origin_;
+
+  mutable std::mutex mutex_;  // guards the members down to "worker-only"
+  std::deque<OutMessage> out_;
+  int framesQueued_ = 0;
+  bool closed_ = false;
+  bool helloDone_ = false;
+  const TokenGrant* grant_ = nullptr;
+  std::optional<std::pair<SceneDesc, std::optional<std::array<int, 2>>>> pendingOpen_;
+  std::vector<nlohmann::json> pendingParams_;
+  std::optional<CameraRequest> camera_;
+  Clock::time_point previousCameraAt_{};
+  uint32_t renderedSeq_ = 0;
+  bool renderedCoarse_ = false;
+  bool haveRendered_ = false;
+  bool fullRequested_ = false;
+  bool resendAll_ = false;
+  std::optional<PathRequest> path_;
+  StreamSettings stream_;
+  bool progressive_ = true;
+  bool sceneReady_ = false;
+  Clock::time_point lastRender_{};
+
+  // worker-only
+  std::unique_ptr<BuiltScene> scene_;
+  std::vector<std::unique_ptr<ObjectRenderer>> coarseRenderers_;  // MIP at 32 levels while moving
+  TileHistory history_;
+  uint32_t frameId_ = 0;
+};
+
+}  // namespace rs

@@ -1,0 +1,247 @@
+#!/usr/bin/env python3
+"""A scripted client for the Raystream render server (protocol: proto/protocol.md).
+
+Library:
+    async with RaystreamClient("ws://127.0.0.1:8080/ws") as c:
+        await c.hello()
+        opened = await c.open("default", viewport=(512, 512))
+        frame = await c.render(opened["camera"]["modelview"], opened["camera"]["projection"], (512, 512))
+        frame.save_png("frame.png")           # colour over the scene background
+        frame.depth                           # numpy float32, linear depth, inf = no hit
+
+Command line (needs python3-websockets, python3-pil, python3-numpy; zstd tiles need
+python3-zstandard):
+    raystream_client.py --url ws://127.0.0.1:8080/ws --scene default --out frame.png
+    raystream_client.py --scene default --orbit 50 --out frames/f.png   # the thesis orbit
+"""
+import argparse
+import asyncio
+import io
+import json
+import os
+import struct
+import time
+import zlib
+
+import numpy as np
+import websockets
+from PIL import Image
+
+try:
+    import zstandard
+except ImportError:  # only needed for zstd depth tiles
+    zstandard = None
+
+HEADER = struct.Struct("<IHHIIHHHHBBBBIIffI")
+MAGIC = 0x4C545352  # "RSTL"
+EMPTY = 1
+
+
+class ServerError(Exception):
+    def __init__(self, message):
+        super().__init__(f"{message.get('code')}: {message.get('message')}")
+        self.message = message
+        self.code = message.get("code")
+        self.field = message.get("field")
+
+
+def decode_tile(data):
+    """One binary tile message -> (header dict, rgba uint8 HxWx4 premultiplied, depth float32 HxW)."""
+    if len(data) < HEADER.size:
+        raise ValueError("tile shorter than its header")
+    (magic, version, header_bytes, frame, seq, x, y, w, h, color, depth_enc, comp, scale,
+     color_bytes, depth_bytes, lo, hi, flags) = HEADER.unpack_from(data)
+    if magic != MAGIC or version != 1:
+        raise ValueError("not a Raystream tile message")
+    if header_bytes + color_bytes + depth_bytes != len(data):
+        raise ValueError("tile lengths do not add up")
+    hd = dict(frame=frame, seq=seq, x=x, y=y, width=w, height=h, color=color, depth=depth_enc,
+              compression=comp, scale=scale, lo=lo, hi=hi, flags=flags)
+    rgba = np.zeros((h, w, 4), np.uint8)
+    depth = np.full((h, w), np.inf, np.float32)
+    if flags & EMPTY:
+        return hd, rgba, depth
+    cdata = data[header_bytes:header_bytes + color_bytes]
+    ddata = data[header_bytes + color_bytes:]
+    if depth_enc:
+        raw = {0: lambda b: b, 1: zlib.decompress,
+               2: lambda b: zstandard.ZstdDecompressor().decompress(b, max_output_size=w * h * 4)}[comp](ddata)
+        if depth_enc == 1:
+            depth = np.frombuffer(raw, "<f4").reshape(h, w).copy()
+        else:
+            if depth_enc == 2:
+                q = np.frombuffer(raw, "<u2").astype(np.float64)
+                levels = 65534.0
+            else:
+                b = np.frombuffer(raw, np.uint8).reshape(-1, 3).astype(np.uint32)
+                q = (b[:, 0] | (b[:, 1] << 8) | (b[:, 2] << 16)).astype(np.float64)
+                levels = 16777214.0
+            d = lo + (q - 1.0) / levels * (float(hi) - float(lo))
+            d[q == 0] = np.inf
+            depth = d.astype(np.float32).reshape(h, w)
+    if color == 1:
+        rgba = np.frombuffer(cdata, np.uint8).reshape(h, w, 4).copy()
+    elif color in (2, 3):
+        img = Image.open(io.BytesIO(cdata))
+        img.load()
+        if color == 2:
+            rgba = np.asarray(img.convert("RGBA"), np.uint8).copy()
+        else:
+            rgba[..., :3] = np.asarray(img.convert("RGB"), np.uint8)
+            rgba[..., 3] = np.where(np.isfinite(depth), 255, 0)  # JPEG: alpha from the depth
+    return hd, rgba, depth
+
+
+class Frame:
+    """A frame as the client holds it: tiles applied onto the previous frame's pixels."""
+
+    def __init__(self, header, rgba, depth, background=(0, 0, 0)):
+        self.header = header
+        self.rgba = rgba
+        self.depth = depth
+        self.background = background
+        self.received_at = time.monotonic()
+
+    def image(self):
+        """Colour composited over the background, uint8 HxWx3."""
+        c = self.rgba[..., :3].astype(np.float64)
+        a = self.rgba[..., 3:4].astype(np.float64) / 255.0
+        bg = np.array(self.background, np.float64) * 255.0
+        return np.clip(np.rint(c + (1.0 - a) * bg), 0, 255).astype(np.uint8)
+
+    def save_png(self, path):
+        Image.fromarray(self.image()).save(path)
+
+
+class RaystreamClient:
+    def __init__(self, url, token=None, max_size=None):
+        self.url = url
+        self.token = token
+        self.max_size = max_size
+        self.ws = None
+        self.rgba = None  # the client's current picture (tiles accumulate)
+        self.depth = None
+        self.size = None
+        self.background = (0, 0, 0)
+        self.messages = []  # JSON messages seen, for tests (progress, stats, ...)
+
+    async def __aenter__(self):
+        self.ws = await websockets.connect(self.url, subprotocols=["raystream"], max_size=self.max_size)
+        return self
+
+    async def __aexit__(self, *exc):
+        await self.ws.close()
+
+    async def send(self, message):
+        await self.ws.send(json.dumps(message) if not isinstance(message, (str, bytes)) else message)
+
+    async def recv_json(self, until=None, timeout=120):
+        """Next JSON message (of a type in `until`, skipping others); raises ServerError on errors."""
+        while True:
+            m = await asyncio.wait_for(self.ws.recv(), timeout)
+            if isinstance(m, bytes):
+                raise RuntimeError("unexpected binary message")
+            m = json.loads(m)
+            self.messages.append(m)
+            if m["type"] == "error" and (until is None or "error" not in until):
+                raise ServerError(m)
+            if until is None or m["type"] in until:
+                return m
+
+    async def hello(self):
+        msg = {"type": "hello", "protocol": 1, "client": "raystream_client.py"}
+        if self.token:
+            msg["token"] = self.token
+        await self.send(msg)
+        return await self.recv_json({"welcome"})
+
+    async def open(self, scene, viewport=None):
+        msg = {"type": "open", "scene": scene}
+        if viewport:
+            msg["viewport"] = list(viewport)
+        await self.send(msg)
+        opened = await self.recv_json({"opened"}, timeout=600)
+        self.background = tuple(opened.get("background", (0, 0, 0)))
+        return opened
+
+    async def read_frame(self, timeout=120):
+        """Reads the next frame: its JSON header and tile messages; returns a Frame."""
+        header = await self.recv_json({"frame"}, timeout)
+        w, h = header["width"], header["height"]
+        if self.size != (w, h):
+            self.size = (w, h)
+            self.rgba = np.zeros((h, w, 4), np.uint8)
+            self.depth = np.full((h, w), np.inf, np.float32)
+        for _ in range(header["tiles"]):
+            data = await asyncio.wait_for(self.ws.recv(), timeout)
+            if not isinstance(data, bytes):
+                raise RuntimeError(f"expected a tile, got {data[:200]}")
+            hd, rgba, depth = decode_tile(data)
+            if hd["frame"] != header["frame"]:
+                raise RuntimeError("tile of another frame")
+            y, x = hd["y"], hd["x"]
+            self.rgba[y:y + hd["height"], x:x + hd["width"]] = rgba
+            self.depth[y:y + hd["height"], x:x + hd["width"]] = depth
+        return Frame(header, self.rgba.copy(), self.depth.copy(), self.background)
+
+    async def set_camera(self, modelview, projection, viewport, seq):
+        await self.send({"type": "set_camera", "seq": seq, "modelview": list(modelview),
+                         "projection": list(projection), "viewport": list(viewport)})
+
+    async def render(self, modelview, projection, viewport, seq=1, full=True):
+        """Sets the camera and returns its (full quality, if asked) frame."""
+        await self.set_camera(modelview, projection, viewport, seq)
+        while True:
+            f = await self.read_frame()
+            if f.header["seq"] == seq and (not full or f.header["quality"] == "full"):
+                return f
+
+    async def render_path(self, path, viewport, path_id="path"):
+        """Renders a camera path (proto/camera_path.schema.json); yields Frames in order."""
+        await self.send({"type": "render_path", "id": path_id, "path": path, "viewport": list(viewport)})
+        frames = []
+        count = None
+        while count is None or len(frames) < count:
+            f = await self.read_frame(timeout=600)
+            if "path" not in f.header or f.header["path"]["id"] != str(path_id):
+                continue
+            count = f.header["path"]["count"]
+            frames.append(f)
+        await self.recv_json({"path_done"})
+        return frames
+
+
+async def main_async(args):
+    async with RaystreamClient(args.url, args.token) as c:
+        await c.hello()
+        viewport = tuple(int(v) for v in args.size.split("x"))
+        scene = json.load(open(args.scene)) if args.scene.endswith(".json") else args.scene
+        opened = await c.open(scene, viewport)
+        cam = opened["camera"]
+        if args.orbit:
+            frames = await c.render_path({"preset": "orbit", "frames": args.orbit}, viewport)
+            base, ext = os.path.splitext(args.out)
+            for i, f in enumerate(frames):
+                f.save_png(f"{base}_{i:04d}{ext}")
+            print(f"wrote {len(frames)} frames like {base}_0000{ext}")
+        else:
+            t0 = time.monotonic()
+            f = await c.render(cam["modelview"], cam["projection"], viewport)
+            f.save_png(args.out)
+            print(f"wrote {args.out}: {f.header['tiles']} tiles, {f.header['bytes']} bytes, "
+                  f"render {f.header['render_ms']:.1f} ms, {1000 * (time.monotonic() - t0):.1f} ms round trip")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--url", default="ws://127.0.0.1:8080/ws")
+    ap.add_argument("--token")
+    ap.add_argument("--scene", default="default", help="scene name on the server, or a scene .json file")
+    ap.add_argument("--size", default="512x512")
+    ap.add_argument("--orbit", type=int, default=0, help="render the orbit preset with this many frames")
+    ap.add_argument("--out", default="frame.png")
+    asyncio.run(main_async(ap.parse_args()))
+
+
+if __name__ == "__main__":
+    main()
