@@ -39,8 +39,8 @@ std::shared_ptr<Volume> upsample(const Volume& v, const std::string& fieldName, 
   }
   const uint64_t count = uint64_t(out->pointCount());
   if (count * scalarSize(src.type()) > maxBytes)
-    throw errorf("upsampling ", factor, "x needs ", count * scalarSize(src.type()), " bytes, over the budget of ",
-                 maxBytes);
+    throw BudgetError(errorf("upsampling ", factor, "x needs ", count * scalarSize(src.type()), " bytes, over the budget of ",
+                 maxBytes).what());
   FieldData dst = FieldData::allocate(src.type(), count);
   visitScalar(src.type(), [&](auto tag) {
     using T = decltype(tag);

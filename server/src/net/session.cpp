@@ -89,7 +89,7 @@ void Session::onText(const std::string& text) {
   json raw;
   try {
     raw = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // syntax errors, and numbers beyond double (1e999)
     return sendError("bad_json", std::string("message is not valid JSON: ") + e.what(), "", "");
   }
   std::string type;
@@ -104,6 +104,9 @@ void Session::onText(const std::string& text) {
     const std::string msg = e.what();
     const size_t colon = msg.find(':');
     sendError("invalid_field", msg, colon != std::string::npos && colon < 80 ? msg.substr(0, colon) : "", type);
+  } catch (const std::exception& e) {
+    // Nothing may throw through the libwebsockets callback: report it, keep the session.
+    sendError("internal", std::string("internal error: ") + e.what(), "", type);
   }
 }
 
@@ -615,6 +618,9 @@ void Session::openScene(SceneDesc desc, std::optional<std::array<int, 2>> viewpo
     haveRendered_ = false;
   } catch (const ProtocolError& e) {
     sendError(e.code(), e.what(), e.field(), "open");
+  } catch (const BudgetError& e) {
+    ctx_.data.evictUnused();
+    sendError("over_budget", e.what(), "", "open");
   } catch (const Error& e) {
     sendError("load_failed", e.what(), "", "open");
   }

@@ -29,6 +29,8 @@ BuiltScene loadScene(const SceneDesc& desc, DataCache& cache) {
         scene.bounds.extend(b);
       }
       scene.data.push_back(std::move(d));
+    } catch (const BudgetError& e) {
+      throw BudgetError(errorf("objects[", i, "]: ", e.what()).what());
     } catch (const Error& e) {
       throw errorf("objects[", i, "]: ", e.what());
     }

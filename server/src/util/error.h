@@ -18,6 +18,13 @@ class Error : public std::runtime_error {
   explicit Error(const std::string& message) : std::runtime_error(message) {}
 };
 
+// A data set, tree or upsampling that would exceed the memory budget (the server answers
+// it with the protocol error "over_budget").
+class BudgetError : public Error {
+ public:
+  using Error::Error;
+};
+
 // Builds a message from streamable parts: throw rs::errorf("file '", path, "': ", why).
 template <typename... Parts>
 Error errorf(Parts&&... parts) {

@@ -206,8 +206,8 @@ Volume generateVolume(const std::string& spec, const Spec& s, const VolumeGen& g
   const uint64_t bytes = uint64_t(dims[0]) * uint64_t(dims[1]) * uint64_t(dims[2]) *
                          scalarSize(type) * uint64_t(steps);
   if (bytes > options.budget())
-    throw errorf("generator '", spec, "' would need ", bytes, " bytes, over the memory budget of ",
-                 options.budget());
+    throw BudgetError(errorf("generator '", spec, "' would need ", bytes, " bytes, over the memory budget of ",
+                             options.budget()).what());
 
   Volume vol;
   vol.source = spec;
@@ -257,7 +257,7 @@ TetMesh generateTetCube(const std::string& spec, const Spec& s, const LoadOption
   const int64_t np = n + 1;
   const uint64_t tets = uint64_t(n * n * n) * 5;
   if (tets * 64 + uint64_t(np * np * np) * 28 > options.budget())
-    throw errorf("generator '", spec, "' would exceed the memory budget of ", options.budget(), " bytes");
+    throw BudgetError(errorf("generator '", spec, "' would exceed the memory budget of ", options.budget(), " bytes").what());
   TetMesh mesh;
   mesh.source = spec;
   mesh.points.resize(size_t(np * np * np));

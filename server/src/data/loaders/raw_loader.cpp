@@ -177,8 +177,8 @@ Volume loadRawVolume(const std::string& sidecarPath, const LoadOptions& options)
     totalBytes += points * scalarSize(f.type) * uint64_t(f.timeSteps);
   }
   if (totalBytes > options.budget())
-    fail(path, "the volume needs " + std::to_string(totalBytes) + " bytes, over the memory budget of " +
-                   std::to_string(options.budget()) + " bytes");
+    throw BudgetError("raw volume sidecar '" + path + "': the volume needs " + std::to_string(totalBytes) +
+                      " bytes, over the memory budget of " + std::to_string(options.budget()) + " bytes");
 
   for (const FieldSpec& f : specs) {
     const auto mapped = MappedFile::open(f.file);

@@ -106,8 +106,8 @@ void runVtk(const std::string& path, const char* what, F&& step) {
 void checkBudget(const std::string& path, uint64_t bytes, const LoadOptions& options,
                  const char* what) {
   if (bytes > options.budget())
-    throw errorf("'", path, "': ", what, " need ", formatBytes(bytes),
-                 ", over the memory budget of ", formatBytes(options.budget()));
+    throw BudgetError(errorf("'", path, "': ", what, " need ", formatBytes(bytes),
+                 ", over the memory budget of ", formatBytes(options.budget())).what());
 }
 
 // VTK array -> native FieldData. Types we keep natively are copied as is; others are

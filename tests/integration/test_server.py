@@ -1,0 +1,403 @@
+"""The render server over real sockets: sessions, frames against `raystream render`,
+camera paths, progressive frames, invalid messages, disconnects, auth, limits, budget.
+
+Run by ctest (tests/CMakeLists.txt) with RAYSTREAM_BIN and RAYSTREAM_ROOT set.
+"""
+import asyncio
+import json
+import os
+import signal
+import socket
+import struct
+import subprocess
+import tempfile
+import time
+import unittest
+
+import numpy as np
+import websockets
+from PIL import Image
+
+from server_fixture import BIN, ROOT, RunningServer
+from raystream_client import RaystreamClient, ServerError, decode_tile
+
+CH2BETTER = "/usr/share/mricron/templates/ch2better.nii.gz"
+HAVE_DATA = os.path.exists(CH2BETTER)
+
+
+def run(coro):
+    return asyncio.run(asyncio.wait_for(coro, 300))
+
+
+def psnr(a, b):
+    mse = np.mean((a.astype(np.float64) - b.astype(np.float64)) ** 2)
+    return 99.0 if mse == 0 else 10 * np.log10(255.0 ** 2 / mse)
+
+
+def render_reference_cli(scene, modelview, projection, size, tmp):
+    """`raystream render` of scene with an explicit camera: (rgb uint8, depth float32)."""
+    scene = dict(scene)
+    scene["camera"] = {"modelview": modelview, "projection": projection}
+    path = os.path.join(tmp, "scene.json")
+    with open(path, "w") as f:
+        json.dump(scene, f)
+    out, depth = os.path.join(tmp, "x.png"), os.path.join(tmp, "x.exr")
+    subprocess.run([BIN, "render", "--scene", path, "--size", f"{size[0]}x{size[1]}", "--out", out,
+                    "--depth-out", depth], check=True, capture_output=True)
+    rgb = np.asarray(Image.open(out).convert("RGB"))
+    # The EXR depth: read through raystream itself would need OIIO in Python; use the
+    # server's lossless stream instead where exact depth matters (see test_lossless_stream).
+    return rgb
+
+
+@unittest.skipUnless(HAVE_DATA, "mricron-data is not installed")
+class DefaultServer(unittest.TestCase):
+    """One server on the mricron data root with the repo's scenes."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.server = RunningServer({"data_root": "/usr/share/mricron/templates",
+                                    "limits": {"max_message_bytes": 65536, "max_width": 2048, "max_height": 2048}})
+
+    @classmethod
+    def tearDownClass(cls):
+        code, out = cls.server.stop()
+        assert code == 0, f"server exited with {code}"
+        assert "stopped" in out
+
+    def client(self):
+        return RaystreamClient(self.server.url)
+
+    def test_health_metrics_and_http_paths(self):
+        status, body = self.server.get("/healthz")
+        self.assertEqual(status, 200)
+        self.assertEqual(json.loads(body)["status"], "ok")
+        m = self.server.metrics()
+        for key in ["raystream_sessions", "raystream_bytes_sent_total", "raystream_frame_render_seconds_count",
+                    "raystream_data_bytes", "raystream_accel_bytes", "raystream_process_resident_bytes"]:
+            self.assertIn(key, m)
+        self.assertEqual(self.server.get("/no/such/file")[0], 404)
+
+    def test_default_scene_matches_raystream_render(self):
+        async def go():
+            async with self.client() as c:
+                welcome = await c.hello()
+                self.assertIn("default", welcome["scenes"])
+                self.assertIn("ch2better.nii.gz", welcome["datasets"])
+                opened = await c.open("default", (256, 256))
+                self.assertEqual(opened["objects"][0]["dims"], [301, 370, 316])
+                cam = opened["camera"]
+                f = await c.render(cam["modelview"], cam["projection"], (256, 256))
+                return opened, f
+        opened, f = run(go())
+        with open(os.path.join(ROOT, "configs", "scenes", "default.json")) as fh:
+            scene = json.load(fh)
+        with tempfile.TemporaryDirectory() as tmp:
+            ref = render_reference_cli(scene, opened["camera"]["modelview"], opened["camera"]["projection"],
+                                       (256, 256), tmp)
+        got = f.image()
+        # JPEG colour (quality 85): stated error PSNR >= 30 dB against the lossless render.
+        self.assertGreaterEqual(psnr(got, ref), 30.0)
+        hits = np.isfinite(f.depth)
+        self.assertGreater(hits.mean(), 0.2)
+        self.assertEqual(f.header["quality"], "full")
+        self.assertEqual(f.header["scale"], 1)
+
+    def test_lossless_stream_is_exact(self):
+        async def go():
+            async with self.client() as c:
+                await c.hello()
+                opened = await c.open({"objects": [{"data": "gen:marschner-lobb:48", "iso": 0.5}]}, (96, 80))
+                await c.send({"type": "set_stream", "color": "raw", "depth": "f32", "depth_compression": "zstd",
+                              "tile_size": 32})
+                await c.recv_json({"stream"})
+                cam = opened["camera"]
+                f = await c.render(cam["modelview"], cam["projection"], (96, 80))
+                await c.send({"type": "set_stream", "color": "png", "depth": "u24", "depth_compression": "deflate"})
+                await c.recv_json({"stream"})
+                await c.send({"type": "request_frame", "all": True})
+                g = await c.read_frame()
+                return opened, f, g
+        opened, f, g = run(go())
+        with tempfile.TemporaryDirectory() as tmp:
+            ref = render_reference_cli({"objects": [{"data": "gen:marschner-lobb:48", "iso": 0.5}]},
+                                       opened["camera"]["modelview"], opened["camera"]["projection"], (96, 80), tmp)
+        np.testing.assert_array_equal(f.image(), ref)  # raw colour: identical pixels
+        np.testing.assert_array_equal(g.rgba, f.rgba)  # PNG: lossless too
+        finite = np.isfinite(f.depth)
+        np.testing.assert_array_equal(np.isfinite(g.depth), finite)
+        # uint24 within half a step of the tile's depth range.
+        self.assertLess(np.max(np.abs(g.depth[finite] - f.depth[finite])), 1e-5 * np.max(f.depth[finite]))
+
+    def test_camera_path_returns_every_frame(self):
+        async def go():
+            async with self.client() as c:
+                await c.hello()
+                await c.open({"objects": [{"data": "gen:sphere:32", "iso": 0.6}]}, (64, 48))
+                frames = await c.render_path({"preset": "orbit", "frames": 6, "axis": [1, 1, 0]}, (64, 48), "p1")
+                return frames
+        frames = run(go())
+        self.assertEqual([f.header["path"]["index"] for f in frames], list(range(6)))
+        self.assertTrue(all(f.header["path"]["count"] == 6 for f in frames))
+        self.assertTrue(all(np.isfinite(f.depth).sum() > 100 for f in frames))
+        self.assertFalse(np.array_equal(frames[0].rgba, frames[2].rgba))
+
+    def test_unchanged_tiles_are_not_resent_and_params_change_the_image(self):
+        async def go():
+            async with self.client() as c:
+                await c.hello()
+                opened = await c.open({"objects": [{"data": "gen:marschner-lobb:40", "iso": 0.5}]}, (128, 128))
+                cam = opened["camera"]
+                first = await c.render(cam["modelview"], cam["projection"], (128, 128))
+                await c.send({"type": "request_frame"})
+                again = await c.read_frame()
+                await c.send({"type": "set_params", "iso": 0.3})
+                await c.recv_json({"params"})
+                changed = await c.read_frame()
+                return first, again, changed
+        first, again, changed = run(go())
+        self.assertGreater(first.header["tiles"], 0)
+        self.assertEqual(again.header["tiles"], 0)  # the same picture: nothing sent
+        np.testing.assert_array_equal(again.rgba, first.rgba)
+        self.assertGreater(changed.header["tiles"], 0)
+        self.assertFalse(np.array_equal(changed.depth, first.depth))
+
+    def test_progressive_frames_while_moving(self):
+        async def go():
+            async with self.client() as c:
+                await c.hello()
+                opened = await c.open({"objects": [{"data": "gen:marschner-lobb:48", "iso": 0.5}]}, (128, 128))
+                mv = list(opened["camera"]["modelview"])
+                pr = opened["camera"]["projection"]
+                for seq in range(1, 8):  # the camera moves (translation along x) every 20 ms
+                    mv[12] = 0.02 * seq
+                    await c.set_camera(mv, pr, (128, 128), seq)
+                    await asyncio.sleep(0.02)
+                frames = []
+                while True:
+                    f = await c.read_frame()
+                    frames.append(f)
+                    if f.header["seq"] == 7 and f.header["quality"] == "full":
+                        return frames
+        frames = run(go())
+        coarse = [f for f in frames if f.header["quality"] == "coarse"]
+        self.assertTrue(coarse, "no coarse frame while the camera moved")
+        self.assertTrue(all(f.header["scale"] == 2 and f.header["width"] == 64 for f in coarse))
+        # Latest camera wins: fewer frames than cameras, never an older camera after a newer one.
+        seqs = [f.header["seq"] for f in frames]
+        self.assertEqual(seqs, sorted(seqs))
+
+    def test_invalid_messages_get_errors_and_the_session_keeps_working(self):
+        ident = [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, -3, 1]
+        proj = [1.8, 0, 0, 0, 0, 1.8, 0, 0, 0, 0, -1.02, -1, 0, 0, -0.2, 0]
+        cases = [
+            ("{not json", "bad_json", None),
+            ({"type": 5}, "invalid_field", "type"),
+            ({"type": "warp"}, "unknown_type", "type"),
+            ({"type": "set_camera", "seq": 1, "modelview": ident, "viewport": [64, 64]}, "invalid_field", "projection"),
+            ({"type": "set_camera", "seq": 1, "modelview": ["a"] * 16, "projection": proj, "viewport": [64, 64]},
+             "invalid_field", "modelview"),
+            ('{"type": "set_camera", "seq": 1, "modelview": [1e999,0,0,0,0,1,0,0,0,0,1,0,0,0,-3,1], '
+             '"projection": [1.8,0,0,0,0,1.8,0,0,0,0,-1.02,-1,0,0,-0.2,0], "viewport": [64, 64]}',
+             "bad_json", None),  # a number beyond double range is rejected by the JSON parser
+            ({"type": "set_camera", "seq": 1, "modelview": [0] * 16, "projection": proj, "viewport": [64, 64]},
+             "invalid_camera", "modelview"),
+            ({"type": "set_camera", "seq": 1, "modelview": ident, "projection": [0] * 16, "viewport": [64, 64]},
+             "invalid_camera", "projection"),
+            ({"type": "set_camera", "seq": 1, "modelview": ident, "projection": proj, "viewport": [100000, 64]},
+             "invalid_field", "viewport"),
+            ({"type": "set_camera", "seq": 1, "modelview": ident, "projection": proj, "viewport": [4000, 64]},
+             "limit", "viewport"),
+            ({"type": "set_camera", "seq": -1, "modelview": ident, "projection": proj, "viewport": [64, 64]},
+             "invalid_field", "seq"),
+            ({"type": "open", "scene": {"objects": [{"data": "../../../etc/passwd"}]}}, "invalid_path", None),
+            ({"type": "open", "scene": {"objects": [{"data": "/etc/passwd"}]}}, "invalid_path", None),
+            ({"type": "open", "scene": {"objects": [{"data": "no-such-file.nii"}]}}, "not_found", None),
+            ({"type": "open", "scene": {"objects": [{"data": "gen:sphere:8", "mode": "hologram"}]}}, "invalid_field",
+             "scene"),
+            ({"type": "open", "scene": "no-such-scene"}, "not_found", "scene"),
+            ({"type": "open", "scene": 42}, "invalid_field", "scene"),
+            ({"type": "set_params", "iso": "high"}, "invalid_field", "iso"),
+            ({"type": "set_params", "isovalue": 3}, "invalid_field", "isovalue"),
+            ({"type": "set_stream", "color": "gif"}, "invalid_field", "color"),
+            ({"type": "render_path", "id": "x", "path": {"preset": "spiral"}, "viewport": [32, 32]}, "invalid_field",
+             "path"),
+            ({"type": "hello", "protocol": 99}, "unsupported_protocol", "protocol"),
+            ("x" * 70000, "too_large", None),
+        ]
+
+        async def go():
+            async with self.client() as c:
+                await c.hello()
+                opened = await c.open({"objects": [{"data": "gen:sphere:24", "iso": 0.6}]}, (64, 64))
+                for message, code, field in cases:
+                    await c.send(message)
+                    e = await c.recv_json({"error"})
+                    self.assertEqual(e["code"], code, (message if isinstance(message, dict) else message[:80], e))
+                    if field:
+                        self.assertEqual(e.get("field"), field, e)
+                    self.assertTrue(e["message"])
+                await c.ws.send(b"\x00\x01binary")
+                e = await c.recv_json({"error"})
+                self.assertEqual(e["code"], "bad_message")
+                # Still working after all of that.
+                f = await c.render(opened["camera"]["modelview"], opened["camera"]["projection"], (64, 64), seq=5)
+                self.assertGreater(np.isfinite(f.depth).sum(), 100)
+                await c.send({"type": "ping", "t": 1.5})
+                self.assertEqual((await c.recv_json({"pong"}))["t"], 1.5)
+
+        run(go())
+        self.assertTrue(self.server.alive())
+
+    def test_messages_before_hello_are_refused(self):
+        async def go():
+            async with self.client() as c:
+                await c.send({"type": "open", "scene": "default"})
+                e = await c.recv_json({"error"})
+                self.assertEqual(e["code"], "not_authenticated")
+                await c.hello()  # and then it works
+        run(go())
+
+    def test_client_disconnecting_mid_frame_leaves_the_server_healthy(self):
+        async def go():
+            for _ in range(3):
+                ws = await websockets.connect(self.server.url, subprotocols=["raystream"], max_size=None)
+                await ws.send(json.dumps({"type": "hello", "protocol": 1}))
+                await ws.recv()
+                await ws.send(json.dumps({"type": "open", "scene": {"objects": [{"data": "gen:marschner-lobb:64"}]},
+                                          "viewport": [256, 256]}))
+                while json.loads(await ws.recv())["type"] != "opened":
+                    pass
+                await ws.send(json.dumps({"type": "render_path", "id": 1, "viewport": [256, 256],
+                                          "path": {"preset": "orbit", "frames": 20}}))
+                m = await ws.recv()
+                while isinstance(m, str) and json.loads(m)["type"] != "frame":
+                    m = await ws.recv()
+                ws.transport.abort()  # vanish without a close handshake, mid-frame
+            async with self.client() as c:
+                await c.hello()
+                opened = await c.open({"objects": [{"data": "gen:sphere:24"}]}, (64, 64))
+                await c.render(opened["camera"]["modelview"], opened["camera"]["projection"], (64, 64))
+        run(go())
+        self.assertTrue(self.server.alive())
+        self.assertEqual(self.server.get("/healthz")[0], 200)
+        for _ in range(50):
+            if self.server.metrics()["raystream_sessions"] == 0:
+                break
+            time.sleep(0.1)
+        self.assertEqual(self.server.metrics()["raystream_sessions"], 0)
+
+    def test_origin_check(self):
+        async def connect(origin):
+            async with websockets.connect(self.server.url, subprotocols=["raystream"], origin=origin) as ws:
+                await ws.send(json.dumps({"type": "hello", "protocol": 1}))
+                return json.loads(await ws.recv())["type"]
+        self.assertEqual(run(connect(f"http://localhost:{self.server.port}")), "welcome")
+        with self.assertRaises(Exception):
+            run(connect("http://evil.example"))
+        with self.assertRaises(Exception):  # only /ws carries sessions
+            run(websockets.connect(f"ws://127.0.0.1:{self.server.port}/other", subprotocols=["raystream"]))
+
+
+class RestrictedServer(unittest.TestCase):
+    """A server with tokens, a tiny memory budget, two sessions at most, and a data root
+    holding a small raw volume and a symlink that leads out of it."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory(prefix="raystream-root-")
+        root = cls.tmp.name
+        os.makedirs(os.path.join(root, "public"))
+        vol = np.arange(32 * 32 * 32, dtype=np.uint16).reshape(32, 32, 32)
+        vol.tofile(os.path.join(root, "public", "ramp.raw"))
+        with open(os.path.join(root, "public", "ramp.raw.json"), "w") as f:
+            json.dump({"dims": [32, 32, 32], "type": "uint16"}, f)
+        big = np.zeros(160 * 160 * 160, np.uint8)
+        big.tofile(os.path.join(root, "big.raw"))
+        with open(os.path.join(root, "big.raw.json"), "w") as f:
+            json.dump({"dims": [160, 160, 160], "type": "uint8"}, f)
+        os.symlink("/etc/hostname", os.path.join(root, "public", "escape.raw"))
+        cls.server = RunningServer({
+            "data_root": root, "auth_required": "always", "memory_budget_mb": 3, "allow_generators": False,
+            "tokens": [{"token": "public-token", "datasets": ["public/*"]},
+                       {"token": "admin-token-123", "datasets": ["*"]}],
+            "limits": {"max_sessions": 2}})
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.server.stop()
+        cls.tmp.cleanup()
+
+    def test_tokens(self):
+        async def go():
+            async with RaystreamClient(self.server.url) as c:
+                with self.assertRaises(ServerError) as e:
+                    await c.hello()
+                self.assertEqual(e.exception.code, "not_authenticated")
+            async with RaystreamClient(self.server.url, token="wrong-token") as c:
+                with self.assertRaises(ServerError) as e:
+                    await c.hello()
+                self.assertEqual(e.exception.code, "not_authenticated")
+            async with RaystreamClient(self.server.url, token="public-token") as c:
+                w = await c.hello()
+                self.assertEqual(w["datasets"], ["public/ramp.raw.json"])
+                with self.assertRaises(ServerError) as e:
+                    await c.open({"objects": [{"data": "big.raw"}]})
+                self.assertEqual(e.exception.code, "forbidden")
+                with self.assertRaises(ServerError) as e:
+                    await c.open({"objects": [{"data": "public/escape.raw"}]})
+                self.assertEqual(e.exception.code, "invalid_path")
+                with self.assertRaises(ServerError) as e:
+                    await c.open({"objects": [{"data": "gen:sphere:8"}]})
+                self.assertEqual(e.exception.code, "forbidden")
+                opened = await c.open({"objects": [{"data": "public/ramp.raw", "iso": 15000}]}, (48, 48))
+                f = await c.render(opened["camera"]["modelview"], opened["camera"]["projection"], (48, 48))
+                self.assertGreater(np.isfinite(f.depth).sum(), 100)
+        run(go())
+
+    def test_memory_budget(self):
+        async def go():
+            async with RaystreamClient(self.server.url, token="admin-token-123") as c:
+                await c.hello()
+                with self.assertRaises(ServerError) as e:
+                    await c.open({"objects": [{"data": "big.raw"}]})  # 4 MB of data, 3 MB budget
+                self.assertEqual(e.exception.code, "over_budget")
+                self.assertIn("budget", str(e.exception))
+                await c.open({"objects": [{"data": "public/ramp.raw"}]}, (32, 32))  # 64 kB: fine
+        run(go())
+
+    def test_session_limit(self):
+        async def go():
+            a = await websockets.connect(self.server.url, subprotocols=["raystream"])
+            b = await websockets.connect(self.server.url, subprotocols=["raystream"])
+            try:
+                with self.assertRaises(Exception):
+                    c = await websockets.connect(self.server.url, subprotocols=["raystream"])
+                    await c.close()
+            finally:
+                await a.close()
+                await b.close()
+        run(go())
+
+
+class Lifecycle(unittest.TestCase):
+    def test_sigint_stops_cleanly_and_bad_configs_are_refused(self):
+        s = RunningServer({"data_root": "/tmp"})
+        code, out = s.stop(signal.SIGINT)
+        self.assertEqual(code, 0)
+        self.assertIn("stopped", out)
+        with tempfile.TemporaryDirectory() as tmp:
+            bad = os.path.join(tmp, "bad.json")
+            with open(bad, "w") as f:
+                f.write('{"port": "eighty"}')
+            p = subprocess.run([BIN, "serve", "--config", bad], capture_output=True, text=True, timeout=30)
+            self.assertEqual(p.returncode, 1)
+            self.assertIn("port", p.stderr)
+            p = subprocess.run([BIN, "serve", "--bind", "0.0.0.0", "--port", "0", "--data-root", "/tmp"],
+                               capture_output=True, text=True, timeout=30)
+            self.assertEqual(p.returncode, 1)
+            self.assertIn("requires tokens", p.stderr)
+
+
+if __name__ == "__main__":
+    unittest.main()
