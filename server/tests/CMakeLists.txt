@@ -29,8 +29,15 @@ target_sources(render_tests PRIVATE
   render/metrics_test.cpp)
 target_sources(render_tests PRIVATE render/scene_json_test.cpp render/grid_tree_kernels_test.cpp)
 
-raystream_test(encode_tests encode/image_io_test.cpp encode/tile_codec_test.cpp)
+raystream_test(encode_tests encode/image_io_test.cpp encode/tile_codec_test.cpp encode/proto_vectors_test.cpp)
 
 raystream_test(accel_tests
   accel/grid_trees_test.cpp
   accel/tree_traversal_test.cpp)
+
+# The tile test vectors of proto/vectors/tiles (regenerated and compared by proto.vectors).
+add_executable(make_proto_vectors tools/make_proto_vectors.cpp)
+target_link_libraries(make_proto_vectors PRIVATE rs_encode)
+target_compile_definitions(encode_tests PRIVATE RAYSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                 MAKE_PROTO_VECTORS="$<TARGET_FILE:make_proto_vectors>")
+add_dependencies(encode_tests make_proto_vectors)

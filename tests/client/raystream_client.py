@@ -136,7 +136,8 @@ class RaystreamClient:
         await self.ws.send(json.dumps(message) if not isinstance(message, (str, bytes)) else message)
 
     async def recv_json(self, until=None, timeout=120):
-        """Next JSON message (of a type in `until`, skipping others); raises ServerError on errors."""
+        """Next JSON message (of a type in `until`, skipping others, and the tiles of frames
+        not asked for); raises ServerError on errors."""
         while True:
             m = await asyncio.wait_for(self.ws.recv(), timeout)
             if isinstance(m, bytes):
@@ -147,6 +148,9 @@ class RaystreamClient:
                 raise ServerError(m)
             if until is None or m["type"] in until:
                 return m
+            if m["type"] == "frame":
+                for _ in range(m["tiles"]):
+                    await asyncio.wait_for(self.ws.recv(), timeout)
 
     async def hello(self):
         msg = {"type": "hello", "protocol": 1, "client": "raystream_client.py"}

@@ -26,7 +26,7 @@ HAVE_DATA = os.path.exists(CH2BETTER)
 
 
 def run(coro):
-    return asyncio.run(asyncio.wait_for(coro, 300))
+    return asyncio.run(asyncio.wait_for(coro, 90))
 
 
 def psnr(a, b):

@@ -612,10 +612,14 @@ void Session::openScene(SceneDesc desc, std::optional<std::array<int, 2>> viewpo
     history_.clear();
     const int w = viewport ? (*viewport)[0] : scene_->desc.width;
     const int h = viewport ? (*viewport)[1] : scene_->desc.height;
-    sendJson(openedMessage(w, h));
-    std::lock_guard<std::mutex> lock(mutex_);
-    sceneReady_ = true;
-    haveRendered_ = false;
+    const json opened = openedMessage(w, h);
+    {
+      // Ready before "opened" goes out: the client may send render_path at once.
+      std::lock_guard<std::mutex> lock(mutex_);
+      sceneReady_ = true;
+      haveRendered_ = false;
+    }
+    sendJson(opened);
   } catch (const ProtocolError& e) {
     sendError(e.code(), e.what(), e.field(), "open");
   } catch (const BudgetError& e) {
