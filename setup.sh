@@ -3,7 +3,7 @@
 # then does what was asked:
 #
 #   ./setup.sh          install + build (Release, x86-64-v3) into build/
-#   ./setup.sh run      ... then render the default scene (the server lands later)
+#   ./setup.sh run      ... then start the server on the default scene (http://127.0.0.1:8080)
 #   ./setup.sh test     ... then run every test (ctest)
 #
 # Safe to re-run: packages already installed are skipped, the build is incremental.
@@ -45,10 +45,8 @@ cmake --build build -j "$jobs"
 
 case "$what" in
   run)
-    mkdir -p out
-    ./build/bin/raystream render --scene configs/scenes/default.json --size 512x512 \
-      --out out/default.png --stats
-    echo "setup.sh: wrote out/default.png (the interactive server arrives with the server issue)"
+    echo "setup.sh: starting the server; open the scene 'default' (Ctrl-C stops it)"
+    exec ./build/bin/raystream serve --config configs/server.json
     ;;
   test)
     ctest --test-dir build --output-on-failure -j "$jobs"

@@ -1,7 +1,8 @@
-# Raystream on Debian 12, built from the same package list as ./setup.sh.
+# Raystream on Debian 12, built from the same package list as ./setup.sh (multi-stage).
 #   docker build -f docker/Dockerfile -t raystream .
-#   docker run --rm -v "$PWD/out:/out" raystream render --scene configs/scenes/default.json --out /out/x.png
-# The server issue adds `serve` as the default command and a compose file.
+#   docker run --rm -p 8080:8080 -v /usr/share/mricron/templates:/data:ro raystream
+#   docker compose -f docker/compose.yaml up        (data folder and config mounted)
+# The image serves on 0.0.0.0:8080, so a token is required: set it in the config.
 
 FROM debian:bookworm AS build
 COPY docker/packages.txt /tmp/packages.txt
@@ -25,6 +26,9 @@ RUN apt-get update && \
     rm -rf /var/lib/apt/lists/*
 COPY --from=build /src/build/bin/raystream /usr/local/bin/raystream
 COPY configs /opt/raystream/configs
+# The web client, when it has been built (web/dist); the server also runs without it.
+COPY web /opt/raystream/web
 WORKDIR /opt/raystream
+EXPOSE 8080
 ENTRYPOINT ["raystream"]
-CMD ["--help"]
+CMD ["serve", "--config", "/opt/raystream/configs/server-docker.json"]

@@ -73,6 +73,21 @@ class Schemas(unittest.TestCase):
                         p = render(scene_path, tmp, "--camera-path", path)
                     self.assertEqual(p.returncode, 0, p.stderr)
 
+    def test_server_configs_validate_and_load(self):
+        for path in sorted(glob.glob(os.path.join(ROOT, "configs", "server*.json"))):
+            with self.subTest(path=os.path.basename(path)):
+                errors = list(validator("server_config").iter_errors(load(path)))
+                self.assertEqual(errors, [], [e.message for e in errors])
+        # The server refuses what the schema refuses.
+        with tempfile.TemporaryDirectory() as tmp:
+            bad = os.path.join(tmp, "bad.json")
+            with open(bad, "w") as f:
+                json.dump({"port": 8080, "limits": {"max_sessoins": 3}}, f)
+            self.assertFalse(validator("server_config").is_valid(load(bad)))
+            p = subprocess.run([BIN, "serve", "--config", bad], capture_output=True, text=True, timeout=30)
+            self.assertEqual(p.returncode, 1)
+            self.assertIn("max_sessoins", p.stderr)
+
     def test_invalid_examples_are_rejected_by_both(self):
         with tempfile.TemporaryDirectory() as tmp:
             scene_path = os.path.join(tmp, "tiny.json")
