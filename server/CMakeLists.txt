@@ -85,7 +85,8 @@ add_executable(raystream
   src/cli/cmd_info.cpp
   src/cli/cmd_render.cpp
   src/cli/cmd_bench.cpp
-  src/cli/cmd_serve.cpp)
+  src/cli/cmd_serve.cpp
+  src/cli/cmd_bench_encode.cpp)
 target_link_libraries(raystream PRIVATE rs_render rs_encode rs_net)
 
 if(BUILD_TESTING)

@@ -18,7 +18,7 @@ function(raystream_py_test name dir module)
     TIMEOUT 600)
 endfunction()
 
-foreach(suite Info Render Bench CameraPaths BadInput)
+foreach(suite Info Render Bench BenchEncode CameraPaths BadInput)
   raystream_py_test(cli.${suite} cli test_cli.${suite})
 endforeach()
 raystream_py_test(proto.schemas proto test_schemas)

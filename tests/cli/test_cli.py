@@ -213,6 +213,34 @@ class Bench(Temp):
         self.assertIn("needs a boolean field", p.stderr)
 
 
+class BenchEncode(Temp):
+    def test_every_encoding_reports_size_time_and_error(self):
+        scene = self.write_json("scene.json", {
+            "objects": [{"data": "gen:marschner-lobb:40", "mode": "iso", "iso": 0.5}], "size": [128, 128]})
+        b = json.loads(run("bench-encode", "--scene", scene, "--frames", "2", "--size", "128x128", "--json").stdout)
+        self.assertEqual(b["frames"], 2)
+        rows = {r["encoding"]: r for r in b["results"]}
+        default = rows["jpeg85 + u16 deflate (default)"]
+        for key in ["encode_ms", "bytes_per_frame", "psnr_db", "depth_err_p99_cells", "wrong_merge_frac"]:
+            self.assertIn(key, default)
+        # Lossless encodings decode exactly; lossy ones get better with more bits.
+        self.assertGreaterEqual(rows["raw"]["psnr_db"], 99)
+        self.assertGreaterEqual(rows["png"]["psnr_db"], 99)
+        self.assertLess(rows["jpeg50"]["psnr_db"], rows["jpeg95"]["psnr_db"])
+        self.assertGreater(rows["jpeg85"]["psnr_db"], 30)
+        self.assertEqual(rows["depth f32 zstd"]["depth_err_max_cells"], 0)
+        self.assertLess(rows["depth u24 zstd"]["depth_err_max_cells"], rows["depth u16 zstd"]["depth_err_max_cells"])
+        # 16-bit depth between near and far: an error well below a cell, almost no wrong merges.
+        self.assertLess(default["depth_err_max_cells"], 0.05)
+        self.assertLess(default["wrong_merge_frac"], 1e-3)
+        self.assertLess(rows["depth u16 zstd"]["bytes_per_frame"], rows["depth u16 none"]["bytes_per_frame"])
+
+    def test_bad_arguments(self):
+        p = run("bench-encode", "--frames", "0", check=False)
+        self.assertEqual(p.returncode, 1)
+        self.assertIn("--frames", p.stderr)
+
+
 class CameraPaths(Temp):
     def test_orbit_preset_writes_numbered_frames(self):
         scene = self.write_json("s.json", {"objects": [{"data": "gen:sphere:24", "iso": 0.6}]})

@@ -8,5 +8,6 @@ int runInfo(int argc, char** argv);
 int runRender(int argc, char** argv);
 int runBench(int argc, char** argv);
 int runServe(int argc, char** argv);
+int runBenchEncode(int argc, char** argv);
 
 }  // namespace rs

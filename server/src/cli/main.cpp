@@ -24,6 +24,7 @@ const char* kUsage =
     "  info FILE        dims, spacing, type, value range, fields and memory of a data set\n"
     "  render           render a scene (or a camera path) to image files\n"
     "  bench            the thesis benchmark protocol on a data set and mode (speed and error)\n"
+    "  bench-encode     tile encodings: encode time, bytes per frame and the error they cause\n"
     "  version          versions of raystream and its libraries, and the SIMD baseline\n"
     "\n"
     "Run 'raystream <command> --help' for the options of a command.\n";
@@ -41,6 +42,7 @@ int main(int argc, char** argv) {
     if (command == "render") return rs::runRender(argc - 2, argv + 2);
     if (command == "bench") return rs::runBench(argc - 2, argv + 2);
     if (command == "serve") return rs::runServe(argc - 2, argv + 2);
+    if (command == "bench-encode") return rs::runBenchEncode(argc - 2, argv + 2);
     if (command == "version" || command == "--version") {
       std::printf("raystream 0.1.0 (protocol 0), built for x86-64-v3 (AVX2, FMA), no runtime dispatch\n");
       std::printf("VTK %s, OpenImageIO %s, libwebsockets %s, oneTBB %s\n", rs::vtkVersion().c_str(),
