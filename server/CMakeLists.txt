@@ -36,6 +36,7 @@ add_library(rs_data STATIC
   src/data/source.cpp
   src/data/data_cache.cpp
   src/data/resample.cpp
+  src/data/summary.cpp
   src/data/loaders/raw_loader.cpp
   src/data/generators/generators.cpp)
 target_link_libraries(rs_data PUBLIC rs_base TBB::tbb PRIVATE rs_vtkio nlohmann_json::nlohmann_json)
@@ -65,7 +66,7 @@ find_package(ZLIB REQUIRED)
 find_package(zstd CONFIG REQUIRED)
 
 # OpenImageIO, libjpeg-turbo, zlib and zstd stay behind this library.
-add_library(rs_encode STATIC src/encode/image_io.cpp src/encode/tile_codec.cpp)
+add_library(rs_encode STATIC src/encode/image_io.cpp src/encode/tile_codec.cpp src/encode/depth_bound.cpp)
 target_link_libraries(rs_encode PUBLIC rs_render
   PRIVATE PkgConfig::OIIO PkgConfig::TURBOJPEG ZLIB::ZLIB zstd::libzstd_shared)
 

@@ -17,7 +17,8 @@ raystream_test(math_tests
 raystream_test(data_tests
   data/volume_test.cpp
   data/generators_test.cpp
-  data/loaders_test.cpp)
+  data/loaders_test.cpp
+  data/summary_test.cpp)
 
 raystream_test(render_tests
   render/grid_kernels_test.cpp)
@@ -29,7 +30,8 @@ target_sources(render_tests PRIVATE
   render/metrics_test.cpp)
 target_sources(render_tests PRIVATE render/scene_json_test.cpp render/grid_tree_kernels_test.cpp)
 
-raystream_test(encode_tests encode/image_io_test.cpp encode/tile_codec_test.cpp encode/proto_vectors_test.cpp)
+raystream_test(encode_tests encode/image_io_test.cpp encode/tile_codec_test.cpp encode/proto_vectors_test.cpp
+  encode/depth_bound_test.cpp)
 
 raystream_test(accel_tests
   accel/grid_trees_test.cpp

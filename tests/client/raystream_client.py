@@ -188,6 +188,39 @@ class RaystreamClient:
             self.depth[y:y + hd["height"], x:x + hd["width"]] = depth
         return Frame(header, self.rgba.copy(), self.depth.copy(), self.background)
 
+    async def send_depth_bound(self, seq, depth, quantize=True, deflate=True):
+        """Sends the client's depth bound ("RSDB", protocol.md) for the camera `seq`: a
+        (height, width) array of linear depth, rows from the top, inf = no bound; None
+        clears it. Send it before the set_camera of that seq."""
+        import struct
+        import zlib
+        if depth is None:
+            await self.ws.send(struct.pack("<IHHIHHBBHffI", 0x42445352, 1, 32, seq, 0, 0, 2, 0, 0, 0, 0, 0))
+            return
+        depth = np.asarray(depth, np.float32)
+        h, w = depth.shape
+        finite = np.isfinite(depth)
+        lo = float(depth[finite].min()) if finite.any() else 0.0
+        hi = float(depth[finite].max()) if finite.any() else 0.0
+        if quantize:
+            q = np.zeros(depth.shape, np.uint16)
+            if hi > lo:
+                q[finite] = 1 + np.floor((depth[finite] - lo) / (hi - lo) * 65534).astype(np.uint16)
+            else:
+                q[finite] = 1
+            raw = q.astype("<u2").tobytes()
+        else:
+            raw = depth.astype("<f4").tobytes()
+        payload = zlib.compress(raw, 1) if deflate else raw
+        header = struct.pack("<IHHIHHBBHffI", 0x42445352, 1, 32, seq, w, h, 2 if quantize else 1,
+                             1 if deflate else 0, 0, lo, hi, len(payload))
+        await self.ws.send(header + payload)
+
+    async def summary(self, obj=0, preview=64):
+        """The histogram, label values and preview grid of an object (get_summary)."""
+        await self.send({"type": "get_summary", "object": obj, "preview": preview})
+        return await self.recv_json({"summary"})
+
     async def set_camera(self, modelview, projection, viewport, seq):
         await self.send({"type": "set_camera", "seq": seq, "modelview": list(modelview),
                          "projection": list(projection), "viewport": list(viewport)})

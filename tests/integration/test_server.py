@@ -249,6 +249,82 @@ class DefaultServer(unittest.TestCase):
         run(go())
         self.assertTrue(self.server.alive())
 
+    def test_summary_histogram_labels_and_preview(self):
+        async def go():
+            async with self.client() as c:
+                await c.hello()
+                with self.assertRaises(ServerError) as e:
+                    await c.summary()
+                self.assertEqual(e.exception.message["code"], "no_scene")
+                await c.open("default", (64, 64))
+                brain = await c.summary(0, 64)
+                for bad, field in [({"preview": 1}, "preview"), ({"preview": 500}, "preview"),
+                                   ({"object": 3}, "object"), ({"object": "x"}, "object"), ({"bins": 9}, "bins")]:
+                    await c.send({"type": "get_summary", **bad})
+                    err = await c.recv_json({"error"})
+                    self.assertEqual((err["code"], err.get("field")), ("invalid_field", field), err)
+                await c.open({"objects": [{"data": "gen:labels:24:count=5", "mode": "iso", "labels": [1]}]}, (64, 64))
+                labels = await c.summary(0, 0)
+                return brain, labels
+        brain, labels = run(go())
+        self.assertEqual((brain["kind"], brain["scalar_type"]), ("grid", "uint8"))
+        counts = brain["histogram"]["counts"]
+        self.assertEqual(len(counts), 256)
+        self.assertEqual(sum(counts), 301 * 370 * 316)
+        self.assertEqual(brain["preview"]["dims"], [61, 62, 64])  # ceil(n / ceil(n / 64))
+        data = np.frombuffer(__import__("base64").b64decode(brain["preview"]["data"]), np.uint8)
+        self.assertEqual(data.size, 61 * 62 * 64)
+        vol = data.reshape(64, 62, 61)
+        self.assertGreater(vol[32, 31, 30], vol[0, 0, 0])  # brain inside, dark outside
+        self.assertEqual(labels["labels"], [0, 1, 2, 3, 4, 5][:len(labels["labels"])])
+        self.assertNotIn("preview", labels)
+
+    def test_depth_bound_cuts_the_rays(self):
+        """The implicit merge across the network (RSDB): a MIP frame with the client's depth
+        as the rays' far bound holds only what is in front of it."""
+        scene = {"objects": [{"data": "gen:marschner-lobb:48", "mode": "mip"}]}
+        vp = (96, 96)
+
+        async def go():
+            async with self.client() as c:
+                await c.hello()
+                opened = await c.open(scene, vp)
+                await c.send({"type": "set_stream", "color": "raw", "depth": "f32", "progressive": False})
+                await c.recv_json({"stream"})
+                cam = opened["camera"]
+                free = await c.render(cam["modelview"], cam["projection"], vp, seq=1)
+                # A wall at the median MIP depth over the left half of the image.
+                d = np.median(free.depth[np.isfinite(free.depth)])
+                wall = np.full((vp[1], vp[0]), np.inf, np.float32)
+                wall[:, :vp[0] // 2] = d
+                await c.send_depth_bound(2, wall)
+                cut = await c.render(cam["modelview"], cam["projection"], vp, seq=2)
+                # A new bound for the camera on screen: the server renders it again.
+                await c.send_depth_bound(2, np.where(np.isfinite(wall), d * 0.5, np.inf))
+                again = await c.read_frame()
+                # Bad bounds: errors naming the header field, the session goes on.
+                await c.ws.send(b"RSDB" + b"\x02\x00" + bytes(26))
+                e1 = await c.recv_json({"error"})
+                await c.ws.send(struct.pack("<IHHIHHBBHffI", 0x42445352, 1, 32, 2, 8, 0, 2, 0, 0, 0, 0, 0))
+                e2 = await c.recv_json({"error"})
+                await c.send_depth_bound(3, None)
+                clear = await c.render(cam["modelview"], cam["projection"], vp, seq=3)
+                return free, cut, again, e1, e2, clear
+        free, cut, again, e1, e2, clear = run(go())
+        self.assertFalse(free.header["depth_bound"])
+        self.assertTrue(cut.header["depth_bound"])
+        left, right = np.s_[:, :48], np.s_[:, 48:]
+        np.testing.assert_array_equal(cut.rgba[right], free.rgba[right])  # no bound: unchanged
+        d = np.median(free.depth[np.isfinite(free.depth)])
+        self.assertTrue(np.all(cut.depth[left][np.isfinite(cut.depth[left])] <= d * 1.0001))
+        self.assertLess(cut.rgba[left][..., 0].astype(int).sum(), free.rgba[left][..., 0].astype(int).sum())
+        self.assertEqual(again.header["seq"], 2)
+        self.assertTrue(np.all(again.depth[left][np.isfinite(again.depth[left])] <= d * 0.5001))
+        self.assertEqual((e1["code"], e1["field"], e1["request"]), ("invalid_field", "version", "depth_bound"))
+        self.assertEqual((e2["code"], e2["field"]), ("invalid_field", "width"))
+        self.assertFalse(clear.header["depth_bound"])
+        np.testing.assert_array_equal(clear.rgba, free.rgba)
+
     def test_messages_before_hello_are_refused(self):
         async def go():
             async with self.client() as c:

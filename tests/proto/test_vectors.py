@@ -1,6 +1,8 @@
 """proto/vectors against the Python decoder, the schemas and a running server.
 
 - Tile vectors decode (tests/client/raystream_client.py) to their stated pixels.
+- Depth bound vectors decode to their depth; the Python encoder's messages decode the same.
+- Camera vectors: rays and depth conversions from the matrices (numpy) match the server's.
 - Client message vectors: the schema accepts the valid ones; a live server answers each
   with the stated message type or error code / field; every JSON message it sends
   validates against server_messages.schema.json.
@@ -41,6 +43,88 @@ def validator(name):
 
 CLIENT = validator("client_messages.schema.json")
 SERVER = validator("server_messages.schema.json")
+
+
+def decode_depth_bound(data):
+    """The RSDB client message (protocol.md): (seq, width, height, depth array)."""
+    import struct
+    import zlib
+    magic, version, hbytes, seq, w, h, enc, comp, _, lo, hi, n = struct.unpack_from("<IHHIHHBBHffI", data)
+    assert (magic, version, hbytes) == (0x42445352, 1, 32) and n == len(data) - 32
+    raw = data[32:]
+    if comp == 1:
+        raw = zlib.decompress(raw)
+    if enc == 1:
+        depth = np.frombuffer(raw, "<f4").astype(np.float32)
+    else:
+        q = np.frombuffer(raw, "<u2").astype(np.float64)
+        depth = np.where(q == 0, np.inf, lo + (q - 1) / 65534 * (hi - lo)).astype(np.float32)
+    return seq, w, h, depth.reshape(h, w)
+
+
+class DepthBoundVectors(unittest.TestCase):
+    def test_vectors_decode_and_the_python_encoder_agrees(self):
+        d = os.path.join(PROTO, "vectors", "depth_bound")
+        index = load(os.path.join(d, "index.json"))
+        self.assertGreaterEqual(len(index), 4)
+        for v in index:
+            with self.subTest(v["name"]):
+                with open(os.path.join(d, v["file"]), "rb") as f:
+                    seq, w, h, depth = decode_depth_bound(f.read())
+                self.assertEqual((seq, w, h), (v["seq"], v["width"], v["height"]))
+                want = np.fromfile(os.path.join(d, v["depth"]), "<f4").reshape(h, w)
+                np.testing.assert_allclose(depth, want, rtol=1e-6)
+        # The scripted client's encoder: what it sends decodes to the bound, never behind it.
+        sent = []
+
+        class Sink:
+            async def send(self, m):
+                sent.append(m)
+        c = RaystreamClient("ws://unused")
+        c.ws = Sink()
+        want = np.fromfile(os.path.join(d, "f32_none.depth"), "<f4").reshape(12, 20)
+        asyncio.run(c.send_depth_bound(9, want))
+        _, w, h, got = decode_depth_bound(sent[0])
+        finite = np.isfinite(want)
+        np.testing.assert_array_equal(np.isfinite(got), finite)
+        self.assertTrue(np.all(got[finite] <= want[finite] + 1e-6))
+        self.assertLess(np.max(want[finite] - got[finite]), (want[finite].max() - want[finite].min()) / 65534 * 1.01)
+
+
+def mat(a):
+    return np.array(a, float).reshape(4, 4).T  # column-major on the wire
+
+
+class CameraVectors(unittest.TestCase):
+    """An independent implementation of the conventions (proto/README.md) in numpy."""
+
+    def test_rays_projections_and_depths(self):
+        cams = load(os.path.join(PROTO, "vectors", "camera", "cameras.json"))
+        self.assertEqual({c["name"] for c in cams}, {"perspective", "off_axis", "parallel"})
+        for c in cams:
+            with self.subTest(c["name"]):
+                mv, pr = mat(c["modelview"]), mat(c["projection"])
+                w, h = c["viewport"]
+                inv = np.linalg.inv(pr @ mv)
+                a, b = pr[2, 2], pr[2, 3]
+                persp = c["projection_kind"] == "perspective"
+                for d in c["depths"]:
+                    L = d["linear"]
+                    want = b / (2 * L) + (1 - a) / 2 if persp else (-a * L + b + 1) / 2
+                    self.assertAlmostEqual(want, d["window"], places=12)
+                for r in c["rays"]:
+                    x, y = r["pixel"]
+                    ndc = np.array([2 * (x + 0.5) / w - 1, 1 - 2 * (y + 0.5) / h, 0, 1])
+                    L = r["depth"]
+                    ndc[2] = 2 * ((b / (2 * L) + (1 - a) / 2) if persp else (-a * L + b + 1) / 2) - 1
+                    p = inv @ ndc
+                    np.testing.assert_allclose(p[:3] / p[3], r["world"], atol=1e-7 * max(1, L))
+                for p in c["projections"]:
+                    clip = pr @ mv @ np.array([*p["world"], 1.0])
+                    ndc = clip[:3] / clip[3]
+                    got = [(ndc[0] + 1) / 2 * w, (1 - ndc[1]) / 2 * h, (ndc[2] + 1) / 2]
+                    np.testing.assert_allclose(got, p["window"], atol=1e-9)
+                    self.assertAlmostEqual(-(mv @ np.array([*p["world"], 1.0]))[2], p["linear"], places=9)
 
 
 class TileVectors(unittest.TestCase):

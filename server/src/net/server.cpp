@@ -176,7 +176,7 @@ int Server::onCallback(lws* wsi, int reason, void* user, void* in, size_t len) {
       if (!lws_is_final_fragment(wsi) || lws_remaining_packet_payload(wsi) > 0) return 0;
       const std::shared_ptr<Session>& s = it->second;
       if (pss->rxTooLarge) s->onTooLarge(pss->rxBytes);
-      else if (lws_frame_is_binary(wsi)) s->onBinary();
+      else if (lws_frame_is_binary(wsi)) s->onBinary(*pss->rx);
       else s->onText(*pss->rx);
       pss->rx->clear();
       pss->rxBytes = 0;

@@ -3,9 +3,11 @@
 #include <cmath>
 
 #include "data/data_set.h"
+#include "data/summary.h"
 #include "render/frame_renderer.h"
 #include "render/kernels/grid_kernels.h"
 #include "render/scene_json.h"
+#include "util/base64.h"
 #include "util/format.h"
 #include "util/json_reader.h"
 
@@ -64,17 +66,54 @@ void Session::sendJson(const json& j) {
   ctx_.wakeNetwork();
 }
 
-void Session::sendError(const std::string& code, const std::string& message, const std::string& field,
-                        const std::string& request) {
-  ++ctx_.metrics.errors;
+namespace {
+json errorJson(const std::string& code, const std::string& message, const std::string& field,
+               const std::string& request) {
   json e = {{"type", "error"}, {"code", code}, {"message", message}};
   if (!field.empty()) e["field"] = field;
   if (!request.empty()) e["request"] = request;
-  sendJson(e);
+  return e;
+}
+}  // namespace
+
+void Session::sendError(const std::string& code, const std::string& message, const std::string& field,
+                        const std::string& request) {
+  ++ctx_.metrics.errors;
+  sendJson(errorJson(code, message, field, request));
 }
 
-void Session::onBinary() {
-  sendError("bad_message", "binary messages are not part of the client protocol; send JSON text", "", "");
+void Session::sendErrorLocked(const std::string& code, const std::string& message, const std::string& field,
+                              const std::string& request) {
+  ++ctx_.metrics.errors;
+  if (!closed_) queueJsonLocked(errorJson(code, message, field, request));
+  ctx_.wakeNetwork();
+}
+
+void Session::onBinary(const std::string& bytes) {
+  ++ctx_.metrics.messagesReceived;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!helloDone_) {
+      sendErrorLocked("not_authenticated", "send 'hello' first", "type", "depth_bound");
+      return;
+    }
+  }
+  if (bytes.size() < 4 || std::memcmp(bytes.data(), "RSDB", 4) != 0)
+    return sendError("bad_message", "the only binary client message is a depth bound, starting with \"RSDB\"", "",
+                     "");
+  auto bound = std::make_shared<DepthBound>();
+  DepthBoundError err;
+  const size_t maxPixels = size_t(ctx_.config.limits.maxWidth) * size_t(ctx_.config.limits.maxHeight);
+  if (!decodeDepthBound(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), maxPixels, *bound, err))
+    return sendError("invalid_field", err.message, err.field, "depth_bound");
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    // A new bound for the camera already shown (particles moved): render it again.
+    if (camera_ && haveRendered_ && renderedSeq_ == bound->seq && camera_->seq == bound->seq) fullRequested_ = true;
+    if (bound->width == 0) bound_.reset();
+    else bound_ = std::move(bound);
+  }
+  ctx_.wakeWorkers();
 }
 
 void Session::onTooLarge(size_t bytes) {
@@ -258,7 +297,7 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
     j.finish();
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      if (!sceneReady_ && !pendingOpen_) throw ProtocolError("no_scene", "open a scene first", "type");
+      if (!sceneReady_ && !pendingOpen_ && !opening_) throw ProtocolError("no_scene", "open a scene first", "type");
       pendingParams_.push_back({{"object", object}, {"params", params}});
     }
     ctx_.wakeWorkers();
@@ -333,8 +372,22 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
     r.started = Clock::now();
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      if (!sceneReady_ && !pendingOpen_) throw ProtocolError("no_scene", "open a scene first", "type");
+      if (!sceneReady_ && !pendingOpen_ && !opening_) throw ProtocolError("no_scene", "open a scene first", "type");
       path_ = std::move(r);
+    }
+    ctx_.wakeWorkers();
+    return;
+  }
+  if (type == "get_summary") {
+    SummaryRequest r;
+    r.object = int(j.optInteger("object", 0, kMaxObjects - 1).value_or(0));
+    r.preview = int(j.optInteger("preview", 0, kMaxPreview).value_or(64));
+    if (r.preview == 1) throw ProtocolError("invalid_field", "preview: 0 (none) or 2..128", "preview");
+    j.finish();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!sceneReady_ && !pendingOpen_ && !opening_) throw ProtocolError("no_scene", "open a scene first", "type");
+      pendingSummaries_.push_back(r);
     }
     ctx_.wakeWorkers();
     return;
@@ -356,7 +409,7 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
   throw ProtocolError("unknown_type",
                       "type: '" + type +
                           "' is not one of hello, open, set_camera, set_params, set_stream, request_frame, "
-                          "render_path, get_stats, ping",
+                          "render_path, get_summary, get_stats, ping",
                       "type");
 }
 
@@ -397,6 +450,7 @@ bool Session::needsWork(Clock::time_point now, Clock::time_point& wakeAt) const 
   std::lock_guard<std::mutex> lock(mutex_);
   if (closed_) return false;
   if (pendingOpen_ || !pendingParams_.empty()) return true;
+  if (sceneReady_ && !pendingSummaries_.empty()) return true;
   if (!sceneReady_ || framesQueued_ >= kMaxQueuedFrames) return false;
   if (path_) return true;
   if (!camera_) return false;
@@ -419,18 +473,37 @@ void Session::work() {
   // 1. A new scene.
   std::optional<std::pair<SceneDesc, std::optional<std::array<int, 2>>>> open;
   std::vector<json> params;
+  std::vector<SummaryRequest> summaries;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (closed_) return;
     open.swap(pendingOpen_);
+    if (open) opening_ = true;
     if (!open) params.swap(pendingParams_);
+    if (!open && params.empty() && sceneReady_) summaries.swap(pendingSummaries_);
   }
   if (open) {
     openScene(std::move(open->first), open->second);
+    std::vector<SummaryRequest> orphans;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      opening_ = false;
+      if (!sceneReady_) {  // the open failed and there is no scene: nothing to answer with
+        orphans.swap(pendingSummaries_);
+        pendingParams_.clear();
+        path_.reset();
+      }
+    }
+    for (size_t i = 0; i < orphans.size(); ++i)
+      sendError("no_scene", "the scene failed to open", "type", "get_summary");
     return;
   }
   if (!params.empty()) {
     applyParams(params);
+    return;
+  }
+  if (!summaries.empty()) {
+    for (const SummaryRequest& r : summaries) sendSummary(r);
     return;
   }
   // 2. The next frame of a camera path, else the latest camera.
@@ -439,6 +512,7 @@ void Session::work() {
   size_t pathIndex = 0, pathCount = 0;
   int pathW = 0, pathH = 0;
   std::optional<CameraRequest> cam;
+  std::shared_ptr<const DepthBound> bound;
   bool coarse = false, resend = false;
   StreamSettings stream;
   {
@@ -457,6 +531,9 @@ void Session::work() {
       if (++path_->next >= path_->cameras.size()) path_.reset();
     } else if (camera_) {
       cam = camera_;
+      if (bound_ && bound_->seq == camera_->seq && bound_->width == camera_->width &&
+          bound_->height == camera_->height)
+        bound = bound_;
       const bool fresh = !haveRendered_ || camera_->seq != renderedSeq_;
       // Moving: another camera arrived shortly before this one.
       const bool moving = fresh && !fullRequested_ && previousCameraAt_ != Clock::time_point{} &&
@@ -483,7 +560,24 @@ void Session::work() {
       const int w = coarse ? std::max(1, cam->width / 2) : cam->width;
       const int h = coarse ? std::max(1, cam->height / 2) : cam->height;
       const Camera camera = Camera::fromMatrices(cam->modelview, cam->projection, w, h);
-      renderAndQueue(camera, cam->seq, coarse, json::object(), cam->at);
+      DepthBound coarseBound;
+      if (bound && coarse) {  // a coarse pixel covers 2 x 2 pixels: the nearest bound
+        coarseBound.width = w;
+        coarseBound.height = h;
+        coarseBound.depth.resize(size_t(w) * size_t(h));
+        for (int y = 0; y < h; ++y)
+          for (int x = 0; x < w; ++x) {
+            float d = std::numeric_limits<float>::infinity();
+            for (int dy = 0; dy < 2; ++dy)
+              for (int dx = 0; dx < 2; ++dx) {
+                const int sx = std::min(2 * x + dx, bound->width - 1), sy = std::min(2 * y + dy, bound->height - 1);
+                d = std::min(d, bound->depth[size_t(sy) * size_t(bound->width) + size_t(sx)]);
+              }
+            coarseBound.depth[size_t(y) * size_t(w) + size_t(x)] = d;
+          }
+      }
+      renderAndQueue(camera, cam->seq, coarse, json::object(), cam->at,
+                     bound ? (coarse ? &coarseBound : bound.get()) : nullptr);
       (coarse ? ctx_.metrics.framesCoarse : ctx_.metrics.framesFull)++;
     }
   } catch (const Error& e) {
@@ -492,12 +586,14 @@ void Session::work() {
 }
 
 void Session::renderAndQueue(const Camera& camera, uint32_t seq, bool coarse, const json& extra,
-                             std::optional<Clock::time_point> requested) {
+                             std::optional<Clock::time_point> requested, const DepthBound* bound) {
   std::vector<const ObjectRenderer*> objects = scene_->objects();
   if (coarse && !coarseRenderers_.empty())
     for (size_t i = 0; i < objects.size(); ++i)
       if (coarseRenderers_[i]) objects[i] = coarseRenderers_[i].get();
-  const Frame frame = renderFrame(objects, camera);
+  RenderOptions options;
+  if (bound) options.farBound = bound->depth.data();
+  const Frame frame = renderFrame(objects, camera, options);
   StreamSettings stream;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -525,7 +621,8 @@ void Session::renderAndQueue(const Camera& camera, uint32_t seq, bool coarse, co
                  {"render_ms", frame.stats.ms},
                  {"encode_ms", encoded.encodeMs},
                  {"rays", frame.stats.rays},
-                 {"bytes", encoded.bytes}};
+                 {"bytes", encoded.bytes},
+                 {"depth_bound", bound != nullptr}};
   for (auto it = extra.begin(); it != extra.end(); ++it) header[it.key()] = it.value();
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -694,6 +791,37 @@ json Session::openedMessage(int width, int height) const {
            {{"modelview", matrixJson(cam.eyeFromWorld())},
             {"projection", matrixJson(cam.clipFromEye())},
             {"viewport", {width, height}}}}};
+}
+
+void Session::sendSummary(const SummaryRequest& r) {
+  if (r.object >= int(scene_->data.size()))
+    return sendError("invalid_field",
+                     "object: the scene has " + std::to_string(scene_->data.size()) + " objects", "object",
+                     "get_summary");
+  const DataSet& d = scene_->data[size_t(r.object)];
+  const ObjectDesc& o = scene_->desc.objects[size_t(r.object)];
+  json msg = {{"type", "summary"}, {"object", r.object}};
+  FieldSummary s;
+  if (d.volume) {
+    const FieldData& f = d.volume->fieldStep(o.field, o.timeStep);
+    s = summarizeGridField(*d.volume, f, r.preview);
+    msg["kind"] = "grid";
+    msg["scalar_type"] = scalarName(f.type());
+  } else {
+    s = summarizeValues(d.mesh->field(o.field).values);
+    msg["kind"] = "tetmesh";
+    msg["scalar_type"] = "float32";
+  }
+  msg["range"] = {s.range.min, s.range.max};
+  msg["histogram"] = {{"lo", s.range.min}, {"hi", s.range.max}, {"counts", s.histogram}};
+  if (s.hasLabels) msg["labels"] = s.labels;
+  if (!s.preview.empty()) {
+    const Box3d b = d.volume->bounds();
+    msg["preview"] = {{"dims", s.previewDims},
+                      {"bounds", {{"min", {b.lo.x, b.lo.y, b.lo.z}}, {"max", {b.hi.x, b.hi.y, b.hi.z}}}},
+                      {"data", base64Encode(s.preview.data(), s.preview.size())}};
+  }
+  sendJson(msg);
 }
 
 }  // namespace rs

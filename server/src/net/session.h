@@ -25,6 +25,7 @@
 
 #include "accel/accel_cache.h"
 #include "data/data_cache.h"
+#include "encode/depth_bound.h"
 #include "encode/tile_codec.h"
 #include "net/data_access.h"
 #include "net/metrics.h"
@@ -70,7 +71,7 @@ class Session {
 
   // --- service thread ---
   void onText(const std::string& text);
-  void onBinary();  // clients send no binary messages: answered with an error
+  void onBinary(const std::string& bytes);  // the client's depth bound ("RSDB")
   void onTooLarge(size_t bytes);
   bool popOutgoing(OutMessage& m);
   void onWritten(const OutMessage& m);
@@ -88,6 +89,10 @@ class Session {
     uint32_t seq = 0;
     Clock::time_point at;
   };
+  struct SummaryRequest {
+    int object = 0;
+    int preview = 64;
+  };
   struct PathRequest {
     std::string id;
     std::vector<CameraDesc> cameras;
@@ -102,13 +107,16 @@ class Session {
   void queueJsonLocked(const nlohmann::json& j);
   void sendError(const std::string& code, const std::string& message, const std::string& field,
                  const std::string& request);
+  void sendErrorLocked(const std::string& code, const std::string& message, const std::string& field,
+                       const std::string& request);
 
   // Worker helpers.
   void openScene(SceneDesc desc, std::optional<std::array<int, 2>> viewport);
   void applyParams(const std::vector<nlohmann::json>& updates);
   void rebuildRenderers();
   void renderAndQueue(const Camera& camera, uint32_t seq, bool coarse, const nlohmann::json& extra,
-                      std::optional<Clock::time_point> requested);
+                      std::optional<Clock::time_point> requested, const DepthBound* bound = nullptr);
+  void sendSummary(const SummaryRequest& r);
   void checkBudgetForTrees(const SceneDesc& desc);
   nlohmann::json openedMessage(int width, int height) const;
 
@@ -124,6 +132,8 @@ class Session {
   const TokenGrant* grant_ = nullptr;
   std::optional<std::pair<SceneDesc, std::optional<std::array<int, 2>>>> pendingOpen_;
   std::vector<nlohmann::json> pendingParams_;
+  std::vector<SummaryRequest> pendingSummaries_;
+  std::shared_ptr<const DepthBound> bound_;  // the client's latest depth bound, if any
   std::optional<CameraRequest> camera_;
   Clock::time_point previousCameraAt_{};
   uint32_t renderedSeq_ = 0;
@@ -135,6 +145,7 @@ class Session {
   StreamSettings stream_;
   bool progressive_ = true;
   bool sceneReady_ = false;
+  bool opening_ = false;  // a worker is loading a scene (pendingOpen_ already taken)
   Clock::time_point lastRender_{};
 
   // worker-only

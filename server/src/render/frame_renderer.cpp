@@ -14,9 +14,10 @@ namespace {
 
 // Per-worker scratch: one fragment buffer per object for the current tile.
 struct Scratch {
-  std::vector<float> depth, rgba, value, limit;
+  std::vector<float> depth, rgba, value, limit, bound;
   void ensure(size_t objects, size_t pixels) {
     limit.resize(pixels);
+    bound.resize(pixels);
     depth.resize(objects * pixels);
     rgba.resize(objects * pixels * 4);
     value.resize(objects * pixels);
@@ -94,7 +95,18 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
           size_t usedCount = 0;
           TileFragments frags[kMaxObjects];
           float* limit = s.limit.data();
-          std::fill_n(limit, tilePixels, std::numeric_limits<float>::infinity());
+          const float* bound = nullptr;
+          if (options.farBound) {
+            float* b = s.bound.data();
+            std::fill_n(b, tilePixels, std::numeric_limits<float>::infinity());
+            for (int y = tile.y0; y < tile.y1; ++y)
+              std::copy_n(options.farBound + size_t(y) * size_t(camera.width()) + size_t(tile.x0),
+                          tile.x1 - tile.x0, b + size_t(y - tile.y0) * size_t(ts));
+            std::copy_n(b, tilePixels, limit);
+            bound = b;
+          } else {
+            std::fill_n(limit, tilePixels, std::numeric_limits<float>::infinity());
+          }
           for (int pass = 0; pass < 2; ++pass) {
             for (size_t k = 0; k < n; ++k) {
               if (objects[k]->opaque() != (pass == 0)) continue;
@@ -108,7 +120,7 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
               f.depth = s.depth.data() + usedCount * tilePixels;
               f.rgba = s.rgba.data() + usedCount * tilePixels * 4;
               f.value = s.value.data() + usedCount * tilePixels;
-              f.tFarLimit = pass == 1 ? limit : nullptr;
+              f.tFarLimit = pass == 1 ? limit : bound;
               f.rays = 0;
               std::fill_n(f.depth, tilePixels, std::numeric_limits<float>::infinity());
               std::fill_n(f.rgba, tilePixels * 4, 0.0f);
@@ -116,6 +128,15 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
               objects[k]->renderTile(gens[k], r, f);
               rays.local() += f.rays;
               ++usedCount;
+              if (pass == 0 && bound) {
+                // Opaque kernels may ignore the limit: drop what lies behind the bound.
+                for (size_t i = 0; i < tilePixels; ++i)
+                  if (f.depth[i] > bound[i]) {
+                    f.depth[i] = std::numeric_limits<float>::infinity();
+                    std::fill_n(f.rgba + i * 4, 4, 0.0f);
+                    f.value[i] = std::numeric_limits<float>::quiet_NaN();
+                  }
+              }
               if (pass == 0)
                 for (size_t i = 0; i < tilePixels; ++i) limit[i] = std::min(limit[i], f.depth[i]);
             }

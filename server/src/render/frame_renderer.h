@@ -14,6 +14,10 @@ inline constexpr int kMaxObjects = 16;  // objects per scene (per-pixel merge is
 
 struct RenderOptions {
   int tileSize = 32;  // pixels per tile side
+  // Per-pixel far bound of every ray (linear depth, width x height of the camera, rows
+  // from the top; +inf: none), or null. The client's local depth in the implicit merge
+  // (thesis 2.5.3, done across the network): nothing behind it is in the frame.
+  const float* farBound = nullptr;
 };
 
 // Merging, per pixel: opaque objects first, the nearest wins (as the thesis merges several
@@ -21,6 +25,8 @@ struct RenderOptions {
 // their far bound (the implicit merge of thesis 2.5.3), sorted by depth and composited
 // front to back (premultiplied "over") on top. Depth is that of the nearest fragment with
 // alpha > 0.
+// With options.farBound, every object is cut at the bound (opaque fragments beyond it are
+// dropped, semi-transparent rays stop there).
 // The image is cleared to transparent black; tiles are processed centre-out.
 Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camera& camera,
                   const RenderOptions& options = {});

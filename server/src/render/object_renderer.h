@@ -20,8 +20,10 @@ struct TileFragments {
   float* depth = nullptr;  // linear depth t
   float* rgba = nullptr;   // premultiplied, 4 per pixel, [0, 1]
   float* value = nullptr;  // scalar behind the pixel (see Frame::value)
-  // Per-pixel far bound for the rays (the nearest opaque depth), or null: rays of
-  // semi-transparent objects stop there (thesis 2.5.3, implicit merge).
+  // Per-pixel far bound for the rays, or null: for semi-transparent objects the nearest
+  // opaque depth (and the client's bound), where their rays stop (thesis 2.5.3, implicit
+  // merge); for opaque objects the client's bound only, which a kernel may use to stop
+  // early (the frame renderer drops opaque fragments beyond it either way).
   const float* tFarLimit = nullptr;
   uint64_t rays = 0;       // kernel adds the rays it traced
 

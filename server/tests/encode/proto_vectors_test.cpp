@@ -8,13 +8,16 @@
 
 #include <nlohmann/json.hpp>
 
+#include "encode/depth_bound.h"
 #include "encode/tile_codec.h"
+#include "math/camera.h"
 #include "test_util.h"
 
 namespace rs {
 namespace {
 
-std::filesystem::path vectorsDir() { return std::filesystem::path(RAYSTREAM_SOURCE_DIR) / "proto" / "vectors" / "tiles"; }
+std::filesystem::path vectorsRoot() { return std::filesystem::path(RAYSTREAM_SOURCE_DIR) / "proto" / "vectors"; }
+std::filesystem::path vectorsDir() { return vectorsRoot() / "tiles"; }
 
 TEST(ProtoVectors, TilesDecodeToTheirPixels) {
   const auto index = nlohmann::json::parse(test::readFile((vectorsDir() / "index.json").string()));
@@ -45,15 +48,61 @@ TEST(ProtoVectors, TilesDecodeToTheirPixels) {
   }
 }
 
+TEST(ProtoVectors, DepthBoundsDecodeToTheirDepth) {
+  const auto dir = vectorsRoot() / "depth_bound";
+  const auto index = nlohmann::json::parse(test::readFile((dir / "index.json").string()));
+  ASSERT_GE(index.size(), 4u);
+  for (const auto& v : index) {
+    SCOPED_TRACE(v["name"].get<std::string>());
+    const std::string bin = test::readFile((dir / v["file"].get<std::string>()).string());
+    DepthBound b;
+    DepthBoundError err;
+    ASSERT_TRUE(decodeDepthBound(reinterpret_cast<const uint8_t*>(bin.data()), bin.size(), 1 << 24, b, err))
+        << err.message;
+    EXPECT_EQ(b.seq, v["seq"].get<uint32_t>());
+    EXPECT_EQ(b.width, v["width"].get<int>());
+    const std::string depth = test::readFile((dir / v["depth"].get<std::string>()).string());
+    ASSERT_EQ(depth.size(), b.depth.size() * 4);
+    EXPECT_EQ(std::memcmp(depth.data(), b.depth.data(), depth.size()), 0);
+  }
+}
+
+TEST(ProtoVectors, CamerasGiveTheirRaysAndDepths) {
+  const auto cams = nlohmann::json::parse(test::readFile((vectorsRoot() / "camera" / "cameras.json").string()));
+  ASSERT_EQ(cams.size(), 3u);
+  auto mat = [](const nlohmann::json& a) {
+    Mat4d m;
+    for (int i = 0; i < 16; ++i) m[i / 4][i % 4] = a[size_t(i)].get<double>();
+    return m;
+  };
+  for (const auto& c : cams) {
+    SCOPED_TRACE(c["name"].get<std::string>());
+    const Camera cam = Camera::fromMatrices(mat(c["modelview"]), mat(c["projection"]), c["viewport"][0].get<int>(),
+                                            c["viewport"][1].get<int>());
+    for (const auto& r : c["rays"]) {
+      const Ray3d ray = cam.ray(r["pixel"][0].get<double>(), r["pixel"][1].get<double>());
+      const Vec3d w = ray.origin + r["depth"].get<double>() * ray.dir;
+      for (int a = 0; a < 3; ++a) EXPECT_NEAR(w[a], r["world"][size_t(a)].get<double>(), 1e-9);
+      EXPECT_NEAR(cam.linearDepth(w), r["depth"].get<double>(), 1e-9);
+    }
+    for (const auto& d : c["depths"]) {
+      EXPECT_NEAR(cam.windowDepthFromLinear(d["linear"].get<double>()), d["window"].get<double>(), 1e-12);
+      EXPECT_NEAR(cam.linearFromWindowDepth(d["window"].get<double>()), d["linear"].get<double>(),
+                  1e-9 * d["linear"].get<double>());
+    }
+  }
+}
+
 TEST(ProtoVectors, TheEncoderWritesTheCommittedVectors) {
   test::TempDir dir;
-  const std::string cmd = std::string(MAKE_PROTO_VECTORS) + " " + dir.file("tiles");
+  const std::string cmd = std::string(MAKE_PROTO_VECTORS) + " " + dir.file("vectors");
   ASSERT_EQ(std::system(cmd.c_str()), 0);
-  for (const auto& entry : std::filesystem::directory_iterator(vectorsDir())) {
-    const std::string name = entry.path().filename().string();
-    EXPECT_EQ(test::readFile(entry.path().string()), test::readFile(dir.file("tiles/" + name)))
-        << name << " differs: the wire format or the encoder changed (regenerate with make_proto_vectors)";
-  }
+  for (const char* sub : {"tiles", "depth_bound", "camera"})
+    for (const auto& entry : std::filesystem::directory_iterator(vectorsRoot() / sub)) {
+      const std::string name = std::string(sub) + "/" + entry.path().filename().string();
+      EXPECT_EQ(test::readFile(entry.path().string()), test::readFile(dir.file("vectors/" + name)))
+          << name << " differs: the wire format or the encoder changed (regenerate with make_proto_vectors)";
+    }
 }
 
 }  // namespace

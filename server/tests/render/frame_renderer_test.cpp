@@ -75,6 +75,40 @@ TEST(FrameRenderer, SemiTransparentRaysStopAtTheNearestOpaqueDepth) {
   EXPECT_GE(both.error.psnrDb, 40.0) << both.error.toJson();
 }
 
+TEST(FrameRenderer, ClientFarBoundCutsEveryObject) {
+  // The implicit merge across the network: a client's local geometry (here a slanted
+  // plane of linear depth across the image, with a hole of no bound) bounds all rays.
+  SceneDesc desc;
+  desc.objects = {object("gen:sphere:25:origin=-1", RenderMode::kIso, 0.9),
+                  object("gen:marschner-lobb:25:origin=-2.5", RenderMode::kMip)};
+  const Camera cam = Camera::lookAt(Vec3d(3, 3, 3), Vec3d(-2.5), Vec3d(0, 0, 1), 45, 0.5, 30, 64, 64);
+  const auto open = test::renderBoth(desc, cam);
+  float tMin = kInfF, tMax = 0;
+  for (float t : open.fast.depth)
+    if (t < kInfF) tMin = std::min(tMin, t), tMax = std::max(tMax, t);
+  std::vector<float> bound(size_t(64 * 64));
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x)
+      bound[size_t(y * 64 + x)] = (x > 24 && x < 36) ? kInfF : tMin + 0.6f * (tMax - tMin) * float(x + y) / 126.0f;
+  const auto cut = test::renderBoth(desc, cam, 16, bound.data());
+  EXPECT_LE(cut.error.hitMismatchFrac, 0.003) << cut.error.toJson();
+  EXPECT_GE(cut.error.psnrDb, 38.0) << cut.error.toJson();
+  size_t changed = 0, kept = 0;
+  for (size_t i = 0; i < cut.fast.pixelCount(); ++i) {
+    if (cut.fast.hit(i)) {
+      EXPECT_LE(cut.fast.depth[i], bound[i]) << i;
+    }
+    if (bound[i] == kInfF) {  // no bound: as without one
+      for (int c = 0; c < 4; ++c) EXPECT_EQ(cut.fast.rgba[i * 4 + size_t(c)], open.fast.rgba[i * 4 + size_t(c)]);
+      ++kept;
+    } else {
+      changed += cut.fast.rgba[i * 4 + 3] != open.fast.rgba[i * 4 + 3] || cut.fast.depth[i] != open.fast.depth[i];
+    }
+  }
+  EXPECT_GT(kept, 500u);
+  EXPECT_GT(changed, 60u) << "the bound must cut part of the image";
+}
+
 TEST(FrameRenderer, ImageDoesNotDependOnTileSize) {
   DataCache cache;
   SceneDesc desc;

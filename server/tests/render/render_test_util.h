@@ -32,7 +32,8 @@ inline ObjectDesc object(const std::string& data, RenderMode mode, double iso = 
   return o;
 }
 
-inline Rendered renderBoth(const SceneDesc& desc, const Camera& camera, int tileSize = 16) {
+inline Rendered renderBoth(const SceneDesc& desc, const Camera& camera, int tileSize = 16,
+                           const float* farBound = nullptr) {
   static DataCache cache;  // generated volumes shared across tests of one binary
   BuiltScene scene = loadScene(desc, cache);
   makeRenderers(scene, accelCache());
@@ -41,7 +42,9 @@ inline Rendered renderBoth(const SceneDesc& desc, const Camera& camera, int tile
   for (const auto& r : refs) refPtrs.push_back(r.get());
   RenderOptions options;
   options.tileSize = tileSize;
-  Rendered out{renderFrame(scene.objects(), camera, options), renderReference(refPtrs, camera), {}, camera};
+  options.farBound = farBound;
+  Rendered out{renderFrame(scene.objects(), camera, options), renderReference(refPtrs, camera, farBound), {},
+               camera};
   double cell = kInf, range = 1.0;
   for (size_t i = 0; i < scene.data.size(); ++i) {
     if (!scene.data[i].volume) continue;

@@ -1,18 +1,23 @@
-// Writes the tile test vectors of proto/vectors/tiles: synthetic frames (deterministic),
-// encoded in every combination the protocol names, with the decoded pixels the encoder
-// promises (exact for lossless encodings). The C++, Python and TypeScript tests decode
-// them and compare.
+// Writes the test vectors of proto/vectors that the C++, Python and TypeScript tests share:
+//   tiles/        synthetic frames (deterministic) encoded in every combination the protocol
+//                 names, with the decoded pixels the encoder promises (exact for lossless);
+//   depth_bound/  client depth bound messages (RSDB) with the depth they decode to;
+//   camera/       cameras.json: cameras from modelview / projection with the server's rays,
+//                 projections and depth conversions (what a client's camera math must match).
 //
-//   make_proto_vectors OUTDIR
+//   make_proto_vectors VECTORS_DIR
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
 
+#include <glm/gtc/matrix_transform.hpp>
 #include <nlohmann/json.hpp>
 
+#include "encode/depth_bound.h"
 #include "encode/tile_codec.h"
+#include "math/camera.h"
 
 using namespace rs;
 
@@ -42,14 +47,127 @@ void writeBytes(const std::filesystem::path& p, const void* data, size_t n) {
   out.write(static_cast<const char*>(data), std::streamsize(n));
 }
 
+nlohmann::json vec(const Vec3d& v) { return {v.x, v.y, v.z}; }
+
+nlohmann::json matrix(const Mat4d& m) {
+  nlohmann::json a = nlohmann::json::array();
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 4; ++r) a.push_back(m[c][r]);
+  return a;
+}
+
+void writeDepthBounds(const std::filesystem::path& dir) {
+  std::filesystem::create_directories(dir);
+  DepthBound b;
+  b.seq = 9;
+  b.width = 20;
+  b.height = 12;
+  for (int y = 0; y < b.height; ++y)
+    for (int x = 0; x < b.width; ++x)
+      b.depth.push_back((x * 3 + y) % 5 == 0 ? std::numeric_limits<float>::infinity()
+                                             : float(1.5 + 0.05 * x + 0.125 * y));
+  struct Case {
+    const char* name;
+    BoundEncoding enc;
+    BoundCompression comp;
+    bool clear;
+  };
+  const Case cases[] = {{"u16_deflate", BoundEncoding::kUint16, BoundCompression::kDeflate, false},
+                        {"f32_none", BoundEncoding::kFloat32, BoundCompression::kNone, false},
+                        {"u16_none", BoundEncoding::kUint16, BoundCompression::kNone, false},
+                        {"clear", BoundEncoding::kUint16, BoundCompression::kNone, true}};
+  nlohmann::json index = nlohmann::json::array();
+  for (const Case& c : cases) {
+    DepthBound src = b;
+    if (c.clear) src = DepthBound{9, 0, 0, {}};
+    const std::vector<uint8_t> m = encodeDepthBound(src, c.enc, c.comp);
+    DepthBound d;
+    DepthBoundError err;
+    if (!decodeDepthBound(m.data(), m.size(), 1 << 24, d, err)) {
+      std::fprintf(stderr, "%s: %s\n", c.name, err.message.c_str());
+      std::exit(1);
+    }
+    writeBytes(dir / (std::string(c.name) + ".bin"), m.data(), m.size());
+    writeBytes(dir / (std::string(c.name) + ".depth"), d.depth.data(), d.depth.size() * sizeof(float));
+    index.push_back({{"name", c.name},
+                     {"file", std::string(c.name) + ".bin"},
+                     {"depth", std::string(c.name) + ".depth"},
+                     {"seq", d.seq},
+                     {"width", d.width},
+                     {"height", d.height},
+                     {"encoding", c.enc == BoundEncoding::kFloat32 ? "f32" : "u16"},
+                     {"compression", c.comp == BoundCompression::kDeflate ? "deflate" : "none"}});
+  }
+  std::ofstream(dir / "index.json") << index.dump(2) << "\n";
+}
+
+void writeCameras(const std::filesystem::path& dir) {
+  std::filesystem::create_directories(dir);
+  struct Case {
+    std::string name;
+    Camera camera;
+  };
+  // glFrustum with an off-centre window (l != -r, b != -t), as a tiled display uses.
+  Mat4d frustum(0.0);
+  const double l = -0.3, r = 0.5, bo = -0.2, t = 0.25, n = 0.8, f = 40;
+  frustum[0][0] = 2 * n / (r - l);
+  frustum[1][1] = 2 * n / (t - bo);
+  frustum[2][0] = (r + l) / (r - l);
+  frustum[2][1] = (t + bo) / (t - bo);
+  frustum[2][2] = -(f + n) / (f - n);
+  frustum[2][3] = -1;
+  frustum[3][2] = -2 * f * n / (f - n);
+  const Mat4d tilted = glm::lookAt(Vec3d(-2, 4, 3), Vec3d(0.2, 0.1, -0.3), Vec3d(0.2, 0, 1));
+  const std::vector<Case> cases = {
+      {"perspective", Camera::lookAt(Vec3d(3, 2, 1.5), Vec3d(0), Vec3d(0, 0, 1), 40, 0.5, 20, 320, 240)},
+      {"off_axis", Camera::fromMatrices(tilted, frustum, 200, 100)},
+      {"parallel", Camera::lookAtParallel(Vec3d(0, -5, 2), Vec3d(0), Vec3d(0, 0, 1), 1.5, 0.1, 12, 128, 128)},
+  };
+  nlohmann::json out = nlohmann::json::array();
+  for (const Case& c : cases) {
+    const Camera& cam = c.camera;
+    nlohmann::json rays = nlohmann::json::array(), projections = nlohmann::json::array(),
+                   depths = nlohmann::json::array();
+    const double px[][2] = {{0, 0}, {cam.width() - 1.0, 0}, {cam.width() * 0.5, cam.height() * 0.5},
+                            {17.25, cam.height() - 1.0}, {cam.width() * 0.8, cam.height() * 0.3}};
+    for (const auto& p : px)
+      for (double s : {0.0, 0.37, 1.0}) {
+        const double depth = cam.zNear() + s * (cam.zFar() - cam.zNear());
+        const Ray3d ray = cam.ray(p[0], p[1]);
+        rays.push_back({{"pixel", {p[0], p[1]}}, {"depth", depth}, {"world", vec(ray.origin + depth * ray.dir)}});
+      }
+    for (const Vec3d& w : {Vec3d(0), Vec3d(0.5, -0.25, 0.75), Vec3d(-1, 1, 0.2), Vec3d(0.9, 0.9, -0.9)})
+      projections.push_back({{"world", vec(w)}, {"window", vec(cam.project(w))}, {"linear", cam.linearDepth(w)}});
+    for (double s : {0.0, 0.001, 0.1, 0.5, 0.9, 1.0}) {
+      const double linear = cam.zNear() + s * (cam.zFar() - cam.zNear());
+      depths.push_back({{"linear", linear}, {"window", cam.windowDepthFromLinear(linear)}});
+    }
+    out.push_back({{"name", c.name},
+                   {"projection_kind", cam.projection() == Projection::kPerspective ? "perspective" : "parallel"},
+                   {"modelview", matrix(cam.eyeFromWorld())},
+                   {"projection", matrix(cam.clipFromEye())},
+                   {"viewport", {cam.width(), cam.height()}},
+                   {"near", cam.zNear()},
+                   {"far", cam.zFar()},
+                   {"view_direction", vec(cam.viewDirection())},
+                   {"rays", rays},
+                   {"projections", projections},
+                   {"depths", depths}});
+  }
+  std::ofstream(dir / "cameras.json") << out.dump(1) << "\n";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   if (argc != 2) {
-    std::fprintf(stderr, "usage: make_proto_vectors OUTDIR\n");
+    std::fprintf(stderr, "usage: make_proto_vectors VECTORS_DIR\n");
     return 2;
   }
-  const std::filesystem::path dir(argv[1]);
+  const std::filesystem::path root(argv[1]);
+  writeDepthBounds(root / "depth_bound");
+  writeCameras(root / "camera");
+  const std::filesystem::path dir = root / "tiles";
   std::filesystem::create_directories(dir);
   struct Case {
     const char* name;

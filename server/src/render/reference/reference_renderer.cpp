@@ -532,7 +532,8 @@ std::unique_ptr<ReferenceObject> makeReferenceObject(const DataSet& data, const 
   return std::make_unique<RefTets>(data.mesh, desc, lights);
 }
 
-Frame renderReference(const std::vector<const ReferenceObject*>& objects, const Camera& camera) {
+Frame renderReference(const std::vector<const ReferenceObject*>& objects, const Camera& camera,
+                      const float* farBound) {
   const auto start = std::chrono::steady_clock::now();
   Frame frame;
   frame.resize(camera.width(), camera.height());
@@ -542,11 +543,13 @@ Frame renderReference(const std::vector<const ReferenceObject*>& objects, const 
     for (int x = 0; x < camera.width(); ++x) {
       const Ray3d ray = camera.ray(x, y);
       frags.clear();
-      double opaqueT = camera.zFar();
+      const size_t pixel = size_t(y) * size_t(camera.width()) + size_t(x);
+      const double tFar = farBound ? std::min(camera.zFar(), double(farBound[pixel])) : camera.zFar();
+      double opaqueT = tFar;
       for (int pass = 0; pass < 2; ++pass) {
         for (const ReferenceObject* o : objects) {
           if (o->opaque() != (pass == 0)) continue;
-          RefFragment f = o->trace(ray, camera.zNear(), pass == 0 ? camera.zFar() : opaqueT, viewDir);
+          RefFragment f = o->trace(ray, camera.zNear(), pass == 0 ? tFar : opaqueT, viewDir);
           if (!(f.t < kInf && f.rgba.a > 0.0)) continue;
           if (pass == 0) opaqueT = std::min(opaqueT, f.t);
           frags.push_back(f);

@@ -48,7 +48,9 @@ std::unique_ptr<ReferenceObject> makeReferenceObject(const DataSet& data, const 
                                                      const std::vector<Light>& lights);
 
 // Every pixel, in parallel over rows; merges objects as renderFrame does (opaque nearest
-// first, then the semi-transparent ones bounded by it, composited over).
-Frame renderReference(const std::vector<const ReferenceObject*>& objects, const Camera& camera);
+// first, then the semi-transparent ones bounded by it, composited over). farBound: as
+// RenderOptions::farBound.
+Frame renderReference(const std::vector<const ReferenceObject*>& objects, const Camera& camera,
+                      const float* farBound = nullptr);
 
 }  // namespace rs
