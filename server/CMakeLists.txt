@@ -44,7 +44,8 @@ target_link_libraries(rs_data PUBLIC rs_base TBB::tbb PRIVATE rs_vtkio nlohmann_
 # Acceleration structures (thesis ch. 3: implicit kd-trees over grids).
 add_library(rs_accel STATIC
   src/accel/accel_cache.cpp
-  src/accel/grid/grid_trees.cpp)
+  src/accel/grid/grid_trees.cpp
+  src/accel/tet/tet_accel.cpp)
 target_link_libraries(rs_accel PUBLIC rs_data TBB::tbb)
 
 add_library(rs_render STATIC
@@ -58,7 +59,9 @@ add_library(rs_render STATIC
   src/render/shading/colormap.cpp
   src/render/kernels/grid_dda_kernels.cpp
   src/render/kernels/grid_kernels.cpp
-  src/render/reference/reference_renderer.cpp)
+  src/render/kernels/tet_kernels.cpp
+  src/render/reference/reference_renderer.cpp
+  src/render/reference/reference_tets.cpp)
 target_link_libraries(rs_render PUBLIC rs_accel rs_data TBB::tbb)
 
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)

@@ -28,7 +28,8 @@ target_sources(render_tests PRIVATE
   render/frame_renderer_test.cpp
   render/reference_test.cpp
   render/metrics_test.cpp)
-target_sources(render_tests PRIVATE render/scene_json_test.cpp render/grid_tree_kernels_test.cpp)
+target_sources(render_tests PRIVATE render/scene_json_test.cpp render/grid_tree_kernels_test.cpp
+  render/tet_kernels_test.cpp)
 
 raystream_test(encode_tests encode/image_io_test.cpp encode/tile_codec_test.cpp encode/proto_vectors_test.cpp
   encode/depth_bound_test.cpp)

@@ -122,10 +122,16 @@ class Render(Temp):
         path = self.write_json("tets.json", scene)
         p = run("render", "--scene", path, "--out", self.path("tets.png"), "--reference", "--stats")
         self.assertGreater(stats_lines(p.stdout)[0]["hit_pixels"], 200)
-        # The fast path says clearly that it has no tet kernel yet.
-        p = run("render", "--scene", path, "--out", self.path("tets2.png"), check=False)
-        self.assertEqual(p.returncode, 1)
-        self.assertIn("objects[0]: tetrahedral meshes have no fast kernel yet", p.stderr)
+        # The fast path (skd-tree, SIMD) agrees with it.
+        for mode in ["opaque", "iso", "volume", "mip", "xray"]:
+            scene["objects"][0]["mode"] = mode
+            path = self.write_json(f"tets_{mode}.json", scene)
+            p = run("render", "--scene", path, "--out", self.path(f"tets_{mode}.png"), "--compare-reference",
+                    "--stats")
+            s = stats_lines(p.stdout)[0]
+            self.assertIn("skd-tree", s["renderer"])
+            self.assertLessEqual(s["error"]["hit_mismatch_frac"], 0.003, mode)
+            self.assertGreaterEqual(s["error"]["psnr_db"], 40.0, mode)
 
     def test_repeat_and_threads(self):
         scene = {"objects": [{"data": "gen:marschner-lobb:48", "iso": 0.5}], "size": [64, 64]}
@@ -309,3 +315,55 @@ class BadInput(Temp):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+MAKE_TET_MESH = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "data", "make_tet_mesh.py")
+
+
+def gmsh_available():
+    return subprocess.run(["/usr/bin/python3", "-c", "import gmsh"], capture_output=True).returncode == 0
+
+
+class TetMeshes(Temp):
+    """Real unstructured meshes made by gmsh (tests/data/make_tet_mesh.py): non-convex,
+    several regions, inverted tets. The fast tet path against the reference, every mode."""
+
+    def make(self, name, *args):
+        if not gmsh_available():
+            self.fail("python3-gmsh is not installed (docker/packages.txt, group test)")
+        out = self.path(name)
+        subprocess.run(["/usr/bin/python3", MAKE_TET_MESH, out, *args], check=True, capture_output=True, text=True)
+        return out
+
+    def compare(self, scene, name):
+        path = self.write_json(name + ".json", scene)
+        p = run("render", "--scene", path, "--out", self.path(name + ".png"), "--compare-reference", "--stats")
+        return stats_lines(p.stdout)[0]
+
+    def test_bracket_regions_every_mode(self):
+        mesh = self.make("bracket.vtu", "--size", "0.2", "--flip-fraction", "0.3")
+        info = run("info", mesh).stdout
+        self.assertIn("regions from cell array 'region'", info)
+        modes = [("opaque", {}), ("iso", {"iso": 2.0, "color_field": "wave"}),
+                 ("semi-iso-below", {"iso": 2.0}), ("volume", {}), ("mip", {}), ("xray", {}),
+                 ("opaque", {"labels": [1], "mesh_edges": True}), ("volume", {"labels": [0]})]
+        for mode, extra in modes:
+            obj = {"data": mesh, "mode": mode, **extra}
+            s = self.compare({"objects": [obj], "size": [96, 96]}, f"bracket_{mode}")
+            e = s["error"]
+            self.assertGreater(s["hit_pixels"], 500, (mode, extra))
+            self.assertLessEqual(e["hit_mismatch_frac"], 0.003, (mode, extra, e))
+            self.assertGreaterEqual(e["psnr_db"], 30.0 if extra.get("mesh_edges") else 40.0, (mode, extra, e))
+
+    def test_torus_knot_is_entered_several_times(self):
+        mesh = self.make("knot.vtu", "--shape", "torus-knot", "--size", "0.25")
+        for mode in ["volume", "xray", "mip", "opaque"]:
+            s = self.compare({"objects": [{"data": mesh, "mode": mode}], "size": [96, 96]}, f"knot_{mode}")
+            self.assertLessEqual(s["error"]["hit_mismatch_frac"], 0.003, (mode, s["error"]))
+            self.assertGreaterEqual(s["error"]["psnr_db"], 40.0, (mode, s["error"]))
+
+    def test_regions_of_a_mesh_without_regions_is_a_clear_error(self):
+        scene = {"objects": [{"data": "gen:tetcube:2", "mode": "opaque", "labels": [1]}], "size": [32, 32]}
+        p = run("render", "--scene", self.write_json("bad.json", scene), "--out", self.path("x.png"), check=False)
+        self.assertEqual(p.returncode, 1)
+        self.assertIn("no per-tet 'region' cell field", p.stderr)

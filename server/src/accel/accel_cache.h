@@ -27,11 +27,19 @@ struct AccelInfo {
 
 class AccelCache {
  public:
-  // make() builds the tree; bytesOf(tree) reports its memory.
+  // make() builds the tree; tree.bytes() reports its memory.
   template <typename Tree, typename Make>
   std::shared_ptr<const Tree> get(const std::shared_ptr<const Volume>& volume, const FieldData& field, int variant,
                                   const std::string& name, Make&& make) {
-    const Key key{volume.get(), field.data(), std::type_index(typeid(Tree)), variant};
+    return get<Tree>(std::shared_ptr<const void>(volume), field.data(), variant, name, std::forward<Make>(make));
+  }
+
+  // Any owner (a volume, a tet mesh): the structure lives while the owner does. fieldKey
+  // tells structures of one owner apart (a field's storage, or null).
+  template <typename Tree, typename Make>
+  std::shared_ptr<const Tree> get(const std::shared_ptr<const void>& volume, const void* fieldKey, int variant,
+                                  const std::string& name, Make&& make) {
+    const Key key{volume.get(), fieldKey, std::type_index(typeid(Tree)), variant};
     std::shared_ptr<Entry> entry;
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -63,7 +71,7 @@ class AccelCache {
   using Key = std::tuple<const void*, const void*, std::type_index, int>;
   struct Entry {
     std::mutex building;
-    std::weak_ptr<const Volume> volume;
+    std::weak_ptr<const void> volume;  // the owner
     std::shared_ptr<const void> tree;
     AccelInfo info;
   };

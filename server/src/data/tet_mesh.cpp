@@ -92,6 +92,8 @@ void TetMesh::validate() const {
     if (f.values.size() != points.size())
       throw errorf("mesh '", source, "': field '", f.name, "' has ", f.values.size(),
                    " values for ", points.size(), " points");
+  if (!regions.empty() && regions.size() != tets.size())
+    throw errorf("mesh '", source, "': ", regions.size(), " region ids for ", tets.size(), " tets");
   if (!neighbors.empty() && neighbors.size() != tets.size())
     throw errorf("mesh '", source, "': neighbour table size does not match the tets");
 }
@@ -108,6 +110,7 @@ MemoryReport TetMesh::memory() const {
   m.ownedBytes += points.size() * sizeof(Vec3d);
   m.ownedBytes += tets.size() * sizeof(tets[0]);
   m.ownedBytes += neighbors.size() * sizeof(neighbors[0]);
+  m.ownedBytes += regions.size() * sizeof(int32_t);
   for (const MeshField& f : fields) m.ownedBytes += f.values.size() * sizeof(float);
   return m;
 }

@@ -27,6 +27,8 @@ class TetMesh {
   std::vector<std::array<int32_t, 4>> tets;
   std::vector<MeshField> fields;
   std::vector<std::array<int32_t, 4>> neighbors;
+  // Per-tet region ids (a cell field named "region", e.g. gmsh's volumes); empty: none.
+  std::vector<int32_t> regions;
   std::vector<std::string> notes;
 
   size_t tetCount() const { return tets.size(); }

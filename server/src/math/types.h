@@ -40,6 +40,9 @@ struct Box3d {
     extend(b.hi);
   }
   Box3d intersect(const Box3d& b) const { return {glm::max(lo, b.lo), glm::min(hi, b.hi)}; }
+  bool contains(const Vec3d& p) const {
+    return p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y && p.z >= lo.z && p.z <= hi.z;
+  }
   Vec3d corner(int i) const {
     return {(i & 1) ? hi.x : lo.x, (i & 2) ? hi.y : lo.y, (i & 4) ? hi.z : lo.z};
   }

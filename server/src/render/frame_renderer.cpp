@@ -78,7 +78,7 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
   frame.stats.tilesRendered = int(tiles.size());
 
   tbb::enumerable_thread_specific<Scratch> scratch;
-  tbb::enumerable_thread_specific<uint64_t> rays(0);
+  tbb::enumerable_thread_specific<uint64_t> rays(0), lost(0);
   const size_t tilePixels = size_t(ts) * size_t(ts);
   tbb::parallel_for(
       tbb::blocked_range<size_t>(0, tiles.size(), 1),
@@ -122,11 +122,13 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
               f.value = s.value.data() + usedCount * tilePixels;
               f.tFarLimit = pass == 1 ? limit : bound;
               f.rays = 0;
+              f.lostRays = 0;
               std::fill_n(f.depth, tilePixels, std::numeric_limits<float>::infinity());
               std::fill_n(f.rgba, tilePixels * 4, 0.0f);
               std::fill_n(f.value, tilePixels, std::numeric_limits<float>::quiet_NaN());
               objects[k]->renderTile(gens[k], r, f);
               rays.local() += f.rays;
+              lost.local() += f.lostRays;
               ++usedCount;
               if (pass == 0 && bound) {
                 // Opaque kernels may ignore the limit: drop what lies behind the bound.
@@ -175,6 +177,7 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
       tbb::simple_partitioner());
 
   for (uint64_t r : rays) frame.stats.rays += r;
+  for (uint64_t r : lost) frame.stats.lostRays += r;
   frame.stats.ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   return frame;

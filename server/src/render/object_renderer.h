@@ -26,6 +26,7 @@ struct TileFragments {
   // early (the frame renderer drops opaque fragments beyond it either way).
   const float* tFarLimit = nullptr;
   uint64_t rays = 0;       // kernel adds the rays it traced
+  uint64_t lostRays = 0;   // tet volume modes: rays that left the mesh between tets (cracks)
 
   size_t index(int x, int y) const { return size_t(y - y0) * size_t(stride) + size_t(x - x0); }
 };

@@ -9,6 +9,8 @@ const char* renderModeName(RenderMode mode) {
     case RenderMode::kSemiIsoBelow: return "semi-iso-below";
     case RenderMode::kMip: return "mip";
     case RenderMode::kOpaque: return "opaque";
+    case RenderMode::kVolume: return "volume";
+    case RenderMode::kXray: return "xray";
   }
   return "?";
 }
@@ -19,6 +21,8 @@ std::optional<RenderMode> parseRenderMode(const std::string& name) {
   if (name == "semi-iso-below") return RenderMode::kSemiIsoBelow;
   if (name == "mip") return RenderMode::kMip;
   if (name == "opaque") return RenderMode::kOpaque;
+  if (name == "volume") return RenderMode::kVolume;
+  if (name == "xray") return RenderMode::kXray;
   return std::nullopt;
 }
 

@@ -18,11 +18,17 @@ enum class RenderMode {
   kSemiIsoAbove,  // the region where the field is >= iso, as a solid (cut faces shown)
   kSemiIsoBelow,  // the region where the field is <= iso
   kMip,           // maximum intensity projection
-  kOpaque         // tet meshes: the mesh boundary as an opaque surface, coloured by the field
+  kOpaque,        // tet meshes: the mesh as an opaque solid, coloured by the field
+  kVolume,        // emission-absorption volume rendering with a transfer function
+  kXray           // the integral of the (windowed) field along the ray
 };
 const char* renderModeName(RenderMode mode);
 std::optional<RenderMode> parseRenderMode(const std::string& name);
-inline constexpr const char* kRenderModeNames = "iso, semi-iso-above, semi-iso-below, mip, opaque";
+inline constexpr const char* kRenderModeNames = "iso, semi-iso-above, semi-iso-below, mip, opaque, volume, xray";
+// Modes composited over opaque objects (traced up to their depth) rather than merged by depth.
+inline bool isSemiTransparent(RenderMode m) {
+  return m == RenderMode::kMip || m == RenderMode::kVolume || m == RenderMode::kXray;
+}
 
 // Which acceleration structure a grid kernel uses. kNone is the unaccelerated baseline
 // (cell-by-cell DDA); kAuto picks the cheapest structure that serves the mode
@@ -48,6 +54,21 @@ struct Light {
   double intensity = 1.0;
 };
 
+// 1D transfer function: colour and opacity at positions x in [0, 1] of the object's window,
+// piecewise linear between points. Opacity is that of a slab `unitDistance` thick (world
+// units), so images do not depend on how finely a ray is sampled. Empty points: the
+// default, the object's colour map with opacity 0.5 x^2 (low values clear, high ones
+// dense); unitDistance 0: 1/32 of the object's bounding-box diagonal.
+struct TransferFunction {
+  struct Point {
+    double x;
+    Vec3d rgb;
+    double opacity;
+  };
+  std::vector<Point> points;
+  double unitDistance = 0.0;
+};
+
 struct ObjectDesc {
   std::string data;       // file path or generator spec
   std::string field;      // "" = first field
@@ -69,7 +90,18 @@ struct ObjectDesc {
   std::optional<double> mipThreshold;
   // Label fields: the labels shown (rendered as the surfaces / solids of their regions
   // with the bitmask tree); empty: the field is scalar.
+  // Tet meshes: the regions shown (the mesh's per-tet "region" ids; thesis 4.5.1.1).
   std::vector<int64_t> labels;
+  // Volume rendering and x-ray.
+  TransferFunction transferFunction;
+  bool earlyTermination = true;  // stop rays once their opacity reaches 0.995
+  // Tet meshes (thesis 4.7): colour by another field, iso lines of the coloured field,
+  // mesh edges over the surface, and mesh clipping (whole tets inside the clip box and
+  // behind the near plane, instead of smooth cuts).
+  std::string colorField;  // "" = the mode's own field
+  int isoLines = 0;        // lines at this many equal steps over the window; 0 = none
+  bool meshEdges = false;
+  bool meshClip = false;
 };
 
 // Camera as the scene file gives it: explicit OpenGL matrices, or a look-at set, or

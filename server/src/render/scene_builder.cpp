@@ -1,6 +1,7 @@
 #include "render/scene_builder.h"
 
 #include "render/kernels/grid_kernels.h"
+#include "render/kernels/tet_kernels.h"
 #include "util/error.h"
 
 namespace rs {
@@ -46,9 +47,8 @@ void makeRenderers(BuiltScene& scene, AccelCache& accel) {
         scene.renderers.push_back(
             makeGridRenderer(scene.data[i].volume, scene.desc.objects[i], scene.desc.lights, accel));
       } else {
-        throw Error(
-            "tetrahedral meshes have no fast kernel yet (the tetrahedral-mesh issue adds the "
-            "skd-tree ray tracer); render them with the reference renderer (--reference)");
+        scene.renderers.push_back(
+            makeTetRenderer(scene.data[i].mesh, scene.desc.objects[i], scene.desc.lights, accel));
       }
     } catch (const Error& e) {
       throw errorf("objects[", i, "]: ", e.what());

@@ -106,6 +106,46 @@ void applyObjectParams(ObjectDesc& o, JsonObject& j) {
       o.labels.push_back(int64_t(v));
     }
   }
+  if (auto tf = j.optObject("transfer_function")) {
+    TransferFunction f;
+    if (tf->has("points")) {
+      const nlohmann::json& pts = tf->raw("points");
+      if (!pts.is_array() || pts.size() < 2 || pts.size() > 256)
+        tf->fail("points", "expected 2..256 points [x, r, g, b, opacity]");
+      for (size_t i = 0; i < pts.size(); ++i) {
+        const auto& p = pts[i];
+        const std::string where = "points[" + std::to_string(i) + "]";
+        if (!p.is_array() || p.size() != 5) tf->fail(where, "expected [x, r, g, b, opacity]");
+        double v[5];
+        for (int k = 0; k < 5; ++k) {
+          if (!p[size_t(k)].is_number()) tf->fail(where, "expected numbers");
+          v[k] = p[size_t(k)].get<double>();
+          if (!(v[k] >= 0.0 && v[k] <= 1.0)) tf->fail(where, "values must be in [0, 1]");
+        }
+        if (i > 0 && !(v[0] >= f.points.back().x)) tf->fail(where, "x must not decrease");
+        f.points.push_back({v[0], Vec3d(v[1], v[2], v[3]), v[4]});
+      }
+    }
+    if (tf->has("preset")) {
+      // Colours of a colour map with the default opacity ramp, sampled at 17 points.
+      const std::string name = tf->string("preset");
+      const auto cm = ColorMap::preset(name);
+      if (!cm) tf->fail("preset", "'" + name + "' is not one of " + ColorMap::kPresetNames);
+      if (!f.points.empty()) tf->fail("preset", "give either 'preset' or 'points'");
+      for (int i = 0; i <= 16; ++i) {
+        const double x = i / 16.0;
+        f.points.push_back({x, cm->map(x), 0.5 * x * x});
+      }
+    }
+    f.unitDistance = tf->optNumber("unit_distance", 1e-12, kBig).value_or(0.0);
+    tf->finish();
+    o.transferFunction = std::move(f);
+  }
+  if (j.has("early_termination")) o.earlyTermination = *j.optBool("early_termination");
+  if (j.has("color_field")) o.colorField = j.string("color_field");
+  if (j.has("iso_lines")) o.isoLines = int(j.integer("iso_lines", 0, 1000));
+  if (j.has("mesh_edges")) o.meshEdges = *j.optBool("mesh_edges");
+  if (j.has("mesh_clip")) o.meshClip = *j.optBool("mesh_clip");
   if (isNull("clip_box")) {
     o.clipBox.reset();
   } else if (auto clip = j.optObject("clip_box")) {

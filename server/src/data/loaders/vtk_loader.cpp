@@ -233,9 +233,11 @@ TetMesh meshFromUnstructured(vtkUnstructuredGrid* ug, const std::string& path) {
   size_t skippedLowDim = 0;
   std::map<int, size_t> unsupported;
   vtkNew<vtkIdList> ids;
+  std::vector<vtkIdType> tetCells;  // the VTK cell of each tet
   for (vtkIdType c = 0; c < ug->GetNumberOfCells(); ++c) {
     const int type = ug->GetCellType(c);
     if (type == VTK_TETRA) {
+      tetCells.push_back(c);
       ug->GetCellPoints(c, ids);
       mesh.tets.push_back({int32_t(ids->GetId(0)), int32_t(ids->GetId(1)), int32_t(ids->GetId(2)),
                            int32_t(ids->GetId(3))});
@@ -269,9 +271,30 @@ TetMesh meshFromUnstructured(vtkUnstructuredGrid* ug, const std::string& path) {
       mesh.fields.push_back(std::move(f));
     }
   }
-  if (ug->GetCellData()->GetNumberOfArrays() > 0)
-    mesh.notes.push_back(std::to_string(ug->GetCellData()->GetNumberOfArrays()) +
-                         " cell-data arrays ignored (fields are per point)");
+  // Regions of interest (thesis 4.7.4): an integer cell array "region" (or gmsh's
+  // physical / geometrical volume tags, as meshio names them).
+  vtkCellData* cd = ug->GetCellData();
+  int ignored = cd->GetNumberOfArrays();
+  for (const char* name : {"region", "gmsh:physical", "gmsh:geometrical"}) {
+    vtkDataArray* arr = cd->GetArray(name);
+    if (!arr) continue;
+    if (arr->GetNumberOfComponents() != 1)
+      throw errorf("'", path, "': cell array '", name, "' has ", arr->GetNumberOfComponents(),
+                   " components; regions need one integer per cell");
+    mesh.regions.resize(mesh.tets.size());
+    for (size_t t = 0; t < tetCells.size(); ++t) {
+      const double v = arr->GetComponent(tetCells[t], 0);
+      if (!(std::abs(v) < 2147483647.0) || v != std::floor(v))
+        throw errorf("'", path, "': cell array '", name, "' holds ", formatNumber(v), " at cell ", tetCells[t],
+                     "; regions must be integers");
+      mesh.regions[t] = int32_t(v);
+    }
+    mesh.notes.push_back(std::string("regions from cell array '") + name + "'");
+    --ignored;
+    break;
+  }
+  if (ignored > 0)
+    mesh.notes.push_back(std::to_string(ignored) + " cell-data arrays ignored (fields are per point)");
   mesh.validate();
   mesh.buildNeighbors();
   return mesh;

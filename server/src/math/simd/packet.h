@@ -109,6 +109,7 @@ struct Int {
   friend Mask<W> operator<(Int a, Int b) { return Mask<W>(a.v < b.v); }
   friend Mask<W> operator>(Int a, Int b) { return Mask<W>(a.v > b.v); }
   friend Mask<W> operator==(Int a, Int b) { return Mask<W>(a.v == b.v); }
+  friend Mask<W> operator!=(Int a, Int b) { return Mask<W>(a.v != b.v); }
 };
 
 template <int W>

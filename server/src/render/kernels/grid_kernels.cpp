@@ -113,8 +113,9 @@ void valueWindow(const ValueRange& range, const ObjectDesc& desc, double& lo, do
 std::unique_ptr<ObjectRenderer> makeGridRenderer(std::shared_ptr<const Volume> volume, const ObjectDesc& desc,
                                                  const std::vector<Light>& lights, AccelCache& cache) {
   const FieldData& field = volume->fieldStep(desc.field, desc.timeStep);
-  if (desc.mode == RenderMode::kOpaque)
-    throw Error("mode 'opaque' is for tetrahedral meshes; grids have iso, semi-iso-above, semi-iso-below, mip");
+  if (desc.mode == RenderMode::kOpaque || desc.mode == RenderMode::kVolume || desc.mode == RenderMode::kXray)
+    throw errorf("mode '", renderModeName(desc.mode),
+                 "' is for tetrahedral meshes (so far); grids have iso, semi-iso-above, semi-iso-below, mip");
   if (desc.packet != 1 && desc.packet != 4 && desc.packet != 8)
     throw errorf("packet ", desc.packet, " is not one of 1, 4 (2x2), 8 (4x2)");
   const AccelKind accel = resolveGridAccel(desc);

@@ -1,4 +1,5 @@
 #include "render/reference/reference_renderer.h"
+#include "render/reference/reference_tets.h"
 
 #include <algorithm>
 #include <chrono>
@@ -82,7 +83,7 @@ class RefGrid final : public ReferenceObject {
       lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
       hi_ = desc_.windowHi.value_or(r.valid() ? r.max : 1.0);
     }
-    if (desc_.mode == RenderMode::kOpaque)
+    if (desc_.mode == RenderMode::kOpaque || isSemiTransparent(desc_.mode) && desc_.mode != RenderMode::kMip)
       throw errorf("reference: mode '", renderModeName(desc_.mode), "' is not defined for grids");
     if (desc_.mipThreshold) threshold_ = *desc_.mipThreshold;
     // Label fields: the surfaces of the selected labels' regions, i.e. the iso 0.5 surface
@@ -94,8 +95,8 @@ class RefGrid final : public ReferenceObject {
   Box3d worldBounds() const override { return bounds_; }
   bool opaque() const override { return desc_.mode != RenderMode::kMip; }
 
-  RefFragment trace(const Ray3d& ray, double tNear, double tFar, const Vec3d& viewDir) const override {
-    return traceRay(ray, tNear, tFar, viewDir, true);
+  RefFragment trace(const Ray3d& ray, double tNear, double tFar, const RefView& view) const override {
+    return traceRay(ray, tNear, tFar, view.viewDir, true);
   }
 
   // First surface hit (or MIP) along the ray; shade: compute colour (and shadow rays).
@@ -306,222 +307,6 @@ class RefGrid final : public ReferenceObject {
   std::set<int64_t> selected_;
 };
 
-class RefTets final : public ReferenceObject {
- public:
-  RefTets(std::shared_ptr<const TetMesh> mesh, const ObjectDesc& desc, const std::vector<Light>& lights)
-      : mesh_(std::move(mesh)), desc_(desc), lights_(lights),
-        colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))) {
-    const MeshField& field = mesh_->field(desc_.field);
-    const ValueRange r = field.range();
-    lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
-    hi_ = desc_.windowHi.value_or(r.valid() ? r.max : 1.0);
-    bounds_ = mesh_->bounds();
-    if (desc_.clipBox) bounds_ = bounds_.intersect(*desc_.clipBox);
-    tets_.resize(mesh_->tets.size());
-    for (size_t t = 0; t < tets_.size(); ++t) tets_[t] = makeTet(t, field);
-    buildBins();
-  }
-
-  Box3d worldBounds() const override { return bounds_; }
-  bool opaque() const override { return desc_.mode != RenderMode::kMip; }
-
-  RefFragment trace(const Ray3d& ray, double tNear, double tFar, const Vec3d&) const override {
-    RefFragment frag;
-    double t0 = tNear, t1 = tFar;
-    if (bounds_.empty() || !clipRayToBox(ray.origin, ray.dir, bounds_, t0, t1)) return frag;
-    std::vector<int32_t> candidates;
-    gatherCandidates(ray, t0, t1, candidates);
-    double bestT = kInf, best = -kInf;
-    int bestFace = -1;
-    const Tet* bestTet = nullptr;
-    for (int32_t id : candidates) {
-      const Tet& tet = tets_[size_t(id)];
-      if (!tet.valid) continue;
-      double tin = t0, tout = t1;
-      int face = -1;
-      bool miss = false;
-      for (int f = 0; f < 4 && !miss; ++f) {
-        const double num = glm::dot(tet.n[f], ray.origin - tet.v0) + tet.c[f];
-        const double den = glm::dot(tet.n[f], ray.dir);
-        if (den == 0.0) {
-          miss = num < 0.0;
-        } else if (den > 0.0) {
-          const double t = -num / den;
-          if (t > tin) tin = t, face = f;
-        } else {
-          tout = std::min(tout, -num / den);
-        }
-      }
-      if (miss || !(tin <= tout)) continue;
-      const double fin = tet.valueAt(ray.origin + tin * ray.dir);
-      const double fout = tet.valueAt(ray.origin + tout * ray.dir);
-      switch (desc_.mode) {
-        case RenderMode::kOpaque:
-          if (tin < bestT) bestT = tin, best = fin, bestFace = face, bestTet = &tet;
-          break;
-        case RenderMode::kIso: {
-          const double a = fin - desc_.iso, b = fout - desc_.iso;
-          double t = kInf;
-          if (a == 0.0) t = tin;
-          else if ((a < 0.0) != (b < 0.0) || b == 0.0) t = tin + (tout - tin) * (a / (a - b));
-          if (t < bestT) bestT = t, bestTet = &tet;
-          break;
-        }
-        case RenderMode::kMip:
-          if (fin > best) best = fin, bestT = tin;
-          if (fout > best) best = fout, bestT = tout;
-          break;
-      }
-    }
-    if (!(bestT < kInf)) return frag;
-    const Vec3d toEye = -glm::normalize(ray.dir);
-    if (desc_.mode == RenderMode::kMip) {
-      const double g = std::clamp((best - lo_) / (hi_ > lo_ ? hi_ - lo_ : 1.0), 0.0, 1.0);
-      if (g <= 0.0) return frag;
-      frag.t = bestT;
-      frag.rgba = Vec4d(g);
-      frag.value = best;
-      return frag;
-    }
-    Vec3d n, base;
-    if (desc_.mode == RenderMode::kIso) {
-      n = bestTet->grad;
-      base = desc_.material.color;
-      frag.value = desc_.iso;
-    } else {
-      n = bestFace >= 0 ? bestTet->n[bestFace] : toEye;  // entered through a clip plane
-      base = colormap_.map((best - lo_) / (hi_ > lo_ ? hi_ - lo_ : 1.0));
-      frag.value = best;
-    }
-    const double len = glm::length(n);
-    n = len > 0.0 ? n / len : toEye;
-    frag.t = bestT;
-    frag.rgba = Vec4d(shadePhong<double>(desc_.material, lights_, n, toEye, base), 1.0);
-    return frag;
-  }
-
- private:
-  struct Tet {
-    bool valid = false;
-    Vec3d v0;         // planes and field are relative to vertex 0 (precision far from 0)
-    Vec3d n[4];       // inward face normals (unit)
-    double c[4];      // n . (p - v0) + c >= 0 inside
-    Vec3d grad;       // field gradient
-    double f0 = 0.0;  // field at v0
-    Box3d box;
-    double valueAt(const Vec3d& p) const { return f0 + glm::dot(grad, p - v0); }
-  };
-
-  Tet makeTet(size_t t, const MeshField& field) const {
-    Tet tet;
-    const auto& ids = mesh_->tets[t];
-    Vec3d v[4];
-    double f[4];
-    for (int i = 0; i < 4; ++i) {
-      v[i] = mesh_->points[size_t(ids[size_t(i)])];
-      f[i] = field.values[size_t(ids[size_t(i)])];
-      tet.box.extend(v[i]);
-    }
-    tet.v0 = v[0];
-    for (int i = 0; i < 4; ++i) v[i] -= tet.v0;
-    const glm::dmat3 m(v[1], v[2], v[3]);  // columns
-    const double det = glm::determinant(m);
-    const double scale = glm::length(v[1]) * glm::length(v[2]) * glm::length(v[3]);
-    if (!(std::abs(det) > 1e-14 * scale) || !std::isfinite(det)) return tet;  // degenerate
-    for (int face = 0; face < 4; ++face) {
-      const Vec3d& a = v[(face + 1) % 4];
-      const Vec3d& b = v[(face + 2) % 4];
-      const Vec3d& c = v[(face + 3) % 4];
-      Vec3d n = glm::normalize(glm::cross(b - a, c - a));
-      if (glm::dot(n, v[face] - a) < 0.0) n = -n;
-      tet.n[face] = n;
-      tet.c[face] = -glm::dot(n, a);
-    }
-    // grad solves (v_i - v_0) . grad = f_i - f_0 for i = 1..3.
-    tet.grad = glm::inverse(glm::transpose(m)) * Vec3d(f[1] - f[0], f[2] - f[0], f[3] - f[0]);
-    tet.f0 = f[0];
-    tet.valid = std::isfinite(f[0]) && std::isfinite(f[1]) && std::isfinite(f[2]) && std::isfinite(f[3]);
-    return tet;
-  }
-
-  // Uniform bins over the mesh bounds listing the tets whose boxes overlap them; a ray
-  // tests the tets of the bins it passes (a superset of the tets it hits).
-  void buildBins() {
-    meshBox_ = mesh_->bounds();
-    const double cells = std::max(1.0, double(tets_.size()) / 4.0);
-    const int per = std::clamp(int(std::cbrt(cells)), 1, 128);
-    nb_ = Vec3i(per);
-    binSize_ = meshBox_.size() / Vec3d(nb_);
-    for (int a = 0; a < 3; ++a)
-      if (!(binSize_[a] > 0.0)) binSize_[a] = 1.0, nb_[a] = 1;
-    std::vector<std::vector<int32_t>> bins(size_t(nb_.x) * size_t(nb_.y) * size_t(nb_.z));
-    // Boxes grown by a hair so a tet touching a bin boundary is listed on both sides.
-    const Vec3d pad = 1e-9 * meshBox_.size() + Vec3d(1e-300);
-    for (size_t t = 0; t < tets_.size(); ++t) {
-      const Vec3i lo = binOf(tets_[t].box.lo - pad), hi = binOf(tets_[t].box.hi + pad);
-      for (int z = lo.z; z <= hi.z; ++z)
-        for (int y = lo.y; y <= hi.y; ++y)
-          for (int x = lo.x; x <= hi.x; ++x)
-            bins[size_t((z * nb_.y + y) * nb_.x + x)].push_back(int32_t(t));
-    }
-    binStart_.assign(bins.size() + 1, 0);
-    for (size_t b = 0; b < bins.size(); ++b) binStart_[b + 1] = binStart_[b] + bins[b].size();
-    binTets_.reserve(binStart_.back());
-    for (const auto& b : bins) binTets_.insert(binTets_.end(), b.begin(), b.end());
-  }
-
-  Vec3i binOf(const Vec3d& p) const {
-    Vec3i b;
-    for (int a = 0; a < 3; ++a)
-      b[a] = std::clamp(int(std::floor((p[a] - meshBox_.lo[a]) / binSize_[a])), 0, nb_[a] - 1);
-    return b;
-  }
-
-  // Bins along the ray by a 3D DDA on the uniform bin grid; every tet of those bins.
-  void gatherCandidates(const Ray3d& ray, double t0, double t1, std::vector<int32_t>& out) const {
-    double tm0 = t0, tm1 = t1;
-    if (!clipRayToBox(ray.origin, ray.dir, meshBox_, tm0, tm1)) return;
-    Vec3i b = binOf(ray.origin + tm0 * ray.dir);
-    Vec3i step;
-    Vec3d tNext, tDelta;
-    for (int a = 0; a < 3; ++a) {
-      step[a] = ray.dir[a] > 0.0 ? 1 : (ray.dir[a] < 0.0 ? -1 : 0);
-      if (step[a] == 0) {
-        tNext[a] = kInf;
-        tDelta[a] = kInf;
-        continue;
-      }
-      const double edge = meshBox_.lo[a] + (b[a] + (step[a] > 0 ? 1 : 0)) * binSize_[a];
-      tNext[a] = (edge - ray.origin[a]) / ray.dir[a];
-      tDelta[a] = binSize_[a] / std::abs(ray.dir[a]);
-    }
-    for (;;) {
-      const size_t id = size_t((int64_t(b.z) * nb_.y + b.y) * nb_.x + b.x);
-      out.insert(out.end(), binTets_.begin() + int64_t(binStart_[id]),
-                 binTets_.begin() + int64_t(binStart_[id + 1]));
-      const int a = tNext.x <= tNext.y ? (tNext.x <= tNext.z ? 0 : 2) : (tNext.y <= tNext.z ? 1 : 2);
-      if (tNext[a] > tm1) break;
-      b[a] += step[a];
-      if (b[a] < 0 || b[a] >= nb_[a]) break;
-      tNext[a] += tDelta[a];
-    }
-    std::sort(out.begin(), out.end());
-    out.erase(std::unique(out.begin(), out.end()), out.end());
-  }
-
-  std::shared_ptr<const TetMesh> mesh_;
-  ObjectDesc desc_;
-  std::vector<Light> lights_;
-  ColorMap colormap_;
-  double lo_ = 0.0, hi_ = 1.0;
-  Box3d bounds_, meshBox_;
-  std::vector<Tet> tets_;
-  Vec3i nb_{1};
-  Vec3d binSize_{1.0};
-  std::vector<size_t> binStart_;
-  std::vector<int32_t> binTets_;
-};
-
 uint8_t toByte(double v) { return uint8_t(std::lround(std::clamp(v, 0.0, 1.0) * 255.0)); }
 
 }  // namespace
@@ -529,7 +314,7 @@ uint8_t toByte(double v) { return uint8_t(std::lround(std::clamp(v, 0.0, 1.0) * 
 std::unique_ptr<ReferenceObject> makeReferenceObject(const DataSet& data, const ObjectDesc& desc,
                                                      const std::vector<Light>& lights) {
   if (data.volume) return std::make_unique<RefGrid>(data.volume, desc, lights);
-  return std::make_unique<RefTets>(data.mesh, desc, lights);
+  return makeReferenceTets(data.mesh, desc, lights);
 }
 
 Frame renderReference(const std::vector<const ReferenceObject*>& objects, const Camera& camera,
@@ -537,7 +322,12 @@ Frame renderReference(const std::vector<const ReferenceObject*>& objects, const 
   const auto start = std::chrono::steady_clock::now();
   Frame frame;
   frame.resize(camera.width(), camera.height());
-  const Vec3d viewDir = camera.viewDirection();
+  RefView view;
+  view.viewDir = camera.viewDirection();
+  view.perspective = camera.projection() == Projection::kPerspective;
+  const Camera::RayBasis basis = camera.rayBasis();
+  view.pixelDir = glm::length(basis.dDirDx);
+  view.pixelOrigin = glm::length(basis.dOriginDx);
   tbb::parallel_for(0, camera.height(), [&](int y) {
     std::vector<RefFragment> frags;
     for (int x = 0; x < camera.width(); ++x) {
@@ -549,7 +339,7 @@ Frame renderReference(const std::vector<const ReferenceObject*>& objects, const 
       for (int pass = 0; pass < 2; ++pass) {
         for (const ReferenceObject* o : objects) {
           if (o->opaque() != (pass == 0)) continue;
-          RefFragment f = o->trace(ray, camera.zNear(), pass == 0 ? tFar : opaqueT, viewDir);
+          RefFragment f = o->trace(ray, camera.zNear(), pass == 0 ? tFar : opaqueT, view);
           if (!(f.t < kInf && f.rgba.a > 0.0)) continue;
           if (pass == 0) opaqueT = std::min(opaqueT, f.t);
           frags.push_back(f);

@@ -9,7 +9,9 @@
 //     inside already (normal: the clip box face or the near plane), else the first root;
 //   grid MIP: exact maximum of the cubic over each cell segment (values at or below the
 //     background threshold are not shown); hard shadows by double-precision shadow rays;
-//   tets: exact, since fields are linear per tet (iso, MIP, opaque boundary).
+//   tets (reference_tets.cpp): exact, since fields are linear per tet (opaque, iso, semi
+//     iso, MIP, x-ray); volume rendering by midpoint steps of at most 1/256 of the unit
+//     distance and 1/1024 of the window, with the exact transfer function.
 // Conventions shared with the fast path (so results are comparable, not copied code):
 // cells with a non-finite corner are empty; a surface at a plateau is hit where the
 // plateau starts; normals are central-difference gradients interpolated trilinearly;
@@ -32,13 +34,21 @@ struct RefFragment {
   double value = std::numeric_limits<double>::quiet_NaN();
 };
 
+// What a ray needs to know of the camera: the near plane's normal and a pixel's world
+// size at ray parameter t (lines about a pixel wide: iso lines, mesh edges).
+struct RefView {
+  Vec3d viewDir{0.0, 0.0, -1.0};
+  bool perspective = true;
+  double pixelDir = 0.0, pixelOrigin = 0.0;  // |d dir / dx|, |d origin / dx|
+  double footprint(double t) const { return perspective ? pixelDir * t : pixelOrigin; }
+};
+
 class ReferenceObject {
  public:
   virtual ~ReferenceObject() = default;
   virtual Box3d worldBounds() const = 0;
   // The fragment of the ray origin + t*dir for t in [tNear, tFar]; t = kInf: none.
-  // viewDir: the camera's unit viewing direction (the near plane's normal).
-  virtual RefFragment trace(const Ray3d& ray, double tNear, double tFar, const Vec3d& viewDir) const = 0;
+  virtual RefFragment trace(const Ray3d& ray, double tNear, double tFar, const RefView& view) const = 0;
   // As ObjectRenderer::opaque: non-opaque objects are traced up to the nearest opaque hit.
   virtual bool opaque() const = 0;
 };

@@ -1,0 +1,763 @@
+#include "render/kernels/tet_kernels.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "accel/accel_cache.h"
+#include "accel/tet/tet_accel.h"
+#include "math/simd/packet.h"
+#include "render/kernels/grid_kernel_base.h"
+#include "render/shading/colormap.h"
+#include "render/shading/phong.h"
+#include "render/shading/transfer_function.h"
+#include "util/error.h"
+
+namespace rs {
+namespace {
+
+// Which nodes and tets can hold what a mode looks for (thesis 4.5.3).
+enum class Interest { kAll, kIso, kAbove, kBelow };
+
+inline bool interesting(Interest k, float lo, float hi, float iso) {
+  switch (k) {
+    case Interest::kAll: return true;
+    case Interest::kIso: return lo <= iso && iso <= hi;
+    case Interest::kAbove: return hi >= iso;
+    case Interest::kBelow: return lo <= iso;
+  }
+  return true;
+}
+
+constexpr int kFaceCut = -1;  // the ray starts at a cut (near plane or clip box)
+constexpr int kFaceIso = 4;   // the hit is on the iso surface inside the tet
+constexpr int kStackSize = 96;
+constexpr uint64_t kMaxSteps = 1u << 22;  // tets per ray in volume modes (a cycle guard)
+
+template <int W>
+struct Rays {
+  using F = simd::Float<W>;
+  F o[3], d[3], inv[3];
+  simd::Mask<W> dPos[3];  // d >= 0 (+0 counts as positive)
+  simd::Mask<W> dZero[3];
+};
+
+// The child interval of a ray crossing the plane x[axis] = p: keep <= p (side 0) or >= p.
+template <int W>
+RS_INLINE void clipToPlane(const Rays<W>& r, int axis, float p, int side, simd::Float<W>& t0, simd::Float<W>& t1) {
+  using F = simd::Float<W>;
+  const F inf(kInfF);
+  const F tp = simd::select(r.dZero[axis],
+                            simd::select(side == 0 ? (r.o[axis] <= F(p)) : (r.o[axis] >= F(p)),
+                                         side == 0 ? inf : -inf, side == 0 ? -inf : inf),
+                            (F(p) - r.o[axis]) * r.inv[axis]);
+  // keep <= p: a ray going up leaves at tp; one going down enters at tp.
+  const simd::Mask<W> upper = side == 0 ? r.dPos[axis] : !r.dPos[axis];
+  t1 = simd::select(upper, simd::min(t1, tp), t1);
+  t0 = simd::select(upper, t0, simd::max(t0, tp));
+}
+
+template <int W>
+class TetRenderer final : public ObjectRenderer {
+  using F = simd::Float<W>;
+  using I = simd::Int<W>;
+  using M = simd::Mask<W>;
+
+ public:
+  TetRenderer(std::shared_ptr<const TetMesh> mesh, const ObjectDesc& desc, const std::vector<Light>& lights,
+              std::shared_ptr<const TetAccel> shared)
+      : mesh_(std::move(mesh)), desc_(desc), lights_(lights), shared_(std::move(shared)),
+        colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))) {
+    const MeshField& field = mesh_->field(desc_.field);
+    const ValueRange r = field.range();
+    colorField_ = desc_.colorField.empty() ? &field : &mesh_->field(desc_.colorField);
+    const ValueRange cr = colorField_->range();
+    const bool ownWindow = desc_.colorField.empty() || isVolumetric();
+    const ValueRange& wr = ownWindow ? r : cr;
+    lo_ = desc_.windowLo.value_or(wr.valid() ? wr.min : 0.0);
+    hi_ = desc_.windowHi.value_or(wr.valid() ? wr.max : 1.0);
+    if (!(hi_ > lo_)) hi_ = lo_ + 1.0;
+    bounds_ = tetObjectBounds(*mesh_, desc_);
+    origin_ = shared_->origin();
+    const Box3d meshBox = mesh_->bounds();
+    meshLo_ = Vec3f(meshBox.lo - origin_);
+    meshHi_ = Vec3f(meshBox.hi - origin_);
+    cutBox_ = desc_.clipBox.has_value() && !desc_.meshClip;
+    if (cutBox_) {
+      clipLo_ = Vec3f(desc_.clipBox->lo - origin_);
+      clipHi_ = Vec3f(desc_.clipBox->hi - origin_);
+    }
+    meanEdge_ = float(shared_->meanEdge());
+    unitDistance_ = tfUnitDistance(desc_.transferFunction, meshBox);
+    table_ = TransferTable(desc_.transferFunction, colormap_, unitDistance_);
+    interest_ = desc_.mode == RenderMode::kIso            ? Interest::kIso
+                : desc_.mode == RenderMode::kSemiIsoAbove ? Interest::kAbove
+                : desc_.mode == RenderMode::kSemiIsoBelow ? Interest::kBelow
+                                                          : Interest::kAll;
+    // Regions of interest and mesh clipping are importance bits of this renderer's copy
+    // of the tree (the records stay shared).
+    const bool regions = !desc_.labels.empty();
+    if (regions || (desc_.meshClip && desc_.clipBox)) {
+      if (regions && mesh_->regions.empty())
+        throw Error("labels: this mesh has no per-tet 'region' cell field to select regions from");
+      auto own = std::make_shared<TetAccel>(*shared_);
+      own->setImportance([&](uint32_t t) {
+        if (regions && std::find(desc_.labels.begin(), desc_.labels.end(), int64_t(mesh_->regions[t])) ==
+                           desc_.labels.end())
+          return false;
+        if (desc_.meshClip && desc_.clipBox) {
+          for (int32_t v : mesh_->tets[t])
+            if (!desc_.clipBox->contains(mesh_->points[size_t(v)])) return false;
+        }
+        return true;
+      });
+      acc_ = own;
+    } else {
+      acc_ = shared_;
+    }
+  }
+
+  Box3d worldBounds() const override { return bounds_; }
+  Vec3d localOrigin() const override { return origin_; }
+  bool opaque() const override { return !isVolumetric(); }
+  std::string describe() const override {
+    return std::string("tet-") + renderModeName(desc_.mode) + "/skd-tree x" + std::to_string(W);
+  }
+
+  void renderTile(const RayGen& gen, const PixelRect& rect, TileFragments& out) const override {
+    constexpr int pw = PacketShape<W>::kWidth, ph = PacketShape<W>::kHeight;
+    RayPacket<W> packet;
+    for (int y = rect.y0; y < rect.y1; y += ph)
+      for (int x = rect.x0; x < rect.x1; x += pw) {
+        makePacket(gen, x, y, rect, packet);
+        tracePacket(gen, packet, out);
+      }
+  }
+
+ private:
+  bool isVolumetric() const { return isSemiTransparent(desc_.mode); }
+
+  // Per-lane cut interval (near plane, clip box, far limit) and the culling interval (the
+  // cut interval inside the mesh bounds).
+  struct Setup {
+    Rays<W> rays;
+    F cut0, cut1;      // the real cuts: hits may start at cut0 (then their face is the cut)
+    I cutFace;         // -2 near plane, 0..2 the clip box face's axis
+    F cull0, cull1;    // cut interval inside the mesh box
+    M active;
+    size_t pixel[W];
+  };
+
+  bool setup(const RayGen& gen, const RayPacket<W>& p, TileFragments& out, Setup& s) const {
+    s.rays.o[0] = p.ox;
+    s.rays.o[1] = p.oy;
+    s.rays.o[2] = p.oz;
+    s.rays.d[0] = p.dx;
+    s.rays.d[1] = p.dy;
+    s.rays.d[2] = p.dz;
+    for (int a = 0; a < 3; ++a) {
+      s.rays.inv[a] = F(1.0f) / s.rays.d[a];
+      s.rays.dZero[a] = s.rays.d[a] == F(0.0f);
+      s.rays.dPos[a] = s.rays.d[a] >= F(0.0f);
+    }
+    (void)gen;
+    s.cut0 = p.tNear;
+    s.cut1 = p.tFar;
+    s.cutFace = I(-2);
+    for (int lane = 0; lane < W; ++lane) {
+      s.pixel[lane] = p.active[lane] ? out.index(p.px[lane], p.py[lane]) : 0;
+      if (out.tFarLimit && p.active[lane]) s.cut1.set(lane, std::min(s.cut1[lane], out.tFarLimit[s.pixel[lane]]));
+    }
+    if (cutBox_) {
+      for (int a = 0; a < 3; ++a) {
+        F t0 = -F(kInfF), t1 = F(kInfF);
+        clipToPlane(s.rays, a, clipLo_[a], 1, t0, t1);
+        clipToPlane(s.rays, a, clipHi_[a], 0, t0, t1);
+        const M later = t0 > s.cut0;
+        s.cut0 = simd::select(later, t0, s.cut0);
+        s.cutFace = simd::select(later, I(a), s.cutFace);
+        s.cut1 = simd::min(s.cut1, t1);
+      }
+    }
+    s.cull0 = s.cut0;
+    s.cull1 = s.cut1;
+    for (int a = 0; a < 3; ++a) {
+      clipToPlane(s.rays, a, meshLo_[a], 1, s.cull0, s.cull1);
+      clipToPlane(s.rays, a, meshHi_[a], 0, s.cull0, s.cull1);
+    }
+    s.active = p.active & (s.cull0 <= s.cull1);
+    uint32_t n = 0;
+    for (int lane = 0; lane < W; ++lane) n += p.active[lane];
+    out.rays += n;
+    return simd::any(s.active);
+  }
+
+  // --- the barycentric ray-tet test (thesis Alg. 12 / 13) for W rays against one tet ---
+  struct Planes {
+    F beta[4], gamma[4];  // b_i(t) = beta_i + t gamma_i
+  };
+  RS_INLINE void planes(const TetRecord& r, const Rays<W>& ray, Planes& pl) const {
+    for (int i = 0; i < 4; ++i) {
+      const F nx(r.nx[i]), ny(r.ny[i]), nz(r.nz[i]);
+      pl.beta[i] = nx * ray.o[0] + ny * ray.o[1] + nz * ray.o[2] + F(r.c[i]);
+      pl.gamma[i] = nx * ray.d[0] + ny * ray.d[1] + nz * ray.d[2];
+    }
+  }
+  // [near, far] of the rays inside the tet, starting from [t0, t1]; face: the face that
+  // gave near (kFaceCut: near stayed t0). Returns the lanes with near < far.
+  RS_INLINE M enterExit(const Planes& pl, F t0, F t1, F& nearT, F& farT, I& face) const {
+    nearT = t0;
+    farT = t1;
+    face = I(kFaceCut);
+    M miss(false);
+    for (int i = 0; i < 4; ++i) {
+      const F ti = -pl.beta[i] / pl.gamma[i];
+      const M enter = pl.gamma[i] > F(0.0f), leave = pl.gamma[i] < F(0.0f);
+      miss |= (pl.gamma[i] == F(0.0f)) & (pl.beta[i] < F(0.0f));  // parallel, outside
+      const M later = enter & (ti > nearT);
+      nearT = simd::select(later, ti, nearT);
+      face = simd::select(later, I(i), face);
+      farT = simd::select(leave & (ti < farT), ti, farT);
+    }
+    return !miss & (nearT < farT);
+  }
+
+  // --- first hits: opaque, iso, semi iso (and the entry tets of the volume modes) ---
+  struct Hit {
+    F t;
+    I tet, face;
+  };
+
+  // Traverses the tree for the lanes `active` within [cull0, cull1]; tests tets against
+  // [cut0, cut1]; keeps the nearest hit per lane in h (h.t = +inf: none). anyHit: stop
+  // at the first hit (shadow rays).
+  void firstHit(const Setup& s, const F& cut0, const F& cut1, M active, Interest interest, Hit& h,
+                bool anyHit = false) const {
+    const TetAccel& acc = *acc_;
+    const SkdNode* nodes = acc.nodeData();
+    const TetRecord* recs = acc.records();
+    const uint32_t* ids = acc.ids();
+    const float iso = float(desc_.iso);
+    struct Entry {
+      uint32_t node;
+      float lo, hi;
+      F t0, t1;
+    };
+    Entry stack[kStackSize];
+    int sp = 0;
+    uint32_t node = 0;
+    float nlo = acc.rootMin(), nhi = acc.rootMax();
+    F t0 = simd::max(s.cull0, cut0), t1 = simd::min(s.cull1, cut1);
+    const F rel(1e-6f);
+    for (;;) {
+      const M alive = active & (t0 <= t1) & (t0 <= h.t);
+      const SkdNode& nd = nodes[node];
+      bool visit = simd::any(alive) && (nd.info & skd::kImportant) && interesting(interest, nlo, nhi, iso);
+      if (visit && skd::kind(nd.info) == skd::kLeaf) {
+        F l0 = t0, l1 = t1;
+        for (int k = 0; k < 2; ++k) {
+          const int axis = int((nd.info >> (4 + 3 * k)) & 3u), side = int((nd.info >> (6 + 3 * k)) & 1u);
+          clipToPlane(s.rays, axis, nd.plane[k], side, l0, l1);
+        }
+        l0 = l0 - rel * simd::abs(l0);
+        l1 = l1 + rel * simd::abs(l1);
+        const M in = alive & (l0 <= l1);
+        if (simd::any(in)) {
+          const bool all = (nd.info & skd::kAllImportant) != 0;
+          const uint32_t end = nd.offset + skd::count(nd.info);
+          for (uint32_t k = nd.offset; k < end; ++k) {
+            if (!all && !(ids[k] & skd::kIdImportant)) continue;
+            testTet(recs[k], int32_t(k), s, cut0, cut1, in, interest, iso, h);
+          }
+          if (anyHit && simd::all(!active | (h.t < F(kInfF)))) return;
+        }
+        visit = false;
+      }
+      if (visit) {
+        const int axis = int(skd::kind(nd.info));
+        F lt0 = t0, lt1 = t1, rt0 = t0, rt1 = t1;
+        clipToPlane(s.rays, axis, nd.plane[0], 0, lt0, lt1);
+        clipToPlane(s.rays, axis, nd.plane[1], 1, rt0, rt1);
+        lt0 = lt0 - rel * simd::abs(lt0);
+        lt1 = lt1 + rel * simd::abs(lt1);
+        rt0 = rt0 - rel * simd::abs(rt0);
+        rt1 = rt1 + rel * simd::abs(rt1);
+        float clo[2], chi[2];
+        acc.childRanges(nd.info, nlo, nhi, clo, chi);
+        // Near child first, by the direction of the packet's first live ray.
+        int firstLane = 0;
+        const uint32_t bits = alive.bits();
+        firstLane = __builtin_ctz(bits);
+        const bool leftFirst = s.rays.d[axis][firstLane] >= 0.0f;
+        const int nearChild = leftFirst ? 0 : 1;
+        const F& n0 = leftFirst ? lt0 : rt0;
+        const F& n1 = leftFirst ? lt1 : rt1;
+        const F& f0 = leftFirst ? rt0 : lt0;
+        const F& f1 = leftFirst ? rt1 : lt1;
+        if (sp < kStackSize) stack[sp++] = {nd.offset + uint32_t(1 - nearChild), clo[1 - nearChild], chi[1 - nearChild], f0, f1};
+        node = nd.offset + uint32_t(nearChild);
+        nlo = clo[nearChild];
+        nhi = chi[nearChild];
+        t0 = n0;
+        t1 = n1;
+        continue;
+      }
+      if (sp == 0) return;
+      const Entry& e = stack[--sp];
+      node = e.node;
+      nlo = e.lo;
+      nhi = e.hi;
+      t0 = e.t0;
+      t1 = e.t1;
+    }
+  }
+
+  RS_INLINE void testTet(const TetRecord& r, int32_t id, const Setup& s, const F& cut0, const F& cut1, M lanes,
+                         Interest interest, float iso, Hit& h) const {
+    if (interest != Interest::kAll) {
+      const float lo = std::min(std::min(r.s[0], r.s[1]), std::min(r.s[2], r.s[3]));
+      const float hi = std::max(std::max(r.s[0], r.s[1]), std::max(r.s[2], r.s[3]));
+      if (!interesting(interest, lo, hi, iso)) return;
+    }
+    Planes pl;
+    planes(r, s.rays, pl);
+    F nearT, farT;
+    I face;
+    M hit = lanes & enterExit(pl, cut0, simd::min(cut1, h.t), nearT, farT, face);
+    if (simd::none(hit)) return;
+    if (desc_.meshClip) hit &= !((face == I(kFaceCut)) & (s.cutFace == I(-2)));  // straddles the near plane
+    F t = nearT;
+    if (interest != Interest::kAll) {
+      // The field along the ray is linear in the tet: v(t) = a + b t.
+      F a(0.0f), b(0.0f);
+      for (int i = 0; i < 4; ++i) {
+        a += F(r.s[i]) * pl.beta[i];
+        b += F(r.s[i]) * pl.gamma[i];
+      }
+      const F vin = a + b * nearT, vout = a + b * farT, fiso(iso);
+      const F cross = simd::select(b != F(0.0f), (fiso - a) / simd::select(b != F(0.0f), b, F(1.0f)), nearT);
+      const F tc = simd::min(simd::max(cross, nearT), farT);
+      M inside, reaches;
+      if (interest == Interest::kAbove) {
+        inside = vin >= fiso;
+        reaches = vout >= fiso;
+      } else if (interest == Interest::kBelow) {
+        inside = vin <= fiso;
+        reaches = vout <= fiso;
+      } else {
+        inside = vin == fiso;
+        reaches = ((vin < fiso) & (vout >= fiso)) | ((vin > fiso) & (vout <= fiso));
+      }
+      hit &= inside | reaches;
+      t = simd::select(inside, nearT, tc);
+      face = simd::select(inside, interest == Interest::kIso ? I(kFaceIso) : face, I(kFaceIso));
+    }
+    const M better = hit & (t < h.t);
+    h.t = simd::select(better, t, h.t);
+    h.tet = simd::select(better, I(id), h.tet);
+    h.face = simd::select(better, face, h.face);
+  }
+
+  // --- the packet: surfaces shaded, volume modes marched ---
+  void tracePacket(const RayGen& gen, const RayPacket<W>& p, TileFragments& out) const {
+    Setup s;
+    if (!setup(gen, p, out, s)) return;
+    if (isVolumetric()) {
+      march(gen, s, out);
+      return;
+    }
+    Hit h{F(kInfF), I(-1), I(kFaceCut)};
+    firstHit(s, s.cut0, s.cut1, s.active, interest_, h);
+    for (int lane = 0; lane < W; ++lane) {
+      if (!s.active[lane] || !(h.t[lane] < kInfF)) continue;
+      shade(gen, s, lane, h.t[lane], h.tet[lane], h.face[lane], out);
+    }
+  }
+
+  // Barycentrics of lane's ray in tet at t.
+  void barycentric(const TetRecord& r, const Vec3f& o, const Vec3f& d, float t, float b[4]) const {
+    const Vec3f p = o + t * d;
+    for (int i = 0; i < 4; ++i) b[i] = r.nx[i] * p.x + r.ny[i] * p.y + r.nz[i] * p.z + r.c[i];
+  }
+  float fieldAt(const MeshField& f, int32_t tet, const float b[4]) const {
+    const auto& v = mesh_->tets[acc_->ids()[tet] & ~skd::kIdImportant];
+    float s = 0.0f;
+    for (int i = 0; i < 4; ++i) s += b[i] * f.values[size_t(v[size_t(i)])];
+    return s;
+  }
+  Vec3f gradientOf(const TetRecord& r, const float s[4]) const {
+    Vec3f g(0.0f);
+    for (int i = 0; i < 4; ++i) g += s[i] * Vec3f(r.nx[i], r.ny[i], r.nz[i]);
+    return g;
+  }
+
+  void shade(const RayGen& gen, const Setup& s, int lane, float t, int32_t tet, int face, TileFragments& out) const {
+    const TetRecord& r = acc_->records()[tet];
+    const Vec3f o(s.rays.o[0][lane], s.rays.o[1][lane], s.rays.o[2][lane]);
+    const Vec3f d(s.rays.d[0][lane], s.rays.d[1][lane], s.rays.d[2][lane]);
+    const Vec3f toEye = -glm::normalize(d);
+    float b[4];
+    barycentric(r, o, d, t, b);
+    if (face >= 0 && face < 4) b[face] = 0.0f;  // on that face exactly (thesis 4.6.4.1)
+    Vec3f n;
+    if (face >= 0 && face < 4) {
+      n = Vec3f(r.nx[face], r.ny[face], r.nz[face]);
+    } else if (face == kFaceIso) {
+      n = gradientOf(r, r.s);
+    } else {
+      const int cf = s.cutFace[lane];
+      n = Vec3f(0.0f);
+      if (cf >= 0) n[cf] = d[cf] > 0.0f ? -1.0f : 1.0f;
+      else n = -gen.viewDir;
+    }
+    const float len = glm::length(n);
+    n = len > 0.0f ? n / len : toEye;
+    // Colour: opaque by the field (or colour field); surfaces by the material unless a
+    // colour field is given.
+    const bool byValue = desc_.mode == RenderMode::kOpaque || !desc_.colorField.empty();
+    float cs[4];
+    const auto& verts = mesh_->tets[acc_->ids()[tet] & ~skd::kIdImportant];
+    for (int i = 0; i < 4; ++i) cs[i] = colorField_->values[size_t(verts[size_t(i)])];
+    float value = 0.0f;
+    for (int i = 0; i < 4; ++i) value += b[i] * cs[i];
+    const float x = float((value - lo_) / (hi_ - lo_));
+    Vec3f base = byValue ? Vec3f(colormap_.map(x)) : Vec3f(desc_.material.color);
+    uint8_t shadowed[8] = {};
+    if (desc_.shadows) shadowRays(o + t * d, n, toEye, shadowed);
+    Vec3f color = shadePhong<float>(desc_.material, lights_, n, toEye, base, shadowed);
+    // Iso lines and mesh edges, about a pixel wide at any distance (thesis 4.7.1.3, 4.7.2).
+    // A pixel's size at depth t: rays are affine in the pixel (thesis 2.5.1).
+    const float footprint = gen.perspective ? glm::length(gen.dDirDx) * t : glm::length(gen.dOriginDx);
+    if (desc_.isoLines > 0) {
+      const float step = 1.0f / float(desc_.isoLines);
+      const float dv = std::abs(x - step * std::round(x / step));
+      const float gx = glm::length(gradientOf(r, cs)) / float(hi_ - lo_);
+      const float dist = gx > 0.0f ? dv / gx : kInfF;
+      color = glm::mix(color, Vec3f(0.0f), 0.8f * coverage(dist, footprint));
+    }
+    if (desc_.meshEdges) {
+      // Distance to the nearest other face of the tet: the surface point's distance to
+      // the edges of the face it lies on.
+      float dist = kInfF;
+      for (int i = 0; i < 4; ++i) {
+        if (i == face) continue;
+        const float nl = glm::length(Vec3f(r.nx[i], r.ny[i], r.nz[i]));
+        if (nl > 0.0f) dist = std::min(dist, std::max(b[i], 0.0f) / nl);
+      }
+      color = glm::mix(color, Vec3f(0.08f, 0.08f, 0.1f), 0.85f * coverage(dist, footprint));
+    }
+    const size_t px = s.pixel[lane];
+    out.depth[px] = t;
+    out.rgba[px * 4 + 0] = color.r;
+    out.rgba[px * 4 + 1] = color.g;
+    out.rgba[px * 4 + 2] = color.b;
+    out.rgba[px * 4 + 3] = 1.0f;
+    out.value[px] = value;
+  }
+
+  // A line of the given world distance from the point covers the pixel by this much: 1
+  // within half a footprint, fading to 0 at one and a half.
+  static float coverage(float dist, float footprint) {
+    return std::clamp(1.5f - dist / std::max(footprint, 1e-30f), 0.0f, 1.0f);
+  }
+
+  void shadowRays(const Vec3f& p, const Vec3f& n, const Vec3f& toEye, uint8_t shadowed[8]) const {
+    const Vec3f facing = glm::dot(n, toEye) < 0.0f ? -n : n;
+    for (size_t li = 0; li < lights_.size() && li < 8; ++li) {
+      if (lights_[li].type != Light::Type::kDirectional) continue;
+      const Vec3f towards = -glm::normalize(Vec3f(lights_[li].direction));
+      if (glm::dot(facing, towards) <= 0.0f) continue;
+      // Start a hundredth of a tet off the surface, towards the light's side.
+      const Vec3f start = p + (0.01f * meanEdge_) * facing;
+      shadowed[li] = occluded(start, towards);
+    }
+  }
+
+  bool occluded(const Vec3f& start, const Vec3f& dir) const {
+    Setup s;
+    for (int a = 0; a < 3; ++a) {
+      s.rays.o[a] = F(start[a]);
+      s.rays.d[a] = F(dir[a]);
+      s.rays.inv[a] = F(1.0f) / s.rays.d[a];
+      s.rays.dZero[a] = s.rays.d[a] == F(0.0f);
+      s.rays.dPos[a] = s.rays.d[a] >= F(0.0f);
+    }
+    s.cut0 = F(0.0f);
+    s.cut1 = F(kInfF);
+    s.cutFace = I(-2);
+    if (cutBox_)
+      for (int a = 0; a < 3; ++a) {
+        clipToPlane(s.rays, a, clipLo_[a], 1, s.cut0, s.cut1);
+        clipToPlane(s.rays, a, clipHi_[a], 0, s.cut0, s.cut1);
+      }
+    s.cull0 = s.cut0;
+    s.cull1 = s.cut1;
+    for (int a = 0; a < 3; ++a) {
+      clipToPlane(s.rays, a, meshLo_[a], 1, s.cull0, s.cull1);
+      clipToPlane(s.rays, a, meshHi_[a], 0, s.cull0, s.cull1);
+    }
+    M lane0(false);
+    lane0.set(0, true);
+    s.active = lane0 & (s.cull0 <= s.cull1);
+    if (simd::none(s.active)) return false;
+    Hit h{F(kInfF), I(-1), I(kFaceCut)};
+    firstHit(s, s.cut0, s.cut1, s.active, interest_, h, true);
+    return h.t[0] < kInfF;
+  }
+
+  // --- volume, MIP, x-ray: incremental traversal tet to tet (thesis 4.5.4, 4.6.4.3) ---
+  void march(const RayGen& gen, Setup& s, TileFragments& out) const {
+    (void)gen;
+    const TetRecord* recs = acc_->records();
+    const uint32_t* ids = acc_->ids();
+    const bool roi = acc_ != shared_;  // some tets are off: they add nothing
+    const float lo = float(lo_), inv = float(1.0 / (hi_ - lo_));
+    float dlen[W];
+    for (int lane = 0; lane < W; ++lane)
+      dlen[lane] = std::sqrt(s.rays.d[0][lane] * s.rays.d[0][lane] + s.rays.d[1][lane] * s.rays.d[1][lane] +
+                             s.rays.d[2][lane] * s.rays.d[2][lane]);
+    // Per lane state.
+    float tr[W], cr[W], cg[W], cb[W], first[W], best[W], bestT[W], sum[W];
+    bool lost[W] = {};
+    uint64_t steps[W] = {};
+    for (int lane = 0; lane < W; ++lane) {
+      tr[lane] = 1.0f;
+      cr[lane] = cg[lane] = cb[lane] = 0.0f;
+      first[lane] = kInfF;
+      best[lane] = -kInfF;
+      bestT[lane] = kInfF;
+      sum[lane] = 0.0f;
+    }
+    // Entry tets: the first hit (any tet of interest), later re-entries past an exit.
+    F start = s.cut0;
+    M pending = s.active;
+    I cur(-1), entry(kFaceCut);
+    F t = s.cut0;
+    const float crack = 1e-4f * meanEdge_;  // a re-entry this close to the exit: a crack
+    float exitT[W];
+    bool flatExit[W] = {};
+    bool reentry = false;
+    while (simd::any(pending)) {
+      Hit h{F(kInfF), I(-1), I(kFaceCut)};
+      firstHit(s, start, s.cut1, pending, Interest::kAll, h);
+      M alive(false);
+      for (int lane = 0; lane < W; ++lane) {
+        if (!pending[lane] || !(h.t[lane] < kInfF)) continue;
+        if (reentry && !flatExit[lane] && (h.t[lane] - exitT[lane]) * dlen[lane] < 2.0f * crack) lost[lane] = true;
+        flatExit[lane] = false;
+        alive.set(lane, true);
+      }
+      cur = simd::select(alive, h.tet, cur);
+      entry = simd::select(alive, h.face, entry);
+      t = simd::select(alive, h.t, t);
+      // Walk.
+      M exited(false);
+      while (simd::any(alive)) {
+        // Gather each lane's record into SIMD form (thesis 4.6.4.3).
+        Planes pl;
+        F sv[4];
+        for (int i = 0; i < 4; ++i) {
+          F nx, ny, nz, c;
+          for (int lane = 0; lane < W; ++lane) {
+            const TetRecord& r = recs[alive[lane] ? cur[lane] : cur[simd::any(alive) ? __builtin_ctz(alive.bits()) : 0]];
+            nx.set(lane, r.nx[i]);
+            ny.set(lane, r.ny[i]);
+            nz.set(lane, r.nz[i]);
+            c.set(lane, r.c[i]);
+            sv[i].set(lane, r.s[i]);
+          }
+          pl.beta[i] = nx * s.rays.o[0] + ny * s.rays.o[1] + nz * s.rays.o[2] + c;
+          pl.gamma[i] = nx * s.rays.d[0] + ny * s.rays.d[1] + nz * s.rays.d[2];
+        }
+        F tex(kInfF);
+        I exf(-1);
+        for (int i = 0; i < 4; ++i) {
+          const M cand = (pl.gamma[i] < F(0.0f)) & (entry != I(i));
+          const F ti = -pl.beta[i] / pl.gamma[i];
+          const M u = cand & (ti < tex);
+          tex = simd::select(u, ti, tex);
+          exf = simd::select(u, I(i), exf);
+        }
+        tex = simd::max(tex, t);
+        const F end = simd::min(tex, s.cut1);
+        F a(0.0f), b(0.0f);
+        for (int i = 0; i < 4; ++i) {
+          a += sv[i] * pl.beta[i];
+          b += sv[i] * pl.gamma[i];
+        }
+        const F vin = a + b * t, vout = a + b * end;
+        for (int lane = 0; lane < W; ++lane) {
+          if (!alive[lane]) continue;
+          const bool on = !roi || (ids[cur[lane]] & skd::kIdImportant);
+          const float t0 = t[lane], t1 = end[lane];
+          if (exf[lane] < 0) {
+            // No exit face: a flat tet (its planes are zero, thesis records cannot hold
+            // it) or a ray inside a face plane. Step over it by a re-entry search from
+            // here; that is no crack.
+            exited.set(lane, true);
+            exitT[lane] = t0;
+            flatExit[lane] = true;
+            alive.set(lane, false);
+            continue;
+          }
+          if (on && t1 > t0) accumulate(lane, t0, t1, vin[lane], vout[lane], dlen[lane], lo, inv, tr, cr, cg, cb,
+                                        first, best, bestT, sum);
+          bool done = t1 >= s.cut1[lane] || (desc_.earlyTermination && desc_.mode == RenderMode::kVolume &&
+                                             tr[lane] < 0.005f);
+          if (++steps[lane] > kMaxSteps) {
+            done = true;
+            lost[lane] = true;
+          }
+          int f = exf[lane];
+          if (!done) {
+            int32_t nb = f >= 0 ? recs[cur[lane]].neighbor[f] : -1;
+            if (nb < 0 && f >= 0) {
+              // Leaving through the boundary: a face whose exit ties within rounding and
+              // that has a neighbour keeps the ray inside (edges on the boundary).
+              const TetRecord& r = recs[cur[lane]];
+              const float tol = 1e-6f * std::max(std::abs(tex[lane]), 1.0f) + 1e-5f * crack / dlen[lane];
+              for (int i = 0; i < 4; ++i) {
+                if (i == entry[lane] || r.neighbor[i] < 0 || !(pl.gamma[i][lane] < 0.0f)) continue;
+                const float ti = -pl.beta[i][lane] / pl.gamma[i][lane];
+                if (ti <= tex[lane] + tol) {
+                  nb = r.neighbor[i];
+                  break;
+                }
+              }
+            }
+            if (nb < 0) {
+              exited.set(lane, true);
+              exitT[lane] = t1;
+              done = true;
+            } else {
+              cur.set(lane, nb & kNeighborIdMask);
+              entry.set(lane, nb >> kNeighborFaceShift);
+              t.set(lane, t1);
+            }
+          }
+          if (done) alive.set(lane, false);
+        }
+      }
+      // Re-entry pass for the lanes that left through the boundary (non-convex meshes,
+      // thesis 4.7.3): look again beyond a hair past the exit.
+      pending = exited;
+      reentry = true;
+      for (int lane = 0; lane < W; ++lane)
+        if (pending[lane]) start.set(lane, exitT[lane] + crack / dlen[lane]);
+    }
+    for (int lane = 0; lane < W; ++lane) {
+      if (!s.active[lane]) continue;
+      out.lostRays += lost[lane];
+      const size_t px = s.pixel[lane];
+      float rgba[4] = {0, 0, 0, 0}, depth = kInfF, value = std::numeric_limits<float>::quiet_NaN();
+      if (desc_.mode == RenderMode::kVolume) {
+        rgba[0] = cr[lane];
+        rgba[1] = cg[lane];
+        rgba[2] = cb[lane];
+        rgba[3] = 1.0f - tr[lane];
+        depth = first[lane];
+      } else if (desc_.mode == RenderMode::kMip) {
+        const float g = std::clamp((best[lane] - lo) * inv, 0.0f, 1.0f);
+        if (g > 0.0f) rgba[0] = rgba[1] = rgba[2] = rgba[3] = g, depth = bestT[lane], value = best[lane];
+      } else {  // x-ray
+        const float g = 1.0f - std::exp(-sum[lane] / float(unitDistance_));
+        if (g > 0.0f) rgba[0] = rgba[1] = rgba[2] = rgba[3] = g, depth = first[lane];
+      }
+      if (!(rgba[3] > 0.0f)) continue;
+      out.depth[px] = depth;
+      for (int c = 0; c < 4; ++c) out.rgba[px * 4 + size_t(c)] = rgba[c];
+      out.value[px] = value;
+    }
+  }
+
+  // One segment [t0, t1] of a ray inside a tet, the field linear from vin to vout.
+  void accumulate(int lane, float t0, float t1, float vin, float vout, float dlen, float lo, float inv, float* tr,
+                  float* cr, float* cg, float* cb, float* first, float* best, float* bestT, float* sum) const {
+    switch (desc_.mode) {
+      case RenderMode::kMip:
+        if (vin > best[lane]) best[lane] = vin, bestT[lane] = t0;
+        if (vout > best[lane]) best[lane] = vout, bestT[lane] = t1;
+        break;
+      case RenderMode::kXray: {
+        const float xin = std::clamp((vin - lo) * inv, 0.0f, 1.0f), xout = std::clamp((vout - lo) * inv, 0.0f, 1.0f);
+        const float add = 0.5f * (xin + xout) * (t1 - t0) * dlen;
+        if (add > 0.0f && first[lane] == kInfF) first[lane] = t0;
+        sum[lane] += add;
+        break;
+      }
+      default: {  // volume: emission-absorption, sub-steps where the field changes fast
+        const float xin = (vin - lo) * inv, xout = (vout - lo) * inv;
+        const int n = std::clamp(int(std::ceil(std::abs(xout - xin) * 64.0f)), 1, 16);
+        const float len = (t1 - t0) * dlen / float(n), dt = (t1 - t0) / float(n);
+        for (int k = 0; k < n && tr[lane] > 0.0f; ++k) {
+          const float x = xin + (xout - xin) * (float(k) + 0.5f) / float(n);
+          const TransferTable::Entry e = table_.at(x);
+          const float alpha = 1.0f - std::exp(-e.sigma * len);
+          if (alpha <= 0.0f) continue;
+          if (first[lane] == kInfF) first[lane] = t0 + dt * float(k);
+          const float w = tr[lane] * alpha;
+          cr[lane] += w * e.r;
+          cg[lane] += w * e.g;
+          cb[lane] += w * e.b;
+          tr[lane] *= 1.0f - alpha;
+        }
+        break;
+      }
+    }
+  }
+
+  std::shared_ptr<const TetMesh> mesh_;
+  ObjectDesc desc_;
+  std::vector<Light> lights_;
+  std::shared_ptr<const TetAccel> shared_, acc_;
+  ColorMap colormap_;
+  const MeshField* colorField_ = nullptr;
+  double lo_ = 0.0, hi_ = 1.0;
+  Box3d bounds_;
+  Vec3d origin_;
+  Vec3f meshLo_, meshHi_, clipLo_, clipHi_;
+  bool cutBox_ = false;
+  float meanEdge_ = 1.0f;
+  double unitDistance_ = 1.0;
+  TransferTable table_;
+  Interest interest_ = Interest::kAll;
+};
+
+}  // namespace
+
+Box3d tetObjectBounds(const TetMesh& mesh, const ObjectDesc& desc) {
+  Box3d b = mesh.bounds();
+  if (desc.clipBox && !desc.meshClip) b = b.intersect(*desc.clipBox);
+  return b;
+}
+
+std::shared_ptr<const TetAccel> tetAccelFor(const std::shared_ptr<const TetMesh>& mesh, const std::string& fieldName,
+                                            AccelCache& cache) {
+  const MeshField& field = mesh->field(fieldName);
+  const std::string name = std::string(TetAccel::kName) + " " + mesh->source + " field " + field.name;
+  return cache.get<TetAccel>(std::shared_ptr<const void>(mesh), &field, 0, name,
+                             [&] { return TetAccel::build(*mesh, field, mesh->bounds().lo); });
+}
+
+std::unique_ptr<ObjectRenderer> makeTetRenderer(std::shared_ptr<const TetMesh> mesh, const ObjectDesc& desc,
+                                                const std::vector<Light>& lights,
+                                                std::shared_ptr<const TetAccel> accel) {
+  if (!desc.colorField.empty()) mesh->field(desc.colorField);  // names the fields if missing
+  switch (desc.packet) {
+    case 1: return std::make_unique<TetRenderer<1>>(mesh, desc, lights, std::move(accel));
+    case 4: return std::make_unique<TetRenderer<4>>(mesh, desc, lights, std::move(accel));
+    case 8: return std::make_unique<TetRenderer<8>>(mesh, desc, lights, std::move(accel));
+  }
+  throw errorf("packet ", desc.packet, " is not one of 1, 4 (2x2), 8 (4x2)");
+}
+
+std::unique_ptr<ObjectRenderer> makeTetRenderer(std::shared_ptr<const TetMesh> mesh, const ObjectDesc& desc,
+                                                const std::vector<Light>& lights, AccelCache& cache) {
+  if (desc.accel != AccelKind::kAuto)
+    throw errorf("accel '", accelName(desc.accel), "' is for grids; tet meshes use their skd-tree (accel auto)");
+  if (desc.mipLevels != 0) throw Error("mip_levels is for grids; tet MIP is exact");
+  if (desc.timeStep != 0) throw errorf("meshes have one time step; 'time' ", desc.timeStep, " does not exist");
+  if (!desc.colorField.empty()) mesh->field(desc.colorField);
+  return makeTetRenderer(mesh, desc, lights, tetAccelFor(mesh, desc.field, cache));
+}
+
+}  // namespace rs
