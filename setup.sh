@@ -39,9 +39,26 @@ if [ ${#missing[@]} -gt 0 ]; then
   $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >/dev/null
 fi
 
+# The web client needs Node.js >= 18 with npm: a machine's own, else Debian's (group web).
+if ! command -v npm >/dev/null 2>&1; then
+  web=()
+  while read -r group pkg; do [ "$group" = web ] && web+=("$pkg"); done < docker/packages.txt
+  echo "setup.sh: npm not found; installing Debian's ${web[*]}"
+  sudo=""
+  [ "$(id -u)" -ne 0 ] && sudo="sudo"
+  $sudo env DEBIAN_FRONTEND=noninteractive apt-get update -qq
+  $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${web[@]}" >/dev/null
+fi
+
 jobs=$(nproc)
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j "$jobs"
+
+# The browser client (web/ -> web/dist, served by the server): locked npm packages.
+if [ ! -d web/node_modules ] || [ web/package-lock.json -nt web/node_modules/.package-lock.json ]; then
+  (cd web && npm ci --no-audit --no-fund --loglevel=error)
+fi
+(cd web && npm run --silent build)
 
 case "$what" in
   run)

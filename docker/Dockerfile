@@ -7,13 +7,15 @@
 FROM debian:bookworm AS build
 COPY docker/packages.txt /tmp/packages.txt
 RUN apt-get update && \
-    awk '$1 == "build" || $1 == "run" {print $2}' /tmp/packages.txt | \
+    awk '$1 == "build" || $1 == "run" || $1 == "web" {print $2}' /tmp/packages.txt | \
       xargs apt-get install -y && \
     rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .
 RUN cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF && \
     cmake --build build --target raystream
+# The browser client (Vite 6 runs on Debian's Node.js 18).
+RUN cd web && rm -rf node_modules dist && npm ci --no-audit --no-fund && npm run build
 
 FROM debian:bookworm
 COPY docker/packages.txt /tmp/packages.txt
@@ -26,8 +28,7 @@ RUN apt-get update && \
     rm -rf /var/lib/apt/lists/*
 COPY --from=build /src/build/bin/raystream /usr/local/bin/raystream
 COPY configs /opt/raystream/configs
-# The web client, when it has been built (web/dist); the server also runs without it.
-COPY web /opt/raystream/web
+COPY --from=build /src/web/dist /opt/raystream/web/dist
 WORKDIR /opt/raystream
 EXPOSE 8080
 ENTRYPOINT ["raystream"]

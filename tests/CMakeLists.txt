@@ -18,7 +18,7 @@ function(raystream_py_test name dir module)
     TIMEOUT 600)
 endfunction()
 
-foreach(suite Info Render Bench BenchEncode CameraPaths BadInput)
+foreach(suite Info Render Bench BenchEncode CameraPaths BadInput TetMeshes)
   raystream_py_test(cli.${suite} cli test_cli.${suite})
 endforeach()
 raystream_py_test(proto.schemas proto test_schemas)
@@ -26,3 +26,18 @@ raystream_py_test(proto.vectors proto test_vectors)
 foreach(suite DefaultServer RestrictedServer Lifecycle)
   raystream_py_test(server.${suite} integration test_server.${suite})
 endforeach()
+
+# The browser client: unit tests (vitest, Node) and end-to-end tests (Playwright driving
+# Debian's headless Chromium against a real server). ./setup.sh installs and builds web/.
+find_program(RAYSTREAM_NPM npm)
+if(RAYSTREAM_NPM)
+  add_test(NAME web.unit COMMAND ${RAYSTREAM_NPM} test --silent WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/web)
+  add_test(NAME web.e2e COMMAND ${RAYSTREAM_NPM} run --silent e2e WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/web)
+  set_tests_properties(web.unit PROPERTIES TIMEOUT 300)
+  # Serial: software WebGL and the server share the two cores with nothing else.
+  set_tests_properties(web.e2e PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE ENVIRONMENT
+    "RAYSTREAM_E2E_REQUIRED=1;RAYSTREAM_BIN=$<TARGET_FILE:raystream>;RAYSTREAM_ROOT=${PROJECT_SOURCE_DIR};RAYSTREAM_ARTIFACTS=${CMAKE_BINARY_DIR}/artifacts/browser")
+else()
+  add_test(NAME web.npm_missing COMMAND ${CMAKE_COMMAND} -E false)
+  message(WARNING "npm not found: the web client's tests cannot run (./setup.sh test installs Node.js)")
+endif()

@@ -1,0 +1,304 @@
+// End-to-end: a real `raystream serve` (default scene: MRI brain iso surface) and the web
+// client in headless Chromium (SwiftShader WebGL2). Run: cd web && npm run e2e
+// (needs build/bin/raystream, web/dist, /usr/bin/chromium, mricron-data).
+// Screenshots go to RAYSTREAM_ARTIFACTS (default: a new temporary folder, printed).
+import { after, before, describe, it } from 'node:test';
+import assert from 'node:assert/strict';
+import { readFileSync } from 'node:fs';
+import { join } from 'node:path';
+import {
+  artifactsDir, missingPrerequisite, openClient, repoRoot, startBrowser, startServer,
+} from './lib.mjs';
+
+const missing = missingPrerequisite();
+// Under ctest (and so in the README test command) a missing prerequisite is a failure, not a skip.
+if (missing && process.env.RAYSTREAM_E2E_REQUIRED === '1') throw new Error(`browser tests cannot run: ${missing}`);
+const kSize = 512;
+
+/** Samples along the 12 bounding box edges, probed in the page in one call. */
+async function probeBoxEdges(page, samplesPerEdge = 40) {
+  return page.evaluate(({ n, size }) => {
+    const rs = window.raystream;
+    const b = rs.state.bounds;
+    const corner = (i) => [i & 1 ? b.max[0] : b.min[0], i & 2 ? b.max[1] : b.min[1], i & 4 ? b.max[2] : b.min[2]];
+    const points = [];
+    const meta = [];
+    for (let i = 0; i < 8; ++i) {
+      for (const bit of [1, 2, 4]) {
+        if (i & bit) continue;
+        const a = corner(i), c = corner(i | bit);
+        for (let k = 1; k < n; ++k) {
+          const t = k / n;
+          const p = [a[0] + t * (c[0] - a[0]), a[1] + t * (c[1] - a[1]), a[2] + t * (c[2] - a[2])];
+          const w = rs.project(p);
+          const x = Math.floor(w[0]), y = Math.floor(w[1]);
+          if (x < 2 || y < 2 || x >= size - 2 || y >= size - 2) continue;
+          points.push([x, y]);
+          meta.push({ edge: `${i}-${i | bit}`, linear: rs.linearDepth(p) });
+        }
+      }
+    }
+    return rs.probeMany(points).map((r, i) => ({ ...r, ...meta[i] }));
+  }, { n: samplesPerEdge, size: kSize });
+}
+
+/** Moves a range input like a drag does: value, then an input event. */
+async function setSlider(page, selector, value) {
+  await page.locator(selector).evaluate((el, v) => {
+    el.value = String(v);
+    el.dispatchEvent(new Event('input', { bubbles: true }));
+    el.dispatchEvent(new Event('change', { bubbles: true }));
+  }, value);
+}
+
+const near = (a, b, tol) => a.every((v, i) => Math.abs(v - b[i]) <= tol);
+
+describe('web client against a real server', { skip: missing ?? false }, () => {
+  let server, browser, page, shots;
+
+  before(async () => {
+    shots = artifactsDir();
+    console.log(`# screenshots in ${shots}`);
+    server = await startServer();
+    browser = await startBrowser();
+    page = browser.page;
+    await openClient(page, server.url, `size=${kSize}x${kSize}`);
+    // Axes share three edges with the box; the merge test wants box lines only.
+    await page.evaluate(() => window.raystream.setOverlay({ showAxes: false }));
+  });
+
+  after(async () => {
+    if (browser && process.env.RAYSTREAM_E2E_LOGS) console.log(browser.logs.join('\n'));
+    await browser?.close();
+    await server?.stop();
+  });
+
+  it('connects, opens the default scene and shows the brain', async () => {
+    const st = await page.evaluate(() => window.raystream.state);
+    assert.equal(st.connected, true);
+    assert.equal(st.params.mode, 'iso');
+    assert.deepEqual(st.viewport, [kSize, kSize]);
+    const bg = st.background.map((v) => Math.round(v * 255));
+    const probes = await page.evaluate(() => window.raystream.probeMany([[256, 256], [240, 250], [270, 262], [256, 230]]));
+    for (const p of probes) {
+      assert.ok(Number.isFinite(p.server.depth), `server hit at ${p.x},${p.y}`);
+      assert.ok(!near(p.final.slice(0, 3), bg, 8), `pixel ${p.x},${p.y} ${p.final} differs from the background ${bg}`);
+    }
+    const summary = await page.evaluate(() => window.raystream.serverFrameSummary());
+    assert.ok(summary.hits > 0.15 * kSize * kSize, `brain covers ${summary.hits} pixels`);
+    assert.deepEqual(await page.evaluate(() => window.raystream.state.errors), []);
+    await page.screenshot({ path: join(shots, 'iso.png') });
+  });
+
+  it("decodes the protocol's JPEG and PNG tile vectors in the browser within their tolerance", async () => {
+    const dir = join(repoRoot, 'proto', 'vectors', 'tiles');
+    const index = JSON.parse(readFileSync(join(dir, 'index.json'), 'utf8')).filter((v) => v.color === 'jpeg' || v.color === 'png');
+    assert.ok(index.length >= 2);
+    for (const v of index) {
+      const bin = readFileSync(join(dir, v.file));
+      const hdr = { colorBytes: bin.readUInt32LE(28), headerBytes: bin.readUInt16LE(6) };
+      const colour = [...bin.subarray(hdr.headerBytes, hdr.headerBytes + hdr.colorBytes)];
+      const got = await page.evaluate(async ({ bytes, mime, w, h }) => {
+        // The client's path: createImageBitmap without premultiplication or colour
+        // conversion, uploaded to a texture, read back.
+        const bmp = await createImageBitmap(new Blob([new Uint8Array(bytes)], { type: mime }), { premultiplyAlpha: 'none', colorSpaceConversion: 'none' });
+        const c = document.createElement('canvas');
+        const gl = c.getContext('webgl2');
+        const tex = gl.createTexture();
+        gl.bindTexture(gl.TEXTURE_2D, tex);
+        gl.pixelStorei(gl.UNPACK_COLORSPACE_CONVERSION_WEBGL, gl.NONE);
+        gl.pixelStorei(gl.UNPACK_PREMULTIPLY_ALPHA_WEBGL, false);
+        gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA8, gl.RGBA, gl.UNSIGNED_BYTE, bmp);
+        const fb = gl.createFramebuffer();
+        gl.bindFramebuffer(gl.FRAMEBUFFER, fb);
+        gl.framebufferTexture2D(gl.FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_2D, tex, 0);
+        const out = new Uint8Array(w * h * 4);
+        gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, out);
+        return Array.from(out);
+      }, { bytes: colour, mime: v.color === 'png' ? 'image/png' : 'image/jpeg', w: v.width, h: v.height });
+      const want = readFileSync(join(dir, v.rgba));
+      let worst = 0;
+      for (let i = 0; i < want.length; i += 4) {
+        for (let c = 0; c < 3; ++c) worst = Math.max(worst, Math.abs(got[i + c] - want[i + c]));
+        if (v.color === 'png') worst = Math.max(worst, Math.abs(got[i + 3] - want[i + 3]));
+      }
+      assert.ok(worst <= v.rgba_tolerance, `${v.name}: worst channel error ${worst} > ${v.rgba_tolerance}`);
+    }
+  });
+
+  it('keeps showing the last frame, reprojected, while the camera moves', async () => {
+    const r = await page.evaluate(() => {
+      const rs = window.raystream;
+      rs.orbit(0.05, 0);
+      const p = rs.probe(256, 256); // drawn at once, before any new frame can arrive
+      return { kind: rs.state.lastDrawKind, p };
+    });
+    assert.equal(r.kind, 'reproject');
+    const bg = (await page.evaluate(() => window.raystream.state.background)).map((v) => Math.round(v * 255));
+    assert.ok(!near(r.p.final.slice(0, 3), bg, 8), 'the centre is not blank while waiting');
+    await page.evaluate(() => window.raystream.waitForFrame("f.quality === 'full'", 30000));
+  });
+
+  it('a mouse drag orbits: new frames with new seq, coarse ones replaced by full', async () => {
+    const before = await page.evaluate(() => window.raystream.lastFrame);
+    const box = await page.locator('#view').boundingBox();
+    await page.mouse.move(box.x + 200, box.y + 260);
+    await page.mouse.down();
+    for (let i = 1; i <= 12; ++i) await page.mouse.move(box.x + 200 + i * 10, box.y + 260 - i * 2, { steps: 1 });
+    await page.mouse.up();
+    const after = await page.evaluate((seq) => window.raystream.waitForFrame(`f.seq > ${seq} && f.quality === 'full'`, 30000), before.seq);
+    assert.ok(after.seq > before.seq, `seq ${after.seq} > ${before.seq}`);
+    assert.notDeepEqual(after.modelview, before.modelview);
+    // set_camera went out at most once per displayed frame.
+    const st = await page.evaluate(() => ({ seq: window.raystream.state.seq, shown: window.raystream.stats.framesDisplayed }));
+    assert.ok(st.seq - before.seq <= 12, `${st.seq - before.seq} cameras for 12 mouse moves`);
+    // The last frame shown is the full one of the newest camera.
+    await page.waitForTimeout(400);
+    const last = await page.evaluate(() => window.raystream.lastFrame);
+    assert.equal(last.quality, 'full');
+    assert.equal(last.seq, st.seq);
+    await page.screenshot({ path: join(shots, 'moved.png') });
+  });
+
+  it('the keyboard orbits and zooms the focused canvas', async () => {
+    const before = await page.evaluate(() => window.raystream.lastFrame);
+    await page.locator('#view').focus();
+    await page.keyboard.press('ArrowLeft');
+    await page.keyboard.press('+');
+    const after = await page.evaluate((seq) => window.raystream.waitForFrame(`f.seq > ${seq} && f.quality === 'full'`, 30000), before.seq);
+    assert.notDeepEqual(after.modelview, before.modelview);
+  });
+
+  it('pixel probes prove the depth merge both ways on the bounding box edges', async () => {
+    const probes = await probeBoxEdges(page);
+    const drawn = probes.filter((p) => Number.isFinite(p.local.depth) && p.local.rgba[3] === 255);
+    assert.ok(drawn.length > 50, `${drawn.length} box pixels found`);
+    const boxColor = drawn[0].local.rgba.slice(0, 3);
+    const hidden = [], inFront = [], alone = [];
+    for (const p of drawn) {
+      const s = p.server;
+      if (!Number.isFinite(s.depth)) alone.push(p);
+      else if (s.depth < p.local.depth * 0.98) hidden.push(p);
+      else if (s.depth > p.local.depth * 1.02) inFront.push(p);
+    }
+    assert.ok(hidden.length >= 5, `box behind the brain at ${hidden.length} pixels`);
+    assert.ok(alone.length >= 5, `box over background at ${alone.length} pixels`);
+    assert.ok(inFront.length >= 5, `box in front of the brain at ${inFront.length} pixels`);
+    for (const p of hidden) {
+      // The volume is in front: the final pixel is the server's colour, not the box's.
+      assert.ok(near(p.final.slice(0, 3), p.server.rgba.slice(0, 3), 2), `hidden box at ${p.x},${p.y}: final ${p.final} server ${p.server.rgba}`);
+      assert.ok(!near(p.final.slice(0, 3), boxColor, 10), `hidden box at ${p.x},${p.y} shows the box colour`);
+    }
+    for (const p of [...alone, ...inFront]) {
+      assert.ok(near(p.final.slice(0, 3), boxColor, 2), `visible box at ${p.x},${p.y} (edge ${p.edge}): final ${p.final}, box ${boxColor}, server depth ${p.server.depth}, box depth ${p.local.depth}`);
+    }
+  });
+
+  it('the iso slider changes the image', async () => {
+    const before = await page.evaluate(() => ({ s: window.raystream.serverFrameSummary(), f: window.raystream.lastFrame }));
+    await setSlider(page, '#iso', 95);
+    await page.waitForFunction(() => window.raystream.state.params.iso === 95, null, { timeout: 30000 });
+    await page.evaluate((frame) => window.raystream.waitForFrame(`f.frame > ${frame} && f.quality === 'full'`, 30000), before.f.frame);
+    await page.waitForTimeout(300);
+    const after = await page.evaluate(() => window.raystream.serverFrameSummary());
+    const changed = Math.abs(after.hits - before.s.hits) / before.s.hits + Math.abs(after.meanDepth - before.s.meanDepth) / before.s.meanDepth;
+    assert.ok(changed > 0.01, `iso 50 -> 95: hits ${before.s.hits} -> ${after.hits}, mean depth ${before.s.meanDepth} -> ${after.meanDepth}`);
+    await page.screenshot({ path: join(shots, 'iso95.png') });
+    await setSlider(page, '#iso', 50);
+    await page.waitForFunction(() => window.raystream.state.params.iso === 50, null, { timeout: 30000 });
+  });
+
+  it('MIP: the RSDB depth bound cuts the rays at the local geometry', async () => {
+    // The server's camera, zoomed out until the whole box is in view: the box corner
+    // nearest to the eye projects onto the brain, its three edges in front of the volume.
+    await page.locator('#view').focus();
+    await page.keyboard.press('r');
+    for (let i = 0; i < 4; ++i) await page.keyboard.press('-');
+    await page.evaluate(() => window.raystream.waitForFrame('f.quality === "full"', 30000));
+    await page.locator('#mode').selectOption('mip');
+    await page.waitForFunction(() => window.raystream.state.params.mode === 'mip', null, { timeout: 30000 });
+    await page.evaluate(() => window.raystream.waitForFrame('f.quality === "full" && f.depth_bound === true', 60000));
+    const withBound = await probeBoxEdges(page);
+    await page.screenshot({ path: join(shots, 'mip.png') });
+    const state = await page.evaluate(() => window.raystream.state.bound);
+    assert.ok(state.sent >= 1 && state.active, `bound sent: ${JSON.stringify(state)}`);
+
+    await page.evaluate(() => window.raystream.setBound(false));
+    await page.evaluate(() => window.raystream.waitForFrame('f.quality === "full" && !f.depth_bound', 60000));
+    const without = await probeBoxEdges(page);
+    await page.screenshot({ path: join(shots, 'mip_no_bound.png') });
+
+    // Box pixels in front of bright MIP content: with the bound the ray ends at the box,
+    // so the server pixel there is (nearly) empty; without it, the maximum behind shows.
+    // Server MIP colour is premultiplied grey (g, g, g, g); JPEG drops alpha, so the
+    // intensity is the largest channel where the ray found a maximum (finite depth).
+    const intensity = (s) => (s && Number.isFinite(s.depth) ? Math.max(...s.rgba.slice(0, 3)) : 0);
+    let cut = 0, compared = 0, behind = 0, behindSame = 0;
+    for (let i = 0; i < withBound.length; ++i) {
+      const a = withBound[i], b = without[i];
+      if (!Number.isFinite(a.local.depth) || !b.server) continue;
+      const lumWithout = intensity(b.server);
+      if (lumWithout < 60) continue; // nothing bright behind this box pixel
+      compared++;
+      if (intensity(a.server) < lumWithout - 40) cut++;
+      // An edge behind the whole brain (the maximum lies in front of it) cuts nothing.
+      if (b.server.depth < a.local.depth * 0.8) {
+        behind++;
+        if (Math.abs(intensity(a.server) - lumWithout) <= 12) behindSame++;
+      }
+    }
+    console.log(`# MIP bound: ${cut} of ${compared} bright box pixels cut; ${behindSame} of ${behind} edges behind the brain unchanged`);
+    assert.ok(behind < 5 || behindSame >= 0.8 * behind, `edges behind the brain keep the maximum: ${behindSame} of ${behind}`);
+    await page.evaluate(() => window.raystream.setBound(true));
+    assert.ok(compared >= 10, `${compared} box pixels over bright MIP content`);
+    assert.ok(cut >= 5, `the bound cut ${cut} of ${compared} rays`);
+  });
+
+  it('MIP with particles: particles cut the rays, composited under the server layer', async () => {
+    await page.evaluate(() => window.raystream.setParticles(30000));
+    const sent0 = await page.evaluate(() => window.raystream.state.bound.sent);
+    await page.waitForFunction((n) => window.raystream.state.bound.sent >= n + 2, sent0, { timeout: 30000 })
+      .catch(async (e) => { throw new Error(`${e.message}: ${JSON.stringify(await page.evaluate(() => window.raystream.state))}`); });
+    await page.evaluate(() => window.raystream.waitForFrame('f.depth_bound === true', 60000));
+    await page.screenshot({ path: join(shots, 'mip_particles.png') });
+    const st = await page.evaluate(() => window.raystream.state);
+    assert.equal(st.particles, 30000);
+    assert.deepEqual(st.errors, []);
+  });
+
+  it('iso with particles: particles animate on the GPU and are depth tested', async () => {
+    await page.locator('#mode').selectOption('iso');
+    await page.waitForFunction(() => window.raystream.state.params.mode === 'iso', null, { timeout: 30000 });
+    await page.evaluate(() => window.raystream.waitForFrame('f.quality === "full"', 60000));
+    const a = await page.evaluate(() => window.raystream.readParticles(64));
+    await page.waitForTimeout(500);
+    const b = await page.evaluate(() => window.raystream.readParticles(64));
+    let moved = 0;
+    for (let i = 0; i < 64; ++i) if (Math.hypot(a[4 * i] - b[4 * i], a[4 * i + 1] - b[4 * i + 1], a[4 * i + 2] - b[4 * i + 2]) > 1e-4) moved++;
+    assert.ok(moved > 32, `${moved} of 64 particles moved`);
+    const bounds = await page.evaluate(() => window.raystream.state.bounds);
+    for (let i = 0; i < 64; ++i) {
+      for (let k = 0; k < 3; ++k) assert.ok(b[4 * i + k] >= bounds.min[k] - 1 && b[4 * i + k] <= bounds.max[k] + 1, 'particle inside the bounds');
+    }
+    await page.screenshot({ path: join(shots, 'particles.png') });
+    await page.evaluate(() => window.raystream.setParticles(0));
+  });
+
+  it('server errors are shown readably and the session stays usable', async () => {
+    // lo > hi passes the client's schema check; the server refuses it on meaning.
+    const err = await page.evaluate(() => window.raystream.setParam('window', [90, 10]).then(() => null, (e) => e.message));
+    assert.ok(err, 'set_params with window [90, 10] must fail');
+    const text = await page.locator('#errors li').first().textContent();
+    assert.match(text, /set_params/);
+    assert.match(text, /window/);
+    assert.ok(text.length > 30, `readable message: ${text}`);
+    // A client-side check names the field and the allowed values without sending.
+    const local = await page.evaluate(() => window.raystream.setParam('mip_levels', -3).then(() => null, (e) => e.message));
+    assert.ok(local);
+    assert.match(await page.locator('#errors li').first().textContent(), /mip_levels.*integer in 0\.\.65536/);
+    // Still usable: a valid change is answered.
+    await page.evaluate(() => window.raystream.setParam('window', [10, 90]));
+    await page.evaluate(() => window.raystream.waitForFrame('true', 30000));
+    await page.screenshot({ path: join(shots, 'error.png') });
+  });
+});

@@ -1,0 +1,667 @@
+// The client: session state, the frame loop, and what the UI and the test hook call.
+//
+// Per displayed frame (requestAnimationFrame):
+//  1. particles advance (transform feedback);
+//  2. at most one set_camera goes out, only if the camera changed (semi-transparent modes
+//     send the RSDB depth bound of the local geometry first, same seq);
+//  3. the picture is drawn: opaque modes merge the server's depth and then draw local
+//     geometry depth tested against it; semi-transparent modes draw the local geometry and
+//     composite the server layer (cut at our bound) over it. While the camera moved and
+//     the server's frame is not there yet, the last frame is reprojected.
+import { Connection } from './protocol/connection';
+import {
+  describeError, helloMsg, kSemiTransparentModes, setCameraMsg, setParamsMsg,
+  type ErrorMsg, type FrameMsg, type ObjectParams, type OpenedMsg, type ServerMsg, type StreamSettings,
+  type SummaryMsg, type WelcomeMsg, type Colormap,
+} from './protocol/messages';
+import { BoundCompression, BoundEncoding, encodeDepthBound } from './protocol/depth_bound';
+import { deflateWithStreams } from './protocol/tile';
+import { OrbitCamera, type Bounds } from './math/orbit_camera';
+import type { ViewCamera } from './math/view_camera';
+import type { Vec3 } from './math/mat4';
+import type { ProjectionKind } from './math/depth';
+import { ServerLayer, type ShownFrame } from './render/server_layer';
+import { FramePipeline, browserCodecs, streamCodecs, type FrameTiming } from './render/frame_pipeline';
+import { Overlays, type OverlayOptions } from './render/overlays';
+import { ParticleSystem, decodeBase64 } from './render/particles';
+import { LocalDepth } from './render/local_depth';
+import { GpuTimer } from './gl/gpu_timer';
+
+export interface FrameRecord extends FrameTiming {
+  /** GPU (or CPU) time of the first merge / composite pass that showed this frame. */
+  mergeMs?: number;
+  mergeKind?: string;
+  displayed: boolean;
+  latencyMs?: number;
+  renderMs?: number;
+}
+
+export interface AppStats {
+  fps: number;
+  latencyMs: number;
+  renderMs: number;
+  bytesPerSecond: number;
+  decodeMs: number;
+  uploadMs: number;
+  mergeMs: number;
+  framesReceived: number;
+  framesDisplayed: number;
+  particles: number;
+  particleStepMs: number;
+}
+
+export interface AppEvents {
+  onWelcome?(w: WelcomeMsg): void;
+  onOpened?(o: OpenedMsg): void;
+  onSummary?(s: SummaryMsg): void;
+  onParams?(p: ObjectParams): void;
+  onStream?(s: StreamSettings): void;
+  onProgress?(stage: string, fraction: number, message?: string): void;
+  onError?(text: string, e?: ErrorMsg): void;
+  onStatus?(text: string): void;
+}
+
+export interface ProbeResult {
+  x: number;
+  y: number;
+  server: { rgba: number[]; depth: number } | null;
+  local: { rgba: number[]; depth: number };
+  final: number[];
+  frame: number | null;
+}
+
+const kMaxRecords = 4000;
+
+export class App {
+  readonly gl: WebGL2RenderingContext;
+  readonly layer: ServerLayer;
+  readonly pipeline: FramePipeline;
+  readonly overlays: Overlays;
+  readonly particles: ParticleSystem;
+  readonly localDepth: LocalDepth;
+  private readonly timer: GpuTimer;
+  conn: Connection | null = null;
+
+  welcome: WelcomeMsg | null = null;
+  opened: OpenedMsg | null = null;
+  summary: SummaryMsg | null = null;
+  summarySupported = true;
+  camera: OrbitCamera | null = null;
+  /** What the server has for object `objectIndex` (confirmed by `params`). */
+  params: ObjectParams = {};
+  private pendingParams: ObjectParams[] = [];
+  private paramWaiters: { resolve: () => void; reject: (e: Error) => void }[] = [];
+  stream: StreamSettings = {};
+  objectIndex = 0;
+  background: Vec3 = [0, 0, 0];
+  fixedViewport: [number, number] | null = null;
+
+  seq = 0;
+  private sentCameraVersion = -1;
+  private sentView: ViewCamera | null = null;
+  private sendingCamera = false;
+  private readonly cameraSentAt = new Map<number, number>();
+
+  boundEnabled = true;
+  boundSupported = true;
+  private boundInFlight: { seq: number; at: number } | null = null;
+  private boundGeometryVersion = -1;
+  boundActive = false;
+  boundsSent = 0;
+  boundBytes = 0;
+  /** Bumped when local opaque geometry changes (particles moved, box or clip box). */
+  geometryVersion = 0;
+
+  animateParticles = true;
+  overlay: OverlayOptions = {
+    showBox: true, showAxes: true, clipBox: null, colormap: 'grayscale', window: [0, 1], showColorBar: true, showScaleBar: true,
+  };
+  showTrails = true;
+
+  errors: string[] = [];
+  records: FrameRecord[] = [];
+  private recordByFrame = new Map<number, FrameRecord>();
+  framesDisplayed = 0;
+  private lastDrawnFrame = -1;
+  private lastTick = 0;
+  private fpsTimes: number[] = [];
+  private bytesWindow: [number, number][] = [];
+  private lastLatency = 0;
+  private particleStepMs = 0;
+  lastDrawKind = 'none';
+  private running = false;
+  private frameWaiters: { pred: (f: ShownFrame) => boolean; resolve: (f: ShownFrame) => void }[] = [];
+
+  constructor(readonly canvas: HTMLCanvasElement, private readonly events: AppEvents = {}) {
+    const gl = canvas.getContext('webgl2', { antialias: false, alpha: false, depth: true, premultipliedAlpha: true, preserveDrawingBuffer: false });
+    if (!gl) throw new Error('WebGL2 is not available in this browser');
+    if (!gl.getExtension('EXT_color_buffer_float')) throw new Error('EXT_color_buffer_float is missing: float depth pictures cannot be stored');
+    this.gl = gl;
+    this.layer = new ServerLayer(gl);
+    this.overlays = new Overlays(gl);
+    this.particles = new ParticleSystem(gl);
+    this.localDepth = new LocalDepth(gl);
+    const query = new URLSearchParams(globalThis.location?.search ?? '');
+    // GPU timer queries only when asked for (?gputimer=1, the benchmark): reading their
+    // results is a synchronous round trip to the GPU process every frame.
+    this.timer = new GpuTimer(gl, query.get('gputimer') === '1');
+    this.pipeline = new FramePipeline(this.layer, query.get('inflate') === 'stream' ? streamCodecs : browserCodecs, {
+      onCommit: (shown, timing) => this.onCommit(shown, timing),
+      onError: (text) => this.reportError(text),
+    });
+  }
+
+  // ---- Session ------------------------------------------------------------------------
+
+  connect(url: string): void {
+    this.events.onStatus?.(`connecting to ${url}`);
+    this.conn = new Connection(url, {
+      onOpen: () => {
+        this.events.onStatus?.('connected');
+        const hello = helloMsg('raystream-web');
+        const token = this.token();
+        if (token) hello.token = token;
+        this.conn!.send(hello);
+      },
+      onMessage: (m) => this.onMessage(m),
+      onBinary: (d) => this.pipeline.onTile(d),
+      onClose: (reason) => {
+        this.events.onStatus?.(`disconnected: ${reason}`);
+        this.reportError(`Connection closed: ${reason}`);
+      },
+      onLocalError: (text) => this.reportError(text),
+    });
+    this.conn.connect();
+  }
+
+  private token(): string | undefined {
+    return new URLSearchParams(location.search).get('token') ?? undefined;
+  }
+
+  openScene(scene: string): void {
+    if (!this.conn) return;
+    this.opened = null;
+    this.summary = null;
+    this.events.onProgress?.('load', 0, `opening ${scene}`);
+    this.conn.send({ type: 'open', scene, viewport: this.viewport() });
+  }
+
+  private onMessage(m: ServerMsg): void {
+    switch (m.type) {
+      case 'welcome': {
+        this.welcome = m;
+        this.stream = { ...m.stream };
+        this.events.onWelcome?.(m);
+        this.events.onStream?.(this.stream);
+        const wanted = new URLSearchParams(location.search).get('scene');
+        const scene = wanted && m.scenes.includes(wanted) ? wanted : m.scenes.includes('default') ? 'default' : m.scenes[0];
+        if (scene) this.openScene(scene);
+        else this.reportError('The server offers no scenes (welcome.scenes is empty)');
+        break;
+      }
+      case 'progress':
+        this.events.onProgress?.(m.stage, m.fraction, m.message);
+        break;
+      case 'opened':
+        this.onOpened(m);
+        break;
+      case 'frame':
+        this.onFrameMessage(m);
+        break;
+      case 'params': {
+        const p = this.pendingParams.shift();
+        if (p) this.params = { ...this.params, ...p };
+        this.paramWaiters.shift()?.resolve();
+        this.events.onParams?.(this.params);
+        this.syncOverlayFromParams();
+        break;
+      }
+      case 'stream': {
+        const { type: _t, ...s } = m;
+        this.stream = s;
+        this.layer.reset();
+        this.events.onStream?.(s);
+        break;
+      }
+      case 'summary':
+        if (m.object === this.objectIndex) this.onSummary(m);
+        break;
+      case 'error':
+        this.onServerError(m);
+        break;
+      default:
+        break;
+    }
+  }
+
+  private onServerError(e: ErrorMsg): void {
+    if (e.request === 'set_params') {
+      this.pendingParams.shift();
+      this.paramWaiters.shift()?.reject(new Error(describeError(e)));
+      this.events.onParams?.(this.params); // controls go back to what the server has
+    }
+    if (e.request === 'get_summary' || (e.code === 'unknown_type' && !this.summary)) this.summarySupported = false;
+    if (e.code === 'bad_message' || (e.code === 'invalid_field' && e.request === 'RSDB')) {
+      // A server without RSDB: the implicit merge is off (semi-transparent layers are
+      // still composited over local geometry, but not cut at it).
+      if (e.code === 'bad_message') this.boundSupported = false;
+      this.boundInFlight = null;
+    }
+    this.reportError(describeError(e), e);
+  }
+
+  reportError(text: string, e?: ErrorMsg): void {
+    this.errors.push(text);
+    if (this.errors.length > 50) this.errors.shift();
+    this.events.onError?.(text, e);
+    console.warn(text);
+  }
+
+  private onOpened(m: OpenedMsg): void {
+    this.opened = m;
+    this.layer.reset();
+    this.background = (m.background ?? [0, 0, 0]) as Vec3;
+    const [w, h] = this.viewport();
+    this.camera = OrbitCamera.fromMatrices(m.camera.modelview, m.camera.projection, w, h, m.bounds);
+    const url = new URLSearchParams(location.search);
+    if (url.get('projection') === 'parallel') this.camera.setKind('parallel');
+    this.sentCameraVersion = -1;
+    this.boundInFlight = null;
+    this.boundActive = false;
+    this.pendingParams = [];
+    const o = m.objects[this.objectIndex] ?? m.objects[0];
+    this.objectIndex = m.objects[this.objectIndex] ? this.objectIndex : 0;
+    this.params = { mode: o.mode, iso: o.iso };
+    this.overlay.window = o.range ? [o.range[0], o.range[1]] : [0, 1];
+    this.overlay.clipBox = null;
+    this.events.onProgress?.('done', 1);
+    this.events.onOpened?.(m);
+    this.events.onParams?.(this.params);
+    if (this.summarySupported) this.conn?.send({ type: 'get_summary', object: this.objectIndex, preview: 64 });
+  }
+
+  private onSummary(s: SummaryMsg): void {
+    this.summary = s;
+    if (s.preview && s.preview.data) {
+      const data = decodeBase64(s.preview.data);
+      const dims = s.preview.dims;
+      if (data.length === dims[0] * dims[1] * dims[2]) {
+        this.particles.setField({ dims, bounds: s.preview.bounds, data }, this.camera?.worldUp ?? [0, 0, 1]);
+      } else this.reportError(`summary preview has ${data.length} values for dims ${dims.join('x')}`);
+    }
+    this.events.onSummary?.(s);
+  }
+
+  private syncOverlayFromParams(): void {
+    const o = this.opened?.objects[this.objectIndex];
+    const p = this.params;
+    this.overlay.colormap = (p.colormap ?? this.overlay.colormap) as Colormap;
+    this.overlay.window = p.window ?? (o?.range ? [o.range[0], o.range[1]] : this.overlay.window);
+    this.overlay.clipBox = p.clip_box ?? null;
+    this.geometryVersion++;
+  }
+
+  /** Sends set_params; resolves when the server answers `params`, rejects on its error. */
+  setParams(p: ObjectParams): Promise<void> {
+    if (!this.conn) return Promise.reject(new Error('not connected'));
+    const ok = this.conn.send(setParamsMsg(p, this.objectIndex));
+    if (!ok) return Promise.reject(new Error('set_params was not sent (see the error panel)'));
+    this.pendingParams.push(p);
+    return new Promise((resolve, reject) => this.paramWaiters.push({ resolve, reject }));
+  }
+
+  setStream(s: StreamSettings): void {
+    this.conn?.send({ type: 'set_stream', ...s });
+  }
+
+  requestFrame(all = false): void {
+    this.conn?.send({ type: 'request_frame', all });
+  }
+
+  isSemiTransparent(): boolean {
+    return kSemiTransparentModes.includes(this.params.mode ?? 'iso');
+  }
+
+  // ---- Frames -------------------------------------------------------------------------
+
+  private onFrameMessage(m: FrameMsg): void {
+    if (this.boundInFlight && m.seq >= this.boundInFlight.seq) this.boundInFlight = null;
+    this.pipeline.onFrame(m);
+  }
+
+  private onCommit(shown: ShownFrame, timing: FrameTiming): void {
+    const rec: FrameRecord = { ...timing, displayed: false, renderMs: shown.msg.render_ms };
+    const sentAt = this.cameraSentAt.get(shown.msg.seq);
+    if (sentAt !== undefined) {
+      rec.latencyMs = performance.now() - sentAt;
+      this.lastLatency = rec.latencyMs;
+      if (shown.msg.quality === 'full') this.cameraSentAt.delete(shown.msg.seq);
+    }
+    this.records.push(rec);
+    this.recordByFrame.set(rec.frame, rec);
+    if (this.records.length > kMaxRecords) {
+      const old = this.records.shift()!;
+      this.recordByFrame.delete(old.frame);
+    }
+    for (let i = this.frameWaiters.length - 1; i >= 0; --i) {
+      if (this.frameWaiters[i].pred(shown)) {
+        this.frameWaiters[i].resolve(shown);
+        this.frameWaiters.splice(i, 1);
+      }
+    }
+  }
+
+  /** Resolves with the first committed frame (from now on) that satisfies pred. */
+  waitForFrame(pred: (f: ShownFrame) => boolean = () => true, timeoutMs = 30000): Promise<ShownFrame> {
+    return new Promise((resolve, reject) => {
+      const timer = setTimeout(() => reject(new Error(`no matching frame within ${timeoutMs} ms`)), timeoutMs);
+      this.frameWaiters.push({ pred, resolve: (f) => { clearTimeout(timer); resolve(f); } });
+    });
+  }
+
+  viewport(): [number, number] {
+    if (this.fixedViewport) return this.fixedViewport;
+    const dpr = 1; // one server pixel per CSS pixel: the server's render cost grows with it
+    const rect = this.canvas.getBoundingClientRect();
+    const limits = this.welcome?.limits ?? {};
+    const w = Math.max(16, Math.min(limits.max_width ?? 4096, Math.round(rect.width * dpr)));
+    const h = Math.max(16, Math.min(limits.max_height ?? 4096, Math.round(rect.height * dpr)));
+    return [w, h];
+  }
+
+  // ---- Frame loop ---------------------------------------------------------------------
+
+  start(): void {
+    if (this.running) return;
+    this.running = true;
+    const loop = (t: number) => {
+      if (!this.running) return;
+      try {
+        this.tick(t);
+      } catch (e) {
+        this.reportError(`frame loop: ${(e as Error).message}`);
+      }
+      requestAnimationFrame(loop);
+    };
+    requestAnimationFrame(loop);
+  }
+
+  stop(): void {
+    this.running = false;
+  }
+
+  tick(now: number): void {
+    const dt = this.lastTick ? (now - this.lastTick) / 1000 : 0;
+    this.lastTick = now;
+    const [w, h] = this.viewport();
+    if (this.canvas.width !== w || this.canvas.height !== h) {
+      this.canvas.width = w;
+      this.canvas.height = h;
+    }
+    this.camera?.setViewport(w, h);
+    if (this.animateParticles && this.particles.count > 0 && this.particles.ready && dt > 0) {
+      const t0 = performance.now();
+      this.particles.step(dt);
+      this.particleStepMs = performance.now() - t0;
+      this.geometryVersion++;
+    }
+    this.maybeSendCamera();
+    this.draw();
+    this.fpsTimes.push(now);
+    while (this.fpsTimes.length && this.fpsTimes[0] < now - 1000) this.fpsTimes.shift();
+    if (this.conn) {
+      this.bytesWindow.push([now, this.conn.bytesReceived]);
+      while (this.bytesWindow.length > 1 && this.bytesWindow[0][0] < now - 1000) this.bytesWindow.shift();
+    }
+    for (const [frame, ms] of this.timer.poll()) {
+      const r = this.recordByFrame.get(frame);
+      if (r && r.mergeMs === undefined) r.mergeMs = ms;
+    }
+  }
+
+  private semiBoundWanted(): boolean {
+    return this.isSemiTransparent() && this.boundEnabled && this.boundSupported;
+  }
+
+  private maybeSendCamera(): void {
+    const cam = this.camera;
+    const conn = this.conn;
+    if (!cam || !this.opened || !conn?.open || this.sendingCamera) return;
+    const semi = this.semiBoundWanted();
+    if (cam.version !== this.sentCameraVersion) {
+      const version = cam.version;
+      const view = cam.view();
+      const seq = ++this.seq;
+      const send = () => {
+        conn.send(setCameraMsg(seq, view.eyeFromWorld, view.clipFromEye, [view.width, view.height]));
+        this.cameraSentAt.set(seq, performance.now());
+        if (this.cameraSentAt.size > 200) this.cameraSentAt.delete(this.cameraSentAt.keys().next().value!);
+        this.sentCameraVersion = version;
+        this.sentView = view;
+      };
+      if (semi) {
+        // The bound must be on the wire before its set_camera (same seq).
+        this.sendingCamera = true;
+        this.sendBound(view, seq).then(send, (e) => { this.reportError(`depth bound: ${(e as Error).message}`); send(); })
+          .finally(() => { this.sendingCamera = false; });
+      } else send();
+    } else if (semi && this.sentView && this.geometryVersion !== this.boundGeometryVersion && !this.boundInFlight) {
+      // Camera resting, local geometry moved: a new bound for the seq shown re-renders it.
+      this.sendingCamera = true;
+      this.sendBound(this.sentView, this.seq).catch((e) => this.reportError(`depth bound: ${(e as Error).message}`))
+        .finally(() => { this.sendingCamera = false; });
+    } else if (!semi && this.boundActive && this.boundSupported) {
+      this.boundActive = false;
+      this.sendClearBound();
+    }
+  }
+
+  private async sendBound(view: ViewCamera, seq: number): Promise<void> {
+    const geometry = this.geometryVersion;
+    this.localDepth.render(view, () => this.drawLocalOpaque(view));
+    const depth = this.localDepth.readLinear();
+    this.lastBoundDepth = depth;
+    const msg = await encodeDepthBound({ seq, width: view.width, height: view.height, depth },
+      { encoding: BoundEncoding.Uint16, compression: BoundCompression.Deflate, deflate: deflateWithStreams });
+    if (!this.conn?.sendBinary(msg)) return;
+    this.boundsSent++;
+    this.boundBytes += msg.byteLength;
+    this.boundInFlight = { seq, at: performance.now() };
+    this.boundGeometryVersion = geometry;
+    this.boundActive = true;
+  }
+
+  /** Sends a bound of one depth everywhere for the current camera (tests, debugging). */
+  async sendUniformBound(linear: number): Promise<void> {
+    const view = this.sentView;
+    if (!view) return;
+    const depth = new Float32Array(view.width * view.height).fill(linear);
+    const msg = await encodeDepthBound({ seq: this.seq, width: view.width, height: view.height, depth },
+      { encoding: BoundEncoding.Float32, compression: BoundCompression.Deflate, deflate: deflateWithStreams });
+    this.conn?.sendBinary(msg);
+  }
+
+  /** The last bound the client computed (tests): linear depth, rows from the top. */
+  lastBoundDepth: Float32Array | null = null;
+
+  private sendClearBound(): void {
+    void encodeDepthBound({ seq: this.seq, width: 0, height: 0, depth: new Float32Array(0) },
+      { encoding: BoundEncoding.Uint16, compression: BoundCompression.None }).then((m) => this.conn?.sendBinary(m));
+  }
+
+  /** The camera to draw with: the one sent, while it is current (exact merge). */
+  private drawCamera(): { view: ViewCamera; exact: boolean } | null {
+    const cam = this.camera;
+    if (!cam) return null;
+    const current = cam.version === this.sentCameraVersion && this.sentView ? this.sentView : cam.view();
+    const shown = this.layer.shown;
+    const exact = !!shown && cam.version === this.sentCameraVersion && shown.msg.seq === this.seq &&
+      shown.camera.width === current.width && shown.camera.height === current.height;
+    return { view: current, exact };
+  }
+
+  /** Local opaque geometry: box, axes, clip box, particles, trajectories. */
+  private drawLocalOpaque(view: ViewCamera): void {
+    if (!this.opened) return;
+    const gl = this.gl;
+    gl.viewport(0, 0, view.width, view.height);
+    this.overlays.drawWorld(view, this.opened.bounds, this.overlay);
+    const m = this.overlays.clipFromWorld(view);
+    this.particles.draw(m);
+    if (this.showTrails) this.particles.drawTrails(m);
+  }
+
+  private drawLocal(view: ViewCamera): void {
+    const gl = this.gl;
+    gl.enable(gl.DEPTH_TEST);
+    gl.depthFunc(gl.LESS);
+    gl.depthMask(true);
+    this.drawLocalOpaque(view);
+    if (this.opened) {
+      gl.enable(gl.BLEND);
+      gl.blendFunc(gl.ONE, gl.ONE_MINUS_SRC_ALPHA);
+      gl.depthMask(false);
+      this.overlays.drawAxisLabels(view, this.opened.bounds, this.overlay);
+      gl.depthMask(true);
+      gl.disable(gl.BLEND);
+    }
+  }
+
+  /** Draws the whole picture into the canvas. */
+  draw(): void {
+    const gl = this.gl;
+    gl.bindFramebuffer(gl.FRAMEBUFFER, null);
+    gl.viewport(0, 0, this.canvas.width, this.canvas.height);
+    const bg = this.background;
+    gl.clearColor(bg[0], bg[1], bg[2], 1);
+    gl.clearDepth(1);
+    gl.depthMask(true);
+    gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
+    const dc = this.drawCamera();
+    if (!dc) return;
+    const { view, exact } = dc;
+    const shown = this.layer.shown;
+    const firstShow = !!shown && shown.msg.frame !== this.lastDrawnFrame;
+    if (firstShow) this.timer.begin(shown!.msg.frame);
+    const t0 = performance.now();
+    if (this.isSemiTransparent()) {
+      this.drawLocal(view);
+      this.lastDrawKind = this.layer.draw(view, { writeDepth: false, exactCamera: exact });
+    } else {
+      this.lastDrawKind = this.layer.draw(view, { writeDepth: true, exactCamera: exact });
+    }
+    const mergeCpuMs = performance.now() - t0;
+    if (firstShow) this.timer.end();
+    if (!this.isSemiTransparent()) this.drawLocal(view);
+    this.overlays.drawScreen(view, this.camera ? (2 * this.camera.halfHeightAtTarget()) / view.height : 0, this.overlay);
+    if (firstShow && shown) {
+      this.lastDrawnFrame = shown.msg.frame;
+      this.framesDisplayed++;
+      const r = this.recordByFrame.get(shown.msg.frame);
+      if (r) {
+        r.displayed = true;
+        r.mergeKind = this.lastDrawKind;
+        if (!this.timer.available) r.mergeMs = mergeCpuMs;
+      }
+    }
+  }
+
+  // ---- Interaction --------------------------------------------------------------------
+
+  orbit(yaw: number, pitch: number): void { this.camera?.orbit(yaw, pitch); }
+  pan(dx: number, dy: number): void { this.camera?.pan(dx, dy); }
+  zoom(f: number): void { this.camera?.zoom(f); }
+  setProjection(kind: ProjectionKind): void { this.camera?.setKind(kind); }
+
+  resetView(): void {
+    if (!this.opened) return;
+    const [w, h] = this.viewport();
+    const version = (this.camera?.version ?? 0) + 1;
+    this.camera = OrbitCamera.fromMatrices(this.opened.camera.modelview, this.opened.camera.projection, w, h, this.opened.bounds);
+    this.camera.version = version + 1;
+  }
+
+  setParticleCount(n: number): void {
+    this.particles.setCount(n);
+    this.geometryVersion++;
+  }
+
+  // ---- Probes and stats ---------------------------------------------------------------
+
+  /** Server, local and final pixel at viewport pixel (x, y from the top), drawn now. */
+  probe(x: number, y: number): ProbeResult {
+    return this.probeMany([[x, y]])[0];
+  }
+
+  /** Several probes in one call: local geometry and the picture are drawn once. */
+  probeMany(points: [number, number][]): ProbeResult[] {
+    const dc = this.drawCamera();
+    const shown = this.layer.shown;
+    if (dc) this.localDepth.render(dc.view, () => this.drawLocalOpaque(dc.view));
+    const locals = points.map(([x, y]) => (dc ? this.localDepth.readPixel(x, y) : { rgba: [0, 0, 0, 0], depth: Infinity }));
+    const servers = points.map(([x, y]) => (shown ? this.layer.readTexel(Math.floor(x / shown.msg.scale), Math.floor(y / shown.msg.scale)) : null));
+    this.draw();
+    const gl = this.gl;
+    return points.map(([x, y], i) => {
+      const px = new Uint8Array(4);
+      gl.readPixels(x, this.canvas.height - 1 - y, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
+      return { x, y, server: servers[i], local: locals[i], final: Array.from(px), frame: shown?.msg.frame ?? null };
+    });
+  }
+
+  /** The shown server frame in numbers (tests): hit pixels, their mean depth and colour. */
+  serverFrameSummary(): { hits: number; meanDepth: number; meanColor: number[]; width: number; height: number } | null {
+    const shown = this.layer.shown;
+    if (!shown) return null;
+    const { rgba, depth, width, height } = this.layer.readAll();
+    let hits = 0, sumDepth = 0;
+    const sumColor = [0, 0, 0, 0];
+    for (let i = 0; i < width * height; ++i) {
+      if (!(depth[i] < Infinity)) continue;
+      hits++;
+      sumDepth += depth[i];
+      for (let c = 0; c < 4; ++c) sumColor[c] += rgba[4 * i + c];
+    }
+    return { hits, meanDepth: hits ? sumDepth / hits : 0, meanColor: sumColor.map((v) => (hits ? v / hits : 0)), width, height };
+  }
+
+  /** Current camera: world -> [pixel x, pixel y (from the top), window depth]. */
+  project(world: Vec3): Vec3 | null {
+    return this.drawCamera()?.view.project(world) ?? null;
+  }
+
+  linearDepth(world: Vec3): number | null {
+    return this.drawCamera()?.view.linearDepth(world) ?? null;
+  }
+
+  bounds(): Bounds | null {
+    return this.opened?.bounds ?? null;
+  }
+
+  stats(): AppStats {
+    const recent = this.records.slice(-20);
+    const avg = (f: (r: FrameRecord) => number | undefined) => {
+      const v = recent.map(f).filter((x): x is number => x !== undefined && Number.isFinite(x));
+      return v.length ? v.reduce((a, b) => a + b, 0) / v.length : 0;
+    };
+    let bps = 0;
+    if (this.bytesWindow.length > 1) {
+      const [t0, b0] = this.bytesWindow[0];
+      const [t1, b1] = this.bytesWindow[this.bytesWindow.length - 1];
+      bps = t1 > t0 ? ((b1 - b0) * 1000) / (t1 - t0) : 0;
+    }
+    return {
+      fps: this.fpsTimes.length,
+      latencyMs: this.lastLatency,
+      renderMs: this.layer.shown?.msg.render_ms ?? 0,
+      bytesPerSecond: bps,
+      decodeMs: avg((r) => r.decodeMs),
+      uploadMs: avg((r) => r.uploadMs),
+      mergeMs: avg((r) => r.mergeMs),
+      framesReceived: this.pipeline.framesReceived,
+      framesDisplayed: this.framesDisplayed,
+      particles: this.particles.count,
+      particleStepMs: this.particleStepMs,
+    };
+  }
+}

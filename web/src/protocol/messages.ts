@@ -1,0 +1,226 @@
+// JSON messages of protocol 1 (proto/protocol.md, proto/*_messages.schema.json), the
+// client-side checks of what we send, and readable text for the server's errors.
+import type { Vec3 } from '../math/mat4';
+
+export const kProtocolVersion = 1;
+export const kSubprotocol = 'raystream';
+
+export type RenderMode = 'iso' | 'semi-iso-above' | 'semi-iso-below' | 'mip' | 'opaque';
+export const kRenderModes: readonly RenderMode[] = ['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'opaque'];
+/** Modes the server merges as semi-transparent (protocol.md: proto/README "Merging"). */
+export const kSemiTransparentModes: readonly RenderMode[] = ['mip', 'semi-iso-above', 'semi-iso-below'];
+export const kColormaps = ['grayscale', 'viridis', 'bone', 'coolwarm'] as const;
+export type Colormap = (typeof kColormaps)[number];
+export const kColorEncodings = ['jpeg', 'png', 'raw', 'none'] as const;
+export const kDepthEncodings = ['u16', 'u24', 'f32', 'none'] as const;
+export const kDepthCompressions = ['deflate', 'zstd', 'none'] as const;
+export const kAccels = ['auto', 'none', 'bit', 'bitmask', 'minmax', 'minmax-opt', 'max-opt'] as const;
+
+export interface BoundsMsg { min: Vec3; max: Vec3 }
+
+export interface StreamSettings {
+  tile_size?: number;
+  color?: (typeof kColorEncodings)[number];
+  jpeg_quality?: number;
+  depth?: (typeof kDepthEncodings)[number];
+  depth_compression?: (typeof kDepthCompressions)[number];
+  progressive?: boolean;
+  refine_after_ms?: number;
+}
+
+export interface WelcomeMsg {
+  type: 'welcome'; protocol: number; server: string; session: number; scenes: string[];
+  datasets: string[]; generators?: boolean; limits: Record<string, number>; stream: StreamSettings;
+}
+export interface ProgressMsg { type: 'progress'; stage: 'load' | 'build'; fraction: number; message?: string; elapsed_ms?: number }
+export interface OpenedObject {
+  data: string; mode: RenderMode; renderer?: string; kind: 'grid' | 'tetmesh';
+  dims?: [number, number, number]; type?: string; range?: [number, number]; time_steps?: number;
+  accel?: string; iso?: number; tets?: number;
+}
+export interface OpenedMsg {
+  type: 'opened'; objects: OpenedObject[]; bounds: BoundsMsg; background?: Vec3;
+  camera: { modelview: number[]; projection: number[]; viewport: [number, number] };
+}
+export interface FrameMsg {
+  type: 'frame'; frame: number; seq: number; width: number; height: number; scale: number;
+  quality: 'coarse' | 'full'; tiles: number; tiles_total?: number; tile_size?: number;
+  modelview: number[]; projection: number[]; near?: number; far?: number; render_ms?: number;
+  encode_ms?: number; rays?: number; bytes?: number; path?: { id: string; index: number; count: number };
+  /** The rays were cut at our RSDB depth bound of this seq. */
+  depth_bound?: boolean;
+}
+export interface SummaryMsg {
+  type: 'summary'; object: number; kind: 'grid' | 'tetmesh'; scalar_type: string; range: [number, number];
+  histogram: { lo: number; hi: number; counts: number[] }; labels?: number[];
+  preview?: { dims: [number, number, number]; bounds: BoundsMsg; data: string };
+}
+export interface ErrorMsg { type: 'error'; code: string; message: string; field?: string; request?: string }
+export interface StreamMsg extends StreamSettings { type: 'stream' }
+export interface ParamsMsg { type: 'params'; objects?: unknown[] }
+export interface StatsMsg { type: 'stats'; [key: string]: unknown }
+export interface PongMsg { type: 'pong'; t?: number }
+export interface PathDoneMsg { type: 'path_done'; id: string; frames: number }
+
+export type ServerMsg = WelcomeMsg | ProgressMsg | OpenedMsg | FrameMsg | SummaryMsg | ErrorMsg | StreamMsg |
+  ParamsMsg | StatsMsg | PongMsg | PathDoneMsg;
+
+/** Parameters of set_params the UI changes (scene.schema.json object keys except data). */
+export interface ObjectParams {
+  mode?: RenderMode;
+  iso?: number;
+  window?: [number, number] | null;
+  mip_levels?: number;
+  mip_threshold?: number | null;
+  labels?: number[];
+  clip_box?: BoundsMsg | null;
+  shadows?: boolean;
+  packet?: 1 | 4 | 8;
+  accel?: (typeof kAccels)[number];
+  time?: number;
+  field?: string;
+  material?: { color?: Vec3; ambient?: number; diffuse?: number; specular?: number; shininess?: number };
+  colormap?: Colormap;
+}
+
+export function helloMsg(client = 'raystream-web'): Record<string, unknown> {
+  return { type: 'hello', protocol: kProtocolVersion, client };
+}
+
+export function setCameraMsg(seq: number, modelview: ArrayLike<number>, projection: ArrayLike<number>, viewport: [number, number]) {
+  return { type: 'set_camera', seq, modelview: Array.from(modelview), projection: Array.from(projection), viewport };
+}
+
+export function setParamsMsg(params: ObjectParams, object = 0) {
+  return { type: 'set_params', object, ...params };
+}
+
+export function parseServerMessage(text: string): ServerMsg {
+  const m = JSON.parse(text) as ServerMsg;
+  if (typeof m !== 'object' || m === null || typeof (m as { type?: unknown }).type !== 'string') {
+    throw new Error('server message without a type');
+  }
+  return m;
+}
+
+// ---- Client-side checks -------------------------------------------------------------
+// The server checks everything; the client checks what it sends as well, so that a bug
+// or a bad UI value is reported at once, naming the field, with the code the server would
+// use. Checks follow client_messages.schema.json; meaning checks (camera singularity, data
+// paths, lo < hi) stay with the server ("schema-only" vectors).
+
+export interface ClientCheckError { code: string; field: string; message: string }
+
+type Check = (v: unknown) => string | null;
+const isObj = (v: unknown): v is Record<string, unknown> => typeof v === 'object' && v !== null && !Array.isArray(v);
+const num: Check = (v) => (typeof v === 'number' && Number.isFinite(v) ? null : 'a finite number');
+const int = (lo: number, hi: number): Check => (v) =>
+  typeof v === 'number' && Number.isInteger(v) && v >= lo && v <= hi ? null : `an integer in ${lo}..${hi}`;
+const bool: Check = (v) => (typeof v === 'boolean' ? null : 'true or false');
+const str = (maxLength = Infinity): Check => (v) => (typeof v === 'string' && v.length <= maxLength ? null : 'a string');
+const oneOf = (values: readonly unknown[]): Check => (v) => (values.includes(v) ? null : `one of ${values.map((x) => JSON.stringify(x)).join(', ')}`);
+const nullable = (c: Check): Check => (v) => (v === null ? null : c(v));
+const numArray = (n: number): Check => (v) =>
+  Array.isArray(v) && v.length === n && v.every((x) => num(x) === null) ? null : `${n} finite numbers`;
+const viewport: Check = (v) =>
+  Array.isArray(v) && v.length === 2 && v.every((x) => int(1, 16384)(x) === null) ? null : '[width, height], integers in 1..16384';
+const rgb: Check = (v) => (Array.isArray(v) && v.length === 3 && v.every((x) => typeof x === 'number' && x >= 0 && x <= 1) ? null : 'an RGB triple in [0, 1]');
+const box: Check = (v) => {
+  if (!isObj(v)) return 'an object {min, max}';
+  const extra = Object.keys(v).find((k) => k !== 'min' && k !== 'max');
+  if (extra) return `an object {min, max} (unknown key ${extra})`;
+  return numArray(3)(v.min) === null && numArray(3)(v.max) === null ? null : 'an object {min, max} of 3 numbers each';
+};
+const material: Check = (v) => {
+  if (!isObj(v)) return 'an object';
+  const spec: Record<string, Check> = { color: rgb, ambient: range01, diffuse: range01, specular: range01, shininess: (x) => (typeof x === 'number' && x >= 1 && x <= 1000 ? null : 'a number in 1..1000') };
+  for (const [k, x] of Object.entries(v)) {
+    if (!spec[k]) return `an object without key ${k}`;
+    const e = spec[k](x);
+    if (e) return `${k}: ${e}`;
+  }
+  return null;
+};
+function range01(v: unknown): string | null {
+  return typeof v === 'number' && v >= 0 && v <= 1 ? null : 'a number in [0, 1]';
+}
+
+const kObjectParamChecks: Record<string, Check> = {
+  object: int(0, 15), field: str(), time: int(0, Number.MAX_SAFE_INTEGER), mode: oneOf(kRenderModes), iso: num,
+  window: nullable(numArray(2)), accel: oneOf(kAccels), material, colormap: oneOf(kColormaps), clip_box: nullable(box),
+  packet: oneOf([1, 4, 8]), shadows: bool, mip_levels: int(0, 65536), mip_threshold: nullable(num),
+  labels: (v) => (Array.isArray(v) && v.length >= 1 && v.every((x) => Number.isInteger(x)) ? null : 'a non-empty list of integers'),
+};
+
+const kMessageChecks: Record<string, { required: string[]; fields: Record<string, Check> }> = {
+  hello: { required: ['protocol'], fields: { protocol: (v) => (v === 1 ? null : 'protocol 1'), token: str(256), client: str(256) } },
+  open: {
+    required: ['scene'],
+    fields: { scene: (v) => (typeof v === 'string' || isObj(v) ? null : 'a scene name or a scene object'), viewport },
+  },
+  set_camera: { required: ['seq', 'modelview', 'projection', 'viewport'], fields: { seq: int(0, 4294967295), modelview: numArray(16), projection: numArray(16), viewport } },
+  set_params: { required: [], fields: kObjectParamChecks },
+  set_stream: {
+    required: [],
+    fields: { tile_size: int(8, 1024), color: oneOf(kColorEncodings), jpeg_quality: int(1, 100), depth: oneOf(kDepthEncodings), depth_compression: oneOf(kDepthCompressions), progressive: bool },
+  },
+  request_frame: { required: [], fields: { all: bool } },
+  render_path: {
+    required: ['id', 'path', 'viewport'],
+    fields: { id: (v) => (typeof v === 'string' || Number.isInteger(v) ? null : 'a string or an integer'), path: (v) => (isObj(v) ? null : 'a camera path object'), viewport },
+  },
+  get_stats: { required: [], fields: {} },
+  get_summary: { required: [], fields: { object: int(0, 15), preview: (v) => (v !== 1 && int(0, 128)(v) === null ? null : '0 (no preview) or an integer in 2..128') } },
+  ping: { required: [], fields: { t: num } },
+};
+
+/** Checks a client message; null when it is fine, else the server's code and field. */
+export function checkClientMessage(m: unknown): ClientCheckError | null {
+  if (!isObj(m) || typeof m.type !== 'string') return { code: 'invalid_field', field: 'type', message: 'a message needs a string "type"' };
+  const spec = kMessageChecks[m.type];
+  if (!spec) return { code: 'unknown_type', field: 'type', message: `unknown message type "${m.type}" (one of ${Object.keys(kMessageChecks).join(', ')})` };
+  if (m.type === 'hello' && m.protocol !== undefined && m.protocol !== kProtocolVersion) {
+    return { code: 'unsupported_protocol', field: 'protocol', message: `protocol ${JSON.stringify(m.protocol)} is not supported (1)` };
+  }
+  // Present fields first, then missing ones: the server reports in that order too.
+  for (const [k, v] of Object.entries(m)) {
+    if (k === 'type') continue;
+    const check = spec.fields[k];
+    if (!check) return { code: 'invalid_field', field: k, message: `${m.type}: unknown key "${k}"` };
+    const err = check(v);
+    if (err) return { code: 'invalid_field', field: k, message: `${m.type}: "${k}" is ${JSON.stringify(v)}; it must be ${err}` };
+  }
+  for (const r of spec.required) {
+    if (!(r in m)) return { code: 'invalid_field', field: r, message: `${m.type}: "${r}" is missing` };
+  }
+  return null;
+}
+
+const kErrorHints: Record<string, string> = {
+  bad_json: 'the message was not valid JSON',
+  bad_message: 'the server did not accept a binary message',
+  too_large: 'a message was too large for the server',
+  unknown_type: 'the server does not know this request',
+  invalid_field: 'a request field was invalid',
+  unsupported_protocol: 'the server speaks another protocol version',
+  not_authenticated: 'a token is needed (add ?token=... to the page address)',
+  forbidden: 'the token does not allow this data',
+  invalid_path: 'the data path is not allowed',
+  not_found: 'no such scene or data file',
+  invalid_camera: 'the camera was rejected',
+  limit: 'a server limit was reached',
+  no_scene: 'no scene is open yet',
+  no_camera: 'no camera was set yet',
+  over_budget: 'the server has not enough memory for this scene',
+  load_failed: 'the data could not be loaded',
+  invalid_params: 'these parameters do not work together',
+  render_failed: 'the server failed to render',
+  internal: 'the server had an internal error',
+};
+
+/** One line for the error panel: what failed, where, and the server's own words. */
+export function describeError(e: ErrorMsg): string {
+  const what = kErrorHints[e.code] ?? e.code;
+  const where = [e.request && `in ${e.request}`, e.field && `field "${e.field}"`].filter(Boolean).join(', ');
+  return `${what.charAt(0).toUpperCase()}${what.slice(1)}${where ? ` (${where})` : ''}: ${e.message}`;
+}

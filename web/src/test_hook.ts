@@ -1,0 +1,127 @@
+// window.raystream: a small surface for the end-to-end tests and the browser console.
+import type { App } from './app';
+import type { Controls } from './ui/controls';
+import type { ObjectParams, StreamSettings } from './protocol/messages';
+import type { ShownFrame } from './render/server_layer';
+import type { Vec3 } from './math/mat4';
+
+function frameInfo(f: ShownFrame | null) {
+  if (!f) return null;
+  const m = f.msg;
+  return {
+    frame: m.frame, seq: m.seq, quality: m.quality, scale: m.scale, width: m.width, height: m.height, tiles: m.tiles,
+    tiles_total: m.tiles_total, render_ms: m.render_ms, depth_bound: m.depth_bound ?? false, modelview: m.modelview, projection: m.projection, jpeg: f.jpeg,
+  };
+}
+
+export function installTestHook(app: App, controls: Controls): void {
+  const hook = {
+    app,
+    get state() {
+      return {
+        connected: !!app.conn?.open,
+        opened: !!app.opened,
+        scene: app.opened ? app.opened.objects.map((o) => o.data) : null,
+        bounds: app.bounds(),
+        background: app.background,
+        objects: app.opened?.objects ?? null,
+        params: app.params,
+        stream: app.stream,
+        seq: app.seq,
+        summary: app.summary ? { range: app.summary.range, labels: app.summary.labels ?? null, hasPreview: !!app.summary.preview } : null,
+        summarySupported: app.summarySupported,
+        semiTransparent: app.isSemiTransparent(),
+        bound: { enabled: app.boundEnabled, supported: app.boundSupported, active: app.boundActive, sent: app.boundsSent, bytes: app.boundBytes },
+        particles: app.particles.count,
+        particlesReady: app.particles.ready,
+        lastDrawKind: app.lastDrawKind,
+        errors: [...app.errors],
+        viewport: app.viewport(),
+      };
+    },
+    get stats() { return app.stats(); },
+    get lastFrame() { return frameInfo(app.layer.shown); },
+    get records() { return app.records; },
+    setParam(key: string, value: unknown): Promise<void> {
+      const p = { [key]: value } as ObjectParams;
+      return app.setParams(p);
+    },
+    setParams(p: ObjectParams): Promise<void> { return app.setParams(p); },
+    setStream(s: StreamSettings) { app.setStream(s); },
+    orbit(dx: number, dy: number) { app.orbit(dx, dy); },
+    pan(dx: number, dy: number) { app.pan(dx, dy); },
+    zoom(f: number) { app.zoom(f); },
+    setParticles(n: number) { app.setParticleCount(n); controls.setParticles(n); },
+    setAnimate(on: boolean) { app.animateParticles = on; },
+    setBound(on: boolean) { app.boundEnabled = on; },
+    setTrails(on: boolean) { app.showTrails = on; app.geometryVersion++; },
+    setOverlay(o: Partial<typeof app.overlay>) { Object.assign(app.overlay, o); app.geometryVersion++; },
+    probe(x: number, y: number) { return app.probe(x, y); },
+    probeMany(points: [number, number][]) { return app.probeMany(points); },
+    sendUniformBound(linear: number) { return app.sendUniformBound(linear); },
+    boundAt(x: number, y: number) { const d = app.lastBoundDepth; const w = app.viewport()[0]; return d ? d[y * w + x] : null; },
+    serverFrameSummary() { return app.serverFrameSummary(); },
+    project(p: Vec3) { return app.project(p); },
+    linearDepth(p: Vec3) { return app.linearDepth(p); },
+    requestFrame(all = false) { app.requestFrame(all); },
+    sendRaw(text: string) { app.conn?.sendRaw(text); },
+    async waitForFrame(pred: string | null = null, timeoutMs = 30000) {
+      // pred: a JS expression over `f` (frame info), e.g. "f.seq > 3 && f.quality === 'full'"
+      const test = pred ? (new Function('f', `return (${pred});`) as (f: unknown) => boolean) : () => true;
+      const shown = await app.waitForFrame((s) => test(frameInfo(s)), timeoutMs);
+      return frameInfo(shown);
+    },
+    /** Milliseconds per app.draw() over n draws, GPU work included (a 1-pixel read syncs). */
+    timeDraws(n = 20, step = false) {
+      const gl = app.gl;
+      const px = new Uint8Array(4);
+      app.draw();
+      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
+      const t0 = performance.now();
+      for (let i = 0; i < n; ++i) {
+        if (step) app.particles.step(1 / 60);
+        app.draw();
+      }
+      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
+      return (performance.now() - t0) / n;
+    },
+    /** Milliseconds per particle step over n steps (a 1-pixel read syncs). */
+    timeSteps(n = 10) {
+      const gl = app.gl;
+      const px = new Uint8Array(4);
+      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
+      const t0 = performance.now();
+      for (let i = 0; i < n; ++i) app.particles.step(1 / 60);
+      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
+      return (performance.now() - t0) / n;
+    },
+    /** Replays the last frame's tiles through the decoders (median of `runs`), in ms. */
+    async benchDecode(runs = 5) {
+      const tiles = app.pipeline.lastFrameTiles;
+      const med = (v: number[]) => [...v].sort((a, b) => a - b)[Math.floor((v.length - 1) / 2)];
+      const full: number[] = [], depthStream: number[] = [], depthSync: number[] = [], color: number[] = [];
+      const { parseTileHeader, decodeDepth, decodeColor, inflateWithStreams } = await import('./protocol/tile');
+      const { unzlibSync } = await import('fflate');
+      const { browserCodecs } = await import('./render/frame_pipeline');
+      for (let r = 0; r < runs; ++r) {
+        let t = performance.now();
+        const decoded = await Promise.all(tiles.map((d) => app.pipeline.decode(d)));
+        full.push(performance.now() - t);
+        for (const d of decoded) if (d.color && typeof ImageBitmap !== 'undefined' && d.color instanceof ImageBitmap) d.color.close();
+        t = performance.now();
+        await Promise.all(tiles.map((d) => { const b = new Uint8Array(d); return decodeDepth(b, parseTileHeader(b), inflateWithStreams); }));
+        depthStream.push(performance.now() - t);
+        t = performance.now();
+        await Promise.all(tiles.map((d) => { const b = new Uint8Array(d); return decodeDepth(b, parseTileHeader(b), async (x) => unzlibSync(x)); }));
+        depthSync.push(performance.now() - t);
+        t = performance.now();
+        const imgs = await Promise.all(tiles.map((d) => { const b = new Uint8Array(d); return decodeColor(b, parseTileHeader(b), browserCodecs); }));
+        color.push(performance.now() - t);
+        for (const c of imgs) if (c?.kind === 'image') c.image.close();
+      }
+      return { tiles: tiles.length, full: med(full), depthStream: med(depthStream), depthSync: med(depthSync), color: med(color) };
+    },
+    readParticles(n: number) { return Array.from(app.particles.readStates(n)); },
+  };
+  (window as unknown as { raystream: typeof hook }).raystream = hook;
+}

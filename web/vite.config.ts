@@ -1,0 +1,17 @@
+import { defineConfig } from 'vitest/config';
+
+// Relative asset URLs: the server serves web/dist at "/", but a reverse proxy may mount it
+// under a prefix, and relative URLs work in both.
+export default defineConfig({
+  base: './',
+  build: {
+    outDir: 'dist',
+    emptyOutDir: true,
+    target: 'es2022',
+    sourcemap: true,
+  },
+  test: {
+    include: ['test/**/*.test.ts'],
+    environment: 'node',
+  },
+});
