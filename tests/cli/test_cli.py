@@ -208,6 +208,36 @@ class Bench(Temp):
         l = bench("--data", AAL, "--mode", "iso", "--labels", "37,38", "--frames", "2", "--size", "64x64")
         self.assertEqual(l["accel"], "bitmask")
 
+    def test_tet_modes_lost_rays_memory_and_deformation(self):
+        for mode in ["opaque", "iso", "semi-iso-above", "semi-iso-below", "volume", "mip", "xray"]:
+            with self.subTest(mode=mode):
+                extra = ["--no-early-termination", "--deform"] if mode == "volume" else []
+                b = bench("--data", "gen:tetcube:3", "--mode", mode, "--frames", "4", "--size", "64x64",
+                          "--reference", "--reference-frames", "1", *extra)
+                self.assertEqual((b["accel"], b["tets"]), ("skd-tree", 2560))
+                self.assertIn("tet-" + mode, b["renderer"])
+                self.assertLessEqual(b["error"]["hit_mismatch_frac"], 0.003, b["error"])
+                self.assertGreaterEqual(b["error"]["psnr_db"], 40.0, b["error"])
+                self.assertLessEqual(b["accel_bytes_per_tet"], 150.0)
+                if mode in ("volume", "mip", "xray"):
+                    self.assertEqual(b["lost_rays"], 0)
+                else:
+                    self.assertNotIn("lost_rays", b)
+                if mode == "volume":
+                    self.assertFalse(b["early_termination"])
+                    d = b["deform"]
+                    self.assertGreater(d["update_s"], 0.0)
+                    self.assertEqual(d["lost_rays"], 0)
+                    self.assertGreater(d["fps"], 0.0)
+        p = run("bench", "--data", "gen:tetcube:2", "--mode", "volume", "--tf", "nosuch.json", check=False)
+        self.assertEqual(p.returncode, 1)
+        self.assertIn("nosuch.json", p.stderr)
+        tf = self.write_json("tf.json", {"points": [[0, 0, 0, 0, 0], [1, 1, 0.5, 0, 0.8]]})
+        b = bench("--data", "gen:tetcube:2", "--mode", "volume", "--tf", tf, "--frames", "1", "--size", "32x32")
+        self.assertGreater(b["fps"], 0)
+        p = run("bench", "--data", "gen:sphere:8", "--mode", "volume", check=False)
+        self.assertIn("for tet meshes", p.stderr)
+
     def test_bad_arguments(self):
         p = run("bench", "--data", "gen:sphere:8", "--mode", "dvr", check=False)
         self.assertEqual(p.returncode, 1)

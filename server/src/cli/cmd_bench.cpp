@@ -5,6 +5,8 @@
 // which gives the views of the thesis' rotating scene). Times are medians after one
 // warm-up frame; the tree build is timed separately.
 #include <algorithm>
+#include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <numeric>
@@ -19,14 +21,19 @@
 #include "data/resample.h"
 #include "data/source.h"
 #include "render/frame_renderer.h"
+#include "accel/tet/tet_accel.h"
 #include "render/kernels/grid_kernels.h"
+#include "render/kernels/tet_kernels.h"
 #include "render/metrics.h"
 #include "render/reference/reference_renderer.h"
+#include "render/reference/reference_tets.h"
 #include "render/scene_builder.h"
 #include "render/scene_json.h"
+#include "render/shading/colormap.h"
 #include "util/args.h"
 #include "util/error.h"
 #include "util/format.h"
+#include "util/json_reader.h"
 
 namespace rs {
 namespace {
@@ -75,6 +82,85 @@ double median(std::vector<double> v) {
   return v.empty() ? 0.0 : v[v.size() / 2];
 }
 
+
+// The orbit: frame times, rays, lost rays, and the frames kept for the reference.
+struct OrbitRun {
+  std::vector<double> ms;
+  uint64_t rays = 0, lostRays = 0;
+  double totalMs = 0.0;
+  std::vector<Frame> kept;
+};
+
+OrbitRun runOrbit(const std::vector<const ObjectRenderer*>& objects, const std::vector<CameraDesc>& cameras,
+                  const Box3d& bounds, int width, int height, const std::vector<int>& compare) {
+  OrbitRun run;
+  renderFrame(objects, resolveCamera(cameras[0], bounds, width, height));  // warm-up
+  run.kept.resize(cameras.size());
+  for (size_t f = 0; f < cameras.size(); ++f) {
+    const Camera cam = resolveCamera(cameras[f], bounds, width, height);
+    Frame frame = renderFrame(objects, cam);
+    run.ms.push_back(frame.stats.ms);
+    run.totalMs += frame.stats.ms;
+    run.rays += frame.stats.rays;
+    run.lostRays += frame.stats.lostRays;
+    if (std::find(compare.begin(), compare.end(), int(f)) != compare.end()) run.kept[f] = std::move(frame);
+  }
+  return run;
+}
+
+void putTimes(nlohmann::json& out, const OrbitRun& run, int frames) {
+  out["fps"] = run.totalMs > 0.0 ? 1000.0 * frames / run.totalMs : 0.0;
+  out["ms_per_frame_median"] = median(run.ms);
+  out["ms_per_frame_min"] = *std::min_element(run.ms.begin(), run.ms.end());
+  out["ms_per_frame_max"] = *std::max_element(run.ms.begin(), run.ms.end());
+  out["mrays_per_s"] = run.totalMs > 0.0 ? double(run.rays) / (run.totalMs * 1e3) : 0.0;
+}
+
+// The worst error over the compared frames against the reference renderer.
+nlohmann::json referenceErrors(const ReferenceObject& ref, const OrbitRun& run, const std::vector<int>& compare,
+                               const std::vector<CameraDesc>& cameras, const Box3d& bounds, int width, int height,
+                               double cellSize, double valueRange, bool valueErrors) {
+  nlohmann::json worst = {{"hit_mismatch_frac", 0.0}, {"depth_err_p50", 0.0}, {"depth_err_p999", 0.0},
+                          {"rmse", 0.0},           {"psnr_db", 99.0},      {"max_abs", 0.0},
+                          {"value_mean_abs", 0.0}};
+  double refMs = 0.0;
+  for (int f : compare) {
+    const Camera cam = resolveCamera(cameras[size_t(f)], bounds, width, height);
+    const Frame r = renderReference({&ref}, cam);
+    refMs += r.stats.ms;
+    const FrameError e = compareFrames(run.kept[size_t(f)], r, cam, cellSize, valueRange);
+    worst["hit_mismatch_frac"] = std::max(worst["hit_mismatch_frac"].get<double>(), e.hitMismatchFrac);
+    worst["depth_err_p50"] = std::max(worst["depth_err_p50"].get<double>(), e.depthErrP50);
+    worst["depth_err_p999"] = std::max(worst["depth_err_p999"].get<double>(), e.depthErrP999);
+    worst["rmse"] = std::max(worst["rmse"].get<double>(), valueErrors ? e.valueRmse : e.rmse);
+    worst["max_abs"] = std::max(worst["max_abs"].get<double>(), valueErrors ? e.valueMaxAbs : e.maxAbs);
+    worst["psnr_db"] = std::min(worst["psnr_db"].get<double>(), e.psnrDb);
+    worst["value_mean_abs"] = std::max(worst["value_mean_abs"].get<double>(), e.valueMeanAbs);
+  }
+  worst["frames_compared"] = compare;
+  worst["reference_ms_per_frame"] = compare.empty() ? 0.0 : refMs / double(compare.size());
+  return worst;
+}
+
+// A large deformation for the benchmark (thesis 4.8.2.1): a quarter turn of twist about
+// the z axis through the centre over the height, and a bend in x.
+std::vector<Vec3d> twisted(const std::vector<Vec3d>& points, const Box3d& box) {
+  const Vec3d c = box.center(), size = box.size();
+  std::vector<Vec3d> out(points.size());
+  for (size_t i = 0; i < points.size(); ++i) {
+    const Vec3d p = points[i] - c;
+    const double a = 0.5 * M_PI * (size.z > 0.0 ? p.z / size.z : 0.0);
+    const double bend = 0.15 * size.x * std::sin(M_PI * (size.z > 0.0 ? p.z / size.z : 0.0));
+    out[i] = c + Vec3d(p.x * std::cos(a) - p.y * std::sin(a) + bend, p.x * std::sin(a) + p.y * std::cos(a), p.z);
+  }
+  return out;
+}
+
+uint64_t meshBytes(const TetMesh& m) {
+  return m.points.size() * sizeof(Vec3d) + m.tets.size() * 16 + m.neighbors.size() * 16 + m.regions.size() * 4 +
+         m.fields.size() * m.points.size() * sizeof(float);
+}
+
 }  // namespace
 
 int runBench(int argc, char** argv) {
@@ -84,24 +170,35 @@ int runBench(int argc, char** argv) {
                  "diagonal from the centre, 50 frames orbiting once about (1, 1, 0). Prints frame times\n"
                  "(medians after a warm-up frame), tree build time and memory, and with --reference the\n"
                  "error against the double-precision reference renderer (worst over the compared frames).\n"
-                 "Error keys: hit_mismatch_frac, depth_err_p50/p999 (cell units); for iso/semi-iso rmse,\n"
-                 "psnr_db, max_abs are of the 8-bit colour; for mip they are of the value, normalised by\n"
-                 "the value range (psnr_db of the colour).");
+                 "Error keys: hit_mismatch_frac, depth_err_p50/p999 (cell units; tets: mean-edge units);\n"
+                 "for surfaces and volume rendering rmse, psnr_db, max_abs are of the 8-bit colour; for\n"
+                 "mip they are of the value, normalised by the value range (psnr_db of the colour).\n"
+                 "Tet meshes (gen:tetcube:Q, .vtu/.vtk files) take every mode; grids iso, semi iso, mip.\n"
+                 "Volume mode without --tf: the colour map with opacity 0.5 x^2 over the field's range\n"
+                 "(x in [0, 1]) per unit distance of a 32nd of the bounding-box diagonal.");
   args.option("data", "FILE|gen:...", "data set (required)");
   args.option("field", "NAME", "field (default: the first)");
   args.option("time", "T", "time step (default 0)");
-  args.option("mode", "MODE", "iso | semi-iso-above | semi-iso-below | mip (required)");
+  args.option("mode", "MODE", "iso | semi-iso-above | semi-iso-below | mip; tets also opaque | volume | xray (required)");
   args.option("iso", "V", "iso value (default: the middle of the value range)");
   args.option("mip-levels", "N", "MIP grey levels (0 = exact, default)");
   args.option("mip-threshold", "V", "MIP background-noise threshold (values at or below are not shown)");
-  args.option("labels", "L,L,...", "label values to show (label fields, bitmask tree)");
-  args.option("accel", "KIND", std::string("acceleration: ") + kAccelNames + " (default auto)");
+  args.option("labels", "L,L,...", "label values to show (grids: label fields, bitmask tree; tets: regions)");
+  args.option("accel", "KIND", std::string("grid acceleration: ") + kAccelNames + " (default auto)");
   args.option("size", "WxH", "viewport (default 512x512)");
   args.option("frames", "N", "frames of the orbit (default 50)");
   args.option("threads", "N", "render and build threads (default: all cores)");
   args.option("packet", "N", "rays per packet: 1 (single), 4 (2x2), 8 (4x2; default)");
   args.flag("shadows", "hard shadows from a directional light by shadow rays");
-  args.option("upsample", "K", "upsample the field K times per axis first (trilinear)");
+  args.option("upsample", "K", "grids: upsample the field K times per axis first (trilinear)");
+  args.option("tf", "FILE|PRESET", "tets, volume mode: transfer function (a scene file's transfer_function "
+                                   "object as JSON, or a colour map preset name)");
+  args.flag("no-early-termination", "tets, volume mode: every ray through the whole mesh");
+  args.option("color-field", "NAME", "tets: colour surfaces by this field");
+  args.option("iso-lines", "N", "tets: iso lines of the coloured field at N steps");
+  args.flag("mesh-edges", "tets: draw the tet edges on surfaces");
+  args.flag("deform", "tets: then twist the mesh (a quarter turn and a bend), update the tree in O(n) and "
+                      "render the orbit again: update time and speed after the deformation");
   args.flag("reference", "also compute the error against the reference renderer");
   args.option("reference-frames", "N", "frames compared with --reference, evenly spread (default 5)");
   args.flag("json", "print one JSON object");
@@ -120,8 +217,7 @@ int runBench(int argc, char** argv) {
   object.field = args.get("field");
   object.timeStep = args.getInt("time", 0, 0, 1000000);
   const auto mode = parseRenderMode(args.get("mode"));
-  if (!mode || *mode == RenderMode::kOpaque)
-    throw errorf("raystream bench: --mode '", args.get("mode"), "' is not one of iso, semi-iso-above, semi-iso-below, mip");
+  if (!mode) throw errorf("raystream bench: --mode '", args.get("mode"), "' is not a render mode");
   object.mode = *mode;
   const auto accel = parseAccel(args.get("accel", "auto"));
   if (!accel) throw errorf("raystream bench: --accel '", args.get("accel"), "' is not one of ", kAccelNames);
@@ -131,21 +227,46 @@ int runBench(int argc, char** argv) {
   object.mipLevels = args.getInt("mip-levels", 0, 0, 65536);
   if (args.has("mip-threshold")) object.mipThreshold = parseNumber(args, "mip-threshold");
   if (args.has("labels")) object.labels = parseLabels(args.get("labels"));
+  object.earlyTermination = !args.has("no-early-termination");
+  object.colorField = args.get("color-field");
+  object.isoLines = args.getInt("iso-lines", 0, 0, 1000);
+  object.meshEdges = args.has("mesh-edges");
+  if (args.has("tf")) {
+    const std::string tf = args.get("tf");
+    nlohmann::json j;
+    if (ColorMap::preset(tf)) {
+      j = {{"transfer_function", {{"preset", tf}}}};
+    } else {
+      j = {{"transfer_function", readJsonFile(tf, "transfer function")}};
+    }
+    JsonObject jo(j, "--tf");
+    applyObjectParams(object, jo);
+  }
   int width = 512, height = 512;
   args.getSize("size", width, height);
   const int frames = args.getInt("frames", 50, 1, 100000);
   const int upsampleFactor = args.getInt("upsample", 1, 1, 16);
 
-  // Data (optionally upsampled; the upsampled volume replaces the source).
   DataSet data = openData(object.data);
-  if (!data.volume) throw Error("raystream bench measures grids; tetrahedral meshes arrive with the tet issue");
+  const bool mesh = data.mesh != nullptr;
+  if (mesh && upsampleFactor > 1) throw Error("raystream bench: --upsample is for grids");
+  if (!mesh && (object.mode == RenderMode::kOpaque || object.mode == RenderMode::kVolume ||
+                object.mode == RenderMode::kXray))
+    throw errorf("raystream bench: --mode '", args.get("mode"),
+                 "' is for tet meshes; grids take iso, semi-iso-above, semi-iso-below, mip");
+  if (!mesh && (args.has("deform") || args.has("tf") || !object.colorField.empty() || object.isoLines ||
+                object.meshEdges || !object.earlyTermination))
+    throw Error("raystream bench: --deform, --tf, --color-field, --iso-lines, --mesh-edges and "
+                "--no-early-termination are for tet meshes");
+
+  // Data (grids optionally upsampled; the upsampled volume replaces the source).
   std::shared_ptr<const Volume> volume = data.volume;
-  if (upsampleFactor > 1) {
+  if (volume && upsampleFactor > 1) {
     volume = upsample(*volume, object.field, object.timeStep, upsampleFactor, LoadOptions{}.budget());
     object.timeStep = 0;
   }
-  const FieldData& field = volume->fieldStep(object.field, object.timeStep);
-  const ValueRange& range = field.range();
+  const ValueRange range = mesh ? data.mesh->field(object.field).range()
+                                : volume->fieldStep(object.field, object.timeStep).range();
   object.iso = args.has("iso") ? parseNumber(args, "iso") : 0.5 * (range.min + range.max);
 
   SceneDesc scene;
@@ -160,8 +281,16 @@ int runBench(int argc, char** argv) {
     scene.lights.push_back(sun);
   }
   AccelCache cache;
+  std::shared_ptr<TetAccel> tetAccel;
   const auto buildStart = std::chrono::steady_clock::now();
-  std::unique_ptr<ObjectRenderer> renderer = makeGridRenderer(volume, object, scene.lights, cache);
+  std::unique_ptr<ObjectRenderer> renderer;
+  if (mesh) {
+    const MeshField& f = data.mesh->field(object.field);
+    tetAccel = std::make_shared<TetAccel>(TetAccel::build(*data.mesh, f, data.mesh->bounds().center()));
+    renderer = makeTetRenderer(data.mesh, object, scene.lights, tetAccel);
+  } else {
+    renderer = makeGridRenderer(volume, object, scene.lights, cache);
+  }
   const double buildS = std::chrono::duration<double>(std::chrono::steady_clock::now() - buildStart).count();
   const std::vector<const ObjectRenderer*> objects{renderer.get()};
 
@@ -172,32 +301,24 @@ int runBench(int argc, char** argv) {
   base.fovYDeg = 45.0;
   const std::vector<CameraDesc> cameras = orbitCameras(base, Vec3d(1, 1, 0), frames);
   const Box3d bounds = renderer->worldBounds();
-
-  renderFrame(objects, resolveCamera(cameras[0], bounds, width, height));  // warm-up
-  std::vector<double> ms;
-  uint64_t rays = 0;
-  double totalMs = 0.0;
-  std::vector<Frame> kept(static_cast<size_t>(frames));
   const int refFrames = args.has("reference") ? std::min(frames, args.getInt("reference-frames", 5, 1, 100000)) : 0;
   std::vector<int> compare;
   for (int i = 0; i < refFrames; ++i) compare.push_back(int(int64_t(i) * frames / refFrames));
-  for (int f = 0; f < frames; ++f) {
-    const Camera cam = resolveCamera(cameras[size_t(f)], bounds, width, height);
-    Frame frame = renderFrame(objects, cam);
-    ms.push_back(frame.stats.ms);
-    totalMs += frame.stats.ms;
-    rays += frame.stats.rays;
-    if (std::find(compare.begin(), compare.end(), f) != compare.end()) kept[size_t(f)] = std::move(frame);
-  }
-  const double medianMs = median(ms);
-
+  const OrbitRun run = runOrbit(objects, cameras, bounds, width, height, compare);
 
   nlohmann::json out;
-  out["data"] = volume->source;
-  out["dims"] = {volume->dims[0], volume->dims[1], volume->dims[2]};
-  out["type"] = scalarName(field.type());
+  if (mesh) {
+    out["data"] = data.mesh->source;
+    out["tets"] = data.mesh->tets.size();
+    out["points"] = data.mesh->points.size();
+    out["field"] = data.mesh->field(object.field).name;
+  } else {
+    out["data"] = volume->source;
+    out["dims"] = {volume->dims[0], volume->dims[1], volume->dims[2]};
+    out["type"] = scalarName(volume->fieldStep(object.field, object.timeStep).type());
+  }
   out["mode"] = renderModeName(object.mode);
-  out["accel"] = accelName(resolveGridAccel(object));
+  out["accel"] = mesh ? std::string(TetAccel::kName) : std::string(accelName(resolveGridAccel(object)));
   out["renderer"] = renderer->describe();
   out["iso"] = object.iso;
   out["mip_levels"] = object.mipLevels;
@@ -207,52 +328,85 @@ int runBench(int argc, char** argv) {
   out["height"] = height;
   out["frames"] = frames;
   out["threads"] = usedThreads;
-  out["fps"] = totalMs > 0.0 ? 1000.0 * frames / totalMs : 0.0;
-  out["ms_per_frame_median"] = medianMs;
-  out["ms_per_frame_min"] = *std::min_element(ms.begin(), ms.end());
-  out["ms_per_frame_max"] = *std::max_element(ms.begin(), ms.end());
-  out["mrays_per_s"] = totalMs > 0.0 ? double(rays) / (totalMs * 1e3) : 0.0;
+  putTimes(out, run, frames);
   out["build_s"] = buildS;
-  out["data_bytes"] = field.bytes();
-  out["accel_bytes"] = cache.bytes();
-  out["accel_to_data"] = field.bytes() ? double(cache.bytes()) / double(field.bytes()) : 0.0;
+  const uint64_t dataBytes = mesh ? meshBytes(*data.mesh) : volume->fieldStep(object.field, object.timeStep).bytes();
+  const uint64_t accelBytes = mesh ? tetAccel->bytes() : cache.bytes();
+  out["data_bytes"] = dataBytes;
+  out["accel_bytes"] = accelBytes;
+  out["accel_to_data"] = dataBytes ? double(accelBytes) / double(dataBytes) : 0.0;
+  if (mesh) {
+    const double n = double(std::max<size_t>(1, data.mesh->tets.size()));
+    const TetAccelStats& st = tetAccel->stats();
+    out["accel_bytes_per_tet"] = double(accelBytes) / n;
+    // What rendering needs: tree + records + ids, plus the mesh's tets (colour fields,
+    // values) and fields; points and neighbours are input only (kept for deformation).
+    out["render_bytes_per_tet"] =
+        (double(accelBytes) + double(data.mesh->tets.size()) * 16 +
+         double(data.mesh->fields.size() * data.mesh->points.size()) * 4) / n;
+    out["total_bytes_per_tet"] = double(accelBytes + dataBytes) / n;
+    out["tree"] = {{"nodes", st.nodes},          {"leaves", st.leaves},
+                   {"max_depth", st.maxDepth},   {"max_leaf_tets", st.maxLeafTets},
+                   {"degenerate", st.degenerate}, {"inverted", st.inverted},
+                   {"tree_s", st.buildSeconds},  {"records_s", st.recordsSeconds}};
+    out["early_termination"] = object.earlyTermination;
+    if (isSemiTransparent(object.mode)) out["lost_rays"] = run.lostRays;
+  }
   out["cpu"] = cpuModel();
 
   if (refFrames > 0) {
-    auto ref = makeReferenceObject(DataSet{volume, nullptr}, object, scene.lights);
-    const double valueRange = std::max(1e-30, range.max - range.min);
-    nlohmann::json worst = {{"hit_mismatch_frac", 0.0}, {"depth_err_p50", 0.0}, {"depth_err_p999", 0.0},
-                            {"rmse", 0.0},           {"psnr_db", 99.0},      {"max_abs", 0.0},
-                            {"value_mean_abs", 0.0}};
-    for (int f : compare) {
-      const Camera cam = resolveCamera(cameras[size_t(f)], bounds, width, height);
-      const Frame r = renderReference({ref.get()}, cam);
-      const FrameError e = compareFrames(kept[size_t(f)], r, cam, volume->minCellSize(), valueRange);
-      const bool mip = object.mode == RenderMode::kMip;
-      worst["hit_mismatch_frac"] = std::max(worst["hit_mismatch_frac"].get<double>(), e.hitMismatchFrac);
-      worst["depth_err_p50"] = std::max(worst["depth_err_p50"].get<double>(), e.depthErrP50);
-      worst["depth_err_p999"] = std::max(worst["depth_err_p999"].get<double>(), e.depthErrP999);
-      worst["rmse"] = std::max(worst["rmse"].get<double>(), mip ? e.valueRmse : e.rmse);
-      worst["max_abs"] = std::max(worst["max_abs"].get<double>(), mip ? e.valueMaxAbs : e.maxAbs);
-      worst["psnr_db"] = std::min(worst["psnr_db"].get<double>(), e.psnrDb);
-      worst["value_mean_abs"] = std::max(worst["value_mean_abs"].get<double>(), e.valueMeanAbs);
+    const bool valueErrors = object.mode == RenderMode::kMip;
+    if (mesh) {
+      auto ref = makeReferenceTets(data.mesh, object, scene.lights);
+      out["error"] = referenceErrors(*ref, run, compare, cameras, bounds, width, height, tetAccel->meanEdge(),
+                                     std::max(1e-30, double(range.max - range.min)), valueErrors);
+    } else {
+      auto ref = makeReferenceObject(DataSet{volume, nullptr}, object, scene.lights);
+      out["error"] = referenceErrors(*ref, run, compare, cameras, bounds, width, height, volume->minCellSize(),
+                                     std::max(1e-30, range.max - range.min), valueErrors);
     }
-    worst["frames_compared"] = compare;
-    out["error"] = worst;
+  }
+
+  if (mesh && args.has("deform")) {
+    auto moved = std::make_shared<TetMesh>(*data.mesh);
+    moved->points = twisted(data.mesh->points, data.mesh->bounds());
+    std::vector<double> updates;
+    for (int k = 0; k < 3; ++k) {  // there and back, then there: the median of three updates
+      updates.push_back(tetAccel->deform(*data.mesh, k % 2 == 0 ? moved->points : data.mesh->points));
+    }
+    auto deformedRenderer = makeTetRenderer(moved, object, scene.lights, tetAccel);
+    const OrbitRun drun = runOrbit({deformedRenderer.get()}, cameras, deformedRenderer->worldBounds(), width, height, {});
+    nlohmann::json d;
+    d["update_s"] = median(updates);
+    d["update_ns_per_tet"] = 1e9 * median(updates) / double(std::max<size_t>(1, data.mesh->tets.size()));
+    putTimes(d, drun, frames);
+    d["slowdown"] = run.totalMs > 0.0 ? drun.totalMs / run.totalMs : 0.0;
+    d["rebuild_s"] = buildS;
+    if (isSemiTransparent(object.mode)) d["lost_rays"] = drun.lostRays;
+    out["deform"] = d;
   }
 
   if (args.has("json")) {
     std::printf("%s\n", out.dump().c_str());
   } else {
-    std::printf("%s  %s  %lld x %lld x %lld %s\n", out["renderer"].get<std::string>().c_str(),
-                volume->source.c_str(), (long long)volume->dims[0], (long long)volume->dims[1],
-                (long long)volume->dims[2], scalarName(field.type()));
+    if (mesh)
+      std::printf("%s  %s  %zu tets, %zu points\n", out["renderer"].get<std::string>().c_str(),
+                  data.mesh->source.c_str(), data.mesh->tets.size(), data.mesh->points.size());
+    else
+      std::printf("%s  %s  %lld x %lld x %lld %s\n", out["renderer"].get<std::string>().c_str(),
+                  volume->source.c_str(), (long long)volume->dims[0], (long long)volume->dims[1],
+                  (long long)volume->dims[2], out["type"].get<std::string>().c_str());
     std::printf("%d frames %dx%d, %d threads: %.2f fps, median %.2f ms/frame (min %.2f, max %.2f), %.2f Mrays/s\n",
-                frames, width, height, usedThreads, out["fps"].get<double>(), medianMs,
+                frames, width, height, usedThreads, out["fps"].get<double>(), out["ms_per_frame_median"].get<double>(),
                 out["ms_per_frame_min"].get<double>(), out["ms_per_frame_max"].get<double>(),
                 out["mrays_per_s"].get<double>());
-    std::printf("build %.3f s; data %s, accel %s (%.2fx)\n", buildS, formatBytes(field.bytes()).c_str(),
-                formatBytes(cache.bytes()).c_str(), out["accel_to_data"].get<double>());
+    std::printf("build %.3f s; data %s, accel %s (%.2fx)\n", buildS, formatBytes(dataBytes).c_str(),
+                formatBytes(accelBytes).c_str(), out["accel_to_data"].get<double>());
+    if (mesh)
+      std::printf("bytes per tet: accel %.1f, rendering %.1f, total %.1f\n", out["accel_bytes_per_tet"].get<double>(),
+                  out["render_bytes_per_tet"].get<double>(), out["total_bytes_per_tet"].get<double>());
+    if (out.contains("lost_rays")) std::printf("lost rays: %llu\n", (unsigned long long)out["lost_rays"].get<uint64_t>());
+    if (out.contains("deform")) std::printf("deform: %s\n", out["deform"].dump().c_str());
     if (out.contains("error")) std::printf("error: %s\n", out["error"].dump().c_str());
     std::printf("cpu: %s\n", out["cpu"].get<std::string>().c_str());
   }
