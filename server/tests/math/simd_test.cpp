@@ -64,3 +64,25 @@ TEST(Simd, NanLanesCompareFalse) {
 
 }  // namespace
 }  // namespace rs::simd
+
+#include "math/fast_exp.h"
+
+namespace rs {
+namespace {
+
+TEST(FastExp, RelativeErrorOverTheFloatRange) {
+  double worst = 0.0;
+  for (float x = -87.0f; x < 88.0f; x += 0.00037f) {
+    const double r = std::exp(double(x));
+    worst = std::max(worst, std::abs(double(fastExp(x)) - r) / r);
+  }
+  EXPECT_LT(worst, 3e-7);
+  EXPECT_EQ(fastExp(0.0f), 1.0f);
+  EXPECT_EQ(fastExp(-1000.0f), 0.0f);
+  EXPECT_EQ(fastExp(-std::numeric_limits<float>::infinity()), 0.0f);
+  EXPECT_TRUE(std::isinf(fastExp(100.0f)));
+  EXPECT_TRUE(std::isnan(fastExp(std::numeric_limits<float>::quiet_NaN())));
+}
+
+}  // namespace
+}  // namespace rs

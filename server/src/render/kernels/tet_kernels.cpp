@@ -5,6 +5,7 @@
 
 #include "accel/accel_cache.h"
 #include "accel/tet/tet_accel.h"
+#include "math/fast_exp.h"
 #include "math/simd/packet.h"
 #include "render/kernels/grid_kernel_base.h"
 #include "render/shading/colormap.h"
@@ -505,140 +506,74 @@ class TetRenderer final : public ObjectRenderer {
   }
 
   // --- volume, MIP, x-ray: incremental traversal tet to tet (thesis 4.5.4, 4.6.4.3) ---
+  // The entry tets come from the packet traversal (SIMD over rays); the walk then goes
+  // ray by ray, the four faces of a tet in one 4-wide operation (the record holds each
+  // plane component of the four faces side by side: one aligned load each, 4.6.2).
+  struct Lane {
+    float tr = 1.0f, r = 0.0f, g = 0.0f, b = 0.0f;  // transmittance, premultiplied colour
+    float first = kInfF, best = -kInfF, bestT = kInfF, sum = 0.0f;
+    bool lost = false;
+    uint64_t steps = 0;
+  };
+
   void march(const RayGen& gen, Setup& s, TileFragments& out) const {
     (void)gen;
-    const TetRecord* recs = acc_->records();
-    const uint32_t* ids = acc_->ids();
-    const bool roi = acc_ != shared_;  // some tets are off: they add nothing
     const float lo = float(lo_), inv = float(1.0 / (hi_ - lo_));
+    Lane lanes[W];
     float dlen[W];
     for (int lane = 0; lane < W; ++lane)
       dlen[lane] = std::sqrt(s.rays.d[0][lane] * s.rays.d[0][lane] + s.rays.d[1][lane] * s.rays.d[1][lane] +
                              s.rays.d[2][lane] * s.rays.d[2][lane]);
-    // Per lane state.
-    float tr[W], cr[W], cg[W], cb[W], first[W], best[W], bestT[W], sum[W];
-    bool lost[W] = {};
-    uint64_t steps[W] = {};
-    for (int lane = 0; lane < W; ++lane) {
-      tr[lane] = 1.0f;
-      cr[lane] = cg[lane] = cb[lane] = 0.0f;
-      first[lane] = kInfF;
-      best[lane] = -kInfF;
-      bestT[lane] = kInfF;
-      sum[lane] = 0.0f;
-    }
     // Entry tets: the first hit (any tet of interest), later re-entries past an exit.
     F start = s.cut0;
     M pending = s.active;
-    I cur(-1), entry(kFaceCut);
-    F t = s.cut0;
     const float crack = 1e-4f * meanEdge_;  // a re-entry this close to the exit: a crack
-    float exitT[W];
+    float exitT[W] = {};
     bool flatExit[W] = {};
     bool reentry = false;
     while (simd::any(pending)) {
       Hit h{F(kInfF), I(-1), I(kFaceCut)};
       firstHit(s, start, s.cut1, pending, Interest::kAll, h);
-      M alive(false);
+      M exited(false);
+      // The rays walk side by side, one tet each in turn: independent dependency chains
+      // (and cache misses) that the core overlaps.
+      Walker walkers[W];
+      int live[W], n = 0;
       for (int lane = 0; lane < W; ++lane) {
         if (!pending[lane] || !(h.t[lane] < kInfF)) continue;
-        if (reentry && !flatExit[lane] && (h.t[lane] - exitT[lane]) * dlen[lane] < 2.0f * crack) lost[lane] = true;
+        if (reentry && !flatExit[lane] && (h.t[lane] - exitT[lane]) * dlen[lane] < 2.0f * crack)
+          lanes[lane].lost = true;
         flatExit[lane] = false;
-        alive.set(lane, true);
+        Walker& w = walkers[lane];
+        w.st = &lanes[lane];
+        for (int a = 0; a < 3; ++a) w.o[a] = simd::Float<4>(s.rays.o[a][lane]), w.d[a] = simd::Float<4>(s.rays.d[a][lane]);
+        w.dlen = dlen[lane];
+        w.cut1 = s.cut1[lane];
+        w.cur = h.tet[lane];
+        w.entry = h.face[lane];
+        w.t = h.t[lane];
+        live[n++] = lane;
       }
-      cur = simd::select(alive, h.tet, cur);
-      entry = simd::select(alive, h.face, entry);
-      t = simd::select(alive, h.t, t);
-      // Walk.
-      M exited(false);
-      while (simd::any(alive)) {
-        // Gather each lane's record into SIMD form (thesis 4.6.4.3).
-        Planes pl;
-        F sv[4];
-        for (int i = 0; i < 4; ++i) {
-          F nx, ny, nz, c;
-          for (int lane = 0; lane < W; ++lane) {
-            const TetRecord& r = recs[alive[lane] ? cur[lane] : cur[simd::any(alive) ? __builtin_ctz(alive.bits()) : 0]];
-            nx.set(lane, r.nx[i]);
-            ny.set(lane, r.ny[i]);
-            nz.set(lane, r.nz[i]);
-            c.set(lane, r.c[i]);
-            sv[i].set(lane, r.s[i]);
-          }
-          pl.beta[i] = nx * s.rays.o[0] + ny * s.rays.o[1] + nz * s.rays.o[2] + c;
-          pl.gamma[i] = nx * s.rays.d[0] + ny * s.rays.d[1] + nz * s.rays.d[2];
-        }
-        F tex(kInfF);
-        I exf(-1);
-        for (int i = 0; i < 4; ++i) {
-          const M cand = (pl.gamma[i] < F(0.0f)) & (entry != I(i));
-          const F ti = -pl.beta[i] / pl.gamma[i];
-          const M u = cand & (ti < tex);
-          tex = simd::select(u, ti, tex);
-          exf = simd::select(u, I(i), exf);
-        }
-        tex = simd::max(tex, t);
-        const F end = simd::min(tex, s.cut1);
-        F a(0.0f), b(0.0f);
-        for (int i = 0; i < 4; ++i) {
-          a += sv[i] * pl.beta[i];
-          b += sv[i] * pl.gamma[i];
-        }
-        const F vin = a + b * t, vout = a + b * end;
-        for (int lane = 0; lane < W; ++lane) {
-          if (!alive[lane]) continue;
-          const bool on = !roi || (ids[cur[lane]] & skd::kIdImportant);
-          const float t0 = t[lane], t1 = end[lane];
-          if (exf[lane] < 0) {
-            // No exit face: a flat tet (its planes are zero, thesis records cannot hold
-            // it) or a ray inside a face plane. Step over it by a re-entry search from
-            // here; that is no crack.
-            exited.set(lane, true);
-            exitT[lane] = t0;
-            flatExit[lane] = true;
-            alive.set(lane, false);
+      const WalkContext cx{acc_->records(), acc_->ids(), acc_ != shared_,
+                           desc_.earlyTermination && desc_.mode == RenderMode::kVolume, lo, inv, crack};
+      while (n > 0) {
+        for (int k = 0; k < n;) {
+          Walker& w = walkers[live[k]];
+          const int status = step(w, cx);
+          if (status == kWalking) {
+            ++k;
             continue;
           }
-          if (on && t1 > t0) accumulate(lane, t0, t1, vin[lane], vout[lane], dlen[lane], lo, inv, tr, cr, cg, cb,
-                                        first, best, bestT, sum);
-          bool done = t1 >= s.cut1[lane] || (desc_.earlyTermination && desc_.mode == RenderMode::kVolume &&
-                                             tr[lane] < 0.005f);
-          if (++steps[lane] > kMaxSteps) {
-            done = true;
-            lost[lane] = true;
+          if (status == kLeft) {
+            exited.set(live[k], true);
+            exitT[live[k]] = w.exitT;
+            flatExit[live[k]] = w.flat;
           }
-          int f = exf[lane];
-          if (!done) {
-            int32_t nb = f >= 0 ? recs[cur[lane]].neighbor[f] : -1;
-            if (nb < 0 && f >= 0) {
-              // Leaving through the boundary: a face whose exit ties within rounding and
-              // that has a neighbour keeps the ray inside (edges on the boundary).
-              const TetRecord& r = recs[cur[lane]];
-              const float tol = 1e-6f * std::max(std::abs(tex[lane]), 1.0f) + 1e-5f * crack / dlen[lane];
-              for (int i = 0; i < 4; ++i) {
-                if (i == entry[lane] || r.neighbor[i] < 0 || !(pl.gamma[i][lane] < 0.0f)) continue;
-                const float ti = -pl.beta[i][lane] / pl.gamma[i][lane];
-                if (ti <= tex[lane] + tol) {
-                  nb = r.neighbor[i];
-                  break;
-                }
-              }
-            }
-            if (nb < 0) {
-              exited.set(lane, true);
-              exitT[lane] = t1;
-              done = true;
-            } else {
-              cur.set(lane, nb & kNeighborIdMask);
-              entry.set(lane, nb >> kNeighborFaceShift);
-              t.set(lane, t1);
-            }
-          }
-          if (done) alive.set(lane, false);
+          live[k] = live[--n];
         }
       }
-      // Re-entry pass for the lanes that left through the boundary (non-convex meshes,
-      // thesis 4.7.3): look again beyond a hair past the exit.
+      // Re-entry pass for the rays that left through the boundary (non-convex meshes,
+      // thesis 4.7.3) or stepped over a flat tet: look again beyond a hair past the exit.
       pending = exited;
       reentry = true;
       for (int lane = 0; lane < W; ++lane)
@@ -646,21 +581,22 @@ class TetRenderer final : public ObjectRenderer {
     }
     for (int lane = 0; lane < W; ++lane) {
       if (!s.active[lane]) continue;
-      out.lostRays += lost[lane];
+      const Lane& st = lanes[lane];
+      out.lostRays += st.lost;
       const size_t px = s.pixel[lane];
       float rgba[4] = {0, 0, 0, 0}, depth = kInfF, value = std::numeric_limits<float>::quiet_NaN();
       if (desc_.mode == RenderMode::kVolume) {
-        rgba[0] = cr[lane];
-        rgba[1] = cg[lane];
-        rgba[2] = cb[lane];
-        rgba[3] = 1.0f - tr[lane];
-        depth = first[lane];
+        rgba[0] = st.r;
+        rgba[1] = st.g;
+        rgba[2] = st.b;
+        rgba[3] = 1.0f - st.tr;
+        depth = st.first;
       } else if (desc_.mode == RenderMode::kMip) {
-        const float g = std::clamp((best[lane] - lo) * inv, 0.0f, 1.0f);
-        if (g > 0.0f) rgba[0] = rgba[1] = rgba[2] = rgba[3] = g, depth = bestT[lane], value = best[lane];
+        const float g = std::clamp((st.best - lo) * inv, 0.0f, 1.0f);
+        if (g > 0.0f) rgba[0] = rgba[1] = rgba[2] = rgba[3] = g, depth = st.bestT, value = st.best;
       } else {  // x-ray
-        const float g = 1.0f - std::exp(-sum[lane] / float(unitDistance_));
-        if (g > 0.0f) rgba[0] = rgba[1] = rgba[2] = rgba[3] = g, depth = first[lane];
+        const float g = 1.0f - std::exp(-st.sum / float(unitDistance_));
+        if (g > 0.0f) rgba[0] = rgba[1] = rgba[2] = rgba[3] = g, depth = st.first;
       }
       if (!(rgba[3] > 0.0f)) continue;
       out.depth[px] = depth;
@@ -669,36 +605,142 @@ class TetRenderer final : public ObjectRenderer {
     }
   }
 
+  // One ray walking from tet cur (entered through face `entry`, or a cut) at t towards
+  // cut1 or the boundary.
+  struct Walker {
+    Lane* st = nullptr;
+    simd::Float<4> o[3], d[3];
+    float dlen = 1.0f, cut1 = 0.0f, t = 0.0f, vin = 0.0f, exitT = 0.0f;
+    int32_t cur = 0;
+    int entry = -1;
+    bool haveVin = false, flat = false;
+  };
+  static constexpr int kWalking = 0, kDone = 1, kLeft = 2;
+
+  // One tet of w's walk: kWalking (on to the next tet), kDone (cut1 reached, opaque, or
+  // lost), kLeft (left the mesh at w.exitT; w.flat: stopped at a tet with no exit face, a
+  // flat one, to be stepped over).
+  // What every step reads, hoisted out of the walk.
+  struct WalkContext {
+    const TetRecord* recs;
+    const uint32_t* ids;
+    bool roi;        // some tets are off: they add nothing
+    bool stopEarly;  // early ray termination (volume mode)
+    float lo, inv, crack;
+  };
+
+  RS_INLINE int step(Walker& w, const WalkContext& cx) const {
+    using F4 = simd::Float<4>;
+    using I4 = simd::Int<4>;
+    alignas(16) static constexpr int32_t kIota[4] = {0, 1, 2, 3};
+    const TetRecord& r = cx.recs[w.cur];
+    const F4 nx = F4::load(r.nx), ny = F4::load(r.ny), nz = F4::load(r.nz);
+    const F4 beta = nx * w.o[0] + ny * w.o[1] + nz * w.o[2] + F4::load(r.c);
+    const F4 gamma = nx * w.d[0] + ny * w.d[1] + nz * w.d[2];
+    const F4 ti = -beta / gamma;
+    const simd::Mask<4> cand = (gamma < F4(0.0f)) & (I4::load(kIota) != I4(w.entry));
+    const F4 tsel = simd::select(cand, ti, F4(kInfF));
+    float tex = simd::reduceMin(tsel);
+    if (!(tex < kInfF)) {
+      w.exitT = w.t;
+      w.flat = true;
+      return kLeft;
+    }
+    const int exf = __builtin_ctz((cand & (tsel == F4(tex))).bits());
+    tex = std::max(tex, w.t);
+    const float end = std::min(tex, w.cut1);
+    const F4 sv = F4::load(r.s);
+    if (!w.haveVin) {
+      const F4 bin = sv * (beta + gamma * F4(w.t));
+      w.vin = (bin[0] + bin[1]) + (bin[2] + bin[3]);
+      w.haveVin = true;
+    }
+    const F4 bout = sv * (beta + gamma * F4(end));
+    const float vout = (bout[0] + bout[1]) + (bout[2] + bout[3]);
+    Lane& st = *w.st;
+    if (end > w.t && (!cx.roi || (cx.ids[w.cur] & skd::kIdImportant)))
+      accumulate(st, w.t, end, w.vin, vout, w.dlen, cx.lo, cx.inv);
+    w.vin = vout;
+    if (end >= w.cut1 || (cx.stopEarly && st.tr < 0.005f)) return kDone;
+    if (++st.steps > kMaxSteps) {
+      st.lost = true;
+      return kDone;
+    }
+    int32_t nb = r.neighbor[exf];
+    if (nb < 0) {
+      // Leaving through the boundary: a face whose exit ties within rounding and that has
+      // a neighbour keeps the ray inside (edges on the boundary).
+      const float tol = 1e-6f * std::max(std::abs(tex), 1.0f) + 1e-5f * cx.crack / w.dlen;
+      for (int i = 0; i < 4; ++i) {
+        if (i == w.entry || r.neighbor[i] < 0 || !(gamma[i] < 0.0f)) continue;
+        if (ti[i] <= tex + tol) {
+          nb = r.neighbor[i];
+          break;
+        }
+      }
+      if (nb < 0) {
+        w.exitT = end;
+        w.flat = false;
+        return kLeft;
+      }
+    }
+    w.cur = nb & kNeighborIdMask;
+    w.entry = nb >> kNeighborFaceShift;
+    w.t = end;
+    return kWalking;
+  }
+
+  // 1 - e^-x for an optical depth x >= 0: a slab's opacity. Thin slabs (most tets) by the
+  // series to x^5 (error below x^6 / 720 < 5e-9 for x < 1/8), thicker ones by fastExp.
+  static RS_INLINE float opacityOf(float x) {
+    if (x < 0.125f) return x * (1.0f - x * (0.5f - x * (1.0f / 6.0f - x * (1.0f / 24.0f - x * (1.0f / 120.0f)))));
+    return 1.0f - fastExp(-x);
+  }
+
   // One segment [t0, t1] of a ray inside a tet, the field linear from vin to vout.
-  void accumulate(int lane, float t0, float t1, float vin, float vout, float dlen, float lo, float inv, float* tr,
-                  float* cr, float* cg, float* cb, float* first, float* best, float* bestT, float* sum) const {
+  void accumulate(Lane& st, float t0, float t1, float vin, float vout, float dlen, float lo, float inv) const {
     switch (desc_.mode) {
       case RenderMode::kMip:
-        if (vin > best[lane]) best[lane] = vin, bestT[lane] = t0;
-        if (vout > best[lane]) best[lane] = vout, bestT[lane] = t1;
+        if (vin > st.best) st.best = vin, st.bestT = t0;
+        if (vout > st.best) st.best = vout, st.bestT = t1;
         break;
       case RenderMode::kXray: {
         const float xin = std::clamp((vin - lo) * inv, 0.0f, 1.0f), xout = std::clamp((vout - lo) * inv, 0.0f, 1.0f);
         const float add = 0.5f * (xin + xout) * (t1 - t0) * dlen;
-        if (add > 0.0f && first[lane] == kInfF) first[lane] = t0;
-        sum[lane] += add;
+        if (add > 0.0f && st.first == kInfF) st.first = t0;
+        st.sum += add;
         break;
       }
       default: {  // volume: emission-absorption, sub-steps where the field changes fast
+        if (!(st.tr > 0.0f)) break;
         const float xin = (vin - lo) * inv, xout = (vout - lo) * inv;
-        const int n = std::clamp(int(std::ceil(std::abs(xout - xin) * 64.0f)), 1, 16);
+        const float dx = std::abs(xout - xin);
+        if (dx <= 1.0f / 64.0f) {  // one step at the midpoint (most tets)
+          const TransferTable::Entry e = table_.at(0.5f * (xin + xout));
+          const float alpha = opacityOf(e.sigma * (t1 - t0) * dlen);
+          if (alpha > 0.0f) {
+            if (st.first == kInfF) st.first = t0;
+            const float w = st.tr * alpha;
+            st.r += w * e.r;
+            st.g += w * e.g;
+            st.b += w * e.b;
+            st.tr *= 1.0f - alpha;
+          }
+          break;
+        }
+        const int n = std::clamp(int(std::ceil(dx * 64.0f)), 1, 16);
         const float len = (t1 - t0) * dlen / float(n), dt = (t1 - t0) / float(n);
-        for (int k = 0; k < n && tr[lane] > 0.0f; ++k) {
+        for (int k = 0; k < n && st.tr > 0.0f; ++k) {
           const float x = xin + (xout - xin) * (float(k) + 0.5f) / float(n);
           const TransferTable::Entry e = table_.at(x);
-          const float alpha = 1.0f - std::exp(-e.sigma * len);
+          const float alpha = opacityOf(e.sigma * len);
           if (alpha <= 0.0f) continue;
-          if (first[lane] == kInfF) first[lane] = t0 + dt * float(k);
-          const float w = tr[lane] * alpha;
-          cr[lane] += w * e.r;
-          cg[lane] += w * e.g;
-          cb[lane] += w * e.b;
-          tr[lane] *= 1.0f - alpha;
+          if (st.first == kInfF) st.first = t0 + dt * float(k);
+          const float w = st.tr * alpha;
+          st.r += w * e.r;
+          st.g += w * e.g;
+          st.b += w * e.b;
+          st.tr *= 1.0f - alpha;
         }
         break;
       }
