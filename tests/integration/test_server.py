@@ -279,6 +279,41 @@ class DefaultServer(unittest.TestCase):
         self.assertEqual(labels["labels"], [0, 1, 2, 3, 4, 5][:len(labels["labels"])])
         self.assertNotIn("preview", labels)
 
+    def test_tet_mesh_modes_regions_and_transfer_function(self):
+        async def go():
+            async with self.client() as c:
+                await c.hello()
+                opened = await c.open({"objects": [{"data": "gen:tetcube:3", "mode": "volume"}]}, (96, 96))
+                cam = opened["camera"]
+                vol = await c.render(cam["modelview"], cam["projection"], (96, 96))
+                summary = await c.summary(0, 0)
+                await c.send({"type": "set_params", "transfer_function": {"preset": "bone", "unit_distance": 0.2},
+                              "early_termination": False})
+                await c.recv_json({"params"})
+                tf = await c.read_frame()
+                await c.send({"type": "set_params", "mode": "opaque", "mesh_edges": True, "iso_lines": 5})
+                await c.recv_json({"params"})
+                opaque = await c.read_frame()
+                # Regions on a mesh without a region field: a clear error, the session goes on.
+                await c.send({"type": "set_params", "labels": [1]})
+                err = await c.recv_json({"error"})
+                await c.send({"type": "set_params", "transfer_function": {"points": [[0.5, 1, 1]]}})
+                bad_tf = await c.recv_json({"error"})
+                await c.send({"type": "set_params", "mode": "xray", "labels": []})
+                await c.recv_json({"params"})
+                xray = await c.read_frame()
+                return vol, summary, tf, opaque, err, bad_tf, xray
+        vol, summary, tf, opaque, err, bad_tf, xray = run(go())
+        self.assertEqual((summary["kind"], summary["fields"], summary["field"]), ("tetmesh", ["distance"], "distance"))
+        self.assertNotIn("regions", summary)
+        for f in (vol, tf, opaque, xray):
+            self.assertGreater(f.header["tiles"], 0)
+            self.assertGreater(int((f.rgba[..., 3] > 0).sum()), 1000)
+        self.assertFalse(np.array_equal(vol.rgba, tf.rgba))
+        self.assertIn("region", err["message"])
+        self.assertEqual(bad_tf["code"], "invalid_field")
+        self.assertIn("transfer_function", bad_tf.get("field", "") + bad_tf["message"])
+
     def test_depth_bound_cuts_the_rays(self):
         """The implicit merge across the network (RSDB): a MIP frame with the client's depth
         as the rays' far bound holds only what is in front of it."""

@@ -811,7 +811,21 @@ void Session::sendSummary(const SummaryRequest& r) {
     s = summarizeValues(d.mesh->field(o.field).values);
     msg["kind"] = "tetmesh";
     msg["scalar_type"] = "float32";
+    if (!d.mesh->regions.empty()) {
+      std::vector<int32_t> regions = d.mesh->regions;
+      std::sort(regions.begin(), regions.end());
+      regions.erase(std::unique(regions.begin(), regions.end()), regions.end());
+      if (regions.size() > 1024) regions.resize(1024);
+      msg["regions"] = regions;
+    }
   }
+  json fields = json::array();
+  if (d.volume)
+    for (const auto& f : d.volume->fields) fields.push_back(f.name);
+  else
+    for (const auto& f : d.mesh->fields) fields.push_back(f.name);
+  msg["fields"] = fields;
+  msg["field"] = d.volume ? d.volume->field(o.field).name : d.mesh->field(o.field).name;
   msg["range"] = {s.range.min, s.range.max};
   msg["histogram"] = {{"lo", s.range.min}, {"hi", s.range.max}, {"counts", s.histogram}};
   if (s.hasLabels) msg["labels"] = s.labels;
