@@ -4,7 +4,7 @@
 // the camera inside the mesh, slivers, inverted tets, non-convex meshes, deformation.
 //
 // Stated tolerances (fast float path vs reference; depth in mean-edge units):
-//   surfaces (opaque, iso, semi iso): hit mismatch <= 0.3 % of pixels, depth p99.9 <= 1e-3,
+//   surfaces (opaque, iso, semi iso): hit mismatch <= 0.3 % of pixels, depth p99.9 <= 1e-4,
 //     colour PSNR >= 40 dB (features with one-pixel lines: >= 30 dB, lines end a pixel
 //     apart where float and double footprints differ);
 //   volume: colour PSNR >= 40 dB (midpoint sub-steps and the 1024-entry table vs the exact
@@ -109,7 +109,7 @@ size_t hits(const Frame& f) {
 void expectSurface(const Result& r, const std::string& what, double psnr = 40.0) {
   const FrameError& e = r.error;
   EXPECT_LE(e.hitMismatchFrac, 0.003) << what << " " << e.toJson();
-  EXPECT_LE(e.depthErrP999, 1e-3) << what << " " << e.toJson();
+  EXPECT_LE(e.depthErrP999, 1e-4) << what << " " << e.toJson();
   EXPECT_GE(e.psnrDb, psnr) << what << " " << e.toJson();
   EXPECT_GT(hits(r.reference), r.reference.pixelCount() / 50) << what << ": nothing in view";
 }
@@ -140,6 +140,30 @@ TEST(TetKernels, EveryModeMatchesTheReference) {
       if (isSemiTransparent(c.mode)) expectVolumetric(r, what, c.mode == RenderMode::kVolume ? 40.0 : 45.0);
       else expectSurface(r, what);
     }
+}
+
+// A crossing on a face shared by two tets must be found in one of them although each
+// rounds its own barycentrics: no pinholes in the iso surface of a fine mesh.
+TEST(TetKernels, IsoSurfaceHasNoPinholes) {
+  const Camera cam = Camera::lookAt(Vec3d(0.5, 0.5, 2.23), Vec3d(0.5), Vec3d(0, 1, 0), 45.0, 0.05, 6.0, 256, 256);
+  const Result r = renderTets(tetcube(6), tetObject(RenderMode::kIso, 0.9), cam);
+  // The slack that closes the pinholes lets a few grazing rays touch the surface (a
+  // depth error of up to a third of a tet at ~0.05 % of the pixels): p99.9 below 1e-3.
+  EXPECT_LE(r.error.hitMismatchFrac, 0.003) << r.error.toJson();
+  EXPECT_LE(r.error.depthErrP99, 1e-4) << r.error.toJson();
+  EXPECT_LE(r.error.depthErrP999, 1e-3) << r.error.toJson();
+  size_t pinholes = 0;
+  const int w = cam.width();
+  for (int y = 1; y + 1 < cam.height(); ++y)
+    for (int x = 1; x + 1 < w; ++x) {
+      if (r.fast.hit(size_t(y * w + x))) continue;
+      bool around = true;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx)
+          if (dx || dy) around = around && r.fast.hit(size_t((y + dy) * w + x + dx));
+      pinholes += around && r.reference.hit(size_t(y * w + x));
+    }
+  EXPECT_EQ(pinholes, 0u);
 }
 
 TEST(TetKernels, PacketWidthsAgree) {

@@ -31,6 +31,11 @@ inline bool interesting(Interest k, float lo, float hi, float iso) {
 
 constexpr int kFaceCut = -1;  // the ray starts at a cut (near plane or clip box)
 constexpr int kFaceIso = 4;   // the hit is on the iso surface inside the tet
+// The rounding of sum s_i b_i admitted at a tet's exit, relative to sum |s_i b_i|: two
+// float ulps. On gen:tetcube:6 at 512x512 one ulp leaves 7 pinholes in the iso surface
+// (of 92 k pixels), two none, at the price of 6 pixels hit where the ray grazes the surface
+// without crossing it (depth error p99.9 3e-4 instead of 7e-5 tet sizes).
+constexpr float kIsoSlack = 1.2e-7f;
 constexpr int kStackSize = 96;
 constexpr uint64_t kMaxSteps = 1u << 22;  // tets per ray in volume modes (a cycle guard)
 
@@ -345,8 +350,16 @@ class TetRenderer final : public ObjectRenderer {
         inside = vin <= fiso;
         reaches = vout <= fiso;
       } else {
-        inside = vin == fiso;
-        reaches = ((vin < fiso) & (vout >= fiso)) | ((vin > fiso) & (vout <= fiso));
+        // v = sum s_i b_i carries the rounding of the b_i (large terms that cancel): a
+        // crossing on a shared face may round to neither side in both tets (a pinhole).
+        // Within that rounding of the iso value at the exit counts as reached (the hit is
+        // then on the exit face; refineHit's Newton step puts it on the surface).
+        F err(0.0f);
+        for (int i = 0; i < 4; ++i) err += simd::abs(F(r.s[i]) * pl.beta[i]);
+        err = err * F(kIsoSlack);
+        const F dIn = vin - fiso, dOut = vout - fiso;
+        inside = dIn == F(0.0f);
+        reaches = ((dIn < F(0.0f)) & (dOut >= -err)) | ((dIn > F(0.0f)) & (dOut <= err));
       }
       hit &= inside | reaches;
       t = simd::select(inside, nearT, tc);
@@ -391,11 +404,39 @@ class TetRenderer final : public ObjectRenderer {
     return g;
   }
 
+  // One Newton step on the hit, relative to a vertex of the tet. The traversal's t comes
+  // from b_i = n_i . o + c_i with the camera far away: |n_i| ~ 1 / tet size makes that
+  // cancel, leaving errors of ~1e-2 tet sizes at 1 M tets. Evaluated at the hit relative
+  // to a vertex on the surface, the residual is exact to float rounding of a tet-sized
+  // difference: depth errors drop below 1e-4 tet sizes (tests, bench errors).
+  float refineHit(const TetRecord& r, int32_t tet, int face, const Vec3f& o, const Vec3f& d, float t) const {
+    if (face != kFaceIso && !(face >= 0 && face < 4)) return t;  // cuts: exact planes already
+    const auto& verts = mesh_->tets[acc_->ids()[tet] & ~skd::kIdImportant];
+    const Vec3f p = o + t * d;
+    float residual, slope;
+    if (face == kFaceIso) {
+      const Vec3f v0(mesh_->points[size_t(verts[0])] - origin_);
+      const Vec3f g = gradientOf(r, r.s);
+      residual = r.s[0] + glm::dot(g, p - v0) - float(desc_.iso);
+      slope = glm::dot(g, d);
+    } else {
+      const Vec3f vj(mesh_->points[size_t(verts[size_t((face + 1) % 4)])] - origin_);  // on the face
+      const Vec3f n(r.nx[face], r.ny[face], r.nz[face]);
+      residual = glm::dot(n, p - vj);
+      slope = glm::dot(n, d);
+    }
+    if (!(slope != 0.0f)) return t;
+    const float dt = -residual / slope;
+    // A real correction is a small fraction of a tet; anything else is a degenerate case.
+    return std::abs(dt) * glm::length(d) < 0.05f * meanEdge_ ? t + dt : t;
+  }
+
   void shade(const RayGen& gen, const Setup& s, int lane, float t, int32_t tet, int face, TileFragments& out) const {
     const TetRecord& r = acc_->records()[tet];
     const Vec3f o(s.rays.o[0][lane], s.rays.o[1][lane], s.rays.o[2][lane]);
     const Vec3f d(s.rays.d[0][lane], s.rays.d[1][lane], s.rays.d[2][lane]);
     const Vec3f toEye = -glm::normalize(d);
+    t = refineHit(r, tet, face, o, d, t);
     float b[4];
     barycentric(r, o, d, t, b);
     if (face >= 0 && face < 4) b[face] = 0.0f;  // on that face exactly (thesis 4.6.4.1)
