@@ -10,6 +10,8 @@ export default defineConfig({
     target: 'es2022',
     sourcemap: true,
   },
+  // The tile decode worker is an ES module (new Worker(url, { type: 'module' })).
+  worker: { format: 'es' },
   test: {
     include: ['test/**/*.test.ts'],
     environment: 'node',

@@ -4,7 +4,8 @@
 // Screenshots go to RAYSTREAM_ARTIFACTS (default: a new temporary folder, printed).
 import { after, before, describe, it } from 'node:test';
 import assert from 'node:assert/strict';
-import { readFileSync } from 'node:fs';
+import { copyFileSync, mkdtempSync, readdirSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import {
   artifactsDir, missingPrerequisite, openClient, repoRoot, startBrowser, startServer,
@@ -42,6 +43,35 @@ async function probeBoxEdges(page, samplesPerEdge = 40) {
   }, { n: samplesPerEdge, size: kSize });
 }
 
+/**
+ * The explicit merge on the box edges: where the server's surface is nearer than the
+ * edge, the final pixel is the server's colour; where the edge is nearer or alone over
+ * the background, it is the box's. Each case must occur at least minEach times.
+ */
+function checkExplicitMerge(probes, minEach) {
+  const drawn = probes.filter((p) => Number.isFinite(p.local.depth) && p.local.rgba[3] === 255);
+  assert.ok(drawn.length > 50, `${drawn.length} box pixels found`);
+  const boxColor = drawn[0].local.rgba.slice(0, 3);
+  const hidden = [], inFront = [], alone = [];
+  for (const p of drawn) {
+    const s = p.server;
+    if (!Number.isFinite(s.depth)) alone.push(p);
+    else if (s.depth < p.local.depth * 0.98) hidden.push(p);
+    else if (s.depth > p.local.depth * 1.02) inFront.push(p);
+  }
+  assert.ok(hidden.length >= minEach, `box behind the brain at ${hidden.length} pixels`);
+  assert.ok(alone.length >= minEach, `box over background at ${alone.length} pixels`);
+  assert.ok(inFront.length >= minEach, `box in front of the brain at ${inFront.length} pixels`);
+  for (const p of hidden) {
+    // The volume is in front: the final pixel is the server's colour, not the box's.
+    assert.ok(near(p.final.slice(0, 3), p.server.rgba.slice(0, 3), 2), `hidden box at ${p.x},${p.y}: final ${p.final} server ${p.server.rgba}`);
+    assert.ok(!near(p.final.slice(0, 3), boxColor, 10), `hidden box at ${p.x},${p.y} shows the box colour`);
+  }
+  for (const p of [...alone, ...inFront]) {
+    assert.ok(near(p.final.slice(0, 3), boxColor, 2), `visible box at ${p.x},${p.y} (edge ${p.edge}): final ${p.final}, box ${boxColor}, server depth ${p.server.depth}, box depth ${p.local.depth}`);
+  }
+}
+
 /** Moves a range input like a drag does: value, then an input event. */
 async function setSlider(page, selector, value) {
   await page.locator(selector).evaluate((el, v) => {
@@ -53,13 +83,43 @@ async function setSlider(page, selector, value) {
 
 const near = (a, b, tol) => a.every((v, i) => Math.abs(v - b[i]) <= tol);
 
+/**
+ * The repository's scenes plus two for these tests: a label map shown by labels (the
+ * AAL atlas of mricron-data, labels 1..20) and a small generated tet mesh.
+ */
+function makeScenesDir() {
+  const dir = mkdtempSync(join(tmpdir(), 'raystream-e2e-scenes-'));
+  const src = join(repoRoot, 'configs', 'scenes');
+  for (const f of readdirSync(src).filter((n) => n.endsWith('.json'))) copyFileSync(join(src, f), join(dir, f));
+  writeFileSync(join(dir, 'e2e-labelmap.json'), JSON.stringify({
+    objects: [{ data: 'aal.nii.gz', mode: 'iso', labels: Array.from({ length: 20 }, (_, i) => i + 1) }],
+    camera: { view_direction: [0, 1, -0.3], up: [0, 0, 1], fov_y_deg: 45, distance: 1.2 },
+  }));
+  writeFileSync(join(dir, 'e2e-tetmesh.json'), JSON.stringify({
+    objects: [{ data: 'gen:tetcube:5', mode: 'opaque' }],
+    camera: { view_direction: [-1, -0.7, -0.5], up: [0, 0, 1], fov_y_deg: 45, distance: 1.3 },
+  }));
+  return dir;
+}
+
+/** Picks a scene in the scene list (the UI path) and waits for its first full frame. */
+async function openSceneFromList(page, name) {
+  const before = await page.evaluate(() => window.raystream.lastFrame?.frame ?? -1);
+  await page.locator('#scene').selectOption(name);
+  await page.waitForFunction((n) => window.raystream.state.opened && window.raystream.app.sceneName === n && window.raystream.state.summary, name, { timeout: 60000 });
+  await page.evaluate((f) => window.raystream.waitForFrame(`f.frame > ${f} && f.quality === 'full'`, 60000), before);
+}
+
+const modeOptions = (page) => page.locator('#mode option').evaluateAll((os) => os.map((o) => o.value));
+
 describe('web client against a real server', { skip: missing ?? false }, () => {
-  let server, browser, page, shots;
+  let server, browser, page, shots, scenesDir;
 
   before(async () => {
     shots = artifactsDir();
     console.log(`# screenshots in ${shots}`);
-    server = await startServer();
+    scenesDir = makeScenesDir();
+    server = await startServer({ scenes_dir: scenesDir });
     browser = await startBrowser();
     page = browser.page;
     await openClient(page, server.url, `size=${kSize}x${kSize}`);
@@ -71,6 +131,7 @@ describe('web client against a real server', { skip: missing ?? false }, () => {
     if (browser && process.env.RAYSTREAM_E2E_LOGS) console.log(browser.logs.join('\n'));
     await browser?.close();
     await server?.stop();
+    if (scenesDir) rmSync(scenesDir, { recursive: true, force: true });
   });
 
   it('connects, opens the default scene and shows the brain', async () => {
@@ -88,6 +149,26 @@ describe('web client against a real server', { skip: missing ?? false }, () => {
     assert.ok(summary.hits > 0.15 * kSize * kSize, `brain covers ${summary.hits} pixels`);
     assert.deepEqual(await page.evaluate(() => window.raystream.state.errors), []);
     await page.screenshot({ path: join(shots, 'iso.png') });
+  });
+
+  it('offers the grid modes, and no label toggles for the intensity volume', async () => {
+    assert.deepEqual(await modeOptions(page), ['iso', 'semi-iso-above', 'semi-iso-below', 'mip']);
+    assert.deepEqual(await page.locator('#scene option').evaluateAll((os) => os.map((o) => o.value)), ['default', 'e2e-labelmap', 'e2e-tetmesh']);
+    await page.waitForFunction(() => window.raystream.state.summary, null, { timeout: 30000 });
+    // The brain is uint8 with 81 distinct values: offered collapsed, as a maybe-label-map,
+    // with no checkbox built until it is opened.
+    const box = await page.evaluate(() => {
+      const d = document.getElementById('labels-box');
+      return { hidden: d.hidden, open: d.open, checkboxes: d.querySelectorAll('input[type=checkbox]').length, summary: d.querySelector('summary').textContent };
+    });
+    assert.equal(box.open, false, 'label toggles collapsed');
+    assert.equal(box.checkboxes, 0);
+    assert.match(box.summary, /integer values/);
+    assert.equal(await page.locator('#labels').isVisible(), false);
+    // Rows for other modes and data kinds are hidden.
+    assert.equal(await page.locator('#iso').isVisible(), true);
+    assert.equal(await page.locator('#mip-levels').isVisible(), false);
+    assert.equal(await page.locator('#tet-options').isVisible(), false);
   });
 
   it("decodes the protocol's JPEG and PNG tile vectors in the browser within their tolerance", async () => {
@@ -170,28 +251,23 @@ describe('web client against a real server', { skip: missing ?? false }, () => {
   });
 
   it('pixel probes prove the depth merge both ways on the bounding box edges', async () => {
-    const probes = await probeBoxEdges(page);
-    const drawn = probes.filter((p) => Number.isFinite(p.local.depth) && p.local.rgba[3] === 255);
-    assert.ok(drawn.length > 50, `${drawn.length} box pixels found`);
-    const boxColor = drawn[0].local.rgba.slice(0, 3);
-    const hidden = [], inFront = [], alone = [];
-    for (const p of drawn) {
-      const s = p.server;
-      if (!Number.isFinite(s.depth)) alone.push(p);
-      else if (s.depth < p.local.depth * 0.98) hidden.push(p);
-      else if (s.depth > p.local.depth * 1.02) inFront.push(p);
-    }
-    assert.ok(hidden.length >= 5, `box behind the brain at ${hidden.length} pixels`);
-    assert.ok(alone.length >= 5, `box over background at ${alone.length} pixels`);
-    assert.ok(inFront.length >= 5, `box in front of the brain at ${inFront.length} pixels`);
-    for (const p of hidden) {
-      // The volume is in front: the final pixel is the server's colour, not the box's.
-      assert.ok(near(p.final.slice(0, 3), p.server.rgba.slice(0, 3), 2), `hidden box at ${p.x},${p.y}: final ${p.final} server ${p.server.rgba}`);
-      assert.ok(!near(p.final.slice(0, 3), boxColor, 10), `hidden box at ${p.x},${p.y} shows the box colour`);
-    }
-    for (const p of [...alone, ...inFront]) {
-      assert.ok(near(p.final.slice(0, 3), boxColor, 2), `visible box at ${p.x},${p.y} (edge ${p.edge}): final ${p.final}, box ${boxColor}, server depth ${p.server.depth}, box depth ${p.local.depth}`);
-    }
+    checkExplicitMerge(await probeBoxEdges(page), 5);
+  });
+
+  it('semi-iso is an opaque solid: merged by depth like iso, no bound sent', async () => {
+    const frame0 = (await page.evaluate(() => window.raystream.lastFrame)).frame;
+    await page.locator('#mode').selectOption('semi-iso-above');
+    await page.waitForFunction(() => window.raystream.state.params.mode === 'semi-iso-above', null, { timeout: 30000 });
+    const f = await page.evaluate((n) => window.raystream.waitForFrame(`f.frame > ${n} && f.quality === 'full'`, 30000), frame0);
+    const st = await page.evaluate(() => window.raystream.state);
+    assert.equal(st.semiTransparent, false);
+    assert.equal(f.depth_bound, false);
+    assert.equal(st.bound.active, false);
+    checkExplicitMerge(await probeBoxEdges(page), 3);
+    await page.screenshot({ path: join(shots, 'semi_iso_above.png') });
+    await page.locator('#mode').selectOption('iso');
+    await page.waitForFunction(() => window.raystream.state.params.mode === 'iso', null, { timeout: 30000 });
+    await page.evaluate(() => window.raystream.waitForFrame("f.quality === 'full'", 30000));
   });
 
   it('the iso slider changes the image', async () => {
@@ -300,5 +376,78 @@ describe('web client against a real server', { skip: missing ?? false }, () => {
     await page.evaluate(() => window.raystream.setParam('window', [10, 90]));
     await page.evaluate(() => window.raystream.waitForFrame('true', 30000));
     await page.screenshot({ path: join(shots, 'error.png') });
+  });
+
+  it('a label map scene from the list shows its label toggles; toggling one re-renders', async () => {
+    const errors0 = (await page.evaluate(() => window.raystream.state.errors)).length;
+    await openSceneFromList(page, 'e2e-labelmap');
+    const st = await page.evaluate(() => window.raystream.state);
+    assert.match(st.scene[0], /aal\.nii\.gz$/);
+    assert.equal(st.objects[0].accel, 'bitmask', 'a scene with labels is rendered from the bitmask tree');
+    assert.deepEqual(await modeOptions(page), ['iso', 'semi-iso-above', 'semi-iso-below', 'mip']);
+    assert.equal(await page.locator('#labels').isVisible(), true);
+    const boxes = page.locator('#labels input[type=checkbox]');
+    assert.equal(await boxes.count(), st.summary.labels.length);
+    assert.ok(st.summary.labels.length > 100, `${st.summary.labels.length} labels`);
+    const before = await page.evaluate(() => ({ s: window.raystream.serverFrameSummary(), f: window.raystream.lastFrame }));
+    assert.ok(before.s.hits > 1000, `label surfaces cover ${before.s.hits} pixels`);
+    await page.screenshot({ path: join(shots, 'labels.png') });
+    // Keyboard: tab to a checkbox, space toggles it.
+    await page.locator('#label-1').focus();
+    await page.keyboard.press('Space');
+    await page.waitForFunction(() => window.raystream.state.params.labels && !window.raystream.state.params.labels.includes(1), null, { timeout: 30000 });
+    await page.locator('#labels-all').click();
+    await page.waitForFunction(() => (window.raystream.state.params.labels ?? []).length > 100, null, { timeout: 30000 });
+    await page.evaluate((f) => window.raystream.waitForFrame(`f.frame > ${f} && f.quality === 'full'`, 30000), before.f.frame);
+    await page.waitForTimeout(300);
+    const after = await page.evaluate(() => window.raystream.serverFrameSummary());
+    assert.notEqual(after.hits, before.s.hits, 'all labels show more than labels 1..20');
+    await page.screenshot({ path: join(shots, 'labels_all.png') });
+    assert.deepEqual((await page.evaluate(() => window.raystream.state.errors)).slice(errors0), []);
+  });
+
+  it('a tet mesh offers the tet modes; volume edits the transfer function, x-ray and volume are cut by the bound', async () => {
+    const errors0 = (await page.evaluate(() => window.raystream.state.errors)).length;
+    await openSceneFromList(page, 'e2e-tetmesh');
+    assert.deepEqual(await modeOptions(page), ['opaque', 'iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray']);
+    assert.equal(await page.locator('#tet-options').isVisible(), true);
+    assert.equal(await page.locator('#mip-levels').isVisible(), false);
+    assert.equal(await page.locator('#iso').isVisible(), false, 'opaque mode has no iso value');
+    assert.equal(await page.locator('#labels').isVisible(), false);
+    assert.equal(await page.locator('#regions').isVisible(), false, 'region ids are behind the collapsed box');
+    const opaque = await page.evaluate(() => window.raystream.serverFrameSummary());
+    assert.ok(opaque.hits > 0.1 * kSize * kSize, `mesh covers ${opaque.hits} pixels`);
+    await page.screenshot({ path: join(shots, 'tet_opaque.png') });
+
+    // Volume: PNG tiles (JPEG has no alpha), the opacity curve is edited by keyboard.
+    await page.locator('#mode').selectOption('volume');
+    await page.waitForFunction(() => window.raystream.state.params.mode === 'volume' && window.raystream.state.stream.color === 'png', null, { timeout: 30000 });
+    await page.evaluate(() => window.raystream.waitForFrame('f.quality === "full" && f.depth_bound === true', 60000));
+    assert.match(await page.locator('#tf-heading').textContent(), /Transfer function/);
+    await page.locator('#tf-canvas').focus();
+    await page.keyboard.press('p');
+    await page.keyboard.press('p');
+    for (let i = 0; i < 5; ++i) await page.keyboard.press('Shift+ArrowUp');
+    // The second point (x = 0.25, opacity 0.03125) raised by 5 x 0.1; the last value sent wins.
+    await page.waitForFunction(() => (window.raystream.state.params.transfer_function?.points ?? []).some((p) => Math.abs(p[0] - 0.25) < 1e-6 && p[4] > 0.5), null, { timeout: 30000 })
+      .catch(async (e) => { throw new Error(`${e.message}: ${JSON.stringify(await page.evaluate(() => window.raystream.state.params.transfer_function))}`); });
+    await page.evaluate(() => window.raystream.waitForFrame('f.quality === "full"', 60000));
+    await page.screenshot({ path: join(shots, 'tet_volume.png') });
+
+    await page.locator('#mode').selectOption('xray');
+    await page.waitForFunction(() => window.raystream.state.params.mode === 'xray' && window.raystream.state.stream.color === 'jpeg', null, { timeout: 30000 });
+    await page.evaluate(() => window.raystream.waitForFrame('f.quality === "full" && f.depth_bound === true', 60000));
+    await page.screenshot({ path: join(shots, 'tet_xray.png') });
+
+    await page.locator('#mode').selectOption('iso');
+    await page.waitForFunction(() => window.raystream.state.params.mode === 'iso', null, { timeout: 30000 });
+    assert.equal(await page.locator('#iso').isVisible(), true);
+    const range = await page.evaluate(() => window.raystream.state.summary.range);
+    assert.equal(Number(await page.locator('#iso').getAttribute('max')), range[1], 'the iso slider spans the summary range');
+    await page.locator('#mesh-edges').check();
+    await page.waitForFunction(() => window.raystream.state.params.mesh_edges === true, null, { timeout: 30000 });
+    await page.evaluate(() => window.raystream.waitForFrame('f.quality === "full"', 60000));
+    await page.screenshot({ path: join(shots, 'tet_iso_edges.png') });
+    assert.deepEqual((await page.evaluate(() => window.raystream.state.errors)).slice(errors0), []);
   });
 });

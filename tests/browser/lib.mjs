@@ -31,7 +31,9 @@ export function missingPrerequisite() {
   if (!existsSync(serverBin)) return `server binary ${serverBin} not found (build it, or set RAYSTREAM_BIN)`;
   if (!existsSync(chromiumPath)) return `${chromiumPath} not found (apt-get install chromium)`;
   if (!existsSync(join(repoRoot, 'web', 'dist', 'index.html'))) return 'web/dist is not built (cd web && npm run build)';
-  if (!existsSync(join(dataRoot, 'ch2better.nii.gz'))) return `${dataRoot}/ch2better.nii.gz not found (apt-get install mricron-data)`;
+  for (const f of ['ch2better.nii.gz', 'aal.nii.gz']) {
+    if (!existsSync(join(dataRoot, f))) return `${dataRoot}/${f} not found (apt-get install mricron-data)`;
+  }
   return null;
 }
 

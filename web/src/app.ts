@@ -4,24 +4,28 @@
 //  1. particles advance (transform feedback);
 //  2. at most one set_camera goes out, only if the camera changed (semi-transparent modes
 //     send the RSDB depth bound of the local geometry first, same seq);
-//  3. the picture is drawn: opaque modes merge the server's depth and then draw local
-//     geometry depth tested against it; semi-transparent modes draw the local geometry and
-//     composite the server layer (cut at our bound) over it. While the camera moved and
-//     the server's frame is not there yet, the last frame is reprojected.
-import { Connection } from './protocol/connection';
+//  3. the oldest decoded server frame is uploaded and becomes the one shown (the session
+//     worker holds the socket and decodes tiles as they arrive: frame_pipeline.ts);
+//  4. the picture is drawn, if anything in it changed: opaque modes merge the server's
+//     depth and then draw local geometry depth tested against it; semi-transparent modes
+//     draw the local geometry and composite the server layer (cut at our bound) over it.
+//     While the camera moved and the server's frame is not there yet, the last frame is
+//     reprojected.
+import { Connection, WorkerConnection, type ConnectionEvents, type SessionConnection } from './protocol/connection';
 import {
-  describeError, helloMsg, kSemiTransparentModes, setCameraMsg, setParamsMsg,
+  describeError, helloMsg, kDefaultColormap, kSemiTransparentModes, setCameraMsg, setParamsMsg, valueColoring,
   type ErrorMsg, type FrameMsg, type ObjectParams, type OpenedMsg, type ServerMsg, type StreamSettings,
   type SummaryMsg, type WelcomeMsg, type Colormap,
 } from './protocol/messages';
 import { BoundCompression, BoundEncoding, encodeDepthBound } from './protocol/depth_bound';
 import { deflateWithStreams } from './protocol/tile';
+import { MainThreadDecoder } from './render/tile_decoder';
 import { OrbitCamera, type Bounds } from './math/orbit_camera';
 import type { ViewCamera } from './math/view_camera';
 import type { Vec3 } from './math/mat4';
 import type { ProjectionKind } from './math/depth';
 import { ServerLayer, type ShownFrame } from './render/server_layer';
-import { FramePipeline, browserCodecs, streamCodecs, type FrameTiming } from './render/frame_pipeline';
+import { FramePipeline, streamCodecs, type FrameTiming } from './render/frame_pipeline';
 import { Overlays, type OverlayOptions } from './render/overlays';
 import { ParticleSystem, decodeBase64 } from './render/particles';
 import { LocalDepth } from './render/local_depth';
@@ -42,6 +46,7 @@ export interface AppStats {
   renderMs: number;
   bytesPerSecond: number;
   decodeMs: number;
+  workerDecodeMs: number;
   uploadMs: number;
   mergeMs: number;
   framesReceived: number;
@@ -80,7 +85,9 @@ export class App {
   readonly particles: ParticleSystem;
   readonly localDepth: LocalDepth;
   private readonly timer: GpuTimer;
-  conn: Connection | null = null;
+  conn: SessionConnection | null = null;
+  /** Where tiles are decoded: the session worker, or the main thread (?decode=main). */
+  decodeOn: 'worker' | 'main';
 
   welcome: WelcomeMsg | null = null;
   opened: OpenedMsg | null = null;
@@ -96,6 +103,8 @@ export class App {
   background: Vec3 = [0, 0, 0];
   fixedViewport: [number, number] | null = null;
 
+  /** The scene name last opened (welcome.scenes). */
+  sceneName: string | null = null;
   seq = 0;
   private sentCameraVersion = -1;
   private sentView: ViewCamera | null = null;
@@ -114,7 +123,7 @@ export class App {
 
   animateParticles = true;
   overlay: OverlayOptions = {
-    showBox: true, showAxes: true, clipBox: null, colormap: 'grayscale', window: [0, 1], showColorBar: true, showScaleBar: true,
+    showBox: true, showAxes: true, clipBox: null, colormap: kDefaultColormap, window: [0, 1], showColorBar: true, showScaleBar: true,
   };
   showTrails = true;
 
@@ -145,7 +154,10 @@ export class App {
     // GPU timer queries only when asked for (?gputimer=1, the benchmark): reading their
     // results is a synchronous round trip to the GPU process every frame.
     this.timer = new GpuTimer(gl, query.get('gputimer') === '1');
-    this.pipeline = new FramePipeline(this.layer, query.get('inflate') === 'stream' ? streamCodecs : browserCodecs, {
+    const onMain = query.get('decode') === 'main' || query.get('inflate') === 'stream' || typeof Worker === 'undefined';
+    this.decodeOn = onMain ? 'main' : 'worker';
+    const decoder = new MainThreadDecoder(query.get('inflate') === 'stream' ? streamCodecs : undefined);
+    this.pipeline = new FramePipeline(this.layer, decoder, {
       onCommit: (shown, timing) => this.onCommit(shown, timing),
       onError: (text) => this.reportError(text),
     });
@@ -155,7 +167,7 @@ export class App {
 
   connect(url: string): void {
     this.events.onStatus?.(`connecting to ${url}`);
-    this.conn = new Connection(url, {
+    const events: ConnectionEvents = {
       onOpen: () => {
         this.events.onStatus?.('connected');
         const hello = helloMsg('raystream-web');
@@ -165,12 +177,38 @@ export class App {
       },
       onMessage: (m) => this.onMessage(m),
       onBinary: (d) => this.pipeline.onTile(d),
+      onDecodedFrame: (m, frame) => {
+        this.onFrameArrived(m);
+        this.pipeline.onDecodedFrame(m, frame);
+      },
       onClose: (reason) => {
+        if (this.conn?.kind === 'worker' && !opened && this.conn.workerFailed) {
+          // The worker could not start (a policy, an old browser): the same session
+          // with the socket and the decoding on the main thread.
+          this.reportError(`${reason}; decoding on the main thread instead`);
+          this.decodeOn = 'main';
+          this.conn = new Connection(url, events);
+          this.conn.connect();
+          return;
+        }
         this.events.onStatus?.(`disconnected: ${reason}`);
         this.reportError(`Connection closed: ${reason}`);
       },
       onLocalError: (text) => this.reportError(text),
-    });
+    };
+    let opened = false;
+    const onOpen = events.onOpen;
+    events.onOpen = () => { opened = true; onOpen(); };
+    this.conn = null;
+    if (this.decodeOn === 'worker') {
+      try {
+        this.conn = new WorkerConnection(url, events);
+      } catch (e) {
+        this.reportError(`the session worker could not start (${(e as Error).message}); decoding on the main thread`);
+        this.decodeOn = 'main';
+      }
+    }
+    this.conn ??= new Connection(url, events);
     this.conn.connect();
   }
 
@@ -180,6 +218,7 @@ export class App {
 
   openScene(scene: string): void {
     if (!this.conn) return;
+    this.sceneName = scene;
     this.opened = null;
     this.summary = null;
     this.events.onProgress?.('load', 0, `opening ${scene}`);
@@ -214,12 +253,14 @@ export class App {
         this.paramWaiters.shift()?.resolve();
         this.events.onParams?.(this.params);
         this.syncOverlayFromParams();
+        this.syncStreamForMode();
         break;
       }
       case 'stream': {
         const { type: _t, ...s } = m;
         this.stream = s;
         this.layer.reset();
+        this.pipeline.reset();
         this.events.onStream?.(s);
         break;
       }
@@ -241,7 +282,7 @@ export class App {
       this.events.onParams?.(this.params); // controls go back to what the server has
     }
     if (e.request === 'get_summary' || (e.code === 'unknown_type' && !this.summary)) this.summarySupported = false;
-    if (e.code === 'bad_message' || (e.code === 'invalid_field' && e.request === 'RSDB')) {
+    if (e.code === 'bad_message' || (e.code === 'invalid_field' && (e.request === 'depth_bound' || e.request === 'RSDB'))) {
       // A server without RSDB: the implicit merge is off (semi-transparent layers are
       // still composited over local geometry, but not cut at it).
       if (e.code === 'bad_message') this.boundSupported = false;
@@ -260,6 +301,7 @@ export class App {
   private onOpened(m: OpenedMsg): void {
     this.opened = m;
     this.layer.reset();
+    this.pipeline.reset();
     this.background = (m.background ?? [0, 0, 0]) as Vec3;
     const [w, h] = this.viewport();
     this.camera = OrbitCamera.fromMatrices(m.camera.modelview, m.camera.projection, w, h, m.bounds);
@@ -272,16 +314,24 @@ export class App {
     const o = m.objects[this.objectIndex] ?? m.objects[0];
     this.objectIndex = m.objects[this.objectIndex] ? this.objectIndex : 0;
     this.params = { mode: o.mode, iso: o.iso };
+    if (o.labels) this.params.labels = o.labels;
     this.overlay.window = o.range ? [o.range[0], o.range[1]] : [0, 1];
     this.overlay.clipBox = null;
     this.events.onProgress?.('done', 1);
     this.events.onOpened?.(m);
     this.events.onParams?.(this.params);
+    this.syncStreamForMode();
     if (this.summarySupported) this.conn?.send({ type: 'get_summary', object: this.objectIndex, preview: 64 });
   }
 
   private onSummary(s: SummaryMsg): void {
     this.summary = s;
+    // Tet meshes report no range in `opened`: the colour bar takes the summary's.
+    const o = this.opened?.objects[this.objectIndex];
+    if (o && !o.range && !this.params.window) {
+      this.overlay.window = [s.range[0], s.range[1]];
+      this.geometryVersion++;
+    }
     if (s.preview && s.preview.data) {
       const data = decodeBase64(s.preview.data);
       const dims = s.preview.dims;
@@ -310,8 +360,31 @@ export class App {
     return new Promise((resolve, reject) => this.paramWaiters.push({ resolve, reject }));
   }
 
-  setStream(s: StreamSettings): void {
+  /** user: the viewer chose it (the automatic PNG of volume mode no longer applies). */
+  setStream(s: StreamSettings, user = false): void {
+    if (user) this.autoPng = false;
     this.conn?.send({ type: 'set_stream', ...s });
+  }
+
+  /** PNG instead of JPEG while in volume mode (set by the client, undone on leaving). */
+  private autoPng = false;
+
+  /**
+   * Volume mode's colours are premultiplied by an opacity that JPEG cannot carry (MIP and
+   * x-ray are grey, g = alpha, so their alpha is the largest channel; volume colours are
+   * not), and without the true alpha the local geometry behind could not show through.
+   * So in volume mode the client asks for PNG tiles, and goes back to JPEG after.
+   */
+  private syncStreamForMode(): void {
+    const volume = this.params.mode === 'volume';
+    if (volume && this.stream.color === 'jpeg' && !this.autoPng) {
+      this.autoPng = true;
+      this.setStream({ color: 'png' });
+      this.events.onStatus?.('volume mode: PNG tiles (JPEG has no alpha)');
+    } else if (!volume && this.autoPng) {
+      this.autoPng = false;
+      if (this.stream.color === 'png') this.setStream({ color: 'jpeg' });
+    }
   }
 
   requestFrame(all = false): void {
@@ -325,8 +398,12 @@ export class App {
   // ---- Frames -------------------------------------------------------------------------
 
   private onFrameMessage(m: FrameMsg): void {
-    if (this.boundInFlight && m.seq >= this.boundInFlight.seq) this.boundInFlight = null;
+    this.onFrameArrived(m);
     this.pipeline.onFrame(m);
+  }
+
+  private onFrameArrived(m: FrameMsg): void {
+    if (this.boundInFlight && m.seq >= this.boundInFlight.seq) this.boundInFlight = null;
   }
 
   private onCommit(shown: ShownFrame, timing: FrameTiming): void {
@@ -406,8 +483,14 @@ export class App {
       this.geometryVersion++;
     }
     this.maybeSendCamera();
-    this.draw();
-    this.fpsTimes.push(now);
+    this.pipeline.uploadReady();
+    const key = this.drawKey();
+    if (key !== this.lastDrawKey) {
+      this.draw();
+      this.lastDrawKey = key;
+      this.draws++;
+      this.fpsTimes.push(now);
+    }
     while (this.fpsTimes.length && this.fpsTimes[0] < now - 1000) this.fpsTimes.shift();
     if (this.conn) {
       this.bytesWindow.push([now, this.conn.bytesReceived]);
@@ -417,6 +500,25 @@ export class App {
       const r = this.recordByFrame.get(frame);
       if (r && r.mergeMs === undefined) r.mergeMs = ms;
     }
+  }
+
+  private lastDrawKey = '';
+  /** Pictures drawn by the frame loop (not counting probes). */
+  draws = 0;
+
+  /**
+   * What the picture depends on; an unchanged key skips the redraw, and the canvas keeps
+   * showing the last one (the software rasterizer of headless Chromium then leaves the
+   * cores to the server).
+   */
+  private drawKey(): string {
+    const shown = this.layer.shown;
+    const animating = this.animateParticles && this.particles.count > 0 && this.particles.ready;
+    return [
+      this.camera?.version ?? -1, this.sentCameraVersion, this.seq, shown?.msg.frame ?? -1, this.geometryVersion, this.params.mode,
+      this.canvas.width, this.canvas.height, this.isSemiTransparent(), this.opened ? 1 : 0,
+      animating ? this.lastTick : 0, this.particles.count, this.showTrails,
+    ].join(' ');
   }
 
   private semiBoundWanted(): boolean {
@@ -463,9 +565,10 @@ export class App {
     this.lastBoundDepth = depth;
     const msg = await encodeDepthBound({ seq, width: view.width, height: view.height, depth },
       { encoding: BoundEncoding.Uint16, compression: BoundCompression.Deflate, deflate: deflateWithStreams });
+    const bytes = msg.byteLength; // sendBinary may transfer (detach) the buffer
     if (!this.conn?.sendBinary(msg)) return;
     this.boundsSent++;
-    this.boundBytes += msg.byteLength;
+    this.boundBytes += bytes;
     this.boundInFlight = { seq, at: performance.now() };
     this.boundGeometryVersion = geometry;
     this.boundActive = true;
@@ -553,7 +656,14 @@ export class App {
     const mergeCpuMs = performance.now() - t0;
     if (firstShow) this.timer.end();
     if (!this.isSemiTransparent()) this.drawLocal(view);
-    this.overlays.drawScreen(view, this.camera ? (2 * this.camera.halfHeightAtTarget()) / view.height : 0, this.overlay);
+    // The colour bar tells what the colours mean: the map, grey levels, or nothing.
+    const coloring = valueColoring(this.params.mode, this.opened?.objects[this.objectIndex]?.kind, this.params.color_field);
+    const screen = {
+      ...this.overlay,
+      showColorBar: this.overlay.showColorBar && coloring !== 'none',
+      colormap: coloring === 'grey' ? 'grayscale' as Colormap : this.overlay.colormap,
+    };
+    this.overlays.drawScreen(view, this.camera ? (2 * this.camera.halfHeightAtTarget()) / view.height : 0, screen);
     if (firstShow && shown) {
       this.lastDrawnFrame = shown.msg.frame;
       this.framesDisplayed++;
@@ -656,6 +766,7 @@ export class App {
       renderMs: this.layer.shown?.msg.render_ms ?? 0,
       bytesPerSecond: bps,
       decodeMs: avg((r) => r.decodeMs),
+      workerDecodeMs: avg((r) => r.workerDecodeMs),
       uploadMs: avg((r) => r.uploadMs),
       mergeMs: avg((r) => r.mergeMs),
       framesReceived: this.pipeline.framesReceived,

@@ -25,7 +25,7 @@ function main(): void {
   try {
     app = new App(canvas, {
       onWelcome: (w) => controls?.onWelcome(w),
-      onOpened: (o) => controls?.onOpened(o, undefined),
+      onOpened: (o) => controls?.onOpened(o, app.sceneName ?? undefined),
       onSummary: (s) => controls?.onSummary(s),
       onParams: (p) => controls?.onParams(p),
       onStream: (s) => controls?.onStream(s),

@@ -3,7 +3,9 @@ import type { App } from './app';
 import type { Controls } from './ui/controls';
 import type { ObjectParams, StreamSettings } from './protocol/messages';
 import type { ShownFrame } from './render/server_layer';
-import type { Vec3 } from './math/mat4';
+import { fromArray, multiply, type Vec3 } from './math/mat4';
+import { ViewCamera } from './math/view_camera';
+import { WorkerConnection } from './protocol/connection';
 
 function frameInfo(f: ShownFrame | null) {
   if (!f) return null;
@@ -37,6 +39,7 @@ export function installTestHook(app: App, controls: Controls): void {
         lastDrawKind: app.lastDrawKind,
         errors: [...app.errors],
         viewport: app.viewport(),
+        decodeOn: app.decodeOn,
       };
     },
     get stats() { return app.stats(); },
@@ -95,19 +98,29 @@ export function installTestHook(app: App, controls: Controls): void {
       gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
       return (performance.now() - t0) / n;
     },
-    /** Replays the last frame's tiles through the decoders (median of `runs`), in ms. */
+    /** Keep copies of each complete frame's tile messages (for benchDecode). */
+    keepTiles(on = true) {
+      app.pipeline.keepTiles = on;
+      if (app.conn instanceof WorkerConnection) app.conn.keepTiles(on);
+    },
+    /**
+     * Replays the last kept frame's tiles through the decoder on the main thread (the
+     * code the session worker runs), median of `runs`, in ms: the whole decode, and its
+     * parts (depth with fflate, with DecompressionStream; the images).
+     */
     async benchDecode(runs = 5) {
       const tiles = app.pipeline.lastFrameTiles;
       const med = (v: number[]) => [...v].sort((a, b) => a - b)[Math.floor((v.length - 1) / 2)];
       const full: number[] = [], depthStream: number[] = [], depthSync: number[] = [], color: number[] = [];
       const { parseTileHeader, decodeDepth, decodeColor, inflateWithStreams } = await import('./protocol/tile');
       const { unzlibSync } = await import('fflate');
-      const { browserCodecs } = await import('./render/frame_pipeline');
+      const { browserCodecs, MainThreadDecoder } = await import('./render/tile_decoder');
+      const onMain = new MainThreadDecoder();
       for (let r = 0; r < runs; ++r) {
         let t = performance.now();
-        const decoded = await Promise.all(tiles.map((d) => app.pipeline.decode(d)));
+        const decoded = await Promise.all(tiles.map((d) => onMain.decode(d.slice(0))));
         full.push(performance.now() - t);
-        for (const d of decoded) if (d.color && typeof ImageBitmap !== 'undefined' && d.color instanceof ImageBitmap) d.color.close();
+        for (const d of decoded) if (typeof ImageBitmap !== 'undefined' && d.color instanceof ImageBitmap) d.color.close();
         t = performance.now();
         await Promise.all(tiles.map((d) => { const b = new Uint8Array(d); return decodeDepth(b, parseTileHeader(b), inflateWithStreams); }));
         depthStream.push(performance.now() - t);
@@ -120,6 +133,45 @@ export function installTestHook(app: App, controls: Controls): void {
         for (const c of imgs) if (c?.kind === 'image') c.image.close();
       }
       return { tiles: tiles.length, full: med(full), depthStream: med(depthStream), depthSync: med(depthSync), color: med(color) };
+    },
+    /**
+     * The passes alone, synchronously (a 1-pixel read waits for the GPU), median over
+     * `rounds` of `n` passes each, in ms: the exact merge of the shown frame (its own
+     * camera), the reprojection of it to a camera turned by 0.05 rad, and a whole draw.
+     */
+    timePasses(rounds = 9, n = 10) {
+      const gl = app.gl;
+      const shown = app.layer.shown;
+      if (!shown) return null;
+      const px = new Uint8Array(4);
+      const sync = () => gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
+      const exact = shown.camera;
+      const c = Math.cos(0.05), s = Math.sin(0.05);
+      const turn = fromArray([c, 0, -s, 0, 0, 1, 0, 0, s, 0, c, 0, 0, 0, 0, 1]);
+      const moved = new ViewCamera(multiply(turn, exact.eyeFromWorld), exact.clipFromEye, exact.width, exact.height);
+      const pass = (view: ViewCamera, exactCamera: boolean) => () => {
+        gl.bindFramebuffer(gl.FRAMEBUFFER, null);
+        gl.viewport(0, 0, view.width, view.height);
+        gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
+        app.layer.draw(view, { writeDepth: !app.isSemiTransparent(), exactCamera });
+      };
+      // Rounds interleave the measurements, so a busy moment of the machine hits all alike.
+      const kinds: Record<string, () => void> = { merge: pass(exact, true), reproject: pass(moved, false), draw: () => app.draw() };
+      const times: Record<string, number[]> = { merge: [], reproject: [], draw: [] };
+      for (const f of Object.values(kinds)) { f(); sync(); }
+      for (let r = 0; r < rounds; ++r) {
+        for (const [k, f] of Object.entries(kinds)) {
+          const t0 = performance.now();
+          for (let i = 0; i < n; ++i) f();
+          sync();
+          times[k].push((performance.now() - t0) / n);
+        }
+      }
+      const summary = (v: number[]) => {
+        v.sort((a, b) => a - b);
+        return { median: v[Math.floor((v.length - 1) / 2)], min: v[0], max: v[v.length - 1] };
+      };
+      return { merge: summary(times.merge), reproject: summary(times.reproject), draw: summary(times.draw) };
     },
     readParticles(n: number) { return Array.from(app.particles.readStates(n)); },
   };

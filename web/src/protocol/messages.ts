@@ -5,10 +5,43 @@ import type { Vec3 } from '../math/mat4';
 export const kProtocolVersion = 1;
 export const kSubprotocol = 'raystream';
 
-export type RenderMode = 'iso' | 'semi-iso-above' | 'semi-iso-below' | 'mip' | 'opaque';
-export const kRenderModes: readonly RenderMode[] = ['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'opaque'];
-/** Modes the server merges as semi-transparent (protocol.md: proto/README "Merging"). */
-export const kSemiTransparentModes: readonly RenderMode[] = ['mip', 'semi-iso-above', 'semi-iso-below'];
+export type RenderMode = 'iso' | 'semi-iso-above' | 'semi-iso-below' | 'mip' | 'opaque' | 'volume' | 'xray';
+/** Every mode of scene.schema.json, in its order. */
+export const kRenderModes: readonly RenderMode[] = ['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'opaque', 'volume', 'xray'];
+export type DataKind = 'grid' | 'tetmesh';
+/** Modes per data kind: grids refuse opaque, volume and xray ("for tetrahedral meshes"). */
+export const kModesByKind: Record<DataKind, readonly RenderMode[]> = {
+  grid: ['iso', 'semi-iso-above', 'semi-iso-below', 'mip'],
+  tetmesh: ['opaque', 'iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray'],
+};
+/** The modes an object of this kind can be rendered in (all of them for an unknown kind). */
+export function modesFor(kind: string | undefined): readonly RenderMode[] {
+  return kind === 'grid' || kind === 'tetmesh' ? kModesByKind[kind] : kRenderModes;
+}
+/**
+ * Modes whose picture is not one opaque surface per pixel (the server's isSemiTransparent):
+ * one depth per pixel cannot merge them, so the client sends its depth as the rays' far
+ * bound (RSDB, implicit merge) and composites the result over its local geometry. Iso,
+ * semi-iso and opaque frames are opaque surfaces (alpha 1): merged by depth (explicit).
+ */
+export const kSemiTransparentModes: readonly RenderMode[] = ['mip', 'volume', 'xray'];
+/** The server's colour map where a scene names none (server/src/render/scene.h). */
+export const kDefaultColormap = 'viridis';
+
+/**
+ * What the pixels' colours say about the values, for the colour bar: 'grey' for MIP and
+ * x-ray (grey levels over the window, whatever the colour map), 'colormap' where values
+ * are coloured by the map (tet opaque, volume, a tet colour field), 'none' for surfaces
+ * in their material colour (grid iso / semi-iso, label maps, tet surfaces).
+ */
+export function valueColoring(mode: RenderMode | undefined, kind: string | undefined, colorField?: string): 'grey' | 'colormap' | 'none' {
+  if (mode === 'mip' || mode === 'xray') return 'grey';
+  if (mode === 'volume' || mode === 'opaque') return 'colormap';
+  return kind === 'tetmesh' && colorField ? 'colormap' : 'none';
+}
+
+/** Modes that use the iso value. */
+export const kIsoModes: readonly RenderMode[] = ['iso', 'semi-iso-above', 'semi-iso-below'];
 export const kColormaps = ['grayscale', 'viridis', 'bone', 'coolwarm'] as const;
 export type Colormap = (typeof kColormaps)[number];
 export const kColorEncodings = ['jpeg', 'png', 'raw', 'none'] as const;
@@ -34,9 +67,11 @@ export interface WelcomeMsg {
 }
 export interface ProgressMsg { type: 'progress'; stage: 'load' | 'build'; fraction: number; message?: string; elapsed_ms?: number }
 export interface OpenedObject {
-  data: string; mode: RenderMode; renderer?: string; kind: 'grid' | 'tetmesh';
+  data: string; mode: RenderMode; renderer?: string; kind: DataKind;
   dims?: [number, number, number]; type?: string; range?: [number, number]; time_steps?: number;
   accel?: string; iso?: number; tets?: number;
+  /** Not sent by protocol-1 servers today; read when present. */
+  labels?: number[];
 }
 export interface OpenedMsg {
   type: 'opened'; objects: OpenedObject[]; bounds: BoundsMsg; background?: Vec3;
@@ -81,6 +116,41 @@ export interface ObjectParams {
   field?: string;
   material?: { color?: Vec3; ambient?: number; diffuse?: number; specular?: number; shininess?: number };
   colormap?: Colormap;
+  transfer_function?: TransferFunction;
+  early_termination?: boolean;
+  color_field?: string;
+  iso_lines?: number;
+  mesh_edges?: boolean;
+  mesh_clip?: boolean;
+}
+
+/** scene.schema.json transfer_function: [x, r, g, b, opacity] over the window, x non-decreasing. */
+export interface TransferFunction {
+  points?: [number, number, number, number, number][];
+  preset?: Colormap;
+  unit_distance?: number;
+}
+
+/**
+ * How the object's values relate to labels:
+ *  labels  a label map shown by labels (the scene set `labels`: opened reports the
+ *          bitmask tree that only label rendering uses, or the labels themselves);
+ *  maybe   an integer field with few distinct values (summary.labels): it may be a label
+ *          map or an intensity volume (the MRI brain has 130 values), so the toggles are
+ *          offered collapsed;
+ *  regions a tet mesh: regions come from its 'region' cell field, which the protocol
+ *          does not list, so ids are typed;
+ *  none    a float field, or no summary yet.
+ */
+export type LabelKind = 'labels' | 'maybe' | 'regions' | 'none';
+
+export function labelKind(obj: OpenedObject | undefined, summary: SummaryMsg | null, params: ObjectParams): LabelKind {
+  if (!obj) return 'none';
+  if (obj.kind === 'tetmesh') return 'regions';
+  const values = summary?.labels ?? [];
+  if (values.length === 0) return 'none';
+  if ((obj.labels && obj.labels.length > 0) || obj.accel === 'bitmask' || (params.labels && params.labels.length > 0)) return 'labels';
+  return 'maybe';
 }
 
 export function helloMsg(client = 'raystream-web'): Record<string, unknown> {
@@ -141,6 +211,21 @@ const material: Check = (v) => {
   }
   return null;
 };
+function transferFunction(v: unknown): string | null {
+  if (!isObj(v)) return 'an object {points?, preset?, unit_distance?}';
+  for (const [k, x] of Object.entries(v)) {
+    if (k === 'preset') { const e = oneOf(kColormaps)(x); if (e) return `preset: ${e}`; continue; }
+    if (k === 'unit_distance') { if (!(typeof x === 'number' && x > 0 && Number.isFinite(x))) return 'unit_distance: a number > 0'; continue; }
+    if (k !== 'points') return `an object without key ${k}`;
+    if (!Array.isArray(x) || x.length < 2 || x.length > 256) return 'points: 2..256 entries [x, r, g, b, opacity]';
+    for (const p of x) {
+      if (!Array.isArray(p) || p.length !== 5 || !p.every((c) => typeof c === 'number' && c >= 0 && c <= 1)) {
+        return 'points: entries of 5 numbers in [0, 1] ([x, r, g, b, opacity])';
+      }
+    }
+  }
+  return null;
+}
 function range01(v: unknown): string | null {
   return typeof v === 'number' && v >= 0 && v <= 1 ? null : 'a number in [0, 1]';
 }
@@ -150,6 +235,8 @@ const kObjectParamChecks: Record<string, Check> = {
   window: nullable(numArray(2)), accel: oneOf(kAccels), material, colormap: oneOf(kColormaps), clip_box: nullable(box),
   packet: oneOf([1, 4, 8]), shadows: bool, mip_levels: int(0, 65536), mip_threshold: nullable(num),
   labels: (v) => (Array.isArray(v) && v.length >= 1 && v.every((x) => Number.isInteger(x)) ? null : 'a non-empty list of integers'),
+  transfer_function: transferFunction, early_termination: bool, color_field: str(), iso_lines: int(0, 1000),
+  mesh_edges: bool, mesh_clip: bool,
 };
 
 const kMessageChecks: Record<string, { required: string[]; fields: Record<string, Check> }> = {

@@ -1,9 +1,12 @@
 // The server's picture on the GPU and the passes that merge it with local geometry.
 //
-// Tiles of a frame are uploaded into a back picture (colour RGBA8 + linear depth R32F,
-// rows from the top as the server sends them) while the front picture, the last complete
-// frame, keeps being shown; commit() swaps them. Unchanged tiles are not resent, so a
-// frame that sends only some tiles starts from a copy of the front picture.
+// The picture is colour RGBA8 + linear depth R32F, rows from the top as the server sends
+// them. Unchanged tiles are not resent, so a frame's tiles are uploaded into the picture
+// in place; the frame loop uploads a whole frame and commits it right before it draws
+// (frame_pipeline.ts), so no half-updated picture is ever drawn and no second picture
+// (and no copy of the first per frame) is needed. One picture per frame size (full and
+// coarse) is kept; a size change starts from an empty picture, as the server does.
+// Each picture remembers which tiles hold hits, and the merge pass is scissored to them.
 //
 // Passes:
 //  - merge (opaque modes, current camera == frame camera): writes the server colour and
@@ -28,9 +31,13 @@ import { ColorEncoding, DepthEncoding, type TileHeader } from '../protocol/tile'
  * exact for the server's grey MIP, whose premultiplied colour is (g, g, g, g)). */
 export enum AlphaMode { Stored = 0, FromDepth = 1, MaxChannel = 2 }
 
+interface TileRect { x: number; y: number; width: number; height: number; hit: boolean }
+
 interface Picture {
   width: number;
   height: number;
+  /** Tiles uploaded since the last clear, by "x,y": their rects and whether they hold hits. */
+  tiles: Map<string, TileRect>;
   color: WebGLTexture;
   depth: WebGLTexture;
   colorFb: WebGLFramebuffer;
@@ -46,49 +53,66 @@ export interface ShownFrame {
   committedAt: number;
 }
 
-const kCommon = `#version 300 es
+// Shader variants are compiled per combination of the #defines below (a handful in
+// practice): SwiftShader, the software WebGL of headless Chromium, pays per fragment for
+// every uniform branch, and the merge pass runs over every pixel.
+function header(defines: Record<string, number>): string {
+  return `#version 300 es
+${Object.entries(defines).map(([k, v]) => `#define ${k} ${v}`).join('\n')}
 precision highp float;
 precision highp int;
 uniform highp sampler2D uColor;
 uniform highp sampler2D uDepth;
-uniform int uAlphaMode;
-uniform bool uHasDepth;
 // No hit is +inf in the texture; anything beyond float max is "no hit".
 bool noHit(float linearDepth) { return !(linearDepth < 3.0e38); }
-vec4 serverColor(vec4 c, float linearDepth) {
-  if (uAlphaMode == 1) c.a = 1.0;
-  else if (uAlphaMode == 2) c.a = max(c.r, max(c.g, c.b));
+vec4 serverColor(vec4 c) {
+#if ALPHA_MODE == 1
+  c.a = 1.0;
+#elif ALPHA_MODE == 2
+  c.a = max(c.r, max(c.g, c.b));
+#endif
   return c;
 }
 `;
+}
 
-const kMergeFragment = `${kCommon}
+const kMergeBody = `
 uniform int uScale;
 uniform int uViewportHeight;
 uniform float uA;
 uniform float uB;
-uniform bool uPerspective;
-uniform bool uWriteDepth;
 layout(location = 0) out vec4 outColor;
 void main() {
   // Server rows run from the top; gl_FragCoord.y from the bottom.
-  ivec2 px = ivec2(gl_FragCoord.xy);
-  ivec2 texel = ivec2(px.x, uViewportHeight - 1 - px.y) / uScale;
-  texel = clamp(texel, ivec2(0), textureSize(uColor, 0) - 1);
+  ivec2 texel = ivec2(int(gl_FragCoord.x), uViewportHeight - 1 - int(gl_FragCoord.y));
+#if SCALED
+  texel = min(texel / uScale, textureSize(uColor, 0) - 1);
+#endif
+#if HAS_DEPTH
   float L = texelFetch(uDepth, texel, 0).r;
-  if (uHasDepth && noHit(L)) discard;
-  vec4 c = serverColor(texelFetch(uColor, texel, 0), L);
+  if (noHit(L)) discard;
+#endif
+  vec4 c = serverColor(texelFetch(uColor, texel, 0));
+#if ALPHA_MODE != 1
   if (c.a <= 0.0) discard;
-  float d = uPerspective ? uB / (2.0 * L) + 0.5 * (1.0 - uA) : 0.5 * (-uA * L + uB + 1.0);
-  gl_FragDepth = (uHasDepth && uWriteDepth) ? clamp(d, 0.0, 1.0) : 1.0;
+#endif
+#if HAS_DEPTH && WRITE_DEPTH
+  // Window depth of the linear depth with the FRAME's projection (thesis 2.5.2).
+#if PERSPECTIVE
+  gl_FragDepth = clamp(uB / (2.0 * L) + 0.5 * (1.0 - uA), 0.0, 1.0);
+#else
+  gl_FragDepth = clamp(0.5 * (-uA * L + uB + 1.0), 0.0, 1.0);
+#endif
+#elif WRITE_DEPTH
+  gl_FragDepth = 1.0;
+#endif
   outColor = c;
 }`;
 
-const kReprojectVertex = `#version 300 es
-precision highp float;
-precision highp int;
-uniform highp sampler2D uDepth;
-uniform ivec2 uGridCells;     // cells in x and y
+// The reprojection mesh: one vertex per grid point (every uStep-th texel), two triangles
+// per cell from an index buffer, so each vertex is unprojected once.
+const kReprojectVertexBody = `
+uniform int uGridPointsX;     // grid points in x
 uniform int uStep;            // texels per cell
 uniform int uScale;           // frame scale (1 or 2)
 uniform vec2 uViewport;       // the frame camera's viewport (pixels)
@@ -113,13 +137,9 @@ float depthAt(ivec2 t, ivec2 size) {
 }
 
 void main() {
-  // Two triangles per cell, 6 vertices: corners (0,0) (1,0) (0,1) (0,1) (1,0) (1,1).
-  int cell = gl_VertexID / 6;
-  int corner = gl_VertexID - cell * 6;
-  ivec2 c = ivec2(cell % uGridCells.x, cell / uGridCells.x);
-  ivec2 off = ivec2((corner == 1 || corner == 4 || corner == 5) ? 1 : 0, (corner == 2 || corner == 3 || corner == 5) ? 1 : 0);
+  ivec2 g = ivec2(gl_VertexID % uGridPointsX, gl_VertexID / uGridPointsX);
   ivec2 size = textureSize(uDepth, 0);
-  ivec2 texel = min((c + off) * uStep, size - 1);
+  ivec2 texel = min(g * uStep, size - 1);
   float L = depthAt(texel, size);
   // Neighbours one cell away: a vertex next to a silhouette is not part of the surface.
   float n0 = depthAt(texel + ivec2(uStep, 0), size), n1 = depthAt(texel - ivec2(uStep, 0), size);
@@ -136,24 +156,30 @@ void main() {
   vValid = valid ? 1.0 : 0.0;
 }`;
 
-const kReprojectFragment = `${kCommon}
+const kReprojectFragmentBody = `
 in vec2 vUv;
 in float vValid;
 layout(location = 0) out vec4 outColor;
 void main() {
   if (vValid < 0.999) discard;
-  vec4 c = serverColor(texture(uColor, vUv), 1.0);
+  vec4 c = serverColor(texture(uColor, vUv));
   if (c.a <= 0.0) discard;
   outColor = c;
 }`;
 
+/** Texels per reprojection cell: about kReprojectCells cells across the frame. */
+const kReprojectCells = 48;
+
 export class ServerLayer {
+  /** The picture shown (and updated in place by the next frame of its size). */
   private front: Picture | null = null;
-  private back: Picture | null = null;
-  private readonly merge: Program;
-  private readonly reproject: Program;
+  private readonly pictures = new Map<string, Picture>();
+  private readonly programs = new Map<string, Program>();
   private readonly fullscreen: FullscreenPass;
-  private readonly emptyVao: WebGLVertexArrayObject;
+  private readonly gridVao: WebGLVertexArrayObject;
+  private readonly gridIndices: WebGLBuffer;
+  private gridKey = '';
+  private gridIndexCount = 0;
   private zeros = new Uint8Array(0);
   private infs = new Float32Array(0);
   private backFrame: FrameMsg | null = null;
@@ -162,13 +188,61 @@ export class ServerLayer {
   /** Set by reset(): the next frame starts from an empty picture (new scene / stream). */
   private startEmpty = true;
   shown: ShownFrame | null = null;
+  /** The union of the shown picture's non-empty tiles (frame texels), null if none. */
+  private hitRect: { x: number; y: number; width: number; height: number } | null = null;
+  /** Cells across the reprojection mesh (fewer: cheaper, coarser silhouettes). */
+  reprojectCells = kReprojectCells;
 
   constructor(private readonly gl: WebGL2RenderingContext) {
-    this.merge = new Program(gl, kFullscreenVertexShader, kMergeFragment);
-    this.reproject = new Program(gl, kReprojectVertex, kReprojectFragment);
     this.fullscreen = new FullscreenPass(gl);
-    this.emptyVao = gl.createVertexArray()!;
+    this.gridVao = gl.createVertexArray()!;
+    this.gridIndices = gl.createBuffer()!;
+    // Compile the variants the default scene needs now, not in the first frame.
+    this.mergeProgram({ PERSPECTIVE: 1, ALPHA_MODE: AlphaMode.FromDepth, HAS_DEPTH: 1, WRITE_DEPTH: 1, SCALED: 0 });
+    this.reprojectProgram({ ALPHA_MODE: AlphaMode.FromDepth });
   }
+
+  private program(key: string, make: () => Program): Program {
+    let p = this.programs.get(key);
+    if (!p) {
+      p = make();
+      this.programs.set(key, p);
+    }
+    return p;
+  }
+
+  private mergeProgram(d: { PERSPECTIVE: number; ALPHA_MODE: AlphaMode; HAS_DEPTH: number; WRITE_DEPTH: number; SCALED: number }): Program {
+    return this.program(`merge ${JSON.stringify(d)}`, () => new Program(this.gl, kFullscreenVertexShader, header(d) + kMergeBody));
+  }
+
+  private reprojectProgram(d: { ALPHA_MODE: AlphaMode }): Program {
+    return this.program(`reproject ${JSON.stringify(d)}`, () => new Program(this.gl, header(d) + kReprojectVertexBody, header(d) + kReprojectFragmentBody));
+  }
+
+  /** Triangles over a grid of pointsX x pointsY vertices (two per cell), cached. */
+  private bindGrid(pointsX: number, pointsY: number): void {
+    const gl = this.gl;
+    const key = `${pointsX}x${pointsY}`;
+    gl.bindVertexArray(this.gridVao);
+    if (key === this.gridKey) return;
+    const cells = (pointsX - 1) * (pointsY - 1);
+    const indices = pointsX * pointsY <= 65536 ? new Uint16Array(cells * 6) : new Uint32Array(cells * 6);
+    let k = 0;
+    for (let y = 0; y + 1 < pointsY; ++y) {
+      for (let x = 0; x + 1 < pointsX; ++x) {
+        const a = y * pointsX + x, b = a + 1, c = a + pointsX, d = c + 1;
+        indices[k++] = a; indices[k++] = b; indices[k++] = c;
+        indices[k++] = c; indices[k++] = b; indices[k++] = d;
+      }
+    }
+    gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, this.gridIndices);
+    gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, indices, gl.STATIC_DRAW);
+    this.gridKey = key;
+    this.gridIndexCount = k;
+    this.gridIndexType = indices instanceof Uint16Array ? gl.UNSIGNED_SHORT : gl.UNSIGNED_INT;
+  }
+
+  private gridIndexType = 0;
 
   /** The server starts from an empty picture after open and set_stream: so do we. */
   reset(): void {
@@ -179,7 +253,7 @@ export class ServerLayer {
     const gl = this.gl;
     const color = createTexture2D(gl, { width, height, internalFormat: gl.RGBA8, format: gl.RGBA, type: gl.UNSIGNED_BYTE, filter: gl.LINEAR });
     const depth = createTexture2D(gl, { width, height, internalFormat: gl.R32F, format: gl.RED, type: gl.FLOAT });
-    return { width, height, color, depth, colorFb: createFramebuffer(gl, [color]), depthFb: createFramebuffer(gl, [depth]) };
+    return { width, height, tiles: new Map(), color, depth, colorFb: createFramebuffer(gl, [color]), depthFb: createFramebuffer(gl, [depth]) };
   }
 
   private disposePicture(p: Picture | null): void {
@@ -198,50 +272,49 @@ export class ServerLayer {
     gl.bindFramebuffer(gl.FRAMEBUFFER, p.depthFb);
     gl.clearBufferfv(gl.COLOR, 0, [Infinity, 0, 0, 0]);
     gl.bindFramebuffer(gl.FRAMEBUFFER, null);
+    p.tiles.clear();
   }
 
-  private copyPicture(from: Picture, to: Picture): void {
-    const gl = this.gl;
-    for (const [src, dst] of [[from.colorFb, to.colorFb], [from.depthFb, to.depthFb]]) {
-      gl.bindFramebuffer(gl.READ_FRAMEBUFFER, src);
-      gl.bindFramebuffer(gl.DRAW_FRAMEBUFFER, dst);
-      gl.blitFramebuffer(0, 0, from.width, from.height, 0, 0, to.width, to.height, gl.COLOR_BUFFER_BIT, gl.NEAREST);
-    }
-    gl.bindFramebuffer(gl.READ_FRAMEBUFFER, null);
-    gl.bindFramebuffer(gl.DRAW_FRAMEBUFFER, null);
-  }
-
-  /** Prepares the back picture for a frame's tiles. */
+  /** Prepares the picture of the frame's size for its tiles. */
   beginFrame(msg: FrameMsg): void {
-    if (!this.back || this.back.width !== msg.width || this.back.height !== msg.height) {
-      this.disposePicture(this.back);
-      this.back = this.createPicture(msg.width, msg.height);
-      this.clearPicture(this.back);
-    } else if (this.startEmpty) {
-      this.clearPicture(this.back);
-    } else if (this.front && this.front.width === msg.width && this.front.height === msg.height) {
-      // Only changed tiles come: start from what is shown (unless every tile is resent).
-      if (msg.tiles < (msg.tiles_total ?? Infinity)) this.copyPicture(this.front, this.back);
-    } else {
-      this.clearPicture(this.back);
+    const key = `${msg.width}x${msg.height}`;
+    let p = this.pictures.get(key);
+    if (!p) {
+      // Keep the picture shown and this one: full and coarse frames alternate.
+      for (const [k, old] of this.pictures) {
+        if (old !== this.front) {
+          this.disposePicture(old);
+          this.pictures.delete(k);
+        }
+      }
+      p = this.createPicture(msg.width, msg.height);
+      this.pictures.set(key, p);
+      this.clearPicture(p);
+    } else if (this.startEmpty || p !== this.front) {
+      // A new scene, stream or frame size: the server sends the whole frame.
+      this.clearPicture(p);
     }
-    this.startEmpty = false;
-    this.backFrame = msg;
-    if (!this.front || this.front.width !== msg.width || this.front.height !== msg.height) {
+    if (p !== this.front || this.startEmpty || !this.shown) {
       this.backJpeg = false;
       this.backHasDepth = true;
-    } else if (this.shown) {
+    } else {
       this.backJpeg = this.shown.jpeg;
       this.backHasDepth = this.shown.hasDepth;
     }
+    this.startEmpty = false;
+    this.back = p;
+    this.backFrame = msg;
   }
+
+  /** The picture being updated (between beginFrame and commit). */
+  private back: Picture | null = null;
 
   private ensureScratch(pixels: number): void {
     if (this.zeros.length < pixels * 4) this.zeros = new Uint8Array(pixels * 4);
     if (this.infs.length < pixels) this.infs = new Float32Array(pixels).fill(Infinity);
   }
 
-  /** One decoded tile into the back picture. Colour: raw bytes or a decoded image. */
+  /** One decoded tile into the picture. Colour: raw bytes or a decoded image. */
   uploadTile(h: TileHeader, color: Uint8Array | TexImageSource | null, depth: Float32Array | null, empty: boolean): void {
     const gl = this.gl;
     const p = this.back;
@@ -250,6 +323,7 @@ export class ServerLayer {
       throw new Error(`tile ${h.x},${h.y} ${h.width}x${h.height} outside the ${p.width}x${p.height} frame`);
     }
     setRawUnpack(gl);
+    p.tiles.set(`${h.x},${h.y}`, { x: h.x, y: h.y, width: h.width, height: h.height, hit: !empty });
     if (empty) {
       this.ensureScratch(h.width * h.height);
       gl.bindTexture(gl.TEXTURE_2D, p.color);
@@ -277,9 +351,17 @@ export class ServerLayer {
     if (!msg || !this.back) throw new Error('commit without a frame');
     const viewportW = msg.width * msg.scale, viewportH = msg.height * msg.scale;
     const camera = new ViewCamera(msg.modelview, msg.projection, viewportW, viewportH);
-    [this.front, this.back] = [this.back, this.front];
+    this.front = this.back;
+    this.back = null;
     this.shown = { msg, camera, jpeg: this.backJpeg, hasDepth: this.backHasDepth, committedAt: performance.now() };
     this.backFrame = null;
+    let x0 = Infinity, y0 = Infinity, x1 = -Infinity, y1 = -Infinity;
+    for (const t of this.front.tiles.values()) {
+      if (!t.hit) continue;
+      x0 = Math.min(x0, t.x); y0 = Math.min(y0, t.y);
+      x1 = Math.max(x1, t.x + t.width); y1 = Math.max(y1, t.y + t.height);
+    }
+    this.hitRect = x0 < x1 ? { x: x0, y: y0, width: x1 - x0, height: y1 - y0 } : null;
     return this.shown;
   }
 
@@ -298,8 +380,13 @@ export class ServerLayer {
     if (!shown || !this.front) return 'none';
     const gl = this.gl;
     const semi = !opts.writeDepth;
-    gl.enable(gl.BLEND);
-    gl.blendFunc(gl.ONE, gl.ONE_MINUS_SRC_ALPHA);
+    const alphaMode = this.alphaMode(semi);
+    // Alpha 1 everywhere (JPEG in opaque modes): replacing is blending.
+    if (alphaMode === AlphaMode.FromDepth) gl.disable(gl.BLEND);
+    else {
+      gl.enable(gl.BLEND);
+      gl.blendFunc(gl.ONE, gl.ONE_MINUS_SRC_ALPHA);
+    }
     if (opts.writeDepth) {
       gl.enable(gl.DEPTH_TEST);
       gl.depthFunc(gl.LEQUAL);
@@ -309,46 +396,51 @@ export class ServerLayer {
       gl.depthMask(false);
     }
     let used: 'merge' | 'reproject';
+    const perspective = shown.camera.kind === 'perspective';
     if (opts.exactCamera) {
       const p = shown.camera.clipFromEye;
-      this.merge.use()
+      // The pass covers the tiles with hits only (window y runs from the bottom); a
+      // picture of empty tiles gets a zero-size scissor.
+      const r = this.hitRect ?? { x: 0, y: 0, width: 0, height: 0 };
+      const s = shown.msg.scale;
+      gl.enable(gl.SCISSOR_TEST);
+      gl.scissor(r.x * s, current.height - (r.y + r.height) * s, r.width * s, r.height * s);
+      this.mergeProgram({
+        PERSPECTIVE: perspective ? 1 : 0, ALPHA_MODE: alphaMode, HAS_DEPTH: shown.hasDepth ? 1 : 0,
+        WRITE_DEPTH: opts.writeDepth ? 1 : 0, SCALED: shown.msg.scale !== 1 ? 1 : 0,
+      }).use()
         .texture('uColor', 0, gl.TEXTURE_2D, this.front.color)
         .texture('uDepth', 1, gl.TEXTURE_2D, this.front.depth)
-        .int('uAlphaMode', this.alphaMode(semi))
-        .int('uHasDepth', shown.hasDepth ? 1 : 0)
         .int('uScale', shown.msg.scale)
         .int('uViewportHeight', current.height)
         .float('uA', p[10])
-        .float('uB', p[14])
-        .int('uPerspective', shown.camera.kind === 'perspective' ? 1 : 0)
-        .int('uWriteDepth', opts.writeDepth ? 1 : 0);
+        .float('uB', p[14]);
       this.fullscreen.draw();
+      gl.disable(gl.SCISSOR_TEST);
       used = 'merge';
     } else {
       if (!shown.hasDepth) return 'none';
       const f = this.front;
-      const step = Math.max(1, Math.round(Math.max(f.width, f.height) / 160));
-      const cells: [number, number] = [Math.ceil((f.width - 1) / step), Math.ceil((f.height - 1) / step)];
+      const step = Math.max(1, Math.round(Math.max(f.width, f.height) / this.reprojectCells));
+      const points: [number, number] = [Math.ceil((f.width - 1) / step) + 1, Math.ceil((f.height - 1) / step) + 1];
       const p = shown.camera.clipFromEye;
       // Current clip <- world <- frame eye, in double precision, then to float.
       const clipFromFrameEye = multiply(multiply(current.clipFromEye, current.eyeFromWorld), shown.camera.worldFromEye);
-      this.reproject.use()
+      this.reprojectProgram({ ALPHA_MODE: alphaMode }).use()
         .texture('uColor', 0, gl.TEXTURE_2D, f.color)
         .texture('uDepth', 1, gl.TEXTURE_2D, f.depth)
-        .int('uAlphaMode', this.alphaMode(semi))
-        .int('uHasDepth', 1)
         .vec2('uViewport', shown.camera.width, shown.camera.height)
         .int('uScale', shown.msg.scale)
         .int('uStep', step)
+        .int('uGridPointsX', points[0])
         .mat4('uClipFromFrameEye', toFloat32(clipFromFrameEye))
         .vec4('uPxy', [p[0], p[1], p[4], p[5]])
         .vec4('uPzw', [p[8], p[9], p[12], p[13]])
-        .int('uPerspective', shown.camera.kind === 'perspective' ? 1 : 0)
+        .int('uPerspective', perspective ? 1 : 0)
         .float('uFar', shown.camera.far)
         .float('uMaxRelativeJump', 0.04);
-      gl.uniform2i(this.reproject.location('uGridCells'), cells[0], cells[1]);
-      gl.bindVertexArray(this.emptyVao);
-      gl.drawArrays(gl.TRIANGLES, 0, cells[0] * cells[1] * 6);
+      this.bindGrid(points[0], points[1]);
+      gl.drawElements(gl.TRIANGLES, this.gridIndexCount, this.gridIndexType, 0);
       gl.bindVertexArray(null);
       used = 'reproject';
     }

@@ -2,13 +2,18 @@
 // panel. Every render parameter goes through set_params; while one is unanswered, later
 // changes are merged and sent when its answer comes (a dragged slider sends at most one
 // request per round trip, and the last value always arrives).
+//
+// What is offered follows the object: the modes its kind supports (grids: iso, semi-iso,
+// MIP; tet meshes: also opaque, volume, x-ray), rows only for the parameters the mode
+// uses, label toggles only for label data, tet options only for meshes.
 import type { App } from '../app';
 import {
-  kColormaps, kColorEncodings, kDepthCompressions, kDepthEncodings, kRenderModes,
-  type Colormap, type ObjectParams, type OpenedMsg, type RenderMode, type StreamSettings, type SummaryMsg, type WelcomeMsg,
+  kColormaps, kColorEncodings, kDefaultColormap, kDepthCompressions, kDepthEncodings, kIsoModes, labelKind, modesFor, valueColoring,
+  type Colormap, type ObjectParams, type OpenedMsg, type OpenedObject, type RenderMode, type StreamSettings, type SummaryMsg, type WelcomeMsg,
 } from '../protocol/messages';
 import { TransferFunctionEditor } from './tf_editor';
 import { formatNumber, niceLength } from '../render/overlays';
+import { transferFunctionPoints, type OpacityPoint } from '../render/transfer_function';
 
 function el<K extends keyof HTMLElementTagNameMap>(tag: K, attrs: Record<string, string> = {}, ...children: (Node | string)[]): HTMLElementTagNameMap[K] {
   const e = document.createElement(tag);
@@ -19,7 +24,7 @@ function el<K extends keyof HTMLElementTagNameMap>(tag: K, attrs: Record<string,
 
 function labelled(text: string, control: HTMLElement, extra?: HTMLElement): HTMLElement {
   const id = control.id;
-  return el('div', { class: 'field' }, el('label', { for: id }, text), control, ...(extra ? [extra] : []));
+  return el('div', { class: 'field', id: `${id}-row` }, el('label', { for: id }, text), control, ...(extra ? [extra] : []));
 }
 
 function select(id: string, options: readonly string[], value?: string): HTMLSelectElement {
@@ -39,22 +44,33 @@ function checkbox(id: string, checked: boolean): HTMLInputElement {
   return c;
 }
 
+const kProgressDelayMs = 250;
+
 export const kParticleCounts = [0, 1000, 10000, 100000, 300000, 1000000];
 
 export class Controls {
   private inFlight = false;
   private queued: ObjectParams = {};
   private readonly scene = select('scene', []);
-  private readonly mode = select('mode', kRenderModes);
+  private readonly mode = select('mode', []);
   private readonly iso = range('iso', 0, 1, 0.001, 0.5);
   private readonly isoValue = el('output', { id: 'iso-value', for: 'iso' });
   private readonly mipLevels = el('input', { id: 'mip-levels', type: 'number', min: '0', max: '65536', step: '1', value: '0' });
+  private readonly labelsBox = el('details', { id: 'labels-box', class: 'labels-box' });
+  private readonly labelsSummary = el('summary', { id: 'labels-summary' }, 'labels');
   private readonly labels = el('div', { id: 'labels', class: 'labels', role: 'group', 'aria-label': 'labels shown' });
-  private readonly colormap = select('colormap', kColormaps);
+  private readonly labelsHint = el('div', { class: 'hint', id: 'labels-hint' });
+  private readonly regionsInput = el('input', { id: 'regions', type: 'text', placeholder: 'e.g. 0, 1', 'aria-label': 'region ids shown, comma separated' });
+  private readonly colormap = select('colormap', kColormaps, kDefaultColormap);
   private readonly tf: TransferFunctionEditor;
+  private readonly tfHeading = el('h2', { id: 'tf-heading' }, 'Colour map and window');
   private readonly clip: HTMLInputElement[] = [];
   private readonly clipEnabled = checkbox('clip-enabled', false);
   private readonly shadows = checkbox('shadows', false);
+  private readonly meshEdges = checkbox('mesh-edges', false);
+  private readonly meshClip = checkbox('mesh-clip', false);
+  private readonly isoLines = el('input', { id: 'iso-lines', type: 'number', min: '0', max: '1000', step: '1', value: '0' });
+  private readonly tetSection: HTMLElement;
   private readonly colorEncoding = select('color-encoding', kColorEncodings);
   private readonly jpegQuality = range('jpeg-quality', 10, 100, 1, 85);
   private readonly depthEncoding = select('depth-encoding', kDepthEncodings);
@@ -73,11 +89,21 @@ export class Controls {
   private readonly errorList: HTMLElement;
   private readonly status: HTMLElement;
   private objectRange: [number, number] = [0, 1];
+  private object: OpenedObject | undefined;
+  private summary: SummaryMsg | null = null;
   private progressTimer: ReturnType<typeof setTimeout> | undefined;
+  private progressShowTimer: ReturnType<typeof setTimeout> | undefined;
   private selectedLabels = new Set<number>();
+  /** The label values the checkboxes were built for (built when the box first opens). */
+  private builtLabels: number[] | null = null;
+  /** Opacity points were sent: colour map changes must resend them. */
+  private tfSent = false;
 
   constructor(private readonly app: App, panel: HTMLElement, overlay: HTMLElement) {
-    this.tf = new TransferFunctionEditor((w) => this.queue({ window: w }));
+    this.tf = new TransferFunctionEditor({
+      onWindow: (w) => this.queue({ window: w }),
+      onOpacity: (points) => this.sendTransferFunction(points),
+    });
     this.status = el('div', { id: 'status', class: 'status', role: 'status' }, 'starting');
     this.isoValue.textContent = '';
     const clipRows: HTMLElement[] = [];
@@ -90,6 +116,13 @@ export class Controls {
       this.clip[2 * a + 1] = hi;
       clipRows.push(el('div', { class: 'clip-row' }, el('span', {}, name), lo, hi));
     }
+    this.labelsBox.append(this.labelsSummary, this.labelsHint, this.labels, el('div', { class: 'field', id: 'regions-row' }, el('label', { for: 'regions' }, 'region ids'), this.regionsInput));
+    this.labelsBox.hidden = true;
+    this.tetSection = el('section', { id: 'tet-options' }, el('h2', {}, 'Tet mesh'),
+      labelled('mesh edges', this.meshEdges),
+      labelled('clip whole tets', this.meshClip),
+      labelled('iso lines (0 = none)', this.isoLines));
+    this.tetSection.hidden = true;
     panel.append(
       el('h1', {}, 'Raystream'),
       this.status,
@@ -102,8 +135,9 @@ export class Controls {
         labelled('iso value', this.iso, this.isoValue),
         labelled('MIP levels (0 = exact)', this.mipLevels),
         labelled('shadows', this.shadows),
-        el('div', { class: 'field' }, el('span', {}, 'labels'), this.labels)),
-      el('section', {}, el('h2', {}, 'Colour map and window'),
+        this.labelsBox),
+      this.tetSection,
+      el('section', {}, this.tfHeading,
         labelled('colour map', this.colormap),
         this.tf.element),
       el('section', {}, el('h2', {}, 'Clip box'), labelled('clip', this.clipEnabled), ...clipRows),
@@ -112,7 +146,7 @@ export class Controls {
         labelled('trajectories', this.trails),
         labelled('bounding box', this.showBox),
         labelled('axes', this.showAxes),
-        labelled('depth bound (semi-transparent modes)', this.bound)),
+        labelled('depth bound (MIP, volume, x-ray)', this.bound)),
       el('section', {}, el('h2', {}, 'Stream quality'),
         labelled('colour', this.colorEncoding),
         labelled('JPEG quality', this.jpegQuality),
@@ -127,6 +161,7 @@ export class Controls {
     this.errorList = el('ul', { id: 'errors', class: 'errors', role: 'alert' });
     overlay.append(this.statsBox, this.progressBox, this.errorList);
     this.wire();
+    this.updateRows();
     setInterval(() => this.updateStats(), 250);
   }
 
@@ -145,9 +180,26 @@ export class Controls {
       this.queue({ mip_levels: n });
     });
     this.shadows.addEventListener('change', () => this.queue({ shadows: this.shadows.checked }));
+    this.meshEdges.addEventListener('change', () => this.queue({ mesh_edges: this.meshEdges.checked }));
+    this.meshClip.addEventListener('change', () => this.queue({ mesh_clip: this.meshClip.checked }));
+    this.isoLines.addEventListener('change', () => this.queue({ iso_lines: Math.round(Number(this.isoLines.value)) }));
     this.colormap.addEventListener('change', () => {
-      this.tf.set(this.tf.window, this.colormap.value as Colormap);
-      this.queue({ colormap: this.colormap.value as Colormap });
+      const map = this.colormap.value as Colormap;
+      this.tf.set(this.tf.window, this.displayMap());
+      const p: ObjectParams = { colormap: map };
+      // Sent opacity points carry the old map's colours.
+      if (this.tfSent) p.transfer_function = { points: transferFunctionPoints(map, this.tf.opacity) };
+      this.queue(p);
+    });
+    this.labelsBox.addEventListener('toggle', () => { if (this.labelsBox.open) this.buildLabelBoxes(); });
+    this.regionsInput.addEventListener('change', () => {
+      const ids = this.regionsInput.value.split(/[\s,;]+/).filter(Boolean).map(Number);
+      if (ids.length === 0) return; // labels cannot be cleared in protocol 1 (minItems 1)
+      if (ids.some((v) => !Number.isInteger(v))) {
+        this.app.reportError(`region ids: "${this.regionsInput.value}" is not a list of integers (e.g. 0, 1)`);
+        return;
+      }
+      this.queue({ labels: ids });
     });
     const sendClip = () => this.queue({ clip_box: this.clipEnabled.checked ? this.clipBox() : null });
     this.clipEnabled.addEventListener('change', sendClip);
@@ -160,7 +212,7 @@ export class Controls {
         depth_compression: this.depthCompression.value as StreamSettings['depth_compression'],
         progressive: this.progressive.checked,
       };
-      app.setStream(s);
+      app.setStream(s, true);
     };
     for (const c of [this.colorEncoding, this.depthEncoding, this.depthCompression, this.progressive]) c.addEventListener('change', sendStream);
     this.jpegQuality.addEventListener('change', sendStream);
@@ -188,6 +240,11 @@ export class Controls {
     });
   }
 
+  private sendTransferFunction(points: OpacityPoint[]): void {
+    this.tfSent = true;
+    this.queue({ transfer_function: { points: transferFunctionPoints(this.colormap.value as Colormap, points) } });
+  }
+
   private clipBox(): { min: [number, number, number]; max: [number, number, number] } {
     const b = this.app.bounds()!;
     const min: [number, number, number] = [0, 0, 0], max: [number, number, number] = [0, 0, 0];
@@ -208,52 +265,146 @@ export class Controls {
     this.scene.replaceChildren(...w.scenes.map((s) => el('option', { value: s }, s)));
   }
 
-  onOpened(o: OpenedMsg, sceneName?: string): void {
-    if (sceneName) this.scene.value = sceneName;
-    const obj = o.objects[this.app.objectIndex];
-    this.objectRange = obj?.range ?? [0, 1];
-    const [lo, hi] = this.objectRange;
+  private setObjectRange(r: [number, number]): void {
+    this.objectRange = r;
+    const [lo, hi] = r;
     this.iso.min = String(lo);
     this.iso.max = String(hi);
     this.iso.step = String(niceLength(Math.max((hi - lo) / 500, 1e-12)));
-    this.tf.setRange(this.objectRange);
-    this.tf.set(this.objectRange, this.colormap.value as Colormap);
+    this.tf.setRange(r);
+  }
+
+  onOpened(o: OpenedMsg, sceneName?: string): void {
+    if (sceneName) this.scene.value = sceneName;
+    const obj = o.objects[this.app.objectIndex];
+    this.object = obj;
+    this.summary = null;
+    this.setObjectRange(obj?.range ?? [0, 1]);
+    this.tf.set(this.objectRange, this.displayMap());
+    this.tfSent = false;
     this.clipEnabled.checked = false;
     for (let a = 0; a < 3; ++a) { this.clip[2 * a].value = '0'; this.clip[2 * a + 1].value = '1'; }
-    this.labels.replaceChildren(el('span', { class: 'hint' }, 'waiting for the summary'));
-    this.setStatus(`scene open: ${obj?.data ?? ''} (${obj?.kind ?? ''} ${obj?.dims?.join('x') ?? ''} ${obj?.type ?? ''})`);
+    this.mode.replaceChildren(...modesFor(obj?.kind).map((m) => el('option', { value: m }, m)));
+    this.selectedLabels = new Set(obj?.labels ?? []);
+    this.builtLabels = null;
+    this.labels.replaceChildren();
+    this.regionsInput.value = obj?.labels?.join(', ') ?? '';
+    this.meshEdges.checked = false;
+    this.meshClip.checked = false;
+    this.isoLines.value = '0';
+    const what = obj?.kind === 'tetmesh' ? `tet mesh, ${obj.tets ?? '?'} tets` : `${obj?.kind ?? ''} ${obj?.dims?.join('x') ?? ''} ${obj?.type ?? ''}`;
+    this.setStatus(`scene open: ${obj?.data ?? ''} (${what})`);
+    this.updateRows();
   }
 
   onParams(p: ObjectParams): void {
-    if (p.mode) this.mode.value = p.mode;
+    if (p.mode) {
+      if (![...this.mode.options].some((o) => o.value === p.mode)) this.mode.append(el('option', { value: p.mode }, p.mode));
+      this.mode.value = p.mode;
+    }
     if (p.iso !== undefined) {
       this.iso.value = String(p.iso);
       this.isoValue.textContent = formatNumber(p.iso);
     }
     if (p.mip_levels !== undefined) this.mipLevels.value = String(p.mip_levels);
     if (p.shadows !== undefined) this.shadows.checked = p.shadows;
+    if (p.mesh_edges !== undefined) this.meshEdges.checked = p.mesh_edges;
+    if (p.mesh_clip !== undefined) this.meshClip.checked = p.mesh_clip;
+    if (p.iso_lines !== undefined) this.isoLines.value = String(p.iso_lines);
     if (p.colormap) this.colormap.value = p.colormap;
-    this.tf.set(p.window ?? this.objectRange, (p.colormap ?? this.colormap.value) as Colormap);
-    if (p.labels) this.selectedLabels = new Set(p.labels);
+    this.tf.set(p.window ?? this.objectRange, this.displayMap());
+    if (p.labels) {
+      this.selectedLabels = new Set(p.labels);
+      if (this.object?.kind === 'tetmesh') this.regionsInput.value = p.labels.join(', ');
+    }
     for (const box of this.labels.querySelectorAll<HTMLInputElement>('input[type=checkbox]')) box.checked = this.selectedLabels.has(Number(box.value));
+    this.updateRows();
   }
 
   onSummary(s: SummaryMsg): void {
-    this.tf.setHistogram(s.histogram.counts, s.histogram.lo, s.histogram.hi);
-    if (!s.labels || s.labels.length === 0) {
-      this.labels.replaceChildren(el('span', { class: 'hint' }, 'not a label field'));
-      return;
+    this.summary = s;
+    // Tet meshes report no range in `opened`: the summary's is the field's.
+    if (!this.object?.range && s.range[1] >= s.range[0]) {
+      this.setObjectRange([s.range[0], s.range[1]]);
+      if (!this.app.params.window) this.tf.set(this.objectRange, this.displayMap());
+      if (this.app.params.iso !== undefined) this.iso.value = String(this.app.params.iso);
     }
-    const boxes = s.labels.map((v) => {
+    this.tf.setHistogram(s.histogram.counts, s.histogram.lo, s.histogram.hi);
+    this.builtLabels = null;
+    this.labels.replaceChildren();
+    const kind = labelKind(this.object, s, this.app.params);
+    // A label map whose scene selection the server does not report: all but 0 checked.
+    this.labelsHint.textContent = '';
+    if (kind === 'labels' && this.selectedLabels.size === 0) {
+      for (const v of s.labels ?? []) if (v !== 0) this.selectedLabels.add(v);
+      this.labelsHint.textContent = 'the server does not report the scene\'s selection: all are checked until you change one';
+    }
+    this.labelsBox.open = kind === 'labels';
+    this.updateRows();
+    if (this.labelsBox.open) this.buildLabelBoxes();
+  }
+
+  /** The label checkboxes, built when first shown (an integer field may have 1024 values). */
+  private buildLabelBoxes(): void {
+    const values = this.summary?.labels ?? [];
+    if (this.builtLabels === values) return;
+    this.builtLabels = values;
+    const boxes = values.map((v) => {
       const c = el('input', { type: 'checkbox', value: String(v), id: `label-${v}` });
       c.checked = this.selectedLabels.has(v);
       c.addEventListener('change', () => {
+        this.labelsHint.textContent = '';
         if (c.checked) this.selectedLabels.add(v); else this.selectedLabels.delete(v);
         if (this.selectedLabels.size > 0) this.queue({ labels: [...this.selectedLabels].sort((a, b) => a - b) });
       });
       return el('label', { class: 'label-toggle', for: c.id }, c, String(v));
     });
-    this.labels.replaceChildren(...boxes);
+    const all = el('button', { type: 'button', id: 'labels-all' }, 'all');
+    all.addEventListener('click', () => {
+      this.selectedLabels = new Set(values.filter((v) => v !== 0));
+      if (this.selectedLabels.size === 0) return;
+      for (const box of this.labels.querySelectorAll<HTMLInputElement>('input[type=checkbox]')) box.checked = this.selectedLabels.has(Number(box.value));
+      this.queue({ labels: [...this.selectedLabels].sort((a, b) => a - b) });
+    });
+    this.labels.replaceChildren(...boxes, all);
+  }
+
+  /** Shows the rows the object and its mode use, hides the others. */
+  private updateRows(): void {
+    const obj = this.object;
+    const mode = (this.app.params.mode ?? obj?.mode ?? 'iso') as RenderMode;
+    const tet = obj?.kind === 'tetmesh';
+    const show = (id: string, on: boolean) => { const e = document.getElementById(id) ?? this.findRow(id); if (e) e.hidden = !on; };
+    show('iso-row', kIsoModes.includes(mode));
+    show('mip-levels-row', !tet && mode === 'mip');
+    show('shadows-row', mode === 'iso' || mode === 'semi-iso-above' || mode === 'semi-iso-below' || mode === 'opaque');
+    this.tetSection.hidden = !tet;
+    const kind = labelKind(obj, this.summary, this.app.params);
+    this.labelsBox.hidden = kind === 'none';
+    this.labels.hidden = kind === 'regions';
+    if (kind === 'regions') this.labelsHint.textContent = 'ids of the mesh\'s "region" cell field (the server does not list them)';
+    show('regions-row', kind === 'regions');
+    const n = this.summary?.labels?.length ?? 0;
+    this.labelsSummary.textContent = kind === 'labels' ? `labels (${n})`
+      : kind === 'maybe' ? `label toggles (the field has ${n} integer values: for label maps)`
+      : 'regions (tet mesh)';
+    const volume = mode === 'volume';
+    this.tf.setOpacityEditing(volume);
+    const coloring = valueColoring(mode, obj?.kind, this.app.params.color_field);
+    this.tfHeading.textContent = volume ? 'Transfer function' : coloring === 'colormap' ? 'Colour map and window'
+      : coloring === 'grey' ? 'Window (grey levels)' : 'Histogram';
+    show('colormap-row', coloring === 'colormap');
+    this.tf.set(this.tf.window, this.displayMap());
+  }
+
+  /** The map the pixels show: the chosen one where values are coloured, else grey. */
+  private displayMap(): Colormap {
+    const mode = (this.app.params.mode ?? this.object?.mode ?? 'iso') as RenderMode;
+    return valueColoring(mode, this.object?.kind, this.app.params.color_field) === 'colormap' ? this.colormap.value as Colormap : 'grayscale';
+  }
+
+  private findRow(id: string): HTMLElement | null {
+    return this.labelsBox.querySelector<HTMLElement>(`#${id}`);
   }
 
   onStream(s: StreamSettings): void {
@@ -264,17 +415,32 @@ export class Controls {
     if (s.progressive !== undefined) this.progressive.checked = s.progressive;
   }
 
+  /**
+   * Load and build progress. The box appears only for work that takes longer than
+   * kProgressDelayMs (a mode change that builds nothing sends 0 % and 100 % at once).
+   */
   onProgress(stage: string, fraction: number, message?: string): void {
+    clearTimeout(this.progressTimer);
+    const done = stage === 'done' || fraction >= 1;
+    if (done) {
+      clearTimeout(this.progressShowTimer);
+      this.progressShowTimer = undefined;
+    }
     if (stage === 'done') {
       this.progressBox.hidden = true;
       return;
     }
-    this.progressBox.hidden = false;
     this.progressBar.value = fraction;
-    clearTimeout(this.progressTimer);
-    // The last progress message of a stage has fraction 1; opened / the next frame follow.
-    if (fraction >= 1) this.progressTimer = setTimeout(() => { this.progressBox.hidden = true; }, 600);
     this.progressText.textContent = `${stage === 'build' ? 'building trees' : 'loading'} ${Math.round(fraction * 100)} %${message ? `: ${message}` : ''}`;
+    // The last progress message of a stage has fraction 1; opened / the next frame follow.
+    if (done) {
+      if (!this.progressBox.hidden) this.progressTimer = setTimeout(() => { this.progressBox.hidden = true; }, 400);
+    } else if (this.progressBox.hidden && this.progressShowTimer === undefined) {
+      this.progressShowTimer = setTimeout(() => {
+        this.progressShowTimer = undefined;
+        this.progressBox.hidden = false;
+      }, kProgressDelayMs);
+    }
   }
 
   onError(text: string): void {
@@ -293,10 +459,10 @@ export class Controls {
     const s = this.app.stats();
     const shown = this.app.layer.shown?.msg;
     this.statsBox.textContent = [
-      `fps ${s.fps}   frame ${shown ? `${shown.frame} seq ${shown.seq} ${shown.quality}` : '-'}`,
+      `${s.fps} draws/s   frame ${shown ? `${shown.frame} seq ${shown.seq} ${shown.quality}` : '-'}`,
       `latency ${s.latencyMs.toFixed(0)} ms   server render ${s.renderMs.toFixed(1)} ms`,
       `${(s.bytesPerSecond / 1024).toFixed(0)} KiB/s   frames ${s.framesDisplayed}/${s.framesReceived} shown`,
-      `decode ${s.decodeMs.toFixed(1)} upload ${s.uploadMs.toFixed(1)} merge ${s.mergeMs.toFixed(2)} ms`,
+      `decode ${s.decodeMs.toFixed(1)} (worker ${s.workerDecodeMs.toFixed(1)}) upload ${s.uploadMs.toFixed(1)} merge ${s.mergeMs.toFixed(2)} ms`,
       s.particles ? `particles ${s.particles} (step ${s.particleStepMs.toFixed(1)} ms)` : '',
     ].filter(Boolean).join('\n');
   }
