@@ -30,7 +30,7 @@ def bench(binary, data, mode, frames, *extra):
     if p.returncode != 0:
         sys.exit(f"tet_bench: {' '.join(cmd)} failed: {p.stderr}")
     b = json.loads(p.stdout)
-    b["cmd"] = " ".join(["raystream"] + cmd[1:-1])
+    b["cmd"] = " ".join(["raystream"] + [a for a in cmd[1:] if a != "--json"])
     return b
 
 
@@ -74,6 +74,19 @@ def plot(points, path, title):
         for X, Y in pts:
             d.ellipse([X - 4, Y - 4, X + 4, Y + 4], fill=c)
         d.text((m + 10, m + 10 + 16 * i), label, fill=c)
+    # Guides through the Q = 4 point of a series: O(n^(1/3)) (volume) and O(log n) (surfaces).
+    for label, kind in (("volume (no early termination)", "cbrt"), ("opaque", "log")):
+        v = sorted(points.get(label, []))
+        if len(v) < 4:
+            continue
+        x4, y4 = v[3]
+        f = (lambda x: y4 * (x / x4) ** (1 / 3)) if kind == "cbrt" else (lambda x: y4 * math.log(x) / math.log(x4))
+        gx = [10 ** (x0 + (x1 - x0) * k / 60) for k in range(61)]
+        gp = [px(x, f(x)) for x in gx if f(x) > 0 and y0 <= math.log10(f(x)) <= y1]
+        for k in range(0, len(gp) - 1, 2):
+            d.line([gp[k], gp[k + 1]], fill=(120, 120, 120), width=1)
+        if gp:
+            d.text((gp[-1][0] - 90, gp[-1][1] - 14), "O(n^1/3)" if kind == "cbrt" else "O(log n)", fill=(90, 90, 90))
     d.text((w // 2 - 120, h - 30), "tets (log)   |   " + title, fill="black")
     os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
     img.save(path)
@@ -87,7 +100,13 @@ def main():
     ap.add_argument("--mesh-size", default="0.05", help="gmsh target edge length of the bracket")
     ap.add_argument("--plot", default=os.path.join(HERE, "plots", "tet_scaling.png"))
     ap.add_argument("--quick", action="store_true", help="10 frames, Q <= 5, smaller mesh")
+    ap.add_argument("--replot", metavar="JSON", help="only redraw the plot from a saved series")
     args = ap.parse_args()
+    if args.replot:
+        with open(args.replot) as f:
+            plot({k: [tuple(p) for p in v] for k, v in json.load(f).items()}, args.plot,
+                 "ms per 512x512 frame, gen:tetcube:Q")
+        return
     frames = 10 if args.quick else args.frames
     max_q = min(args.max_q, 5) if args.quick else args.max_q
     b = args.bin
@@ -108,6 +127,8 @@ def main():
         print(f"| {q} | {o['tets']} | {o['ms_per_frame_median']:.1f} | {i['ms_per_frame_median']:.1f} | "
               f"{v['ms_per_frame_median']:.1f} | {v['lost_rays']} | {o['build_s']:.2f} | {o['accel_bytes_per_tet']:.1f} |")
         sys.stdout.flush()
+    with open(os.path.splitext(args.plot)[0] + ".json", "w") as f:
+        json.dump(series, f, indent=1)
     plot(series, args.plot, "ms per 512x512 frame, gen:tetcube:Q")
     print(f"\nplot: {os.path.relpath(args.plot)}\n")
 

@@ -775,11 +775,21 @@ json Session::openedMessage(int width, int height) const {
       obj["range"] = {f.range().min, f.range().max};
       obj["time_steps"] = d.volume->timeSteps();
       obj["accel"] = accelName(resolveGridAccel(o));
-      obj["iso"] = o.iso;
     } else {
+      const ValueRange r = d.mesh->field(o.field).range();
       obj["kind"] = "tetmesh";
       obj["tets"] = d.mesh->tetCount();
+      obj["points"] = d.mesh->points.size();
+      obj["range"] = {r.min, r.max};
+      obj["accel"] = "skd-tree";
+      obj["has_regions"] = !d.mesh->regions.empty();
     }
+    // The object's view parameters as the server holds them (after the scene's values).
+    obj["iso"] = o.iso;
+    obj["colormap"] = o.colormap;
+    obj["labels"] = o.labels;
+    obj["mip_levels"] = o.mipLevels;
+    if (o.windowLo && o.windowHi) obj["window"] = {*o.windowLo, *o.windowHi};
     objects.push_back(obj);
   }
   const Box3d& b = scene_->bounds;
