@@ -29,7 +29,7 @@ target_sources(render_tests PRIVATE
   render/reference_test.cpp
   render/metrics_test.cpp)
 target_sources(render_tests PRIVATE render/scene_json_test.cpp render/grid_tree_kernels_test.cpp
-  render/tet_kernels_test.cpp)
+  render/tet_kernels_test.cpp render/grid_volume_test.cpp)
 
 raystream_test(encode_tests encode/image_io_test.cpp encode/tile_codec_test.cpp encode/proto_vectors_test.cpp
   encode/depth_bound_test.cpp)

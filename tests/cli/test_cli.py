@@ -235,13 +235,30 @@ class Bench(Temp):
         tf = self.write_json("tf.json", {"points": [[0, 0, 0, 0, 0], [1, 1, 0.5, 0, 0.8]]})
         b = bench("--data", "gen:tetcube:2", "--mode", "volume", "--tf", tf, "--frames", "1", "--size", "32x32")
         self.assertGreater(b["fps"], 0)
-        p = run("bench", "--data", "gen:sphere:8", "--mode", "volume", check=False)
+        p = run("bench", "--data", "gen:sphere:8", "--mode", "opaque", check=False)
         self.assertIn("for tet meshes", p.stderr)
 
-    def test_bad_arguments(self):
-        p = run("bench", "--data", "gen:sphere:8", "--mode", "dvr", check=False)
+    def test_grid_dvr_and_xray_with_and_without_skipping(self):
+        tf = self.write_json("tf.json", {"points": [[0, 0, 0, 0, 0], [0.5, 1, 0.5, 0, 0], [1, 1, 1, 1, 0.8]]})
+        for mode in ["dvr", "xray"]:
+            runs = {}
+            for accel in ["auto", "none"]:
+                b = bench("--data", "gen:marschner-lobb:32", "--mode", mode, "--accel", accel, "--tf", tf,
+                          "--frames", "2", "--size", "64x64", "--step", "0.5", "--reference", "--reference-frames", "1")
+                self.assertEqual(b["mode"], "volume" if mode == "dvr" else "xray")
+                self.assertGreaterEqual(b["error"]["psnr_db"], 40.0, b["error"])
+                self.assertEqual(b["sample_step"], 0.5)
+                runs[accel] = b
+            self.assertIn("skipping", runs["auto"]["renderer"])
+            self.assertIn("every cell", runs["none"]["renderer"])
+        p = run("bench", "--data", "gen:sphere:8", "--mode", "dvr", "--step", "0", check=False)
         self.assertEqual(p.returncode, 1)
-        self.assertIn("--mode 'dvr'", p.stderr)
+        self.assertIn("--step", p.stderr)
+
+    def test_bad_arguments(self):
+        p = run("bench", "--data", "gen:sphere:8", "--mode", "nosuch", check=False)
+        self.assertEqual(p.returncode, 1)
+        self.assertIn("--mode 'nosuch'", p.stderr)
         p = run("bench", "--data", "gen:sphere:8", "--mode", "iso", "--accel", "max-opt", check=False)
         self.assertEqual(p.returncode, 1)
         self.assertIn("keeps only maxima", p.stderr)

@@ -27,10 +27,10 @@ describe('render modes', () => {
     expect([...kRenderModes].sort()).toEqual([...schemaModes].sort());
   });
 
-  it('grids get iso, semi-iso and MIP; tet meshes also opaque, volume and x-ray', () => {
-    expect(modesFor('grid')).toEqual(['iso', 'semi-iso-above', 'semi-iso-below', 'mip']);
+  it('grids get iso, semi-iso, MIP, volume and x-ray; tet meshes also opaque', () => {
+    expect(modesFor('grid')).toEqual(['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray']);
     expect([...modesFor('tetmesh')].sort()).toEqual([...schemaModes].sort());
-    for (const m of ['opaque', 'volume', 'xray']) expect(modesFor('grid')).not.toContain(m);
+    expect(modesFor('grid')).not.toContain('opaque');
     expect(modesFor(undefined)).toEqual(kRenderModes);
   });
 

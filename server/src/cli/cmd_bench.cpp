@@ -173,13 +173,15 @@ int runBench(int argc, char** argv) {
                  "Error keys: hit_mismatch_frac, depth_err_p50/p999 (cell units; tets: mean-edge units);\n"
                  "for surfaces and volume rendering rmse, psnr_db, max_abs are of the 8-bit colour; for\n"
                  "mip they are of the value, normalised by the value range (psnr_db of the colour).\n"
-                 "Tet meshes (gen:tetcube:Q, .vtu/.vtk files) take every mode; grids iso, semi iso, mip.\n"
-                 "Volume mode without --tf: the colour map with opacity 0.5 x^2 over the field's range\n"
-                 "(x in [0, 1]) per unit distance of a 32nd of the bounding-box diagonal.");
+                 "Tet meshes (gen:tetcube:Q, .vtu/.vtk files) take every mode; grids all but opaque.\n"
+                 "Volume mode without --tf: tets the colour map with opacity 0.5 x^2 over the field's\n"
+                 "range (x in [0, 1]) per unit distance of a 32nd of the bounding-box diagonal; grids\n"
+                 "opacity 0 up to the histogram's Otsu threshold, then a ramp to 0.5 at the top.\n"
+                 "Grid volume errors are against the reference at an 8x finer step in double.");
   args.option("data", "FILE|gen:...", "data set (required)");
   args.option("field", "NAME", "field (default: the first)");
   args.option("time", "T", "time step (default 0)");
-  args.option("mode", "MODE", "iso | semi-iso-above | semi-iso-below | mip; tets also opaque | volume | xray (required)");
+  args.option("mode", "MODE", "iso | semi-iso-above | semi-iso-below | mip | volume (dvr) | xray; tets also opaque (required)");
   args.option("iso", "V", "iso value (default: the middle of the value range)");
   args.option("mip-levels", "N", "MIP grey levels (0 = exact, default)");
   args.option("mip-threshold", "V", "MIP background-noise threshold (values at or below are not shown)");
@@ -191,9 +193,11 @@ int runBench(int argc, char** argv) {
   args.option("packet", "N", "rays per packet: 1 (single), 4 (2x2), 8 (4x2; default)");
   args.flag("shadows", "hard shadows from a directional light by shadow rays");
   args.option("upsample", "K", "grids: upsample the field K times per axis first (trilinear)");
-  args.option("tf", "FILE|PRESET", "tets, volume mode: transfer function (a scene file's transfer_function "
-                                   "object as JSON, or a colour map preset name)");
-  args.flag("no-early-termination", "tets, volume mode: every ray through the whole mesh");
+  args.option("tf", "FILE|PRESET", "volume mode: transfer function (a scene file's transfer_function object "
+                                   "as JSON, or a colour map preset name; default: tets the colour map with "
+                                   "opacity 0.5 x^2, grids from the histogram, see defaultGridTransferFunction)");
+  args.flag("no-early-termination", "volume mode: every ray to its end (no stop at opacity 0.995)");
+  args.option("step", "H", "grids, volume / x-ray: sample spacing in smallest cell edges (default 0.5)");
   args.option("color-field", "NAME", "tets: colour surfaces by this field");
   args.option("iso-lines", "N", "tets: iso lines of the coloured field at N steps");
   args.flag("mesh-edges", "tets: draw the tet edges on surfaces");
@@ -216,7 +220,7 @@ int runBench(int argc, char** argv) {
   object.data = args.get("data");
   object.field = args.get("field");
   object.timeStep = args.getInt("time", 0, 0, 1000000);
-  const auto mode = parseRenderMode(args.get("mode"));
+  const auto mode = parseRenderMode(args.get("mode") == "dvr" ? std::string("volume") : args.get("mode"));
   if (!mode) throw errorf("raystream bench: --mode '", args.get("mode"), "' is not a render mode");
   object.mode = *mode;
   const auto accel = parseAccel(args.get("accel", "auto"));
@@ -250,14 +254,17 @@ int runBench(int argc, char** argv) {
   DataSet data = openData(object.data);
   const bool mesh = data.mesh != nullptr;
   if (mesh && upsampleFactor > 1) throw Error("raystream bench: --upsample is for grids");
-  if (!mesh && (object.mode == RenderMode::kOpaque || object.mode == RenderMode::kVolume ||
-                object.mode == RenderMode::kXray))
+  if (!mesh && object.mode == RenderMode::kOpaque)
     throw errorf("raystream bench: --mode '", args.get("mode"),
-                 "' is for tet meshes; grids take iso, semi-iso-above, semi-iso-below, mip");
-  if (!mesh && (args.has("deform") || args.has("tf") || !object.colorField.empty() || object.isoLines ||
-                object.meshEdges || !object.earlyTermination))
-    throw Error("raystream bench: --deform, --tf, --color-field, --iso-lines, --mesh-edges and "
-                "--no-early-termination are for tet meshes");
+                 "' is for tet meshes; grids take iso, semi-iso-above, semi-iso-below, mip, volume (dvr), xray");
+  if (!mesh && (args.has("deform") || !object.colorField.empty() || object.isoLines || object.meshEdges))
+    throw Error("raystream bench: --deform, --color-field, --iso-lines and --mesh-edges are for tet meshes");
+  if (args.has("step")) {
+    if (mesh) throw Error("raystream bench: --step is for grids (tets integrate per tet)");
+    object.sampleStep = parseNumber(args, "step");
+    if (!(object.sampleStep >= 1.0 / 64.0 && object.sampleStep <= 16.0))
+      throw Error("raystream bench: --step must be in [1/64, 16] cell edges");
+  }
 
   // Data (grids optionally upsampled; the upsampled volume replaces the source).
   std::shared_ptr<const Volume> volume = data.volume;
@@ -356,6 +363,7 @@ int runBench(int argc, char** argv) {
 
   if (refFrames > 0) {
     const bool valueErrors = object.mode == RenderMode::kMip;
+    if (!mesh) out["sample_step"] = object.sampleStep;
     if (mesh) {
       auto ref = makeReferenceTets(data.mesh, object, scene.lights);
       out["error"] = referenceErrors(*ref, run, compare, cameras, bounds, width, height, tetAccel->meanEdge(),

@@ -95,6 +95,7 @@ struct ObjectDesc {
   // Volume rendering and x-ray.
   TransferFunction transferFunction;
   bool earlyTermination = true;  // stop rays once their opacity reaches 0.995
+  double sampleStep = 0.5;       // grids, volume / x-ray: sampling distance in smallest cell edges
   // Tet meshes (thesis 4.7): colour by another field, iso lines of the coloured field,
   // mesh edges over the surface, and mesh clipping (whole tets inside the clip box and
   // behind the near plane, instead of smooth cuts).

@@ -142,6 +142,7 @@ void applyObjectParams(ObjectDesc& o, JsonObject& j) {
     o.transferFunction = std::move(f);
   }
   if (j.has("early_termination")) o.earlyTermination = *j.optBool("early_termination");
+  if (j.has("sample_step")) o.sampleStep = j.number("sample_step", 1.0 / 64.0, 16.0);
   if (j.has("color_field")) o.colorField = j.string("color_field");
   if (j.has("iso_lines")) o.isoLines = int(j.integer("iso_lines", 0, 1000));
   if (j.has("mesh_edges")) o.meshEdges = *j.optBool("mesh_edges");

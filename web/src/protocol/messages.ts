@@ -11,7 +11,7 @@ export const kRenderModes: readonly RenderMode[] = ['iso', 'semi-iso-above', 'se
 export type DataKind = 'grid' | 'tetmesh';
 /** Modes per data kind: grids refuse opaque, volume and xray ("for tetrahedral meshes"). */
 export const kModesByKind: Record<DataKind, readonly RenderMode[]> = {
-  grid: ['iso', 'semi-iso-above', 'semi-iso-below', 'mip'],
+  grid: ['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray'],
   tetmesh: ['opaque', 'iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray'],
 };
 /** The modes an object of this kind can be rendered in (all of them for an unknown kind). */

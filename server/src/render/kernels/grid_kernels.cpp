@@ -1,7 +1,15 @@
 #include "render/kernels/grid_kernels.h"
 
+#include <array>
+#include <cmath>
+#include <functional>
+
+#include "accel/accel_cache.h"
+#include "render/shading/colormap.h"
+
 #include "render/kernels/grid_dda_kernels.h"
 #include "render/kernels/grid_tree_kernels.h"
+#include "render/kernels/grid_volume_kernels.h"
 
 namespace rs {
 namespace {
@@ -87,6 +95,49 @@ std::unique_ptr<ObjectRenderer> makeTreeRenderer(std::shared_ptr<const Volume> v
   }
 }
 
+// Volume rendering and x-ray: the max tree skips what lies below the visible range (the
+// usual case: background transparent); min/max trees also what lies above it; accel none
+// runs the same sampler through every cell.
+template <typename T>
+std::unique_ptr<ObjectRenderer> makeVolumeRenderer(std::shared_ptr<const Volume> volume, const FieldData& field,
+                                                   const ObjectDesc& desc, const std::vector<Light>& lights,
+                                                   AccelCache& cache, AccelKind accel) {
+  const ScalarType type = field.type();
+  ObjectDesc resolved = desc;
+  if (desc.mode == RenderMode::kVolume && desc.transferFunction.points.empty()) {
+    struct DefaultTf {
+      TransferFunction tf;
+      uint64_t bytes() const { return sizeof(*this) + tf.points.size() * sizeof(TransferFunction::Point); }
+    };
+    // Keyed by window and colour map: the default depends on both.
+    double lo, hi;
+    valueWindow(field.range(), desc, lo, hi);
+    const std::string key = "default-tf " + desc.colormap + " " + std::to_string(lo) + " " + std::to_string(hi) +
+                            " " + std::to_string(desc.transferFunction.unitDistance);
+    const int variant = int(std::hash<std::string>{}(key) & 0x3fffffff);
+    auto d = cache.get<DefaultTf>(volume, field, variant, cacheName("default-tf", *volume, desc, type),
+                                  [&] { return DefaultTf{defaultGridTransferFunction(field, desc)}; });
+    resolved.transferFunction = d->tf;
+  }
+  auto with = [&](auto treeTag, bool skip) -> std::unique_ptr<ObjectRenderer> {
+    using Tree = typename decltype(treeTag)::type;
+    auto tree = cache.get<Tree>(volume, field, 0, cacheName(Tree::kName, *volume, desc, type),
+                                [&] { return Tree(*volume, field); });
+    const std::string name = std::string("grid-") + renderModeName(desc.mode) + "/" + Tree::kName + " " +
+                             scalarName(type) + (skip ? " skipping" : " every cell");
+    return std::make_unique<GridTreeVolume<T, Tree>>(volume, field, resolved, lights, tree, skip, name);
+  };
+  switch (accel) {
+    case AccelKind::kNone: return with(std::type_identity<MaxOptTree<T>>{}, false);
+    case AccelKind::kMaxOpt: return with(std::type_identity<MaxOptTree<T>>{}, true);
+    case AccelKind::kMinMaxOpt: return with(std::type_identity<MinMaxOptTree<T>>{}, true);
+    case AccelKind::kMinMax: return with(std::type_identity<MinMaxTree<T>>{}, true);
+    default:
+      throw errorf("accel '", accelName(accel), "' does not serve mode '", renderModeName(desc.mode),
+                   "' (use auto, max-opt, minmax-opt, minmax, or none)");
+  }
+}
+
 }  // namespace
 
 AccelKind resolveGridAccel(const ObjectDesc& desc) {
@@ -94,7 +145,9 @@ AccelKind resolveGridAccel(const ObjectDesc& desc) {
   if (!desc.labels.empty()) return AccelKind::kBitmask;
   switch (desc.mode) {
     case RenderMode::kSemiIsoAbove:
-    case RenderMode::kMip: return AccelKind::kMaxOpt;
+    case RenderMode::kMip:
+    case RenderMode::kVolume:
+    case RenderMode::kXray: return AccelKind::kMaxOpt;
     default: return AccelKind::kMinMaxOpt;
   }
 }
@@ -110,12 +163,64 @@ void valueWindow(const ValueRange& range, const ObjectDesc& desc, double& lo, do
   hi = desc.windowHi.value_or(range.valid() ? range.max : 1.0);
 }
 
+double otsuThreshold(const FieldData& field, double lo, double hi) {
+  std::array<uint64_t, 256> bins{};
+  const double scale = hi > lo ? 256.0 / (hi - lo) : 0.0;
+  visitScalar(field.type(), [&](auto tag) {
+    using T = decltype(tag);
+    const T* v = field.as<T>();
+    for (uint64_t i = 0, n = field.count(); i < n; ++i) {
+      const double x = double(v[i]);
+      if (!std::isfinite(x)) continue;
+      ++bins[size_t(std::clamp(int((x - lo) * scale), 0, 255))];
+    }
+  });
+  double total = 0.0, sumAll = 0.0;
+  for (int b = 0; b < 256; ++b) total += double(bins[size_t(b)]), sumAll += double(b) * double(bins[size_t(b)]);
+  double w0 = 0.0, sum0 = 0.0, best = -1.0;
+  int cut = 0;
+  for (int b = 0; b < 255; ++b) {
+    w0 += double(bins[size_t(b)]);
+    sum0 += double(b) * double(bins[size_t(b)]);
+    const double w1 = total - w0;
+    if (w0 <= 0.0 || w1 <= 0.0) continue;
+    const double m0 = sum0 / w0, m1 = (sumAll - sum0) / w1;
+    const double between = w0 * w1 * (m0 - m1) * (m0 - m1);
+    if (between > best) best = between, cut = b;
+  }
+  return lo + (double(cut) + 1.0) * (hi - lo) / 256.0;  // the upper edge of the last background bin
+}
+
+TransferFunction defaultGridTransferFunction(const FieldData& field, const ObjectDesc& desc) {
+  double lo, hi;
+  valueWindow(field.range(), desc, lo, hi);
+  if (!(hi > lo)) hi = lo + 1.0;
+  const ColorMap cm = ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"));
+  const double x0 = std::clamp((otsuThreshold(field, lo, hi) - lo) / (hi - lo), 0.0, 0.99);
+  TransferFunction tf;
+  tf.unitDistance = desc.transferFunction.unitDistance;
+  tf.points.push_back({0.0, cm.map(0.0), 0.0});
+  for (int k = 0; k <= 8; ++k) {
+    const double x = x0 + (1.0 - x0) * k / 8.0;
+    tf.points.push_back({x, cm.map(x), 0.5 * k / 8.0});
+  }
+  return tf;
+}
+
 std::unique_ptr<ObjectRenderer> makeGridRenderer(std::shared_ptr<const Volume> volume, const ObjectDesc& desc,
                                                  const std::vector<Light>& lights, AccelCache& cache) {
   const FieldData& field = volume->fieldStep(desc.field, desc.timeStep);
-  if (desc.mode == RenderMode::kOpaque || desc.mode == RenderMode::kVolume || desc.mode == RenderMode::kXray)
-    throw errorf("mode '", renderModeName(desc.mode),
-                 "' is for tetrahedral meshes (so far); grids have iso, semi-iso-above, semi-iso-below, mip");
+  if (desc.mode == RenderMode::kOpaque)
+    throw Error("mode 'opaque' is for tetrahedral meshes; grids have iso, semi-iso-above, semi-iso-below, mip, "
+                "volume, xray");
+  if (desc.mode == RenderMode::kVolume || desc.mode == RenderMode::kXray) {
+    if (!desc.labels.empty())
+      throw errorf("labels are shown as iso or semi iso surfaces; mode '", renderModeName(desc.mode),
+                   "' renders the values");
+    return visitScalar(field.type(), [&](auto tag) {
+      return makeVolumeRenderer<decltype(tag)>(volume, field, desc, lights, cache, resolveGridAccel(desc));
+    });
+  }
   if (desc.packet != 1 && desc.packet != 4 && desc.packet != 8)
     throw errorf("packet ", desc.packet, " is not one of 1, 4 (2x2), 8 (4x2)");
   const AccelKind accel = resolveGridAccel(desc);

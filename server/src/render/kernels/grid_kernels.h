@@ -34,4 +34,14 @@ Box3d gridObjectBounds(const Volume& volume, const ObjectDesc& desc);
 // [lo, hi] of the MIP / colour window: the object's window, else the field's range.
 void valueWindow(const ValueRange& range, const ObjectDesc& desc, double& lo, double& hi);
 
+// Grids in volume mode without transfer-function points: a default derived from the
+// field's histogram. Opacity 0 up to the Otsu threshold of a 256-bin histogram over the
+// window (what separates background from content), then rising linearly to 0.5 at the
+// window's top, coloured by the object's colour map (unit_distance as given, default a
+// 32nd of the box diagonal). One pass over the field; the fast path caches it per field.
+TransferFunction defaultGridTransferFunction(const FieldData& field, const ObjectDesc& desc);
+// Otsu's threshold (the value maximizing the between-class variance) of field over
+// [lo, hi], 256 bins; non-finite values are ignored.
+double otsuThreshold(const FieldData& field, double lo, double hi);
+
 }  // namespace rs

@@ -73,7 +73,7 @@ struct GridView {
 
   // c[a + 2b + 4c] = value at point (i + a, j + b, k + c). Returns false when a corner
   // is NaN or infinite: such cells are treated as empty by every kernel.
-  bool corners(int64_t i, int64_t j, int64_t k, float c[8]) const {
+  __attribute__((always_inline)) bool corners(int64_t i, int64_t j, int64_t k, float c[8]) const {
     const T* p = data + (k * ny + j) * nx + i;
     const int64_t sy = nx, sz = nx * ny;
     c[0] = float(p[0]);

@@ -1,5 +1,6 @@
 #include "render/reference/reference_renderer.h"
 #include "render/reference/reference_tets.h"
+#include "render/kernels/grid_kernels.h"
 
 #include <algorithm>
 #include <chrono>
@@ -10,6 +11,7 @@
 
 #include "render/shading/colormap.h"
 #include "render/shading/phong.h"
+#include "render/shading/transfer_function.h"
 #include "util/error.h"
 
 namespace rs {
@@ -75,16 +77,20 @@ class RefGrid final : public ReferenceObject {
  public:
   RefGrid(std::shared_ptr<const Volume> vol, const ObjectDesc& desc, const std::vector<Light>& lights)
       : vol_(std::move(vol)), desc_(desc), lights_(lights),
-        field_(&vol_->fieldStep(desc.field, desc.timeStep)) {
+        field_(&vol_->fieldStep(desc.field, desc.timeStep)),
+        colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))) {
     bounds_ = vol_->bounds();
     if (desc_.clipBox) bounds_ = bounds_.intersect(*desc_.clipBox);
-    if (desc_.mode == RenderMode::kMip) {
+    if (isSemiTransparent(desc_.mode)) {
       const ValueRange& r = field_->range();
       lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
       hi_ = desc_.windowHi.value_or(r.valid() ? r.max : 1.0);
     }
-    if (desc_.mode == RenderMode::kOpaque || isSemiTransparent(desc_.mode) && desc_.mode != RenderMode::kMip)
+    if (desc_.mode == RenderMode::kOpaque)
       throw errorf("reference: mode '", renderModeName(desc_.mode), "' is not defined for grids");
+    unitDistance_ = tfUnitDistance(desc_.transferFunction, vol_->bounds());
+    if (desc_.mode == RenderMode::kVolume && desc_.transferFunction.points.empty())
+      desc_.transferFunction = defaultGridTransferFunction(*field_, desc_);  // as the fast path
     if (desc_.mipThreshold) threshold_ = *desc_.mipThreshold;
     // Label fields: the surfaces of the selected labels' regions, i.e. the iso 0.5 surface
     // of the indicator (1 on selected labels), as the bitmask kernels define it.
@@ -93,10 +99,59 @@ class RefGrid final : public ReferenceObject {
   }
 
   Box3d worldBounds() const override { return bounds_; }
-  bool opaque() const override { return desc_.mode != RenderMode::kMip; }
+  bool opaque() const override { return !isSemiTransparent(desc_.mode); }
 
   RefFragment trace(const Ray3d& ray, double tNear, double tFar, const RefView& view) const override {
+    if (desc_.mode == RenderMode::kVolume || desc_.mode == RenderMode::kXray) return integrate(ray, tNear, tFar);
     return traceRay(ray, tNear, tFar, view.viewDir, true);
+  }
+
+  // Volume rendering and x-ray: the fast path's sampling distance h split 8 times
+  // (midpoints of h / 8), exact trilinear values and the exact transfer function in
+  // double, no skipping, no early termination (stops below 1e-12 transmittance).
+  RefFragment integrate(const Ray3d& ray, double tNear, double tFar) const {
+    double t0 = tNear, t1 = tFar;
+    RefFragment frag;
+    if (bounds_.empty() || !clipRayToBox(ray.origin, ray.dir, bounds_, t0, t1)) return frag;
+    const double dlen = glm::length(ray.dir);
+    const double hWorld = desc_.sampleStep * vol_->minCellSize() / 8.0;
+    const double h = hWorld / dlen;
+    const double span = hi_ > lo_ ? hi_ - lo_ : 1.0;
+    const bool xray = desc_.mode == RenderMode::kXray;
+    double tr = 1.0, sum = 0.0, first = kInf;
+    Vec3d c(0.0);
+    const auto n = int64_t(std::floor((t1 - t0) / h));
+    for (int64_t k = 0; k <= n && tr > 1e-12; ++k) {
+      const double t = t0 + (double(k) + 0.5) * h;
+      if (t >= t1) break;
+      const Vec3d p = ray.origin + t * ray.dir;
+      int64_t cell[3];
+      for (int a = 0; a < 3; ++a) {
+        const auto& pl = vol_->planes[a];
+        cell[a] = std::clamp<int64_t>(int64_t(std::upper_bound(pl.begin(), pl.end(), p[a]) - pl.begin()) - 1, 0,
+                                      int64_t(pl.size()) - 2);
+      }
+      double cv[8];
+      if (!corners(cell, cv)) continue;
+      const double x = (trilinearAt(cell, cv, p) - lo_) / span;
+      if (xray) {
+        const double w = std::clamp(x, 0.0, 1.0);
+        if (w > 0.0 && first == kInf) first = t;
+        sum += w * hWorld;
+        continue;
+      }
+      const TfSample e = evalTransferFunction(desc_.transferFunction, colormap_, x);
+      const double alpha = 1.0 - std::exp(-extinction(e.opacity, unitDistance_) * hWorld);
+      if (!(alpha > 0.0)) continue;
+      if (first == kInf) first = t;
+      c += tr * alpha * e.rgb;
+      tr *= 1.0 - alpha;
+    }
+    const double a = xray ? 1.0 - std::exp(-sum / unitDistance_) : 1.0 - tr;
+    if (!(a > 0.0)) return frag;
+    frag.t = first;
+    frag.rgba = xray ? Vec4d(a) : Vec4d(c, a);
+    return frag;
   }
 
   // First surface hit (or MIP) along the ray; shade: compute colour (and shadow rays).
@@ -305,6 +360,8 @@ class RefGrid final : public ReferenceObject {
   double lo_ = 0.0, hi_ = 1.0;
   double threshold_ = -kInf;
   std::set<int64_t> selected_;
+  ColorMap colormap_;
+  double unitDistance_ = 1.0;
 };
 
 uint8_t toByte(double v) { return uint8_t(std::lround(std::clamp(v, 0.0, 1.0) * 255.0)); }

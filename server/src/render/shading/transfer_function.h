@@ -60,7 +60,7 @@ class TransferTable {
     }
   }
   // x in [0, 1] (clamped), linear between entries.
-  Entry at(float x) const {
+  __attribute__((always_inline)) Entry at(float x) const {
     const float u = std::clamp(std::isnan(x) ? 0.0f : x, 0.0f, 1.0f) * float(kSize - 1);
     const int i = std::min(int(u), kSize - 2);
     const float f = u - float(i);

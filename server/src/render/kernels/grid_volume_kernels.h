@@ -1,0 +1,261 @@
+// Direct volume rendering and x-ray of grids (thesis 3.19: the implicit kd-tree traversal
+// is kept, only the leaf's colour computation changes).
+//
+// A ray is sampled at t0 + (n + 1/2) h (h = sample_step smallest cell edges, the same
+// positions whatever is skipped), trilinear reconstruction in the cell holding the sample,
+// emission-absorption front to back with the opacity corrected for h (1 - exp(-sigma h),
+// sigma the transfer function's extinction per world unit), early ray termination at
+// 0.995. Empty space is skipped by the max (or min/max) tree: nodes whose value range lies
+// outside the transfer function's visible range [first x with opacity > 0, last] are never
+// entered, so no sample there could have added anything (exact skipping: the trilinear
+// field stays within its cell's corner range). Changing the transfer function changes the
+// query only: no rebuild. X-ray integrates the windowed value (clamp((v - lo) / (hi - lo)))
+// along the ray, shown as 1 - exp(-integral / unit_distance); it skips nodes at or below lo.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "accel/grid/keys.h"
+#include "accel/grid/tree_traversal.h"
+#include "math/fast_exp.h"
+#include "render/kernels/grid_kernel_base.h"
+#include "render/kernels/grid_view.h"
+#include "render/shading/colormap.h"
+#include "render/shading/transfer_function.h"
+
+namespace rs {
+
+// The visible value range of a transfer function over the window [lo, hi]: values whose
+// opacity can be > 0 (x outside [0, 1] takes the end's opacity). Empty: lo > hi.
+inline void visibleRange(const TransferFunction& tf, const ColorMap& cm, double lo, double hi, double& vLo,
+                         double& vHi) {
+  constexpr int kN = 4096;
+  int first = -1, last = -1;
+  for (int i = 0; i <= kN; ++i) {
+    const double x = double(i) / kN;
+    if (evalTransferFunction(tf, cm, x).opacity > 0.0) {
+      if (first < 0) first = i;
+      last = i;
+    }
+  }
+  const double inf = std::numeric_limits<double>::infinity();
+  if (first < 0) {
+    vLo = inf;
+    vHi = -inf;
+    return;
+  }
+  // A piecewise linear opacity turns positive just after a zero point: one table step of
+  // margin, so the skipped range never holds a visible value.
+  const double span = hi - lo;
+  vLo = first == 0 ? -inf : lo + span * double(first - 1) / kN;
+  vHi = last == kN ? inf : lo + span * double(last + 1) / kN;
+}
+
+// Front to back like traverseFrontToBack, but an important node of at most brickCells
+// cells (or a leaf) is handed over whole with its ray span: the sampler marches through it
+// without a tree step per cell. visit(box, tEnter, tExit) returns true to stop.
+template <typename Tree, typename Visit>
+void traverseBricks(const Tree& tree, const float* const planes[3], const Vec3f& o, const Vec3f& d, float tEnter,
+                    float tExit, const typename Tree::Query& q, int64_t brickCells, Visit&& visit) {
+  using Node = typename Tree::Node;
+  struct Entry {
+    Node node;
+    float n, f;
+  };
+  Entry stack[kTraversalStack];
+  int sp = 0;
+  float inv[3];
+  for (int a = 0; a < 3; ++a) inv[a] = d[a] != 0.0f ? 1.0f / d[a] : 0.0f;
+  Node node = tree.rootNode();
+  float n = tEnter, f = tExit;
+  if (!(n <= f)) return;
+  for (;;) {
+    while (tree.important(node, q)) {
+      if (tree.isLeaf(node) || node.box.volume() <= brickCells) {
+        if (tree.realCell(node) && visit(node.box, n, f)) return;
+        break;
+      }
+      const int axis = longestAxis(node.box);
+      const int32_t p = tree.split(node, axis);
+      const float plane = planes[axis][p];
+      Node l, r;
+      tree.children(node, axis, p, l, r);
+      tree.prefetch(l);
+      tree.prefetch(r);
+      if (d[axis] == 0.0f) {
+        node = o[axis] < plane ? l : r;
+        continue;
+      }
+      const float t = (plane - o[axis]) * inv[axis];
+      const bool positive = d[axis] > 0.0f;
+      const Node& nearChild = positive ? l : r;
+      const Node& farChild = positive ? r : l;
+      if (t < n) {
+        node = farChild;
+      } else if (t > f) {
+        node = nearChild;
+      } else {
+        stack[sp++] = Entry{farChild, t, f};
+        node = nearChild;
+        f = t;
+      }
+    }
+    if (sp == 0) return;
+    const Entry& e = stack[--sp];
+    node = e.node;
+    n = e.n;
+    f = e.f;
+  }
+}
+
+template <typename T, typename Tree>
+class GridTreeVolume final : public GridKernelBase<T> {
+ public:
+  using Base = GridKernelBase<T>;
+  // skip = false: the same sampler visiting every cell (the no-skipping baseline).
+  GridTreeVolume(std::shared_ptr<const Volume> v, const FieldData& field, const ObjectDesc& d,
+                 const std::vector<Light>& l, std::shared_ptr<const Tree> tree, bool skip, std::string name)
+      : Base(std::move(v), d, l), tree_(std::move(tree)), name_(std::move(name)) {
+    view_ = GridView<T>(field.as<T>(), *this->volume_, this->planes_);
+    double lo, hi;
+    valueWindow(field.range(), d, lo, hi);
+    if (!(hi > lo)) hi = lo + 1.0;
+    lo_ = float(lo);
+    inv_ = float(1.0 / (hi - lo));
+    const ColorMap cm = ColorMap::preset(d.colormap).value_or(*ColorMap::preset("viridis"));
+    unitDistance_ = tfUnitDistance(d.transferFunction, this->volume_->bounds());
+    table_ = TransferTable(d.transferFunction, cm, unitDistance_);
+    stepWorld_ = float(d.sampleStep) * this->minCell_;
+    query_.qLo = 0;
+    query_.qHi = std::numeric_limits<uint64_t>::max();
+    if (skip) {
+      double vLo, vHi;
+      if (d.mode == RenderMode::kXray) {
+        vLo = lo;  // windowed value 0 at and below lo
+        vHi = std::numeric_limits<double>::infinity();
+        query_.qLo = uint64_t(keyFloor<T>(vLo) + 1 + Tree::kMaxSlack);
+      } else {
+        visibleRange(d.transferFunction, cm, lo, hi, vLo, vHi);
+        if (!(vLo <= vHi)) {
+          query_.qLo = std::numeric_limits<uint64_t>::max();  // nothing visible
+          query_.qHi = 0;
+        } else {
+          // Values <= vLo are invisible: a node matters when its maximum is above vLo.
+          // The optimized trees round maxima up by up to kMaxSlack keys (the bit that
+          // holds the child flag): as for MIP, nodes whose maximum is at most that far
+          // into the visible range are skipped too (for uint8: values one step into the
+          // ramp's foot, where the opacity is smallest; the error is measured).
+          query_.qLo = std::isfinite(vLo) ? uint64_t(keyFloor<T>(vLo) + 1 + Tree::kMaxSlack) : 0;
+          if (std::isfinite(vHi)) query_.qHi = keyCeil<T>(vHi);
+        }
+      }
+    }
+  }
+  std::string describe() const override { return name_; }
+  bool opaque() const override { return false; }
+
+  void renderTile(const RayGen& gen, const PixelRect& rect, TileFragments& out) const override {
+    this->template forEachRay<8>(gen, rect, out, [&](const Vec3f& o, const Vec3f& d, float t0, float t1, int,
+                                                     size_t pixel) { trace(o, d, t0, t1, pixel, out); });
+  }
+
+ private:
+  // 1 - e^-x: series for thin slabs, fastExp otherwise (see tet_kernels.cpp).
+  static float opacityOf(float x) {
+    if (x < 0.125f) return x * (1.0f - x * (0.5f - x * (1.0f / 6.0f - x * (1.0f / 24.0f - x * (1.0f / 120.0f)))));
+    return 1.0f - fastExp(-x);
+  }
+
+  void trace(const Vec3f& o, const Vec3f& d, float t0, float t1, size_t pixel, TileFragments& out) const {
+    const float dlen = glm::length(d);
+    if (!(dlen > 0.0f)) return;
+    const float h = stepWorld_ / dlen;  // sample spacing in t
+    const bool xray = this->desc_.mode == RenderMode::kXray;
+    const bool stopEarly = this->desc_.earlyTermination;
+    float tr = 1.0f, r = 0.0f, g = 0.0f, b = 0.0f, sum = 0.0f, first = std::numeric_limits<float>::infinity();
+    const int64_t last[3] = {this->dims_[0] - 2, this->dims_[1] - 2, this->dims_[2] - 2};
+    int32_t cell[3] = {-1, -1, -1};
+    float c[8];
+    bool valid = false;
+    traverseBricks(*tree_, this->planePtr_, o, d, t0, t1, query_, kBrickCells, [&](const IBox& box, float n, float f) {
+      // The samples of this span: t0 + (m + 1/2) h in [n, f).
+      float m = std::ceil((n - t0) / h - 0.5f);
+      int32_t lo[3], hi[3];
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = box.lo[a];
+        hi[a] = int32_t(std::min<int64_t>(box.hi[a] - 1, last[a]));
+      }
+      for (float t = t0 + (m + 0.5f) * h; t < f; m += 1.0f, t = t0 + (m + 0.5f) * h) {
+        const Vec3f p = o + t * d;
+        // The cell of p within the span's box, stepping from the last one.
+        bool moved = false;
+        int32_t idx[3];
+        for (int a = 0; a < 3; ++a) {
+          const float* pl = this->planePtr_[a];
+          int32_t i = std::clamp(cell[a], lo[a], hi[a]);
+          while (i > lo[a] && p[a] < pl[i]) --i;
+          while (i < hi[a] && p[a] >= pl[i + 1]) ++i;
+          idx[a] = i;
+          moved |= i != cell[a];
+        }
+        if (moved) {
+          cell[0] = idx[0], cell[1] = idx[1], cell[2] = idx[2];
+          valid = view_.corners(idx[0], idx[1], idx[2], c);  // a non-finite corner: empty
+        }
+        if (!valid) continue;
+        float u[3];
+        for (int a = 0; a < 3; ++a) {
+          const float* pl = this->planePtr_[a];
+          u[a] = std::clamp((p[a] - pl[idx[a]]) / (pl[idx[a] + 1] - pl[idx[a]]), 0.0f, 1.0f);
+        }
+        const float x = (trilinear(c, u[0], u[1], u[2]) - lo_) * inv_;
+        if (xray) {
+          const float w = std::clamp(x, 0.0f, 1.0f);
+          if (w > 0.0f && first == std::numeric_limits<float>::infinity()) first = t;
+          sum += w * stepWorld_;
+          continue;
+        }
+        const TransferTable::Entry e = table_.at(x);
+        const float alpha = opacityOf(e.sigma * stepWorld_);
+        if (!(alpha > 0.0f)) continue;
+        if (first == std::numeric_limits<float>::infinity()) first = t;
+        const float w = tr * alpha;
+        r += w * e.r;
+        g += w * e.g;
+        b += w * e.b;
+        tr *= 1.0f - alpha;
+        if (stopEarly && tr < 0.005f) return true;
+      }
+      return false;
+    });
+    float a;
+    if (xray) {
+      a = 1.0f - std::exp(-sum / float(unitDistance_));
+      r = g = b = a;
+    } else {
+      a = 1.0f - tr;
+    }
+    if (!(a > 0.0f)) return;
+    out.depth[pixel] = first;
+    out.rgba[pixel * 4 + 0] = r;
+    out.rgba[pixel * 4 + 1] = g;
+    out.rgba[pixel * 4 + 2] = b;
+    out.rgba[pixel * 4 + 3] = a;
+    out.value[pixel] = std::numeric_limits<float>::quiet_NaN();
+  }
+
+  // Nodes of at most this many cells are sampled whole (skipping is per node down to it).
+  static constexpr int64_t kBrickCells = 512;
+
+  std::shared_ptr<const Tree> tree_;
+  std::string name_;
+  GridView<T> view_;
+  KeyQuery query_;
+  TransferTable table_;
+  float lo_ = 0.0f, inv_ = 1.0f, stepWorld_ = 1.0f;
+  double unitDistance_ = 1.0;
+};
+
+}  // namespace rs

@@ -1,0 +1,123 @@
+// Direct volume rendering and x-ray of grids against the double-precision reference at an
+// 8x finer step (render/reference/reference_renderer.cpp, RefGrid::integrate).
+//
+// Stated tolerances (colour of the 8-bit frame): volume and x-ray PSNR >= 40 dB at the
+// default step (half a cell), hit mismatch (alpha > 0 in one frame only) <= 5 % of the
+// pixels (faint rims: a sample of the fine reference sees a value the coarse one steps
+// over); skipping by the max tree changes nothing beyond float rounding (PSNR >= 55 dB
+// against the same sampler visiting every cell); a transfer-function change needs no
+// rebuild (the tree cache holds one tree).
+#include <gtest/gtest.h>
+
+#include "data/source.h"
+#include "render/kernels/grid_kernels.h"
+#include "render/render_test_util.h"
+#include "test_util.h"
+
+namespace rs {
+namespace {
+
+Camera orbit(double azimuth, double elevation, double distance, int size = 96) {
+  const Vec3d eye = distance * Vec3d(std::cos(elevation) * std::cos(azimuth), std::cos(elevation) * std::sin(azimuth),
+                                     std::sin(elevation));
+  return Camera::lookAt(eye, Vec3d(0.0), Vec3d(0, 0, 1), 40.0, 0.05 * distance, 3.0 * distance, size, size);
+}
+
+ObjectDesc volumeObject(const std::string& data, RenderMode mode, AccelKind accel = AccelKind::kAuto) {
+  ObjectDesc o = test::object(data, mode);
+  o.accel = accel;
+  return o;
+}
+
+TransferFunction mostlyTransparent() {
+  TransferFunction tf;
+  tf.points = {{0.0, Vec3d(0.0), 0.0}, {0.5, Vec3d(0.9, 0.5, 0.2), 0.0}, {0.8, Vec3d(1.0, 0.9, 0.6), 0.6},
+               {1.0, Vec3d(1.0), 0.9}};
+  return tf;
+}
+
+void expectClose(const test::Rendered& r, const std::string& what, double psnr = 40.0) {
+  EXPECT_GE(r.error.psnrDb, psnr) << what << " " << r.error.toJson();
+  EXPECT_LE(r.error.hitMismatchFrac, 0.05) << what << " " << r.error.toJson();
+  size_t hits = 0;
+  for (size_t i = 0; i < r.reference.pixelCount(); ++i) hits += r.reference.rgba[i * 4 + 3] > 8;
+  EXPECT_GT(hits, r.reference.pixelCount() / 20) << what << ": nothing in view";
+}
+
+TEST(GridVolume, MatchesTheReference) {
+  for (RenderMode mode : {RenderMode::kVolume, RenderMode::kXray}) {
+    ObjectDesc o = volumeObject("gen:marschner-lobb:41", mode);
+    expectClose(test::renderBoth(o, orbit(0.4, 0.5, 3.5)), std::string(renderModeName(mode)) + " default tf");
+    o.transferFunction = mostlyTransparent();
+    expectClose(test::renderBoth(o, orbit(2.1, -0.3, 3.5)), std::string(renderModeName(mode)) + " transparent tf");
+  }
+  // Integer data, a non-uniform grid, a clip box, no early termination.
+  ObjectDesc u8 = volumeObject("gen:marschner-lobb:33:type=uint8", RenderMode::kVolume);
+  u8.transferFunction = mostlyTransparent();
+  expectClose(test::renderBoth(u8, orbit(0.9, 0.2, 3.5)), "uint8");
+  ObjectDesc nu = volumeObject("gen:marschner-lobb:30:grid=nonuniform", RenderMode::kVolume);
+  nu.clipBox = Box3d{Vec3d(-0.8, -1, -1), Vec3d(0.6, 0.5, 1)};
+  nu.earlyTermination = false;
+  expectClose(test::renderBoth(nu, orbit(0.7, 0.4, 3.2)), "nonuniform clipped");
+}
+
+TEST(GridVolume, SkippingChangesNothing) {
+  for (RenderMode mode : {RenderMode::kVolume, RenderMode::kXray}) {
+    ObjectDesc skip = volumeObject("gen:marschner-lobb:41:type=uint8", mode);
+    skip.transferFunction = mostlyTransparent();
+    skip.windowLo = 100.0;  // x-ray: values at or below 100 add nothing
+    ObjectDesc every = skip;
+    every.accel = AccelKind::kNone;
+    const Camera cam = orbit(1.3, 0.6, 3.5);
+    for (AccelKind accel : {AccelKind::kMaxOpt, AccelKind::kMinMaxOpt, AccelKind::kMinMax}) {
+      skip.accel = accel;
+      const auto a = test::renderBoth(skip, cam), b = test::renderBoth(every, cam);
+      const FrameError e = compareFrames(a.fast, b.fast, cam, 1.0);
+      EXPECT_GE(e.psnrDb, 55.0) << renderModeName(mode) << " " << accelName(accel) << " " << e.toJson();
+      EXPECT_NE(a.fast.stats.rays, 0u);
+    }
+  }
+}
+
+TEST(GridVolume, TransferFunctionChangeNeedsNoRebuild) {
+  DataCache data;
+  AccelCache accel;
+  SceneDesc desc;
+  desc.objects = {volumeObject("gen:sphere:24", RenderMode::kVolume)};
+  BuiltScene scene = loadScene(desc, data);
+  makeRenderers(scene, accel);
+  const size_t trees = accel.entries().size();
+  for (int k = 0; k < 3; ++k) {
+    scene.desc.objects[0].transferFunction = mostlyTransparent();
+    scene.desc.objects[0].transferFunction.points[2].opacity = 0.2 * k;
+    makeRenderers(scene, accel);
+  }
+  EXPECT_EQ(accel.entries().size(), trees);
+}
+
+TEST(GridVolume, DefaultTransferFunctionFromTheHistogram) {
+  // Half the values 0, half 200: Otsu's threshold lies between; opacity 0 below it.
+  Volume v = *openData("gen:sphere:16:type=uint8").volume;
+  const FieldData& f = v.fieldStep("", 0);
+  const double t = otsuThreshold(f, f.range().min, f.range().max);
+  EXPECT_GT(t, f.range().min);
+  EXPECT_LT(t, f.range().max);
+  ObjectDesc o = volumeObject("x", RenderMode::kVolume);
+  const TransferFunction tf = defaultGridTransferFunction(f, o);
+  ASSERT_GE(tf.points.size(), 3u);
+  EXPECT_EQ(tf.points.front().opacity, 0.0);
+  EXPECT_NEAR(tf.points.back().opacity, 0.5, 1e-12);
+}
+
+TEST(GridVolume, BadOptionsAreClearErrors) {
+  AccelCache cache;
+  auto vol = openData("gen:sphere:8").volume;
+  ObjectDesc o = volumeObject("x", RenderMode::kVolume, AccelKind::kBit);
+  EXPECT_NE(test::errorOf([&] { makeGridRenderer(vol, o, {}, cache); }).find("does not serve"), std::string::npos);
+  o = volumeObject("x", RenderMode::kXray);
+  o.labels = {1};
+  EXPECT_NE(test::errorOf([&] { makeGridRenderer(vol, o, {}, cache); }).find("labels"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace rs
