@@ -190,6 +190,16 @@ class Bench(Temp):
                     self.assertLessEqual(e["hit_mismatch_frac"], 0.003, e)
                     self.assertLessEqual(e["depth_err_p999"], 1e-3, e)
 
+    def test_time_series_playback(self):
+        b = bench("--data", "gen:marschner-lobb:24:steps=4", "--mode", "iso", "--iso", "0.5", "--play",
+                  "--frames", "8", "--size", "48x48")
+        self.assertEqual((b["play"], b["time_steps"]), (True, 4))
+        self.assertEqual(b["data_bytes"], 4 * b["data_bytes_per_step"])
+        self.assertAlmostEqual(b["accel_bytes_per_step"] * 4, b["accel_bytes"])
+        p = run("bench", "--data", "gen:sphere:8", "--mode", "iso", "--play", check=False)
+        self.assertEqual(p.returncode, 1)
+        self.assertIn("--play needs a grid with time steps", p.stderr)
+
     def test_upsample_keeps_the_surface(self):
         b = bench("--data", "gen:sphere:20", "--mode", "iso", "--iso", "0.6", "--frames", "1", "--size", "48x48",
                   "--upsample", "2")

@@ -108,6 +108,25 @@ OrbitRun runOrbit(const std::vector<const ObjectRenderer*>& objects, const std::
   return run;
 }
 
+// Frame f renders perStep[(first + f) mod steps]: time-series playback.
+OrbitRun runOrbit(const std::vector<std::vector<const ObjectRenderer*>>& perStep, int first,
+                  const std::vector<CameraDesc>& cameras, const Box3d& bounds, int width, int height,
+                  const std::vector<int>& compare) {
+  OrbitRun run;
+  const size_t steps = perStep.size();
+  renderFrame(perStep[size_t(first) % steps], resolveCamera(cameras[0], bounds, width, height));  // warm-up
+  run.kept.resize(cameras.size());
+  for (size_t f = 0; f < cameras.size(); ++f) {
+    const Camera cam = resolveCamera(cameras[f], bounds, width, height);
+    Frame frame = renderFrame(perStep[(size_t(first) + f) % steps], cam);
+    run.ms.push_back(frame.stats.ms);
+    run.totalMs += frame.stats.ms;
+    run.rays += frame.stats.rays;
+    if (std::find(compare.begin(), compare.end(), int(f)) != compare.end()) run.kept[f] = std::move(frame);
+  }
+  return run;
+}
+
 void putTimes(nlohmann::json& out, const OrbitRun& run, int frames) {
   out["fps"] = run.totalMs > 0.0 ? 1000.0 * frames / run.totalMs : 0.0;
   out["ms_per_frame_median"] = median(run.ms);
@@ -203,6 +222,8 @@ int runBench(int argc, char** argv) {
   args.flag("mesh-edges", "tets: draw the tet edges on surfaces");
   args.flag("deform", "tets: then twist the mesh (a quarter turn and a bend), update the tree in O(n) and "
                       "render the orbit again: update time and speed after the deformation");
+  args.flag("play", "grids with time steps: the next time step every frame (thesis 3.15 variant); one tree per "
+                    "step, all built first, memory per step reported");
   args.flag("reference", "also compute the error against the reference renderer");
   args.option("reference-frames", "N", "frames compared with --reference, evenly spread (default 5)");
   args.flag("json", "print one JSON object");
@@ -298,6 +319,17 @@ int runBench(int argc, char** argv) {
   } else {
     renderer = makeGridRenderer(volume, object, scene.lights, cache);
   }
+  // --play: a renderer (and tree) per time step, frame f shows step (time + f) mod steps.
+  const bool play = args.has("play");
+  if (play && (mesh || volume->timeSteps() < 2)) throw Error("raystream bench: --play needs a grid with time steps");
+  std::vector<std::unique_ptr<ObjectRenderer>> stepRenderers;
+  if (play) {
+    for (int k = 0; k < volume->timeSteps(); ++k) {
+      ObjectDesc o = object;
+      o.timeStep = k;
+      stepRenderers.push_back(makeGridRenderer(volume, o, scene.lights, cache));
+    }
+  }
   const double buildS = std::chrono::duration<double>(std::chrono::steady_clock::now() - buildStart).count();
   const std::vector<const ObjectRenderer*> objects{renderer.get()};
 
@@ -311,7 +343,14 @@ int runBench(int argc, char** argv) {
   const int refFrames = args.has("reference") ? std::min(frames, args.getInt("reference-frames", 5, 1, 100000)) : 0;
   std::vector<int> compare;
   for (int i = 0; i < refFrames; ++i) compare.push_back(int(int64_t(i) * frames / refFrames));
-  const OrbitRun run = runOrbit(objects, cameras, bounds, width, height, compare);
+  OrbitRun run;
+  if (play) {
+    std::vector<std::vector<const ObjectRenderer*>> perStep;
+    for (const auto& r : stepRenderers) perStep.push_back({r.get()});
+    run = runOrbit(perStep, object.timeStep, cameras, bounds, width, height, compare);
+  } else {
+    run = runOrbit(objects, cameras, bounds, width, height, compare);
+  }
 
   nlohmann::json out;
   if (mesh) {
@@ -337,7 +376,8 @@ int runBench(int argc, char** argv) {
   out["threads"] = usedThreads;
   putTimes(out, run, frames);
   out["build_s"] = buildS;
-  const uint64_t dataBytes = mesh ? meshBytes(*data.mesh) : volume->fieldStep(object.field, object.timeStep).bytes();
+  uint64_t dataBytes = mesh ? meshBytes(*data.mesh) : volume->fieldStep(object.field, object.timeStep).bytes();
+  if (play) dataBytes *= uint64_t(volume->timeSteps());  // every step is rendered
   const uint64_t accelBytes = mesh ? tetAccel->bytes() : cache.bytes();
   out["data_bytes"] = dataBytes;
   out["accel_bytes"] = accelBytes;
@@ -359,9 +399,16 @@ int runBench(int argc, char** argv) {
     out["early_termination"] = object.earlyTermination;
     if (isSemiTransparent(object.mode)) out["lost_rays"] = run.lostRays;
   }
+  if (play) {
+    out["play"] = true;
+    out["time_steps"] = volume->timeSteps();
+    out["data_bytes_per_step"] = volume->fieldStep(object.field, 0).bytes();
+    out["accel_bytes_per_step"] = double(accelBytes) / double(volume->timeSteps());
+  }
   out["cpu"] = cpuModel();
 
   if (refFrames > 0) {
+    if (play) throw Error("raystream bench: --reference compares one time step; leave out --play");
     const bool valueErrors = object.mode == RenderMode::kMip;
     if (!mesh) out["sample_step"] = object.sampleStep;
     if (mesh) {
