@@ -17,7 +17,7 @@ if (missing && process.env.RAYSTREAM_E2E_REQUIRED === '1') throw new Error(`brow
 const kSize = 512;
 
 /** Samples along the 12 bounding box edges, probed in the page in one call. */
-async function probeBoxEdges(page, samplesPerEdge = 40) {
+async function probeBoxEdges(page, samplesPerEdge = 160) {
   return page.evaluate(({ n, size }) => {
     const rs = window.raystream;
     const b = rs.state.bounds;
@@ -34,12 +34,30 @@ async function probeBoxEdges(page, samplesPerEdge = 40) {
           const w = rs.project(p);
           const x = Math.floor(w[0]), y = Math.floor(w[1]);
           if (x < 2 || y < 2 || x >= size - 2 || y >= size - 2) continue;
+          // Not under the 2D overlays drawn last: scale bar (bottom left), colour bar (top right).
+          if ((x < 140 && y > size - 45) || (x > size - 100 && y < 240)) continue;
           points.push([x, y]);
           meta.push({ edge: `${i}-${i | bit}`, linear: rs.linearDepth(p) });
         }
       }
     }
-    return rs.probeMany(points).map((r, i) => ({ ...r, ...meta[i] }));
+    // Each sample with its 8 neighbours' server depth: a pixel at a depth discontinuity of
+    // the server's picture (the brain's silhouette, where a pixel's depth and colour mix
+    // two surfaces after filtering) proves nothing either way and is left out.
+    const around = [];
+    for (const [x, y] of points)
+      for (let dy = -1; dy <= 1; ++dy)
+        for (let dx = -1; dx <= 1; ++dx) if (dx || dy) around.push([x + dx, y + dy]);
+    const near8 = rs.probeMany(around);
+    return rs.probeMany(points).map((r, i) => {
+      const ds = near8.slice(8 * i, 8 * i + 8).map((q) => q.server.depth);
+      const finite = ds.filter((d) => Number.isFinite(d));
+      const d = r.server.depth;
+      const stable = Number.isFinite(d)
+        ? finite.length === 8 && finite.every((q) => Math.abs(q - d) <= 0.02 * d)
+        : finite.length === 0;
+      return { ...r, ...meta[i], stable };
+    });
   }, { n: samplesPerEdge, size: kSize });
 }
 
@@ -49,7 +67,7 @@ async function probeBoxEdges(page, samplesPerEdge = 40) {
  * the background, it is the box's. Each case must occur at least minEach times.
  */
 function checkExplicitMerge(probes, minEach) {
-  const drawn = probes.filter((p) => Number.isFinite(p.local.depth) && p.local.rgba[3] === 255);
+  const drawn = probes.filter((p) => p.stable && Number.isFinite(p.local.depth) && p.local.rgba[3] === 255);
   assert.ok(drawn.length > 50, `${drawn.length} box pixels found`);
   const boxColor = drawn[0].local.rgba.slice(0, 3);
   const hidden = [], inFront = [], alone = [];
@@ -251,6 +269,13 @@ describe('web client against a real server', { skip: missing ?? false }, () => {
   });
 
   it('pixel probes prove the depth merge both ways on the bounding box edges', async () => {
+    // The view the drag and key tests left; probed once the newest camera's full frame is
+    // on screen.
+    await page.waitForFunction(() => {
+      const rs = window.raystream;
+      const f = rs.lastFrame;
+      return f && f.quality === 'full' && f.seq === rs.state.seq;
+    }, null, { timeout: 30000 });
     checkExplicitMerge(await probeBoxEdges(page), 5);
   });
 

@@ -52,6 +52,7 @@ export function installTestHook(app: App, controls: Controls): void {
     setParams(p: ObjectParams): Promise<void> { return app.setParams(p); },
     setStream(s: StreamSettings) { app.setStream(s); },
     orbit(dx: number, dy: number) { app.orbit(dx, dy); },
+    resetView() { app.resetView(); },
     pan(dx: number, dy: number) { app.pan(dx, dy); },
     zoom(f: number) { app.zoom(f); },
     setParticles(n: number) { app.setParticleCount(n); controls.setParticles(n); },

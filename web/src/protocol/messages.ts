@@ -88,6 +88,10 @@ export interface FrameMsg {
 export interface SummaryMsg {
   type: 'summary'; object: number; kind: 'grid' | 'tetmesh'; scalar_type: string; range: [number, number];
   histogram: { lo: number; hi: number; counts: number[] }; labels?: number[];
+  /** Tet meshes with a 'region' cell field: its distinct ids. */
+  regions?: number[];
+  fields?: string[];
+  field?: string;
   preview?: { dims: [number, number, number]; bounds: BoundsMsg; data: string };
 }
 export interface ErrorMsg { type: 'error'; code: string; message: string; field?: string; request?: string }

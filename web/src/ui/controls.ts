@@ -382,7 +382,12 @@ export class Controls {
     const kind = labelKind(obj, this.summary, this.app.params);
     this.labelsBox.hidden = kind === 'none';
     this.labels.hidden = kind === 'regions';
-    if (kind === 'regions') this.labelsHint.textContent = 'ids of the mesh\'s "region" cell field (the server does not list them)';
+    if (kind === 'regions') {
+      const regions = this.summary?.regions;
+      this.labelsHint.textContent = regions === undefined
+        ? 'this mesh has no "region" cell field'
+        : `the mesh's regions: ${regions.join(', ')} (empty: all)`;
+    }
     show('regions-row', kind === 'regions');
     const n = this.summary?.labels?.length ?? 0;
     this.labelsSummary.textContent = kind === 'labels' ? `labels (${n})`
