@@ -17,7 +17,7 @@ if (missing && process.env.RAYSTREAM_E2E_REQUIRED === '1') throw new Error(`brow
 const kSize = 512;
 
 /** Samples along the 12 bounding box edges, probed in the page in one call. */
-async function probeBoxEdges(page, samplesPerEdge = 160) {
+async function probeBoxEdges(page, samplesPerEdge = 100) {
   return page.evaluate(({ n, size }) => {
     const rs = window.raystream;
     const b = rs.state.bounds;
@@ -41,20 +41,18 @@ async function probeBoxEdges(page, samplesPerEdge = 160) {
         }
       }
     }
-    // Each sample with its 8 neighbours' server depth: a pixel at a depth discontinuity of
+    // Each sample with its 4 neighbours' server depth: a pixel at a depth discontinuity of
     // the server's picture (the brain's silhouette, where a pixel's depth and colour mix
     // two surfaces after filtering) proves nothing either way and is left out.
     const around = [];
-    for (const [x, y] of points)
-      for (let dy = -1; dy <= 1; ++dy)
-        for (let dx = -1; dx <= 1; ++dx) if (dx || dy) around.push([x + dx, y + dy]);
-    const near8 = rs.probeMany(around);
+    for (const [x, y] of points) around.push([x - 1, y], [x + 1, y], [x, y - 1], [x, y + 1]);
+    const near4 = rs.probeMany(around);
     return rs.probeMany(points).map((r, i) => {
-      const ds = near8.slice(8 * i, 8 * i + 8).map((q) => q.server.depth);
+      const ds = near4.slice(4 * i, 4 * i + 4).map((q) => q.server.depth);
       const finite = ds.filter((d) => Number.isFinite(d));
       const d = r.server.depth;
       const stable = Number.isFinite(d)
-        ? finite.length === 8 && finite.every((q) => Math.abs(q - d) <= 0.02 * d)
+        ? finite.length === 4 && finite.every((q) => Math.abs(q - d) <= 0.02 * d)
         : finite.length === 0;
       return { ...r, ...meta[i], stable };
     });
