@@ -28,8 +28,8 @@ describe('render modes', () => {
   });
 
   it('grids get iso, semi-iso, MIP, volume and x-ray; tet meshes also opaque', () => {
-    expect(modesFor('grid')).toEqual(['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray']);
-    expect([...modesFor('tetmesh')].sort()).toEqual([...schemaModes].sort());
+    expect(modesFor('grid')).toEqual(['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray', 'average']);
+    expect([...modesFor('tetmesh')].sort()).toEqual(schemaModes.filter((m) => m !== 'average').sort());
     expect(modesFor('grid')).not.toContain('opaque');
     expect(modesFor(undefined)).toEqual(kRenderModes);
   });
@@ -45,8 +45,8 @@ describe('render modes', () => {
     }
   });
 
-  it('semi-transparent modes are those the server traces to a bound (MIP, volume, x-ray)', () => {
-    expect([...kSemiTransparentModes].sort()).toEqual(['mip', 'volume', 'xray']);
+  it('semi-transparent modes are those the server traces to a bound (MIP, volume, x-ray, average)', () => {
+    expect([...kSemiTransparentModes].sort()).toEqual(['average', 'mip', 'volume', 'xray']);
     // Iso and semi-iso are opaque surfaces: merged by depth, no bound needed.
     for (const m of kIsoModes) expect(kSemiTransparentModes).not.toContain(m);
   });

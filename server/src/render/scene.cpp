@@ -11,6 +11,7 @@ const char* renderModeName(RenderMode mode) {
     case RenderMode::kOpaque: return "opaque";
     case RenderMode::kVolume: return "volume";
     case RenderMode::kXray: return "xray";
+    case RenderMode::kAverage: return "average";
   }
   return "?";
 }
@@ -23,6 +24,7 @@ std::optional<RenderMode> parseRenderMode(const std::string& name) {
   if (name == "opaque") return RenderMode::kOpaque;
   if (name == "volume") return RenderMode::kVolume;
   if (name == "xray") return RenderMode::kXray;
+  if (name == "average") return RenderMode::kAverage;
   return std::nullopt;
 }
 

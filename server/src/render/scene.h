@@ -20,14 +20,16 @@ enum class RenderMode {
   kMip,           // maximum intensity projection
   kOpaque,        // tet meshes: the mesh as an opaque solid, coloured by the field
   kVolume,        // emission-absorption volume rendering with a transfer function
-  kXray           // the integral of the (windowed) field along the ray
+  kXray,          // the integral of the (windowed) field along the ray
+  kAverage        // grids: the mean of the windowed field along the ray's chord through the data
 };
 const char* renderModeName(RenderMode mode);
 std::optional<RenderMode> parseRenderMode(const std::string& name);
-inline constexpr const char* kRenderModeNames = "iso, semi-iso-above, semi-iso-below, mip, opaque, volume, xray";
+inline constexpr const char* kRenderModeNames =
+    "iso, semi-iso-above, semi-iso-below, mip, opaque, volume, xray, average";
 // Modes composited over opaque objects (traced up to their depth) rather than merged by depth.
 inline bool isSemiTransparent(RenderMode m) {
-  return m == RenderMode::kMip || m == RenderMode::kVolume || m == RenderMode::kXray;
+  return m == RenderMode::kMip || m == RenderMode::kVolume || m == RenderMode::kXray || m == RenderMode::kAverage;
 }
 
 // Which acceleration structure a grid kernel uses. kNone is the unaccelerated baseline

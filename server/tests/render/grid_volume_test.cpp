@@ -45,7 +45,7 @@ void expectClose(const test::Rendered& r, const std::string& what, double psnr =
 }
 
 TEST(GridVolume, MatchesTheReference) {
-  for (RenderMode mode : {RenderMode::kVolume, RenderMode::kXray}) {
+  for (RenderMode mode : {RenderMode::kVolume, RenderMode::kXray, RenderMode::kAverage}) {
     ObjectDesc o = volumeObject("gen:marschner-lobb:41", mode);
     expectClose(test::renderBoth(o, orbit(0.4, 0.5, 3.5)), std::string(renderModeName(mode)) + " default tf");
     o.transferFunction = mostlyTransparent();
@@ -62,7 +62,7 @@ TEST(GridVolume, MatchesTheReference) {
 }
 
 TEST(GridVolume, SkippingChangesNothing) {
-  for (RenderMode mode : {RenderMode::kVolume, RenderMode::kXray}) {
+  for (RenderMode mode : {RenderMode::kVolume, RenderMode::kXray, RenderMode::kAverage}) {
     ObjectDesc skip = volumeObject("gen:marschner-lobb:41:type=uint8", mode);
     skip.transferFunction = mostlyTransparent();
     skip.windowLo = 100.0;  // x-ray: values at or below 100 add nothing

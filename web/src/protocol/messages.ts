@@ -5,13 +5,13 @@ import type { Vec3 } from '../math/mat4';
 export const kProtocolVersion = 1;
 export const kSubprotocol = 'raystream';
 
-export type RenderMode = 'iso' | 'semi-iso-above' | 'semi-iso-below' | 'mip' | 'opaque' | 'volume' | 'xray';
+export type RenderMode = 'iso' | 'semi-iso-above' | 'semi-iso-below' | 'mip' | 'opaque' | 'volume' | 'xray' | 'average';
 /** Every mode of scene.schema.json, in its order. */
-export const kRenderModes: readonly RenderMode[] = ['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'opaque', 'volume', 'xray'];
+export const kRenderModes: readonly RenderMode[] = ['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'opaque', 'volume', 'xray', 'average'];
 export type DataKind = 'grid' | 'tetmesh';
-/** Modes per data kind: grids refuse opaque, volume and xray ("for tetrahedral meshes"). */
+/** Modes per data kind: grids refuse opaque, tet meshes average (server/src/render/kernels). */
 export const kModesByKind: Record<DataKind, readonly RenderMode[]> = {
-  grid: ['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray'],
+  grid: ['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray', 'average'],
   tetmesh: ['opaque', 'iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray'],
 };
 /** The modes an object of this kind can be rendered in (all of them for an unknown kind). */
@@ -24,7 +24,7 @@ export function modesFor(kind: string | undefined): readonly RenderMode[] {
  * bound (RSDB, implicit merge) and composites the result over its local geometry. Iso,
  * semi-iso and opaque frames are opaque surfaces (alpha 1): merged by depth (explicit).
  */
-export const kSemiTransparentModes: readonly RenderMode[] = ['mip', 'volume', 'xray'];
+export const kSemiTransparentModes: readonly RenderMode[] = ['mip', 'volume', 'xray', 'average'];
 /** The server's colour map where a scene names none (server/src/render/scene.h). */
 export const kDefaultColormap = 'viridis';
 
@@ -35,7 +35,7 @@ export const kDefaultColormap = 'viridis';
  * in their material colour (grid iso / semi-iso, label maps, tet surfaces).
  */
 export function valueColoring(mode: RenderMode | undefined, kind: string | undefined, colorField?: string): 'grey' | 'colormap' | 'none' {
-  if (mode === 'mip' || mode === 'xray') return 'grey';
+  if (mode === 'mip' || mode === 'xray' || mode === 'average') return 'grey';
   if (mode === 'volume' || mode === 'opaque') return 'colormap';
   return kind === 'tetmesh' && colorField ? 'colormap' : 'none';
 }

@@ -147,7 +147,8 @@ AccelKind resolveGridAccel(const ObjectDesc& desc) {
     case RenderMode::kSemiIsoAbove:
     case RenderMode::kMip:
     case RenderMode::kVolume:
-    case RenderMode::kXray: return AccelKind::kMaxOpt;
+    case RenderMode::kXray:
+    case RenderMode::kAverage: return AccelKind::kMaxOpt;
     default: return AccelKind::kMinMaxOpt;
   }
 }
@@ -213,7 +214,7 @@ std::unique_ptr<ObjectRenderer> makeGridRenderer(std::shared_ptr<const Volume> v
   if (desc.mode == RenderMode::kOpaque)
     throw Error("mode 'opaque' is for tetrahedral meshes; grids have iso, semi-iso-above, semi-iso-below, mip, "
                 "volume, xray");
-  if (desc.mode == RenderMode::kVolume || desc.mode == RenderMode::kXray) {
+  if (desc.mode == RenderMode::kVolume || desc.mode == RenderMode::kXray || desc.mode == RenderMode::kAverage) {
     if (!desc.labels.empty())
       throw errorf("labels are shown as iso or semi iso surfaces; mode '", renderModeName(desc.mode),
                    "' renders the values");

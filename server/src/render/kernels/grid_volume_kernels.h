@@ -11,6 +11,8 @@
 // field stays within its cell's corner range). Changing the transfer function changes the
 // query only: no rebuild. X-ray integrates the windowed value (clamp((v - lo) / (hi - lo)))
 // along the ray, shown as 1 - exp(-integral / unit_distance); it skips nodes at or below lo.
+// Average intensity: the same integral divided by the ray's chord through the data (the
+// window's mean along the ray), shown as grey.
 #pragma once
 
 #include <algorithm>
@@ -132,7 +134,7 @@ class GridTreeVolume final : public GridKernelBase<T> {
     query_.qHi = std::numeric_limits<uint64_t>::max();
     if (skip) {
       double vLo, vHi;
-      if (d.mode == RenderMode::kXray) {
+      if (d.mode == RenderMode::kXray || d.mode == RenderMode::kAverage) {
         vLo = lo;  // windowed value 0 at and below lo
         vHi = std::numeric_limits<double>::infinity();
         query_.qLo = uint64_t(keyFloor<T>(vLo) + 1 + Tree::kMaxSlack);
@@ -172,7 +174,7 @@ class GridTreeVolume final : public GridKernelBase<T> {
     const float dlen = glm::length(d);
     if (!(dlen > 0.0f)) return;
     const float h = stepWorld_ / dlen;  // sample spacing in t
-    const bool xray = this->desc_.mode == RenderMode::kXray;
+    const bool xray = this->desc_.mode == RenderMode::kXray || this->desc_.mode == RenderMode::kAverage;
     const bool stopEarly = this->desc_.earlyTermination;
     float tr = 1.0f, r = 0.0f, g = 0.0f, b = 0.0f, sum = 0.0f, first = std::numeric_limits<float>::infinity();
     const int64_t last[3] = {this->dims_[0] - 2, this->dims_[1] - 2, this->dims_[2] - 2};
@@ -231,7 +233,13 @@ class GridTreeVolume final : public GridKernelBase<T> {
       return false;
     });
     float a;
-    if (xray) {
+    if (this->desc_.mode == RenderMode::kAverage) {
+      // The mean over the ray's sample positions in [t0, t1) (skipped ones hold windowed
+      // values of 0): their number, not the chord, so that short chords stay exact means.
+      const float samples = std::max(0.0f, std::ceil((t1 - t0) / h - 0.5f));
+      a = samples > 0.0f ? std::clamp(sum / (samples * stepWorld_), 0.0f, 1.0f) : 0.0f;
+      r = g = b = a;
+    } else if (xray) {
       a = 1.0f - std::exp(-sum / float(unitDistance_));
       r = g = b = a;
     } else {

@@ -824,6 +824,8 @@ std::shared_ptr<const TetAccel> tetAccelFor(const std::shared_ptr<const TetMesh>
 std::unique_ptr<ObjectRenderer> makeTetRenderer(std::shared_ptr<const TetMesh> mesh, const ObjectDesc& desc,
                                                 const std::vector<Light>& lights,
                                                 std::shared_ptr<const TetAccel> accel) {
+  if (desc.mode == RenderMode::kAverage)
+    throw Error("mode 'average' is for grids; tet meshes have xray (the integral) and volume");
   if (!desc.colorField.empty()) mesh->field(desc.colorField);  // names the fields if missing
   switch (desc.packet) {
     case 1: return std::make_unique<TetRenderer<1>>(mesh, desc, lights, std::move(accel));

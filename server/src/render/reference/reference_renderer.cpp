@@ -102,7 +102,8 @@ class RefGrid final : public ReferenceObject {
   bool opaque() const override { return !isSemiTransparent(desc_.mode); }
 
   RefFragment trace(const Ray3d& ray, double tNear, double tFar, const RefView& view) const override {
-    if (desc_.mode == RenderMode::kVolume || desc_.mode == RenderMode::kXray) return integrate(ray, tNear, tFar);
+    if (desc_.mode == RenderMode::kVolume || desc_.mode == RenderMode::kXray || desc_.mode == RenderMode::kAverage)
+      return integrate(ray, tNear, tFar);
     return traceRay(ray, tNear, tFar, view.viewDir, true);
   }
 
@@ -117,7 +118,7 @@ class RefGrid final : public ReferenceObject {
     const double hWorld = desc_.sampleStep * vol_->minCellSize() / 8.0;
     const double h = hWorld / dlen;
     const double span = hi_ > lo_ ? hi_ - lo_ : 1.0;
-    const bool xray = desc_.mode == RenderMode::kXray;
+    const bool xray = desc_.mode == RenderMode::kXray || desc_.mode == RenderMode::kAverage;
     double tr = 1.0, sum = 0.0, first = kInf;
     Vec3d c(0.0);
     const auto n = int64_t(std::floor((t1 - t0) / h));
@@ -147,7 +148,14 @@ class RefGrid final : public ReferenceObject {
       c += tr * alpha * e.rgb;
       tr *= 1.0 - alpha;
     }
-    const double a = xray ? 1.0 - std::exp(-sum / unitDistance_) : 1.0 - tr;
+    // Average: the mean over the sample positions in [t0, t1); as in the fast path a chord
+    // that holds none of the coarse positions (shorter than half its step) shows nothing.
+    const double samples = std::max(0.0, std::ceil((t1 - t0) / h - 0.5));
+    const bool coarseEmpty = std::ceil((t1 - t0) / (8.0 * h) - 0.5) <= 0.0;
+    const double a = desc_.mode == RenderMode::kAverage
+                         ? (samples > 0.0 && !coarseEmpty ? std::clamp(sum / (samples * hWorld), 0.0, 1.0) : 0.0)
+                     : xray                             ? 1.0 - std::exp(-sum / unitDistance_)
+                                                        : 1.0 - tr;
     if (!(a > 0.0)) return frag;
     frag.t = first;
     frag.rgba = xray ? Vec4d(a) : Vec4d(c, a);

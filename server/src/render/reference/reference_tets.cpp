@@ -40,6 +40,7 @@ class RefTets final : public ReferenceObject {
     bounds_ = meshBox_;
     if (desc_.clipBox) bounds_ = bounds_.intersect(*desc_.clipBox);
     unitDistance_ = tfUnitDistance(desc_.transferFunction, meshBox_);
+    if (desc_.mode == RenderMode::kAverage) throw Error("reference: mode 'average' is for grids");
     if (!desc_.labels.empty() && mesh_->regions.empty())
       throw Error("labels: this mesh has no per-tet 'region' cell field to select regions from");
     tets_.resize(mesh_->tets.size());
