@@ -122,6 +122,7 @@ export interface ObjectParams {
   colormap?: Colormap;
   transfer_function?: TransferFunction;
   early_termination?: boolean;
+  sample_step?: number;
   color_field?: string;
   iso_lines?: number;
   mesh_edges?: boolean;
@@ -239,7 +240,7 @@ const kObjectParamChecks: Record<string, Check> = {
   window: nullable(numArray(2)), accel: oneOf(kAccels), material, colormap: oneOf(kColormaps), clip_box: nullable(box),
   packet: oneOf([1, 4, 8]), shadows: bool, mip_levels: int(0, 65536), mip_threshold: nullable(num),
   labels: (v) => (Array.isArray(v) && v.length >= 1 && v.every((x) => Number.isInteger(x)) ? null : 'a non-empty list of integers'),
-  transfer_function: transferFunction, early_termination: bool, color_field: str(), iso_lines: int(0, 1000),
+  transfer_function: transferFunction, early_termination: bool, sample_step: (v) => (typeof v === 'number' && v >= 1 / 64 && v <= 16 ? null : 'a number in [1/64, 16]'), color_field: str(), iso_lines: int(0, 1000),
   mesh_edges: bool, mesh_clip: bool,
 };
 

@@ -34,10 +34,13 @@ struct LeafSpan {
 // Deepest possible stack: one entry per level; log2 of 2^31 cells per axis, three axes.
 inline constexpr int kTraversalStack = 96;
 
+// Front to back, handing over leaves, or with brickCells > 0 also whole important nodes of
+// at most that many cells (a sampler then marches through them without a tree step per
+// cell): visit(box, tEnter, tExit) returns true to stop.
 template <typename Tree, typename Visit>
-void traverseFrontToBack(const Tree& tree, const float* const planes[3], const Vec3f& o,
-                         const Vec3f& d, float tEnter, float tExit, const typename Tree::Query& q,
-                         Visit&& visit) {
+void traverseFrontToBackNodes(const Tree& tree, const float* const planes[3], const Vec3f& o, const Vec3f& d,
+                              float tEnter, float tExit, const typename Tree::Query& q, int64_t brickCells,
+                              Visit&& visit) {
   using Node = typename Tree::Node;
   struct Entry {
     Node node;
@@ -52,9 +55,8 @@ void traverseFrontToBack(const Tree& tree, const float* const planes[3], const V
   if (!(n <= f)) return;
   for (;;) {
     while (tree.important(node, q)) {
-      if (tree.isLeaf(node)) {
-        if (tree.realCell(node) && visit(LeafSpan{node.box.lo[0], node.box.lo[1], node.box.lo[2], n, f}))
-          return;
+      if (tree.isLeaf(node) || node.box.volume() <= brickCells) {
+        if (tree.realCell(node) && visit(node.box, n, f)) return;
         break;
       }
       const int axis = longestAxis(node.box);
@@ -88,6 +90,15 @@ void traverseFrontToBack(const Tree& tree, const float* const planes[3], const V
     n = e.n;
     f = e.f;
   }
+}
+
+template <typename Tree, typename Visit>
+void traverseFrontToBack(const Tree& tree, const float* const planes[3], const Vec3f& o,
+                         const Vec3f& d, float tEnter, float tExit, const typename Tree::Query& q,
+                         Visit&& visit) {
+  traverseFrontToBackNodes(tree, planes, o, d, tEnter, tExit, q, 0, [&](const IBox& box, float n, float f) {
+    return visit(LeafSpan{box.lo[0], box.lo[1], box.lo[2], n, f});
+  });
 }
 
 // maxOf(node) is the node's (conservative) maximum, in the query's key space.

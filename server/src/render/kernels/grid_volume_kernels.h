@@ -21,7 +21,6 @@
 
 #include "accel/grid/keys.h"
 #include "accel/grid/tree_traversal.h"
-#include "math/fast_exp.h"
 #include "render/kernels/grid_kernel_base.h"
 #include "render/kernels/grid_view.h"
 #include "render/shading/colormap.h"
@@ -53,63 +52,6 @@ inline void visibleRange(const TransferFunction& tf, const ColorMap& cm, double 
   const double span = hi - lo;
   vLo = first == 0 ? -inf : lo + span * double(first - 1) / kN;
   vHi = last == kN ? inf : lo + span * double(last + 1) / kN;
-}
-
-// Front to back like traverseFrontToBack, but an important node of at most brickCells
-// cells (or a leaf) is handed over whole with its ray span: the sampler marches through it
-// without a tree step per cell. visit(box, tEnter, tExit) returns true to stop.
-template <typename Tree, typename Visit>
-void traverseBricks(const Tree& tree, const float* const planes[3], const Vec3f& o, const Vec3f& d, float tEnter,
-                    float tExit, const typename Tree::Query& q, int64_t brickCells, Visit&& visit) {
-  using Node = typename Tree::Node;
-  struct Entry {
-    Node node;
-    float n, f;
-  };
-  Entry stack[kTraversalStack];
-  int sp = 0;
-  float inv[3];
-  for (int a = 0; a < 3; ++a) inv[a] = d[a] != 0.0f ? 1.0f / d[a] : 0.0f;
-  Node node = tree.rootNode();
-  float n = tEnter, f = tExit;
-  if (!(n <= f)) return;
-  for (;;) {
-    while (tree.important(node, q)) {
-      if (tree.isLeaf(node) || node.box.volume() <= brickCells) {
-        if (tree.realCell(node) && visit(node.box, n, f)) return;
-        break;
-      }
-      const int axis = longestAxis(node.box);
-      const int32_t p = tree.split(node, axis);
-      const float plane = planes[axis][p];
-      Node l, r;
-      tree.children(node, axis, p, l, r);
-      tree.prefetch(l);
-      tree.prefetch(r);
-      if (d[axis] == 0.0f) {
-        node = o[axis] < plane ? l : r;
-        continue;
-      }
-      const float t = (plane - o[axis]) * inv[axis];
-      const bool positive = d[axis] > 0.0f;
-      const Node& nearChild = positive ? l : r;
-      const Node& farChild = positive ? r : l;
-      if (t < n) {
-        node = farChild;
-      } else if (t > f) {
-        node = nearChild;
-      } else {
-        stack[sp++] = Entry{farChild, t, f};
-        node = nearChild;
-        f = t;
-      }
-    }
-    if (sp == 0) return;
-    const Entry& e = stack[--sp];
-    node = e.node;
-    n = e.n;
-    f = e.f;
-  }
 }
 
 template <typename T, typename Tree>
@@ -164,12 +106,6 @@ class GridTreeVolume final : public GridKernelBase<T> {
   }
 
  private:
-  // 1 - e^-x: series for thin slabs, fastExp otherwise (see tet_kernels.cpp).
-  static float opacityOf(float x) {
-    if (x < 0.125f) return x * (1.0f - x * (0.5f - x * (1.0f / 6.0f - x * (1.0f / 24.0f - x * (1.0f / 120.0f)))));
-    return 1.0f - fastExp(-x);
-  }
-
   void trace(const Vec3f& o, const Vec3f& d, float t0, float t1, size_t pixel, TileFragments& out) const {
     const float dlen = glm::length(d);
     if (!(dlen > 0.0f)) return;
@@ -181,7 +117,7 @@ class GridTreeVolume final : public GridKernelBase<T> {
     int32_t cell[3] = {-1, -1, -1};
     float c[8];
     bool valid = false;
-    traverseBricks(*tree_, this->planePtr_, o, d, t0, t1, query_, kBrickCells, [&](const IBox& box, float n, float f) {
+    const auto sampleSpan = [&](const IBox& box, float n, float f) {
       // The samples of this span: t0 + (m + 1/2) h in [n, f).
       float m = std::ceil((n - t0) / h - 0.5f);
       int32_t lo[3], hi[3];
@@ -220,7 +156,7 @@ class GridTreeVolume final : public GridKernelBase<T> {
           continue;
         }
         const TransferTable::Entry e = table_.at(x);
-        const float alpha = opacityOf(e.sigma * stepWorld_);
+        const float alpha = slabOpacity(e.sigma * stepWorld_);
         if (!(alpha > 0.0f)) continue;
         if (first == std::numeric_limits<float>::infinity()) first = t;
         const float w = tr * alpha;
@@ -231,7 +167,8 @@ class GridTreeVolume final : public GridKernelBase<T> {
         if (stopEarly && tr < 0.005f) return true;
       }
       return false;
-    });
+    };
+    traverseFrontToBackNodes(*tree_, this->planePtr_, o, d, t0, t1, query_, kBrickCells, sampleSpan);
     float a;
     if (this->desc_.mode == RenderMode::kAverage) {
       // The mean over the ray's sample positions in [t0, t1) (skipped ones hold windowed

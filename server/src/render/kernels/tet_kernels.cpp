@@ -5,7 +5,6 @@
 
 #include "accel/accel_cache.h"
 #include "accel/tet/tet_accel.h"
-#include "math/fast_exp.h"
 #include "math/simd/packet.h"
 #include "render/kernels/grid_kernel_base.h"
 #include "render/shading/colormap.h"
@@ -731,13 +730,6 @@ class TetRenderer final : public ObjectRenderer {
     return kWalking;
   }
 
-  // 1 - e^-x for an optical depth x >= 0: a slab's opacity. Thin slabs (most tets) by the
-  // series to x^5 (error below x^6 / 720 < 5e-9 for x < 1/8), thicker ones by fastExp.
-  static RS_INLINE float opacityOf(float x) {
-    if (x < 0.125f) return x * (1.0f - x * (0.5f - x * (1.0f / 6.0f - x * (1.0f / 24.0f - x * (1.0f / 120.0f)))));
-    return 1.0f - fastExp(-x);
-  }
-
   // One segment [t0, t1] of a ray inside a tet, the field linear from vin to vout.
   void accumulate(Lane& st, float t0, float t1, float vin, float vout, float dlen, float lo, float inv) const {
     switch (desc_.mode) {
@@ -756,25 +748,13 @@ class TetRenderer final : public ObjectRenderer {
         if (!(st.tr > 0.0f)) break;
         const float xin = (vin - lo) * inv, xout = (vout - lo) * inv;
         const float dx = std::abs(xout - xin);
-        if (dx <= 1.0f / 64.0f) {  // one step at the midpoint (most tets)
-          const TransferTable::Entry e = table_.at(0.5f * (xin + xout));
-          const float alpha = opacityOf(e.sigma * (t1 - t0) * dlen);
-          if (alpha > 0.0f) {
-            if (st.first == kInfF) st.first = t0;
-            const float w = st.tr * alpha;
-            st.r += w * e.r;
-            st.g += w * e.g;
-            st.b += w * e.b;
-            st.tr *= 1.0f - alpha;
-          }
-          break;
-        }
-        const int n = std::clamp(int(std::ceil(dx * 64.0f)), 1, 16);
-        const float len = (t1 - t0) * dlen / float(n), dt = (t1 - t0) / float(n);
+        const int n = dx <= 1.0f / 64.0f ? 1 : std::clamp(int(std::ceil(dx * 64.0f)), 1, 16);  // most tets: 1
+        const float rn = n == 1 ? 1.0f : 1.0f / float(n);
+        const float len = (t1 - t0) * dlen * rn, dt = (t1 - t0) * rn;
         for (int k = 0; k < n && st.tr > 0.0f; ++k) {
-          const float x = xin + (xout - xin) * (float(k) + 0.5f) / float(n);
+          const float x = xin + (xout - xin) * ((float(k) + 0.5f) * rn);
           const TransferTable::Entry e = table_.at(x);
-          const float alpha = opacityOf(e.sigma * len);
+          const float alpha = slabOpacity(e.sigma * len);
           if (alpha <= 0.0f) continue;
           if (st.first == kInfF) st.first = t0 + dt * float(k);
           const float w = st.tr * alpha;

@@ -10,6 +10,7 @@
 #include <array>
 #include <cmath>
 
+#include "math/fast_exp.h"
 #include "math/types.h"
 #include "render/scene.h"
 #include "render/shading/colormap.h"
@@ -44,6 +45,14 @@ inline double tfUnitDistance(const TransferFunction& tf, const Box3d& bounds) {
 // is capped at 1 - 1e-6 (the extinction would be infinite).
 inline double extinction(double opacity, double unitDistance) {
   return -std::log(1.0 - std::min(opacity, 1.0 - 1e-6)) / unitDistance;
+}
+
+// 1 - e^-x for an optical depth x >= 0: the opacity of a slab. Thin slabs (most samples
+// and tets) by the series to x^5 (error below x^6 / 720 < 5e-9 for x < 1/8), thicker ones
+// by fastExp (relative error < 3e-7).
+inline float slabOpacity(float x) {
+  if (x < 0.125f) return x * (1.0f - x * (0.5f - x * (1.0f / 6.0f - x * (1.0f / 24.0f - x * (1.0f / 120.0f)))));
+  return 1.0f - fastExp(-x);
 }
 
 class TransferTable {
