@@ -8,41 +8,23 @@
   validates against server_messages.schema.json.
 """
 import asyncio
-import glob
 import json
 import os
 import sys
 import unittest
 
-import jsonschema
 import numpy as np
 
 HERE = os.path.dirname(__file__)
-ROOT = os.environ.get("RAYSTREAM_ROOT", os.path.join(HERE, "..", ".."))
 sys.path.insert(0, os.path.join(HERE, "..", "client"))
 sys.path.insert(0, os.path.join(HERE, "..", "integration"))
 
 from raystream_client import RaystreamClient, decode_tile  # noqa: E402
 from server_fixture import RunningServer  # noqa: E402
+from test_schemas import PROTO, load, validator  # noqa: E402  (the schema store, shared)
 
-PROTO = os.path.join(ROOT, "proto")
-BASE = "https://raystream.dev/proto/"
-
-
-def load(path):
-    with open(path) as f:
-        return json.load(f)
-
-
-STORE = {s["$id"]: s for s in (load(p) for p in glob.glob(os.path.join(PROTO, "*.schema.json")))}
-
-
-def validator(name):
-    return jsonschema.Draft202012Validator(STORE[BASE + name], resolver=jsonschema.RefResolver(BASE, None, store=STORE))
-
-
-CLIENT = validator("client_messages.schema.json")
-SERVER = validator("server_messages.schema.json")
+CLIENT = validator("client_messages")
+SERVER = validator("server_messages")
 
 
 def decode_depth_bound(data):
