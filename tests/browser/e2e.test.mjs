@@ -111,6 +111,9 @@ function makeScenesDir() {
     objects: [{ data: 'aal.nii.gz', mode: 'iso', labels: Array.from({ length: 20 }, (_, i) => i + 1) }],
     camera: { view_direction: [0, 1, -0.3], up: [0, 0, 1], fov_y_deg: 45, distance: 1.2 },
   }));
+  writeFileSync(join(dir, 'e2e-timeseries.json'), JSON.stringify({
+    objects: [{ data: 'gen:sphere:40:steps=6', mode: 'iso', iso: 0.5 }],
+  }));
   writeFileSync(join(dir, 'e2e-tetmesh.json'), JSON.stringify({
     objects: [{ data: 'gen:tetcube:5', mode: 'opaque' }],
     camera: { view_direction: [-1, -0.7, -0.5], up: [0, 0, 1], fov_y_deg: 45, distance: 1.3 },
@@ -169,7 +172,7 @@ describe('web client against a real server', { skip: missing ?? false }, () => {
 
   it('offers the grid modes, and no label toggles for the intensity volume', async () => {
     assert.deepEqual(await modeOptions(page), ['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray', 'average']);
-    assert.deepEqual(await page.locator('#scene option').evaluateAll((os) => os.map((o) => o.value)), ['default', 'e2e-labelmap', 'e2e-tetmesh']);
+    assert.deepEqual(await page.locator('#scene option').evaluateAll((os) => os.map((o) => o.value)), ['default', 'e2e-labelmap', 'e2e-tetmesh', 'e2e-timeseries']);
     await page.waitForFunction(() => window.raystream.state.summary, null, { timeout: 30000 });
     // The brain is uint8 with 81 distinct values: offered collapsed, as a maybe-label-map,
     // with no checkbox built until it is opened.
@@ -426,6 +429,35 @@ describe('web client against a real server', { skip: missing ?? false }, () => {
     const after = await page.evaluate(() => window.raystream.serverFrameSummary());
     assert.notEqual(after.hits, before.s.hits, 'all labels show more than labels 1..20');
     await page.screenshot({ path: join(shots, 'labels_all.png') });
+    assert.deepEqual((await page.evaluate(() => window.raystream.state.errors)).slice(errors0), []);
+  });
+
+  it('a time series plays: frames keyed by step, the slider follows, pause and the slider stop it', async () => {
+    const errors0 = (await page.evaluate(() => window.raystream.state.errors)).length;
+    await openSceneFromList(page, 'e2e-timeseries');
+    assert.equal(await page.locator('#time-options').isVisible(), true);
+    assert.equal(await page.locator('#time').getAttribute('max'), '5');
+    await page.locator('#play-rate').fill('20');
+    await page.locator('#play').click();
+    await page.waitForFunction(() => window.raystream.app.playing, null, { timeout: 30000 });
+    assert.equal(await page.locator('#play').textContent(), 'pause');
+    const seen = new Set();
+    for (let i = 0; i < 200 && seen.size < 4; ++i) {
+      const f = await page.evaluate(() => window.raystream.lastFrame);
+      if (f) seen.add(f.time[0]);
+      await page.waitForTimeout(50);
+    }
+    assert.ok(seen.size >= 4, `steps shown: ${[...seen]}`);
+    const shown = await page.evaluate(() => window.raystream.lastFrame.time[0]);
+    await page.locator('#play').click();
+    await page.waitForFunction(() => !window.raystream.app.playing, null, { timeout: 30000 });
+    assert.equal(await page.locator('#play').textContent(), 'play');
+    assert.ok(Math.abs(Number(await page.locator('#time').inputValue()) - shown) <= 6);
+    // The slider picks a step: the next frame shows it.
+    await page.locator('#time').fill('2');
+    await page.waitForFunction(() => window.raystream.state.params.time === 2, null, { timeout: 30000 });
+    await page.evaluate(() => window.raystream.waitForFrame('f.time[0] === 2 && f.quality === "full"', 30000));
+    await page.screenshot({ path: join(shots, 'timeseries.png') });
     assert.deepEqual((await page.evaluate(() => window.raystream.state.errors)).slice(errors0), []);
   });
 

@@ -327,6 +327,30 @@ class CameraPaths(Temp):
             self.assertTrue(os.path.exists(self.path(f"k{i:02d}.png")))
 
 
+    def test_play_renders_every_time_step_against_the_reference(self):
+        scene = self.write_json("s.json", {"objects": [{"data": "gen:marschner-lobb:32:steps=3", "mode": "volume",
+                                                        "time": 1}]})
+        p = run("render", "--scene", scene, "--play", "--size", "64x64", "--out", self.path("t.png"),
+                "--compare-reference")
+        lines = stats_lines(p.stdout)
+        self.assertEqual([l["time"] for l in lines], [[1], [2], [0]])
+        for l in lines:
+            self.assertGreaterEqual(l["error"]["psnr_db"], 40, l)
+        frames = [open(self.path(f"t_{i:04d}.png"), "rb").read() for i in range(3)]
+        self.assertEqual(len(set(frames)), 3, "time steps differ")
+        path = self.write_json("orbit.json", {"preset": "orbit", "frames": 5})
+        p = run("render", "--scene", scene, "--play", "--camera-path", path, "--size", "32x32",
+                "--out", self.path("o%03d.png"), "--stats")
+        self.assertEqual([l["time"][0] for l in stats_lines(p.stdout)], [1, 2, 0, 1, 2])
+        still = self.write_json("still.json", {"objects": [{"data": "gen:sphere:8"}]})
+        p = run("render", "--scene", still, "--play", "--out", self.path("x.png"), check=False)
+        self.assertEqual(p.returncode, 1)
+        self.assertIn("--play needs an object with time steps", p.stderr)
+        p = run("render", "--scene", scene, "--play", "--out", self.path("x%s.png"), check=False)
+        self.assertEqual(p.returncode, 1)
+        self.assertIn("one %d", p.stderr)
+
+
 class BadInput(Temp):
     def expect_error(self, args, message):
         p = run(*args, check=False)

@@ -168,9 +168,11 @@ class RaystreamClient:
         self.background = tuple(opened.get("background", (0, 0, 0)))
         return opened
 
-    async def read_frame(self, timeout=120):
-        """Reads the next frame: its JSON header and tile messages; returns a Frame."""
-        header = await self.recv_json({"frame"}, timeout)
+    async def read_frame(self, timeout=120, header=None):
+        """Reads the next frame: its JSON header (unless given: one just received) and tile
+        messages; returns a Frame."""
+        if header is None:
+            header = await self.recv_json({"frame"}, timeout)
         w, h = header["width"], header["height"]
         if self.size != (w, h):
             self.size = (w, h)

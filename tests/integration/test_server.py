@@ -314,6 +314,92 @@ class DefaultServer(unittest.TestCase):
         self.assertEqual(bad_tf["code"], "invalid_field")
         self.assertIn("transfer_function", bad_tf.get("field", "") + bad_tf["message"])
 
+    def test_time_series_playback(self):
+        """play: every step's tree built first, frames keyed by time step in order (every
+        step, no loop), each equal to the frame of that step set by hand; real-time looping
+        playback advances and wraps; rate 0 and set_params 'time' stop it; bad requests get
+        clear errors."""
+        scene = {"objects": [{"data": "gen:marschner-lobb:24:steps=4", "mode": "volume"}]}
+        size = (64, 64)
+
+        async def go():
+            async with self.client() as c:
+                await c.hello()
+                await c.send({"type": "set_stream", "color": "png"})
+                await c.recv_json({"stream"})
+                opened = await c.open(scene, size)
+                cam = opened["camera"]
+                first = await c.render(cam["modelview"], cam["projection"], size)
+                by_hand = {}
+                for k in range(4):
+                    await c.send({"type": "set_params", "time": k})
+                    await c.recv_json({"params"})
+                    by_hand[k] = await c.read_frame()
+                await c.send({"type": "set_params", "time": 1})
+                await c.recv_json({"params"})
+                await c.read_frame()
+                await c.send({"type": "play", "rate": 40, "loop": False, "skip": False})
+                started = await c.recv_json({"playing"})
+                played = []
+                while True:
+                    m = await c.recv_json({"frame", "playing"})
+                    if m["type"] == "playing":
+                        stopped = m
+                        break
+                    played.append(await c.read_frame(header=m))
+                # Looping real-time playback of steps 1..3, then rate 0.
+                await c.send({"type": "play", "rate": 25, "from": 1, "to": 3})
+                loop_start = await c.recv_json({"playing"})
+                seen = []
+                while len(seen) < 12:
+                    seen.append((await c.read_frame()).header["time"][0])
+                await c.send({"type": "play", "rate": 0})
+                loop_stop = await c.recv_json({"playing"})
+                # set_params time stops a playback too.
+                await c.send({"type": "play", "rate": 5})
+                await c.recv_json({"playing"})
+                await c.send({"type": "set_params", "time": 2})
+                by_params = await c.recv_json({"playing"})
+                errors = []
+                for bad in ({"type": "play", "rate": 5, "from": 2, "to": 1},
+                            {"type": "play", "rate": 5, "to": 4},
+                            {"type": "play", "rate": 5, "object": 3},
+                            {"type": "play", "rate": 2000}):
+                    await c.send(bad)
+                    errors.append(await c.recv_json({"error"}))
+                summary = await c.summary(0, 0)
+                return (first, by_hand, started, played, stopped, loop_start, seen, loop_stop, by_params,
+                        errors, summary)
+
+        (first, by_hand, started, played, stopped, loop_start, seen, loop_stop, by_params, errors,
+         summary) = run(go())
+        self.assertEqual(first.header["time"], [0])
+        self.assertEqual((started["playing"], started["step"], started["steps"], started["from"], started["to"]),
+                         (True, 1, 4, 0, 3))
+        self.assertEqual(started["data_bytes_per_step"], 24 ** 3 * 4)
+        self.assertGreater(started["accel_bytes_per_step"], 0)
+        # Every step from the start step to the last, in order, then the end.
+        self.assertEqual([f.header["time"][0] for f in played], [1, 2, 3])
+        for f in played:
+            k = f.header["time"][0]
+            np.testing.assert_array_equal(f.rgba, by_hand[k].rgba, f"step {k}")
+        self.assertFalse(np.array_equal(by_hand[0].rgba, by_hand[3].rgba))
+        self.assertEqual((stopped["playing"], stopped["step"]), (False, 3))
+        # Real time: within 1..3, advancing (mod 3) and wrapping at least once in 12 frames.
+        self.assertEqual((loop_start["from"], loop_start["to"], loop_start["step"]), (1, 3, 3))
+        self.assertTrue(all(1 <= t <= 3 for t in seen), seen)
+        self.assertGreaterEqual(len(set(seen)), 2, seen)
+        for a, b in zip(seen, seen[1:]):
+            self.assertNotEqual(a, b, f"a frame without a new step: {seen}")
+        self.assertTrue(any(b < a for a, b in zip(seen, seen[1:])), f"never wrapped: {seen}")
+        self.assertFalse(loop_stop["playing"])
+        self.assertEqual((by_params["playing"], by_params["step"]), (False, 2))
+        self.assertEqual([(e["code"], e.get("field")) for e in errors],
+                         [("invalid_field", "from"), ("invalid_field", "to"), ("invalid_field", "object"),
+                          ("invalid_field", "rate")])
+        self.assertIn("4 time steps", errors[1]["message"])
+        self.assertEqual(summary["kind"], "grid")
+
     def test_depth_bound_cuts_the_rays(self):
         """The implicit merge across the network (RSDB): a MIP frame with the client's depth
         as the rays' far bound holds only what is in front of it."""

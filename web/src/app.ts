@@ -14,7 +14,7 @@
 import { Connection, WorkerConnection, type ConnectionEvents, type SessionConnection } from './protocol/connection';
 import {
   describeError, helloMsg, kDefaultColormap, kSemiTransparentModes, setCameraMsg, setParamsMsg, valueColoring,
-  type ErrorMsg, type FrameMsg, type ObjectParams, type OpenedMsg, type ServerMsg, type StreamSettings,
+  type ErrorMsg, type FrameMsg, type ObjectParams, type OpenedMsg, type PlayingMsg, type ServerMsg, type StreamSettings,
   type SummaryMsg, type WelcomeMsg, type Colormap,
 } from './protocol/messages';
 import { BoundCompression, BoundEncoding, encodeDepthBound } from './protocol/depth_bound';
@@ -64,6 +64,9 @@ export interface AppEvents {
   onProgress?(stage: string, fraction: number, message?: string): void;
   onError?(text: string, e?: ErrorMsg): void;
   onStatus?(text: string): void;
+  /** A frame arrived rendered at these time steps (one per object). */
+  onTime?(steps: number[]): void;
+  onPlaying?(m: PlayingMsg): void;
 }
 
 export interface ProbeResult {
@@ -267,6 +270,10 @@ export class App {
       case 'summary':
         if (m.object === this.objectIndex) this.onSummary(m);
         break;
+      case 'playing':
+        this.playing = m.playing;
+        this.events.onPlaying?.(m);
+        break;
       case 'error':
         this.onServerError(m);
         break;
@@ -387,6 +394,14 @@ export class App {
     }
   }
 
+  /** Whether the server is playing the object's time steps (its last `playing` message). */
+  playing = false;
+
+  /** Plays the object's time steps at rate steps per second (0 stops); answered by `playing`. */
+  play(rate: number, loop = true): void {
+    this.conn?.send({ type: 'play', object: this.objectIndex, rate, loop });
+  }
+
   requestFrame(all = false): void {
     this.conn?.send({ type: 'request_frame', all });
   }
@@ -399,6 +414,7 @@ export class App {
 
   private onFrameMessage(m: FrameMsg): void {
     this.onFrameArrived(m);
+    if (m.time) this.events.onTime?.(m.time);
     this.pipeline.onFrame(m);
   }
 

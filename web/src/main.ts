@@ -32,6 +32,8 @@ function main(): void {
       onProgress: (stage, f, m) => controls?.onProgress(stage, f, m),
       onError: (text) => controls?.onError(text),
       onStatus: (text) => controls?.setStatus(text),
+      onTime: (steps) => controls?.onTime(steps),
+      onPlaying: (m) => controls?.onPlaying(m),
     });
   } catch (e) {
     overlay.textContent = `This browser cannot run the client: ${(e as Error).message}`;

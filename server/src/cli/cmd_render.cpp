@@ -1,4 +1,5 @@
 // raystream render: a scene (and optionally a camera path) to image files.
+#include <cctype>
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -23,7 +24,12 @@ namespace {
 std::string numberedPath(const std::string& pattern, int frame, bool numbered) {
   if (!numbered) return pattern;
   char buf[4096];
-  if (pattern.find('%') != std::string::npos) {
+  if (const size_t at = pattern.find('%'); at != std::string::npos) {
+    // One %d or %0Nd, nothing else: the pattern goes to snprintf.
+    size_t end = at + 1;
+    while (end < pattern.size() && std::isdigit(static_cast<unsigned char>(pattern[end]))) ++end;
+    if (end >= pattern.size() || pattern[end] != 'd' || end - at > 4 || pattern.find('%', end) != std::string::npos)
+      throw errorf("'", pattern, "': a numbered output takes one %d or %0Nd (N < 100)");
     std::snprintf(buf, sizeof buf, pattern.c_str(), frame);
     return buf;
   }
@@ -78,6 +84,8 @@ int runRender(int argc, char** argv) {
   args.option("tile", "N", "tile size in pixels (default 32)");
   args.option("repeat", "N", "render each frame N times and report the median time (default 1)");
   args.flag("stats", "print one JSON line of statistics per frame");
+  args.flag("play", "time series: frame f shows time step (time + f) mod steps of every object with time steps "
+                    "(one frame per step, or per camera of --camera-path); one tree per step");
   if (!args.parse(argc, argv)) return 0;
   if (!args.has("scene")) throw Error("raystream render: --scene is required");
   if (!args.has("out")) throw Error("raystream render: --out is required");
@@ -98,6 +106,20 @@ int runRender(int argc, char** argv) {
 
   DataCache cache;
   BuiltScene scene = loadScene(desc, cache);
+  const bool play = args.has("play");
+  std::vector<int> firstStep(scene.data.size(), 0), stepCount(scene.data.size(), 1);
+  if (play) {
+    int most = 1;
+    for (size_t i = 0; i < scene.data.size(); ++i)
+      if (scene.data[i].volume) {
+        firstStep[i] = scene.desc.objects[i].timeStep;
+        stepCount[i] = scene.data[i].volume->timeSteps();
+        most = std::max(most, stepCount[i]);
+      }
+    if (most < 2) throw Error("raystream render: --play needs an object with time steps");
+    if (!path) cameras.assign(size_t(most), desc.camera);
+  }
+  const bool numbered = path || play;
   const bool useReference = args.has("reference");
   const bool compare = args.has("compare-reference");
   AccelCache accel;
@@ -112,6 +134,16 @@ int runRender(int argc, char** argv) {
   errorUnits(scene, cellSize, valueRange);
 
   for (size_t f = 0; f < cameras.size(); ++f) {
+    if (play && f > 0) {  // the next step of each time series; trees stay cached per step
+      for (size_t i = 0; i < scene.data.size(); ++i)
+        scene.desc.objects[i].timeStep = (firstStep[i] + int(f)) % stepCount[i];
+      if (!useReference) makeRenderers(scene, accel);
+      if (useReference || compare) {
+        refObjects = makeReferenceObjects(scene);
+        refs.clear();
+        for (const auto& r : refObjects) refs.push_back(r.get());
+      }
+    }
     const Camera camera = resolveCamera(cameras[f], scene.bounds, desc.width, desc.height);
     Frame frame;
     std::vector<double> times;
@@ -121,9 +153,9 @@ int runRender(int argc, char** argv) {
     }
     std::sort(times.begin(), times.end());
     const double median = times[times.size() / 2];
-    const std::string out = numberedPath(args.get("out"), int(f), path);
+    const std::string out = numberedPath(args.get("out"), int(f), numbered);
     writeColorImage(out, frame, desc.background, !args.has("transparent"));
-    if (args.has("depth-out")) writeDepthImage(numberedPath(args.get("depth-out"), int(f), path), frame);
+    if (args.has("depth-out")) writeDepthImage(numberedPath(args.get("depth-out"), int(f), numbered), frame);
 
     size_t hitPixels = 0;
     for (size_t i = 0; i < frame.pixelCount(); ++i) hitPixels += frame.hit(i);
@@ -145,6 +177,12 @@ int runRender(int argc, char** argv) {
           (unsigned long long)frame.stats.rays,
           formatNumber(double(frame.stats.rays) / (median * 1e3)).c_str(), frame.stats.tilesRendered,
           frame.stats.tilesTotal, hitPixels);
+      if (play) {
+        std::printf(", \"time\": [");
+        for (size_t i = 0; i < scene.desc.objects.size(); ++i)
+          std::printf("%s%d", i ? ", " : "", scene.desc.objects[i].timeStep);
+        std::printf("]");
+      }
       if (compare)
         std::printf(", \"reference_ms\": %s, \"cell_size\": %s, \"error\": %s", formatNumber(refMs).c_str(),
                     formatNumber(cellSize).c_str(), errorJson.c_str());

@@ -392,6 +392,24 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
     ctx_.wakeWorkers();
     return;
   }
+  if (type == "play") {
+    PlayRequest r;
+    r.object = int(j.optInteger("object", 0, kMaxObjects - 1).value_or(0));
+    r.rate = j.number("rate", 0.0, 1000.0);
+    r.loop = j.optBool("loop").value_or(true);
+    r.skip = j.optBool("skip").value_or(true);
+    if (auto v = j.optInteger("from", 0, 1000000)) r.from = int(*v);
+    if (auto v = j.optInteger("to", 0, 1000000)) r.to = int(*v);
+    if (r.from && r.to && *r.from > *r.to) throw ProtocolError("invalid_field", "from: after 'to'", "from");
+    j.finish();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!sceneReady_ && !pendingOpen_ && !opening_) throw ProtocolError("no_scene", "open a scene first", "type");
+      pendingPlay_ = r;
+    }
+    ctx_.wakeWorkers();
+    return;
+  }
   if (type == "get_stats") {
     j.finish();
     const Metrics& m = ctx_.metrics;
@@ -409,7 +427,7 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
   throw ProtocolError("unknown_type",
                       "type: '" + type +
                           "' is not one of hello, open, set_camera, set_params, set_stream, request_frame, "
-                          "render_path, get_summary, get_stats, ping",
+                          "render_path, get_summary, play, get_stats, ping",
                       "type");
 }
 
@@ -450,13 +468,19 @@ bool Session::needsWork(Clock::time_point now, Clock::time_point& wakeAt) const 
   std::lock_guard<std::mutex> lock(mutex_);
   if (closed_) return false;
   if (pendingOpen_ || !pendingParams_.empty()) return true;
-  if (sceneReady_ && !pendingSummaries_.empty()) return true;
+  if (sceneReady_ && (!pendingSummaries_.empty() || pendingPlay_)) return true;
   if (!sceneReady_ || framesQueued_ >= kMaxQueuedFrames) return false;
   if (path_) return true;
   if (!camera_) return false;
   const auto minInterval = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(1.0 / ctx_.config.limits.maxFps));
-  const bool fresh = !haveRendered_ || camera_->seq != renderedSeq_ || fullRequested_;
+  bool playDue = false;
+  if (play_) {
+    Clock::time_point next = Clock::time_point::max();
+    playDue = play_->due(now, &next, nullptr) != play_->shown;
+    if (!playDue) wakeAt = std::min(wakeAt, next);
+  }
+  const bool fresh = !haveRendered_ || camera_->seq != renderedSeq_ || fullRequested_ || playDue;
   const bool refine = haveRendered_ && renderedCoarse_;
   if (!fresh && !refine) return false;
   Clock::time_point ready = lastRender_ + minInterval;
@@ -474,6 +498,7 @@ void Session::work() {
   std::optional<std::pair<SceneDesc, std::optional<std::array<int, 2>>>> open;
   std::vector<json> params;
   std::vector<SummaryRequest> summaries;
+  std::optional<PlayRequest> playRequest;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (closed_) return;
@@ -481,6 +506,7 @@ void Session::work() {
     if (open) opening_ = true;
     if (!open) params.swap(pendingParams_);
     if (!open && params.empty() && sceneReady_) summaries.swap(pendingSummaries_);
+    if (!open && params.empty() && summaries.empty() && sceneReady_) playRequest.swap(pendingPlay_);
   }
   if (open) {
     openScene(std::move(open->first), open->second);
@@ -506,6 +532,10 @@ void Session::work() {
     for (const SummaryRequest& r : summaries) sendSummary(r);
     return;
   }
+  if (playRequest) {
+    startPlayback(*playRequest);
+    return;
+  }
   // 2. The next frame of a camera path, else the latest camera.
   std::optional<CameraDesc> pathCamera;
   std::string pathId;
@@ -514,6 +544,8 @@ void Session::work() {
   std::optional<CameraRequest> cam;
   std::shared_ptr<const DepthBound> bound;
   bool coarse = false, resend = false;
+  int playObject = -1, playStep = -1;
+  bool playEnded = false;
   StreamSettings stream;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -540,6 +572,19 @@ void Session::work() {
                           camera_->at - previousCameraAt_ <
                               std::chrono::duration<double, std::milli>(ctx_.config.refineAfterMs);
       coarse = progressive_ && moving;
+      if (play_) {
+        const Clock::time_point now = Clock::now();
+        const int step = play_->due(now, nullptr, &playEnded);
+        if (step != play_->shown) {
+          play_->shown = step;
+          play_->shownAt = now;
+          playObject = play_->object;
+          playStep = step;
+          if (playEnded) play_.reset();
+        } else {
+          playEnded = false;
+        }
+      }
       fullRequested_ = false;
       renderedSeq_ = camera_->seq;
       renderedCoarse_ = coarse;
@@ -548,6 +593,7 @@ void Session::work() {
     lastRender_ = Clock::now();
   }
   if (resend) history_.clear();
+  if (playStep >= 0) scene_->desc.objects[size_t(playObject)].timeStep = playStep;
   try {
     if (pathCamera) {
       const Camera camera = resolveCamera(*pathCamera, scene_->bounds, pathW, pathH);
@@ -579,6 +625,7 @@ void Session::work() {
       renderAndQueue(camera, cam->seq, coarse, json::object(), cam->at,
                      bound ? (coarse ? &coarseBound : bound.get()) : nullptr);
       (coarse ? ctx_.metrics.framesCoarse : ctx_.metrics.framesFull)++;
+      if (playEnded) stopPlayback(true);
     }
   } catch (const Error& e) {
     sendError("render_failed", e.what(), "", pathCamera ? "render_path" : "set_camera");
@@ -591,6 +638,11 @@ void Session::renderAndQueue(const Camera& camera, uint32_t seq, bool coarse, co
   if (coarse && !coarseRenderers_.empty())
     for (size_t i = 0; i < objects.size(); ++i)
       if (coarseRenderers_[i]) objects[i] = coarseRenderers_[i].get();
+  if (stepObject_ >= 0) {  // playing: the renderer of the object's current step
+    const int step = scene_->desc.objects[size_t(stepObject_)].timeStep;
+    if (step >= 0 && size_t(step) < stepRenderers_.size() && stepRenderers_[size_t(step)])
+      objects[size_t(stepObject_)] = stepRenderers_[size_t(step)].get();
+  }
   RenderOptions options;
   if (bound) options.farBound = bound->depth.data();
   const Frame frame = renderFrame(objects, camera, options);
@@ -623,6 +675,9 @@ void Session::renderAndQueue(const Camera& camera, uint32_t seq, bool coarse, co
                  {"rays", frame.stats.rays},
                  {"bytes", encoded.bytes},
                  {"depth_bound", bound != nullptr}};
+  json times = json::array();
+  for (const ObjectDesc& o : scene_->desc.objects) times.push_back(o.timeStep);
+  header["time"] = times;
   for (auto it = extra.begin(); it != extra.end(); ++it) header[it.key()] = it.value();
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -704,6 +759,13 @@ void Session::openScene(SceneDesc desc, std::optional<std::array<int, 2>> viewpo
               {"stage", "load"},
               {"fraction", 1.0},
               {"elapsed_ms", std::chrono::duration<double, std::milli>(Clock::now() - start).count()}});
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      play_.reset();
+      pendingPlay_.reset();
+    }
+    stepRenderers_.clear();
+    stepObject_ = -1;
     scene_ = std::move(built);
     rebuildRenderers();
     history_.clear();
@@ -731,6 +793,7 @@ void Session::applyParams(const std::vector<json>& updates) {
   if (!scene_) return;
   SceneDesc backup = scene_->desc;
   try {
+    bool stop = false;  // a new time step for the played object ends the playback
     for (const json& u : updates) {
       const size_t object = u["object"].get<size_t>();
       if (object >= scene_->desc.objects.size())
@@ -739,8 +802,11 @@ void Session::applyParams(const std::vector<json>& updates) {
       JsonObject p(u["params"], "");
       applyObjectParams(scene_->desc.objects[object], p);
       p.finish();
+      if (int(object) == stepObject_ && u["params"].contains("time")) stop = true;
     }
     rebuildRenderers();
+    if (stop) stopPlayback(true);
+    if (stepObject_ >= 0) buildStepRenderers();  // the new parameters at every step
     sendJson({{"type", "params"}, {"objects", nlohmann::json::array()}});
     std::lock_guard<std::mutex> lock(mutex_);
     fullRequested_ = true;  // a new image of the current camera
@@ -749,11 +815,170 @@ void Session::applyParams(const std::vector<json>& updates) {
     scene_->desc = backup;
     try {
       rebuildRenderers();
+      if (stepObject_ >= 0) buildStepRenderers();
     } catch (const Error&) {
     }
     const auto* pe = dynamic_cast<const ProtocolError*>(&e);
     sendError(pe ? pe->code() : "invalid_params", e.what(), pe ? pe->field() : "", "set_params");
   }
+}
+
+int Session::Playback::due(Clock::time_point now, Clock::time_point* next, bool* ended) const {
+  const int count = last - first + 1;
+  if (ended) *ended = false;
+  const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / rate));
+  int64_t pos;  // steps after `first`, before wrapping
+  if (shown < 0) {
+    pos = startStep - first;
+    if (next) *next = now;
+  } else if (skip) {  // by the wall clock since the start
+    const int64_t k = int64_t(std::floor(std::chrono::duration<double>(now - started).count() * rate));
+    pos = int64_t(startStep - first) + k;
+    if (next) *next = started + (k + 1) * period;
+  } else {  // every step, at most `rate` per second
+    if (now < shownAt + period) {
+      if (next) *next = shownAt + period;
+      return shown;
+    }
+    pos = int64_t(shown - first) + 1;
+    if (next) *next = now;
+  }
+  if (!loop && pos >= count - 1) {
+    if (ended) *ended = true;
+    return last;
+  }
+  return first + int(pos % count);
+}
+
+void Session::buildStepRenderers() {
+  const size_t o = size_t(stepObject_);
+  int first, last;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!play_) return;
+    first = play_->first;
+    last = play_->last;
+  }
+  const std::shared_ptr<const Volume>& volume = scene_->data[o].volume;
+  std::vector<std::unique_ptr<ObjectRenderer>> renderers(size_t(volume->timeSteps()));
+  for (int k = first; k <= last; ++k) {
+    ObjectDesc d = scene_->desc.objects[o];
+    d.timeStep = k;
+    renderers[size_t(k)] = makeGridRenderer(volume, d, scene_->desc.lights, ctx_.accel);
+  }
+  stepRenderers_ = std::move(renderers);
+}
+
+void Session::stopPlayback(bool notify) {
+  if (stepObject_ < 0) return;
+  const int object = stepObject_;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    play_.reset();
+  }
+  stepRenderers_.clear();
+  stepObject_ = -1;
+  // The scene's own renderer shows the step the playback stopped at (trees are cached).
+  const ObjectDesc& d = scene_->desc.objects[size_t(object)];
+  scene_->renderers[size_t(object)] = makeGridRenderer(scene_->data[size_t(object)].volume, d, scene_->desc.lights, ctx_.accel);
+  if (notify)
+    sendJson({{"type", "playing"}, {"object", object}, {"playing", false}, {"step", d.timeStep},
+              {"steps", scene_->data[size_t(object)].volume->timeSteps()}});
+}
+
+void Session::startPlayback(const PlayRequest& r) {
+  auto fail = [&](const std::string& code, const std::string& message, const std::string& field) {
+    sendError(code, message, field, "play");
+  };
+  if (r.object >= int(scene_->data.size()))
+    return fail("invalid_field", "object: the scene has " + std::to_string(scene_->data.size()) + " objects", "object");
+  const DataSet& data = scene_->data[size_t(r.object)];
+  if (!data.volume || data.volume->timeSteps() < 2)
+    return fail("invalid_params",
+                "object " + std::to_string(r.object) + " has no time steps to play (a grid with time steps is needed)",
+                "object");
+  if (r.rate == 0.0) {
+    if (stepObject_ >= 0) {
+      stopPlayback(true);
+    } else {
+      const ObjectDesc& d = scene_->desc.objects[size_t(r.object)];
+      sendJson({{"type", "playing"}, {"object", r.object}, {"playing", false}, {"step", d.timeStep},
+                {"steps", data.volume->timeSteps()}});
+    }
+    return;
+  }
+  const int steps = data.volume->timeSteps();
+  const int first = r.from.value_or(0), last = r.to.value_or(steps - 1);
+  if (first >= steps) return fail("invalid_field", "from: the object has " + std::to_string(steps) + " time steps", "from");
+  if (last >= steps) return fail("invalid_field", "to: the object has " + std::to_string(steps) + " time steps", "to");
+  stopPlayback(false);
+  ObjectDesc& desc = scene_->desc.objects[size_t(r.object)];
+  // One tree per time step (thesis 3.14), built before the first frame.
+  const uint64_t perStep = treeBytesEstimate(*data.volume, desc);
+  const uint64_t needed = perStep * uint64_t(last - first);
+  const uint64_t used = ctx_.data.bytes() + ctx_.accel.bytes();
+  if (used + needed > ctx_.memoryBudget)
+    return fail("over_budget", "playing " + std::to_string(last - first + 1) + " time steps needs trees of about " +
+                                   formatBytes(needed) + " more; with " + formatBytes(used) +
+                                   " in use that exceeds the memory budget of " + formatBytes(ctx_.memoryBudget),
+                "");
+  Playback p;
+  p.object = r.object;
+  p.first = first;
+  p.last = last;
+  p.startStep = std::clamp(desc.timeStep, first, last);
+  p.rate = r.rate;
+  p.loop = r.loop;
+  p.skip = r.skip;
+  const size_t before = ctx_.accel.entries().size();
+  const auto start = Clock::now();
+  sendJson({{"type", "progress"}, {"stage", "build"}, {"fraction", 0.0}, {"message", "trees of every time step"}});
+  try {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      play_ = p;  // buildStepRenderers reads the range
+    }
+    stepObject_ = r.object;
+    buildStepRenderers();
+  } catch (const Error& e) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      play_.reset();
+    }
+    stepRenderers_.clear();
+    stepObject_ = -1;
+    return fail("invalid_params", e.what(), "");
+  }
+  const double ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+  sendJson({{"type", "progress"}, {"stage", "build"}, {"fraction", 1.0}, {"elapsed_ms", ms},
+            {"message", std::to_string(ctx_.accel.entries().size() - before) + " structures built"}});
+  // Memory per step: the step's field and the trees its renderer uses.
+  const FieldData& f = data.volume->fieldStep(desc.field, p.startStep);
+  uint64_t accelPerStep = 0;
+  {
+    // Cache names end in "'<source>' field '<field>' step <k>" (grid_kernels.cpp).
+    const std::string needle =
+        "'" + data.volume->source + "' field '" + desc.field + "' step " + std::to_string(p.startStep);
+    for (const AccelInfo& a : ctx_.accel.entries())
+      if (a.name.size() >= needle.size() && a.name.compare(a.name.size() - needle.size(), needle.size(), needle) == 0)
+        accelPerStep += a.bytes;
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    play_->started = Clock::now();
+  }
+  sendJson({{"type", "playing"},
+            {"object", r.object},
+            {"playing", true},
+            {"rate", r.rate},
+            {"loop", r.loop},
+            {"skip", r.skip},
+            {"from", first},
+            {"to", last},
+            {"step", p.startStep},
+            {"steps", steps},
+            {"data_bytes_per_step", f.bytes()},
+            {"accel_bytes_per_step", accelPerStep}});
 }
 
 json Session::openedMessage(int width, int height) const {

@@ -93,6 +93,24 @@ class Session {
     int object = 0;
     int preview = 64;
   };
+  // Time-series playback (thesis 3.14): one object's time steps at `rate` steps per second.
+  struct PlayRequest {
+    int object = 0;
+    double rate = 0.0;  // 0: stop
+    bool loop = true;
+    bool skip = true;   // real time: steps are dropped when frames take longer than 1 / rate
+    std::optional<int> from, to;
+  };
+  struct Playback {
+    int object = 0, first = 0, last = 0, startStep = 0;
+    double rate = 1.0;
+    bool loop = true, skip = true;
+    Clock::time_point started, shownAt;
+    int shown = -1;  // the step of the last frame rendered; -1: none yet
+    // The step due at `now`; *next (if given) is when it changes; *ended: the last step of
+    // a playback that does not loop.
+    int due(Clock::time_point now, Clock::time_point* next, bool* ended) const;
+  };
   struct PathRequest {
     std::string id;
     std::vector<CameraDesc> cameras;
@@ -117,6 +135,9 @@ class Session {
   void renderAndQueue(const Camera& camera, uint32_t seq, bool coarse, const nlohmann::json& extra,
                       std::optional<Clock::time_point> requested, const DepthBound* bound = nullptr);
   void sendSummary(const SummaryRequest& r);
+  void startPlayback(const PlayRequest& r);
+  void stopPlayback(bool notify);
+  void buildStepRenderers();
   void checkBudgetForTrees(const SceneDesc& desc);
   nlohmann::json openedMessage(int width, int height) const;
 
@@ -142,6 +163,8 @@ class Session {
   bool fullRequested_ = false;
   bool resendAll_ = false;
   std::optional<PathRequest> path_;
+  std::optional<PlayRequest> pendingPlay_;
+  std::optional<Playback> play_;
   StreamSettings stream_;
   bool progressive_ = true;
   bool sceneReady_ = false;
@@ -151,6 +174,10 @@ class Session {
   // worker-only
   std::unique_ptr<BuiltScene> scene_;
   std::vector<std::unique_ptr<ObjectRenderer>> coarseRenderers_;  // MIP at 32 levels while moving
+  // While playing: the played object's renderer per time step (null outside the range);
+  // their trees stay in the AccelCache while these hold them.
+  std::vector<std::unique_ptr<ObjectRenderer>> stepRenderers_;
+  int stepObject_ = -1;
   TileHistory history_;
   uint32_t frameId_ = 0;
 };

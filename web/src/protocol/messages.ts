@@ -84,6 +84,8 @@ export interface FrameMsg {
   encode_ms?: number; rays?: number; bytes?: number; path?: { id: string; index: number; count: number };
   /** The rays were cut at our RSDB depth bound of this seq. */
   depth_bound?: boolean;
+  /** The time step each object was rendered at (frames of a playback are keyed by it). */
+  time?: number[];
 }
 export interface SummaryMsg {
   type: 'summary'; object: number; kind: 'grid' | 'tetmesh'; scalar_type: string; range: [number, number];
@@ -100,9 +102,14 @@ export interface ParamsMsg { type: 'params'; objects?: unknown[] }
 export interface StatsMsg { type: 'stats'; [key: string]: unknown }
 export interface PongMsg { type: 'pong'; t?: number }
 export interface PathDoneMsg { type: 'path_done'; id: string; frames: number }
+/** Answer to play, and when a playback ends (playing false). */
+export interface PlayingMsg {
+  type: 'playing'; object: number; playing: boolean; step: number; steps: number; rate?: number; loop?: boolean;
+  skip?: boolean; from?: number; to?: number; data_bytes_per_step?: number; accel_bytes_per_step?: number;
+}
 
 export type ServerMsg = WelcomeMsg | ProgressMsg | OpenedMsg | FrameMsg | SummaryMsg | ErrorMsg | StreamMsg |
-  ParamsMsg | StatsMsg | PongMsg | PathDoneMsg;
+  ParamsMsg | StatsMsg | PongMsg | PathDoneMsg | PlayingMsg;
 
 /** Parameters of set_params the UI changes (scene.schema.json object keys except data). */
 export interface ObjectParams {
@@ -260,6 +267,10 @@ const kMessageChecks: Record<string, { required: string[]; fields: Record<string
   render_path: {
     required: ['id', 'path', 'viewport'],
     fields: { id: (v) => (typeof v === 'string' || Number.isInteger(v) ? null : 'a string or an integer'), path: (v) => (isObj(v) ? null : 'a camera path object'), viewport },
+  },
+  play: {
+    required: ['rate'],
+    fields: { object: int(0, 15), rate: (v) => (typeof v === 'number' && v >= 0 && v <= 1000 ? null : 'a number in [0, 1000] (0 stops)'), loop: bool, skip: bool, from: int(0, 1000000), to: int(0, 1000000) },
   },
   get_stats: { required: [], fields: {} },
   get_summary: { required: [], fields: { object: int(0, 15), preview: (v) => (v !== 1 && int(0, 128)(v) === null ? null : '0 (no preview) or an integer in 2..128') } },

@@ -9,11 +9,18 @@
 import type { App } from '../app';
 import {
   kColormaps, kColorEncodings, kDefaultColormap, kDepthCompressions, kDepthEncodings, kIsoModes, labelKind, modesFor, valueColoring,
-  type Colormap, type ObjectParams, type OpenedMsg, type OpenedObject, type RenderMode, type StreamSettings, type SummaryMsg, type WelcomeMsg,
+  type Colormap, type ObjectParams, type OpenedMsg, type OpenedObject, type PlayingMsg, type RenderMode, type StreamSettings, type SummaryMsg, type WelcomeMsg,
 } from '../protocol/messages';
 import { TransferFunctionEditor } from './tf_editor';
 import { formatNumber, niceLength } from '../render/overlays';
 import { transferFunctionPoints, type OpacityPoint } from '../render/transfer_function';
+
+function formatBytesShort(n: number): string {
+  if (n < 1024) return `${n} B`;
+  if (n < 1024 * 1024) return `${(n / 1024).toFixed(1)} KiB`;
+  if (n < 1024 ** 3) return `${(n / 1024 ** 2).toFixed(1)} MiB`;
+  return `${(n / 1024 ** 3).toFixed(2)} GiB`;
+}
 
 function el<K extends keyof HTMLElementTagNameMap>(tag: K, attrs: Record<string, string> = {}, ...children: (Node | string)[]): HTMLElementTagNameMap[K] {
   const e = document.createElement(tag);
@@ -71,6 +78,11 @@ export class Controls {
   private readonly meshClip = checkbox('mesh-clip', false);
   private readonly isoLines = el('input', { id: 'iso-lines', type: 'number', min: '0', max: '1000', step: '1', value: '0' });
   private readonly tetSection: HTMLElement;
+  private readonly timeSection: HTMLElement;
+  private readonly time = range('time', 0, 0, 1, 0);
+  private readonly timeValue = el('output', { id: 'time-value', for: 'time' });
+  private readonly playButton = el('button', { id: 'play', type: 'button' }, 'play');
+  private readonly playRate = el('input', { id: 'play-rate', type: 'number', min: '0.1', max: '60', step: '0.5', value: '5' });
   private readonly colorEncoding = select('color-encoding', kColorEncodings);
   private readonly jpegQuality = range('jpeg-quality', 10, 100, 1, 85);
   private readonly depthEncoding = select('depth-encoding', kDepthEncodings);
@@ -123,6 +135,11 @@ export class Controls {
       labelled('clip whole tets', this.meshClip),
       labelled('iso lines (0 = none)', this.isoLines));
     this.tetSection.hidden = true;
+    this.timeSection = el('section', { id: 'time-options' }, el('h2', {}, 'Time steps'),
+      labelled('time step', this.time, this.timeValue),
+      labelled('steps per second', this.playRate),
+      el('div', { class: 'field' }, this.playButton));
+    this.timeSection.hidden = true;
     panel.append(
       el('h1', {}, 'Raystream'),
       this.status,
@@ -137,6 +154,7 @@ export class Controls {
         labelled('shadows', this.shadows),
         this.labelsBox),
       this.tetSection,
+      this.timeSection,
       el('section', {}, this.tfHeading,
         labelled('colour map', this.colormap),
         this.tf.element),
@@ -183,6 +201,18 @@ export class Controls {
     this.meshEdges.addEventListener('change', () => this.queue({ mesh_edges: this.meshEdges.checked }));
     this.meshClip.addEventListener('change', () => this.queue({ mesh_clip: this.meshClip.checked }));
     this.isoLines.addEventListener('change', () => this.queue({ iso_lines: Math.round(Number(this.isoLines.value)) }));
+    this.time.addEventListener('input', () => {
+      this.timeValue.textContent = this.time.value;
+      this.queue({ time: Number(this.time.value) }); // stops a playback (protocol.md)
+    });
+    this.playButton.addEventListener('click', () => {
+      const rate = Number(this.playRate.value);
+      if (!(rate > 0 && rate <= 1000)) {
+        this.app.reportError(`steps per second: "${this.playRate.value}" must be a number in (0, 1000]`);
+        return;
+      }
+      this.app.play(this.app.playing ? 0 : rate);
+    });
     this.colormap.addEventListener('change', () => {
       const map = this.colormap.value as Colormap;
       this.tf.set(this.tf.window, this.displayMap());
@@ -292,9 +322,35 @@ export class Controls {
     this.meshEdges.checked = false;
     this.meshClip.checked = false;
     this.isoLines.value = '0';
+    const steps = obj?.time_steps ?? 1;
+    this.timeSection.hidden = steps < 2;
+    this.time.max = String(Math.max(0, steps - 1));
+    this.time.value = '0';
+    this.timeValue.textContent = '0';
+    this.playButton.textContent = 'play';
     const what = obj?.kind === 'tetmesh' ? `tet mesh, ${obj.tets ?? '?'} tets` : `${obj?.kind ?? ''} ${obj?.dims?.join('x') ?? ''} ${obj?.type ?? ''}`;
     this.setStatus(`scene open: ${obj?.data ?? ''} (${what})`);
     this.updateRows();
+  }
+
+  /** The time step of the frame shown (while playing, the slider follows). */
+  onTime(steps: number[]): void {
+    const t = steps[this.app.objectIndex];
+    if (t === undefined) return;
+    this.time.value = String(t);
+    this.timeValue.textContent = String(t);
+  }
+
+  onPlaying(m: PlayingMsg): void {
+    if (m.object !== this.app.objectIndex) return;
+    this.playButton.textContent = m.playing ? 'pause' : 'play';
+    const steps: number[] = [];
+    steps[m.object] = m.step;
+    this.onTime(steps);
+    if (!m.playing) this.setStatus(`stopped at time step ${m.step} of ${m.steps}`);
+    if (m.playing && m.data_bytes_per_step !== undefined) {
+      this.setStatus(`playing ${m.steps} steps at ${m.rate} / s (per step: data ${formatBytesShort(m.data_bytes_per_step)}, trees ${formatBytesShort(m.accel_bytes_per_step ?? 0)})`);
+    }
   }
 
   onParams(p: ObjectParams): void {

@@ -96,11 +96,12 @@ struct VolumeGen {
   std::function<double(int64_t, int64_t, int64_t, const std::array<int64_t, 3>&)> discrete;
 };
 
-double marschnerLobb(double x, double y, double z) {
+// Time steps shift the phase of the rings (t = 0: the classic function).
+double marschnerLobb(double x, double y, double z, double t = 0.0) {
   constexpr double fM = 6.0, alpha = 0.25;
   const double pi = std::numbers::pi;
   const double r = std::sqrt(x * x + y * y);
-  const double rho = std::cos(2.0 * pi * fM * std::cos(pi * r / 2.0));
+  const double rho = std::cos(2.0 * pi * fM * std::cos(pi * r / 2.0) + 2.0 * pi * t);
   return (1.0 - std::sin(pi * z / 2.0) + alpha * (1.0 + rho)) / (2.0 * (1.0 + alpha));
 }
 
@@ -108,7 +109,7 @@ VolumeGen volumeGenerator(const std::string& spec, const std::string& name,
                           const std::map<std::string, std::string>& options) {
   VolumeGen g;
   if (name == "marschner-lobb") {
-    g.f = [](double x, double y, double z, double) { return marschnerLobb(x, y, z); };
+    g.f = [](double x, double y, double z, double t) { return marschnerLobb(x, y, z, t); };
   } else if (name == "sphere") {
     // The centre moves along x over time so time steps differ.
     g.f = [](double x, double y, double z, double t) {
