@@ -400,6 +400,51 @@ class DefaultServer(unittest.TestCase):
         self.assertIn("4 time steps", errors[1]["message"])
         self.assertEqual(summary["kind"], "grid")
 
+    def test_label_volume_with_intensity(self):
+        """Label + intensity (AAL atlas colours, ch2 opacity): opened and summary name the
+        label data and its labels; toggling labels re-renders without a rebuild; label_data
+        is confined to the data root like data."""
+        scene = {"objects": [{"data": "ch2.nii.gz", "label_data": "aal.nii.gz", "mode": "volume",
+                              "labels": list(range(1, 40))}]}
+        size = (96, 96)
+
+        async def go():
+            async with self.client() as c:
+                await c.hello()
+                opened = await c.open(scene, size)
+                cam = opened["camera"]
+                some = await c.render(cam["modelview"], cam["projection"], size)
+                summary = await c.summary(0, 0)
+                await c.send({"type": "set_params", "labels": list(range(1, 117))})
+                await c.recv_json({"params"})
+                progress = [m for m in c.messages if m["type"] == "progress" and m.get("stage") == "build"]
+                built = progress[-1]["message"] if progress else ""
+                every = await c.read_frame()
+                await c.send({"type": "set_params", "label_data": "ch2.nii.gz"})
+                not_settable = await c.recv_json({"error"})
+                errors = []
+                for bad in ("../ch2.nii.gz", "/etc/passwd", "nothing.nii.gz"):
+                    await c.send({"type": "open", "scene": {"objects": [
+                        {"data": "ch2.nii.gz", "label_data": bad, "mode": "volume", "labels": [1]}]}})
+                    errors.append(await c.recv_json({"error"}))
+                await c.send({"type": "open", "scene": {"objects": [
+                    {"data": "ch2better.nii.gz", "label_data": "aal.nii.gz", "mode": "volume", "labels": [1]}]}})
+                errors.append(await c.recv_json({"error"}))
+                return opened, some, summary, built, every, not_settable, errors
+
+        opened, some, summary, built, every, not_settable, errors = run(go())
+        self.assertEqual(opened["objects"][0]["label_data"], "aal.nii.gz")
+        self.assertIn("labels+intensity", opened["objects"][0]["renderer"])
+        self.assertTrue(summary["label_data"])
+        self.assertEqual(summary["labels"], list(range(0, 117)))
+        self.assertEqual(built, "0 structures built")
+        a, b = (int((f.rgba[..., 3] > 0).sum()) for f in (some, every))
+        self.assertGreater(a, 300)
+        self.assertGreater(b, a)
+        self.assertEqual((not_settable["code"], not_settable["field"]), ("invalid_field", "label_data"))
+        self.assertEqual([e["code"] for e in errors], ["invalid_path", "invalid_path", "not_found", "load_failed"])
+        self.assertIn("same grid", errors[3]["message"])
+
     def test_depth_bound_cuts_the_rays(self):
         """The implicit merge across the network (RSDB): a MIP frame with the client's depth
         as the rays' far bound holds only what is in front of it."""

@@ -205,6 +205,10 @@ int runBench(int argc, char** argv) {
   args.option("mip-levels", "N", "MIP grey levels (0 = exact, default)");
   args.option("mip-threshold", "V", "MIP background-noise threshold (values at or below are not shown)");
   args.option("labels", "L,L,...", "label values to show (grids: label fields, bitmask tree; tets: regions)");
+  args.option("label-data", "FILE|gen:...", "grids, volume mode with --labels: labels from this data set on the same "
+                                           "grid; colour by label, opacity by --data through the transfer function");
+  args.option("label-opacity", "A", "volume mode with --labels and no --label-data: opacity per unit distance "
+                                    "(default 0.5)");
   args.option("accel", "KIND", std::string("grid acceleration: ") + kAccelNames + " (default auto)");
   args.option("size", "WxH", "viewport (default 512x512)");
   args.option("frames", "N", "frames of the orbit (default 50)");
@@ -252,6 +256,12 @@ int runBench(int argc, char** argv) {
   object.mipLevels = args.getInt("mip-levels", 0, 0, 65536);
   if (args.has("mip-threshold")) object.mipThreshold = parseNumber(args, "mip-threshold");
   if (args.has("labels")) object.labels = parseLabels(args.get("labels"));
+  object.labelData = args.get("label-data");
+  if (args.has("label-opacity")) {
+    object.labelOpacity = parseNumber(args, "label-opacity");
+    if (!(object.labelOpacity >= 0.0 && object.labelOpacity <= 1.0))
+      throw Error("raystream bench: --label-opacity must be in [0, 1]");
+  }
   object.earlyTermination = !args.has("no-early-termination");
   object.colorField = args.get("color-field");
   object.isoLines = args.getInt("iso-lines", 0, 0, 1000);
@@ -293,6 +303,14 @@ int runBench(int argc, char** argv) {
     volume = upsample(*volume, object.field, object.timeStep, upsampleFactor, LoadOptions{}.budget());
     object.timeStep = 0;
   }
+  std::shared_ptr<const Volume> labelVolume;
+  if (!object.labelData.empty()) {
+    if (mesh) throw Error("raystream bench: --label-data is for grids");
+    if (upsampleFactor > 1) throw Error("raystream bench: --label-data and --upsample do not combine");
+    labelVolume = openData(object.labelData).volume;
+    if (!labelVolume) throw errorf("raystream bench: --label-data '", object.labelData, "' is not a grid");
+    checkLabelData(*volume, *labelVolume, object);
+  }
   const ValueRange range = mesh ? data.mesh->field(object.field).range()
                                 : volume->fieldStep(object.field, object.timeStep).range();
   object.iso = args.has("iso") ? parseNumber(args, "iso") : 0.5 * (range.min + range.max);
@@ -317,7 +335,7 @@ int runBench(int argc, char** argv) {
     tetAccel = std::make_shared<TetAccel>(TetAccel::build(*data.mesh, f, data.mesh->bounds().center()));
     renderer = makeTetRenderer(data.mesh, object, scene.lights, tetAccel);
   } else {
-    renderer = makeGridRenderer(volume, object, scene.lights, cache);
+    renderer = makeGridRenderer(volume, object, scene.lights, cache, labelVolume);
   }
   // --play: a renderer (and tree) per time step, frame f shows step (time + f) mod steps.
   const bool play = args.has("play");
@@ -327,7 +345,7 @@ int runBench(int argc, char** argv) {
     for (int k = 0; k < volume->timeSteps(); ++k) {
       ObjectDesc o = object;
       o.timeStep = k;
-      stepRenderers.push_back(makeGridRenderer(volume, o, scene.lights, cache));
+      stepRenderers.push_back(makeGridRenderer(volume, o, scene.lights, cache, labelVolume));
     }
   }
   const double buildS = std::chrono::duration<double>(std::chrono::steady_clock::now() - buildStart).count();
@@ -416,7 +434,7 @@ int runBench(int argc, char** argv) {
       out["error"] = referenceErrors(*ref, run, compare, cameras, bounds, width, height, tetAccel->meanEdge(),
                                      std::max(1e-30, double(range.max - range.min)), valueErrors);
     } else {
-      auto ref = makeReferenceObject(DataSet{volume, nullptr}, object, scene.lights);
+      auto ref = makeReferenceObject(DataSet{volume, nullptr}, object, scene.lights, labelVolume);
       out["error"] = referenceErrors(*ref, run, compare, cameras, bounds, width, height, volume->minCellSize(),
                                      std::max(1e-30, range.max - range.min), valueErrors);
     }

@@ -118,24 +118,31 @@ SceneDesc DataAccess::scene(const std::string& name, const TokenGrant* grant) co
   } catch (const Error& e) {
     throw ProtocolError("internal", std::string("scene '") + name + "' is broken: " + e.what());
   }
-  for (size_t i = 0; i < s.objects.size(); ++i) {
-    std::string& data = s.objects[i].data;
-    const std::string field = "scene '" + name + "' objects[" + std::to_string(i) + "].data";
+  // A grant of "scene:NAME" covers the scene's data; otherwise each source must be granted.
+  const bool sceneGranted = grant && allowed("scene:" + name, grant);
+  const auto confine = [&](std::string& data, const std::string& field) {
     if (fs::path(data).is_absolute()) {
       const std::string canon = fs::weakly_canonical(data, ec).string();
       if (canon.rfind(root_ + "/", 0) != 0) throw ProtocolError("forbidden", field + ": outside the data root");
       data = relativeName(canon);
     }
-    // A grant of "scene:NAME" covers the scene's data; otherwise each source must be granted.
-    const bool sceneGranted = grant && allowed("scene:" + name, grant);
     data = resolve(data, sceneGranted ? nullptr : grant, field);
+  };
+  for (size_t i = 0; i < s.objects.size(); ++i) {
+    const std::string where = "scene '" + name + "' objects[" + std::to_string(i) + "].";
+    confine(s.objects[i].data, where + "data");
+    if (!s.objects[i].labelData.empty()) confine(s.objects[i].labelData, where + "label_data");
   }
   return s;
 }
 
 void DataAccess::resolveScene(SceneDesc& s, const TokenGrant* grant) const {
-  for (size_t i = 0; i < s.objects.size(); ++i)
-    s.objects[i].data = resolve(s.objects[i].data, grant, "scene.objects[" + std::to_string(i) + "].data");
+  for (size_t i = 0; i < s.objects.size(); ++i) {
+    const std::string where = "scene.objects[" + std::to_string(i) + "].";
+    s.objects[i].data = resolve(s.objects[i].data, grant, where + "data");
+    if (!s.objects[i].labelData.empty())
+      s.objects[i].labelData = resolve(s.objects[i].labelData, grant, where + "label_data");
+  }
 }
 
 }  // namespace rs

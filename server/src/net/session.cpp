@@ -730,7 +730,7 @@ void Session::rebuildRenderers() {
     if (scene_->data[i].volume && desc.objects[i].mode == RenderMode::kMip && desc.objects[i].mipLevels == 0) {
       ObjectDesc fast = desc.objects[i];
       fast.mipLevels = 32;
-      coarseRenderers_[i] = makeGridRenderer(scene_->data[i].volume, fast, desc.lights, ctx_.accel);
+      coarseRenderers_[i] = makeGridRenderer(scene_->data[i].volume, fast, desc.lights, ctx_.accel, scene_->labelData[i]);
     }
   }
   const double ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
@@ -864,7 +864,7 @@ void Session::buildStepRenderers() {
   for (int k = first; k <= last; ++k) {
     ObjectDesc d = scene_->desc.objects[o];
     d.timeStep = k;
-    renderers[size_t(k)] = makeGridRenderer(volume, d, scene_->desc.lights, ctx_.accel);
+    renderers[size_t(k)] = makeGridRenderer(volume, d, scene_->desc.lights, ctx_.accel, scene_->labelData[o]);
   }
   stepRenderers_ = std::move(renderers);
 }
@@ -880,7 +880,8 @@ void Session::stopPlayback(bool notify) {
   stepObject_ = -1;
   // The scene's own renderer shows the step the playback stopped at (trees are cached).
   const ObjectDesc& d = scene_->desc.objects[size_t(object)];
-  scene_->renderers[size_t(object)] = makeGridRenderer(scene_->data[size_t(object)].volume, d, scene_->desc.lights, ctx_.accel);
+  scene_->renderers[size_t(object)] = makeGridRenderer(scene_->data[size_t(object)].volume, d, scene_->desc.lights,
+                                                       ctx_.accel, scene_->labelData[size_t(object)]);
   if (notify)
     sendJson({{"type", "playing"}, {"object", object}, {"playing", false}, {"step", d.timeStep},
               {"steps", scene_->data[size_t(object)].volume->timeSteps()}});
@@ -1000,6 +1001,11 @@ json Session::openedMessage(int width, int height) const {
       obj["range"] = {f.range().min, f.range().max};
       obj["time_steps"] = d.volume->timeSteps();
       obj["accel"] = accelName(resolveGridAccel(o));
+      if (const auto& lv = scene_->labelData[i]) {
+        std::string l = lv->source;
+        if (l.rfind(ctx_.access.root() + "/", 0) == 0) l = l.substr(ctx_.access.root().size() + 1);
+        obj["label_data"] = l;
+      }
     } else {
       const ValueRange r = d.mesh->field(o.field).range();
       obj["kind"] = "tetmesh";
@@ -1063,7 +1069,14 @@ void Session::sendSummary(const SummaryRequest& r) {
   msg["field"] = d.volume ? d.volume->field(o.field).name : d.mesh->field(o.field).name;
   msg["range"] = {s.range.min, s.range.max};
   msg["histogram"] = {{"lo", s.range.min}, {"hi", s.range.max}, {"counts", s.histogram}};
-  if (s.hasLabels) msg["labels"] = s.labels;
+  if (const auto& lv = scene_->labelData[size_t(r.object)]) {
+    // label + intensity: the toggles are label_data's labels
+    const FieldSummary ls = summarizeGridField(*lv, checkLabelData(*d.volume, *lv, o), 0);
+    if (ls.hasLabels) msg["labels"] = ls.labels;
+    msg["label_data"] = true;
+  } else if (s.hasLabels) {
+    msg["labels"] = s.labels;
+  }
   if (!s.preview.empty()) {
     const Box3d b = d.volume->bounds();
     msg["preview"] = {{"dims", s.previewDims},

@@ -94,6 +94,12 @@ struct ObjectDesc {
   // with the bitmask tree); empty: the field is scalar.
   // Tet meshes: the regions shown (the mesh's per-tet "region" ids; thesis 4.5.1.1).
   std::vector<int64_t> labels;
+  // Grids, mode volume with labels: a second data set on the same grid whose (first)
+  // field holds the labels (label + intensity: colour by label, opacity by this object's
+  // field through the transfer function). Empty: the object's field is the label field,
+  // shown with labelOpacity (per unit distance of the transfer function).
+  std::string labelData;
+  double labelOpacity = 0.5;
   // Volume rendering and x-ray.
   TransferFunction transferFunction;
   bool earlyTermination = true;  // stop rays once their opacity reaches 0.995

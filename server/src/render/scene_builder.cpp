@@ -19,6 +19,15 @@ BuiltScene loadScene(const SceneDesc& desc, DataCache& cache) {
     const ObjectDesc& o = desc.objects[i];
     try {
       DataSet d = cache.get(o.data);
+      std::shared_ptr<const Volume> labels;
+      if (!o.labelData.empty()) {
+        if (!d.volume) throw Error("label_data is for grids; tet meshes have regions ('labels')");
+        DataSet l = cache.get(o.labelData);
+        if (!l.volume) throw errorf("label_data '", o.labelData, "' is not a grid");
+        checkLabelData(*d.volume, *l.volume, o);
+        labels = l.volume;
+      }
+      scene.labelData.push_back(labels);
       if (d.volume) {
         d.volume->fieldStep(o.field, o.timeStep);  // throws with the names that exist
         scene.bounds.extend(gridObjectBounds(*d.volume, o));
@@ -45,7 +54,8 @@ void makeRenderers(BuiltScene& scene, AccelCache& accel) {
     try {
       if (scene.data[i].volume) {
         scene.renderers.push_back(
-            makeGridRenderer(scene.data[i].volume, scene.desc.objects[i], scene.desc.lights, accel));
+            makeGridRenderer(scene.data[i].volume, scene.desc.objects[i], scene.desc.lights, accel,
+                             scene.labelData[i]));
       } else {
         scene.renderers.push_back(
             makeTetRenderer(scene.data[i].mesh, scene.desc.objects[i], scene.desc.lights, accel));
@@ -60,7 +70,7 @@ std::vector<std::unique_ptr<ReferenceObject>> makeReferenceObjects(const BuiltSc
   std::vector<std::unique_ptr<ReferenceObject>> out;
   for (size_t i = 0; i < scene.data.size(); ++i) {
     try {
-      out.push_back(makeReferenceObject(scene.data[i], scene.desc.objects[i], scene.desc.lights));
+      out.push_back(makeReferenceObject(scene.data[i], scene.desc.objects[i], scene.desc.lights, scene.labelData[i]));
     } catch (const Error& e) {
       throw errorf("objects[", i, "]: ", e.what());
     }

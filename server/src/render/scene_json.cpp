@@ -52,6 +52,12 @@ ObjectDesc parseObject(JsonObject& j, const std::string& baseDir) {
   if (o.data.empty()) j.fail("data", "must name a file or a generator (gen:NAME:SIZE)");
   if (!isGeneratorSpec(o.data) && std::filesystem::path(o.data).is_relative() && !baseDir.empty())
     o.data = (std::filesystem::path(baseDir) / o.data).lexically_normal().string();
+  if (j.has("label_data")) {
+    o.labelData = j.string("label_data");
+    if (o.labelData.empty()) j.fail("label_data", "must name a file or a generator (gen:NAME:SIZE)");
+    if (!isGeneratorSpec(o.labelData) && std::filesystem::path(o.labelData).is_relative() && !baseDir.empty())
+      o.labelData = (std::filesystem::path(baseDir) / o.labelData).lexically_normal().string();
+  }
   applyObjectParams(o, j);
   j.finish();
   return o;
@@ -142,6 +148,7 @@ void applyObjectParams(ObjectDesc& o, JsonObject& j) {
     o.transferFunction = std::move(f);
   }
   if (j.has("early_termination")) o.earlyTermination = *j.optBool("early_termination");
+  if (j.has("label_opacity")) o.labelOpacity = j.number("label_opacity", 0.0, 1.0);
   if (j.has("sample_step")) o.sampleStep = j.number("sample_step", 1.0 / 64.0, 16.0);
   if (j.has("color_field")) o.colorField = j.string("color_field");
   if (j.has("iso_lines")) o.isoLines = int(j.integer("iso_lines", 0, 1000));

@@ -6,7 +6,9 @@
 // pixels (faint rims: a sample of the fine reference sees a value the coarse one steps
 // over); skipping by the max tree changes nothing beyond float rounding (PSNR >= 55 dB
 // against the same sampler visiting every cell); a transfer-function change needs no
-// rebuild (the tree cache holds one tree).
+// rebuild (the tree cache holds one tree). Label volumes (label colours, coverage-weighted
+// label_opacity or intensity opacity) meet the same PSNR; bitmask skipping is exact
+// against entering every node; toggling labels builds nothing.
 #include <gtest/gtest.h>
 
 #include "data/source.h"
@@ -117,6 +119,87 @@ TEST(GridVolume, BadOptionsAreClearErrors) {
   o = volumeObject("x", RenderMode::kXray);
   o.labels = {1};
   EXPECT_NE(test::errorOf([&] { makeGridRenderer(vol, o, {}, cache); }).find("labels"), std::string::npos);
+}
+
+ObjectDesc labelVolume(const std::string& labels, std::vector<int64_t> shown, const std::string& intensity = "") {
+  ObjectDesc o = volumeObject(intensity.empty() ? labels : intensity, RenderMode::kVolume);
+  o.labels = std::move(shown);
+  if (!intensity.empty()) o.labelData = labels;
+  return o;
+}
+
+TEST(GridVolume, LabelVolumesMatchTheReference) {
+  // Labels alone: shells of gen:labels, three of eight shown.
+  ObjectDesc lab = labelVolume("gen:labels:40", {2, 3, 5});
+  lab.labelOpacity = 0.3;
+  expectClose(test::renderBoth(lab, orbit(0.4, 0.5, 3.5)), "labels");
+  lab.earlyTermination = false;
+  expectClose(test::renderBoth(lab, orbit(2.0, -0.6, 3.0)), "labels, no early termination");
+  // Label + intensity: opacity by Marschner-Lobb through the default and a sparse TF.
+  ObjectDesc li = labelVolume("gen:labels:40", {1, 2, 4, 7}, "gen:marschner-lobb:40");
+  expectClose(test::renderBoth(li, orbit(0.9, 0.3, 3.5)), "labels + intensity, default tf");
+  li.transferFunction = mostlyTransparent();
+  expectClose(test::renderBoth(li, orbit(-1.2, 0.7, 3.5)), "labels + intensity, transparent tf");
+  // uint8 intensity on a uint16 label field, clipped.
+  ObjectDesc u = labelVolume("gen:labels:33:type=uint16", {3, 4, 5, 6}, "gen:marschner-lobb:33:type=uint8");
+  u.clipBox = Box3d{Vec3d(-1, -0.7, -1), Vec3d(0.5, 1, 1)};
+  expectClose(test::renderBoth(u, orbit(0.3, 0.2, 3.5)), "uint16 labels, uint8 intensity, clipped");
+}
+
+TEST(GridVolume, LabelSkippingIsExactAndTogglingBuildsNothing) {
+  const Camera cam = orbit(1.1, 0.4, 3.5);
+  for (const std::string intensity : {"", "gen:marschner-lobb:36"}) {
+    ObjectDesc skip = labelVolume("gen:labels:36", {4, 6}, intensity);
+    ObjectDesc every = skip;
+    every.accel = AccelKind::kNone;
+    const auto a = test::renderBoth(skip, cam), b = test::renderBoth(every, cam);
+    for (size_t i = 0; i < a.fast.pixelCount() * 4; ++i)
+      ASSERT_EQ(a.fast.rgba[i], b.fast.rgba[i]) << "pixel " << i / 4 << " '" << intensity << "'";
+  }
+  DataCache data;
+  AccelCache accel;
+  SceneDesc desc;
+  desc.objects = {labelVolume("gen:labels:32", {1}, "gen:sphere:32")};
+  desc.objects[0].transferFunction.points = {{0.0, Vec3d(1.0), 0.4}, {1.0, Vec3d(1.0), 0.4}};
+  BuiltScene scene = loadScene(desc, data);
+  makeRenderers(scene, accel);
+  const size_t trees = accel.entries().size();
+  std::vector<size_t> hits;
+  for (const std::vector<int64_t>& shown : {std::vector<int64_t>{1}, {1, 2, 3}, {8}}) {
+    scene.desc.objects[0].labels = shown;
+    makeRenderers(scene, accel);
+    const Frame f = renderFrame(scene.objects(), cam, {});
+    size_t n = 0;
+    for (size_t i = 0; i < f.pixelCount(); ++i) n += f.rgba[i * 4 + 3] > 0.01f;
+    hits.push_back(n);
+  }
+  EXPECT_EQ(accel.entries().size(), trees);
+  EXPECT_LT(hits[0], hits[1]);  // more shells shown cover more pixels
+  EXPECT_GT(hits[2], 0u);
+}
+
+TEST(GridVolume, LabelDataErrors) {
+  AccelCache cache;
+  DataCache data;
+  SceneDesc desc;
+  desc.objects = {labelVolume("gen:labels:20", {1}, "gen:sphere:24")};
+  EXPECT_NE(test::errorOf([&] { loadScene(desc, data); }).find("same grid"), std::string::npos);
+  desc.objects = {labelVolume("gen:sphere:24", {1}, "gen:sphere:24")};
+  EXPECT_NE(test::errorOf([&] { loadScene(desc, data); }).find("integer"), std::string::npos);
+  desc.objects = {labelVolume("gen:labels:24", {1}, "gen:sphere:24")};
+  desc.objects[0].mode = RenderMode::kIso;
+  BuiltScene scene = loadScene(desc, data);
+  EXPECT_NE(test::errorOf([&] { makeRenderers(scene, cache); }).find("mode volume"), std::string::npos);
+  scene.desc.objects[0].mode = RenderMode::kVolume;
+  scene.desc.objects[0].labels.clear();
+  EXPECT_NE(test::errorOf([&] { makeRenderers(scene, cache); }).find("needs 'labels'"), std::string::npos);
+  scene.desc.objects[0].labels = {1};
+  scene.desc.objects[0].accel = AccelKind::kMaxOpt;
+  EXPECT_NE(test::errorOf([&] { makeRenderers(scene, cache); }).find("bitmask"), std::string::npos);
+  // Labels on a float field in volume mode without label_data.
+  auto vol = openData("gen:sphere:8").volume;
+  ObjectDesc f = labelVolume("gen:sphere:8", {1});
+  EXPECT_NE(test::errorOf([&] { makeGridRenderer(vol, f, {}, cache); }).find("integer"), std::string::npos);
 }
 
 }  // namespace

@@ -70,6 +70,8 @@ export interface OpenedObject {
   data: string; mode: RenderMode; renderer?: string; kind: DataKind;
   dims?: [number, number, number]; type?: string; range?: [number, number]; time_steps?: number;
   accel?: string; iso?: number; tets?: number;
+  /** Label + intensity: the data set holding the labels. */
+  label_data?: string;
   /** Not sent by protocol-1 servers today; read when present. */
   labels?: number[];
 }
@@ -94,6 +96,8 @@ export interface SummaryMsg {
   regions?: number[];
   fields?: string[];
   field?: string;
+  /** The labels are those of the object's label_data (label + intensity). */
+  label_data?: boolean;
   preview?: { dims: [number, number, number]; bounds: BoundsMsg; data: string };
 }
 export interface ErrorMsg { type: 'error'; code: string; message: string; field?: string; request?: string }
@@ -130,6 +134,7 @@ export interface ObjectParams {
   transfer_function?: TransferFunction;
   early_termination?: boolean;
   sample_step?: number;
+  label_opacity?: number;
   color_field?: string;
   iso_lines?: number;
   mesh_edges?: boolean;
@@ -247,7 +252,7 @@ const kObjectParamChecks: Record<string, Check> = {
   window: nullable(numArray(2)), accel: oneOf(kAccels), material, colormap: oneOf(kColormaps), clip_box: nullable(box),
   packet: oneOf([1, 4, 8]), shadows: bool, mip_levels: int(0, 65536), mip_threshold: nullable(num),
   labels: (v) => (Array.isArray(v) && v.length >= 1 && v.every((x) => Number.isInteger(x)) ? null : 'a non-empty list of integers'),
-  transfer_function: transferFunction, early_termination: bool, sample_step: (v) => (typeof v === 'number' && v >= 1 / 64 && v <= 16 ? null : 'a number in [1/64, 16]'), color_field: str(), iso_lines: int(0, 1000),
+  transfer_function: transferFunction, early_termination: bool, sample_step: (v) => (typeof v === 'number' && v >= 1 / 64 && v <= 16 ? null : 'a number in [1/64, 16]'), label_opacity: range01, color_field: str(), iso_lines: int(0, 1000),
   mesh_edges: bool, mesh_clip: bool,
 };
 

@@ -95,6 +95,56 @@ std::unique_ptr<ObjectRenderer> makeTreeRenderer(std::shared_ptr<const Volume> v
   }
 }
 
+// The object with the default transfer function (from the field's histogram, cached)
+// when volume mode has no points.
+ObjectDesc withDefaultTransferFunction(const std::shared_ptr<const Volume>& volume, const FieldData& field,
+                                       const ObjectDesc& desc, AccelCache& cache) {
+  ObjectDesc resolved = desc;
+  if (desc.mode != RenderMode::kVolume || !desc.transferFunction.points.empty()) return resolved;
+  struct DefaultTf {
+    TransferFunction tf;
+    uint64_t bytes() const { return sizeof(*this) + tf.points.size() * sizeof(TransferFunction::Point); }
+  };
+  // Keyed by window and colour map: the default depends on both.
+  double lo, hi;
+  valueWindow(field.range(), desc, lo, hi);
+  const std::string key = "default-tf " + desc.colormap + " " + std::to_string(lo) + " " + std::to_string(hi) + " " +
+                          std::to_string(desc.transferFunction.unitDistance);
+  const int variant = int(std::hash<std::string>{}(key) & 0x3fffffff);
+  auto d = cache.get<DefaultTf>(volume, field, variant, cacheName("default-tf", *volume, desc, field.type()),
+                                [&] { return DefaultTf{defaultGridTransferFunction(field, desc)}; });
+  resolved.transferFunction = d->tf;
+  return resolved;
+}
+
+// Label volumes: the bitmask tree of the label field (skipping unselected labels) or, with
+// accel none, the same sampler entering every node; intensity from the object's own field
+// when the labels come from label_data.
+template <typename TL>
+std::unique_ptr<ObjectRenderer> makeLabelVolumeRenderer(std::shared_ptr<const Volume> volume, const FieldData& field,
+                                                        std::shared_ptr<const Volume> labelVolume,
+                                                        const FieldData& labels, const ObjectDesc& desc,
+                                                        const std::vector<Light>& lights, AccelCache& cache) {
+  const AccelKind accel = desc.accel == AccelKind::kAuto ? AccelKind::kBitmask : desc.accel;
+  if (accel != AccelKind::kBitmask && accel != AccelKind::kNone)
+    throw errorf("label volumes use accel bitmask (or none), not '", accelName(accel), "'");
+  const bool skip = accel == AccelKind::kBitmask;
+  ObjectDesc named = desc;
+  named.field = labelVolume == volume ? desc.field : "";
+  auto tree = cache.get<BitmaskTree<TL>>(labelVolume, labels, 0, cacheName("bitmask", *labelVolume, named, labels.type()),
+                                         [&] { return BitmaskTree<TL>(*labelVolume, labels); });
+  const std::string name = std::string("grid-volume/labels") + (labelVolume == volume ? "" : "+intensity") + " " +
+                           scalarName(labels.type()) + (skip ? " bitmask skipping" : " every node");
+  if (labelVolume == volume)
+    return std::make_unique<GridLabelVolume<TL, TL>>(volume, labels, nullptr, desc, lights, tree, skip, name);
+  const ObjectDesc resolved = withDefaultTransferFunction(volume, field, desc, cache);
+  return visitScalar(field.type(), [&](auto tag) -> std::unique_ptr<ObjectRenderer> {
+    using TI = decltype(tag);
+    return std::make_unique<GridLabelVolume<TL, TI>>(volume, labels, &field, resolved, lights, tree, skip,
+                                                     name + " " + scalarName(field.type()));
+  });
+}
+
 // Volume rendering and x-ray: the max tree skips what lies below the visible range (the
 // usual case: background transparent); min/max trees also what lies above it; accel none
 // runs the same sampler through every cell.
@@ -103,22 +153,7 @@ std::unique_ptr<ObjectRenderer> makeVolumeRenderer(std::shared_ptr<const Volume>
                                                    const ObjectDesc& desc, const std::vector<Light>& lights,
                                                    AccelCache& cache, AccelKind accel) {
   const ScalarType type = field.type();
-  ObjectDesc resolved = desc;
-  if (desc.mode == RenderMode::kVolume && desc.transferFunction.points.empty()) {
-    struct DefaultTf {
-      TransferFunction tf;
-      uint64_t bytes() const { return sizeof(*this) + tf.points.size() * sizeof(TransferFunction::Point); }
-    };
-    // Keyed by window and colour map: the default depends on both.
-    double lo, hi;
-    valueWindow(field.range(), desc, lo, hi);
-    const std::string key = "default-tf " + desc.colormap + " " + std::to_string(lo) + " " + std::to_string(hi) +
-                            " " + std::to_string(desc.transferFunction.unitDistance);
-    const int variant = int(std::hash<std::string>{}(key) & 0x3fffffff);
-    auto d = cache.get<DefaultTf>(volume, field, variant, cacheName("default-tf", *volume, desc, type),
-                                  [&] { return DefaultTf{defaultGridTransferFunction(field, desc)}; });
-    resolved.transferFunction = d->tf;
-  }
+  const ObjectDesc resolved = withDefaultTransferFunction(volume, field, desc, cache);
   auto with = [&](auto treeTag, bool skip) -> std::unique_ptr<ObjectRenderer> {
     using Tree = typename decltype(treeTag)::type;
     auto tree = cache.get<Tree>(volume, field, 0, cacheName(Tree::kName, *volume, desc, type),
@@ -208,16 +243,58 @@ TransferFunction defaultGridTransferFunction(const FieldData& field, const Objec
   return tf;
 }
 
+const FieldData& checkLabelData(const Volume& volume, const Volume& labels, const ObjectDesc& desc) {
+  for (int a = 0; a < 3; ++a) {
+    if (labels.dims[size_t(a)] != volume.dims[size_t(a)])
+      throw errorf("label_data '", labels.source, "' has ", labels.dims[0], " x ", labels.dims[1], " x ", labels.dims[2],
+                   " points, the data ", volume.dims[0], " x ", volume.dims[1], " x ", volume.dims[2],
+                   ": labels need the same grid");
+    const auto& p = volume.planes[size_t(a)];
+    const auto& q = labels.planes[size_t(a)];
+    const double tol = 1e-6 * std::max(1.0, std::abs(p.back() - p.front()));
+    for (size_t i = 0; i < p.size(); ++i)
+      if (!(std::abs(p[i] - q[i]) <= tol))
+        throw errorf("label_data '", labels.source, "': its grid planes differ from the data's along ", "xyz"[a],
+                     " (", q[i], " vs ", p[i], " at index ", i, "): labels need the same grid");
+  }
+  if (labels.fields.empty()) throw errorf("label_data '", labels.source, "' has no field");
+  const auto& steps = labels.fields.front().steps;
+  const int step = desc.timeStep < int(steps.size()) ? desc.timeStep : 0;
+  const FieldData& f = labels.fieldStep("", step);
+  if (f.type() == ScalarType::kFloat32)
+    throw errorf("label_data '", labels.source, "': labels must be an integer field, not float32");
+  return f;
+}
+
 std::unique_ptr<ObjectRenderer> makeGridRenderer(std::shared_ptr<const Volume> volume, const ObjectDesc& desc,
-                                                 const std::vector<Light>& lights, AccelCache& cache) {
+                                                 const std::vector<Light>& lights, AccelCache& cache,
+                                                 std::shared_ptr<const Volume> labelVolume) {
   const FieldData& field = volume->fieldStep(desc.field, desc.timeStep);
   if (desc.mode == RenderMode::kOpaque)
     throw Error("mode 'opaque' is for tetrahedral meshes; grids have iso, semi-iso-above, semi-iso-below, mip, "
                 "volume, xray");
+  if (!desc.labelData.empty() && !labelVolume) throw Error("label_data is not loaded");  // a caller's bug
+  if (labelVolume && desc.mode != RenderMode::kVolume)
+    throw errorf("label_data colours volume rendering (mode volume), not mode '", renderModeName(desc.mode), "'");
+  if (desc.mode == RenderMode::kVolume && (!desc.labels.empty() || labelVolume)) {
+    if (desc.labels.empty()) throw Error("label_data needs 'labels' (the label values to show)");
+    const std::shared_ptr<const Volume> lv = labelVolume ? labelVolume : volume;
+    const FieldData& labels = labelVolume ? checkLabelData(*volume, *labelVolume, desc) : field;
+    if (labels.type() == ScalarType::kFloat32)
+      throw Error("labels in volume mode need an integer label field, not float32 (or give label_data)");
+    return visitScalar(labels.type(), [&](auto tag) -> std::unique_ptr<ObjectRenderer> {
+      using TL = decltype(tag);
+      if constexpr (std::is_floating_point_v<TL>) {
+        throw Error("labels must be integers");
+      } else {
+        return makeLabelVolumeRenderer<TL>(volume, field, lv, labels, desc, lights, cache);
+      }
+    });
+  }
   if (desc.mode == RenderMode::kVolume || desc.mode == RenderMode::kXray || desc.mode == RenderMode::kAverage) {
     if (!desc.labels.empty())
-      throw errorf("labels are shown as iso or semi iso surfaces; mode '", renderModeName(desc.mode),
-                   "' renders the values");
+      throw errorf("labels are shown as iso or semi iso surfaces or in mode volume; mode '",
+                   renderModeName(desc.mode), "' renders the values");
     return visitScalar(field.type(), [&](auto tag) {
       return makeVolumeRenderer<decltype(tag)>(volume, field, desc, lights, cache, resolveGridAccel(desc));
     });

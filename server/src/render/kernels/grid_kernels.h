@@ -20,10 +20,17 @@ namespace rs {
 class AccelCache;
 
 // Throws rs::Error when the mode/accel combination is not available or the field/step
-// is missing. Trees come from (and are built into) cache.
+// is missing. Trees come from (and are built into) cache. labelVolume: the object's
+// label_data (loaded, on the same grid; see checkLabelData), or null.
 std::unique_ptr<ObjectRenderer> makeGridRenderer(std::shared_ptr<const Volume> volume,
                                                  const ObjectDesc& desc,
-                                                 const std::vector<Light>& lights, AccelCache& cache);
+                                                 const std::vector<Light>& lights, AccelCache& cache,
+                                                 std::shared_ptr<const Volume> labelVolume = nullptr);
+
+// label_data must lie on the object's grid (same dims and planes) and hold an integer
+// field; throws rs::Error saying what differs. Returns the label field (its step: the
+// object's time step if it has that many, else step 0).
+const FieldData& checkLabelData(const Volume& volume, const Volume& labels, const ObjectDesc& desc);
 
 // The accel "auto" resolves to for this object.
 AccelKind resolveGridAccel(const ObjectDesc& desc);

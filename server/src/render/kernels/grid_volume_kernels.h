@@ -13,12 +13,22 @@
 // along the ray, shown as 1 - exp(-integral / unit_distance); it skips nodes at or below lo.
 // Average intensity: the same integral divided by the ray's chord through the data (the
 // window's mean along the ray), shown as grey.
+//
+// Label volumes (GridLabelVolume): the selected labels' regions of a label field in their
+// label colours. A sample's coverage w is the trilinear interpolation of the selection
+// indicator (1 at corners holding a selected label: 1 inside a region, soft edges one cell
+// wide), its colour that of the selected corner label of largest trilinear weight. The
+// extinction is that of `label_opacity` per unit distance, or with an intensity field on
+// the same grid (label + intensity: `label_data` holds the labels) the transfer function's
+// at the trilinear intensity; either times w. The bitmask tree skips nodes without a
+// selected label, so toggling labels changes the query only.
 #pragma once
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
+#include "accel/grid/grid_trees.h"
 #include "accel/grid/keys.h"
 #include "accel/grid/tree_traversal.h"
 #include "render/kernels/grid_kernel_base.h"
@@ -53,6 +63,49 @@ inline void visibleRange(const TransferFunction& tf, const ColorMap& cm, double 
   vLo = first == 0 ? -inf : lo + span * double(first - 1) / kN;
   vHi = last == kN ? inf : lo + span * double(last + 1) / kN;
 }
+
+// The samples t0 + (m + 1/2) h of one ray inside the spans (box, [n, f)) of a front-to-back
+// traversal: each sample's cell, found by stepping from the previous one, and its
+// cell-local coordinates. fn(idx, u, t, moved) handles one sample (moved: another cell
+// than the last sample's) and returns true to end the ray.
+struct RaySampler {
+  const float* const* planes;
+  Vec3f o, d;
+  float t0, h;
+  int64_t last[3];
+  int32_t cell[3] = {-1, -1, -1};
+
+  template <typename F>
+  RS_INLINE bool span(const IBox& box, float n, float f, F&& fn) {
+    float m = std::ceil((n - t0) / h - 0.5f);
+    int32_t lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = box.lo[a];
+      hi[a] = int32_t(std::min<int64_t>(box.hi[a] - 1, last[a]));
+    }
+    for (float t = t0 + (m + 0.5f) * h; t < f; m += 1.0f, t = t0 + (m + 0.5f) * h) {
+      const Vec3f p = o + t * d;
+      bool moved = false;
+      int32_t idx[3];
+      for (int a = 0; a < 3; ++a) {
+        const float* pl = planes[a];
+        int32_t i = std::clamp(cell[a], lo[a], hi[a]);
+        while (i > lo[a] && p[a] < pl[i]) --i;
+        while (i < hi[a] && p[a] >= pl[i + 1]) ++i;
+        idx[a] = i;
+        moved |= i != cell[a];
+      }
+      if (moved) cell[0] = idx[0], cell[1] = idx[1], cell[2] = idx[2];
+      float u[3];
+      for (int a = 0; a < 3; ++a) {
+        const float* pl = planes[a];
+        u[a] = std::clamp((p[a] - pl[idx[a]]) / (pl[idx[a] + 1] - pl[idx[a]]), 0.0f, 1.0f);
+      }
+      if (fn(idx, u, t, moved)) return true;
+    }
+    return false;
+  }
+};
 
 template <typename T, typename Tree>
 class GridTreeVolume final : public GridKernelBase<T> {
@@ -113,61 +166,31 @@ class GridTreeVolume final : public GridKernelBase<T> {
     const bool xray = this->desc_.mode == RenderMode::kXray || this->desc_.mode == RenderMode::kAverage;
     const bool stopEarly = this->desc_.earlyTermination;
     float tr = 1.0f, r = 0.0f, g = 0.0f, b = 0.0f, sum = 0.0f, first = std::numeric_limits<float>::infinity();
-    const int64_t last[3] = {this->dims_[0] - 2, this->dims_[1] - 2, this->dims_[2] - 2};
-    int32_t cell[3] = {-1, -1, -1};
+    RaySampler sampler{this->planePtr_, o, d, t0, h, {this->dims_[0] - 2, this->dims_[1] - 2, this->dims_[2] - 2}};
     float c[8];
     bool valid = false;
-    const auto sampleSpan = [&](const IBox& box, float n, float f) {
-      // The samples of this span: t0 + (m + 1/2) h in [n, f).
-      float m = std::ceil((n - t0) / h - 0.5f);
-      int32_t lo[3], hi[3];
-      for (int a = 0; a < 3; ++a) {
-        lo[a] = box.lo[a];
-        hi[a] = int32_t(std::min<int64_t>(box.hi[a] - 1, last[a]));
+    const auto sample = [&](const int32_t idx[3], const float u[3], float t, bool moved) {
+      if (moved) valid = view_.corners(idx[0], idx[1], idx[2], c);  // a non-finite corner: empty
+      if (!valid) return false;
+      const float x = (trilinear(c, u[0], u[1], u[2]) - lo_) * inv_;
+      if (xray) {
+        const float w = std::clamp(x, 0.0f, 1.0f);
+        if (w > 0.0f && first == std::numeric_limits<float>::infinity()) first = t;
+        sum += w * stepWorld_;
+        return false;
       }
-      for (float t = t0 + (m + 0.5f) * h; t < f; m += 1.0f, t = t0 + (m + 0.5f) * h) {
-        const Vec3f p = o + t * d;
-        // The cell of p within the span's box, stepping from the last one.
-        bool moved = false;
-        int32_t idx[3];
-        for (int a = 0; a < 3; ++a) {
-          const float* pl = this->planePtr_[a];
-          int32_t i = std::clamp(cell[a], lo[a], hi[a]);
-          while (i > lo[a] && p[a] < pl[i]) --i;
-          while (i < hi[a] && p[a] >= pl[i + 1]) ++i;
-          idx[a] = i;
-          moved |= i != cell[a];
-        }
-        if (moved) {
-          cell[0] = idx[0], cell[1] = idx[1], cell[2] = idx[2];
-          valid = view_.corners(idx[0], idx[1], idx[2], c);  // a non-finite corner: empty
-        }
-        if (!valid) continue;
-        float u[3];
-        for (int a = 0; a < 3; ++a) {
-          const float* pl = this->planePtr_[a];
-          u[a] = std::clamp((p[a] - pl[idx[a]]) / (pl[idx[a] + 1] - pl[idx[a]]), 0.0f, 1.0f);
-        }
-        const float x = (trilinear(c, u[0], u[1], u[2]) - lo_) * inv_;
-        if (xray) {
-          const float w = std::clamp(x, 0.0f, 1.0f);
-          if (w > 0.0f && first == std::numeric_limits<float>::infinity()) first = t;
-          sum += w * stepWorld_;
-          continue;
-        }
-        const TransferTable::Entry e = table_.at(x);
-        const float alpha = slabOpacity(e.sigma * stepWorld_);
-        if (!(alpha > 0.0f)) continue;
-        if (first == std::numeric_limits<float>::infinity()) first = t;
-        const float w = tr * alpha;
-        r += w * e.r;
-        g += w * e.g;
-        b += w * e.b;
-        tr *= 1.0f - alpha;
-        if (stopEarly && tr < 0.005f) return true;
-      }
-      return false;
+      const TransferTable::Entry e = table_.at(x);
+      const float alpha = slabOpacity(e.sigma * stepWorld_);
+      if (!(alpha > 0.0f)) return false;
+      if (first == std::numeric_limits<float>::infinity()) first = t;
+      const float w = tr * alpha;
+      r += w * e.r;
+      g += w * e.g;
+      b += w * e.b;
+      tr *= 1.0f - alpha;
+      return stopEarly && tr < 0.005f;
     };
+    const auto sampleSpan = [&](const IBox& box, float n, float f) { return sampler.span(box, n, f, sample); };
     traverseFrontToBackNodes(*tree_, this->planePtr_, o, d, t0, t1, query_, kBrickCells, sampleSpan);
     float a;
     if (this->desc_.mode == RenderMode::kAverage) {
@@ -200,6 +223,120 @@ class GridTreeVolume final : public GridKernelBase<T> {
   KeyQuery query_;
   TransferTable table_;
   float lo_ = 0.0f, inv_ = 1.0f, stepWorld_ = 1.0f;
+  double unitDistance_ = 1.0;
+};
+
+template <typename TL, typename TI>
+class GridLabelVolume final : public GridKernelBase<TL> {
+ public:
+  using Base = GridKernelBase<TL>;
+  // intensity: null (label colours with label_opacity) or a field of the same grid.
+  // skip = false: every node is entered (the no-skipping baseline).
+  GridLabelVolume(std::shared_ptr<const Volume> v, const FieldData& labels, const FieldData* intensity,
+                  const ObjectDesc& d, const std::vector<Light>& l, std::shared_ptr<const BitmaskTree<TL>> tree,
+                  bool skip, std::string name)
+      : Base(std::move(v), d, l), tree_(std::move(tree)), name_(std::move(name)), labels_(labels.as<TL>()) {
+    selection_ = tree_->select(d.labels);
+    if (!skip) selection_.mask = ~uint64_t(0);
+    unitDistance_ = tfUnitDistance(d.transferFunction, this->volume_->bounds());
+    stepWorld_ = float(d.sampleStep) * this->minCell_;
+    labelSigma_ = float(extinction(d.labelOpacity, unitDistance_));
+    if (intensity) {
+      hasIntensity_ = true;
+      view_ = GridView<TI>(intensity->as<TI>(), *this->volume_, this->planes_);
+      double lo, hi;
+      valueWindow(intensity->range(), d, lo, hi);
+      if (!(hi > lo)) hi = lo + 1.0;
+      lo_ = float(lo);
+      inv_ = float(1.0 / (hi - lo));
+      const ColorMap cm = ColorMap::preset(d.colormap).value_or(*ColorMap::preset("viridis"));
+      table_ = TransferTable(d.transferFunction, cm, unitDistance_);
+    }
+  }
+  std::string describe() const override { return name_; }
+  bool opaque() const override { return false; }
+
+  void renderTile(const RayGen& gen, const PixelRect& rect, TileFragments& out) const override {
+    this->template forEachRay<8>(gen, rect, out, [&](const Vec3f& o, const Vec3f& d, float t0, float t1, int,
+                                                     size_t pixel) { trace(o, d, t0, t1, pixel, out); });
+  }
+
+ private:
+  void trace(const Vec3f& o, const Vec3f& d, float t0, float t1, size_t pixel, TileFragments& out) const {
+    const float dlen = glm::length(d);
+    if (!(dlen > 0.0f)) return;
+    const float h = stepWorld_ / dlen;
+    const bool stopEarly = this->desc_.earlyTermination;
+    const int64_t nx = this->dims_[0], ny = this->dims_[1];
+    const uint8_t* selected = selection_.selected.data();
+    float tr = 1.0f, r = 0.0f, g = 0.0f, b = 0.0f, first = std::numeric_limits<float>::infinity();
+    RaySampler sampler{this->planePtr_, o, d, t0, h, {this->dims_[0] - 2, this->dims_[1] - 2, this->dims_[2] - 2}};
+    TL lab[8];
+    bool sel[8];
+    bool any = false, valid = true;
+    float ci[8];
+    TL colorLabel = 0;
+    Vec3f color(0.0f);
+    bool haveColor = false;
+    const auto sample = [&](const int32_t idx[3], const float u[3], float t, bool moved) {
+      if (moved) {
+        any = false;
+        for (int m = 0; m < 8; ++m) {
+          const int64_t i = idx[0] + (m & 1), j = idx[1] + ((m >> 1) & 1), k = idx[2] + ((m >> 2) & 1);
+          lab[m] = labels_[(k * ny + j) * nx + i];
+          sel[m] = selected[KeyTraits<TL>::key(lab[m])] != 0;
+          any |= sel[m];
+        }
+        if (any && hasIntensity_) valid = view_.corners(idx[0], idx[1], idx[2], ci);
+      }
+      if (!any || !valid) return false;
+      float cover = 0.0f, best = -1.0f;
+      TL label = 0;
+      for (int m = 0; m < 8; ++m) {
+        if (!sel[m]) continue;
+        const float w = ((m & 1) ? u[0] : 1.0f - u[0]) * ((m & 2) ? u[1] : 1.0f - u[1]) * ((m & 4) ? u[2] : 1.0f - u[2]);
+        cover += w;
+        if (w > best) best = w, label = lab[m];
+      }
+      const float sigma =
+          hasIntensity_ ? table_.at((trilinear(ci, u[0], u[1], u[2]) - lo_) * inv_).sigma : labelSigma_;
+      const float alpha = slabOpacity(sigma * cover * stepWorld_);
+      if (!(alpha > 0.0f)) return false;
+      if (!haveColor || label != colorLabel) {
+        color = labelColor(int64_t(label));
+        colorLabel = label;
+        haveColor = true;
+      }
+      if (first == std::numeric_limits<float>::infinity()) first = t;
+      const float w = tr * alpha;
+      r += w * color.x;
+      g += w * color.y;
+      b += w * color.z;
+      tr *= 1.0f - alpha;
+      return stopEarly && tr < 0.005f;
+    };
+    const auto sampleSpan = [&](const IBox& box, float n, float f) { return sampler.span(box, n, f, sample); };
+    traverseFrontToBackNodes(*tree_, this->planePtr_, o, d, t0, t1, selection_, kBrickCells, sampleSpan);
+    const float a = 1.0f - tr;
+    if (!(a > 0.0f)) return;
+    out.depth[pixel] = first;
+    out.rgba[pixel * 4 + 0] = r;
+    out.rgba[pixel * 4 + 1] = g;
+    out.rgba[pixel * 4 + 2] = b;
+    out.rgba[pixel * 4 + 3] = a;
+    out.value[pixel] = std::numeric_limits<float>::quiet_NaN();
+  }
+
+  static constexpr int64_t kBrickCells = 512;
+
+  std::shared_ptr<const BitmaskTree<TL>> tree_;
+  std::string name_;
+  const TL* labels_;
+  LabelSelection selection_;
+  bool hasIntensity_ = false;
+  GridView<TI> view_;
+  TransferTable table_;
+  float lo_ = 0.0f, inv_ = 1.0f, stepWorld_ = 1.0f, labelSigma_ = 0.0f;
   double unitDistance_ = 1.0;
 };
 

@@ -75,10 +75,15 @@ int cubicCriticalPoints(const double f[4], double out[2]) {
 
 class RefGrid final : public ReferenceObject {
  public:
-  RefGrid(std::shared_ptr<const Volume> vol, const ObjectDesc& desc, const std::vector<Light>& lights)
-      : vol_(std::move(vol)), desc_(desc), lights_(lights),
+  RefGrid(std::shared_ptr<const Volume> vol, const ObjectDesc& desc, const std::vector<Light>& lights,
+          std::shared_ptr<const Volume> labelVolume)
+      : vol_(std::move(vol)), labelVol_(std::move(labelVolume)), desc_(desc), lights_(lights),
         field_(&vol_->fieldStep(desc.field, desc.timeStep)),
         colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))) {
+    // Label volumes (mode volume with labels): the label field is label_data's or the
+    // object's own; with label_data the object's field is the intensity.
+    labelVolume_ = desc_.mode == RenderMode::kVolume && !desc_.labels.empty();
+    if (labelVolume_) labelField_ = labelVol_ ? &checkLabelData(*vol_, *labelVol_, desc_) : field_;
     bounds_ = vol_->bounds();
     if (desc_.clipBox) bounds_ = bounds_.intersect(*desc_.clipBox);
     if (isSemiTransparent(desc_.mode)) {
@@ -89,19 +94,21 @@ class RefGrid final : public ReferenceObject {
     if (desc_.mode == RenderMode::kOpaque)
       throw errorf("reference: mode '", renderModeName(desc_.mode), "' is not defined for grids");
     unitDistance_ = tfUnitDistance(desc_.transferFunction, vol_->bounds());
-    if (desc_.mode == RenderMode::kVolume && desc_.transferFunction.points.empty())
+    if (desc_.mode == RenderMode::kVolume && desc_.transferFunction.points.empty() &&
+        (!labelVolume_ || labelVol_))
       desc_.transferFunction = defaultGridTransferFunction(*field_, desc_);  // as the fast path
     if (desc_.mipThreshold) threshold_ = *desc_.mipThreshold;
     // Label fields: the surfaces of the selected labels' regions, i.e. the iso 0.5 surface
     // of the indicator (1 on selected labels), as the bitmask kernels define it.
     selected_.insert(desc_.labels.begin(), desc_.labels.end());
-    if (!selected_.empty()) desc_.iso = 0.5;
+    if (!selected_.empty() && !labelVolume_) desc_.iso = 0.5;
   }
 
   Box3d worldBounds() const override { return bounds_; }
   bool opaque() const override { return !isSemiTransparent(desc_.mode); }
 
   RefFragment trace(const Ray3d& ray, double tNear, double tFar, const RefView& view) const override {
+    if (labelVolume_) return integrateLabels(ray, tNear, tFar);
     if (desc_.mode == RenderMode::kVolume || desc_.mode == RenderMode::kXray || desc_.mode == RenderMode::kAverage)
       return integrate(ray, tNear, tFar);
     return traceRay(ray, tNear, tFar, view.viewDir, true);
@@ -159,6 +166,66 @@ class RefGrid final : public ReferenceObject {
     if (!(a > 0.0)) return frag;
     frag.t = first;
     frag.rgba = xray ? Vec4d(a) : Vec4d(c, a);
+    return frag;
+  }
+
+  // Label volumes at the same 8x finer step: coverage = trilinear selection indicator,
+  // colour of the selected corner label of largest weight, extinction label_opacity's
+  // or the transfer function's at the trilinear intensity, times the coverage.
+  RefFragment integrateLabels(const Ray3d& ray, double tNear, double tFar) const {
+    double t0 = tNear, t1 = tFar;
+    RefFragment frag;
+    if (bounds_.empty() || !clipRayToBox(ray.origin, ray.dir, bounds_, t0, t1)) return frag;
+    const double hWorld = desc_.sampleStep * vol_->minCellSize() / 8.0;
+    const double h = hWorld / glm::length(ray.dir);
+    const double span = hi_ > lo_ ? hi_ - lo_ : 1.0;
+    const double labelSigma = extinction(desc_.labelOpacity, unitDistance_);
+    double tr = 1.0, first = kInf;
+    Vec3d c(0.0);
+    const auto n = int64_t(std::floor((t1 - t0) / h));
+    for (int64_t k = 0; k <= n && tr > 1e-12; ++k) {
+      const double t = t0 + (double(k) + 0.5) * h;
+      if (t >= t1) break;
+      const Vec3d p = ray.origin + t * ray.dir;
+      int64_t cell[3];
+      for (int a = 0; a < 3; ++a) {
+        const auto& pl = vol_->planes[a];
+        cell[a] = std::clamp<int64_t>(int64_t(std::upper_bound(pl.begin(), pl.end(), p[a]) - pl.begin()) - 1, 0,
+                                      int64_t(pl.size()) - 2);
+      }
+      const Vec3d u = cellCoords(cell, p);
+      double cover = 0.0, best = -1.0;
+      int64_t label = 0;
+      double iv[8];
+      bool finite = true;
+      for (int m = 0; m < 8; ++m) {
+        const int64_t i = cell[0] + (m & 1), j = cell[1] + ((m >> 1) & 1), kk = cell[2] + ((m >> 2) & 1);
+        const uint64_t at = uint64_t((kk * vol_->dims[1] + j) * vol_->dims[0] + i);
+        iv[m] = field_->valueAt(at);
+        finite &= std::isfinite(iv[m]);
+        const auto l = int64_t(labelField_->valueAt(at));
+        if (!selected_.count(l)) continue;
+        const double w = ((m & 1) ? u.x : 1.0 - u.x) * ((m & 2) ? u.y : 1.0 - u.y) * ((m & 4) ? u.z : 1.0 - u.z);
+        cover += w;
+        if (w > best) best = w, label = l;
+      }
+      if (!(cover > 0.0)) continue;
+      double sigma = labelSigma;
+      if (labelVol_) {
+        if (!finite) continue;
+        const double x = (trilinearAt(cell, iv, p) - lo_) / span;
+        sigma = extinction(evalTransferFunction(desc_.transferFunction, colormap_, x).opacity, unitDistance_);
+      }
+      const double alpha = 1.0 - std::exp(-sigma * cover * hWorld);
+      if (!(alpha > 0.0)) continue;
+      if (first == kInf) first = t;
+      c += tr * alpha * Vec3d(labelColor(label));
+      tr *= 1.0 - alpha;
+    }
+    const double a = 1.0 - tr;
+    if (!(a > 0.0)) return frag;
+    frag.t = first;
+    frag.rgba = Vec4d(c, a);
     return frag;
   }
 
@@ -361,9 +428,12 @@ class RefGrid final : public ReferenceObject {
   }
 
   std::shared_ptr<const Volume> vol_;
+  std::shared_ptr<const Volume> labelVol_;  // label_data, or null
   ObjectDesc desc_;
   std::vector<Light> lights_;
   const FieldData* field_;
+  bool labelVolume_ = false;
+  const FieldData* labelField_ = nullptr;
   Box3d bounds_;
   double lo_ = 0.0, hi_ = 1.0;
   double threshold_ = -kInf;
@@ -377,8 +447,9 @@ uint8_t toByte(double v) { return uint8_t(std::lround(std::clamp(v, 0.0, 1.0) * 
 }  // namespace
 
 std::unique_ptr<ReferenceObject> makeReferenceObject(const DataSet& data, const ObjectDesc& desc,
-                                                     const std::vector<Light>& lights) {
-  if (data.volume) return std::make_unique<RefGrid>(data.volume, desc, lights);
+                                                     const std::vector<Light>& lights,
+                                                     std::shared_ptr<const Volume> labelVolume) {
+  if (data.volume) return std::make_unique<RefGrid>(data.volume, desc, lights, std::move(labelVolume));
   return makeReferenceTets(data.mesh, desc, lights);
 }
 
