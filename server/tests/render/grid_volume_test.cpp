@@ -13,6 +13,7 @@
 
 #include "data/source.h"
 #include "render/kernels/grid_kernels.h"
+#include "render/kernels/grid_volume_simd.h"
 #include "render/render_test_util.h"
 #include "test_util.h"
 
@@ -57,10 +58,41 @@ TEST(GridVolume, MatchesTheReference) {
   ObjectDesc u8 = volumeObject("gen:marschner-lobb:33:type=uint8", RenderMode::kVolume);
   u8.transferFunction = mostlyTransparent();
   expectClose(test::renderBoth(u8, orbit(0.9, 0.2, 3.5)), "uint8");
+  for (const char* type : {"uint16", "int16"}) {  // the SIMD gathers of 16-bit types
+    ObjectDesc o = volumeObject(std::string("gen:marschner-lobb:29:type=") + type, RenderMode::kVolume);
+    o.transferFunction = mostlyTransparent();
+    expectClose(test::renderBoth(o, orbit(2.5, 0.5, 3.5)), type);
+  }
   ObjectDesc nu = volumeObject("gen:marschner-lobb:30:grid=nonuniform", RenderMode::kVolume);
   nu.clipBox = Box3d{Vec3d(-0.8, -1, -1), Vec3d(0.6, 0.5, 1)};
   nu.earlyTermination = false;
   expectClose(test::renderBoth(nu, orbit(0.7, 0.4, 3.2)), "nonuniform clipped");
+}
+
+// The eight-lane gathers read each type exactly, at the first and last elements too
+// (narrow types read the 32-bit word ending at the element, or starting at element 0).
+template <typename T>
+void checkGather() {
+  std::vector<T> v(37);
+  for (size_t i = 0; i < v.size(); ++i) v[i] = T(std::is_signed_v<T> ? int(i * 977) % 2000 - 1000 : int(i * 131) % 251);
+  for (int start : {0, 1, 2, 29}) {
+    alignas(32) int32_t idx[8];
+    for (int k = 0; k < 8; ++k) idx[k] = std::min(start + k, int(v.size()) - 1);
+    alignas(32) float got[8];
+    _mm256_store_ps(got, volume_simd::gather(v.data(), _mm256_load_si256(reinterpret_cast<const __m256i*>(idx))));
+    for (int k = 0; k < 8; ++k) EXPECT_EQ(got[k], float(v[size_t(idx[k])])) << typeid(T).name() << " at " << idx[k];
+  }
+}
+
+TEST(GridVolume, SimdGathersAndExp) {
+  checkGather<uint8_t>();
+  checkGather<uint16_t>();
+  checkGather<int16_t>();
+  checkGather<float>();
+  // slabOpacity8 against the scalar slabOpacity (both sides of its 0.125 switch).
+  alignas(32) float x[8] = {0.0f, 1e-6f, 0.05f, 0.1249f, 0.125f, 0.7f, 5.0f, 90.0f}, y[8];
+  _mm256_store_ps(y, volume_simd::slabOpacity8(_mm256_load_ps(x)));
+  for (int k = 0; k < 8; ++k) EXPECT_NEAR(y[k], slabOpacity(x[k]), 1e-6f * std::max(1.0f, slabOpacity(x[k]))) << x[k];
 }
 
 TEST(GridVolume, SkippingChangesNothing) {

@@ -100,7 +100,7 @@ struct GridView {
   }
 };
 
-inline float trilinear(const float c[8], float u, float v, float w) {
+__attribute__((always_inline)) inline float trilinear(const float c[8], float u, float v, float w) {
   const float x00 = c[0] + (c[1] - c[0]) * u, x10 = c[2] + (c[3] - c[2]) * u;
   const float x01 = c[4] + (c[5] - c[4]) * u, x11 = c[6] + (c[7] - c[6]) * u;
   const float y0 = x00 + (x10 - x00) * v, y1 = x01 + (x11 - x01) * v;

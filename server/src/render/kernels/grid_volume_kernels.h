@@ -33,6 +33,7 @@
 #include "accel/grid/tree_traversal.h"
 #include "render/kernels/grid_kernel_base.h"
 #include "render/kernels/grid_view.h"
+#include "render/kernels/grid_volume_simd.h"
 #include "render/shading/colormap.h"
 #include "render/shading/transfer_function.h"
 
@@ -73,6 +74,9 @@ struct RaySampler {
   Vec3f o, d;
   float t0, h;
   int64_t last[3];
+  // Uniform planes (the usual case): cells from grid coordinates (p - planes[a][0]) / spacing
+  // instead of stepping through the planes.
+  const float* inv = nullptr;  // 1 / spacing per axis, or null
   int32_t cell[3] = {-1, -1, -1};
 
   template <typename F>
@@ -87,25 +91,47 @@ struct RaySampler {
       const Vec3f p = o + t * d;
       bool moved = false;
       int32_t idx[3];
-      for (int a = 0; a < 3; ++a) {
-        const float* pl = planes[a];
-        int32_t i = std::clamp(cell[a], lo[a], hi[a]);
-        while (i > lo[a] && p[a] < pl[i]) --i;
-        while (i < hi[a] && p[a] >= pl[i + 1]) ++i;
-        idx[a] = i;
-        moved |= i != cell[a];
+      float u[3];
+      if (inv) {
+        for (int a = 0; a < 3; ++a) {
+          const float g = (p[a] - planes[a][0]) * inv[a];
+          const int32_t i = std::clamp(int32_t(g), lo[a], hi[a]);  // g >= 0 inside the grid
+          idx[a] = i;
+          u[a] = std::clamp(g - float(i), 0.0f, 1.0f);
+          moved |= i != cell[a];
+        }
+      } else {
+        for (int a = 0; a < 3; ++a) {
+          const float* pl = planes[a];
+          int32_t i = std::clamp(cell[a], lo[a], hi[a]);
+          while (i > lo[a] && p[a] < pl[i]) --i;
+          while (i < hi[a] && p[a] >= pl[i + 1]) ++i;
+          idx[a] = i;
+          moved |= i != cell[a];
+          u[a] = std::clamp((p[a] - pl[i]) / (pl[i + 1] - pl[i]), 0.0f, 1.0f);
+        }
       }
       if (moved) cell[0] = idx[0], cell[1] = idx[1], cell[2] = idx[2];
-      float u[3];
-      for (int a = 0; a < 3; ++a) {
-        const float* pl = planes[a];
-        u[a] = std::clamp((p[a] - pl[idx[a]]) / (pl[idx[a] + 1] - pl[idx[a]]), 0.0f, 1.0f);
-      }
       if (fn(idx, u, t, moved)) return true;
     }
     return false;
   }
 };
+
+// 1 / spacing per axis when every axis has evenly spaced planes (within 1e-5 of a cell),
+// else false.
+inline bool uniformSpacing(const Volume& v, float inv[3]) {
+  for (int a = 0; a < 3; ++a) {
+    const auto& p = v.planes[size_t(a)];
+    if (p.size() < 2) return false;
+    const double h = (p.back() - p.front()) / double(p.size() - 1);
+    if (!(h > 0.0)) return false;
+    for (size_t i = 0; i < p.size(); ++i)
+      if (std::abs(p[i] - (p.front() + double(i) * h)) > 1e-5 * h) return false;
+    inv[a] = float(1.0 / h);
+  }
+  return true;
+}
 
 template <typename T, typename Tree>
 class GridTreeVolume final : public GridKernelBase<T> {
@@ -116,6 +142,7 @@ class GridTreeVolume final : public GridKernelBase<T> {
                  const std::vector<Light>& l, std::shared_ptr<const Tree> tree, bool skip, std::string name)
       : Base(std::move(v), d, l), tree_(std::move(tree)), name_(std::move(name)) {
     view_ = GridView<T>(field.as<T>(), *this->volume_, this->planes_);
+    uniform_ = uniformSpacing(*this->volume_, inv_spacing_);
     double lo, hi;
     valueWindow(field.range(), d, lo, hi);
     if (!(hi > lo)) hi = lo + 1.0;
@@ -125,6 +152,22 @@ class GridTreeVolume final : public GridKernelBase<T> {
     unitDistance_ = tfUnitDistance(d.transferFunction, this->volume_->bounds());
     table_ = TransferTable(d.transferFunction, cm, unitDistance_);
     stepWorld_ = float(d.sampleStep) * this->minCell_;
+    // Volume mode on uniform grids: eight samples at a time (grid_volume_simd.h).
+    simd_ = uniform_ && d.mode == RenderMode::kVolume && this->volume_->pointCount() < (uint64_t(1) << 31);
+    if (simd_) {
+      simdSampler_.data = field.as<T>();
+      simdSampler_.nx = int32_t(this->dims_[0]);
+      simdSampler_.nxy = int32_t(this->dims_[0] * this->dims_[1]);
+      for (int a = 0; a < 3; ++a) {
+        simdSampler_.pl0[a] = this->planePtr_[a][0];
+        simdSampler_.inv[a] = inv_spacing_[a];
+      }
+      simdSampler_.table = table_.data();
+      simdSampler_.lo = lo_;
+      simdSampler_.invSpan = inv_;
+      simdSampler_.step = stepWorld_;
+      simdSampler_.stopEarly = d.earlyTermination;
+    }
     query_.qLo = 0;
     query_.qHi = std::numeric_limits<uint64_t>::max();
     if (skip) {
@@ -166,7 +209,8 @@ class GridTreeVolume final : public GridKernelBase<T> {
     const bool xray = this->desc_.mode == RenderMode::kXray || this->desc_.mode == RenderMode::kAverage;
     const bool stopEarly = this->desc_.earlyTermination;
     float tr = 1.0f, r = 0.0f, g = 0.0f, b = 0.0f, sum = 0.0f, first = std::numeric_limits<float>::infinity();
-    RaySampler sampler{this->planePtr_, o, d, t0, h, {this->dims_[0] - 2, this->dims_[1] - 2, this->dims_[2] - 2}};
+    RaySampler sampler{this->planePtr_, o, d, t0, h, {this->dims_[0] - 2, this->dims_[1] - 2, this->dims_[2] - 2},
+                       uniform_ ? inv_spacing_ : nullptr};
     float c[8];
     bool valid = false;
     const auto sample = [&](const int32_t idx[3], const float u[3], float t, bool moved) {
@@ -191,7 +235,22 @@ class GridTreeVolume final : public GridKernelBase<T> {
       return stopEarly && tr < 0.005f;
     };
     const auto sampleSpan = [&](const IBox& box, float n, float f) { return sampler.span(box, n, f, sample); };
-    traverseFrontToBackNodes(*tree_, this->planePtr_, o, d, t0, t1, query_, kBrickCells, sampleSpan);
+    if (simd_) {
+      volume_simd::RayColor col;
+      const float ov[3] = {o.x, o.y, o.z}, dv[3] = {d.x, d.y, d.z};
+      const auto simdSpan = [&](const IBox& box, float n, float f) {
+        int32_t lo[3], hi[3];
+        for (int a = 0; a < 3; ++a) {
+          lo[a] = box.lo[a];
+          hi[a] = int32_t(std::min<int64_t>(box.hi[a] - 1, this->dims_[a] - 2));
+        }
+        return simdSampler_.span(lo, hi, ov, dv, t0, h, n, f, col);
+      };
+      traverseFrontToBackNodes(*tree_, this->planePtr_, o, d, t0, t1, query_, kBrickCells, simdSpan);
+      tr = col.tr, r = col.r, g = col.g, b = col.b, first = col.first;
+    } else {
+      traverseFrontToBackNodes(*tree_, this->planePtr_, o, d, t0, t1, query_, kBrickCells, sampleSpan);
+    }
     float a;
     if (this->desc_.mode == RenderMode::kAverage) {
       // The mean over the ray's sample positions in [t0, t1) (skipped ones hold windowed
@@ -224,6 +283,10 @@ class GridTreeVolume final : public GridKernelBase<T> {
   TransferTable table_;
   float lo_ = 0.0f, inv_ = 1.0f, stepWorld_ = 1.0f;
   double unitDistance_ = 1.0;
+  bool uniform_ = false;
+  float inv_spacing_[3] = {1.0f, 1.0f, 1.0f};
+  bool simd_ = false;
+  volume_simd::UniformVolumeSampler<T> simdSampler_{};
 };
 
 template <typename TL, typename TI>
@@ -237,6 +300,7 @@ class GridLabelVolume final : public GridKernelBase<TL> {
                   bool skip, std::string name)
       : Base(std::move(v), d, l), tree_(std::move(tree)), name_(std::move(name)), labels_(labels.as<TL>()) {
     selection_ = tree_->select(d.labels);
+    uniform_ = uniformSpacing(*this->volume_, inv_spacing_);
     if (!skip) selection_.mask = ~uint64_t(0);
     unitDistance_ = tfUnitDistance(d.transferFunction, this->volume_->bounds());
     stepWorld_ = float(d.sampleStep) * this->minCell_;
@@ -270,7 +334,8 @@ class GridLabelVolume final : public GridKernelBase<TL> {
     const int64_t nx = this->dims_[0], ny = this->dims_[1];
     const uint8_t* selected = selection_.selected.data();
     float tr = 1.0f, r = 0.0f, g = 0.0f, b = 0.0f, first = std::numeric_limits<float>::infinity();
-    RaySampler sampler{this->planePtr_, o, d, t0, h, {this->dims_[0] - 2, this->dims_[1] - 2, this->dims_[2] - 2}};
+    RaySampler sampler{this->planePtr_, o, d, t0, h, {this->dims_[0] - 2, this->dims_[1] - 2, this->dims_[2] - 2},
+                       uniform_ ? inv_spacing_ : nullptr};
     TL lab[8];
     bool sel[8];
     bool any = false, valid = true;
@@ -338,6 +403,8 @@ class GridLabelVolume final : public GridKernelBase<TL> {
   TransferTable table_;
   float lo_ = 0.0f, inv_ = 1.0f, stepWorld_ = 1.0f, labelSigma_ = 0.0f;
   double unitDistance_ = 1.0;
+  bool uniform_ = false;
+  float inv_spacing_[3] = {1.0f, 1.0f, 1.0f};
 };
 
 }  // namespace rs

@@ -50,7 +50,7 @@ inline double extinction(double opacity, double unitDistance) {
 // 1 - e^-x for an optical depth x >= 0: the opacity of a slab. Thin slabs (most samples
 // and tets) by the series to x^5 (error below x^6 / 720 < 5e-9 for x < 1/8), thicker ones
 // by fastExp (relative error < 3e-7).
-inline float slabOpacity(float x) {
+__attribute__((always_inline)) inline float slabOpacity(float x) {
   if (x < 0.125f) return x * (1.0f - x * (0.5f - x * (1.0f / 6.0f - x * (1.0f / 24.0f - x * (1.0f / 120.0f)))));
   return 1.0f - fastExp(-x);
 }
@@ -68,6 +68,8 @@ class TransferTable {
       table_[size_t(i)] = {float(s.rgb.r), float(s.rgb.g), float(s.rgb.b), float(extinction(s.opacity, unitDistance))};
     }
   }
+  // The entries as floats: r, g, b, sigma each (for SIMD gathers).
+  const float* data() const { return &table_[0].r; }
   // x in [0, 1] (clamped), linear between entries.
   __attribute__((always_inline)) Entry at(float x) const {
     const float u = std::clamp(std::isnan(x) ? 0.0f : x, 0.0f, 1.0f) * float(kSize - 1);

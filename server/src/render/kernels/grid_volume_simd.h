@@ -1,0 +1,169 @@
+// Eight samples of one ray at once for grid volume rendering on uniform grids (AVX2, the
+// build's baseline): sample positions, cells and cell-local coordinates, the eight corner
+// gathers, trilinear values, the transfer table and the slab opacity are computed for
+// eight consecutive samples together; compositing stays front to back, lane by lane, so
+// early termination stops at the same sample as the scalar loop. Same formulas as the
+// scalar path (RaySampler, GridView::corners, trilinear, TransferTable::at, slabOpacity);
+// results differ from it by float rounding only.
+#pragma once
+
+#include <immintrin.h>
+
+#include <cstdint>
+#include <limits>
+#include <type_traits>
+
+#include "render/shading/transfer_function.h"
+
+namespace rs::volume_simd {
+
+// Values at element indices i (all inside the field) as floats. Narrow types are read
+// as the 32-bit word that ends at the element (or starts at element 0), so no read
+// leaves the field's storage.
+template <typename T>
+inline __m256 gather(const T* data, __m256i i) {
+  if constexpr (std::is_same_v<T, float>) {
+    return _mm256_i32gather_ps(data, i, 4);
+  } else {
+    constexpr int kPer = 4 / int(sizeof(T));  // elements per 32-bit word
+    const __m256i base = _mm256_max_epi32(_mm256_sub_epi32(i, _mm256_set1_epi32(kPer - 1)), _mm256_setzero_si256());
+    const __m256i word = _mm256_i32gather_epi32(reinterpret_cast<const int*>(data), base, int(sizeof(T)));
+    const __m256i shift = _mm256_slli_epi32(_mm256_sub_epi32(i, base), sizeof(T) == 1 ? 3 : 4);
+    __m256i v = _mm256_srlv_epi32(word, shift);
+    if constexpr (std::is_same_v<T, uint8_t>) {
+      v = _mm256_and_si256(v, _mm256_set1_epi32(0xff));
+    } else if constexpr (std::is_same_v<T, uint16_t>) {
+      v = _mm256_and_si256(v, _mm256_set1_epi32(0xffff));
+    } else {
+      static_assert(std::is_same_v<T, int16_t>);
+      v = _mm256_srai_epi32(_mm256_slli_epi32(v, 16), 16);
+    }
+    return _mm256_cvtepi32_ps(v);
+  }
+}
+
+// fastExp (math/fast_exp.h) for eight lanes, x <= 0 (extinction times step, negated).
+inline __m256 expNonPositive(__m256 x) {
+  x = _mm256_max_ps(x, _mm256_set1_ps(-87.0f));
+  const __m256 n = _mm256_round_ps(_mm256_mul_ps(x, _mm256_set1_ps(1.44269504088896341f)),
+                                   _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+  const __m256 r = _mm256_sub_ps(_mm256_sub_ps(x, _mm256_mul_ps(n, _mm256_set1_ps(0.693145751953125f))),
+                                 _mm256_mul_ps(n, _mm256_set1_ps(1.428606765330187e-6f)));
+  __m256 p = _mm256_set1_ps(1.0f / 5040.0f);
+  for (const float c : {1.0f / 720.0f, 1.0f / 120.0f, 1.0f / 24.0f, 1.0f / 6.0f, 0.5f, 1.0f, 1.0f})
+    p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(c));
+  const __m256i bits = _mm256_slli_epi32(_mm256_add_epi32(_mm256_cvtps_epi32(n), _mm256_set1_epi32(127)), 23);
+  return _mm256_mul_ps(p, _mm256_castsi256_ps(bits));
+}
+
+// slabOpacity for eight lanes (x >= 0).
+inline __m256 slabOpacity8(__m256 x) {
+  const __m256 one = _mm256_set1_ps(1.0f);
+  __m256 s = _mm256_set1_ps(1.0f / 120.0f);
+  s = _mm256_sub_ps(_mm256_set1_ps(1.0f / 24.0f), _mm256_mul_ps(x, s));
+  s = _mm256_sub_ps(_mm256_set1_ps(1.0f / 6.0f), _mm256_mul_ps(x, s));
+  s = _mm256_sub_ps(_mm256_set1_ps(0.5f), _mm256_mul_ps(x, s));
+  s = _mm256_mul_ps(x, _mm256_sub_ps(one, _mm256_mul_ps(x, s)));
+  const __m256 e = _mm256_sub_ps(one, expNonPositive(_mm256_sub_ps(_mm256_setzero_ps(), x)));
+  return _mm256_blendv_ps(e, s, _mm256_cmp_ps(x, _mm256_set1_ps(0.125f), _CMP_LT_OQ));
+}
+
+// What one ray has gathered so far.
+struct RayColor {
+  float tr = 1.0f, r = 0.0f, g = 0.0f, b = 0.0f, first = std::numeric_limits<float>::infinity();
+};
+
+// The fixed part of a ray's sampling on a uniform grid.
+template <typename T>
+struct UniformVolumeSampler {
+  const T* data;
+  int32_t nx, nxy;           // points per row, per slice
+  float pl0[3], inv[3];      // first plane and 1 / spacing per axis (local frame)
+  const float* table;        // TransferTable entries: r, g, b, sigma per entry
+  float lo, invSpan, step;   // window and world step
+  bool stopEarly;
+
+  // Samples t0 + (m + 1/2) h in [n, f) of the cells of box (inclusive cell range
+  // lo..hi per axis); returns true when the ray is opaque enough to stop.
+  bool span(const int32_t boxLo[3], const int32_t boxHi[3], const float o[3], const float d[3], float t0, float h,
+            float n, float f, RayColor& c) const {
+    const __m256 iota = _mm256_setr_ps(0.5f, 1.5f, 2.5f, 3.5f, 4.5f, 5.5f, 6.5f, 7.5f);
+    const __m256 vf = _mm256_set1_ps(f), vt0 = _mm256_set1_ps(t0), vh = _mm256_set1_ps(h);
+    const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
+    const __m256 kLast = _mm256_set1_ps(float(TransferTable::kSize - 1));
+    const __m256i kLastI = _mm256_set1_epi32(TransferTable::kSize - 2);
+    for (float m = std::ceil((n - t0) / h - 0.5f);; m += 8.0f) {
+      const __m256 t = _mm256_fmadd_ps(_mm256_add_ps(_mm256_set1_ps(m), iota), vh, vt0);
+      const __m256 active = _mm256_cmp_ps(t, vf, _CMP_LT_OQ);
+      const int activeBits = _mm256_movemask_ps(active);
+      if (activeBits == 0) return false;
+      __m256 u[3];
+      __m256i idx[3];
+      for (int a = 0; a < 3; ++a) {
+        const __m256 p = _mm256_fmadd_ps(t, _mm256_set1_ps(d[a]), _mm256_set1_ps(o[a]));
+        const __m256 g = _mm256_mul_ps(_mm256_sub_ps(p, _mm256_set1_ps(pl0[a])), _mm256_set1_ps(inv[a]));
+        __m256i i = _mm256_cvttps_epi32(g);
+        i = _mm256_min_epi32(_mm256_max_epi32(i, _mm256_set1_epi32(boxLo[a])), _mm256_set1_epi32(boxHi[a]));
+        idx[a] = i;
+        u[a] = _mm256_min_ps(_mm256_max_ps(_mm256_sub_ps(g, _mm256_cvtepi32_ps(i)), zero), one);
+      }
+      const __m256i base = _mm256_add_epi32(
+          _mm256_add_epi32(_mm256_mullo_epi32(idx[2], _mm256_set1_epi32(nxy)), _mm256_mullo_epi32(idx[1], _mm256_set1_epi32(nx))),
+          idx[0]);
+      const __m256i one_i = _mm256_set1_epi32(1), sy = _mm256_set1_epi32(nx), sz = _mm256_set1_epi32(nxy);
+      const __m256i b1 = _mm256_add_epi32(base, sy), b2 = _mm256_add_epi32(base, sz), b3 = _mm256_add_epi32(b2, sy);
+      const __m256 c0 = gather(data, base), c1 = gather(data, _mm256_add_epi32(base, one_i));
+      const __m256 c2 = gather(data, b1), c3 = gather(data, _mm256_add_epi32(b1, one_i));
+      const __m256 c4 = gather(data, b2), c5 = gather(data, _mm256_add_epi32(b2, one_i));
+      const __m256 c6 = gather(data, b3), c7 = gather(data, _mm256_add_epi32(b3, one_i));
+      __m256 valid = active;
+      if constexpr (std::is_same_v<T, float>) {  // a non-finite corner: the cell is empty
+        const __m256 inf = _mm256_set1_ps(std::numeric_limits<float>::infinity());
+        for (const __m256 cv : {c0, c1, c2, c3, c4, c5, c6, c7})
+          valid = _mm256_and_ps(valid, _mm256_cmp_ps(_mm256_andnot_ps(_mm256_set1_ps(-0.0f), cv), inf, _CMP_LT_OQ));
+      }
+      const auto lerp = [](__m256 a, __m256 b, __m256 w) { return _mm256_fmadd_ps(_mm256_sub_ps(b, a), w, a); };
+      const __m256 x00 = lerp(c0, c1, u[0]), x10 = lerp(c2, c3, u[0]);
+      const __m256 x01 = lerp(c4, c5, u[0]), x11 = lerp(c6, c7, u[0]);
+      const __m256 v = lerp(lerp(x00, x10, u[1]), lerp(x01, x11, u[1]), u[2]);
+      const __m256 x = _mm256_mul_ps(_mm256_sub_ps(v, _mm256_set1_ps(lo)), _mm256_set1_ps(invSpan));
+      // TransferTable::at: clamp (NaN to 0), linear between entries.
+      const __m256 tu = _mm256_mul_ps(_mm256_min_ps(_mm256_max_ps(x, zero), one), kLast);
+      const __m256i ti = _mm256_min_epi32(_mm256_cvttps_epi32(tu), kLastI);
+      const __m256 tf = _mm256_sub_ps(tu, _mm256_cvtepi32_ps(ti));
+      const __m256i e0 = _mm256_slli_epi32(ti, 2), e1 = _mm256_add_epi32(e0, _mm256_set1_epi32(4));
+      const __m256i k3 = _mm256_set1_epi32(3);
+      const __m256 sigma = lerp(_mm256_i32gather_ps(table, _mm256_add_epi32(e0, k3), 4),
+                                _mm256_i32gather_ps(table, _mm256_add_epi32(e1, k3), 4), tf);
+      __m256 alpha = slabOpacity8(_mm256_mul_ps(sigma, _mm256_set1_ps(step)));
+      alpha = _mm256_and_ps(alpha, _mm256_and_ps(valid, _mm256_cmp_ps(alpha, zero, _CMP_GT_OQ)));
+      int lanes = _mm256_movemask_ps(_mm256_cmp_ps(alpha, zero, _CMP_GT_OQ));
+      if (lanes == 0) continue;
+      const __m256i k1 = _mm256_set1_epi32(1), k2 = _mm256_set1_epi32(2);
+      const __m256 rr = lerp(_mm256_i32gather_ps(table, e0, 4), _mm256_i32gather_ps(table, e1, 4), tf);
+      const __m256 gg = lerp(_mm256_i32gather_ps(table, _mm256_add_epi32(e0, k1), 4),
+                             _mm256_i32gather_ps(table, _mm256_add_epi32(e1, k1), 4), tf);
+      const __m256 bb = lerp(_mm256_i32gather_ps(table, _mm256_add_epi32(e0, k2), 4),
+                             _mm256_i32gather_ps(table, _mm256_add_epi32(e1, k2), 4), tf);
+      alignas(32) float al[8], ra[8], ga[8], ba[8], ta[8];
+      _mm256_store_ps(al, alpha);
+      _mm256_store_ps(ra, rr);
+      _mm256_store_ps(ga, gg);
+      _mm256_store_ps(ba, bb);
+      _mm256_store_ps(ta, t);
+      while (lanes) {
+        const int k = __builtin_ctz(unsigned(lanes));
+        lanes &= lanes - 1;
+        if (c.first == std::numeric_limits<float>::infinity()) c.first = ta[k];
+        const float w = c.tr * al[k];
+        c.r += w * ra[k];
+        c.g += w * ga[k];
+        c.b += w * ba[k];
+        c.tr *= 1.0f - al[k];
+        if (stopEarly && c.tr < 0.005f) return true;
+      }
+    }
+  }
+};
+
+}  // namespace rs::volume_simd
