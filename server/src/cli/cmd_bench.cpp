@@ -221,6 +221,8 @@ int runBench(int argc, char** argv) {
                                    "opacity 0.5 x^2, grids from the histogram, see defaultGridTransferFunction)");
   args.flag("no-early-termination", "volume mode: every ray to its end (no stop at opacity 0.995)");
   args.option("step", "H", "grids, volume / x-ray: sample spacing in smallest cell edges (default 0.5)");
+  args.flag("preintegrated", "grids, volume mode: pre-integrated segments between samples (scene key "
+                             "\"integration\": \"preintegrated\") instead of the sampled midpoint rule");
   args.option("color-field", "NAME", "tets: colour surfaces by this field");
   args.option("iso-lines", "N", "tets: iso lines of the coloured field at N steps");
   args.flag("mesh-edges", "tets: draw the tet edges on surfaces");
@@ -263,6 +265,7 @@ int runBench(int argc, char** argv) {
       throw Error("raystream bench: --label-opacity must be in [0, 1]");
   }
   object.earlyTermination = !args.has("no-early-termination");
+  object.preintegrated = args.has("preintegrated");
   object.colorField = args.get("color-field");
   object.isoLines = args.getInt("iso-lines", 0, 0, 1000);
   object.meshEdges = args.has("mesh-edges");

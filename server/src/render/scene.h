@@ -104,6 +104,9 @@ struct ObjectDesc {
   TransferFunction transferFunction;
   bool earlyTermination = true;  // stop rays once their opacity reaches 0.995
   double sampleStep = 0.5;       // grids, volume / x-ray: sampling distance in smallest cell edges
+  // Grids, volume mode: false = the sampled midpoint rule (one transfer-function lookup per
+  // sample); true = pre-integrated segments between consecutive samples.
+  bool preintegrated = false;
   // Tet meshes (thesis 4.7): colour by another field, iso lines of the coloured field,
   // mesh edges over the surface, and mesh clipping (whole tets inside the clip box and
   // behind the near plane, instead of smooth cuts).

@@ -148,6 +148,11 @@ void applyObjectParams(ObjectDesc& o, JsonObject& j) {
     o.transferFunction = std::move(f);
   }
   if (j.has("early_termination")) o.earlyTermination = *j.optBool("early_termination");
+  if (j.has("integration")) {
+    const std::string v = j.string("integration");
+    if (v != "sampled" && v != "preintegrated") j.fail("integration", "'" + v + "' is not one of sampled, preintegrated");
+    o.preintegrated = v == "preintegrated";
+  }
   if (j.has("label_opacity")) o.labelOpacity = j.number("label_opacity", 0.0, 1.0);
   if (j.has("sample_step")) o.sampleStep = j.number("sample_step", 1.0 / 64.0, 16.0);
   if (j.has("color_field")) o.colorField = j.string("color_field");

@@ -95,6 +95,39 @@ TEST(GridVolume, SimdGathersAndExp) {
   for (int k = 0; k < 8; ++k) EXPECT_NEAR(y[k], slabOpacity(x[k]), 1e-6f * std::max(1.0f, slabOpacity(x[k]))) << x[k];
 }
 
+// A narrow opacity peak: thinner than a cell in value, where the sampled midpoint rule
+// misses what lies between samples and pre-integration does not.
+TransferFunction sharpPeak() {
+  TransferFunction tf;
+  tf.points = {{0.0, Vec3d(0.0), 0.0}, {0.60, Vec3d(1.0, 0.8, 0.5), 0.0}, {0.62, Vec3d(1.0, 0.9, 0.7), 0.9},
+               {0.64, Vec3d(1.0, 0.8, 0.5), 0.0}, {1.0, Vec3d(0.0), 0.0}};
+  return tf;
+}
+
+TEST(GridVolume, PreintegrationPaysOnSharpTransferFunctions) {
+  // Uniform float and uint8 (SIMD path) and a non-uniform grid (scalar path), one cell step.
+  // Distance fields (smooth along rays): the peak is a thin shell that one-cell samples
+  // step over.
+  for (const char* data : {"gen:sphere:41", "gen:sphere:41:type=uint16", "gen:sphere:33:grid=nonuniform"}) {
+    ObjectDesc o = volumeObject(data, RenderMode::kVolume);
+    o.transferFunction = sharpPeak();
+    if (std::string(data).find("uint16") == std::string::npos) o.windowLo = 0.0, o.windowHi = 1.0;  // shell r = 0.62
+    o.sampleStep = 1.0;
+    const Camera cam = orbit(0.6, 0.4, 3.5);
+    const auto sampled = test::renderBoth(o, cam);
+    o.preintegrated = true;
+    const auto pre = test::renderBoth(o, cam);
+    expectClose(pre, std::string(data) + " preintegrated", 40.0);
+    EXPECT_GE(pre.error.psnrDb, sampled.error.psnrDb + 3.0)
+        << data << ": sampled " << sampled.error.toJson() << " preintegrated " << pre.error.toJson();
+  }
+  // A smooth transfer function: pre-integration keeps the accuracy.
+  ObjectDesc o = volumeObject("gen:marschner-lobb:41", RenderMode::kVolume);
+  o.transferFunction = mostlyTransparent();
+  o.preintegrated = true;
+  expectClose(test::renderBoth(o, orbit(2.1, -0.3, 3.5)), "preintegrated, smooth tf");
+}
+
 TEST(GridVolume, SkippingChangesNothing) {
   for (RenderMode mode : {RenderMode::kVolume, RenderMode::kXray, RenderMode::kAverage}) {
     ObjectDesc skip = volumeObject("gen:marschner-lobb:41:type=uint8", mode);

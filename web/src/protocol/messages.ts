@@ -134,6 +134,7 @@ export interface ObjectParams {
   transfer_function?: TransferFunction;
   early_termination?: boolean;
   sample_step?: number;
+  integration?: 'sampled' | 'preintegrated';
   label_opacity?: number;
   color_field?: string;
   iso_lines?: number;
@@ -252,7 +253,7 @@ const kObjectParamChecks: Record<string, Check> = {
   window: nullable(numArray(2)), accel: oneOf(kAccels), material, colormap: oneOf(kColormaps), clip_box: nullable(box),
   packet: oneOf([1, 4, 8]), shadows: bool, mip_levels: int(0, 65536), mip_threshold: nullable(num),
   labels: (v) => (Array.isArray(v) && v.length >= 1 && v.every((x) => Number.isInteger(x)) ? null : 'a non-empty list of integers'),
-  transfer_function: transferFunction, early_termination: bool, sample_step: (v) => (typeof v === 'number' && v >= 1 / 64 && v <= 16 ? null : 'a number in [1/64, 16]'), label_opacity: range01, color_field: str(), iso_lines: int(0, 1000),
+  transfer_function: transferFunction, early_termination: bool, sample_step: (v) => (typeof v === 'number' && v >= 1 / 64 && v <= 16 ? null : 'a number in [1/64, 16]'), label_opacity: range01, integration: oneOf(['sampled', 'preintegrated']), color_field: str(), iso_lines: int(0, 1000),
   mesh_edges: bool, mesh_clip: bool,
 };
 

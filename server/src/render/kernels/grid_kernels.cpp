@@ -156,10 +156,14 @@ std::unique_ptr<ObjectRenderer> makeVolumeRenderer(std::shared_ptr<const Volume>
   const ObjectDesc resolved = withDefaultTransferFunction(volume, field, desc, cache);
   auto with = [&](auto treeTag, bool skip) -> std::unique_ptr<ObjectRenderer> {
     using Tree = typename decltype(treeTag)::type;
-    auto tree = cache.get<Tree>(volume, field, 0, cacheName(Tree::kName, *volume, desc, type),
-                                [&] { return Tree(*volume, field); });
-    const std::string name = std::string("grid-") + renderModeName(desc.mode) + "/" + Tree::kName + " " +
-                             scalarName(type) + (skip ? " skipping" : " every cell");
+    std::shared_ptr<const Tree> tree;  // no skipping: one span over the grid, no tree
+    if (skip)
+      tree = cache.get<Tree>(volume, field, 0, cacheName(Tree::kName, *volume, desc, type),
+                             [&] { return Tree(*volume, field); });
+    const std::string name = std::string("grid-") + renderModeName(desc.mode) + "/" +
+                             (skip ? Tree::kName : "none") + " " + scalarName(type) +
+                             (skip ? " skipping" : " every cell") +
+                             (resolved.preintegrated && desc.mode == RenderMode::kVolume ? " preintegrated" : "");
     return std::make_unique<GridTreeVolume<T, Tree>>(volume, field, resolved, lights, tree, skip, name);
   };
   switch (accel) {

@@ -140,7 +140,7 @@ class GridTreeVolume final : public GridKernelBase<T> {
   // skip = false: the same sampler visiting every cell (the no-skipping baseline).
   GridTreeVolume(std::shared_ptr<const Volume> v, const FieldData& field, const ObjectDesc& d,
                  const std::vector<Light>& l, std::shared_ptr<const Tree> tree, bool skip, std::string name)
-      : Base(std::move(v), d, l), tree_(std::move(tree)), name_(std::move(name)) {
+      : Base(std::move(v), d, l), tree_(std::move(tree)), name_(std::move(name)), skip_(skip) {
     view_ = GridView<T>(field.as<T>(), *this->volume_, this->planes_);
     uniform_ = uniformSpacing(*this->volume_, inv_spacing_);
     double lo, hi;
@@ -152,6 +152,7 @@ class GridTreeVolume final : public GridKernelBase<T> {
     unitDistance_ = tfUnitDistance(d.transferFunction, this->volume_->bounds());
     table_ = TransferTable(d.transferFunction, cm, unitDistance_);
     stepWorld_ = float(d.sampleStep) * this->minCell_;
+    if (d.preintegrated && d.mode == RenderMode::kVolume) pre_ = PreintegratedTable(table_, stepWorld_);
     // Volume mode on uniform grids: eight samples at a time (grid_volume_simd.h).
     simd_ = uniform_ && d.mode == RenderMode::kVolume && this->volume_->pointCount() < (uint64_t(1) << 31);
     if (simd_) {
@@ -163,6 +164,7 @@ class GridTreeVolume final : public GridKernelBase<T> {
         simdSampler_.inv[a] = inv_spacing_[a];
       }
       simdSampler_.table = table_.data();
+      if (!pre_.empty()) simdSampler_.pre = pre_.data();
       simdSampler_.lo = lo_;
       simdSampler_.invSpan = inv_;
       simdSampler_.step = stepWorld_;
@@ -213,6 +215,7 @@ class GridTreeVolume final : public GridKernelBase<T> {
                        uniform_ ? inv_spacing_ : nullptr};
     float c[8];
     bool valid = false;
+    float prevX = 0.0f, prevT = -std::numeric_limits<float>::infinity();
     const auto sample = [&](const int32_t idx[3], const float u[3], float t, bool moved) {
       if (moved) valid = view_.corners(idx[0], idx[1], idx[2], c);  // a non-finite corner: empty
       if (!valid) return false;
@@ -222,6 +225,19 @@ class GridTreeVolume final : public GridKernelBase<T> {
         if (w > 0.0f && first == std::numeric_limits<float>::infinity()) first = t;
         sum += w * stepWorld_;
         return false;
+      }
+      if (!pre_.empty()) {  // the segment from the previous sample (if it was the one just before)
+        const float xFront = t - prevT < 1.5f * h ? prevX : x;
+        prevX = x;
+        prevT = t;
+        const PreintegratedTable::Entry& e = pre_.at(xFront, x);
+        if (!(e.a > 0.0f)) return false;
+        if (first == std::numeric_limits<float>::infinity()) first = t;
+        r += tr * e.r;
+        g += tr * e.g;
+        b += tr * e.b;
+        tr *= 1.0f - e.a;
+        return stopEarly && tr < 0.005f;
       }
       const TransferTable::Entry e = table_.at(x);
       const float alpha = slabOpacity(e.sigma * stepWorld_);
@@ -246,10 +262,39 @@ class GridTreeVolume final : public GridKernelBase<T> {
         }
         return simdSampler_.span(lo, hi, ov, dv, t0, h, n, f, col);
       };
-      traverseFrontToBackNodes(*tree_, this->planePtr_, o, d, t0, t1, query_, kBrickCells, simdSpan);
+      if (skip_) {
+        // Adjacent visible nodes are sampled as one span (full lanes, one setup), at most
+        // kMergedSamples at a time so that early termination still ends the traversal.
+        const IBox all = wholeGrid();
+        float pn = 0.0f, pf = -1.0f;
+        const auto flush = [&] {
+          const bool stop = pf > pn && simdSpan(all, pn, pf);
+          pf = -1.0f;
+          return stop;
+        };
+        const float maxSpan = float(kMergedSamples) * h;
+        const auto visit = [&](const IBox&, float n, float f) {
+          if (pf >= 0.0f && n <= pf + 1e-6f * std::abs(pf)) {
+            pf = std::max(pf, f);
+          } else {
+            if (flush()) return true;
+            pn = n;
+            pf = f;
+          }
+          return pf - pn >= maxSpan && flush();
+        };
+        bool stopped = false;
+        traverseFrontToBackNodes(*tree_, this->planePtr_, o, d, t0, t1, query_, kBrickCells,
+                                 [&](const IBox& box, float n, float f) { return stopped = visit(box, n, f); });
+        if (!stopped) flush();
+      } else {
+        simdSpan(wholeGrid(), t0, t1);
+      }
       tr = col.tr, r = col.r, g = col.g, b = col.b, first = col.first;
-    } else {
+    } else if (skip_) {
       traverseFrontToBackNodes(*tree_, this->planePtr_, o, d, t0, t1, query_, kBrickCells, sampleSpan);
+    } else {
+      sampleSpan(wholeGrid(), t0, t1);
     }
     float a;
     if (this->desc_.mode == RenderMode::kAverage) {
@@ -274,13 +319,24 @@ class GridTreeVolume final : public GridKernelBase<T> {
   }
 
   // Nodes of at most this many cells are sampled whole (skipping is per node down to it).
-  static constexpr int64_t kBrickCells = 512;
+  static constexpr int64_t kBrickCells = 32768;
+  static constexpr int kMergedSamples = 64;
+
+  // Without skipping the ray is sampled in one span over every cell (no tree).
+  IBox wholeGrid() const {
+    IBox b{};
+    for (int a = 0; a < 3; ++a) b.lo[a] = 0, b.hi[a] = int32_t(this->dims_[a] - 1);
+    b.vol = int64_t(b.hi[0]) * b.hi[1] * b.hi[2];
+    return b;
+  }
 
   std::shared_ptr<const Tree> tree_;
   std::string name_;
+  bool skip_ = true;
   GridView<T> view_;
   KeyQuery query_;
   TransferTable table_;
+  PreintegratedTable pre_;  // empty: sampled
   float lo_ = 0.0f, inv_ = 1.0f, stepWorld_ = 1.0f;
   double unitDistance_ = 1.0;
   bool uniform_ = false;

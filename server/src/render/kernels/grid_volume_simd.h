@@ -71,6 +71,8 @@ inline __m256 slabOpacity8(__m256 x) {
 // What one ray has gathered so far.
 struct RayColor {
   float tr = 1.0f, r = 0.0f, g = 0.0f, b = 0.0f, first = std::numeric_limits<float>::infinity();
+  // Pre-integration: the last sample's windowed value and position.
+  float prevX = 0.0f, prevT = -std::numeric_limits<float>::infinity();
 };
 
 // The fixed part of a ray's sampling on a uniform grid.
@@ -80,6 +82,7 @@ struct UniformVolumeSampler {
   int32_t nx, nxy;           // points per row, per slice
   float pl0[3], inv[3];      // first plane and 1 / spacing per axis (local frame)
   const float* table;        // TransferTable entries: r, g, b, sigma per entry
+  const float* pre = nullptr;  // PreintegratedTable entries (r, g, b, a), or null: sampled
   float lo, invSpan, step;   // window and world step
   bool stopEarly;
 
@@ -127,24 +130,57 @@ struct UniformVolumeSampler {
       const __m256 x01 = lerp(c4, c5, u[0]), x11 = lerp(c6, c7, u[0]);
       const __m256 v = lerp(lerp(x00, x10, u[1]), lerp(x01, x11, u[1]), u[2]);
       const __m256 x = _mm256_mul_ps(_mm256_sub_ps(v, _mm256_set1_ps(lo)), _mm256_set1_ps(invSpan));
-      // TransferTable::at: clamp (NaN to 0), linear between entries.
-      const __m256 tu = _mm256_mul_ps(_mm256_min_ps(_mm256_max_ps(x, zero), one), kLast);
-      const __m256i ti = _mm256_min_epi32(_mm256_cvttps_epi32(tu), kLastI);
-      const __m256 tf = _mm256_sub_ps(tu, _mm256_cvtepi32_ps(ti));
-      const __m256i e0 = _mm256_slli_epi32(ti, 2), e1 = _mm256_add_epi32(e0, _mm256_set1_epi32(4));
-      const __m256i k3 = _mm256_set1_epi32(3);
-      const __m256 sigma = lerp(_mm256_i32gather_ps(table, _mm256_add_epi32(e0, k3), 4),
-                                _mm256_i32gather_ps(table, _mm256_add_epi32(e1, k3), 4), tf);
-      __m256 alpha = slabOpacity8(_mm256_mul_ps(sigma, _mm256_set1_ps(step)));
-      alpha = _mm256_and_ps(alpha, _mm256_and_ps(valid, _mm256_cmp_ps(alpha, zero, _CMP_GT_OQ)));
+      __m256 alpha, rr, gg, bb;
+      if (pre) {
+        // Segments between consecutive samples: lane k pairs with lane k - 1, lane 0 with the
+        // ray's previous sample when it was the one just before (else a constant segment).
+        const int lastLane = 31 - __builtin_clz(unsigned(activeBits));
+        alignas(32) float xs[8], ts[8];
+        _mm256_store_ps(xs, x);
+        _mm256_store_ps(ts, t);
+        const float first0 = ts[0] - c.prevT < 1.5f * h ? c.prevX : xs[0];
+        c.prevX = xs[lastLane];
+        c.prevT = ts[lastLane];
+        const __m256 prev = _mm256_blend_ps(_mm256_permutevar8x32_ps(x, _mm256_setr_epi32(0, 0, 1, 2, 3, 4, 5, 6)),
+                                            _mm256_set1_ps(first0), 1);
+        const __m256 n1 = _mm256_set1_ps(float(PreintegratedTable::kN - 1));
+        const auto entry = [&](__m256 v) {  // PreintegratedTable::index
+          return _mm256_cvttps_epi32(_mm256_add_ps(_mm256_mul_ps(_mm256_min_ps(_mm256_max_ps(v, zero), one), n1),
+                                                   _mm256_set1_ps(0.5f)));
+        };
+        const __m256i e = _mm256_slli_epi32(
+            _mm256_add_epi32(_mm256_mullo_epi32(entry(prev), _mm256_set1_epi32(PreintegratedTable::kN)), entry(x)), 2);
+        alpha = _mm256_i32gather_ps(pre, _mm256_add_epi32(e, _mm256_set1_epi32(3)), 4);
+        alpha = _mm256_and_ps(alpha, _mm256_and_ps(valid, _mm256_cmp_ps(alpha, zero, _CMP_GT_OQ)));
+        if (_mm256_movemask_ps(_mm256_cmp_ps(alpha, zero, _CMP_GT_OQ)) == 0) continue;
+        rr = _mm256_i32gather_ps(pre, e, 4);
+        gg = _mm256_i32gather_ps(pre, _mm256_add_epi32(e, _mm256_set1_epi32(1)), 4);
+        bb = _mm256_i32gather_ps(pre, _mm256_add_epi32(e, _mm256_set1_epi32(2)), 4);
+        // premultiplied: composite as colour / alpha below
+        const __m256 safe = _mm256_max_ps(alpha, _mm256_set1_ps(1e-30f));
+        rr = _mm256_div_ps(rr, safe);
+        gg = _mm256_div_ps(gg, safe);
+        bb = _mm256_div_ps(bb, safe);
+      } else {
+        // TransferTable::at: clamp (NaN to 0), linear between entries.
+        const __m256 tu = _mm256_mul_ps(_mm256_min_ps(_mm256_max_ps(x, zero), one), kLast);
+        const __m256i ti = _mm256_min_epi32(_mm256_cvttps_epi32(tu), kLastI);
+        const __m256 tf = _mm256_sub_ps(tu, _mm256_cvtepi32_ps(ti));
+        const __m256i e0 = _mm256_slli_epi32(ti, 2), e1 = _mm256_add_epi32(e0, _mm256_set1_epi32(4));
+        const __m256i k3 = _mm256_set1_epi32(3);
+        const __m256 sigma = lerp(_mm256_i32gather_ps(table, _mm256_add_epi32(e0, k3), 4),
+                                  _mm256_i32gather_ps(table, _mm256_add_epi32(e1, k3), 4), tf);
+        alpha = slabOpacity8(_mm256_mul_ps(sigma, _mm256_set1_ps(step)));
+        alpha = _mm256_and_ps(alpha, _mm256_and_ps(valid, _mm256_cmp_ps(alpha, zero, _CMP_GT_OQ)));
+        if (_mm256_movemask_ps(_mm256_cmp_ps(alpha, zero, _CMP_GT_OQ)) == 0) continue;
+        const __m256i k1 = _mm256_set1_epi32(1), k2 = _mm256_set1_epi32(2);
+        rr = lerp(_mm256_i32gather_ps(table, e0, 4), _mm256_i32gather_ps(table, e1, 4), tf);
+        gg = lerp(_mm256_i32gather_ps(table, _mm256_add_epi32(e0, k1), 4),
+                  _mm256_i32gather_ps(table, _mm256_add_epi32(e1, k1), 4), tf);
+        bb = lerp(_mm256_i32gather_ps(table, _mm256_add_epi32(e0, k2), 4),
+                  _mm256_i32gather_ps(table, _mm256_add_epi32(e1, k2), 4), tf);
+      }
       int lanes = _mm256_movemask_ps(_mm256_cmp_ps(alpha, zero, _CMP_GT_OQ));
-      if (lanes == 0) continue;
-      const __m256i k1 = _mm256_set1_epi32(1), k2 = _mm256_set1_epi32(2);
-      const __m256 rr = lerp(_mm256_i32gather_ps(table, e0, 4), _mm256_i32gather_ps(table, e1, 4), tf);
-      const __m256 gg = lerp(_mm256_i32gather_ps(table, _mm256_add_epi32(e0, k1), 4),
-                             _mm256_i32gather_ps(table, _mm256_add_epi32(e1, k1), 4), tf);
-      const __m256 bb = lerp(_mm256_i32gather_ps(table, _mm256_add_epi32(e0, k2), 4),
-                             _mm256_i32gather_ps(table, _mm256_add_epi32(e1, k2), 4), tf);
       alignas(32) float al[8], ra[8], ga[8], ba[8], ta[8];
       _mm256_store_ps(al, alpha);
       _mm256_store_ps(ra, rr);

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <vector>
 
 #include "math/fast_exp.h"
 #include "math/types.h"
@@ -82,6 +83,52 @@ class TransferTable {
 
  private:
   std::array<Entry, kSize> table_{};
+};
+
+// Pre-integrated transfer function (Engel, Kraus and Ertl 2001) for a fixed segment
+// length: entry (i, j) holds the premultiplied colour and the opacity of a segment of
+// `segment` world units along which the windowed value goes linearly from x_front = i / (N - 1)
+// to x_back = j / (N - 1), integrated front to back in double with up to 64 midpoint
+// substeps through the 1D table. Rays then take one lookup per pair of consecutive
+// samples, so thin features of the transfer function between two samples are not missed
+// (the sampled midpoint rule needs a step below the feature's width). Built when the
+// transfer function changes (N = 256: 65 536 entries, about 1 MB, a few ms).
+class PreintegratedTable {
+ public:
+  static constexpr int kN = 256;
+  struct Entry {
+    float r, g, b, a;  // premultiplied colour, opacity
+  };
+  PreintegratedTable() = default;
+  PreintegratedTable(const TransferTable& table, double segment) : table_(size_t(kN) * kN) {
+    for (int i = 0; i < kN; ++i)
+      for (int j = 0; j < kN; ++j) {
+        const double xf = double(i) / (kN - 1), xb = double(j) / (kN - 1);
+        const int steps = std::clamp(8 + 2 * std::abs(i - j), 8, 64);
+        const double ds = segment / steps;
+        double tr = 1.0, r = 0.0, g = 0.0, b = 0.0;
+        for (int k = 0; k < steps; ++k) {
+          const double x = xf + (xb - xf) * (double(k) + 0.5) / steps;
+          const TransferTable::Entry e = table.at(float(x));
+          const double alpha = 1.0 - std::exp(-double(e.sigma) * ds);
+          r += tr * alpha * e.r;
+          g += tr * alpha * e.g;
+          b += tr * alpha * e.b;
+          tr *= 1.0 - alpha;
+        }
+        table_[size_t(i) * kN + size_t(j)] = {float(r), float(g), float(b), float(1.0 - tr)};
+      }
+  }
+  static int index(float x) {
+    const float u = std::clamp(std::isnan(x) ? 0.0f : x, 0.0f, 1.0f) * float(kN - 1);
+    return int(u + 0.5f);
+  }
+  const Entry& at(float xFront, float xBack) const { return table_[size_t(index(xFront)) * kN + size_t(index(xBack))]; }
+  const float* data() const { return &table_[0].r; }
+  bool empty() const { return table_.empty(); }
+
+ private:
+  std::vector<Entry> table_;
 };
 
 }  // namespace rs
