@@ -79,7 +79,7 @@ def plot(series, path):
     _, Y40 = px(x0, 40)
     d.line([m, Y40, w - m, Y40], fill=(200, 80, 80), width=1)
     d.text((w - m - 120, Y40 - 14), "target 40 dB", fill=(200, 80, 80))
-    colors = [(31, 119, 180), (255, 127, 14), (44, 160, 44)]
+    colors = [(31, 119, 180), (120, 170, 220), (214, 39, 40), (255, 150, 120)]
     for i, (label, v) in enumerate(series.items()):
         c = colors[i % len(colors)]
         pts = sorted(v)
@@ -119,16 +119,19 @@ def main():
             sys.stdout.flush()
 
     print("\n## Speed against error over the sampling step\n")
-    print("| TF | step (cells) | ms/frame | PSNR dB | RMSE | max abs |")
-    print("| --- | --- | --- | --- | --- | --- |")
+    print("| TF | integration | step (cells) | ms/frame | PSNR dB | RMSE | max abs |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
     series = {}
     for tf_name, tf in (("brain_tf.json", BRAIN_TF), ("sharp_tf.json", SHARP_TF)):
-        for step in (0.25, 0.5, 1.0, 2.0):
-            b = bench(a.bin, frames, *brain, "--tf", tf, "--step", str(step))
-            e = b["error"]
-            series.setdefault(tf_name, []).append((ms(b), e["psnr_db"], step))
-            print(f"| {tf_name} | {step:g} | {ms(b):.1f} | {e['psnr_db']:.1f} | {e['rmse']:.3f} | {e['max_abs']:g} |")
-            sys.stdout.flush()
+        for integration in ("sampled", "preintegrated"):
+            for step in (0.25, 0.5, 1.0, 2.0):
+                extra = ["--preintegrated"] if integration == "preintegrated" else []
+                b = bench(a.bin, frames, *brain, "--tf", tf, "--step", str(step), *extra)
+                e = b["error"]
+                series.setdefault(f"{tf_name} {integration}", []).append((ms(b), e["psnr_db"], step))
+                print(f"| {tf_name} | {integration} | {step:g} | {ms(b):.1f} | {e['psnr_db']:.1f} | {e['rmse']:.3f} "
+                      f"| {e['max_abs']:g} |")
+                sys.stdout.flush()
     base = os.path.splitext(a.plot)[0]
     with open(base + ".json", "w") as f:
         json.dump(series, f, indent=1)
