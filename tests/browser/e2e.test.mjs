@@ -126,7 +126,9 @@ async function openSceneFromList(page, name) {
   const before = await page.evaluate(() => window.raystream.lastFrame?.frame ?? -1);
   await page.locator('#scene').selectOption(name);
   await page.waitForFunction((n) => window.raystream.state.opened && window.raystream.app.sceneName === n && window.raystream.state.summary, name, { timeout: 60000 });
-  await page.evaluate((f) => window.raystream.waitForFrame(`f.frame > ${f} && f.quality === 'full'`, 60000), before);
+  // Poll what is shown: a fast scene's first frame may be on screen before a waiter could be set.
+  await page.waitForFunction((f) => { const s = window.raystream.lastFrame; return s && s.frame > f && s.quality === 'full'; },
+    before, { timeout: 60000 });
 }
 
 const modeOptions = (page) => page.locator('#mode option').evaluateAll((os) => os.map((o) => o.value));
@@ -456,7 +458,9 @@ describe('web client against a real server', { skip: missing ?? false }, () => {
     // The slider picks a step: the next frame shows it.
     await page.locator('#time').fill('2');
     await page.waitForFunction(() => window.raystream.state.params.time === 2, null, { timeout: 30000 });
-    await page.evaluate(() => window.raystream.waitForFrame('f.time[0] === 2 && f.quality === "full"', 30000));
+    // The frame may already be on screen when params arrive: poll what is shown.
+    await page.waitForFunction(() => { const f = window.raystream.lastFrame; return f && f.time[0] === 2 && f.quality === 'full'; },
+      null, { timeout: 30000 });
     await page.screenshot({ path: join(shots, 'timeseries.png') });
     assert.deepEqual((await page.evaluate(() => window.raystream.state.errors)).slice(errors0), []);
   });
