@@ -12,11 +12,16 @@ endif()
 # SIMD baseline: x86-64-v3 (AVX2 + FMA + BMI2), no runtime dispatch. Every kernel is
 # compiled once for this level; a CPU without AVX2 cannot run the binary.
 set(RAYSTREAM_ARCH "x86-64-v3" CACHE STRING "-march value for all targets")
-option(RAYSTREAM_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+# Sanitizer builds (./setup.sh sanitize | tsan): ON or "address" = AddressSanitizer +
+# UndefinedBehaviorSanitizer (any UB report fails), "thread" = ThreadSanitizer.
+set(RAYSTREAM_SANITIZE "" CACHE STRING "Sanitizers: ON / address (ASan + UBSan), thread (TSan), or empty")
 
 add_compile_options(-march=${RAYSTREAM_ARCH} -Wall -Wextra -Wno-unused-parameter)
-if(RAYSTREAM_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+if(RAYSTREAM_SANITIZE STREQUAL "thread")
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=thread)
+elseif(RAYSTREAM_SANITIZE STREQUAL "address" OR RAYSTREAM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

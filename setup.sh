@@ -5,6 +5,9 @@
 #   ./setup.sh          install + build (Release, x86-64-v3) into build/
 #   ./setup.sh run      ... then start the server on the default scene (http://127.0.0.1:8080)
 #   ./setup.sh test     ... then run every test (ctest)
+#   ./setup.sh sanitize install + build with ASan + UBSan into build-asan/, run the C++ and
+#                       Python tests (not the browser's) under it
+#   ./setup.sh tsan     the same with ThreadSanitizer into build-tsan/ (server, scheduler)
 #
 # Safe to re-run: packages already installed are skipped, the build is incremental.
 set -euo pipefail
@@ -12,14 +15,14 @@ cd "$(dirname "$0")"
 
 what=${1:-build}
 case "$what" in
-  build|run|test) ;;
-  -h|--help) sed -n '2,9p' "$0"; exit 0 ;;
-  *) echo "setup.sh: unknown command '$what' (allowed: build, run, test)" >&2; exit 2 ;;
+  build|run|test|sanitize|tsan) ;;
+  -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
+  *) echo "setup.sh: unknown command '$what' (allowed: build, run, test, sanitize, tsan)" >&2; exit 2 ;;
 esac
 
 # Which package groups of docker/packages.txt this command needs.
 groups="build run"
-[ "$what" = test ] && groups="build run test"
+case "$what" in test|sanitize|tsan) groups="build run test" ;; esac
 
 wanted=()
 while read -r group pkg; do
@@ -51,6 +54,19 @@ if ! command -v npm >/dev/null 2>&1; then
 fi
 
 jobs=$(nproc)
+
+# Sanitizer builds: their own build folder, the C++ and Python tests (the browser tests
+# need no sanitized server of their own: they drive the same server code paths).
+if [ "$what" = sanitize ] || [ "$what" = tsan ]; then
+  if [ "$what" = sanitize ]; then dir=build-asan; kind=address; else dir=build-tsan; kind=thread; fi
+  cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRAYSTREAM_SANITIZE=$kind >/dev/null
+  cmake --build "$dir" -j "$jobs"
+  export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1
+  export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+  export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/tests/tsan.supp"
+  exec ctest --test-dir "$dir" --output-on-failure -j "$jobs" -E '^web\.' "${@:2}"
+fi
+
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j "$jobs"
 

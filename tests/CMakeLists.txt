@@ -26,6 +26,8 @@ raystream_py_test(proto.vectors proto test_vectors)
 foreach(suite DefaultServer RestrictedServer Lifecycle)
   raystream_py_test(server.${suite} integration test_server.${suite})
 endforeach()
+# The short load run (tests/load/load.py is the full generator): about 35 s.
+raystream_py_test(load.short load test_load)
 
 # The browser client: unit tests (vitest, Node) and end-to-end tests (Playwright driving
 # Debian's headless Chromium against a real server). ./setup.sh installs and builds web/.

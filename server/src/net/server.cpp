@@ -1,6 +1,7 @@
 #include "net/server.h"
 
 #include <libwebsockets.h>
+#include <sys/resource.h>
 
 #include <unistd.h>
 
@@ -40,6 +41,13 @@ uint64_t residentBytes() {
   uint64_t pages = 0, resident = 0;
   in >> pages >> resident;
   return resident * uint64_t(sysconf(_SC_PAGESIZE));
+}
+
+// User + system CPU time of the process so far.
+double cpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
 lws_protocols kProtocols[] = {
@@ -290,6 +298,9 @@ std::string Server::metricsText() const {
   gauge("raystream_memory_budget_bytes", "Budget for data sets and acceleration structures.",
         double(context_.memoryBudget));
   gauge("raystream_process_resident_bytes", "Resident memory of the server process.", double(residentBytes()));
+  s << "# HELP raystream_process_cpu_seconds_total User and system CPU time of the server process.\n"
+       "# TYPE raystream_process_cpu_seconds_total counter\nraystream_process_cpu_seconds_total "
+    << cpuSeconds() << "\n";
   return s.str();
 }
 

@@ -154,7 +154,7 @@ class GridTreeVolume final : public GridKernelBase<T> {
     stepWorld_ = float(d.sampleStep) * this->minCell_;
     if (d.preintegrated && d.mode == RenderMode::kVolume) pre_ = PreintegratedTable(table_, stepWorld_);
     // Volume mode on uniform grids: eight samples at a time (grid_volume_simd.h).
-    simd_ = uniform_ && d.mode == RenderMode::kVolume && this->volume_->pointCount() < (uint64_t(1) << 31);
+    simd_ = uniform_ && d.mode == RenderMode::kVolume && uint64_t(this->volume_->pointCount()) < (uint64_t(1) << 31);
     if (simd_) {
       simdSampler_.data = field.as<T>();
       simdSampler_.nx = int32_t(this->dims_[0]);
