@@ -128,7 +128,8 @@ std::vector<uint8_t> encodeDepthBound(const DepthBound& bound, BoundEncoding enc
   write<float>(out, 20, lo);
   write<float>(out, 24, hi);
   write<uint32_t>(out, 28, uint32_t(payload.size()));
-  std::memcpy(out.data() + kDepthBoundHeaderBytes, payload.data(), payload.size());
+  if (!payload.empty())  // an empty bound (clear) has no payload: memcpy wants non-null pointers
+    std::memcpy(out.data() + kDepthBoundHeaderBytes, payload.data(), payload.size());
   return out;
 }
 

@@ -2,6 +2,7 @@
 // encoder still writes exactly these files (the wire format is stable).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -63,7 +64,7 @@ TEST(ProtoVectors, DepthBoundsDecodeToTheirDepth) {
     EXPECT_EQ(b.width, v["width"].get<int>());
     const std::string depth = test::readFile((dir / v["depth"].get<std::string>()).string());
     ASSERT_EQ(depth.size(), b.depth.size() * 4);
-    EXPECT_EQ(std::memcmp(depth.data(), b.depth.data(), depth.size()), 0);
+    if (!depth.empty()) EXPECT_EQ(std::memcmp(depth.data(), b.depth.data(), depth.size()), 0);
   }
 }
 
@@ -93,6 +94,27 @@ TEST(ProtoVectors, CamerasGiveTheirRaysAndDepths) {
   }
 }
 
+// JSON vectors (cameras) hold doubles computed by the build: equal up to a relative 1e-12
+// (another optimization level or a sanitizer build may round the last bit differently).
+bool sameJson(const nlohmann::json& a, const nlohmann::json& b) {
+  if (a.is_number() && b.is_number()) {
+    const double x = a.get<double>(), y = b.get<double>();
+    return std::abs(x - y) <= 1e-12 * std::max({1.0, std::abs(x), std::abs(y)});
+  }
+  if (a.type() != b.type() || a.size() != b.size()) return false;
+  if (a.is_array()) {
+    for (size_t i = 0; i < a.size(); ++i)
+      if (!sameJson(a[i], b[i])) return false;
+    return true;
+  }
+  if (a.is_object()) {
+    for (auto it = a.begin(); it != a.end(); ++it)
+      if (!b.contains(it.key()) || !sameJson(it.value(), b[it.key()])) return false;
+    return true;
+  }
+  return a == b;
+}
+
 TEST(ProtoVectors, TheEncoderWritesTheCommittedVectors) {
   test::TempDir dir;
   const std::string cmd = std::string(MAKE_PROTO_VECTORS) + " " + dir.file("vectors");
@@ -100,8 +122,14 @@ TEST(ProtoVectors, TheEncoderWritesTheCommittedVectors) {
   for (const char* sub : {"tiles", "depth_bound", "camera"})
     for (const auto& entry : std::filesystem::directory_iterator(vectorsRoot() / sub)) {
       const std::string name = std::string(sub) + "/" + entry.path().filename().string();
-      EXPECT_EQ(test::readFile(entry.path().string()), test::readFile(dir.file("vectors/" + name)))
-          << name << " differs: the wire format or the encoder changed (regenerate with make_proto_vectors)";
+      const std::string committed = test::readFile(entry.path().string());
+      const std::string written = test::readFile(dir.file("vectors/" + name));
+      if (entry.path().extension() == ".json")
+        EXPECT_TRUE(sameJson(nlohmann::json::parse(committed), nlohmann::json::parse(written)))
+            << name << " differs: the camera math changed (regenerate with make_proto_vectors)";
+      else
+        EXPECT_EQ(committed, written)
+            << name << " differs: the wire format or the encoder changed (regenerate with make_proto_vectors)";
     }
 }
 
