@@ -48,12 +48,15 @@ class AccelCache {
       if (!slot || slot->volume.expired()) slot = std::make_shared<Entry>();
       entry = slot;
     }
+    // One build per entry (others wait on `building`); the entry's fields are written
+    // holding both locks, so readers hold either (entries(), purgeExpired(): mutex_).
     std::lock_guard<std::mutex> lock(entry->building);
     if (!entry->tree) {
       const auto start = std::chrono::steady_clock::now();
       auto tree = std::make_shared<const Tree>(make());
-      entry->info.buildSeconds =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      std::lock_guard<std::mutex> fields(mutex_);
+      entry->info.buildSeconds = seconds;
       entry->info.bytes = tree->bytes();
       entry->info.name = name;
       entry->volume = volume;

@@ -4,6 +4,9 @@
 #include <exception>
 #include <string>
 
+#include <memory>
+
+#include <tbb/global_control.h>
 #include <tbb/version.h>
 
 #include "cli/commands.h"
@@ -32,6 +35,14 @@ const char* kUsage =
 }  // namespace
 
 int main(int argc, char** argv) {
+#if defined(__SANITIZE_THREAD__)
+  // ThreadSanitizer builds: Debian's oneTBB is not instrumented, so TSan cannot see its task
+  // hand-offs and reports every tbb::parallel_for as racing (tests/tsan.supp). With one TBB
+  // thread each parallel loop runs on the thread that calls it; the threads we own (the
+  // network service thread, the scheduler's workers, sessions) still run concurrently and
+  // are what TSan checks.
+  const auto serialTbb = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, 1);
+#endif
   if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
     std::fputs(kUsage, argc < 2 ? stderr : stdout);
     return argc < 2 ? 2 : 0;
