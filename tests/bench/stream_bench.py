@@ -29,28 +29,7 @@ import websockets
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "integration"))
 from server_fixture import RunningServer  # noqa: E402
-
-
-def pct(values, p):
-    v = sorted(values)
-    if not v:
-        return float("nan")
-    return v[min(len(v) - 1, int(round(p / 100 * (len(v) - 1))))]
-
-
-def orbit_modelview(opened, angle):
-    """The opened camera's modelview rotated by `angle` about the vertical axis (the camera's
-    up, taken from the modelview) through the centre of the scene bounds."""
-    m = np.array(opened["camera"]["modelview"], float).reshape(4, 4).T
-    b = opened["bounds"]
-    c = (np.array(b["min"], float) + np.array(b["max"], float)) / 2
-    up = m[1, :3] / np.linalg.norm(m[1, :3])  # eye-space y axis in world coordinates
-    k = np.array([[0, -up[2], up[1]], [up[2], 0, -up[0]], [-up[1], up[0], 0]])
-    r = np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * (k @ k)
-    rot = np.eye(4)
-    rot[:3, :3] = r
-    rot[:3, 3] = c - r @ c
-    return list((m @ rot).T.reshape(-1))
+from raystream_client import orbit_modelview, percentile as pct  # noqa: E402
 
 
 class Client:

@@ -250,6 +250,31 @@ class RaystreamClient:
         return frames
 
 
+
+def percentile(values, p):
+    """The p-th percentile (nearest rank) of values; NaN when empty."""
+    v = sorted(values)
+    if not v:
+        return float("nan")
+    return v[min(len(v) - 1, int(round(p / 100 * (len(v) - 1))))]
+
+
+def orbit_modelview(opened, angle):
+    """The opened camera's modelview turned by `angle` about its up axis (the eye-space y
+    axis in world coordinates) through the centre of the scene bounds."""
+    import math
+    import numpy as np
+    m = np.array(opened["camera"]["modelview"], float).reshape(4, 4).T
+    b = opened["bounds"]
+    c = (np.array(b["min"], float) + np.array(b["max"], float)) / 2
+    up = m[1, :3] / np.linalg.norm(m[1, :3])
+    k = np.array([[0, -up[2], up[1]], [up[2], 0, -up[0]], [-up[1], up[0], 0]])
+    r = np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * (k @ k)
+    rot = np.eye(4)
+    rot[:3, :3] = r
+    rot[:3, 3] = c - r @ c
+    return list((m @ rot).T.reshape(-1))
+
 async def main_async(args):
     async with RaystreamClient(args.url, args.token) as c:
         await c.hello()

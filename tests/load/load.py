@@ -38,29 +38,9 @@ import websockets
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "integration"))
 from server_fixture import RunningServer  # noqa: E402
+from raystream_client import orbit_modelview, percentile as pct  # noqa: E402
 
 MRICRON = "/usr/share/mricron/templates"
-
-
-def pct(values, p):
-    v = sorted(values)
-    if not v:
-        return float("nan")
-    return v[min(len(v) - 1, int(round(p / 100 * (len(v) - 1))))]
-
-
-def orbit_modelview(opened, angle):
-    """The opened camera's modelview turned by `angle` about its up axis through the scene centre."""
-    m = np.array(opened["camera"]["modelview"], float).reshape(4, 4).T
-    b = opened["bounds"]
-    c = (np.array(b["min"], float) + np.array(b["max"], float)) / 2
-    up = m[1, :3] / np.linalg.norm(m[1, :3])
-    k = np.array([[0, -up[2], up[1]], [up[2], 0, -up[0]], [-up[1], up[0], 0]])
-    r = np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * (k @ k)
-    rot = np.eye(4)
-    rot[:3, :3] = r
-    rot[:3, 3] = c - r @ c
-    return list((m @ rot).T.reshape(-1))
 
 
 class Client:
@@ -74,7 +54,7 @@ class Client:
 
     async def connect(self):
         self.ws = await websockets.connect(self.args.url, max_size=None, compression=None, open_timeout=60,
-                                           ping_interval=None)
+                                           ping_interval=None, close_timeout=2)
         hello = {"type": "hello", "protocol": 1, "client": "load.py"}
         if self.args.token:
             hello["token"] = self.args.token
@@ -189,9 +169,8 @@ async def run_load(args):
     await asyncio.gather(*(c.run(stop_at) for c in clients),
                          *(idle_connection(args.url, args.token, stop_at, idle) for _ in range(args.idle)))
     elapsed = time.perf_counter() - t0
-    for c in clients:
-        await c.ws.close()
-    return clients, idle, elapsed
+    await asyncio.gather(*(c.ws.close() for c in clients))
+    return clients, idle, elapsed, (t0, t0 + elapsed)
 
 
 def plot(samples, clients, elapsed, path):
@@ -259,7 +238,7 @@ def main(argv=None):
     sampler = threading.Thread(target=sample_metrics, args=(http, stop, samples), daemon=True)
     sampler.start()
     try:
-        clients, idle, elapsed = asyncio.run(run_load(args))
+        clients, idle, elapsed, window = asyncio.run(run_load(args))
     finally:
         stop.set()
         sampler.join()
@@ -268,6 +247,8 @@ def main(argv=None):
     orbit = [c for c in clients if not c.slow]
     fps = [c.frames / elapsed for c in orbit]
     lat = [x for c in orbit for x in c.latency]
+    # Memory and CPU while the load runs (not the connect phase, not after the clients left).
+    samples = [s for s in samples if window[0] <= s[0] <= window[1]] or samples
     rss = [s[1] for s in samples]
     # Growth: the end against the steady state of the second quarter (the first holds the
     # scene load and tree builds).

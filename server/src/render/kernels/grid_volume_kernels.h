@@ -133,6 +133,18 @@ inline bool uniformSpacing(const Volume& v, float inv[3]) {
   return true;
 }
 
+// A semi-transparent pixel: premultiplied colour, opacity a, depth of the first visible
+// sample; nothing when a is 0.
+inline void writeVolumeFragment(TileFragments& out, size_t pixel, float first, float r, float g, float b, float a) {
+  if (!(a > 0.0f)) return;
+  out.depth[pixel] = first;
+  out.rgba[pixel * 4 + 0] = r;
+  out.rgba[pixel * 4 + 1] = g;
+  out.rgba[pixel * 4 + 2] = b;
+  out.rgba[pixel * 4 + 3] = a;
+  out.value[pixel] = std::numeric_limits<float>::quiet_NaN();
+}
+
 template <typename T, typename Tree>
 class GridTreeVolume final : public GridKernelBase<T> {
  public:
@@ -309,13 +321,7 @@ class GridTreeVolume final : public GridKernelBase<T> {
     } else {
       a = 1.0f - tr;
     }
-    if (!(a > 0.0f)) return;
-    out.depth[pixel] = first;
-    out.rgba[pixel * 4 + 0] = r;
-    out.rgba[pixel * 4 + 1] = g;
-    out.rgba[pixel * 4 + 2] = b;
-    out.rgba[pixel * 4 + 3] = a;
-    out.value[pixel] = std::numeric_limits<float>::quiet_NaN();
+    writeVolumeFragment(out, pixel, first, r, g, b, a);
   }
 
   // Nodes of at most this many cells are sampled whole (skipping is per node down to it).
@@ -439,13 +445,7 @@ class GridLabelVolume final : public GridKernelBase<TL> {
     const auto sampleSpan = [&](const IBox& box, float n, float f) { return sampler.span(box, n, f, sample); };
     traverseFrontToBackNodes(*tree_, this->planePtr_, o, d, t0, t1, selection_, kBrickCells, sampleSpan);
     const float a = 1.0f - tr;
-    if (!(a > 0.0f)) return;
-    out.depth[pixel] = first;
-    out.rgba[pixel * 4 + 0] = r;
-    out.rgba[pixel * 4 + 1] = g;
-    out.rgba[pixel * 4 + 2] = b;
-    out.rgba[pixel * 4 + 3] = a;
-    out.value[pixel] = std::numeric_limits<float>::quiet_NaN();
+    writeVolumeFragment(out, pixel, first, r, g, b, a);
   }
 
   static constexpr int64_t kBrickCells = 512;

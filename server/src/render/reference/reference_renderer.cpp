@@ -134,11 +134,7 @@ class RefGrid final : public ReferenceObject {
       if (t >= t1) break;
       const Vec3d p = ray.origin + t * ray.dir;
       int64_t cell[3];
-      for (int a = 0; a < 3; ++a) {
-        const auto& pl = vol_->planes[a];
-        cell[a] = std::clamp<int64_t>(int64_t(std::upper_bound(pl.begin(), pl.end(), p[a]) - pl.begin()) - 1, 0,
-                                      int64_t(pl.size()) - 2);
-      }
+      cellOf(p, cell);
       double cv[8];
       if (!corners(cell, cv)) continue;
       const double x = (trilinearAt(cell, cv, p) - lo_) / span;
@@ -188,11 +184,7 @@ class RefGrid final : public ReferenceObject {
       if (t >= t1) break;
       const Vec3d p = ray.origin + t * ray.dir;
       int64_t cell[3];
-      for (int a = 0; a < 3; ++a) {
-        const auto& pl = vol_->planes[a];
-        cell[a] = std::clamp<int64_t>(int64_t(std::upper_bound(pl.begin(), pl.end(), p[a]) - pl.begin()) - 1, 0,
-                                      int64_t(pl.size()) - 2);
-      }
+      cellOf(p, cell);
       const Vec3d u = cellCoords(cell, p);
       double cover = 0.0, best = -1.0;
       int64_t label = 0;
@@ -316,6 +308,15 @@ class RefGrid final : public ReferenceObject {
   }
 
  private:
+  // The cell holding p (clamped to the grid).
+  void cellOf(const Vec3d& p, int64_t cell[3]) const {
+    for (int a = 0; a < 3; ++a) {
+      const auto& pl = vol_->planes[a];
+      cell[a] = std::clamp<int64_t>(int64_t(std::upper_bound(pl.begin(), pl.end(), p[a]) - pl.begin()) - 1, 0,
+                                    int64_t(pl.size()) - 2);
+    }
+  }
+
   double raw(int64_t i, int64_t j, int64_t k) const {
     return field_->valueAt(uint64_t((k * vol_->dims[1] + j) * vol_->dims[0] + i));
   }
