@@ -23,7 +23,7 @@ foreach(suite Info Render Bench BenchEncode CameraPaths BadInput TetMeshes)
 endforeach()
 raystream_py_test(proto.schemas proto test_schemas)
 raystream_py_test(proto.vectors proto test_vectors)
-foreach(suite DefaultServer RestrictedServer Lifecycle)
+foreach(suite DefaultServer RestrictedServer Faults Lifecycle)
   raystream_py_test(server.${suite} integration test_server.${suite})
 endforeach()
 # The short load run (tests/load/load.py is the full generator): about 35 s.

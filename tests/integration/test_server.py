@@ -5,6 +5,7 @@ Run by ctest (tests/CMakeLists.txt) with RAYSTREAM_BIN and RAYSTREAM_ROOT set.
 """
 import asyncio
 import json
+import math
 import os
 import signal
 import socket
@@ -620,6 +621,71 @@ class RestrictedServer(unittest.TestCase):
                 await a.close()
                 await b.close()
         run(go())
+
+
+class Faults(unittest.TestCase):
+    """Faults beside a working session: a data set that fails to load (a truncated NIfTI in
+    the data root) and a client reconnecting in a loop, while another client keeps
+    orbiting; that client's frames never stop, nothing of it breaks."""
+
+    def test_failing_load_and_reconnect_loop_beside_a_working_session(self):
+        import gzip
+        with tempfile.TemporaryDirectory(prefix="raystream-faults-") as root:
+            whole = gzip.decompress(open("/usr/share/mricron/templates/ch2.nii.gz", "rb").read()) \
+                if HAVE_DATA else None
+            with open(os.path.join(root, "truncated.nii"), "wb") as f:
+                f.write(whole[:100000] if whole else b"\x5c\x01" + b"\0" * 400)
+            server = RunningServer({"data_root": root})
+            try:
+                async def orbit(c, opened, stop, frames):
+                    seq = 0
+                    while not stop.is_set():
+                        seq += 1
+                        angle = 0.05 * seq
+                        mv = list(opened["camera"]["modelview"])
+                        mv[12] = 0.01 * math.sin(angle)  # a slightly different camera every time
+                        f = await c.render(mv, opened["camera"]["projection"], (64, 64), seq=seq, full=False)
+                        frames.append((time.perf_counter(), f.header["seq"]))
+
+                async def go():
+                    stop = asyncio.Event()
+                    frames = []
+                    async with RaystreamClient(server.url) as a:
+                        await a.hello()
+                        opened = await a.open({"objects": [{"data": "gen:sphere:32", "iso": 0.6}]}, (64, 64))
+                        task = asyncio.create_task(orbit(a, opened, stop, frames))
+                        await asyncio.sleep(0.5)
+                        async with RaystreamClient(server.url) as b:
+                            await b.hello()
+                            errors = []
+                            for _ in range(3):
+                                await b.send({"type": "open", "scene": {"objects": [{"data": "truncated.nii"}]}})
+                                errors.append(await b.recv_json({"error"}))
+                            ok = await b.open({"objects": [{"data": "gen:sphere:16"}]}, (32, 32))
+                        for _ in range(20):  # reconnect in a loop, some vanishing mid-handshake
+                            ws = await websockets.connect(server.url, subprotocols=["raystream"])
+                            await ws.send(json.dumps({"type": "hello", "protocol": 1}))
+                            if _ % 2:
+                                ws.transport.abort()
+                            else:
+                                await ws.recv()
+                                await ws.close()
+                        await asyncio.sleep(0.5)
+                        stop.set()
+                        await task
+                    return frames, errors, ok
+
+                frames, errors, ok = run(go())
+            finally:
+                code, _ = server.stop()
+        self.assertEqual(code, 0)
+        self.assertEqual([e["code"] for e in errors], ["load_failed"] * 3)
+        self.assertIn("truncated.nii", errors[0]["message"])
+        self.assertEqual(ok["type"], "opened")
+        self.assertGreater(len(frames), 10)
+        gaps = [b[0] - a[0] for a, b in zip(frames, frames[1:])]
+        self.assertLess(max(gaps), 10.0, "the orbiting client was starved")
+        self.assertEqual([s for _, s in frames], sorted(s for _, s in frames))
 
 
 class Lifecycle(unittest.TestCase):
