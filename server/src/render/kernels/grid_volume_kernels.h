@@ -145,14 +145,33 @@ inline void writeVolumeFragment(TileFragments& out, size_t pixel, float first, f
   out.value[pixel] = std::numeric_limits<float>::quiet_NaN();
 }
 
-template <typename T, typename Tree>
-class GridTreeVolume final : public GridKernelBase<T> {
+// What the volume kernels share: semi-transparent, named, one trace per ray of a tile
+// (Derived::trace(o, d, t0, t1, pixel, out)).
+template <typename T, typename Derived>
+class GridVolumeKernel : public GridKernelBase<T> {
  public:
-  using Base = GridKernelBase<T>;
+  GridVolumeKernel(std::shared_ptr<const Volume> v, const ObjectDesc& d, const std::vector<Light>& l, std::string name)
+      : GridKernelBase<T>(std::move(v), d, l), name_(std::move(name)) {}
+  std::string describe() const override { return name_; }
+  bool opaque() const override { return false; }
+  void renderTile(const RayGen& gen, const PixelRect& rect, TileFragments& out) const override {
+    const Derived& self = static_cast<const Derived&>(*this);
+    this->template forEachRay<8>(gen, rect, out, [&](const Vec3f& o, const Vec3f& d, float t0, float t1, int,
+                                                     size_t pixel) { self.trace(o, d, t0, t1, pixel, out); });
+  }
+
+ private:
+  std::string name_;
+};
+
+template <typename T, typename Tree>
+class GridTreeVolume final : public GridVolumeKernel<T, GridTreeVolume<T, Tree>> {
+ public:
+  using Base = GridVolumeKernel<T, GridTreeVolume<T, Tree>>;
   // skip = false: the same sampler visiting every cell (the no-skipping baseline).
   GridTreeVolume(std::shared_ptr<const Volume> v, const FieldData& field, const ObjectDesc& d,
                  const std::vector<Light>& l, std::shared_ptr<const Tree> tree, bool skip, std::string name)
-      : Base(std::move(v), d, l), tree_(std::move(tree)), name_(std::move(name)), skip_(skip) {
+      : Base(std::move(v), d, l, std::move(name)), tree_(std::move(tree)), skip_(skip) {
     view_ = GridView<T>(field.as<T>(), *this->volume_, this->planes_);
     uniform_ = uniformSpacing(*this->volume_, inv_spacing_);
     double lo, hi;
@@ -207,15 +226,8 @@ class GridTreeVolume final : public GridKernelBase<T> {
       }
     }
   }
-  std::string describe() const override { return name_; }
-  bool opaque() const override { return false; }
-
-  void renderTile(const RayGen& gen, const PixelRect& rect, TileFragments& out) const override {
-    this->template forEachRay<8>(gen, rect, out, [&](const Vec3f& o, const Vec3f& d, float t0, float t1, int,
-                                                     size_t pixel) { trace(o, d, t0, t1, pixel, out); });
-  }
-
  private:
+  friend class GridVolumeKernel<T, GridTreeVolume<T, Tree>>;
   void trace(const Vec3f& o, const Vec3f& d, float t0, float t1, size_t pixel, TileFragments& out) const {
     const float dlen = glm::length(d);
     if (!(dlen > 0.0f)) return;
@@ -337,7 +349,6 @@ class GridTreeVolume final : public GridKernelBase<T> {
   }
 
   std::shared_ptr<const Tree> tree_;
-  std::string name_;
   bool skip_ = true;
   GridView<T> view_;
   KeyQuery query_;
@@ -352,15 +363,15 @@ class GridTreeVolume final : public GridKernelBase<T> {
 };
 
 template <typename TL, typename TI>
-class GridLabelVolume final : public GridKernelBase<TL> {
+class GridLabelVolume final : public GridVolumeKernel<TL, GridLabelVolume<TL, TI>> {
  public:
-  using Base = GridKernelBase<TL>;
+  using Base = GridVolumeKernel<TL, GridLabelVolume<TL, TI>>;
   // intensity: null (label colours with label_opacity) or a field of the same grid.
   // skip = false: every node is entered (the no-skipping baseline).
   GridLabelVolume(std::shared_ptr<const Volume> v, const FieldData& labels, const FieldData* intensity,
                   const ObjectDesc& d, const std::vector<Light>& l, std::shared_ptr<const BitmaskTree<TL>> tree,
                   bool skip, std::string name)
-      : Base(std::move(v), d, l), tree_(std::move(tree)), name_(std::move(name)), labels_(labels.as<TL>()) {
+      : Base(std::move(v), d, l, std::move(name)), tree_(std::move(tree)), labels_(labels.as<TL>()) {
     selection_ = tree_->select(d.labels);
     uniform_ = uniformSpacing(*this->volume_, inv_spacing_);
     if (!skip) selection_.mask = ~uint64_t(0);
@@ -379,15 +390,8 @@ class GridLabelVolume final : public GridKernelBase<TL> {
       table_ = TransferTable(d.transferFunction, cm, unitDistance_);
     }
   }
-  std::string describe() const override { return name_; }
-  bool opaque() const override { return false; }
-
-  void renderTile(const RayGen& gen, const PixelRect& rect, TileFragments& out) const override {
-    this->template forEachRay<8>(gen, rect, out, [&](const Vec3f& o, const Vec3f& d, float t0, float t1, int,
-                                                     size_t pixel) { trace(o, d, t0, t1, pixel, out); });
-  }
-
  private:
+  friend class GridVolumeKernel<TL, GridLabelVolume<TL, TI>>;
   void trace(const Vec3f& o, const Vec3f& d, float t0, float t1, size_t pixel, TileFragments& out) const {
     const float dlen = glm::length(d);
     if (!(dlen > 0.0f)) return;
@@ -451,7 +455,6 @@ class GridLabelVolume final : public GridKernelBase<TL> {
   static constexpr int64_t kBrickCells = 512;
 
   std::shared_ptr<const BitmaskTree<TL>> tree_;
-  std::string name_;
   const TL* labels_;
   LabelSelection selection_;
   bool hasIntensity_ = false;

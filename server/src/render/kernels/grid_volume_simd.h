@@ -156,11 +156,6 @@ struct UniformVolumeSampler {
         rr = _mm256_i32gather_ps(pre, e, 4);
         gg = _mm256_i32gather_ps(pre, _mm256_add_epi32(e, _mm256_set1_epi32(1)), 4);
         bb = _mm256_i32gather_ps(pre, _mm256_add_epi32(e, _mm256_set1_epi32(2)), 4);
-        // premultiplied: composite as colour / alpha below
-        const __m256 safe = _mm256_max_ps(alpha, _mm256_set1_ps(1e-30f));
-        rr = _mm256_div_ps(rr, safe);
-        gg = _mm256_div_ps(gg, safe);
-        bb = _mm256_div_ps(bb, safe);
       } else {
         // TransferTable::at: clamp (NaN to 0), linear between entries.
         const __m256 tu = _mm256_mul_ps(_mm256_min_ps(_mm256_max_ps(x, zero), one), kLast);
@@ -191,7 +186,7 @@ struct UniformVolumeSampler {
         const int k = __builtin_ctz(unsigned(lanes));
         lanes &= lanes - 1;
         if (c.first == std::numeric_limits<float>::infinity()) c.first = ta[k];
-        const float w = c.tr * al[k];
+        const float w = pre ? c.tr : c.tr * al[k];  // pre-integrated colours are premultiplied
         c.r += w * ra[k];
         c.g += w * ga[k];
         c.b += w * ba[k];
