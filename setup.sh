@@ -8,21 +8,24 @@
 #   ./setup.sh sanitize install + build with ASan + UBSan into build-asan/, run the C++ and
 #                       Python tests (not the browser's) under it
 #   ./setup.sh tsan     the same with ThreadSanitizer into build-tsan/ (server, scheduler)
+#   ./setup.sh fuzz [S] install + build the libFuzzer targets (clang, ASan + UBSan) into
+#                       build-fuzz/, run each for S seconds (default 600), print the stats
 #
+# `test` also builds build-fuzz/ and runs each fuzz target's short run (ctest -R fuzz).
 # Safe to re-run: packages already installed are skipped, the build is incremental.
 set -euo pipefail
 cd "$(dirname "$0")"
 
 what=${1:-build}
 case "$what" in
-  build|run|test|sanitize|tsan) ;;
-  -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
-  *) echo "setup.sh: unknown command '$what' (allowed: build, run, test, sanitize, tsan)" >&2; exit 2 ;;
+  build|run|test|sanitize|tsan|fuzz) ;;
+  -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+  *) echo "setup.sh: unknown command '$what' (allowed: build, run, test, sanitize, tsan, fuzz)" >&2; exit 2 ;;
 esac
 
 # Which package groups of docker/packages.txt this command needs.
 groups="build run"
-case "$what" in test|sanitize|tsan) groups="build run test" ;; esac
+case "$what" in test|sanitize|tsan|fuzz) groups="build run test" ;; esac
 
 wanted=()
 while read -r group pkg; do
@@ -67,6 +70,21 @@ if [ "$what" = sanitize ] || [ "$what" = tsan ]; then
   exec ctest --test-dir "$dir" --output-on-failure -j "$jobs" -E '^web\.' "${@:2}"
 fi
 
+# The fuzz build: clang (Debian's clang + libclang-rt-14-dev), the server libraries and
+# tests/fuzz only.
+build_fuzz() {
+  CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRAYSTREAM_FUZZ=ON >/dev/null
+  cmake --build build-fuzz -j "$jobs" --target fuzz_all
+}
+if [ "$what" = fuzz ]; then
+  build_fuzz
+  seconds=${2:-600}
+  for name in message nifti vtk raw; do
+    tests/fuzz/run_fuzz.sh "build-fuzz/bin/fuzz_$name" "$name" build-fuzz/fuzz-work -max_total_time="$seconds" "${@:3}"
+  done
+  exit 0
+fi
+
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j "$jobs"
 
@@ -82,6 +100,10 @@ case "$what" in
     exec ./build/bin/raystream serve --config configs/server.json
     ;;
   test)
-    ctest --test-dir build --output-on-failure -j "$jobs"
+    build_fuzz
+    status=0
+    ctest --test-dir build --output-on-failure -j "$jobs" || status=$?
+    ctest --test-dir build-fuzz --output-on-failure -j "$jobs" || status=$?
+    exit $status
     ;;
 esac

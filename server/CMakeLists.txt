@@ -25,7 +25,8 @@ target_compile_definitions(rs_base PUBLIC GLM_FORCE_CXX17 GLM_ENABLE_EXPERIMENTA
 
 # VTK stays behind this library: nothing else includes VTK headers.
 add_library(rs_vtkio STATIC src/data/loaders/vtk_loader.cpp)
-target_link_libraries(rs_vtkio PUBLIC rs_base TBB::tbb PRIVATE ${VTK_LIBRARIES})
+find_package(ZLIB REQUIRED)
+target_link_libraries(rs_vtkio PUBLIC rs_base TBB::tbb PRIVATE ${VTK_LIBRARIES} ZLIB::ZLIB)
 vtk_module_autoinit(TARGETS rs_vtkio MODULES ${VTK_LIBRARIES})
 
 add_library(rs_data STATIC
@@ -65,7 +66,6 @@ add_library(rs_render STATIC
 target_link_libraries(rs_render PUBLIC rs_accel rs_data TBB::tbb)
 
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
-find_package(ZLIB REQUIRED)
 find_package(zstd CONFIG REQUIRED)
 
 # OpenImageIO, libjpeg-turbo, zlib and zstd stay behind this library.
@@ -93,6 +93,6 @@ add_executable(raystream
   src/cli/cmd_bench_encode.cpp)
 target_link_libraries(raystream PRIVATE rs_render rs_encode rs_net)
 
-if(BUILD_TESTING)
+if(BUILD_TESTING AND NOT RAYSTREAM_NO_UNIT_TESTS)
   add_subdirectory(tests)
 endif()

@@ -294,6 +294,70 @@ TEST(Loaders, BadFilesGiveClearErrorsNamingTheFile) {
   EXPECT_NE(test::errorOf([&] { openData(dir.file("folder.vti")); }).find("not a regular file"), std::string::npos);
 }
 
+// Inputs the fuzzers found (tests/fuzz/corpus/*/regress-*): each crashed VTK or the loader
+// before its check existed; now each is a clear error.
+TEST(Loaders, FuzzFindingsAreClearErrors) {
+  test::TempDir dir;
+  std::string unknownType = nifti(4, 3, 2, 1, 2, 8, 1.0f, 2, std::string(24, '\1'));
+  const int16_t weird = 0x1002;
+  std::memcpy(&unknownType[70], &weird, 2);
+  std::string pair = nifti(4, 3, 2, 1, 2, 8, 1.0f, 2, std::string(24, '\1'));
+  std::memcpy(&pair[344], "ni1\0", 4);
+  std::string analyze = pair;
+  std::memcpy(&analyze[344], "\0\0\0\0", 4);
+  std::string bitpix = nifti(4, 3, 2, 1, 16, 8, 1.0f, 2, std::string(96, '\1'));
+  std::string dims = nifti(4, 3, 2, 1, 2, 8, 1.0f, 2, std::string(24, '\1'));
+  const int16_t negative = -3;
+  std::memcpy(&dims[42], &negative, 2);
+  const std::string tetHead =
+      "# vtk DataFile Version 3.0\nt\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 5 float\n"
+      "0 0 0 1 0 0 0 1 0 0 0 1 1 1 1\n";
+  std::vector<BadFile> cases = {
+      {"type.nii", unknownType, "datatype 4098 is not supported"},
+      {"pair.nii", pair, ".hdr/.img pair"},
+      {"analyze.nii", analyze, "no NIfTI magic"},
+      {"bitpix.nii", bitpix, "bitpix 8 does not match datatype 16"},
+      {"dims.nii", dims, "dim[1] = -3"},
+      {"cells_size.vtk", tetHead + "CELLS 3 4\n4 1 2 3 4\n3 0 1 2\nCELL_TYPES 3\n10\n10\n5\n",
+       "does not fit the CELLS size 4"},
+      {"cells_prefix.vtk", tetHead + "CELLSX 1 5\n4 0 1 2 3\nCELL_TYPES 1\n10\n", "unknown keyword 'CELLSX'"},
+      {"cells_ids.vtk", tetHead + "CELLS 1 5\n4 0 1 2 9\nCELL_TYPES 1\n10\n", "point id 9 of 5 points"},
+      {"cell_types.vtk", tetHead + "CELLS 1 5\n4 0 1 2 3\nCELL_TYPES 2\n10\n10\n", "CELL_TYPES lists 2 types for 1"},
+      {"three.vtu",
+       "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" byte_order=\"LittleEndian\">\n"
+       "<UnstructuredGrid><Piece NumberOfPoints=\"4\" NumberOfCells=\"1\">\n"
+       "<Points><DataArray type=\"Float32\" NumberOfComponents=\"3\" format=\"ascii\">"
+       "0 0 0 1 0 0 0 1 0 0 0 1</DataArray></Points>\n"
+       "<Cells><DataArray type=\"Int32\" Name=\"connectivity\" format=\"ascii\">0 1 2</DataArray>\n"
+       "<DataArray type=\"Int32\" Name=\"offsets\" format=\"ascii\">3</DataArray>\n"
+       "<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">10</DataArray></Cells>\n"
+       "</Piece></UnstructuredGrid></VTKFile>\n",
+       "tetrahedron with 3 points"},
+      {"inverted.vtr",
+       "<?xml version=\"1.0\"?>\n<VTKFile type=\"RectilinearGrid\" version=\"0.1\" byte_order=\"LittleEndian\">\n"
+       "<RectilinearGrid WholeExtent=\"5 2 0 1 0 1\"><Piece Extent=\"0 2 0 1 0 1\">\n"
+       "<PointData><DataArray type=\"Float32\" Name=\"f\" format=\"ascii\">0 1 2 3 4 5 6 7 8 9 10 11</DataArray></PointData>\n"
+       "<Coordinates><DataArray type=\"Float64\" format=\"ascii\">0 0.25 1</DataArray>\n"
+       "<DataArray type=\"Float64\" format=\"ascii\">0 2</DataArray>\n"
+       "<DataArray type=\"Float64\" format=\"ascii\">-1 1</DataArray></Coordinates>\n"
+       "</Piece></RectilinearGrid></VTKFile>\n",
+       "inverted.vtr"},
+  };
+  for (const BadFile& c : cases) {
+    test::writeFile(dir.file(c.name), c.content);
+    const std::string e = test::errorOf([&] { openData(dir.file(c.name)); });
+    EXPECT_NE(e.find(c.expect), std::string::npos) << c.name << ": " << e;
+  }
+  // The walk accepts the well-formed legacy mesh (and 5.x offsets / connectivity).
+  test::writeFile(dir.file("ok.vtk"), kLegacyTets);
+  EXPECT_EQ(openData(dir.file("ok.vtk")).mesh->tets.size(), 2u);
+  test::writeFile(dir.file("ok5.vtk"),
+                  "# vtk DataFile Version 5.1\nt\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 5 float\n"
+                  "0 0 0 1 0 0 0 1 0 0 0 1 1 1 1\nCELLS 3 8\nOFFSETS vtktypeint64\n0 4 8\n"
+                  "CONNECTIVITY vtktypeint64\n0 1 2 3 1 2 3 4\nCELL_TYPES 2\n10\n10\n");
+  EXPECT_EQ(openData(dir.file("ok5.vtk")).mesh->tets.size(), 2u);
+}
+
 TEST(Loaders, TruncatedGzipNifti) {
   if (!std::filesystem::exists(kCh2better)) GTEST_SKIP() << "mricron-data is not installed";
   test::TempDir dir;

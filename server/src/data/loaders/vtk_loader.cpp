@@ -1,5 +1,8 @@
 #include "data/loaders/vtk_loader.h"
 
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstring>
 #include <map>
 #include <fstream>
@@ -38,6 +41,7 @@
 #include <vtkXMLImageDataReader.h>
 #include <vtkXMLRectilinearGridReader.h>
 #include <vtkXMLUnstructuredGridReader.h>
+#include <zlib.h>
 
 #include "data/mapped_file.h"
 #include "util/error.h"
@@ -187,6 +191,8 @@ Volume volumeFromImage(vtkImageData* img, const std::string& path) {
   Vec3d o, s;
   for (int a = 0; a < 3; ++a) {
     dims[size_t(a)] = int64_t(ext[2 * a + 1]) - ext[2 * a] + 1;
+    if (dims[size_t(a)] < 2)
+      throw errorf("'", path, "': the grid has ", dims[size_t(a)], " points along ", "xyz"[a], " (at least 2 needed)");
     if (!(spacing[a] > 0.0) || !std::isfinite(spacing[a]))
       throw errorf("'", path, "': spacing along ", "xyz"[a], " is ", spacing[a],
                    "; it must be positive");
@@ -209,6 +215,8 @@ Volume volumeFromRectilinear(vtkRectilinearGrid* grid, const std::string& path) 
                              grid->GetZCoordinates()};
   for (int a = 0; a < 3; ++a) {
     vol.dims[size_t(a)] = dims[a];
+    if (dims[a] < 2)  // an inverted extent gives negative dimensions (found by fuzz_vtk)
+      throw errorf("'", path, "': the grid has ", dims[a], " points along ", "xyz"[a], " (at least 2 needed)");
     if (!coords[a] || coords[a]->GetNumberOfTuples() != dims[a])
       throw errorf("'", path, "': ", "xyz"[a], " coordinates do not match the dimensions");
     vol.planes[size_t(a)].resize(size_t(dims[a]));
@@ -239,9 +247,18 @@ TetMesh meshFromUnstructured(vtkUnstructuredGrid* ug, const std::string& path) {
     if (type == VTK_TETRA) {
       tetCells.push_back(c);
       ug->GetCellPoints(c, ids);
-      mesh.tets.push_back({int32_t(ids->GetId(0)), int32_t(ids->GetId(1)), int32_t(ids->GetId(2)),
-                           int32_t(ids->GetId(3))});
-    } else if (ug->GetCell(c)->GetCellDimension() < 3) {
+      // A tetrahedron of a corrupt file may list other than four points (found by fuzz_vtk).
+      if (ids->GetNumberOfIds() != 4)
+        throw errorf("'", path, "': cell ", c, " is a tetrahedron with ", ids->GetNumberOfIds(), " points");
+      std::array<int32_t, 4> tet;
+      for (int k = 0; k < 4; ++k) {
+        const vtkIdType id = ids->GetId(k);
+        if (id < 0 || id >= np)
+          throw errorf("'", path, "': cell ", c, " references point ", id, " of ", np);
+        tet[size_t(k)] = int32_t(id);
+      }
+      mesh.tets.push_back(tet);
+    } else if (vtkCell* cell = ug->GetCell(c); cell && cell->GetCellDimension() < 3) {  // unknown types: null
       ++skippedLowDim;  // vertices, lines, boundary triangles that mesh generators add
     } else {
       ++unsupported[type];
@@ -263,6 +280,9 @@ TetMesh meshFromUnstructured(vtkUnstructuredGrid* ug, const std::string& path) {
     if (!arr) continue;
     const std::string base = arr->GetName() && *arr->GetName() ? arr->GetName()
                                                                : "field" + std::to_string(a);
+    if (arr->GetNumberOfTuples() != np)
+      throw errorf("'", path, "': point array '", base, "' has ", arr->GetNumberOfTuples(), " values for ", np,
+                   " points");
     const int comps = arr->GetNumberOfComponents();
     for (int c = 0; c < comps; ++c) {
       MeshField f{comps == 1 ? base : base + "[" + std::to_string(c) + "]", {}};
@@ -281,6 +301,9 @@ TetMesh meshFromUnstructured(vtkUnstructuredGrid* ug, const std::string& path) {
     if (arr->GetNumberOfComponents() != 1)
       throw errorf("'", path, "': cell array '", name, "' has ", arr->GetNumberOfComponents(),
                    " components; regions need one integer per cell");
+    if (arr->GetNumberOfTuples() != ug->GetNumberOfCells())
+      throw errorf("'", path, "': cell array '", name, "' has ", arr->GetNumberOfTuples(), " values for ",
+                   ug->GetNumberOfCells(), " cells");
     mesh.regions.resize(mesh.tets.size());
     for (size_t t = 0; t < tetCells.size(); ++t) {
       const double v = arr->GetComponent(tetCells[t], 0);
@@ -355,6 +378,87 @@ LegacyHeader readLegacyHeader(const std::string& path) {
   return h;
 }
 
+// The cell block of an ASCII legacy unstructured grid, checked before VTK reads it: VTK
+// 9.1's reader corrupts its heap (a double free) on a CELLS block whose size does not
+// match its cells (found by tests/fuzz/fuzz_vtk), and builds cells from point ids without
+// range checks. Walks POINTS (skipped), CELLS (every count and id: legacy "n id..." rows
+// or the 5.x OFFSETS / CONNECTIVITY arrays) and CELL_TYPES (one per cell); anything
+// unexpected before that ends the check and is left to VTK. Binary files are not walked
+// (their counts are checked against the file size only).
+void checkLegacyCells(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  std::getline(in, line);  // "# vtk DataFile Version X.Y"
+  const bool v5 = line.find("Version 5") != std::string::npos;
+  std::getline(in, line);  // title
+  std::string tok;
+  const auto upper = [](std::string t) {
+    for (auto& ch : t) ch = char(std::toupper(static_cast<unsigned char>(ch)));
+    return t;
+  };
+  const auto bad = [&](const std::string& what) {
+    return errorf("'", path, "': inconsistent legacy cell data: ", what);
+  };
+  const auto integer = [&](const char* what) {
+    int64_t v;
+    if (!(in >> v)) throw bad(std::string("expected an integer (") + what + ")");
+    return v;
+  };
+  int64_t points = -1, cells = -1;
+  while (in >> tok) {
+    const std::string key = upper(tok);
+    // VTK matches keywords by prefix ("CELLSX 3" is read as CELLS): refuse such words.
+    for (const char* k : {"POINTS", "CELLS", "CELL_TYPES"})
+      if (key.starts_with(k) && key != k) throw bad("unknown keyword '" + tok + "'");
+    if (key == "ASCII" || key == "DATASET" || key == "UNSTRUCTURED_GRID") continue;
+    if (key == "BINARY") return;
+    if (key == "POINTS") {
+      points = integer("POINTS count");
+      in >> tok;  // type
+      for (int64_t i = 0; i < 3 * points; ++i)
+        if (!(in >> tok)) throw bad("POINTS ends early");
+    } else if (key == "CELLS" && points >= 0) {
+      cells = integer("CELLS count");
+      const int64_t size = integer("CELLS size");
+      if (cells < 0 || size < 0) throw bad("negative CELLS counts");
+      const auto id = [&]() {
+        const int64_t v = integer("point id");
+        if (v < 0 || v >= points) throw bad("point id " + std::to_string(v) + " of " + std::to_string(points) + " points");
+      };
+      if (!v5) {
+        int64_t used = 0;
+        for (int64_t c = 0; c < cells; ++c) {
+          const int64_t k = integer("cell size");
+          if (k < 1 || used + 1 + k > size)
+            throw bad("cell " + std::to_string(c) + " does not fit the CELLS size " + std::to_string(size));
+          for (int64_t j = 0; j < k; ++j) id();
+          used += 1 + k;
+        }
+        if (used != size)
+          throw bad("the cells use " + std::to_string(used) + " values, CELLS says " + std::to_string(size));
+      } else {  // "CELLS offsets connectivity": OFFSETS type <offsets>, CONNECTIVITY type <ids>
+        if (!(in >> tok) || upper(tok) != "OFFSETS" || !(in >> tok)) throw bad("OFFSETS expected after CELLS");
+        int64_t last = 0;
+        for (int64_t i = 0; i < cells; ++i) {
+          const int64_t o = integer("offset");
+          if ((i == 0 && o != 0) || o < last || o > size) throw bad("offsets not increasing from 0 to the size");
+          last = o;
+        }
+        if (cells > 0 && last != size) throw bad("the last offset is not the connectivity size");
+        if (!(in >> tok) || upper(tok) != "CONNECTIVITY" || !(in >> tok)) throw bad("CONNECTIVITY expected");
+        for (int64_t i = 0; i < size; ++i) id();
+        cells = std::max<int64_t>(0, cells - 1);  // n + 1 offsets for n cells
+      }
+    } else if (key == "CELL_TYPES" && cells >= 0) {
+      const int64_t n = integer("CELL_TYPES count");
+      if (n != cells) throw bad("CELL_TYPES lists " + std::to_string(n) + " types for " + std::to_string(cells) + " cells");
+      return;
+    } else {
+      return;  // FIELD data or other sections: VTK's own checks
+    }
+  }
+}
+
 void checkLegacySizes(const std::string& path, const LegacyHeader& h, const LoadOptions& options) {
   const uint64_t bytesOnDisk = fileSize(path);
   // Binary: at least one byte per value; ASCII: at least two ("0 "). A claimed count that
@@ -369,10 +473,65 @@ void checkLegacySizes(const std::string& path, const LegacyHeader& h, const Load
   checkBudget(path, std::max(h.dimsPoints * 4, h.points * 24), options, "the claimed points");
 }
 
+// The header fields VTK's NIfTI reader trusts, checked first: it reads past its type
+// table on an unknown datatype (found by tests/fuzz/fuzz_nifti) and takes any dims. Plain
+// and gzip files alike (gzread passes uncompressed files through).
+void checkNiftiHeader(const std::string& path) {
+  unsigned char h[544] = {};
+  int n = 0;
+  if (gzFile f = gzopen(path.c_str(), "rb")) {
+    n = gzread(f, h, sizeof h);
+    gzclose(f);
+  }
+  if (n < 348) throw errorf("'", path, "': too short for a NIfTI header (", std::max(n, 0), " bytes)");
+  int32_t size;
+  std::memcpy(&size, h, 4);
+  const bool swap = size != 348 && size != 540;
+  if (swap) size = int32_t(__builtin_bswap32(uint32_t(size)));
+  if (size != 348 && size != 540)
+    throw errorf("'", path, "' is not a NIfTI file (sizeof_hdr is neither 348 nor 540)");
+  const bool v2 = size == 540;
+  if (v2 && n < 540) throw errorf("'", path, "': too short for a NIfTI-2 header (", n, " bytes)");
+  const auto get = [&](size_t off, auto v) {
+    std::memcpy(&v, h + off, sizeof v);
+    if (swap) {
+      unsigned char b[sizeof v];
+      std::memcpy(b, &v, sizeof v);
+      std::reverse(b, b + sizeof v);
+      std::memcpy(&v, b, sizeof v);
+    }
+    return v;
+  };
+  const char* magic = reinterpret_cast<const char*>(h + (v2 ? 4 : 344));
+  if (std::memcmp(magic, v2 ? "ni2" : "ni1", 4) == 0)
+    throw errorf("'", path, "': a NIfTI header of a .hdr/.img pair; only single-file NIfTI (.nii) is supported");
+  if (std::memcmp(magic, v2 ? "n+2" : "n+1", 4) != 0)
+    throw errorf("'", path, "': no NIfTI magic \"", v2 ? "n+2" : "n+1", "\" (Analyze 7.5 files are not supported)");
+  const int datatype = get(v2 ? 12 : 70, int16_t(0)), bitpix = get(v2 ? 14 : 72, int16_t(0));
+  static const std::map<int, int> kBits = {{2, 8},    {4, 16},   {8, 32},   {16, 32}, {64, 64},
+                                           {256, 8}, {512, 16}, {768, 32}, {1024, 64}, {1280, 64}};
+  const auto type = kBits.find(datatype);
+  if (type == kBits.end())
+    throw errorf("'", path, "': NIfTI datatype ", datatype,
+                 " is not supported (scalar integer and floating-point types only)");
+  if (bitpix != type->second)
+    throw errorf("'", path, "': bitpix ", bitpix, " does not match datatype ", datatype, " (", type->second, " bits)");
+  int64_t dim[8];
+  for (int i = 0; i < 8; ++i) dim[i] = v2 ? get(16 + 8 * i, int64_t(0)) : get(40 + 2 * i, int16_t(0));
+  if (dim[0] < 1 || dim[0] > 7) throw errorf("'", path, "': NIfTI dim[0] = ", dim[0], " (must be 1..7)");
+  for (int i = 1; i <= dim[0]; ++i)
+    if (dim[i] < 1 || dim[i] > (int64_t(1) << 31))
+      throw errorf("'", path, "': NIfTI dim[", i, "] = ", dim[i], " (must be 1..2^31)");
+  const double voxOffset = v2 ? double(get(168, int64_t(0))) : double(get(108, 0.0f));
+  if (!std::isfinite(voxOffset) || voxOffset < size || voxOffset > double(int64_t(1) << 40))
+    throw errorf("'", path, "': NIfTI vox_offset ", voxOffset, " lies outside the file's possible range");
+}
+
 }  // namespace
 
 Volume loadNifti(const std::string& path, const LoadOptions& options) {
   fileSize(path);  // clear error for a missing file
+  checkNiftiHeader(path);
   vtkNew<vtkNIFTIImageReader> reader;
   reader->SetFileName(path.c_str());
   runVtk(path, "NIfTI header", [&] {
@@ -505,6 +664,7 @@ DataSet loadVtkFile(const std::string& path, const LoadOptions& options) {
       vol->validate();
       out.volume = vol;
     } else if (h.dataset == "UNSTRUCTURED_GRID") {
+      if (!h.binary) checkLegacyCells(path);
       vtkNew<vtkUnstructuredGridReader> reader;
       reader->SetFileName(path.c_str());
       runVtk(path, "unstructured grid", [&] { reader->Update(); });

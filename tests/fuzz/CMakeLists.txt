@@ -1,0 +1,36 @@
+# libFuzzer targets (clang only; ./setup.sh fuzz or the short runs of ./setup.sh test):
+# the message parser / session protocol and one target per file loader. Everything in
+# this build is compiled with -fsanitize=fuzzer-no-link,address,undefined (top level).
+set(FUZZ_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+
+add_executable(fuzz_message fuzz_message.cpp)
+target_link_libraries(fuzz_message PRIVATE rs_net)
+
+foreach(format nifti vtk raw)
+  string(TOUPPER ${format} FORMAT)
+  add_executable(fuzz_${format} fuzz_loader.cpp)
+  target_compile_definitions(fuzz_${format} PRIVATE RS_FUZZ_FORMAT_${FORMAT}=1)
+  target_link_libraries(fuzz_${format} PRIVATE rs_data)
+endforeach()
+
+set(RAYSTREAM_FUZZ_TARGETS fuzz_message fuzz_nifti fuzz_vtk fuzz_raw)
+foreach(t ${RAYSTREAM_FUZZ_TARGETS})
+  target_include_directories(${t} PRIVATE ${FUZZ_DIR})
+  target_link_options(${t} PRIVATE -fsanitize=fuzzer)
+endforeach()
+add_custom_target(fuzz_all DEPENDS ${RAYSTREAM_FUZZ_TARGETS})
+
+# Short runs in the test suite: every target from its seed corpus (fresh work corpus, fixed
+# seed) for a fixed number of inputs, about 10-20 s each on the 2-core machine. The long
+# runs are ./setup.sh fuzz [SECONDS].
+set(RAYSTREAM_FUZZ_RUNS_message 1500)
+set(RAYSTREAM_FUZZ_RUNS_vtk 5000)
+set(RAYSTREAM_FUZZ_RUNS_nifti 8000)
+set(RAYSTREAM_FUZZ_RUNS_raw 20000)
+foreach(t ${RAYSTREAM_FUZZ_TARGETS})
+  string(REPLACE "fuzz_" "" name ${t})
+  add_test(NAME fuzz.${name}
+           COMMAND ${FUZZ_DIR}/run_fuzz.sh $<TARGET_FILE:${t}> ${name} ${CMAKE_BINARY_DIR}/fuzz-short
+                   -runs=${RAYSTREAM_FUZZ_RUNS_${name}} -seed=1)
+  set_tests_properties(fuzz.${name} PROPERTIES TIMEOUT 600 ENVIRONMENT "FUZZ_FRESH=1")
+endforeach()

@@ -1,0 +1,57 @@
+// libFuzzer targets for the file loaders, one binary per format (RS_FUZZ_FORMAT):
+//   nifti  .nii (.nii.gz when the input starts with the gzip magic), through VTK's reader
+//   vtk    legacy .vtk and XML .vti / .vtr / .vtu, the extension sniffed from the content
+//   raw    raw + JSON sidecar: the sidecar text, a NUL byte, then the raw bytes
+// A loader must answer bad input with rs::Error (nothing else may escape, nothing may
+// crash or allocate beyond the budget), and what it returns must pass checkLoaded.
+#include <cstdint>
+#include <cstring>
+#include <string>
+#include <string_view>
+
+#include "data/source.h"
+#include "fuzz_util.h"
+#include "util/error.h"
+
+namespace {
+
+constexpr uint64_t kBudget = 64ull << 20;
+
+std::string writeInput(std::string_view in) {
+  using rs::fuzz::writeFile;
+#if RS_FUZZ_FORMAT_NIFTI
+  const bool gz = in.size() >= 2 && uint8_t(in[0]) == 0x1f && uint8_t(in[1]) == 0x8b;
+  return writeFile(gz ? "in.nii.gz" : "in.nii", in);
+#elif RS_FUZZ_FORMAT_VTK
+  const std::string_view head = in.substr(0, 512);
+  const char* ext = ".vtk";
+  if (head.find("<VTKFile") != std::string_view::npos) {
+    if (head.find("RectilinearGrid") != std::string_view::npos) ext = ".vtr";
+    else if (head.find("UnstructuredGrid") != std::string_view::npos) ext = ".vtu";
+    else ext = ".vti";
+  }
+  return writeFile(std::string("in") + ext, in);
+#elif RS_FUZZ_FORMAT_RAW
+  const size_t nul = in.find('\0');
+  const std::string_view sidecar = in.substr(0, nul);
+  const std::string_view raw = nul == std::string_view::npos ? std::string_view() : in.substr(nul + 1);
+  writeFile("in.raw", raw);
+  return writeFile("in.raw.json", sidecar);
+#else
+#error "define RS_FUZZ_FORMAT_NIFTI, RS_FUZZ_FORMAT_VTK or RS_FUZZ_FORMAT_RAW"
+#endif
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  const std::string path = writeInput(std::string_view(reinterpret_cast<const char*>(data), size));
+  rs::DataSet d;
+  try {
+    d = rs::openData(path, rs::LoadOptions{kBudget});
+  } catch (const rs::Error&) {
+    return 0;  // the expected answer to bad input
+  }
+  rs::fuzz::checkLoaded(d, kBudget);
+  return 0;
+}
