@@ -114,10 +114,12 @@ class Frame:
 
 
 class RaystreamClient:
-    def __init__(self, url, token=None, max_size=None):
+    def __init__(self, url, token=None, max_size=None, ssl=None, origin=None):
         self.url = url
         self.token = token
         self.max_size = max_size
+        self.ssl = ssl  # an ssl.SSLContext for wss:// (e.g. trusting a test certificate)
+        self.origin = origin
         self.ws = None
         self.rgba = None  # the client's current picture (tiles accumulate)
         self.depth = None
@@ -126,7 +128,10 @@ class RaystreamClient:
         self.messages = []  # JSON messages seen, for tests (progress, stats, ...)
 
     async def __aenter__(self):
-        self.ws = await websockets.connect(self.url, subprotocols=["raystream"], max_size=self.max_size)
+        extra = {"ssl": self.ssl} if self.ssl is not None else {}
+        if self.origin:
+            extra["origin"] = self.origin
+        self.ws = await websockets.connect(self.url, subprotocols=["raystream"], max_size=self.max_size, **extra)
         return self
 
     async def __aexit__(self, *exc):

@@ -18,7 +18,7 @@ ROOT = os.environ.get("RAYSTREAM_ROOT", os.path.join(os.path.dirname(__file__), 
 class RunningServer:
     """`raystream serve` on a free port with the given config (a dict), until stop()."""
 
-    def __init__(self, config, extra_args=()):
+    def __init__(self, config, extra_args=(), ssl_context=None):
         self.dir = tempfile.TemporaryDirectory(prefix="raystream-server-")
         config = dict(config)
         config.setdefault("port", 0)
@@ -30,17 +30,19 @@ class RunningServer:
         self.proc = subprocess.Popen([BIN, "serve", "--config", self.config_path, *extra_args],
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         line = self.proc.stdout.readline()
-        m = re.search(r"http://[^:]+:(\d+)", line)
+        m = re.search(r"(https?)://[^:]+:(\d+)", line)
         if not m:
             err = self.proc.stderr.read()
             raise RuntimeError(f"server did not start: {line!r} {err}")
-        self.port = int(m.group(1))
-        self.http = f"http://127.0.0.1:{self.port}"
-        self.url = f"ws://127.0.0.1:{self.port}/ws"
+        self.port = int(m.group(2))
+        tls = m.group(1) == "https"
+        self.ssl = ssl_context  # for https:// requests of get()
+        self.http = f"{'https' if tls else 'http'}://127.0.0.1:{self.port}"
+        self.url = f"{'wss' if tls else 'ws'}://127.0.0.1:{self.port}/ws"
 
     def get(self, path):
         try:
-            with urllib.request.urlopen(self.http + path, timeout=10) as r:
+            with urllib.request.urlopen(self.http + path, timeout=10, context=self.ssl) as r:
                 return r.status, r.read().decode()
         except urllib.error.HTTPError as e:
             return e.code, e.read().decode(errors="replace")

@@ -19,6 +19,7 @@ import numpy as np
 import websockets
 from PIL import Image
 
+from raw_ws import RawWebSocket
 from server_fixture import BIN, ROOT, RunningServer
 from raystream_client import RaystreamClient, ServerError, decode_tile
 
@@ -686,6 +687,167 @@ class Faults(unittest.TestCase):
         gaps = [b[0] - a[0] for a, b in zip(frames, frames[1:])]
         self.assertLess(max(gaps), 10.0, "the orbiting client was starved")
         self.assertEqual([s for _, s in frames], sorted(s for _, s in frames))
+
+
+def orbit_frames(opened, size=(64, 64)):
+    """An orbiting client's loop: a slightly different camera each time, (time, seq) kept."""
+    async def orbit(c, stop, frames):
+        seq = 0
+        while not stop.is_set():
+            seq += 1
+            mv = list(opened["camera"]["modelview"])
+            mv[12] = 0.01 * math.sin(0.05 * seq)
+            f = await c.render(mv, opened["camera"]["projection"], size, seq=seq, full=False)
+            frames.append((time.perf_counter(), f.header["seq"]))
+    return orbit
+
+
+class Overload(unittest.TestCase):
+    """A client sending as fast as it can (valid cameras, pings it never reads the answers
+    of, invalid JSON, near-limit messages) and a render pool saturated by clients asking
+    for big expensive frames: another session keeps being served, the flooder's answers
+    and the server's memory stay bounded, and the flooder still gets its latest camera."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.server = RunningServer({"data_root": "/tmp", "limits": {"max_message_bytes": 262144,
+                                                                    "max_width": 2048, "max_height": 2048}})
+
+    @classmethod
+    def tearDownClass(cls):
+        code, _ = cls.server.stop()
+        assert code == 0, f"server exited with {code}"
+
+    def test_high_rate_sender(self):
+        """The flooder writes without reading (mostly invalid JSON, whose errors it never
+        reads, plus pings, cameras and 200 kB messages) until TCP pushes back, i.e. the
+        server stopped reading it because its answers piled up; then it reads: every ping
+        answered in order, the latest camera's frame arrives."""
+        rss0 = self.server.metrics()["raystream_process_resident_bytes"]
+
+        def flood():
+            f = RawWebSocket("127.0.0.1", self.server.port)
+            f.send_json({"type": "hello", "protocol": 1})
+            f.send_json({"type": "open", "scene": {"objects": [{"data": "gen:sphere:16"}]}, "viewport": [48, 48]})
+            while (m := f.recv_json())["type"] != "opened":
+                pass
+            cam = {"type": "set_camera", "modelview": m["camera"]["modelview"],
+                   "projection": m["camera"]["projection"], "viewport": [48, 48]}
+            big = RawWebSocket.frame(json.dumps({"type": "ping", "t": -1, "pad": "x" * 200000}).encode())
+            bad = RawWebSocket.frame(b"{not json")
+            t0 = time.perf_counter()
+            sent, pings, pushed_back = 0, [], False
+            while time.perf_counter() - t0 < 20.0 and not pushed_back:
+                batch = []
+                for k in range(100):
+                    sent += 1
+                    if k % 10 < 7:
+                        batch.append(bad)
+                    elif k % 10 == 7:
+                        pings.append(sent)
+                        batch.append(RawWebSocket.frame(json.dumps({"type": "ping", "t": sent}).encode()))
+                    else:
+                        batch.append(RawWebSocket.frame(json.dumps(dict(cam, seq=sent)).encode()))
+                if sent % 1000 == 0:
+                    batch.append(big)
+                pushed_back = not f.try_send(b"".join(batch), 2.0)
+            flood_s = time.perf_counter() - t0
+            mid_rss = self.server.metrics()["raystream_process_resident_bytes"]
+            pauses = self.server.metrics()["raystream_rx_pauses_total"]
+            # Now read: the server resumes reading once its answers drain; a last camera.
+            pongs, last, final_sent = [], None, not pushed_back
+            if not final_sent:
+                pending = RawWebSocket.frame(json.dumps(dict(cam, seq=sent + 1)).encode())
+            else:
+                f.send_json(dict(cam, seq=sent + 1))
+            f.sock.setblocking(True)
+            while last != sent + 1:
+                m = f.recv_json()
+                if m["type"] == "pong" and m["t"] != -1:
+                    pongs.append(m["t"])
+                elif m["type"] == "frame":
+                    last = m["seq"]
+                if not final_sent and len(pongs) > len(pings) // 2:
+                    f.sock.sendall(pending)  # the tail of the cut-off batch is on its way too
+                    final_sent = True
+            f.close()
+            return sent, flood_s, pushed_back, pings, pongs, last, mid_rss, pauses
+
+        async def go():
+            stop, frames = asyncio.Event(), []
+            async with RaystreamClient(self.server.url) as a:
+                await a.hello()
+                opened = await a.open({"objects": [{"data": "gen:sphere:32", "iso": 0.6}]}, (64, 64))
+                task = asyncio.create_task(orbit_frames(opened)(a, stop, frames))
+                await asyncio.sleep(0.5)
+                result = await asyncio.to_thread(flood)
+                await asyncio.sleep(0.5)
+                stop.set()
+                await task
+            return frames, result
+
+        frames, (sent, flood_s, pushed_back, pings, pongs, last, mid_rss, pauses) = run(go())
+        self.assertTrue(self.server.alive())
+        self.assertTrue(pushed_back, f"the server read {sent} messages in {flood_s:.1f} s without pushing back")
+        self.assertGreater(pauses, 0)
+        self.assertEqual(last, sent + 1)
+        # Every ping of the complete batches answered, in order (the cut-off batch's tail
+        # was never written).
+        self.assertEqual(pongs, sorted(pongs))
+        self.assertGreaterEqual(len(pongs), len(pings) - 10)
+        self.assertEqual(pongs, pings[:len(pongs)])
+        self.assertGreater(len(frames), 10)
+        gaps = [b[0] - a[0] for a, b in zip(frames, frames[1:])]
+        self.assertLess(max(gaps), 5.0, f"the orbiting client was starved during the flood ({sent} messages)")
+        self.assertEqual([q for _, q in frames], sorted(q for _, q in frames))
+        self.assertLess(mid_rss - rss0, 100e6, "the flood's answers were buffered without bound")
+        print(f"flood: {sent} messages in {flood_s:.1f} s ({sent / flood_s:.0f}/s) until pushed back, orbiting "
+              f"client {len(frames)} frames, longest gap {max(gaps) * 1000:.0f} ms, RSS +{(mid_rss - rss0) / 1e6:.1f} MB")
+
+    def test_render_pool_saturated(self):
+        """Six clients asking for 1024 x 1024 DVR frames of a 128^3 volume as fast as they are
+        served saturate the two render workers; a seventh client with a small scene still
+        gets frames regularly (round-robin), and /healthz answers at once."""
+        async def heavy(url, stop, counts, i):
+            async with RaystreamClient(url) as c:
+                await c.hello()
+                o = await c.open({"objects": [{"data": "gen:marschner-lobb:128", "mode": "volume"}]}, (1024, 1024))
+                seq = 0
+                while not stop.is_set():
+                    seq += 1
+                    mv = list(o["camera"]["modelview"])
+                    mv[13] = 0.01 * seq
+                    await c.render(mv, o["camera"]["projection"], (1024, 1024), seq=seq, full=False)
+                    counts[i] += 1
+
+        async def go():
+            stop, frames, counts = asyncio.Event(), [], [0] * 6
+            heavies = [asyncio.create_task(heavy(self.server.url, stop, counts, i)) for i in range(6)]
+            await asyncio.sleep(3.0)  # everyone busy
+            async with RaystreamClient(self.server.url) as a:
+                await a.hello()
+                opened = await a.open({"objects": [{"data": "gen:sphere:32", "iso": 0.6}]}, (64, 64))
+                task = asyncio.create_task(orbit_frames(opened)(a, stop, frames))
+                health = []
+                for _ in range(10):
+                    t0 = time.perf_counter()
+                    status, _ = await asyncio.to_thread(self.server.get, "/healthz")
+                    health.append((status, time.perf_counter() - t0))
+                    await asyncio.sleep(0.8)
+                stop.set()
+                await task
+            await asyncio.gather(*heavies)
+            return frames, counts, health
+
+        frames, counts, health = run(go())
+        self.assertTrue(self.server.alive())
+        self.assertGreater(min(counts), 0, f"a heavy client got no frame: {counts}")
+        self.assertGreater(len(frames), 5, "the light client was starved")
+        gaps = [b[0] - a[0] for a, b in zip(frames, frames[1:])]
+        self.assertTrue(all(s == 200 for s, _ in health))
+        self.assertLess(max(t for _, t in health), 2.0, "/healthz waited for the render pool")
+        print(f"saturated: heavy frames {counts}, light client {len(frames)} frames, longest gap "
+              f"{max(gaps) * 1000:.0f} ms, /healthz worst {max(t for _, t in health) * 1000:.0f} ms")
 
 
 class Lifecycle(unittest.TestCase):

@@ -48,6 +48,10 @@ std::string DataAccess::relativeName(const std::string& absolute) const {
 std::string DataAccess::resolve(const std::string& source, const TokenGrant* grant, const std::string& field) const {
   if (source.empty()) throw ProtocolError("invalid_field", field + ": the data source is empty", field);
   if (source.size() > 1024) throw ProtocolError("invalid_field", field + ": the data source name is too long", field);
+  // A NUL would cut the name short in the C calls below (found by the bad-input catalogue).
+  for (const char c : source)
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f)
+      throw ProtocolError("invalid_path", field + ": the data source name contains a control character", field);
   if (isGeneratorSpec(source)) {
     if (!allowGenerators_) throw ProtocolError("forbidden", field + ": generators are disabled on this server", field);
     if (!allowed(source, grant) && !allowed("gen:*", grant))

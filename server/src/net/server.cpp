@@ -23,6 +23,7 @@ struct Pss {
   std::string* rx;         // WebSocket message being reassembled from fragments
   bool rxTooLarge;
   size_t rxBytes;
+  bool rxPaused;           // not reading: the session's answers pile up (Session::kMaxQueuedTextBytes)
   std::string* httpBody;   // response of a dynamic HTTP request
   const char* httpType;
 };
@@ -112,9 +113,22 @@ void Server::start() {
   info.user = this;
   info.vhost_name = "raystream";
   info.options = LWS_SERVER_OPTION_VALIDATE_UTF8 | LWS_SERVER_OPTION_DISABLE_IPV6;
+  if (config_.tls.enabled()) {
+    // libwebsockets with OpenSSL: every connection of this port is TLS (wss://, https://).
+    for (const std::string* f : {&config_.tls.cert, &config_.tls.key}) {
+      std::ifstream probe(*f);
+      if (!probe) throw errorf("TLS: cannot read '", *f, "'");
+    }
+    info.options |= LWS_SERVER_OPTION_DO_SSL_GLOBAL_INIT;
+    info.ssl_cert_filepath = config_.tls.cert.c_str();
+    info.ssl_private_key_filepath = config_.tls.key.c_str();
+  }
   info.pt_serv_buf_size = 64 * 1024;
   info.timeout_secs = 30;
   lws_ = lws_create_context(&info);
+  if (!lws_ && config_.tls.enabled())
+    throw errorf("cannot start TLS on ", config_.bind, ":", config_.port, " (port in use, or certificate '",
+                 config_.tls.cert, "' and key '", config_.tls.key, "' are not a matching PEM pair)");
   if (!lws_)
     throw errorf("cannot listen on ", config_.bind, ":", config_.port, " (port in use or interface not available)");
   lws_vhost* vhost = lws_get_vhost_by_name(lws_, "raystream");
@@ -146,12 +160,27 @@ int Server::callback(lws* wsi, int reason, void* user, void* in, size_t len) {
   }
 }
 
+bool Server::webFileAllowed(const std::string& uri) const {
+  if (uri.empty() || uri == "/" || uri == "/ws" || uri == "/healthz" || uri == "/metrics") return true;
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path root = fs::weakly_canonical(webRoot_, ec);
+  if (ec) return false;
+  const fs::path file = fs::weakly_canonical(fs::path(webRoot_) / fs::path(uri).relative_path(), ec);
+  if (ec) return false;
+  const auto [r, f] = std::mismatch(root.begin(), root.end(), file.begin(), file.end());
+  return r == root.end();  // the file lies in the root (or does not exist: 404 follows)
+}
+
 bool Server::originAllowed(const std::string& origin) const {
   if (origin.empty()) return true;  // not a browser
   if (!config_.origins.empty())
     return std::find(config_.origins.begin(), config_.origins.end(), origin) != config_.origins.end();
   const std::string p = ":" + std::to_string(port_);
-  return origin == "http://localhost" + p || origin == "http://127.0.0.1" + p || origin == "http://" + config_.bind + p;
+  const std::string scheme = config_.tls.enabled() ? "https://" : "http://";
+  for (const std::string& host : {std::string("localhost"), std::string("127.0.0.1"), config_.bind})
+    if (origin == std::string(scheme).append(host).append(p)) return true;
+  return false;
 }
 
 int Server::onCallback(lws* wsi, int reason, void* user, void* in, size_t len) {
@@ -167,7 +196,12 @@ int Server::onCallback(lws* wsi, int reason, void* user, void* in, size_t len) {
       return 0;
     }
     case LWS_CALLBACK_ESTABLISHED: {
-      auto session = std::make_shared<Session>(nextId_++, context_, header(wsi, WSI_TOKEN_ORIGIN));
+      // Session ids are opaque random numbers (53 bits: exact in JSON): they tell nothing about
+      // other sessions, and no message takes one, so guessing one gains nothing.
+      uint64_t id = 0;
+      while (id == 0 || sessionIds_.count(id)) id = ((uint64_t(idRandom_()) << 32) | idRandom_()) >> 11;
+      sessionIds_.insert(id);
+      auto session = std::make_shared<Session>(id, context_, header(wsi, WSI_TOKEN_ORIGIN));
       sessions_[wsi] = session;
       ++metrics_.sessions;
       ++metrics_.sessionsTotal;
@@ -189,6 +223,11 @@ int Server::onCallback(lws* wsi, int reason, void* user, void* in, size_t len) {
       pss->rx->clear();
       pss->rxBytes = 0;
       pss->rxTooLarge = false;
+      if (!pss->rxPaused && s->queuedTextBytes() > Session::kMaxQueuedTextBytes) {
+        pss->rxPaused = true;  // TCP pushes back on the sender until it reads its answers
+        lws_rx_flow_control(wsi, 0);
+        ++metrics_.rxPauses;
+      }
       return 0;
     }
     case LWS_CALLBACK_SERVER_WRITEABLE: {
@@ -199,6 +238,10 @@ int Server::onCallback(lws* wsi, int reason, void* user, void* in, size_t len) {
       const int n = lws_write(wsi, m.bytes.data() + kWirePadding, m.size(), m.binary ? LWS_WRITE_BINARY : LWS_WRITE_TEXT);
       if (n < int(m.size())) return -1;
       it->second->onWritten(m);
+      if (pss->rxPaused && it->second->queuedTextBytes() < Session::kMaxQueuedTextBytes / 4) {
+        pss->rxPaused = false;
+        lws_rx_flow_control(wsi, 1);
+      }
       if (it->second->hasOutgoing()) lws_callback_on_writable(wsi);
       return 0;
     }
@@ -212,11 +255,23 @@ int Server::onCallback(lws* wsi, int reason, void* user, void* in, size_t len) {
       if (it != sessions_.end()) {
         it->second->onClosed();
         scheduler_->remove(it->second->id());
+        sessionIds_.erase(it->second->id());
         sessions_.erase(it);
         --metrics_.sessions;
       }
       delete pss->rx;
       pss->rx = nullptr;
+      return 0;
+    }
+    case LWS_CALLBACK_FILTER_HTTP_CONNECTION: {
+      // libwebsockets collapses ".." in the URI; this refuses what it does not see: a
+      // symlink inside the web root that leads out of it.
+      const std::string uri = header(wsi, WSI_TOKEN_GET_URI);
+      if (!webFileAllowed(uri)) {
+        ++metrics_.rejectedConnections;
+        lws_return_http_status(wsi, HTTP_STATUS_FORBIDDEN, nullptr);
+        return 1;
+      }
       return 0;
     }
     case LWS_CALLBACK_HTTP: {
@@ -279,8 +334,11 @@ std::string Server::metricsText() const {
   };
   gauge("raystream_sessions", "Open WebSocket sessions.", double(metrics_.sessions.load()));
   counter("raystream_sessions_total", "Sessions opened since start.", metrics_.sessionsTotal.load());
-  counter("raystream_connections_rejected_total", "WebSocket upgrades refused (path, origin, limit).",
+  counter("raystream_connections_rejected_total",
+          "Connections refused (WebSocket path, origin, session limit; HTTP paths leaving the web root).",
           metrics_.rejectedConnections.load());
+  counter("raystream_rx_pauses_total", "Times the server stopped reading a client whose answers piled up.",
+          metrics_.rxPauses.load());
   s << "# HELP raystream_frames_total Frames rendered and queued, by quality.\n# TYPE raystream_frames_total counter\n"
     << "raystream_frames_total{quality=\"full\"} " << metrics_.framesFull.load() << "\n"
     << "raystream_frames_total{quality=\"coarse\"} " << metrics_.framesCoarse.load() << "\n"

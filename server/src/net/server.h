@@ -8,6 +8,8 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <random>
+#include <set>
 #include <string>
 
 #include "accel/accel_cache.h"
@@ -46,6 +48,7 @@ class Server {
   std::string metricsText() const;
   std::string healthText() const;
   bool originAllowed(const std::string& origin) const;
+  bool webFileAllowed(const std::string& uri) const;
 
   ServerConfig config_;
   DataAccess access_;
@@ -62,7 +65,8 @@ class Server {
 
   // Service thread only.
   std::map<lws*, std::shared_ptr<Session>> sessions_;
-  std::atomic<uint64_t> nextId_{1};
+  std::random_device idRandom_;     // the kernel's entropy (/dev/urandom or RDRAND)
+  std::set<uint64_t> sessionIds_;  // of the open sessions
 };
 
 }  // namespace rs

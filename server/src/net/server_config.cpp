@@ -19,9 +19,12 @@ bool ServerConfig::authIsRequired() const {
 ServerConfig parseServerConfig(const std::string& text, const std::string& what) {
   nlohmann::json root;
   try {
+    checkJsonNesting(text);
     root = nlohmann::json::parse(text);
   } catch (const nlohmann::json::parse_error& e) {
     throw errorf(what, " is not valid JSON: ", e.what());
+  } catch (const Error& e) {
+    throw errorf(what, ": ", e.what());
   }
   ServerConfig c;
   try {
@@ -70,6 +73,11 @@ ServerConfig parseServerConfig(const std::string& text, const std::string& what)
       c.limits.maxPathFrames = int(l->optInteger("max_path_frames", 1, 1000000).value_or(c.limits.maxPathFrames));
       c.limits.maxObjects = int(l->optInteger("max_objects", 1, 16).value_or(c.limits.maxObjects));
       l->finish();
+    }
+    if (auto t = j.optObject("tls")) {
+      c.tls.cert = t->string("cert", 4096);
+      c.tls.key = t->string("key", 4096);
+      t->finish();
     }
     if (auto s = j.optObject("stream")) {
       c.stream.tileSize = int(s->optInteger("tile_size", 8, 1024).value_or(c.stream.tileSize));

@@ -41,6 +41,11 @@ struct ServerConfig {
     int maxPathFrames = 10000;
     int maxObjects = 16;
   } limits;
+  // TLS (wss:// and https://) when both are set: PEM certificate (chain) and private key.
+  struct Tls {
+    std::string cert, key;
+    bool enabled() const { return !cert.empty(); }
+  } tls;
   StreamSettings stream;
   bool progressive = true;      // coarse frames while the camera moves
   double refineAfterMs = 150.0; // full quality this long after the last camera change

@@ -54,6 +54,7 @@ void Session::queueJsonLocked(const json& j) {
   const std::string s = j.dump(-1, ' ', false, json::error_handler_t::replace);
   OutMessage m;
   m.bytes = wireBytes(s.data(), s.size());
+  textBytes_ += m.size();
   out_.push_back(std::move(m));
 }
 
@@ -127,9 +128,12 @@ void Session::onText(const std::string& text) {
   ++ctx_.metrics.messagesReceived;
   json raw;
   try {
+    checkJsonNesting(text);
     raw = json::parse(text);
   } catch (const json::exception& e) {  // syntax errors, and numbers beyond double (1e999)
     return sendError("bad_json", std::string("message is not valid JSON: ") + e.what(), "", "");
+  } catch (const Error& e) {
+    return sendError("bad_json", std::string("message refused: ") + e.what(), "", "");
   }
   std::string type;
   try {
@@ -436,7 +440,13 @@ bool Session::popOutgoing(OutMessage& m) {
   if (out_.empty()) return false;
   m = std::move(out_.front());
   out_.pop_front();
+  if (!m.binary) textBytes_ -= m.size();
   return true;
+}
+
+size_t Session::queuedTextBytes() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return textBytes_;
 }
 
 void Session::onWritten(const OutMessage& m) {
@@ -460,6 +470,7 @@ void Session::onClosed() {
   std::lock_guard<std::mutex> lock(mutex_);
   closed_ = true;
   out_.clear();
+  textBytes_ = 0;
 }
 
 // ---- workers -----------------------------------------------------------------------------

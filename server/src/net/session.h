@@ -77,6 +77,11 @@ class Session {
   void onWritten(const OutMessage& m);
   void onClosed();
   bool hasOutgoing() const;
+  // Bytes of text messages queued and not yet sent (answers, errors, pongs). The server
+  // stops reading from a client whose answers pile up (kMaxQueuedTextBytes): a client
+  // that sends without reading is pushed back by TCP instead of buffered without bound.
+  static constexpr size_t kMaxQueuedTextBytes = 1u << 20;
+  size_t queuedTextBytes() const;
 
   // --- workers ---
   bool needsWork(Clock::time_point now, Clock::time_point& wakeAt) const;
@@ -147,6 +152,7 @@ class Session {
 
   mutable std::mutex mutex_;  // guards the members down to "worker-only"
   std::deque<OutMessage> out_;
+  size_t textBytes_ = 0;  // of the text messages in out_
   int framesQueued_ = 0;
   bool closed_ = false;
   bool helloDone_ = false;

@@ -9,6 +9,7 @@
 #include "render/frame_renderer.h"
 #include "render/shading/colormap.h"
 #include "util/error.h"
+#include "util/json_reader.h"
 
 namespace rs {
 namespace {
@@ -243,9 +244,11 @@ json readJsonFile(const std::string& path, const char* what) {
   std::ifstream in(path);
   if (!in) throw errorf("cannot open ", what, " '", path, "'");
   try {
-    return json::parse(in);
+    return parseJsonStream(in);
   } catch (const json::parse_error& e) {
     throw errorf(what, " '", path, "' is not valid JSON: ", e.what());
+  } catch (const Error& e) {
+    throw errorf(what, " '", path, "': ", e.what());
   }
 }
 

@@ -9,6 +9,8 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <string_view>
+#include <istream>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -16,6 +18,14 @@
 #include "math/types.h"
 
 namespace rs {
+
+// JSON text nested deeper than this is refused before parsing (a message of 300 000 '['
+// overflowed the stack: found by the bad-input catalogue, tests/integration/test_bad_input.py).
+inline constexpr int kMaxJsonDepth = 64;
+// Throws rs::Error when arrays / objects nest deeper than maxDepth (strings are skipped).
+void checkJsonNesting(std::string_view text, int maxDepth = kMaxJsonDepth);
+// Reads a whole stream and parses it (nesting checked); throws nlohmann's parse_error or rs::Error.
+nlohmann::json parseJsonStream(std::istream& in);
 
 class JsonObject {
  public:

@@ -8,6 +8,7 @@
 
 #include "data/mapped_file.h"
 #include "util/error.h"
+#include "util/json_reader.h"
 
 namespace rs {
 namespace {
@@ -97,9 +98,11 @@ Volume loadRawVolume(const std::string& sidecarPath, const LoadOptions& options)
   if (!in) throw errorf("cannot open raw volume sidecar '", path, "'");
   json j;
   try {
-    j = json::parse(in);
+    j = parseJsonStream(in);
   } catch (const json::parse_error& e) {
     fail(path, std::string("invalid JSON: ") + e.what());
+  } catch (const Error& e) {
+    fail(path, e.what());
   }
   if (!j.is_object()) fail(path, "the top level must be a JSON object");
   checkKeys(path, j,
