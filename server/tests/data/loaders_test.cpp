@@ -323,6 +323,10 @@ TEST(Loaders, FuzzFindingsAreClearErrors) {
       {"cells_prefix.vtk", tetHead + "CELLSX 1 5\n4 0 1 2 3\nCELL_TYPES 1\n10\n", "unknown keyword 'CELLSX'"},
       {"cells_ids.vtk", tetHead + "CELLS 1 5\n4 0 1 2 9\nCELL_TYPES 1\n10\n", "point id 9 of 5 points"},
       {"cell_types.vtk", tetHead + "CELLS 1 5\n4 0 1 2 3\nCELL_TYPES 2\n10\n10\n", "CELL_TYPES lists 2 types for 1"},
+      {"short_points.vtk",
+       "# vtk DataFile Version 3.0\nt\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 6 float\n"
+       "0 0 0 1 0 0 0 1 0 0 0 1 1 1 1\nCELLS 4 0\n4 0 1 2 3\nCELL_TYPES 1\n10\n",
+       "POINTS has fewer than 3 x 6 coordinates"},
       {"three.vtu",
        "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" byte_order=\"LittleEndian\">\n"
        "<UnstructuredGrid><Piece NumberOfPoints=\"4\" NumberOfCells=\"1\">\n"

@@ -415,8 +415,11 @@ void checkLegacyCells(const std::string& path) {
     if (key == "POINTS") {
       points = integer("POINTS count");
       in >> tok;  // type
-      for (int64_t i = 0; i < 3 * points; ++i)
-        if (!(in >> tok)) throw bad("POINTS ends early");
+      for (int64_t i = 0; i < 3 * points; ++i) {  // numbers only: a keyword here means too few
+        char* end = nullptr;
+        if (!(in >> tok) || (std::strtod(tok.c_str(), &end), *end != '\0'))
+          throw bad("POINTS has fewer than 3 x " + std::to_string(points) + " coordinates");
+      }
     } else if (key == "CELLS" && points >= 0) {
       cells = integer("CELLS count");
       const int64_t size = integer("CELLS size");
