@@ -21,7 +21,7 @@ ServerConfig parseServerConfig(const std::string& text, const std::string& what)
   try {
     checkJsonNesting(text);
     root = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // syntax, and numbers beyond double
     throw errorf(what, " is not valid JSON: ", e.what());
   } catch (const Error& e) {
     throw errorf(what, ": ", e.what());

@@ -245,10 +245,8 @@ json readJsonFile(const std::string& path, const char* what) {
   if (!in) throw errorf("cannot open ", what, " '", path, "'");
   try {
     return parseJsonStream(in);
-  } catch (const json::parse_error& e) {
-    throw errorf(what, " '", path, "' is not valid JSON: ", e.what());
   } catch (const Error& e) {
-    throw errorf(what, " '", path, "': ", e.what());
+    throw errorf(what, " '", path, "' is not valid JSON: ", e.what());
   }
 }
 

@@ -35,7 +35,11 @@ void checkJsonNesting(std::string_view text, int maxDepth) {
 nlohmann::json parseJsonStream(std::istream& in) {
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   checkJsonNesting(text);
-  return nlohmann::json::parse(text);
+  try {
+    return nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& e) {  // syntax, and numbers beyond double (found by fuzz_raw)
+    throw Error(e.what());
+  }
 }
 
 JsonObject::JsonObject(const nlohmann::json& j, std::string path) : j_(&j), path_(std::move(path)) {

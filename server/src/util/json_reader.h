@@ -24,7 +24,8 @@ namespace rs {
 inline constexpr int kMaxJsonDepth = 64;
 // Throws rs::Error when arrays / objects nest deeper than maxDepth (strings are skipped).
 void checkJsonNesting(std::string_view text, int maxDepth = kMaxJsonDepth);
-// Reads a whole stream and parses it (nesting checked); throws nlohmann's parse_error or rs::Error.
+// Reads a whole stream and parses it (nesting checked); throws rs::Error with the parser's
+// message (syntax errors, numbers beyond double, nesting).
 nlohmann::json parseJsonStream(std::istream& in);
 
 class JsonObject {

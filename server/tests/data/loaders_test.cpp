@@ -279,6 +279,8 @@ TEST(Loaders, BadFilesGiveClearErrorsNamingTheFile) {
       {"badtype.json", "{\"dims\": [2, 2, 2], \"type\": \"complex\"}", "is not one of uint8"},
       {"typo.json", "{\"dims\": [2, 2, 2], \"type\": \"uint8\", \"spaceing\": [1, 1, 1]}", "unknown key 'spaceing'"},
       {"nojson.json", "{ not json", "invalid JSON"},
+      {"overflow.json", "{\"dims\": [2, 2, 2e999], \"type\": \"uint8\"}", "number overflow"},  // fuzz_raw
+      {"deep.json", std::string(100, '[') + std::string(100, ']'), "nested deeper than 64"},
       {"short.json", "{\"dims\": [10, 10, 10], \"type\": \"float32\", \"file\": \"short.raw\"}", "truncated"},
       {"data.xyz", "123", "unknown file type"},
   };

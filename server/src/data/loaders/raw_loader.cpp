@@ -99,10 +99,8 @@ Volume loadRawVolume(const std::string& sidecarPath, const LoadOptions& options)
   json j;
   try {
     j = parseJsonStream(in);
-  } catch (const json::parse_error& e) {
-    fail(path, std::string("invalid JSON: ") + e.what());
   } catch (const Error& e) {
-    fail(path, e.what());
+    fail(path, std::string("invalid JSON: ") + e.what());
   }
   if (!j.is_object()) fail(path, "the top level must be a JSON object");
   checkKeys(path, j,
