@@ -56,17 +56,22 @@ inline std::string writeFile(const std::string& name, std::string_view bytes) {
 
 // What a loader hands out must be usable: valid by its own checks, within the budget,
 // every value readable (ranges and histograms touch each one).
+template <typename T>
+void mustValidate(const T& data, const char* what) {
+  try {
+    data.validate();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "loaded %s fails validate(): %s\n", what, e.what());
+    __builtin_trap();
+  }
+}
+
 inline void checkLoaded(const DataSet& d, uint64_t budget) {
   RS_FUZZ_CHECK(d.isVolume() != d.isMesh());
   RS_FUZZ_CHECK(d.memory().total() <= budget);
   if (d.isVolume()) {
     const Volume& v = *d.volume;
-    try {
-      v.validate();
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "loaded volume fails validate(): %s\n", e.what());
-      __builtin_trap();
-    }
+    mustValidate(v, "volume");
     for (const Field& f : v.fields) {
       RS_FUZZ_CHECK(!f.steps.empty());
       for (const FieldData& s : f.steps) {
@@ -77,12 +82,7 @@ inline void checkLoaded(const DataSet& d, uint64_t budget) {
     }
   } else {
     const TetMesh& m = *d.mesh;
-    try {
-      m.validate();
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "loaded mesh fails validate(): %s\n", e.what());
-      __builtin_trap();
-    }
+    mustValidate(m, "mesh");
     for (const MeshField& f : m.fields) (void)summarizeValues(f.values);
     for (const auto& n : m.neighbors)
       for (int32_t t : n) RS_FUZZ_CHECK(t >= -1 && t < int64_t(m.tets.size()));
