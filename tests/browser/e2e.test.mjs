@@ -375,10 +375,15 @@ describe('web client against a real server', { skip: missing ?? false }, () => {
     await page.waitForFunction(() => window.raystream.state.params.mode === 'iso', null, { timeout: 30000 });
     await page.evaluate(() => window.raystream.waitForFrame('f.quality === "full"', 60000));
     const a = await page.evaluate(() => window.raystream.readParticles(64));
-    await page.waitForTimeout(500);
-    const b = await page.evaluate(() => window.raystream.readParticles(64));
+    // Poll: on a loaded machine software WebGL draws few frames per second, so the
+    // particles need longer than on a quiet one to move (a CI run saw 25 of 64 in 0.5 s).
     let moved = 0;
-    for (let i = 0; i < 64; ++i) if (Math.hypot(a[4 * i] - b[4 * i], a[4 * i + 1] - b[4 * i + 1], a[4 * i + 2] - b[4 * i + 2]) > 1e-4) moved++;
+    for (let tries = 0; tries < 20 && moved <= 32; ++tries) {
+      await page.waitForTimeout(500);
+      const b = await page.evaluate(() => window.raystream.readParticles(64));
+      moved = 0;
+      for (let i = 0; i < 64; ++i) if (Math.hypot(a[4 * i] - b[4 * i], a[4 * i + 1] - b[4 * i + 1], a[4 * i + 2] - b[4 * i + 2]) > 1e-4) moved++;
+    }
     assert.ok(moved > 32, `${moved} of 64 particles moved`);
     const bounds = await page.evaluate(() => window.raystream.state.bounds);
     for (let i = 0; i < 64; ++i) {
