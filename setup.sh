@@ -64,6 +64,7 @@ if [ "$what" = sanitize ] || [ "$what" = tsan ]; then
   if [ "$what" = sanitize ]; then dir=build-asan; kind=address; else dir=build-tsan; kind=thread; fi
   cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRAYSTREAM_SANITIZE=$kind >/dev/null
   cmake --build "$dir" -j "$jobs"
+  export RAYSTREAM_SANITIZED=$kind  # tests loosen memory bounds (ASan's quarantine holds freed memory)
   export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1
   export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
   export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/tests/tsan.supp"

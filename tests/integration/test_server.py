@@ -800,7 +800,9 @@ class Overload(unittest.TestCase):
         gaps = [b[0] - a[0] for a, b in zip(frames, frames[1:])]
         self.assertLess(max(gaps), 5.0, f"the orbiting client was starved during the flood ({sent} messages)")
         self.assertEqual([q for _, q in frames], sorted(q for _, q in frames))
-        self.assertLess(mid_rss - rss0, 100e6, "the flood's answers were buffered without bound")
+        # Sanitizer builds hold freed memory in quarantine (ASan: 256 MB): a looser bound there.
+        bound = 400e6 if os.environ.get("RAYSTREAM_SANITIZED") else 100e6
+        self.assertLess(mid_rss - rss0, bound, "the flood's answers were buffered without bound")
         print(f"flood: {sent} messages in {flood_s:.1f} s ({sent / flood_s:.0f}/s) until pushed back, orbiting "
               f"client {len(frames)} frames, longest gap {max(gaps) * 1000:.0f} ms, RSS +{(mid_rss - rss0) / 1e6:.1f} MB")
 
@@ -828,21 +830,28 @@ class Overload(unittest.TestCase):
                 await a.hello()
                 opened = await a.open({"objects": [{"data": "gen:sphere:32", "iso": 0.6}]}, (64, 64))
                 task = asyncio.create_task(orbit_frames(opened)(a, stop, frames))
+                before = list(counts)
                 health = []
                 for _ in range(10):
                     t0 = time.perf_counter()
                     status, _ = await asyncio.to_thread(self.server.get, "/healthz")
                     health.append((status, time.perf_counter() - t0))
                     await asyncio.sleep(0.8)
+                during = [c - b for c, b in zip(counts, before)]  # heavy frames while the light one ran
                 stop.set()
                 await task
             await asyncio.gather(*heavies)
-            return frames, counts, health
+            return frames, counts, during, health
 
-        frames, counts, health = run(go())
+        frames, counts, during, health = run(go())
         self.assertTrue(self.server.alive())
         self.assertGreater(min(counts), 0, f"a heavy client got no frame: {counts}")
-        self.assertGreater(len(frames), 5, "the light client was starved")
+        # Relative, so that it holds on slow builds (sanitizers) too: sharing by render time
+        # gives the light client several times a heavy client's frames; sharing by turns
+        # gave it about as many (2 against 2-3 in the same window before the change).
+        self.assertGreaterEqual(len(frames), 3, "the light client was starved")
+        self.assertGreaterEqual(len(frames), 2 * sorted(during)[len(during) // 2],
+                                f"the light client got {len(frames)} frames, heavy clients {during}")
         gaps = [b[0] - a[0] for a, b in zip(frames, frames[1:])]
         self.assertTrue(all(s == 200 for s, _ in health))
         self.assertLess(max(t for _, t in health), 2.0, "/healthz waited for the render pool")
