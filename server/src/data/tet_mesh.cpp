@@ -46,15 +46,22 @@ void TetMesh::buildNeighbors() {
     int32_t tet;
     int8_t face;
   };
-  std::vector<FaceRef> faces(tets.size() * 4);
+  std::vector<FaceRef> faces;
+  faces.reserve(tets.size() * 4);
   for (size_t t = 0; t < tets.size(); ++t) {
+    // A tet that repeats a vertex has no volume: its faces are left out, or they would make
+    // the real faces they coincide with shared by three tets and leave those unmatched
+    // (hard case: duplicate vertex ids, which opened cracks for volume rays).
+    std::array<int32_t, 4> ids = tets[t];
+    std::sort(ids.begin(), ids.end());
+    if (std::adjacent_find(ids.begin(), ids.end()) != ids.end()) continue;
     for (int f = 0; f < 4; ++f) {
       std::array<int32_t, 3> v;
       int k = 0;
       for (int i = 0; i < 4; ++i)
         if (i != f) v[size_t(k++)] = tets[t][size_t(i)];
       std::sort(v.begin(), v.end());
-      faces[t * 4 + size_t(f)] = {v, int32_t(t), int8_t(f)};
+      faces.push_back({v, int32_t(t), int8_t(f)});
     }
   }
   tbb::parallel_sort(faces.begin(), faces.end(), [](const FaceRef& a, const FaceRef& b) {

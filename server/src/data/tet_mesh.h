@@ -37,7 +37,8 @@ class TetMesh {
   const MeshField& field(const std::string& name) const;
 
   // Fills neighbors by matching faces (sort by sorted vertex triple, O(n log n)).
-  // A face shared by more than two tets is reported in notes and left unmatched.
+  // A face shared by more than two tets is reported in notes and left unmatched. Tets that
+  // repeat a vertex (no volume) take part in no match and get no neighbours.
   void buildNeighbors();
   // Throws rs::Error naming the first inconsistency (indices, sizes, non-finite points).
   void validate() const;

@@ -48,6 +48,16 @@ struct Box3d {
   }
 };
 
+// A float ray direction with denormal components (|d| < FLT_MIN) set to 0: their reciprocals
+// overflow to inf, and plane crossings (plane - o) * inf are NaN for a ray on the plane. Ray
+// generation (render/ray_packet.h) and shadow rays pass their directions through this; the
+// ray turns by less than 1e-38 radians.
+inline Vec3f flushDenormals(Vec3f d) {
+  for (int a = 0; a < 3; ++a)
+    if (std::abs(d[a]) < std::numeric_limits<float>::min()) d[a] = 0.0f;
+  return d;
+}
+
 // Slab test of the ray o + t*d against a box, intersected with [tMin, tMax].
 // Direction components of +-0 are handled: the ray is inside the slab or misses it.
 // Returns false when the clipped interval is empty.

@@ -5,6 +5,8 @@
 // from the world origin (1e6) keep full float precision near the data.
 #pragma once
 
+#include <limits>
+
 #include "math/bounding_viewport.h"
 #include "math/camera.h"
 #include "math/simd/packet.h"
@@ -62,6 +64,14 @@ void makePacket(const RayGen& gen, int x0, int y0, const PixelRect& rect, RayPac
   p.dx = F(gen.dir0.x) + fx * F(gen.dDirDx.x) + fy * F(gen.dDirDy.x);
   p.dy = F(gen.dir0.y) + fx * F(gen.dDirDx.y) + fy * F(gen.dDirDy.y);
   p.dz = F(gen.dir0.z) + fx * F(gen.dDirDx.z) + fy * F(gen.dDirDy.z);
+  // Denormal direction components (|d| < FLT_MIN) become 0 (hard case: directions like
+  // (1e-40, -1e-40, -1)): their reciprocals overflow to inf, and a crossing
+  // (plane - o) * inf is NaN for a ray starting on the plane, which stalled the DDA and sent
+  // packets down wrong children. The ray turns by less than 1e-38 radians.
+  const F tiny(std::numeric_limits<float>::min());
+  p.dx = simd::select(simd::abs(p.dx) < tiny, F(0.0f), p.dx);
+  p.dy = simd::select(simd::abs(p.dy) < tiny, F(0.0f), p.dy);
+  p.dz = simd::select(simd::abs(p.dz) < tiny, F(0.0f), p.dz);
   p.tNear = F(gen.tNear);
   p.tFar = F(gen.tFar);
 }

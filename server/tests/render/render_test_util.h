@@ -1,6 +1,9 @@
 // Helpers for render tests: build a scene from descriptions, render fast and reference.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -60,6 +63,61 @@ inline Rendered renderBoth(const ObjectDesc& object, const Camera& camera) {
   SceneDesc desc;
   desc.objects = {object};
   return renderBoth(desc, camera);
+}
+
+// Explicit rays instead of a camera's, for directions a camera cannot make exactly (components
+// of +0, -0, 1e-30): pixel (x, y) of a w x h frame is the ray gen.ray(x, y) in the object's
+// local frame, t in [gen.tNear, gen.tFar]. Choose values that float sums and products keep
+// exact (multiples of powers of two), so that both renderers trace the same rays whether or
+// not the compiler fuses the packet's multiply-adds.
+inline Frame traceRaysFast(const ObjectRenderer& object, const RayGen& gen, int w, int h) {
+  const size_t n = size_t(w) * size_t(h);
+  std::vector<float> depth(n, kInfF), rgba(n * 4, 0.0f), value(n, std::numeric_limits<float>::quiet_NaN());
+  TileFragments out;
+  out.stride = w;
+  out.depth = depth.data();
+  out.rgba = rgba.data();
+  out.value = value.data();
+  object.renderTile(gen, PixelRect{0, 0, w, h}, out);
+  Frame f;
+  f.resize(w, h);
+  for (size_t i = 0; i < n; ++i) {
+    if (!(rgba[i * 4 + 3] > 0.0f) || !(depth[i] < kInfF)) continue;  // as renderFrame: alpha 0 is no fragment
+    f.depth[i] = depth[i];
+    f.value[i] = value[i];
+    for (size_t c = 0; c < 4; ++c) f.rgba[i * 4 + c] = uint8_t(std::lround(std::clamp(rgba[i * 4 + c], 0.0f, 1.0f) * 255.0f));
+  }
+  f.stats.rays = out.rays;
+  f.stats.lostRays = out.lostRays;
+  return f;
+}
+
+// The same rays through the reference: in double, in the world frame (localOrigin + the float
+// local ray), with the direction the fast path traces (denormal components flushed to 0,
+// render/ray_packet.h).
+inline Frame traceRaysReference(const ReferenceObject& object, const RayGen& gen, const Vec3d& localOrigin, int w,
+                                int h) {
+  Frame f;
+  f.resize(w, h);
+  RefView view;
+  view.viewDir = glm::normalize(Vec3d(gen.viewDir));
+  view.perspective = gen.perspective;
+  view.pixelDir = glm::length(Vec3d(gen.dDirDx));
+  view.pixelOrigin = glm::length(Vec3d(gen.dOriginDx));
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      Vec3f o, d;
+      gen.ray(x, y, o, d);
+      const RefFragment frag =
+          object.trace(Ray3d{localOrigin + Vec3d(o), Vec3d(flushDenormals(d))}, gen.tNear, gen.tFar, view);
+      if (!(frag.t < kInf && frag.rgba.a > 0.0)) continue;
+      const size_t i = size_t(y) * size_t(w) + size_t(x);
+      f.depth[i] = float(frag.t);
+      f.value[i] = float(frag.value);
+      for (int c = 0; c < 4; ++c)
+        f.rgba[i * 4 + size_t(c)] = uint8_t(std::lround(std::clamp(frag.rgba[c], 0.0, 1.0) * 255.0));
+    }
+  return f;
 }
 
 }  // namespace rs::test

@@ -18,6 +18,7 @@
 //   Node rootNode(); bool isLeaf(const Node&); int32_t split(const Node&, int axis);
 //   void children(const Node&, int axis, int32_t p, Node& left, Node& right);
 //   bool important(const Node&, const Query&); bool realCell(const Node&) (padding);
+//   int32_t cellCount(int axis) (the grid's cells along axis, without padding);
 #pragma once
 
 #include <array>
@@ -57,6 +58,7 @@ class MinMaxTree {
   void children(const Node& n, int axis, int32_t p, Node& l, Node& r) const;
   bool important(const Node& n, const Query& q) const { return q.matches(n.lo, n.hi); }
   bool realCell(const Node&) const { return true; }
+  int32_t cellCount(int axis) const { return cells_[size_t(axis)]; }
   void prefetch(const Node& n) const { __builtin_prefetch(attr_.data() + 2 * n.pos); }
   uint64_t bytes() const { return uint64_t(attr_.size()) * sizeof(Key); }
   static constexpr const char* kName = "minmax";
@@ -87,6 +89,7 @@ class MinMaxOptTree {
   bool realCell(const Node& n) const {
     return n.box.lo[0] < cells_[0] && n.box.lo[1] < cells_[1] && n.box.lo[2] < cells_[2];
   }
+  int32_t cellCount(int axis) const { return cells_[size_t(axis)]; }
   // The slots a node's children are read from (used one step later).
   void prefetch(const Node& n) const { __builtin_prefetch(slots_.data() + n.pos); }
   uint64_t bytes() const { return uint64_t(slots_.size()) * sizeof(Key); }
@@ -118,6 +121,7 @@ class MaxOptTree {
   bool realCell(const Node& n) const {
     return n.box.lo[0] < cells_[0] && n.box.lo[1] < cells_[1] && n.box.lo[2] < cells_[2];
   }
+  int32_t cellCount(int axis) const { return cells_[size_t(axis)]; }
   void prefetch(const Node& n) const { __builtin_prefetch(slots_.data() + n.pos); }
   uint64_t bytes() const { return uint64_t(slots_.size()) * sizeof(Key); }
   static constexpr const char* kName = "max-opt";
@@ -168,6 +172,7 @@ class BitTree {
   void children(const Node& n, int axis, int32_t p, Node& l, Node& r) const;
   bool important(const Node& n, const Query&) const { return n.on; }
   bool realCell(const Node&) const { return true; }
+  int32_t cellCount(int axis) const { return cells_[size_t(axis)]; }
   void prefetch(const Node&) const {}
   // The boolean field itself, 1 bit per grid point (x fastest).
   bool point(int64_t i, int64_t j, int64_t k) const { return field_.get(uint64_t((k * dims_[1] + j) * dims_[0] + i)); }
@@ -209,6 +214,7 @@ class BitmaskTree {
   void children(const Node& n, int axis, int32_t p, Node& l, Node& r) const;
   bool important(const Node& n, const Query& q) const { return (n.mask & q.mask) != 0; }
   bool realCell(const Node&) const { return true; }
+  int32_t cellCount(int axis) const { return cells_[size_t(axis)]; }
   void prefetch(const Node& n) const { __builtin_prefetch(attr_.data() + n.pos * maskBytes_); }
   uint64_t bytes() const { return uint64_t(attr_.size()); }
   int maskBits() const { return maskBytes_ * 8; }

@@ -34,6 +34,17 @@ struct LeafSpan {
 // Deepest possible stack: one entry per level; log2 of 2^31 cells per axis, three axes.
 inline constexpr int kTraversalStack = 96;
 
+// Whether a ray parallel to the split plane p of axis stays in the left child: the side of
+// its origin. A ray lying in the plane goes right, into the cells above it as in the DDA and
+// the reference (it matters where only one side is empty: a NaN corner), except on the grid's
+// upper face: the optimized trees pad odd cell counts with cells beyond the grid's last
+// plane, and going right there lost the rays running exactly along that face (hard case:
+// lattice rays on odd-cell axes; the DDA and the reference keep them in the last cell).
+template <typename Tree>
+bool parallelStaysLeft(const Tree& tree, int axis, int32_t p, float origin, float plane) {
+  return origin < plane || p >= tree.cellCount(axis);
+}
+
 // Front to back, handing over leaves, or with brickCells > 0 also whole important nodes of
 // at most that many cells (a sampler then marches through them without a tree step per
 // cell): visit(box, tEnter, tExit) returns true to stop.
@@ -67,7 +78,7 @@ void traverseFrontToBackNodes(const Tree& tree, const float* const planes[3], co
       tree.prefetch(l);
       tree.prefetch(r);
       if (d[axis] == 0.0f) {  // parallel to the plane: stays on the side of its origin
-        node = o[axis] < plane ? l : r;
+        node = parallelStaysLeft(tree, axis, p, o[axis], plane) ? l : r;
         continue;
       }
       const float t = (plane - o[axis]) * inv[axis];
@@ -130,7 +141,7 @@ void traverseMaxFirst(const Tree& tree, const float* const planes[3], const Vec3
       Node l, r;
       tree.children(node, axis, p, l, r);
       if (d[axis] == 0.0f) {
-        node = o[axis] < plane ? l : r;
+        node = parallelStaysLeft(tree, axis, p, o[axis], plane) ? l : r;
         continue;
       }
       const float t = (plane - o[axis]) * inv[axis];

@@ -157,6 +157,7 @@ TetAccel TetAccel::build(const TetMesh& mesh, const MeshField& field, const Vec3
       TetBox b{Vec3f(kInfF), Vec3f(-kInfF)};
       Vec3d c(0.0);
       float lo = kInfF, hi = -kInfF;
+      bool finite = true;
       for (int32_t v : mesh.tets[t]) {
         const Vec3f p(mesh.points[size_t(v)] - origin);
         b.lo = glm::min(b.lo, p);
@@ -164,11 +165,14 @@ TetAccel TetAccel::build(const TetMesh& mesh, const MeshField& field, const Vec3
         c += mesh.points[size_t(v)] - origin;
         lo = std::fmin(lo, field.values[size_t(v)]);
         hi = std::fmax(hi, field.values[size_t(v)]);
+        finite = finite && std::isfinite(field.values[size_t(v)]);
       }
       boxes[t] = b;
       centroids[t] = Vec3f(0.25 * c);
-      tetMin[t] = lo;
-      tetMax[t] = hi;
+      // A tet with a non-finite vertex value is empty (see writeRecords): no range, so that
+      // an Inf does not make the root's range, and with it every 13-bit code, infinite.
+      tetMin[t] = finite ? lo : kInfF;
+      tetMax[t] = finite ? hi : -kInfF;
     }
   });
   acc.lo_ = Vec3f(kInfF);
@@ -266,8 +270,16 @@ void TetAccel::writeRecords(const TetMesh& mesh, const MeshField* field, const s
       }
       for (int k = 1; k < 4; ++k) reach = std::max(reach, glm::length(v[k] - v[0]));
       const double minHeight = maxCross > 0.0 ? std::abs(vol6) / maxCross : 0.0;
-      const bool flat = !(minHeight > 0x1p-17 * reach) || !std::isfinite(vol6);
-      if (flat) ++degenerate;
+      const bool thin = !(minHeight > 0x1p-17 * reach) || !std::isfinite(vol6);
+      if (thin) ++degenerate;
+      // A tet with a NaN or +-Inf vertex value is empty, like a grid cell with a non-finite
+      // corner: its record is made flat, so no mode draws or integrates it and volume rays
+      // step over it to the tets behind (hard case: non-finite fields; they were drawn and
+      // integrated as NaN). The reference skips such tets (reference_tets.cpp).
+      bool finite = true;
+      for (int k = 0; k < 4; ++k)
+        finite = finite && std::isfinite(field ? field->values[size_t(tv[size_t(k)])] : rec.s[k]);
+      const bool flat = thin || !finite;
       if (vol6 < 0.0) ++inverted;
       for (int f = 0; f < 4; ++f) {
         const Vec3d& a = v[(f + 1) % 4];

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 
 #include "math/types.h"
@@ -33,6 +34,10 @@ class GridDda {
       step_[a] = d[a] > 0.0f ? 1 : (d[a] < 0.0f ? -1 : 0);
       o_[a] = o[a];
       inv_[a] = step_[a] != 0 ? 1.0f / d[a] : 0.0f;
+      // A denormal component has an infinite reciprocal: crossings (plane - o) * inf are NaN
+      // on a plane, no axis ever equals the nearest crossing, and next() never ended (hard
+      // case: direction 1e-40). Such an axis is parallel to its planes.
+      if (!std::isfinite(inv_[a])) step_[a] = 0, inv_[a] = 0.0f;
       updateNext(a);
     }
     done_ = !(t0 <= t1);

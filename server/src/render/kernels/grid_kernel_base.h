@@ -24,11 +24,17 @@ inline SurfaceKind surfaceKindOf(RenderMode mode) {
 }
 
 // Clips [t0, t1] to the box [lo, hi]. entryAxis: the axis whose face gave t0, or -1 when
-// t0 stayed (the near plane). Direction components of +-0 are handled.
+// t0 stayed (the near plane). Direction components of +-0 are handled. Returns false when
+// the clipped interval has no length: a box without interior (a clip box of zero
+// thickness) holds nothing, even for rays lying in it, and a ray that only touches the box
+// (entering through an edge it leaves by) sees nothing, as in the reference and the tet
+// kernels (hard cases: zero-thickness clip boxes; diagonal rays through the box's edges,
+// which drew the entry point as a semi-iso solid).
 inline bool clipToBox(const Vec3f& o, const Vec3f& d, const Vec3f& lo, const Vec3f& hi, float& t0,
                       float& t1, int& entryAxis) {
   entryAxis = -1;
   for (int a = 0; a < 3; ++a) {
+    if (!(lo[a] < hi[a])) return false;
     if (d[a] == 0.0f) {
       if (o[a] < lo[a] || o[a] > hi[a]) return false;
       continue;
@@ -42,7 +48,7 @@ inline bool clipToBox(const Vec3f& o, const Vec3f& d, const Vec3f& lo, const Vec
     }
     t1 = std::min(t1, tb);
   }
-  return t0 <= t1;
+  return t0 < t1;
 }
 
 // First s in [0, sMax] where the cell's trilinear field along the ray meets the surface:
@@ -136,7 +142,9 @@ struct ScalarCorners {
   GridView<T> view;
   void bind(const float* const planes[3]) { view.bind(planes); }
   bool corners(int64_t i, int64_t j, int64_t k, float c[8]) const { return view.corners(i, j, k, c); }
-  Vec3f gradient(int64_t i, int64_t j, int64_t k, const Vec3f& u) const { return view.gradient(i, j, k, u.x, u.y, u.z); }
+  Vec3f gradient(int64_t i, int64_t j, int64_t k, const Vec3f& u, float* scale = nullptr) const {
+    return view.gradient(i, j, k, u.x, u.y, u.z, scale);
+  }
 };
 
 template <typename T>
@@ -164,15 +172,20 @@ class GridKernelBase : public ObjectRenderer {
   // within kSnap of a face are put on it, so that crossings interpolate the face exactly
   // (surfaces that touch a face: iso equal to voxel values, one-voxel sheets).
   void cellLocal(int64_t i, int64_t j, int64_t k, const Vec3f& p, const Vec3f& d, Vec3f& u, Vec3f& du) const {
-    constexpr float kSnap = 1e-5f;  // cell fractions; ~100x float rounding of the entry point
     const int64_t idx[3] = {i, j, k};
     for (int a = 0; a < 3; ++a) {
       const float lo = planePtr_[a][idx[a]], hi = planePtr_[a][idx[a] + 1];
       const float inv = 1.0f / (hi - lo);
       u[a] = (p[a] - lo) * inv;
+      du[a] = d[a] * inv;
+    }
+    snapToFaces(u);
+  }
+  static void snapToFaces(Vec3f& u) {
+    constexpr float kSnap = 1e-5f;  // cell fractions; ~100x float rounding of the entry point
+    for (int a = 0; a < 3; ++a) {
       if (std::abs(u[a]) < kSnap) u[a] = 0.0f;
       if (std::abs(u[a] - 1.0f) < kSnap) u[a] = 1.0f;
-      du[a] = d[a] * inv;
     }
   }
 
@@ -206,7 +219,11 @@ class GridKernelBase : public ObjectRenderer {
     float s;
     if (!cellSurfaceChecked(c, u0, du, tExit - tEnter, iso, kind, s)) return false;
     t = tEnter + s;
+    // A hit at the exit face is on it exactly too (hard case: iso equal to the values of a
+    // one-voxel sheet, hit where the ray leaves the cell above it: u 1e-7 off the face gave
+    // the neighbours' gradient a weight, and the plane a normal the reference has not).
     u = glm::clamp(u0 + s * du, Vec3f(0.0f), Vec3f(1.0f));
+    snapToFaces(u);
     return true;
   }
 
@@ -225,9 +242,10 @@ class GridKernelBase : public ObjectRenderer {
     } else if (clipFace == -2) {
       n = -viewDir;
     } else {
-      const Vec3f g = field.gradient(i, j, k, u);
+      float scale = 0.0f;
+      const Vec3f g = field.gradient(i, j, k, u, &scale);
       const float len = glm::length(g);
-      n = len > 0.0f ? g / len : toEye;  // plateau: face the viewer
+      n = len > kGradientCancel * scale ? g / len : toEye;  // plateau, cancelled terms: face the viewer
     }
     uint8_t shadowed[8] = {};
     if (desc_.shadows) {
@@ -235,7 +253,7 @@ class GridKernelBase : public ObjectRenderer {
       const Vec3f facing = glm::dot(n, toEye) < 0.0f ? -n : n;
       for (size_t li = 0; li < lights_.size() && li < 8; ++li) {
         if (lights_[li].type != Light::Type::kDirectional) continue;
-        const Vec3f towards = -glm::normalize(Vec3f(lights_[li].direction));
+        const Vec3f towards = flushDenormals(-glm::normalize(Vec3f(lights_[li].direction)));
         if (glm::dot(facing, towards) <= 0.0f) continue;  // facing away: unlit anyway
         // Start a hundredth of a cell off the surface (towards the light's side) so the
         // shadow ray does not find the surface it starts on.

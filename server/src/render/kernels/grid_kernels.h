@@ -6,6 +6,15 @@
 //   objects with labels   -> bitmask
 // Explicit choices are checked: max-opt keeps only maxima (semi-iso-above, mip); bit needs
 // a boolean field; bitmask needs labels; none is the DDA baseline for every mode.
+//
+// Defined behaviour on degenerate input (tested by tests/render/hard_cases_grid_test.cpp):
+//   - a cell with a NaN or +-Inf corner (float fields) is empty in every mode and kernel:
+//     no surface, no MIP candidate, no volume or x-ray sample (GridView::corners, the trees'
+//     cell keys, the SIMD sampler); non-finite values are left out of the field's range;
+//   - a clip box without interior draws nothing, nor does a ray that only touches the box;
+//   - direction components below FLT_MIN are 0 (render/ray_packet.h);
+//   - a gradient that cancels to nothing (plateaus, checkerboards) faces the viewer.
+// The reference renderer (render/reference/) follows the same rules.
 #pragma once
 
 #include <memory>

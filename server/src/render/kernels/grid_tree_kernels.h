@@ -33,8 +33,9 @@ struct LabelCorners {
     for (int m = 0; m < 8; ++m) c[m] = at(i + (m & 1), j + ((m >> 1) & 1), k + ((m >> 2) & 1));
     return true;
   }
-  Vec3f gradient(int64_t i, int64_t j, int64_t k, const Vec3f& u) const {
-    return smoothGradient([this](int64_t a, int64_t b, int64_t c) { return at(a, b, c); }, n, planes, i, j, k, u);
+  Vec3f gradient(int64_t i, int64_t j, int64_t k, const Vec3f& u, float* scale = nullptr) const {
+    return smoothGradient([this](int64_t a, int64_t b, int64_t c) { return at(a, b, c); }, n, planes, i, j, k, u,
+                          scale);
   }
   // The selected label nearest to cell-local u (largest trilinear weight).
   T labelAt(int64_t i, int64_t j, int64_t k, const Vec3f& u) const {
@@ -64,8 +65,9 @@ struct BitCorners {
     for (int m = 0; m < 8; ++m) c[m] = at(i + (m & 1), j + ((m >> 1) & 1), k + ((m >> 2) & 1));
     return true;
   }
-  Vec3f gradient(int64_t i, int64_t j, int64_t k, const Vec3f& u) const {
-    return smoothGradient([this](int64_t a, int64_t b, int64_t c) { return at(a, b, c); }, n, planes, i, j, k, u);
+  Vec3f gradient(int64_t i, int64_t j, int64_t k, const Vec3f& u, float* scale = nullptr) const {
+    return smoothGradient([this](int64_t a, int64_t b, int64_t c) { return at(a, b, c); }, n, planes, i, j, k, u,
+                          scale);
   }
 };
 

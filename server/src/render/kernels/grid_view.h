@@ -23,12 +23,21 @@ struct LocalPlanes {
   }
 };
 
+// A gradient whose terms cancel to below this fraction of their size (scale, below) has no
+// direction in float arithmetic: its direction is rounding noise. Kernels then shade the
+// surface facing the viewer, as they do for a zero gradient (a plateau), and so does the
+// reference with the same threshold (hard case: checkerboards, whose central differences
+// vanish inside and nearly cancel on the faces). Float rounding of the sum is ~1e-7 of the
+// scale: 1e-4 leaves three digits of margin.
+inline constexpr float kGradientCancel = 1e-4f;
+
 // Smooth gradient at cell-local u of cell (i, j, k): central differences at the 8 corners
 // (one-sided at the border, any plane spacing) interpolated trilinearly. at(i, j, k) gives
-// the value at a grid point.
+// the value at a grid point. scale (if given): the sum of the terms' lengths, |weight *
+// corner gradient|, the size of what cancels in the result.
 template <typename At>
 Vec3f smoothGradient(const At& at, const int64_t n[3], const float* const planes[3], int64_t i,
-                     int64_t j, int64_t k, const Vec3f& u) {
+                     int64_t j, int64_t k, const Vec3f& u, float* scale = nullptr) {
   const auto pointGradient = [&](int64_t x, int64_t y, int64_t z) {
     const int64_t p[3] = {x, y, z};
     Vec3f g;
@@ -41,11 +50,15 @@ Vec3f smoothGradient(const At& at, const int64_t n[3], const float* const planes
     return g;
   };
   Vec3f g(0.0f);
+  float sum = 0.0f;
   for (int c = 0; c < 8; ++c) {
     const int a = c & 1, b = (c >> 1) & 1, d = (c >> 2) & 1;
     const float weight = (a ? u.x : 1.0f - u.x) * (b ? u.y : 1.0f - u.y) * (d ? u.z : 1.0f - u.z);
-    g += weight * pointGradient(i + a, j + b, k + d);
+    const Vec3f term = weight * pointGradient(i + a, j + b, k + d);
+    g += term;
+    sum += glm::length(term);
   }
+  if (scale) *scale = sum;
   return g;
 }
 
@@ -92,11 +105,11 @@ struct GridView {
   }
 
   // Smooth gradient (see smoothGradient) in local world units.
-  Vec3f gradient(int64_t i, int64_t j, int64_t k, float u, float v, float w) const {
+  Vec3f gradient(int64_t i, int64_t j, int64_t k, float u, float v, float w, float* scale = nullptr) const {
     const int64_t n[3] = {nx, ny, nz};
     const float* const planes[3] = {px, py, pz};
     return smoothGradient([this](int64_t a, int64_t b, int64_t c) { return at(a, b, c); }, n, planes, i, j, k,
-                          Vec3f(u, v, w));
+                          Vec3f(u, v, w), scale);
   }
 };
 

@@ -36,6 +36,23 @@ constexpr int kFaceIso = 4;   // the hit is on the iso surface inside the tet
 // without crossing it (depth error p99.9 3e-4 instead of 7e-5 tet sizes).
 constexpr float kIsoSlack = 1.2e-7f;
 constexpr int kStackSize = 96;
+// A face is parallel to a ray when |n . d| <= kParallel |n|_1 |d|_1: the ray turns towards
+// it by less than 1e-20 radians, so over any t a float can hold it stays within rounding of
+// its distance at t = 0 (hard case: directions with 1e-30 components, whose crossings
+// -beta / gamma at +-1e22 came out on a side by the rounding of beta alone).
+constexpr float kParallel = 1e-20f;
+// The rounding of beta = n . o + c, relative to |nx ox| + |ny oy| + |nz oz| + |c|: four
+// float operations, with a factor of two of margin. A ray parallel to a face lies inside
+// its half space when beta >= -that (hard case: rays exactly in a shared face, where beta is
+// +-1e-8 and rounding rejected the ray from one tet or both).
+constexpr float kPlaneRounding = 4.8e-7f;
+// Entry planes this close (in mean tet edges) tie: the ray enters through their common edge
+// or vertex (hitNormal). Far above float rounding of t (~1e-7 of the distance in tet sizes
+// at the meshes' scale), far below a tet.
+constexpr float kFaceTie = 1e-4f;
+// Tied hits whose unit normals differ by more than this in |cos| (0.8 degrees) meet at a
+// crease (shade).
+constexpr float kCreaseCos = 1e-4f;
 constexpr uint64_t kMaxSteps = 1u << 22;  // tets per ray in volume modes (a cycle guard)
 
 template <int W>
@@ -44,6 +61,8 @@ struct Rays {
   F o[3], d[3], inv[3];
   simd::Mask<W> dPos[3];  // d >= 0 (+0 counts as positive)
   simd::Mask<W> dZero[3];
+  F dNorm1;               // |dx| + |dy| + |dz|
+  void setNorm() { dNorm1 = simd::abs(d[0]) + simd::abs(d[1]) + simd::abs(d[2]); }
 };
 
 // The child interval of a ray crossing the plane x[axis] = p: keep <= p (side 0) or >= p.
@@ -91,6 +110,12 @@ class TetRenderer final : public ObjectRenderer {
       clipLo_ = Vec3f(desc_.clipBox->lo - origin_);
       clipHi_ = Vec3f(desc_.clipBox->hi - origin_);
     }
+    // A clip box without interior (zero thickness) holds nothing, also for the rays lying
+    // in it, which the slab cuts kept (hard case; as the grid kernels and the reference).
+    if (desc_.clipBox) {
+      const Vec3d size = meshBox.intersect(*desc_.clipBox).hi - meshBox.intersect(*desc_.clipBox).lo;
+      empty_ = !(size.x > 0.0 && size.y > 0.0 && size.z > 0.0);
+    }
     meanEdge_ = float(shared_->meanEdge());
     unitDistance_ = tfUnitDistance(desc_.transferFunction, meshBox);
     table_ = TransferTable(desc_.transferFunction, colormap_, unitDistance_);
@@ -129,6 +154,7 @@ class TetRenderer final : public ObjectRenderer {
   }
 
   void renderTile(const RayGen& gen, const PixelRect& rect, TileFragments& out) const override {
+    if (empty_) return;
     constexpr int pw = PacketShape<W>::kWidth, ph = PacketShape<W>::kHeight;
     RayPacket<W> packet;
     for (int y = rect.y0; y < rect.y1; y += ph)
@@ -148,9 +174,14 @@ class TetRenderer final : public ObjectRenderer {
     F cut0, cut1;      // the real cuts: hits may start at cut0 (then their face is the cut)
     I cutFace;         // -2 near plane, 0..2 the clip box face's axis
     F cull0, cull1;    // cut interval inside the mesh box
+    F tieTol;          // hits this close in t tie (kFaceTie tet sizes along the ray)
     M active;
     size_t pixel[W];
   };
+  void setTieTolerance(Setup& s) const {
+    const F len = simd::sqrt(s.rays.d[0] * s.rays.d[0] + s.rays.d[1] * s.rays.d[1] + s.rays.d[2] * s.rays.d[2]);
+    s.tieTol = F(kFaceTie * meanEdge_) / simd::max(len, F(1e-30f));
+  }
 
   bool setup(const RayGen& gen, const RayPacket<W>& p, TileFragments& out, Setup& s) const {
     s.rays.o[0] = p.ox;
@@ -164,6 +195,7 @@ class TetRenderer final : public ObjectRenderer {
       s.rays.dZero[a] = s.rays.d[a] == F(0.0f);
       s.rays.dPos[a] = s.rays.d[a] >= F(0.0f);
     }
+    s.rays.setNorm();
     (void)gen;
     s.cut0 = p.tNear;
     s.cut1 = p.tFar;
@@ -185,6 +217,7 @@ class TetRenderer final : public ObjectRenderer {
     }
     s.cull0 = s.cut0;
     s.cull1 = s.cut1;
+    setTieTolerance(s);
     for (int a = 0; a < 3; ++a) {
       clipToPlane(s.rays, a, meshLo_[a], 1, s.cull0, s.cull1);
       clipToPlane(s.rays, a, meshHi_[a], 0, s.cull0, s.cull1);
@@ -209,15 +242,22 @@ class TetRenderer final : public ObjectRenderer {
   }
   // [near, far] of the rays inside the tet, starting from [t0, t1]; face: the face that
   // gave near (kFaceCut: near stayed t0). Returns the lanes with near < far.
-  RS_INLINE M enterExit(const Planes& pl, F t0, F t1, F& nearT, F& farT, I& face) const {
+  RS_INLINE M enterExit(const Planes& pl, const TetRecord& r, const Rays<W>& ray, F t0, F t1, F& nearT, F& farT,
+                        I& face) const {
     nearT = t0;
     farT = t1;
     face = I(kFaceCut);
     M miss(false);
     for (int i = 0; i < 4; ++i) {
       const F ti = -pl.beta[i] / pl.gamma[i];
-      const M enter = pl.gamma[i] > F(0.0f), leave = pl.gamma[i] < F(0.0f);
-      miss |= (pl.gamma[i] == F(0.0f)) & (pl.beta[i] < F(0.0f));  // parallel, outside
+      const float n1 = std::abs(r.nx[i]) + std::abs(r.ny[i]) + std::abs(r.nz[i]);
+      const M parallel = simd::abs(pl.gamma[i]) <= F(kParallel * n1) * ray.dNorm1;
+      const M enter = (pl.gamma[i] > F(0.0f)) & !parallel, leave = (pl.gamma[i] < F(0.0f)) & !parallel;
+      if (simd::any(parallel)) {  // inside the face's half space up to the rounding of beta
+        const F err = F(kPlaneRounding) * (simd::abs(F(r.nx[i]) * ray.o[0]) + simd::abs(F(r.ny[i]) * ray.o[1]) +
+                                           simd::abs(F(r.nz[i]) * ray.o[2]) + F(std::abs(r.c[i])));
+        miss |= parallel & (pl.beta[i] < -err);
+      }
       const M later = enter & (ti > nearT);
       nearT = simd::select(later, ti, nearT);
       face = simd::select(later, I(i), face);
@@ -230,6 +270,7 @@ class TetRenderer final : public ObjectRenderer {
   struct Hit {
     F t;
     I tet, face;
+    M crease{false};  // ties with another tet's hit of a different normal (testTet)
   };
 
   // Traverses the tree for the lanes `active` within [cull0, cull1]; tests tets against
@@ -254,7 +295,7 @@ class TetRenderer final : public ObjectRenderer {
     F t0 = simd::max(s.cull0, cut0), t1 = simd::min(s.cull1, cut1);
     const F rel(1e-6f);
     for (;;) {
-      const M alive = active & (t0 <= t1) & (t0 <= h.t);
+      const M alive = active & (t0 <= t1) & (t0 <= h.t + s.tieTol);  // ties with h.t: see testTet
       const SkdNode& nd = nodes[node];
       bool visit = simd::any(alive) && (nd.info & skd::kImportant) && interesting(interest, nlo, nhi, iso);
       if (visit && skd::kind(nd.info) == skd::kLeaf) {
@@ -327,7 +368,12 @@ class TetRenderer final : public ObjectRenderer {
     planes(r, s.rays, pl);
     F nearT, farT;
     I face;
-    M hit = lanes & enterExit(pl, cut0, simd::min(cut1, h.t), nearT, farT, face);
+    const F limit = simd::min(cut1, h.t + s.tieTol);
+    M hit = lanes & enterExit(pl, r, s.rays, cut0, limit, nearT, farT, face);
+    // A segment shorter than the tie tolerance is a point: the ray only touches the tet at
+    // an edge or vertex (hard case: lattice rays), which rounding left 1e-7 long and made a
+    // hit with the touched tet's normal.
+    hit &= (farT - nearT > s.tieTol) | (farT >= limit);
     if (simd::none(hit)) return;
     if (desc_.meshClip) hit &= !((face == I(kFaceCut)) & (s.cutFace == I(-2)));  // straddles the near plane
     F t = nearT;
@@ -341,33 +387,108 @@ class TetRenderer final : public ObjectRenderer {
       const F vin = a + b * nearT, vout = a + b * farT, fiso(iso);
       const F cross = simd::select(b != F(0.0f), (fiso - a) / simd::select(b != F(0.0f), b, F(1.0f)), nearT);
       const F tc = simd::min(simd::max(cross, nearT), farT);
+      // v = sum s_i b_i carries the rounding of the b_i (large terms that cancel): a
+      // crossing on a shared face may round to neither side in both tets (a pinhole), and a
+      // value equal to the iso value at the entry rounds off it. Within that rounding err of
+      // the iso value counts as on it: at the exit as reached (the hit is then on the exit
+      // face; refineHit's Newton step puts it on the surface), at the entry as inside (hard
+      // cases: a plateau at the iso value, iso at the field's extreme on the mesh's face,
+      // where the rounding made half the rays miss and the others hit at a random depth).
+      F err(0.0f);
+      for (int i = 0; i < 4; ++i) err += simd::abs(F(r.s[i]) * pl.beta[i]);
+      err = err * F(kIsoSlack);
+      const F dIn = vin - fiso, dOut = vout - fiso;
       M inside, reaches;
       if (interest == Interest::kAbove) {
-        inside = vin >= fiso;
-        reaches = vout >= fiso;
+        inside = dIn >= -err;
+        reaches = dOut >= -err;
       } else if (interest == Interest::kBelow) {
-        inside = vin <= fiso;
-        reaches = vout <= fiso;
+        inside = dIn <= err;
+        reaches = dOut <= err;
       } else {
-        // v = sum s_i b_i carries the rounding of the b_i (large terms that cancel): a
-        // crossing on a shared face may round to neither side in both tets (a pinhole).
-        // Within that rounding of the iso value at the exit counts as reached (the hit is
-        // then on the exit face; refineHit's Newton step puts it on the surface).
-        F err(0.0f);
-        for (int i = 0; i < 4; ++i) err += simd::abs(F(r.s[i]) * pl.beta[i]);
-        err = err * F(kIsoSlack);
-        const F dIn = vin - fiso, dOut = vout - fiso;
-        inside = dIn == F(0.0f);
+        inside = simd::abs(dIn) <= err;
         reaches = ((dIn < F(0.0f)) & (dOut >= -err)) | ((dIn > F(0.0f)) & (dOut <= err));
       }
       hit &= inside | reaches;
       t = simd::select(inside, nearT, tc);
       face = simd::select(inside, interest == Interest::kIso ? I(kFaceIso) : face, I(kFaceIso));
     }
-    const M better = hit & (t < h.t);
+    M better = hit & (t < h.t);
+    // Hits of two tets that tie (the ray meets the surface on a shared edge or vertex, hard
+    // case: lattice rays): the one whose face or iso surface the ray meets most head-on
+    // gives the normal, as in the reference; rare, so per lane.
+    M crease = h.crease & !better;
+    const M close = hit & (simd::abs(t - h.t) <= s.tieTol);
+    if (simd::any(close)) {
+      const TetRecord* recs = acc_->records();
+      for (int lane = 0; lane < W; ++lane) {
+        if (!close[lane]) continue;
+        const Vec3f o(s.rays.o[0][lane], s.rays.o[1][lane], s.rays.o[2][lane]);
+        const Vec3f d(s.rays.d[0][lane], s.rays.d[1][lane], s.rays.d[2][lane]);
+        const HitNormal a = hitNormal(r, o, d, t[lane], face[lane]);
+        const HitNormal b = hitNormal(recs[h.tet[lane]], o, d, h.t[lane], h.face[lane]);
+        const Vec3f dn = glm::normalize(d);
+        const bool wins = std::abs(glm::dot(a.n, dn)) > std::abs(glm::dot(b.n, dn));
+        better.set(lane, wins);
+        // Faces meeting at an angle are an edge of the surface; iso patches of neighbouring
+        // tets always differ a little (a piecewise linear field): the winner's gradient.
+        const bool faces = face[lane] >= 0 && face[lane] < 4 && h.face[lane] >= 0 && h.face[lane] < 4;
+        crease.set(lane, (wins ? a.crease : h.crease[lane]) || (faces && creased(a.n, b.n)));
+        if (wins) t.set(lane, std::min(t[lane], h.t[lane]));
+      }
+    }
     h.t = simd::select(better, t, h.t);
     h.tet = simd::select(better, I(id), h.tet);
     h.face = simd::select(better, face, h.face);
+    h.crease = crease;
+  }
+
+  // Whether face f of a tet has a neighbour that is drawn too (of interest, not empty).
+  bool innerFace(const TetRecord& r, int f) const {
+    const int32_t nb = r.neighbor[f];
+    if (nb < 0) return false;
+    const int32_t id = nb & kNeighborIdMask;
+    const TetRecord& other = acc_->records()[id];
+    const bool flat = other.c[0] == -1.0f && other.nx[0] == 0.0f && other.ny[0] == 0.0f && other.nz[0] == 0.0f;
+    return !flat && (acc_ == shared_ || (acc_->ids()[id] & skd::kIdImportant));
+  }
+
+  // The unit normal of a hit's surface (0 for cuts: one plane for all tets) and whether the
+  // hit lies on a crease of it. Face hits: the entry face; where several faces tie (the ray
+  // enters through their edge or vertex) the one met most head-on, on a crease if their
+  // normals differ. Iso hits: the gradient.
+  struct HitNormal {
+    Vec3f n{0.0f};
+    bool crease = false;
+    int face = -1;
+  };
+  HitNormal hitNormal(const TetRecord& r, const Vec3f& o, const Vec3f& d, float t, int face) const {
+    HitNormal h;
+    h.face = face;
+    Vec3f n(0.0f);
+    if (face >= 0 && face < 4) {
+      const float tol = kFaceTie * meanEdge_ / glm::length(d);
+      float facing = -1.0f;
+      for (int i = 0; i < 4; ++i) {
+        const Vec3f ni(r.nx[i], r.ny[i], r.nz[i]);
+        const float gamma = glm::dot(ni, d), len = glm::length(ni);
+        if (!(gamma > 0.0f) || !(len > 0.0f)) continue;  // not entering through face i
+        const float ti = -(glm::dot(ni, o) + r.c[i]) / gamma;
+        if (!(std::abs(ti - t) <= tol)) continue;
+        if (facing >= 0.0f && creased(n, ni / len)) h.crease = true;
+        if (gamma / len > facing) facing = gamma / len, h.face = i, n = ni / len;
+      }
+      if (facing < 0.0f) n = Vec3f(r.nx[face], r.ny[face], r.nz[face]);
+    } else if (face == kFaceIso) {
+      n = gradientOf(r, r.s);
+    }
+    const float len = glm::length(n);
+    h.n = len > 0.0f ? n / len : Vec3f(0.0f);
+    return h;
+  }
+  // Unit normals (either orientation) of two surfaces that meet at an angle.
+  static bool creased(const Vec3f& a, const Vec3f& b) {
+    return glm::length(a) > 0.0f && glm::length(b) > 0.0f && std::abs(glm::dot(a, b)) < 1.0f - kCreaseCos;
   }
 
   // --- the packet: surfaces shaded, volume modes marched ---
@@ -382,7 +503,7 @@ class TetRenderer final : public ObjectRenderer {
     firstHit(s, s.cut0, s.cut1, s.active, interest_, h);
     for (int lane = 0; lane < W; ++lane) {
       if (!s.active[lane] || !(h.t[lane] < kInfF)) continue;
-      shade(gen, s, lane, h.t[lane], h.tet[lane], h.face[lane], out);
+      shade(gen, s, lane, h.t[lane], h.tet[lane], h.face[lane], h.crease[lane], out);
     }
   }
 
@@ -397,9 +518,12 @@ class TetRenderer final : public ObjectRenderer {
     for (int i = 0; i < 4; ++i) s += b[i] * f.values[size_t(v[size_t(i)])];
     return s;
   }
+  // sum s_i n_i, as sum (s_i - s_0) n_i (the n_i sum to 0): exactly 0 for a constant field,
+  // where the plain sum left rounding noise that shaded plateaus in random directions (hard
+  // case: a plateau at the iso value; the reference's gradient is exactly 0 there).
   Vec3f gradientOf(const TetRecord& r, const float s[4]) const {
     Vec3f g(0.0f);
-    for (int i = 0; i < 4; ++i) g += s[i] * Vec3f(r.nx[i], r.ny[i], r.nz[i]);
+    for (int i = 1; i < 4; ++i) g += (s[i] - s[0]) * Vec3f(r.nx[i], r.ny[i], r.nz[i]);
     return g;
   }
 
@@ -430,17 +554,34 @@ class TetRenderer final : public ObjectRenderer {
     return std::abs(dt) * glm::length(d) < 0.05f * meanEdge_ ? t + dt : t;
   }
 
-  void shade(const RayGen& gen, const Setup& s, int lane, float t, int32_t tet, int face, TileFragments& out) const {
+  // Where the ray enters through an edge or a vertex, several faces tie; float rounding
+  // picked one of them, often an inner face whose normal means nothing for the surface (hard
+  // case: lattice rays entering the mesh through its faces' edges and vertices). Of the faces
+  // (and, in testTet, the tets' hits) that tie within kFaceTie tet sizes, the one met most
+  // head-on gives the hit; where their normals differ the hit is on a crease (an edge of the
+  // surface, or of the iso surface across a shared face), which has no normal: it faces the
+  // viewer, as a hit entering through an inner face does. The reference decides alike.
+  void shade(const RayGen& gen, const Setup& s, int lane, float t, int32_t tet, int face, bool crease,
+             TileFragments& out) const {
     const TetRecord& r = acc_->records()[tet];
     const Vec3f o(s.rays.o[0][lane], s.rays.o[1][lane], s.rays.o[2][lane]);
     const Vec3f d(s.rays.d[0][lane], s.rays.d[1][lane], s.rays.d[2][lane]);
     const Vec3f toEye = -glm::normalize(d);
+    if (face >= 0 && face < 4) {
+      const HitNormal hn = hitNormal(r, o, d, t, face);
+      face = hn.face;
+      crease = crease || hn.crease;
+    }
     t = refineHit(r, tet, face, o, d, t);
     float b[4];
     barycentric(r, o, d, t, b);
     if (face >= 0 && face < 4) b[face] = 0.0f;  // on that face exactly (thesis 4.6.4.1)
     Vec3f n;
-    if (face >= 0 && face < 4) {
+    if (crease || (face >= 0 && face < 4 && innerFace(r, face))) {
+      // On a crease, or entering through a face whose neighbour is drawn as well (the ray
+      // meets the mesh's surface exactly at an edge or a vertex of it): no normal.
+      n = -gen.viewDir;
+    } else if (face >= 0 && face < 4) {
       n = Vec3f(r.nx[face], r.ny[face], r.nz[face]);
     } else if (face == kFaceIso) {
       n = gradientOf(r, r.s);
@@ -505,7 +646,7 @@ class TetRenderer final : public ObjectRenderer {
     const Vec3f facing = glm::dot(n, toEye) < 0.0f ? -n : n;
     for (size_t li = 0; li < lights_.size() && li < 8; ++li) {
       if (lights_[li].type != Light::Type::kDirectional) continue;
-      const Vec3f towards = -glm::normalize(Vec3f(lights_[li].direction));
+      const Vec3f towards = flushDenormals(-glm::normalize(Vec3f(lights_[li].direction)));
       if (glm::dot(facing, towards) <= 0.0f) continue;
       // Start a hundredth of a tet off the surface, towards the light's side.
       const Vec3f start = p + (0.01f * meanEdge_) * facing;
@@ -522,6 +663,7 @@ class TetRenderer final : public ObjectRenderer {
       s.rays.dZero[a] = s.rays.d[a] == F(0.0f);
       s.rays.dPos[a] = s.rays.d[a] >= F(0.0f);
     }
+    s.rays.setNorm();
     s.cut0 = F(0.0f);
     s.cut1 = F(kInfF);
     s.cutFace = I(-2);
@@ -532,6 +674,7 @@ class TetRenderer final : public ObjectRenderer {
       }
     s.cull0 = s.cut0;
     s.cull1 = s.cut1;
+    setTieTolerance(s);
     for (int a = 0; a < 3; ++a) {
       clipToPlane(s.rays, a, meshLo_[a], 1, s.cull0, s.cull1);
       clipToPlane(s.rays, a, meshHi_[a], 0, s.cull0, s.cull1);
@@ -678,7 +821,11 @@ class TetRenderer final : public ObjectRenderer {
     const F4 beta = nx * w.o[0] + ny * w.o[1] + nz * w.o[2] + F4::load(r.c);
     const F4 gamma = nx * w.d[0] + ny * w.d[1] + nz * w.d[2];
     const F4 ti = -beta / gamma;
-    const simd::Mask<4> cand = (gamma < F4(0.0f)) & (I4::load(kIota) != I4(w.entry));
+    // Faces parallel to the ray (kParallel) are no exits: a ray in a shared face or along a
+    // shared edge would otherwise step sideways between the tets around it.
+    const F4 n1 = simd::abs(nx) + simd::abs(ny) + simd::abs(nz);
+    const F4 par = F4(kParallel) * n1 * (simd::abs(w.d[0]) + simd::abs(w.d[1]) + simd::abs(w.d[2]));
+    const simd::Mask<4> cand = (gamma < -par) & (I4::load(kIota) != I4(w.entry));
     const F4 tsel = simd::select(cand, ti, F4(kInfF));
     float tex = simd::reduceMin(tsel);
     if (!(tex < kInfF)) {
@@ -712,7 +859,7 @@ class TetRenderer final : public ObjectRenderer {
       // a neighbour keeps the ray inside (edges on the boundary).
       const float tol = 1e-6f * std::max(std::abs(tex), 1.0f) + 1e-5f * cx.crack / w.dlen;
       for (int i = 0; i < 4; ++i) {
-        if (i == w.entry || r.neighbor[i] < 0 || !(gamma[i] < 0.0f)) continue;
+        if (i == w.entry || r.neighbor[i] < 0 || !(gamma[i] < -par[i])) continue;
         if (ti[i] <= tex + tol) {
           nb = r.neighbor[i];
           break;
@@ -778,7 +925,7 @@ class TetRenderer final : public ObjectRenderer {
   Box3d bounds_;
   Vec3d origin_;
   Vec3f meshLo_, meshHi_, clipLo_, clipHi_;
-  bool cutBox_ = false;
+  bool cutBox_ = false, empty_ = false;
   float meanEdge_ = 1.0f;
   double unitDistance_ = 1.0;
   TransferTable table_;

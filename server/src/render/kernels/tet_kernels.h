@@ -8,6 +8,19 @@
 // function, early ray termination), mip, xray. Features (4.7): near-plane and clip-box
 // cuts, mesh clipping (whole tets), mesh edges, iso lines, colour by another field,
 // regions of interest (importance bits) without a rebuild, shadow rays.
+//
+// Defined behaviour on degenerate input (tested by tests/render/hard_cases_tet_test.cpp):
+//   - a tet with a NaN or +-Inf vertex value of the rendered field is empty in every mode:
+//     not drawn, adding nothing to volume rendering, MIP or x-ray; rays pass through it to
+//     the tets behind (its record is flat, accel/tet/tet_accel.cpp). Non-finite values are
+//     left out of the field's range (the default window);
+//   - tets thinner than float records can hold (slivers) are flat in the same way;
+//   - a clip box without interior draws nothing;
+//   - where a ray meets the surface exactly at an edge or vertex of it (several faces or
+//     tets tie), the hit met most head-on is taken; where tied faces meet at an angle, or the
+//     ray enters through an inner face (only an edge or vertex of the hit tet is on the
+//     surface), the surface has no normal there and is shaded facing the viewer.
+// The reference (render/reference/reference_tets.cpp) follows the same rules.
 #pragma once
 
 #include <memory>

@@ -1,6 +1,7 @@
 #include "render/reference/reference_renderer.h"
 #include "render/reference/reference_tets.h"
 #include "render/kernels/grid_kernels.h"
+#include "render/kernels/grid_view.h"
 
 #include <algorithm>
 #include <chrono>
@@ -86,6 +87,9 @@ class RefGrid final : public ReferenceObject {
     if (labelVolume_) labelField_ = labelVol_ ? &checkLabelData(*vol_, *labelVol_, desc_) : field_;
     bounds_ = vol_->bounds();
     if (desc_.clipBox) bounds_ = bounds_.intersect(*desc_.clipBox);
+    // A clip box without interior (zero thickness) holds nothing, also for rays lying in it.
+    const Vec3d size = bounds_.hi - bounds_.lo;
+    if (!(size.x > 0.0 && size.y > 0.0 && size.z > 0.0)) bounds_ = Box3d{};
     if (isSemiTransparent(desc_.mode)) {
       const ValueRange& r = field_->range();
       lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
@@ -391,13 +395,16 @@ class RefGrid final : public ReferenceObject {
     } else {
       const Vec3d u = cellCoords(cell, p);
       Vec3d g(0.0);
+      double scale = 0.0;  // the terms' size: a gradient cancelled below kGradientCancel of it faces the viewer
       for (int c = 0; c < 8; ++c) {
         const int a = c & 1, b = (c >> 1) & 1, d = (c >> 2) & 1;
-        g += ((a ? u.x : 1.0 - u.x) * (b ? u.y : 1.0 - u.y) * (d ? u.z : 1.0 - u.z)) *
-             pointGradient(cell[0] + a, cell[1] + b, cell[2] + d);
+        const Vec3d term = ((a ? u.x : 1.0 - u.x) * (b ? u.y : 1.0 - u.y) * (d ? u.z : 1.0 - u.z)) *
+                           pointGradient(cell[0] + a, cell[1] + b, cell[2] + d);
+        g += term;
+        scale += glm::length(term);
       }
       const double len = glm::length(g);
-      n = len > 0.0 ? g / len : toEye;
+      n = len > double(kGradientCancel) * scale ? g / len : toEye;
     }
     uint8_t shadowed[8] = {};
     if (desc_.shadows) {

@@ -13,8 +13,11 @@
 //     iso, MIP, x-ray); volume rendering by midpoint steps of at most 1/256 of the unit
 //     distance and 1/1024 of the window, with the exact transfer function.
 // Conventions shared with the fast path (so results are comparable, not copied code):
-// cells with a non-finite corner are empty; a surface at a plateau is hit where the
-// plateau starts; normals are central-difference gradients interpolated trilinearly;
+// cells with a non-finite corner are empty, and so are tets with a non-finite vertex value;
+// a clip box without interior holds nothing; a surface at a plateau is hit where the
+// plateau starts; normals are central-difference gradients interpolated trilinearly (one
+// that cancels to below kGradientCancel of its terms' size, render/kernels/grid_view.h, is
+// zero: the surface faces the viewer);
 // Phong shading (render/shading/phong.h).
 #pragma once
 

@@ -39,6 +39,8 @@ class RefTets final : public ReferenceObject {
     cutBox_ = desc_.clipBox.has_value() && !desc_.meshClip;
     bounds_ = meshBox_;
     if (desc_.clipBox) bounds_ = bounds_.intersect(*desc_.clipBox);
+    const Vec3d size = bounds_.hi - bounds_.lo;
+    empty_ = desc_.clipBox && !(size.x > 0.0 && size.y > 0.0 && size.z > 0.0);  // a clip box without interior
     unitDistance_ = tfUnitDistance(desc_.transferFunction, meshBox_);
     if (desc_.mode == RenderMode::kAverage) throw Error("reference: mode 'average' is for grids");
     if (!desc_.labels.empty() && mesh_->regions.empty())
@@ -51,6 +53,9 @@ class RefTets final : public ReferenceObject {
       edges += glm::length(mesh_->points[size_t(v[0])] - mesh_->points[size_t(v[1])]);
     }
     meanEdge_ = tets_.empty() ? 1.0 : edges / double(tets_.size());
+    if (mesh_->neighbors.size() == tets_.size())
+      for (size_t t = 0; t < tets_.size(); ++t)
+        for (int f = 0; f < 4; ++f) tets_[t].neighbor[f] = mesh_->neighbors[t][size_t(f)];
     buildBins();
   }
 
@@ -58,6 +63,7 @@ class RefTets final : public ReferenceObject {
   bool opaque() const override { return !isSemiTransparent(desc_.mode); }
 
   RefFragment trace(const Ray3d& ray, double tNear, double tFar, const RefView& view) const override {
+    if (empty_) return {};
     double c0 = tNear, c1 = tFar;
     int cutFace = kCutNear;
     if (!cut(ray, c0, c1, cutFace)) return {};
@@ -79,6 +85,7 @@ class RefTets final : public ReferenceObject {
     Vec3d grad, cgrad;    // gradients of the field and of the colour field
     double f0 = 0.0, cf0 = 0.0;
     bool on = true;       // region selected and not mesh-clipped
+    int32_t neighbor[4] = {-1, -1, -1, -1};  // across face i (mesh.neighbors), -1: the boundary
     Box3d box;
     double valueAt(const Vec3d& p) const { return f0 + glm::dot(grad, p - v0); }
     double colorAt(const Vec3d& p) const { return cf0 + glm::dot(cgrad, p - v0); }
@@ -87,12 +94,19 @@ class RefTets final : public ReferenceObject {
     double tin, tout;
     int face;  // entry: 0..3, or a cut (kCutNear, boxFace(a))
     const Tet* tet;
+    bool crease = false;  // entering through an edge or vertex of faces that meet at an angle
   };
   struct Surface {
     double t = kInf;
     int face = -1;
     const Tet* tet = nullptr;
+    bool crease = false;  // on an edge of the surface: no normal (faces the viewer)
   };
+  // Unit normals (either orientation) that meet at an angle (as kCreaseCos, tet_kernels.cpp).
+  static bool creased(const Vec3d& a, const Vec3d& b) {
+    const double la = glm::length(a), lb = glm::length(b);
+    return la > 0.0 && lb > 0.0 && std::abs(glm::dot(a, b)) / (la * lb) < 1.0 - 1e-4;
+  }
 
   Tet makeTet(size_t t, const MeshField& field, const MeshField& colorField) const {
     Tet tet;
@@ -160,24 +174,43 @@ class RefTets final : public ReferenceObject {
     for (int32_t id : candidates) {
       const Tet& tet = tets_[size_t(id)];
       if (!tet.valid || !tet.on) continue;
-      double tEnter = -kInf, tExit = kInf;
+      double tEnter = -kInf, tExit = kInf, tIn[4];
       int face = -1;
       bool miss = false;
       for (int f = 0; f < 4 && !miss; ++f) {
         const double num = glm::dot(tet.n[f], ray.origin - tet.v0) + tet.c[f];
-        const double den = glm::dot(tet.n[f], ray.dir);
+        double den = glm::dot(tet.n[f], ray.dir);
+        if (std::abs(den) <= 1e-20 * glm::length(ray.dir)) den = 0.0;  // turning towards it by < 1e-20 rad
+        tIn[f] = den > 0.0 ? -num / den : kInf;
         if (den == 0.0) {
-          miss = num < 0.0;
+          // Parallel: inside the face's half space. A ray lying in the plane (a shared
+          // face, hard case: lattice rays) has num ~ 1e-17 of either sign; it is on the face,
+          // which both tets sharing it then hold (integrate counts the overlap once).
+          miss = num < -1e-12 * (glm::length(ray.origin - tet.v0) + std::abs(tet.c[f]));
         } else if (den > 0.0) {
-          const double t = -num / den;
-          if (t > tEnter) tEnter = t, face = f;
+          if (tIn[f] > tEnter) tEnter = tIn[f], face = f;
         } else {
           tExit = std::min(tExit, -num / den);
         }
       }
       if (miss) continue;
-      Segment s{std::max(tEnter, c0), std::min(tExit, c1), tEnter >= c0 ? face : cutFace, &tet};
-      if (s.tin < s.tout) out.push_back(s);  // a point (an edge grazed, a clip box of zero thickness): nothing
+      // Faces tying with the entry (the ray enters through their edge or vertex): the one
+      // met most head-on, as the fast path (tet_kernels.cpp, hitNormal) decides; a crease where
+      // their normals differ.
+      const double tie = 1e-4 * meanEdge_ / glm::length(ray.dir);
+      bool crease = false;
+      const int first = face;
+      for (int f = 0; f < 4; ++f) {
+        if (f == first || !(std::abs(tIn[f] - tEnter) <= tie)) continue;
+        crease = crease || creased(tet.n[f], tet.n[first]);
+        if (glm::dot(tet.n[f], ray.dir) > glm::dot(tet.n[face], ray.dir)) face = f;
+      }
+      Segment s{std::max(tEnter, c0), std::min(tExit, c1), tEnter >= c0 ? face : cutFace, &tet,
+                tEnter >= c0 && crease};
+      // A point (an edge grazed, a clip box of zero thickness) holds nothing: segments shorter
+      // than the tie tolerance, as in the fast path (hard case: lattice rays through the edges
+      // of tets they do not enter, which rounding left 1e-16 long and drew as hits).
+      if (s.tout - s.tin > tie || (s.tin < s.tout && tExit >= c1)) out.push_back(s);
     }
     std::sort(out.begin(), out.end(), [](const Segment& a, const Segment& b) { return a.tin < b.tin; });
   }
@@ -187,31 +220,65 @@ class RefTets final : public ReferenceObject {
   Surface firstSurface(const Ray3d& ray, const std::vector<Segment>& segs) const {
     Surface best;
     const double iso = desc_.iso;
+    const double tie = 1e-4 * meanEdge_ / glm::length(ray.dir);
     for (const Segment& s : segs) {
-      if (s.tin >= best.t) break;  // sorted by entry: nothing later can be nearer
-      const double a = s.tet->valueAt(ray.origin + s.tin * ray.dir) - iso;
-      const double b = s.tet->valueAt(ray.origin + s.tout * ray.dir) - iso;
+      if (s.tin > best.t + tie) break;  // sorted by entry: nothing later can be nearer
+      const Vec3d pin = ray.origin + s.tin * ray.dir, pout = ray.origin + s.tout * ray.dir;
+      double a = s.tet->valueAt(pin) - iso;
+      double b = s.tet->valueAt(pout) - iso;
+      // Values within double rounding of the iso value are on it (hard cases: a plateau at
+      // the iso value, iso at the field's extreme on the mesh's face, where a = +-1e-17
+      // decided hit or miss): 1e-12 of the terms' size.
+      const auto onIso = [&](const Vec3d& p) {
+        return 1e-12 * (std::abs(s.tet->f0) + glm::length(s.tet->grad) * glm::length(p - s.tet->v0) + std::abs(iso));
+      };
+      if (std::abs(a) <= onIso(pin)) a = 0.0;
+      if (std::abs(b) <= onIso(pout)) b = 0.0;
       const double cross = a == b ? s.tin : s.tin + (s.tout - s.tin) * (a / (a - b));
       Surface hit;
       switch (desc_.mode) {
-        case RenderMode::kOpaque: hit = {s.tin, s.face, s.tet}; break;
+        case RenderMode::kOpaque: hit = {s.tin, s.face, s.tet, s.crease}; break;
         case RenderMode::kIso:
           if (a == 0.0) hit = {s.tin, kIsoFace, s.tet};
           else if ((a < 0.0) != (b < 0.0) || b == 0.0) hit = {cross, kIsoFace, s.tet};
           break;
         case RenderMode::kSemiIsoAbove:
-          if (a >= 0.0) hit = {s.tin, s.face, s.tet};
+          if (a >= 0.0) hit = {s.tin, s.face, s.tet, s.crease};
           else if (b >= 0.0) hit = {cross, kIsoFace, s.tet};
           break;
         case RenderMode::kSemiIsoBelow:
-          if (a <= 0.0) hit = {s.tin, s.face, s.tet};
+          if (a <= 0.0) hit = {s.tin, s.face, s.tet, s.crease};
           else if (b <= 0.0) hit = {cross, kIsoFace, s.tet};
           break;
         default: break;
       }
-      if (hit.t < best.t) best = hit;
+      if (!(hit.t < kInf)) continue;
+      // Hits that tie (on a shared edge or vertex): the surface met most head-on, as the
+      // fast path (tet_kernels.cpp, testTet) decides.
+      if (std::abs(hit.t - best.t) <= tie) {
+        const bool faces = hit.face >= 0 && hit.face < 4 && best.face >= 0 && best.face < 4;  // not iso patches
+        const bool crease = faces && creased(normalOf(hit), normalOf(best));
+        if (facing(ray, hit) > facing(ray, best))
+          best = Surface{std::min(hit.t, best.t), hit.face, hit.tet, hit.crease || crease};
+        else
+          best.crease = best.crease || crease;
+      } else if (hit.t < best.t) {
+        best = hit;
+      }
     }
     return best;
+  }
+
+  // A hit's normal (face or iso gradient; zero for cuts) and |cos| of its angle to the ray.
+  static Vec3d normalOf(const Surface& s) {
+    if (s.face >= 0 && s.face < 4) return s.tet->n[s.face];
+    if (s.face == kIsoFace) return s.tet->grad;
+    return Vec3d(0.0);
+  }
+  static double facing(const Ray3d& ray, const Surface& s) {
+    const Vec3d n = normalOf(s);
+    const double len = glm::length(n) * glm::length(ray.dir);
+    return len > 0.0 ? std::abs(glm::dot(n, ray.dir)) / len : 0.0;
   }
 
   RefFragment shade(const Ray3d& ray, const Surface& s, const RefView& view) const {
@@ -219,7 +286,11 @@ class RefTets final : public ReferenceObject {
     const Vec3d p = ray.origin + s.t * ray.dir;
     const Vec3d toEye = -glm::normalize(ray.dir);
     Vec3d n;
-    if (s.face >= 0 && s.face < 4) n = tet.n[s.face];
+    // Entering through a face whose neighbour is drawn too: the ray meets the surface at an
+    // edge or vertex, where it has no normal: face the viewer (as tet_kernels.cpp).
+    const int32_t nb = s.face >= 0 && s.face < 4 ? tet.neighbor[s.face] : -1;
+    if (s.crease || (nb >= 0 && tets_[size_t(nb)].valid && tets_[size_t(nb)].on)) n = -view.viewDir;
+    else if (s.face >= 0 && s.face < 4) n = tet.n[s.face];
     else if (s.face == kIsoFace) n = tet.grad;
     else if (s.face == kCutNear) n = -view.viewDir;
     else n = Vec3d(0.0), n[-3 - s.face] = 1.0;
@@ -282,7 +353,14 @@ class RefTets final : public ReferenceObject {
     const double span = hi_ - lo_;
     double tr = 1.0, best = -kInf, bestT = kInf, first = kInf, sum = 0.0;
     Vec3d c(0.0);
-    for (const Segment& s : segs) {
+    // Segments overlap where a ray runs inside a face or along an edge that several tets
+    // share (hard case: lattice rays): each part of the ray counts once.
+    double covered = -kInf;
+    for (const Segment& seg : segs) {
+      Segment s = seg;
+      s.tin = std::max(s.tin, covered);
+      if (!(s.tin < s.tout)) continue;
+      covered = s.tout;
       const double vin = s.tet->valueAt(ray.origin + s.tin * ray.dir);
       const double vout = s.tet->valueAt(ray.origin + s.tout * ray.dir);
       const double len = (s.tout - s.tin) * dlen;
@@ -421,7 +499,7 @@ class RefTets final : public ReferenceObject {
   std::vector<Light> lights_;
   ColorMap colormap_;
   double lo_ = 0.0, hi_ = 1.0, unitDistance_ = 1.0, meanEdge_ = 1.0;
-  bool cutBox_ = false;
+  bool cutBox_ = false, empty_ = false;
   Box3d bounds_, meshBox_;
   std::vector<Tet> tets_;
   Vec3i nb_{1};
