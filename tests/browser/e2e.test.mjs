@@ -378,9 +378,10 @@ describe('web client against a real server', { skip: missing ?? false }, () => {
     // Poll: on a loaded machine software WebGL draws few frames per second, so the
     // particles need longer than on a quiet one to move (a CI run saw 25 of 64 in 0.5 s).
     let moved = 0;
+    let b = a;
     for (let tries = 0; tries < 20 && moved <= 32; ++tries) {
       await page.waitForTimeout(500);
-      const b = await page.evaluate(() => window.raystream.readParticles(64));
+      b = await page.evaluate(() => window.raystream.readParticles(64));
       moved = 0;
       for (let i = 0; i < 64; ++i) if (Math.hypot(a[4 * i] - b[4 * i], a[4 * i + 1] - b[4 * i + 1], a[4 * i + 2] - b[4 * i + 2]) > 1e-4) moved++;
     }
@@ -508,9 +509,12 @@ describe('web client against a real server', { skip: missing ?? false }, () => {
     assert.equal(await page.locator('#iso').isVisible(), true);
     const range = await page.evaluate(() => window.raystream.state.summary.range);
     assert.equal(Number(await page.locator('#iso').getAttribute('max')), range[1], 'the iso slider spans the summary range');
+    const beforeEdges = await page.evaluate(() => window.raystream.lastFrame?.frame ?? -1);
     await page.locator('#mesh-edges').check();
     await page.waitForFunction(() => window.raystream.state.params.mesh_edges === true, null, { timeout: 30000 });
-    await page.evaluate(() => window.raystream.waitForFrame('f.quality === "full"', 60000));
+    // Poll what is shown: the edges' frame may be on screen before a waiter could be set.
+    await page.waitForFunction((f) => { const s = window.raystream.lastFrame; return s && s.frame > f && s.quality === 'full'; },
+      beforeEdges, { timeout: 60000 });
     await page.screenshot({ path: join(shots, 'tet_iso_edges.png') });
     assert.deepEqual((await page.evaluate(() => window.raystream.state.errors)).slice(errors0), []);
   });
