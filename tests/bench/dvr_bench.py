@@ -23,6 +23,7 @@ import subprocess
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)  # plot_util
 MRICRON = "/usr/share/mricron/templates"
 CH2BETTER = os.path.join(MRICRON, "ch2better.nii.gz")
 BRAIN_TF = os.path.join(HERE, "brain_tf.json")
@@ -50,49 +51,40 @@ def err(b, key, fmt):
     return format(e[key], fmt) if e else ""
 
 
+STEPS = (0.25, 0.5, 1.0, 2.0)
+
+
+def step_sweep(run, brain, steps=STEPS, tfs=None):
+    """The sampling-step sweep: run(*args) -> bench JSON (with the reference error).
+    Returns rows (tf name, integration, step, bench JSON) and the plot series
+    {"TF integration": [(ms, psnr, step)]}. sweeps.py runs it too."""
+    rows, series = [], {}
+    for tf_name, tf in tfs or (("brain_tf.json", BRAIN_TF), ("sharp_tf.json", SHARP_TF)):
+        for integration in ("sampled", "preintegrated"):
+            for step in steps:
+                extra = ["--preintegrated"] if integration == "preintegrated" else []
+                b = run(*brain, "--tf", tf, "--step", str(step), *extra)
+                series.setdefault(f"{tf_name} {integration}", []).append((ms(b), b["error"]["psnr_db"], step))
+                rows.append((tf_name, integration, step, b))
+    return rows, series
+
+
+def step_panel(series, title):
+    """PSNR over ms/frame, one line per TF x integration, points labelled by step."""
+    from plot_util import Panel, Series
+    p = Panel(title, "ms / frame", "PSNR dB vs 8x finer reference")
+    for label, v in series.items():
+        p.add(Series(label, [(x, y, f"{s:g}") for x, y, s in v], sort=True, dashed="preintegrated" in label))
+    p.hline(40, "target 40 dB")
+    return p
+
+
 def plot(series, path):
-    """series: {label: [(ms, psnr, step)]}: PSNR over ms/frame, points labelled by step."""
-    from PIL import Image, ImageDraw
-    w, h, m = 900, 560, 70
-    img = Image.new("RGB", (w, h), "white")
-    d = ImageDraw.Draw(img)
-    xs = [x for v in series.values() for x, _, _ in v]
-    ys = [y for v in series.values() for _, y, _ in v]
-    x0, x1 = 0.0, max(xs) * 1.1
-    y0, y1 = min(30.0, min(ys) - 2), max(ys) + 2
-
-    def px(x, y):
-        return m + (x - x0) / (x1 - x0) * (w - 2 * m), h - m - (y - y0) / (y1 - y0) * (h - 2 * m)
-
-    d.rectangle([m, m, w - m, h - m], outline="black")
-    step = 200 if x1 > 1000 else 100
-    for k in range(0, int(x1) + 1, step):
-        X, _ = px(k, y0)
-        d.line([X, m, X, h - m], fill=(225, 225, 225))
-        d.text((X - 10, h - m + 6), f"{k}", fill="black")
-    for k in range(int(y0) // 5 * 5, int(y1) + 1, 5):
-        if k < y0:
-            continue
-        _, Y = px(x0, k)
-        d.line([m, Y, w - m, Y], fill=(225, 225, 225))
-        d.text((20, Y - 6), f"{k} dB", fill="black")
-    _, Y40 = px(x0, 40)
-    d.line([m, Y40, w - m, Y40], fill=(200, 80, 80), width=1)
-    d.text((w - m - 120, Y40 - 14), "target 40 dB", fill=(200, 80, 80))
-    colors = [(31, 119, 180), (120, 170, 220), (214, 39, 40), (255, 150, 120)]
-    for i, (label, v) in enumerate(series.items()):
-        c = colors[i % len(colors)]
-        pts = sorted(v)
-        d.line([px(x, y) for x, y, _ in pts], fill=c, width=3)
-        for x, y, s in pts:
-            X, Y = px(x, y)
-            d.ellipse([X - 4, Y - 4, X + 4, Y + 4], fill=c)
-            d.text((X + 6, Y - 14), f"{s:g}", fill=c)
-        d.text((m + 10, m + 10 + 16 * i), label, fill=c)
-    d.text((w // 2 - 210, h - 30), "ms / frame (512x512, 2 threads)   |   PSNR vs 8x finer reference; labels: step (cells)",
-           fill="black")
-    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
-    img.save(path)
+    from plot_util import save
+    save(path, [step_panel(series, "DVR on ch2better: sampling step (labels: step in cells)")],
+         "Grid volume rendering: speed against error over the sampling step",
+         "512x512, 2 threads, thesis 3.15 orbit; PSNR of the 8-bit colour vs the double reference at an 8x finer step",
+         panel_size=(900, 560))
 
 
 def main():
@@ -121,17 +113,12 @@ def main():
     print("\n## Speed against error over the sampling step\n")
     print("| TF | integration | step (cells) | ms/frame | PSNR dB | RMSE | max abs |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
-    series = {}
-    for tf_name, tf in (("brain_tf.json", BRAIN_TF), ("sharp_tf.json", SHARP_TF)):
-        for integration in ("sampled", "preintegrated"):
-            for step in (0.25, 0.5, 1.0, 2.0):
-                extra = ["--preintegrated"] if integration == "preintegrated" else []
-                b = bench(a.bin, frames, *brain, "--tf", tf, "--step", str(step), *extra)
-                e = b["error"]
-                series.setdefault(f"{tf_name} {integration}", []).append((ms(b), e["psnr_db"], step))
-                print(f"| {tf_name} | {integration} | {step:g} | {ms(b):.1f} | {e['psnr_db']:.1f} | {e['rmse']:.3f} "
-                      f"| {e['max_abs']:g} |")
-                sys.stdout.flush()
+    rows, series = step_sweep(lambda *args: bench(a.bin, frames, *args), brain)
+    for tf_name, integration, step, b in rows:
+        e = b["error"]
+        print(f"| {tf_name} | {integration} | {step:g} | {ms(b):.1f} | {e['psnr_db']:.1f} | {e['rmse']:.3f} "
+              f"| {e['max_abs']:g} |")
+    sys.stdout.flush()
     base = os.path.splitext(a.plot)[0]
     with open(base + ".json", "w") as f:
         json.dump(series, f, indent=1)

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <numeric>
 #include <sstream>
 
@@ -86,24 +87,63 @@ double median(std::vector<double> v) {
 // The orbit: frame times, rays, lost rays, and the frames kept for the reference.
 struct OrbitRun {
   std::vector<double> ms;
-  uint64_t rays = 0, lostRays = 0;
+  uint64_t rays = 0, lostRays = 0, interpolatedPixels = 0;
   double totalMs = 0.0;
   std::vector<Frame> kept;
 };
 
+// How the orbit renders: render options (screen interpolation) and the resolution scale K:
+// frames at (W/K) x (H/K), enlarged to W x H for the comparisons as the client shows the
+// server's coarse frames (web/src/render/server_layer.ts: each frame pixel covers K x K
+// viewport pixels; colour, depth and value replicated).
+struct OrbitSettings {
+  RenderOptions options;
+  int scale = 1;
+};
+
+// Pixel replication of a frame rendered at 1/scale: viewport pixel x shows frame pixel
+// floor((x + 0.5) * w / W) (x / K where K divides W).
+Frame enlarged(const Frame& small, int width, int height) {
+  Frame out;
+  out.resize(width, height);
+  out.stats = small.stats;
+  for (int y = 0; y < height; ++y) {
+    const size_t sy = std::min(size_t(small.height - 1), size_t((y + 0.5) * small.height / height));
+    for (int x = 0; x < width; ++x) {
+      const size_t sx = std::min(size_t(small.width - 1), size_t((x + 0.5) * small.width / width));
+      const size_t from = sy * size_t(small.width) + sx, to = size_t(y) * size_t(width) + size_t(x);
+      out.depth[to] = small.depth[from];
+      out.value[to] = small.value[from];
+      std::copy_n(small.rgba.begin() + ptrdiff_t(from * 4), 4, out.rgba.begin() + ptrdiff_t(to * 4));
+    }
+  }
+  return out;
+}
+
+Camera orbitCamera(const CameraDesc& c, const Box3d& bounds, int width, int height, int scale) {
+  return resolveCamera(c, bounds, std::max(1, width / scale), std::max(1, height / scale));
+}
+
+void keepFrame(OrbitRun& run, size_t f, Frame frame, const std::vector<int>& compare, int width, int height,
+               int scale) {
+  run.ms.push_back(frame.stats.ms);
+  run.totalMs += frame.stats.ms;
+  run.rays += frame.stats.rays;
+  run.lostRays += frame.stats.lostRays;
+  run.interpolatedPixels += frame.stats.interpolatedPixels;
+  if (std::find(compare.begin(), compare.end(), int(f)) != compare.end())
+    run.kept[f] = scale > 1 ? enlarged(frame, width, height) : std::move(frame);
+}
+
 OrbitRun runOrbit(const std::vector<const ObjectRenderer*>& objects, const std::vector<CameraDesc>& cameras,
-                  const Box3d& bounds, int width, int height, const std::vector<int>& compare) {
+                  const Box3d& bounds, int width, int height, const std::vector<int>& compare,
+                  const OrbitSettings& how = {}) {
   OrbitRun run;
-  renderFrame(objects, resolveCamera(cameras[0], bounds, width, height));  // warm-up
+  renderFrame(objects, orbitCamera(cameras[0], bounds, width, height, how.scale), how.options);  // warm-up
   run.kept.resize(cameras.size());
   for (size_t f = 0; f < cameras.size(); ++f) {
-    const Camera cam = resolveCamera(cameras[f], bounds, width, height);
-    Frame frame = renderFrame(objects, cam);
-    run.ms.push_back(frame.stats.ms);
-    run.totalMs += frame.stats.ms;
-    run.rays += frame.stats.rays;
-    run.lostRays += frame.stats.lostRays;
-    if (std::find(compare.begin(), compare.end(), int(f)) != compare.end()) run.kept[f] = std::move(frame);
+    const Camera cam = orbitCamera(cameras[f], bounds, width, height, how.scale);
+    keepFrame(run, f, renderFrame(objects, cam, how.options), compare, width, height, how.scale);
   }
   return run;
 }
@@ -111,18 +151,16 @@ OrbitRun runOrbit(const std::vector<const ObjectRenderer*>& objects, const std::
 // Frame f renders perStep[(first + f) mod steps]: time-series playback.
 OrbitRun runOrbit(const std::vector<std::vector<const ObjectRenderer*>>& perStep, int first,
                   const std::vector<CameraDesc>& cameras, const Box3d& bounds, int width, int height,
-                  const std::vector<int>& compare) {
+                  const std::vector<int>& compare, const OrbitSettings& how) {
   OrbitRun run;
   const size_t steps = perStep.size();
-  renderFrame(perStep[size_t(first) % steps], resolveCamera(cameras[0], bounds, width, height));  // warm-up
+  renderFrame(perStep[size_t(first) % steps], orbitCamera(cameras[0], bounds, width, height, how.scale),
+              how.options);  // warm-up
   run.kept.resize(cameras.size());
   for (size_t f = 0; f < cameras.size(); ++f) {
-    const Camera cam = resolveCamera(cameras[f], bounds, width, height);
-    Frame frame = renderFrame(perStep[(size_t(first) + f) % steps], cam);
-    run.ms.push_back(frame.stats.ms);
-    run.totalMs += frame.stats.ms;
-    run.rays += frame.stats.rays;
-    if (std::find(compare.begin(), compare.end(), int(f)) != compare.end()) run.kept[f] = std::move(frame);
+    const Camera cam = orbitCamera(cameras[f], bounds, width, height, how.scale);
+    keepFrame(run, f, renderFrame(perStep[(size_t(first) + f) % steps], cam, how.options), compare, width, height,
+              how.scale);
   }
   return run;
 }
@@ -135,18 +173,20 @@ void putTimes(nlohmann::json& out, const OrbitRun& run, int frames) {
   out["mrays_per_s"] = run.totalMs > 0.0 ? double(run.rays) / (run.totalMs * 1e3) : 0.0;
 }
 
-// The worst error over the compared frames against the reference renderer.
-nlohmann::json referenceErrors(const ReferenceObject& ref, const OrbitRun& run, const std::vector<int>& compare,
-                               const std::vector<CameraDesc>& cameras, const Box3d& bounds, int width, int height,
-                               double cellSize, double valueRange, bool valueErrors) {
+// The worst error over the compared frames against frames from `other` (the reference
+// renderer, or the full-resolution fast render without screen interpolation).
+nlohmann::json worstErrors(const std::function<Frame(const Camera&)>& other, const OrbitRun& run,
+                           const std::vector<int>& compare, const std::vector<CameraDesc>& cameras, const Box3d& bounds,
+                           int width, int height, double cellSize, double valueRange, bool valueErrors,
+                           const char* msKey) {
   nlohmann::json worst = {{"hit_mismatch_frac", 0.0}, {"depth_err_p50", 0.0}, {"depth_err_p999", 0.0},
                           {"rmse", 0.0},           {"psnr_db", 99.0},      {"max_abs", 0.0},
                           {"value_mean_abs", 0.0}};
-  double refMs = 0.0;
+  double otherMs = 0.0;
   for (int f : compare) {
     const Camera cam = resolveCamera(cameras[size_t(f)], bounds, width, height);
-    const Frame r = renderReference({&ref}, cam);
-    refMs += r.stats.ms;
+    const Frame r = other(cam);
+    otherMs += r.stats.ms;
     const FrameError e = compareFrames(run.kept[size_t(f)], r, cam, cellSize, valueRange);
     worst["hit_mismatch_frac"] = std::max(worst["hit_mismatch_frac"].get<double>(), e.hitMismatchFrac);
     worst["depth_err_p50"] = std::max(worst["depth_err_p50"].get<double>(), e.depthErrP50);
@@ -157,8 +197,81 @@ nlohmann::json referenceErrors(const ReferenceObject& ref, const OrbitRun& run, 
     worst["value_mean_abs"] = std::max(worst["value_mean_abs"].get<double>(), e.valueMeanAbs);
   }
   worst["frames_compared"] = compare;
-  worst["reference_ms_per_frame"] = compare.empty() ? 0.0 : refMs / double(compare.size());
+  worst[msKey] = compare.empty() ? 0.0 : otherMs / double(compare.size());
   return worst;
+}
+
+// --reference-cache: reference frames on disk, so that sweeps over settings the reference
+// does not see render it once. The key is the command line without those settings.
+struct ReferenceCache {
+  std::string dir, key;  // dir empty: no cache
+
+  static ReferenceCache make(const std::string& dir, int argc, char** argv) {
+    // Options the reference renderer ignores (it has no trees, packets, grey levels, early
+    // termination or pre-integration, and renders at full size without interpolation).
+    static const char* const kValueOptions[] = {"threads", "packet", "screen-interpolation", "scale", "accel",
+                                                "mip-levels", "reference-cache", "reference-frames"};
+    static const char* const kFlags[] = {"json", "no-early-termination", "preintegrated", "reference"};
+    ReferenceCache c;
+    c.dir = dir;
+    uint64_t h = 1469598103934665603ull;  // FNV-1a over the kept arguments
+    for (int i = 0; i < argc; ++i) {
+      std::string a = argv[i];
+      if (a.rfind("--", 0) == 0) {
+        const std::string name = a.substr(2, a.find('=') == std::string::npos ? std::string::npos : a.find('=') - 2);
+        const bool inlineValue = a.find('=') != std::string::npos;
+        if (std::find(std::begin(kFlags), std::end(kFlags), name) != std::end(kFlags)) continue;
+        if (std::find(std::begin(kValueOptions), std::end(kValueOptions), name) != std::end(kValueOptions)) {
+          if (!inlineValue) ++i;
+          continue;
+        }
+      }
+      for (char ch : a + '\0') h = (h ^ uint8_t(ch)) * 1099511628211ull;
+    }
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%016llx", (unsigned long long)h);
+    c.key = buf;
+    return c;
+  }
+
+  Frame get(int frame, const std::function<Frame()>& render) const {
+    if (dir.empty()) return render();
+    const std::string path = dir + "/ref_" + key + "_" + std::to_string(frame) + ".bin";
+    Frame f;
+    if (std::ifstream in{path, std::ios::binary}) {
+      int32_t wh[2] = {0, 0};
+      in.read(reinterpret_cast<char*>(wh), sizeof wh);
+      f.resize(wh[0], wh[1]);
+      in.read(reinterpret_cast<char*>(f.rgba.data()), std::streamsize(f.rgba.size()));
+      in.read(reinterpret_cast<char*>(f.depth.data()), std::streamsize(f.depth.size() * sizeof(float)));
+      in.read(reinterpret_cast<char*>(f.value.data()), std::streamsize(f.value.size() * sizeof(float)));
+      in.read(reinterpret_cast<char*>(&f.stats.ms), sizeof f.stats.ms);
+      if (in) return f;
+    }
+    f = render();
+    const std::string tmp = path + ".tmp";
+    {
+      std::ofstream out(tmp, std::ios::binary);
+      const int32_t wh[2] = {f.width, f.height};
+      out.write(reinterpret_cast<const char*>(wh), sizeof wh);
+      out.write(reinterpret_cast<const char*>(f.rgba.data()), std::streamsize(f.rgba.size()));
+      out.write(reinterpret_cast<const char*>(f.depth.data()), std::streamsize(f.depth.size() * sizeof(float)));
+      out.write(reinterpret_cast<const char*>(f.value.data()), std::streamsize(f.value.size() * sizeof(float)));
+      out.write(reinterpret_cast<const char*>(&f.stats.ms), sizeof f.stats.ms);
+      if (!out) throw errorf("raystream bench: cannot write the reference cache file '", tmp, "'");
+    }
+    std::rename(tmp.c_str(), path.c_str());
+    return f;
+  }
+};
+
+nlohmann::json referenceErrors(const ReferenceObject& ref, const OrbitRun& run, const std::vector<int>& compare,
+                               const std::vector<CameraDesc>& cameras, const Box3d& bounds, int width, int height,
+                               double cellSize, double valueRange, bool valueErrors, const ReferenceCache& cache) {
+  size_t k = 0;
+  return worstErrors(
+      [&](const Camera& cam) { return cache.get(compare[k++], [&] { return renderReference({&ref}, cam); }); }, run,
+      compare, cameras, bounds, width, height, cellSize, valueRange, valueErrors, "reference_ms_per_frame");
 }
 
 // A large deformation for the benchmark (thesis 4.8.2.1): a quarter turn of twist about
@@ -230,8 +343,17 @@ int runBench(int argc, char** argv) {
                       "render the orbit again: update time and speed after the deformation");
   args.flag("play", "grids with time steps: the next time step every frame (thesis 3.15 variant); one tree per "
                     "step, all built first, memory per step reported");
-  args.flag("reference", "also compute the error against the reference renderer");
+  args.option("screen-interpolation", "T", "thresholded screen interpolation (thesis 5.7.4.2) at T in 8-bit colour "
+                                          "units: corner rays of 4x4 blocks first, the rest interpolated where the "
+                                          "corners differ by less (0 = off, default)");
+  args.option("scale", "K", "render at (W/K)x(H/K) and enlarge K times by pixel replication, as the client shows "
+                            "the server's coarse frames (default 1); errors at full size");
+  args.flag("reference", "also compute the error against the reference renderer (with --screen-interpolation or "
+                         "--scale also against the full fast render: error_vs_full)");
   args.option("reference-frames", "N", "frames compared with --reference, evenly spread (default 5)");
+  args.option("reference-cache", "DIR", "keep reference frames in DIR and reuse them when only settings the reference "
+                                        "ignores differ (threads, packet, accel, mip-levels, screen-interpolation, "
+                                        "scale, early termination, pre-integration); reference_ms is the first render's");
   args.flag("json", "print one JSON object");
   if (!args.parse(argc, argv)) return 0;
   if (!args.has("data")) throw Error("raystream bench: --data is required");
@@ -284,6 +406,10 @@ int runBench(int argc, char** argv) {
   args.getSize("size", width, height);
   const int frames = args.getInt("frames", 50, 1, 100000);
   const int upsampleFactor = args.getInt("upsample", 1, 1, 16);
+  OrbitSettings how;
+  how.options.screenInterpolation = args.getInt("screen-interpolation", 0, 0, 255);
+  how.scale = args.getInt("scale", 1, 1, 64);
+  if (how.scale > std::min(width, height)) throw errorf("raystream bench: --scale ", how.scale, " exceeds the viewport");
 
   DataSet data = openData(object.data);
   const bool mesh = data.mesh != nullptr;
@@ -368,9 +494,9 @@ int runBench(int argc, char** argv) {
   if (play) {
     std::vector<std::vector<const ObjectRenderer*>> perStep;
     for (const auto& r : stepRenderers) perStep.push_back({r.get()});
-    run = runOrbit(perStep, object.timeStep, cameras, bounds, width, height, compare);
+    run = runOrbit(perStep, object.timeStep, cameras, bounds, width, height, compare, how);
   } else {
-    run = runOrbit(objects, cameras, bounds, width, height, compare);
+    run = runOrbit(objects, cameras, bounds, width, height, compare, how);
   }
 
   nlohmann::json out;
@@ -395,7 +521,13 @@ int runBench(int argc, char** argv) {
   out["height"] = height;
   out["frames"] = frames;
   out["threads"] = usedThreads;
+  out["screen_interpolation"] = how.options.screenInterpolation;
+  out["scale"] = how.scale;
+  if (how.scale > 1) out["render_size"] = {std::max(1, width / how.scale), std::max(1, height / how.scale)};
   putTimes(out, run, frames);
+  out["rays_per_frame"] = double(run.rays) / double(frames);
+  if (how.options.screenInterpolation > 0)
+    out["interpolated_pixels_per_frame"] = double(run.interpolatedPixels) / double(frames);
   out["build_s"] = buildS;
   uint64_t dataBytes = mesh ? meshBytes(*data.mesh) : volume->fieldStep(object.field, object.timeStep).bytes();
   if (play) dataBytes *= uint64_t(volume->timeSteps());  // every step is rendered
@@ -431,16 +563,22 @@ int runBench(int argc, char** argv) {
   if (refFrames > 0) {
     if (play) throw Error("raystream bench: --reference compares one time step; leave out --play");
     const bool valueErrors = object.mode == RenderMode::kMip;
+    const ReferenceCache refCache = ReferenceCache::make(args.get("reference-cache"), argc, argv);
     if (!mesh) out["sample_step"] = object.sampleStep;
     if (mesh) {
       auto ref = makeReferenceTets(data.mesh, object, scene.lights);
       out["error"] = referenceErrors(*ref, run, compare, cameras, bounds, width, height, tetAccel->meanEdge(),
-                                     std::max(1e-30, double(range.max - range.min)), valueErrors);
+                                     std::max(1e-30, double(range.max - range.min)), valueErrors, refCache);
     } else {
       auto ref = makeReferenceObject(DataSet{volume, nullptr}, object, scene.lights, labelVolume);
       out["error"] = referenceErrors(*ref, run, compare, cameras, bounds, width, height, volume->minCellSize(),
-                                     std::max(1e-30, range.max - range.min), valueErrors);
+                                     std::max(1e-30, range.max - range.min), valueErrors, refCache);
     }
+    if (how.options.screenInterpolation > 0 || how.scale > 1)
+      out["error_vs_full"] = worstErrors([&](const Camera& cam) { return renderFrame(objects, cam); }, run, compare,
+                                         cameras, bounds, width, height,
+                                         mesh ? tetAccel->meanEdge() : volume->minCellSize(),
+                                         std::max(1e-30, double(range.max - range.min)), valueErrors, "full_ms_per_frame");
   }
 
   if (mesh && args.has("deform")) {
@@ -481,6 +619,14 @@ int runBench(int argc, char** argv) {
     if (mesh)
       std::printf("bytes per tet: accel %.1f, rendering %.1f, total %.1f\n", out["accel_bytes_per_tet"].get<double>(),
                   out["render_bytes_per_tet"].get<double>(), out["total_bytes_per_tet"].get<double>());
+    if (how.options.screenInterpolation > 0 || how.scale > 1)
+      std::printf("rays per frame %.0f (%dx%d pixels)%s\n", out["rays_per_frame"].get<double>(), width, height,
+                  how.options.screenInterpolation > 0
+                      ? (", interpolated pixels per frame " +
+                         std::to_string(std::llround(out["interpolated_pixels_per_frame"].get<double>())))
+                            .c_str()
+                      : "");
+    if (out.contains("error_vs_full")) std::printf("error vs full render: %s\n", out["error_vs_full"].dump().c_str());
     if (out.contains("lost_rays")) std::printf("lost rays: %llu\n", (unsigned long long)out["lost_rays"].get<uint64_t>());
     if (out.contains("deform")) std::printf("deform: %s\n", out["deform"].dump().c_str());
     if (out.contains("error")) std::printf("error: %s\n", out["error"].dump().c_str());

@@ -4,8 +4,11 @@
 // encoding measures encode time on one core, bytes per frame, and the error after
 // decoding: colour PSNR, depth error (in cells), and the pixels a depth merge gets wrong
 // (against 16 planes of local geometry across the frame's depth range: the server pixel is
-// in front of a plane after decoding but not before, or the other way round).
+// in front of a plane after decoding but not before, or the other way round), and the same
+// against local surfaces just in front of and just behind the server's surface (1/1024, 1/256
+// and 1/64 of a cell along the ray): where quantization decides which one is seen.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include <nlohmann/json.hpp>
@@ -27,9 +30,36 @@ struct Setting {
   StreamSettings s;
 };
 
+// Local surfaces this far (cells along the ray) in front of and behind each server pixel.
+constexpr double kNearOffsets[] = {1.0 / 1024.0, 1.0 / 256.0, 1.0 / 64.0};
+constexpr const char* kNearNames[] = {"1/1024", "1/256", "1/64"};
+
 struct Result {
   double encodeMs = 0, bytes = 0, psnr = 99, depthErrMax = 0, depthErrP99 = 0, wrongMerge = 0, hitMismatch = 0;
+  double wrongNear[3] = {0, 0, 0};
 };
+
+std::vector<int> parseQualities(const std::string& text) {
+  std::vector<int> out;
+  size_t pos = 0;
+  while (pos <= text.size()) {
+    const size_t comma = text.find(',', pos);
+    const std::string item = text.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+    size_t used = 0;
+    int q = 0;
+    try {
+      q = std::stoi(item, &used);
+    } catch (...) {
+      used = 0;
+    }
+    if (used != item.size() || item.empty() || q < 1 || q > 100)
+      throw errorf("raystream bench-encode: --jpeg-qualities: '", item, "' is not a quality in 1..100");
+    out.push_back(q);
+    if (comma == std::string::npos) break;
+    pos = comma + 1;
+  }
+  return out;
+}
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -46,6 +76,7 @@ int runBenchEncode(int argc, char** argv) {
   args.option("size", "WxH", "frame size (default 512x512)");
   args.option("frames", "N", "frames of the orbit (default 10)");
   args.option("tile", "N", "tile size (default 64)");
+  args.option("jpeg-qualities", "Q,Q,...", "JPEG qualities to measure (default 50,75,85,95)");
   args.flag("json", "print one JSON object");
   if (!args.parse(argc, argv)) return 0;
   int w = 512, h = 512;
@@ -59,8 +90,13 @@ int runBenchEncode(int argc, char** argv) {
   BuiltScene scene = loadScene(desc, cache);
   makeRenderers(scene, accel);
   double cell = kInf;
-  for (const DataSet& d : scene.data)
+  for (const DataSet& d : scene.data) {
     if (d.volume) cell = std::min(cell, d.volume->minCellSize());
+    if (d.mesh) {  // the edge of a cube of a tet's mean volume, as `raystream render` measures
+      const Vec3d size = d.mesh->bounds().size();
+      cell = std::min(cell, std::cbrt(std::max(1e-300, size.x * size.y * size.z) / double(d.mesh->tetCount())));
+    }
+  }
   if (!(cell < kInf)) cell = 1.0;
   const std::vector<CameraDesc> cams = orbitCameras(desc.camera, Vec3d(1, 1, 0), frames);
   std::vector<Frame> rendered;
@@ -81,7 +117,7 @@ int runBenchEncode(int argc, char** argv) {
     settings.push_back(s);
   };
   add("jpeg85 + u16 deflate (default)", ColorEncoding::kJpeg, 85, DepthEncoding::kUint16, Compression::kDeflate);
-  for (int q : {50, 75, 85, 95}) add("jpeg" + std::to_string(q), ColorEncoding::kJpeg, q, DepthEncoding::kNone, Compression::kNone);
+  for (int q : parseQualities(args.get("jpeg-qualities", "50,75,85,95"))) add("jpeg" + std::to_string(q), ColorEncoding::kJpeg, q, DepthEncoding::kNone, Compression::kNone);
   add("png", ColorEncoding::kPng, 0, DepthEncoding::kNone, Compression::kNone);
   add("raw", ColorEncoding::kRaw, 0, DepthEncoding::kNone, Compression::kNone);
   for (DepthEncoding d : {DepthEncoding::kUint16, DepthEncoding::kUint24, DepthEncoding::kFloat32})
@@ -95,7 +131,7 @@ int runBenchEncode(int argc, char** argv) {
     Result r;
     double sq = 0, n = 0;
     std::vector<double> depthErr;
-    uint64_t wrong = 0, tests = 0, mismatch = 0;
+    uint64_t wrong = 0, tests = 0, mismatch = 0, wrongNear[3] = {0, 0, 0}, nearTests = 0;
     for (size_t f = 0; f < rendered.size(); ++f) {
       const Frame& src = rendered[f];
       EncodedFrame e;
@@ -122,9 +158,16 @@ int runBenchEncode(int argc, char** argv) {
           if (st.s.depth == DepthEncoding::kNone) continue;
           const bool a = src.depth[i] < kInfF, b = dec.depth[i] < kInfF;
           mismatch += a != b;
-          if (a && b)
-            depthErr.push_back(std::abs(double(dec.depth[i]) - src.depth[i]) *
-                               glm::length(cameras[f].ray(x, y).dir) / cell);
+          const double perCell = glm::length(cameras[f].ray(x, y).dir) / cell;  // cells per unit of depth
+          if (a && b) depthErr.push_back(std::abs(double(dec.depth[i]) - src.depth[i]) * perCell);
+          if (a) {  // local surfaces just in front of and behind the server's
+            for (int k = 0; k < 3; ++k)
+              for (const double side : {-1.0, 1.0}) {
+                const double local = double(src.depth[i]) + side * kNearOffsets[k] / perCell;
+                wrongNear[k] += (double(src.depth[i]) < local) != (double(dec.depth[i]) < local);
+              }
+            nearTests += 2;
+          }
           for (int p = 0; p < 16; ++p) {  // local geometry: planes across the depth range
             const float plane = lo + (hi - lo) * (float(p) + 0.5f) / 16.0f;
             wrong += (src.depth[i] < plane) != (dec.depth[i] < plane);
@@ -143,6 +186,7 @@ int runBenchEncode(int argc, char** argv) {
       r.depthErrP99 = depthErr[size_t(0.99 * double(depthErr.size() - 1))];
     }
     r.wrongMerge = tests ? double(wrong) / double(tests) : 0.0;
+    for (int k = 0; k < 3; ++k) r.wrongNear[k] = nearTests ? double(wrongNear[k]) / double(nearTests) : 0.0;
     r.hitMismatch = double(mismatch) / double(rendered.size() * size_t(w) * size_t(h));
     nlohmann::json j = {{"encoding", st.name}, {"encode_ms", r.encodeMs}, {"bytes_per_frame", r.bytes}};
     if (st.s.color != ColorEncoding::kNone) j["psnr_db"] = r.psnr;
@@ -150,6 +194,9 @@ int runBenchEncode(int argc, char** argv) {
       j["depth_err_p99_cells"] = r.depthErrP99;
       j["depth_err_max_cells"] = r.depthErrMax;
       j["wrong_merge_frac"] = r.wrongMerge;
+      nlohmann::json near;
+      for (int k = 0; k < 3; ++k) near[kNearNames[k]] = r.wrongNear[k];
+      j["wrong_merge_near_frac"] = near;
       j["hit_mismatch_frac"] = r.hitMismatch;
     }
     out.push_back(j);
@@ -158,10 +205,18 @@ int runBenchEncode(int argc, char** argv) {
     std::printf("%s\n", nlohmann::json{{"size", {w, h}}, {"frames", frames}, {"tile", tile}, {"results", out}}.dump().c_str());
     return 0;
   }
-  std::printf("| encoding | encode ms / frame (1 core) | kB / frame | colour PSNR dB | depth err p99 / max (cells) | wrong after merge |\n");
-  std::printf("| --- | --- | --- | --- | --- | --- |\n");
+  std::printf("| encoding | encode ms / frame (1 core) | kB / frame | colour PSNR dB | depth err p99 / max (cells) | wrong after "
+              "merge | wrong merge, surface 1/1024, 1/256, 1/64 cell away |\n");
+  std::printf("| --- | --- | --- | --- | --- | --- | --- |\n");
   for (const auto& j : out) {
-    std::printf("| %s | %.2f | %.1f | %s | %s | %s |\n", j["encoding"].get<std::string>().c_str(),
+    std::string near;
+    if (j.contains("wrong_merge_near_frac"))
+      for (int k = 0; k < 3; ++k) {
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%s%.3g %%", k ? ", " : "", 100.0 * j["wrong_merge_near_frac"][kNearNames[k]].get<double>());
+        near += buf;
+      }
+    std::printf("| %s | %.2f | %.1f | %s | %s | %s | %s |\n", j["encoding"].get<std::string>().c_str(),
                 j["encode_ms"].get<double>(), j["bytes_per_frame"].get<double>() / 1000.0,
                 j.contains("psnr_db") ? std::to_string(j["psnr_db"].get<double>()).substr(0, 5).c_str() : "",
                 j.contains("depth_err_p99_cells")
@@ -169,7 +224,8 @@ int runBenchEncode(int argc, char** argv) {
                        std::to_string(j["depth_err_max_cells"].get<double>()).substr(0, 8)).c_str()
                     : "",
                 j.contains("wrong_merge_frac") ? (std::to_string(100 * j["wrong_merge_frac"].get<double>()).substr(0, 7) + " %").c_str()
-                                                : "");
+                                                : "",
+                near.c_str());
   }
   return 0;
 }

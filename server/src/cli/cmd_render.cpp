@@ -83,6 +83,8 @@ int runRender(int argc, char** argv) {
   args.option("threads", "N", "render threads (default: all cores)");
   args.option("tile", "N", "tile size in pixels (default 32)");
   args.option("repeat", "N", "render each frame N times and report the median time (default 1)");
+  args.option("screen-interpolation", "T", "thresholded screen interpolation at T (8-bit colour units, 0 = off; "
+                                          "default: the scene's \"screen_interpolation\")");
   args.flag("stats", "print one JSON line of statistics per frame");
   args.flag("play", "time series: frame f shows time step (time + f) mod steps of every object with time steps "
                     "(one frame per step, or per camera of --camera-path); one tree per step");
@@ -100,6 +102,7 @@ int runRender(int argc, char** argv) {
 
   SceneDesc desc = loadSceneFile(args.get("scene"));
   args.getSize("size", desc.width, desc.height);
+  options.screenInterpolation = args.getInt("screen-interpolation", desc.screenInterpolation, 0, 255);
   std::vector<CameraDesc> cameras{desc.camera};
   const bool path = args.has("camera-path");
   if (path) cameras = loadCameraPathFile(args.get("camera-path")).cameras;
@@ -177,6 +180,9 @@ int runRender(int argc, char** argv) {
           (unsigned long long)frame.stats.rays,
           formatNumber(double(frame.stats.rays) / (median * 1e3)).c_str(), frame.stats.tilesRendered,
           frame.stats.tilesTotal, hitPixels);
+      if (options.screenInterpolation > 0 && !useReference)
+        std::printf(", \"screen_interpolation\": %d, \"interpolated_pixels\": %llu", options.screenInterpolation,
+                    (unsigned long long)frame.stats.interpolatedPixels);
       if (play) {
         std::printf(", \"time\": [");
         for (size_t i = 0; i < scene.desc.objects.size(); ++i)

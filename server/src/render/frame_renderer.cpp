@@ -12,9 +12,11 @@
 namespace rs {
 namespace {
 
-// Per-worker scratch: one fragment buffer per object for the current tile.
+// Per-worker scratch: one fragment buffer per object for the current tile, and the corner
+// rays of screen interpolation (four lattices of at most (tile / 4)^2 rays each).
 struct Scratch {
   std::vector<float> depth, rgba, value, limit, bound;
+  std::vector<float> cornerDepth, cornerRgba, cornerValue, cornerLimit;
   void ensure(size_t objects, size_t pixels) {
     limit.resize(pixels);
     bound.resize(pixels);
@@ -22,9 +24,179 @@ struct Scratch {
     rgba.resize(objects * pixels * 4);
     value.resize(objects * pixels);
   }
+  void ensureCorners(size_t pixels) {
+    cornerDepth.resize(pixels);
+    cornerRgba.resize(pixels * 4);
+    cornerValue.resize(pixels);
+    cornerLimit.resize(pixels);
+  }
 };
 
 uint8_t toByte(float v) { return uint8_t(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f)); }
+
+// --- Thresholded screen interpolation (thesis 5.7.4.2) ---
+
+constexpr int kBlock = 4;  // block side in pixels; corners 3 pixels apart
+// A depth jump: the corners' linear depths differ by more than kMaxDepthSlope pixel
+// footprints per pixel between them. A plane seen at angle a from its normal changes depth
+// by tan(a) footprints per pixel, so surfaces up to atan(4) = 76 degrees interpolate and
+// occluding edges, steeper walls and silhouettes are ray cast.
+constexpr float kMaxDepthSlope = 4.0f;
+
+void clearFragments(TileFragments& f, const PixelRect& r) {
+  for (int y = r.y0; y < r.y1; ++y) {
+    const size_t i = f.index(r.x0, y), w = size_t(r.width());
+    std::fill_n(f.depth + i, w, std::numeric_limits<float>::infinity());
+    std::fill_n(f.rgba + i * 4, w * 4, 0.0f);
+    std::fill_n(f.value + i, w, std::numeric_limits<float>::quiet_NaN());
+  }
+}
+
+// Lateral size of a pixel at linear depth t (rays are affine in the pixel, thesis 2.5.1).
+float footprint(const RayGen& gen, float t) {
+  return std::max(glm::length(gen.dOriginDx + t * gen.dDirDx), glm::length(gen.dOriginDy + t * gen.dDirDy));
+}
+
+// True when depths d[0..n) (all finite or all +inf) are one smooth surface over `pixels`.
+bool noDepthJump(const RayGen& gen, const float* d, int n, float pixels) {
+  float lo = d[0], hi = d[0];
+  for (int i = 1; i < n; ++i) lo = std::min(lo, d[i]), hi = std::max(hi, d[i]);
+  if (lo == std::numeric_limits<float>::infinity()) return true;        // all without a bound
+  if (hi == std::numeric_limits<float>::infinity()) return false;       // bound on some only
+  return hi - lo <= kMaxDepthSlope * pixels * footprint(gen, lo);
+}
+
+// Renders one object's pixels of r (inside tile) into f with screen interpolation at
+// `threshold` (8-bit units). Blocks are 4 x 4 pixels from the tile's corner; pixels of r
+// outside whole blocks are ray cast. Blocks that fail the test are cast whole (16 rays in
+// two full 4 x 2 packets cost less than the 12 missing rays in three partial ones), so
+// they equal the full render. Returns the pixels filled by interpolation.
+uint64_t renderInterpolated(const ObjectRenderer& object, const RayGen& gen, const PixelRect& tile,
+                            const PixelRect& r, TileFragments& f, int threshold, Scratch& s) {
+  const int bx0 = (r.x0 - tile.x0 + kBlock - 1) / kBlock, bx1 = (r.x1 - tile.x0) / kBlock;
+  const int by0 = (r.y0 - tile.y0 + kBlock - 1) / kBlock, by1 = (r.y1 - tile.y0) / kBlock;
+  if (bx1 <= bx0 || by1 <= by0) {
+    object.renderTile(gen, r, f);
+    return 0;
+  }
+  const PixelRect blocks{tile.x0 + kBlock * bx0, tile.y0 + kBlock * by0, tile.x0 + kBlock * bx1,
+                         tile.y0 + kBlock * by1};
+  for (const PixelRect& m : {PixelRect{r.x0, r.y0, r.x1, blocks.y0}, PixelRect{r.x0, blocks.y1, r.x1, r.y1},
+                             PixelRect{r.x0, blocks.y0, blocks.x0, blocks.y1},
+                             PixelRect{blocks.x1, blocks.y0, r.x1, blocks.y1}})
+    if (!m.empty()) object.renderTile(gen, m, f);
+
+  // The corners: four lattices of rays 4 pixels apart (top-left, top-right, bottom-left,
+  // bottom-right corners of the blocks), each traced in packets like a small image.
+  const int nx = bx1 - bx0, ny = by1 - by0;
+  const size_t lattice = size_t(nx) * size_t(ny);
+  s.ensureCorners(lattice);
+  for (int c = 0; c < 4; ++c) {
+    const int cx = (c & 1) * (kBlock - 1), cy = (c >> 1) * (kBlock - 1);
+    RayGen g = gen;
+    const float x = float(blocks.x0 + cx), y = float(blocks.y0 + cy);
+    g.origin0 = gen.origin0 + x * gen.dOriginDx + y * gen.dOriginDy;
+    g.dir0 = gen.dir0 + x * gen.dDirDx + y * gen.dDirDy;
+    g.dOriginDx = float(kBlock) * gen.dOriginDx;
+    g.dOriginDy = float(kBlock) * gen.dOriginDy;
+    g.dDirDx = float(kBlock) * gen.dDirDx;
+    g.dDirDy = float(kBlock) * gen.dDirDy;
+    TileFragments cf;
+    cf.stride = nx;
+    cf.depth = s.cornerDepth.data();
+    cf.rgba = s.cornerRgba.data();
+    cf.value = s.cornerValue.data();
+    clearFragments(cf, PixelRect{0, 0, nx, ny});
+    if (f.tFarLimit) {
+      for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i)
+          s.cornerLimit[size_t(j) * size_t(nx) + size_t(i)] =
+              f.tFarLimit[f.index(blocks.x0 + kBlock * i + cx, blocks.y0 + kBlock * j + cy)];
+      cf.tFarLimit = s.cornerLimit.data();
+    }
+    object.renderTile(g, PixelRect{0, 0, nx, ny}, cf);
+    f.rays += cf.rays;
+    f.lostRays += cf.lostRays;
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) {
+        const size_t from = size_t(j) * size_t(nx) + size_t(i);
+        const size_t to = f.index(blocks.x0 + kBlock * i + cx, blocks.y0 + kBlock * j + cy);
+        f.depth[to] = cf.depth[from];
+        f.value[to] = cf.value[from];
+        std::copy_n(cf.rgba + from * 4, 4, f.rgba + to * 4);
+      }
+  }
+
+  // Per block: interpolate, or mark for casting; runs of cast blocks in a row go to the
+  // kernel as one rect.
+  const float limit = float(threshold) / 255.0f;
+  uint64_t interpolated = 0;
+  for (int j = 0; j < ny; ++j) {
+    const int y = blocks.y0 + kBlock * j;
+    int runStart = -1;
+    for (int i = 0; i <= nx; ++i) {
+      bool smooth = false;
+      if (i < nx) {
+        const int x = blocks.x0 + kBlock * i;
+        const size_t corner[4] = {f.index(x, y), f.index(x + 3, y), f.index(x, y + 3), f.index(x + 3, y + 3)};
+        float depth[4];
+        int alpha = 0, finite = 0;
+        for (int k = 0; k < 4; ++k) {
+          depth[k] = f.depth[corner[k]];
+          alpha += f.rgba[corner[k] * 4 + 3] > 0.0f;
+          finite += depth[k] < std::numeric_limits<float>::infinity();
+        }
+        smooth = (alpha == 0 || alpha == 4) && (finite == 0 || finite == 4);
+        for (int ch = 0; ch < 4 && smooth; ++ch) {
+          float lo = f.rgba[corner[0] * 4 + size_t(ch)], hi = lo;
+          for (int k = 1; k < 4; ++k) {
+            const float v = f.rgba[corner[k] * 4 + size_t(ch)];
+            lo = std::min(lo, v), hi = std::max(hi, v);
+          }
+          smooth = hi - lo < limit;
+        }
+        if (smooth && finite == 4) smooth = noDepthJump(gen, depth, 4, float(kBlock - 1));
+        if (smooth && f.tFarLimit) {  // rays stop at a bound: it must be smooth too
+          float bound[kBlock * kBlock];
+          for (int v = 0; v < kBlock; ++v)
+            for (int u = 0; u < kBlock; ++u) bound[v * kBlock + u] = f.tFarLimit[f.index(x + u, y + v)];
+          smooth = noDepthJump(gen, bound, kBlock * kBlock, float(kBlock - 1));
+        }
+        if (smooth) {
+          interpolated += kBlock * kBlock - 4;
+          if (alpha == 4 || finite == 4) {
+            const bool values = std::isfinite(f.value[corner[0]]) && std::isfinite(f.value[corner[1]]) &&
+                                std::isfinite(f.value[corner[2]]) && std::isfinite(f.value[corner[3]]);
+            for (int v = 0; v < kBlock; ++v)
+              for (int u = 0; u < kBlock; ++u) {
+                if ((u == 0 || u == kBlock - 1) && (v == 0 || v == kBlock - 1)) continue;
+                const float wx = float(u) / float(kBlock - 1), wy = float(v) / float(kBlock - 1);
+                const float w[4] = {(1.0f - wx) * (1.0f - wy), wx * (1.0f - wy), (1.0f - wx) * wy, wx * wy};
+                const size_t p = f.index(x + u, y + v);
+                float d = 0.0f, val = 0.0f, c[4] = {0, 0, 0, 0};
+                for (int k = 0; k < 4; ++k) {
+                  d += w[k] * depth[k];
+                  val += w[k] * f.value[corner[k]];
+                  for (int ch = 0; ch < 4; ++ch) c[ch] += w[k] * f.rgba[corner[k] * 4 + size_t(ch)];
+                }
+                f.depth[p] = finite == 4 ? d : std::numeric_limits<float>::infinity();
+                f.value[p] = values ? val : std::numeric_limits<float>::quiet_NaN();
+                std::copy_n(c, 4, f.rgba + p * 4);
+              }
+          }
+        }
+      }
+      if (!smooth && i < nx && runStart < 0) runStart = i;
+      if ((smooth || i == nx) && runStart >= 0) {
+        const PixelRect run{blocks.x0 + kBlock * runStart, y, blocks.x0 + kBlock * i, y + kBlock};
+        clearFragments(f, run);  // the corners are traced again with their neighbours
+        object.renderTile(gen, run, f);
+        runStart = -1;
+      }
+    }
+  }
+  return interpolated;
+}
 
 }  // namespace
 
@@ -45,6 +217,8 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
   const auto start = std::chrono::steady_clock::now();
   if (options.tileSize < 4 || options.tileSize > 1024)
     throw errorf("tile size ", options.tileSize, " is outside 4..1024");
+  if (options.screenInterpolation < 0 || options.screenInterpolation > 255)
+    throw errorf("screen interpolation threshold ", options.screenInterpolation, " is outside 0..255");
   if (objects.size() > size_t(kMaxObjects))
     throw errorf("a scene holds at most ", kMaxObjects, " objects, not ", objects.size());
   Frame frame;
@@ -78,7 +252,7 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
   frame.stats.tilesRendered = int(tiles.size());
 
   tbb::enumerable_thread_specific<Scratch> scratch;
-  tbb::enumerable_thread_specific<uint64_t> rays(0), lost(0);
+  tbb::enumerable_thread_specific<uint64_t> rays(0), lost(0), interpolated(0);
   const size_t tilePixels = size_t(ts) * size_t(ts);
   tbb::parallel_for(
       tbb::blocked_range<size_t>(0, tiles.size(), 1),
@@ -126,7 +300,11 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
               std::fill_n(f.depth, tilePixels, std::numeric_limits<float>::infinity());
               std::fill_n(f.rgba, tilePixels * 4, 0.0f);
               std::fill_n(f.value, tilePixels, std::numeric_limits<float>::quiet_NaN());
-              objects[k]->renderTile(gens[k], r, f);
+              if (options.screenInterpolation > 0)
+                interpolated.local() +=
+                    renderInterpolated(*objects[k], gens[k], tile, r, f, options.screenInterpolation, s);
+              else
+                objects[k]->renderTile(gens[k], r, f);
               rays.local() += f.rays;
               lost.local() += f.lostRays;
               ++usedCount;
@@ -178,6 +356,7 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
 
   for (uint64_t r : rays) frame.stats.rays += r;
   for (uint64_t r : lost) frame.stats.lostRays += r;
+  for (uint64_t p : interpolated) frame.stats.interpolatedPixels += p;
   frame.stats.ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   return frame;

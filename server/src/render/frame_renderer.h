@@ -18,6 +18,13 @@ struct RenderOptions {
   // from the top; +inf: none), or null. The client's local depth in the implicit merge
   // (thesis 2.5.3, done across the network): nothing behind it is in the frame.
   const float* farBound = nullptr;
+  // Thresholded screen interpolation (thesis 5.7.4.2), in 8-bit colour units; 0 = off
+  // (every pixel ray cast). On: the four corner rays of every 4 x 4 pixel block of a tile
+  // are cast first; the twelve pixels between them are interpolated bilinearly (colour,
+  // depth, value) where the corners' premultiplied RGBA differ by less than this on every
+  // channel, they agree on hit or miss, and their depths show no jump (see
+  // kMaxDepthSlope); other blocks are ray cast. Per object, before the depth merge.
+  int screenInterpolation = 0;
 };
 
 // Merging, per pixel: opaque objects first, the nearest wins (as the thesis merges several
@@ -28,6 +35,10 @@ struct RenderOptions {
 // With options.farBound, every object is cut at the bound (opaque fragments beyond it are
 // dropped, semi-transparent rays stop there).
 // The image is cleared to transparent black; tiles are processed centre-out.
+// Screen interpolation (options.screenInterpolation > 0): a block whose corners all miss is
+// left empty, so details thinner than the 3-pixel corner spacing can vanish there; tet mesh
+// edges and iso lines are drawn at the corner rays' 4-pixel footprint (the kernels read
+// the pixel size from the ray generator, which steps 4 pixels for the corners).
 Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camera& camera,
                   const RenderOptions& options = {});
 

@@ -102,6 +102,17 @@ TEST(Generators, TetCubeIsTheThesisScalabilitySet) {
   EXPECT_EQ(openData("gen:tetcube:6").mesh->tets.size(), 1310720u);
 }
 
+TEST(Generators, TetCubeOriginShiftsPointsNotTheField) {
+  const TetMesh a = *openData("gen:tetcube:2").mesh;
+  const TetMesh b = *openData("gen:tetcube:2:origin=1000000").mesh;
+  ASSERT_EQ(a.points.size(), b.points.size());
+  for (size_t i = 0; i < a.points.size(); ++i) EXPECT_EQ(b.points[i], a.points[i] + Vec3d(1e6)) << i;
+  EXPECT_EQ(a.fields[0].values, b.fields[0].values);
+  EXPECT_EQ(a.tets, b.tets);
+  EXPECT_NE(test::errorOf([] { openData("gen:tetcube:2:scale=2"); }).find("unknown option 'scale'"),
+            std::string::npos);
+}
+
 TEST(Generators, BadSpecsGiveClearErrors) {
   EXPECT_NE(test::errorOf([] { openData("gen:torus:8"); }).find("unknown generator 'torus'"), std::string::npos);
   EXPECT_NE(test::errorOf([] { openData("gen:sphere"); }).find("missing size"), std::string::npos);

@@ -253,7 +253,11 @@ Volume generateVolume(const std::string& spec, const Spec& s, const VolumeGen& g
 
 TetMesh generateTetCube(const std::string& spec, const Spec& s, const LoadOptions& options) {
   const int q = int(parseInt(spec, s.size, 0, 9, "level Q"));
-  if (!s.options.empty()) throw errorf("generator '", spec, "': tetcube takes no options");
+  double shift = 0.0;  // origin=X: the cube is [X, X + 1]^3 (the field stays the unshifted one)
+  for (const auto& [key, value] : s.options) {
+    if (key != "origin") throw errorf("generator '", spec, "': unknown option '", key, "' (allowed: origin)");
+    shift = parseDouble(spec, value, "origin");
+  }
   const int64_t n = int64_t(1) << q;  // sub-cubes per axis
   const int64_t np = n + 1;
   const uint64_t tets = uint64_t(n * n * n) * 5;
@@ -267,8 +271,9 @@ TetMesh generateTetCube(const std::string& spec, const Spec& s, const LoadOption
     for (int64_t j = 0; j < np; ++j)
       for (int64_t i = 0; i < np; ++i) {
         const size_t id = size_t((k * np + j) * np + i);
-        mesh.points[id] = Vec3d(double(i), double(j), double(k)) / double(n);
-        dist.values[id] = float(glm::length(mesh.points[id]));
+        const Vec3d unit = Vec3d(double(i), double(j), double(k)) / double(n);
+        mesh.points[id] = unit + Vec3d(shift);
+        dist.values[id] = float(glm::length(unit));
       }
   // Cube corner c = i + 2j + 4k. Even sub-cubes: central tet on the odd corners; odd
   // sub-cubes: on the even corners. Neighbouring cubes then cut shared faces along the

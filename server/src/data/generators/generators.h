@@ -21,7 +21,8 @@
 // Meshes:
 //   tetcube         thesis 4.8.1: the unit cube in (2^Q)^3 sub-cubes of 5 tets each,
 //                   split orientation alternating in a checkerboard so faces match;
-//                   field "distance" = distance of each vertex to the origin
+//                   field "distance" = distance of each vertex to the cube's corner (0, 0, 0);
+//                   option origin=X shifts the points by X on every axis (the field stays)
 #pragma once
 
 #include <string>
