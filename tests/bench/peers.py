@@ -87,6 +87,8 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
+sys.path.insert(0, str(HERE))
+from plot_util import font  # noqa: E402  (shared with sweeps.py and dvr_bench.py)
 VENV = ROOT / "build" / "peers-venv"
 VTK_VERSION = "9.7.2"
 VTK_REQUIREMENT = f"vtk=={VTK_VERSION}"
@@ -638,16 +640,6 @@ def without_images(x):
     if isinstance(x, list):
         return [without_images(v) for v in x]
     return x
-
-
-def font(size):
-    from PIL import ImageFont
-    for name in ("DejaVuSans.ttf", "LiberationSans-Regular.ttf"):
-        try:
-            return ImageFont.truetype(name, size)
-        except OSError:
-            pass
-    return ImageFont.load_default()
 
 
 def plot(groups, path, subtitle):

@@ -312,6 +312,19 @@ describe('web client against a real server', { skip: missing ?? false }, () => {
     await page.waitForFunction(() => window.raystream.state.params.iso === 50, null, { timeout: 30000 });
   });
 
+  it('screen interpolation from the stream panel: fewer rays, then every pixel again', async () => {
+    const frame0 = (await page.evaluate(() => window.raystream.lastFrame)).frame;
+    await page.locator('#screen-interpolation').selectOption('16');
+    await page.waitForFunction((n) => { const f = window.raystream.lastFrame; return f && f.frame > n && f.interpolated > 0; },
+      frame0, { timeout: 30000 });
+    const on = await page.evaluate(() => window.raystream.lastFrame);
+    await page.locator('#screen-interpolation').selectOption('0');
+    await page.waitForFunction((n) => { const f = window.raystream.lastFrame; return f && f.frame > n && f.quality === 'full' && f.interpolated === 0; },
+      on.frame, { timeout: 30000 });
+    const off = await page.evaluate(() => window.raystream.lastFrame);
+    assert.ok(on.rays < off.rays, `rays with T = 16: ${on.rays}, without: ${off.rays}`);
+  });
+
   it('MIP: the RSDB depth bound cuts the rays at the local geometry', async () => {
     // The server's camera, zoomed out until the whole box is in view: the box corner
     // nearest to the eye projects onto the brain, its three edges in front of the volume.

@@ -131,6 +131,44 @@ class DefaultServer(unittest.TestCase):
         # uint24 within half a step of the tile's depth range.
         self.assertLess(np.max(np.abs(g.depth[finite] - f.depth[finite])), 1e-5 * np.max(f.depth[finite]))
 
+    def test_screen_interpolation_from_scene_and_set_stream(self):
+        # The scene's threshold reaches the session's frames (same pixels as `raystream render`
+        # of that scene), set_stream changes it (0 = every pixel cast), and bad values are errors.
+        scene = {"objects": [{"data": "gen:sphere:33", "iso": 0.5}], "screen_interpolation": 16}
+        plain = {"objects": scene["objects"]}
+
+        async def go():
+            async with self.client() as c:
+                await c.hello()
+                opened = await c.open(scene, (96, 80))
+                await c.send({"type": "set_stream", "color": "raw", "depth": "f32"})
+                stream = await c.recv_json({"stream"})
+                cam = opened["camera"]
+                f = await c.render(cam["modelview"], cam["projection"], (96, 80))
+                await c.send({"type": "set_stream", "screen_interpolation": 0})
+                off = await c.recv_json({"stream"})
+                g = await c.read_frame()  # a new image of the current camera
+                await c.send({"type": "set_stream", "screen_interpolation": 256})
+                err = await c.recv_json({"error"})
+                return opened, stream, f, off, g, err
+        opened, stream, f, off, g, err = run(go())
+        self.assertEqual(opened["screen_interpolation"], 16)
+        self.assertEqual(stream["screen_interpolation"], 16)
+        self.assertEqual(off["screen_interpolation"], 0)
+        self.assertEqual((err["code"], err["field"]), ("invalid_field", "screen_interpolation"))
+        self.assertGreater(f.header["interpolated"], 0)
+        self.assertLess(f.header["rays"], g.header["rays"])
+        self.assertEqual(g.header["interpolated"], 0)
+        with tempfile.TemporaryDirectory() as tmp:
+            ref_on = render_reference_cli(scene, opened["camera"]["modelview"], opened["camera"]["projection"],
+                                          (96, 80), tmp)
+            ref_off = render_reference_cli(plain, opened["camera"]["modelview"], opened["camera"]["projection"],
+                                           (96, 80), tmp)
+        np.testing.assert_array_equal(f.image(), ref_on)
+        np.testing.assert_array_equal(g.image(), ref_off)
+        # A smooth sphere: the interpolated frame stays within 35 dB of the full one.
+        self.assertGreaterEqual(psnr(f.image(), g.image()), 35.0)
+
     def test_camera_path_returns_every_frame(self):
         async def go():
             async with self.client() as c:

@@ -12,7 +12,7 @@ function frameInfo(f: ShownFrame | null) {
   const m = f.msg;
   return {
     frame: m.frame, seq: m.seq, quality: m.quality, scale: m.scale, width: m.width, height: m.height, tiles: m.tiles,
-    tiles_total: m.tiles_total, render_ms: m.render_ms, depth_bound: m.depth_bound ?? false, modelview: m.modelview, projection: m.projection, jpeg: f.jpeg,
+    tiles_total: m.tiles_total, render_ms: m.render_ms, rays: m.rays ?? 0, interpolated: m.interpolated ?? 0, depth_bound: m.depth_bound ?? false, modelview: m.modelview, projection: m.projection, jpeg: f.jpeg,
     time: m.time ?? [],
   };
 }

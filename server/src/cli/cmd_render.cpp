@@ -102,7 +102,7 @@ int runRender(int argc, char** argv) {
 
   SceneDesc desc = loadSceneFile(args.get("scene"));
   args.getSize("size", desc.width, desc.height);
-  options.screenInterpolation = args.getInt("screen-interpolation", desc.screenInterpolation, 0, 255);
+  options.screenInterpolation = args.getInt("screen-interpolation", desc.screenInterpolation.value_or(0), 0, 255);
   std::vector<CameraDesc> cameras{desc.camera};
   const bool path = args.has("camera-path");
   if (path) cameras = loadCameraPathFile(args.get("camera-path")).cameras;

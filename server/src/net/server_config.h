@@ -48,6 +48,7 @@ struct ServerConfig {
   } tls;
   StreamSettings stream;
   bool progressive = true;      // coarse frames while the camera moves
+  int screenInterpolation = 0;  // thresholded screen interpolation (8-bit colour units, 0 = off)
   double refineAfterMs = 150.0; // full quality this long after the last camera change
 
   bool authIsRequired() const;

@@ -46,7 +46,8 @@ uint64_t treeBytesEstimate(const Volume& v, const ObjectDesc& o) {
 }  // namespace
 
 Session::Session(uint64_t id, ServerContext& ctx, std::string origin)
-    : id_(id), ctx_(ctx), origin_(std::move(origin)), stream_(ctx.config.stream), progressive_(ctx.config.progressive) {}
+    : id_(id), ctx_(ctx), origin_(std::move(origin)), stream_(ctx.config.stream), progressive_(ctx.config.progressive),
+      screenInterpolation_(ctx.config.screenInterpolation) {}
 
 // ---- service thread ----------------------------------------------------------------------
 
@@ -197,7 +198,8 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
                 {"jpeg_quality", stream_.jpegQuality},
                 {"depth", depthEncodingName(stream_.depth)},
                 {"depth_compression", compressionName(stream_.depthCompression)},
-                {"progressive", progressive_}}}});
+                {"progressive", progressive_},
+                {"screen_interpolation", screenInterpolation_}}}});
     return;
   }
   const TokenGrant* grant;
@@ -310,10 +312,12 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
   if (type == "set_stream") {
     StreamSettings s;
     bool progressive;
+    int interpolation;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       s = stream_;
       progressive = progressive_;
+      interpolation = screenInterpolation_;
     }
     s.tileSize = int(j.optInteger("tile_size", 8, 1024).value_or(s.tileSize));
     if (auto v = j.optString("color"); v && !parseColorEncoding(*v, s.color))
@@ -325,11 +329,15 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
       throw ProtocolError("invalid_field", "depth_compression: '" + *v + "' is not one of deflate, zstd, none",
                           "depth_compression");
     progressive = j.optBool("progressive").value_or(progressive);
+    const int before = interpolation;
+    interpolation = int(j.optInteger("screen_interpolation", 0, 255).value_or(interpolation));
     j.finish();
     {
       std::lock_guard<std::mutex> lock(mutex_);
       stream_ = s;
       progressive_ = progressive;
+      screenInterpolation_ = interpolation;
+      if (interpolation != before) fullRequested_ = true;  // a new image of the current camera
       resendAll_ = true;  // the client's tiles were in another encoding
     }
     sendJson({{"type", "stream"},
@@ -338,7 +346,9 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
               {"jpeg_quality", s.jpegQuality},
               {"depth", depthEncodingName(s.depth)},
               {"depth_compression", compressionName(s.depthCompression)},
-              {"progressive", progressive}});
+              {"progressive", progressive},
+              {"screen_interpolation", interpolation}});
+    if (interpolation != before) ctx_.wakeWorkers();
     return;
   }
   if (type == "request_frame") {
@@ -656,12 +666,13 @@ void Session::renderAndQueue(const Camera& camera, uint32_t seq, bool coarse, co
   }
   RenderOptions options;
   if (bound) options.farBound = bound->depth.data();
-  const Frame frame = renderFrame(objects, camera, options);
   StreamSettings stream;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     stream = stream_;
+    options.screenInterpolation = screenInterpolation_;
   }
+  const Frame frame = renderFrame(objects, camera, options);
   const uint8_t scale = coarse ? 2 : 1;
   const uint32_t frameId = ++frameId_;
   EncodedFrame encoded = encodeFrame(frame, stream, frameId, seq, scale, &history_);
@@ -684,6 +695,7 @@ void Session::renderAndQueue(const Camera& camera, uint32_t seq, bool coarse, co
                  {"render_ms", frame.stats.ms},
                  {"encode_ms", encoded.encodeMs},
                  {"rays", frame.stats.rays},
+                 {"interpolated", frame.stats.interpolatedPixels},
                  {"bytes", encoded.bytes},
                  {"depth_bound", bound != nullptr}};
   json times = json::array();
@@ -782,12 +794,14 @@ void Session::openScene(SceneDesc desc, std::optional<std::array<int, 2>> viewpo
     history_.clear();
     const int w = viewport ? (*viewport)[0] : scene_->desc.width;
     const int h = viewport ? (*viewport)[1] : scene_->desc.height;
-    const json opened = openedMessage(w, h);
+    json opened = openedMessage(w, h);
     {
       // Ready before "opened" goes out: the client may send render_path at once.
       std::lock_guard<std::mutex> lock(mutex_);
       sceneReady_ = true;
       haveRendered_ = false;
+      if (scene_->desc.screenInterpolation) screenInterpolation_ = *scene_->desc.screenInterpolation;
+      opened["screen_interpolation"] = screenInterpolation_;
     }
     sendJson(opened);
   } catch (const ProtocolError& e) {

@@ -173,6 +173,7 @@ class Session {
   std::optional<Playback> play_;
   StreamSettings stream_;
   bool progressive_ = true;
+  int screenInterpolation_ = 0;  // set_stream / the scene's screen_interpolation / the config
   bool sceneReady_ = false;
   bool opening_ = false;  // a worker is loading a scene (pendingOpen_ already taken)
   Clock::time_point lastRender_{};

@@ -101,6 +101,7 @@ uint64_t renderInterpolated(const ObjectRenderer& object, const RayGen& gen, con
     g.dOriginDy = float(kBlock) * gen.dOriginDy;
     g.dDirDx = float(kBlock) * gen.dDirDx;
     g.dDirDy = float(kBlock) * gen.dDirDy;
+    g.pixelStep = float(kBlock) * gen.pixelStep;
     TileFragments cf;
     cf.stride = nx;
     cf.depth = s.cornerDepth.data();

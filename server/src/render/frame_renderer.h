@@ -36,9 +36,8 @@ struct RenderOptions {
 // dropped, semi-transparent rays stop there).
 // The image is cleared to transparent black; tiles are processed centre-out.
 // Screen interpolation (options.screenInterpolation > 0): a block whose corners all miss is
-// left empty, so details thinner than the 3-pixel corner spacing can vanish there; tet mesh
-// edges and iso lines are drawn at the corner rays' 4-pixel footprint (the kernels read
-// the pixel size from the ray generator, which steps 4 pixels for the corners).
+// left empty, so details thinner than the 3-pixel corner spacing can vanish there (tet mesh
+// edges and iso lines keep their one-pixel width at the corners: RayGen::pixelStep).
 Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camera& camera,
                   const RenderOptions& options = {});
 

@@ -21,6 +21,9 @@ struct RayGen {
   float tNear = 0.0f, tFar = 0.0f;
   bool perspective = true;
   Vec3f viewDir{0.0f, 0.0f, -1.0f};  // unit viewing direction: the near plane's normal
+  // Pixels between neighbouring rays: 1, or 4 for the corner lattice of screen interpolation.
+  // Features sized in pixels (tet mesh edges, iso lines) take the footprint over this.
+  float pixelStep = 1.0f;
 
   static RayGen make(const Camera& camera, const Vec3d& localOrigin);
   void ray(int x, int y, Vec3f& origin, Vec3f& dir) const {

@@ -142,8 +142,9 @@ struct SceneDesc {
   Vec3d background{0.0, 0.0, 0.0};
   int width = 512, height = 512;
   // Thresholded screen interpolation (thesis 5.7.4.2; RenderOptions::screenInterpolation):
-  // threshold in 8-bit colour units, 0 = off. Scene key "screen_interpolation".
-  int screenInterpolation = 0;
+  // threshold in 8-bit colour units, 0 = off. Scene key "screen_interpolation"; unset = the
+  // server's default (sessions: the config's stream.screen_interpolation, then set_stream).
+  std::optional<int> screenInterpolation;
 };
 
 }  // namespace rs

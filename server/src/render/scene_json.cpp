@@ -236,7 +236,7 @@ SceneDesc parseScene(const json& root, const std::string& baseDir) {
     s.width = int(size[0]);
     s.height = int(size[1]);
   }
-  s.screenInterpolation = int(j.optInteger("screen_interpolation", 0, 255).value_or(0));
+  if (auto t = j.optInteger("screen_interpolation", 0, 255)) s.screenInterpolation = int(*t);
   j.finish();
   return s;
 }

@@ -157,22 +157,7 @@ void expectClose(const Frame& fast, const Frame& ref, const Camera& metric, doub
   const FrameError e = compareFrames(fast, ref, metric, cell, range);
   if (logging()) {
     std::printf("[hard-case] %s: %s\n", what.c_str(), e.toJson().c_str());
-    int shown = 0;  // the first pixels whose hit differs
-    for (size_t i = 0; i < fast.pixelCount() && shown < 6; ++i)
-      if (fast.hit(i) != ref.hit(i))
-        std::printf("    pixel %zu,%zu: fast %s (t %g), reference %s (t %g)\n", i % size_t(fast.width),
-                    i / size_t(fast.width), fast.hit(i) ? "hit" : "miss", double(fast.depth[i]),
-                    ref.hit(i) ? "hit" : "miss", double(ref.depth[i])), ++shown;
-    size_t worst = 0;  // the pixel of the largest colour difference
-    int worstDiff = -1;
-    for (size_t i = 0; i < fast.pixelCount(); ++i)
-      for (size_t c = 0; c < 4; ++c) {
-        const int diff = std::abs(int(fast.rgba[i * 4 + c]) - int(ref.rgba[i * 4 + c]));
-        if (diff > worstDiff) worstDiff = diff, worst = i;
-      }
-    std::printf("    largest colour difference %d at pixel %zu,%zu: fast alpha %d t %g, reference alpha %d t %g\n",
-                worstDiff, worst % size_t(fast.width), worst / size_t(fast.width), int(fast.rgba[worst * 4 + 3]),
-                double(fast.depth[worst]), int(ref.rgba[worst * 4 + 3]), double(ref.depth[worst]));
+    test::printFrameDifferences(fast, ref);
   }
   if (lim.expectNothing) {
     EXPECT_EQ(hits(fast), 0u) << what;

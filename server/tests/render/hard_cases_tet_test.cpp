@@ -199,24 +199,7 @@ void expectClose(Frame fast, Frame ref, const Camera& metric, double cell, doubl
   if (logging()) {
     std::printf("[hard-case] %s: %s lost %llu\n", what.c_str(), e.toJson().c_str(),
                 static_cast<unsigned long long>(fast.stats.lostRays));
-    int shown = 0;
-    for (size_t i = 0; i < fast.pixelCount() && shown < 6; ++i)
-      if (fast.hit(i) != ref.hit(i))
-        std::printf("    pixel %zu,%zu: fast %s (t %g), reference %s (t %g)\n", i % size_t(fast.width),
-                    i / size_t(fast.width), fast.hit(i) ? "hit" : "miss", double(fast.depth[i]),
-                    ref.hit(i) ? "hit" : "miss", double(ref.depth[i])), ++shown;
-    size_t worst = 0;  // the pixel of the largest colour difference
-    int worstDiff = -1;
-    for (size_t i = 0; i < fast.pixelCount(); ++i)
-      for (size_t c = 0; c < 4; ++c) {
-        const int diff = std::abs(int(fast.rgba[i * 4 + c]) - int(ref.rgba[i * 4 + c]));
-        if (diff > worstDiff) worstDiff = diff, worst = i;
-      }
-    const uint8_t* a = &fast.rgba[worst * 4];
-    const uint8_t* b = &ref.rgba[worst * 4];
-    std::printf("    largest colour difference %d at pixel %zu,%zu: fast %d %d %d %d t %g, reference %d %d %d %d t %g\n",
-                worstDiff, worst % size_t(fast.width), worst / size_t(fast.width), a[0], a[1], a[2], a[3],
-                double(fast.depth[worst]), b[0], b[1], b[2], b[3], double(ref.depth[worst]));
+    test::printFrameDifferences(fast, ref);
   }
   if (lim.expectNothing) {
     EXPECT_EQ(hits(fast), 0u) << what;

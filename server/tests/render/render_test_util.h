@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <memory>
 #include <vector>
@@ -118,6 +119,31 @@ inline Frame traceRaysReference(const ReferenceObject& object, const RayGen& gen
         f.rgba[i * 4 + size_t(c)] = uint8_t(std::lround(std::clamp(frag.rgba[c], 0.0, 1.0) * 255.0));
     }
   return f;
+}
+
+// Debug output of a fast frame against its reference: the first pixels whose hit differs,
+// then the pixel of the largest colour difference (RGBA and depth of both).
+inline void printFrameDifferences(const Frame& fast, const Frame& ref, int maxPixels = 6) {
+  const size_t w = size_t(fast.width);
+  int shown = 0;
+  for (size_t i = 0; i < fast.pixelCount() && shown < maxPixels; ++i)
+    if (fast.hit(i) != ref.hit(i))
+      std::printf("    pixel %zu,%zu: fast %s (t %g), reference %s (t %g)\n", i % w, i / w,
+                  fast.hit(i) ? "hit" : "miss", double(fast.depth[i]), ref.hit(i) ? "hit" : "miss",
+                  double(ref.depth[i])),
+          ++shown;
+  size_t worst = 0;
+  int worstDiff = -1;
+  for (size_t i = 0; i < fast.pixelCount(); ++i)
+    for (size_t c = 0; c < 4; ++c) {
+      const int diff = std::abs(int(fast.rgba[i * 4 + c]) - int(ref.rgba[i * 4 + c]));
+      if (diff > worstDiff) worstDiff = diff, worst = i;
+    }
+  const uint8_t* a = &fast.rgba[worst * 4];
+  const uint8_t* b = &ref.rgba[worst * 4];
+  std::printf("    largest colour difference %d at pixel %zu,%zu: fast %d %d %d %d t %g, reference %d %d %d %d t %g\n",
+              worstDiff, worst % w, worst / w, a[0], a[1], a[2], a[3], double(fast.depth[worst]), b[0], b[1], b[2],
+              b[3], double(ref.depth[worst]));
 }
 
 }  // namespace rs::test

@@ -200,6 +200,40 @@ TEST(ScreenInterpolation, SemiTransparentOverOpaqueAndTets) {
   EXPECT_LT(tfast.stats.rays, tfull.stats.rays);
 }
 
+TEST(ScreenInterpolation, TetEdgesAndIsoLinesKeepTheirWidth) {
+  // Mesh edges and iso lines are sized by the pixel footprint: the corner rays, 4 pixels
+  // apart, must still draw them a pixel wide (not 4), so the lines cover as many pixels as
+  // in the full render and no interpolated block is darkened by a widened line.
+  for (const bool edges : {true, false}) {
+    ObjectDesc tets;
+    tets.data = "gen:tetcube:2";
+    tets.mode = RenderMode::kOpaque;
+    tets.meshEdges = edges;
+    tets.isoLines = edges ? 0 : 8;
+    const Scene mesh(sceneOf({tets}));
+    const Camera cam = Camera::lookAt(Vec3d(2.2, 1.7, 2.5), Vec3d(0.5), Vec3d(0, 0, 1), 40, 0.1, 10, 160, 160);
+    const Frame full = mesh.render(cam, 0), fast = mesh.render(cam, 16);
+    ASSERT_GT(fast.stats.interpolatedPixels, 0u);
+    // Line pixels: much darker than the surface's colour map (lines blend 80 % towards black).
+    auto lineCoverage = [](const Frame& f) {
+      size_t dark = 0, hits = 0;
+      for (size_t i = 0; i < f.pixelCount(); ++i) {
+        if (!f.hit(i)) continue;
+        ++hits;
+        const int sum = int(f.rgba[i * 4]) + int(f.rgba[i * 4 + 1]) + int(f.rgba[i * 4 + 2]);
+        dark += sum < 90;
+      }
+      return double(dark) / double(hits);
+    };
+    const double a = lineCoverage(full), b = lineCoverage(fast);
+    EXPECT_GT(a, 0.02) << (edges ? "edges" : "iso lines");
+    EXPECT_NEAR(b / a, 1.0, 0.25) << (edges ? "edges" : "iso lines") << ": line pixels " << b << " vs " << a;
+    const FrameError e = compareFrames(fast, full, cam, 1.0);
+    EXPECT_EQ(e.hitMismatchFrac, 0.0) << e.toJson();
+    EXPECT_GE(e.psnrDb, 30.0) << (edges ? "edges " : "iso lines ") << e.toJson();
+  }
+}
+
 TEST(ScreenInterpolation, ThresholdIsCheckedAndParsed) {
   const Scene s(sceneOf({iso("gen:sphere:17", 0.6)}));
   const Camera cam = Camera::lookAt(Vec3d(0, 0, 3), Vec3d(0.0), Vec3d(0, 1, 0), 40, 0.1, 10, 16, 16);
@@ -209,7 +243,7 @@ TEST(ScreenInterpolation, ThresholdIsCheckedAndParsed) {
   const nlohmann::json on = nlohmann::json::parse(R"({"objects": [{"data": "gen:sphere:8"}], "screen_interpolation": 16})");
   EXPECT_EQ(parseScene(on, "").screenInterpolation, 16);
   const nlohmann::json off = nlohmann::json::parse(R"({"objects": [{"data": "gen:sphere:8"}]})");
-  EXPECT_EQ(parseScene(off, "").screenInterpolation, 0);
+  EXPECT_FALSE(parseScene(off, "").screenInterpolation.has_value());
   const nlohmann::json bad = nlohmann::json::parse(R"({"objects": [{"data": "gen:sphere:8"}], "screen_interpolation": 300})");
   EXPECT_NE(test::errorOf([&] { parseScene(bad, ""); }).find("screen_interpolation"), std::string::npos);
 }

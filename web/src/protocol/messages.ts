@@ -58,6 +58,8 @@ export interface StreamSettings {
   depth?: (typeof kDepthEncodings)[number];
   depth_compression?: (typeof kDepthCompressions)[number];
   progressive?: boolean;
+  /** Thresholded screen interpolation (thesis 5.7.4.2), 8-bit colour units, 0 = off. */
+  screen_interpolation?: number;
   refine_after_ms?: number;
 }
 
@@ -76,14 +78,14 @@ export interface OpenedObject {
   labels?: number[];
 }
 export interface OpenedMsg {
-  type: 'opened'; objects: OpenedObject[]; bounds: BoundsMsg; background?: Vec3;
+  type: 'opened'; objects: OpenedObject[]; bounds: BoundsMsg; background?: Vec3; screen_interpolation?: number;
   camera: { modelview: number[]; projection: number[]; viewport: [number, number] };
 }
 export interface FrameMsg {
   type: 'frame'; frame: number; seq: number; width: number; height: number; scale: number;
   quality: 'coarse' | 'full'; tiles: number; tiles_total?: number; tile_size?: number;
   modelview: number[]; projection: number[]; near?: number; far?: number; render_ms?: number;
-  encode_ms?: number; rays?: number; bytes?: number; path?: { id: string; index: number; count: number };
+  encode_ms?: number; rays?: number; interpolated?: number; bytes?: number; path?: { id: string; index: number; count: number };
   /** The rays were cut at our RSDB depth bound of this seq. */
   depth_bound?: boolean;
   /** The time step each object was rendered at (frames of a playback are keyed by it). */
@@ -267,7 +269,8 @@ const kMessageChecks: Record<string, { required: string[]; fields: Record<string
   set_params: { required: [], fields: kObjectParamChecks },
   set_stream: {
     required: [],
-    fields: { tile_size: int(8, 1024), color: oneOf(kColorEncodings), jpeg_quality: int(1, 100), depth: oneOf(kDepthEncodings), depth_compression: oneOf(kDepthCompressions), progressive: bool },
+    fields: { tile_size: int(8, 1024), color: oneOf(kColorEncodings), jpeg_quality: int(1, 100), depth: oneOf(kDepthEncodings), depth_compression: oneOf(kDepthCompressions), progressive: bool,
+      screen_interpolation: int(0, 255) },
   },
   request_frame: { required: [], fields: { all: bool } },
   render_path: {

@@ -52,6 +52,8 @@ function checkbox(id: string, checked: boolean): HTMLInputElement {
 }
 
 const kProgressDelayMs = 250;
+/** Screen interpolation thresholds offered (8-bit colour units; tests/bench sweep_screen). */
+const kScreenInterpolation: readonly string[] = ['0', '4', '8', '16', '32', '64'];
 
 export const kParticleCounts = [0, 1000, 10000, 100000, 300000, 1000000];
 
@@ -88,6 +90,7 @@ export class Controls {
   private readonly depthEncoding = select('depth-encoding', kDepthEncodings);
   private readonly depthCompression = select('depth-compression', kDepthCompressions);
   private readonly progressive = checkbox('progressive', true);
+  private readonly screenInterpolation = select('screen-interpolation', kScreenInterpolation, '0');
   private readonly particles = select('particles', kParticleCounts.map(String), '0');
   private readonly trails = checkbox('trails', true);
   private readonly bound = checkbox('depth-bound', true);
@@ -170,7 +173,8 @@ export class Controls {
         labelled('JPEG quality', this.jpegQuality),
         labelled('depth', this.depthEncoding),
         labelled('depth compression', this.depthCompression),
-        labelled('progressive', this.progressive)),
+        labelled('progressive', this.progressive),
+        labelled('screen interpolation (0 = off)', this.screenInterpolation)),
     );
     this.statsBox = el('pre', { id: 'stats', class: 'stats', 'aria-live': 'off' });
     this.progressBar = el('progress', { max: '1', value: '0' });
@@ -241,10 +245,11 @@ export class Controls {
         depth: this.depthEncoding.value as StreamSettings['depth'],
         depth_compression: this.depthCompression.value as StreamSettings['depth_compression'],
         progressive: this.progressive.checked,
+        screen_interpolation: Number(this.screenInterpolation.value),
       };
       app.setStream(s, true);
     };
-    for (const c of [this.colorEncoding, this.depthEncoding, this.depthCompression, this.progressive]) c.addEventListener('change', sendStream);
+    for (const c of [this.colorEncoding, this.depthEncoding, this.depthCompression, this.progressive, this.screenInterpolation]) c.addEventListener('change', sendStream);
     this.jpegQuality.addEventListener('change', sendStream);
     this.particles.addEventListener('change', () => app.setParticleCount(Number(this.particles.value)));
     this.trails.addEventListener('change', () => { app.showTrails = this.trails.checked; app.geometryVersion++; });
@@ -306,6 +311,7 @@ export class Controls {
 
   onOpened(o: OpenedMsg, sceneName?: string): void {
     if (sceneName) this.scene.value = sceneName;
+    if (o.screen_interpolation !== undefined) this.setScreenInterpolation(o.screen_interpolation);
     const obj = o.objects[this.app.objectIndex];
     this.object = obj;
     this.summary = null;
@@ -474,6 +480,13 @@ export class Controls {
     if (s.depth) this.depthEncoding.value = s.depth;
     if (s.depth_compression) this.depthCompression.value = s.depth_compression;
     if (s.progressive !== undefined) this.progressive.checked = s.progressive;
+    if (s.screen_interpolation !== undefined) this.setScreenInterpolation(s.screen_interpolation);
+  }
+
+  private setScreenInterpolation(t: number): void {
+    const v = String(t);
+    if (!kScreenInterpolation.includes(v)) this.screenInterpolation.append(el('option', { value: v }, v));
+    this.screenInterpolation.value = v;
   }
 
   /**

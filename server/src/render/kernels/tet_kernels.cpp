@@ -608,7 +608,8 @@ class TetRenderer final : public ObjectRenderer {
     Vec3f color = shadePhong<float>(desc_.material, lights_, n, toEye, base, shadowed);
     // Iso lines and mesh edges, about a pixel wide at any distance (thesis 4.7.1.3, 4.7.2).
     // A pixel's size at depth t: rays are affine in the pixel (thesis 2.5.1).
-    const float footprint = gen.perspective ? glm::length(gen.dDirDx) * t : glm::length(gen.dOriginDx);
+    const float footprint =
+        (gen.perspective ? glm::length(gen.dDirDx) * t : glm::length(gen.dOriginDx)) / gen.pixelStep;
     if (desc_.isoLines > 0) {
       const float step = 1.0f / float(desc_.isoLines);
       const float dv = std::abs(x - step * std::round(x / step));
