@@ -6,6 +6,7 @@
 #include <limits>
 #include <map>
 
+#include <tbb/combinable.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_group.h>
 
@@ -249,7 +250,9 @@ void TetAccel::writeRecords(const TetMesh& mesh, const MeshField* field, const s
     for (size_t i = 0; i < n; ++i) position[ids_[i] & ~skd::kIdImportant] = int32_t(i);
   }
   std::atomic<size_t> degenerate{0}, inverted{0};
+  tbb::combinable<float> maxNorm1([] { return 0.0f; });
   tbb::parallel_for(tbb::blocked_range<size_t>(0, n), [&](const tbb::blocked_range<size_t>& range) {
+    float& localMax = maxNorm1.local();
     for (size_t i = range.begin(); i != range.end(); ++i) {
       const uint32_t orig = ids_[i] & ~skd::kIdImportant;
       const auto& tv = mesh.tets[orig];
@@ -290,6 +293,7 @@ void TetAccel::writeRecords(const TetMesh& mesh, const MeshField* field, const s
         rec.ny[f] = float(nrm.y);
         rec.nz[f] = float(nrm.z);
         rec.c[f] = flat ? -1.0f : float(-glm::dot(nrm, a));
+        localMax = std::max(localMax, std::abs(rec.nx[f]) + std::abs(rec.ny[f]) + std::abs(rec.nz[f]));
         if (fresh) {
           const int32_t nb = mesh.neighbors.empty() ? -1 : mesh.neighbors[orig][size_t(f)];
           int back = 0;
@@ -304,6 +308,7 @@ void TetAccel::writeRecords(const TetMesh& mesh, const MeshField* field, const s
   });
   stats_.degenerate = degenerate;
   stats_.inverted = inverted;
+  maxFaceNorm1_ = maxNorm1.combine([](float a, float b) { return std::max(a, b); });
 }
 
 uint32_t TetAccel::refreshImportance(uint32_t node) {

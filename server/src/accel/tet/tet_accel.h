@@ -127,6 +127,9 @@ class TetAccel {
   uint64_t ownBytes() const;  // nodes and ids only (what a copy adds)
   // Mean edge length of the tets (world units): the scale of "a tet's size".
   double meanEdge() const { return meanEdge_; }
+  // The largest |nx| + |ny| + |nz| of the records' face planes: |n . d| <= it |d|_1 for
+  // every face (kernels screen for faces parallel to a ray with it).
+  float maxFaceNorm1() const { return maxFaceNorm1_; }
 
  private:
   void writeRecords(const TetMesh& mesh, const MeshField* field, const std::vector<Vec3d>& points);
@@ -137,6 +140,7 @@ class TetAccel {
   Vec3f lo_{0.0f}, hi_{0.0f};
   float rootMin_ = 0.0f, rootMax_ = 0.0f, codeStep_ = 0.0f, codeSlack_ = 0.0f;
   double meanEdge_ = 0.0;
+  float maxFaceNorm1_ = 0.0f;
   // nodes_[0] the root, nodes_[1] unused, so that every children pair is 32-byte aligned.
   std::vector<SkdNode, AlignedAllocator<SkdNode, 32>> nodes_;
   std::vector<uint32_t> ids_;  // by reordered position: original tet id | kIdImportant

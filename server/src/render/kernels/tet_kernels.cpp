@@ -62,7 +62,11 @@ struct Rays {
   simd::Mask<W> dPos[3];  // d >= 0 (+0 counts as positive)
   simd::Mask<W> dZero[3];
   F dNorm1;               // |dx| + |dy| + |dz|
-  void setNorm() { dNorm1 = simd::abs(d[0]) + simd::abs(d[1]) + simd::abs(d[2]); }
+  F parMax;               // kParallel |d|_1 times the mesh's largest face |n|_1 (a screen)
+  void setNorm(float maxFaceNorm1) {
+    dNorm1 = simd::abs(d[0]) + simd::abs(d[1]) + simd::abs(d[2]);
+    parMax = F(kParallel * maxFaceNorm1) * dNorm1;
+  }
 };
 
 // The child interval of a ray crossing the plane x[axis] = p: keep <= p (side 0) or >= p.
@@ -195,7 +199,7 @@ class TetRenderer final : public ObjectRenderer {
       s.rays.dZero[a] = s.rays.d[a] == F(0.0f);
       s.rays.dPos[a] = s.rays.d[a] >= F(0.0f);
     }
-    s.rays.setNorm();
+    s.rays.setNorm(acc_->maxFaceNorm1());
     (void)gen;
     s.cut0 = p.tNear;
     s.cut1 = p.tFar;
@@ -250,14 +254,17 @@ class TetRenderer final : public ObjectRenderer {
     M miss(false);
     for (int i = 0; i < 4; ++i) {
       const F ti = -pl.beta[i] / pl.gamma[i];
-      const float n1 = std::abs(r.nx[i]) + std::abs(r.ny[i]) + std::abs(r.nz[i]);
-      const M parallel = simd::abs(pl.gamma[i]) <= F(kParallel * n1) * ray.dNorm1;
-      const M enter = (pl.gamma[i] > F(0.0f)) & !parallel, leave = (pl.gamma[i] < F(0.0f)) & !parallel;
+      // Parallel: |gamma| <= kParallel |n|_1 |d|_1, screened with the mesh's largest |n|_1
+      // (ray.parMax) so that only faces (nearly) containing the ray pay for the exact test.
+      M parallel = simd::abs(pl.gamma[i]) <= ray.parMax;
       if (simd::any(parallel)) {  // inside the face's half space up to the rounding of beta
+        const float n1 = std::abs(r.nx[i]) + std::abs(r.ny[i]) + std::abs(r.nz[i]);
+        parallel &= simd::abs(pl.gamma[i]) <= F(kParallel * n1) * ray.dNorm1;
         const F err = F(kPlaneRounding) * (simd::abs(F(r.nx[i]) * ray.o[0]) + simd::abs(F(r.ny[i]) * ray.o[1]) +
                                            simd::abs(F(r.nz[i]) * ray.o[2]) + F(std::abs(r.c[i])));
         miss |= parallel & (pl.beta[i] < -err);
       }
+      const M enter = (pl.gamma[i] > F(0.0f)) & !parallel, leave = (pl.gamma[i] < F(0.0f)) & !parallel;
       const M later = enter & (ti > nearT);
       nearT = simd::select(later, ti, nearT);
       face = simd::select(later, I(i), face);
@@ -425,8 +432,8 @@ class TetRenderer final : public ObjectRenderer {
         if (!close[lane]) continue;
         const Vec3f o(s.rays.o[0][lane], s.rays.o[1][lane], s.rays.o[2][lane]);
         const Vec3f d(s.rays.d[0][lane], s.rays.d[1][lane], s.rays.d[2][lane]);
-        const HitNormal a = hitNormal(r, o, d, t[lane], face[lane]);
-        const HitNormal b = hitNormal(recs[h.tet[lane]], o, d, h.t[lane], h.face[lane]);
+        const HitNormal a = hitNormal(r, o, d, t[lane], face[lane], s.tieTol[lane]);
+        const HitNormal b = hitNormal(recs[h.tet[lane]], o, d, h.t[lane], h.face[lane], s.tieTol[lane]);
         const Vec3f dn = glm::normalize(d);
         const bool wins = std::abs(glm::dot(a.n, dn)) > std::abs(glm::dot(b.n, dn));
         better.set(lane, wins);
@@ -462,25 +469,45 @@ class TetRenderer final : public ObjectRenderer {
     bool crease = false;
     int face = -1;
   };
-  HitNormal hitNormal(const TetRecord& r, const Vec3f& o, const Vec3f& d, float t, int face) const {
+  // tol: kFaceTie tet sizes in t (Setup::tieTol); unit = false leaves h.n unnormalized
+  // (shade needs only the face and the crease).
+  HitNormal hitNormal(const TetRecord& r, const Vec3f& o, const Vec3f& d, float t, int face, float tol,
+                      bool unit = true) const {
     HitNormal h;
     h.face = face;
     Vec3f n(0.0f);
     if (face >= 0 && face < 4) {
-      const float tol = kFaceTie * meanEdge_ / glm::length(d);
-      float facing = -1.0f;
-      for (int i = 0; i < 4; ++i) {
-        const Vec3f ni(r.nx[i], r.ny[i], r.nz[i]);
-        const float gamma = glm::dot(ni, d), len = glm::length(ni);
-        if (!(gamma > 0.0f) || !(len > 0.0f)) continue;  // not entering through face i
-        const float ti = -(glm::dot(ni, o) + r.c[i]) / gamma;
-        if (!(std::abs(ti - t) <= tol)) continue;
-        if (facing >= 0.0f && creased(n, ni / len)) h.crease = true;
-        if (gamma / len > facing) facing = gamma / len, h.face = i, n = ni / len;
+      // The entry faces (gamma > 0; flat faces have gamma 0) whose planes the ray crosses
+      // within tol of t: |-beta / gamma - t| <= tol, as |beta + t gamma| <= tol gamma, for
+      // the four faces at once (this runs for every shaded pixel).
+      using F4 = simd::Float<4>;
+      const F4 nx = F4::load(r.nx), ny = F4::load(r.ny), nz = F4::load(r.nz);
+      const F4 gamma = nx * F4(d.x) + ny * F4(d.y) + nz * F4(d.z);
+      const F4 beta = nx * F4(o.x) + ny * F4(o.y) + nz * F4(o.z) + F4::load(r.c);
+      const simd::Mask<4> tie = (gamma > F4(0.0f)) & (simd::abs(beta + F4(t) * gamma) <= F4(tol) * gamma);
+      int tied[4], ties = 0;
+      for (unsigned bits = tie.bits(); bits != 0; bits &= bits - 1) tied[ties++] = __builtin_ctz(bits);
+      if (ties == 0) {
+        n = Vec3f(r.nx[face], r.ny[face], r.nz[face]);
+      } else if (ties == 1) {  // the common case: no edge or vertex, no comparison
+        h.face = tied[0];
+        n = Vec3f(r.nx[h.face], r.ny[h.face], r.nz[h.face]);
+      } else {
+        float facing = -1.0f;
+        for (int k = 0; k < ties; ++k) {
+          const int i = tied[k];
+          const Vec3f ni(r.nx[i], r.ny[i], r.nz[i]);
+          const float len = glm::length(ni), cosine = glm::dot(ni, d) / len;
+          if (facing >= 0.0f && creased(n, ni / len)) h.crease = true;
+          if (cosine > facing) facing = cosine, h.face = i, n = ni / len;
+        }
       }
-      if (facing < 0.0f) n = Vec3f(r.nx[face], r.ny[face], r.nz[face]);
     } else if (face == kFaceIso) {
       n = gradientOf(r, r.s);
+    }
+    if (!unit) {
+      h.n = n;
+      return h;
     }
     const float len = glm::length(n);
     h.n = len > 0.0f ? n / len : Vec3f(0.0f);
@@ -568,7 +595,7 @@ class TetRenderer final : public ObjectRenderer {
     const Vec3f d(s.rays.d[0][lane], s.rays.d[1][lane], s.rays.d[2][lane]);
     const Vec3f toEye = -glm::normalize(d);
     if (face >= 0 && face < 4) {
-      const HitNormal hn = hitNormal(r, o, d, t, face);
+      const HitNormal hn = hitNormal(r, o, d, t, face, s.tieTol[lane], false);
       face = hn.face;
       crease = crease || hn.crease;
     }
@@ -664,7 +691,7 @@ class TetRenderer final : public ObjectRenderer {
       s.rays.dZero[a] = s.rays.d[a] == F(0.0f);
       s.rays.dPos[a] = s.rays.d[a] >= F(0.0f);
     }
-    s.rays.setNorm();
+    s.rays.setNorm(acc_->maxFaceNorm1());
     s.cut0 = F(0.0f);
     s.cut1 = F(kInfF);
     s.cutFace = I(-2);
@@ -732,6 +759,8 @@ class TetRenderer final : public ObjectRenderer {
         w.st = &lanes[lane];
         for (int a = 0; a < 3; ++a) w.o[a] = simd::Float<4>(s.rays.o[a][lane]), w.d[a] = simd::Float<4>(s.rays.d[a][lane]);
         w.dlen = dlen[lane];
+        w.dNorm1 = s.rays.dNorm1[lane];
+        w.parMax = kParallel * acc_->maxFaceNorm1() * w.dNorm1;
         w.cut1 = s.cut1[lane];
         w.cur = h.tet[lane];
         w.entry = h.face[lane];
@@ -795,6 +824,7 @@ class TetRenderer final : public ObjectRenderer {
     Lane* st = nullptr;
     simd::Float<4> o[3], d[3];
     float dlen = 1.0f, cut1 = 0.0f, t = 0.0f, vin = 0.0f, exitT = 0.0f;
+    float dNorm1 = 0.0f, parMax = 0.0f;  // |d|_1; kParallel |d|_1 times the mesh's largest |n|_1
     int32_t cur = 0;
     int entry = -1;
     bool haveVin = false, flat = false;
@@ -823,10 +853,17 @@ class TetRenderer final : public ObjectRenderer {
     const F4 gamma = nx * w.d[0] + ny * w.d[1] + nz * w.d[2];
     const F4 ti = -beta / gamma;
     // Faces parallel to the ray (kParallel) are no exits: a ray in a shared face or along a
-    // shared edge would otherwise step sideways between the tets around it.
-    const F4 n1 = simd::abs(nx) + simd::abs(ny) + simd::abs(nz);
-    const F4 par = F4(kParallel) * n1 * (simd::abs(w.d[0]) + simd::abs(w.d[1]) + simd::abs(w.d[2]));
-    const simd::Mask<4> cand = (gamma < -par) & (I4::load(kIota) != I4(w.entry));
+    // shared edge would otherwise step sideways between the tets around it. The exact test,
+    // gamma < -kParallel |n|_1 |d|_1, only differs from the screen with the mesh's largest
+    // |n|_1 (w.parMax) for rays (nearly) in a face: those faces alone pay for it (20 % of
+    // the walk's time when every face did).
+    const simd::Mask<4> other = I4::load(kIota) != I4(w.entry);
+    simd::Mask<4> cand = (gamma < F4(-w.parMax)) & other;
+    const simd::Mask<4> close = (gamma < F4(0.0f)) & !cand & other;
+    if (simd::any(close)) {
+      const F4 n1 = simd::abs(nx) + simd::abs(ny) + simd::abs(nz);
+      cand |= close & (gamma < -(F4(kParallel * w.dNorm1) * n1));
+    }
     const F4 tsel = simd::select(cand, ti, F4(kInfF));
     float tex = simd::reduceMin(tsel);
     if (!(tex < kInfF)) {
@@ -860,7 +897,7 @@ class TetRenderer final : public ObjectRenderer {
       // a neighbour keeps the ray inside (edges on the boundary).
       const float tol = 1e-6f * std::max(std::abs(tex), 1.0f) + 1e-5f * cx.crack / w.dlen;
       for (int i = 0; i < 4; ++i) {
-        if (i == w.entry || r.neighbor[i] < 0 || !(gamma[i] < -par[i])) continue;
+        if (r.neighbor[i] < 0 || !cand[i]) continue;  // cand: not the entry, not parallel
         if (ti[i] <= tex + tol) {
           nb = r.neighbor[i];
           break;
