@@ -17,14 +17,14 @@ double-precision reference renderer (worst of the compared frames):
   encode     colour encodings and JPEG quality, depth quantization and compression: bytes,
              encode ms, PSNR, depth error and wrong depth merges (default scene, tet mesh)
   precision  the float fast paths vs the double reference with the data moved to origin
-             0, 1e3, 1e5, 1e6 (grids: gen:marschner-lobb, tets: gen:tetcube:origin=)
+             0, 1e3, 1e5, 1e6, 1e8 (grids: gen:marschner-lobb:64, tets: gen:tetcube:6:origin=)
   volume     grid DVR sampling step x integration (tests/bench/dvr_bench.py's sweep, at
              256x256), early ray termination on/off for grid and tet volume rendering (tets
              also with tests/bench/opaque_tet_tf.json, dense enough for termination to trigger;
              tets integrate exactly per tet: there is no step to sweep)
 The default scene's data and iso (configs/scenes/default.json: ch2better, iso 50) with the
 bench protocol's camera and headlight. Writes tests/bench/plots/sweep_<name>.{png,json}.
-About 15 minutes on 2 cores; --quick (128x128, 3 frames, fewer points, tetcube:5) a few.
+About 13-15 minutes on 2 cores with --repeat 3; --quick (128x128, 3 frames, fewer points, tetcube:5) a few.
 --repeat N runs every timed orbit N times (the first with the reference) and keeps the
 fastest median: on a shared machine other jobs only ever slow a run down (about N times
 the timing part). Reference frames are cached for the run (bench --reference-cache), so
@@ -357,7 +357,7 @@ def sweep_encode(ctx):
 def sweep_precision(ctx):
     print("\n### Float fast paths vs the double reference, data moved away from the origin\n")
     origins = (0, 1e6) if ctx.quick else (0, 1e3, 1e5, 1e6, 1e8)
-    q = "4" if ctx.quick else "5"
+    q = ctx.tet.split(":")[-1]  # gen:tetcube:6 (quick: 5), as every other sweep
     configs = [("grid iso 0.5 (marschner-lobb:64)", "gen:marschner-lobb:64", ["--mode", "iso", "--iso", "0.5"]),
                (f"tet iso 0.9 (tetcube:{q})", f"gen:tetcube:{q}", ["--mode", "iso", "--iso", "0.9"]),
                (f"tet opaque (tetcube:{q})", f"gen:tetcube:{q}", ["--mode", "opaque"])]
@@ -375,8 +375,9 @@ def sweep_precision(ctx):
     ticks = [(k, "0" if o == 0 else f"1e{round(math.log10(o))}") for k, o in enumerate(origins)]
     a = pu.Panel("depth error vs reference (grid: cells, tets: mean edges)", "data origin offset (every axis)",
                  "depth error p99.9", ylog=True, xticks=ticks, xlim=(-0.3, len(origins) - 0.7))
+    psnrs = [p["error"]["psnr_db"] for v in data.values() for p in v]
     b = pu.Panel("colour vs reference", "data origin offset (every axis)", "PSNR dB", xticks=ticks,
-                 xlim=(-0.3, len(origins) - 0.7))
+                 xlim=(-0.3, len(origins) - 0.7), ylim=(min(psnrs) - 15, max(psnrs) + 3))  # room for the legend
     for label, v in data.items():
         a.add(pu.Series(label, [(k, p["error"]["depth_err_p999"]) for k, p in enumerate(v)]))
         b.add(pu.Series(label, [(k, p["error"]["psnr_db"]) for k, p in enumerate(v)]))
