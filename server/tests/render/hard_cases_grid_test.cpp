@@ -45,10 +45,13 @@
 #include "accel/accel_cache.h"
 #include "data/source.h"
 #include "render/kernels/grid_kernels.h"
+#include "render/hard_cases_util.h"
 #include "render/render_test_util.h"
 
 namespace rs {
 namespace {
+
+using namespace hard_cases;
 
 bool isSurface(RenderMode m) { return !isSemiTransparent(m); }
 
@@ -100,14 +103,6 @@ std::vector<double> evenPlanes(int n, double lo, double step) {
   return p;
 }
 
-ObjectDesc objectOf(RenderMode mode, double iso) {
-  ObjectDesc o;
-  o.data = "hard case";
-  o.mode = mode;
-  o.iso = iso;
-  return o;
-}
-
 Camera orbit(double azimuth, double elevation, double distance, int size = 48, Vec3d target = Vec3d(0.0)) {
   const Vec3d eye = target + distance * Vec3d(std::cos(elevation) * std::cos(azimuth),
                                               std::cos(elevation) * std::sin(azimuth), std::sin(elevation));
@@ -132,17 +127,6 @@ std::vector<Variant> variantsOf(RenderMode m) {
   if (isSurface(m)) return {{AccelKind::kAuto, 8}, {AccelKind::kAuto, 1}, {AccelKind::kMinMax, 4}, {AccelKind::kNone, 8}};
   if (m == RenderMode::kMip) return {{AccelKind::kAuto, 8}, {AccelKind::kMinMaxOpt, 8}, {AccelKind::kMinMax, 8}};
   return {{AccelKind::kAuto, 8}};
-}
-
-size_t hits(const Frame& f) {
-  size_t n = 0;
-  for (size_t i = 0; i < f.pixelCount(); ++i) n += f.hit(i);
-  return n;
-}
-
-bool logging() {
-  static const bool on = std::getenv("RAYSTREAM_HARD_CASES_LOG") != nullptr;
-  return on;
 }
 
 // Checks one fast frame against the reference frame by the mode's tolerances. Volume and
@@ -234,28 +218,6 @@ void checkCamera(const std::shared_ptr<const Volume>& v, const ObjectDesc& desc,
 void checkSurfaces(const std::shared_ptr<const Volume>& v, const ObjectDesc& desc, const Camera& cam,
                    const Limits& lim, const std::string& what) {
   checkCamera(v, desc, cam, {RenderMode::kIso, RenderMode::kSemiIsoAbove, RenderMode::kSemiIsoBelow}, lim, what);
-}
-
-// Explicit parallel rays in the volume's local frame (origin: its bounds' low corner):
-// pixel (x, y) starts at o0 + x * dx + y * dy and goes along dir.
-struct RaySet {
-  const char* name;
-  Vec3f dir, o0, dx, dy;
-};
-
-RayGen rayGen(const RaySet& s) {
-  RayGen g;
-  g.origin0 = s.o0;
-  g.dOriginDx = s.dx;
-  g.dOriginDy = s.dy;
-  g.dir0 = s.dir;
-  // +-0 components stay exactly what they are: x * (+-0) + (+-0) keeps the sign of dir.
-  for (int a = 0; a < 3; ++a) g.dDirDx[a] = g.dDirDy[a] = std::copysign(0.0f, s.dir[a]);
-  g.tNear = 0.0f;
-  g.tFar = 100.0f;
-  g.perspective = false;
-  g.viewDir = glm::normalize(s.dir);
-  return g;
 }
 
 void checkRays(const std::shared_ptr<const Volume>& v, ObjectDesc desc, const RaySet& set, int w, int h,

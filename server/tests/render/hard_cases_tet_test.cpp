@@ -37,10 +37,13 @@
 #include "data/source.h"
 #include "render/kernels/tet_kernels.h"
 #include "render/reference/reference_tets.h"
+#include "render/hard_cases_util.h"
 #include "render/render_test_util.h"
 
 namespace rs {
 namespace {
+
+using namespace hard_cases;
 
 constexpr RenderMode kTetModes[] = {RenderMode::kOpaque, RenderMode::kIso,    RenderMode::kSemiIsoAbove,
                                     RenderMode::kSemiIsoBelow, RenderMode::kVolume, RenderMode::kMip,
@@ -82,14 +85,6 @@ std::shared_ptr<TetMesh> without(const TetMesh& mesh, const std::function<bool(c
   return m;
 }
 
-ObjectDesc objectOf(RenderMode mode, double iso) {
-  ObjectDesc o;
-  o.data = "hard case";
-  o.mode = mode;
-  o.iso = iso;
-  return o;
-}
-
 std::vector<Light> lights() {
   Light sun;
   sun.type = Light::Type::kDirectional;
@@ -112,17 +107,6 @@ struct Limits {
   bool convex = true;          // no lost rays; every ray through the inside hits (opaque, mip, x-ray)
   bool expectNothing = false;  // the defined result is an empty frame
 };
-
-size_t hits(const Frame& f) {
-  size_t n = 0;
-  for (size_t i = 0; i < f.pixelCount(); ++i) n += f.hit(i);
-  return n;
-}
-
-bool logging() {
-  static const bool on = std::getenv("RAYSTREAM_HARD_CASES_LOG") != nullptr;
-  return on;
-}
 
 double edgeUnit(const TetMesh& mesh) {
   const Vec3d s = mesh.bounds().size();
@@ -250,27 +234,6 @@ void checkCamera(const std::shared_ptr<const TetMesh>& mesh, const ObjectDesc& d
               {RenderMode::kOpaque, RenderMode::kIso, RenderMode::kSemiIsoAbove, RenderMode::kSemiIsoBelow,
                RenderMode::kVolume, RenderMode::kMip, RenderMode::kXray},
               lim, what);
-}
-
-// Explicit parallel rays in the mesh's local frame (origin: its bounds' low corner): pixel
-// (x, y) starts at o0 + x * dx + y * dy and goes along dir.
-struct RaySet {
-  const char* name;
-  Vec3f dir, o0, dx, dy;
-};
-
-RayGen rayGen(const RaySet& s) {
-  RayGen g;
-  g.origin0 = s.o0;
-  g.dOriginDx = s.dx;
-  g.dOriginDy = s.dy;
-  g.dir0 = s.dir;
-  for (int a = 0; a < 3; ++a) g.dDirDx[a] = g.dDirDy[a] = std::copysign(0.0f, s.dir[a]);  // keeps -0
-  g.tNear = 0.0f;
-  g.tFar = 100.0f;
-  g.perspective = false;
-  g.viewDir = glm::normalize(s.dir);
-  return g;
 }
 
 void checkRays(const std::shared_ptr<const TetMesh>& mesh, ObjectDesc desc, const RaySet& set, int w, int h,
