@@ -706,6 +706,38 @@ def plot(groups, path, subtitle):
 # The comparisons.
 # ----------------------------------------------------------------------------------------
 
+def iso_comparison(ours, vtkr, workdir, spec, frames, isos, main_iso, cams, save, tag, job, job_args, vtk_name,
+                   our_note, vtk_note):
+    """Ours (a frame per iso value, no rebuild) against a VTK job that extracts triangles per
+    iso value and rasterizes them. Returns (ours by iso, VTK's run, table rows, latency rows,
+    the plot's bars). our_note(ours' main bench), vtk_note(triangles): the rows' notes."""
+    o_iso = {}
+    for iso in isos:
+        log(f"ours: {spec} iso {iso:g}")
+        o_iso[iso] = ours.bench(spec, "iso", frames, "--iso", iso)
+    o_img = dict(zip(save, map(load_rgb, ours.render({"data": spec, "mode": "iso", "iso": main_iso},
+                                                     [cams[f] for f in save], workdir, tag))))
+    log(f"VTK: {vtk_name}")
+    v_iso = vtkr.run(job, isos=isos, main_iso=main_iso, cameras=cams, save=save, **job_args)
+    v_img = {int(f): load_rgb(p) for f, p in v_iso["orbit"]["images"].items()}
+    tris = next(x["triangles"] for x in v_iso["isos"] if x["iso"] == main_iso)
+    main = o_iso[main_iso]
+    oi = main["ms_per_frame_median"]
+    rows = [
+        row(f"ours {main['renderer']}", f"iso {main_iso:g}", oi, None, "", our_note(main)),
+        row(f"VTK {vtk_name}", f"iso {main_iso:g}, frame only", v_iso["orbit"]["median_ms"], oi,
+            err_text(worst_error(o_img, v_img), coverage_only=True), vtk_note(tris)),
+    ]
+    latency = [{"iso": x["iso"], "ours_ms": o_iso[x["iso"]]["ms_per_frame_median"], **x} for x in v_iso["isos"]]
+    short = vtk_name.replace("vtk", "")
+    bars = [("ours: frame", oi, None),
+            (f"VTK {short}: frame", v_iso["orbit"]["median_ms"], oi),
+            ("ours: iso change (next frame)", oi, None),
+            ("VTK: iso change (extract + first frame)",
+             next(x["latency_ms"] for x in v_iso["isos"] if x["iso"] == main_iso), oi)]
+    return o_iso, v_iso, rows, latency, bars
+
+
 def grid_comparisons(a, ours, vtkr, workdir, results, groups):
     w, h, threads = a.width, a.height, a.threads
     info = ours.info(CH2)
@@ -773,45 +805,27 @@ def grid_comparisons(a, ours, vtkr, workdir, results, groups):
     # Iso: VTK extracts triangles per iso value (flying edges) and rasterizes them.
     isos = a.grid_isos
     main_iso = isos[0]
-    o_iso = {}
-    for iso in isos:
-        log(f"ours: iso {iso:g}")
-        o_iso[iso] = ours.bench(CH2, "iso", a.frames, "--iso", iso)
-    o_iso_img = dict(zip(save, map(load_rgb, ours.render({"data": CH2, "mode": "iso", "iso": main_iso},
-                                                         [cams[f] for f in save], workdir, "ours_iso"))))
-    log("VTK: flying edges + polydata mapper")
-    v_iso = vtkr.run("grid_iso", data=CH2, isos=isos, main_iso=main_iso, cameras=cams, save=save)
-    v_iso_img = {int(f): load_rgb(p) for f, p in v_iso["orbit"]["images"].items()}
-    tris = next(x["triangles"] for x in v_iso["isos"] if x["iso"] == main_iso)
-    iso_rows = [
-        row(f"ours {o_iso[main_iso]['renderer']}", f"iso {main_iso:g}", o_iso[main_iso]["ms_per_frame_median"], None,
-            "", f"{common}; ray cast, no triangles; tree build {o_iso[main_iso]['build_s']:.2f} s once per field"),
-        row("VTK vtkFlyingEdges3D + vtkPolyDataMapper", f"iso {main_iso:g}, frame only", v_iso["orbit"]["median_ms"],
-            o_iso[main_iso]["ms_per_frame_median"], err_text(worst_error(o_iso_img, v_iso_img), coverage_only=True),
-            f"{tris:,} triangles on llvmpipe ({threads} threads), {w}x{h}, {a.frames} frames; "
-            "VTK headlight vs our light: shading differs"),
-    ]
-    latency = [{"data": "ch2better", "iso": x["iso"], "ours_ms": o_iso[x["iso"]]["ms_per_frame_median"], **x}
-               for x in v_iso["isos"]]
+    o_iso, v_iso, iso_rows, latency, iso_bars = iso_comparison(
+        ours, vtkr, workdir, CH2, a.frames, isos, main_iso, cams, save, "ours_iso", "grid_iso", {"data": CH2},
+        "vtkFlyingEdges3D + vtkPolyDataMapper",
+        lambda m: f"{common}; ray cast, no triangles; tree build {m['build_s']:.2f} s once per field",
+        lambda tris: f"{tris:,} triangles on llvmpipe ({threads} threads), {w}x{h}, {a.frames} frames; "
+                     "VTK headlight vs our light: shading differs")
+    latency = [{"data": "ch2better", **x} for x in latency]
 
     results["grid"] = {"data": data_name, "frames": a.frames, "saved_frames": save,
                        "ours": {"mip": o_mip, "volume": o_dvr, "iso": {str(k): v for k, v in o_iso.items()}},
                        "vtk": {"mip": v_mip, "composite": v_dvr, "iso": v_iso},
                        "numpy": {"mip_ms": np_ms, "axis_max_ms": axis_ms},
                        "rows": {"mip": mip_rows, "composite": dvr_rows, "iso": iso_rows}, "latency": latency}
-    om, od, oi = o_mip["ms_per_frame_median"], o_dvr["ms_per_frame_median"], o_iso[main_iso]["ms_per_frame_median"]
+    om, od = o_mip["ms_per_frame_median"], o_dvr["ms_per_frame_median"]
     groups += [(f"{data_name}: MIP", [("ours (max-opt tree)", om, None),
                                       ("VTK FixedPointVolumeRayCast MIP", v_mip["median_ms"], om),
                                       ("NumPy ray-sampled MIP", statistics.median(np_ms), om),
                                       ("NumPy np.max(axis) (orthographic)", axis_ms["z"], om)]),
                (f"{data_name}: composite (brain_tf.json)", [("ours", od, None),
                                                              ("VTK FixedPointVolumeRayCast", v_dvr["median_ms"], od)]),
-               (f"{data_name}: iso {main_iso:g}", [
-                   ("ours: frame", oi, None),
-                   ("VTK FlyingEdges3D + PolyDataMapper: frame", v_iso["orbit"]["median_ms"], oi),
-                   ("ours: iso change (next frame)", oi, None),
-                   ("VTK: iso change (extract + first frame)",
-                    next(x["latency_ms"] for x in v_iso["isos"] if x["iso"] == main_iso), oi)])]
+               (f"{data_name}: iso {main_iso:g}", iso_bars)]
     return [("MIP", mip_rows), ("composite", dvr_rows), ("iso", iso_rows)], latency, data_name
 
 
@@ -871,37 +885,16 @@ def tet_comparisons(a, ours, vtkr, workdir, results, groups):
 
     isos = a.tet_isos
     main_iso = isos[len(isos) // 2]
-    o_iso = {}
-    for iso in isos:
-        log(f"ours: {spec} iso {iso:g}")
-        o_iso[iso] = ours.bench(spec, "iso", frames, "--iso", iso)
-    o_iso_img = dict(zip(save, map(load_rgb, ours.render({"data": spec, "mode": "iso", "iso": main_iso},
-                                                         [cams[f] for f in save], workdir, "ours_tetiso"))))
-    log("VTK: contour filter + polydata mapper")
-    v_iso = vtkr.run("tet_iso", level=q, isos=isos, main_iso=main_iso, cameras=cams, save=save)
-    v_iso_img = {int(f): load_rgb(p) for f, p in v_iso["orbit"]["images"].items()}
-    tris = next(x["triangles"] for x in v_iso["isos"] if x["iso"] == main_iso)
-    iso_rows = [
-        row(f"ours {o_iso[main_iso]['renderer']}", f"iso {main_iso:g}", o_iso[main_iso]["ms_per_frame_median"], None,
-            "", f"{common}; ray cast through the tets"),
-        row("VTK vtkContourFilter + vtkPolyDataMapper", f"iso {main_iso:g}, frame only", v_iso["orbit"]["median_ms"],
-            o_iso[main_iso]["ms_per_frame_median"], err_text(worst_error(o_iso_img, v_iso_img), coverage_only=True),
-            f"{tris:,} triangles on llvmpipe ({threads} threads), {w}x{h}, {frames} frames; shading differs"),
-    ]
-    latency = [{"data": spec, "iso": x["iso"], "ours_ms": o_iso[x["iso"]]["ms_per_frame_median"], **x}
-               for x in v_iso["isos"]]
+    o_iso, v_iso, iso_rows, latency, iso_bars = iso_comparison(
+        ours, vtkr, workdir, spec, frames, isos, main_iso, cams, save, "ours_tetiso", "tet_iso", {"level": q},
+        "vtkContourFilter + vtkPolyDataMapper", lambda m: f"{common}; ray cast through the tets",
+        lambda tris: f"{tris:,} triangles on llvmpipe ({threads} threads), {w}x{h}, {frames} frames; shading differs")
+    latency = [{"data": spec, **x} for x in latency]
     results["tets"] = {"data": name, "frames": frames, "saved_frames": save, "tet_tf.json": {"points": tf},
                        "ours": {"volume": o_vol, "iso": {str(k): v for k, v in o_iso.items()}},
                        "vtk": {**vtk_runs, "iso": v_iso}, "rows": {"volume": rows, "iso": iso_rows},
                        "latency": latency}
-    oi = o_iso[main_iso]["ms_per_frame_median"]
-    groups += [(f"{name}: volume", plot_bars),
-               (f"{name}: iso {main_iso:g}", [
-                   ("ours: frame", oi, None),
-                   ("VTK ContourFilter + PolyDataMapper: frame", v_iso["orbit"]["median_ms"], oi),
-                   ("ours: iso change (next frame)", oi, None),
-                   ("VTK: iso change (extract + first frame)",
-                    next(x["latency_ms"] for x in v_iso["isos"] if x["iso"] == main_iso), oi)])]
+    groups += [(f"{name}: volume", plot_bars), (f"{name}: iso {main_iso:g}", iso_bars)]
     return [("volume", rows), ("iso", iso_rows)], latency, name
 
 
