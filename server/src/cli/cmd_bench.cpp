@@ -11,7 +11,6 @@
 #include <fstream>
 #include <functional>
 #include <numeric>
-#include <sstream>
 
 #include <nlohmann/json.hpp>
 #include <tbb/global_control.h>
@@ -58,24 +57,6 @@ double parseNumber(const ArgParser& args, const std::string& name) {
   }
   if (used != v.size() || !std::isfinite(x)) throw errorf("raystream bench: --", name, " '", v, "' is not a number");
   return x;
-}
-
-std::vector<int64_t> parseLabels(const std::string& text) {
-  std::vector<int64_t> out;
-  std::stringstream s(text);
-  std::string item;
-  while (std::getline(s, item, ',')) {
-    size_t used = 0;
-    long long v = 0;
-    try {
-      v = std::stoll(item, &used);
-    } catch (...) {
-      used = 0;
-    }
-    if (used != item.size() || item.empty()) throw errorf("raystream bench: --labels: '", item, "' is not an integer");
-    out.push_back(v);
-  }
-  return out;
 }
 
 double median(std::vector<double> v) {
@@ -379,7 +360,7 @@ int runBench(int argc, char** argv) {
   object.shadows = args.has("shadows");
   object.mipLevels = args.getInt("mip-levels", 0, 0, 65536);
   if (args.has("mip-threshold")) object.mipThreshold = parseNumber(args, "mip-threshold");
-  if (args.has("labels")) object.labels = parseLabels(args.get("labels"));
+  if (args.has("labels")) object.labels = args.getIntList("labels", "", INT64_MIN, INT64_MAX);
   object.labelData = args.get("label-data");
   if (args.has("label-opacity")) {
     object.labelOpacity = parseNumber(args, "label-opacity");

@@ -39,28 +39,6 @@ struct Result {
   double wrongNear[3] = {0, 0, 0};
 };
 
-std::vector<int> parseQualities(const std::string& text) {
-  std::vector<int> out;
-  size_t pos = 0;
-  while (pos <= text.size()) {
-    const size_t comma = text.find(',', pos);
-    const std::string item = text.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
-    size_t used = 0;
-    int q = 0;
-    try {
-      q = std::stoi(item, &used);
-    } catch (...) {
-      used = 0;
-    }
-    if (used != item.size() || item.empty() || q < 1 || q > 100)
-      throw errorf("raystream bench-encode: --jpeg-qualities: '", item, "' is not a quality in 1..100");
-    out.push_back(q);
-    if (comma == std::string::npos) break;
-    pos = comma + 1;
-  }
-  return out;
-}
-
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
@@ -117,7 +95,8 @@ int runBenchEncode(int argc, char** argv) {
     settings.push_back(s);
   };
   add("jpeg85 + u16 deflate (default)", ColorEncoding::kJpeg, 85, DepthEncoding::kUint16, Compression::kDeflate);
-  for (int q : parseQualities(args.get("jpeg-qualities", "50,75,85,95"))) add("jpeg" + std::to_string(q), ColorEncoding::kJpeg, q, DepthEncoding::kNone, Compression::kNone);
+  for (const int64_t q : args.getIntList("jpeg-qualities", "50,75,85,95", 1, 100))
+    add("jpeg" + std::to_string(q), ColorEncoding::kJpeg, int(q), DepthEncoding::kNone, Compression::kNone);
   add("png", ColorEncoding::kPng, 0, DepthEncoding::kNone, Compression::kNone);
   add("raw", ColorEncoding::kRaw, 0, DepthEncoding::kNone, Compression::kNone);
   for (DepthEncoding d : {DepthEncoding::kUint16, DepthEncoding::kUint24, DepthEncoding::kFloat32})

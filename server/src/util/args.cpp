@@ -1,6 +1,7 @@
 #include "util/args.h"
 
 #include <cstdio>
+#include <optional>
 #include <sstream>
 
 #include "util/error.h"
@@ -65,19 +66,45 @@ std::string ArgParser::get(const std::string& name, const std::string& fallback)
   return it == values_.end() ? fallback : it->second;
 }
 
+namespace {
+
+// The whole of text as an integer in lo..hi, or nothing.
+std::optional<int64_t> parseInteger(const std::string& text, int64_t lo, int64_t hi) {
+  size_t used = 0;
+  long long x = 0;
+  try {
+    x = std::stoll(text, &used);
+  } catch (...) {
+    return std::nullopt;
+  }
+  if (used != text.size() || text.empty() || x < lo || x > hi) return std::nullopt;
+  return int64_t(x);
+}
+
+}  // namespace
+
 int ArgParser::getInt(const std::string& name, int fallback, int lo, int hi) const {
   if (!has(name)) return fallback;
   const std::string v = get(name);
-  size_t used = 0;
-  long x = 0;
-  try {
-    x = std::stol(v, &used);
-  } catch (...) {
-    used = 0;
+  const auto x = parseInteger(v, lo, hi);
+  if (!x) throw errorf(command_, ": --", name, " '", v, "' must be an integer in ", lo, "..", hi);
+  return int(*x);
+}
+
+std::vector<int64_t> ArgParser::getIntList(const std::string& name, const std::string& fallback, int64_t lo,
+                                           int64_t hi) const {
+  const std::string text = get(name, fallback);
+  std::vector<int64_t> out;
+  size_t pos = 0;
+  for (;;) {
+    const size_t comma = text.find(',', pos);
+    const std::string item = text.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+    const auto x = parseInteger(item, lo, hi);
+    if (!x) throw errorf(command_, ": --", name, ": '", item, "' must be an integer in ", lo, "..", hi);
+    out.push_back(*x);
+    if (comma == std::string::npos) return out;
+    pos = comma + 1;
   }
-  if (used != v.size() || v.empty() || x < lo || x > hi)
-    throw errorf(command_, ": --", name, " '", v, "' must be an integer in ", lo, "..", hi);
-  return int(x);
 }
 
 void ArgParser::getSize(const std::string& name, int& width, int& height) const {

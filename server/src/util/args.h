@@ -1,6 +1,7 @@
 // Command-line options for the `raystream` subcommands, each with --help.
 #pragma once
 
+#include <cstdint>
 #include <map>
 #include <optional>
 #include <string>
@@ -24,6 +25,9 @@ class ArgParser {
   bool has(const std::string& name) const { return values_.count(name) > 0; }
   std::string get(const std::string& name, const std::string& fallback = "") const;
   int getInt(const std::string& name, int fallback, int lo, int hi) const;
+  // "A,B,...": integers in lo..hi (the fallback text when the option is absent).
+  std::vector<int64_t> getIntList(const std::string& name, const std::string& fallback, int64_t lo,
+                                  int64_t hi) const;
   // "WxH"
   void getSize(const std::string& name, int& width, int& height) const;
   std::string help() const;
