@@ -37,6 +37,7 @@ add_library(rs_data STATIC
   src/data/source.cpp
   src/data/data_cache.cpp
   src/data/resample.cpp
+  src/data/pyramid.cpp
   src/data/summary.cpp
   src/data/loaders/raw_loader.cpp
   src/data/generators/generators.cpp)
@@ -45,6 +46,7 @@ target_link_libraries(rs_data PUBLIC rs_base TBB::tbb PRIVATE rs_vtkio nlohmann_
 # Acceleration structures (thesis ch. 3: implicit kd-trees over grids).
 add_library(rs_accel STATIC
   src/accel/accel_cache.cpp
+  src/accel/pyramid_cache.cpp
   src/accel/grid/grid_trees.cpp
   src/accel/tet/tet_accel.cpp)
 target_link_libraries(rs_accel PUBLIC rs_data TBB::tbb)
@@ -53,6 +55,7 @@ add_library(rs_render STATIC
   src/render/frame.cpp
   src/render/ray_packet.cpp
   src/render/frame_renderer.cpp
+  src/render/frame_budget.cpp
   src/render/scene.cpp
   src/render/scene_json.cpp
   src/render/scene_builder.cpp

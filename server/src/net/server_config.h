@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "encode/tile_codec.h"
+#include "render/frame_budget.h"
 
 namespace rs {
 
@@ -50,6 +51,9 @@ struct ServerConfig {
   bool progressive = true;      // coarse frames while the camera moves
   int screenInterpolation = 0;  // thresholded screen interpolation (8-bit colour units, 0 = off)
   double refineAfterMs = 150.0; // full quality this long after the last camera change
+  // Frames under a time budget (render/frame_budget.h): stream.target_fps, stream.max_error;
+  // 0 = off (then moving cameras get the fixed half-resolution coarse frames).
+  BudgetSettings budget;
 
   bool authIsRequired() const;
 };

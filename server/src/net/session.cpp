@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "accel/pyramid_cache.h"
 #include "data/data_set.h"
 #include "data/summary.h"
 #include "render/frame_renderer.h"
@@ -47,7 +48,9 @@ uint64_t treeBytesEstimate(const Volume& v, const ObjectDesc& o) {
 
 Session::Session(uint64_t id, ServerContext& ctx, std::string origin)
     : id_(id), ctx_(ctx), origin_(std::move(origin)), stream_(ctx.config.stream), progressive_(ctx.config.progressive),
-      screenInterpolation_(ctx.config.screenInterpolation) {}
+      screenInterpolation_(ctx.config.screenInterpolation) {
+  budget_ = ctx.config.budget;
+}
 
 // ---- service thread ----------------------------------------------------------------------
 
@@ -199,7 +202,9 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
                 {"depth", depthEncodingName(stream_.depth)},
                 {"depth_compression", compressionName(stream_.depthCompression)},
                 {"progressive", progressive_},
-                {"screen_interpolation", screenInterpolation_}}}});
+                {"screen_interpolation", screenInterpolation_},
+                {"target_fps", budget_.targetFps},
+                {"max_error", budget_.maxError}}}});
     return;
   }
   const TokenGrant* grant;
@@ -313,11 +318,13 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
     StreamSettings s;
     bool progressive;
     int interpolation;
+    BudgetSettings budget;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       s = stream_;
       progressive = progressive_;
       interpolation = screenInterpolation_;
+      budget = budget_;
     }
     s.tileSize = int(j.optInteger("tile_size", 8, 1024).value_or(s.tileSize));
     if (auto v = j.optString("color"); v && !parseColorEncoding(*v, s.color))
@@ -331,12 +338,15 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
     progressive = j.optBool("progressive").value_or(progressive);
     const int before = interpolation;
     interpolation = int(j.optInteger("screen_interpolation", 0, 255).value_or(interpolation));
+    budget.targetFps = j.optNumber("target_fps", 0, 240).value_or(budget.targetFps);
+    budget.maxError = j.optNumber("max_error", 0, 1).value_or(budget.maxError);
     j.finish();
     {
       std::lock_guard<std::mutex> lock(mutex_);
       stream_ = s;
       progressive_ = progressive;
       screenInterpolation_ = interpolation;
+      budget_ = budget;
       if (interpolation != before) fullRequested_ = true;  // a new image of the current camera
       resendAll_ = true;  // the client's tiles were in another encoding
     }
@@ -347,7 +357,9 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
               {"depth", depthEncodingName(s.depth)},
               {"depth_compression", compressionName(s.depthCompression)},
               {"progressive", progressive},
-              {"screen_interpolation", interpolation}});
+              {"screen_interpolation", interpolation},
+              {"target_fps", budget.targetFps},
+              {"max_error", budget.maxError}});
     if (interpolation != before) ctx_.wakeWorkers();
     return;
   }
@@ -502,10 +514,12 @@ bool Session::needsWork(Clock::time_point now, Clock::time_point& wakeAt) const 
     if (!playDue) wakeAt = std::min(wakeAt, next);
   }
   const bool fresh = !haveRendered_ || camera_->seq != renderedSeq_ || fullRequested_ || playDue;
-  const bool refine = haveRendered_ && renderedCoarse_;
+  const bool refine = haveRendered_ && renderedRung_ > 0;
   if (!fresh && !refine) return false;
   Clock::time_point ready = lastRender_ + minInterval;
-  if (!fresh && refine) {
+  // Budget frames refine at once in steps; the last step (full quality, the costly one)
+  // waits until the camera rested refine_after_ms, as the fixed coarse frames do.
+  if (!fresh && refine && nextRefineRung_ == 0) {
     ready = std::max(ready, camera_->at + std::chrono::duration_cast<Clock::duration>(
                                               std::chrono::duration<double, std::milli>(ctx_.config.refineAfterMs)));
   }
@@ -564,7 +578,10 @@ void Session::work() {
   int pathW = 0, pathH = 0;
   std::optional<CameraRequest> cam;
   std::shared_ptr<const DepthBound> bound;
-  bool coarse = false, resend = false;
+  bool resend = false;
+  int rung = 0;             // kChooseRung: the budget picks
+  bool legacyCoarse = false;
+  BudgetSettings budget;
   int playObject = -1, playStep = -1;
   bool playEnded = false;
   StreamSettings stream;
@@ -572,6 +589,7 @@ void Session::work() {
     std::lock_guard<std::mutex> lock(mutex_);
     if (closed_ || !sceneReady_ || framesQueued_ >= kMaxQueuedFrames) return;
     stream = stream_;
+    budget = budget_;
     resend = resendAll_;
     resendAll_ = false;
     if (path_) {
@@ -584,15 +602,27 @@ void Session::work() {
       if (++path_->next >= path_->cameras.size()) path_.reset();
     } else if (camera_) {
       cam = camera_;
-      if (bound_ && bound_->seq == camera_->seq && bound_->width == camera_->width &&
-          bound_->height == camera_->height)
-        bound = bound_;
       const bool fresh = !haveRendered_ || camera_->seq != renderedSeq_;
-      // Moving: another camera arrived shortly before this one.
-      const bool moving = fresh && !fullRequested_ && previousCameraAt_ != Clock::time_point{} &&
-                          camera_->at - previousCameraAt_ <
-                              std::chrono::duration<double, std::milli>(ctx_.config.refineAfterMs);
-      coarse = progressive_ && moving;
+      if (budget.active()) {
+        // Frames under a time budget: a new camera (moving, or the first after a pause)
+        // gets what the budget allows, a resting one the next refinement step.
+        if (fullRequested_) rung = 0;
+        else if (fresh) rung = kChooseRung;
+        else rung = renderedRung_ > 0 ? nextRefineRung_ : 0;
+      } else {
+        // Moving: another camera arrived shortly before this one.
+        const bool moving = fresh && !fullRequested_ && previousCameraAt_ != Clock::time_point{} &&
+                            camera_->at - previousCameraAt_ <
+                                std::chrono::duration<double, std::milli>(ctx_.config.refineAfterMs);
+        legacyCoarse = progressive_ && moving;
+        rung = legacyCoarse ? kLegacyCoarseRung : 0;
+      }
+      // Full quality needs the client's bound of this very camera; budget frames take the
+      // newest bound of the viewport (the one before during motion: approximate, replaced
+      // by the full frame once the camera rests).
+      if (bound_ && bound_->width == camera_->width && bound_->height == camera_->height &&
+          (bound_->seq == camera_->seq || rung != 0))
+        bound = bound_;
       if (play_) {
         const Clock::time_point now = Clock::now();
         const int step = play_->due(now, nullptr, &playEnded);
@@ -608,7 +638,8 @@ void Session::work() {
       }
       fullRequested_ = false;
       renderedSeq_ = camera_->seq;
-      renderedCoarse_ = coarse;
+      renderedRung_ = rung == kChooseRung ? kBudgetRungs - 1 : rung;  // set again once chosen
+      nextRefineRung_ = 0;
       haveRendered_ = true;
     }
     lastRender_ = Clock::now();
@@ -620,32 +651,72 @@ void Session::work() {
       const Camera camera = resolveCamera(*pathCamera, scene_->bounds, pathW, pathH);
       json extra = {{"path", {{"id", pathId}, {"index", pathIndex}, {"count", pathCount}}}};
       if (pathIndex == 0) history_.clear();
-      renderAndQueue(camera, 0, false, extra, std::nullopt);
+      renderAndQueue(camera, 0, FrameQuality{}, extra, std::nullopt);
       ++ctx_.metrics.framesPath;
       if (pathIndex + 1 == pathCount) sendJson({{"type", "path_done"}, {"id", pathId}, {"frames", pathCount}});
     } else if (cam) {
-      const int w = coarse ? std::max(1, cam->width / 2) : cam->width;
-      const int h = coarse ? std::max(1, cam->height / 2) : cam->height;
+      const FrameBudget::Scene budgetScene = budgetSceneFor(*cam);
+      if (rung == kChooseRung) rung = budgetModel_.choose(budget, cam->width, cam->height, budgetScene);
+      FrameQuality quality = budgetModel_.rungQuality(rung, budgetScene);
+      if (legacyCoarse) quality.pyramidLevel = 0;  // the fixed coarse frames: scale 2, MIP 32 levels
+      const int w = scaledSize(cam->width, quality.scale), h = scaledSize(cam->height, quality.scale);
       const Camera camera = Camera::fromMatrices(cam->modelview, cam->projection, w, h);
-      DepthBound coarseBound;
-      if (bound && coarse) {  // a coarse pixel covers 2 x 2 pixels: the nearest bound
-        coarseBound.width = w;
-        coarseBound.height = h;
-        coarseBound.depth.resize(size_t(w) * size_t(h));
-        for (int y = 0; y < h; ++y)
+      DepthBound scaledBound;
+      if (bound && (w != bound->width || h != bound->height)) {
+        // A frame pixel covers several viewport pixels: the nearest bound among them.
+        scaledBound.width = w;
+        scaledBound.height = h;
+        scaledBound.depth.resize(size_t(w) * size_t(h));
+        for (int y = 0; y < h; ++y) {
+          const int y0 = int(int64_t(y) * bound->height / h), y1 = std::max(y0 + 1, int(int64_t(y + 1) * bound->height / h));
           for (int x = 0; x < w; ++x) {
+            const int x0 = int(int64_t(x) * bound->width / w), x1 = std::max(x0 + 1, int(int64_t(x + 1) * bound->width / w));
             float d = std::numeric_limits<float>::infinity();
-            for (int dy = 0; dy < 2; ++dy)
-              for (int dx = 0; dx < 2; ++dx) {
-                const int sx = std::min(2 * x + dx, bound->width - 1), sy = std::min(2 * y + dy, bound->height - 1);
+            for (int sy = y0; sy < std::min(y1, bound->height); ++sy)
+              for (int sx = x0; sx < std::min(x1, bound->width); ++sx)
                 d = std::min(d, bound->depth[size_t(sy) * size_t(bound->width) + size_t(sx)]);
-              }
-            coarseBound.depth[size_t(y) * size_t(w) + size_t(x)] = d;
+            scaledBound.depth[size_t(y) * size_t(w) + size_t(x)] = d;
           }
+        }
       }
-      renderAndQueue(camera, cam->seq, coarse, json::object(), cam->at,
-                     bound ? (coarse ? &coarseBound : bound.get()) : nullptr);
-      (coarse ? ctx_.metrics.framesCoarse : ctx_.metrics.framesFull)++;
+      json chosen = {{"rung", quality.rung},
+                     {"scale", quality.scale},
+                     {"mip_levels", quality.mipLevels},
+                     {"pyramid_level", quality.pyramidLevel}};
+      if (budget.targetFps > 0.0) chosen["budget_ms"] = 1000.0 / budget.targetFps;
+      if (budget.active()) chosen["predicted_ms"] = budgetModel_.predictMs(quality.rung, cam->width, cam->height);
+      const double estimated = budgetModel_.estimatedError(quality.rung, budgetScene);
+      json extra = {{"viewport", {cam->width, cam->height}}, {"estimated_error", estimated}, {"chosen", chosen}};
+      if (budget.active() && !quality.full())
+        extra["chosen"]["error_source"] = budgetModel_.calibrated(quality.rung) ? "measured" : "prior";
+      RenderedFrame rendered = renderAndQueue(camera, cam->seq, quality, extra, cam->at,
+                                              bound ? (scaledBound.width ? &scaledBound : bound.get()) : nullptr);
+      budgetModel_.observe(quality.rung, w * h, rendered.frame.stats.ms + rendered.encodeMs, rendered.frame,
+                           double(cam->width) / double(w));
+      // The error of budget frames, measured when the same camera reaches full quality.
+      if (calibrationSeq_ != cam->seq) {
+        calibrationFrames_.clear();
+        calibrationSeq_ = cam->seq;
+      }
+      if (quality.full()) {
+        for (auto& [r, f] : calibrationFrames_) budgetModel_.calibrate(r, upsampledError(f, rendered.frame));
+        calibrationFrames_.clear();
+      } else if (calibrationFrames_.size() < size_t(kBudgetRungs) && !calibrationFrames_.count(quality.rung)) {
+        calibrationFrames_.emplace(quality.rung, std::move(rendered.frame));
+      }
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (renderedSeq_ == cam->seq) {
+          renderedRung_ = quality.rung;
+          // Refinement steps that end before full quality is due (refine_after_ms of rest).
+          const double restMs = std::chrono::duration<double, std::milli>(Clock::now() - cam->at).count();
+          nextRefineRung_ = quality.rung > 0 && budget.active()
+                                ? budgetModel_.refineStep(quality.rung, cam->width, cam->height,
+                                                          ctx_.config.refineAfterMs - restMs)
+                                : 0;
+        }
+      }
+      (quality.full() ? ctx_.metrics.framesFull : ctx_.metrics.framesCoarse)++;
       if (playEnded) stopPlayback(true);
     }
   } catch (const Error& e) {
@@ -653,17 +724,95 @@ void Session::work() {
   }
 }
 
-void Session::renderAndQueue(const Camera& camera, uint32_t seq, bool coarse, const json& extra,
-                             std::optional<Clock::time_point> requested, const DepthBound* bound) {
+FrameBudget::Scene Session::budgetSceneFor(const CameraRequest& cam) const {
+  FrameBudget::Scene s;
+  for (size_t i = 0; i < scene_->desc.objects.size(); ++i) {
+    const ObjectDesc& d = scene_->desc.objects[i];
+    if (scene_->data[i].volume && d.mode == RenderMode::kMip && d.mipLevels == 0) s.exactMip = true;
+    for (int r = 1; r < kBudgetRungs; ++r)
+      s.pyramidLevel[size_t(r)] = std::max(s.pyramidLevel[size_t(r)], pyramidLevelFor(i, cam, kBudgetScales[size_t(r)]));
+  }
+  return s;
+}
+
+// The coarsest pyramid level whose cells are no larger than a frame pixel at the object's
+// centre (0 for tet meshes, label objects, playback and cameras inside the object's depth).
+int Session::pyramidLevelFor(size_t object, const CameraRequest& cam, double scale) const {
+  const std::shared_ptr<const Volume>& volume = scene_->data[object].volume;
+  const ObjectDesc& d = scene_->desc.objects[object];
+  if (!volume || !d.labels.empty() || !d.labelData.empty() || int(object) == stepObject_) return 0;
+  const int levels = pyramidLevels(*volume);
+  if (levels == 0) return 0;
+  const Box3d box = volume->bounds();
+  const Vec3d centre = 0.5 * (box.lo + box.hi);
+  const bool perspective = cam.projection[3][3] == 0.0;
+  const double zEye = -(cam.modelview * Vec4d(centre, 1.0)).z;
+  if (perspective && !(zEye > 0.0)) return 0;
+  const int h = scaledSize(cam.height, scale);
+  const double p11 = std::abs(cam.projection[1][1]);
+  if (!(p11 > 0.0)) return 0;
+  const double pixelWorld = (perspective ? 2.0 * zEye : 2.0) / (p11 * double(h));
+  double cell = 0.0;  // the largest mean cell edge
+  for (int a = 0; a < 3; ++a)
+    cell = std::max(cell, (box.hi[a] - box.lo[a]) / double(volume->dims[size_t(a)] - 1));
+  if (!(cell > 0.0) || !(pixelWorld > cell)) return 0;
+  return std::clamp(int(std::floor(std::log2(pixelWorld / cell))), 0, levels);
+}
+
+std::vector<const ObjectRenderer*> Session::objectsFor(const FrameQuality& q, const Camera& camera) {
   std::vector<const ObjectRenderer*> objects = scene_->objects();
-  if (coarse && !coarseRenderers_.empty())
-    for (size_t i = 0; i < objects.size(); ++i)
-      if (coarseRenderers_[i]) objects[i] = coarseRenderers_[i].get();
+  for (size_t i = 0; i < objects.size(); ++i) {
+    const ObjectDesc& d = scene_->desc.objects[i];
+    const std::shared_ptr<const Volume>& volume = scene_->data[i].volume;
+    if (!volume || int(i) == stepObject_ || q.full()) continue;
+    const int mip = d.mode == RenderMode::kMip && d.mipLevels == 0 ? q.mipLevels : 0;
+    int level = 0;
+    if (q.pyramidLevel > 0) {
+      CameraRequest c;
+      c.modelview = camera.eyeFromWorld();
+      c.projection = camera.clipFromEye();
+      c.width = camera.width();
+      c.height = camera.height();
+      level = pyramidLevelFor(i, c, 1.0);
+    }
+    if (mip == 0 && level == 0) continue;
+    const uint64_t key = (uint64_t(i) << 32) | (uint64_t(level) << 16) | uint64_t(mip);
+    auto it = variantRenderers_.find(key);
+    if (it == variantRenderers_.end()) {
+      ObjectDesc v = d;
+      v.mipLevels = mip ? mip : d.mipLevels;
+      std::shared_ptr<const Volume> data = volume;
+      if (level > 0) {
+        // The level's own range and histogram differ: keep the finest level's window and
+        // default transfer function, and its sample step in world units times 2^level.
+        const FieldData& fine = volume->fieldStep(d.field, d.timeStep);
+        double lo, hi;
+        valueWindow(fine.range(), d, lo, hi);
+        v.windowLo = lo;
+        v.windowHi = hi;
+        if (d.mode == RenderMode::kVolume && v.transferFunction.points.empty())
+          v.transferFunction = defaultGridTransferFunction(fine, d);
+        const PyramidFilter filter = d.mode == RenderMode::kMip ? PyramidFilter::kMax : PyramidFilter::kAverage;
+        data = pyramidVolume(ctx_.accel, volume, d.field, d.timeStep, filter, level);
+        v.timeStep = 0;
+        v.sampleStep = d.sampleStep * volume->minCellSize() * double(1 << level) / data->minCellSize();
+      }
+      it = variantRenderers_.emplace(key, makeGridRenderer(data, v, scene_->desc.lights, ctx_.accel, nullptr)).first;
+    }
+    objects[i] = it->second.get();
+  }
   if (stepObject_ >= 0) {  // playing: the renderer of the object's current step
     const int step = scene_->desc.objects[size_t(stepObject_)].timeStep;
     if (step >= 0 && size_t(step) < stepRenderers_.size() && stepRenderers_[size_t(step)])
       objects[size_t(stepObject_)] = stepRenderers_[size_t(step)].get();
   }
+  return objects;
+}
+
+Session::RenderedFrame Session::renderAndQueue(const Camera& camera, uint32_t seq, const FrameQuality& quality,
+                                               const json& extra, std::optional<Clock::time_point> requested,
+                                               const DepthBound* bound) {
+  std::vector<const ObjectRenderer*> objects = objectsFor(quality, camera);
   RenderOptions options;
   if (bound) options.farBound = bound->depth.data();
   StreamSettings stream;
@@ -672,10 +821,14 @@ void Session::renderAndQueue(const Camera& camera, uint32_t seq, bool coarse, co
     stream = stream_;
     options.screenInterpolation = screenInterpolation_;
   }
-  const Frame frame = renderFrame(objects, camera, options);
-  const uint8_t scale = coarse ? 2 : 1;
+  RenderedFrame out;
+  out.frame = renderFrame(objects, camera, options);
+  const Frame& frame = out.frame;
+  // The tile header's byte holds the scale rounded; the frame message has it exactly.
+  const uint8_t scaleByte = uint8_t(std::clamp(std::lround(quality.scale), 1l, 255l));
   const uint32_t frameId = ++frameId_;
-  EncodedFrame encoded = encodeFrame(frame, stream, frameId, seq, scale, &history_);
+  EncodedFrame encoded = encodeFrame(frame, stream, frameId, seq, scaleByte, &history_);
+  out.encodeMs = encoded.encodeMs;
   ctx_.metrics.renderSeconds.observe(frame.stats.ms / 1000.0);
   ctx_.metrics.encodeSeconds.observe(encoded.encodeMs / 1000.0);
   json header = {{"type", "frame"},
@@ -683,8 +836,9 @@ void Session::renderAndQueue(const Camera& camera, uint32_t seq, bool coarse, co
                  {"seq", seq},
                  {"width", camera.width()},
                  {"height", camera.height()},
-                 {"scale", scale},
-                 {"quality", coarse ? "coarse" : "full"},
+                 {"scale", quality.scale},
+                 {"quality", quality.full() ? "full" : "coarse"},
+                 {"estimated_error", 0.0},
                  {"tiles", encoded.tiles.size()},
                  {"tiles_total", encoded.tilesTotal},
                  {"tile_size", stream.tileSize},
@@ -698,13 +852,14 @@ void Session::renderAndQueue(const Camera& camera, uint32_t seq, bool coarse, co
                  {"interpolated", frame.stats.interpolatedPixels},
                  {"bytes", encoded.bytes},
                  {"depth_bound", bound != nullptr}};
+  header["viewport"] = {camera.width(), camera.height()};
   json times = json::array();
   for (const ObjectDesc& o : scene_->desc.objects) times.push_back(o.timeStep);
   header["time"] = times;
   for (auto it = extra.begin(); it != extra.end(); ++it) header[it.key()] = it.value();
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (closed_) return;
+    if (closed_) return out;
     queueJsonLocked(header);
     if (encoded.tiles.empty()) out_.back().frame = frameId;
     for (auto& t : encoded.tiles) {
@@ -724,6 +879,7 @@ void Session::renderAndQueue(const Camera& camera, uint32_t seq, bool coarse, co
     ++framesQueued_;
   }
   ctx_.wakeNetwork();
+  return out;
 }
 
 void Session::checkBudgetForTrees(const SceneDesc& desc) {
@@ -746,16 +902,7 @@ void Session::rebuildRenderers() {
   const auto start = Clock::now();
   sendJson({{"type", "progress"}, {"stage", "build"}, {"fraction", 0.0}, {"message", "acceleration structures"}});
   makeRenderers(*scene_, ctx_.accel);
-  coarseRenderers_.clear();
-  coarseRenderers_.resize(desc.objects.size());
-  for (size_t i = 0; i < desc.objects.size(); ++i) {
-    // While the camera moves, exact MIP renders with 32 grey levels (thesis 3.17).
-    if (scene_->data[i].volume && desc.objects[i].mode == RenderMode::kMip && desc.objects[i].mipLevels == 0) {
-      ObjectDesc fast = desc.objects[i];
-      fast.mipLevels = 32;
-      coarseRenderers_[i] = makeGridRenderer(scene_->data[i].volume, fast, desc.lights, ctx_.accel, scene_->labelData[i]);
-    }
-  }
+  variantRenderers_.clear();  // budget-frame variants of the old parameters
   const double ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   json done = {{"type", "progress"}, {"stage", "build"}, {"fraction", 1.0}, {"elapsed_ms", ms}};
   done["message"] = std::to_string(ctx_.accel.entries().size() - before) + " structures built";
@@ -903,6 +1050,7 @@ void Session::stopPlayback(bool notify) {
   }
   stepRenderers_.clear();
   stepObject_ = -1;
+  variantRenderers_.clear();  // they were made for the step before the playback
   // The scene's own renderer shows the step the playback stopped at (trees are cached).
   const ObjectDesc& d = scene_->desc.objects[size_t(object)];
   scene_->renderers[size_t(object)] = makeGridRenderer(scene_->data[size_t(object)].volume, d, scene_->desc.lights,

@@ -15,6 +15,7 @@
 #include <chrono>
 #include <deque>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -30,6 +31,7 @@
 #include "net/data_access.h"
 #include "net/metrics.h"
 #include "net/server_config.h"
+#include "render/frame_budget.h"
 #include "render/scene_builder.h"
 #include "util/json_reader.h"
 
@@ -137,8 +139,20 @@ class Session {
   void openScene(SceneDesc desc, std::optional<std::array<int, 2>> viewport);
   void applyParams(const std::vector<nlohmann::json>& updates);
   void rebuildRenderers();
-  void renderAndQueue(const Camera& camera, uint32_t seq, bool coarse, const nlohmann::json& extra,
-                      std::optional<Clock::time_point> requested, const DepthBound* bound = nullptr);
+  struct RenderedFrame {
+    Frame frame;
+    double encodeMs = 0.0;
+  };
+  // Renders with the quality's renderers, encodes and queues the frame; extra keys go into
+  // its header.
+  RenderedFrame renderAndQueue(const Camera& camera, uint32_t seq, const FrameQuality& quality,
+                               const nlohmann::json& extra, std::optional<Clock::time_point> requested,
+                               const DepthBound* bound = nullptr);
+  // The renderers of a frame of this quality: the scene's, the playing step's, or budget
+  // variants (grey levels, pyramid levels; built on first use, kept until parameters change).
+  std::vector<const ObjectRenderer*> objectsFor(const FrameQuality& quality, const Camera& camera);
+  FrameBudget::Scene budgetSceneFor(const CameraRequest& cam) const;
+  int pyramidLevelFor(size_t object, const CameraRequest& cam, double scale) const;
   void sendSummary(const SummaryRequest& r);
   void startPlayback(const PlayRequest& r);
   void stopPlayback(bool notify);
@@ -164,7 +178,13 @@ class Session {
   std::optional<CameraRequest> camera_;
   Clock::time_point previousCameraAt_{};
   uint32_t renderedSeq_ = 0;
-  bool renderedCoarse_ = false;
+  // The rung of the last frame rendered (0: full quality) and the next refinement step of a
+  // resting camera (render/frame_budget.h).
+  static constexpr int kChooseRung = -1;       // work(): the budget picks
+  static constexpr int kLegacyCoarseRung = 2;  // budget off: the fixed coarse frames (scale 2)
+  int renderedRung_ = 0;
+  int nextRefineRung_ = 0;
+  BudgetSettings budget_;  // set_stream target_fps / max_error, the config's stream
   bool haveRendered_ = false;
   bool fullRequested_ = false;
   bool resendAll_ = false;
@@ -180,7 +200,12 @@ class Session {
 
   // worker-only
   std::unique_ptr<BuiltScene> scene_;
-  std::vector<std::unique_ptr<ObjectRenderer>> coarseRenderers_;  // MIP at 32 levels while moving
+  // Budget-frame renderers by (object << 32 | pyramid level << 16 | MIP grey levels).
+  std::map<uint64_t, std::unique_ptr<ObjectRenderer>> variantRenderers_;
+  FrameBudget budgetModel_;
+  // Budget frames of camera calibrationSeq_ by rung, compared with its full frame.
+  std::map<int, Frame> calibrationFrames_;
+  uint32_t calibrationSeq_ = 0;
   // While playing: the played object's renderer per time step (null outside the range);
   // their trees stay in the AccelCache while these hold them.
   std::vector<std::unique_ptr<ObjectRenderer>> stepRenderers_;

@@ -1,0 +1,49 @@
+#include "accel/pyramid_cache.h"
+
+#include <algorithm>
+
+#include "util/error.h"
+
+namespace rs {
+
+namespace {
+
+// What the AccelCache holds for a level: the level's volume.
+struct PyramidLevel {
+  std::shared_ptr<const Volume> volume;
+  uint64_t bytes() const { return volume->memory().total(); }
+};
+
+}  // namespace
+
+int pyramidLevels(const Volume& volume) {
+  std::array<int64_t, 3> d = volume.dims;
+  int levels = 0;
+  while (levels < kMaxPyramidLevel) {
+    std::array<int64_t, 3> next{coarserPoints(d[0]), coarserPoints(d[1]), coarserPoints(d[2])};
+    if (next == d || *std::max_element(next.begin(), next.end()) < 8) break;
+    d = next;
+    ++levels;
+  }
+  return levels;
+}
+
+std::shared_ptr<const Volume> pyramidVolume(AccelCache& cache, const std::shared_ptr<const Volume>& volume,
+                                            const std::string& field, int step, PyramidFilter filter, int level) {
+  level = std::clamp(level, 0, pyramidLevels(*volume));
+  if (level == 0) return volume;
+  const FieldData& key = volume->fieldStep(field, step);
+  const std::string name = std::string("pyramid level ") + std::to_string(level) + " (" + pyramidFilterName(filter) +
+                           ") '" + volume->source + "' field '" + field + "' step " + std::to_string(step);
+  const int variant = (filter == PyramidFilter::kMax ? 100 : 0) + level;
+  auto entry = cache.get<PyramidLevel>(volume, key, variant, name, [&] {
+    // The level below (cached too), then one more halving of its only field.
+    const std::shared_ptr<const Volume> below = pyramidVolume(cache, volume, field, step, filter, level - 1);
+    const int belowStep = level - 1 == 0 ? step : 0;
+    const std::string belowField = level - 1 == 0 ? field : std::string();
+    return PyramidLevel{downsampleVolume(*below, belowField, belowStep, filter)};
+  });
+  return entry->volume;
+}
+
+}  // namespace rs

@@ -1,0 +1,30 @@
+// The multi-resolution pyramid of a grid field step, built lazily and shared by all
+// sessions through the AccelCache (the finest volume owns its levels: they go when it
+// goes). Level 0 is the volume itself; level L is built from level L - 1
+// (data/pyramid.h), once, by the first session that asks. Each level gets its own trees
+// the usual way (its volume is a Volume like any other), so a level costs about 1/8 of the
+// level below plus its trees: all levels together stay below 1/7 of the finest.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "accel/accel_cache.h"
+#include "data/pyramid.h"
+
+namespace rs {
+
+inline constexpr int kMaxPyramidLevel = 4;
+
+// The volume of `level` (0..kMaxPyramidLevel) of field `field`, step `step`; level 0
+// returns `volume`. A level is only built while every axis still shrinks (at least 3
+// points); asking past that returns the coarsest level that exists, so check
+// pyramidLevels() first.
+std::shared_ptr<const Volume> pyramidVolume(AccelCache& cache, const std::shared_ptr<const Volume>& volume,
+                                            const std::string& field, int step, PyramidFilter filter, int level);
+
+// How many levels above 0 the volume has room for (axes shrink while they have > 2 points
+// and the level keeps at least 8 points along its longest axis).
+int pyramidLevels(const Volume& volume);
+
+}  // namespace rs

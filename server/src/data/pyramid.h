@@ -1,0 +1,34 @@
+// One level of a volume's multi-resolution pyramid: half the points per axis, the same
+// bounds. Levels are built from the level below (data/pyramid.cpp) and shared through the
+// AccelCache (render/kernels/grid_pyramid.h), so every session uses the same copies.
+//
+// Points: coarse point j of an axis with n fine points sits on fine point min(2j, n - 1),
+// so m = ceil((n - 1) / 2) + 1 points keep both end planes (an even n gives a last cell of
+// half the width: the grid stays rectilinear and covers the same box). Values:
+//  - kAverage: the separable [1/4 1/2 1/4] filter around the fine point (weights
+//    renormalized at the borders): a low-pass for iso surfaces and volume rendering;
+//  - kMax: the largest fine value within one fine point of it on every axis: every fine
+//    value is covered by some coarse point, so the MIP of the coarse level is never darker
+//    than the maxima it stands for (bright features do not vanish).
+// Integer types are rounded; NaN counts as missing (kAverage ignores it, kMax skips it).
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "data/volume.h"
+
+namespace rs {
+
+enum class PyramidFilter { kAverage, kMax };
+const char* pyramidFilterName(PyramidFilter f);
+
+// Points per axis of the next coarser level of an axis with n points (n >= 2).
+inline int64_t coarserPoints(int64_t n) { return n <= 2 ? n : n / 2 + 1; }
+
+// The next coarser level of one field step of `volume`: a volume with that field only
+// (same name, same scalar type, one time step). Throws rs::Error for a bad field / step.
+std::shared_ptr<Volume> downsampleVolume(const Volume& volume, const std::string& field, int step,
+                                         PyramidFilter filter);
+
+}  // namespace rs
