@@ -61,6 +61,10 @@ export interface StreamSettings {
   /** Thresholded screen interpolation (thesis 5.7.4.2), 8-bit colour units, 0 = off. */
   screen_interpolation?: number;
   refine_after_ms?: number;
+  /** Frames per second the server aims at while the camera moves (0..240, 0 = off). */
+  target_fps?: number;
+  /** Largest estimated error the server may trade for speed (0..1, 0 = off). */
+  max_error?: number;
 }
 
 export interface WelcomeMsg {
@@ -90,6 +94,13 @@ export interface FrameMsg {
   depth_bound?: boolean;
   /** The time step each object was rendered at (frames of a playback are keyed by it). */
   time?: number[];
+  /** The camera viewport [W, H] the frame is for: ceil(W / scale) x ceil(H / scale)
+   * texels cover it (scale may be non-integer); absent from older servers (W = width x scale). */
+  viewport?: [number, number];
+  /** The server's estimate of the frame's error against the full-quality frame. */
+  estimated_error?: number;
+  /** What the server's time budget chose for this frame. */
+  chosen?: { scale: number; mip_levels?: number; sample_step?: number; pyramid_level?: number };
 }
 export interface SummaryMsg {
   type: 'summary'; object: number; kind: 'grid' | 'tetmesh'; scalar_type: string; range: [number, number];
@@ -270,7 +281,8 @@ const kMessageChecks: Record<string, { required: string[]; fields: Record<string
   set_stream: {
     required: [],
     fields: { tile_size: int(8, 1024), color: oneOf(kColorEncodings), jpeg_quality: int(1, 100), depth: oneOf(kDepthEncodings), depth_compression: oneOf(kDepthCompressions), progressive: bool,
-      screen_interpolation: int(0, 255) },
+      screen_interpolation: int(0, 255), target_fps: (v) => (typeof v === 'number' && v >= 0 && v <= 240 ? null : 'a number in 0..240 (0 = off)'),
+      max_error: (v) => (typeof v === 'number' && v >= 0 && v <= 1 ? null : 'a number in 0..1 (0 = off)') },
   },
   request_frame: { required: [], fields: { all: bool } },
   render_path: {
