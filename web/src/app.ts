@@ -2,8 +2,9 @@
 //
 // Per displayed frame (requestAnimationFrame):
 //  1. particles advance (transform feedback);
-//  2. at most one set_camera goes out, only if the camera changed (semi-transparent modes
-//     send the RSDB depth bound of the local geometry first, same seq);
+//  2. at most one set_camera goes out, only if the camera changed; semi-transparent modes
+//     follow it with the RSDB depth bound of the local geometry (same seq) as soon as its
+//     asynchronous read-back is done (pumpBound), never waiting for the GPU;
 //  3. the oldest decoded server frame is uploaded and becomes the one shown (the session
 //     worker holds the socket and decodes tiles as they arrive: frame_pipeline.ts);
 //  4. the picture is drawn, if anything in it changed: opaque modes merge the server's
@@ -24,7 +25,7 @@ import { OrbitCamera, type Bounds } from './math/orbit_camera';
 import type { ViewCamera } from './math/view_camera';
 import type { Vec3 } from './math/mat4';
 import type { ProjectionKind } from './math/depth';
-import { ServerLayer, type ShownFrame } from './render/server_layer';
+import { ServerLayer, texelOfPixel, type ShownFrame } from './render/server_layer';
 import { FramePipeline, streamCodecs, type FrameTiming } from './render/frame_pipeline';
 import { Overlays, type OverlayOptions } from './render/overlays';
 import { ParticleSystem, decodeBase64 } from './render/particles';
@@ -80,13 +81,16 @@ export interface ProbeResult {
 
 const kMaxRecords = 4000;
 
+/** What a depth bound read-back is for: the camera's seq (and whether it still applies). */
+interface BoundTag { seq: number; generation: number }
+
 export class App {
   readonly gl: WebGL2RenderingContext;
   readonly layer: ServerLayer;
   readonly pipeline: FramePipeline;
   readonly overlays: Overlays;
   readonly particles: ParticleSystem;
-  readonly localDepth: LocalDepth;
+  readonly localDepth: LocalDepth<BoundTag>;
   private readonly timer: GpuTimer;
   conn: SessionConnection | null = null;
   /** Where tiles are decoded: the session worker, or the main thread (?decode=main). */
@@ -111,13 +115,21 @@ export class App {
   seq = 0;
   private sentCameraVersion = -1;
   private sentView: ViewCamera | null = null;
-  private sendingCamera = false;
   private readonly cameraSentAt = new Map<number, number>();
+  /** The camera drawn last (tests and benchmarks read it). */
+  lastDrawnView: ViewCamera | null = null;
 
   boundEnabled = true;
   boundSupported = true;
   private boundInFlight: { seq: number; at: number } | null = null;
   private boundGeometryVersion = -1;
+  /** The newest camera whose bound is still to be read back, if any. */
+  private boundWanted: { seq: number; view: ViewCamera } | null = null;
+  /** Bounds read back and being encoded / sent (in order, through boundChain). */
+  private boundEncoding = 0;
+  private boundChain: Promise<void> = Promise.resolve();
+  /** Bumped when bounds in flight no longer apply (new scene, bound off). */
+  private boundGeneration = 0;
   boundActive = false;
   boundsSent = 0;
   boundBytes = 0;
@@ -152,7 +164,7 @@ export class App {
     this.layer = new ServerLayer(gl);
     this.overlays = new Overlays(gl);
     this.particles = new ParticleSystem(gl);
-    this.localDepth = new LocalDepth(gl);
+    this.localDepth = new LocalDepth<BoundTag>(gl);
     const query = new URLSearchParams(globalThis.location?.search ?? '');
     // GPU timer queries only when asked for (?gputimer=1, the benchmark): reading their
     // results is a synchronous round trip to the GPU process every frame.
@@ -317,6 +329,7 @@ export class App {
     this.sentCameraVersion = -1;
     this.boundInFlight = null;
     this.boundActive = false;
+    this.dropBounds();
     this.pendingParams = [];
     const o = m.objects[this.objectIndex] ?? m.objects[0];
     this.objectIndex = m.objects[this.objectIndex] ? this.objectIndex : 0;
@@ -544,49 +557,75 @@ export class App {
   private maybeSendCamera(): void {
     const cam = this.camera;
     const conn = this.conn;
-    if (!cam || !this.opened || !conn?.open || this.sendingCamera) return;
+    if (!cam || !this.opened || !conn?.open) return;
     const semi = this.semiBoundWanted();
     if (cam.version !== this.sentCameraVersion) {
-      const version = cam.version;
       const view = cam.view();
       const seq = ++this.seq;
-      const send = () => {
-        conn.send(setCameraMsg(seq, view.eyeFromWorld, view.clipFromEye, [view.width, view.height]));
-        this.cameraSentAt.set(seq, performance.now());
-        if (this.cameraSentAt.size > 200) this.cameraSentAt.delete(this.cameraSentAt.keys().next().value!);
-        this.sentCameraVersion = version;
-        this.sentView = view;
-      };
-      if (semi) {
-        // The bound must be on the wire before its set_camera (same seq).
-        this.sendingCamera = true;
-        this.sendBound(view, seq).then(send, (e) => { this.reportError(`depth bound: ${(e as Error).message}`); send(); })
-          .finally(() => { this.sendingCamera = false; });
-      } else send();
-    } else if (semi && this.sentView && this.geometryVersion !== this.boundGeometryVersion && !this.boundInFlight) {
+      conn.send(setCameraMsg(seq, view.eyeFromWorld, view.clipFromEye, [view.width, view.height]));
+      this.cameraSentAt.set(seq, performance.now());
+      if (this.cameraSentAt.size > 200) this.cameraSentAt.delete(this.cameraSentAt.keys().next().value!);
+      this.sentCameraVersion = cam.version;
+      this.sentView = view;
+      // Its bound follows when read back; a newer camera replaces a bound not yet started.
+      if (semi) this.boundWanted = { seq, view };
+    } else if (semi && this.sentView && this.geometryVersion !== this.boundGeometryVersion && !this.boundInFlight && !this.boundWanted &&
+        this.localDepth.readsInFlight === 0 && this.boundEncoding === 0) {
       // Camera resting, local geometry moved: a new bound for the seq shown re-renders it.
-      this.sendingCamera = true;
-      this.sendBound(this.sentView, this.seq).catch((e) => this.reportError(`depth bound: ${(e as Error).message}`))
-        .finally(() => { this.sendingCamera = false; });
+      this.boundWanted = { seq: this.seq, view: this.sentView };
     } else if (!semi && this.boundActive && this.boundSupported) {
       this.boundActive = false;
+      this.dropBounds();
       this.sendClearBound();
+    }
+    if (!semi) this.boundWanted = null;
+    this.pumpBound(semi);
+  }
+
+  /** Forgets bounds being read back or encoded (they no longer apply). */
+  private dropBounds(): void {
+    this.boundGeneration++;
+    this.boundWanted = null;
+    this.localDepth.cancel();
+  }
+
+  /**
+   * Sends the bounds whose read-back finished (also for cameras replaced meanwhile: the
+   * server takes the newest bound that fits the frame it renders), and starts the read-back
+   * for the newest camera that wants one. One bound at a time is read back and at most one
+   * waits to be encoded, so bounds go out as fast as this machine reads and deflates
+   * them, in seq order, and the resting camera's bound always follows its set_camera.
+   */
+  private pumpBound(semi: boolean): void {
+    for (const r of this.localDepth.poll()) {
+      if (!semi || r.tag.generation !== this.boundGeneration) continue;
+      this.lastBoundDepth = r.depth;
+      const { seq, generation } = r.tag;
+      this.boundEncoding++;
+      this.boundChain = this.boundChain
+        .then(() => this.sendBound(seq, r.width, r.height, r.depth, generation))
+        .catch((e) => this.reportError(`depth bound: ${(e as Error).message}`))
+        .finally(() => { this.boundEncoding--; });
+    }
+    const wanted = this.boundWanted;
+    if (!semi || !wanted || this.localDepth.readsInFlight > 0 || this.boundEncoding > 1) return;
+    const geometry = this.geometryVersion;
+    this.localDepth.render(wanted.view, () => this.drawLocalOpaque(wanted.view));
+    if (this.localDepth.startRead({ seq: wanted.seq, generation: this.boundGeneration })) {
+      this.boundWanted = null;
+      this.boundGeometryVersion = geometry;
     }
   }
 
-  private async sendBound(view: ViewCamera, seq: number): Promise<void> {
-    const geometry = this.geometryVersion;
-    this.localDepth.render(view, () => this.drawLocalOpaque(view));
-    const depth = this.localDepth.readLinear();
-    this.lastBoundDepth = depth;
-    const msg = await encodeDepthBound({ seq, width: view.width, height: view.height, depth },
+  private async sendBound(seq: number, width: number, height: number, depth: Float32Array, generation: number): Promise<void> {
+    const msg = await encodeDepthBound({ seq, width, height, depth },
       { encoding: BoundEncoding.Uint16, compression: BoundCompression.Deflate, deflate: deflateWithStreams });
+    if (generation !== this.boundGeneration) return;
     const bytes = msg.byteLength; // sendBinary may transfer (detach) the buffer
     if (!this.conn?.sendBinary(msg)) return;
     this.boundsSent++;
     this.boundBytes += bytes;
     this.boundInFlight = { seq, at: performance.now() };
-    this.boundGeometryVersion = geometry;
     this.boundActive = true;
   }
 
@@ -663,11 +702,13 @@ export class App {
     const firstShow = !!shown && shown.msg.frame !== this.lastDrawnFrame;
     if (firstShow) this.timer.begin(shown!.msg.frame);
     const t0 = performance.now();
+    this.lastDrawnView = view;
+    const bounds = this.opened?.bounds;
     if (this.isSemiTransparent()) {
       this.drawLocal(view);
-      this.lastDrawKind = this.layer.draw(view, { writeDepth: false, exactCamera: exact });
+      this.lastDrawKind = this.layer.draw(view, { writeDepth: false, exactCamera: exact, bounds });
     } else {
-      this.lastDrawKind = this.layer.draw(view, { writeDepth: true, exactCamera: exact });
+      this.lastDrawKind = this.layer.draw(view, { writeDepth: true, exactCamera: exact, bounds });
     }
     const mergeCpuMs = performance.now() - t0;
     if (firstShow) this.timer.end();
@@ -725,7 +766,7 @@ export class App {
     const shown = this.layer.shown;
     if (dc) this.localDepth.render(dc.view, () => this.drawLocalOpaque(dc.view));
     const locals = points.map(([x, y]) => (dc ? this.localDepth.readPixel(x, y) : { rgba: [0, 0, 0, 0], depth: Infinity }));
-    const servers = points.map(([x, y]) => (shown ? this.layer.readTexel(Math.floor(x / shown.msg.scale), Math.floor(y / shown.msg.scale)) : null));
+    const servers = points.map(([x, y]) => (shown ? this.layer.readTexel(...texelOfPixel(shown.msg, x, y)) : null));
     this.draw();
     const gl = this.gl;
     return points.map(([x, y], i) => {

@@ -79,6 +79,7 @@ export class Program {
   int(name: string, v: number): this { this.gl.uniform1i(this.location(name), v); return this; }
   float(name: string, v: number): this { this.gl.uniform1f(this.location(name), v); return this; }
   vec2(name: string, x: number, y: number): this { this.gl.uniform2f(this.location(name), x, y); return this; }
+  ivec2(name: string, x: number, y: number): this { this.gl.uniform2i(this.location(name), x, y); return this; }
   vec3(name: string, v: ArrayLike<number>): this { this.gl.uniform3f(this.location(name), v[0], v[1], v[2]); return this; }
   vec4(name: string, v: ArrayLike<number>): this { this.gl.uniform4f(this.location(name), v[0], v[1], v[2], v[3]); return this; }
   mat4(name: string, m: ArrayLike<number>): this {

@@ -31,6 +31,19 @@ export class OrbitCamera {
   bounds: Bounds = { min: [-1, -1, -1], max: [1, 1, 1] };
   /** Incremented on every change, so a frame loop can tell if the camera moved. */
   version = 0;
+  /** Exact matrices to show instead of the orbit's (benchmarks revisit a camera they saw);
+   * any orbit, pan, zoom or projection change goes back to the orbit. */
+  private pinned: { modelview: number[]; projection: number[] } | null = null;
+
+  /** Shows exactly this modelview and projection until the camera is next moved. */
+  pin(modelview: ArrayLike<number>, projection: ArrayLike<number>): void {
+    this.pinned = { modelview: Array.from(modelview), projection: Array.from(projection) };
+    this.version++;
+  }
+
+  private unpin(): void {
+    this.pinned = null;
+  }
 
   /** Starts from a camera the server proposed (opened.camera) and the scene bounds. */
   static fromMatrices(modelview: ArrayLike<number>, projection: ArrayLike<number>, width: number, height: number, bounds: Bounds): OrbitCamera {
@@ -75,6 +88,7 @@ export class OrbitCamera {
   /** Turntable rotation: yaw about worldUp, then pitch about the camera's right axis (radians). */
   orbit(yaw: number, pitch: number): void {
     if (!Number.isFinite(yaw) || !Number.isFinite(pitch) || (yaw === 0 && pitch === 0)) return;
+    this.unpin();
     let dir = rotate(this.offsetDir, this.worldUp, -yaw);
     const right = normalize(cross(this.worldUp, dir));
     // Keep the angle between dir and the pole inside [kMinPoleAngle, pi - kMinPoleAngle].
@@ -88,6 +102,7 @@ export class OrbitCamera {
   /** Moves the target in the view plane by a number of pixels. */
   pan(dxPixels: number, dyPixels: number): void {
     if (dxPixels === 0 && dyPixels === 0) return;
+    this.unpin();
     const worldPerPixel = (2 * this.halfHeightAtTarget()) / this.height;
     const view = this.modelview();
     const worldFromEye = invert(view);
@@ -100,6 +115,7 @@ export class OrbitCamera {
   /** factor < 1 zooms in. The distance stays within sensible multiples of the scene size. */
   zoom(factor: number): void {
     if (!(factor > 0) || factor === 1) return;
+    this.unpin();
     const r = boundsRadius(this.bounds);
     this.distance = Math.min(Math.max(this.distance * factor, r * 0.02), r * 50);
     this.version++;
@@ -107,6 +123,7 @@ export class OrbitCamera {
 
   setViewport(width: number, height: number): void {
     if (width === this.width && height === this.height) return;
+    this.unpin();
     this.width = width;
     this.height = height;
     this.version++;
@@ -114,6 +131,7 @@ export class OrbitCamera {
 
   setKind(kind: ProjectionKind): void {
     if (kind === this.kind) return;
+    this.unpin();
     this.kind = kind;
     this.version++;
   }
@@ -153,6 +171,7 @@ export class OrbitCamera {
   }
 
   view(): ViewCamera {
+    if (this.pinned) return new ViewCamera(this.pinned.modelview, this.pinned.projection, this.width, this.height);
     return new ViewCamera(this.modelview(), this.projection(), this.width, this.height);
   }
 }

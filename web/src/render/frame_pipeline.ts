@@ -83,6 +83,9 @@ export class FramePipeline {
   keepTiles = false;
   lastFrameTiles: ArrayBuffer[] = [];
   private currentTiles: ArrayBuffer[] = [];
+  /** Tests: while set, decoded frames wait in `ready` and the shown picture stays (so a
+   * test can move the camera and read the reprojection); they are shown once it clears. */
+  hold = false;
   /** Bumped when a frame starts over (new scene / stream): queued frames are dropped. */
   private generation = 0;
 
@@ -180,6 +183,7 @@ export class FramePipeline {
    * and the ones before the newest kMaxReady - 1 if more wait. Returns frames committed.
    */
   uploadReady(): number {
+    if (this.hold) return 0;
     let n = 0;
     while (this.ready.length > 0 && (n === 0 || this.ready.length >= kMaxReady)) {
       const r = this.ready.shift()!;

@@ -2,6 +2,11 @@
 // 2.5.3, implicit merge) and for probes. Local geometry is drawn into an offscreen
 // framebuffer (RGBA8 colour + 32-bit float depth texture); a full-screen pass turns the
 // window depth into linear depth (-z_eye) in an R32F target that is read back.
+//
+// The read-back is asynchronous: readPixels into a pixel pack buffer, a fence, and the
+// frame loop polls the fence in later ticks (clientWaitSync with a zero timeout) before
+// getBufferSubData, so the page never waits for the GPU (a synchronous readPixels of the
+// whole target stalls the GPU process: "GPU stall due to ReadPixels").
 import { Program } from '../gl/program';
 import { createFramebuffer } from '../gl/framebuffer';
 import { createTexture2D } from '../gl/texture';
@@ -22,7 +27,22 @@ void main() {
   outLinear = vec4(L, 0.0, 0.0, 1.0);
 }`;
 
-export class LocalDepth {
+/** A read-back in flight: its pixel pack buffer, fence and the caller's tag. */
+interface PendingRead<Tag> {
+  slot: PackBuffer;
+  sync: WebGLSync;
+  width: number;
+  height: number;
+  format: number;
+  tag: Tag;
+}
+
+interface PackBuffer { buffer: WebGLBuffer; bytes: number }
+
+/** Read-backs in flight at most (each holds a pixel pack buffer of the viewport). */
+const kMaxReadsInFlight = 2;
+
+export class LocalDepth<Tag = unknown> {
   width = 0;
   height = 0;
   private color: WebGLTexture | null = null;
@@ -32,8 +52,9 @@ export class LocalDepth {
   private linearFb: WebGLFramebuffer | null = null;
   private readonly program: Program;
   private readonly pass: FullscreenPass;
-  private readBuffer = new Float32Array(0);
   private readFormat = 0;
+  private readonly pending: PendingRead<Tag>[] = [];
+  private readonly freeBuffers: PackBuffer[] = [];
 
   constructor(private readonly gl: WebGL2RenderingContext) {
     this.program = new Program(gl, kFullscreenVertexShader, kLinearize);
@@ -58,7 +79,6 @@ export class LocalDepth {
     const type = gl.getParameter(gl.IMPLEMENTATION_COLOR_READ_TYPE) as number;
     this.readFormat = fmt === gl.RED && type === gl.FLOAT ? gl.RED : gl.RGBA;
     gl.bindFramebuffer(gl.FRAMEBUFFER, null);
-    this.readBuffer = new Float32Array(width * height * (this.readFormat === gl.RED ? 1 : 4));
   }
 
   /** Draws the local opaque geometry (drawLocal) for the camera into the offscreen buffers. */
@@ -84,20 +104,77 @@ export class LocalDepth {
     gl.bindFramebuffer(gl.FRAMEBUFFER, null);
   }
 
-  /** Linear depth, rows from the TOP (RSDB order), +inf where there is no local geometry. */
-  readLinear(): Float32Array {
+  /** Read-backs started and not yet returned by poll(). */
+  get readsInFlight(): number {
+    return this.pending.length;
+  }
+
+  /**
+   * Starts reading the linear depth of the last render() back, tagged; false when
+   * kMaxReadsInFlight are in flight already. poll() returns it when the GPU is done.
+   */
+  startRead(tag: Tag): boolean {
+    if (this.pending.length >= kMaxReadsInFlight || !this.linearFb) return false;
     const gl = this.gl;
     const w = this.width, h = this.height;
-    gl.bindFramebuffer(gl.FRAMEBUFFER, this.linearFb);
-    gl.readPixels(0, 0, w, h, this.readFormat, gl.FLOAT, this.readBuffer);
-    gl.bindFramebuffer(gl.FRAMEBUFFER, null);
-    const stride = this.readFormat === gl.RED ? 1 : 4;
-    const out = new Float32Array(w * h);
-    for (let y = 0; y < h; ++y) {
-      const src = (h - 1 - y) * w; // GL rows run from the bottom
-      for (let x = 0; x < w; ++x) out[y * w + x] = this.readBuffer[(src + x) * stride];
+    const bytes = w * h * 4 * (this.readFormat === gl.RED ? 1 : 4);
+    let slot = this.freeBuffers.pop();
+    if (!slot) slot = { buffer: gl.createBuffer()!, bytes: 0 };
+    gl.bindBuffer(gl.PIXEL_PACK_BUFFER, slot.buffer);
+    if (slot.bytes !== bytes) {
+      gl.bufferData(gl.PIXEL_PACK_BUFFER, bytes, gl.STREAM_READ);
+      slot.bytes = bytes;
     }
-    return out;
+    gl.bindFramebuffer(gl.FRAMEBUFFER, this.linearFb);
+    gl.readPixels(0, 0, w, h, this.readFormat, gl.FLOAT, 0);
+    gl.bindFramebuffer(gl.FRAMEBUFFER, null);
+    gl.bindBuffer(gl.PIXEL_PACK_BUFFER, null);
+    const sync = gl.fenceSync(gl.SYNC_GPU_COMMANDS_COMPLETE, 0);
+    if (!sync) {
+      this.freeBuffers.push(slot);
+      return false;
+    }
+    gl.flush();
+    this.pending.push({ slot, sync, width: w, height: h, format: this.readFormat, tag });
+    return true;
+  }
+
+  /**
+   * The read-backs the GPU has finished, oldest first, without waiting: linear depth,
+   * rows from the TOP (RSDB order), +inf where there is no local geometry.
+   */
+  poll(): { depth: Float32Array; width: number; height: number; tag: Tag }[] {
+    const gl = this.gl;
+    const done: { depth: Float32Array; width: number; height: number; tag: Tag }[] = [];
+    while (this.pending.length > 0) {
+      const r = this.pending[0];
+      const status = gl.clientWaitSync(r.sync, 0, 0);
+      if (status !== gl.ALREADY_SIGNALED && status !== gl.CONDITION_SATISFIED) break;
+      this.pending.shift();
+      gl.deleteSync(r.sync);
+      const stride = r.format === gl.RED ? 1 : 4;
+      const raw = new Float32Array(r.width * r.height * stride);
+      gl.bindBuffer(gl.PIXEL_PACK_BUFFER, r.slot.buffer);
+      gl.getBufferSubData(gl.PIXEL_PACK_BUFFER, 0, raw);
+      gl.bindBuffer(gl.PIXEL_PACK_BUFFER, null);
+      this.freeBuffers.push(r.slot);
+      const out = new Float32Array(r.width * r.height);
+      for (let y = 0; y < r.height; ++y) {
+        const src = (r.height - 1 - y) * r.width; // GL rows run from the bottom
+        for (let x = 0; x < r.width; ++x) out[y * r.width + x] = raw[(src + x) * stride];
+      }
+      done.push({ depth: out, width: r.width, height: r.height, tag: r.tag });
+    }
+    return done;
+  }
+
+  /** Forgets the read-backs in flight (a new scene, a mode without a bound). */
+  cancel(): void {
+    const gl = this.gl;
+    for (const r of this.pending.splice(0)) {
+      gl.deleteSync(r.sync);
+      this.freeBuffers.push(r.slot);
+    }
   }
 
   /** Local colour and linear depth at pixel (x, y from the top), after render(). */

@@ -15,8 +15,17 @@
 //  - composite (semi-transparent modes): premultiplied server colour over the local
 //    geometry already drawn; the server cut its rays at our depth bound (thesis 2.5.3);
 //  - reproject (camera moved, waiting for the server): a grid mesh over the last frame's
-//    pixels, unprojected with its camera and projected with the current one; background
-//    pixels and depth discontinuities are discarded.
+//    pixels, unprojected with its camera and projected with the current one. It never
+//    loses the picture: background texels stay background, object texels are all drawn.
+//    Surface modes (per-pixel depth) draw the mesh cut at depth jumps with true depths,
+//    then the same mesh uncut (a rubber sheet) pushed to the back of the depth range, so
+//    what the cut leaves open (disocclusions) is filled from the neighbouring surfaces.
+//    Modes without a surface depth (MIP, volume, x-ray, average) warp over a proxy that
+//    keeps every pixel: the midpoint of each ray's chord through the bounding box.
+//
+// Frames may be coarse at any scale: a frame of width x height texels covers the camera
+// viewport W x H of msg.viewport (older servers: size x scale), pixel p in texel
+// floor(p * width / W).
 import { Program } from '../gl/program';
 import { createTexture2D, setRawUnpack } from '../gl/texture';
 import { createFramebuffer } from '../gl/framebuffer';
@@ -46,6 +55,7 @@ interface Picture {
 
 export interface ShownFrame {
   msg: FrameMsg;
+  /** The frame's camera, with the viewport it is for (msg.viewport, else size x scale). */
   camera: ViewCamera;
   /** Colour encoding and whether depth came with the tiles of this picture. */
   jpeg: boolean;
@@ -77,16 +87,17 @@ vec4 serverColor(vec4 c) {
 }
 
 const kMergeBody = `
-uniform int uScale;
-uniform int uViewportHeight;
+uniform ivec2 uFrameViewport; // the frame camera's viewport (pixels), = the current one here
+layout(location = 0) out vec4 outColor;
 uniform float uA;
 uniform float uB;
-layout(location = 0) out vec4 outColor;
 void main() {
   // Server rows run from the top; gl_FragCoord.y from the bottom.
-  ivec2 texel = ivec2(int(gl_FragCoord.x), uViewportHeight - 1 - int(gl_FragCoord.y));
+  ivec2 texel = ivec2(int(gl_FragCoord.x), uFrameViewport.y - 1 - int(gl_FragCoord.y));
 #if SCALED
-  texel = min(texel / uScale, textureSize(uColor, 0) - 1);
+  // Viewport pixel p lies in texel floor(p * size / viewport): ceil(W / scale) texels
+  // cover W pixels, for any scale (integer arithmetic: exact).
+  texel = min((texel * textureSize(uColor, 0)) / uFrameViewport, textureSize(uColor, 0) - 1);
 #endif
 #if HAS_DEPTH
   float L = texelFetch(uDepth, texel, 0).r;
@@ -110,65 +121,145 @@ void main() {
 }`;
 
 // The reprojection mesh: one vertex per grid point (every uStep-th texel), two triangles
-// per cell from an index buffer, so each vertex is unprojected once.
+// per cell from an index buffer, so each vertex is unprojected once. Positions are in
+// texel units (texel t spans [t, t + 1)): inner grid points sit on texel centres, the
+// outer ones on the frame's edges, so the mesh covers the whole frame.
+//
+// Depth per vertex:
+//  PROXY 0 (surfaces): the texel's linear depth; a background vertex takes the nearest of
+//    its eight neighbours' depths one cell away (so cells on a silhouette move with the
+//    surface), else the depth of the bounds' centre. With CUT, a vertex next to a relative
+//    depth jump is invalid and its triangles are not drawn (true depths, depth tested).
+//  PROXY 1 (no surface depth: MIP, volume, x-ray, average): the midpoint of the frame
+//    ray's chord through the bounding box, or for rays that miss it the plane through the
+//    box centre facing the frame camera. Smooth, so nothing folds or tears.
 const kReprojectVertexBody = `
-uniform int uGridPointsX;     // grid points in x
+uniform int uGridPointsX;     // grid points in x and y
+uniform int uGridPointsY;
 uniform int uStep;            // texels per cell
-uniform int uScale;           // frame scale (1 or 2)
+uniform vec2 uPixelsPerTexel; // frame viewport / frame size (the scale, maybe non-integer)
 uniform vec2 uViewport;       // the frame camera's viewport (pixels)
 uniform mat4 uClipFromFrameEye;
 uniform vec4 uPxy;            // frame projection P[0], P[1], P[4], P[5]
 uniform vec4 uPzw;            // P[8], P[9], P[12], P[13]
-uniform bool uPerspective;
-uniform float uFar;
+uniform float uCentreDepth;   // linear depth of the bounds' centre for the frame camera
+#if CUT
 uniform float uMaxRelativeJump;
-out vec2 vUv;
 out float vValid;
+#endif
+#if PROXY == 1
+uniform mat4 uWorldFromFrameEye;
+uniform vec3 uBoxMin;
+uniform vec3 uBoxMax;
+uniform float uNear;
+#endif
+out vec2 vTexel;
 
 vec3 eyePointAt(vec2 ndc, float zEye) {
-  float w = uPerspective ? -zEye : 1.0;
+#if PERSPECTIVE
+  float w = -zEye;
+#else
+  float w = 1.0;
+#endif
   vec2 rhs = vec2(ndc.x * w - uPzw.x * zEye - uPzw.z, ndc.y * w - uPzw.y * zEye - uPzw.w);
   float det = uPxy.x * uPxy.w - uPxy.z * uPxy.y;
   return vec3((rhs.x * uPxy.w - uPxy.z * rhs.y) / det, (uPxy.x * rhs.y - uPxy.y * rhs.x) / det, zEye);
 }
 
+#if PROXY == 0
 float depthAt(ivec2 t, ivec2 size) {
   return texelFetch(uDepth, clamp(t, ivec2(0), size - 1), 0).r;
 }
+#else
+float boxDepth(vec2 ndc) {
+  // The frame's ray through this point: origin + t dir is at linear depth t.
+#if PERSPECTIVE
+  vec3 a = vec3(0.0);
+#else
+  vec3 a = eyePointAt(ndc, 0.0);
+#endif
+  vec3 o = (uWorldFromFrameEye * vec4(a, 1.0)).xyz;
+  vec3 d = (uWorldFromFrameEye * vec4(eyePointAt(ndc, -1.0) - a, 0.0)).xyz;
+  // Axis-parallel rays: a tiny component instead of a division by zero.
+  d += vec3(lessThan(abs(d), vec3(1e-20))) * 1e-20;
+  vec3 t0 = (uBoxMin - o) / d, t1 = (uBoxMax - o) / d;
+  vec3 lo = min(t0, t1), hi = max(t0, t1);
+  float tNear = max(max(lo.x, lo.y), max(lo.z, uNear));
+  float tFar = min(min(hi.x, hi.y), hi.z);
+  return tFar > tNear ? 0.5 * (tNear + tFar) : uCentreDepth;
+}
+#endif
 
 void main() {
   ivec2 g = ivec2(gl_VertexID % uGridPointsX, gl_VertexID / uGridPointsX);
   ivec2 size = textureSize(uDepth, 0);
-  ivec2 texel = min(g * uStep, size - 1);
-  float L = depthAt(texel, size);
-  // Neighbours one cell away: a vertex next to a silhouette is not part of the surface.
-  float n0 = depthAt(texel + ivec2(uStep, 0), size), n1 = depthAt(texel - ivec2(uStep, 0), size);
-  float n2 = depthAt(texel + ivec2(0, uStep), size), n3 = depthAt(texel - ivec2(0, uStep), size);
-  float lo = min(min(L, n0), min(min(n1, n2), n3));
-  float hi = max(max(L, n0), max(max(n1, n2), n3));
-  bool valid = hi < 3.0e38 && (hi - lo) <= uMaxRelativeJump * lo;
-  float linearDepth = L < 3.0e38 ? L : uFar;
-  vec2 window = (vec2(texel) + 0.5) * float(uScale);          // frame viewport pixels, y down
+  vec2 p = vec2(g * uStep) + 0.5;
+  p = mix(p, vec2(0.0), vec2(equal(g, ivec2(0))));
+  p = mix(p, vec2(size), vec2(equal(g, ivec2(uGridPointsX - 1, uGridPointsY - 1))));
+  vec2 window = p * uPixelsPerTexel;                              // frame viewport pixels, y down
   vec2 ndc = vec2(2.0 * window.x / uViewport.x - 1.0, 1.0 - 2.0 * window.y / uViewport.y);
-  vec3 eye = eyePointAt(ndc, -linearDepth);
-  gl_Position = uClipFromFrameEye * vec4(eye, 1.0);
-  vUv = (vec2(texel) + 0.5) / vec2(size);
-  vValid = valid ? 1.0 : 0.0;
+#if PROXY == 0
+  ivec2 texel = clamp(ivec2(p), ivec2(0), size - 1);
+  float L = depthAt(texel, size);
+  float n[8];
+  n[0] = depthAt(texel + ivec2(uStep, 0), size);
+  n[1] = depthAt(texel - ivec2(uStep, 0), size);
+  n[2] = depthAt(texel + ivec2(0, uStep), size);
+  n[3] = depthAt(texel - ivec2(0, uStep), size);
+  n[4] = depthAt(texel + ivec2(uStep, uStep), size);
+  n[5] = depthAt(texel - ivec2(uStep, uStep), size);
+  n[6] = depthAt(texel + ivec2(uStep, -uStep), size);
+  n[7] = depthAt(texel + ivec2(-uStep, uStep), size);
+  float nearest = min(min(min(n[0], n[1]), min(n[2], n[3])), min(min(n[4], n[5]), min(n[6], n[7])));
+  float depth = !noHit(L) ? L : (!noHit(nearest) ? nearest : uCentreDepth);
+#if CUT
+  // Background neighbours do not cut: their texels are discarded per fragment.
+  float lo = depth, hi = depth;
+  for (int i = 0; i < 8; ++i) {
+    if (!noHit(n[i])) { lo = min(lo, n[i]); hi = max(hi, n[i]); }
+  }
+  vValid = (hi - lo) <= uMaxRelativeJump * lo ? 1.0 : 0.0;
+#endif
+#else
+  float depth = boxDepth(ndc);
+#endif
+  gl_Position = uClipFromFrameEye * vec4(eyePointAt(ndc, -depth), 1.0);
+  vTexel = p;
 }`;
 
+// Background texels stay background (the nearest texel decides, as in the merge pass);
+// every object texel the mesh covers is drawn, its colour filtered between texels.
 const kReprojectFragmentBody = `
-in vec2 vUv;
+in vec2 vTexel;
+#if CUT
 in float vValid;
+#endif
+uniform vec2 uInvSize;
 layout(location = 0) out vec4 outColor;
 void main() {
+#if CUT
   if (vValid < 0.999) discard;
-  vec4 c = serverColor(texture(uColor, vUv));
-  if (c.a <= 0.0) discard;
-  outColor = c;
+#endif
+  ivec2 t = clamp(ivec2(vTexel), ivec2(0), textureSize(uColor, 0) - 1);
+#if HAS_DEPTH
+  if (noHit(texelFetch(uDepth, t, 0).r)) discard;
+#else
+  if (serverColor(texelFetch(uColor, t, 0)).a <= 0.0) discard;
+#endif
+  outColor = serverColor(texture(uColor, vTexel * uInvSize));
 }`;
 
-/** Texels per reprojection cell: about kReprojectCells cells across the frame. */
-const kReprojectCells = 48;
+/** Cells across the reprojection mesh's longer side (see ServerLayer.reprojectCells). */
+const kReprojectCells = 128;
+
+/**
+ * The window depth range of the rubber-sheet pass: pushed behind every true surface, so
+ * it shows only where the cut mesh drew nothing, yet still depth tested within itself.
+ */
+const kFillDepthNear = 0.999;
+
+/** Relative depth jump between grid neighbours that cuts the mesh (a silhouette). */
+const kMaxRelativeJump = 0.04;
 
 export class ServerLayer {
   /** The picture shown (and updated in place by the next frame of its size). */
@@ -190,8 +281,13 @@ export class ServerLayer {
   shown: ShownFrame | null = null;
   /** The union of the shown picture's non-empty tiles (frame texels), null if none. */
   private hitRect: { x: number; y: number; width: number; height: number } | null = null;
-  /** Cells across the reprojection mesh (fewer: cheaper, coarser silhouettes). */
+  /** Cells across the reprojection mesh's longer side (fewer: cheaper, coarser warp near
+   * depth jumps; silhouettes against the background stay per texel either way). */
   reprojectCells = kReprojectCells;
+  /** Draw the rubber sheet behind the cut mesh in surface modes (off: the cut mesh alone). */
+  reprojectFill = true;
+  /** Triangles of the last reprojection (the cells over tiles with hits, per pass). */
+  reprojectTriangles = 0;
 
   constructor(private readonly gl: WebGL2RenderingContext) {
     this.fullscreen = new FullscreenPass(gl);
@@ -199,7 +295,7 @@ export class ServerLayer {
     this.gridIndices = gl.createBuffer()!;
     // Compile the variants the default scene needs now, not in the first frame.
     this.mergeProgram({ PERSPECTIVE: 1, ALPHA_MODE: AlphaMode.FromDepth, HAS_DEPTH: 1, WRITE_DEPTH: 1, SCALED: 0 });
-    this.reprojectProgram({ ALPHA_MODE: AlphaMode.FromDepth });
+    for (const CUT of [1, 0]) this.reprojectProgram({ ALPHA_MODE: AlphaMode.FromDepth, HAS_DEPTH: 1, PROXY: 0, CUT, PERSPECTIVE: 1 });
   }
 
   private program(key: string, make: () => Program): Program {
@@ -215,34 +311,54 @@ export class ServerLayer {
     return this.program(`merge ${JSON.stringify(d)}`, () => new Program(this.gl, kFullscreenVertexShader, header(d) + kMergeBody));
   }
 
-  private reprojectProgram(d: { ALPHA_MODE: AlphaMode }): Program {
+  private reprojectProgram(d: { ALPHA_MODE: AlphaMode; HAS_DEPTH: number; PROXY: number; CUT: number; PERSPECTIVE: number }): Program {
     return this.program(`reproject ${JSON.stringify(d)}`, () => new Program(this.gl, header(d) + kReprojectVertexBody, header(d) + kReprojectFragmentBody));
   }
 
-  /** Triangles over a grid of pointsX x pointsY vertices (two per cell), cached. */
-  private bindGrid(pointsX: number, pointsY: number): void {
+  /**
+   * Binds the grid's index buffer: two triangles per cell of a grid of pointsX x pointsY
+   * vertices, step texels apart, for the cells that overlap a tile with hits (the others
+   * hold background only, which the fragment pass would discard). Rebuilt when the grid
+   * or the shown picture changes.
+   */
+  private bindGrid(f: Picture, step: number, pointsX: number, pointsY: number): void {
     const gl = this.gl;
-    const key = `${pointsX}x${pointsY}`;
+    const key = `${pointsX}x${pointsY}/${step} ${this.frontVersion}`;
     gl.bindVertexArray(this.gridVao);
     if (key === this.gridKey) return;
-    const cells = (pointsX - 1) * (pointsY - 1);
-    const indices = pointsX * pointsY <= 65536 ? new Uint16Array(cells * 6) : new Uint32Array(cells * 6);
+    // Hit tiles on the tile grid (tiles are square but for the right and bottom edges).
+    let tileSize = 1;
+    for (const t of f.tiles.values()) tileSize = Math.max(tileSize, t.width, t.height);
+    const tilesX = Math.ceil(f.width / tileSize), tilesY = Math.ceil(f.height / tileSize);
+    const hit = new Uint8Array(tilesX * tilesY);
+    for (const t of f.tiles.values()) if (t.hit) hit[Math.floor(t.y / tileSize) * tilesX + Math.floor(t.x / tileSize)] = 1;
+    const cellsX = pointsX - 1, cellsY = pointsY - 1;
+    const big = pointsX * pointsY > 65536;
+    const indices = big ? new Uint32Array(cellsX * cellsY * 6) : new Uint16Array(cellsX * cellsY * 6);
     let k = 0;
-    for (let y = 0; y + 1 < pointsY; ++y) {
-      for (let x = 0; x + 1 < pointsX; ++x) {
+    for (let y = 0; y < cellsY; ++y) {
+      // A cell spans texels y * step ..= (y + 1) * step (its vertices' texels).
+      const ty0 = Math.floor((y * step) / tileSize), ty1 = Math.floor(Math.min(f.height - 1, (y + 1) * step) / tileSize);
+      for (let x = 0; x < cellsX; ++x) {
+        const tx0 = Math.floor((x * step) / tileSize), tx1 = Math.floor(Math.min(f.width - 1, (x + 1) * step) / tileSize);
+        let any = 0;
+        for (let ty = ty0; ty <= ty1 && !any; ++ty) for (let tx = tx0; tx <= tx1; ++tx) any |= hit[ty * tilesX + tx];
+        if (!any) continue;
         const a = y * pointsX + x, b = a + 1, c = a + pointsX, d = c + 1;
         indices[k++] = a; indices[k++] = b; indices[k++] = c;
         indices[k++] = c; indices[k++] = b; indices[k++] = d;
       }
     }
     gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, this.gridIndices);
-    gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, indices, gl.STATIC_DRAW);
+    gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, indices.subarray(0, k), gl.DYNAMIC_DRAW);
     this.gridKey = key;
     this.gridIndexCount = k;
-    this.gridIndexType = indices instanceof Uint16Array ? gl.UNSIGNED_SHORT : gl.UNSIGNED_INT;
+    this.gridIndexType = big ? gl.UNSIGNED_INT : gl.UNSIGNED_SHORT;
   }
 
   private gridIndexType = 0;
+  /** Bumped at every commit: the shown picture's tiles may have changed. */
+  private frontVersion = 0;
 
   /** The server starts from an empty picture after open and set_stream: so do we. */
   reset(): void {
@@ -349,9 +465,10 @@ export class ServerLayer {
   commit(): ShownFrame {
     const msg = this.backFrame;
     if (!msg || !this.back) throw new Error('commit without a frame');
-    const viewportW = msg.width * msg.scale, viewportH = msg.height * msg.scale;
+    const [viewportW, viewportH] = frameViewport(msg);
     const camera = new ViewCamera(msg.modelview, msg.projection, viewportW, viewportH);
     this.front = this.back;
+    this.frontVersion++;
     this.back = null;
     this.shown = { msg, camera, jpeg: this.backJpeg, hasDepth: this.backHasDepth, committedAt: performance.now() };
     this.backFrame = null;
@@ -374,8 +491,9 @@ export class ServerLayer {
    * Draws the shown frame into the bound framebuffer for the current camera.
    * exactCamera: the current camera is the frame's (full-screen pass); otherwise the
    * reprojection mesh. writeDepth: opaque merge (depth test + write); else composite.
+   * bounds: the scene's box (the reprojection proxy of modes without surface depth).
    */
-  draw(current: ViewCamera, opts: { writeDepth: boolean; exactCamera: boolean }): 'merge' | 'reproject' | 'none' {
+  draw(current: ViewCamera, opts: { writeDepth: boolean; exactCamera: boolean; bounds?: { min: ArrayLike<number>; max: ArrayLike<number> } }): 'merge' | 'reproject' | 'none' {
     const shown = this.shown;
     if (!shown || !this.front) return 'none';
     const gl = this.gl;
@@ -397,56 +515,90 @@ export class ServerLayer {
     }
     let used: 'merge' | 'reproject';
     const perspective = shown.camera.kind === 'perspective';
+    const f = this.front;
+    const [viewportW, viewportH] = [shown.camera.width, shown.camera.height];
     if (opts.exactCamera) {
       const p = shown.camera.clipFromEye;
       // The pass covers the tiles with hits only (window y runs from the bottom); a
-      // picture of empty tiles gets a zero-size scissor.
+      // picture of empty tiles gets a zero-size scissor. Texel t covers the pixels
+      // [t W / width, (t + 1) W / width).
       const r = this.hitRect ?? { x: 0, y: 0, width: 0, height: 0 };
-      const s = shown.msg.scale;
+      const sx = viewportW / f.width, sy = viewportH / f.height;
+      const x0 = Math.floor(r.x * sx), x1 = Math.min(viewportW, Math.ceil((r.x + r.width) * sx));
+      const y0 = Math.floor(r.y * sy), y1 = Math.min(viewportH, Math.ceil((r.y + r.height) * sy));
       gl.enable(gl.SCISSOR_TEST);
-      gl.scissor(r.x * s, current.height - (r.y + r.height) * s, r.width * s, r.height * s);
+      gl.scissor(x0, viewportH - y1, Math.max(0, x1 - x0), Math.max(0, y1 - y0));
       this.mergeProgram({
         PERSPECTIVE: perspective ? 1 : 0, ALPHA_MODE: alphaMode, HAS_DEPTH: shown.hasDepth ? 1 : 0,
-        WRITE_DEPTH: opts.writeDepth ? 1 : 0, SCALED: shown.msg.scale !== 1 ? 1 : 0,
+        WRITE_DEPTH: opts.writeDepth ? 1 : 0, SCALED: f.width !== viewportW || f.height !== viewportH ? 1 : 0,
       }).use()
-        .texture('uColor', 0, gl.TEXTURE_2D, this.front.color)
-        .texture('uDepth', 1, gl.TEXTURE_2D, this.front.depth)
-        .int('uScale', shown.msg.scale)
-        .int('uViewportHeight', current.height)
+        .texture('uColor', 0, gl.TEXTURE_2D, f.color)
+        .texture('uDepth', 1, gl.TEXTURE_2D, f.depth)
+        .ivec2('uFrameViewport', viewportW, viewportH)
         .float('uA', p[10])
         .float('uB', p[14]);
       this.fullscreen.draw();
       gl.disable(gl.SCISSOR_TEST);
       used = 'merge';
     } else {
-      if (!shown.hasDepth) return 'none';
-      const f = this.front;
-      const step = Math.max(1, Math.round(Math.max(f.width, f.height) / this.reprojectCells));
-      const points: [number, number] = [Math.ceil((f.width - 1) / step) + 1, Math.ceil((f.height - 1) / step) + 1];
-      const p = shown.camera.clipFromEye;
-      // Current clip <- world <- frame eye, in double precision, then to float.
-      const clipFromFrameEye = multiply(multiply(current.clipFromEye, current.eyeFromWorld), shown.camera.worldFromEye);
-      this.reprojectProgram({ ALPHA_MODE: alphaMode }).use()
-        .texture('uColor', 0, gl.TEXTURE_2D, f.color)
-        .texture('uDepth', 1, gl.TEXTURE_2D, f.depth)
-        .vec2('uViewport', shown.camera.width, shown.camera.height)
-        .int('uScale', shown.msg.scale)
-        .int('uStep', step)
-        .int('uGridPointsX', points[0])
-        .mat4('uClipFromFrameEye', toFloat32(clipFromFrameEye))
-        .vec4('uPxy', [p[0], p[1], p[4], p[5]])
-        .vec4('uPzw', [p[8], p[9], p[12], p[13]])
-        .int('uPerspective', perspective ? 1 : 0)
-        .float('uFar', shown.camera.far)
-        .float('uMaxRelativeJump', 0.04);
-      this.bindGrid(points[0], points[1]);
-      gl.drawElements(gl.TRIANGLES, this.gridIndexCount, this.gridIndexType, 0);
-      gl.bindVertexArray(null);
+      this.reproject(current, shown, f, opts.writeDepth && shown.hasDepth, alphaMode, opts.bounds);
       used = 'reproject';
     }
     gl.depthMask(true);
     gl.disable(gl.BLEND);
     return used;
+  }
+
+  /**
+   * The shown frame warped to the current camera by the grid mesh, keeping every object
+   * texel. surface: the frame has per-pixel surface depth (opaque modes): the cut mesh
+   * at true depths, then the uncut rubber sheet behind it where the cut mesh drew
+   * nothing (disocclusions are filled from the neighbouring surfaces); else one pass
+   * over the bounding-box proxy.
+   */
+  private reproject(current: ViewCamera, shown: ShownFrame, f: Picture, surface: boolean, alphaMode: AlphaMode,
+    bounds: { min: ArrayLike<number>; max: ArrayLike<number> } | undefined): void {
+    const gl = this.gl;
+    const cam = shown.camera;
+    const step = Math.max(1, Math.round(Math.max(f.width, f.height) / this.reprojectCells));
+    const points: [number, number] = [Math.ceil((f.width - 1) / step) + 1, Math.ceil((f.height - 1) / step) + 1];
+    const p = cam.clipFromEye;
+    const box = bounds ?? { min: [-1, -1, -1], max: [1, 1, 1] };
+    const centre: [number, number, number] = [0, 1, 2].map((i) => 0.5 * (box.min[i] + box.max[i])) as [number, number, number];
+    // Current clip <- world <- frame eye, in double precision, then to float.
+    const clipFromFrameEye = multiply(multiply(current.clipFromEye, current.eyeFromWorld), cam.worldFromEye);
+    const perspective = cam.kind === 'perspective' ? 1 : 0;
+    const hasDepth = this.shown?.hasDepth ? 1 : 0;
+    const passes = surface ? (this.reprojectFill ? [1, 0] : [1]) : [0];
+    this.bindGrid(f, step, points[0], points[1]);
+    this.reprojectTriangles = 0;
+    for (const cut of passes) {
+      const proxy = surface ? 0 : 1;
+      const prog = this.reprojectProgram({ ALPHA_MODE: alphaMode, HAS_DEPTH: hasDepth, PROXY: proxy, CUT: cut, PERSPECTIVE: perspective }).use()
+        .texture('uColor', 0, gl.TEXTURE_2D, f.color)
+        .texture('uDepth', 1, gl.TEXTURE_2D, f.depth)
+        .vec2('uViewport', cam.width, cam.height)
+        .vec2('uPixelsPerTexel', cam.width / f.width, cam.height / f.height)
+        .vec2('uInvSize', 1 / f.width, 1 / f.height)
+        .int('uStep', step)
+        .int('uGridPointsX', points[0])
+        .int('uGridPointsY', points[1])
+        .mat4('uClipFromFrameEye', toFloat32(clipFromFrameEye))
+        .vec4('uPxy', [p[0], p[1], p[4], p[5]])
+        .vec4('uPzw', [p[8], p[9], p[12], p[13]])
+        .float('uCentreDepth', Math.max(cam.linearDepth(centre), cam.near));
+      if (cut) prog.float('uMaxRelativeJump', kMaxRelativeJump);
+      if (proxy) {
+        prog.mat4('uWorldFromFrameEye', toFloat32(cam.worldFromEye))
+          .vec3('uBoxMin', box.min).vec3('uBoxMax', box.max).float('uNear', cam.near);
+      }
+      // The rubber sheet lies behind every true surface (see kFillDepthNear).
+      if (surface && !cut) gl.depthRange(kFillDepthNear, 1);
+      gl.drawElements(gl.TRIANGLES, this.gridIndexCount, this.gridIndexType, 0);
+      gl.depthRange(0, 1);
+      this.reprojectTriangles += this.gridIndexCount / 3;
+    }
+    gl.bindVertexArray(null);
   }
 
   /** The whole shown frame (tests): RGBA8 and linear depth, rows from the top. */
@@ -481,4 +633,16 @@ export class ServerLayer {
     gl.bindFramebuffer(gl.FRAMEBUFFER, null);
     return { rgba: Array.from(rgba), depth: depth[0] };
   }
+}
+
+/** The camera viewport a frame is for: msg.viewport, or (older servers) its size x scale. */
+export function frameViewport(msg: FrameMsg): [number, number] {
+  if (msg.viewport && msg.viewport.length === 2) return [msg.viewport[0], msg.viewport[1]];
+  return [Math.round(msg.width * msg.scale), Math.round(msg.height * msg.scale)];
+}
+
+/** The frame texel that viewport pixel (x, y) lies in: floor(p * size / viewport). */
+export function texelOfPixel(msg: FrameMsg, x: number, y: number): [number, number] {
+  const [w, h] = frameViewport(msg);
+  return [Math.min(msg.width - 1, Math.floor((x * msg.width) / w)), Math.min(msg.height - 1, Math.floor((y * msg.height) / h))];
 }
