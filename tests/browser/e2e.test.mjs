@@ -4,11 +4,10 @@
 // Screenshots go to RAYSTREAM_ARTIFACTS (default: a new temporary folder, printed).
 import { after, before, describe, it } from 'node:test';
 import assert from 'node:assert/strict';
-import { copyFileSync, mkdtempSync, readdirSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
-import { tmpdir } from 'node:os';
+import { readFileSync, rmSync } from 'node:fs';
 import { join } from 'node:path';
 import {
-  artifactsDir, missingPrerequisite, openClient, repoRoot, startBrowser, startServer,
+  artifactsDir, makeScenesDir, missingPrerequisite, openClient, repoRoot, startBrowser, startServer,
 } from './lib.mjs';
 
 const missing = missingPrerequisite();
@@ -98,28 +97,6 @@ async function setSlider(page, selector, value) {
 }
 
 const near = (a, b, tol) => a.every((v, i) => Math.abs(v - b[i]) <= tol);
-
-/**
- * The repository's scenes plus two for these tests: a label map shown by labels (the
- * AAL atlas of mricron-data, labels 1..20) and a small generated tet mesh.
- */
-function makeScenesDir() {
-  const dir = mkdtempSync(join(tmpdir(), 'raystream-e2e-scenes-'));
-  const src = join(repoRoot, 'configs', 'scenes');
-  for (const f of readdirSync(src).filter((n) => n.endsWith('.json'))) copyFileSync(join(src, f), join(dir, f));
-  writeFileSync(join(dir, 'e2e-labelmap.json'), JSON.stringify({
-    objects: [{ data: 'aal.nii.gz', mode: 'iso', labels: Array.from({ length: 20 }, (_, i) => i + 1) }],
-    camera: { view_direction: [0, 1, -0.3], up: [0, 0, 1], fov_y_deg: 45, distance: 1.2 },
-  }));
-  writeFileSync(join(dir, 'e2e-timeseries.json'), JSON.stringify({
-    objects: [{ data: 'gen:sphere:40:steps=6', mode: 'iso', iso: 0.5 }],
-  }));
-  writeFileSync(join(dir, 'e2e-tetmesh.json'), JSON.stringify({
-    objects: [{ data: 'gen:tetcube:5', mode: 'opaque' }],
-    camera: { view_direction: [-1, -0.7, -0.5], up: [0, 0, 1], fov_y_deg: 45, distance: 1.3 },
-  }));
-  return dir;
-}
 
 /** Picks a scene in the scene list (the UI path) and waits for its first full frame. */
 async function openSceneFromList(page, name) {

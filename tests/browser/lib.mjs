@@ -3,7 +3,7 @@
 // playwright-core. Nothing is downloaded: the browser is /usr/bin/chromium (or
 // RAYSTREAM_CHROMIUM).
 import { spawn } from 'node:child_process';
-import { existsSync, mkdtempSync, mkdirSync, rmSync, writeFileSync } from 'node:fs';
+import { copyFileSync, existsSync, mkdtempSync, mkdirSync, readdirSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { dirname, isAbsolute, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -126,4 +126,27 @@ export function median(values) {
 export function percentile(values, p) {
   const v = [...values].sort((a, b) => a - b);
   return v.length ? v[Math.min(v.length - 1, Math.ceil((p / 100) * v.length) - 1)] : NaN;
+}
+
+/**
+ * The repository's scenes plus three for the browser tests: a label map shown by labels
+ * (the AAL atlas of mricron-data, labels 1..20), a generated time series and a small
+ * generated tet mesh.
+ */
+export function makeScenesDir() {
+  const dir = mkdtempSync(join(tmpdir(), 'raystream-e2e-scenes-'));
+  const src = join(repoRoot, 'configs', 'scenes');
+  for (const f of readdirSync(src).filter((n) => n.endsWith('.json'))) copyFileSync(join(src, f), join(dir, f));
+  writeFileSync(join(dir, 'e2e-labelmap.json'), JSON.stringify({
+    objects: [{ data: 'aal.nii.gz', mode: 'iso', labels: Array.from({ length: 20 }, (_, i) => i + 1) }],
+    camera: { view_direction: [0, 1, -0.3], up: [0, 0, 1], fov_y_deg: 45, distance: 1.2 },
+  }));
+  writeFileSync(join(dir, 'e2e-timeseries.json'), JSON.stringify({
+    objects: [{ data: 'gen:sphere:40:steps=6', mode: 'iso', iso: 0.5 }],
+  }));
+  writeFileSync(join(dir, 'e2e-tetmesh.json'), JSON.stringify({
+    objects: [{ data: 'gen:tetcube:5', mode: 'opaque' }],
+    camera: { view_direction: [-1, -0.7, -0.5], up: [0, 0, 1], fov_y_deg: 45, distance: 1.3 },
+  }));
+  return dir;
 }

@@ -6,6 +6,9 @@ import type { ShownFrame } from './render/server_layer';
 import { fromArray, multiply, type Vec3 } from './math/mat4';
 import { ViewCamera } from './math/view_camera';
 import { WorkerConnection } from './protocol/connection';
+import { comparePictures, countObjectPixels, kObjectLevel } from './render/picture_stats';
+
+interface Picture { rgba: Uint8Array; width: number; height: number }
 
 function frameInfo(f: ShownFrame | null) {
   if (!f) return null;
@@ -18,6 +21,14 @@ function frameInfo(f: ShownFrame | null) {
 }
 
 export function installTestHook(app: App, controls: Controls): void {
+  /** Pictures read back from the canvas, by name, rows from the top. */
+  const pictures = new Map<string, Picture>();
+  const background = () => app.background.map((v) => Math.round(v * 255));
+  const picture = (name: string) => {
+    const p = pictures.get(name);
+    if (!p) throw new Error(`no picture named ${name}`);
+    return p;
+  };
   const hook = {
     app,
     get state() {
@@ -155,7 +166,7 @@ export function installTestHook(app: App, controls: Controls): void {
         gl.bindFramebuffer(gl.FRAMEBUFFER, null);
         gl.viewport(0, 0, view.width, view.height);
         gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
-        app.layer.draw(view, { writeDepth: !app.isSemiTransparent(), exactCamera });
+        app.layer.draw(view, { writeDepth: !app.isSemiTransparent(), exactCamera, bounds: app.bounds() ?? undefined });
       };
       // Rounds interleave the measurements, so a busy moment of the machine hits all alike.
       const kinds: Record<string, () => void> = { merge: pass(exact, true), reproject: pass(moved, false), draw: () => app.draw() };
@@ -176,6 +187,60 @@ export function installTestHook(app: App, controls: Controls): void {
       return { merge: summary(times.merge), reproject: summary(times.reproject), draw: summary(times.draw) };
     },
     readParticles(n: number) { return Array.from(app.particles.readStates(n)); },
+    /**
+     * Holds the shown server frame (on) or lets the frames queued meanwhile through (off):
+     * while held, a camera change shows the reprojection of the held frame only.
+     */
+    hold(on: boolean) { app.pipeline.hold = on; },
+    /** The reprojection's mesh resolution and its rubber-sheet pass (for comparisons). */
+    setReprojection(o: { cells?: number; fill?: boolean }) {
+      if (o.cells !== undefined) app.layer.reprojectCells = o.cells;
+      if (o.fill !== undefined) app.layer.reprojectFill = o.fill;
+    },
+    /** Shows exactly this camera (e.g. one seen earlier) until the camera is moved. */
+    pinCamera(modelview: number[], projection: number[]) { app.camera?.pin(modelview, projection); },
+    /** The camera of the last picture drawn. */
+    get drawnView() {
+      const v = app.lastDrawnView;
+      return v ? { modelview: Array.from(v.eyeFromWorld), projection: Array.from(v.clipFromEye) } : null;
+    },
+    /**
+     * Draws the picture now, reads the canvas back (synchronously: tests only) and keeps
+     * it as `name`; returns its object pixels (not background) and how it was drawn.
+     */
+    snapshot(name: string, level = kObjectLevel) {
+      app.draw();
+      const gl = app.gl;
+      const w = app.canvas.width, h = app.canvas.height;
+      const raw = new Uint8Array(w * h * 4);
+      gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, raw);
+      const rgba = new Uint8Array(w * h * 4);
+      for (let y = 0; y < h; ++y) rgba.set(raw.subarray((h - 1 - y) * w * 4, (h - y) * w * 4), y * w * 4);
+      pictures.set(name, { rgba, width: w, height: h });
+      const v = app.lastDrawnView;
+      return {
+        objectPixels: countObjectPixels(rgba, w * h, background(), level), width: w, height: h, drawKind: app.lastDrawKind,
+        frame: frameInfo(app.layer.shown), triangles: app.layer.reprojectTriangles,
+        view: v ? { modelview: Array.from(v.eyeFromWorld), projection: Array.from(v.clipFromEye) } : null,
+      };
+    },
+    /** Two kept pictures compared over the pixels that are object in either (PSNR in dB). */
+    comparePictures(a: string, b: string, level = kObjectLevel) {
+      const pa = picture(a), pb = picture(b);
+      if (pa.width !== pb.width || pa.height !== pb.height) throw new Error(`pictures ${a} and ${b} differ in size`);
+      return comparePictures(pa.rgba, pb.rgba, pa.width * pa.height, background(), level);
+    },
+    /** A kept picture as a PNG data URL (screenshots of what a snapshot saw). */
+    picturePng(name: string) {
+      const p = picture(name);
+      const c = document.createElement('canvas');
+      c.width = p.width;
+      c.height = p.height;
+      const ctx = c.getContext('2d')!;
+      ctx.putImageData(new ImageData(new Uint8ClampedArray(p.rgba), p.width, p.height), 0, 0);
+      return c.toDataURL('image/png');
+    },
+    dropPictures() { pictures.clear(); },
   };
   (window as unknown as { raystream: typeof hook }).raystream = hook;
 }
