@@ -30,7 +30,7 @@ target_sources(render_tests PRIVATE
   render/metrics_test.cpp)
 target_sources(render_tests PRIVATE render/scene_json_test.cpp render/grid_tree_kernels_test.cpp
   render/tet_kernels_test.cpp render/grid_volume_test.cpp)
-target_sources(render_tests PRIVATE render/screen_interpolation_test.cpp)
+target_sources(render_tests PRIVATE render/screen_interpolation_test.cpp render/frame_budget_test.cpp)
 # Numerical-stability hard cases (issue 8): fast paths against the reference on the inputs
 # where float arithmetic breaks first. Small data and viewports: they run in every CI run.
 target_sources(render_tests PRIVATE render/hard_cases_grid_test.cpp render/hard_cases_tet_test.cpp)
@@ -40,7 +40,8 @@ raystream_test(encode_tests encode/image_io_test.cpp encode/tile_codec_test.cpp 
 
 raystream_test(accel_tests
   accel/grid_trees_test.cpp
-  accel/tree_traversal_test.cpp)
+  accel/tree_traversal_test.cpp
+  accel/pyramid_test.cpp)
 
 # The tile test vectors of proto/vectors/tiles (regenerated and compared by proto.vectors).
 add_executable(make_proto_vectors tools/make_proto_vectors.cpp)

@@ -227,6 +227,102 @@ class DefaultServer(unittest.TestCase):
         seqs = [f.header["seq"] for f in frames]
         self.assertEqual(seqs, sorted(seqs))
 
+    def test_frames_under_a_time_budget(self):
+        """set_stream target_fps / max_error: budget frames while moving (any scale, every
+        header saying what was chosen and its estimated error), refinement at rest up to
+        full quality, the error measured once a camera was refined, bad values refused."""
+        size = (128, 128)
+        scene = {"objects": [{"data": "gen:marschner-lobb:64", "iso": 0.5}]}
+
+        async def move(c, opened, first_seq, count, until_full=True):
+            mv = list(opened["camera"]["modelview"])
+            pr = opened["camera"]["projection"]
+            for seq in range(first_seq, first_seq + count):
+                mv[12] = 0.01 * seq
+                await c.set_camera(mv, pr, size, seq)
+                await asyncio.sleep(0.01)
+            last = first_seq + count - 1
+            frames = []
+            while True:
+                f = await c.read_frame()
+                frames.append(f)
+                if f.header["seq"] == last and (f.header["quality"] == "full" or not until_full):
+                    return frames
+
+        async def go():
+            async with self.client() as c:
+                await c.hello()
+                opened = await c.open(scene, size)
+                # Lossless colour: the test measures the error the server estimates.
+                await c.send({"type": "set_stream", "color": "raw", "target_fps": 1000})
+                stream = await c.recv_json({"stream"})
+                self.assertEqual(stream["target_fps"], 1000)
+                self.assertEqual(stream["max_error"], 0)
+                first = await move(c, opened, 1, 12)
+                second = await move(c, opened, 20, 12)
+                # max_error below every budget rung: full quality only.
+                await c.send({"type": "set_stream", "max_error": 1e-9})
+                await c.recv_json({"stream"})
+                third = await move(c, opened, 40, 6)
+                errors = []
+                for bad in [{"target_fps": -1}, {"target_fps": 1001}, {"target_fps": "fast"}, {"max_error": 1.5},
+                            {"max_error": None}]:
+                    await c.send({"type": "set_stream", **bad})
+                    e = await c.recv_json({"error"})
+                    errors.append((e["code"], e.get("field"), e["message"]))
+                await c.send({"type": "ping"})
+                await c.recv_json({"pong"})
+                return first, second, third, errors
+        first, second, third, errors = run(go())
+        for f in first + second:
+            h = f.header
+            self.assertEqual(h["viewport"], list(size))
+            self.assertEqual(h["width"], math.ceil(size[0] / h["scale"]))
+            self.assertEqual(h["chosen"]["scale"], h["scale"])
+            self.assertEqual(h["quality"] == "full", h["chosen"]["rung"] == 0)
+            self.assertEqual(h["estimated_error"] == 0, h["quality"] == "full")
+            self.assertEqual(h["chosen"]["budget_ms"], 1.0)
+        # The first frame of each new camera: what the budget chose for it (later frames of
+        # a camera are refinement steps while no newer camera waits).
+        moving, seen = [], set()
+        for f in first:
+            if f.header["seq"] not in seen:
+                seen.add(f.header["seq"])
+                moving.append(f)
+        self.assertTrue(all(f.header["quality"] == "coarse" for f in moving[1:]), "a new camera at full quality")
+        # Nothing near full quality fits 1 ms (once the costs were measured).
+        self.assertTrue(all(f.header["scale"] > 1.5 for f in moving[2:]), [f.header["scale"] for f in moving])
+        # The first camera after a pause is a budget frame too (the second drag's first).
+        self.assertEqual(second[0].header["quality"], "coarse")
+        # Refinement: the last camera's frames never get coarser and end at full quality.
+        refined = [f for f in first if f.header["seq"] == 12]
+        scales = [f.header["scale"] for f in refined]
+        self.assertEqual(scales, sorted(scales, reverse=True))
+        self.assertEqual(scales[-1], 1)
+        # The rest measured the error of the last camera's budget rungs (as the client shows
+        # them: nearest-neighbour upsampled, object pixels, RGB); the second drag reports it.
+        full12 = refined[-1]
+        h, w = full12.rgba.shape[:2]
+        measured = {}
+        for f in refined[:-1]:
+            ch, cw = f.rgba.shape[:2]
+            ys = np.minimum(ch - 1, ((2 * np.arange(h) + 1) * ch) // (2 * h))
+            xs = np.minimum(cw - 1, ((2 * np.arange(w) + 1) * cw) // (2 * w))
+            hit = np.isfinite(f.depth[ys][:, xs]) | np.isfinite(full12.depth)
+            diff = (f.rgba[ys][:, xs, :3].astype(np.float64) - full12.rgba[..., :3].astype(np.float64))[hit]
+            measured.setdefault(f.header["chosen"]["rung"], math.sqrt(float(np.mean(diff ** 2))) / 255.0)
+        self.assertTrue(all(e > 0 for e in measured.values()), measured)
+        later = [f for f in second if f.header["chosen"]["rung"] in measured]
+        self.assertTrue(later, (measured, [f.header["chosen"]["rung"] for f in second]))
+        self.assertEqual(later[0].header["chosen"]["error_source"], "measured")
+        rung = later[0].header["chosen"]["rung"]
+        self.assertAlmostEqual(later[0].header["estimated_error"], measured[rung], delta=0.02 * measured[rung])
+        self.assertTrue(all(f.header["quality"] == "full" for f in third), [f.header["scale"] for f in third])
+        self.assertEqual([(code, field) for code, field, _ in errors],
+                         [("invalid_field", "target_fps")] * 3 + [("invalid_field", "max_error")] * 2)
+        for _, _, message in errors:
+            self.assertTrue("target_fps" in message or "max_error" in message, message)
+
     def test_invalid_messages_get_errors_and_the_session_keeps_working(self):
         ident = [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, -3, 1]
         proj = [1.8, 0, 0, 0, 0, 1.8, 0, 0, 0, 0, -1.02, -1, 0, 0, -0.2, 0]

@@ -18,10 +18,14 @@ struct PyramidLevel {
 
 int pyramidLevels(const Volume& volume) {
   std::array<int64_t, 3> d = volume.dims;
+  const double finest = double(volume.pointCount());
+  double total = 0.0;
   int levels = 0;
   while (levels < kMaxPyramidLevel) {
-    std::array<int64_t, 3> next{coarserPoints(d[0]), coarserPoints(d[1]), coarserPoints(d[2])};
-    if (next == d || *std::max_element(next.begin(), next.end()) < 8) break;
+    const std::array<int64_t, 3> next{coarserPoints(d[0]), coarserPoints(d[1]), coarserPoints(d[2])};
+    const double points = double(next[0]) * double(next[1]) * double(next[2]);
+    if (next == d || *std::max_element(next.begin(), next.end()) < 8 || (total + points) * 7.0 > finest) break;
+    total += points;
     d = next;
     ++levels;
   }

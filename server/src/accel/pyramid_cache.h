@@ -3,7 +3,8 @@
 // goes). Level 0 is the volume itself; level L is built from level L - 1
 // (data/pyramid.h), once, by the first session that asks. Each level gets its own trees
 // the usual way (its volume is a Volume like any other), so a level costs about 1/8 of the
-// level below plus its trees: all levels together stay below 1/7 of the finest.
+// level below plus its trees: all levels together stay within 1/7 of the finest (its data
+// and, as each level's trees are the same kinds, its trees).
 #pragma once
 
 #include <memory>
@@ -23,8 +24,10 @@ inline constexpr int kMaxPyramidLevel = 4;
 std::shared_ptr<const Volume> pyramidVolume(AccelCache& cache, const std::shared_ptr<const Volume>& volume,
                                             const std::string& field, int step, PyramidFilter filter, int level);
 
-// How many levels above 0 the volume has room for (axes shrink while they have > 2 points
-// and the level keeps at least 8 points along its longest axis).
+// How many levels above 0 the volume has: levels are added while every level keeps at
+// least 8 points along its longest axis and all levels together hold at most 1/7 of the
+// finest level's points (odd point counts round up, so a volume may get one level less
+// than the 1/8 + 1/64 + ... series suggests).
 int pyramidLevels(const Volume& volume);
 
 }  // namespace rs

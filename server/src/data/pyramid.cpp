@@ -14,9 +14,6 @@ const char* pyramidFilterName(PyramidFilter f) { return f == PyramidFilter::kMax
 
 namespace {
 
-// Fine index of coarse point j on an axis of n fine points.
-int64_t fineIndex(int64_t j, int64_t n) { return std::min<int64_t>(2 * j, n - 1); }
-
 template <typename T>
 T toScalar(double v) {
   if constexpr (std::is_floating_point_v<T>) {
@@ -43,7 +40,7 @@ std::shared_ptr<Volume> downsampleVolume(const Volume& v, const std::string& fie
     out->dims[size_t(a)] = m[size_t(a)];
     out->planes[size_t(a)].resize(size_t(m[size_t(a)]));
     for (int64_t j = 0; j < m[size_t(a)]; ++j)
-      out->planes[size_t(a)][size_t(j)] = v.planes[size_t(a)][size_t(fineIndex(j, n))];
+      out->planes[size_t(a)][size_t(j)] = v.planes[size_t(a)][size_t(pyramidFineIndex(j, m[size_t(a)], n))];
   }
   out->notes.push_back(std::string("pyramid level (") + pyramidFilterName(filter) + " of 3 x 3 x 3 fine points)");
   FieldData dst = FieldData::allocate(src.type(), uint64_t(out->pointCount()));
@@ -53,11 +50,11 @@ std::shared_ptr<Volume> downsampleVolume(const Volume& v, const std::string& fie
     const T* s = src.as<T>();
     T* d = static_cast<T*>(dst.mutableData());
     tbb::parallel_for(int64_t(0), m[2], [&](int64_t k) {
-      const int64_t fk = fineIndex(k, nz);
+      const int64_t fk = pyramidFineIndex(k, m[2], nz);
       for (int64_t j = 0; j < m[1]; ++j) {
-        const int64_t fj = fineIndex(j, ny);
+        const int64_t fj = pyramidFineIndex(j, m[1], ny);
         for (int64_t i = 0; i < m[0]; ++i) {
-          const int64_t fi = fineIndex(i, nx);
+          const int64_t fi = pyramidFineIndex(i, m[0], nx);
           double sum = 0.0, weight = 0.0, best = -std::numeric_limits<double>::infinity();
           bool any = false;
           for (int dz = -1; dz <= 1; ++dz) {

@@ -91,7 +91,7 @@ ServerConfig parseServerConfig(const std::string& text, const std::string& what)
       c.progressive = s->optBool("progressive").value_or(c.progressive);
       c.screenInterpolation = int(s->optInteger("screen_interpolation", 0, 255).value_or(c.screenInterpolation));
       c.refineAfterMs = s->optNumber("refine_after_ms", 0, 60000).value_or(c.refineAfterMs);
-      c.budget.targetFps = s->optNumber("target_fps", 0, 240).value_or(c.budget.targetFps);
+      c.budget.targetFps = s->optNumber("target_fps", 0, 1000).value_or(c.budget.targetFps);
       c.budget.maxError = s->optNumber("max_error", 0, 1).value_or(c.budget.maxError);
       s->finish();
     }

@@ -338,7 +338,7 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
     progressive = j.optBool("progressive").value_or(progressive);
     const int before = interpolation;
     interpolation = int(j.optInteger("screen_interpolation", 0, 255).value_or(interpolation));
-    budget.targetFps = j.optNumber("target_fps", 0, 240).value_or(budget.targetFps);
+    budget.targetFps = j.optNumber("target_fps", 0, 1000).value_or(budget.targetFps);
     budget.maxError = j.optNumber("max_error", 0, 1).value_or(budget.maxError);
     j.finish();
     {
@@ -685,14 +685,18 @@ void Session::work() {
                      {"pyramid_level", quality.pyramidLevel}};
       if (budget.targetFps > 0.0) chosen["budget_ms"] = 1000.0 / budget.targetFps;
       if (budget.active()) chosen["predicted_ms"] = budgetModel_.predictMs(quality.rung, cam->width, cam->height);
-      const double estimated = budgetModel_.estimatedError(quality.rung, budgetScene);
-      json extra = {{"viewport", {cam->width, cam->height}}, {"estimated_error", estimated}, {"chosen", chosen}};
-      if (budget.active() && !quality.full())
-        extra["chosen"]["error_source"] = budgetModel_.calibrated(quality.rung) ? "measured" : "prior";
+      json extra = {{"viewport", {cam->width, cam->height}}, {"chosen", chosen}};
+      // The error is estimated with the frame's own slope (the first frame has no other).
+      auto estimate = [&](const Frame& frame, json& header) {
+        budgetModel_.observeFrame(frame, double(cam->width) / double(w));
+        header["estimated_error"] = budgetModel_.estimatedError(quality.rung, budgetScene);
+        if (budget.active() && !quality.full())
+          header["chosen"]["error_source"] = budgetModel_.calibrated(quality.rung) ? "measured" : "prior";
+      };
       RenderedFrame rendered = renderAndQueue(camera, cam->seq, quality, extra, cam->at,
-                                              bound ? (scaledBound.width ? &scaledBound : bound.get()) : nullptr);
-      budgetModel_.observe(quality.rung, w * h, rendered.frame.stats.ms + rendered.encodeMs, rendered.frame,
-                           double(cam->width) / double(w));
+                                              bound ? (scaledBound.width ? &scaledBound : bound.get()) : nullptr,
+                                              estimate);
+      budgetModel_.observeCost(quality.rung, w * h, rendered.frame.stats.ms + rendered.encodeMs);
       // The error of budget frames, measured when the same camera reaches full quality.
       if (calibrationSeq_ != cam->seq) {
         calibrationFrames_.clear();
@@ -811,7 +815,8 @@ std::vector<const ObjectRenderer*> Session::objectsFor(const FrameQuality& q, co
 
 Session::RenderedFrame Session::renderAndQueue(const Camera& camera, uint32_t seq, const FrameQuality& quality,
                                                const json& extra, std::optional<Clock::time_point> requested,
-                                               const DepthBound* bound) {
+                                               const DepthBound* bound,
+                                               const std::function<void(const Frame&, json&)>& finish) {
   std::vector<const ObjectRenderer*> objects = objectsFor(quality, camera);
   RenderOptions options;
   if (bound) options.farBound = bound->depth.data();
@@ -857,6 +862,7 @@ Session::RenderedFrame Session::renderAndQueue(const Camera& camera, uint32_t se
   for (const ObjectDesc& o : scene_->desc.objects) times.push_back(o.timeStep);
   header["time"] = times;
   for (auto it = extra.begin(); it != extra.end(); ++it) header[it.key()] = it.value();
+  if (finish) finish(frame, header);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (closed_) return out;

@@ -144,10 +144,11 @@ class Session {
     double encodeMs = 0.0;
   };
   // Renders with the quality's renderers, encodes and queues the frame; extra keys go into
-  // its header.
+  // its header, then finish (if any) sees the frame and completes the header.
   RenderedFrame renderAndQueue(const Camera& camera, uint32_t seq, const FrameQuality& quality,
                                const nlohmann::json& extra, std::optional<Clock::time_point> requested,
-                               const DepthBound* bound = nullptr);
+                               const DepthBound* bound = nullptr,
+                               const std::function<void(const Frame&, nlohmann::json&)>& finish = {});
   // The renderers of a frame of this quality: the scene's, the playing step's, or budget
   // variants (grey levels, pyramid levels; built on first use, kept until parameters change).
   std::vector<const ObjectRenderer*> objectsFor(const FrameQuality& quality, const Camera& camera);

@@ -78,11 +78,14 @@ int FrameBudget::refineStep(int rung, int w, int h, double availableMs) const {
   return 0;
 }
 
-void FrameBudget::observe(int rung, int pixels, double ms, const Frame& frame, double scale) {
+void FrameBudget::observeCost(int rung, int pixels, double ms) {
   if (pixels <= 0 || !(ms >= 0.0)) return;
   double& c = costPerPixelMs_[size_t(rung)];
   const double perPixel = std::max(ms, 1e-3) / double(pixels);
   c = c > 0.0 ? c + kCostAlpha * (perPixel - c) : perPixel;
+}
+
+void FrameBudget::observeFrame(const Frame& frame, double scale) {
   bool anyHit = false;
   for (size_t i = 0; i < frame.pixelCount() && !anyHit; ++i) anyHit = frame.hit(i);
   if (!anyHit) return;

@@ -88,8 +88,14 @@ class FrameBudget {
   bool measured(int rung) const { return costPerPixelMs_[size_t(rung)] > 0.0; }
   bool calibrated(int rung) const { return calibratedError_[size_t(rung)] >= 0.0; }
 
-  // After a frame: its rung, its pixels and ms; the frame itself (its surface slope).
-  void observe(int rung, int pixels, double ms, const Frame& frame, double scale);
+  // After a frame: its colour slope (before its error is estimated), then its cost (render
+  // + encode ms for its pixels).
+  void observeFrame(const Frame& frame, double scale);
+  void observeCost(int rung, int pixels, double ms);
+  void observe(int rung, int pixels, double ms, const Frame& frame, double scale) {
+    observeFrame(frame, scale);
+    observeCost(rung, pixels, ms);
+  }
   // A budget frame of a camera and the full frame of the same camera: the rung's error.
   void calibrate(int rung, double measuredError);
 
