@@ -113,8 +113,10 @@ void Session::onBinary(const std::string& bytes) {
     return sendError("invalid_field", err.message, err.field, "depth_bound");
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    // A new bound for the camera already shown (particles moved): render it again.
-    if (camera_ && haveRendered_ && renderedSeq_ == bound->seq && camera_->seq == bound->seq) fullRequested_ = true;
+    // A new bound for the camera already shown at full quality (particles moved): render it
+    // again. A camera shown at a budget rung is refined anyway, then with this bound.
+    if (camera_ && haveRendered_ && renderedSeq_ == bound->seq && camera_->seq == bound->seq && renderedRung_ == 0)
+      fullRequested_ = true;
     if (bound->width == 0) bound_.reset();
     else bound_ = std::move(bound);
   }
