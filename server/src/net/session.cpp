@@ -441,7 +441,11 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
   if (type == "get_stats") {
     j.finish();
     const Metrics& m = ctx_.metrics;
+    json structures = json::array();  // trees and pyramid levels, shared by all sessions
+    for (const AccelInfo& a : ctx_.accel.entries())
+      structures.push_back({{"name", a.name}, {"build_seconds", a.buildSeconds}, {"bytes", a.bytes}});
     sendJson({{"type", "stats"},
+              {"structures", structures},
               {"frames_full", m.framesFull.load()},
               {"frames_coarse", m.framesCoarse.load()},
               {"bytes_sent", m.bytesSent.load()},
@@ -798,7 +802,10 @@ std::vector<const ObjectRenderer*> Session::objectsFor(const FrameQuality& q, co
         v.windowHi = hi;
         if (d.mode == RenderMode::kVolume && v.transferFunction.points.empty())
           v.transferFunction = defaultGridTransferFunction(fine, d);
-        const PyramidFilter filter = d.mode == RenderMode::kMip ? PyramidFilter::kMax : PyramidFilter::kAverage;
+        // Average levels for every mode, MIP too: max levels keep every maximum but brighten
+        // the whole picture (level 2 is the max of 7^3 points), 16 dB against the full frame
+        // where average levels give 22 dB (tests/bench/RESULTS.md, budget frames).
+        const PyramidFilter filter = PyramidFilter::kAverage;
         data = pyramidVolume(ctx_.accel, volume, d.field, d.timeStep, filter, level);
         v.timeStep = 0;
         v.sampleStep = d.sampleStep * volume->minCellSize() * double(1 << level) / data->minCellSize();
