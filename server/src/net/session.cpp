@@ -694,7 +694,8 @@ void Session::work() {
       json extra = {{"viewport", {cam->width, cam->height}}, {"chosen", chosen}};
       // The error is estimated with the frame's own slope (the first frame has no other).
       auto estimate = [&](const Frame& frame, json& header) {
-        budgetModel_.observeFrame(frame, double(cam->width) / double(w));
+        // Budget frames keep the slope current; full frames are measured for the first prior only.
+        if (!quality.full() || budgetModel_.slope() < 0.0) budgetModel_.observeFrame(frame, double(cam->width) / double(w));
         header["estimated_error"] = budgetModel_.estimatedError(quality.rung, budgetScene);
         if (budget.active() && !quality.full())
           header["chosen"]["error_source"] = budgetModel_.calibrated(quality.rung) ? "measured" : "prior";

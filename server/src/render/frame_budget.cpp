@@ -111,7 +111,9 @@ double frameSlope(const Frame& frame, double scale) {
     }
     return s / 3.0;
   };
-  for (int y = 0; y < h; ++y)
+  // At most about 128 rows: a statistic, not an image (0.8 ms instead of 3 ms at 512^2).
+  const int rowStep = std::max(1, h / 128);
+  for (int y = 0; y < h; y += rowStep)
     for (int x = 0; x < w; ++x) {
       const size_t i = size_t(y) * size_t(w) + size_t(x);
       if (!frame.hit(i)) continue;

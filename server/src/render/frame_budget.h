@@ -108,7 +108,8 @@ class FrameBudget {
 };
 
 // RMS over hit pixels of the RGB step to the right and down neighbours, as a fraction of
-// 255, divided by `scale` (per viewport pixel). 0 for frames without two adjacent hits.
+// 255, divided by `scale` (per viewport pixel); over about 128 evenly spaced rows of large
+// frames. 0 for frames without two adjacent hits.
 double frameSlope(const Frame& frame, double scale);
 
 // The estimated-error metric measured: `coarse` (rendered at viewport / scale, shown upsampled
