@@ -787,33 +787,7 @@ std::vector<const ObjectRenderer*> Session::objectsFor(const FrameQuality& q, co
       level = pyramidLevelFor(i, c, 1.0);
     }
     if (mip == 0 && level == 0) continue;
-    const uint64_t key = (uint64_t(i) << 32) | (uint64_t(level) << 16) | uint64_t(mip);
-    auto it = variantRenderers_.find(key);
-    if (it == variantRenderers_.end()) {
-      ObjectDesc v = d;
-      v.mipLevels = mip ? mip : d.mipLevels;
-      std::shared_ptr<const Volume> data = volume;
-      if (level > 0) {
-        // The level's own range and histogram differ: keep the finest level's window and
-        // default transfer function, and its sample step in world units times 2^level.
-        const FieldData& fine = volume->fieldStep(d.field, d.timeStep);
-        double lo, hi;
-        valueWindow(fine.range(), d, lo, hi);
-        v.windowLo = lo;
-        v.windowHi = hi;
-        if (d.mode == RenderMode::kVolume && v.transferFunction.points.empty())
-          v.transferFunction = defaultGridTransferFunction(fine, d);
-        // Average levels for every mode, MIP too: max levels keep every maximum but brighten
-        // the whole picture (level 2 is the max of 7^3 points), 16 dB against the full frame
-        // where average levels give 22 dB (tests/bench/RESULTS.md, budget frames).
-        const PyramidFilter filter = PyramidFilter::kAverage;
-        data = pyramidVolume(ctx_.accel, volume, d.field, d.timeStep, filter, level);
-        v.timeStep = 0;
-        v.sampleStep = d.sampleStep * volume->minCellSize() * double(1 << level) / data->minCellSize();
-      }
-      it = variantRenderers_.emplace(key, makeGridRenderer(data, v, scene_->desc.lights, ctx_.accel, nullptr)).first;
-    }
-    objects[i] = it->second.get();
+    objects[i] = variantRenderer(i, level, mip);
   }
   if (stepObject_ >= 0) {  // playing: the renderer of the object's current step
     const int step = scene_->desc.objects[size_t(stepObject_)].timeStep;
@@ -821,6 +795,51 @@ std::vector<const ObjectRenderer*> Session::objectsFor(const FrameQuality& q, co
       objects[size_t(stepObject_)] = stepRenderers_[size_t(step)].get();
   }
   return objects;
+}
+
+const ObjectRenderer* Session::variantRenderer(size_t i, int level, int mip) {
+  const ObjectDesc& d = scene_->desc.objects[i];
+  const std::shared_ptr<const Volume>& volume = scene_->data[i].volume;
+  const uint64_t key = (uint64_t(i) << 32) | (uint64_t(level) << 16) | uint64_t(mip);
+  auto it = variantRenderers_.find(key);
+  if (it == variantRenderers_.end()) {
+    ObjectDesc v = d;
+    v.mipLevels = mip ? mip : d.mipLevels;
+    std::shared_ptr<const Volume> data = volume;
+    if (level > 0) {
+      // The level's own range and histogram differ: keep the finest level's window and
+      // default transfer function, and its sample step in world units times 2^level.
+      const FieldData& fine = volume->fieldStep(d.field, d.timeStep);
+      double lo, hi;
+      valueWindow(fine.range(), d, lo, hi);
+      v.windowLo = lo;
+      v.windowHi = hi;
+      if (d.mode == RenderMode::kVolume && v.transferFunction.points.empty())
+        v.transferFunction = defaultGridTransferFunction(fine, d);
+      // Average levels for every mode, MIP too: max levels keep every maximum but brighten
+      // the whole picture (level 2 is the max of 7^3 points), 16 dB against the full frame
+      // where average levels give 22 dB (tests/bench/RESULTS.md, budget frames).
+      const PyramidFilter filter = PyramidFilter::kAverage;
+      data = pyramidVolume(ctx_.accel, volume, d.field, d.timeStep, filter, level);
+      v.timeStep = 0;
+      v.sampleStep = d.sampleStep * volume->minCellSize() * double(1 << level) / data->minCellSize();
+    }
+    it = variantRenderers_.emplace(key, makeGridRenderer(data, v, scene_->desc.lights, ctx_.accel, nullptr)).first;
+  }
+  return it->second.get();
+}
+
+// Budget frames will want the pyramid levels and their trees: built with the scene's own
+// (a cold open takes longer, the first drag does not stall on a build).
+void Session::prepareVariants() {
+  for (size_t i = 0; i < scene_->desc.objects.size(); ++i) {
+    const ObjectDesc& d = scene_->desc.objects[i];
+    const std::shared_ptr<const Volume>& volume = scene_->data[i].volume;
+    if (!volume || !d.labels.empty() || !d.labelData.empty() || int(i) == stepObject_) continue;
+    const int mip = d.mode == RenderMode::kMip && d.mipLevels == 0 ? kBudgetMipLevels : 0;
+    for (int level = 0; level <= pyramidLevels(*volume); ++level)
+      if (level > 0 || mip > 0) variantRenderer(i, level, mip);
+  }
 }
 
 Session::RenderedFrame Session::renderAndQueue(const Camera& camera, uint32_t seq, const FrameQuality& quality,
@@ -919,6 +938,12 @@ void Session::rebuildRenderers() {
   sendJson({{"type", "progress"}, {"stage", "build"}, {"fraction", 0.0}, {"message", "acceleration structures"}});
   makeRenderers(*scene_, ctx_.accel);
   variantRenderers_.clear();  // budget-frame variants of the old parameters
+  bool budgetActive;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    budgetActive = budget_.active();
+  }
+  if (budgetActive) prepareVariants();
   const double ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   json done = {{"type", "progress"}, {"stage", "build"}, {"fraction", 1.0}, {"elapsed_ms", ms}};
   done["message"] = std::to_string(ctx_.accel.entries().size() - before) + " structures built";

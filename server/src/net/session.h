@@ -152,6 +152,8 @@ class Session {
   // The renderers of a frame of this quality: the scene's, the playing step's, or budget
   // variants (grey levels, pyramid levels; built on first use, kept until parameters change).
   std::vector<const ObjectRenderer*> objectsFor(const FrameQuality& quality, const Camera& camera);
+  const ObjectRenderer* variantRenderer(size_t object, int pyramidLevel, int mipLevels);
+  void prepareVariants();
   FrameBudget::Scene budgetSceneFor(const CameraRequest& cam) const;
   int pyramidLevelFor(size_t object, const CameraRequest& cam, double scale) const;
   void sendSummary(const SummaryRequest& r);
