@@ -1,5 +1,7 @@
 // Browser client benchmark: prints numbers, asserts nothing. Run: cd web && npm run bench
 // (needs build/bin/raystream, web/dist, /usr/bin/chromium, mricron-data).
+// `npm run bench -- motion [--seconds 20] [--modes iso,mip] [--out DIR] [--target-fps F]`
+// measures the picture during motion instead (motion_bench.mjs).
 // The page and the server share the machine's cores; WebGL is whatever the browser has
 // (headless Debian Chromium: SwiftShader, a CPU rasterizer).
 //
@@ -18,6 +20,13 @@
 import os from 'node:os';
 import { execFileSync } from 'node:child_process';
 import { median, missingPrerequisite, openClient, percentile, startBrowser, startServer, chromiumPath } from './lib.mjs';
+
+if (process.argv[2] === 'motion') {
+  const { runMotionBench } = await import('./motion_bench.mjs');
+  await runMotionBench(process.argv.slice(3));
+  await new Promise((r) => process.stdout.write('', r)); // flushed before the exit
+  process.exit(0);
+}
 
 const kSeconds = Number(process.env.BENCH_SECONDS ?? 12);
 const kWarmupSeconds = Number(process.env.BENCH_WARMUP_SECONDS ?? 3);

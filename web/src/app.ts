@@ -685,8 +685,9 @@ export class App {
     }
   }
 
-  /** Draws the whole picture into the canvas. */
-  draw(): void {
+  /** Draws the whole picture into the canvas (frameCamera: with the shown frame's own
+   * camera, exactly as the server rendered it; tests and benchmarks). */
+  draw(opts: { frameCamera?: boolean } = {}): void {
     const gl = this.gl;
     gl.bindFramebuffer(gl.FRAMEBUFFER, null);
     gl.viewport(0, 0, this.canvas.width, this.canvas.height);
@@ -695,10 +696,10 @@ export class App {
     gl.clearDepth(1);
     gl.depthMask(true);
     gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
-    const dc = this.drawCamera();
+    const shown = this.layer.shown;
+    const dc = opts.frameCamera && shown ? { view: shown.camera, exact: true } : this.drawCamera();
     if (!dc) return;
     const { view, exact } = dc;
-    const shown = this.layer.shown;
     const firstShow = !!shown && shown.msg.frame !== this.lastDrawnFrame;
     if (firstShow) this.timer.begin(shown!.msg.frame);
     const t0 = performance.now();

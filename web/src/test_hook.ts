@@ -16,7 +16,7 @@ function frameInfo(f: ShownFrame | null) {
   return {
     frame: m.frame, seq: m.seq, quality: m.quality, scale: m.scale, width: m.width, height: m.height, tiles: m.tiles,
     tiles_total: m.tiles_total, render_ms: m.render_ms, rays: m.rays ?? 0, interpolated: m.interpolated ?? 0, depth_bound: m.depth_bound ?? false, modelview: m.modelview, projection: m.projection, jpeg: f.jpeg,
-    time: m.time ?? [],
+    time: m.time ?? [], viewport: m.viewport ?? null, estimated_error: m.estimated_error ?? null, chosen: m.chosen ?? null,
   };
 }
 
@@ -207,9 +207,11 @@ export function installTestHook(app: App, controls: Controls): void {
     /**
      * Draws the picture now, reads the canvas back (synchronously: tests only) and keeps
      * it as `name`; returns its object pixels (not background) and how it was drawn.
+     * frameCamera: the shown server frame at its own camera (a coarse frame as the server
+     * sent it, upsampled), whatever the current camera.
      */
-    snapshot(name: string, level = kObjectLevel) {
-      app.draw();
+    snapshot(name: string, level = kObjectLevel, opts: { frameCamera?: boolean } = {}) {
+      app.draw(opts);
       const gl = app.gl;
       const w = app.canvas.width, h = app.canvas.height;
       const raw = new Uint8Array(w * h * 4);
@@ -218,6 +220,7 @@ export function installTestHook(app: App, controls: Controls): void {
       for (let y = 0; y < h; ++y) rgba.set(raw.subarray((h - 1 - y) * w * 4, (h - y) * w * 4), y * w * 4);
       pictures.set(name, { rgba, width: w, height: h });
       const v = app.lastDrawnView;
+      if (opts.frameCamera) app.draw(); // the canvas shows the current camera again
       return {
         objectPixels: countObjectPixels(rgba, w * h, background(), level), width: w, height: h, drawKind: app.lastDrawKind,
         frame: frameInfo(app.layer.shown), triangles: app.layer.reprojectTriangles,
@@ -240,6 +243,7 @@ export function installTestHook(app: App, controls: Controls): void {
       ctx.putImageData(new ImageData(new Uint8ClampedArray(p.rgba), p.width, p.height), 0, 0);
       return c.toDataURL('image/png');
     },
+    dropPicture(name: string) { pictures.delete(name); },
     dropPictures() { pictures.clear(); },
   };
   (window as unknown as { raystream: typeof hook }).raystream = hook;

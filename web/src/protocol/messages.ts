@@ -100,7 +100,7 @@ export interface FrameMsg {
   /** The server's estimate of the frame's error against the full-quality frame. */
   estimated_error?: number;
   /** What the server's time budget chose for this frame. */
-  chosen?: { scale: number; mip_levels?: number; sample_step?: number; pyramid_level?: number };
+  chosen?: { scale: number; mip_levels?: number; sample_step?: number; pyramid_level?: number; rung?: number; error_source?: string };
 }
 export interface SummaryMsg {
   type: 'summary'; object: number; kind: 'grid' | 'tetmesh'; scalar_type: string; range: [number, number];

@@ -66,7 +66,7 @@ export interface ShownFrame {
 // Shader variants are compiled per combination of the #defines below (a handful in
 // practice): SwiftShader, the software WebGL of headless Chromium, pays per fragment for
 // every uniform branch, and the merge pass runs over every pixel.
-function header(defines: Record<string, number>): string {
+function header(defines: Record<string, number | string>): string {
   return `#version 300 es
 ${Object.entries(defines).map(([k, v]) => `#define ${k} ${v}`).join('\n')}
 precision highp float;
@@ -229,6 +229,10 @@ void main() {
 
 // Background texels stay background (the nearest texel decides, as in the merge pass);
 // every object texel the mesh covers is drawn, its colour filtered between texels.
+// CUT: triangles across a depth jump (a vertex invalid) are either dropped (FILL 0) or
+// drawn as the rubber sheet, pushed behind every true surface (FILL 1; see kFillDepthNear).
+// One pass does both: a cut triangle's fragments get the pushed-back depth, so the sheet
+// shows only where no uncut triangle lies in front, and stays depth tested within itself.
 const kReprojectFragmentBody = `
 in vec2 vTexel;
 #if CUT
@@ -238,7 +242,12 @@ uniform vec2 uInvSize;
 layout(location = 0) out vec4 outColor;
 void main() {
 #if CUT
-  if (vValid < 0.999) discard;
+  bool cut = vValid < 0.999;
+#if FILL
+  gl_FragDepth = cut ? FILL_NEAR + (1.0 - FILL_NEAR) * gl_FragCoord.z : gl_FragCoord.z;
+#else
+  if (cut) discard;
+#endif
 #endif
   ivec2 t = clamp(ivec2(vTexel), ivec2(0), textureSize(uColor, 0) - 1);
 #if HAS_DEPTH
@@ -250,11 +259,12 @@ void main() {
 }`;
 
 /** Cells across the reprojection mesh's longer side (see ServerLayer.reprojectCells). */
-const kReprojectCells = 128;
+const kReprojectCells = 48;
 
 /**
- * The window depth range of the rubber-sheet pass: pushed behind every true surface, so
- * it shows only where the cut mesh drew nothing, yet still depth tested within itself.
+ * The window depth range of the rubber sheet: [kFillDepthNear, 1], behind every true
+ * surface, so it shows only where the cut mesh drew nothing, yet still depth tested
+ * within itself (0.001 of a 24-bit depth buffer: 16 777 levels).
  */
 const kFillDepthNear = 0.999;
 
@@ -295,7 +305,7 @@ export class ServerLayer {
     this.gridIndices = gl.createBuffer()!;
     // Compile the variants the default scene needs now, not in the first frame.
     this.mergeProgram({ PERSPECTIVE: 1, ALPHA_MODE: AlphaMode.FromDepth, HAS_DEPTH: 1, WRITE_DEPTH: 1, SCALED: 0 });
-    for (const CUT of [1, 0]) this.reprojectProgram({ ALPHA_MODE: AlphaMode.FromDepth, HAS_DEPTH: 1, PROXY: 0, CUT, PERSPECTIVE: 1 });
+    this.reprojectProgram({ ALPHA_MODE: AlphaMode.FromDepth, HAS_DEPTH: 1, PROXY: 0, CUT: 1, FILL: 1, PERSPECTIVE: 1 });
   }
 
   private program(key: string, make: () => Program): Program {
@@ -311,8 +321,9 @@ export class ServerLayer {
     return this.program(`merge ${JSON.stringify(d)}`, () => new Program(this.gl, kFullscreenVertexShader, header(d) + kMergeBody));
   }
 
-  private reprojectProgram(d: { ALPHA_MODE: AlphaMode; HAS_DEPTH: number; PROXY: number; CUT: number; PERSPECTIVE: number }): Program {
-    return this.program(`reproject ${JSON.stringify(d)}`, () => new Program(this.gl, header(d) + kReprojectVertexBody, header(d) + kReprojectFragmentBody));
+  private reprojectProgram(d: { ALPHA_MODE: AlphaMode; HAS_DEPTH: number; PROXY: number; CUT: number; FILL: number; PERSPECTIVE: number }): Program {
+    const defines = { ...d, FILL_NEAR: kFillDepthNear.toFixed(6) };
+    return this.program(`reproject ${JSON.stringify(d)}`, () => new Program(this.gl, header(defines) + kReprojectVertexBody, header(defines) + kReprojectFragmentBody));
   }
 
   /**
@@ -569,35 +580,30 @@ export class ServerLayer {
     const clipFromFrameEye = multiply(multiply(current.clipFromEye, current.eyeFromWorld), cam.worldFromEye);
     const perspective = cam.kind === 'perspective' ? 1 : 0;
     const hasDepth = this.shown?.hasDepth ? 1 : 0;
-    const passes = surface ? (this.reprojectFill ? [1, 0] : [1]) : [0];
     this.bindGrid(f, step, points[0], points[1]);
-    this.reprojectTriangles = 0;
-    for (const cut of passes) {
-      const proxy = surface ? 0 : 1;
-      const prog = this.reprojectProgram({ ALPHA_MODE: alphaMode, HAS_DEPTH: hasDepth, PROXY: proxy, CUT: cut, PERSPECTIVE: perspective }).use()
-        .texture('uColor', 0, gl.TEXTURE_2D, f.color)
-        .texture('uDepth', 1, gl.TEXTURE_2D, f.depth)
-        .vec2('uViewport', cam.width, cam.height)
-        .vec2('uPixelsPerTexel', cam.width / f.width, cam.height / f.height)
-        .vec2('uInvSize', 1 / f.width, 1 / f.height)
-        .int('uStep', step)
-        .int('uGridPointsX', points[0])
-        .int('uGridPointsY', points[1])
-        .mat4('uClipFromFrameEye', toFloat32(clipFromFrameEye))
-        .vec4('uPxy', [p[0], p[1], p[4], p[5]])
-        .vec4('uPzw', [p[8], p[9], p[12], p[13]])
-        .float('uCentreDepth', Math.max(cam.linearDepth(centre), cam.near));
-      if (cut) prog.float('uMaxRelativeJump', kMaxRelativeJump);
-      if (proxy) {
-        prog.mat4('uWorldFromFrameEye', toFloat32(cam.worldFromEye))
-          .vec3('uBoxMin', box.min).vec3('uBoxMax', box.max).float('uNear', cam.near);
-      }
-      // The rubber sheet lies behind every true surface (see kFillDepthNear).
-      if (surface && !cut) gl.depthRange(kFillDepthNear, 1);
-      gl.drawElements(gl.TRIANGLES, this.gridIndexCount, this.gridIndexType, 0);
-      gl.depthRange(0, 1);
-      this.reprojectTriangles += this.gridIndexCount / 3;
+    const cut = surface ? 1 : 0;
+    const prog = this.reprojectProgram({
+      ALPHA_MODE: alphaMode, HAS_DEPTH: hasDepth, PROXY: surface ? 0 : 1, CUT: cut, FILL: this.reprojectFill ? 1 : 0, PERSPECTIVE: perspective,
+    }).use()
+      .texture('uColor', 0, gl.TEXTURE_2D, f.color)
+      .texture('uDepth', 1, gl.TEXTURE_2D, f.depth)
+      .vec2('uViewport', cam.width, cam.height)
+      .vec2('uPixelsPerTexel', cam.width / f.width, cam.height / f.height)
+      .vec2('uInvSize', 1 / f.width, 1 / f.height)
+      .int('uStep', step)
+      .int('uGridPointsX', points[0])
+      .int('uGridPointsY', points[1])
+      .mat4('uClipFromFrameEye', toFloat32(clipFromFrameEye))
+      .vec4('uPxy', [p[0], p[1], p[4], p[5]])
+      .vec4('uPzw', [p[8], p[9], p[12], p[13]])
+      .float('uCentreDepth', Math.max(cam.linearDepth(centre), cam.near));
+    if (cut) prog.float('uMaxRelativeJump', kMaxRelativeJump);
+    else {
+      prog.mat4('uWorldFromFrameEye', toFloat32(cam.worldFromEye))
+        .vec3('uBoxMin', box.min).vec3('uBoxMax', box.max).float('uNear', cam.near);
     }
+    gl.drawElements(gl.TRIANGLES, this.gridIndexCount, this.gridIndexType, 0);
+    this.reprojectTriangles = this.gridIndexCount / 3;
     gl.bindVertexArray(null);
   }
 
