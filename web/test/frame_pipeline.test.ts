@@ -77,6 +77,20 @@ describe('frame pipeline', () => {
     expect(p.framesSuperseded).toBe(2);
   });
 
+  it('held frames wait (the shown picture stays) and are all shown, in order, once released', async () => {
+    const { layer } = fakeLayer();
+    const commits: FrameTiming[] = [];
+    const p = new FramePipeline(layer, decoder, { onCommit: (_s, t) => commits.push(t), onError: (e) => { throw new Error(e); } });
+    p.hold = true;
+    for (let f = 1; f <= 3; ++f) send(p, f, 1);
+    await settle();
+    expect(p.uploadReady()).toBe(0);
+    expect(p.readyFrames).toBe(3);
+    p.hold = false;
+    while (p.uploadReady() > 0);
+    expect(commits.map((c) => c.frame)).toEqual([1, 2, 3]);
+  });
+
   it('frames without tiles pass through; frames of an old stream are dropped on reset', async () => {
     const { layer, log } = fakeLayer();
     const p = new FramePipeline(layer, decoder, { onCommit: () => {}, onError: (e) => { throw new Error(e); } });

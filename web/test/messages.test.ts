@@ -49,6 +49,8 @@ describe('messages the client builds', () => {
     setParamsMsg({ window: null, clip_box: null, mip_threshold: null, mode: 'mip', mip_levels: 32, labels: [1, 2] }),
     { type: 'set_stream', color: 'jpeg', jpeg_quality: 70, depth: 'u24', depth_compression: 'zstd', progressive: false },
     { type: 'request_frame', all: true },
+    { type: 'set_stream', target_fps: 30, max_error: 0.05 },
+    { type: 'set_stream', target_fps: 0, max_error: 0 },
   ];
   for (const m of built) {
     it(`${m.type} validates against the schema and the client check`, () => {
@@ -65,6 +67,8 @@ describe('messages the client builds', () => {
     expect(checkClientMessage({ type: 'set_camera', seq: -1, modelview: [], projection: [], viewport: [1, 1] })?.field).toBe('seq');
     expect(checkClientMessage({ type: 'get_summary', preview: 129 })?.field).toBe('preview');
     expect(checkClientMessage({ type: 'get_summary', object: 0, preview: 64 })).toBeNull();
+    expect(checkClientMessage({ type: 'set_stream', target_fps: 241 })).toMatchObject({ code: 'invalid_field', field: 'target_fps' });
+    expect(checkClientMessage({ type: 'set_stream', max_error: 1.5 })).toMatchObject({ code: 'invalid_field', field: 'max_error' });
   });
 });
 
