@@ -4,8 +4,8 @@
 For each mode, one client opens the default scene (the MRI brain) at 512 x 512, asks for
 `target_fps` and orbits for --seconds (a camera every 1/60 s, as a dragging browser sends
 them, 1 turn per 4 s) reading frames as they come; then, at rest, it asks for each sampled
-budget frame's camera again at full quality and compares: the budget frame as a client
-shows it (nearest-neighbour upsampled, lossless colour) against the full frame of the same
+budget frame's camera again at full quality and compares: the budget frame as the web client
+shows it (colour upsampled bilinearly, lossless colour) against the full frame of the same
 camera (PSNR and the estimated-error metric), beside the error the server estimated.
 Also: frames/s while moving, rungs chosen, full quality after the last camera, one small
 move after a pause, and the pyramid levels built (time, memory vs the finest level).
@@ -35,7 +35,7 @@ SIZE = (512, 512)
 
 
 def shown_error(coarse, full):
-    """(estimated-error metric, PSNR dB) of a budget frame as shown against the full frame."""
+    """(error, PSNR dB) of a budget frame upsampled by nearest neighbour against the full frame."""
     h, w = full.rgba.shape[:2]
     ch, cw = coarse.rgba.shape[:2]
     ys = np.minimum(ch - 1, ((2 * np.arange(h) + 1) * ch) // (2 * h))
@@ -46,6 +46,29 @@ def shown_error(coarse, full):
     rms = math.sqrt(float(np.mean(d ** 2))) if d.size else 0.0
     psnr = 99.0 if rms == 0 else 20 * math.log10(255.0 / rms)
     return rms / 255.0, psnr
+
+
+def bilinear_error(coarse, full):
+    """(the estimated-error metric of protocol.md, PSNR dB): the budget frame upsampled
+    bilinearly (premultiplied colour, texel centres), as the client's linear filter shows it."""
+    h, w = full.rgba.shape[:2]
+    ch, cw = coarse.rgba.shape[:2]
+    def axis(n, m):
+        x = (np.arange(n) + 0.5) * m / n - 0.5
+        i0 = np.clip(np.floor(x).astype(int), 0, m - 1)
+        i1 = np.clip(i0 + 1, 0, m - 1)
+        return i0, i1, np.clip(x - np.floor(x), 0, 1)
+    y0, y1, fy = axis(h, ch)
+    x0, x1, fx = axis(w, cw)
+    c = coarse.rgba[..., :3].astype(np.float64)
+    top = c[y0][:, x0] * (1 - fx)[None, :, None] + c[y0][:, x1] * fx[None, :, None]
+    bot = c[y1][:, x0] * (1 - fx)[None, :, None] + c[y1][:, x1] * fx[None, :, None]
+    up = top * (1 - fy)[:, None, None] + bot * fy[:, None, None]
+    hit = np.isfinite(coarse.depth[np.minimum(ch - 1, ((2 * np.arange(h) + 1) * ch) // (2 * h))]
+                      [:, np.minimum(cw - 1, ((2 * np.arange(w) + 1) * cw) // (2 * w))]) | np.isfinite(full.depth)
+    d = (up - full.rgba[..., :3].astype(np.float64))[hit]
+    rms = math.sqrt(float(np.mean(d ** 2))) if d.size else 0.0
+    return rms / 255.0, (99.0 if rms == 0 else 20 * math.log10(255.0 / rms))
 
 
 def camera_at(opened, t):
@@ -108,12 +131,15 @@ async def run_mode(url, mode, seconds, fps, samples):
         for i, f in enumerate(picked):
             await c.set_camera(cams[f.header["seq"]], pr, SIZE, 100000 + i)
             full = await c.read_frame()
-            err, psnr = shown_error(f, full)
+            err, psnr = bilinear_error(f, full)
+            _, psnr_nearest = shown_error(f, full)
             rows.append({"scale": f.header["scale"], "estimated": f.header["estimated_error"],
-                         "source": f.header["chosen"].get("error_source"), "measured": err, "psnr": psnr})
+                         "source": f.header["chosen"].get("error_source"), "measured": err, "psnr": psnr,
+                         "psnr_nearest": psnr_nearest})
         out["samples"] = rows
         out["psnr_p50"] = statistics.median(r["psnr"] for r in rows) if rows else None
         out["psnr_min"] = min(r["psnr"] for r in rows) if rows else None
+        out["psnr_nearest_p50"] = statistics.median(r["psnr_nearest"] for r in rows) if rows else None
         ratios = [r["estimated"] / r["measured"] for r in rows if r["measured"] > 0]
         out["estimated_over_measured_p50"] = statistics.median(ratios) if ratios else None
         out["estimated_over_measured_range"] = [min(ratios), max(ratios)] if ratios else None
@@ -170,7 +196,7 @@ def main():
             print(f"  full quality {r['full_after_last_camera_ms']:.0f} ms after the last camera; small move: "
                   f"first frame {r['small_move_first_frame_ms_p50']:.0f} ms, full {r['small_move_full_ms_p50']:.0f} ms (p50)")
             print(f"  budget frames vs full frame of the same camera: PSNR p50 {r['psnr_p50']:.1f} dB, min "
-                  f"{r['psnr_min']:.1f} dB; estimated / measured error p50 {r['estimated_over_measured_p50']:.2f} "
+                  f"{r['psnr_min']:.1f} dB (nearest-neighbour upsampling: p50 {r['psnr_nearest_p50']:.1f} dB); estimated / measured error p50 {r['estimated_over_measured_p50']:.2f} "
                   f"(range {r['estimated_over_measured_range'][0]:.2f}..{r['estimated_over_measured_range'][1]:.2f})")
         print("\n== pyramid levels and trees in the cache (shared by all sessions)")
         seen = {}

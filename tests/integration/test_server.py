@@ -36,6 +36,31 @@ def psnr(a, b):
     return 99.0 if mse == 0 else 10 * np.log10(255.0 ** 2 / mse)
 
 
+def shown_error(coarse, full):
+    """protocol.md's estimated-error metric, measured: the coarse frame's colour upsampled
+    bilinearly between texel centres (hit or miss from the nearest texel) against the full
+    frame, RMS over pixels hit in either, as a fraction of 255."""
+    h, w = full.rgba.shape[:2]
+    ch, cw = coarse.rgba.shape[:2]
+
+    def taps(n, m):
+        u = (np.arange(n) + 0.5) * m / n - 0.5
+        i0 = np.floor(u).astype(int)
+        return np.clip(i0, 0, m - 1), np.clip(i0 + 1, 0, m - 1), (u - np.floor(u))
+
+    y0, y1, fy = taps(h, ch)
+    x0, x1, fx = taps(w, cw)
+    c = coarse.rgba[..., :3].astype(np.float64)
+    top = c[y0][:, x0] + (c[y0][:, x1] - c[y0][:, x0]) * fx[None, :, None]
+    bottom = c[y1][:, x0] + (c[y1][:, x1] - c[y1][:, x0]) * fx[None, :, None]
+    up = top + (bottom - top) * fy[:, None, None]
+    ys = np.minimum(ch - 1, ((2 * np.arange(h) + 1) * ch) // (2 * h))
+    xs = np.minimum(cw - 1, ((2 * np.arange(w) + 1) * cw) // (2 * w))
+    hit = np.isfinite(coarse.depth[ys][:, xs]) | np.isfinite(full.depth)
+    diff = (up - full.rgba[..., :3].astype(np.float64))[hit]
+    return math.sqrt(float(np.mean(diff ** 2))) / 255.0 if diff.size else 0.0
+
+
 def render_reference_cli(scene, modelview, projection, size, tmp):
     """`raystream render` of scene with an explicit camera: (rgb uint8, depth float32)."""
     scene = dict(scene)
@@ -305,12 +330,7 @@ class DefaultServer(unittest.TestCase):
         h, w = full12.rgba.shape[:2]
         measured = {}
         for f in refined[:-1]:
-            ch, cw = f.rgba.shape[:2]
-            ys = np.minimum(ch - 1, ((2 * np.arange(h) + 1) * ch) // (2 * h))
-            xs = np.minimum(cw - 1, ((2 * np.arange(w) + 1) * cw) // (2 * w))
-            hit = np.isfinite(f.depth[ys][:, xs]) | np.isfinite(full12.depth)
-            diff = (f.rgba[ys][:, xs, :3].astype(np.float64) - full12.rgba[..., :3].astype(np.float64))[hit]
-            measured.setdefault(f.header["chosen"]["rung"], math.sqrt(float(np.mean(diff ** 2))) / 255.0)
+            measured.setdefault(f.header["chosen"]["rung"], shown_error(f, full12))
         self.assertTrue(all(e > 0 for e in measured.values()), measured)
         later = [f for f in second if f.header["chosen"]["rung"] in measured]
         self.assertTrue(later, (measured, [f.header["chosen"]["rung"] for f in second]))

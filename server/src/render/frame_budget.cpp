@@ -125,19 +125,59 @@ double frameSlope(const Frame& frame, double scale) {
   return std::sqrt(mx + my) / 255.0 / std::max(1.0, scale);
 }
 
-double upsampledError(const Frame& coarse, const Frame& full) {
+namespace {
+
+// Bilinear weights of a viewport pixel centre between texel centres of an axis: texels
+// i0, i1 = i0 + 1 (clamped) and the weight of i1.
+struct Tap {
+  int i0, i1;
+  float f;
+};
+
+std::vector<Tap> bilinearTaps(int viewport, int texels) {
+  std::vector<Tap> taps(static_cast<size_t>(viewport));
+  for (int x = 0; x < viewport; ++x) {
+    const double u = (double(x) + 0.5) * double(texels) / double(viewport) - 0.5;
+    const double fl = std::floor(u);
+    const int i0 = int(fl);
+    taps[size_t(x)] = {std::clamp(i0, 0, texels - 1), std::clamp(i0 + 1, 0, texels - 1), float(u - fl)};
+  }
+  return taps;
+}
+
+}  // namespace
+
+double upsampledError(const Frame& coarse, const Frame& full, Upsampling upsampling) {
   const int W = full.width, H = full.height, cw = coarse.width, ch = coarse.height;
   if (W <= 0 || H <= 0 || cw <= 0 || ch <= 0) return 0.0;
+  const std::vector<Tap> tx = bilinearTaps(W, cw), ty = bilinearTaps(H, ch);
   double sum = 0.0;
   uint64_t n = 0;
   for (int y = 0; y < H; ++y) {
-    const int cy = std::min(ch - 1, int((2 * int64_t(y) + 1) * ch / (2 * int64_t(H))));  // pixel centres
+    const Tap& b = ty[size_t(y)];
+    const int cy = std::min(ch - 1, int((2 * int64_t(y) + 1) * ch / (2 * int64_t(H))));  // nearest: hit or not
     for (int x = 0; x < W; ++x) {
+      const Tap& a = tx[size_t(x)];
       const int cx = std::min(cw - 1, int((2 * int64_t(x) + 1) * cw / (2 * int64_t(W))));
-      const size_t i = size_t(y) * size_t(W) + size_t(x), j = size_t(cy) * size_t(cw) + size_t(cx);
-      if (!full.hit(i) && !coarse.hit(j)) continue;
+      const size_t i = size_t(y) * size_t(W) + size_t(x);
+      if (!full.hit(i) && !coarse.hit(size_t(cy) * size_t(cw) + size_t(cx))) continue;
+      if (upsampling == Upsampling::kNearest) {
+        const size_t j = size_t(cy) * size_t(cw) + size_t(cx);
+        for (int c = 0; c < 3; ++c) {
+          const double d = double(full.rgba[4 * i + size_t(c)]) - double(coarse.rgba[4 * j + size_t(c)]);
+          sum += d * d;
+        }
+        ++n;
+        continue;
+      }
+      const uint8_t* p00 = &coarse.rgba[4 * (size_t(b.i0) * size_t(cw) + size_t(a.i0))];
+      const uint8_t* p01 = &coarse.rgba[4 * (size_t(b.i0) * size_t(cw) + size_t(a.i1))];
+      const uint8_t* p10 = &coarse.rgba[4 * (size_t(b.i1) * size_t(cw) + size_t(a.i0))];
+      const uint8_t* p11 = &coarse.rgba[4 * (size_t(b.i1) * size_t(cw) + size_t(a.i1))];
       for (int c = 0; c < 3; ++c) {
-        const double d = double(full.rgba[4 * i + size_t(c)]) - double(coarse.rgba[4 * j + size_t(c)]);
+        const double top = double(p00[c]) + (double(p01[c]) - double(p00[c])) * a.f;
+        const double bottom = double(p10[c]) + (double(p11[c]) - double(p10[c])) * a.f;
+        const double d = double(full.rgba[4 * i + size_t(c)]) - (top + (bottom - top) * b.f);
         sum += d * d;
       }
       ++n;

@@ -14,11 +14,14 @@
 // (refine_after_ms after the camera stopped), then full quality.
 //
 // Estimated error: the RMS over object pixels (hit in either frame) of the RGB difference
-// between the frame, as the client shows it (nearest-neighbour upsampled), and the full
-// quality frame of the same camera, as a fraction of 255. Before a rung was measured, it
-// is the bound-derived prior: sqrt(e_scale^2 + e_levels^2) with
-//   e_scale  = g * sqrt((s^2 - 1) / 12)  (nearest reconstruction of a surface of RMS slope g
-//              per viewport pixel at s x s pixels per sample; g measured on the frames), and
+// between the frame, as the client shows it (colour upsampled bilinearly between texel
+// centres, hit or miss by the nearest texel), and the full quality frame of the same
+// camera, as a fraction of 255. Before a rung was measured, it is the bound-derived prior:
+// sqrt(e_scale^2 + e_levels^2) with
+//   e_scale  = g * sqrt((s^2 - 1) / 12)  (the error of keeping one sample per s x s pixels
+//              of a surface of RMS slope g per viewport pixel, g measured on the frames:
+//              exact for nearest reconstruction of a ramp, which bilinear reconstruction
+//              reproduces exactly; silhouettes and texture make both larger), and
 //   e_levels = 1 / (L * sqrt(3))         (MIP rounded down to one of L grey levels);
 // once the session refined a camera from a budget frame to full quality, the measured error
 // of that rung (moving average) replaces the prior. tests/bench/RESULTS.md compares the two.
@@ -113,8 +116,11 @@ class FrameBudget {
 double frameSlope(const Frame& frame, double scale);
 
 // The estimated-error metric measured: `coarse` (rendered at viewport / scale, shown upsampled
-// by nearest neighbour) against `full` (viewport size). Returns the RMS as a fraction of
-// 255 over pixels where either frame has a hit; 0 when none does.
-double upsampledError(const Frame& coarse, const Frame& full);
+// bilinearly between texel centres, as the web client's linear filter does) against `full`
+// (viewport size). Returns the RMS as a fraction of 255 over pixels where either frame has
+// a hit (the coarse frame's nearest texel); 0 when none does.
+// kNearest: the nearest texel instead (the model of the prior's scale term).
+enum class Upsampling { kBilinear, kNearest };
+double upsampledError(const Frame& coarse, const Frame& full, Upsampling upsampling = Upsampling::kBilinear);
 
 }  // namespace rs

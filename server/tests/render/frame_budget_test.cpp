@@ -91,7 +91,8 @@ TEST(FrameBudget, RefinementStepsFitTheRestThenFullQuality) {
 }
 
 // The prior's scale term is exact for a linear ramp reconstructed by nearest neighbour:
-// rendering at scale s and upsampling gives RMS g sqrt((s^2 - 1) / 12).
+// rendering at scale s and upsampling gives RMS g sqrt((s^2 - 1) / 12); bilinear
+// reconstruction does better on ramps.
 TEST(FrameBudget, ScalePriorMatchesTheMeasuredUpsamplingErrorOfARamp) {
   // 8-bit units per viewport pixel: steep enough for rounding to matter little (2 %), no
   // clamping over 96 pixels.
@@ -103,10 +104,13 @@ TEST(FrameBudget, ScalePriorMatchesTheMeasuredUpsamplingErrorOfARamp) {
     b.observe(0, 96 * 24, 10.0, full, 1.0);
     const int rung = int(std::find(kBudgetScales.begin(), kBudgetScales.end(), s) - kBudgetScales.begin());
     const double prior = b.priorError(rung, FrameBudget::Scene{});
-    const double measured = upsampledError(coarse, full);
+    const double measured = upsampledError(coarse, full, Upsampling::kNearest);
     // Both are RMS over the three channels; rounding to 8 bits moves the measured error
     // by up to one unit of the red channel.
     EXPECT_NEAR(measured, prior, 0.05 * prior + 1.0 / (255.0 * std::sqrt(3.0))) << "scale " << s;
+    // Bilinear reconstruction (the client's) reproduces the ramp but for rounding and the
+    // half texel at the borders, where it holds the edge texel.
+    EXPECT_LT(upsampledError(coarse, full), 0.3 * prior + 1.0 / (255.0 * std::sqrt(3.0))) << "scale " << s;
     EXPECT_NEAR(frameSlope(coarse, s), frameSlope(full, 1.0), 0.05 * frameSlope(full, 1.0));
   }
   Frame empty;
