@@ -599,22 +599,43 @@ export class App {
   private pumpBound(semi: boolean): void {
     for (const r of this.localDepth.poll()) {
       if (!semi || r.tag.generation !== this.boundGeneration) continue;
-      this.lastBoundDepth = r.depth;
-      const { seq, generation } = r.tag;
-      this.boundEncoding++;
-      this.boundChain = this.boundChain
-        .then(() => this.sendBound(seq, r.width, r.height, r.depth, generation))
-        .catch((e) => this.reportError(`depth bound: ${(e as Error).message}`))
-        .finally(() => { this.boundEncoding--; });
+      this.queueBound(r.tag.seq, r.width, r.height, r.depth, r.tag.generation);
     }
     const wanted = this.boundWanted;
     if (!semi || !wanted || this.localDepth.readsInFlight > 0 || this.boundEncoding > 1) return;
     const geometry = this.geometryVersion;
+    if (this.localOpaqueEmpty()) {
+      // Nothing local to cut the rays at: a bound of +inf everywhere, without the GPU.
+      const { width, height } = wanted.view;
+      if (this.emptyBound.length !== width * height) this.emptyBound = new Float32Array(width * height).fill(Infinity);
+      this.boundWanted = null;
+      this.boundGeometryVersion = geometry;
+      this.queueBound(wanted.seq, width, height, this.emptyBound, this.boundGeneration);
+      return;
+    }
     this.localDepth.render(wanted.view, () => this.drawLocalOpaque(wanted.view));
     if (this.localDepth.startRead({ seq: wanted.seq, generation: this.boundGeneration })) {
       this.boundWanted = null;
       this.boundGeometryVersion = geometry;
     }
+  }
+
+  private emptyBound = new Float32Array(0);
+
+  /** Whether drawLocalOpaque would draw nothing (no box, axes, clip box or particles). */
+  private localOpaqueEmpty(): boolean {
+    const o = this.overlay;
+    return !o.showBox && !o.showAxes && !o.clipBox && this.particles.count === 0;
+  }
+
+  /** Encodes and sends a bound after the ones before it (seq order on the wire). */
+  private queueBound(seq: number, width: number, height: number, depth: Float32Array, generation: number): void {
+    this.lastBoundDepth = depth;
+    this.boundEncoding++;
+    this.boundChain = this.boundChain
+      .then(() => this.sendBound(seq, width, height, depth, generation))
+      .catch((e) => this.reportError(`depth bound: ${(e as Error).message}`))
+      .finally(() => { this.boundEncoding--; });
   }
 
   private async sendBound(seq: number, width: number, height: number, depth: Float32Array, generation: number): Promise<void> {

@@ -132,7 +132,10 @@ void main() {
 //    depth jump is invalid and its triangles are not drawn (true depths, depth tested).
 //  PROXY 1 (no surface depth: MIP, volume, x-ray, average): the midpoint of the frame
 //    ray's chord through the bounding box, or for rays that miss it the plane through the
-//    box centre facing the frame camera. Smooth, so nothing folds or tears.
+//    box centre facing the frame camera. Smooth, so nothing folds or tears. For turns
+//    beyond kChordTurn the proxy moves towards the plane through the centre that bisects
+//    the old and new view directions: the picture keeps its size and shape instead of
+//    being seen edge-on (a projection shows nothing of the depth it was summed along).
 const kReprojectVertexBody = `
 uniform int uGridPointsX;     // grid points in x and y
 uniform int uGridPointsY;
@@ -152,6 +155,9 @@ uniform mat4 uWorldFromFrameEye;
 uniform vec3 uBoxMin;
 uniform vec3 uBoxMax;
 uniform float uNear;
+uniform vec3 uCentre;         // the box centre (world)
+uniform vec3 uPlaneNormal;    // the bisector of the frame's and the current view direction
+uniform float uPlaneWeight;   // 0: chord midpoints; 1: the bisector plane (large turns)
 #endif
 out vec2 vTexel;
 
@@ -186,7 +192,10 @@ float boxDepth(vec2 ndc) {
   vec3 lo = min(t0, t1), hi = max(t0, t1);
   float tNear = max(max(lo.x, lo.y), max(lo.z, uNear));
   float tFar = min(min(hi.x, hi.y), hi.z);
-  return tFar > tNear ? 0.5 * (tNear + tFar) : uCentreDepth;
+  float chord = tFar > tNear ? 0.5 * (tNear + tFar) : uCentreDepth;
+  float dn = dot(d, uPlaneNormal);
+  float plane = dn > 1e-12 ? max(dot(uCentre - o, uPlaneNormal) / dn, uNear) : chord;
+  return mix(chord, plane, uPlaneWeight);
 }
 #endif
 
@@ -267,6 +276,14 @@ const kReprojectCells = 48;
  * within itself (0.001 of a 24-bit depth buffer: 16 777 levels).
  */
 const kFillDepthNear = 0.999;
+
+/**
+ * Turns (radians between the frame's and the current view direction) over which the
+ * proxy of modes without surface depth goes from the chord midpoints (parallax, right for
+ * small turns) to the bisector plane (large turns, where a projection seen from the side
+ * would collapse).
+ */
+const kChordTurn: [number, number] = [(10 * Math.PI) / 180, (30 * Math.PI) / 180];
 
 /** Relative depth jump between grid neighbours that cuts the mesh (a silhouette). */
 const kMaxRelativeJump = 0.04;
@@ -600,7 +617,10 @@ export class ServerLayer {
     if (cut) prog.float('uMaxRelativeJump', kMaxRelativeJump);
     else {
       prog.mat4('uWorldFromFrameEye', toFloat32(cam.worldFromEye))
-        .vec3('uBoxMin', box.min).vec3('uBoxMax', box.max).float('uNear', cam.near);
+        .vec3('uBoxMin', box.min).vec3('uBoxMax', box.max).float('uNear', cam.near).vec3('uCentre', centre);
+      const turn = turnBetween(cam, current);
+      prog.vec3('uPlaneNormal', turn.bisector)
+        .float('uPlaneWeight', Math.min(1, Math.max(0, (turn.radians - kChordTurn[0]) / (kChordTurn[1] - kChordTurn[0]))));
     }
     gl.drawElements(gl.TRIANGLES, this.gridIndexCount, this.gridIndexType, 0);
     this.reprojectTriangles = this.gridIndexCount / 3;
@@ -651,4 +671,19 @@ export function frameViewport(msg: FrameMsg): [number, number] {
 export function texelOfPixel(msg: FrameMsg, x: number, y: number): [number, number] {
   const [w, h] = frameViewport(msg);
   return [Math.min(msg.width - 1, Math.floor((x * msg.width) / w)), Math.min(msg.height - 1, Math.floor((y * msg.height) / h))];
+}
+
+/** The angle between two cameras' view directions and the unit vector halfway (world). */
+export function turnBetween(a: ViewCamera, b: ViewCamera): { radians: number; bisector: [number, number, number] } {
+  const forward = (c: ViewCamera): [number, number, number] => {
+    const m = c.worldFromEye; // column-major: the eye's -z axis in world coordinates
+    const v: [number, number, number] = [-m[8], -m[9], -m[10]];
+    const n = Math.hypot(...v) || 1;
+    return [v[0] / n, v[1] / n, v[2] / n];
+  };
+  const fa = forward(a), fb = forward(b);
+  const dot = Math.max(-1, Math.min(1, fa[0] * fb[0] + fa[1] * fb[1] + fa[2] * fb[2]));
+  const h: [number, number, number] = [fa[0] + fb[0], fa[1] + fb[1], fa[2] + fb[2]];
+  const n = Math.hypot(...h);
+  return { radians: Math.acos(dot), bisector: n > 1e-9 ? [h[0] / n, h[1] / n, h[2] / n] : fa };
 }
