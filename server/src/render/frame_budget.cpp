@@ -116,9 +116,11 @@ double frameSlope(const Frame& frame, double scale) {
   for (int y = 0; y < h; y += rowStep)
     for (int x = 0; x < w; ++x) {
       const size_t i = size_t(y) * size_t(w) + size_t(x);
-      if (!frame.hit(i)) continue;
-      if (x + 1 < w && frame.hit(i + 1)) { sumX += diff2(i, i + 1); ++nX; }
-      if (y + 1 < h && frame.hit(i + size_t(w))) { sumY += diff2(i, i + size_t(w)); ++nY; }
+      // Pairs with at least one hit: silhouettes step to the background's colour 0, as
+      // the error metric counts them.
+      const bool hit = frame.hit(i);
+      if (x + 1 < w && (hit || frame.hit(i + 1))) { sumX += diff2(i, i + 1); ++nX; }
+      if (y + 1 < h && (hit || frame.hit(i + size_t(w)))) { sumY += diff2(i, i + size_t(w)); ++nY; }
     }
   if (nX == 0 && nY == 0) return 0.0;
   const double mx = nX ? sumX / double(nX) : 0.0, my = nY ? sumY / double(nY) : 0.0;

@@ -110,7 +110,8 @@ class FrameBudget {
   double slope_ = -1.0;  // RMS colour slope per viewport pixel (fraction of 255); < 0: none yet
 };
 
-// RMS over hit pixels of the RGB step to the right and down neighbours, as a fraction of
+// RMS over neighbour pairs with a hit of the RGB step to the right and down (the background
+// is colour 0, so silhouettes count), as a fraction of
 // 255, divided by `scale` (per viewport pixel); over about 128 evenly spaced rows of large
 // frames. 0 for frames without two adjacent hits.
 double frameSlope(const Frame& frame, double scale);
