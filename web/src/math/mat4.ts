@@ -12,6 +12,15 @@ export function identity(): Mat4 {
   return m;
 }
 
+/** The translation by t. */
+export function translation(t: Vec3): Mat4 {
+  const m = identity();
+  m[12] = t[0];
+  m[13] = t[1];
+  m[14] = t[2];
+  return m;
+}
+
 export function fromArray(values: ArrayLike<number>): Mat4 {
   if (values.length !== 16) throw new Error(`a 4x4 matrix needs 16 numbers, got ${values.length}`);
   return Float64Array.from(values);

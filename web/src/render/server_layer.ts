@@ -31,7 +31,7 @@ import { createTexture2D, setRawUnpack } from '../gl/texture';
 import { createFramebuffer } from '../gl/framebuffer';
 import { FullscreenPass, kFullscreenVertexShader } from '../gl/fullscreen';
 import { ViewCamera } from '../math/view_camera';
-import { multiply, toFloat32 } from '../math/mat4';
+import { multiply, toFloat32, transformPoint, translation } from '../math/mat4';
 import type { FrameMsg } from '../protocol/messages';
 import { ColorEncoding, DepthEncoding, type TileHeader } from '../protocol/tile';
 
@@ -132,10 +132,11 @@ void main() {
 //    depth jump is invalid and its triangles are not drawn (true depths, depth tested).
 //  PROXY 1 (no surface depth: MIP, volume, x-ray, average): the midpoint of the frame
 //    ray's chord through the bounding box, or for rays that miss it the plane through the
-//    box centre facing the frame camera. Smooth, so nothing folds or tears. For turns
-//    beyond kChordTurn the proxy moves towards the plane through the centre that bisects
-//    the old and new view directions: the picture keeps its size and shape instead of
-//    being seen edge-on (a projection shows nothing of the depth it was summed along).
+//    box centre facing the frame camera. Smooth, so nothing folds or tears. Over the turns
+//    of kChordTurn the warp goes over to a billboard: the picture on the plane through the
+//    box centre facing the frame camera, moved with the centre but not turned, so it keeps
+//    its size and shape instead of being seen edge-on (a projection shows nothing of the
+//    depth it was summed along, and from far off any view of it is as good).
 const kReprojectVertexBody = `
 uniform int uGridPointsX;     // grid points in x and y
 uniform int uGridPointsY;
@@ -155,9 +156,8 @@ uniform mat4 uWorldFromFrameEye;
 uniform vec3 uBoxMin;
 uniform vec3 uBoxMax;
 uniform float uNear;
-uniform vec3 uCentre;         // the box centre (world)
-uniform vec3 uPlaneNormal;    // the bisector of the frame's and the current view direction
-uniform float uPlaneWeight;   // 0: chord midpoints; 1: the bisector plane (large turns)
+uniform mat4 uClipFromBillboard; // current clip <- frame eye, moved with the box centre, not turned
+uniform float uBillboardWeight;  // 0: the chord-midpoint warp; 1: the billboard (large turns)
 #endif
 out vec2 vTexel;
 
@@ -192,10 +192,7 @@ float boxDepth(vec2 ndc) {
   vec3 lo = min(t0, t1), hi = max(t0, t1);
   float tNear = max(max(lo.x, lo.y), max(lo.z, uNear));
   float tFar = min(min(hi.x, hi.y), hi.z);
-  float chord = tFar > tNear ? 0.5 * (tNear + tFar) : uCentreDepth;
-  float dn = dot(d, uPlaneNormal);
-  float plane = dn > 1e-12 ? max(dot(uCentre - o, uPlaneNormal) / dn, uNear) : chord;
-  return mix(chord, plane, uPlaneWeight);
+  return tFar > tNear ? 0.5 * (tNear + tFar) : uCentreDepth;
 }
 #endif
 
@@ -233,6 +230,12 @@ void main() {
   float depth = boxDepth(ndc);
 #endif
   gl_Position = uClipFromFrameEye * vec4(eyePointAt(ndc, -depth), 1.0);
+#if PROXY == 1
+  if (uBillboardWeight > 0.0) {
+    vec4 billboard = uClipFromBillboard * vec4(eyePointAt(ndc, -uCentreDepth), 1.0);
+    gl_Position = mix(gl_Position, billboard, uBillboardWeight);
+  }
+#endif
   vTexel = p;
 }`;
 
@@ -278,10 +281,9 @@ const kReprojectCells = 48;
 const kFillDepthNear = 0.999;
 
 /**
- * Turns (radians between the frame's and the current view direction) over which the
- * proxy of modes without surface depth goes from the chord midpoints (parallax, right for
- * small turns) to the bisector plane (large turns, where a projection seen from the side
- * would collapse).
+ * Turns (radians between the frame's and the current view direction) over which the warp
+ * of modes without surface depth goes from the chord midpoints (parallax, right for small
+ * turns) to the billboard (large turns, where a projection seen from the side collapses).
  */
 const kChordTurn: [number, number] = [(10 * Math.PI) / 180, (30 * Math.PI) / 180];
 
@@ -617,10 +619,13 @@ export class ServerLayer {
     if (cut) prog.float('uMaxRelativeJump', kMaxRelativeJump);
     else {
       prog.mat4('uWorldFromFrameEye', toFloat32(cam.worldFromEye))
-        .vec3('uBoxMin', box.min).vec3('uBoxMax', box.max).float('uNear', cam.near).vec3('uCentre', centre);
-      const turn = turnBetween(cam, current);
-      prog.vec3('uPlaneNormal', turn.bisector)
-        .float('uPlaneWeight', Math.min(1, Math.max(0, (turn.radians - kChordTurn[0]) / (kChordTurn[1] - kChordTurn[0]))));
+        .vec3('uBoxMin', box.min).vec3('uBoxMax', box.max).float('uNear', cam.near);
+      const t = Math.min(1, Math.max(0, (turnBetween(cam, current) - kChordTurn[0]) / (kChordTurn[1] - kChordTurn[0])));
+      // Frame eye -> current eye by the centre's offset only: the billboard's transform.
+      const cFrame = transformPoint(cam.eyeFromWorld, centre), cNow = transformPoint(current.eyeFromWorld, centre);
+      const shift = translation([cNow[0] - cFrame[0], cNow[1] - cFrame[1], cNow[2] - cFrame[2]]);
+      prog.mat4('uClipFromBillboard', toFloat32(multiply(current.clipFromEye, shift)))
+        .float('uBillboardWeight', t * t * (3 - 2 * t));
     }
     gl.drawElements(gl.TRIANGLES, this.gridIndexCount, this.gridIndexType, 0);
     this.reprojectTriangles = this.gridIndexCount / 3;
@@ -673,17 +678,11 @@ export function texelOfPixel(msg: FrameMsg, x: number, y: number): [number, numb
   return [Math.min(msg.width - 1, Math.floor((x * msg.width) / w)), Math.min(msg.height - 1, Math.floor((y * msg.height) / h))];
 }
 
-/** The angle between two cameras' view directions and the unit vector halfway (world). */
-export function turnBetween(a: ViewCamera, b: ViewCamera): { radians: number; bisector: [number, number, number] } {
-  const forward = (c: ViewCamera): [number, number, number] => {
-    const m = c.worldFromEye; // column-major: the eye's -z axis in world coordinates
-    const v: [number, number, number] = [-m[8], -m[9], -m[10]];
-    const n = Math.hypot(...v) || 1;
-    return [v[0] / n, v[1] / n, v[2] / n];
-  };
-  const fa = forward(a), fb = forward(b);
-  const dot = Math.max(-1, Math.min(1, fa[0] * fb[0] + fa[1] * fb[1] + fa[2] * fb[2]));
-  const h: [number, number, number] = [fa[0] + fb[0], fa[1] + fb[1], fa[2] + fb[2]];
-  const n = Math.hypot(...h);
-  return { radians: Math.acos(dot), bisector: n > 1e-9 ? [h[0] / n, h[1] / n, h[2] / n] : fa };
+/** The angle between two cameras' view directions (radians). */
+export function turnBetween(a: ViewCamera, b: ViewCamera): number {
+  // Column-major: the eye's -z axis in world coordinates is minus the third column.
+  const fa = [a.worldFromEye[8], a.worldFromEye[9], a.worldFromEye[10]];
+  const fb = [b.worldFromEye[8], b.worldFromEye[9], b.worldFromEye[10]];
+  const dot = fa[0] * fb[0] + fa[1] * fb[1] + fa[2] * fb[2];
+  return Math.acos(Math.max(-1, Math.min(1, dot / ((Math.hypot(...fa) * Math.hypot(...fb)) || 1))));
 }
