@@ -17,6 +17,7 @@
 #include <tbb/info.h>
 
 #include "accel/accel_cache.h"
+#include "accel/pyramid_cache.h"
 #include "cli/commands.h"
 #include "data/resample.h"
 #include "data/source.h"
@@ -191,7 +192,7 @@ struct ReferenceCache {
     // Options the reference renderer ignores (it has no trees, packets, grey levels, early
     // termination or pre-integration, and renders at full size without interpolation).
     static const char* const kValueOptions[] = {"threads", "packet", "screen-interpolation", "scale", "accel",
-                                                "mip-levels", "reference-cache", "reference-frames"};
+                                                "mip-levels", "reference-cache", "reference-frames", "pyramid-level"};
     static const char* const kFlags[] = {"json", "no-early-termination", "preintegrated", "reference"};
     ReferenceCache c;
     c.dir = dir;
@@ -329,8 +330,10 @@ int runBench(int argc, char** argv) {
                                           "corners differ by less (0 = off, default)");
   args.option("scale", "K", "render at (W/K)x(H/K) and enlarge K times by pixel replication, as the client shows "
                             "the server's coarse frames (default 1); errors at full size");
-  args.flag("reference", "also compute the error against the reference renderer (with --screen-interpolation or "
-                         "--scale also against the full fast render: error_vs_full)");
+  args.option("pyramid-level", "L", "grids: render pyramid level L of the data (average of 3x3x3 points per level, "
+                                    "as the server's budget frames do; default 0: the data)");
+  args.flag("reference", "also compute the error against the reference renderer (with --screen-interpolation, "
+                         "--scale or --pyramid-level also against the full fast render: error_vs_full)");
   args.option("reference-frames", "N", "frames compared with --reference, evenly spread (default 5)");
   args.option("reference-cache", "DIR", "keep reference frames in DIR and reuse them when only settings the reference "
                                         "ignores differ (threads, packet, accel, mip-levels, screen-interpolation, "
@@ -440,12 +443,19 @@ int runBench(int argc, char** argv) {
   std::shared_ptr<TetAccel> tetAccel;
   const auto buildStart = std::chrono::steady_clock::now();
   std::unique_ptr<ObjectRenderer> renderer;
+  std::unique_ptr<ObjectRenderer> fullRenderer;  // --pyramid-level: the data itself, for error_vs_full
   if (mesh) {
     const MeshField& f = data.mesh->field(object.field);
     tetAccel = std::make_shared<TetAccel>(TetAccel::build(*data.mesh, f, data.mesh->bounds().center()));
     renderer = makeTetRenderer(data.mesh, object, scene.lights, tetAccel);
   } else {
-    renderer = makeGridRenderer(volume, object, scene.lights, cache, labelVolume);
+    const int level = args.getInt("pyramid-level", 0, 0, kMaxPyramidLevel);
+    if (level > pyramidLevels(*volume))
+      throw errorf("raystream bench: --pyramid-level ", level, ": the data has ", pyramidLevels(*volume),
+                   " pyramid levels");
+    renderer = level > 0 ? makeGridLevelRenderer(volume, object, scene.lights, cache, level)
+                         : makeGridRenderer(volume, object, scene.lights, cache, labelVolume);
+    if (level > 0) fullRenderer = makeGridRenderer(volume, object, scene.lights, cache, labelVolume);
   }
   // --play: a renderer (and tree) per time step, frame f shows step (time + f) mod steps.
   const bool play = args.has("play");
@@ -504,6 +514,7 @@ int runBench(int argc, char** argv) {
   out["threads"] = usedThreads;
   out["screen_interpolation"] = how.options.screenInterpolation;
   out["scale"] = how.scale;
+  out["pyramid_level"] = mesh ? 0 : args.getInt("pyramid-level", 0, 0, kMaxPyramidLevel);
   if (how.scale > 1) out["render_size"] = {std::max(1, width / how.scale), std::max(1, height / how.scale)};
   putTimes(out, run, frames);
   out["rays_per_frame"] = double(run.rays) / double(frames);
@@ -555,8 +566,9 @@ int runBench(int argc, char** argv) {
       out["error"] = referenceErrors(*ref, run, compare, cameras, bounds, width, height, volume->minCellSize(),
                                      std::max(1e-30, range.max - range.min), valueErrors, refCache);
     }
-    if (how.options.screenInterpolation > 0 || how.scale > 1)
-      out["error_vs_full"] = worstErrors([&](const Camera& cam) { return renderFrame(objects, cam); }, run, compare,
+    const std::vector<const ObjectRenderer*> fullObjects{fullRenderer ? fullRenderer.get() : renderer.get()};
+    if (how.options.screenInterpolation > 0 || how.scale > 1 || fullRenderer)
+      out["error_vs_full"] = worstErrors([&](const Camera& cam) { return renderFrame(fullObjects, cam); }, run, compare,
                                          cameras, bounds, width, height,
                                          mesh ? tetAccel->meanEdge() : volume->minCellSize(),
                                          std::max(1e-30, double(range.max - range.min)), valueErrors, "full_ms_per_frame");

@@ -805,26 +805,7 @@ const ObjectRenderer* Session::variantRenderer(size_t i, int level, int mip) {
   if (it == variantRenderers_.end()) {
     ObjectDesc v = d;
     v.mipLevels = mip ? mip : d.mipLevels;
-    std::shared_ptr<const Volume> data = volume;
-    if (level > 0) {
-      // The level's own range and histogram differ: keep the finest level's window and
-      // default transfer function, and its sample step in world units times 2^level.
-      const FieldData& fine = volume->fieldStep(d.field, d.timeStep);
-      double lo, hi;
-      valueWindow(fine.range(), d, lo, hi);
-      v.windowLo = lo;
-      v.windowHi = hi;
-      if (d.mode == RenderMode::kVolume && v.transferFunction.points.empty())
-        v.transferFunction = defaultGridTransferFunction(fine, d);
-      // Average levels for every mode, MIP too: max levels keep every maximum but brighten
-      // the whole picture (level 2 is the max of 7^3 points), 16 dB against the full frame
-      // where average levels give 22 dB (tests/bench/RESULTS.md, budget frames).
-      const PyramidFilter filter = PyramidFilter::kAverage;
-      data = pyramidVolume(ctx_.accel, volume, d.field, d.timeStep, filter, level);
-      v.timeStep = 0;
-      v.sampleStep = d.sampleStep * volume->minCellSize() * double(1 << level) / data->minCellSize();
-    }
-    it = variantRenderers_.emplace(key, makeGridRenderer(data, v, scene_->desc.lights, ctx_.accel, nullptr)).first;
+    it = variantRenderers_.emplace(key, makeGridLevelRenderer(volume, v, scene_->desc.lights, ctx_.accel, level)).first;
   }
   return it->second.get();
 }

@@ -5,6 +5,7 @@
 #include <functional>
 
 #include "accel/accel_cache.h"
+#include "accel/pyramid_cache.h"
 #include "render/shading/colormap.h"
 
 #include "render/kernels/grid_dda_kernels.h"
@@ -315,6 +316,30 @@ std::unique_ptr<ObjectRenderer> makeGridRenderer(std::shared_ptr<const Volume> v
   return visitScalar(field.type(), [&](auto tag) {
     return makeTreeRenderer<decltype(tag)>(volume, field, desc, lights, cache, accel);
   });
+}
+
+std::unique_ptr<ObjectRenderer> makeGridLevelRenderer(std::shared_ptr<const Volume> volume, const ObjectDesc& desc,
+                                                      const std::vector<Light>& lights, AccelCache& cache,
+                                                      int level) {
+  if (level <= 0) return makeGridRenderer(std::move(volume), desc, lights, cache);
+  if (!desc.labels.empty() || !desc.labelData.empty())
+    throw Error("objects with labels or label_data have no pyramid levels (labels do not average)");
+  ObjectDesc v = desc;
+  const FieldData& fine = volume->fieldStep(desc.field, desc.timeStep);
+  double lo, hi;
+  valueWindow(fine.range(), desc, lo, hi);
+  v.windowLo = lo;
+  v.windowHi = hi;
+  if (desc.mode == RenderMode::kVolume && v.transferFunction.points.empty())
+    v.transferFunction = defaultGridTransferFunction(fine, desc);
+  // Average levels for every mode, MIP too: max levels keep every maximum but brighten the
+  // whole picture (level 2 is the max of 7^3 points), 16 dB against the full frame where
+  // average levels give 22 dB (tests/bench/RESULTS.md, interaction under a time budget).
+  const std::shared_ptr<const Volume> data =
+      pyramidVolume(cache, volume, desc.field, desc.timeStep, PyramidFilter::kAverage, level);
+  v.timeStep = 0;
+  v.sampleStep = desc.sampleStep * volume->minCellSize() * double(1 << level) / data->minCellSize();
+  return makeGridRenderer(data, v, lights, cache);
 }
 
 }  // namespace rs

@@ -36,6 +36,15 @@ std::unique_ptr<ObjectRenderer> makeGridRenderer(std::shared_ptr<const Volume> v
                                                  const std::vector<Light>& lights, AccelCache& cache,
                                                  std::shared_ptr<const Volume> labelVolume = nullptr);
 
+// The renderer of pyramid level `level` (accel/pyramid_cache.h; 0: makeGridRenderer) of the
+// object, for coarse frames: the level of its field step (average levels, built into and
+// shared through cache), drawn with the finest level's window and default transfer
+// function (a level's own range and histogram differ) and its sample step in world units
+// times 2^level. Objects with labels or label_data have no levels (throws rs::Error).
+std::unique_ptr<ObjectRenderer> makeGridLevelRenderer(std::shared_ptr<const Volume> volume, const ObjectDesc& desc,
+                                                      const std::vector<Light>& lights, AccelCache& cache,
+                                                      int level);
+
 // label_data must lie on the object's grid (same dims and planes) and hold an integer
 // field; throws rs::Error saying what differs. Returns the label field (its step: the
 // object's time step if it has that many, else step 0).
