@@ -147,6 +147,8 @@ uniform mat4 uClipFromFrameEye;
 uniform vec4 uPxy;            // frame projection P[0], P[1], P[4], P[5]
 uniform vec4 uPzw;            // P[8], P[9], P[12], P[13]
 uniform float uCentreDepth;   // linear depth of the bounds' centre for the frame camera
+uniform mat4 uClipFromBillboard; // current clip <- frame eye, moved with the box centre, not turned
+uniform float uBillboardWeight;  // 0: the warp; 1: the billboard (large turns)
 #if CUT
 uniform float uMaxRelativeJump;
 out float vValid;
@@ -156,8 +158,6 @@ uniform mat4 uWorldFromFrameEye;
 uniform vec3 uBoxMin;
 uniform vec3 uBoxMax;
 uniform float uNear;
-uniform mat4 uClipFromBillboard; // current clip <- frame eye, moved with the box centre, not turned
-uniform float uBillboardWeight;  // 0: the chord-midpoint warp; 1: the billboard (large turns)
 #endif
 out vec2 vTexel;
 
@@ -229,13 +229,14 @@ void main() {
 #else
   float depth = boxDepth(ndc);
 #endif
-  gl_Position = uClipFromFrameEye * vec4(eyePointAt(ndc, -depth), 1.0);
-#if PROXY == 1
+  vec3 eye = eyePointAt(ndc, -depth);
+  gl_Position = uClipFromFrameEye * vec4(eye, 1.0);
   if (uBillboardWeight > 0.0) {
-    vec4 billboard = uClipFromBillboard * vec4(eyePointAt(ndc, -uCentreDepth), 1.0);
-    gl_Position = mix(gl_Position, billboard, uBillboardWeight);
-  }
+#if PROXY == 1
+    eye = eyePointAt(ndc, -uCentreDepth);  // flat: a projection has no relief to show
 #endif
+    gl_Position = mix(gl_Position, uClipFromBillboard * vec4(eye, 1.0), uBillboardWeight);
+  }
   vTexel = p;
 }`;
 
@@ -286,6 +287,13 @@ const kFillDepthNear = 0.999;
  * turns) to the billboard (large turns, where a projection seen from the side collapses).
  */
 const kChordTurn: [number, number] = [(10 * Math.PI) / 180, (30 * Math.PI) / 180];
+
+/**
+ * The same for surfaces, later: their warp is right for what the old frame saw, but past
+ * these turns more of the object is out of its sight than in it (the picture shrinks to
+ * half an object with streaks); the billboard keeps the old picture whole, with its relief.
+ */
+const kSurfaceBillboardTurn: [number, number] = [(25 * Math.PI) / 180, (50 * Math.PI) / 180];
 
 /** Relative depth jump between grid neighbours that cuts the mesh (a silhouette). */
 const kMaxRelativeJump = 0.04;
@@ -620,13 +628,14 @@ export class ServerLayer {
     else {
       prog.mat4('uWorldFromFrameEye', toFloat32(cam.worldFromEye))
         .vec3('uBoxMin', box.min).vec3('uBoxMax', box.max).float('uNear', cam.near);
-      const t = Math.min(1, Math.max(0, (turnBetween(cam, current) - kChordTurn[0]) / (kChordTurn[1] - kChordTurn[0])));
-      // Frame eye -> current eye by the centre's offset only: the billboard's transform.
-      const cFrame = transformPoint(cam.eyeFromWorld, centre), cNow = transformPoint(current.eyeFromWorld, centre);
-      const shift = translation([cNow[0] - cFrame[0], cNow[1] - cFrame[1], cNow[2] - cFrame[2]]);
-      prog.mat4('uClipFromBillboard', toFloat32(multiply(current.clipFromEye, shift)))
-        .float('uBillboardWeight', t * t * (3 - 2 * t));
     }
+    const range = surface ? kSurfaceBillboardTurn : kChordTurn;
+    const t = Math.min(1, Math.max(0, (turnBetween(cam, current) - range[0]) / (range[1] - range[0])));
+    // Frame eye -> current eye by the centre's offset only: the billboard's transform.
+    const cFrame = transformPoint(cam.eyeFromWorld, centre), cNow = transformPoint(current.eyeFromWorld, centre);
+    const shift = translation([cNow[0] - cFrame[0], cNow[1] - cFrame[1], cNow[2] - cFrame[2]]);
+    prog.mat4('uClipFromBillboard', toFloat32(multiply(current.clipFromEye, shift)))
+      .float('uBillboardWeight', t * t * (3 - 2 * t));
     gl.drawElements(gl.TRIANGLES, this.gridIndexCount, this.gridIndexType, 0);
     this.reprojectTriangles = this.gridIndexCount / 3;
     gl.bindVertexArray(null);
