@@ -343,6 +343,45 @@ class DefaultServer(unittest.TestCase):
         for _, _, message in errors:
             self.assertTrue("target_fps" in message or "max_error" in message, message)
 
+    def test_a_new_camera_cancels_the_refinement_of_the_last(self):
+        """A full-quality refinement in progress (MIP of the brain at 1024^2: about 2 s here)
+        is dropped when the next camera arrives: that camera's frame comes next, the dropped
+        one never, and /metrics counts it."""
+        size = (1024, 1024)
+
+        async def go():
+            async with self.client() as c:
+                await c.hello()
+                opened = await c.open("default", size)
+                await c.send({"type": "set_stream", "target_fps": 30})
+                await c.recv_json({"stream"})
+                await c.send({"type": "set_params", "mode": "mip"})
+                await c.recv_json({"params"})
+                mv = list(opened["camera"]["modelview"])
+                pr = opened["camera"]["projection"]
+                await c.set_camera(mv, pr, size, 1)
+                first = await c.read_frame()
+                before = self.server.metrics().get("raystream_frames_cancelled_total", 0)
+                # The budget frame of camera 1 is there; at rest its refinement starts.
+                await asyncio.sleep(0.4)
+                mv[12] += 0.01
+                await c.set_camera(mv, pr, size, 2)
+                frames = []
+                while True:
+                    f = await c.read_frame()
+                    frames.append(f.header)
+                    if f.header["seq"] == 2:
+                        break
+                after = self.server.metrics()["raystream_frames_cancelled_total"]
+                return first.header, frames, before, after
+        first, frames, before, after = run(go())
+        self.assertEqual(first["quality"], "coarse")
+        self.assertFalse([f for f in frames if f["seq"] == 1 and f["quality"] == "full"],
+                         [(f["seq"], f["scale"]) for f in frames])
+        self.assertGreater(after, before)
+        seqs = [f["seq"] for f in frames]
+        self.assertEqual(seqs, sorted(seqs))
+
     def test_invalid_messages_get_errors_and_the_session_keeps_working(self):
         ident = [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, -3, 1]
         proj = [1.8, 0, 0, 0, 0, 1.8, 0, 0, 0, 0, -1.02, -1, 0, 0, -0.2, 0]

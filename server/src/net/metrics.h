@@ -30,7 +30,7 @@ class Histogram {
 
 struct Metrics {
   std::atomic<int64_t> sessions{0};
-  std::atomic<uint64_t> sessionsTotal{0}, framesFull{0}, framesCoarse{0}, framesPath{0}, tilesSent{0},
+  std::atomic<uint64_t> sessionsTotal{0}, framesFull{0}, framesCoarse{0}, framesPath{0}, framesCancelled{0}, tilesSent{0},
       bytesSent{0}, messagesReceived{0}, errors{0}, rejectedConnections{0}, rxPauses{0};
   Histogram renderSeconds{{0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1, 2, 5}};
   Histogram encodeSeconds{{0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2}};

@@ -342,7 +342,10 @@ std::string Server::metricsText() const {
   s << "# HELP raystream_frames_total Frames rendered and queued, by quality.\n# TYPE raystream_frames_total counter\n"
     << "raystream_frames_total{quality=\"full\"} " << metrics_.framesFull.load() << "\n"
     << "raystream_frames_total{quality=\"coarse\"} " << metrics_.framesCoarse.load() << "\n"
-    << "raystream_frames_total{quality=\"path\"} " << metrics_.framesPath.load() << "\n";
+    << "raystream_frames_total{quality=\"path\"} " << metrics_.framesPath.load() << "\n"
+    << "# HELP raystream_frames_cancelled_total Refinement frames dropped for a newer camera.\n"
+    << "# TYPE raystream_frames_cancelled_total counter\n"
+    << "raystream_frames_cancelled_total " << metrics_.framesCancelled.load() << "\n";
   counter("raystream_tiles_sent_total", "Binary tile messages written.", metrics_.tilesSent.load());
   counter("raystream_bytes_sent_total", "WebSocket payload bytes written.", metrics_.bytesSent.load());
   counter("raystream_messages_received_total", "Client messages received.", metrics_.messagesReceived.load());

@@ -290,6 +290,8 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
       std::lock_guard<std::mutex> lock(mutex_);
       if (camera_) previousCameraAt_ = camera_->at;
       camera_ = c;
+      // A refinement of the camera before is being rendered: drop it, this one goes first.
+      if (refining_) cancelRender_.store(true);
     }
     ctx_.wakeWorkers();
     return;
@@ -497,6 +499,7 @@ bool Session::hasOutgoing() const {
 void Session::onClosed() {
   std::lock_guard<std::mutex> lock(mutex_);
   closed_ = true;
+  if (refining_) cancelRender_.store(true);  // nobody waits for it
   out_.clear();
   textBytes_ = 0;
 }
@@ -519,7 +522,8 @@ bool Session::needsWork(Clock::time_point now, Clock::time_point& wakeAt) const 
     playDue = play_->due(now, &next, nullptr) != play_->shown;
     if (!playDue) wakeAt = std::min(wakeAt, next);
   }
-  const bool fresh = !haveRendered_ || camera_->seq != renderedSeq_ || fullRequested_ || playDue;
+  const bool fresh =
+      !haveRendered_ || camera_->seq != renderedSeq_ || fullRequested_ || paramsChanged_ || playDue;
   const bool refine = haveRendered_ && renderedRung_ > 0;
   if (!fresh && !refine) return false;
   Clock::time_point ready = lastRender_ + minInterval;
@@ -585,6 +589,8 @@ void Session::work() {
   std::optional<CameraRequest> cam;
   std::shared_ptr<const DepthBound> bound;
   bool resend = false;
+  bool refinement = false;
+  int previousRung = 0;
   int rung = 0;             // kChooseRung: the budget picks
   bool legacyCoarse = false;
   BudgetSettings budget;
@@ -613,7 +619,7 @@ void Session::work() {
         // Frames under a time budget: a new camera (moving, or the first after a pause)
         // gets what the budget allows, a resting one the next refinement step.
         if (fullRequested_) rung = 0;
-        else if (fresh) rung = kChooseRung;
+        else if (fresh || paramsChanged_) rung = kChooseRung;
         else rung = renderedRung_ > 0 ? nextRefineRung_ : 0;
       } else {
         // Moving: another camera arrived shortly before this one.
@@ -642,6 +648,12 @@ void Session::work() {
           playEnded = false;
         }
       }
+      // Refinements of a resting camera may be cancelled by the next camera.
+      refinement = budget.active() && !fresh && !fullRequested_ && !paramsChanged_;
+      paramsChanged_ = false;
+      refining_ = refinement;
+      cancelRender_.store(false);
+      previousRung = renderedRung_;
       fullRequested_ = false;
       renderedSeq_ = camera_->seq;
       renderedRung_ = rung == kChooseRung ? kBudgetRungs - 1 : rung;  // set again once chosen
@@ -702,7 +714,14 @@ void Session::work() {
       };
       RenderedFrame rendered = renderAndQueue(camera, cam->seq, quality, extra, cam->at,
                                               bound ? (scaledBound.width ? &scaledBound : bound.get()) : nullptr,
-                                              estimate);
+                                              estimate, refinement);
+      if (rendered.frame.stats.cancelled) {  // a new camera came: it is rendered next
+        std::lock_guard<std::mutex> lock(mutex_);
+        refining_ = false;
+        if (renderedSeq_ == cam->seq) renderedRung_ = previousRung;
+        ++ctx_.metrics.framesCancelled;
+        return;
+      }
       budgetModel_.observeCost(quality.rung, w * h, rendered.frame.stats.ms + rendered.encodeMs);
       // The error of budget frames, measured when the same camera reaches full quality.
       if (calibrationSeq_ != cam->seq) {
@@ -717,6 +736,7 @@ void Session::work() {
       }
       {
         std::lock_guard<std::mutex> lock(mutex_);
+        refining_ = false;
         if (renderedSeq_ == cam->seq) {
           renderedRung_ = quality.rung;
           // Refinement steps that end before full quality is due (refine_after_ms of rest).
@@ -826,7 +846,8 @@ void Session::prepareVariants() {
 Session::RenderedFrame Session::renderAndQueue(const Camera& camera, uint32_t seq, const FrameQuality& quality,
                                                const json& extra, std::optional<Clock::time_point> requested,
                                                const DepthBound* bound,
-                                               const std::function<void(const Frame&, json&)>& finish) {
+                                               const std::function<void(const Frame&, json&)>& finish,
+                                               bool cancellable) {
   std::vector<const ObjectRenderer*> objects = objectsFor(quality, camera);
   RenderOptions options;
   if (bound) options.farBound = bound->depth.data();
@@ -836,8 +857,10 @@ Session::RenderedFrame Session::renderAndQueue(const Camera& camera, uint32_t se
     stream = stream_;
     options.screenInterpolation = screenInterpolation_;
   }
+  if (cancellable) options.cancel = &cancelRender_;
   RenderedFrame out;
   out.frame = renderFrame(objects, camera, options);
+  if (out.frame.stats.cancelled) return out;  // nothing sent, the tile history unchanged
   const Frame& frame = out.frame;
   // The tile header's byte holds the scale rounded; the frame message has it exactly.
   const uint8_t scaleByte = uint8_t(std::clamp(std::lround(quality.scale), 1l, 255l));
@@ -919,6 +942,7 @@ void Session::rebuildRenderers() {
   sendJson({{"type", "progress"}, {"stage", "build"}, {"fraction", 0.0}, {"message", "acceleration structures"}});
   makeRenderers(*scene_, ctx_.accel);
   variantRenderers_.clear();  // budget-frame variants of the old parameters
+  calibrationFrames_.clear();  // rendered with the old parameters
   bool budgetActive;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -1003,7 +1027,10 @@ void Session::applyParams(const std::vector<json>& updates) {
     if (stepObject_ >= 0) buildStepRenderers();  // the new parameters at every step
     sendJson({{"type", "params"}, {"objects", nlohmann::json::array()}});
     std::lock_guard<std::mutex> lock(mutex_);
-    fullRequested_ = true;  // a new image of the current camera
+    // A new image of the current camera: within the budget first (a slider being dragged
+    // is interaction too), else at full quality.
+    if (budget_.active()) paramsChanged_ = true;
+    else fullRequested_ = true;
   } catch (const Error& e) {
     // Back to the parameters that worked; the client hears what was wrong.
     scene_->desc = backup;

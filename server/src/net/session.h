@@ -12,6 +12,7 @@
 // outbox; a session whose client does not read is not rendered for, so memory stays bounded.
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <deque>
 #include <functional>
@@ -148,7 +149,8 @@ class Session {
   RenderedFrame renderAndQueue(const Camera& camera, uint32_t seq, const FrameQuality& quality,
                                const nlohmann::json& extra, std::optional<Clock::time_point> requested,
                                const DepthBound* bound = nullptr,
-                               const std::function<void(const Frame&, nlohmann::json&)>& finish = {});
+                               const std::function<void(const Frame&, nlohmann::json&)>& finish = {},
+                               bool cancellable = false);
   // The renderers of a frame of this quality: the scene's, the playing step's, or budget
   // variants (grey levels, pyramid levels; built on first use, kept until parameters change).
   std::vector<const ObjectRenderer*> objectsFor(const FrameQuality& quality, const Camera& camera);
@@ -188,6 +190,9 @@ class Session {
   int renderedRung_ = 0;
   int nextRefineRung_ = 0;
   BudgetSettings budget_;  // set_stream target_fps / max_error, the config's stream
+  bool paramsChanged_ = false;  // budget on: set_params renders a budget frame, then refines
+  bool refining_ = false;  // a worker renders a refinement of a resting camera (cancellable)
+  std::atomic<bool> cancelRender_{false};  // set by set_camera while refining_
   bool haveRendered_ = false;
   bool fullRequested_ = false;
   bool resendAll_ = false;

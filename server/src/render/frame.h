@@ -13,6 +13,7 @@ struct FrameStats {
   uint64_t rays = 0;              // primary rays traced
   uint64_t lostRays = 0;          // tet volume modes: rays that left the mesh through a crack
   uint64_t interpolatedPixels = 0;  // screen interpolation: object pixels filled without a ray
+  bool cancelled = false;         // RenderOptions::cancel was set: tiles are missing
   int tilesTotal = 0;             // tiles in the image
   int tilesRendered = 0;          // tiles inside some object's bounding viewport
   PixelRect boundingViewport;     // union over objects

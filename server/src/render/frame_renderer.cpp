@@ -254,6 +254,7 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
 
   tbb::enumerable_thread_specific<Scratch> scratch;
   tbb::enumerable_thread_specific<uint64_t> rays(0), lost(0), interpolated(0);
+  std::atomic<bool> cancelled{false};
   const size_t tilePixels = size_t(ts) * size_t(ts);
   tbb::parallel_for(
       tbb::blocked_range<size_t>(0, tiles.size(), 1),
@@ -261,6 +262,10 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
         Scratch& s = scratch.local();
         s.ensure(n, tilePixels);
         for (size_t ti = range.begin(); ti != range.end(); ++ti) {
+          if (options.cancel && options.cancel->load(std::memory_order_relaxed)) {
+            cancelled.store(true, std::memory_order_relaxed);
+            return;
+          }
           const int t = tiles[ti];
           const PixelRect tile{(t % tilesX) * ts, (t / tilesX) * ts,
                                std::min((t % tilesX + 1) * ts, camera.width()),
@@ -355,6 +360,7 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
       },
       tbb::simple_partitioner());
 
+  frame.stats.cancelled = cancelled.load();
   for (uint64_t r : rays) frame.stats.rays += r;
   for (uint64_t r : lost) frame.stats.lostRays += r;
   for (uint64_t p : interpolated) frame.stats.interpolatedPixels += p;

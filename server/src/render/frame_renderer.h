@@ -2,6 +2,7 @@
 // 2.5.5), only inside each object's bounding viewport (2.5.4), results merged by depth.
 #pragma once
 
+#include <atomic>
 #include <vector>
 
 #include "math/camera.h"
@@ -25,6 +26,10 @@ struct RenderOptions {
   // channel, they agree on hit or miss, and their depths show no jump (see
   // kMaxDepthSlope); other blocks are ray cast. Per object, before the depth merge.
   int screenInterpolation = 0;
+  // Checked before every tile (any thread may set it): once set, the remaining tiles are
+  // skipped and the frame says stats.cancelled (a session drops a refinement frame when a
+  // new camera arrives instead of making the new camera wait for it).
+  const std::atomic<bool>* cancel = nullptr;
 };
 
 // Merging, per pixel: opaque objects first, the nearest wins (as the thesis merges several
