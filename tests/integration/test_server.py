@@ -305,7 +305,10 @@ class DefaultServer(unittest.TestCase):
             self.assertEqual(h["width"], math.ceil(size[0] / h["scale"]))
             self.assertEqual(h["chosen"]["scale"], h["scale"])
             self.assertEqual(h["quality"] == "full", h["chosen"]["rung"] == 0)
-            self.assertEqual(h["estimated_error"] == 0, h["quality"] == "full")
+            if h["quality"] == "full":
+                self.assertEqual(h["estimated_error"], 0)
+            elif h["scale"] > 1:
+                self.assertGreater(h["estimated_error"], 0)
             self.assertEqual(h["chosen"]["budget_ms"], 1.0)
         # The first frame of each new camera: what the budget chose for it (later frames of
         # a camera are refinement steps while no newer camera waits).

@@ -676,6 +676,7 @@ void Session::work() {
       const FrameBudget::Scene budgetScene = budgetSceneFor(*cam);
       if (rung == kChooseRung) rung = budgetModel_.choose(budget, cam->width, cam->height, budgetScene);
       FrameQuality quality = budgetModel_.rungQuality(rung, budgetScene);
+      if (quality.sameAsFull()) quality = FrameQuality{};  // rung 1 with nothing to drop
       if (legacyCoarse) quality.pyramidLevel = 0;  // the fixed coarse frames: scale 2, MIP 32 levels
       const int w = scaledSize(cam->width, quality.scale), h = scaledSize(cam->height, quality.scale);
       const Camera camera = Camera::fromMatrices(cam->modelview, cam->projection, w, h);

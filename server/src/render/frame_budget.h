@@ -4,7 +4,9 @@
 // renders at 1 / scale of the viewport per axis (kBudgetScales) and, from rung 1 on, exact
 // MIP with 32 grey levels (thesis 3.17) and grids from the coarsest pyramid level whose
 // cells are still smaller than the frame's pixels (volume modes step through that level's
-// cells, so their step grows with it). The controller (FrameBudget) learns each rung's
+// cells, so their step grows with it). Rung 1 keeps the full resolution: it differs from
+// full quality only where the data holds more than the frame needs (cells smaller than
+// half a pixel) or MIP is exact; elsewhere it is full quality and rendered as rung 0. The controller (FrameBudget) learns each rung's
 // cost from the frames it rendered (ms per frame pixel, exponential moving average) and
 // picks, per frame:
 //   - with target_fps F: the best rung predicted to take at most 1000 / F ms;
@@ -38,7 +40,7 @@
 
 namespace rs {
 
-inline constexpr std::array<double, 7> kBudgetScales = {1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0};
+inline constexpr std::array<double, 8> kBudgetScales = {1.0, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0};
 inline constexpr int kBudgetRungs = int(kBudgetScales.size());
 // MIP grey levels of budget frames for objects with exact MIP.
 inline constexpr int kBudgetMipLevels = 32;
@@ -50,6 +52,8 @@ struct FrameQuality {
   int mipLevels = 0;      // 0: each object's own; else exact-MIP grid objects use this
   int pyramidLevel = 0;   // grids: the pyramid level (0: the data itself)
   bool full() const { return rung == 0; }
+  // Rendered exactly as full quality (rung 1 where neither grey levels nor levels apply).
+  bool sameAsFull() const { return scale == 1.0 && mipLevels == 0 && pyramidLevel == 0; }
 };
 
 // The frame size for a viewport at a scale (at least 1 x 1).
@@ -106,7 +110,12 @@ class FrameBudget {
 
  private:
   std::array<double, kBudgetRungs> costPerPixelMs_{};  // 0: not measured
-  std::array<double, kBudgetRungs> calibratedError_ = {-1, -1, -1, -1, -1, -1, -1};
+  std::array<double, kBudgetRungs> calibratedError_ = filled(-1.0);
+  static std::array<double, kBudgetRungs> filled(double v) {
+    std::array<double, kBudgetRungs> a;
+    a.fill(v);
+    return a;
+  }
   double slope_ = -1.0;  // RMS colour slope per viewport pixel (fraction of 255); < 0: none yet
 };
 

@@ -43,10 +43,13 @@ TEST(FrameBudget, ChoosesTheBestRungWithinTheBudget) {
   const Frame f = rampFrame(8, 8, 1.0, 1.0);
   b.observe(0, 512 * 512, 200.0, f, 1.0);  // full quality: 200 ms
   // Rungs not measured take the nearest measured cost per pixel: 200 / s^2 ms.
-  EXPECT_NEAR(b.predictMs(3, 512, 512), 200.0 * (171.0 * 171.0) / (512.0 * 512.0), 1e-9);
-  EXPECT_EQ(b.choose(s, 512, 512, scene), 3);  // scale 3: 22 ms; scale 2: 50 ms
-  b.observe(3, 171 * 171, 60.0, f, 3.0);  // coarse frames cost more per pixel than guessed
-  EXPECT_EQ(b.choose(s, 512, 512, scene), 4);
+  EXPECT_NEAR(b.predictMs(4, 512, 512), 200.0 * (171.0 * 171.0) / (512.0 * 512.0), 1e-9);
+  EXPECT_EQ(b.choose(s, 512, 512, scene), 4);  // scale 3: 22 ms; scale 2: 50 ms
+  b.observe(4, 171 * 171, 60.0, f, 3.0);  // coarse frames cost more per pixel than guessed
+  EXPECT_EQ(b.choose(s, 512, 512, scene), 5);
+  // Rung 1 is full resolution with the cheap knobs: it fits where full quality does.
+  b.observe(1, 512 * 512, 30.0, f, 1.0);
+  EXPECT_EQ(b.choose(s, 512, 512, scene), 1);
   s.targetFps = 1.0;
   EXPECT_EQ(b.choose(s, 512, 512, scene), 0);
   s.targetFps = 1000.0;  // nothing fits: the cheapest rung
@@ -60,22 +63,23 @@ TEST(FrameBudget, MaxErrorBoundsTheChoiceAndAloneGivesTheFastestWithinIt) {
   b.observe(0, 512 * 512, 200.0, f, 1.0);
   EXPECT_NEAR(b.slope(), 4.0 / 255.0 / std::sqrt(3.0), 0.2 / 255.0);  // red only: RMS over channels
   BudgetSettings s;
-  s.maxError = b.priorError(2, scene) * 1.001;  // rungs 0..2 qualify
-  EXPECT_EQ(b.choose(s, 512, 512, scene), 2);
+  s.maxError = b.priorError(3, scene) * 1.001;  // rungs 0..3 qualify
+  EXPECT_EQ(b.choose(s, 512, 512, scene), 3);
   s.targetFps = 1000.0;  // over budget at every rung: the cheapest within the error
-  EXPECT_EQ(b.choose(s, 512, 512, scene), 2);
+  EXPECT_EQ(b.choose(s, 512, 512, scene), 3);
   s.targetFps = 1.0;
   EXPECT_EQ(b.choose(s, 512, 512, scene), 0);
   // Measured errors replace the prior.
-  b.calibrate(2, 1.0);
-  EXPECT_TRUE(b.calibrated(2));
-  EXPECT_EQ(b.estimatedError(2, scene), 1.0);
+  b.calibrate(3, 1.0);
+  EXPECT_TRUE(b.calibrated(3));
+  EXPECT_EQ(b.estimatedError(3, scene), 1.0);
   s.targetFps = 0.0;
-  EXPECT_EQ(b.choose(s, 512, 512, scene), 1);
+  EXPECT_EQ(b.choose(s, 512, 512, scene), 2);
   // Grey levels add their bound for exact MIP.
   scene.exactMip = true;
-  EXPECT_NEAR(b.priorError(1, scene),
-              std::hypot(b.priorError(1, FrameBudget::Scene{}), 1.0 / (kBudgetMipLevels * std::sqrt(3.0))), 1e-12);
+  EXPECT_NEAR(b.priorError(2, scene),
+              std::hypot(b.priorError(2, FrameBudget::Scene{}), 1.0 / (kBudgetMipLevels * std::sqrt(3.0))), 1e-12);
+  EXPECT_EQ(b.priorError(1, FrameBudget::Scene{}), 0.0);  // full resolution: no scale term
   EXPECT_EQ(b.rungQuality(1, scene).mipLevels, kBudgetMipLevels);
   EXPECT_EQ(b.rungQuality(0, scene).mipLevels, 0);
 }
@@ -85,8 +89,8 @@ TEST(FrameBudget, RefinementStepsFitTheRestThenFullQuality) {
   const Frame f = rampFrame(8, 8, 1.0, 1.0);
   b.observe(0, 512 * 512, 400.0, f, 1.0);
   // From scale 4 with 140 ms left: scale 2 (100 ms) fits, scale 1.5 (178 ms) does not.
-  EXPECT_EQ(b.refineStep(4, 512, 512, 140.0), 2);
-  EXPECT_EQ(b.refineStep(2, 512, 512, 40.0), 0);
+  EXPECT_EQ(b.refineStep(5, 512, 512, 140.0), 3);
+  EXPECT_EQ(b.refineStep(3, 512, 512, 40.0), 0);
   EXPECT_EQ(b.refineStep(1, 512, 512, 1e9), 0);
 }
 
@@ -102,7 +106,7 @@ TEST(FrameBudget, ScalePriorMatchesTheMeasuredUpsamplingErrorOfARamp) {
     const Frame coarse = rampFrame(int(96 / s), int(24 / s), slope, s);
     FrameBudget b;
     b.observe(0, 96 * 24, 10.0, full, 1.0);
-    const int rung = int(std::find(kBudgetScales.begin(), kBudgetScales.end(), s) - kBudgetScales.begin());
+    const int rung = int(std::find(kBudgetScales.begin() + 1, kBudgetScales.end(), s) - kBudgetScales.begin());
     const double prior = b.priorError(rung, FrameBudget::Scene{});
     const double measured = upsampledError(coarse, full, Upsampling::kNearest);
     // Both are RMS over the three channels; rounding to 8 bits moves the measured error
