@@ -21,7 +21,9 @@
 //    then the same mesh uncut (a rubber sheet) pushed to the back of the depth range, so
 //    what the cut leaves open (disocclusions) is filled from the neighbouring surfaces.
 //    Modes without a surface depth (MIP, volume, x-ray, average) warp over a proxy that
-//    keeps every pixel: the midpoint of each ray's chord through the bounding box.
+//    keeps every pixel: the midpoint of each ray's chord through the bounding box. Large
+//    turns (the server far behind) go over to a billboard: the old picture moved with the
+//    box centre but not turned, so it stays whole.
 //
 // Frames may be coarse at any scale: a frame of width x height texels covers the camera
 // viewport W x H of msg.viewport (older servers: size x scale), pixel p in texel
