@@ -184,7 +184,10 @@ def main():
     ap.add_argument("--samples", type=int, default=12)
     ap.add_argument("--json")
     args = ap.parse_args()
-    server = RunningServer({"data_root": "/usr/share/mricron/templates"})
+    # The default config's stream settings (refine_after_ms, ...); target_fps from --fps.
+    with open(os.path.join(HERE, "..", "..", "configs", "server.json")) as f:
+        stream = json.load(f).get("stream", {})
+    server = RunningServer({"data_root": "/usr/share/mricron/templates", "stream": stream})
     results = []
     try:
         for mode in args.modes.split(","):

@@ -16,11 +16,12 @@
 //      new camera, median of --reps;
 //  (c) release (mouse up after a short drag) to the full-quality frame displayed, median;
 //  (d) first image after a page load, warm (the server has the scene's trees already).
-// The server uses its configured stream settings (configs' defaults), or --target-fps.
-import { mkdirSync, mkdtempSync, writeFileSync } from 'node:fs';
+// The server runs with configs/server.json's stream settings (target_fps 30, refine_after_ms
+// 60: what `./setup.sh run` serves); --target-fps overrides target_fps.
+import { mkdirSync, mkdtempSync, readFileSync, writeFileSync } from 'node:fs';
 import os from 'node:os';
 import { join, resolve } from 'node:path';
-import { median, missingPrerequisite, openClient, percentile, startBrowser, startServer } from './lib.mjs';
+import { median, missingPrerequisite, openClient, percentile, repoRoot, startBrowser, startServer } from './lib.mjs';
 
 const kSemiTransparent = ['mip', 'volume', 'xray', 'average'];
 const kSize = 512;
@@ -243,7 +244,10 @@ export async function runMotionBench(argv) {
   mkdirSync(outDir, { recursive: true });
   console.log(`motion benchmark: ${os.cpus()[0]?.model ?? 'unknown CPU'}, ${os.cpus().length} cores; default scene ${kSize}x${kSize};` +
     ` modes ${o.modes.join(', ')}; drag ${o.seconds} s (radius ${o.radius} px, ${o.periodS} s per turn); output in ${outDir}`);
-  const server = await startServer();
+  // The default config's stream settings (configs/server.json: target_fps, refine_after_ms):
+  // what a user of `./setup.sh run` gets; --target-fps overrides target_fps.
+  const defaults = JSON.parse(readFileSync(join(repoRoot, 'configs', 'server.json'), 'utf8'));
+  const server = await startServer({ stream: defaults.stream ?? {} });
   const browser = await startBrowser();
   const { page } = browser;
   const results = { machine: { cpu: os.cpus()[0]?.model, cores: os.cpus().length }, options: o, modes: {} };

@@ -67,7 +67,7 @@ describe('messages the client builds', () => {
     expect(checkClientMessage({ type: 'set_camera', seq: -1, modelview: [], projection: [], viewport: [1, 1] })?.field).toBe('seq');
     expect(checkClientMessage({ type: 'get_summary', preview: 129 })?.field).toBe('preview');
     expect(checkClientMessage({ type: 'get_summary', object: 0, preview: 64 })).toBeNull();
-    expect(checkClientMessage({ type: 'set_stream', target_fps: 241 })).toMatchObject({ code: 'invalid_field', field: 'target_fps' });
+    expect(checkClientMessage({ type: 'set_stream', target_fps: 1001 })).toMatchObject({ code: 'invalid_field', field: 'target_fps' });
     expect(checkClientMessage({ type: 'set_stream', max_error: 1.5 })).toMatchObject({ code: 'invalid_field', field: 'max_error' });
   });
 });

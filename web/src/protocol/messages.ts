@@ -61,7 +61,7 @@ export interface StreamSettings {
   /** Thresholded screen interpolation (thesis 5.7.4.2), 8-bit colour units, 0 = off. */
   screen_interpolation?: number;
   refine_after_ms?: number;
-  /** Frames per second the server aims at while the camera moves (0..240, 0 = off). */
+  /** Frames per second the server aims at while the camera moves (0..1000, 0 = off). */
   target_fps?: number;
   /** Largest estimated error the server may trade for speed (0..1, 0 = off). */
   max_error?: number;
@@ -281,7 +281,7 @@ const kMessageChecks: Record<string, { required: string[]; fields: Record<string
   set_stream: {
     required: [],
     fields: { tile_size: int(8, 1024), color: oneOf(kColorEncodings), jpeg_quality: int(1, 100), depth: oneOf(kDepthEncodings), depth_compression: oneOf(kDepthCompressions), progressive: bool,
-      screen_interpolation: int(0, 255), target_fps: (v) => (typeof v === 'number' && v >= 0 && v <= 240 ? null : 'a number in 0..240 (0 = off)'),
+      screen_interpolation: int(0, 255), target_fps: (v) => (typeof v === 'number' && v >= 0 && v <= 1000 ? null : 'a number in 0..1000 (0 = off)'),
       max_error: (v) => (typeof v === 'number' && v >= 0 && v <= 1 ? null : 'a number in 0..1 (0 = off)') },
   },
   request_frame: { required: [], fields: { all: bool } },
