@@ -21,7 +21,7 @@ from PIL import Image
 
 from raw_ws import RawWebSocket
 from server_fixture import BIN, ROOT, RunningServer
-from raystream_client import RaystreamClient, ServerError, decode_tile
+from raystream_client import RaystreamClient, ServerError, decode_tile, orbit_modelview
 
 CH2BETTER = "/usr/share/mricron/templates/ch2better.nii.gz"
 HAVE_DATA = os.path.exists(CH2BETTER)
@@ -384,6 +384,44 @@ class DefaultServer(unittest.TestCase):
         self.assertGreater(after, before)
         seqs = [f["seq"] for f in frames]
         self.assertEqual(seqs, sorted(seqs))
+
+    def test_bounds_during_a_drag_do_not_force_full_frames(self):
+        """A drag in MIP with each camera's depth bound arriving after the refinement of that
+        camera began (the web client reads bounds back asynchronously): the drag gets
+        budget frames, not a full frame per camera."""
+        size = (512, 512)
+
+        async def go():
+            async with self.client() as c:
+                await c.hello()
+                opened = await c.open("default", size)
+                await c.send({"type": "set_stream", "target_fps": 30})
+                await c.recv_json({"stream"})
+                await c.send({"type": "set_params", "mode": "mip"})
+                await c.recv_json({"params"})
+                pr = opened["camera"]["projection"]
+                frames = []
+
+                async def reader():
+                    while True:
+                        f = await c.read_frame()
+                        frames.append(f.header)
+
+                task = asyncio.create_task(reader())
+                no_bound = np.full((size[1], size[0]), np.inf, np.float32)
+                for seq in range(1, 19):
+                    await c.set_camera(orbit_modelview(opened, 0.005 * seq), pr, size, seq)
+                    await asyncio.sleep(0.2)  # past refine_after_ms (150 here): the refinement runs
+                    await c.send_depth_bound(seq, no_bound)
+                    await asyncio.sleep(0.03)
+                await asyncio.sleep(0.2)
+                task.cancel()
+                return frames
+        frames = run(go())
+        mid = [f for f in frames if 2 <= f["seq"] <= 17]
+        self.assertTrue(mid)
+        full = [f["seq"] for f in mid if f["quality"] == "full"]
+        self.assertLessEqual(len(full), 2, full)
 
     def test_invalid_messages_get_errors_and_the_session_keeps_working(self):
         ident = [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, -3, 1]

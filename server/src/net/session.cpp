@@ -115,7 +115,8 @@ void Session::onBinary(const std::string& bytes) {
     std::lock_guard<std::mutex> lock(mutex_);
     // A new bound for the camera already shown at full quality (particles moved): render it
     // again. A camera shown at a budget rung is refined anyway, then with this bound.
-    if (camera_ && haveRendered_ && renderedSeq_ == bound->seq && camera_->seq == bound->seq && renderedRung_ == 0)
+    if (camera_ && haveRendered_ && renderedSeq_ == bound->seq && camera_->seq == bound->seq && shownRung_ == 0 &&
+        !refining_)
       fullRequested_ = true;
     if (bound->width == 0) bound_.reset();
     else bound_ = std::move(bound);
@@ -618,8 +619,9 @@ void Session::work() {
       if (budget.active()) {
         // Frames under a time budget: a new camera (moving, or the first after a pause)
         // gets what the budget allows, a resting one the next refinement step.
-        if (fullRequested_) rung = 0;
-        else if (fresh || paramsChanged_) rung = kChooseRung;
+        // A new camera goes first even when the one before had asked for a full frame.
+        if (fresh || (paramsChanged_ && !fullRequested_)) rung = kChooseRung;
+        else if (fullRequested_) rung = 0;
         else rung = renderedRung_ > 0 ? nextRefineRung_ : 0;
       } else {
         // Moving: another camera arrived shortly before this one.
@@ -738,6 +740,7 @@ void Session::work() {
       {
         std::lock_guard<std::mutex> lock(mutex_);
         refining_ = false;
+        shownRung_ = quality.rung;
         if (renderedSeq_ == cam->seq) {
           renderedRung_ = quality.rung;
           // Refinement steps that end before full quality is due (refine_after_ms of rest).

@@ -188,6 +188,7 @@ class Session {
   static constexpr int kChooseRung = -1;       // work(): the budget picks
   static constexpr int kLegacyCoarseRung = 2;  // budget off: the fixed coarse frames (scale 2)
   int renderedRung_ = 0;
+  int shownRung_ = 0;  // the rung of the last frame queued (renderedRung_ is set before rendering)
   int nextRefineRung_ = 0;
   BudgetSettings budget_;  // set_stream target_fps / max_error, the config's stream
   bool paramsChanged_ = false;  // budget on: set_params renders a budget frame, then refines
