@@ -551,7 +551,9 @@ void Session::work() {
     open.swap(pendingOpen_);
     if (open) opening_ = true;
     if (!open) params.swap(pendingParams_);
-    if (!open && params.empty() && sceneReady_) summaries.swap(pendingSummaries_);
+    // The first frame of a scene goes before its summaries (the page shows the data first).
+    const bool firstFrameDue = camera_ && !haveRendered_ && framesQueued_ < kMaxQueuedFrames;
+    if (!open && params.empty() && sceneReady_ && !firstFrameDue) summaries.swap(pendingSummaries_);
     if (!open && params.empty() && summaries.empty() && sceneReady_) playRequest.swap(pendingPlay_);
   }
   if (open) {
@@ -1260,6 +1262,25 @@ json Session::openedMessage(int width, int height) const {
             {"viewport", {width, height}}}}};
 }
 
+namespace {
+
+// A field's summary, computed once per field step and preview size and shared by every
+// session like the trees (a warm page load does not wait for a pass over the data).
+struct CachedSummary {
+  FieldSummary summary;
+  uint64_t bytes() const { return sizeof(FieldSummary) + summary.preview.size() + 4 * summary.labels.size(); }
+};
+
+FieldSummary cachedGridSummary(AccelCache& cache, const std::shared_ptr<const Volume>& volume,
+                                      const FieldData& field, int preview) {
+  auto entry = cache.get<CachedSummary>(volume, field, preview, "summary (preview " + std::to_string(preview) + ") '" +
+                                                                     volume->source + "'",
+                                        [&] { return CachedSummary{summarizeGridField(*volume, field, preview)}; });
+  return entry->summary;
+}
+
+}  // namespace
+
 void Session::sendSummary(const SummaryRequest& r) {
   if (r.object >= int(scene_->data.size()))
     return sendError("invalid_field",
@@ -1271,7 +1292,7 @@ void Session::sendSummary(const SummaryRequest& r) {
   FieldSummary s;
   if (d.volume) {
     const FieldData& f = d.volume->fieldStep(o.field, o.timeStep);
-    s = summarizeGridField(*d.volume, f, r.preview);
+    s = cachedGridSummary(ctx_.accel, d.volume, f, r.preview);
     msg["kind"] = "grid";
     msg["scalar_type"] = scalarName(f.type());
   } else {
@@ -1297,7 +1318,7 @@ void Session::sendSummary(const SummaryRequest& r) {
   msg["histogram"] = {{"lo", s.range.min}, {"hi", s.range.max}, {"counts", s.histogram}};
   if (const auto& lv = scene_->labelData[size_t(r.object)]) {
     // label + intensity: the toggles are label_data's labels
-    const FieldSummary ls = summarizeGridField(*lv, checkLabelData(*d.volume, *lv, o), 0);
+    const FieldSummary ls = cachedGridSummary(ctx_.accel, lv, checkLabelData(*d.volume, *lv, o), 0);
     if (ls.hasLabels) msg["labels"] = ls.labels;
     msg["label_data"] = true;
   } else if (s.hasLabels) {
