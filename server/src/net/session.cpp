@@ -115,8 +115,8 @@ void Session::onBinary(const std::string& bytes) {
     std::lock_guard<std::mutex> lock(mutex_);
     // A new bound for the camera already shown at full quality (particles moved): render it
     // again. A camera shown at a budget rung is refined anyway, then with this bound.
-    if (camera_ && haveRendered_ && renderedSeq_ == bound->seq && camera_->seq == bound->seq && shownRung_ == 0 &&
-        !refining_)
+    // (While a frame of it renders, the worker checks the bound afterwards.)
+    if (camera_ && camera_->seq == bound->seq && shownSeq_ == bound->seq && shownRung_ == 0 && !renderingCamera_)
       fullRequested_ = true;
     if (bound->width == 0) bound_.reset();
     else bound_ = std::move(bound);
@@ -652,10 +652,12 @@ void Session::work() {
           playEnded = false;
         }
       }
-      // Refinements of a resting camera may be cancelled by the next camera.
-      refinement = budget.active() && !fresh && !fullRequested_ && !paramsChanged_;
+      // Frames of a camera rendered before (refinements, new parameters, a full frame with
+      // the client's bound) are dropped when the next camera arrives.
+      refinement = budget.active() && !fresh;
       paramsChanged_ = false;
       refining_ = refinement;
+      renderingCamera_ = true;
       cancelRender_.store(false);
       previousRung = renderedRung_;
       fullRequested_ = false;
@@ -723,6 +725,7 @@ void Session::work() {
       if (rendered.frame.stats.cancelled) {  // a new camera came: it is rendered next
         std::lock_guard<std::mutex> lock(mutex_);
         refining_ = false;
+        renderingCamera_ = false;
         if (renderedSeq_ == cam->seq) renderedRung_ = previousRung;
         ++ctx_.metrics.framesCancelled;
         return;
@@ -742,7 +745,14 @@ void Session::work() {
       {
         std::lock_guard<std::mutex> lock(mutex_);
         refining_ = false;
+        renderingCamera_ = false;
         shownRung_ = quality.rung;
+        shownSeq_ = cam->seq;
+        // The client's bound of this camera arrived while its full frame was rendered
+        // without it: render it again with the bound.
+        if (quality.full() && bound_ && bound_ != bound && bound_->seq == cam->seq && camera_ &&
+            camera_->seq == cam->seq)
+          fullRequested_ = true;
         if (renderedSeq_ == cam->seq) {
           renderedRung_ = quality.rung;
           // Refinement steps that end before full quality is due (refine_after_ms of rest).
@@ -757,6 +767,11 @@ void Session::work() {
       if (playEnded) stopPlayback(true);
     }
   } catch (const Error& e) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      refining_ = false;
+      renderingCamera_ = false;
+    }
     sendError("render_failed", e.what(), "", pathCamera ? "render_path" : "set_camera");
   }
 }

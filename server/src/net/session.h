@@ -190,6 +190,8 @@ class Session {
   static_assert(kBudgetScales[kLegacyCoarseRung] == 2.0);
   int renderedRung_ = 0;
   int shownRung_ = 0;  // the rung of the last frame queued (renderedRung_ is set before rendering)
+  uint32_t shownSeq_ = 0;         // and its camera
+  bool renderingCamera_ = false;  // a worker renders a frame of camera_ (or of the one before)
   int nextRefineRung_ = 0;
   BudgetSettings budget_;  // set_stream target_fps / max_error, the config's stream
   bool paramsChanged_ = false;  // budget on: set_params renders a budget frame, then refines
