@@ -45,7 +45,10 @@ std::shared_ptr<const Volume> pyramidVolume(AccelCache& cache, const std::shared
     const std::shared_ptr<const Volume> below = pyramidVolume(cache, volume, field, step, filter, level - 1);
     const int belowStep = level - 1 == 0 ? step : 0;
     const std::string belowField = level - 1 == 0 ? field : std::string();
-    return PyramidLevel{downsampleVolume(*below, belowField, belowStep, filter)};
+    std::shared_ptr<Volume> v = downsampleVolume(*below, belowField, belowStep, filter);
+    // Its trees are listed under this name (stats, /metrics), apart from the finest's.
+    v->source = volume->source + " (pyramid level " + std::to_string(level) + ")";
+    return PyramidLevel{v};
   });
   return entry->volume;
 }

@@ -186,7 +186,7 @@ class Session {
   // The rung of the last frame rendered (0: full quality) and the next refinement step of a
   // resting camera (render/frame_budget.h).
   static constexpr int kChooseRung = -1;       // work(): the budget picks
-  static constexpr int kLegacyCoarseRung = 3;  // budget off: the fixed coarse frames (scale 2)
+  static constexpr int kLegacyCoarseRung = 5;  // budget off: the fixed coarse frames (scale 2)
   static_assert(kBudgetScales[kLegacyCoarseRung] == 2.0);
   int renderedRung_ = 0;
   int shownRung_ = 0;  // the rung of the last frame queued (renderedRung_ is set before rendering)

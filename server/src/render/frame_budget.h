@@ -40,7 +40,10 @@
 
 namespace rs {
 
-inline constexpr std::array<double, 8> kBudgetScales = {1.0, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0};
+// Steps of about 1.2x in frame pixels per axis up to 4, so a frame can come close to its
+// budget (each rung costs about 1.3-1.6x the next).
+inline constexpr std::array<double, 13> kBudgetScales = {1.0, 1.0, 1.25, 1.5, 1.75, 2.0, 2.5,
+                                                         3.0, 3.5, 4.0, 5.0, 6.0, 8.0};
 inline constexpr int kBudgetRungs = int(kBudgetScales.size());
 // MIP grey levels of budget frames for objects with exact MIP.
 inline constexpr int kBudgetMipLevels = 32;

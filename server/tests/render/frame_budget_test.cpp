@@ -25,6 +25,11 @@ Frame rampFrame(int w, int h, double slope, double scale) {
   return f;
 }
 
+// The first rung (from 1) rendering at `scale`.
+int rungOf(double scale) {
+  return int(std::find(kBudgetScales.begin() + 1, kBudgetScales.end(), scale) - kBudgetScales.begin());
+}
+
 TEST(FrameBudget, ScaledSizesCoverTheViewport) {
   EXPECT_EQ(scaledSize(512, 1.0), 512);
   EXPECT_EQ(scaledSize(512, 1.5), 342);
@@ -43,10 +48,11 @@ TEST(FrameBudget, ChoosesTheBestRungWithinTheBudget) {
   const Frame f = rampFrame(8, 8, 1.0, 1.0);
   b.observe(0, 512 * 512, 200.0, f, 1.0);  // full quality: 200 ms
   // Rungs not measured take the nearest measured cost per pixel: 200 / s^2 ms.
-  EXPECT_NEAR(b.predictMs(4, 512, 512), 200.0 * (171.0 * 171.0) / (512.0 * 512.0), 1e-9);
-  EXPECT_EQ(b.choose(s, 512, 512, scene), 4);  // scale 3: 22 ms; scale 2: 50 ms
-  b.observe(4, 171 * 171, 60.0, f, 3.0);  // coarse frames cost more per pixel than guessed
-  EXPECT_EQ(b.choose(s, 512, 512, scene), 5);
+  EXPECT_NEAR(b.predictMs(rungOf(3.0), 512, 512), 200.0 * (171.0 * 171.0) / (512.0 * 512.0), 1e-9);
+  EXPECT_EQ(b.choose(s, 512, 512, scene), rungOf(2.5));  // scale 2.5: 32 ms; scale 2: 50 ms
+  b.observe(rungOf(2.5), 205 * 205, 60.0, f, 2.5);  // coarse frames cost more per pixel than guessed
+  // Scale 3 takes scale 2.5's cost per pixel (42 ms), scale 3.5 too (31 ms).
+  EXPECT_EQ(b.choose(s, 512, 512, scene), rungOf(3.5));
   // Rung 1 is full resolution with the cheap knobs: it fits where full quality does.
   b.observe(1, 512 * 512, 30.0, f, 1.0);
   EXPECT_EQ(b.choose(s, 512, 512, scene), 1);
@@ -88,9 +94,9 @@ TEST(FrameBudget, RefinementStepsFitTheRestThenFullQuality) {
   FrameBudget b;
   const Frame f = rampFrame(8, 8, 1.0, 1.0);
   b.observe(0, 512 * 512, 400.0, f, 1.0);
-  // From scale 4 with 140 ms left: scale 2 (100 ms) fits, scale 1.5 (178 ms) does not.
-  EXPECT_EQ(b.refineStep(5, 512, 512, 140.0), 3);
-  EXPECT_EQ(b.refineStep(3, 512, 512, 40.0), 0);
+  // From scale 4 with 140 ms left: scale 1.75 (131 ms) fits, scale 1.5 (178 ms) does not.
+  EXPECT_EQ(b.refineStep(rungOf(4.0), 512, 512, 140.0), rungOf(1.75));
+  EXPECT_EQ(b.refineStep(rungOf(2.0), 512, 512, 40.0), 0);
   EXPECT_EQ(b.refineStep(1, 512, 512, 1e9), 0);
 }
 
@@ -106,7 +112,7 @@ TEST(FrameBudget, ScalePriorMatchesTheMeasuredUpsamplingErrorOfARamp) {
     const Frame coarse = rampFrame(int(96 / s), int(24 / s), slope, s);
     FrameBudget b;
     b.observe(0, 96 * 24, 10.0, full, 1.0);
-    const int rung = int(std::find(kBudgetScales.begin() + 1, kBudgetScales.end(), s) - kBudgetScales.begin());
+    const int rung = rungOf(s);
     const double prior = b.priorError(rung, FrameBudget::Scene{});
     const double measured = upsampledError(coarse, full, Upsampling::kNearest);
     // Both are RMS over the three channels; rounding to 8 bits moves the measured error
