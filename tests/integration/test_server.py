@@ -61,6 +61,18 @@ def shown_error(coarse, full):
     return math.sqrt(float(np.mean(diff ** 2))) / 255.0 if diff.size else 0.0
 
 
+async def open_budget_mip(c, size):
+    """hello, the default scene in MIP with frames under a 30 frames/s budget (the budget
+    first: set_params then renders a budget frame); returns `opened`."""
+    await c.hello()
+    opened = await c.open("default", size)
+    await c.send({"type": "set_stream", "target_fps": 30})
+    await c.recv_json({"stream"})
+    await c.send({"type": "set_params", "mode": "mip"})
+    await c.recv_json({"params"})
+    return opened
+
+
 def render_reference_cli(scene, modelview, projection, size, tmp):
     """`raystream render` of scene with an explicit camera: (rgb uint8, depth float32)."""
     scene = dict(scene)
@@ -354,12 +366,7 @@ class DefaultServer(unittest.TestCase):
 
         async def go():
             async with self.client() as c:
-                await c.hello()
-                opened = await c.open("default", size)
-                await c.send({"type": "set_stream", "target_fps": 30})
-                await c.recv_json({"stream"})
-                await c.send({"type": "set_params", "mode": "mip"})
-                await c.recv_json({"params"})
+                opened = await open_budget_mip(c, size)
                 mv = list(opened["camera"]["modelview"])
                 pr = opened["camera"]["projection"]
                 await c.set_camera(mv, pr, size, 1)
@@ -393,12 +400,7 @@ class DefaultServer(unittest.TestCase):
 
         async def go():
             async with self.client() as c:
-                await c.hello()
-                opened = await c.open("default", size)
-                await c.send({"type": "set_stream", "target_fps": 30})
-                await c.recv_json({"stream"})
-                await c.send({"type": "set_params", "mode": "mip"})
-                await c.recv_json({"params"})
+                opened = await open_budget_mip(c, size)
                 pr = opened["camera"]["projection"]
                 frames = []
 
