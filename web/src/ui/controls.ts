@@ -534,6 +534,11 @@ export class Controls {
     const shown = this.app.layer.shown?.msg;
     this.statsBox.textContent = [
       `${s.fps} draws/s   frame ${shown ? `${shown.frame} seq ${shown.seq} ${shown.quality}` : '-'}`,
+      // What the server's time budget chose, and the error it estimates against full quality.
+      shown && shown.quality !== 'full'
+        ? `scale ${shown.scale}${shown.chosen?.pyramid_level ? ` level ${shown.chosen.pyramid_level}` : ''}` +
+          (shown.estimated_error !== undefined ? `   est. error ${(100 * shown.estimated_error).toFixed(1)} %` : '')
+        : '',
       `latency ${s.latencyMs.toFixed(0)} ms   server render ${s.renderMs.toFixed(1)} ms`,
       `${(s.bytesPerSecond / 1024).toFixed(0)} KiB/s   frames ${s.framesDisplayed}/${s.framesReceived} shown`,
       `decode ${s.decodeMs.toFixed(1)} (worker ${s.workerDecodeMs.toFixed(1)}) upload ${s.uploadMs.toFixed(1)} merge ${s.mergeMs.toFixed(2)} ms`,
