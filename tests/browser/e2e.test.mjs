@@ -361,9 +361,14 @@ describe('web client against a real server', { skip: missing ?? false }, () => {
   });
 
   it('iso with particles: particles animate on the GPU and are depth tested', async () => {
+    // Polled on screen, not awaited: the new mode's frame can be shown before a waiter is set.
+    const f0 = await page.evaluate(() => window.raystream.lastFrame?.frame ?? -1);
     await page.locator('#mode').selectOption('iso');
     await page.waitForFunction(() => window.raystream.state.params.mode === 'iso', null, { timeout: 30000 });
-    await page.evaluate(() => window.raystream.waitForFrame('f.quality === "full"', 60000));
+    await page.waitForFunction((f0) => {
+      const f = window.raystream.lastFrame;
+      return f && f.frame > f0 && f.quality === 'full';
+    }, f0, { timeout: 60000, polling: 50 });
     const a = await page.evaluate(() => window.raystream.readParticles(64));
     // Poll: on a loaded machine software WebGL draws few frames per second, so the
     // particles need longer than on a quiet one to move (a CI run saw 25 of 64 in 0.5 s).
