@@ -302,6 +302,13 @@ describe('web client against a real server', { skip: missing ?? false }, () => {
     assert.ok(on.rays < off.rays, `rays with T = 16: ${on.rays}, without: ${off.rays}`);
   });
 
+  it('the time budget from the stream panel: frames/s while moving', async () => {
+    await page.locator('#target-fps').selectOption('20');
+    await page.waitForFunction(() => window.raystream.state.stream.target_fps === 20, null, { timeout: 30000 });
+    await page.locator('#target-fps').selectOption('0');
+    await page.waitForFunction(() => window.raystream.state.stream.target_fps === 0, null, { timeout: 30000 });
+  });
+
   it('MIP: the RSDB depth bound cuts the rays at the local geometry', async () => {
     // The server's camera, zoomed out until the whole box is in view: the box corner
     // nearest to the eye projects onto the brain, its three edges in front of the volume.

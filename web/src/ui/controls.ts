@@ -54,6 +54,8 @@ function checkbox(id: string, checked: boolean): HTMLInputElement {
 const kProgressDelayMs = 250;
 /** Screen interpolation thresholds offered (8-bit colour units; tests/bench sweep_screen). */
 const kScreenInterpolation: readonly string[] = ['0', '4', '8', '16', '32', '64'];
+// Frames per second the server's time budget aims at while the camera moves (0 = off).
+const kTargetFps: readonly string[] = ['0', '10', '15', '20', '30', '60'];
 
 export const kParticleCounts = [0, 1000, 10000, 100000, 300000, 1000000];
 
@@ -91,6 +93,7 @@ export class Controls {
   private readonly depthCompression = select('depth-compression', kDepthCompressions);
   private readonly progressive = checkbox('progressive', true);
   private readonly screenInterpolation = select('screen-interpolation', kScreenInterpolation, '0');
+  private readonly targetFps = select('target-fps', kTargetFps, '0');
   private readonly particles = select('particles', kParticleCounts.map(String), '0');
   private readonly trails = checkbox('trails', true);
   private readonly bound = checkbox('depth-bound', true);
@@ -174,7 +177,8 @@ export class Controls {
         labelled('depth', this.depthEncoding),
         labelled('depth compression', this.depthCompression),
         labelled('progressive', this.progressive),
-        labelled('screen interpolation (0 = off)', this.screenInterpolation)),
+        labelled('screen interpolation (0 = off)', this.screenInterpolation),
+        labelled('frames/s while moving (time budget, 0 = off)', this.targetFps)),
     );
     this.statsBox = el('pre', { id: 'stats', class: 'stats', 'aria-live': 'off' });
     this.progressBar = el('progress', { max: '1', value: '0' });
@@ -246,10 +250,11 @@ export class Controls {
         depth_compression: this.depthCompression.value as StreamSettings['depth_compression'],
         progressive: this.progressive.checked,
         screen_interpolation: Number(this.screenInterpolation.value),
+        target_fps: Number(this.targetFps.value),
       };
       app.setStream(s, true);
     };
-    for (const c of [this.colorEncoding, this.depthEncoding, this.depthCompression, this.progressive, this.screenInterpolation]) c.addEventListener('change', sendStream);
+    for (const c of [this.colorEncoding, this.depthEncoding, this.depthCompression, this.progressive, this.screenInterpolation, this.targetFps]) c.addEventListener('change', sendStream);
     this.jpegQuality.addEventListener('change', sendStream);
     this.particles.addEventListener('change', () => app.setParticleCount(Number(this.particles.value)));
     this.trails.addEventListener('change', () => { app.showTrails = this.trails.checked; app.geometryVersion++; });
@@ -481,6 +486,11 @@ export class Controls {
     if (s.depth_compression) this.depthCompression.value = s.depth_compression;
     if (s.progressive !== undefined) this.progressive.checked = s.progressive;
     if (s.screen_interpolation !== undefined) this.setScreenInterpolation(s.screen_interpolation);
+    if (s.target_fps !== undefined) {
+      const v = String(s.target_fps);
+      if (!kTargetFps.includes(v)) this.targetFps.append(el('option', { value: v }, v));
+      this.targetFps.value = v;
+    }
   }
 
   private setScreenInterpolation(t: number): void {
