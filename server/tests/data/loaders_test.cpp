@@ -325,6 +325,15 @@ TEST(Loaders, FuzzFindingsAreClearErrors) {
       {"cells_prefix.vtk", tetHead + "CELLSX 1 5\n4 0 1 2 3\nCELL_TYPES 1\n10\n", "unknown keyword 'CELLSX'"},
       {"cells_ids.vtk", tetHead + "CELLS 1 5\n4 0 1 2 9\nCELL_TYPES 1\n10\n", "point id 9 of 5 points"},
       {"cell_types.vtk", tetHead + "CELLS 1 5\n4 0 1 2 3\nCELL_TYPES 2\n10\n10\n", "CELL_TYPES lists 2 types for 1"},
+      {"rect_prefix.vtk",
+       "# vtk DataFile Version 3.0\nr\nASCII\nDATASET RECTILINEAR_GRID\nDIMENSIONS 3 2 2\n"
+       "X_COORDINATES 3 float\n0 0.5 2\nfieldY_COORDINATES 2 float\n0 1\nZ_COORDINATES 2 float\n0 3\n"
+       "POINT_DATA 12\nSCALARS t float 1\nLOOKUP_TABLE default\n0 1 2 3 4 5 6 7 8 9 10 11\n",
+       "Y_COORDINATES expected, found 'fieldY_COORDINATES'"},
+      {"rect_count.vtk",
+       "# vtk DataFile Version 3.0\nr\nASCII\nDATASET RECTILINEAR_GRID\nDIMENSIONS 3 2 2\n"
+       "X_COORDINATES 2 float\n0 0.5\nY_COORDINATES 2 float\n0 1\nZ_COORDINATES 2 float\n0 3\n",
+       "X_COORDINATES must list 3 values"},
       {"short_points.vtk",
        "# vtk DataFile Version 3.0\nt\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 6 float\n"
        "0 0 0 1 0 0 0 1 0 0 0 1 1 1 1\nCELLS 4 0\n4 0 1 2 3\nCELL_TYPES 1\n10\n",

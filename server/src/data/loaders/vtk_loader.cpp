@@ -462,6 +462,46 @@ void checkLegacyCells(const std::string& path) {
   }
 }
 
+// An ASCII rectilinear grid's coordinates walked before VTK reads them: DIMENSIONS, then
+// X_, Y_ and Z_COORDINATES, each with its axis' count of numbers. VTK matches keywords by
+// prefix and dereferences a coordinate array it never found (a fuzz finding:
+// "fieldY_COORDINATES" crashed vtkRectilinearGridReader).
+void checkLegacyRectilinear(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line, tok;
+  std::getline(in, line);  // "# vtk DataFile Version X.Y"
+  std::getline(in, line);  // title
+  const auto upper = [](std::string t) {
+    for (auto& ch : t) ch = char(std::toupper(static_cast<unsigned char>(ch)));
+    return t;
+  };
+  const auto bad = [&](const std::string& what) {
+    return errorf("'", path, "': inconsistent rectilinear grid: ", what);
+  };
+  while (in >> tok) {
+    const std::string key = upper(tok);
+    if (key == "BINARY") return;
+    if (key != "DIMENSIONS") continue;
+    int64_t dims[3];
+    for (int64_t& d : dims)
+      if (!(in >> d) || d < 1) throw bad("DIMENSIONS needs three positive integers");
+    const char* names[3] = {"X_COORDINATES", "Y_COORDINATES", "Z_COORDINATES"};
+    for (int a = 0; a < 3; ++a) {
+      if (!(in >> tok) || upper(tok) != names[a])
+        throw bad(std::string(names[a]) + " expected, found '" + tok + "'");
+      int64_t n = -1;
+      if (!(in >> n) || n != dims[a] || !(in >> tok))
+        throw bad(std::string(names[a]) + " must list " + std::to_string(dims[a]) + " values of a type");
+      for (int64_t i = 0; i < n; ++i) {
+        char* end = nullptr;
+        if (!(in >> tok) || (std::strtod(tok.c_str(), &end), *end != '\0'))
+          throw bad(std::string(names[a]) + " has fewer than " + std::to_string(n) + " numbers");
+      }
+    }
+    return;
+  }
+}
+
 void checkLegacySizes(const std::string& path, const LegacyHeader& h, const LoadOptions& options) {
   const uint64_t bytesOnDisk = fileSize(path);
   // Binary: at least one byte per value; ASCII: at least two ("0 "). A claimed count that
@@ -660,6 +700,7 @@ DataSet loadVtkFile(const std::string& path, const LoadOptions& options) {
       vol->validate();
       out.volume = vol;
     } else if (h.dataset == "RECTILINEAR_GRID") {
+      if (!h.binary) checkLegacyRectilinear(path);
       vtkNew<vtkRectilinearGridReader> reader;
       reader->SetFileName(path.c_str());
       runVtk(path, "rectilinear grid", [&] { reader->Update(); });
