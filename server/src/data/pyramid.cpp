@@ -13,20 +13,6 @@ namespace rs {
 
 const char* pyramidFilterName(PyramidFilter f) { return f == PyramidFilter::kMax ? "max" : "average"; }
 
-namespace {
-
-template <typename T>
-T toScalar(double v) {
-  if constexpr (std::is_floating_point_v<T>) {
-    return T(v);
-  } else {
-    const double lo = double(std::numeric_limits<T>::lowest()), hi = double(std::numeric_limits<T>::max());
-    return T(std::clamp(std::round(v), lo, hi));
-  }
-}
-
-}  // namespace
-
 std::shared_ptr<Volume> downsampleVolume(const Volume& v, const std::string& fieldName, int step,
                                          PyramidFilter filter) {
   const Field& field = v.field(fieldName);
@@ -109,7 +95,7 @@ std::shared_ptr<Volume> downsampleVolume(const Volume& v, const std::string& fie
           else out[i] = T(0);
           continue;
         }
-        out[i] = toScalar<T>(isMax ? double(acc.a) : double(acc.a) / double(acc.w));
+        out[i] = roundToScalar<T>(isMax ? double(acc.a) : double(acc.a) / double(acc.w));
       }
     });
   });

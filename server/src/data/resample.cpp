@@ -64,8 +64,7 @@ std::shared_ptr<Volume> upsample(const Volume& v, const std::string& fieldName, 
           const float c11 = float(p[nxy + nx]) + (float(p[nxy + nx + 1]) - float(p[nxy + nx])) * wi;
           const float c0 = c00 + (c10 - c00) * wj, c1 = c01 + (c11 - c01) * wj;
           const float value = c0 + (c1 - c0) * wk;
-          if constexpr (std::is_floating_point_v<T>) d[(k * my + j) * mx + i] = value;
-          else d[(k * my + j) * mx + i] = T(std::lround(value));
+          d[(k * my + j) * mx + i] = roundToScalar<T>(value);
         }
       }
     });

@@ -1,8 +1,12 @@
 // Scalar types a grid field keeps in its native form.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
+#include <type_traits>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -40,6 +44,18 @@ inline std::optional<ScalarType> parseScalarType(std::string_view name) {
 }
 
 inline constexpr const char* kScalarTypeNames = "uint8, uint16, int16, float32";
+
+// v stored as a T: floats as they are, integers rounded (halves away from zero) and
+// clamped to the type's range (resampled and filtered values).
+template <typename T>
+T roundToScalar(double v) {
+  if constexpr (std::is_floating_point_v<T>) {
+    return T(v);
+  } else {
+    const double lo = double(std::numeric_limits<T>::lowest()), hi = double(std::numeric_limits<T>::max());
+    return T(std::clamp(std::round(v), lo, hi));
+  }
+}
 
 // Calls f(T{}) with T the C++ type of t: visitScalar(t, [&](auto tag) { using T = ...; }).
 template <typename F>
