@@ -325,6 +325,13 @@ TEST(Loaders, FuzzFindingsAreClearErrors) {
       {"cells_prefix.vtk", tetHead + "CELLSX 1 5\n4 0 1 2 3\nCELL_TYPES 1\n10\n", "unknown keyword 'CELLSX'"},
       {"cells_ids.vtk", tetHead + "CELLS 1 5\n4 0 1 2 9\nCELL_TYPES 1\n10\n", "point id 9 of 5 points"},
       {"cell_types.vtk", tetHead + "CELLS 1 5\n4 0 1 2 3\nCELL_TYPES 2\n10\n10\n", "CELL_TYPES lists 2 types for 1"},
+      {"cells_first.vtk",
+       "# vtk DataFile Version 3.0\nt\nASCII\nDATASET UNSTRUCTURED_GRID\nCELLS 4 0\n4 0 1 2 3\n"
+       "POINTS 4 float\n0 0 0 1 0 0 0 1 0 0 0 1\nCELL_TYPES 1\n10\n",
+       "CELLS before POINTS"},
+      {"cells_twice.vtk", tetHead + "CELLS 1 5\n4 0 1 2 3\nCELLS 1 5\n4 0 1 2 3\nCELL_TYPES 1\n10\n",
+       "a second CELLS section"},
+      {"types_first.vtk", tetHead + "CELL_TYPES 1\n10\nCELLS 1 5\n4 0 1 2 3\n", "CELL_TYPES before CELLS"},
       {"rect_prefix.vtk",
        "# vtk DataFile Version 3.0\nr\nASCII\nDATASET RECTILINEAR_GRID\nDIMENSIONS 3 2 2\n"
        "X_COORDINATES 3 float\n0 0.5 2\nfieldY_COORDINATES 2 float\n0 1\nZ_COORDINATES 2 float\n0 3\n"

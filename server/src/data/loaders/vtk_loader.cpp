@@ -412,15 +412,23 @@ void checkLegacyCells(const std::string& path) {
       if (key.starts_with(k) && key != k) throw bad("unknown keyword '" + tok + "'");
     if (key == "ASCII" || key == "DATASET" || key == "UNSTRUCTURED_GRID") continue;
     if (key == "BINARY") return;
+    // VTK 9.1 also reads the three sections out of order, repeated, or CELLS before any
+    // POINTS, and writes through a null buffer on some of those (fuzz_vtk): the format's
+    // order is POINTS, CELLS, CELL_TYPES, each once.
+    if (key == "POINTS" && points >= 0) throw bad("a second POINTS section");
+    if (key == "CELLS" && (points < 0 || cells >= 0))
+      throw bad(points < 0 ? "CELLS before POINTS" : "a second CELLS section");
+    if (key == "CELL_TYPES" && cells < 0) throw bad("CELL_TYPES before CELLS");
     if (key == "POINTS") {
       points = integer("POINTS count");
+      if (points < 0) throw bad("negative POINTS count");
       in >> tok;  // type
       for (int64_t i = 0; i < 3 * points; ++i) {  // numbers only: a keyword here means too few
         char* end = nullptr;
         if (!(in >> tok) || (std::strtod(tok.c_str(), &end), *end != '\0'))
           throw bad("POINTS has fewer than 3 x " + std::to_string(points) + " coordinates");
       }
-    } else if (key == "CELLS" && points >= 0) {
+    } else if (key == "CELLS") {
       cells = integer("CELLS count");
       const int64_t size = integer("CELLS size");
       if (cells < 0 || size < 0) throw bad("negative CELLS counts");
@@ -452,7 +460,7 @@ void checkLegacyCells(const std::string& path) {
         for (int64_t i = 0; i < size; ++i) id();
         cells = std::max<int64_t>(0, cells - 1);  // n + 1 offsets for n cells
       }
-    } else if (key == "CELL_TYPES" && cells >= 0) {
+    } else if (key == "CELL_TYPES") {
       const int64_t n = integer("CELL_TYPES count");
       if (n != cells) throw bad("CELL_TYPES lists " + std::to_string(n) + " types for " + std::to_string(cells) + " cells");
       return;
