@@ -1,9 +1,12 @@
 import { defineConfig } from 'vitest/config';
+import { thirdPartyNotices } from './build/notices_plugin';
 
 // Relative asset URLs: the server serves web/dist at "/", but a reverse proxy may mount it
 // under a prefix, and relative URLs work in both.
 export default defineConfig({
   base: './',
+  // dist/THIRD_PARTY_NOTICES.txt: the npm packages in the bundles and their license texts.
+  plugins: [thirdPartyNotices()],
   build: {
     outDir: 'dist',
     emptyOutDir: true,
@@ -11,7 +14,7 @@ export default defineConfig({
     sourcemap: true,
   },
   // The tile decode worker is an ES module (new Worker(url, { type: 'module' })).
-  worker: { format: 'es' },
+  worker: { format: 'es', plugins: () => [thirdPartyNotices('worker')] },
   test: {
     include: ['test/**/*.test.ts'],
     environment: 'node',
