@@ -27,7 +27,14 @@ class ThirdParty(unittest.TestCase):
 
     def test_up_to_date(self):
         self.assertTrue(BIN.is_file(), f'{BIN} not built (./setup.sh build)')
-        r = subprocess.run([sys.executable, str(HERE / 'third_party.py'), '--check', '--binary', str(BIN)],
+        binary = BIN
+        # THIRD_PARTY.md describes the release build; a sanitizer build (./setup.sh sanitize,
+        # tsan) also loads the sanitizer runtimes, so check the release binary instead.
+        if re.search(r'lib(asan|tsan|ubsan)', subprocess.run(['ldd', str(BIN)], capture_output=True, text=True).stdout):
+            binary = ROOT / 'build/bin/raystream'
+            if not binary.is_file():
+                self.skipTest(f'{BIN} is a sanitizer build and {binary} is not built')
+        r = subprocess.run([sys.executable, str(HERE / 'third_party.py'), '--check', '--binary', str(binary)],
                            capture_output=True, text=True)
         self.assertEqual(r.returncode, 0, r.stderr or r.stdout)
 
