@@ -1,5 +1,11 @@
 cmake_minimum_required(VERSION 3.25)
-project(raystream VERSION 0.1.0 LANGUAGES C CXX)
+# One version for the CLI, /healthz, the welcome message and the web client, with the
+# session protocol's version beside it: version.json (semantic versioning, CHANGELOG.md).
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/version.json RAYSTREAM_VERSION_JSON)
+string(JSON RAYSTREAM_VERSION GET ${RAYSTREAM_VERSION_JSON} version)
+string(JSON RAYSTREAM_PROTOCOL_VERSION GET ${RAYSTREAM_VERSION_JSON} protocol)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS version.json)
+project(raystream VERSION ${RAYSTREAM_VERSION} LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

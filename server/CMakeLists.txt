@@ -19,7 +19,8 @@ add_library(rs_base STATIC
   src/util/json_reader.cpp
   src/math/camera.cpp
   src/math/bounding_viewport.cpp)
-target_include_directories(rs_base PUBLIC ${SRC})
+configure_file(src/util/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/util/version.h @ONLY)
+target_include_directories(rs_base PUBLIC ${SRC} ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(rs_base PUBLIC glm::glm nlohmann_json::nlohmann_json)
 target_compile_definitions(rs_base PUBLIC GLM_FORCE_CXX17 GLM_ENABLE_EXPERIMENTAL)
 

@@ -35,6 +35,9 @@ except ImportError:  # only needed for zstd depth tiles
 HEADER = struct.Struct("<IHHIIHHHHBBBBIIffI")
 MAGIC = 0x4C545352  # "RSTL"
 EMPTY = 1
+# The session protocol this client speaks: version.json at the repository root.
+with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "version.json")) as _f:
+    PROTOCOL = json.load(_f)["protocol"]
 
 
 class ServerError(Exception):
@@ -158,7 +161,7 @@ class RaystreamClient:
                     await asyncio.wait_for(self.ws.recv(), timeout)
 
     async def hello(self):
-        msg = {"type": "hello", "protocol": 1, "client": "raystream_client.py"}
+        msg = {"type": "hello", "protocol": PROTOCOL, "client": "raystream_client.py"}
         if self.token:
             msg["token"] = self.token
         await self.send(msg)

@@ -13,6 +13,7 @@
 #include "data/loaders/vtk_loader.h"
 #include "encode/image_io.h"
 #include "net/library_versions.h"
+#include "util/version.h"
 #include "util/error.h"
 
 namespace {
@@ -55,7 +56,8 @@ int main(int argc, char** argv) {
     if (command == "serve") return rs::runServe(argc - 2, argv + 2);
     if (command == "bench-encode") return rs::runBenchEncode(argc - 2, argv + 2);
     if (command == "version" || command == "--version") {
-      std::printf("raystream 0.1.0 (protocol 0), built for x86-64-v3 (AVX2, FMA), no runtime dispatch\n");
+      std::printf("raystream %s (protocol %d), built for x86-64-v3 (AVX2, FMA), no runtime dispatch\n", rs::kVersion,
+                  rs::kProtocolVersion);
       std::printf("VTK %s, OpenImageIO %s, libwebsockets %s, oneTBB %s\n", rs::vtkVersion().c_str(),
                   rs::openImageIoVersion().c_str(), rs::libwebsocketsVersion().c_str(), TBB_VERSION_STRING);
       return 0;

@@ -14,6 +14,7 @@
 
 #include "data/mapped_file.h"
 #include "util/error.h"
+#include "util/version.h"
 
 namespace rs {
 namespace {
@@ -319,7 +320,8 @@ int Server::onCallback(lws* wsi, int reason, void* user, void* in, size_t len) {
 
 std::string Server::healthText() const {
   std::ostringstream s;
-  s << "{\"status\": \"ok\", \"sessions\": " << metrics_.sessions.load() << ", \"uptime_s\": "
+  s << "{\"status\": \"ok\", \"version\": \"" << kVersion << "\", \"protocol\": " << kProtocolVersion
+    << ", \"sessions\": " << metrics_.sessions.load() << ", \"uptime_s\": "
     << std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count() << "}\n";
   return s.str();
 }

@@ -187,7 +187,7 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
     }
     sendJson({{"type", "welcome"},
               {"protocol", kProtocolVersion},
-              {"server", "raystream 0.1.0"},
+              {"server", std::string("raystream ") + kVersion},
               {"session", id_},
               {"scenes", ctx_.access.scenes(grant)},
               {"datasets", ctx_.access.datasets(grant)},

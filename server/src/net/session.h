@@ -35,12 +35,12 @@
 #include "render/frame_budget.h"
 #include "render/scene_builder.h"
 #include "util/json_reader.h"
+#include "util/version.h"
 
 namespace rs {
 
 using Clock = std::chrono::steady_clock;
 
-inline constexpr int kProtocolVersion = 1;
 inline constexpr size_t kWirePadding = 16;  // LWS_PRE: libwebsockets writes its header there
 
 // What a session needs from the server.

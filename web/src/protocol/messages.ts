@@ -1,8 +1,9 @@
 // JSON messages of protocol 1 (proto/protocol.md, proto/*_messages.schema.json), the
 // client-side checks of what we send, and readable text for the server's errors.
 import type { Vec3 } from '../math/mat4';
+import { kProtocol } from '../version';
 
-export const kProtocolVersion = 1;
+export const kProtocolVersion = kProtocol;
 export const kSubprotocol = 'raystream';
 
 export type RenderMode = 'iso' | 'semi-iso-above' | 'semi-iso-below' | 'mip' | 'opaque' | 'volume' | 'xray' | 'average';
@@ -271,7 +272,7 @@ const kObjectParamChecks: Record<string, Check> = {
 };
 
 const kMessageChecks: Record<string, { required: string[]; fields: Record<string, Check> }> = {
-  hello: { required: ['protocol'], fields: { protocol: (v) => (v === 1 ? null : 'protocol 1'), token: str(256), client: str(256) } },
+  hello: { required: ['protocol'], fields: { protocol: (v) => (v === kProtocolVersion ? null : `protocol ${kProtocolVersion}`), token: str(256), client: str(256) } },
   open: {
     required: ['scene'],
     fields: { scene: (v) => (typeof v === 'string' || isObj(v) ? null : 'a scene name or a scene object'), viewport },

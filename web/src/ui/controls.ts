@@ -14,6 +14,7 @@ import {
 import { TransferFunctionEditor } from './tf_editor';
 import { formatNumber, niceLength } from '../render/overlays';
 import { transferFunctionPoints, type OpacityPoint } from '../render/transfer_function';
+import { aboutLine } from '../version';
 
 function formatBytesShort(n: number): string {
   if (n < 1024) return `${n} B`;
@@ -106,6 +107,7 @@ export class Controls {
   private readonly progressText: HTMLElement;
   private readonly errorList: HTMLElement;
   private readonly status: HTMLElement;
+  private readonly about: HTMLElement;
   private objectRange: [number, number] = [0, 1];
   private object: OpenedObject | undefined;
   private summary: SummaryMsg | null = null;
@@ -123,6 +125,7 @@ export class Controls {
       onOpacity: (points) => this.sendTransferFunction(points),
     });
     this.status = el('div', { id: 'status', class: 'status', role: 'status' }, 'starting');
+    this.about = el('p', { id: 'about', class: 'about' }, aboutLine());
     this.isoValue.textContent = '';
     const clipRows: HTMLElement[] = [];
     for (const [a, name] of ['x', 'y', 'z'].entries()) {
@@ -179,6 +182,7 @@ export class Controls {
         labelled('progressive', this.progressive),
         labelled('screen interpolation (0 = off)', this.screenInterpolation),
         labelled('frames/s while moving (time budget, 0 = off)', this.targetFps)),
+      this.about,
     );
     this.statsBox = el('pre', { id: 'stats', class: 'stats', 'aria-live': 'off' });
     this.progressBar = el('progress', { max: '1', value: '0' });
@@ -302,6 +306,7 @@ export class Controls {
   }
 
   onWelcome(w: WelcomeMsg): void {
+    this.about.textContent = aboutLine(w.server, w.protocol);
     this.scene.replaceChildren(...w.scenes.map((s) => el('option', { value: s }, s)));
   }
 
