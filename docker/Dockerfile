@@ -28,6 +28,8 @@ RUN apt-get update && \
     rm -rf /var/lib/apt/lists/*
 COPY --from=build /src/build/bin/raystream /usr/local/bin/raystream
 COPY configs /opt/raystream/configs
+# The license and the third-party notices travel with the binaries (THIRD_PARTY.md).
+COPY LICENSE THIRD_PARTY.md CHANGELOG.md /opt/raystream/
 COPY --from=build /src/web/dist /opt/raystream/web/dist
 WORKDIR /opt/raystream
 EXPOSE 8080

@@ -30,6 +30,9 @@ raystream_py_test(server.BadInput integration test_bad_input)
 foreach(suite Tls Isolation)
   raystream_py_test(server.${suite} integration test_security.${suite})
 endforeach()
+# Release basics: every version text agrees with version.json; THIRD_PARTY.md is current.
+raystream_py_test(release.versions release test_versions)
+raystream_py_test(release.third_party release test_third_party)
 # The short load run (tests/load/load.py is the full generator): about 35 s.
 raystream_py_test(load.short load test_load)
 

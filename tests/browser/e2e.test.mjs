@@ -149,6 +149,12 @@ describe('web client against a real server', { skip: missing ?? false }, () => {
     await page.screenshot({ path: join(shots, 'iso.png') });
   });
 
+  it("the about line names the client's and the server's version, both version.json's", async () => {
+    const { version, protocol } = JSON.parse(readFileSync(join(repoRoot, 'version.json'), 'utf8'));
+    const about = await page.textContent('#about');
+    assert.equal(about, `Raystream ${version} (protocol ${protocol}) · server raystream ${version} (protocol ${protocol})`);
+  });
+
   it('offers the grid modes, and no label toggles for the intensity volume', async () => {
     assert.deepEqual(await modeOptions(page), ['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray', 'average']);
     assert.deepEqual(await page.locator('#scene option').evaluateAll((os) => os.map((o) => o.value)), ['default', 'e2e-labelmap', 'e2e-tetmesh', 'e2e-timeseries']);
