@@ -325,6 +325,14 @@ TEST(Loaders, FuzzFindingsAreClearErrors) {
       {"cells_prefix.vtk", tetHead + "CELLSX 1 5\n4 0 1 2 3\nCELL_TYPES 1\n10\n", "unknown keyword 'CELLSX'"},
       {"cells_ids.vtk", tetHead + "CELLS 1 5\n4 0 1 2 9\nCELL_TYPES 1\n10\n", "point id 9 of 5 points"},
       {"cell_types.vtk", tetHead + "CELLS 1 5\n4 0 1 2 3\nCELL_TYPES 2\n10\n10\n", "CELL_TYPES lists 2 types for 1"},
+      {"format_prefix.vtk",
+       "# vtk DataFile Version 3.0\nt\nASCII&\nDATASET UNSTRUCTURED_GRID\nCELLS 4 0\n4 0 1 2 3\n"
+       "POINTS 4 float\n0 0 0 1 0 0 0 1 0 0 0 1\nCELL_TYPES 1\n10\n",
+       "CELLS before POINTS"},
+      {"format_bad.vtk", "# vtk DataFile Version 3.0\nt\nASCXII\nDATASET UNSTRUCTURED_GRID\n", "must say ASCII or BINARY"},
+      {"cells_garbage.vtk", tetHead + "41at\nCELLS 1 5\n4 0 1 2 3\nCELL_TYPES 1\n10\n", "unknown keyword '41at'"},
+      {"cells_field_first.vtk", tetHead + "FIELD f 1\na 1 1 float\n0\nCELLS 1 5\n4 0 1 2 3\nCELL_TYPES 1\n10\n",
+       "FIELD data before the cells"},
       {"cells_first.vtk",
        "# vtk DataFile Version 3.0\nt\nASCII\nDATASET UNSTRUCTURED_GRID\nCELLS 4 0\n4 0 1 2 3\n"
        "POINTS 4 float\n0 0 0 1 0 0 0 1 0 0 0 1\nCELL_TYPES 1\n10\n",

@@ -351,14 +351,23 @@ LegacyHeader readLegacyHeader(const std::string& path) {
   if (line.rfind("# vtk DataFile", 0) != 0)
     throw errorf("'", path, "' is not a legacy VTK file (first line must start with '# vtk DataFile')");
   std::getline(in, line);  // title
+  // The format line, matched by prefix as VTK does ("ASCII&" is ASCII to VTK).
+  std::getline(in, line);
+  {
+    std::string format;
+    std::istringstream(line) >> format;
+    for (auto& ch : format) ch = char(std::toupper(static_cast<unsigned char>(ch)));
+    if (format.starts_with("BINARY")) h.binary = true;
+    else if (!format.starts_with("ASCII"))
+      throw errorf("'", path, "': the third line of a legacy VTK file must say ASCII or BINARY, not '", line, "'");
+  }
   // Keyword lines until the first data block; 64 lines is far more than a header has.
   for (int i = 0; i < 64 && std::getline(in, line); ++i) {
     std::istringstream ls(line);
     std::string key;
     ls >> key;
     for (auto& ch : key) ch = char(std::toupper(static_cast<unsigned char>(ch)));
-    if (key == "BINARY") h.binary = true;
-    else if (key == "DATASET") ls >> h.dataset;
+    if (key == "DATASET") ls >> h.dataset;
     else if (key == "DIMENSIONS") {
       int64_t x = 0, y = 0, z = 0;
       ls >> x >> y >> z;
@@ -382,15 +391,17 @@ LegacyHeader readLegacyHeader(const std::string& path) {
 // 9.1's reader corrupts its heap (a double free) on a CELLS block whose size does not
 // match its cells (found by tests/fuzz/fuzz_vtk), and builds cells from point ids without
 // range checks. Walks POINTS (skipped), CELLS (every count and id: legacy "n id..." rows
-// or the 5.x OFFSETS / CONNECTIVITY arrays) and CELL_TYPES (one per cell); anything
-// unexpected before that ends the check and is left to VTK. Binary files are not walked
-// (their counts are checked against the file size only).
+// or the 5.x OFFSETS / CONNECTIVITY arrays) and CELL_TYPES (one per cell), skipping
+// METADATA; point or cell attributes end the walk (VTK stops reading the mesh there), any
+// other keyword before CELL_TYPES is an error. Binary files are not walked (their counts
+// are checked against the file size only).
 void checkLegacyCells(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::string line;
   std::getline(in, line);  // "# vtk DataFile Version X.Y"
   const bool v5 = line.find("Version 5") != std::string::npos;
   std::getline(in, line);  // title
+  std::getline(in, line);  // ASCII (readLegacyHeader checked it)
   std::string tok;
   const auto upper = [](std::string t) {
     for (auto& ch : t) ch = char(std::toupper(static_cast<unsigned char>(ch)));
@@ -410,8 +421,16 @@ void checkLegacyCells(const std::string& path) {
     // VTK matches keywords by prefix ("CELLSX 3" is read as CELLS): refuse such words.
     for (const char* k : {"POINTS", "CELLS", "CELL_TYPES"})
       if (key.starts_with(k) && key != k) throw bad("unknown keyword '" + tok + "'");
-    if (key == "ASCII" || key == "DATASET" || key == "UNSTRUCTURED_GRID") continue;
-    if (key == "BINARY") return;
+    if (key == "DATASET") {
+      in >> tok;  // the type (readLegacyHeader read it)
+      continue;
+    }
+    if (key == "METADATA") {  // VTK 5+ array metadata: up to an empty line
+      std::getline(in, line);
+      while (std::getline(in, line) && line.find_first_not_of(" \t\r") != std::string::npos) {
+      }
+      continue;
+    }
     // VTK 9.1 also reads the three sections out of order, repeated, or CELLS before any
     // POINTS, and writes through a null buffer on some of those (fuzz_vtk): the format's
     // order is POINTS, CELLS, CELL_TYPES, each once.
@@ -464,8 +483,12 @@ void checkLegacyCells(const std::string& path) {
       const int64_t n = integer("CELL_TYPES count");
       if (n != cells) throw bad("CELL_TYPES lists " + std::to_string(n) + " types for " + std::to_string(cells) + " cells");
       return;
+    } else if (key.starts_with("POINT_DATA") || key.starts_with("CELL_DATA")) {
+      return;  // VTK reads the attributes and stops: no cells after them
+    } else if (key.starts_with("FIELD")) {
+      throw bad("FIELD data before the cells is not supported");
     } else {
-      return;  // FIELD data or other sections: VTK's own checks
+      throw bad("unknown keyword '" + tok + "'");
     }
   }
 }
