@@ -541,8 +541,18 @@ int runBench(int argc, char** argv) {
                    {"max_depth", st.maxDepth},   {"max_leaf_tets", st.maxLeafTets},
                    {"degenerate", st.degenerate}, {"inverted", st.inverted},
                    {"tree_s", st.buildSeconds},  {"records_s", st.recordsSeconds}};
+    out["tree"]["tets_per_s"] = st.buildSeconds > 0 ? double(data.mesh->tets.size()) / st.buildSeconds : 0.0;
     out["early_termination"] = object.earlyTermination;
     if (isSemiTransparent(object.mode)) out["lost_rays"] = run.lostRays;
+  }
+  if (!mesh) {  // every structure built, with its speed in grid points (voxels) per second
+    const double voxels = double(volume->dims[0]) * double(volume->dims[1]) * double(volume->dims[2]);
+    out["trees"] = nlohmann::json::array();
+    for (const AccelInfo& e : cache.entries())
+      out["trees"].push_back({{"name", e.name},
+                              {"build_s", e.buildSeconds},
+                              {"bytes", e.bytes},
+                              {"voxels_per_s", e.buildSeconds > 0 ? voxels / e.buildSeconds : 0.0}});
   }
   if (play) {
     out["play"] = true;
@@ -609,6 +619,10 @@ int runBench(int argc, char** argv) {
                 out["mrays_per_s"].get<double>());
     std::printf("build %.3f s; data %s, accel %s (%.2fx)\n", buildS, formatBytes(dataBytes).c_str(),
                 formatBytes(accelBytes).c_str(), out["accel_to_data"].get<double>());
+    if (!mesh)
+      for (const auto& t : out["trees"])
+        std::printf("  tree %s: %.3f s, %.0f M voxels/s\n", t["name"].get<std::string>().c_str(),
+                    t["build_s"].get<double>(), t["voxels_per_s"].get<double>() / 1e6);
     if (mesh)
       std::printf("bytes per tet: accel %.1f, rendering %.1f, total %.1f\n", out["accel_bytes_per_tet"].get<double>(),
                   out["render_bytes_per_tet"].get<double>(), out["total_bytes_per_tet"].get<double>());

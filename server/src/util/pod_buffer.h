@@ -3,6 +3,8 @@
 // of by one memset.
 #pragma once
 
+#include <sys/mman.h>
+
 #include <cstddef>
 #include <cstdlib>
 #include <memory>
@@ -19,8 +21,14 @@ class PodBuffer {
   PodBuffer() = default;
   explicit PodBuffer(size_t n) : size_(n) {
     if (n == 0) return;
-    void* p = std::aligned_alloc(64, (n * sizeof(T) + 63) / 64 * 64);
+    const size_t bytes = n * sizeof(T);
+    // Large buffers on 2 MiB boundaries in transparent huge pages where the kernel offers
+    // them (madvise mode): a tree of 70 MB then takes 35 page faults instead of 17000,
+    // which cost as much as building it.
+    const size_t align = bytes >= kHuge ? kHuge : 64;
+    void* p = std::aligned_alloc(align, (bytes + align - 1) / align * align);
     if (!p) throw std::bad_alloc();
+    if (bytes >= kHuge) madvise(p, (bytes + align - 1) / align * align, MADV_HUGEPAGE);
     data_.reset(static_cast<T*>(p));
   }
   T* data() { return data_.get(); }
@@ -30,6 +38,7 @@ class PodBuffer {
   const T& operator[](size_t i) const { return data_.get()[i]; }
 
  private:
+  static constexpr size_t kHuge = size_t(2) << 20;
   struct Free {
     void operator()(T* p) const { std::free(p); }
   };

@@ -218,3 +218,52 @@ TEST(GridTrees, KeysPreserveOrder) {
 
 }  // namespace
 }  // namespace rs
+
+namespace rs {
+namespace {
+
+// The subtree programs (TreeBuildOptions::programCells) write exactly the bytes of the
+// recursion down to single cells, for every tree, type and cut-off, on grids with odd and
+// even sides, 2-point axes (padding in the even trees) and non-finite values.
+template <typename Tree>
+void expectSameBytes(const std::string& spec) {
+  SCOPED_TRACE(spec + " " + Tree::kName);
+  const DataSet d = openData(spec);
+  const Volume& v = *d.volume;
+  const FieldData& f = v.fields[0].steps[0];
+  const Tree recursive(v, f, TreeBuildOptions{0});
+  for (int64_t cutoff : {1, 2, 8, 64, 512, 4096}) {
+    const Tree programmed(v, f, TreeBuildOptions{cutoff});
+    ASSERT_EQ(recursive.bytes(), programmed.bytes());
+    EXPECT_EQ(std::memcmp(recursive.keys(), programmed.keys(), size_t(recursive.bytes())), 0) << "cut-off " << cutoff;
+  }
+}
+
+TEST(GridTrees, ProgramsBuildTheSameTrees) {
+  for (const char* spec : {"gen:marschner-lobb:37x41x29:type=uint8", "gen:marschner-lobb:12x10x2:type=uint8",
+                           "gen:sphere:2x5x33:type=uint8", "gen:ramp:64x64x64:type=uint8", "gen:ramp:2x2x2:type=uint8"}) {
+    expectSameBytes<MinMaxTree<uint8_t>>(spec);
+    expectSameBytes<MinMaxOptTree<uint8_t>>(spec);
+    expectSameBytes<MaxOptTree<uint8_t>>(spec);
+  }
+  expectSameBytes<MinMaxTree<uint16_t>>("gen:sphere:31x18x23:type=uint16");
+  expectSameBytes<MinMaxOptTree<int16_t>>("gen:sphere:17x27x10:type=int16");
+  expectSameBytes<MaxOptTree<int16_t>>("gen:ramp:25x6x37:type=int16");
+  test::TempDir dir;
+  std::vector<float> values(19 * 23 * 17);
+  uint32_t h = 12345;
+  for (size_t i = 0; i < values.size(); ++i) {
+    h = h * 1664525u + 1013904223u;
+    values[i] = (h >> 8) % 97 == 0 ? std::nanf("") : (h >> 8) % 101 == 0 ? -INFINITY : float(h >> 16) - 30000.0f;
+  }
+  test::writeFile(dir.file("n.raw"), std::string(reinterpret_cast<const char*>(values.data()), values.size() * 4));
+  test::writeFile(dir.file("n.raw.json"), R"({"dims": [19, 23, 17], "type": "float32"})");
+  for (const std::string spec : {std::string("gen:marschner-lobb:30x27x19"), std::string("gen:plateau:11x46x9"), dir.file("n.raw")}) {
+    expectSameBytes<MinMaxTree<float>>(spec);
+    expectSameBytes<MinMaxOptTree<float>>(spec);
+    expectSameBytes<MaxOptTree<float>>(spec);
+  }
+}
+
+}  // namespace
+}  // namespace rs

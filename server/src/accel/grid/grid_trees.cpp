@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <limits>
+#include <map>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -54,8 +55,12 @@ struct CellKeys {
       std::vector<Key> bLo(aLo.size()), bHi(aHi.size());
       // Keys of a row of points; non-finite floats become 0 for min and max key for max
       // (both flagged below), decided per value so the loop has no other branch.
+      // Loop bounds are copied into locals first: the stores go through Key pointers (char
+      // for uint8), which may alias any variable whose address escaped, so the compiler would
+      // reload such a bound every iteration and not vectorize.
       const auto rowKeys = [&](const T* row, Key* out, bool forMin) {
-        for (int64_t i = 0; i < nx; ++i) {
+        const int64_t n = nx;
+        for (int64_t i = 0; i < n; ++i) {
           Key k = KeyTraits<T>::key(row[i]);
           if constexpr (std::is_floating_point_v<T>)
             if (poison && !std::isfinite(row[i])) k = forMin ? Key(0) : kMaxKey;
@@ -69,15 +74,16 @@ struct CellKeys {
           if (!out) continue;
           const bool forMin = pass == 0;
           rowKeys(p, keys.data(), forMin);
-          for (int64_t j = 0; j < cy; ++j) {
+          const int64_t rows = cy, n = cx;
+          for (int64_t j = 0; j < rows; ++j) {
             rowKeys(p + (j + 1) * nx, keysNext.data(), forMin);
             const Key* __restrict r0 = keys.data();
             const Key* __restrict r1 = keysNext.data();
-            Key* __restrict o = out + j * cx;
+            Key* __restrict o = out + j * n;
             if (forMin)
-              for (int64_t i = 0; i < cx; ++i) o[i] = std::min(std::min(r0[i], r0[i + 1]), std::min(r1[i], r1[i + 1]));
+              for (int64_t i = 0; i < n; ++i) o[i] = std::min(std::min(r0[i], r0[i + 1]), std::min(r1[i], r1[i + 1]));
             else
-              for (int64_t i = 0; i < cx; ++i) o[i] = std::max(std::max(r0[i], r0[i + 1]), std::max(r1[i], r1[i + 1]));
+              for (int64_t i = 0; i < n; ++i) o[i] = std::max(std::max(r0[i], r0[i + 1]), std::max(r1[i], r1[i + 1]));
             std::swap(keys, keysNext);
           }
         }
@@ -85,18 +91,19 @@ struct CellKeys {
       slice(range.begin(), wantLo ? aLo.data() : nullptr, wantHi ? aHi.data() : nullptr);
       for (int64_t k = range.begin(); k < range.end(); ++k) {
         slice(k + 1, wantLo ? bLo.data() : nullptr, wantHi ? bHi.data() : nullptr);
-        const size_t base = size_t(k * sliceCells);
+        const int64_t n = sliceCells;
+        const size_t base = size_t(k * n);
         if (wantLo) {
           Key* __restrict o = lo.data() + base;
           const Key* __restrict a = aLo.data();
           const Key* __restrict b = bLo.data();
-          for (int64_t i = 0; i < sliceCells; ++i) o[i] = std::min(a[i], b[i]);
+          for (int64_t i = 0; i < n; ++i) o[i] = std::min(a[i], b[i]);
         }
         if (wantHi) {
           Key* __restrict o = hi.data() + base;
           const Key* __restrict a = aHi.data();
           const Key* __restrict b = bHi.data();
-          for (int64_t i = 0; i < sliceCells; ++i) o[i] = std::max(a[i], b[i]);
+          for (int64_t i = 0; i < n; ++i) o[i] = std::max(a[i], b[i]);
         }
         std::swap(aLo, bLo);
         std::swap(aHi, bHi);
@@ -133,6 +140,183 @@ struct CellKeys {
   }
 };
 
+// ---- Subtree programs ------------------------------------------------------------------
+// Below TreeBuildOptions::programCells a subtree is built without recursion. A box's
+// splits depend on its extents only (median: lo + floor(extent / 2); even median: the
+// boxes it splits start at even coordinates, so the rounding is relative too), so one
+// program per box shape lists the recursion's merges in post-order, with slot positions
+// relative to the subtree's own. Scratch [0, cells) holds the box's cells (x fastest),
+// then one entry per pair, then one per inner node.
+enum class SplitRule { kMedian, kEvenMinMax, kEvenMax };
+
+struct Program {
+  struct Op {
+    int32_t a, b;  // scratch entries merged
+    int32_t slot;  // nodes: position relative to the subtree's
+  };
+  int32_t cells = 0;
+  std::vector<Op> pairs;  // even trees: boxes of one or two cells (no slot)
+  std::vector<Op> nodes;  // inner nodes in post-order
+  int32_t result = 0;     // the scratch entry of the subtree's root
+  size_t scratch() const { return size_t(cells) + pairs.size() + nodes.size(); }
+};
+
+using Shape = std::array<int32_t, 3>;
+
+Program makeProgram(const Shape& ext, SplitRule rule) {
+  Program p;
+  p.cells = ext[0] * ext[1] * ext[2];
+  // References while generating: cells as is, pairs as -1 - i, nodes as kNode + j
+  // (fixed up once the number of pairs is known).
+  constexpr int32_t kNode = int32_t(1) << 30;
+  const auto cell = [&](const IBox& b) { return (b.lo[2] * ext[1] + b.lo[1]) * ext[0] + b.lo[0]; };
+  const auto gen = [&](auto&& self, const IBox& b, int32_t pos) -> int32_t {
+    if (rule == SplitRule::kMedian) {
+      if (b.vol == 1) return cell(b);
+    } else if (b.vol <= 2) {
+      const int axis = b.extent(0) == 2 ? 0 : (b.extent(1) == 2 ? 1 : 2);
+      IBox second = b;
+      if (b.vol == 2) second.lo[axis] += 1;
+      p.pairs.push_back({cell(b), cell(second), -1});
+      return -int32_t(p.pairs.size());
+    }
+    const int axis = longestAxis(b);
+    IBox l, r;
+    splitBox(b, axis, rule == SplitRule::kMedian ? medianSplit(b, axis) : evenSplit(b, axis), l, r);
+    const int32_t lv = int32_t(l.vol);
+    const int32_t L = self(self, l, rule == SplitRule::kMedian ? pos + 1 : rule == SplitRule::kEvenMinMax ? pos + 2 : pos + 1);
+    const int32_t R = self(self, r, rule == SplitRule::kMedian ? pos + lv : rule == SplitRule::kEvenMinMax ? pos + lv : pos + lv / 2);
+    p.nodes.push_back({L, R, pos});
+    return kNode + int32_t(p.nodes.size()) - 1;
+  };
+  const int32_t top = gen(gen, rootBox(ext.data()), 0);
+  const int32_t pairBase = p.cells, nodeBase = p.cells + int32_t(p.pairs.size());
+  const auto fix = [&](int32_t ref) { return ref >= kNode ? nodeBase + ref - kNode : ref < 0 ? pairBase - 1 - ref : ref; };
+  for (auto& op : p.pairs) op.a = fix(op.a), op.b = fix(op.b);
+  for (auto& op : p.nodes) op.a = fix(op.a), op.b = fix(op.b);
+  p.result = fix(top);
+  return p;
+}
+
+// The programs for every shape the top of the tree reaches at or below `cutoff` cells
+// (the recursion above it visits a few nodes per `cutoff` cells).
+std::map<Shape, Program> collectPrograms(const IBox& root, SplitRule rule, int64_t cutoff) {
+  std::map<Shape, Program> programs;
+  if (cutoff <= 0) return programs;
+  const auto visit = [&](auto&& self, const IBox& b) -> void {
+    if (b.vol <= cutoff) {
+      const Shape s{b.extent(0), b.extent(1), b.extent(2)};
+      if (!programs.count(s)) programs.emplace(s, makeProgram(s, rule));
+      return;
+    }
+    const int axis = longestAxis(b);
+    IBox l, r;
+    splitBox(b, axis, rule == SplitRule::kMedian ? medianSplit(b, axis) : evenSplit(b, axis), l, r);
+    self(self, l);
+    self(self, r);
+  };
+  visit(visit, root);
+  return programs;
+}
+
+// The merges of each key tree for its subtree programs (the recursion below uses the same).
+// Stores go through restrict pointers: Key is a char type for uint8 fields and would
+// otherwise alias every pointer and bound in the loops.
+template <typename Key>
+struct KeyRange {
+  Key lo, hi;
+};
+
+template <typename Key>
+struct MinMaxMerge {  // MinMaxTree: exact (min, max) pairs at 2 * pos
+  using V = KeyRange<Key>;
+  static constexpr int kStride = 2;
+  static V pad() { return V{std::numeric_limits<Key>::max(), 0}; }  // never used: no padding
+  static V cell(const Key* lo, const Key* hi, size_t c) { return V{lo[c], hi[c]}; }
+  static V pair(V a, V) { return a; }  // never used: leaves are cells
+  static RS_INLINE V node(V L, V R, Key* __restrict at) {
+    const V m{std::min(L.lo, R.lo), std::max(L.hi, R.hi)};
+    at[0] = m.lo;
+    at[1] = m.hi;
+    return m;
+  }
+};
+
+template <typename Key>
+struct MinMaxOptMerge {  // MinMaxOptTree: Alg. 10
+  using V = KeyRange<Key>;
+  static constexpr int kStride = 1;
+  static V pad() { return V{std::numeric_limits<Key>::max(), 0}; }  // padding cells are empty
+  static V cell(const Key* lo, const Key* hi, size_t c) { return V{lo[c], hi[c]}; }
+  // The range a parent passes on: discretized conservatively (min down to even, max up to odd).
+  static RS_INLINE V pair(V L, V R) {
+    return V{floorEven(std::min(L.lo, R.lo)), Key(floorEven(std::max(L.hi, R.hi)) + 1)};
+  }
+  // The stored values flag their child in the lowest bit.
+  static RS_INLINE void store(V L, V R, Key* __restrict at) {
+    at[0] = L.lo < R.lo ? floorEven(R.lo) : Key(floorEven(L.lo) + 1);
+    at[1] = L.hi > R.hi ? floorEven(R.hi) : Key(floorEven(L.hi) + 1);
+  }
+  static RS_INLINE V node(V L, V R, Key* __restrict at) {
+    store(L, R, at);
+    return pair(L, R);
+  }
+};
+
+template <typename Key>
+struct MaxOptMerge {  // MaxOptTree: 3.13
+  using V = Key;
+  static constexpr int kStride = 1;
+  static V pad() { return Key(0); }  // padding cells are empty
+  static V cell(const Key*, const Key* hi, size_t c) { return hi[c]; }
+  static RS_INLINE V pair(V a, V b) { return Key(floorEven(std::max(a, b)) + 1); }
+  static RS_INLINE void store(V L, V R, Key* __restrict at) { at[0] = L > R ? floorEven(R) : Key(floorEven(L) + 1); }
+  static RS_INLINE V node(V L, V R, Key* __restrict at) {
+    store(L, R, at);
+    return pair(L, R);
+  }
+};
+
+// Runs a subtree's program: the box's cells (padding outside the grid), then the pairs and
+// the inner nodes in order, storing at out + stride * (pos + slot); returns the subtree's value.
+template <typename Merge, typename T>
+RS_INLINE typename Merge::V runProgram(const Program& p, const CellKeys<T>& cells, const IBox& b, int64_t pos,
+                                       typename KeyTraits<T>::Key* __restrict out) {
+  using V = typename Merge::V;
+  using Key = typename KeyTraits<T>::Key;
+  thread_local std::vector<V> scratchBuffer;
+  if (scratchBuffer.size() < p.scratch()) scratchBuffer.resize(p.scratch());
+  V* __restrict s = scratchBuffer.data();
+  const Key* __restrict lo = cells.lo.data();
+  const Key* __restrict hi = cells.hi.data();
+  const int32_t ex = b.extent(0);
+  const int32_t realX = int32_t(std::clamp<int64_t>(cells.cx - b.lo[0], 0, ex));
+  const int64_t cy = cells.cy, cz = cells.cz;
+  V* row = s;
+  for (int32_t k = b.lo[2]; k < b.hi[2]; ++k)
+    for (int32_t j = b.lo[1]; j < b.hi[1]; ++j) {
+      int32_t i = 0;
+      if (j < cy && k < cz) {
+        const size_t base = cells.index(b.lo[0], j, k);
+        for (; i < realX; ++i) row[i] = Merge::cell(lo, hi, base + size_t(i));
+      }
+      for (; i < ex; ++i) row[i] = Merge::pad();
+      row += ex;
+    }
+  V* __restrict next = s + p.cells;
+  const Program::Op* __restrict op = p.pairs.data();
+  for (size_t n = p.pairs.size(); n > 0; --n, ++op) *next++ = Merge::pair(s[op->a], s[op->b]);
+  op = p.nodes.data();
+  Key* __restrict base = out + Merge::kStride * pos;
+  for (size_t n = p.nodes.size(); n > 0; --n, ++op)
+    *next++ = Merge::node(s[op->a], s[op->b], base + Merge::kStride * int64_t(op->slot));
+  return s[p.result];
+}
+
+const Program& programFor(const std::map<Shape, Program>& programs, const IBox& b) {
+  return programs.find(Shape{b.extent(0), b.extent(1), b.extent(2)})->second;
+}
+
 }  // namespace
 
 std::array<int32_t, 3> cellDims(const Volume& v) {
@@ -145,15 +329,18 @@ std::array<int32_t, 3> cellDims(const Volume& v) {
 // ---- MinMaxTree (thesis 3.11, Alg. 3 + 6) -------------------------------------------
 
 template <typename T>
-MinMaxTree<T>::MinMaxTree(const Volume& volume, const FieldData& field) : cells_(cellDims(volume)) {
+MinMaxTree<T>::MinMaxTree(const Volume& volume, const FieldData& field, const TreeBuildOptions& options)
+    : cells_(cellDims(volume)) {
   const IBox root = rootBox(cells_.data());
   attr_ = PodBuffer<Key>(size_t(std::max<int64_t>(root.volume() - 1, 0)) * 2);
   const CellKeys<T> cells(volume, field, true, true);
-  struct Range {
-    Key lo, hi;
-  };
-  // assign(pos, box) of Alg. 3 with get/merge of Alg. 6.
+  using Range = KeyRange<Key>;
+  using Merge = MinMaxMerge<Key>;
+  const auto programs = collectPrograms(root, SplitRule::kMedian, options.programCells);
+  Key* attr = attr_.data();
+  // assign(pos, box) of Alg. 3 with get/merge of Alg. 6; small subtrees by their program.
   auto assign = [&](auto&& self, const IBox& b, int64_t pos) -> Range {
+    if (b.volume() <= options.programCells) return runProgram<Merge>(programFor(programs, b), cells, b, pos, attr);
     if (b.volume() == 1) {
       const size_t c = cells.index(b.lo[0], b.lo[1], b.lo[2]);
       return Range{cells.lo[c], cells.hi[c]};
@@ -164,10 +351,7 @@ MinMaxTree<T>::MinMaxTree(const Volume& volume, const FieldData& field) : cells_
     Range L, R;
     maybeParallel(b.volume(), [&] { L = self(self, l, pos + 1); },
                   [&] { R = self(self, r, pos + l.volume()); });
-    const Range m{std::min(L.lo, R.lo), std::max(L.hi, R.hi)};
-    attr_[size_t(pos) * 2] = m.lo;
-    attr_[size_t(pos) * 2 + 1] = m.hi;
-    return m;
+    return Merge::node(L, R, attr + 2 * pos);
   };
   assign(assign, root, 0);
 }
@@ -177,28 +361,26 @@ MinMaxTree<T>::MinMaxTree(const Volume& volume, const FieldData& field) : cells_
 // ---- MinMaxOptTree (thesis 3.12, Alg. 7-10) -----------------------------------------
 
 template <typename T>
-MinMaxOptTree<T>::MinMaxOptTree(const Volume& volume, const FieldData& field) : cells_(cellDims(volume)) {
+MinMaxOptTree<T>::MinMaxOptTree(const Volume& volume, const FieldData& field, const TreeBuildOptions& options)
+    : cells_(cellDims(volume)) {
   for (int a = 0; a < 3; ++a) padded_[size_t(a)] = roundUpEven(cells_[size_t(a)]);
   const IBox root = rootBox(padded_.data());
   slots_ = PodBuffer<Key>(size_t(root.volume()));
   const CellKeys<T> cells(volume, field, true, true);
   constexpr Key kMaxKey = std::numeric_limits<Key>::max();
-  struct Range {
-    Key lo, hi;
-  };
+  using Range = KeyRange<Key>;
+  using Merge = MinMaxOptMerge<Key>;
   struct Builder {
     const CellKeys<T>& cells;
     Key* slots;
+    const std::map<Shape, Program>& programs;
+    int64_t programCells;
     Range cell(const IBox& c) const {
-      if (!cells.real(c)) return Range{kMaxKey, 0};  // padding cells are empty
+      if (!cells.real(c)) return Merge::pad();
       const size_t i = cells.index(c.lo[0], c.lo[1], c.lo[2]);
       return Range{cells.lo[i], cells.hi[i]};
     }
-    // merge of Alg. 10: the returned range is discretized conservatively (min down to
-    // even, max up to odd); the stored values flag their child in the lowest bit.
-    static Range parentRange(const Range& L, const Range& R) {
-      return Range{floorEven(std::min(L.lo, R.lo)), Key(floorEven(std::max(L.hi, R.hi)) + 1)};
-    }
+    static Range parentRange(const Range& L, const Range& R) { return Merge::pair(L, R); }
     RS_INLINE Range pair(const IBox& b) const {
       if (b.vol == 1) return parentRange(cell(b), cell(b));
       Key lo0, lo1, hi0, hi1;
@@ -206,10 +388,7 @@ MinMaxOptTree<T>::MinMaxOptTree(const Volume& volume, const FieldData& field) : 
       cells.template pairKeys<true>(b, Key(0), hi0, hi1);
       return parentRange(Range{lo0, hi0}, Range{lo1, hi1});
     }
-    RS_INLINE void store(int64_t pos, const Range& L, const Range& R) {
-      slots[pos] = L.lo < R.lo ? floorEven(R.lo) : Key(floorEven(L.lo) + 1);
-      slots[pos + 1] = L.hi > R.hi ? floorEven(R.hi) : Key(floorEven(L.hi) + 1);
-    }
+    RS_INLINE void store(int64_t pos, const Range& L, const Range& R) { Merge::store(L, R, slots + pos); }
     RS_INLINE Range quad(const IBox& b, int64_t pos) {
       const int axis = longestAxis(b);
       IBox l, r;
@@ -219,6 +398,7 @@ MinMaxOptTree<T>::MinMaxOptTree(const Volume& volume, const FieldData& field) : 
       return parentRange(L, R);
     }
     Range build(const IBox& b, int64_t pos) {
+      if (b.vol <= programCells) return runProgram<Merge>(programFor(programs, b), cells, b, pos, slots);
       if (b.vol <= 2) return pair(b);
       if (b.vol == 4) return quad(b, pos);
       const int axis = longestAxis(b);
@@ -237,9 +417,10 @@ MinMaxOptTree<T>::MinMaxOptTree(const Volume& volume, const FieldData& field) : 
       store(pos, L, R);
       return parentRange(L, R);
     }
-  } builder{cells, slots_.data()};
-  auto assign = [&](auto&&, const IBox& b, int64_t pos) { return builder.build(b, pos); };
-  const Range top = assign(assign, root, 2);
+  };
+  const auto programs = collectPrograms(root, SplitRule::kEvenMinMax, options.programCells);
+  Builder builder{cells, slots_.data(), programs, options.programCells};
+  const Range top = builder.build(root, 2);
   slots_[0] = top.lo;
   slots_[1] = top.hi;
 }
@@ -249,7 +430,8 @@ MinMaxOptTree<T>::MinMaxOptTree(const Volume& volume, const FieldData& field) : 
 // ---- MaxOptTree (thesis 3.13) -------------------------------------------------------
 
 template <typename T>
-MaxOptTree<T>::MaxOptTree(const Volume& volume, const FieldData& field) : cells_(cellDims(volume)) {
+MaxOptTree<T>::MaxOptTree(const Volume& volume, const FieldData& field, const TreeBuildOptions& options)
+    : cells_(cellDims(volume)) {
   for (int a = 0; a < 3; ++a) padded_[size_t(a)] = roundUpEven(cells_[size_t(a)]);
   const IBox root = rootBox(padded_.data());
   slots_ = PodBuffer<Key>(size_t(root.volume() / 2));
@@ -257,6 +439,8 @@ MaxOptTree<T>::MaxOptTree(const Volume& volume, const FieldData& field) : cells_
   struct Builder {
     const CellKeys<T>& cells;
     Key* slots;
+    const std::map<Shape, Program>& programs;
+    int64_t programCells;
     Key cellMax(const IBox& c) const {
       return cells.real(c) ? cells.hi[cells.index(c.lo[0], c.lo[1], c.lo[2])] : Key(0);  // padding: empty
     }
@@ -277,6 +461,8 @@ MaxOptTree<T>::MaxOptTree(const Volume& volume, const FieldData& field) : cells_
       return Key(floorEven(std::max(L, R)) + 1);
     }
     Key build(const IBox& b, int64_t pos) {
+      if (b.vol <= programCells)
+        return runProgram<MaxOptMerge<Key>>(programFor(programs, b), cells, b, pos, slots);
       if (b.vol <= 2) return pair(b);
       if (b.vol == 4) return quad(b, pos);
       const int axis = longestAxis(b);
@@ -295,9 +481,10 @@ MaxOptTree<T>::MaxOptTree(const Volume& volume, const FieldData& field) : cells_
       slots[pos] = L > R ? floorEven(R) : Key(floorEven(L) + 1);
       return Key(floorEven(std::max(L, R)) + 1);
     }
-  } builder{cells, slots_.data()};
-  auto assign = [&](auto&&, const IBox& b, int64_t pos) { return builder.build(b, pos); };
-  slots_[0] = assign(assign, root, 1);
+  };
+  const auto programs = collectPrograms(root, SplitRule::kEvenMax, options.programCells);
+  Builder builder{cells, slots_.data(), programs, options.programCells};
+  slots_[0] = builder.build(root, 1);
 }
 
 

@@ -40,6 +40,14 @@ namespace rs {
 // Cells per axis of a volume.
 std::array<int32_t, 3> cellDims(const Volume& volume);
 
+// How the key trees are built; every setting gives the same bytes (tests compare them).
+struct TreeBuildOptions {
+  // Subtrees of at most this many cells are built by a flat program per box shape (the
+  // recursion's merges in post-order over a scratch array of the box's cells) instead of
+  // recursive calls; 0 recurses down to single cells (thesis Alg. 3 / 7 as written).
+  int64_t programCells = 512;
+};
+
 template <typename T>
 class MinMaxTree {
  public:
@@ -51,7 +59,7 @@ class MinMaxTree {
     Key lo, hi;  // the node's key range (leaves: unknown, the full range)
   };
 
-  MinMaxTree(const Volume& volume, const FieldData& field);
+  MinMaxTree(const Volume& volume, const FieldData& field, const TreeBuildOptions& options = {});
   Node rootNode() const;
   bool isLeaf(const Node& n) const { return n.box.volume() == 1; }
   int32_t split(const Node& n, int axis) const { return medianSplit(n.box, axis); }
@@ -61,6 +69,7 @@ class MinMaxTree {
   int32_t cellCount(int axis) const { return cells_[size_t(axis)]; }
   void prefetch(const Node& n) const { __builtin_prefetch(attr_.data() + 2 * n.pos); }
   uint64_t bytes() const { return uint64_t(attr_.size()) * sizeof(Key); }
+  const Key* keys() const { return attr_.data(); }
   static constexpr const char* kName = "minmax";
   static constexpr int kMaxSlack = 0;  // maxima are exact
 
@@ -80,7 +89,7 @@ class MinMaxOptTree {
     Key lo, hi;  // conservative (discretized) range, known before the node is entered
   };
 
-  MinMaxOptTree(const Volume& volume, const FieldData& field);
+  MinMaxOptTree(const Volume& volume, const FieldData& field, const TreeBuildOptions& options = {});
   Node rootNode() const;
   bool isLeaf(const Node& n) const { return n.box.volume() == 1; }
   int32_t split(const Node& n, int axis) const { return evenSplit(n.box, axis); }
@@ -93,6 +102,7 @@ class MinMaxOptTree {
   // The slots a node's children are read from (used one step later).
   void prefetch(const Node& n) const { __builtin_prefetch(slots_.data() + n.pos); }
   uint64_t bytes() const { return uint64_t(slots_.size()) * sizeof(Key); }
+  const Key* keys() const { return slots_.data(); }
   static constexpr const char* kName = "minmax-opt";
   static constexpr int kMaxSlack = 1;  // maxima rounded up by up to one key step (3.12)
 
@@ -112,7 +122,7 @@ class MaxOptTree {
     Key hi;
   };
 
-  MaxOptTree(const Volume& volume, const FieldData& field);
+  MaxOptTree(const Volume& volume, const FieldData& field, const TreeBuildOptions& options = {});
   Node rootNode() const;
   bool isLeaf(const Node& n) const { return n.box.volume() == 1; }
   int32_t split(const Node& n, int axis) const { return evenSplit(n.box, axis); }
@@ -124,6 +134,7 @@ class MaxOptTree {
   int32_t cellCount(int axis) const { return cells_[size_t(axis)]; }
   void prefetch(const Node& n) const { __builtin_prefetch(slots_.data() + n.pos); }
   uint64_t bytes() const { return uint64_t(slots_.size()) * sizeof(Key); }
+  const Key* keys() const { return slots_.data(); }
   static constexpr const char* kName = "max-opt";
   static constexpr int kMaxSlack = 1;
   // The max of a node's children, for the MIP priority order (Alg. 11).
