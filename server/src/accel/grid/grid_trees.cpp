@@ -27,17 +27,26 @@ void maybeParallel(int64_t volume, L&& left, R&& right) {
   }
 }
 
+template <typename Key>
+struct KeyRange {
+  Key lo, hi;
+};
+
 // Per-cell key ranges (the min and max over each cell's 8 corners), x fastest, computed by
 // a separable pass: the four points of each cell face in a slice, then the two slices of a
 // cell layer. Plain loops over keys that the compiler vectorizes; the trees then read one
 // key per leaf. Cells with a non-finite corner (float fields) are empty: lo = max key,
-// hi = 0.
+// hi = 0. Both keys of a cell are stored side by side (one cache line holds both for the
+// tree builds' reads), or the max alone for max-only trees.
 template <typename T>
 struct CellKeys {
   using Key = typename KeyTraits<T>::Key;
   static constexpr Key kMaxKey = std::numeric_limits<Key>::max();
-  PodBuffer<Key> lo, hi;
+  PodBuffer<KeyRange<Key>> both;  // wantLo (and wantHi)
+  PodBuffer<Key> hiOnly;          // wantHi alone
   int64_t cx = 0, cy = 0, cz = 0;
+  Key loAt(size_t c) const { return both[c].lo; }
+  Key hiAt(size_t c) const { return both.size() ? both[c].hi : hiOnly[c]; }
 
   CellKeys(const Volume& v, const FieldData& f, bool wantLo, bool wantHi) {
     const int64_t nx = v.dims[0], ny = v.dims[1], nz = v.dims[2];
@@ -45,8 +54,9 @@ struct CellKeys {
     cy = ny - 1;
     cz = nz - 1;
     const int64_t sliceCells = cx * cy;
-    if (wantLo) lo = PodBuffer<Key>(size_t(sliceCells * cz));
-    if (wantHi) hi = PodBuffer<Key>(size_t(sliceCells * cz));
+    wantHi = wantHi || wantLo;
+    if (wantLo) both = PodBuffer<KeyRange<Key>>(size_t(sliceCells * cz));
+    else if (wantHi) hiOnly = PodBuffer<Key>(size_t(sliceCells * cz));
     const T* data = f.as<T>();
     const bool poison = std::is_floating_point_v<T> && f.range().nonFinite > 0;
     tbb::parallel_for(tbb::blocked_range<int64_t>(0, cz, 4), [&](const tbb::blocked_range<int64_t>& range) {
@@ -94,13 +104,14 @@ struct CellKeys {
         const int64_t n = sliceCells;
         const size_t base = size_t(k * n);
         if (wantLo) {
-          Key* __restrict o = lo.data() + base;
+          KeyRange<Key>* __restrict o = both.data() + base;
           const Key* __restrict a = aLo.data();
           const Key* __restrict b = bLo.data();
-          for (int64_t i = 0; i < n; ++i) o[i] = std::min(a[i], b[i]);
-        }
-        if (wantHi) {
-          Key* __restrict o = hi.data() + base;
+          const Key* __restrict c = aHi.data();
+          const Key* __restrict e = bHi.data();
+          for (int64_t i = 0; i < n; ++i) o[i] = KeyRange<Key>{std::min(a[i], b[i]), std::max(c[i], e[i])};
+        } else if (wantHi) {
+          Key* __restrict o = hiOnly.data() + base;
           const Key* __restrict a = aHi.data();
           const Key* __restrict b = bHi.data();
           for (int64_t i = 0; i < n; ++i) o[i] = std::max(a[i], b[i]);
@@ -112,10 +123,11 @@ struct CellKeys {
     if (poison) {  // flagged cells (a non-finite corner) become empty in both arrays
       const size_t n = size_t(sliceCells * cz);
       for (size_t i = 0; i < n; ++i) {
-        const bool bad = (wantLo && lo[i] == 0) || (wantHi && hi[i] == kMaxKey);
-        if (!bad) continue;
-        if (wantLo) lo[i] = kMaxKey;
-        if (wantHi) hi[i] = 0;
+        if (wantLo) {
+          if (both[i].lo == 0 || both[i].hi == kMaxKey) both[i] = KeyRange<Key>{kMaxKey, 0};
+        } else if (hiOnly[i] == kMaxKey) {
+          hiOnly[i] = 0;
+        }
       }
     }
   }
@@ -128,15 +140,15 @@ struct CellKeys {
   template <bool kHi>
   RS_INLINE void pairKeys(const IBox& b, Key fallback, Key& first, Key& second) const {
     const int axis = b.extent(0) == 2 ? 0 : (b.extent(1) == 2 ? 1 : 2);
-    const PodBuffer<Key>& keys = kHi ? hi : lo;
+    const auto key = [&](size_t c) { return kHi ? hiAt(c) : loAt(c); };
     const int32_t i = b.lo[0], j = b.lo[1], k = b.lo[2];
     const bool inside = i < cx && j < cy && k < cz;
     const size_t at = inside ? index(i, j, k) : 0;
-    first = inside ? keys[at] : fallback;
+    first = inside ? key(at) : fallback;
     const int32_t c2[3] = {i + (axis == 0), j + (axis == 1), k + (axis == 2)};
     const bool inside2 = c2[0] < cx && c2[1] < cy && c2[2] < cz;
     const int64_t stride = axis == 0 ? 1 : (axis == 1 ? cx : cx * cy);
-    second = inside2 ? keys[at + size_t(stride)] : fallback;
+    second = inside2 ? key(at + size_t(stride)) : fallback;
   }
 };
 
@@ -144,21 +156,28 @@ struct CellKeys {
 // Below TreeBuildOptions::programCells a subtree is built without recursion. A box's
 // splits depend on its extents only (median: lo + floor(extent / 2); even median: the
 // boxes it splits start at even coordinates, so the rounding is relative too), so one
-// program per box shape lists the recursion's merges in post-order, with slot positions
-// relative to the subtree's own. Scratch [0, cells) holds the box's cells (x fastest),
-// then one entry per pair, then one per inner node.
+// program per box shape serves every box of that shape.
+//
+// The program lays the subtree out as a complete binary tree by depth: level l has 2^l
+// entries, entry k's children are entries 2k and 2k + 1 of level l + 1. Cells sit on the
+// deepest level (a cell higher up takes the leftmost entry below it); empty entries hold
+// the merge's neutral value. An entry of a real node merges its children; any other entry
+// passes its left child up unchanged. Each level is then one loop over contiguous arrays
+// that the compiler vectorizes, and the nodes' stored values are scattered to their slots
+// (positions relative to the subtree's) at the end.
 enum class SplitRule { kMedian, kEvenMinMax, kEvenMax };
 
 struct Program {
-  struct Op {
-    int32_t a, b;  // scratch entries merged
-    int32_t slot;  // nodes: position relative to the subtree's
+  struct Store {
+    int32_t entry;  // in the concatenated levels
+    int32_t slot;   // position relative to the subtree's
   };
-  int32_t cells = 0;
-  std::vector<Op> pairs;  // even trees: boxes of one or two cells (no slot)
-  std::vector<Op> nodes;  // inner nodes in post-order
-  int32_t result = 0;     // the scratch entry of the subtree's root
-  size_t scratch() const { return size_t(cells) + pairs.size() + nodes.size(); }
+  int32_t cells = 0, depth = 0;
+  std::vector<int32_t> cellEntry;  // per cell of the box (x fastest): its entry on the deepest level
+  std::vector<uint8_t> real;       // per entry of levels 0 .. depth - 1: 0xff merges, 0 passes up
+  std::vector<Store> stores;       // the nodes that store, in the order the recursion stores them
+  static size_t levelBase(int l) { return (size_t(1) << l) - 1; }  // level l starts here
+  size_t entries() const { return levelBase(depth + 1); }
 };
 
 using Shape = std::array<int32_t, 3>;
@@ -166,35 +185,52 @@ using Shape = std::array<int32_t, 3>;
 Program makeProgram(const Shape& ext, SplitRule rule) {
   Program p;
   p.cells = ext[0] * ext[1] * ext[2];
-  // References while generating: cells as is, pairs as -1 - i, nodes as kNode + j
-  // (fixed up once the number of pairs is known).
-  constexpr int32_t kNode = int32_t(1) << 30;
+  struct Leaf {
+    int32_t cell, depth, k;
+  };
+  struct Node {
+    int32_t depth, k, slot;  // slot -1: merges without storing (pairs)
+  };
+  std::vector<Leaf> leaves;
+  std::vector<Node> nodes;
   const auto cell = [&](const IBox& b) { return (b.lo[2] * ext[1] + b.lo[1]) * ext[0] + b.lo[0]; };
-  const auto gen = [&](auto&& self, const IBox& b, int32_t pos) -> int32_t {
+  const auto gen = [&](auto&& self, const IBox& b, int32_t pos, int32_t depth, int32_t k) -> void {
     if (rule == SplitRule::kMedian) {
-      if (b.vol == 1) return cell(b);
-    } else if (b.vol <= 2) {
+      if (b.vol == 1) {
+        leaves.push_back({cell(b), depth, k});
+        return;
+      }
+    } else if (b.vol <= 2) {  // a pair: merges its one or two cells, stores nothing
+      nodes.push_back({depth, k, -1});
       const int axis = b.extent(0) == 2 ? 0 : (b.extent(1) == 2 ? 1 : 2);
-      IBox second = b;
-      if (b.vol == 2) second.lo[axis] += 1;
-      p.pairs.push_back({cell(b), cell(second), -1});
-      return -int32_t(p.pairs.size());
+      leaves.push_back({cell(b), depth + 1, 2 * k});
+      if (b.vol == 2) {
+        IBox second = b;
+        second.lo[axis] += 1;
+        leaves.push_back({cell(second), depth + 1, 2 * k + 1});
+      }
+      return;
     }
+    nodes.push_back({depth, k, pos});
     const int axis = longestAxis(b);
     IBox l, r;
     splitBox(b, axis, rule == SplitRule::kMedian ? medianSplit(b, axis) : evenSplit(b, axis), l, r);
     const int32_t lv = int32_t(l.vol);
-    const int32_t L = self(self, l, rule == SplitRule::kMedian ? pos + 1 : rule == SplitRule::kEvenMinMax ? pos + 2 : pos + 1);
-    const int32_t R = self(self, r, rule == SplitRule::kMedian ? pos + lv : rule == SplitRule::kEvenMinMax ? pos + lv : pos + lv / 2);
-    p.nodes.push_back({L, R, pos});
-    return kNode + int32_t(p.nodes.size()) - 1;
+    self(self, l, rule == SplitRule::kEvenMinMax ? pos + 2 : pos + 1, depth + 1, 2 * k);
+    self(self, r, rule == SplitRule::kMedian || rule == SplitRule::kEvenMinMax ? pos + lv : pos + lv / 2, depth + 1,
+         2 * k + 1);
   };
-  const int32_t top = gen(gen, rootBox(ext.data()), 0);
-  const int32_t pairBase = p.cells, nodeBase = p.cells + int32_t(p.pairs.size());
-  const auto fix = [&](int32_t ref) { return ref >= kNode ? nodeBase + ref - kNode : ref < 0 ? pairBase - 1 - ref : ref; };
-  for (auto& op : p.pairs) op.a = fix(op.a), op.b = fix(op.b);
-  for (auto& op : p.nodes) op.a = fix(op.a), op.b = fix(op.b);
-  p.result = fix(top);
+  gen(gen, rootBox(ext.data()), 0, 0, 0);
+  for (const Leaf& l : leaves) p.depth = std::max(p.depth, l.depth);
+  p.cellEntry.assign(size_t(p.cells), -1);
+  for (const Leaf& l : leaves)
+    p.cellEntry[size_t(l.cell)] = int32_t(Program::levelBase(p.depth)) + (l.k << (p.depth - l.depth));
+  p.real.assign(Program::levelBase(p.depth), 0);
+  for (const Node& n : nodes) {
+    const int32_t entry = int32_t(Program::levelBase(n.depth)) + n.k;
+    p.real[size_t(entry)] = 0xff;
+    if (n.slot >= 0) p.stores.push_back({entry, n.slot});
+  }
   return p;
 }
 
@@ -223,22 +259,32 @@ std::map<Shape, Program> collectPrograms(const IBox& root, SplitRule rule, int64
 // Stores go through restrict pointers: Key is a char type for uint8 fields and would
 // otherwise alias every pointer and bound in the loops.
 template <typename Key>
-struct KeyRange {
-  Key lo, hi;
-};
-
-template <typename Key>
 struct MinMaxMerge {  // MinMaxTree: exact (min, max) pairs at 2 * pos
   using V = KeyRange<Key>;
   static constexpr int kStride = 2;
   static V pad() { return V{std::numeric_limits<Key>::max(), 0}; }  // never used: no padding
-  static V cell(const Key* lo, const Key* hi, size_t c) { return V{lo[c], hi[c]}; }
+  static V cell(const KeyRange<Key>* both, const Key*, size_t c) { return both[c]; }
   static V pair(V a, V) { return a; }  // never used: leaves are cells
   static RS_INLINE V node(V L, V R, Key* __restrict at) {
     const V m{std::min(L.lo, R.lo), std::max(L.hi, R.hi)};
     at[0] = m.lo;
     at[1] = m.hi;
     return m;
+  }
+  // Program levels: the neutral empty entries make passing up the same as merging.
+  static Key lo(V v) { return v.lo; }
+  static Key hi(V v) { return v.hi; }
+  static V make(Key l, Key h) { return V{l, h}; }
+  static void level(const Key* __restrict lo1, const Key* __restrict hi1, const uint8_t* __restrict, Key* __restrict lo0,
+                    Key* __restrict hi0, Key* __restrict, Key* __restrict, size_t n) {
+    for (size_t k = 0; k < n; ++k) {
+      lo0[k] = std::min(lo1[2 * k], lo1[2 * k + 1]);
+      hi0[k] = std::max(hi1[2 * k], hi1[2 * k + 1]);
+    }
+  }
+  static RS_INLINE void put(Key* __restrict at, const Key* lo, const Key* hi, const Key*, const Key*, int32_t e) {
+    at[0] = lo[e];
+    at[1] = hi[e];
   }
 };
 
@@ -247,7 +293,7 @@ struct MinMaxOptMerge {  // MinMaxOptTree: Alg. 10
   using V = KeyRange<Key>;
   static constexpr int kStride = 1;
   static V pad() { return V{std::numeric_limits<Key>::max(), 0}; }  // padding cells are empty
-  static V cell(const Key* lo, const Key* hi, size_t c) { return V{lo[c], hi[c]}; }
+  static V cell(const KeyRange<Key>* both, const Key*, size_t c) { return both[c]; }
   // The range a parent passes on: discretized conservatively (min down to even, max up to odd).
   static RS_INLINE V pair(V L, V R) {
     return V{floorEven(std::min(L.lo, R.lo)), Key(floorEven(std::max(L.hi, R.hi)) + 1)};
@@ -261,6 +307,24 @@ struct MinMaxOptMerge {  // MinMaxOptTree: Alg. 10
     store(L, R, at);
     return pair(L, R);
   }
+  static Key lo(V v) { return v.lo; }
+  static Key hi(V v) { return v.hi; }
+  static V make(Key l, Key h) { return V{l, h}; }
+  static void level(const Key* __restrict lo1, const Key* __restrict hi1, const uint8_t* __restrict real,
+                    Key* __restrict lo0, Key* __restrict hi0, Key* __restrict s0, Key* __restrict s1, size_t n) {
+    for (size_t k = 0; k < n; ++k) {
+      const Key Llo = lo1[2 * k], Rlo = lo1[2 * k + 1], Lhi = hi1[2 * k], Rhi = hi1[2 * k + 1];
+      const Key mlo = floorEven(std::min(Llo, Rlo)), mhi = Key(floorEven(std::max(Lhi, Rhi)) + 1);
+      lo0[k] = real[k] ? mlo : Llo;
+      hi0[k] = real[k] ? mhi : Lhi;
+      s0[k] = Llo < Rlo ? floorEven(Rlo) : Key(floorEven(Llo) + 1);
+      s1[k] = Lhi > Rhi ? floorEven(Rhi) : Key(floorEven(Lhi) + 1);
+    }
+  }
+  static RS_INLINE void put(Key* __restrict at, const Key*, const Key*, const Key* s0, const Key* s1, int32_t e) {
+    at[0] = s0[e];
+    at[1] = s1[e];
+  }
 };
 
 template <typename Key>
@@ -268,49 +332,85 @@ struct MaxOptMerge {  // MaxOptTree: 3.13
   using V = Key;
   static constexpr int kStride = 1;
   static V pad() { return Key(0); }  // padding cells are empty
-  static V cell(const Key*, const Key* hi, size_t c) { return hi[c]; }
+  static V cell(const KeyRange<Key>*, const Key* hi, size_t c) { return hi[c]; }
   static RS_INLINE V pair(V a, V b) { return Key(floorEven(std::max(a, b)) + 1); }
   static RS_INLINE void store(V L, V R, Key* __restrict at) { at[0] = L > R ? floorEven(R) : Key(floorEven(L) + 1); }
   static RS_INLINE V node(V L, V R, Key* __restrict at) {
     store(L, R, at);
     return pair(L, R);
   }
+  static Key lo(V) { return Key(0); }
+  static Key hi(V v) { return v; }
+  static V make(Key, Key h) { return h; }
+  static void level(const Key* __restrict, const Key* __restrict hi1, const uint8_t* __restrict real, Key* __restrict,
+                    Key* __restrict hi0, Key* __restrict s0, Key* __restrict, size_t n) {
+    for (size_t k = 0; k < n; ++k) {
+      const Key L = hi1[2 * k], R = hi1[2 * k + 1];
+      const Key m = Key(floorEven(std::max(L, R)) + 1);
+      hi0[k] = real[k] ? m : L;
+      s0[k] = L > R ? floorEven(R) : Key(floorEven(L) + 1);
+    }
+  }
+  static RS_INLINE void put(Key* __restrict at, const Key*, const Key*, const Key* s0, const Key*, int32_t e) {
+    at[0] = s0[e];
+  }
 };
 
-// Runs a subtree's program: the box's cells (padding outside the grid), then the pairs and
-// the inner nodes in order, storing at out + stride * (pos + slot); returns the subtree's value.
+// Runs a subtree's program: the box's cells onto the deepest level (padding and empty
+// entries neutral), the levels bottom-up with Merge::level, then the stores; returns the
+// subtree's value.
 template <typename Merge, typename T>
 RS_INLINE typename Merge::V runProgram(const Program& p, const CellKeys<T>& cells, const IBox& b, int64_t pos,
                                        typename KeyTraits<T>::Key* __restrict out) {
   using V = typename Merge::V;
   using Key = typename KeyTraits<T>::Key;
-  thread_local std::vector<V> scratchBuffer;
-  if (scratchBuffer.size() < p.scratch()) scratchBuffer.resize(p.scratch());
-  V* __restrict s = scratchBuffer.data();
-  const Key* __restrict lo = cells.lo.data();
-  const Key* __restrict hi = cells.hi.data();
+  // Per thread: the levels' values (lo, hi) and stored values (s0, s1), SoA.
+  thread_local std::vector<Key> buffer;
+  const size_t n = p.entries();
+  if (buffer.size() < 4 * n) buffer.resize(4 * n);
+  Key* __restrict lo = buffer.data();
+  Key* __restrict hi = lo + n;
+  Key* __restrict s0 = hi + n;
+  Key* __restrict s1 = s0 + n;
+  const V pad = Merge::pad();
+  {
+    const size_t base = Program::levelBase(p.depth), count = n - base;
+    Key* __restrict l = lo + base;
+    Key* __restrict h = hi + base;
+    const Key padLo = Merge::lo(pad), padHi = Merge::hi(pad);
+    for (size_t i = 0; i < count; ++i) l[i] = padLo, h[i] = padHi;
+  }
+  const KeyRange<Key>* __restrict both = cells.both.data();
+  const Key* __restrict hiOnly = cells.hiOnly.data();
+  const int32_t* __restrict entry = p.cellEntry.data();
   const int32_t ex = b.extent(0);
   const int32_t realX = int32_t(std::clamp<int64_t>(cells.cx - b.lo[0], 0, ex));
   const int64_t cy = cells.cy, cz = cells.cz;
-  V* row = s;
-  for (int32_t k = b.lo[2]; k < b.hi[2]; ++k)
-    for (int32_t j = b.lo[1]; j < b.hi[1]; ++j) {
-      int32_t i = 0;
-      if (j < cy && k < cz) {
-        const size_t base = cells.index(b.lo[0], j, k);
-        for (; i < realX; ++i) row[i] = Merge::cell(lo, hi, base + size_t(i));
-      }
-      for (; i < ex; ++i) row[i] = Merge::pad();
-      row += ex;
+  // The rows' first keys miss the cache (the hottest load of the build's profile): ask for
+  // all rows before reading any, so that their misses overlap.
+  for (int32_t k = b.lo[2]; k < std::min<int64_t>(b.hi[2], cz); ++k)
+    for (int32_t j = b.lo[1]; j < std::min<int64_t>(b.hi[1], cy); ++j) {
+      const size_t base = cells.index(b.lo[0], j, k);
+      if (both) __builtin_prefetch(both + base), __builtin_prefetch(both + base + size_t(std::max(realX, 1) - 1));
+      else __builtin_prefetch(hiOnly + base), __builtin_prefetch(hiOnly + base + size_t(std::max(realX, 1) - 1));
     }
-  V* __restrict next = s + p.cells;
-  const Program::Op* __restrict op = p.pairs.data();
-  for (size_t n = p.pairs.size(); n > 0; --n, ++op) *next++ = Merge::pair(s[op->a], s[op->b]);
-  op = p.nodes.data();
+  for (int32_t k = b.lo[2]; k < b.hi[2]; ++k)
+    for (int32_t j = b.lo[1]; j < b.hi[1]; ++j, entry += ex) {
+      if (j >= cy || k >= cz) continue;  // padding: neutral already
+      const size_t base = cells.index(b.lo[0], j, k);
+      for (int32_t i = 0; i < realX; ++i) {
+        const V v = Merge::cell(both, hiOnly, base + size_t(i));
+        lo[entry[i]] = Merge::lo(v);
+        hi[entry[i]] = Merge::hi(v);
+      }
+    }
+  for (int l = p.depth - 1; l >= 0; --l) {
+    const size_t at = Program::levelBase(l), below = Program::levelBase(l + 1);
+    Merge::level(lo + below, hi + below, p.real.data() + at, lo + at, hi + at, s0 + at, s1 + at, size_t(1) << l);
+  }
   Key* __restrict base = out + Merge::kStride * pos;
-  for (size_t n = p.nodes.size(); n > 0; --n, ++op)
-    *next++ = Merge::node(s[op->a], s[op->b], base + Merge::kStride * int64_t(op->slot));
-  return s[p.result];
+  for (const Program::Store& st : p.stores) Merge::put(base + Merge::kStride * int64_t(st.slot), lo, hi, s0, s1, st.entry);
+  return Merge::make(lo[0], hi[0]);
 }
 
 const Program& programFor(const std::map<Shape, Program>& programs, const IBox& b) {
@@ -342,8 +442,7 @@ MinMaxTree<T>::MinMaxTree(const Volume& volume, const FieldData& field, const Tr
   auto assign = [&](auto&& self, const IBox& b, int64_t pos) -> Range {
     if (b.volume() <= options.programCells) return runProgram<Merge>(programFor(programs, b), cells, b, pos, attr);
     if (b.volume() == 1) {
-      const size_t c = cells.index(b.lo[0], b.lo[1], b.lo[2]);
-      return Range{cells.lo[c], cells.hi[c]};
+      return cells.both[cells.index(b.lo[0], b.lo[1], b.lo[2])];
     }
     const int axis = longestAxis(b);
     IBox l, r;
@@ -377,8 +476,7 @@ MinMaxOptTree<T>::MinMaxOptTree(const Volume& volume, const FieldData& field, co
     int64_t programCells;
     Range cell(const IBox& c) const {
       if (!cells.real(c)) return Merge::pad();
-      const size_t i = cells.index(c.lo[0], c.lo[1], c.lo[2]);
-      return Range{cells.lo[i], cells.hi[i]};
+      return cells.both[cells.index(c.lo[0], c.lo[1], c.lo[2])];
     }
     static Range parentRange(const Range& L, const Range& R) { return Merge::pair(L, R); }
     RS_INLINE Range pair(const IBox& b) const {
@@ -442,7 +540,7 @@ MaxOptTree<T>::MaxOptTree(const Volume& volume, const FieldData& field, const Tr
     const std::map<Shape, Program>& programs;
     int64_t programCells;
     Key cellMax(const IBox& c) const {
-      return cells.real(c) ? cells.hi[cells.index(c.lo[0], c.lo[1], c.lo[2])] : Key(0);  // padding: empty
+      return cells.real(c) ? cells.hiOnly[cells.index(c.lo[0], c.lo[1], c.lo[2])] : Key(0);  // padding: empty
     }
     // Max of a box of two cells (no slots).
     RS_INLINE Key pair(const IBox& b) const {
