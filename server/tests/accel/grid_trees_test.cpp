@@ -239,6 +239,21 @@ void expectSameBytes(const std::string& spec) {
   }
 }
 
+// Grids larger than one key region (256 K cells for 8-bit keys, 128 K for 16-bit, 64 K for
+// 32-bit), so that regions start inside the grid and end at its faces.
+TEST(GridTrees, RegionsAgreeWithBruteForce) {
+  const char* u8 = "gen:marschner-lobb:90x80x70:type=uint8";
+  checkKeyTree<uint8_t, MinMaxTree<uint8_t>>(u8, true, 0);
+  checkKeyTree<uint8_t, MinMaxOptTree<uint8_t>>(u8, true, 1);
+  checkKeyTree<uint8_t, MaxOptTree<uint8_t>>(u8, false, 1);
+  // Regions that start inside the grid along y and along z (the first split's axis).
+  checkKeyTree<uint8_t, MinMaxTree<uint8_t>>("gen:marschner-lobb:40x200x40:type=uint8", true, 0);
+  checkKeyTree<uint8_t, MinMaxOptTree<uint8_t>>("gen:marschner-lobb:40x40x200:type=uint8", true, 1);
+  checkKeyTree<uint16_t, MinMaxOptTree<uint16_t>>("gen:sphere:61x55x50:type=uint16", true, 1);
+  checkKeyTree<float, MinMaxTree<float>>("gen:sphere:51x45x41", true, 0);
+  checkKeyTree<float, MaxOptTree<float>>("gen:sphere:51x45x41", false, 1);
+}
+
 TEST(GridTrees, ProgramsBuildTheSameTrees) {
   for (const char* spec : {"gen:marschner-lobb:37x41x29:type=uint8", "gen:marschner-lobb:12x10x2:type=uint8",
                            "gen:sphere:2x5x33:type=uint8", "gen:ramp:64x64x64:type=uint8", "gen:ramp:2x2x2:type=uint8"}) {

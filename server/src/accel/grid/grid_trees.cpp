@@ -17,6 +17,14 @@ namespace {
 // construction spawns work, small subtrees are built by one core).
 constexpr int64_t kParallelCells = int64_t(1) << 15;
 
+// Subtrees of at most this many key bytes per cell pair get their own cell keys, computed
+// by the thread that builds them right before it does (the keys stay in its L2 cache; no
+// grid-sized key arrays: 2 key bytes per cell less at the peak).
+template <typename Key>
+constexpr int64_t regionCells() {
+  return std::max<int64_t>(int64_t(256) << 10 >> (sizeof(Key) > 1 ? (sizeof(Key) == 2 ? 1 : 2) : 0), 4096);
+}
+
 template <typename L, typename R>
 void maybeParallel(int64_t volume, L&& left, R&& right) {
   if (volume > kParallelCells) {
@@ -44,24 +52,37 @@ struct CellKeys {
   static constexpr Key kMaxKey = std::numeric_limits<Key>::max();
   PodBuffer<KeyRange<Key>> both;  // wantLo (and wantHi)
   PodBuffer<Key> hiOnly;          // wantHi alone
-  int64_t cx = 0, cy = 0, cz = 0;
+  int64_t cx = 0, cy = 0, cz = 0;  // the grid's cells
+  int64_t ox = 0, oy = 0, oz = 0, lx = 0, ly = 0, lz = 0;  // the cells held: [o, o + l)
   Key loAt(size_t c) const { return both[c].lo; }
   Key hiAt(size_t c) const { return both.size() ? both[c].hi : hiOnly[c]; }
 
-  CellKeys(const Volume& v, const FieldData& f, bool wantLo, bool wantHi) {
+  // The keys of the grid's cells inside region (all cells when null). A region is computed
+  // by the calling thread (the tree builds hand each thread its own regions).
+  CellKeys(const Volume& v, const FieldData& f, bool wantLo, bool wantHi, const IBox* region = nullptr) {
     const int64_t nx = v.dims[0], ny = v.dims[1], nz = v.dims[2];
     cx = nx - 1;
     cy = ny - 1;
     cz = nz - 1;
-    const int64_t sliceCells = cx * cy;
+    const int64_t c[3] = {cx, cy, cz};
+    int64_t o[3] = {0, 0, 0}, l[3] = {cx, cy, cz};
+    if (region)
+      for (int a = 0; a < 3; ++a) {
+        o[a] = std::min<int64_t>(region->lo[a], c[a]);
+        l[a] = std::clamp<int64_t>(region->hi[a], o[a], c[a]) - o[a];
+      }
+    ox = o[0], oy = o[1], oz = o[2], lx = l[0], ly = l[1], lz = l[2];
+    const int64_t sliceCells = lx * ly;
     wantHi = wantHi || wantLo;
-    if (wantLo) both = PodBuffer<KeyRange<Key>>(size_t(sliceCells * cz));
-    else if (wantHi) hiOnly = PodBuffer<Key>(size_t(sliceCells * cz));
-    const T* data = f.as<T>();
+    if (!wantHi || sliceCells * lz == 0) return;
+    if (wantLo) both = PodBuffer<KeyRange<Key>>(size_t(sliceCells * lz));
+    else hiOnly = PodBuffer<Key>(size_t(sliceCells * lz));
+    const T* data = f.as<T>() + oy * nx + ox;  // the region's first point in every slice
+    const int64_t points = lx + 1;             // per row
     const bool poison = std::is_floating_point_v<T> && f.range().nonFinite > 0;
-    tbb::parallel_for(tbb::blocked_range<int64_t>(0, cz, 4), [&](const tbb::blocked_range<int64_t>& range) {
-      std::vector<Key> keys(static_cast<size_t>(nx)), keysNext(static_cast<size_t>(nx));
-      std::vector<Key> aLo(size_t(wantLo ? sliceCells : 0)), aHi(size_t(wantHi ? sliceCells : 0));
+    const auto body = [&](const tbb::blocked_range<int64_t>& range) {
+      std::vector<Key> keys(static_cast<size_t>(points)), keysNext(static_cast<size_t>(points));
+      std::vector<Key> aLo(size_t(wantLo ? sliceCells : 0)), aHi(static_cast<size_t>(sliceCells));
       std::vector<Key> bLo(aLo.size()), bHi(aHi.size());
       // Keys of a row of points; non-finite floats become 0 for min and max key for max
       // (both flagged below), decided per value so the loop has no other branch.
@@ -69,7 +90,7 @@ struct CellKeys {
       // for uint8), which may alias any variable whose address escaped, so the compiler would
       // reload such a bound every iteration and not vectorize.
       const auto rowKeys = [&](const T* row, Key* out, bool forMin) {
-        const int64_t n = nx;
+        const int64_t n = points;
         for (int64_t i = 0; i < n; ++i) {
           Key k = KeyTraits<T>::key(row[i]);
           if constexpr (std::is_floating_point_v<T>)
@@ -84,7 +105,7 @@ struct CellKeys {
           if (!out) continue;
           const bool forMin = pass == 0;
           rowKeys(p, keys.data(), forMin);
-          const int64_t rows = cy, n = cx;
+          const int64_t rows = ly, n = lx;
           for (int64_t j = 0; j < rows; ++j) {
             rowKeys(p + (j + 1) * nx, keysNext.data(), forMin);
             const Key* __restrict r0 = keys.data();
@@ -98,11 +119,11 @@ struct CellKeys {
           }
         }
       };
-      slice(range.begin(), wantLo ? aLo.data() : nullptr, wantHi ? aHi.data() : nullptr);
+      slice(range.begin(), wantLo ? aLo.data() : nullptr, aHi.data());
       for (int64_t k = range.begin(); k < range.end(); ++k) {
-        slice(k + 1, wantLo ? bLo.data() : nullptr, wantHi ? bHi.data() : nullptr);
+        slice(k + 1, wantLo ? bLo.data() : nullptr, bHi.data());
         const int64_t n = sliceCells;
-        const size_t base = size_t(k * n);
+        const size_t base = size_t((k - oz) * n);
         if (wantLo) {
           KeyRange<Key>* __restrict o = both.data() + base;
           const Key* __restrict a = aLo.data();
@@ -110,7 +131,7 @@ struct CellKeys {
           const Key* __restrict c = aHi.data();
           const Key* __restrict e = bHi.data();
           for (int64_t i = 0; i < n; ++i) o[i] = KeyRange<Key>{std::min(a[i], b[i]), std::max(c[i], e[i])};
-        } else if (wantHi) {
+        } else {
           Key* __restrict o = hiOnly.data() + base;
           const Key* __restrict a = aHi.data();
           const Key* __restrict b = bHi.data();
@@ -119,9 +140,11 @@ struct CellKeys {
         std::swap(aLo, bLo);
         std::swap(aHi, bHi);
       }
-    });
-    if (poison) {  // flagged cells (a non-finite corner) become empty in both arrays
-      const size_t n = size_t(sliceCells * cz);
+    };
+    if (region) body(tbb::blocked_range<int64_t>(oz, oz + lz));
+    else tbb::parallel_for(tbb::blocked_range<int64_t>(0, cz, 4), body);
+    if (poison) {  // flagged cells (a non-finite corner) become empty
+      const size_t n = size_t(sliceCells * lz);
       for (size_t i = 0; i < n; ++i) {
         if (wantLo) {
           if (both[i].lo == 0 || both[i].hi == kMaxKey) both[i] = KeyRange<Key>{kMaxKey, 0};
@@ -132,7 +155,7 @@ struct CellKeys {
     }
   }
 
-  size_t index(int32_t i, int32_t j, int32_t k) const { return size_t((int64_t(k) * cy + j) * cx + i); }
+  size_t index(int32_t i, int32_t j, int32_t k) const { return size_t(((k - oz) * ly + (j - oy)) * lx + (i - ox)); }
   bool real(const IBox& c) const { return c.lo[0] < cx && c.lo[1] < cy && c.lo[2] < cz; }
 
   // The two cells of a box of volume 2 (a pair, the bottom of the optimized trees):
@@ -147,7 +170,7 @@ struct CellKeys {
     first = inside ? key(at) : fallback;
     const int32_t c2[3] = {i + (axis == 0), j + (axis == 1), k + (axis == 2)};
     const bool inside2 = c2[0] < cx && c2[1] < cy && c2[2] < cz;
-    const int64_t stride = axis == 0 ? 1 : (axis == 1 ? cx : cx * cy);
+    const int64_t stride = axis == 0 ? 1 : (axis == 1 ? lx : lx * ly);
     second = inside2 ? key(at + size_t(stride)) : fallback;
   }
 };
@@ -417,6 +440,23 @@ const Program& programFor(const std::map<Shape, Program>& programs, const IBox& 
   return programs.find(Shape{b.extent(0), b.extent(1), b.extent(2)})->second;
 }
 
+// The even trees above their regions: splits, child positions (minmax-opt: pos + 2 and
+// pos + left volume; max-opt: pos + 1 and pos + left volume / 2), parallel halves, and
+// region(box, pos) for every subtree of at most `cells` cells.
+template <typename V, typename Region, typename Node>
+V buildEvenTop(const IBox& b, int64_t pos, SplitRule rule, int64_t cells, Region&& region, Node&& node) {
+  if (b.vol <= cells) return region(b, pos);
+  const int axis = longestAxis(b);
+  IBox l, r;
+  splitBox(b, axis, evenSplit(b, axis), l, r);
+  const int64_t lp = rule == SplitRule::kEvenMinMax ? pos + 2 : pos + 1;
+  const int64_t rp = rule == SplitRule::kEvenMinMax ? pos + l.vol : pos + l.vol / 2;
+  V L, R;
+  maybeParallel(b.vol, [&] { L = buildEvenTop<V>(l, lp, rule, cells, region, node); },
+                [&] { R = buildEvenTop<V>(r, rp, rule, cells, region, node); });
+  return node(L, R, pos);
+}
+
 }  // namespace
 
 std::array<int32_t, 3> cellDims(const Volume& v) {
@@ -433,26 +473,29 @@ MinMaxTree<T>::MinMaxTree(const Volume& volume, const FieldData& field, const Tr
     : cells_(cellDims(volume)) {
   const IBox root = rootBox(cells_.data());
   attr_ = PodBuffer<Key>(size_t(std::max<int64_t>(root.volume() - 1, 0)) * 2);
-  const CellKeys<T> cells(volume, field, true, true);
   using Range = KeyRange<Key>;
   using Merge = MinMaxMerge<Key>;
   const auto programs = collectPrograms(root, SplitRule::kMedian, options.programCells);
   Key* attr = attr_.data();
-  // assign(pos, box) of Alg. 3 with get/merge of Alg. 6; small subtrees by their program.
-  auto assign = [&](auto&& self, const IBox& b, int64_t pos) -> Range {
-    if (b.volume() <= options.programCells) return runProgram<Merge>(programFor(programs, b), cells, b, pos, attr);
-    if (b.volume() == 1) {
-      return cells.both[cells.index(b.lo[0], b.lo[1], b.lo[2])];
+  // assign(pos, box) of Alg. 3 with get/merge of Alg. 6; small subtrees by their program,
+  // the cells' keys per region.
+  auto assign = [&](auto&& self, const IBox& b, int64_t pos, const CellKeys<T>* cells) -> Range {
+    if (!cells && b.volume() <= regionCells<Key>()) {
+      const CellKeys<T> region(volume, field, true, true, &b);
+      return self(self, b, pos, &region);
     }
+    if (cells && b.volume() <= options.programCells)
+      return runProgram<Merge>(programFor(programs, b), *cells, b, pos, attr);
+    if (b.volume() == 1) return cells->both[cells->index(b.lo[0], b.lo[1], b.lo[2])];
     const int axis = longestAxis(b);
     IBox l, r;
     splitBox(b, axis, medianSplit(b, axis), l, r);
     Range L, R;
-    maybeParallel(b.volume(), [&] { L = self(self, l, pos + 1); },
-                  [&] { R = self(self, r, pos + l.volume()); });
+    maybeParallel(b.volume(), [&] { L = self(self, l, pos + 1, cells); },
+                  [&] { R = self(self, r, pos + l.volume(), cells); });
     return Merge::node(L, R, attr + 2 * pos);
   };
-  assign(assign, root, 0);
+  assign(assign, root, 0, nullptr);
 }
 
 
@@ -465,7 +508,6 @@ MinMaxOptTree<T>::MinMaxOptTree(const Volume& volume, const FieldData& field, co
   for (int a = 0; a < 3; ++a) padded_[size_t(a)] = roundUpEven(cells_[size_t(a)]);
   const IBox root = rootBox(padded_.data());
   slots_ = PodBuffer<Key>(size_t(root.volume()));
-  const CellKeys<T> cells(volume, field, true, true);
   constexpr Key kMaxKey = std::numeric_limits<Key>::max();
   using Range = KeyRange<Key>;
   using Merge = MinMaxOptMerge<Key>;
@@ -517,8 +559,14 @@ MinMaxOptTree<T>::MinMaxOptTree(const Volume& volume, const FieldData& field, co
     }
   };
   const auto programs = collectPrograms(root, SplitRule::kEvenMinMax, options.programCells);
-  Builder builder{cells, slots_.data(), programs, options.programCells};
-  const Range top = builder.build(root, 2);
+  Key* slots = slots_.data();
+  const Range top = buildEvenTop<Range>(
+      root, 2, SplitRule::kEvenMinMax, regionCells<Key>(),
+      [&](const IBox& b, int64_t pos) {
+        const CellKeys<T> cells(volume, field, true, true, &b);
+        return Builder{cells, slots, programs, options.programCells}.build(b, pos);
+      },
+      [&](const Range& L, const Range& R, int64_t pos) { return Merge::node(L, R, slots + pos); });
   slots_[0] = top.lo;
   slots_[1] = top.hi;
 }
@@ -533,7 +581,6 @@ MaxOptTree<T>::MaxOptTree(const Volume& volume, const FieldData& field, const Tr
   for (int a = 0; a < 3; ++a) padded_[size_t(a)] = roundUpEven(cells_[size_t(a)]);
   const IBox root = rootBox(padded_.data());
   slots_ = PodBuffer<Key>(size_t(root.volume() / 2));
-  const CellKeys<T> cells(volume, field, false, true);
   struct Builder {
     const CellKeys<T>& cells;
     Key* slots;
@@ -581,8 +628,14 @@ MaxOptTree<T>::MaxOptTree(const Volume& volume, const FieldData& field, const Tr
     }
   };
   const auto programs = collectPrograms(root, SplitRule::kEvenMax, options.programCells);
-  Builder builder{cells, slots_.data(), programs, options.programCells};
-  slots_[0] = builder.build(root, 1);
+  Key* slots = slots_.data();
+  slots_[0] = buildEvenTop<Key>(
+      root, 1, SplitRule::kEvenMax, regionCells<Key>(),
+      [&](const IBox& b, int64_t pos) {
+        const CellKeys<T> cells(volume, field, false, true, &b);
+        return Builder{cells, slots, programs, options.programCells}.build(b, pos);
+      },
+      [&](Key L, Key R, int64_t pos) { return MaxOptMerge<Key>::node(L, R, slots + pos); });
 }
 
 
