@@ -82,6 +82,7 @@ struct CellKeys {
     const bool poison = std::is_floating_point_v<T> && f.range().nonFinite > 0;
     const auto body = [&](const tbb::blocked_range<int64_t>& range) {
       std::vector<Key> keys(static_cast<size_t>(points)), keysNext(static_cast<size_t>(points));
+      std::vector<Key> keysHi(poison ? keys.size() : 0), keysHiNext(keysHi.size());
       std::vector<Key> aLo(size_t(wantLo ? sliceCells : 0)), aHi(static_cast<size_t>(sliceCells));
       std::vector<Key> bLo(aLo.size()), bHi(aHi.size());
       // Keys of a row of points; non-finite floats become 0 for min and max key for max
@@ -98,25 +99,33 @@ struct CellKeys {
           out[i] = k;
         }
       };
+      // One pass over the points for min and max; float fields with non-finite values key
+      // their points twice (min and max keys differ there).
       const auto slice = [&](int64_t k, Key* sLo, Key* sHi) {
         const T* p = data + k * nx * ny;
-        for (int pass = 0; pass < 2; ++pass) {
-          Key* out = pass == 0 ? sLo : sHi;
-          if (!out) continue;
-          const bool forMin = pass == 0;
-          rowKeys(p, keys.data(), forMin);
-          const int64_t rows = ly, n = lx;
-          for (int64_t j = 0; j < rows; ++j) {
-            rowKeys(p + (j + 1) * nx, keysNext.data(), forMin);
-            const Key* __restrict r0 = keys.data();
-            const Key* __restrict r1 = keysNext.data();
-            Key* __restrict o = out + j * n;
-            if (forMin)
-              for (int64_t i = 0; i < n; ++i) o[i] = std::min(std::min(r0[i], r0[i + 1]), std::min(r1[i], r1[i + 1]));
-            else
-              for (int64_t i = 0; i < n; ++i) o[i] = std::max(std::max(r0[i], r0[i + 1]), std::max(r1[i], r1[i + 1]));
-            std::swap(keys, keysNext);
+        const bool split = poison;
+        rowKeys(p, keys.data(), true);
+        if (split) rowKeys(p, keysHi.data(), false);
+        const int64_t rows = ly, n = lx;
+        for (int64_t j = 0; j < rows; ++j) {
+          rowKeys(p + (j + 1) * nx, keysNext.data(), true);
+          if (split) rowKeys(p + (j + 1) * nx, keysHiNext.data(), false);
+          const Key* __restrict l0 = keys.data();
+          const Key* __restrict l1 = keysNext.data();
+          const Key* __restrict h0 = split ? keysHi.data() : l0;
+          const Key* __restrict h1 = split ? keysHiNext.data() : l1;
+          Key* __restrict oHi = sHi + j * n;
+          if (sLo) {
+            Key* __restrict oLo = sLo + j * n;
+            for (int64_t i = 0; i < n; ++i) {
+              oLo[i] = std::min(std::min(l0[i], l0[i + 1]), std::min(l1[i], l1[i + 1]));
+              oHi[i] = std::max(std::max(h0[i], h0[i + 1]), std::max(h1[i], h1[i + 1]));
+            }
+          } else {
+            for (int64_t i = 0; i < n; ++i) oHi[i] = std::max(std::max(h0[i], h0[i + 1]), std::max(h1[i], h1[i + 1]));
           }
+          std::swap(keys, keysNext);
+          std::swap(keysHi, keysHiNext);
         }
       };
       slice(range.begin(), wantLo ? aLo.data() : nullptr, aHi.data());
