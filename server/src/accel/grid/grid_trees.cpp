@@ -294,9 +294,8 @@ template <typename Key>
 struct MinMaxMerge {  // MinMaxTree: exact (min, max) pairs at 2 * pos
   using V = KeyRange<Key>;
   static constexpr int kStride = 2;
-  static V pad() { return V{std::numeric_limits<Key>::max(), 0}; }  // never used: no padding
+  static V pad() { return V{std::numeric_limits<Key>::max(), 0}; }  // empty program entries
   static V cell(const KeyRange<Key>* both, const Key*, size_t c) { return both[c]; }
-  static V pair(V a, V) { return a; }  // never used: leaves are cells
   static RS_INLINE V node(V L, V R, Key* __restrict at) {
     const V m{std::min(L.lo, R.lo), std::max(L.hi, R.hi)};
     at[0] = m.lo;
@@ -418,14 +417,6 @@ RS_INLINE typename Merge::V runProgram(const Program& p, const CellKeys<T>& cell
   const int32_t ex = b.extent(0);
   const int32_t realX = int32_t(std::clamp<int64_t>(cells.cx - b.lo[0], 0, ex));
   const int64_t cy = cells.cy, cz = cells.cz;
-  // The rows' first keys miss the cache (the hottest load of the build's profile): ask for
-  // all rows before reading any, so that their misses overlap.
-  for (int32_t k = b.lo[2]; k < std::min<int64_t>(b.hi[2], cz); ++k)
-    for (int32_t j = b.lo[1]; j < std::min<int64_t>(b.hi[1], cy); ++j) {
-      const size_t base = cells.index(b.lo[0], j, k);
-      if (both) __builtin_prefetch(both + base), __builtin_prefetch(both + base + size_t(std::max(realX, 1) - 1));
-      else __builtin_prefetch(hiOnly + base), __builtin_prefetch(hiOnly + base + size_t(std::max(realX, 1) - 1));
-    }
   for (int32_t k = b.lo[2]; k < b.hi[2]; ++k)
     for (int32_t j = b.lo[1]; j < b.hi[1]; ++j, entry += ex) {
       if (j >= cy || k >= cz) continue;  // padding: neutral already
