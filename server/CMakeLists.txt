@@ -65,9 +65,51 @@ add_library(rs_render STATIC
   src/render/kernels/grid_dda_kernels.cpp
   src/render/kernels/grid_kernels.cpp
   src/render/kernels/tet_kernels.cpp
+  src/render/kernels/kernel_isa.cpp
   src/render/reference/reference_renderer.cpp
   src/render/reference/reference_tets.cpp)
 target_link_libraries(rs_render PUBLIC rs_accel rs_data TBB::tbb)
+
+# Runtime CPU dispatch (render/kernels/kernel_isa.h): the kernel sources compiled a second
+# time for x86-64-v4 (AVX-512), partially linked into one object, and every symbol of it made
+# local but its two entry tables, so no inline function or template instantiated for AVX-512
+# can stand in for the baseline's copy at link time. The object must not run code before
+# main (no dynamic initializers): that code would run on CPUs without AVX-512.
+# Sanitizer and fuzz builds leave it out by default: their instrumentation registers itself
+# with constructors, which the AVX-512 object must not have.
+if(RAYSTREAM_SANITIZE OR RAYSTREAM_FUZZ)
+  set(rs_avx512_default OFF)
+else()
+  set(rs_avx512_default ON)
+endif()
+option(RAYSTREAM_AVX512 "Build the AVX-512 kernels beside the baseline's (runtime dispatch)" ${rs_avx512_default})
+set(RAYSTREAM_AVX512_ARCH "x86-64-v4" CACHE STRING "-march of the AVX-512 kernels")
+if(RAYSTREAM_AVX512)
+  set(RS_KERNEL_SOURCES src/render/kernels/grid_dda_kernels.cpp src/render/kernels/grid_kernels.cpp
+      src/render/kernels/tet_kernels.cpp)
+  add_library(rs_kernels_avx512 OBJECT ${RS_KERNEL_SOURCES})
+  target_link_libraries(rs_kernels_avx512 PRIVATE rs_accel rs_data TBB::tbb)
+  target_compile_options(rs_kernels_avx512 PRIVATE -march=${RAYSTREAM_AVX512_ARCH})
+  target_compile_definitions(rs_kernels_avx512 PRIVATE RS_KERNEL_ISA_SUFFIX=avx512 RS_HAVE_AVX512_KERNELS=1)
+  set(RS_AVX512_OBJECT ${CMAKE_CURRENT_BINARY_DIR}/rs_kernels_avx512_local.o)
+  add_custom_command(
+    OUTPUT ${RS_AVX512_OBJECT}
+    COMMAND ${CMAKE_COMMAND} -DLINKER=${CMAKE_LINKER} -DOBJCOPY=${CMAKE_OBJCOPY} -DREADELF=${CMAKE_READELF}
+            -DOUTPUT=${RS_AVX512_OBJECT} -DENTRIES=rs_grid_kernels_avx512,rs_tet_kernels_avx512
+            "-DINPUTS=$<JOIN:$<TARGET_OBJECTS:rs_kernels_avx512>,$<COMMA>>"
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/isa_object.cmake
+    DEPENDS $<TARGET_OBJECTS:rs_kernels_avx512> ${CMAKE_CURRENT_SOURCE_DIR}/cmake/isa_object.cmake
+    COMMENT "AVX-512 kernels: one object, only its entry tables global")
+  set_source_files_properties(${RS_AVX512_OBJECT} PROPERTIES EXTERNAL_OBJECT TRUE GENERATED TRUE)
+  target_sources(rs_render PRIVATE ${RS_AVX512_OBJECT})
+  # -DRAYSTREAM_AVX512_ARCH=x86-64-v3 checks the dispatch (the local object, the entry tables,
+  # RAYSTREAM_ISA=avx512) on a CPU without AVX-512: the "avx512" path then runs AVX2 code.
+  set(rs_isa_defs RS_HAVE_AVX512_KERNELS=1)
+  if(NOT RAYSTREAM_AVX512_ARCH STREQUAL "x86-64-v4")
+    list(APPEND rs_isa_defs RS_AVX512_KERNELS_ANY_CPU=1)
+  endif()
+  set_source_files_properties(src/render/kernels/kernel_isa.cpp PROPERTIES COMPILE_DEFINITIONS "${rs_isa_defs}")
+endif()
 
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 find_package(zstd CONFIG REQUIRED)

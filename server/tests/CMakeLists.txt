@@ -34,6 +34,15 @@ target_sources(render_tests PRIVATE render/screen_interpolation_test.cpp render/
 # Numerical-stability hard cases (issue 8): fast paths against the reference on the inputs
 # where float arithmetic breaks first. Small data and viewports: they run in every CI run.
 target_sources(render_tests PRIVATE render/hard_cases_grid_test.cpp render/hard_cases_tet_test.cpp)
+# Runtime CPU dispatch (issue 17): the whole render suite a second time on the AVX-512 path,
+# as "avx512.<suite>.<test>"; on CPUs without AVX-512 every case reports skipped
+# (render/kernel_isa_test.cpp).
+target_sources(render_tests PRIVATE render/kernel_isa_test.cpp)
+if(RAYSTREAM_AVX512)
+  gtest_discover_tests(render_tests TEST_PREFIX "avx512." DISCOVERY_TIMEOUT 60
+                       PROPERTIES TIMEOUT 300 ENVIRONMENT RAYSTREAM_ISA=avx512 LABELS avx512
+                                  SKIP_REGULAR_EXPRESSION "the AVX-512 path is not run")
+endif()
 
 raystream_test(encode_tests encode/image_io_test.cpp encode/tile_codec_test.cpp encode/proto_vectors_test.cpp
   encode/depth_bound_test.cpp)

@@ -24,6 +24,7 @@
 #include "render/frame_renderer.h"
 #include "accel/tet/tet_accel.h"
 #include "render/kernels/grid_kernels.h"
+#include "render/kernels/kernel_isa.h"
 #include "render/kernels/tet_kernels.h"
 #include "render/metrics.h"
 #include "render/reference/reference_renderer.h"
@@ -561,6 +562,7 @@ int runBench(int argc, char** argv) {
     out["accel_bytes_per_step"] = double(accelBytes) / double(volume->timeSteps());
   }
   out["cpu"] = cpuModel();
+  out["isa"] = isaName(activeIsa());  // the kernels' path (render/kernels/kernel_isa.h)
 
   if (refFrames > 0) {
     if (play) throw Error("raystream bench: --reference compares one time step; leave out --play");
@@ -637,7 +639,7 @@ int runBench(int argc, char** argv) {
     if (out.contains("lost_rays")) std::printf("lost rays: %llu\n", (unsigned long long)out["lost_rays"].get<uint64_t>());
     if (out.contains("deform")) std::printf("deform: %s\n", out["deform"].dump().c_str());
     if (out.contains("error")) std::printf("error: %s\n", out["error"].dump().c_str());
-    std::printf("cpu: %s\n", out["cpu"].get<std::string>().c_str());
+    std::printf("cpu: %s, kernels %s\n", out["cpu"].get<std::string>().c_str(), out["isa"].get<std::string>().c_str());
   }
   return 0;
 }

@@ -1,5 +1,6 @@
 // raystream: the render server's command line (info, render; serve and bench follow).
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <string>
@@ -13,6 +14,7 @@
 #include "data/loaders/vtk_loader.h"
 #include "encode/image_io.h"
 #include "net/library_versions.h"
+#include "render/kernels/kernel_isa.h"
 #include "util/version.h"
 #include "util/error.h"
 
@@ -29,7 +31,7 @@ const char* kUsage =
     "  render           render a scene (or a camera path) to image files\n"
     "  bench            the thesis benchmark protocol on a data set and mode (speed and error)\n"
     "  bench-encode     tile encodings: encode time, bytes per frame and the error they cause\n"
-    "  version          versions of raystream and its libraries, and the SIMD baseline\n"
+    "  version          versions of raystream and its libraries, the SIMD paths built and the one used\n"
     "\n"
     "Run 'raystream <command> --help' for the options of a command.\n";
 
@@ -50,14 +52,18 @@ int main(int argc, char** argv) {
   }
   const std::string command = argv[1];
   try {
+    // A bad RAYSTREAM_ISA is reported before any work (render/kernels/kernel_isa.h).
+    (void)rs::activeIsa();
     if (command == "info") return rs::runInfo(argc - 2, argv + 2);
     if (command == "render") return rs::runRender(argc - 2, argv + 2);
     if (command == "bench") return rs::runBench(argc - 2, argv + 2);
     if (command == "serve") return rs::runServe(argc - 2, argv + 2);
     if (command == "bench-encode") return rs::runBenchEncode(argc - 2, argv + 2);
     if (command == "version" || command == "--version") {
-      std::printf("raystream %s (protocol %d), built for x86-64-v3 (AVX2, FMA), no runtime dispatch\n", rs::kVersion,
-                  rs::kProtocolVersion);
+      std::printf("raystream %s (protocol %d), built for x86-64-v3 (AVX2, FMA), kernels for %s; running %s%s\n",
+                  rs::kVersion, rs::kProtocolVersion,
+                  rs::isaCompiled(rs::Isa::kAvx512) ? "avx2 and avx512" : "avx2",
+                  rs::isaName(rs::activeIsa()), std::getenv("RAYSTREAM_ISA") ? " (RAYSTREAM_ISA)" : "");
       std::printf("VTK %s, OpenImageIO %s, libwebsockets %s, oneTBB %s\n", rs::vtkVersion().c_str(),
                   rs::openImageIoVersion().c_str(), rs::libwebsocketsVersion().c_str(), TBB_VERSION_STRING);
       return 0;

@@ -13,6 +13,7 @@
 #include <tbb/info.h>
 
 #include "data/mapped_file.h"
+#include "render/kernels/kernel_isa.h"
 #include "util/error.h"
 #include "util/version.h"
 
@@ -321,7 +322,7 @@ int Server::onCallback(lws* wsi, int reason, void* user, void* in, size_t len) {
 std::string Server::healthText() const {
   std::ostringstream s;
   s << "{\"status\": \"ok\", \"version\": \"" << kVersion << "\", \"protocol\": " << kProtocolVersion
-    << ", \"sessions\": " << metrics_.sessions.load() << ", \"uptime_s\": "
+    << ", \"isa\": \"" << isaName(activeIsa()) << "\", \"sessions\": " << metrics_.sessions.load() << ", \"uptime_s\": "
     << std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count() << "}\n";
   return s.str();
 }

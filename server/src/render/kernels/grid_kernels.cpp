@@ -9,6 +9,7 @@
 #include "render/shading/colormap.h"
 
 #include "render/kernels/grid_dda_kernels.h"
+#include "render/kernels/kernel_isa.h"
 #include "render/kernels/grid_tree_kernels.h"
 #include "render/kernels/grid_volume_kernels.h"
 
@@ -271,9 +272,12 @@ const FieldData& checkLabelData(const Volume& volume, const Volume& labels, cons
   return f;
 }
 
-std::unique_ptr<ObjectRenderer> makeGridRenderer(std::shared_ptr<const Volume> volume, const ObjectDesc& desc,
-                                                 const std::vector<Light>& lights, AccelCache& cache,
-                                                 std::shared_ptr<const Volume> labelVolume) {
+// The factories of this ISA's compilation (kernel_isa.h); grid_kernels.h's dispatch to them.
+namespace {
+
+std::unique_ptr<ObjectRenderer> gridRenderer(std::shared_ptr<const Volume> volume, const ObjectDesc& desc,
+                                             const std::vector<Light>& lights, AccelCache& cache,
+                                             std::shared_ptr<const Volume> labelVolume) {
   const FieldData& field = volume->fieldStep(desc.field, desc.timeStep);
   if (desc.mode == RenderMode::kOpaque)
     throw Error("mode 'opaque' is for tetrahedral meshes; grids have iso, semi-iso-above, semi-iso-below, mip, "
@@ -318,10 +322,9 @@ std::unique_ptr<ObjectRenderer> makeGridRenderer(std::shared_ptr<const Volume> v
   });
 }
 
-std::unique_ptr<ObjectRenderer> makeGridLevelRenderer(std::shared_ptr<const Volume> volume, const ObjectDesc& desc,
-                                                      const std::vector<Light>& lights, AccelCache& cache,
-                                                      int level) {
-  if (level <= 0) return makeGridRenderer(std::move(volume), desc, lights, cache);
+std::unique_ptr<ObjectRenderer> gridLevelRenderer(std::shared_ptr<const Volume> volume, const ObjectDesc& desc,
+                                                  const std::vector<Light>& lights, AccelCache& cache, int level) {
+  if (level <= 0) return gridRenderer(std::move(volume), desc, lights, cache, nullptr);
   if (!desc.labels.empty() || !desc.labelData.empty())
     throw Error("objects with labels or label_data have no pyramid levels (labels do not average)");
   ObjectDesc v = desc;
@@ -339,7 +342,11 @@ std::unique_ptr<ObjectRenderer> makeGridLevelRenderer(std::shared_ptr<const Volu
       pyramidVolume(cache, volume, desc.field, desc.timeStep, PyramidFilter::kAverage, level);
   v.timeStep = 0;
   v.sampleStep = desc.sampleStep * volume->minCellSize() * double(1 << level) / data->minCellSize();
-  return makeGridRenderer(data, v, lights, cache);
+  return gridRenderer(data, v, lights, cache, nullptr);
 }
 
+}  // namespace
 }  // namespace rs
+
+extern "C" const rs::kernels::GridEntries RS_KERNEL_ENTRY(rs_grid_kernels_) = {&rs::gridRenderer,
+                                                                              &rs::gridLevelRenderer};

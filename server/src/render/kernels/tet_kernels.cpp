@@ -7,6 +7,7 @@
 #include "accel/tet/tet_accel.h"
 #include "math/simd/packet.h"
 #include "render/kernels/grid_kernel_base.h"
+#include "render/kernels/kernel_isa.h"
 #include "render/shading/colormap.h"
 #include "render/shading/phong.h"
 #include "render/shading/transfer_function.h"
@@ -270,7 +271,7 @@ class TetRenderer final : public ObjectRenderer {
       face = simd::select(later, I(i), face);
       farT = simd::select(leave & (ti < farT), ti, farT);
     }
-    return !miss & (nearT < farT);
+    return (!miss) & (nearT < farT);
   }
 
   // --- first hits: opaque, iso, semi iso (and the entry tets of the volume modes) ---
@@ -321,7 +322,7 @@ class TetRenderer final : public ObjectRenderer {
             if (!all && !(ids[k] & skd::kIdImportant)) continue;
             testTet(recs[k], int32_t(k), s, cut0, cut1, in, interest, iso, h);
           }
-          if (anyHit && simd::all(!active | (h.t < F(kInfF)))) return;
+          if (anyHit && simd::all((!active) | (h.t < F(kInfF)))) return;
         }
         visit = false;
       }
@@ -986,9 +987,11 @@ std::shared_ptr<const TetAccel> tetAccelFor(const std::shared_ptr<const TetMesh>
                              [&] { return TetAccel::build(*mesh, field, mesh->bounds().lo); });
 }
 
-std::unique_ptr<ObjectRenderer> makeTetRenderer(std::shared_ptr<const TetMesh> mesh, const ObjectDesc& desc,
-                                                const std::vector<Light>& lights,
-                                                std::shared_ptr<const TetAccel> accel) {
+namespace {
+
+// The factory of this ISA's compilation (kernel_isa.h); makeTetRenderer dispatches to it.
+std::unique_ptr<ObjectRenderer> tetRenderer(std::shared_ptr<const TetMesh> mesh, const ObjectDesc& desc,
+                                            const std::vector<Light>& lights, std::shared_ptr<const TetAccel> accel) {
   if (desc.mode == RenderMode::kAverage)
     throw Error("mode 'average' is for grids; tet meshes have xray (the integral) and volume");
   if (!desc.colorField.empty()) mesh->field(desc.colorField);  // names the fields if missing
@@ -999,6 +1002,8 @@ std::unique_ptr<ObjectRenderer> makeTetRenderer(std::shared_ptr<const TetMesh> m
   }
   throw errorf("packet ", desc.packet, " is not one of 1, 4 (2x2), 8 (4x2)");
 }
+
+}  // namespace
 
 std::unique_ptr<ObjectRenderer> makeTetRenderer(std::shared_ptr<const TetMesh> mesh, const ObjectDesc& desc,
                                                 const std::vector<Light>& lights, AccelCache& cache) {
@@ -1011,3 +1016,5 @@ std::unique_ptr<ObjectRenderer> makeTetRenderer(std::shared_ptr<const TetMesh> m
 }
 
 }  // namespace rs
+
+extern "C" const rs::kernels::TetEntries RS_KERNEL_ENTRY(rs_tet_kernels_) = {&rs::tetRenderer};
