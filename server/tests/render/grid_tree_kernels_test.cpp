@@ -157,6 +157,29 @@ TEST(GridTreeKernels, MipExactMatchesTheReferenceOnEveryMaxTree) {
   }
 }
 
+TEST(GridTreeKernels, MipSeededByTheNeighbouringRayStaysExact) {
+  // Each ray starts from its value where the previous ray (its neighbour in the tile) found
+  // its maximum: a lower bound, so the result is exact up to the optimized tree's key step
+  // (1/255 of the range on uint8) whatever the neighbour was; tilings that change which ray
+  // seeds which agree to that step, and both match the reference to it.
+  const Camera cam = orbitCamera(0.7, 0.4, 3.0, 96);
+  SceneDesc s;
+  s.objects = {with(object("gen:marschner-lobb:33:type=uint8", RenderMode::kMip), AccelKind::kMaxOpt)};
+  const auto a = test::renderBoth(s, cam, 8), b = test::renderBoth(s, cam, 64);
+  for (const auto* r : {&a, &b}) {
+    EXPECT_EQ(r->error.hitMismatchFrac, 0.0) << r->error.toJson();
+    EXPECT_LE(r->error.valueMaxAbs, 1.0 / 255.0 + 2e-4) << r->error.toJson();
+  }
+  size_t differ = 0;
+  for (size_t i = 0; i < a.fast.pixelCount(); ++i) {
+    ASSERT_EQ(a.fast.hit(i), b.fast.hit(i));
+    if (!a.fast.hit(i)) continue;
+    EXPECT_NEAR(a.fast.value[i], b.fast.value[i], 1.0 + 1e-3) << "pixel " << i;
+    differ += a.fast.value[i] != b.fast.value[i];
+  }
+  EXPECT_LT(differ, a.fast.pixelCount() / 20) << "tilings disagree on many pixels";
+}
+
 TEST(GridTreeKernels, MipGreyLevelsBoundTheError) {
   const Camera cam = orbitCamera(0.7, 0.4, 3.2);
   for (int levels : {256, 128, 32}) {

@@ -274,11 +274,30 @@ class GridTreeMip final : public GridKernelBase<T> {
   std::string describe() const override { return name_; }
 
   void renderTile(const RayGen& gen, const PixelRect& rect, TileFragments& out) const override {
+    // Where the previous ray (a neighbouring pixel) found its maximum: see trace.
+    float hint = std::numeric_limits<float>::quiet_NaN();
     this->template forEachRay<8>(gen, rect, out, [&](const Vec3f& o, const Vec3f& d, float t0, float t1, int,
-                                                     size_t pixel) { trace(o, d, t0, t1, pixel, out); });
+                                                     size_t pixel) { trace(o, d, t0, t1, hint, pixel, out); });
   }
 
  private:
+  // The field at o + t d (trilinear in the cell holding it), or -inf outside data.
+  float valueAt(const Vec3f& o, const Vec3f& d, float t) const {
+    const Vec3f p = o + t * d;
+    int64_t cell[3];
+    for (int a = 0; a < 3; ++a) {
+      const float* pl = this->planePtr_[a];
+      cell[a] = std::clamp<int64_t>(int64_t(std::upper_bound(pl, pl + this->dims_[a], p[a]) - pl) - 1, 0,
+                                    this->dims_[a] - 2);
+    }
+    float c[8];
+    if (!view_.corners(cell[0], cell[1], cell[2], c)) return -std::numeric_limits<float>::infinity();
+    Vec3f u, du;
+    this->cellLocal(cell[0], cell[1], cell[2], p, d, u, du);
+    u = glm::clamp(u, Vec3f(0.0f), Vec3f(1.0f));
+    return trilinear(c, u.x, u.y, u.z);
+  }
+
   // Grey levels (thesis 3.17): the window is cut into N levels of width w and a maximum
   // is shown as the lower boundary of its level, so a ray only needs nodes whose maximum
   // reaches the next boundary. That prunes values within a level (background noise below
@@ -338,24 +357,17 @@ class GridTreeMip final : public GridKernelBase<T> {
     return std::clamp(best, lo, hi);
   }
 
-  void trace(const Vec3f& o, const Vec3f& d, float t0, float t1, size_t pixel, TileFragments& out) const {
-    // The value at the ray's entry (Alg. 11 starts from it).
-    float best = -std::numeric_limits<float>::infinity(), bestT = t0;
-    {
-      const Vec3f p = o + t0 * d;
-      int64_t cell[3];
-      for (int a = 0; a < 3; ++a) {
-        const float* pl = this->planePtr_[a];
-        cell[a] = std::clamp<int64_t>(int64_t(std::upper_bound(pl, pl + this->dims_[a], p[a]) - pl) - 1, 0,
-                                      this->dims_[a] - 2);
-      }
-      float c[8];
-      if (view_.corners(cell[0], cell[1], cell[2], c)) {
-        Vec3f u, du;
-        this->cellLocal(cell[0], cell[1], cell[2], p, d, u, du);
-        u = glm::clamp(u, Vec3f(0.0f), Vec3f(1.0f));
-        best = trilinear(c, u.x, u.y, u.z);
-      }
+  // hint: the depth of the previous ray's maximum (NaN: none); updated to this ray's.
+  void trace(const Vec3f& o, const Vec3f& d, float t0, float t1, float& hint, size_t pixel,
+             TileFragments& out) const {
+    // A lower bound of the ray's maximum to start from: any value on the ray is one. Alg. 11
+    // starts from the value at the ray's entry; the value at the depth where the neighbouring
+    // ray found its maximum is usually far higher (neighbouring rays pass by the same bright
+    // structure), so the traversal skips from the start every node that cannot exceed it.
+    float best = valueAt(o, d, t0), bestT = t0;
+    if (hint > t0 && hint < t1) {
+      const float v = valueAt(o, d, hint);
+      if (v > best) best = v, bestT = hint;
     }
     // current: what a node must exceed to matter (the running maximum, at least the
     // background threshold).
@@ -380,6 +392,7 @@ class GridTreeMip final : public GridKernelBase<T> {
                        }
                        return (levels_ > 0 ? levelOf(current) : current) >= done;
                      });
+    if (best > -std::numeric_limits<float>::infinity()) hint = bestT;
     if (!(best > threshold_)) return;
     const float shown = levels_ > 0 ? levelOf(best) : best;
     const float g = std::clamp((shown - lo_) * scale_, 0.0f, 1.0f);
