@@ -365,10 +365,18 @@ class GridTreeMip final : public GridKernelBase<T> {
     // ray found its maximum is usually far higher (neighbouring rays pass by the same bright
     // structure), so the traversal skips from the start every node that cannot exceed it.
     float best = valueAt(o, d, t0), bestT = t0;
-    if (hint > t0 && hint < t1) {
-      const float v = valueAt(o, d, hint);
-      if (v > best) best = v, bestT = hint;
-    }
+    auto seed = [&](float t) {
+      if (!(t > t0 && t < t1)) return;
+      const float v = valueAt(o, d, t);
+      if (v > best) best = v, bestT = t;
+    };
+    // The pixels left of and above this one, where rendered already (depth: where their
+    // maximum is; +inf where they showed nothing), else the previous ray's.
+    const size_t stride = size_t(out.stride);
+    const bool left = pixel % stride != 0, above = pixel >= stride;
+    if (left) seed(out.depth[pixel - 1]);
+    if (above) seed(out.depth[pixel - stride]);
+    if (!left && !above) seed(hint);
     // current: what a node must exceed to matter (the running maximum, at least the
     // background threshold).
     float current = std::max(best, threshold_);
