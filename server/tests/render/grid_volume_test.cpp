@@ -69,18 +69,28 @@ TEST(GridVolume, MatchesTheReference) {
   expectClose(test::renderBoth(nu, orbit(0.7, 0.4, 3.2)), "nonuniform clipped");
 }
 
-// The eight-lane gathers read each type exactly, at the first and last elements too
-// (narrow types read the 32-bit word ending at the element, or starting at element 0).
+// The eight-lane pair gathers read each type exactly, at the first and last elements too
+// (narrow types read the 32-bit word ending at the second element, or starting at element 0,
+// so the last pair of a storage exactly 4 bytes long stays inside it).
 template <typename T>
 void checkGather() {
-  std::vector<T> v(37);
-  for (size_t i = 0; i < v.size(); ++i) v[i] = T(std::is_signed_v<T> ? int(i * 977) % 2000 - 1000 : int(i * 131) % 251);
-  for (int start : {0, 1, 2, 29}) {
-    alignas(32) int32_t idx[8];
-    for (int k = 0; k < 8; ++k) idx[k] = std::min(start + k, int(v.size()) - 1);
-    alignas(32) float got[8];
-    _mm256_store_ps(got, volume_simd::gather(v.data(), _mm256_load_si256(reinterpret_cast<const __m256i*>(idx))));
-    for (int k = 0; k < 8; ++k) EXPECT_EQ(got[k], float(v[size_t(idx[k])])) << typeid(T).name() << " at " << idx[k];
+  for (size_t n : {size_t(37), 4 / sizeof(T) < 2 ? size_t(2) : 4 / sizeof(T)}) {
+    std::vector<T> v(n);
+    for (size_t i = 0; i < v.size(); ++i)
+      v[i] = T(std::is_signed_v<T> ? int(i * 977) % 2000 - 1000 : int(i * 131) % 251 + 1);
+    for (int start : {0, 1, 2, 29}) {
+      alignas(32) int32_t idx[8];
+      for (int k = 0; k < 8; ++k) idx[k] = std::min(start + k, int(v.size()) - 2);
+      alignas(32) float got[8], next[8];
+      __m256 a, b;
+      volume_simd::gatherPair(v.data(), _mm256_load_si256(reinterpret_cast<const __m256i*>(idx)), a, b);
+      _mm256_store_ps(got, a);
+      _mm256_store_ps(next, b);
+      for (int k = 0; k < 8; ++k) {
+        EXPECT_EQ(got[k], float(v[size_t(idx[k])])) << typeid(T).name() << " at " << idx[k] << " of " << n;
+        EXPECT_EQ(next[k], float(v[size_t(idx[k]) + 1])) << typeid(T).name() << " after " << idx[k] << " of " << n;
+      }
+    }
   }
 }
 

@@ -184,8 +184,11 @@ class GridTreeVolume final : public GridVolumeKernel<T, GridTreeVolume<T, Tree>>
     table_ = TransferTable(d.transferFunction, cm, unitDistance_);
     stepWorld_ = float(d.sampleStep) * this->minCell_;
     if (d.preintegrated && d.mode == RenderMode::kVolume) pre_ = PreintegratedTable(table_, stepWorld_);
-    // Volume mode on uniform grids: eight samples at a time (grid_volume_simd.h).
-    simd_ = uniform_ && d.mode == RenderMode::kVolume && uint64_t(this->volume_->pointCount()) < (uint64_t(1) << 31);
+    // Volume, x-ray and average modes on uniform grids: eight samples at a time
+    // (grid_volume_simd.h).
+    simd_ = uniform_ &&
+            (d.mode == RenderMode::kVolume || d.mode == RenderMode::kXray || d.mode == RenderMode::kAverage) &&
+            uint64_t(this->volume_->pointCount()) < (uint64_t(1) << 31);
     if (simd_) {
       simdSampler_.data = field.as<T>();
       simdSampler_.nx = int32_t(this->dims_[0]);
@@ -284,6 +287,10 @@ class GridTreeVolume final : public GridVolumeKernel<T, GridTreeVolume<T, Tree>>
           lo[a] = box.lo[a];
           hi[a] = int32_t(std::min<int64_t>(box.hi[a] - 1, this->dims_[a] - 2));
         }
+        if (xray) {
+          simdSampler_.spanSum(lo, hi, ov, dv, t0, h, n, f, col);
+          return false;
+        }
         return simdSampler_.span(lo, hi, ov, dv, t0, h, n, f, col);
       };
       if (skip_) {
@@ -314,7 +321,7 @@ class GridTreeVolume final : public GridVolumeKernel<T, GridTreeVolume<T, Tree>>
       } else {
         simdSpan(wholeGrid(), t0, t1);
       }
-      tr = col.tr, r = col.r, g = col.g, b = col.b, first = col.first;
+      tr = col.tr, r = col.r, g = col.g, b = col.b, first = col.first, sum = col.sum;
     } else if (skip_) {
       traverseFrontToBackNodes(*tree_, this->planePtr_, o, d, t0, t1, query_, kBrickCells, sampleSpan);
     } else {

@@ -2,9 +2,9 @@
 // build's baseline): sample positions, cells and cell-local coordinates, the eight corner
 // gathers, trilinear values, the transfer table and the slab opacity are computed for
 // eight consecutive samples together; compositing stays front to back, lane by lane, so
-// early termination stops at the same sample as the scalar loop. Same formulas as the
-// scalar path (RaySampler, GridView::corners, trilinear, TransferTable::at, slabOpacity);
-// results differ from it by float rounding only.
+// early termination stops at the same sample as the scalar loop; x-ray and average sum
+// eight lanes at a time. Same formulas as the scalar path (RaySampler, GridView::corners,
+// trilinear, TransferTable::at, slabOpacity); results differ from it by float rounding only.
 #pragma once
 
 #include <immintrin.h>
@@ -17,28 +17,36 @@
 
 namespace rs::volume_simd {
 
-// Values at element indices i (all inside the field) as floats. Narrow types are read
-// as the 32-bit word that ends at the element (or starts at element 0), so no read
-// leaves the field's storage.
+// Values at element indices i and i + 1 (both inside the field) as floats, from one gather
+// for the narrow types: the 32-bit word that ends at element i + 1 (or starts at element 0)
+// holds both, and no read leaves the field's storage. Float fields take two gathers.
 template <typename T>
-inline __m256 gather(const T* data, __m256i i) {
+inline void gatherPair(const T* data, __m256i i, __m256& at, __m256& next) {
   if constexpr (std::is_same_v<T, float>) {
-    return _mm256_i32gather_ps(data, i, 4);
+    at = _mm256_i32gather_ps(data, i, 4);
+    next = _mm256_i32gather_ps(data, _mm256_add_epi32(i, _mm256_set1_epi32(1)), 4);
   } else {
-    constexpr int kPer = 4 / int(sizeof(T));  // elements per 32-bit word
-    const __m256i base = _mm256_max_epi32(_mm256_sub_epi32(i, _mm256_set1_epi32(kPer - 1)), _mm256_setzero_si256());
-    const __m256i word = _mm256_i32gather_epi32(reinterpret_cast<const int*>(data), base, int(sizeof(T)));
-    const __m256i shift = _mm256_slli_epi32(_mm256_sub_epi32(i, base), sizeof(T) == 1 ? 3 : 4);
-    __m256i v = _mm256_srlv_epi32(word, shift);
+    constexpr int kPer = 4 / int(sizeof(T));
+    constexpr int kBits = 8 * int(sizeof(T));
+    const __m256i start =
+        _mm256_max_epi32(_mm256_sub_epi32(i, _mm256_set1_epi32(kPer - 2)), _mm256_setzero_si256());
+    const __m256i word = _mm256_i32gather_epi32(reinterpret_cast<const int*>(data), start, int(sizeof(T)));
+    const __m256i shift = _mm256_slli_epi32(_mm256_sub_epi32(i, start), sizeof(T) == 1 ? 3 : 4);
+    __m256i a = _mm256_srlv_epi32(word, shift);
+    __m256i b = _mm256_srlv_epi32(word, _mm256_add_epi32(shift, _mm256_set1_epi32(kBits)));
     if constexpr (std::is_same_v<T, uint8_t>) {
-      v = _mm256_and_si256(v, _mm256_set1_epi32(0xff));
+      a = _mm256_and_si256(a, _mm256_set1_epi32(0xff));
+      b = _mm256_and_si256(b, _mm256_set1_epi32(0xff));
     } else if constexpr (std::is_same_v<T, uint16_t>) {
-      v = _mm256_and_si256(v, _mm256_set1_epi32(0xffff));
+      a = _mm256_and_si256(a, _mm256_set1_epi32(0xffff));
+      b = _mm256_and_si256(b, _mm256_set1_epi32(0xffff));
     } else {
       static_assert(std::is_same_v<T, int16_t>);
-      v = _mm256_srai_epi32(_mm256_slli_epi32(v, 16), 16);
+      a = _mm256_srai_epi32(_mm256_slli_epi32(a, 16), 16);
+      b = _mm256_srai_epi32(_mm256_slli_epi32(b, 16), 16);
     }
-    return _mm256_cvtepi32_ps(v);
+    at = _mm256_cvtepi32_ps(a);
+    next = _mm256_cvtepi32_ps(b);
   }
 }
 
@@ -71,6 +79,7 @@ inline __m256 slabOpacity8(__m256 x) {
 // What one ray has gathered so far.
 struct RayColor {
   float tr = 1.0f, r = 0.0f, g = 0.0f, b = 0.0f, first = std::numeric_limits<float>::infinity();
+  float sum = 0.0f;  // x-ray and average: the sum of windowed values times the step
   // Pre-integration: the last sample's windowed value and position.
   float prevX = 0.0f, prevT = -std::numeric_limits<float>::infinity();
 };
@@ -86,50 +95,72 @@ struct UniformVolumeSampler {
   float lo, invSpan, step;   // window and world step
   bool stopEarly;
 
+  // Eight consecutive samples t0 + (m + 1/2 + k) h, k = 0..7, of the cells of box
+  // (inclusive cell range lo..hi per axis): t, the windowed values x, and the lanes that
+  // are before f and in a cell with finite corners (valid); activeBits: lanes before f.
+  struct Samples {
+    __m256 t, x, valid;
+    int activeBits;
+  };
+  inline __attribute__((always_inline)) Samples samples(const int32_t boxLo[3], const int32_t boxHi[3], const float o[3], const float d[3],
+                                                         float t0, float h, float f, float m) const {
+    const __m256 iota = _mm256_setr_ps(0.5f, 1.5f, 2.5f, 3.5f, 4.5f, 5.5f, 6.5f, 7.5f);
+    const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
+    Samples out;
+    const __m256 t = _mm256_fmadd_ps(_mm256_add_ps(_mm256_set1_ps(m), iota), _mm256_set1_ps(h), _mm256_set1_ps(t0));
+    const __m256 active = _mm256_cmp_ps(t, _mm256_set1_ps(f), _CMP_LT_OQ);
+    out.t = t;
+    out.activeBits = _mm256_movemask_ps(active);
+    if (out.activeBits == 0) return out;
+    __m256 u[3];
+    __m256i idx[3];
+    for (int a = 0; a < 3; ++a) {
+      const __m256 p = _mm256_fmadd_ps(t, _mm256_set1_ps(d[a]), _mm256_set1_ps(o[a]));
+      const __m256 g = _mm256_mul_ps(_mm256_sub_ps(p, _mm256_set1_ps(pl0[a])), _mm256_set1_ps(inv[a]));
+      __m256i i = _mm256_cvttps_epi32(g);
+      i = _mm256_min_epi32(_mm256_max_epi32(i, _mm256_set1_epi32(boxLo[a])), _mm256_set1_epi32(boxHi[a]));
+      idx[a] = i;
+      u[a] = _mm256_min_ps(_mm256_max_ps(_mm256_sub_ps(g, _mm256_cvtepi32_ps(i)), zero), one);
+    }
+    const __m256i base = _mm256_add_epi32(
+        _mm256_add_epi32(_mm256_mullo_epi32(idx[2], _mm256_set1_epi32(nxy)), _mm256_mullo_epi32(idx[1], _mm256_set1_epi32(nx))),
+        idx[0]);
+    const __m256i sy = _mm256_set1_epi32(nx), sz = _mm256_set1_epi32(nxy);
+    const __m256i b1 = _mm256_add_epi32(base, sy), b2 = _mm256_add_epi32(base, sz), b3 = _mm256_add_epi32(b2, sy);
+    __m256 c0, c1, c2, c3, c4, c5, c6, c7;
+    gatherPair(data, base, c0, c1);
+    gatherPair(data, b1, c2, c3);
+    gatherPair(data, b2, c4, c5);
+    gatherPair(data, b3, c6, c7);
+    __m256 valid = active;
+    if constexpr (std::is_same_v<T, float>) {  // a non-finite corner: the cell is empty
+      const __m256 inf = _mm256_set1_ps(std::numeric_limits<float>::infinity());
+      for (const __m256 cv : {c0, c1, c2, c3, c4, c5, c6, c7})
+        valid = _mm256_and_ps(valid, _mm256_cmp_ps(_mm256_andnot_ps(_mm256_set1_ps(-0.0f), cv), inf, _CMP_LT_OQ));
+    }
+    const auto lerp = [](__m256 a, __m256 b, __m256 w) { return _mm256_fmadd_ps(_mm256_sub_ps(b, a), w, a); };
+    const __m256 x00 = lerp(c0, c1, u[0]), x10 = lerp(c2, c3, u[0]);
+    const __m256 x01 = lerp(c4, c5, u[0]), x11 = lerp(c6, c7, u[0]);
+    const __m256 v = lerp(lerp(x00, x10, u[1]), lerp(x01, x11, u[1]), u[2]);
+    out.x = _mm256_mul_ps(_mm256_sub_ps(v, _mm256_set1_ps(lo)), _mm256_set1_ps(invSpan));
+    out.valid = valid;
+    return out;
+  }
+
   // Samples t0 + (m + 1/2) h in [n, f) of the cells of box (inclusive cell range
-  // lo..hi per axis); returns true when the ray is opaque enough to stop.
+  // lo..hi per axis), composited front to back; returns true when the ray is opaque
+  // enough to stop.
   bool span(const int32_t boxLo[3], const int32_t boxHi[3], const float o[3], const float d[3], float t0, float h,
             float n, float f, RayColor& c) const {
-    const __m256 iota = _mm256_setr_ps(0.5f, 1.5f, 2.5f, 3.5f, 4.5f, 5.5f, 6.5f, 7.5f);
-    const __m256 vf = _mm256_set1_ps(f), vt0 = _mm256_set1_ps(t0), vh = _mm256_set1_ps(h);
     const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
     const __m256 kLast = _mm256_set1_ps(float(TransferTable::kSize - 1));
     const __m256i kLastI = _mm256_set1_epi32(TransferTable::kSize - 2);
+    const auto lerp = [](__m256 a, __m256 b, __m256 w) { return _mm256_fmadd_ps(_mm256_sub_ps(b, a), w, a); };
     for (float m = std::ceil((n - t0) / h - 0.5f);; m += 8.0f) {
-      const __m256 t = _mm256_fmadd_ps(_mm256_add_ps(_mm256_set1_ps(m), iota), vh, vt0);
-      const __m256 active = _mm256_cmp_ps(t, vf, _CMP_LT_OQ);
-      const int activeBits = _mm256_movemask_ps(active);
+      const Samples smp = samples(boxLo, boxHi, o, d, t0, h, f, m);
+      const int activeBits = smp.activeBits;
       if (activeBits == 0) return false;
-      __m256 u[3];
-      __m256i idx[3];
-      for (int a = 0; a < 3; ++a) {
-        const __m256 p = _mm256_fmadd_ps(t, _mm256_set1_ps(d[a]), _mm256_set1_ps(o[a]));
-        const __m256 g = _mm256_mul_ps(_mm256_sub_ps(p, _mm256_set1_ps(pl0[a])), _mm256_set1_ps(inv[a]));
-        __m256i i = _mm256_cvttps_epi32(g);
-        i = _mm256_min_epi32(_mm256_max_epi32(i, _mm256_set1_epi32(boxLo[a])), _mm256_set1_epi32(boxHi[a]));
-        idx[a] = i;
-        u[a] = _mm256_min_ps(_mm256_max_ps(_mm256_sub_ps(g, _mm256_cvtepi32_ps(i)), zero), one);
-      }
-      const __m256i base = _mm256_add_epi32(
-          _mm256_add_epi32(_mm256_mullo_epi32(idx[2], _mm256_set1_epi32(nxy)), _mm256_mullo_epi32(idx[1], _mm256_set1_epi32(nx))),
-          idx[0]);
-      const __m256i one_i = _mm256_set1_epi32(1), sy = _mm256_set1_epi32(nx), sz = _mm256_set1_epi32(nxy);
-      const __m256i b1 = _mm256_add_epi32(base, sy), b2 = _mm256_add_epi32(base, sz), b3 = _mm256_add_epi32(b2, sy);
-      const __m256 c0 = gather(data, base), c1 = gather(data, _mm256_add_epi32(base, one_i));
-      const __m256 c2 = gather(data, b1), c3 = gather(data, _mm256_add_epi32(b1, one_i));
-      const __m256 c4 = gather(data, b2), c5 = gather(data, _mm256_add_epi32(b2, one_i));
-      const __m256 c6 = gather(data, b3), c7 = gather(data, _mm256_add_epi32(b3, one_i));
-      __m256 valid = active;
-      if constexpr (std::is_same_v<T, float>) {  // a non-finite corner: the cell is empty
-        const __m256 inf = _mm256_set1_ps(std::numeric_limits<float>::infinity());
-        for (const __m256 cv : {c0, c1, c2, c3, c4, c5, c6, c7})
-          valid = _mm256_and_ps(valid, _mm256_cmp_ps(_mm256_andnot_ps(_mm256_set1_ps(-0.0f), cv), inf, _CMP_LT_OQ));
-      }
-      const auto lerp = [](__m256 a, __m256 b, __m256 w) { return _mm256_fmadd_ps(_mm256_sub_ps(b, a), w, a); };
-      const __m256 x00 = lerp(c0, c1, u[0]), x10 = lerp(c2, c3, u[0]);
-      const __m256 x01 = lerp(c4, c5, u[0]), x11 = lerp(c6, c7, u[0]);
-      const __m256 v = lerp(lerp(x00, x10, u[1]), lerp(x01, x11, u[1]), u[2]);
-      const __m256 x = _mm256_mul_ps(_mm256_sub_ps(v, _mm256_set1_ps(lo)), _mm256_set1_ps(invSpan));
+      const __m256 t = smp.t, x = smp.x, valid = smp.valid;
       __m256 alpha, rr, gg, bb;
       if (pre) {
         // Segments between consecutive samples: lane k pairs with lane k - 1, lane 0 with the
@@ -194,6 +225,34 @@ struct UniformVolumeSampler {
         if (stopEarly && c.tr < 0.005f) return true;
       }
     }
+  }
+
+  // X-ray and average: the windowed values clamped to [0, 1] times the step, summed over
+  // the samples in [n, f) (eight at a time: another summation order than the scalar loop's,
+  // float rounding apart); first: the first sample with a positive value.
+  void spanSum(const int32_t boxLo[3], const int32_t boxHi[3], const float o[3], const float d[3], float t0,
+               float h, float n, float f, RayColor& c) const {
+    const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
+    __m256 acc = zero;
+    for (float m = std::ceil((n - t0) / h - 0.5f);; m += 8.0f) {
+      const Samples smp = samples(boxLo, boxHi, o, d, t0, h, f, m);
+      if (smp.activeBits == 0) break;
+      const __m256 w = _mm256_and_ps(_mm256_min_ps(_mm256_max_ps(smp.x, zero), one), smp.valid);
+      acc = _mm256_add_ps(acc, w);
+      if (c.first == std::numeric_limits<float>::infinity()) {
+        const int positive = _mm256_movemask_ps(_mm256_cmp_ps(w, zero, _CMP_GT_OQ));
+        if (positive) {
+          alignas(32) float ts[8];
+          _mm256_store_ps(ts, smp.t);
+          c.first = ts[__builtin_ctz(unsigned(positive))];
+        }
+      }
+    }
+    alignas(32) float lanes[8];
+    _mm256_store_ps(lanes, acc);
+    float total = 0.0f;
+    for (float v : lanes) total += v;
+    c.sum += total * step;
   }
 };
 
