@@ -155,7 +155,6 @@ struct UniformVolumeSampler {
     const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
     const __m256 kLast = _mm256_set1_ps(float(TransferTable::kSize - 1));
     const __m256i kLastI = _mm256_set1_epi32(TransferTable::kSize - 2);
-    const auto lerp = [](__m256 a, __m256 b, __m256 w) { return _mm256_fmadd_ps(_mm256_sub_ps(b, a), w, a); };
     for (float m = std::ceil((n - t0) / h - 0.5f);; m += 8.0f) {
       const Samples smp = samples(boxLo, boxHi, o, d, t0, h, f, m);
       const int activeBits = smp.activeBits;
@@ -188,23 +187,32 @@ struct UniformVolumeSampler {
         gg = _mm256_i32gather_ps(pre, _mm256_add_epi32(e, _mm256_set1_epi32(1)), 4);
         bb = _mm256_i32gather_ps(pre, _mm256_add_epi32(e, _mm256_set1_epi32(2)), 4);
       } else {
-        // TransferTable::at: clamp (NaN to 0), linear between entries.
+        // TransferTable::at: clamp (NaN to 0), linear between entries. An entry and the next
+        // are 8 consecutive floats (r, g, b, sigma twice): one load per lane, the lerp per
+        // lane, then a transpose to r, g, b, sigma of the eight lanes (cheaper than eight
+        // gathers; the same formula, so the same values).
         const __m256 tu = _mm256_mul_ps(_mm256_min_ps(_mm256_max_ps(x, zero), one), kLast);
         const __m256i ti = _mm256_min_epi32(_mm256_cvttps_epi32(tu), kLastI);
         const __m256 tf = _mm256_sub_ps(tu, _mm256_cvtepi32_ps(ti));
-        const __m256i e0 = _mm256_slli_epi32(ti, 2), e1 = _mm256_add_epi32(e0, _mm256_set1_epi32(4));
-        const __m256i k3 = _mm256_set1_epi32(3);
-        const __m256 sigma = lerp(_mm256_i32gather_ps(table, _mm256_add_epi32(e0, k3), 4),
-                                  _mm256_i32gather_ps(table, _mm256_add_epi32(e1, k3), 4), tf);
+        alignas(32) int32_t tis[8];
+        alignas(32) float tfs[8];
+        _mm256_store_si256(reinterpret_cast<__m256i*>(tis), ti);
+        _mm256_store_ps(tfs, tf);
+        __m128 e[8];
+        for (int k = 0; k < 8; ++k) {
+          const __m256 pair = _mm256_loadu_ps(table + 4 * tis[k]);
+          const __m128 a = _mm256_castps256_ps128(pair), b = _mm256_extractf128_ps(pair, 1);
+          e[k] = _mm_fmadd_ps(_mm_sub_ps(b, a), _mm_set1_ps(tfs[k]), a);
+        }
+        _MM_TRANSPOSE4_PS(e[0], e[1], e[2], e[3]);
+        _MM_TRANSPOSE4_PS(e[4], e[5], e[6], e[7]);
+        const __m256 sigma = _mm256_set_m128(e[7], e[3]);
         alpha = slabOpacity8(_mm256_mul_ps(sigma, _mm256_set1_ps(step)));
         alpha = _mm256_and_ps(alpha, _mm256_and_ps(valid, _mm256_cmp_ps(alpha, zero, _CMP_GT_OQ)));
         if (_mm256_movemask_ps(_mm256_cmp_ps(alpha, zero, _CMP_GT_OQ)) == 0) continue;
-        const __m256i k1 = _mm256_set1_epi32(1), k2 = _mm256_set1_epi32(2);
-        rr = lerp(_mm256_i32gather_ps(table, e0, 4), _mm256_i32gather_ps(table, e1, 4), tf);
-        gg = lerp(_mm256_i32gather_ps(table, _mm256_add_epi32(e0, k1), 4),
-                  _mm256_i32gather_ps(table, _mm256_add_epi32(e1, k1), 4), tf);
-        bb = lerp(_mm256_i32gather_ps(table, _mm256_add_epi32(e0, k2), 4),
-                  _mm256_i32gather_ps(table, _mm256_add_epi32(e1, k2), 4), tf);
+        rr = _mm256_set_m128(e[4], e[0]);
+        gg = _mm256_set_m128(e[5], e[1]);
+        bb = _mm256_set_m128(e[6], e[2]);
       }
       int lanes = _mm256_movemask_ps(_mm256_cmp_ps(alpha, zero, _CMP_GT_OQ));
       alignas(32) float al[8], ra[8], ga[8], ba[8], ta[8];
