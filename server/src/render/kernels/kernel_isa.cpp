@@ -16,7 +16,7 @@
 namespace rs {
 namespace {
 
-bool cpuHasAvx512() {
+[[maybe_unused]] bool cpuHasAvx512() {
   // libgcc's CPU model checks the CPUID bits and, with XGETBV, that the OS saves the
   // opmask and ZMM state; x86-64-v4 is F, BW, CD, DQ and VL.
   __builtin_cpu_init();
