@@ -270,6 +270,7 @@ class GridTreeMip final : public GridKernelBase<T> {
     levels_ = d.mipLevels;
     threshold_ = d.mipThreshold ? float(*d.mipThreshold) : -std::numeric_limits<float>::infinity();
     fieldMax_ = float(field.range().max);
+    uniform_ = uniformSpacing(*this->volume_, inv_);
   }
   std::string describe() const override { return name_; }
 
@@ -287,8 +288,11 @@ class GridTreeMip final : public GridKernelBase<T> {
     int64_t cell[3];
     for (int a = 0; a < 3; ++a) {
       const float* pl = this->planePtr_[a];
-      cell[a] = std::clamp<int64_t>(int64_t(std::upper_bound(pl, pl + this->dims_[a], p[a]) - pl) - 1, 0,
-                                    this->dims_[a] - 2);
+      // Uniform planes: the cell from the grid coordinate (a neighbour at a face by rounding
+      // gives the same value: the field is continuous and u is clamped to the cell).
+      const int64_t i = uniform_ ? int64_t(std::floor((p[a] - pl[0]) * inv_[a]))
+                                 : int64_t(std::upper_bound(pl, pl + this->dims_[a], p[a]) - pl) - 1;
+      cell[a] = std::clamp<int64_t>(i, 0, this->dims_[a] - 2);
     }
     float c[8];
     if (!view_.corners(cell[0], cell[1], cell[2], c)) return -std::numeric_limits<float>::infinity();
@@ -415,6 +419,8 @@ class GridTreeMip final : public GridKernelBase<T> {
   GridView<T> view_;
   float lo_ = 0.0f, hi_ = 1.0f, scale_ = 1.0f, threshold_ = 0.0f, fieldMax_ = 0.0f;
   int levels_ = 0;
+  bool uniform_ = false;
+  float inv_[3] = {1.0f, 1.0f, 1.0f};  // 1 / spacing per axis when uniform_
 };
 
 }  // namespace rs

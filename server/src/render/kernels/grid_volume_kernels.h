@@ -118,21 +118,6 @@ struct RaySampler {
   }
 };
 
-// 1 / spacing per axis when every axis has evenly spaced planes (within 1e-5 of a cell),
-// else false.
-inline bool uniformSpacing(const Volume& v, float inv[3]) {
-  for (int a = 0; a < 3; ++a) {
-    const auto& p = v.planes[size_t(a)];
-    if (p.size() < 2) return false;
-    const double h = (p.back() - p.front()) / double(p.size() - 1);
-    if (!(h > 0.0)) return false;
-    for (size_t i = 0; i < p.size(); ++i)
-      if (std::abs(p[i] - (p.front() + double(i) * h)) > 1e-5 * h) return false;
-    inv[a] = float(1.0 / h);
-  }
-  return true;
-}
-
 // A semi-transparent pixel: premultiplied colour, opacity a, depth of the first visible
 // sample; nothing when a is 0.
 inline void writeVolumeFragment(TileFragments& out, size_t pixel, float first, float r, float g, float b, float a) {
