@@ -768,7 +768,7 @@ def grid_comparisons(a, ours, vtkr, workdir, results, groups):
     axis_ms = numpy_axis_max(volume)
     mip_rows = [
         row(f"ours {o_mip['renderer']}", "MIP exact", o_mip["ms_per_frame_median"], None, "",
-            f"{common}; max of the trilinear field at cell exits; tree build {o_mip['build_s']:.2f} s once"),
+            f"{common}; exact maximum of the trilinear field in each cell visited; tree build {o_mip['build_s']:.2f} s once"),
         row("VTK vtkFixedPointVolumeRayCastMapper", "MIP", v_mip["median_ms"], o_mip["ms_per_frame_median"],
             err_text(worst_error(o_mip_img, v_mip_img)),
             f"{v_mip['threads']} threads, {w}x{h}, {a.frames} frames; trilinear samples every 0.5 cell; "
