@@ -158,8 +158,8 @@ TEST(GridTreeKernels, MipExactMatchesTheReferenceOnEveryMaxTree) {
 }
 
 TEST(GridTreeKernels, MipSeededByTheNeighbouringRayStaysExact) {
-  // Each ray starts from its value where the previous ray (its neighbour in the tile) found
-  // its maximum: a lower bound, so the result is exact up to the optimized tree's key step
+  // Each ray starts from its values where the pixels left of and above it in the tile found
+  // their maxima: lower bounds, so the result is exact up to the optimized tree's key step
   // (1/255 of the range on uint8) whatever the neighbour was; tilings that change which ray
   // seeds which agree to that step, and both match the reference to it.
   const Camera cam = orbitCamera(0.7, 0.4, 3.0, 96);

@@ -275,10 +275,8 @@ class GridTreeMip final : public GridKernelBase<T> {
   std::string describe() const override { return name_; }
 
   void renderTile(const RayGen& gen, const PixelRect& rect, TileFragments& out) const override {
-    // Where the previous ray (a neighbouring pixel) found its maximum: see trace.
-    float hint = std::numeric_limits<float>::quiet_NaN();
     this->template forEachRay<8>(gen, rect, out, [&](const Vec3f& o, const Vec3f& d, float t0, float t1, int,
-                                                     size_t pixel) { trace(o, d, t0, t1, hint, pixel, out); });
+                                                     size_t pixel) { trace(o, d, t0, t1, pixel, out); });
   }
 
  private:
@@ -361,26 +359,23 @@ class GridTreeMip final : public GridKernelBase<T> {
     return std::clamp(best, lo, hi);
   }
 
-  // hint: the depth of the previous ray's maximum (NaN: none); updated to this ray's.
-  void trace(const Vec3f& o, const Vec3f& d, float t0, float t1, float& hint, size_t pixel,
-             TileFragments& out) const {
+  void trace(const Vec3f& o, const Vec3f& d, float t0, float t1, size_t pixel, TileFragments& out) const {
     // A lower bound of the ray's maximum to start from: any value on the ray is one. Alg. 11
-    // starts from the value at the ray's entry; the value at the depth where the neighbouring
-    // ray found its maximum is usually far higher (neighbouring rays pass by the same bright
-    // structure), so the traversal skips from the start every node that cannot exceed it.
+    // starts from the value at the ray's entry; the values at the depths where the
+    // neighbouring rays found their maxima are usually far higher (neighbouring rays pass by
+    // the same bright structure), so the traversal skips from the start every node that
+    // cannot exceed them.
     float best = valueAt(o, d, t0), bestT = t0;
     auto seed = [&](float t) {
       if (!(t > t0 && t < t1)) return;
       const float v = valueAt(o, d, t);
       if (v > best) best = v, bestT = t;
     };
-    // The pixels left of and above this one, where rendered already (depth: where their
-    // maximum is; +inf where they showed nothing), else the previous ray's.
+    // The pixels left of and above this one in the tile, rendered before it (depth: where
+    // their maximum is; +inf where they showed nothing).
     const size_t stride = size_t(out.stride);
-    const bool left = pixel % stride != 0, above = pixel >= stride;
-    if (left) seed(out.depth[pixel - 1]);
-    if (above) seed(out.depth[pixel - stride]);
-    if (!left && !above) seed(hint);
+    if (pixel % stride != 0) seed(out.depth[pixel - 1]);
+    if (pixel >= stride) seed(out.depth[pixel - stride]);
     // current: what a node must exceed to matter (the running maximum, at least the
     // background threshold).
     float current = std::max(best, threshold_);
@@ -404,7 +399,6 @@ class GridTreeMip final : public GridKernelBase<T> {
                        }
                        return (levels_ > 0 ? levelOf(current) : current) >= done;
                      });
-    if (best > -std::numeric_limits<float>::infinity()) hint = bestT;
     if (!(best > threshold_)) return;
     const float shown = levels_ > 0 ? levelOf(best) : best;
     const float g = std::clamp((shown - lo_) * scale_, 0.0f, 1.0f);

@@ -68,15 +68,14 @@ EnvChoice readEnv() {
   const char* env = std::getenv("RAYSTREAM_ISA");
   try {
     c.isa = parseIsa(env && *env ? env : "auto");
-    if (!isaSupported(c.isa))
-#if RS_HAVE_AVX512_KERNELS
-      throw Error("RAYSTREAM_ISA=avx512, but this CPU (or its OS) lacks AVX-512 F/BW/CD/DQ/VL");
-#else
-      throw Error("RAYSTREAM_ISA=avx512, but this binary was built without the AVX-512 kernels (RAYSTREAM_AVX512=OFF)");
-#endif
   } catch (const Error& e) {
     c.error = e.what();
+    return c;
   }
+  if (!isaSupported(c.isa))
+    c.error = RS_HAVE_AVX512_KERNELS
+                  ? "RAYSTREAM_ISA=avx512, but this CPU (or its OS) lacks AVX-512 F/BW/CD/DQ/VL"
+                  : "RAYSTREAM_ISA=avx512, but this binary was built without the AVX-512 kernels (RAYSTREAM_AVX512=OFF)";
   return c;
 }
 
