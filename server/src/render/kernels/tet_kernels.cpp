@@ -7,6 +7,7 @@
 #include "accel/tet/tet_accel.h"
 #include "math/simd/packet.h"
 #include "render/kernels/grid_kernel_base.h"
+#include "render/kernels/grid_volume_simd.h"
 #include "render/kernels/kernel_isa.h"
 #include "render/shading/colormap.h"
 #include "render/shading/phong.h"
@@ -721,18 +722,35 @@ class TetRenderer final : public ObjectRenderer {
   // The entry tets come from the packet traversal (SIMD over rays); the walk then goes
   // ray by ray, the four faces of a tet in one 4-wide operation (the record holds each
   // plane component of the four faces side by side: one aligned load each, 4.6.2).
+  // Volume mode composites the segments of a round (one tet per ray) together, eight rays
+  // in one vector (compositeRound): each ray's chain of table lookup, slab opacity and
+  // transmittance is short, but interleaved with the walk one ray at a time it was on the
+  // critical path of every step (volume took 2.2x MIP's time on the same walk).
   struct Lane {
-    float tr = 1.0f, r = 0.0f, g = 0.0f, b = 0.0f;  // transmittance, premultiplied colour
-    float first = kInfF, best = -kInfF, bestT = kInfF, sum = 0.0f;
+    float first = kInfF, best = -kInfF, bestT = kInfF, sum = 0.0f;  // x-ray: first, sum; MIP: best
     bool lost = false;
     uint64_t steps = 0;
+  };
+  struct Composite {  // volume mode, per lane: transmittance, premultiplied colour, first hit
+    alignas(32) float tr[W], r[W], g[W], b[W], first[W];
+  };
+  struct Segments {  // volume mode: each ray's segment of the round, [t0, t1] from vin to vout
+    alignas(32) float t0[W], t1[W], vin[W], vout[W];
+    uint32_t bits = 0;  // the lanes with a segment
   };
 
   void march(const RayGen& gen, Setup& s, TileFragments& out) const {
     (void)gen;
     const float lo = float(lo_), inv = float(1.0 / (hi_ - lo_));
     Lane lanes[W];
-    float dlen[W];
+    Composite comp;
+    alignas(32) float dlen[W];
+    for (int lane = 0; lane < W; ++lane) {
+      comp.tr[lane] = 1.0f;
+      comp.r[lane] = comp.g[lane] = comp.b[lane] = 0.0f;
+      comp.first[lane] = kInfF;
+    }
+    const bool volume = desc_.mode == RenderMode::kVolume;
     for (int lane = 0; lane < W; ++lane)
       dlen[lane] = std::sqrt(s.rays.d[0][lane] * s.rays.d[0][lane] + s.rays.d[1][lane] * s.rays.d[1][lane] +
                              s.rays.d[2][lane] * s.rays.d[2][lane]);
@@ -758,6 +776,7 @@ class TetRenderer final : public ObjectRenderer {
         flatExit[lane] = false;
         Walker& w = walkers[lane];
         w.st = &lanes[lane];
+        w.lane = lane;
         for (int a = 0; a < 3; ++a) w.o[a] = simd::Float<4>(s.rays.o[a][lane]), w.d[a] = simd::Float<4>(s.rays.d[a][lane]);
         w.dlen = dlen[lane];
         w.dNorm1 = s.rays.dNorm1[lane];
@@ -770,19 +789,41 @@ class TetRenderer final : public ObjectRenderer {
       }
       const WalkContext cx{acc_->records(), acc_->ids(), acc_ != shared_,
                            desc_.earlyTermination && desc_.mode == RenderMode::kVolume, lo, inv, crack};
+      const auto finish = [&](int lane, int status) {
+        if (status != kLeft) return;
+        exited.set(lane, true);
+        exitT[lane] = walkers[lane].exitT;
+        flatExit[lane] = walkers[lane].flat;
+      };
       while (n > 0) {
+        if (!volume) {
+          for (int k = 0; k < n;) {
+            Walker& w = walkers[live[k]];
+            const int status = step<false>(w, cx, nullptr);
+            if (status == kWalking) {
+              ++k;
+              continue;
+            }
+            finish(live[k], status);
+            live[k] = live[--n];
+          }
+          continue;
+        }
+        // Volume: a round of one step per ray, then its segments composited together;
+        // early termination after the composite, as right after each segment before.
+        Segments seg{};
+        int status[W];
+        for (int k = 0; k < n; ++k) status[live[k]] = step<true>(walkers[live[k]], cx, &seg);
+        compositeRound(comp, seg, dlen, lo, inv);
         for (int k = 0; k < n;) {
-          Walker& w = walkers[live[k]];
-          const int status = step(w, cx);
-          if (status == kWalking) {
+          const int lane = live[k];
+          int st = status[lane];
+          if (st == kWalking && cx.stopEarly && comp.tr[lane] < 0.005f) st = kDone;
+          if (st == kWalking) {
             ++k;
             continue;
           }
-          if (status == kLeft) {
-            exited.set(live[k], true);
-            exitT[live[k]] = w.exitT;
-            flatExit[live[k]] = w.flat;
-          }
+          finish(lane, st);
           live[k] = live[--n];
         }
       }
@@ -799,12 +840,12 @@ class TetRenderer final : public ObjectRenderer {
       out.lostRays += st.lost;
       const size_t px = s.pixel[lane];
       float rgba[4] = {0, 0, 0, 0}, depth = kInfF, value = std::numeric_limits<float>::quiet_NaN();
-      if (desc_.mode == RenderMode::kVolume) {
-        rgba[0] = st.r;
-        rgba[1] = st.g;
-        rgba[2] = st.b;
-        rgba[3] = 1.0f - st.tr;
-        depth = st.first;
+      if (volume) {
+        rgba[0] = comp.r[lane];
+        rgba[1] = comp.g[lane];
+        rgba[2] = comp.b[lane];
+        rgba[3] = 1.0f - comp.tr[lane];
+        depth = comp.first[lane];
       } else if (desc_.mode == RenderMode::kMip) {
         const float g = std::clamp((st.best - lo) * inv, 0.0f, 1.0f);
         if (g > 0.0f) rgba[0] = rgba[1] = rgba[2] = rgba[3] = g, depth = st.bestT, value = st.best;
@@ -827,7 +868,7 @@ class TetRenderer final : public ObjectRenderer {
     float dlen = 1.0f, cut1 = 0.0f, t = 0.0f, vin = 0.0f, exitT = 0.0f;
     float dNorm1 = 0.0f, parMax = 0.0f;  // |d|_1; kParallel |d|_1 times the mesh's largest |n|_1
     int32_t cur = 0;
-    int entry = -1;
+    int entry = -1, lane = 0;
     bool haveVin = false, flat = false;
   };
   static constexpr int kWalking = 0, kDone = 1, kLeft = 2;
@@ -844,7 +885,11 @@ class TetRenderer final : public ObjectRenderer {
     float lo, inv, crack;
   };
 
-  RS_INLINE int step(Walker& w, const WalkContext& cx) const {
+  // kDefer (volume mode): the segment goes to seg for compositeRound, and early termination
+  // is the caller's (after the composite). The cycle guard then counts a step that also
+  // ends the ray by opacity: a ray of 4 M tets is lost either way.
+  template <bool kDefer>
+  RS_INLINE int step(Walker& w, const WalkContext& cx, Segments* seg) const {
     using F4 = simd::Float<4>;
     using I4 = simd::Int<4>;
     alignas(16) static constexpr int32_t kIota[4] = {0, 1, 2, 3};
@@ -884,10 +929,19 @@ class TetRenderer final : public ObjectRenderer {
     const F4 bout = sv * (beta + gamma * F4(end));
     const float vout = (bout[0] + bout[1]) + (bout[2] + bout[3]);
     Lane& st = *w.st;
-    if (end > w.t && (!cx.roi || (cx.ids[w.cur] & skd::kIdImportant)))
-      accumulate(st, w.t, end, w.vin, vout, w.dlen, cx.lo, cx.inv);
+    if (end > w.t && (!cx.roi || (cx.ids[w.cur] & skd::kIdImportant))) {
+      if constexpr (kDefer) {
+        seg->t0[w.lane] = w.t;
+        seg->t1[w.lane] = end;
+        seg->vin[w.lane] = w.vin;
+        seg->vout[w.lane] = vout;
+        seg->bits |= 1u << w.lane;
+      } else {
+        accumulate(st, w.t, end, w.vin, vout, w.dlen, cx.lo, cx.inv);
+      }
+    }
     w.vin = vout;
-    if (end >= w.cut1 || (cx.stopEarly && st.tr < 0.005f)) return kDone;
+    if (end >= w.cut1) return kDone;  // (early termination: after compositeRound)
     if (++st.steps > kMaxSteps) {
       st.lost = true;
       return kDone;
@@ -913,45 +967,116 @@ class TetRenderer final : public ObjectRenderer {
     w.cur = nb & kNeighborIdMask;
     w.entry = nb >> kNeighborFaceShift;
     w.t = end;
+    // The next record is read when this walker's turn comes again, after the other rays'
+    // steps: ask for its two cache lines now.
+    const char* next = reinterpret_cast<const char*>(cx.recs + w.cur);
+    __builtin_prefetch(next);
+    __builtin_prefetch(next + 64);
     return kWalking;
   }
 
-  // One segment [t0, t1] of a ray inside a tet, the field linear from vin to vout.
+  // MIP and x-ray: one segment [t0, t1] of a ray inside a tet, the field linear from vin to
+  // vout (volume mode: compositeRound).
   void accumulate(Lane& st, float t0, float t1, float vin, float vout, float dlen, float lo, float inv) const {
-    switch (desc_.mode) {
-      case RenderMode::kMip:
-        if (vin > st.best) st.best = vin, st.bestT = t0;
-        if (vout > st.best) st.best = vout, st.bestT = t1;
-        break;
-      case RenderMode::kXray: {
-        const float xin = std::clamp((vin - lo) * inv, 0.0f, 1.0f), xout = std::clamp((vout - lo) * inv, 0.0f, 1.0f);
-        const float add = 0.5f * (xin + xout) * (t1 - t0) * dlen;
-        if (add > 0.0f && st.first == kInfF) st.first = t0;
-        st.sum += add;
-        break;
-      }
-      default: {  // volume: emission-absorption, sub-steps where the field changes fast
-        if (!(st.tr > 0.0f)) break;
-        const float xin = (vin - lo) * inv, xout = (vout - lo) * inv;
-        const float dx = std::abs(xout - xin);
-        const int n = dx <= 1.0f / 64.0f ? 1 : std::clamp(int(std::ceil(dx * 64.0f)), 1, 16);  // most tets: 1
-        const float rn = n == 1 ? 1.0f : 1.0f / float(n);
-        const float len = (t1 - t0) * dlen * rn, dt = (t1 - t0) * rn;
-        for (int k = 0; k < n && st.tr > 0.0f; ++k) {
-          const float x = xin + (xout - xin) * ((float(k) + 0.5f) * rn);
-          const TransferTable::Entry e = table_.at(x);
-          const float alpha = slabOpacity(e.sigma * len);
-          if (alpha <= 0.0f) continue;
-          if (st.first == kInfF) st.first = t0 + dt * float(k);
-          const float w = st.tr * alpha;
-          st.r += w * e.r;
-          st.g += w * e.g;
-          st.b += w * e.b;
-          st.tr *= 1.0f - alpha;
+    if (desc_.mode == RenderMode::kMip) {
+      if (vin > st.best) st.best = vin, st.bestT = t0;
+      if (vout > st.best) st.best = vout, st.bestT = t1;
+      return;
+    }
+    const float xin = std::clamp((vin - lo) * inv, 0.0f, 1.0f), xout = std::clamp((vout - lo) * inv, 0.0f, 1.0f);
+    const float add = 0.5f * (xin + xout) * (t1 - t0) * dlen;
+    if (add > 0.0f && st.first == kInfF) st.first = t0;
+    st.sum += add;
+  }
+
+  // Volume, emission-absorption: lane's segment [t0, t1] composited front to back, in
+  // sub-steps where the windowed value changes by more than 1/64 (most tets: one).
+  void compositeLane(Composite& c, int lane, float t0, float t1, float vin, float vout, float dlen, float lo,
+                     float inv) const {
+    if (!(c.tr[lane] > 0.0f)) return;
+    const float xin = (vin - lo) * inv, xout = (vout - lo) * inv;
+    const float dx = std::abs(xout - xin);
+    const int n = dx <= 1.0f / 64.0f ? 1 : std::clamp(int(std::ceil(dx * 64.0f)), 1, 16);
+    const float rn = n == 1 ? 1.0f : 1.0f / float(n);
+    const float len = (t1 - t0) * dlen * rn, dt = (t1 - t0) * rn;
+    for (int k = 0; k < n && c.tr[lane] > 0.0f; ++k) {
+      const float x = xin + (xout - xin) * ((float(k) + 0.5f) * rn);
+      const TransferTable::Entry e = table_.at(x);
+      const float alpha = slabOpacity(e.sigma * len);
+      if (alpha <= 0.0f) continue;
+      if (c.first[lane] == kInfF) c.first[lane] = t0 + dt * float(k);
+      const float w = c.tr[lane] * alpha;
+      c.r[lane] += w * e.r;
+      c.g[lane] += w * e.g;
+      c.b[lane] += w * e.b;
+      c.tr[lane] *= 1.0f - alpha;
+    }
+  }
+
+  // The round's segments composited: eight lanes in AVX2 vectors (the segments of one sub-
+  // step, the same formulas as compositeLane: TransferTable::at, slabOpacity), the rest
+  // (segments of several sub-steps, packets of 1 or 4 rays) lane by lane.
+  void compositeRound(Composite& c, const Segments& seg, const float* dlen, float lo, float inv) const {
+    uint32_t scalar = seg.bits;
+    if constexpr (W == 8) {
+      const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f), half = _mm256_set1_ps(0.5f);
+      const __m256 t0 = _mm256_load_ps(seg.t0), t1 = _mm256_load_ps(seg.t1);
+      const __m256 xin = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(seg.vin), _mm256_set1_ps(lo)), _mm256_set1_ps(inv));
+      const __m256 xout = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(seg.vout), _mm256_set1_ps(lo)), _mm256_set1_ps(inv));
+      const __m256 dx = _mm256_sub_ps(xout, xin);
+      const __m256 adx = _mm256_andnot_ps(_mm256_set1_ps(-0.0f), dx);
+      __m256 tr = _mm256_load_ps(c.tr);
+      const int single = _mm256_movemask_ps(
+          _mm256_and_ps(_mm256_cmp_ps(adx, _mm256_set1_ps(1.0f / 64.0f), _CMP_LE_OQ), _mm256_cmp_ps(tr, zero, _CMP_GT_OQ)));
+      const uint32_t vec = seg.bits & uint32_t(single);
+      scalar &= ~uint32_t(single);
+      if (vec != 0) {
+        const __m256 x = _mm256_fmadd_ps(dx, half, xin);
+        // TransferTable::at: clamp (NaN to 0: max returns its second operand), an entry and
+        // the next as one 32-byte load per lane, the lerp, then a transpose.
+        const __m256 tu = _mm256_mul_ps(_mm256_min_ps(_mm256_max_ps(x, zero), one), _mm256_set1_ps(float(TransferTable::kSize - 1)));
+        const __m256i ti = _mm256_min_epi32(_mm256_cvttps_epi32(tu), _mm256_set1_epi32(TransferTable::kSize - 2));
+        const __m256 tf = _mm256_sub_ps(tu, _mm256_cvtepi32_ps(ti));
+        alignas(32) int32_t tis[8];
+        alignas(32) float tfs[8];
+        _mm256_store_si256(reinterpret_cast<__m256i*>(tis), ti);
+        _mm256_store_ps(tfs, tf);
+        const float* table = table_.data();
+        __m128 e[8];
+        for (int k = 0; k < 8; ++k) {
+          const __m256 pair = _mm256_loadu_ps(table + 4 * tis[k]);
+          const __m128 a = _mm256_castps256_ps128(pair), b = _mm256_extractf128_ps(pair, 1);
+          e[k] = _mm_fmadd_ps(_mm_sub_ps(b, a), _mm_set1_ps(tfs[k]), a);
         }
-        break;
+        _MM_TRANSPOSE4_PS(e[0], e[1], e[2], e[3]);
+        _MM_TRANSPOSE4_PS(e[4], e[5], e[6], e[7]);
+        const __m256 sigma = _mm256_set_m128(e[7], e[3]);
+        const __m256 len = _mm256_mul_ps(_mm256_sub_ps(t1, t0), _mm256_load_ps(dlen));
+        const __m256 alpha = volume_simd::slabOpacity8(_mm256_mul_ps(sigma, len));
+        const __m256 on = _mm256_and_ps(_mm256_castsi256_ps(laneMask8(vec)), _mm256_cmp_ps(alpha, zero, _CMP_GT_OQ));
+        if (_mm256_movemask_ps(on) != 0) {
+          const __m256 first = _mm256_load_ps(c.first);
+          const __m256 unset = _mm256_and_ps(on, _mm256_cmp_ps(first, _mm256_set1_ps(kInfF), _CMP_EQ_OQ));
+          _mm256_store_ps(c.first, _mm256_blendv_ps(first, t0, unset));
+          const __m256 w = _mm256_and_ps(_mm256_mul_ps(tr, alpha), on);
+          _mm256_store_ps(c.r, _mm256_fmadd_ps(w, _mm256_set_m128(e[4], e[0]), _mm256_load_ps(c.r)));
+          _mm256_store_ps(c.g, _mm256_fmadd_ps(w, _mm256_set_m128(e[5], e[1]), _mm256_load_ps(c.g)));
+          _mm256_store_ps(c.b, _mm256_fmadd_ps(w, _mm256_set_m128(e[6], e[2]), _mm256_load_ps(c.b)));
+          tr = _mm256_blendv_ps(tr, _mm256_mul_ps(tr, _mm256_sub_ps(one, alpha)), on);
+          _mm256_store_ps(c.tr, tr);
+        }
       }
     }
+    for (; scalar != 0; scalar &= scalar - 1) {
+      const int lane = __builtin_ctz(scalar);
+      compositeLane(c, lane, seg.t0[lane], seg.t1[lane], seg.vin[lane], seg.vout[lane], dlen[lane], lo, inv);
+    }
+  }
+  // All ones in the lanes of bits.
+  static __m256i laneMask8(uint32_t bits) {
+    const __m256i b = _mm256_set1_epi32(int(bits));
+    const __m256i m = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+    return _mm256_cmpeq_epi32(_mm256_and_si256(b, m), m);
   }
 
   std::shared_ptr<const TetMesh> mesh_;
