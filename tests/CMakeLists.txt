@@ -1,6 +1,8 @@
-# Tests that cross components: the CLI on real data (tests/cli), proto/ schemas against
-# the parser (tests/proto). Later: integration (server + scripted clients), browser
-# end-to-end, accuracy, load tests.
+# Tests that cross components: the CLI on real data (tests/cli), proto/ schemas and
+# vectors (tests/proto), the server over real sockets (tests/integration), release checks,
+# the short load run, and the browser client's unit and end-to-end tests (web/).
+# Every test has a ctest label (ctest -L LABEL): unit, integration, e2e, load, fuzz (the
+# fuzz build, tests/fuzz) or accuracy (server/tests); README.md, "Tests", says which is what.
 #
 # Python tests run with Debian's interpreter so that the Debian packages the setup
 # installs (python3-jsonschema, ...) are importable whatever python3 is first in PATH.
@@ -10,32 +12,33 @@ if(NOT RAYSTREAM_PYTHON)
   set(RAYSTREAM_PYTHON ${Python3_EXECUTABLE})
 endif()
 
-function(raystream_py_test name dir module)
+function(raystream_py_test name label dir module)
   add_test(NAME ${name} COMMAND ${RAYSTREAM_PYTHON} -m unittest -v ${module}
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${dir})
   set_tests_properties(${name} PROPERTIES
     ENVIRONMENT "RAYSTREAM_BIN=$<TARGET_FILE:raystream>;RAYSTREAM_ROOT=${PROJECT_SOURCE_DIR}"
-    TIMEOUT 600)
+    TIMEOUT 600 LABELS ${label})
 endfunction()
 
 foreach(suite Info Render Bench BenchEncode CameraPaths BadInput TetMeshes)
-  raystream_py_test(cli.${suite} cli test_cli.${suite})
+  raystream_py_test(cli.${suite} integration cli test_cli.${suite})
 endforeach()
-raystream_py_test(cli.Dispatch cli test_dispatch.Dispatch)
-raystream_py_test(proto.schemas proto test_schemas)
-raystream_py_test(proto.vectors proto test_vectors)
+raystream_py_test(cli.Dispatch integration cli test_dispatch.Dispatch)
+raystream_py_test(proto.schemas unit proto test_schemas)
+raystream_py_test(proto.vectors unit proto test_vectors)
 foreach(suite DefaultServer RestrictedServer Faults Overload Lifecycle)
-  raystream_py_test(server.${suite} integration test_server.${suite})
+  raystream_py_test(server.${suite} integration integration test_server.${suite})
 endforeach()
-raystream_py_test(server.BadInput integration test_bad_input)
+raystream_py_test(server.BadInput integration integration test_bad_input)
+raystream_py_test(server.Conformance integration integration test_conformance)
 foreach(suite Tls Isolation)
-  raystream_py_test(server.${suite} integration test_security.${suite})
+  raystream_py_test(server.${suite} integration integration test_security.${suite})
 endforeach()
 # Release basics: every version text agrees with version.json; THIRD_PARTY.md is current.
-raystream_py_test(release.versions release test_versions)
-raystream_py_test(release.third_party release test_third_party)
+raystream_py_test(release.versions unit release test_versions)
+raystream_py_test(release.third_party unit release test_third_party)
 # The short load run (tests/load/load.py is the full generator): about 35 s.
-raystream_py_test(load.short load test_load)
+raystream_py_test(load.short load load test_load)
 
 # The browser client: unit tests (vitest, Node) and end-to-end tests (Playwright driving
 # Debian's headless Chromium against a real server). ./setup.sh installs and builds web/.
@@ -43,11 +46,12 @@ find_program(RAYSTREAM_NPM npm)
 if(RAYSTREAM_NPM)
   add_test(NAME web.unit COMMAND ${RAYSTREAM_NPM} test --silent WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/web)
   add_test(NAME web.e2e COMMAND ${RAYSTREAM_NPM} run --silent e2e WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/web)
-  set_tests_properties(web.unit PROPERTIES TIMEOUT 300)
+  set_tests_properties(web.unit PROPERTIES TIMEOUT 300 LABELS unit)
   # Serial: software WebGL and the server share the two cores with nothing else.
-  set_tests_properties(web.e2e PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE ENVIRONMENT
+  set_tests_properties(web.e2e PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE LABELS e2e ENVIRONMENT
     "RAYSTREAM_E2E_REQUIRED=1;RAYSTREAM_BIN=$<TARGET_FILE:raystream>;RAYSTREAM_ROOT=${PROJECT_SOURCE_DIR};RAYSTREAM_ARTIFACTS=${CMAKE_BINARY_DIR}/artifacts/browser")
 else()
   add_test(NAME web.npm_missing COMMAND ${CMAKE_COMMAND} -E false)
+  set_tests_properties(web.npm_missing PROPERTIES LABELS "unit;e2e")
   message(WARNING "npm not found: the web client's tests cannot run (./setup.sh test installs Node.js)")
 endif()

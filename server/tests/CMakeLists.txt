@@ -1,12 +1,15 @@
 find_package(GTest CONFIG REQUIRED)
 include(GoogleTest)
 
-# One test binary per layer; every TEST becomes a ctest case.
+# One test binary per layer; every TEST becomes a ctest case, labelled `unit` (ctest -L
+# unit); render_tests' comparisons with the reference renderer are labelled `accuracy`.
 function(raystream_test name)
   add_executable(${name} ${ARGN})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(${name} PRIVATE rs_render rs_encode GTest::gtest_main)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  if(NOT name STREQUAL "render_tests")
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS unit)
+  endif()
 endfunction()
 
 raystream_test(math_tests
@@ -38,6 +41,12 @@ target_sources(render_tests PRIVATE render/hard_cases_grid_test.cpp render/hard_
 # as "avx512.<suite>.<test>"; on CPUs without AVX-512 every case reports skipped
 # (render/kernel_isa_test.cpp).
 target_sources(render_tests PRIVATE render/kernel_isa_test.cpp)
+# Accuracy: the hard cases and every test against the reference renderer (by name).
+set(RAYSTREAM_ACCURACY_TESTS "HardCases*:*Reference*")
+gtest_discover_tests(render_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "-${RAYSTREAM_ACCURACY_TESTS}"
+                     PROPERTIES TIMEOUT 300 LABELS unit)
+gtest_discover_tests(render_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "${RAYSTREAM_ACCURACY_TESTS}"
+                     PROPERTIES TIMEOUT 300 LABELS accuracy)
 if(RAYSTREAM_AVX512)
   gtest_discover_tests(render_tests TEST_PREFIX "avx512." DISCOVERY_TIMEOUT 60
                        PROPERTIES TIMEOUT 300 ENVIRONMENT RAYSTREAM_ISA=avx512 LABELS avx512

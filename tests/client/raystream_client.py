@@ -250,7 +250,7 @@ class RaystreamClient:
         count = None
         while count is None or len(frames) < count:
             f = await self.read_frame(timeout=600)
-            if "path" not in f.header or f.header["path"]["id"] != str(path_id):
+            if "path" not in f.header or f.header["path"]["id"] != path_id:  # echoed as sent
                 continue
             count = f.header["path"]["count"]
             frames.append(f)

@@ -32,5 +32,5 @@ foreach(t ${RAYSTREAM_FUZZ_TARGETS})
   add_test(NAME fuzz.${name}
            COMMAND ${FUZZ_DIR}/run_fuzz.sh $<TARGET_FILE:${t}> ${name} ${CMAKE_BINARY_DIR}/fuzz-short
                    -runs=${RAYSTREAM_FUZZ_RUNS_${name}} -seed=1)
-  set_tests_properties(fuzz.${name} PROPERTIES TIMEOUT 600 ENVIRONMENT "FUZZ_FRESH=1")
+  set_tests_properties(fuzz.${name} PROPERTIES TIMEOUT 600 LABELS fuzz ENVIRONMENT "FUZZ_FRESH=1")
 endforeach()

@@ -8,6 +8,14 @@ import socket
 import struct
 
 
+class UpgradeRefused(ConnectionError):
+    """The server answered the upgrade with another HTTP status (404, 503, ...)."""
+
+    def __init__(self, status, head):
+        super().__init__(f"upgrade refused: {head[:80]!r}")
+        self.status = status
+
+
 class RawWebSocket:
     def __init__(self, host, port, path="/ws", protocol="raystream", timeout=30.0):
         self.sock = socket.create_connection((host, port), timeout=timeout)
@@ -20,11 +28,15 @@ class RawWebSocket:
         while b"\r\n\r\n" not in self.buf:
             chunk = self.sock.recv(4096)
             if not chunk:
+                self.sock.close()
                 raise ConnectionError("closed during the handshake")
             self.buf += chunk
         head, self.buf = self.buf.split(b"\r\n\r\n", 1)
-        if b" 101 " not in head.split(b"\r\n")[0]:
-            raise ConnectionError(f"upgrade refused: {head[:80]!r}")
+        status_line = head.split(b"\r\n")[0].split()
+        self.status = int(status_line[1]) if len(status_line) > 1 and status_line[1].isdigit() else 0
+        if self.status != 101:
+            self.sock.close()
+            raise UpgradeRefused(self.status, head)
 
     @staticmethod
     def frame(payload, opcode=1):

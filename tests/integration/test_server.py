@@ -452,14 +452,14 @@ class DefaultServer(unittest.TestCase):
             ({"type": "open", "scene": {"objects": [{"data": "/etc/passwd"}]}}, "invalid_path", None),
             ({"type": "open", "scene": {"objects": [{"data": "no-such-file.nii"}]}}, "not_found", None),
             ({"type": "open", "scene": {"objects": [{"data": "gen:sphere:8", "mode": "hologram"}]}}, "invalid_field",
-             "scene"),
+             "scene.objects[0].mode"),
             ({"type": "open", "scene": "no-such-scene"}, "not_found", "scene"),
             ({"type": "open", "scene": 42}, "invalid_field", "scene"),
             ({"type": "set_params", "iso": "high"}, "invalid_field", "iso"),
             ({"type": "set_params", "isovalue": 3}, "invalid_field", "isovalue"),
             ({"type": "set_stream", "color": "gif"}, "invalid_field", "color"),
             ({"type": "render_path", "id": "x", "path": {"preset": "spiral"}, "viewport": [32, 32]}, "invalid_field",
-             "path"),
+             "path.preset"),
             ({"type": "hello", "protocol": 99}, "unsupported_protocol", "protocol"),
             ("x" * 70000, "too_large", None),
         ]
@@ -773,10 +773,16 @@ class DefaultServer(unittest.TestCase):
                 await ws.send(json.dumps({"type": "hello", "protocol": 1}))
                 return json.loads(await ws.recv())["type"]
         self.assertEqual(run(connect(f"http://localhost:{self.server.port}")), "welcome")
-        with self.assertRaises(Exception):
+        # Refused upgrades are answered with an HTTP status (protocol.md, "A session").
+        with self.assertRaises(websockets.exceptions.InvalidStatusCode) as e:
             run(connect("http://evil.example"))
-        with self.assertRaises(Exception):  # only /ws carries sessions
-            run(websockets.connect(f"ws://127.0.0.1:{self.server.port}/other", subprotocols=["raystream"]))
+        self.assertEqual(e.exception.status_code, 403)
+        async def other_path():
+            async with websockets.connect(f"ws://127.0.0.1:{self.server.port}/other", subprotocols=["raystream"]):
+                pass
+        with self.assertRaises(websockets.exceptions.InvalidStatusCode) as e:  # only /ws carries sessions
+            run(other_path())
+        self.assertEqual(e.exception.status_code, 404)
 
 
 class RestrictedServer(unittest.TestCase):
@@ -851,9 +857,10 @@ class RestrictedServer(unittest.TestCase):
             a = await websockets.connect(self.server.url, subprotocols=["raystream"])
             b = await websockets.connect(self.server.url, subprotocols=["raystream"])
             try:
-                with self.assertRaises(Exception):
+                with self.assertRaises(websockets.exceptions.InvalidStatusCode) as e:
                     c = await websockets.connect(self.server.url, subprotocols=["raystream"])
                     await c.close()
+                self.assertEqual(e.exception.status_code, 503)  # max_sessions open
             finally:
                 await a.close()
                 await b.close()

@@ -216,7 +216,10 @@ void TileHistory::reset(int width, int height, int tileSize) {
   height_ = height;
   tileSize_ = tileSize;
   const size_t tiles = size_t((width + tileSize - 1) / tileSize) * size_t((height + tileSize - 1) / tileSize);
-  hashes_.assign(tiles, 0);  // 0: the hash of "empty" (see encodeFrame)
+  // 0: the hash of "empty" (see encodeFrame); 2, which no tile hashes to (hashTile's are
+  // odd): unknown.
+  hashes_.assign(tiles, unknown_ ? 2 : 0);
+  unknown_ = false;
 }
 
 bool TileHistory::changed(size_t tile, uint64_t hash) {

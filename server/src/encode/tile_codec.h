@@ -39,6 +39,15 @@ struct StreamSettings {
   Compression depthCompression = Compression::kDeflate;
 };
 
+// Why settings cannot be streamed, or null: JPEG has no alpha, a tile's coverage comes from
+// its depth, so JPEG colour needs a depth encoding (with depth none nothing would show).
+inline const char* streamSettingsProblem(const StreamSettings& s) {
+  if (s.color == ColorEncoding::kJpeg && s.depth == DepthEncoding::kNone)
+    return "'none' with JPEG colour leaves no coverage (JPEG has no alpha; it comes from the depth): "
+           "choose u16, u24 or f32 depth, or png or raw colour";
+  return nullptr;
+}
+
 const char* colorEncodingName(ColorEncoding e);
 const char* depthEncodingName(DepthEncoding e);
 const char* compressionName(Compression c);
@@ -68,8 +77,14 @@ struct TileHeader {
 class TileHistory {
  public:
   void reset(int width, int height, int tileSize);
-  // Forgets everything: the next frame sends every non-empty tile.
-  void clear() { width_ = height_ = tileSize_ = -1; hashes_.clear(); }
+  // Forgets everything: the next frame sends every non-empty tile (the client's picture
+  // starts empty), or with everyTile every tile, the empty ones too (request_frame all:
+  // the client's picture is unknown).
+  void clear(bool everyTile = false) {
+    width_ = height_ = tileSize_ = -1;
+    hashes_.clear();
+    unknown_ = everyTile;
+  }
   // True when the tile changed since the last call for it (and records the new hash).
   bool changed(size_t tile, uint64_t hash);
   bool matches(int width, int height, int tileSize) const {
@@ -78,6 +93,7 @@ class TileHistory {
 
  private:
   int width_ = -1, height_ = -1, tileSize_ = -1;
+  bool unknown_ = false;  // the next reset marks every tile unknown instead of empty
   std::vector<uint64_t> hashes_;
 };
 

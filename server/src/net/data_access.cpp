@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <utility>
+#include <vector>
 
 #include "data/generators/generators.h"
 #include "render/scene_json.h"
@@ -39,6 +41,25 @@ bool DataAccess::allowed(const std::string& name, const TokenGrant* grant) const
   for (const std::string& p : grant->datasets)
     if (matches(p, name)) return true;
   return false;
+}
+
+namespace {
+void replaceAll(std::string& s, const std::string& from, const std::string& to) {
+  if (from.empty()) return;
+  for (size_t at = s.find(from); at != std::string::npos; at = s.find(from, at + to.size())) s.replace(at, from.size(), to);
+}
+}  // namespace
+
+std::string DataAccess::hidePaths(std::string message) const {
+  // Longer prefixes first: the scenes folder may lie inside the data root or the other way.
+  std::vector<std::pair<std::string, std::string>> prefixes = {{root_, "<data root>"}, {scenesDir_, "<scenes>"}};
+  if (prefixes[1].first.size() > prefixes[0].first.size()) std::swap(prefixes[0], prefixes[1]);
+  for (const auto& [dir, name] : prefixes) {
+    if (dir.empty() || dir == "/") continue;
+    replaceAll(message, dir + "/", name == "<data root>" ? "" : name + "/");
+    replaceAll(message, dir, name);
+  }
+  return message;
 }
 
 std::string DataAccess::relativeName(const std::string& absolute) const {

@@ -44,6 +44,10 @@ class DataAccess {
   void resolveScene(SceneDesc& scene, const TokenGrant* grant) const;
 
   const std::string& root() const { return root_; }
+  // message with the server's own paths hidden: names under the data root relative to it
+  // ("brain/t1.nii"), the root itself as "<data root>", the scenes folder as "<scenes>".
+  // Every error a session sends goes through it (clients never see where data lives).
+  std::string hidePaths(std::string message) const;
 
  private:
   std::string relativeName(const std::string& absolute) const;

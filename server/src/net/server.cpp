@@ -5,10 +5,13 @@
 
 #include <unistd.h>
 
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include <tbb/info.h>
 
@@ -185,17 +188,37 @@ bool Server::originAllowed(const std::string& origin) const {
   return false;
 }
 
+// An HTTP/1.1 answer to a refused WebSocket upgrade (lws_return_http_status answers
+// HTTP/1.0 there, which some WebSocket clients refuse to read).
+static void refuseUpgrade(lws* wsi, unsigned status) {
+  const char* reason = status == HTTP_STATUS_NOT_FOUND   ? "Not Found"
+                       : status == HTTP_STATUS_FORBIDDEN ? "Forbidden"
+                                                         : "Service Unavailable";
+  unsigned char buf[LWS_PRE + 256];
+  char* text = reinterpret_cast<char*>(buf + LWS_PRE);
+  const int body = std::snprintf(nullptr, 0, "%u %s\n", status, reason);
+  const int n = std::snprintf(text, 256,
+                              "HTTP/1.1 %u %s\r\ncontent-type: text/plain\r\ncontent-length: %d\r\n"
+                              "connection: close\r\n\r\n%u %s\n",
+                              status, reason, body, status, reason);
+  if (n > 0 && n < 256) lws_write(wsi, buf + LWS_PRE, size_t(n), LWS_WRITE_HTTP_HEADERS);
+}
+
 int Server::onCallback(lws* wsi, int reason, void* user, void* in, size_t len) {
   Pss* pss = static_cast<Pss*>(user);
   switch (reason) {
     case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION: {
+      // Refused upgrades get an HTTP status (the connection is still HTTP here): 404 for
+      // another path, 403 for an origin not allowed, 503 when max_sessions are open.
       const std::string uri = header(wsi, WSI_TOKEN_GET_URI);
-      if (uri != "/ws" || !originAllowed(header(wsi, WSI_TOKEN_ORIGIN)) ||
-          int(sessions_.size()) >= config_.limits.maxSessions) {
-        ++metrics_.rejectedConnections;
-        return 1;  // refuse the upgrade
-      }
-      return 0;
+      unsigned status = 0;
+      if (uri != "/ws") status = HTTP_STATUS_NOT_FOUND;
+      else if (!originAllowed(header(wsi, WSI_TOKEN_ORIGIN))) status = HTTP_STATUS_FORBIDDEN;
+      else if (int(sessions_.size()) >= config_.limits.maxSessions) status = HTTP_STATUS_SERVICE_UNAVAILABLE;
+      if (status == 0) return 0;
+      ++metrics_.rejectedConnections;
+      refuseUpgrade(wsi, status);
+      return 1;  // refuse the upgrade
     }
     case LWS_CALLBACK_ESTABLISHED: {
       // Session ids are opaque random numbers (53 bits: exact in JSON): they tell nothing about

@@ -88,6 +88,7 @@ ServerConfig parseServerConfig(const std::string& text, const std::string& what)
         s->fail("depth", "'" + *v + "' is not one of u16, u24, f32, none");
       if (auto v = s->optString("depth_compression"); v && !parseCompression(*v, c.stream.depthCompression))
         s->fail("depth_compression", "'" + *v + "' is not one of deflate, zstd, none");
+      if (const char* why = streamSettingsProblem(c.stream)) s->fail("depth", why);
       c.progressive = s->optBool("progressive").value_or(c.progressive);
       c.screenInterpolation = int(s->optInteger("screen_interpolation", 0, 255).value_or(c.screenInterpolation));
       c.refineAfterMs = s->optNumber("refine_after_ms", 0, 60000).value_or(c.refineAfterMs);

@@ -84,13 +84,13 @@ json errorJson(const std::string& code, const std::string& message, const std::s
 void Session::sendError(const std::string& code, const std::string& message, const std::string& field,
                         const std::string& request) {
   ++ctx_.metrics.errors;
-  sendJson(errorJson(code, message, field, request));
+  sendJson(errorJson(code, ctx_.access.hidePaths(message), field, request));
 }
 
 void Session::sendErrorLocked(const std::string& code, const std::string& message, const std::string& field,
                               const std::string& request) {
   ++ctx_.metrics.errors;
-  if (!closed_) queueJsonLocked(errorJson(code, message, field, request));
+  if (!closed_) queueJsonLocked(errorJson(code, ctx_.access.hidePaths(message), field, request));
   ctx_.wakeNetwork();
 }
 
@@ -149,11 +149,10 @@ void Session::onText(const std::string& text) {
     handle(type, j, raw);
   } catch (const ProtocolError& e) {
     sendError(e.code(), e.what(), e.field(), type);
+  } catch (const FieldError& e) {  // the JSON readers' errors name their field
+    sendError("invalid_field", e.what(), e.field(), type);
   } catch (const Error& e) {
-    // The JSON readers name the field first ("viewport: ..."); keep it as the field.
-    const std::string msg = e.what();
-    const size_t colon = msg.find(':');
-    sendError("invalid_field", msg, colon != std::string::npos && colon < 80 ? msg.substr(0, colon) : "", type);
+    sendError("invalid_field", e.what(), "", type);
   } catch (const std::exception& e) {
     // Nothing may throw through the libwebsockets callback: report it, keep the session.
     sendError("internal", std::string("internal error: ") + e.what(), "", type);
@@ -197,7 +196,9 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
                 {"max_height", cfg.limits.maxHeight},
                 {"max_message_bytes", cfg.limits.maxMessageBytes},
                 {"max_fps", cfg.limits.maxFps},
-                {"max_path_frames", cfg.limits.maxPathFrames}}},
+                {"max_path_frames", cfg.limits.maxPathFrames},
+                {"max_sessions", cfg.limits.maxSessions},
+                {"max_objects", cfg.limits.maxObjects}}},
               {"stream",
                {{"tile_size", stream_.tileSize},
                 {"color", colorEncodingName(stream_.color)},
@@ -238,8 +239,10 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
     } else if (scene.is_object()) {
       try {
         desc = parseScene(scene, "");
+      } catch (const FieldError& e) {
+        throw ProtocolError("invalid_field", std::string("scene.") + e.what(), "scene." + e.field());
       } catch (const Error& e) {
-        throw ProtocolError("invalid_field", std::string("scene.") + e.what(), "scene");
+        throw ProtocolError("invalid_field", std::string("scene: ") + e.what(), "scene");
       }
       ctx_.access.resolveScene(desc, grant);
     } else {
@@ -340,6 +343,9 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
     if (auto v = j.optString("depth_compression"); v && !parseCompression(*v, s.depthCompression))
       throw ProtocolError("invalid_field", "depth_compression: '" + *v + "' is not one of deflate, zstd, none",
                           "depth_compression");
+    if (const char* why = streamSettingsProblem(s))
+      throw ProtocolError("invalid_field", std::string(j.has("depth") ? "depth: " : "color: ") + why,
+                          j.has("depth") ? "depth" : "color");
     progressive = j.optBool("progressive").value_or(progressive);
     const int before = interpolation;
     interpolation = int(j.optInteger("screen_interpolation", 0, 255).value_or(interpolation));
@@ -375,7 +381,7 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
       std::lock_guard<std::mutex> lock(mutex_);
       if (!camera_) throw ProtocolError("no_camera", "send 'set_camera' first", "type");
       fullRequested_ = true;
-      if (all) resendAll_ = true;
+      if (all) resendAll_ = resendEmpty_ = true;
     }
     ctx_.wakeWorkers();
     return;
@@ -384,17 +390,20 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
     PathRequest r;
     const json& id = j.raw("id");
     if (!id.is_string() && !id.is_number_integer()) throw ProtocolError("invalid_field", "id: expected a string or an integer", "id");
-    r.id = id.is_string() ? id.get<std::string>() : std::to_string(id.get<int64_t>());
-    if (r.id.size() > 128) throw ProtocolError("invalid_field", "id: longer than 128 characters", "id");
+    r.id = id;
+    if (id.is_string() && id.get<std::string>().size() > 128) throw ProtocolError("invalid_field", "id: longer than 128 characters", "id");
     const std::vector<double> v = j.numbers("viewport", 2, 2, 1, 16384);
     if (v[0] > cfg.limits.maxWidth || v[1] > cfg.limits.maxHeight)
       throw ProtocolError("limit", "viewport: exceeds the server's limit", "viewport");
     r.width = int(v[0]);
     r.height = int(v[1]);
+    const json& path = j.raw("path");  // (missing: the message's own field)
     try {
-      r.cameras = parseCameraPath(j.raw("path")).cameras;
+      r.cameras = parseCameraPath(path).cameras;
+    } catch (const FieldError& e) {
+      throw ProtocolError("invalid_field", std::string("path.") + e.what(), "path." + e.field());
     } catch (const Error& e) {
-      throw ProtocolError("invalid_field", std::string("path.") + e.what(), "path");
+      throw ProtocolError("invalid_field", std::string("path: ") + e.what(), "path");
     }
     if (int(r.cameras.size()) > cfg.limits.maxPathFrames)
       throw ProtocolError("limit", "path: " + std::to_string(r.cameras.size()) + " frames exceed the limit of " +
@@ -513,10 +522,15 @@ bool Session::needsWork(Clock::time_point now, Clock::time_point& wakeAt) const 
   if (pendingOpen_ || !pendingParams_.empty()) return true;
   if (sceneReady_ && (!pendingSummaries_.empty() || pendingPlay_)) return true;
   if (!sceneReady_ || framesQueued_ >= kMaxQueuedFrames) return false;
-  if (path_) return true;
-  if (!camera_) return false;
   const auto minInterval = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(1.0 / ctx_.config.limits.maxFps));
+  if (path_) {  // path frames too are at most limits.max_fps
+    const Clock::time_point ready = lastRender_ + minInterval;
+    if (now >= ready) return true;
+    wakeAt = std::min(wakeAt, ready);
+    return false;
+  }
+  if (!camera_) return false;
   bool playDue = false;
   if (play_) {
     Clock::time_point next = Clock::time_point::max();
@@ -586,12 +600,12 @@ void Session::work() {
   }
   // 2. The next frame of a camera path, else the latest camera.
   std::optional<CameraDesc> pathCamera;
-  std::string pathId;
+  json pathId;
   size_t pathIndex = 0, pathCount = 0;
   int pathW = 0, pathH = 0;
   std::optional<CameraRequest> cam;
   std::shared_ptr<const DepthBound> bound;
-  bool resend = false;
+  bool resend = false, resendEmpty = false;
   bool refinement = false;
   int previousRung = 0;
   int rung = 0;             // kChooseRung: the budget picks
@@ -606,7 +620,8 @@ void Session::work() {
     stream = stream_;
     budget = budget_;
     resend = resendAll_;
-    resendAll_ = false;
+    resendEmpty = resendEmpty_;
+    resendAll_ = resendEmpty_ = false;
     if (path_) {
       pathCamera = path_->cameras[path_->next];
       pathId = path_->id;
@@ -668,7 +683,7 @@ void Session::work() {
     }
     lastRender_ = Clock::now();
   }
-  if (resend) history_.clear();
+  if (resend) history_.clear(resendEmpty);
   if (playStep >= 0) scene_->desc.objects[size_t(playObject)].timeStep = playStep;
   try {
     if (pathCamera) {

@@ -120,7 +120,7 @@ class Session {
     int due(Clock::time_point now, Clock::time_point* next, bool* ended) const;
   };
   struct PathRequest {
-    std::string id;
+    nlohmann::json id;  // a string or an integer, echoed as sent
     std::vector<CameraDesc> cameras;
     int width = 512, height = 512;
     size_t next = 0;
@@ -200,6 +200,7 @@ class Session {
   bool haveRendered_ = false;
   bool fullRequested_ = false;
   bool resendAll_ = false;
+  bool resendEmpty_ = false;  // request_frame all: the empty tiles too
   std::optional<PathRequest> path_;
   std::optional<PlayRequest> pendingPlay_;
   std::optional<Playback> play_;

@@ -18,6 +18,17 @@ class Error : public std::runtime_error {
   explicit Error(const std::string& message) : std::runtime_error(message) {}
 };
 
+// An error in one field of a JSON document (util/json_reader.h): field() is its path
+// ("viewport", "objects[0].mode"), and the message starts with it ("viewport: ...").
+class FieldError : public Error {
+ public:
+  FieldError(std::string field, const std::string& what) : Error(field + ": " + what), field_(std::move(field)) {}
+  const std::string& field() const { return field_; }
+
+ private:
+  std::string field_;
+};
+
 // A data set, tree or upsampling that would exceed the memory budget (the server answers
 // it with the protocol error "over_budget").
 class BudgetError : public Error {

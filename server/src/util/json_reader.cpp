@@ -44,11 +44,11 @@ nlohmann::json parseJsonStream(std::istream& in) {
 
 JsonObject::JsonObject(const nlohmann::json& j, std::string path) : j_(&j), path_(std::move(path)) {
   if (!j.is_object())
-    throw errorf(path_.empty() ? "message" : path_, ": expected a JSON object, got ", jsonSnippet(j));
+    throw FieldError(path_.empty() ? "message" : path_, "expected a JSON object, got " + jsonSnippet(j));
 }
 
 void JsonObject::fail(const std::string& key, const std::string& what) const {
-  throw errorf(field(key), ": ", what);
+  throw FieldError(field(key), what);
 }
 
 bool JsonObject::has(const std::string& key) {
@@ -171,7 +171,7 @@ void JsonObject::finish() const {
     if (known_.count(it.key())) continue;
     std::string list;
     for (const auto& k : known_) list += (list.empty() ? "" : ", ") + k;
-    throw errorf(field(it.key()), ": unknown key (known here: ", list, ")");
+    throw FieldError(field(it.key()), "unknown key (known here: " + list + ")");
   }
 }
 

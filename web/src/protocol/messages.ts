@@ -90,7 +90,7 @@ export interface FrameMsg {
   type: 'frame'; frame: number; seq: number; width: number; height: number; scale: number;
   quality: 'coarse' | 'full'; tiles: number; tiles_total?: number; tile_size?: number;
   modelview: number[]; projection: number[]; near?: number; far?: number; render_ms?: number;
-  encode_ms?: number; rays?: number; interpolated?: number; bytes?: number; path?: { id: string; index: number; count: number };
+  encode_ms?: number; rays?: number; interpolated?: number; bytes?: number; path?: { id: string | number; index: number; count: number };
   /** The rays were cut at our RSDB depth bound of this seq. */
   depth_bound?: boolean;
   /** The time step each object was rendered at (frames of a playback are keyed by it). */
@@ -119,7 +119,7 @@ export interface StreamMsg extends StreamSettings { type: 'stream' }
 export interface ParamsMsg { type: 'params'; objects?: unknown[] }
 export interface StatsMsg { type: 'stats'; [key: string]: unknown }
 export interface PongMsg { type: 'pong'; t?: number }
-export interface PathDoneMsg { type: 'path_done'; id: string; frames: number }
+export interface PathDoneMsg { type: 'path_done'; id: string | number; frames: number }
 /** Answer to play, and when a playback ends (playing false). */
 export interface PlayingMsg {
   type: 'playing'; object: number; playing: boolean; step: number; steps: number; rate?: number; loop?: boolean;
