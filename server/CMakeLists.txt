@@ -62,9 +62,11 @@ add_library(rs_render STATIC
   src/render/scene_builder.cpp
   src/render/metrics.cpp
   src/render/shading/colormap.cpp
-  src/render/kernels/grid_dda_kernels.cpp
-  src/render/kernels/grid_kernels.cpp
-  src/render/kernels/tet_kernels.cpp
+  src/render/kernels/grid/grid_dda_kernels.cpp
+  src/render/kernels/grid/grid_factory.cpp
+  src/render/kernels/grid/grid_object.cpp
+  src/render/kernels/tet/tet_kernels.cpp
+  src/render/kernels/tet/tet_object.cpp
   src/render/kernels/kernel_isa.cpp
   src/render/reference/reference_renderer.cpp
   src/render/reference/reference_tets.cpp)
@@ -85,8 +87,8 @@ endif()
 option(RAYSTREAM_AVX512 "Build the AVX-512 kernels beside the baseline's (runtime dispatch)" ${rs_avx512_default})
 set(RAYSTREAM_AVX512_ARCH "x86-64-v4" CACHE STRING "-march of the AVX-512 kernels")
 if(RAYSTREAM_AVX512)
-  set(RS_KERNEL_SOURCES src/render/kernels/grid_dda_kernels.cpp src/render/kernels/grid_kernels.cpp
-      src/render/kernels/tet_kernels.cpp)
+  set(RS_KERNEL_SOURCES src/render/kernels/grid/grid_dda_kernels.cpp src/render/kernels/grid/grid_factory.cpp
+      src/render/kernels/tet/tet_kernels.cpp)
   add_library(rs_kernels_avx512 OBJECT ${RS_KERNEL_SOURCES})
   target_link_libraries(rs_kernels_avx512 PRIVATE rs_accel rs_data TBB::tbb)
   target_compile_options(rs_kernels_avx512 PRIVATE -march=${RAYSTREAM_AVX512_ARCH})

@@ -1,6 +1,6 @@
 // One level of a volume's multi-resolution pyramid: half the points per axis, the same
 // bounds. Levels are built from the level below (data/pyramid.cpp) and shared through the
-// AccelCache (render/kernels/grid_pyramid.h), so every session uses the same copies.
+// AccelCache (accel/pyramid_cache.h), so every session uses the same copies.
 //
 // Points: coarse point j of an axis with n fine points sits on fine point 2j, the last one
 // on fine point n - 1, so m = ceil(n / 2) points keep both end planes (an even n gives a

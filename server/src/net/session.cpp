@@ -6,7 +6,7 @@
 #include "data/data_set.h"
 #include "data/summary.h"
 #include "render/frame_renderer.h"
-#include "render/kernels/grid_kernels.h"
+#include "render/kernels/grid/grid_factory.h"
 #include "render/scene_json.h"
 #include "util/base64.h"
 #include "util/format.h"
@@ -1215,7 +1215,7 @@ void Session::startPlayback(const PlayRequest& r) {
   const FieldData& f = data.volume->fieldStep(desc.field, p.startStep);
   uint64_t accelPerStep = 0;
   {
-    // Cache names end in "'<source>' field '<field>' step <k>" (grid_kernels.cpp).
+    // Cache names end in "'<source>' field '<field>' step <k>" (render/kernels/grid/grid_factory.cpp).
     const std::string needle =
         "'" + data.volume->source + "' field '" + desc.field + "' step " + std::to_string(p.startStep);
     for (const AccelInfo& a : ctx_.accel.entries())

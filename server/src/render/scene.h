@@ -34,7 +34,7 @@ inline bool isSemiTransparent(RenderMode m) {
 
 // Which acceleration structure a grid kernel uses. kNone is the unaccelerated baseline
 // (cell-by-cell DDA); kAuto picks the cheapest structure that serves the mode
-// (render/kernels/grid_kernels.h says which).
+// (render/kernels/grid/grid_factory.h says which).
 enum class AccelKind { kAuto, kNone, kBit, kBitmask, kMinMax, kMinMaxOpt, kMaxOpt };
 const char* accelName(AccelKind accel);
 std::optional<AccelKind> parseAccel(const std::string& name);

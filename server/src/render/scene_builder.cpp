@@ -1,7 +1,7 @@
 #include "render/scene_builder.h"
 
-#include "render/kernels/grid_kernels.h"
-#include "render/kernels/tet_kernels.h"
+#include "render/kernels/grid/grid_factory.h"
+#include "render/kernels/tet/tet_kernels.h"
 #include "util/error.h"
 
 namespace rs {

@@ -8,8 +8,8 @@
 
 #include "accel/grid/grid_trees.h"
 #include "data/source.h"
-#include "render/kernels/grid_dda.h"
-#include "render/kernels/grid_view.h"
+#include "render/kernels/grid/grid_dda.h"
+#include "render/kernels/grid/grid_view.h"
 
 namespace rs {
 namespace {

@@ -1,5 +1,5 @@
 // The DDA visits exactly the cells a ray passes, in order, with contiguous spans.
-#include "render/kernels/grid_dda.h"
+#include "render/kernels/grid/grid_dda.h"
 
 #include <gtest/gtest.h>
 

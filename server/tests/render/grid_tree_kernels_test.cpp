@@ -10,7 +10,7 @@
 
 #include "accel/accel_cache.h"
 #include "data/source.h"
-#include "render/kernels/grid_kernels.h"
+#include "render/kernels/grid/grid_factory.h"
 #include "render/render_test_util.h"
 #include "test_util.h"
 

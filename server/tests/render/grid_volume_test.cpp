@@ -12,8 +12,8 @@
 #include <gtest/gtest.h>
 
 #include "data/source.h"
-#include "render/kernels/grid_kernels.h"
-#include "render/kernels/grid_volume_simd.h"
+#include "render/kernels/grid/grid_factory.h"
+#include "render/kernels/grid/grid_volume_simd.h"
 #include "render/render_test_util.h"
 #include "test_util.h"
 

@@ -44,7 +44,7 @@
 
 #include "accel/accel_cache.h"
 #include "data/source.h"
-#include "render/kernels/grid_kernels.h"
+#include "render/kernels/grid/grid_factory.h"
 #include "render/hard_cases_util.h"
 #include "render/render_test_util.h"
 

@@ -1,5 +1,5 @@
 // Hard cases of numerical stability for the tetrahedral-mesh ray tracer (issue 8): the SIMD
-// kernels the server runs (render/kernels/tet_kernels.cpp over the skd-tree and records of
+// kernels the server runs (render/kernels/tet/tet_kernels.cpp over the skd-tree and records of
 // accel/tet/, packets of 8, 4 and single rays) against the double-precision reference
 // (render/reference/reference_tets.cpp) in every tet mode, on the meshes and rays where float
 // arithmetic breaks first. Each case is a named test; a failure is a bug in the kernels, the
@@ -35,7 +35,7 @@
 
 #include "accel/accel_cache.h"
 #include "data/source.h"
-#include "render/kernels/tet_kernels.h"
+#include "render/kernels/tet/tet_kernels.h"
 #include "render/reference/reference_tets.h"
 #include "render/hard_cases_util.h"
 #include "render/render_test_util.h"

@@ -1,10 +1,10 @@
-#include "render/kernels/iso_cubic.h"
+#include "render/kernels/grid/iso_cubic.h"
 
 #include <gtest/gtest.h>
 
 #include <random>
 
-#include "render/kernels/grid_view.h"
+#include "render/kernels/grid/grid_view.h"
 
 namespace rs {
 namespace {

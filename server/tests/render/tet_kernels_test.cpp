@@ -18,7 +18,7 @@
 
 #include "accel/tet/tet_accel.h"
 #include "data/source.h"
-#include "render/kernels/tet_kernels.h"
+#include "render/kernels/tet/tet_kernels.h"
 #include "render/reference/reference_tets.h"
 #include "render/render_test_util.h"
 #include "test_util.h"

@@ -5,8 +5,8 @@
 #include <atomic>
 #include <cstdlib>
 
-#include "render/kernels/grid_kernels.h"
-#include "render/kernels/tet_kernels.h"
+#include "render/kernels/grid/grid_factory.h"
+#include "render/kernels/tet/tet_kernels.h"
 #include "util/error.h"
 
 #ifndef RS_HAVE_AVX512_KERNELS

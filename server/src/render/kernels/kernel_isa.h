@@ -1,6 +1,6 @@
 // Runtime CPU dispatch of the render kernels: one binary, two instruction sets.
 //
-// The kernel sources (grid_kernels.cpp, grid_dda_kernels.cpp, tet_kernels.cpp) are compiled
+// The kernel sources (grid/grid_factory.cpp, grid/grid_dda_kernels.cpp, tet/tet_kernels.cpp) are compiled
 // twice: at the build's baseline (x86-64-v3: AVX2, FMA, 8 float lanes) and at x86-64-v4
 // (AVX-512 F/BW/CD/DQ/VL: 16 float lanes, 32 vector registers, mask registers). Per-target
 // clones of whole translation units rather than Highway's per-op dispatch: the kernels are
@@ -10,7 +10,7 @@
 // tables (server/CMakeLists.txt): an inline function or template instantiated in both
 // copies cannot be merged by the linker into one that runs AVX-512 code on an AVX2-only CPU.
 //
-// The factories in grid_kernels.h and tet_kernels.h call the active ISA's entries. Trees
+// The factories in grid/grid_factory.h and tet/tet_kernels.h call the active ISA's entries. Trees
 // and tet structures are built by baseline code for both (the builds are bound by memory,
 // and the caches share them between the paths).
 #pragma once
@@ -51,7 +51,7 @@ Isa parseIsa(const std::string& name);
 
 namespace kernels {
 
-// One ISA's kernel factories (grid_kernels.cpp and tet_kernels.cpp compiled for it).
+// One ISA's kernel factories (grid/grid_factory.cpp and tet/tet_kernels.cpp compiled for it).
 struct GridEntries {
   std::unique_ptr<ObjectRenderer> (*renderer)(std::shared_ptr<const Volume> volume, const ObjectDesc& desc,
                                               const std::vector<Light>& lights, AccelCache& cache,

@@ -1,7 +1,7 @@
 #include "render/reference/reference_renderer.h"
 #include "render/reference/reference_tets.h"
-#include "render/kernels/grid_kernels.h"
-#include "render/kernels/grid_view.h"
+#include "render/kernels/grid/grid_factory.h"
+#include "render/kernels/grid/grid_view.h"
 
 #include <algorithm>
 #include <chrono>

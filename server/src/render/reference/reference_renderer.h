@@ -16,7 +16,7 @@
 // cells with a non-finite corner are empty, and so are tets with a non-finite vertex value;
 // a clip box without interior holds nothing; a surface at a plateau is hit where the
 // plateau starts; normals are central-difference gradients interpolated trilinearly (one
-// that cancels to below kGradientCancel of its terms' size, render/kernels/grid_view.h, is
+// that cancels to below kGradientCancel of its terms' size, render/kernels/grid/grid_view.h, is
 // zero: the surface faces the viewer);
 // Phong shading (render/shading/phong.h).
 #pragma once

@@ -102,7 +102,7 @@ class RefTets final : public ReferenceObject {
     const Tet* tet = nullptr;
     bool crease = false;  // on an edge of the surface: no normal (faces the viewer)
   };
-  // Unit normals (either orientation) that meet at an angle (as kCreaseCos, tet_kernels.cpp).
+  // Unit normals (either orientation) that meet at an angle (as kCreaseCos, render/kernels/tet/tet_kernels.cpp).
   static bool creased(const Vec3d& a, const Vec3d& b) {
     const double la = glm::length(a), lb = glm::length(b);
     return la > 0.0 && lb > 0.0 && std::abs(glm::dot(a, b)) / (la * lb) < 1.0 - 1e-4;
@@ -195,7 +195,7 @@ class RefTets final : public ReferenceObject {
       }
       if (miss) continue;
       // Faces tying with the entry (the ray enters through their edge or vertex): the one
-      // met most head-on, as the fast path (tet_kernels.cpp, hitNormal) decides; a crease where
+      // met most head-on, as the fast path (render/kernels/tet/tet_kernels.cpp, hitNormal) decides; a crease where
       // their normals differ.
       const double tie = 1e-4 * meanEdge_ / glm::length(ray.dir);
       bool crease = false;
@@ -254,7 +254,7 @@ class RefTets final : public ReferenceObject {
       }
       if (!(hit.t < kInf)) continue;
       // Hits that tie (on a shared edge or vertex): the surface met most head-on, as the
-      // fast path (tet_kernels.cpp, testTet) decides.
+      // fast path (render/kernels/tet/tet_kernels.cpp, testTet) decides.
       if (std::abs(hit.t - best.t) <= tie) {
         const bool faces = hit.face >= 0 && hit.face < 4 && best.face >= 0 && best.face < 4;  // not iso patches
         const bool crease = faces && creased(normalOf(hit), normalOf(best));
@@ -287,7 +287,7 @@ class RefTets final : public ReferenceObject {
     const Vec3d toEye = -glm::normalize(ray.dir);
     Vec3d n;
     // Entering through a face whose neighbour is drawn too: the ray meets the surface at an
-    // edge or vertex, where it has no normal: face the viewer (as tet_kernels.cpp).
+    // edge or vertex, where it has no normal: face the viewer (as render/kernels/tet/tet_kernels.cpp).
     const int32_t nb = s.face >= 0 && s.face < 4 ? tet.neighbor[s.face] : -1;
     if (s.crease || (nb >= 0 && tets_[size_t(nb)].valid && tets_[size_t(nb)].on)) n = -view.viewDir;
     else if (s.face >= 0 && s.face < 4) n = tet.n[s.face];

@@ -8,9 +8,9 @@
 #include <memory>
 #include <vector>
 
-#include "render/kernels/grid_kernels.h"
-#include "render/kernels/grid_view.h"
-#include "render/kernels/iso_cubic.h"
+#include "render/kernels/grid/grid_factory.h"
+#include "render/kernels/grid/grid_view.h"
+#include "render/kernels/grid/iso_cubic.h"
 #include "render/shading/phong.h"
 
 namespace rs {

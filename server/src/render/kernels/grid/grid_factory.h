@@ -22,6 +22,7 @@
 
 #include "data/volume.h"
 #include "render/object_renderer.h"
+#include "render/kernels/grid/grid_object.h"
 #include "render/scene.h"
 
 namespace rs {
@@ -44,29 +45,5 @@ std::unique_ptr<ObjectRenderer> makeGridRenderer(std::shared_ptr<const Volume> v
 std::unique_ptr<ObjectRenderer> makeGridLevelRenderer(std::shared_ptr<const Volume> volume, const ObjectDesc& desc,
                                                       const std::vector<Light>& lights, AccelCache& cache,
                                                       int level);
-
-// label_data must lie on the object's grid (same dims and planes) and hold an integer
-// field; throws rs::Error saying what differs. Returns the label field (its step: the
-// object's time step if it has that many, else step 0).
-const FieldData& checkLabelData(const Volume& volume, const Volume& labels, const ObjectDesc& desc);
-
-// The accel "auto" resolves to for this object.
-AccelKind resolveGridAccel(const ObjectDesc& desc);
-
-// The world box a grid object can draw: the grid's bounds cut by the clip box.
-Box3d gridObjectBounds(const Volume& volume, const ObjectDesc& desc);
-
-// [lo, hi] of the MIP / colour window: the object's window, else the field's range.
-void valueWindow(const ValueRange& range, const ObjectDesc& desc, double& lo, double& hi);
-
-// Grids in volume mode without transfer-function points: a default derived from the
-// field's histogram. Opacity 0 up to the Otsu threshold of a 256-bin histogram over the
-// window (what separates background from content), then rising linearly to 0.5 at the
-// window's top, coloured by the object's colour map (unit_distance as given, default a
-// 32nd of the box diagonal). One pass over the field; the fast path caches it per field.
-TransferFunction defaultGridTransferFunction(const FieldData& field, const ObjectDesc& desc);
-// Otsu's threshold (the value maximizing the between-class variance) of field over
-// [lo, hi], 256 bins; non-finite values are ignored.
-double otsuThreshold(const FieldData& field, double lo, double hi);
 
 }  // namespace rs

@@ -31,9 +31,9 @@
 #include "accel/grid/grid_trees.h"
 #include "accel/grid/keys.h"
 #include "accel/grid/tree_traversal.h"
-#include "render/kernels/grid_kernel_base.h"
-#include "render/kernels/grid_view.h"
-#include "render/kernels/grid_volume_simd.h"
+#include "render/kernels/grid/grid_kernel_base.h"
+#include "render/kernels/grid/grid_view.h"
+#include "render/kernels/grid/grid_volume_simd.h"
 #include "render/shading/colormap.h"
 #include "render/shading/transfer_function.h"
 

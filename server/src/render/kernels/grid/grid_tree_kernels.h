@@ -10,7 +10,7 @@
 #include "accel/accel_cache.h"
 #include "accel/grid/grid_trees.h"
 #include "accel/grid/tree_traversal.h"
-#include "render/kernels/grid_kernel_base.h"
+#include "render/kernels/grid/grid_kernel_base.h"
 #include "render/shading/colormap.h"
 #include "util/error.h"
 

@@ -5,9 +5,9 @@
 // The baseline that the implicit kd-trees (thesis ch. 3) are measured against.
 #include <limits>
 
-#include "render/kernels/grid_dda.h"
-#include "render/kernels/grid_kernel_base.h"
-#include "render/kernels/grid_dda_kernels.h"
+#include "render/kernels/grid/grid_dda.h"
+#include "render/kernels/grid/grid_kernel_base.h"
+#include "render/kernels/grid/grid_dda_kernels.h"
 
 namespace rs {
 namespace {

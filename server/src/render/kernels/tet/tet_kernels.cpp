@@ -1,4 +1,4 @@
-#include "render/kernels/tet_kernels.h"
+#include "render/kernels/tet/tet_kernels.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,9 +6,10 @@
 #include "accel/accel_cache.h"
 #include "accel/tet/tet_accel.h"
 #include "math/simd/packet.h"
-#include "render/kernels/grid_kernel_base.h"
-#include "render/kernels/grid_volume_simd.h"
+#include "render/kernels/grid/grid_kernel_base.h"
 #include "render/kernels/kernel_isa.h"
+#include "render/kernels/tet/tet_composite.h"
+#include "render/kernels/tet/tet_rays.h"
 #include "render/shading/colormap.h"
 #include "render/shading/phong.h"
 #include "render/shading/transfer_function.h"
@@ -16,75 +17,7 @@
 
 namespace rs {
 namespace {
-
-// Which nodes and tets can hold what a mode looks for (thesis 4.5.3).
-enum class Interest { kAll, kIso, kAbove, kBelow };
-
-inline bool interesting(Interest k, float lo, float hi, float iso) {
-  switch (k) {
-    case Interest::kAll: return true;
-    case Interest::kIso: return lo <= iso && iso <= hi;
-    case Interest::kAbove: return hi >= iso;
-    case Interest::kBelow: return lo <= iso;
-  }
-  return true;
-}
-
-constexpr int kFaceCut = -1;  // the ray starts at a cut (near plane or clip box)
-constexpr int kFaceIso = 4;   // the hit is on the iso surface inside the tet
-// The rounding of sum s_i b_i admitted at a tet's exit, relative to sum |s_i b_i|: two
-// float ulps. On gen:tetcube:6 at 512x512 one ulp leaves 7 pinholes in the iso surface
-// (of 92 k pixels), two none, at the price of 6 pixels hit where the ray grazes the surface
-// without crossing it (depth error p99.9 3e-4 instead of 7e-5 tet sizes).
-constexpr float kIsoSlack = 1.2e-7f;
-constexpr int kStackSize = 96;
-// A face is parallel to a ray when |n . d| <= kParallel |n|_1 |d|_1: the ray turns towards
-// it by less than 1e-20 radians, so over any t a float can hold it stays within rounding of
-// its distance at t = 0 (hard case: directions with 1e-30 components, whose crossings
-// -beta / gamma at +-1e22 came out on a side by the rounding of beta alone).
-constexpr float kParallel = 1e-20f;
-// The rounding of beta = n . o + c, relative to |nx ox| + |ny oy| + |nz oz| + |c|: four
-// float operations, with a factor of two of margin. A ray parallel to a face lies inside
-// its half space when beta >= -that (hard case: rays exactly in a shared face, where beta is
-// +-1e-8 and rounding rejected the ray from one tet or both).
-constexpr float kPlaneRounding = 4.8e-7f;
-// Entry planes this close (in mean tet edges) tie: the ray enters through their common edge
-// or vertex (hitNormal). Far above float rounding of t (~1e-7 of the distance in tet sizes
-// at the meshes' scale), far below a tet.
-constexpr float kFaceTie = 1e-4f;
-// Tied hits whose unit normals differ by more than this in |cos| (0.8 degrees) meet at a
-// crease (shade).
-constexpr float kCreaseCos = 1e-4f;
-constexpr uint64_t kMaxSteps = 1u << 22;  // tets per ray in volume modes (a cycle guard)
-
-template <int W>
-struct Rays {
-  using F = simd::Float<W>;
-  F o[3], d[3], inv[3];
-  simd::Mask<W> dPos[3];  // d >= 0 (+0 counts as positive)
-  simd::Mask<W> dZero[3];
-  F dNorm1;               // |dx| + |dy| + |dz|
-  F parMax;               // kParallel |d|_1 times the mesh's largest face |n|_1 (a screen)
-  void setNorm(float maxFaceNorm1) {
-    dNorm1 = simd::abs(d[0]) + simd::abs(d[1]) + simd::abs(d[2]);
-    parMax = F(kParallel * maxFaceNorm1) * dNorm1;
-  }
-};
-
-// The child interval of a ray crossing the plane x[axis] = p: keep <= p (side 0) or >= p.
-template <int W>
-RS_INLINE void clipToPlane(const Rays<W>& r, int axis, float p, int side, simd::Float<W>& t0, simd::Float<W>& t1) {
-  using F = simd::Float<W>;
-  const F inf(kInfF);
-  const F tp = simd::select(r.dZero[axis],
-                            simd::select(side == 0 ? (r.o[axis] <= F(p)) : (r.o[axis] >= F(p)),
-                                         side == 0 ? inf : -inf, side == 0 ? -inf : inf),
-                            (F(p) - r.o[axis]) * r.inv[axis]);
-  // keep <= p: a ray going up leaves at tp; one going down enters at tp.
-  const simd::Mask<W> upper = side == 0 ? r.dPos[axis] : !r.dPos[axis];
-  t1 = simd::select(upper, simd::min(t1, tp), t1);
-  t0 = simd::select(upper, t0, simd::max(t0, tp));
-}
+using namespace tet;  // rays, tolerances (tet_rays.h)
 
 template <int W>
 class TetRenderer final : public ObjectRenderer {
@@ -722,34 +655,20 @@ class TetRenderer final : public ObjectRenderer {
   // The entry tets come from the packet traversal (SIMD over rays); the walk then goes
   // ray by ray, the four faces of a tet in one 4-wide operation (the record holds each
   // plane component of the four faces side by side: one aligned load each, 4.6.2).
-  // Volume mode composites the segments of a round (one tet per ray) together, eight rays
-  // in one vector (compositeRound): each ray's chain of table lookup, slab opacity and
-  // transmittance is short, but interleaved with the walk one ray at a time it was on the
-  // critical path of every step (volume took 2.2x MIP's time on the same walk).
+  // Volume mode composites a round's segments together (tet_composite.h).
   struct Lane {
     float first = kInfF, best = -kInfF, bestT = kInfF, sum = 0.0f;  // x-ray: first, sum; MIP: best
     bool lost = false;
     uint64_t steps = 0;
-  };
-  struct Composite {  // volume mode, per lane: transmittance, premultiplied colour, first hit
-    alignas(32) float tr[W], r[W], g[W], b[W], first[W];
-  };
-  struct Segments {  // volume mode: each ray's segment of the round, [t0, t1] from vin to vout
-    alignas(32) float t0[W], t1[W], vin[W], vout[W];
-    uint32_t bits = 0;  // the lanes with a segment
   };
 
   void march(const RayGen& gen, Setup& s, TileFragments& out) const {
     (void)gen;
     const float lo = float(lo_), inv = float(1.0 / (hi_ - lo_));
     Lane lanes[W];
-    Composite comp;
+    TetComposite<W> comp;
+    comp.clear();
     alignas(32) float dlen[W];
-    for (int lane = 0; lane < W; ++lane) {
-      comp.tr[lane] = 1.0f;
-      comp.r[lane] = comp.g[lane] = comp.b[lane] = 0.0f;
-      comp.first[lane] = kInfF;
-    }
     const bool volume = desc_.mode == RenderMode::kVolume;
     for (int lane = 0; lane < W; ++lane)
       dlen[lane] = std::sqrt(s.rays.d[0][lane] * s.rays.d[0][lane] + s.rays.d[1][lane] * s.rays.d[1][lane] +
@@ -811,10 +730,10 @@ class TetRenderer final : public ObjectRenderer {
         }
         // Volume: a round of one step per ray, then its segments composited together;
         // early termination after the composite, as right after each segment before.
-        Segments seg{};
+        TetSegments<W> seg{};
         int status[W];
         for (int k = 0; k < n; ++k) status[live[k]] = step<true>(walkers[live[k]], cx, &seg);
-        compositeRound(comp, seg, dlen, lo, inv);
+        compositeRound(table_, comp, seg, dlen, lo, inv);
         for (int k = 0; k < n;) {
           const int lane = live[k];
           int st = status[lane];
@@ -889,7 +808,7 @@ class TetRenderer final : public ObjectRenderer {
   // is the caller's (after the composite). The cycle guard then counts a step that also
   // ends the ray by opacity: a ray of 4 M tets is lost either way.
   template <bool kDefer>
-  RS_INLINE int step(Walker& w, const WalkContext& cx, Segments* seg) const {
+  RS_INLINE int step(Walker& w, const WalkContext& cx, TetSegments<W>* seg) const {
     using F4 = simd::Float<4>;
     using I4 = simd::Int<4>;
     alignas(16) static constexpr int32_t kIota[4] = {0, 1, 2, 3};
@@ -989,96 +908,6 @@ class TetRenderer final : public ObjectRenderer {
     st.sum += add;
   }
 
-  // Volume, emission-absorption: lane's segment [t0, t1] composited front to back, in
-  // sub-steps where the windowed value changes by more than 1/64 (most tets: one).
-  void compositeLane(Composite& c, int lane, float t0, float t1, float vin, float vout, float dlen, float lo,
-                     float inv) const {
-    if (!(c.tr[lane] > 0.0f)) return;
-    const float xin = (vin - lo) * inv, xout = (vout - lo) * inv;
-    const float dx = std::abs(xout - xin);
-    const int n = dx <= 1.0f / 64.0f ? 1 : std::clamp(int(std::ceil(dx * 64.0f)), 1, 16);
-    const float rn = n == 1 ? 1.0f : 1.0f / float(n);
-    const float len = (t1 - t0) * dlen * rn, dt = (t1 - t0) * rn;
-    for (int k = 0; k < n && c.tr[lane] > 0.0f; ++k) {
-      const float x = xin + (xout - xin) * ((float(k) + 0.5f) * rn);
-      const TransferTable::Entry e = table_.at(x);
-      const float alpha = slabOpacity(e.sigma * len);
-      if (alpha <= 0.0f) continue;
-      if (c.first[lane] == kInfF) c.first[lane] = t0 + dt * float(k);
-      const float w = c.tr[lane] * alpha;
-      c.r[lane] += w * e.r;
-      c.g[lane] += w * e.g;
-      c.b[lane] += w * e.b;
-      c.tr[lane] *= 1.0f - alpha;
-    }
-  }
-
-  // The round's segments composited: eight lanes in AVX2 vectors (the segments of one sub-
-  // step, the same formulas as compositeLane: TransferTable::at, slabOpacity), the rest
-  // (segments of several sub-steps, packets of 1 or 4 rays) lane by lane.
-  void compositeRound(Composite& c, const Segments& seg, const float* dlen, float lo, float inv) const {
-    uint32_t scalar = seg.bits;
-    if constexpr (W == 8) {
-      const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f), half = _mm256_set1_ps(0.5f);
-      const __m256 t0 = _mm256_load_ps(seg.t0), t1 = _mm256_load_ps(seg.t1);
-      const __m256 xin = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(seg.vin), _mm256_set1_ps(lo)), _mm256_set1_ps(inv));
-      const __m256 xout = _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(seg.vout), _mm256_set1_ps(lo)), _mm256_set1_ps(inv));
-      const __m256 dx = _mm256_sub_ps(xout, xin);
-      const __m256 adx = _mm256_andnot_ps(_mm256_set1_ps(-0.0f), dx);
-      __m256 tr = _mm256_load_ps(c.tr);
-      const int single = _mm256_movemask_ps(
-          _mm256_and_ps(_mm256_cmp_ps(adx, _mm256_set1_ps(1.0f / 64.0f), _CMP_LE_OQ), _mm256_cmp_ps(tr, zero, _CMP_GT_OQ)));
-      const uint32_t vec = seg.bits & uint32_t(single);
-      scalar &= ~uint32_t(single);
-      if (vec != 0) {
-        const __m256 x = _mm256_fmadd_ps(dx, half, xin);
-        // TransferTable::at: clamp (NaN to 0: max returns its second operand), an entry and
-        // the next as one 32-byte load per lane, the lerp, then a transpose.
-        const __m256 tu = _mm256_mul_ps(_mm256_min_ps(_mm256_max_ps(x, zero), one), _mm256_set1_ps(float(TransferTable::kSize - 1)));
-        const __m256i ti = _mm256_min_epi32(_mm256_cvttps_epi32(tu), _mm256_set1_epi32(TransferTable::kSize - 2));
-        const __m256 tf = _mm256_sub_ps(tu, _mm256_cvtepi32_ps(ti));
-        alignas(32) int32_t tis[8];
-        alignas(32) float tfs[8];
-        _mm256_store_si256(reinterpret_cast<__m256i*>(tis), ti);
-        _mm256_store_ps(tfs, tf);
-        const float* table = table_.data();
-        __m128 e[8];
-        for (int k = 0; k < 8; ++k) {
-          const __m256 pair = _mm256_loadu_ps(table + 4 * tis[k]);
-          const __m128 a = _mm256_castps256_ps128(pair), b = _mm256_extractf128_ps(pair, 1);
-          e[k] = _mm_fmadd_ps(_mm_sub_ps(b, a), _mm_set1_ps(tfs[k]), a);
-        }
-        _MM_TRANSPOSE4_PS(e[0], e[1], e[2], e[3]);
-        _MM_TRANSPOSE4_PS(e[4], e[5], e[6], e[7]);
-        const __m256 sigma = _mm256_set_m128(e[7], e[3]);
-        const __m256 len = _mm256_mul_ps(_mm256_sub_ps(t1, t0), _mm256_load_ps(dlen));
-        const __m256 alpha = volume_simd::slabOpacity8(_mm256_mul_ps(sigma, len));
-        const __m256 on = _mm256_and_ps(_mm256_castsi256_ps(laneMask8(vec)), _mm256_cmp_ps(alpha, zero, _CMP_GT_OQ));
-        if (_mm256_movemask_ps(on) != 0) {
-          const __m256 first = _mm256_load_ps(c.first);
-          const __m256 unset = _mm256_and_ps(on, _mm256_cmp_ps(first, _mm256_set1_ps(kInfF), _CMP_EQ_OQ));
-          _mm256_store_ps(c.first, _mm256_blendv_ps(first, t0, unset));
-          const __m256 w = _mm256_and_ps(_mm256_mul_ps(tr, alpha), on);
-          _mm256_store_ps(c.r, _mm256_fmadd_ps(w, _mm256_set_m128(e[4], e[0]), _mm256_load_ps(c.r)));
-          _mm256_store_ps(c.g, _mm256_fmadd_ps(w, _mm256_set_m128(e[5], e[1]), _mm256_load_ps(c.g)));
-          _mm256_store_ps(c.b, _mm256_fmadd_ps(w, _mm256_set_m128(e[6], e[2]), _mm256_load_ps(c.b)));
-          tr = _mm256_blendv_ps(tr, _mm256_mul_ps(tr, _mm256_sub_ps(one, alpha)), on);
-          _mm256_store_ps(c.tr, tr);
-        }
-      }
-    }
-    for (; scalar != 0; scalar &= scalar - 1) {
-      const int lane = __builtin_ctz(scalar);
-      compositeLane(c, lane, seg.t0[lane], seg.t1[lane], seg.vin[lane], seg.vout[lane], dlen[lane], lo, inv);
-    }
-  }
-  // All ones in the lanes of bits.
-  static __m256i laneMask8(uint32_t bits) {
-    const __m256i b = _mm256_set1_epi32(int(bits));
-    const __m256i m = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
-    return _mm256_cmpeq_epi32(_mm256_and_si256(b, m), m);
-  }
-
   std::shared_ptr<const TetMesh> mesh_;
   ObjectDesc desc_;
   std::vector<Light> lights_;
@@ -1098,20 +927,6 @@ class TetRenderer final : public ObjectRenderer {
 
 }  // namespace
 
-Box3d tetObjectBounds(const TetMesh& mesh, const ObjectDesc& desc) {
-  Box3d b = mesh.bounds();
-  if (desc.clipBox && !desc.meshClip) b = b.intersect(*desc.clipBox);
-  return b;
-}
-
-std::shared_ptr<const TetAccel> tetAccelFor(const std::shared_ptr<const TetMesh>& mesh, const std::string& fieldName,
-                                            AccelCache& cache) {
-  const MeshField& field = mesh->field(fieldName);
-  const std::string name = std::string(TetAccel::kName) + " " + mesh->source + " field " + field.name;
-  return cache.get<TetAccel>(std::shared_ptr<const void>(mesh), &field, 0, name,
-                             [&] { return TetAccel::build(*mesh, field, mesh->bounds().lo); });
-}
-
 namespace {
 
 // The factory of this ISA's compilation (kernel_isa.h); makeTetRenderer dispatches to it.
@@ -1129,16 +944,6 @@ std::unique_ptr<ObjectRenderer> tetRenderer(std::shared_ptr<const TetMesh> mesh,
 }
 
 }  // namespace
-
-std::unique_ptr<ObjectRenderer> makeTetRenderer(std::shared_ptr<const TetMesh> mesh, const ObjectDesc& desc,
-                                                const std::vector<Light>& lights, AccelCache& cache) {
-  if (desc.accel != AccelKind::kAuto)
-    throw errorf("accel '", accelName(desc.accel), "' is for grids; tet meshes use their skd-tree (accel auto)");
-  if (desc.mipLevels != 0) throw Error("mip_levels is for grids; tet MIP is exact");
-  if (desc.timeStep != 0) throw errorf("meshes have one time step; 'time' ", desc.timeStep, " does not exist");
-  if (!desc.colorField.empty()) mesh->field(desc.colorField);
-  return makeTetRenderer(mesh, desc, lights, tetAccelFor(mesh, desc.field, cache));
-}
 
 }  // namespace rs
 
