@@ -76,6 +76,34 @@ inline __m256 slabOpacity8(__m256 x) {
   return _mm256_blendv_ps(e, s, _mm256_cmp_ps(x, _mm256_set1_ps(0.125f), _CMP_LT_OQ));
 }
 
+// TransferTable::at for eight lanes: x clamped to [0, 1] (NaN to 0: max returns its second
+// operand), linear between entries. An entry and the next are 8 consecutive floats (r, g,
+// b, sigma twice): one load per lane, the lerp per lane, then a transpose to r, g, b, sigma
+// of the eight lanes (cheaper than eight gathers; the same formula, so the same values).
+struct TfEntries8 {
+  __m256 r, g, b, sigma;
+};
+inline TfEntries8 transferEntries8(const float* table, __m256 x) {
+  const __m256 tu = _mm256_mul_ps(_mm256_min_ps(_mm256_max_ps(x, _mm256_setzero_ps()), _mm256_set1_ps(1.0f)),
+                                  _mm256_set1_ps(float(TransferTable::kSize - 1)));
+  const __m256i ti = _mm256_min_epi32(_mm256_cvttps_epi32(tu), _mm256_set1_epi32(TransferTable::kSize - 2));
+  const __m256 tf = _mm256_sub_ps(tu, _mm256_cvtepi32_ps(ti));
+  alignas(32) int32_t tis[8];
+  alignas(32) float tfs[8];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(tis), ti);
+  _mm256_store_ps(tfs, tf);
+  __m128 e[8];
+  for (int k = 0; k < 8; ++k) {
+    const __m256 pair = _mm256_loadu_ps(table + 4 * tis[k]);
+    const __m128 a = _mm256_castps256_ps128(pair), b = _mm256_extractf128_ps(pair, 1);
+    e[k] = _mm_fmadd_ps(_mm_sub_ps(b, a), _mm_set1_ps(tfs[k]), a);
+  }
+  _MM_TRANSPOSE4_PS(e[0], e[1], e[2], e[3]);
+  _MM_TRANSPOSE4_PS(e[4], e[5], e[6], e[7]);
+  return {_mm256_set_m128(e[4], e[0]), _mm256_set_m128(e[5], e[1]), _mm256_set_m128(e[6], e[2]),
+          _mm256_set_m128(e[7], e[3])};
+}
+
 // What one ray has gathered so far.
 struct RayColor {
   float tr = 1.0f, r = 0.0f, g = 0.0f, b = 0.0f, first = std::numeric_limits<float>::infinity();
@@ -153,8 +181,6 @@ struct UniformVolumeSampler {
   bool span(const int32_t boxLo[3], const int32_t boxHi[3], const float o[3], const float d[3], float t0, float h,
             float n, float f, RayColor& c) const {
     const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
-    const __m256 kLast = _mm256_set1_ps(float(TransferTable::kSize - 1));
-    const __m256i kLastI = _mm256_set1_epi32(TransferTable::kSize - 2);
     for (float m = std::ceil((n - t0) / h - 0.5f);; m += 8.0f) {
       const Samples smp = samples(boxLo, boxHi, o, d, t0, h, f, m);
       const int activeBits = smp.activeBits;
@@ -187,32 +213,13 @@ struct UniformVolumeSampler {
         gg = _mm256_i32gather_ps(pre, _mm256_add_epi32(e, _mm256_set1_epi32(1)), 4);
         bb = _mm256_i32gather_ps(pre, _mm256_add_epi32(e, _mm256_set1_epi32(2)), 4);
       } else {
-        // TransferTable::at: clamp (NaN to 0), linear between entries. An entry and the next
-        // are 8 consecutive floats (r, g, b, sigma twice): one load per lane, the lerp per
-        // lane, then a transpose to r, g, b, sigma of the eight lanes (cheaper than eight
-        // gathers; the same formula, so the same values).
-        const __m256 tu = _mm256_mul_ps(_mm256_min_ps(_mm256_max_ps(x, zero), one), kLast);
-        const __m256i ti = _mm256_min_epi32(_mm256_cvttps_epi32(tu), kLastI);
-        const __m256 tf = _mm256_sub_ps(tu, _mm256_cvtepi32_ps(ti));
-        alignas(32) int32_t tis[8];
-        alignas(32) float tfs[8];
-        _mm256_store_si256(reinterpret_cast<__m256i*>(tis), ti);
-        _mm256_store_ps(tfs, tf);
-        __m128 e[8];
-        for (int k = 0; k < 8; ++k) {
-          const __m256 pair = _mm256_loadu_ps(table + 4 * tis[k]);
-          const __m128 a = _mm256_castps256_ps128(pair), b = _mm256_extractf128_ps(pair, 1);
-          e[k] = _mm_fmadd_ps(_mm_sub_ps(b, a), _mm_set1_ps(tfs[k]), a);
-        }
-        _MM_TRANSPOSE4_PS(e[0], e[1], e[2], e[3]);
-        _MM_TRANSPOSE4_PS(e[4], e[5], e[6], e[7]);
-        const __m256 sigma = _mm256_set_m128(e[7], e[3]);
-        alpha = slabOpacity8(_mm256_mul_ps(sigma, _mm256_set1_ps(step)));
+        const TfEntries8 e = transferEntries8(table, x);
+        alpha = slabOpacity8(_mm256_mul_ps(e.sigma, _mm256_set1_ps(step)));
         alpha = _mm256_and_ps(alpha, _mm256_and_ps(valid, _mm256_cmp_ps(alpha, zero, _CMP_GT_OQ)));
         if (_mm256_movemask_ps(_mm256_cmp_ps(alpha, zero, _CMP_GT_OQ)) == 0) continue;
-        rr = _mm256_set_m128(e[4], e[0]);
-        gg = _mm256_set_m128(e[5], e[1]);
-        bb = _mm256_set_m128(e[6], e[2]);
+        rr = e.r;
+        gg = e.g;
+        bb = e.b;
       }
       int lanes = _mm256_movemask_ps(_mm256_cmp_ps(alpha, zero, _CMP_GT_OQ));
       alignas(32) float al[8], ra[8], ga[8], ba[8], ta[8];

@@ -74,7 +74,7 @@ inline void compositeLane(const TransferTable& table, TetComposite<W>& c, int la
 // step, the same formulas as compositeLane: TransferTable::at, slabOpacity), the rest
 // (segments of several sub-steps, packets of 1 or 4 rays) lane by lane.
 template <int W>
-inline void compositeRound(const TransferTable& table_, TetComposite<W>& c, const TetSegments<W>& seg,
+inline void compositeRound(const TransferTable& table, TetComposite<W>& c, const TetSegments<W>& seg,
                            const float* dlen, float lo, float inv) {
   uint32_t scalar = seg.bits;
   if constexpr (W == 8) {
@@ -91,36 +91,18 @@ inline void compositeRound(const TransferTable& table_, TetComposite<W>& c, cons
     scalar &= ~uint32_t(single);
     if (vec != 0) {
       const __m256 x = _mm256_fmadd_ps(dx, half, xin);
-      // TransferTable::at: clamp (NaN to 0: max returns its second operand), an entry and
-      // the next as one 32-byte load per lane, the lerp, then a transpose.
-      const __m256 tu = _mm256_mul_ps(_mm256_min_ps(_mm256_max_ps(x, zero), one), _mm256_set1_ps(float(TransferTable::kSize - 1)));
-      const __m256i ti = _mm256_min_epi32(_mm256_cvttps_epi32(tu), _mm256_set1_epi32(TransferTable::kSize - 2));
-      const __m256 tf = _mm256_sub_ps(tu, _mm256_cvtepi32_ps(ti));
-      alignas(32) int32_t tis[8];
-      alignas(32) float tfs[8];
-      _mm256_store_si256(reinterpret_cast<__m256i*>(tis), ti);
-      _mm256_store_ps(tfs, tf);
-      const float* entries = table_.data();
-      __m128 e[8];
-      for (int k = 0; k < 8; ++k) {
-        const __m256 pair = _mm256_loadu_ps(entries + 4 * tis[k]);
-        const __m128 a = _mm256_castps256_ps128(pair), b = _mm256_extractf128_ps(pair, 1);
-        e[k] = _mm_fmadd_ps(_mm_sub_ps(b, a), _mm_set1_ps(tfs[k]), a);
-      }
-      _MM_TRANSPOSE4_PS(e[0], e[1], e[2], e[3]);
-      _MM_TRANSPOSE4_PS(e[4], e[5], e[6], e[7]);
-      const __m256 sigma = _mm256_set_m128(e[7], e[3]);
+      const volume_simd::TfEntries8 e = volume_simd::transferEntries8(table.data(), x);
       const __m256 len = _mm256_mul_ps(_mm256_sub_ps(t1, t0), _mm256_load_ps(dlen));
-      const __m256 alpha = volume_simd::slabOpacity8(_mm256_mul_ps(sigma, len));
+      const __m256 alpha = volume_simd::slabOpacity8(_mm256_mul_ps(e.sigma, len));
       const __m256 on = _mm256_and_ps(_mm256_castsi256_ps(laneMask8(vec)), _mm256_cmp_ps(alpha, zero, _CMP_GT_OQ));
       if (_mm256_movemask_ps(on) != 0) {
         const __m256 first = _mm256_load_ps(c.first);
         const __m256 unset = _mm256_and_ps(on, _mm256_cmp_ps(first, _mm256_set1_ps(kInfF), _CMP_EQ_OQ));
         _mm256_store_ps(c.first, _mm256_blendv_ps(first, t0, unset));
         const __m256 w = _mm256_and_ps(_mm256_mul_ps(tr, alpha), on);
-        _mm256_store_ps(c.r, _mm256_fmadd_ps(w, _mm256_set_m128(e[4], e[0]), _mm256_load_ps(c.r)));
-        _mm256_store_ps(c.g, _mm256_fmadd_ps(w, _mm256_set_m128(e[5], e[1]), _mm256_load_ps(c.g)));
-        _mm256_store_ps(c.b, _mm256_fmadd_ps(w, _mm256_set_m128(e[6], e[2]), _mm256_load_ps(c.b)));
+        _mm256_store_ps(c.r, _mm256_fmadd_ps(w, e.r, _mm256_load_ps(c.r)));
+        _mm256_store_ps(c.g, _mm256_fmadd_ps(w, e.g, _mm256_load_ps(c.g)));
+        _mm256_store_ps(c.b, _mm256_fmadd_ps(w, e.b, _mm256_load_ps(c.b)));
         tr = _mm256_blendv_ps(tr, _mm256_mul_ps(tr, _mm256_sub_ps(one, alpha)), on);
         _mm256_store_ps(c.tr, tr);
       }
@@ -128,7 +110,7 @@ inline void compositeRound(const TransferTable& table_, TetComposite<W>& c, cons
   }
   for (; scalar != 0; scalar &= scalar - 1) {
     const int lane = __builtin_ctz(scalar);
-    compositeLane(table_, c, lane, seg.t0[lane], seg.t1[lane], seg.vin[lane], seg.vout[lane], dlen[lane], lo, inv);
+    compositeLane(table, c, lane, seg.t0[lane], seg.t1[lane], seg.vin[lane], seg.vout[lane], dlen[lane], lo, inv);
   }
 }
 
