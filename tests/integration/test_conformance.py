@@ -33,6 +33,16 @@ def server_schema():
         return json.load(f)
 
 
+async def sphere_in_16_tiles(c):
+    """hello, a sphere at 64x64 in 16-pixel tiles (the corner tiles empty), full frames only;
+    returns the first frame."""
+    await c.hello()
+    await c.open({"objects": [{"data": "gen:sphere:16", "iso": 0.9}]}, (64, 64))
+    await c.send({"type": "set_stream", "tile_size": 16, "progressive": False, "target_fps": 0})
+    await c.recv_json({"stream"})
+    return await c.render(IDENT, PROJ, (64, 64), seq=1)
+
+
 class Conformance(unittest.TestCase):
     MAX_FPS = 20
 
@@ -70,11 +80,7 @@ class Conformance(unittest.TestCase):
         """`request_frame` `all`: every tile, the empty ones (flag bit 0) included."""
         async def go():
             async with self.client() as c:
-                await c.hello()
-                await c.open({"objects": [{"data": "gen:sphere:16", "iso": 0.9}]}, (64, 64))
-                await c.send({"type": "set_stream", "tile_size": 16, "progressive": False, "target_fps": 0})
-                await c.recv_json({"stream"})
-                first = await c.render(IDENT, PROJ, (64, 64), seq=1)
+                first = await sphere_in_16_tiles(c)
                 await c.send({"type": "request_frame", "all": True})
                 header = await c.recv_json({"frame"})
                 flags = []
@@ -100,11 +106,7 @@ class Conformance(unittest.TestCase):
         picture (every non-empty tile again)."""
         async def go():
             async with self.client() as c:
-                await c.hello()
-                await c.open({"objects": [{"data": "gen:sphere:16", "iso": 0.9}]}, (64, 64))
-                await c.send({"type": "set_stream", "tile_size": 16, "progressive": False, "target_fps": 0})
-                await c.recv_json({"stream"})
-                first = await c.render(IDENT, PROJ, (64, 64), seq=1)
+                first = await sphere_in_16_tiles(c)
                 await c.send({"type": "set_stream", "depth": "none"})
                 refused = await c.recv_json({"error"})
                 await c.send({"type": "set_stream"})
