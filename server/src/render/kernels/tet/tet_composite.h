@@ -85,8 +85,8 @@ inline void compositeRound(const TransferTable& table, TetComposite<W>& c, const
     const __m256 dx = _mm256_sub_ps(xout, xin);
     const __m256 adx = _mm256_andnot_ps(_mm256_set1_ps(-0.0f), dx);
     __m256 tr = _mm256_load_ps(c.tr);
-    const int single = _mm256_movemask_ps(
-        _mm256_and_ps(_mm256_cmp_ps(adx, _mm256_set1_ps(1.0f / 64.0f), _CMP_LE_OQ), _mm256_cmp_ps(tr, zero, _CMP_GT_OQ)));
+    const __m256 oneStep = _mm256_cmp_ps(adx, _mm256_set1_ps(1.0f / 64.0f), _CMP_LE_OQ);
+    const int single = _mm256_movemask_ps(_mm256_and_ps(oneStep, _mm256_cmp_ps(tr, zero, _CMP_GT_OQ)));
     const uint32_t vec = seg.bits & uint32_t(single);
     scalar &= ~uint32_t(single);
     if (vec != 0) {
