@@ -13,6 +13,17 @@ inline void TetRenderer<W>::setTieTolerance(Setup& s) const {
 }
 
 template <int W>
+inline void TetRenderer<W>::cullToMesh(Setup& s) const {
+  s.cull0 = s.cut0;
+  s.cull1 = s.cut1;
+  setTieTolerance(s);
+  for (int a = 0; a < 3; ++a) {
+    clipToPlane(s.rays, a, meshLo_[a], 1, s.cull0, s.cull1);
+    clipToPlane(s.rays, a, meshHi_[a], 0, s.cull0, s.cull1);
+  }
+}
+
+template <int W>
 inline bool TetRenderer<W>::setup(const RayGen& gen, const RayPacket<W>& p, TileFragments& out, Setup& s) const {
   s.rays.o[0] = p.ox;
   s.rays.o[1] = p.oy;
@@ -45,13 +56,7 @@ inline bool TetRenderer<W>::setup(const RayGen& gen, const RayPacket<W>& p, Tile
       s.cut1 = simd::min(s.cut1, t1);
     }
   }
-  s.cull0 = s.cut0;
-  s.cull1 = s.cut1;
-  setTieTolerance(s);
-  for (int a = 0; a < 3; ++a) {
-    clipToPlane(s.rays, a, meshLo_[a], 1, s.cull0, s.cull1);
-    clipToPlane(s.rays, a, meshHi_[a], 0, s.cull0, s.cull1);
-  }
+  cullToMesh(s);
   s.active = p.active & (s.cull0 <= s.cull1);
   uint32_t n = 0;
   for (int lane = 0; lane < W; ++lane) n += p.active[lane];
@@ -284,13 +289,7 @@ inline bool TetRenderer<W>::occluded(const Vec3f& start, const Vec3f& dir) const
       clipToPlane(s.rays, a, clipLo_[a], 1, s.cut0, s.cut1);
       clipToPlane(s.rays, a, clipHi_[a], 0, s.cut0, s.cut1);
     }
-  s.cull0 = s.cut0;
-  s.cull1 = s.cut1;
-  setTieTolerance(s);
-  for (int a = 0; a < 3; ++a) {
-    clipToPlane(s.rays, a, meshLo_[a], 1, s.cull0, s.cull1);
-    clipToPlane(s.rays, a, meshHi_[a], 0, s.cull0, s.cull1);
-  }
+  cullToMesh(s);
   M lane0(false);
   lane0.set(0, true);
   s.active = lane0 & (s.cull0 <= s.cull1);

@@ -128,6 +128,8 @@ class TetRenderer final : public ObjectRenderer {
     size_t pixel[W];
   };
   void setTieTolerance(Setup& s) const;
+  // The culling interval: the cut interval [cut0, cut1] inside the mesh box; and tieTol.
+  void cullToMesh(Setup& s) const;
 
   bool setup(const RayGen& gen, const RayPacket<W>& p, TileFragments& out, Setup& s) const;
 
