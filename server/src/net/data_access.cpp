@@ -2,8 +2,6 @@
 
 #include <algorithm>
 #include <filesystem>
-#include <utility>
-#include <vector>
 
 #include "data/generators/generators.h"
 #include "render/scene_json.h"
@@ -51,14 +49,15 @@ void replaceAll(std::string& s, const std::string& from, const std::string& to) 
 }  // namespace
 
 std::string DataAccess::hidePaths(std::string message) const {
-  // Longer prefixes first: the scenes folder may lie inside the data root or the other way.
-  std::vector<std::pair<std::string, std::string>> prefixes = {{root_, "<data root>"}, {scenesDir_, "<scenes>"}};
-  if (prefixes[1].first.size() > prefixes[0].first.size()) std::swap(prefixes[0], prefixes[1]);
-  for (const auto& [dir, name] : prefixes) {
-    if (dir.empty() || dir == "/") continue;
-    replaceAll(message, dir + "/", name == "<data root>" ? "" : name + "/");
+  const auto hide = [&](const std::string& dir, const std::string& inside, const std::string& name) {
+    if (dir.empty() || dir == "/") return;
+    replaceAll(message, dir + "/", inside);
     replaceAll(message, dir, name);
-  }
+  };
+  // The longer folder first: the scenes folder may lie inside the data root or around it.
+  if (scenesDir_.size() > root_.size()) hide(scenesDir_, "<scenes>/", "<scenes>");
+  hide(root_, "", "<data root>");
+  hide(scenesDir_, "<scenes>/", "<scenes>");
   return message;
 }
 

@@ -83,8 +83,8 @@ json errorJson(const std::string& code, const std::string& message, const std::s
 
 void Session::sendError(const std::string& code, const std::string& message, const std::string& field,
                         const std::string& request) {
-  ++ctx_.metrics.errors;
-  sendJson(errorJson(code, ctx_.access.hidePaths(message), field, request));
+  std::lock_guard<std::mutex> lock(mutex_);
+  sendErrorLocked(code, message, field, request);
 }
 
 void Session::sendErrorLocked(const std::string& code, const std::string& message, const std::string& field,
@@ -343,9 +343,10 @@ void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
     if (auto v = j.optString("depth_compression"); v && !parseCompression(*v, s.depthCompression))
       throw ProtocolError("invalid_field", "depth_compression: '" + *v + "' is not one of deflate, zstd, none",
                           "depth_compression");
-    if (const char* why = streamSettingsProblem(s))
-      throw ProtocolError("invalid_field", std::string(j.has("depth") ? "depth: " : "color: ") + why,
-                          j.has("depth") ? "depth" : "color");
+    if (const char* why = streamSettingsProblem(s)) {
+      const std::string field = j.has("depth") ? "depth" : "color";
+      throw ProtocolError("invalid_field", field + ": " + why, field);
+    }
     progressive = j.optBool("progressive").value_or(progressive);
     const int before = interpolation;
     interpolation = int(j.optInteger("screen_interpolation", 0, 255).value_or(interpolation));
