@@ -105,13 +105,13 @@ try {
       requestAnimationFrame(step);
     });
     await orbitFor(warmup);
-    const r0 = rs.stats.framesReceived, seq0 = rs.state.seq, bytes0 = rs.app.conn.bytesReceived, draws0 = rs.app.draws;
+    const r0 = rs.stats.framesReceived, seq0 = rs.state.seq, bytes0 = rs.bytesReceived, draws0 = rs.draws;
     const t0 = performance.now();
     const ticks = await orbitFor(seconds);
     const t1 = performance.now();
     const received = rs.stats.framesReceived - r0;
-    const bytes = rs.app.conn.bytesReceived - bytes0;
-    const draws = rs.app.draws - draws0;
+    const bytes = rs.bytesReceived - bytes0;
+    const draws = rs.draws - draws0;
     // The frames in flight arrive and are shown; the camera rests.
     await new Promise((r) => setTimeout(r, 1500));
     const records = rs.records.filter((r) => r.arrivedAt >= t0 && r.arrivedAt < t1);
@@ -178,10 +178,10 @@ try {
       const rs = window.raystream;
       rs.setParticles(count);
       await new Promise((res) => setTimeout(res, 1500));
-      const d0 = rs.app.draws;
+      const d0 = rs.draws;
       const t0 = performance.now();
       await new Promise((res) => setTimeout(res, 4000));
-      const fps = (rs.app.draws - d0) / ((performance.now() - t0) / 1000);
+      const fps = (rs.draws - d0) / ((performance.now() - t0) / 1000);
       rs.setAnimate(false);
       const stepMs = rs.timeSteps(5);
       const drawMs = rs.timeDraws(5);

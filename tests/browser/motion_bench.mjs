@@ -78,8 +78,8 @@ async function dragRun(page, box, mode, o, outDir) {
   await page.evaluate((everyMs) => {
     const rs = window.raystream;
     const st = {
-      samples: [], t0: performance.now(), draws0: rs.app.draws, received0: rs.stats.framesReceived,
-      committed0: rs.app.pipeline.framesCommitted, displayed0: rs.app.framesDisplayed, seq0: rs.state.seq, scales: {},
+      samples: [], t0: performance.now(), draws0: rs.draws, received0: rs.stats.framesReceived,
+      committed0: rs.app.pipeline.framesCommitted, displayed0: rs.stats.framesDisplayed, seq0: rs.state.seq, scales: {},
       records0: rs.records.length,
     };
     window.__drag = st;
@@ -118,8 +118,8 @@ async function dragRun(page, box, mode, o, outDir) {
     const scales = {};
     for (const r of recs) scales[r.quality] = (scales[r.quality] ?? 0) + 1;
     return {
-      elapsedS, draws: rs.app.draws - st.draws0, received: rs.stats.framesReceived - st.received0,
-      committed: rs.app.pipeline.framesCommitted - st.committed0, displayed: rs.app.framesDisplayed - st.displayed0,
+      elapsedS, draws: rs.draws - st.draws0, received: rs.stats.framesReceived - st.received0,
+      committed: rs.app.pipeline.framesCommitted - st.committed0, displayed: rs.stats.framesDisplayed - st.displayed0,
       cameras: rs.state.seq - st.seq0, samples: st.samples, qualities: scales,
       latency: recs.map((r) => r.latencyMs).filter((x) => x !== undefined),
     };
@@ -133,7 +133,7 @@ async function dragRun(page, box, mode, o, outDir) {
   // Each sample's camera (and its coarse frame's) at rest: the full frame to compare with.
   const restAt = async (view, name) => {
     await page.evaluate((v) => window.raystream.pinCamera(v.modelview, v.projection), view);
-    await page.waitForFunction(() => window.raystream.app.lastDrawnView && window.raystream.state.seq > 0, null, { timeout: 10000 });
+    await page.waitForFunction(() => window.raystream.drawnView && window.raystream.state.seq > 0, null, { timeout: 10000 });
     await sleep(20);
     await waitResting(page, semi);
     return page.evaluate((n) => window.raystream.snapshot(n), name);

@@ -12,6 +12,12 @@
 //     draw the local geometry and composite the server layer (cut at our bound) over it.
 //     While the camera moved and the server's frame is not there yet, the last frame is
 //     reprojected.
+//
+// State: what the viewer chooses about the page's own picture is in `settings`
+// (observable; the App subscribes and redraws or rebuilds the local geometry); render
+// parameters go to the server through one ParamsQueue (set_params); what the server
+// confirmed (params, stream, playing) is read-only outside. What only tests read (draws,
+// bounds sent, the last picture's camera) is dispatched as signals that the test hook counts.
 import { Connection, WorkerConnection, type ConnectionEvents, type SessionConnection } from './protocol/connection';
 import {
   describeError, helloMsg, kDefaultColormap, kSemiTransparentModes, setCameraMsg, setParamsMsg, valueColoring,
@@ -25,12 +31,15 @@ import { OrbitCamera, type Bounds } from './math/orbit_camera';
 import type { ViewCamera } from './math/view_camera';
 import type { Vec3 } from './math/mat4';
 import type { ProjectionKind } from './math/depth';
-import { ServerLayer, texelOfPixel, type ShownFrame } from './render/server_layer';
+import { ServerLayer, type ShownFrame } from './render/server_layer';
 import { FramePipeline, streamCodecs, type FrameTiming } from './render/frame_pipeline';
 import { Overlays, type OverlayOptions } from './render/overlays';
 import { ParticleSystem, decodeBase64 } from './render/particles';
 import { LocalDepth } from './render/local_depth';
 import { GpuTimer } from './gl/gpu_timer';
+import { Signal, watchAll, type Subscribable } from './state/settings';
+import { ViewSettings } from './state/view_settings';
+import { ParamsQueue } from './state/params_queue';
 
 export interface FrameRecord extends FrameTiming {
   /** GPU (or CPU) time of the first merge / composite pass that showed this frame. */
@@ -70,13 +79,19 @@ export interface AppEvents {
   onPlaying?(m: PlayingMsg): void;
 }
 
-export interface ProbeResult {
-  x: number;
-  y: number;
-  server: { rgba: number[]; depth: number } | null;
-  local: { rgba: number[]; depth: number };
-  final: number[];
-  frame: number | null;
+/** A picture drawn into the canvas: by the frame loop, or on request (probes, snapshots). */
+export interface DrawnPicture {
+  view: ViewCamera;
+  /** How the server layer was drawn (the ServerLayer's kind: merge, reprojection, ...). */
+  kind: string;
+  byFrameLoop: boolean;
+}
+
+/** A depth bound: computed (depth, rows from the top), then possibly sent (bytes). */
+export interface BoundEvent {
+  seq: number;
+  depth: Float32Array;
+  bytes?: number;
 }
 
 const kMaxRecords = 4000;
@@ -88,39 +103,35 @@ export class App {
   readonly gl: WebGL2RenderingContext;
   readonly layer: ServerLayer;
   readonly pipeline: FramePipeline;
-  readonly overlays: Overlays;
   readonly particles: ParticleSystem;
-  readonly localDepth: LocalDepth<BoundTag>;
+  /** The viewer's choices for the page's own picture (the controls and the test hook set them). */
+  readonly settings = new ViewSettings();
+  private readonly overlays: Overlays;
+  private readonly localDepth: LocalDepth<BoundTag>;
   private readonly timer: GpuTimer;
-  conn: SessionConnection | null = null;
-  /** Where tiles are decoded: the session worker, or the main thread (?decode=main). */
-  decodeOn: 'worker' | 'main';
+  private conn: SessionConnection | null = null;
+  private decoding: 'worker' | 'main';
 
-  welcome: WelcomeMsg | null = null;
-  opened: OpenedMsg | null = null;
-  summary: SummaryMsg | null = null;
-  summarySupported = true;
-  camera: OrbitCamera | null = null;
-  /** What the server has for object `objectIndex` (confirmed by `params`). */
-  params: ObjectParams = {};
-  private pendingParams: ObjectParams[] = [];
-  private paramWaiters: { resolve: () => void; reject: (e: Error) => void }[] = [];
-  stream: StreamSettings = {};
-  objectIndex = 0;
-  background: Vec3 = [0, 0, 0];
-  fixedViewport: [number, number] | null = null;
-
-  /** The scene name last opened (welcome.scenes). */
-  sceneName: string | null = null;
-  seq = 0;
+  private welcome: WelcomeMsg | null = null;
+  private openedMsg: OpenedMsg | null = null;
+  private summaryMsg: SummaryMsg | null = null;
+  private summaryAvailable = true;
+  private camera: OrbitCamera | null = null;
+  /** What the server has for object `object` (confirmed by `params`). */
+  private confirmed: ObjectParams = {};
+  /** The one way set_params goes out. */
+  private readonly paramsQueue = new ParamsQueue((p, object) => this.sendParams(p, object));
+  private streamSettings: StreamSettings = {};
+  private object = 0;
+  private backgroundRgb: Vec3 = [0, 0, 0];
+  private fixedViewport: [number, number] | null = null;
+  private openedScene: string | null = null;
+  private cameraSeq = 0;
   private sentCameraVersion = -1;
   private sentView: ViewCamera | null = null;
   private readonly cameraSentAt = new Map<number, number>();
-  /** The camera drawn last (tests and benchmarks read it). */
-  lastDrawnView: ViewCamera | null = null;
 
-  boundEnabled = true;
-  boundSupported = true;
+  private boundSupported = true;
   private boundInFlight: { seq: number; at: number } | null = null;
   private boundGeometryVersion = -1;
   /** The newest camera whose bound is still to be read back, if any. */
@@ -130,31 +141,38 @@ export class App {
   private boundChain: Promise<void> = Promise.resolve();
   /** Bumped when bounds in flight no longer apply (new scene, bound off). */
   private boundGeneration = 0;
-  boundActive = false;
-  boundsSent = 0;
-  boundBytes = 0;
-  /** Bumped when local opaque geometry changes (particles moved, box or clip box). */
-  geometryVersion = 0;
-
-  animateParticles = true;
-  overlay: OverlayOptions = {
-    showBox: true, showAxes: true, clipBox: null, colormap: kDefaultColormap, window: [0, 1], showColorBar: true, showScaleBar: true,
+  private boundActive = false;
+  /** Bumped when local opaque geometry changes (particles moved, box, axes, trails, clip box). */
+  private geometryVersion = 0;
+  /** Bumped when only the screen overlays change (colour bar, scale bar). */
+  private screenVersion = 0;
+  /** What the server's params set for the overlays: colour bar and clip box. */
+  private readonly legend: { colormap: Colormap; window: [number, number]; clipBox: Bounds | null } = {
+    colormap: kDefaultColormap, window: [0, 1], clipBox: null,
   };
-  showTrails = true;
 
-  errors: string[] = [];
-  records: FrameRecord[] = [];
+  private records: FrameRecord[] = [];
   private recordByFrame = new Map<number, FrameRecord>();
-  framesDisplayed = 0;
+  private framesDisplayed = 0;
   private lastDrawnFrame = -1;
   private lastTick = 0;
   private fpsTimes: number[] = [];
   private bytesWindow: [number, number][] = [];
   private lastLatency = 0;
   private particleStepMs = 0;
-  lastDrawKind = 'none';
+  private lastDrawKind = 'none';
   private running = false;
   private frameWaiters: { pred: (f: ShownFrame) => boolean; resolve: (f: ShownFrame) => void }[] = [];
+
+  private readonly drawnSignal = new Signal<[DrawnPicture]>();
+  private readonly boundSignal = new Signal<[BoundEvent]>();
+  private readonly errorSignal = new Signal<[string]>();
+  /** Each picture drawn into the canvas. */
+  readonly drawn: Subscribable<[DrawnPicture]> = this.drawnSignal;
+  /** Each depth bound computed, and again when sent. */
+  readonly boundEvents: Subscribable<[BoundEvent]> = this.boundSignal;
+  /** Each error reported (also shown through events.onError). */
+  readonly errorReported: Subscribable<[string]> = this.errorSignal;
 
   constructor(readonly canvas: HTMLCanvasElement, private readonly events: AppEvents = {}) {
     const gl = canvas.getContext('webgl2', { antialias: false, alpha: false, depth: true, premultipliedAlpha: true, preserveDrawingBuffer: false });
@@ -170,12 +188,54 @@ export class App {
     // results is a synchronous round trip to the GPU process every frame.
     this.timer = new GpuTimer(gl, query.get('gputimer') === '1');
     const onMain = query.get('decode') === 'main' || query.get('inflate') === 'stream' || typeof Worker === 'undefined';
-    this.decodeOn = onMain ? 'main' : 'worker';
+    this.decoding = onMain ? 'main' : 'worker';
     const decoder = new MainThreadDecoder(query.get('inflate') === 'stream' ? streamCodecs : undefined);
     this.pipeline = new FramePipeline(this.layer, decoder, {
       onCommit: (shown, timing) => this.onCommit(shown, timing),
       onError: (text) => this.reportError(text),
     });
+    this.watchSettings();
+  }
+
+  /** What each setting changes: the local geometry (redraw, and a new bound at rest), or only the screen. */
+  private watchSettings(): void {
+    const s = this.settings;
+    s.particleCount.subscribe((n) => {
+      this.particles.setCount(n);
+      this.geometryVersion++;
+    });
+    watchAll([s.showBox, s.showAxes, s.showTrails], () => { this.geometryVersion++; });
+    watchAll([s.showColorBar, s.showScaleBar], () => { this.screenVersion++; });
+    // animateParticles and depthBound are read each frame (drawKey, maybeSendCamera).
+  }
+
+  // ---- What the rest of the page reads ------------------------------------------------
+
+  get opened(): OpenedMsg | null { return this.openedMsg; }
+  get summary(): SummaryMsg | null { return this.summaryMsg; }
+  /** False once the server refused get_summary (an older server). */
+  get summarySupported(): boolean { return this.summaryAvailable; }
+  /** What the server has for the open object (confirmed by `params`). */
+  get params(): Readonly<ObjectParams> { return this.confirmed; }
+  get stream(): Readonly<StreamSettings> { return this.streamSettings; }
+  get playing(): boolean { return this.playingNow; }
+  /** The object the controls edit (index into opened.objects). */
+  get objectIndex(): number { return this.object; }
+  get background(): Readonly<Vec3> { return this.backgroundRgb; }
+  /** The scene name last opened (welcome.scenes). */
+  get sceneName(): string | null { return this.openedScene; }
+  /** The seq of the last set_camera sent. */
+  get seq(): number { return this.cameraSeq; }
+  /** Where tiles are decoded: the session worker, or the main thread (?decode=main). */
+  get decodeOn(): 'worker' | 'main' { return this.decoding; }
+  get connected(): boolean { return !!this.conn?.open; }
+  /** Bytes received on the socket so far. */
+  get bytesReceived(): number { return this.conn?.bytesReceived ?? 0; }
+  /** Per frame committed: timings, latency, how it was merged (the newest kMaxRecords). */
+  get frameRecords(): readonly FrameRecord[] { return this.records; }
+  /** RSDB: whether the server takes bounds, and whether one applies to its frames now. */
+  get depthBoundState(): { supported: boolean; active: boolean } {
+    return { supported: this.boundSupported, active: this.boundActive };
   }
 
   // ---- Session ------------------------------------------------------------------------
@@ -201,7 +261,7 @@ export class App {
           // The worker could not start (a policy, an old browser): the same session
           // with the socket and the decoding on the main thread.
           this.reportError(`${reason}; decoding on the main thread instead`);
-          this.decodeOn = 'main';
+          this.decoding = 'main';
           this.conn = new Connection(url, events);
           this.conn.connect();
           return;
@@ -215,12 +275,12 @@ export class App {
     const onOpen = events.onOpen;
     events.onOpen = () => { opened = true; onOpen(); };
     this.conn = null;
-    if (this.decodeOn === 'worker') {
+    if (this.decoding === 'worker') {
       try {
         this.conn = new WorkerConnection(url, events);
       } catch (e) {
         this.reportError(`the session worker could not start (${(e as Error).message}); decoding on the main thread`);
-        this.decodeOn = 'main';
+        this.decoding = 'main';
       }
     }
     this.conn ??= new Connection(url, events);
@@ -233,9 +293,9 @@ export class App {
 
   openScene(scene: string): void {
     if (!this.conn) return;
-    this.sceneName = scene;
-    this.opened = null;
-    this.summary = null;
+    this.openedScene = scene;
+    this.openedMsg = null;
+    this.summaryMsg = null;
     this.events.onProgress?.('load', 0, `opening ${scene}`);
     this.conn.send({ type: 'open', scene, viewport: this.viewport() });
   }
@@ -244,9 +304,9 @@ export class App {
     switch (m.type) {
       case 'welcome': {
         this.welcome = m;
-        this.stream = { ...m.stream };
+        this.streamSettings = { ...m.stream };
         this.events.onWelcome?.(m);
-        this.events.onStream?.(this.stream);
+        this.events.onStream?.(this.streamSettings);
         const wanted = new URLSearchParams(location.search).get('scene');
         const scene = wanted && m.scenes.includes(wanted) ? wanted : m.scenes.includes('default') ? 'default' : m.scenes[0];
         if (scene) this.openScene(scene);
@@ -263,27 +323,27 @@ export class App {
         this.onFrameMessage(m);
         break;
       case 'params': {
-        const p = this.pendingParams.shift();
-        if (p) this.params = { ...this.params, ...p };
-        this.paramWaiters.shift()?.resolve();
-        this.events.onParams?.(this.params);
+        const answered = this.paramsQueue.answered();
+        if (answered && answered.object === this.object) this.confirmed = { ...this.confirmed, ...answered.params };
+        this.events.onParams?.(this.confirmed);
         this.syncOverlayFromParams();
         this.syncStreamForMode();
+        this.paramsQueue.flush(); // after what the answer sent (set_stream for volume mode)
         break;
       }
       case 'stream': {
         const { type: _t, ...s } = m;
-        this.stream = s;
+        this.streamSettings = s;
         this.layer.reset();
         this.pipeline.reset();
         this.events.onStream?.(s);
         break;
       }
       case 'summary':
-        if (m.object === this.objectIndex) this.onSummary(m);
+        if (m.object === this.object) this.onSummary(m);
         break;
       case 'playing':
-        this.playing = m.playing;
+        this.playingNow = m.playing;
         this.events.onPlaying?.(m);
         break;
       case 'error':
@@ -296,11 +356,10 @@ export class App {
 
   private onServerError(e: ErrorMsg): void {
     if (e.request === 'set_params') {
-      this.pendingParams.shift();
-      this.paramWaiters.shift()?.reject(new Error(describeError(e)));
-      this.events.onParams?.(this.params); // controls go back to what the server has
+      this.paramsQueue.failed(describeError(e));
+      this.events.onParams?.(this.confirmed); // controls go back to what the server has
     }
-    if (e.request === 'get_summary' || (e.code === 'unknown_type' && !this.summary)) this.summarySupported = false;
+    if (e.request === 'get_summary' || (e.code === 'unknown_type' && !this.summaryMsg)) this.summaryAvailable = false;
     if (e.code === 'bad_message' || (e.code === 'invalid_field' && (e.request === 'depth_bound' || e.request === 'RSDB'))) {
       // A server without RSDB: the implicit merge is off (semi-transparent layers are
       // still composited over local geometry, but not cut at it).
@@ -308,20 +367,20 @@ export class App {
       this.boundInFlight = null;
     }
     this.reportError(describeError(e), e);
+    if (e.request === 'set_params') this.paramsQueue.flush();
   }
 
   reportError(text: string, e?: ErrorMsg): void {
-    this.errors.push(text);
-    if (this.errors.length > 50) this.errors.shift();
+    this.errorSignal.dispatch(text);
     this.events.onError?.(text, e);
     console.warn(text);
   }
 
   private onOpened(m: OpenedMsg): void {
-    this.opened = m;
+    this.openedMsg = m;
     this.layer.reset();
     this.pipeline.reset();
-    this.background = (m.background ?? [0, 0, 0]) as Vec3;
+    this.backgroundRgb = (m.background ?? [0, 0, 0]) as Vec3;
     const [w, h] = this.viewport();
     this.camera = OrbitCamera.fromMatrices(m.camera.modelview, m.camera.projection, w, h, m.bounds);
     const url = new URLSearchParams(location.search);
@@ -330,26 +389,26 @@ export class App {
     this.boundInFlight = null;
     this.boundActive = false;
     this.dropBounds();
-    this.pendingParams = [];
-    const o = m.objects[this.objectIndex] ?? m.objects[0];
-    this.objectIndex = m.objects[this.objectIndex] ? this.objectIndex : 0;
-    this.params = { mode: o.mode, iso: o.iso };
-    if (o.labels) this.params.labels = o.labels;
-    this.overlay.window = o.range ? [o.range[0], o.range[1]] : [0, 1];
-    this.overlay.clipBox = null;
+    this.paramsQueue.sceneChanged();
+    const o = m.objects[this.object] ?? m.objects[0];
+    this.object = m.objects[this.object] ? this.object : 0;
+    this.confirmed = { mode: o.mode, iso: o.iso };
+    if (o.labels) this.confirmed.labels = o.labels;
+    this.legend.window = o.range ? [o.range[0], o.range[1]] : [0, 1];
+    this.legend.clipBox = null;
     this.events.onProgress?.('done', 1);
     this.events.onOpened?.(m);
-    this.events.onParams?.(this.params);
+    this.events.onParams?.(this.confirmed);
     this.syncStreamForMode();
-    if (this.summarySupported) this.conn?.send({ type: 'get_summary', object: this.objectIndex, preview: 64 });
+    if (this.summaryAvailable) this.conn?.send({ type: 'get_summary', object: this.object, preview: 64 });
   }
 
   private onSummary(s: SummaryMsg): void {
-    this.summary = s;
+    this.summaryMsg = s;
     // Tet meshes report no range in `opened`: the colour bar takes the summary's.
-    const o = this.opened?.objects[this.objectIndex];
-    if (o && !o.range && !this.params.window) {
-      this.overlay.window = [s.range[0], s.range[1]];
+    const o = this.openedMsg?.objects[this.object];
+    if (o && !o.range && !this.confirmed.window) {
+      this.legend.window = [s.range[0], s.range[1]];
       this.geometryVersion++;
     }
     if (s.preview && s.preview.data) {
@@ -363,21 +422,27 @@ export class App {
   }
 
   private syncOverlayFromParams(): void {
-    const o = this.opened?.objects[this.objectIndex];
-    const p = this.params;
-    this.overlay.colormap = (p.colormap ?? this.overlay.colormap) as Colormap;
-    this.overlay.window = p.window ?? (o?.range ? [o.range[0], o.range[1]] : this.overlay.window);
-    this.overlay.clipBox = p.clip_box ?? null;
+    const o = this.openedMsg?.objects[this.object];
+    const p = this.confirmed;
+    this.legend.colormap = (p.colormap ?? this.legend.colormap) as Colormap;
+    this.legend.window = p.window ?? (o?.range ? [o.range[0], o.range[1]] : this.legend.window);
+    this.legend.clipBox = p.clip_box ?? null;
     this.geometryVersion++;
   }
 
-  /** Sends set_params; resolves when the server answers `params`, rejects on its error. */
+  /**
+   * Asks the server to change the open object's parameters (through the one queue: merged
+   * with other changes while a request is unanswered). Resolves when the server confirms
+   * them with `params`, rejects with its error or why they were not sent.
+   */
   setParams(p: ObjectParams): Promise<void> {
-    if (!this.conn) return Promise.reject(new Error('not connected'));
-    const ok = this.conn.send(setParamsMsg(p, this.objectIndex));
-    if (!ok) return Promise.reject(new Error('set_params was not sent (see the error panel)'));
-    this.pendingParams.push(p);
-    return new Promise((resolve, reject) => this.paramWaiters.push({ resolve, reject }));
+    return this.paramsQueue.request(p, this.object);
+  }
+
+  private sendParams(p: ObjectParams, object: number): string | undefined {
+    if (!this.conn) return 'not connected';
+    // A message the client's checks refuse is reported by the connection (onLocalError).
+    return this.conn.send(setParamsMsg(p, object)) ? undefined : 'set_params was not sent (see the error panel)';
   }
 
   /** user: the viewer chose it (the automatic PNG of volume mode no longer applies). */
@@ -396,23 +461,23 @@ export class App {
    * So in volume mode the client asks for PNG tiles, and goes back to JPEG after.
    */
   private syncStreamForMode(): void {
-    const volume = this.params.mode === 'volume';
-    if (volume && this.stream.color === 'jpeg' && !this.autoPng) {
+    const volume = this.confirmed.mode === 'volume';
+    if (volume && this.streamSettings.color === 'jpeg' && !this.autoPng) {
       this.autoPng = true;
       this.setStream({ color: 'png' });
       this.events.onStatus?.('volume mode: PNG tiles (JPEG has no alpha)');
     } else if (!volume && this.autoPng) {
       this.autoPng = false;
-      if (this.stream.color === 'png') this.setStream({ color: 'jpeg' });
+      if (this.streamSettings.color === 'png') this.setStream({ color: 'jpeg' });
     }
   }
 
   /** Whether the server is playing the object's time steps (its last `playing` message). */
-  playing = false;
+  private playingNow = false;
 
   /** Plays the object's time steps at rate steps per second (0 stops); answered by `playing`. */
   play(rate: number, loop = true): void {
-    this.conn?.send({ type: 'play', object: this.objectIndex, rate, loop });
+    this.conn?.send({ type: 'play', object: this.object, rate, loop });
   }
 
   requestFrame(all = false): void {
@@ -420,7 +485,7 @@ export class App {
   }
 
   isSemiTransparent(): boolean {
-    return kSemiTransparentModes.includes(this.params.mode ?? 'iso');
+    return kSemiTransparentModes.includes(this.confirmed.mode ?? 'iso');
   }
 
   // ---- Frames -------------------------------------------------------------------------
@@ -465,8 +530,13 @@ export class App {
     });
   }
 
+  /** A viewport of this size whatever the canvas's layout size (?size=WxH). */
+  fixViewport(width: number, height: number): void {
+    this.fixedViewport = [width, height];
+  }
+
   viewport(): [number, number] {
-    if (this.fixedViewport) return this.fixedViewport;
+    if (this.fixedViewport) return [...this.fixedViewport];
     const dpr = 1; // one server pixel per CSS pixel: the server's render cost grows with it
     const rect = this.canvas.getBoundingClientRect();
     const limits = this.welcome?.limits ?? {};
@@ -496,7 +566,7 @@ export class App {
     this.running = false;
   }
 
-  tick(now: number): void {
+  private tick(now: number): void {
     const dt = this.lastTick ? (now - this.lastTick) / 1000 : 0;
     this.lastTick = now;
     const [w, h] = this.viewport();
@@ -505,7 +575,7 @@ export class App {
       this.canvas.height = h;
     }
     this.camera?.setViewport(w, h);
-    if (this.animateParticles && this.particles.count > 0 && this.particles.ready && dt > 0) {
+    if (this.settings.animateParticles.value && this.particles.count > 0 && this.particles.ready && dt > 0) {
       const t0 = performance.now();
       this.particles.step(dt);
       this.particleStepMs = performance.now() - t0;
@@ -515,9 +585,8 @@ export class App {
     this.pipeline.uploadReady();
     const key = this.drawKey();
     if (key !== this.lastDrawKey) {
-      this.draw();
+      this.drawPicture(true);
       this.lastDrawKey = key;
-      this.draws++;
       this.fpsTimes.push(now);
     }
     while (this.fpsTimes.length && this.fpsTimes[0] < now - 1000) this.fpsTimes.shift();
@@ -532,8 +601,6 @@ export class App {
   }
 
   private lastDrawKey = '';
-  /** Pictures drawn by the frame loop (not counting probes). */
-  draws = 0;
 
   /**
    * What the picture depends on; an unchanged key skips the redraw, and the canvas keeps
@@ -542,26 +609,26 @@ export class App {
    */
   private drawKey(): string {
     const shown = this.layer.shown;
-    const animating = this.animateParticles && this.particles.count > 0 && this.particles.ready;
+    const animating = this.settings.animateParticles.value && this.particles.count > 0 && this.particles.ready;
     return [
-      this.camera?.version ?? -1, this.sentCameraVersion, this.seq, shown?.msg.frame ?? -1, this.geometryVersion, this.params.mode,
-      this.canvas.width, this.canvas.height, this.isSemiTransparent(), this.opened ? 1 : 0,
-      animating ? this.lastTick : 0, this.particles.count, this.showTrails,
+      this.camera?.version ?? -1, this.sentCameraVersion, this.cameraSeq, shown?.msg.frame ?? -1, this.geometryVersion, this.confirmed.mode,
+      this.canvas.width, this.canvas.height, this.isSemiTransparent(), this.openedMsg ? 1 : 0,
+      animating ? this.lastTick : 0, this.particles.count, this.screenVersion,
     ].join(' ');
   }
 
   private semiBoundWanted(): boolean {
-    return this.isSemiTransparent() && this.boundEnabled && this.boundSupported;
+    return this.isSemiTransparent() && this.settings.depthBound.value && this.boundSupported;
   }
 
   private maybeSendCamera(): void {
     const cam = this.camera;
     const conn = this.conn;
-    if (!cam || !this.opened || !conn?.open) return;
+    if (!cam || !this.openedMsg || !conn?.open) return;
     const semi = this.semiBoundWanted();
     if (cam.version !== this.sentCameraVersion) {
       const view = cam.view();
-      const seq = ++this.seq;
+      const seq = ++this.cameraSeq;
       conn.send(setCameraMsg(seq, view.eyeFromWorld, view.clipFromEye, [view.width, view.height]));
       this.cameraSentAt.set(seq, performance.now());
       if (this.cameraSentAt.size > 200) this.cameraSentAt.delete(this.cameraSentAt.keys().next().value!);
@@ -572,7 +639,7 @@ export class App {
     } else if (semi && this.sentView && this.geometryVersion !== this.boundGeometryVersion && !this.boundInFlight && !this.boundWanted &&
         this.localDepth.readsInFlight === 0 && this.boundEncoding === 0) {
       // Camera resting, local geometry moved: a new bound for the seq shown re-renders it.
-      this.boundWanted = { seq: this.seq, view: this.sentView };
+      this.boundWanted = { seq: this.cameraSeq, view: this.sentView };
     } else if (!semi && this.boundActive && this.boundSupported) {
       this.boundActive = false;
       this.dropBounds();
@@ -624,13 +691,13 @@ export class App {
 
   /** Whether drawLocalOpaque would draw nothing (no box, axes, clip box or particles). */
   private localOpaqueEmpty(): boolean {
-    const o = this.overlay;
-    return !o.showBox && !o.showAxes && !o.clipBox && this.particles.count === 0;
+    const s = this.settings;
+    return !s.showBox.value && !s.showAxes.value && !this.legend.clipBox && this.particles.count === 0;
   }
 
   /** Encodes and sends a bound after the ones before it (seq order on the wire). */
   private queueBound(seq: number, width: number, height: number, depth: Float32Array, generation: number): void {
-    this.lastBoundDepth = depth;
+    this.boundSignal.dispatch({ seq, depth });
     this.boundEncoding++;
     this.boundChain = this.boundChain
       .then(() => this.sendBound(seq, width, height, depth, generation))
@@ -644,8 +711,7 @@ export class App {
     if (generation !== this.boundGeneration) return;
     const bytes = msg.byteLength; // sendBinary may transfer (detach) the buffer
     if (!this.conn?.sendBinary(msg)) return;
-    this.boundsSent++;
-    this.boundBytes += bytes;
+    this.boundSignal.dispatch({ seq, depth, bytes });
     this.boundInFlight = { seq, at: performance.now() };
     this.boundActive = true;
   }
@@ -655,16 +721,13 @@ export class App {
     const view = this.sentView;
     if (!view) return;
     const depth = new Float32Array(view.width * view.height).fill(linear);
-    const msg = await encodeDepthBound({ seq: this.seq, width: view.width, height: view.height, depth },
+    const msg = await encodeDepthBound({ seq: this.cameraSeq, width: view.width, height: view.height, depth },
       { encoding: BoundEncoding.Float32, compression: BoundCompression.Deflate, deflate: deflateWithStreams });
     this.conn?.sendBinary(msg);
   }
 
-  /** The last bound the client computed (tests): linear depth, rows from the top. */
-  lastBoundDepth: Float32Array | null = null;
-
   private sendClearBound(): void {
-    void encodeDepthBound({ seq: this.seq, width: 0, height: 0, depth: new Float32Array(0) },
+    void encodeDepthBound({ seq: this.cameraSeq, width: 0, height: 0, depth: new Float32Array(0) },
       { encoding: BoundEncoding.Uint16, compression: BoundCompression.None }).then((m) => this.conn?.sendBinary(m));
   }
 
@@ -674,20 +737,29 @@ export class App {
     if (!cam) return null;
     const current = cam.version === this.sentCameraVersion && this.sentView ? this.sentView : cam.view();
     const shown = this.layer.shown;
-    const exact = !!shown && cam.version === this.sentCameraVersion && shown.msg.seq === this.seq &&
+    const exact = !!shown && cam.version === this.sentCameraVersion && shown.msg.seq === this.cameraSeq &&
       shown.camera.width === current.width && shown.camera.height === current.height;
     return { view: current, exact };
   }
 
+  /** What the overlays show: the viewer's settings and what the server's params set. */
+  private overlayOptions(): OverlayOptions {
+    const s = this.settings;
+    return {
+      showBox: s.showBox.value, showAxes: s.showAxes.value, showColorBar: s.showColorBar.value, showScaleBar: s.showScaleBar.value,
+      ...this.legend,
+    };
+  }
+
   /** Local opaque geometry: box, axes, clip box, particles, trajectories. */
   private drawLocalOpaque(view: ViewCamera): void {
-    if (!this.opened) return;
+    if (!this.openedMsg) return;
     const gl = this.gl;
     gl.viewport(0, 0, view.width, view.height);
-    this.overlays.drawWorld(view, this.opened.bounds, this.overlay);
+    this.overlays.drawWorld(view, this.openedMsg.bounds, this.overlayOptions());
     const m = this.overlays.clipFromWorld(view);
     this.particles.draw(m);
-    if (this.showTrails) this.particles.drawTrails(m);
+    if (this.settings.showTrails.value) this.particles.drawTrails(m);
   }
 
   private drawLocal(view: ViewCamera): void {
@@ -696,11 +768,11 @@ export class App {
     gl.depthFunc(gl.LESS);
     gl.depthMask(true);
     this.drawLocalOpaque(view);
-    if (this.opened) {
+    if (this.openedMsg) {
       gl.enable(gl.BLEND);
       gl.blendFunc(gl.ONE, gl.ONE_MINUS_SRC_ALPHA);
       gl.depthMask(false);
-      this.overlays.drawAxisLabels(view, this.opened.bounds, this.overlay);
+      this.overlays.drawAxisLabels(view, this.openedMsg.bounds, this.overlayOptions());
       gl.depthMask(true);
       gl.disable(gl.BLEND);
     }
@@ -709,10 +781,14 @@ export class App {
   /** Draws the whole picture into the canvas (frameCamera: with the shown frame's own
    * camera, exactly as the server rendered it; tests and benchmarks). */
   draw(opts: { frameCamera?: boolean } = {}): void {
+    this.drawPicture(false, opts);
+  }
+
+  private drawPicture(byFrameLoop: boolean, opts: { frameCamera?: boolean } = {}): void {
     const gl = this.gl;
     gl.bindFramebuffer(gl.FRAMEBUFFER, null);
     gl.viewport(0, 0, this.canvas.width, this.canvas.height);
-    const bg = this.background;
+    const bg = this.backgroundRgb;
     gl.clearColor(bg[0], bg[1], bg[2], 1);
     gl.clearDepth(1);
     gl.depthMask(true);
@@ -724,8 +800,7 @@ export class App {
     const firstShow = !!shown && shown.msg.frame !== this.lastDrawnFrame;
     if (firstShow) this.timer.begin(shown!.msg.frame);
     const t0 = performance.now();
-    this.lastDrawnView = view;
-    const bounds = this.opened?.bounds;
+    const bounds = this.openedMsg?.bounds;
     if (this.isSemiTransparent()) {
       this.drawLocal(view);
       this.lastDrawKind = this.layer.draw(view, { writeDepth: false, exactCamera: exact, bounds });
@@ -736,11 +811,12 @@ export class App {
     if (firstShow) this.timer.end();
     if (!this.isSemiTransparent()) this.drawLocal(view);
     // The colour bar tells what the colours mean: the map, grey levels, or nothing.
-    const coloring = valueColoring(this.params.mode, this.opened?.objects[this.objectIndex]?.kind, this.params.color_field);
+    const coloring = valueColoring(this.confirmed.mode, this.openedMsg?.objects[this.object]?.kind, this.confirmed.color_field);
+    const overlay = this.overlayOptions();
     const screen = {
-      ...this.overlay,
-      showColorBar: this.overlay.showColorBar && coloring !== 'none',
-      colormap: coloring === 'grey' ? 'grayscale' as Colormap : this.overlay.colormap,
+      ...overlay,
+      showColorBar: overlay.showColorBar && coloring !== 'none',
+      colormap: coloring === 'grey' ? 'grayscale' as Colormap : overlay.colormap,
     };
     this.overlays.drawScreen(view, this.camera ? (2 * this.camera.halfHeightAtTarget()) / view.height : 0, screen);
     if (firstShow && shown) {
@@ -753,6 +829,7 @@ export class App {
         if (!this.timer.available) r.mergeMs = mergeCpuMs;
       }
     }
+    this.drawnSignal.dispatch({ view, kind: this.lastDrawKind, byFrameLoop });
   }
 
   // ---- Interaction --------------------------------------------------------------------
@@ -763,68 +840,50 @@ export class App {
   setProjection(kind: ProjectionKind): void { this.camera?.setKind(kind); }
 
   resetView(): void {
-    if (!this.opened) return;
+    if (!this.openedMsg) return;
     const [w, h] = this.viewport();
     const version = (this.camera?.version ?? 0) + 1;
-    this.camera = OrbitCamera.fromMatrices(this.opened.camera.modelview, this.opened.camera.projection, w, h, this.opened.bounds);
+    this.camera = OrbitCamera.fromMatrices(this.openedMsg.camera.modelview, this.openedMsg.camera.projection, w, h, this.openedMsg.bounds);
     this.camera.version = version + 1;
   }
 
-  setParticleCount(n: number): void {
-    this.particles.setCount(n);
-    this.geometryVersion++;
+  /** Shows exactly this camera (e.g. one seen earlier) until the camera is moved. */
+  pinCamera(modelview: number[], projection: number[]): void {
+    this.camera?.pin(modelview, projection);
   }
 
   // ---- Probes and stats ---------------------------------------------------------------
 
-  /** Server, local and final pixel at viewport pixel (x, y from the top), drawn now. */
-  probe(x: number, y: number): ProbeResult {
-    return this.probeMany([[x, y]])[0];
+  /** The camera the picture is drawn with now (the one sent, while it is current). */
+  currentView(): ViewCamera | null {
+    return this.drawCamera()?.view ?? null;
   }
 
-  /** Several probes in one call: local geometry and the picture are drawn once. */
-  probeMany(points: [number, number][]): ProbeResult[] {
-    const dc = this.drawCamera();
-    const shown = this.layer.shown;
-    if (dc) this.localDepth.render(dc.view, () => this.drawLocalOpaque(dc.view));
-    const locals = points.map(([x, y]) => (dc ? this.localDepth.readPixel(x, y) : { rgba: [0, 0, 0, 0], depth: Infinity }));
-    const servers = points.map(([x, y]) => (shown ? this.layer.readTexel(...texelOfPixel(shown.msg, x, y)) : null));
-    this.draw();
-    const gl = this.gl;
-    return points.map(([x, y], i) => {
-      const px = new Uint8Array(4);
-      gl.readPixels(x, this.canvas.height - 1 - y, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
-      return { x, y, server: servers[i], local: locals[i], final: Array.from(px), frame: shown?.msg.frame ?? null };
-    });
+  /**
+   * The local opaque geometry alone, drawn now with the current camera, at these viewport
+   * pixels (x, y from the top): colour and linear depth (Infinity: nothing). Null before a
+   * scene is open.
+   */
+  localGeometryAt(points: [number, number][]): { rgba: number[]; depth: number }[] | null {
+    const view = this.currentView();
+    if (!view) return null;
+    this.localDepth.render(view, () => this.drawLocalOpaque(view));
+    return points.map(([x, y]) => this.localDepth.readPixel(x, y));
   }
 
-  /** The shown server frame in numbers (tests): hit pixels, their mean depth and colour. */
-  serverFrameSummary(): { hits: number; meanDepth: number; meanColor: number[]; width: number; height: number } | null {
-    const shown = this.layer.shown;
-    if (!shown) return null;
-    const { rgba, depth, width, height } = this.layer.readAll();
-    let hits = 0, sumDepth = 0;
-    const sumColor = [0, 0, 0, 0];
-    for (let i = 0; i < width * height; ++i) {
-      if (!(depth[i] < Infinity)) continue;
-      hits++;
-      sumDepth += depth[i];
-      for (let c = 0; c < 4; ++c) sumColor[c] += rgba[4 * i + c];
-    }
-    return { hits, meanDepth: hits ? sumDepth / hits : 0, meanColor: sumColor.map((v) => (hits ? v / hits : 0)), width, height };
+  /** Copies of each complete frame's tile messages, in the worker too (benchmarks). */
+  keepTiles(on: boolean): void {
+    this.pipeline.keepTiles = on;
+    if (this.conn instanceof WorkerConnection) this.conn.keepTiles(on);
   }
 
-  /** Current camera: world -> [pixel x, pixel y (from the top), window depth]. */
-  project(world: Vec3): Vec3 | null {
-    return this.drawCamera()?.view.project(world) ?? null;
-  }
-
-  linearDepth(world: Vec3): number | null {
-    return this.drawCamera()?.view.linearDepth(world) ?? null;
+  /** Sends text as is (tests of the server's answers to bad messages). */
+  sendRaw(text: string): void {
+    this.conn?.sendRaw(text);
   }
 
   bounds(): Bounds | null {
-    return this.opened?.bounds ?? null;
+    return this.openedMsg?.bounds ?? null;
   }
 
   stats(): AppStats {

@@ -42,18 +42,16 @@ function main(): void {
   }
   const size = /^(\d+)x(\d+)$/.exec(q.get('size') ?? '');
   if (size) {
-    app.fixedViewport = [Number(size[1]), Number(size[2])];
+    app.fixViewport(Number(size[1]), Number(size[2]));
     canvas.style.width = `${size[1]}px`;
     canvas.style.height = `${size[2]}px`;
   }
   controls = new Controls(app, panel, overlay);
   attachInput(app, canvas);
+  // The particles list follows the setting (Controls subscribes).
   const particles = Number(q.get('particles') ?? 0);
-  if (particles > 0) {
-    app.setParticleCount(particles);
-    controls.setParticles(particles);
-  }
-  installTestHook(app, controls);
+  if (particles > 0) app.settings.particleCount.set(particles);
+  installTestHook(app);
   app.connect(serverUrl());
   app.start();
 }

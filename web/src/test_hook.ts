@@ -1,14 +1,32 @@
-// window.raystream: a small surface for the end-to-end tests and the browser console.
+// window.raystream: a small surface for the end-to-end tests, the benchmarks and the
+// browser console. It changes the page only as the controls do (the App's view settings,
+// setParams, setStream, a few named App methods), and keeps the probes that only tests
+// read: pixel probes, counters of pictures drawn and bounds sent, the last picture's
+// camera, the errors reported, kept pictures.
 import type { App } from './app';
-import type { Controls } from './ui/controls';
 import type { ObjectParams, StreamSettings } from './protocol/messages';
-import type { ShownFrame } from './render/server_layer';
+import { texelOfPixel, type ShownFrame } from './render/server_layer';
 import { fromArray, multiply, type Vec3 } from './math/mat4';
 import { ViewCamera } from './math/view_camera';
-import { WorkerConnection } from './protocol/connection';
 import { comparePictures, countObjectPixels, kObjectLevel } from './render/picture_stats';
 
 interface Picture { rgba: Uint8Array; width: number; height: number }
+
+/** A pixel of the picture: the server's texel under it, the local geometry alone, the canvas. */
+export interface ProbeResult {
+  x: number;
+  y: number;
+  server: { rgba: number[]; depth: number } | null;
+  local: { rgba: number[]; depth: number };
+  final: number[];
+  frame: number | null;
+}
+
+/** The overlay switches setOverlay takes (the view settings of the same names). */
+const kOverlaySwitches = ['showBox', 'showAxes', 'showColorBar', 'showScaleBar'] as const;
+type OverlaySwitch = typeof kOverlaySwitches[number];
+
+const kMaxErrors = 50;
 
 function frameInfo(f: ShownFrame | null) {
   if (!f) return null;
@@ -20,7 +38,71 @@ function frameInfo(f: ShownFrame | null) {
   };
 }
 
-export function installTestHook(app: App, controls: Controls): void {
+/** What the App dispatches, counted from the hook's installation on (before the page connects). */
+class Probes {
+  /** Pictures drawn by the frame loop (not counting probes and snapshots). */
+  draws = 0;
+  lastDrawKind = 'none';
+  lastDrawnView: ViewCamera | null = null;
+  boundsSent = 0;
+  boundBytes = 0;
+  /** The last bound the client computed: linear depth, rows from the top. */
+  lastBoundDepth: Float32Array | null = null;
+  readonly errors: string[] = [];
+
+  constructor(app: App) {
+    app.drawn.subscribe((d) => {
+      if (d.byFrameLoop) this.draws++;
+      this.lastDrawKind = d.kind;
+      this.lastDrawnView = d.view;
+    });
+    app.boundEvents.subscribe((b) => {
+      if (b.bytes === undefined) {
+        this.lastBoundDepth = b.depth;
+      } else {
+        this.boundsSent++;
+        this.boundBytes += b.bytes;
+      }
+    });
+    app.errorReported.subscribe((text) => {
+      this.errors.push(text);
+      if (this.errors.length > kMaxErrors) this.errors.shift();
+    });
+  }
+}
+
+function probeMany(app: App, points: [number, number][]): ProbeResult[] {
+  const shown = app.layer.shown;
+  const locals = app.localGeometryAt(points);
+  const servers = points.map(([x, y]) => (shown ? app.layer.readTexel(...texelOfPixel(shown.msg, x, y)) : null));
+  app.draw();
+  const gl = app.gl;
+  return points.map(([x, y], i) => {
+    const px = new Uint8Array(4);
+    gl.readPixels(x, app.canvas.height - 1 - y, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    const local = locals?.[i] ?? { rgba: [0, 0, 0, 0], depth: Infinity };
+    return { x, y, server: servers[i], local, final: Array.from(px), frame: shown?.msg.frame ?? null };
+  });
+}
+
+/** The shown server frame in numbers: hit pixels, their mean depth and colour. */
+function serverFrameSummary(app: App): { hits: number; meanDepth: number; meanColor: number[]; width: number; height: number } | null {
+  if (!app.layer.shown) return null;
+  const { rgba, depth, width, height } = app.layer.readAll();
+  let hits = 0, sumDepth = 0;
+  const sumColor = [0, 0, 0, 0];
+  for (let i = 0; i < width * height; ++i) {
+    if (!(depth[i] < Infinity)) continue;
+    hits++;
+    sumDepth += depth[i];
+    for (let c = 0; c < 4; ++c) sumColor[c] += rgba[4 * i + c];
+  }
+  return { hits, meanDepth: hits ? sumDepth / hits : 0, meanColor: sumColor.map((v) => (hits ? v / hits : 0)), width, height };
+}
+
+export function installTestHook(app: App): void {
+  const probes = new Probes(app);
+  const settings = app.settings;
   /** Pictures read back from the canvas, by name, rows from the top. */
   const pictures = new Map<string, Picture>();
   const background = () => app.background.map((v) => Math.round(v * 255));
@@ -31,9 +113,10 @@ export function installTestHook(app: App, controls: Controls): void {
   };
   const hook = {
     app,
+    settings,
     get state() {
       return {
-        connected: !!app.conn?.open,
+        connected: app.connected,
         opened: !!app.opened,
         scene: app.opened ? app.opened.objects.map((o) => o.data) : null,
         bounds: app.bounds(),
@@ -45,18 +128,21 @@ export function installTestHook(app: App, controls: Controls): void {
         summary: app.summary ? { range: app.summary.range, labels: app.summary.labels ?? null, hasPreview: !!app.summary.preview } : null,
         summarySupported: app.summarySupported,
         semiTransparent: app.isSemiTransparent(),
-        bound: { enabled: app.boundEnabled, supported: app.boundSupported, active: app.boundActive, sent: app.boundsSent, bytes: app.boundBytes },
+        bound: { enabled: settings.depthBound.value, ...app.depthBoundState, sent: probes.boundsSent, bytes: probes.boundBytes },
         particles: app.particles.count,
         particlesReady: app.particles.ready,
-        lastDrawKind: app.lastDrawKind,
-        errors: [...app.errors],
+        lastDrawKind: probes.lastDrawKind,
+        errors: [...probes.errors],
         viewport: app.viewport(),
         decodeOn: app.decodeOn,
       };
     },
     get stats() { return app.stats(); },
     get lastFrame() { return frameInfo(app.layer.shown); },
-    get records() { return app.records; },
+    get records() { return app.frameRecords; },
+    /** Pictures drawn by the frame loop since the page started. */
+    get draws() { return probes.draws; },
+    get bytesReceived() { return app.bytesReceived; },
     setParam(key: string, value: unknown): Promise<void> {
       const p = { [key]: value } as ObjectParams;
       return app.setParams(p);
@@ -67,20 +153,25 @@ export function installTestHook(app: App, controls: Controls): void {
     resetView() { app.resetView(); },
     pan(dx: number, dy: number) { app.pan(dx, dy); },
     zoom(f: number) { app.zoom(f); },
-    setParticles(n: number) { app.setParticleCount(n); controls.setParticles(n); },
-    setAnimate(on: boolean) { app.animateParticles = on; },
-    setBound(on: boolean) { app.boundEnabled = on; },
-    setTrails(on: boolean) { app.showTrails = on; app.geometryVersion++; },
-    setOverlay(o: Partial<typeof app.overlay>) { Object.assign(app.overlay, o); app.geometryVersion++; },
-    probe(x: number, y: number) { return app.probe(x, y); },
-    probeMany(points: [number, number][]) { return app.probeMany(points); },
+    setParticles(n: number) { settings.particleCount.set(n); },
+    setAnimate(on: boolean) { settings.animateParticles.set(on); },
+    setBound(on: boolean) { settings.depthBound.set(on); },
+    setTrails(on: boolean) { settings.showTrails.set(on); },
+    setOverlay(o: Partial<Record<OverlaySwitch, boolean>>) {
+      const unknown = Object.keys(o).filter((k) => !(kOverlaySwitches as readonly string[]).includes(k));
+      if (unknown.length) throw new Error(`setOverlay: ${unknown.join(', ')} unknown (allowed: ${kOverlaySwitches.join(', ')})`);
+      for (const k of kOverlaySwitches) if (o[k] !== undefined) settings[k].set(o[k]);
+    },
+    probe(x: number, y: number) { return probeMany(app, [[x, y]])[0]; },
+    probeMany(points: [number, number][]) { return probeMany(app, points); },
     sendUniformBound(linear: number) { return app.sendUniformBound(linear); },
-    boundAt(x: number, y: number) { const d = app.lastBoundDepth; const w = app.viewport()[0]; return d ? d[y * w + x] : null; },
-    serverFrameSummary() { return app.serverFrameSummary(); },
-    project(p: Vec3) { return app.project(p); },
-    linearDepth(p: Vec3) { return app.linearDepth(p); },
+    boundAt(x: number, y: number) { const d = probes.lastBoundDepth; const w = app.viewport()[0]; return d ? d[y * w + x] : null; },
+    serverFrameSummary() { return serverFrameSummary(app); },
+    /** Current camera: world -> [pixel x, pixel y (from the top), window depth]. */
+    project(p: Vec3) { return app.currentView()?.project(p) ?? null; },
+    linearDepth(p: Vec3) { return app.currentView()?.linearDepth(p) ?? null; },
     requestFrame(all = false) { app.requestFrame(all); },
-    sendRaw(text: string) { app.conn?.sendRaw(text); },
+    sendRaw(text: string) { app.sendRaw(text); },
     async waitForFrame(pred: string | null = null, timeoutMs = 30000) {
       // pred: a JS expression over `f` (frame info), e.g. "f.seq > 3 && f.quality === 'full'"
       const test = pred ? (new Function('f', `return (${pred});`) as (f: unknown) => boolean) : () => true;
@@ -112,10 +203,7 @@ export function installTestHook(app: App, controls: Controls): void {
       return (performance.now() - t0) / n;
     },
     /** Keep copies of each complete frame's tile messages (for benchDecode). */
-    keepTiles(on = true) {
-      app.pipeline.keepTiles = on;
-      if (app.conn instanceof WorkerConnection) app.conn.keepTiles(on);
-    },
+    keepTiles(on = true) { app.keepTiles(on); },
     /**
      * Replays the last kept frame's tiles through the decoder on the main thread (the
      * code the session worker runs), median of `runs`, in ms: the whole decode, and its
@@ -198,10 +286,10 @@ export function installTestHook(app: App, controls: Controls): void {
       if (o.fill !== undefined) app.layer.reprojectFill = o.fill;
     },
     /** Shows exactly this camera (e.g. one seen earlier) until the camera is moved. */
-    pinCamera(modelview: number[], projection: number[]) { app.camera?.pin(modelview, projection); },
+    pinCamera(modelview: number[], projection: number[]) { app.pinCamera(modelview, projection); },
     /** The camera of the last picture drawn. */
     get drawnView() {
-      const v = app.lastDrawnView;
+      const v = probes.lastDrawnView;
       return v ? { modelview: Array.from(v.eyeFromWorld), projection: Array.from(v.clipFromEye) } : null;
     },
     /**
@@ -219,10 +307,10 @@ export function installTestHook(app: App, controls: Controls): void {
       const rgba = new Uint8Array(w * h * 4);
       for (let y = 0; y < h; ++y) rgba.set(raw.subarray((h - 1 - y) * w * 4, (h - y) * w * 4), y * w * 4);
       pictures.set(name, { rgba, width: w, height: h });
-      const v = app.lastDrawnView;
+      const v = probes.lastDrawnView;
       if (opts.frameCamera) app.draw(); // the canvas shows the current camera again
       return {
-        objectPixels: countObjectPixels(rgba, w * h, background(), level), width: w, height: h, drawKind: app.lastDrawKind,
+        objectPixels: countObjectPixels(rgba, w * h, background(), level), width: w, height: h, drawKind: probes.lastDrawKind,
         frame: frameInfo(app.layer.shown), triangles: app.layer.reprojectTriangles,
         view: v ? { modelview: Array.from(v.eyeFromWorld), projection: Array.from(v.clipFromEye) } : null,
       };

@@ -1,7 +1,9 @@
 // The control panel beside the canvas, the stats overlay, the progress bar and the error
-// panel. Every render parameter goes through set_params; while one is unanswered, later
-// changes are merged and sent when its answer comes (a dragged slider sends at most one
-// request per round trip, and the last value always arrives).
+// panel. Every render parameter goes through App.setParams (the one set_params queue:
+// while a request is unanswered, later changes are merged, so a dragged slider sends at
+// most one request per round trip and the last value always arrives). The local geometry
+// and overlay rows are bound to the App's view settings both ways: a change from
+// elsewhere (the URL, the test hook) shows in the panel.
 //
 // What is offered follows the object: the modes its kind supports (grids: iso, semi-iso,
 // MIP; tet meshes: also opaque, volume, x-ray), rows only for the parameters the mode
@@ -15,6 +17,7 @@ import { TransferFunctionEditor } from './tf_editor';
 import { formatNumber, niceLength } from '../render/overlays';
 import { transferFunctionPoints, type OpacityPoint } from '../render/transfer_function';
 import { aboutLine } from '../version';
+import type { Setting } from '../state/settings';
 
 function formatBytesShort(n: number): string {
   if (n < 1024) return `${n} B`;
@@ -52,6 +55,13 @@ function checkbox(id: string, checked: boolean): HTMLInputElement {
   return c;
 }
 
+/** The checkbox shows the setting and sets it. */
+function bindCheckbox(box: HTMLInputElement, setting: Setting<boolean>): void {
+  box.checked = setting.value;
+  box.addEventListener('change', () => setting.set(box.checked));
+  setting.subscribe((on) => { box.checked = on; });
+}
+
 const kProgressDelayMs = 250;
 /** Screen interpolation thresholds offered (8-bit colour units; tests/bench sweep_screen). */
 const kScreenInterpolation: readonly string[] = ['0', '4', '8', '16', '32', '64'];
@@ -61,8 +71,6 @@ const kTargetFps: readonly string[] = ['0', '10', '15', '20', '30', '60'];
 export const kParticleCounts = [0, 1000, 10000, 100000, 300000, 1000000];
 
 export class Controls {
-  private inFlight = false;
-  private queued: ObjectParams = {};
   private readonly scene = select('scene', []);
   private readonly mode = select('mode', []);
   private readonly iso = range('iso', 0, 1, 0.001, 0.5);
@@ -121,7 +129,7 @@ export class Controls {
 
   constructor(private readonly app: App, panel: HTMLElement, overlay: HTMLElement) {
     this.tf = new TransferFunctionEditor({
-      onWindow: (w) => this.queue({ window: w }),
+      onWindow: (w) => this.request({ window: w }),
       onOpacity: (points) => this.sendTransferFunction(points),
     });
     this.status = el('div', { id: 'status', class: 'status', role: 'status' }, 'starting');
@@ -200,22 +208,22 @@ export class Controls {
     this.scene.addEventListener('change', () => app.openScene(this.scene.value));
     this.projection.addEventListener('change', () => app.setProjection(this.projection.value as 'perspective' | 'parallel'));
     document.getElementById('reset-view')!.addEventListener('click', () => app.resetView());
-    this.mode.addEventListener('change', () => this.queue({ mode: this.mode.value as RenderMode }));
+    this.mode.addEventListener('change', () => this.request({ mode: this.mode.value as RenderMode }));
     this.iso.addEventListener('input', () => {
       this.isoValue.textContent = formatNumber(Number(this.iso.value));
-      this.queue({ iso: Number(this.iso.value) });
+      this.request({ iso: Number(this.iso.value) });
     });
     this.mipLevels.addEventListener('change', () => {
       const n = Math.round(Number(this.mipLevels.value));
-      this.queue({ mip_levels: n });
+      this.request({ mip_levels: n });
     });
-    this.shadows.addEventListener('change', () => this.queue({ shadows: this.shadows.checked }));
-    this.meshEdges.addEventListener('change', () => this.queue({ mesh_edges: this.meshEdges.checked }));
-    this.meshClip.addEventListener('change', () => this.queue({ mesh_clip: this.meshClip.checked }));
-    this.isoLines.addEventListener('change', () => this.queue({ iso_lines: Math.round(Number(this.isoLines.value)) }));
+    this.shadows.addEventListener('change', () => this.request({ shadows: this.shadows.checked }));
+    this.meshEdges.addEventListener('change', () => this.request({ mesh_edges: this.meshEdges.checked }));
+    this.meshClip.addEventListener('change', () => this.request({ mesh_clip: this.meshClip.checked }));
+    this.isoLines.addEventListener('change', () => this.request({ iso_lines: Math.round(Number(this.isoLines.value)) }));
     this.time.addEventListener('input', () => {
       this.timeValue.textContent = this.time.value;
-      this.queue({ time: Number(this.time.value) }); // stops a playback (protocol.md)
+      this.request({ time: Number(this.time.value) }); // stops a playback (protocol.md)
     });
     this.playButton.addEventListener('click', () => {
       const rate = Number(this.playRate.value);
@@ -231,7 +239,7 @@ export class Controls {
       const p: ObjectParams = { colormap: map };
       // Sent opacity points carry the old map's colours.
       if (this.tfSent) p.transfer_function = { points: transferFunctionPoints(map, this.tf.opacity) };
-      this.queue(p);
+      this.request(p);
     });
     this.labelsBox.addEventListener('toggle', () => { if (this.labelsBox.open) this.buildLabelBoxes(); });
     this.regionsInput.addEventListener('change', () => {
@@ -241,9 +249,9 @@ export class Controls {
         this.app.reportError(`region ids: "${this.regionsInput.value}" is not a list of integers (e.g. 0, 1)`);
         return;
       }
-      this.queue({ labels: ids });
+      this.request({ labels: ids });
     });
-    const sendClip = () => this.queue({ clip_box: this.clipEnabled.checked ? this.clipBox() : null });
+    const sendClip = () => this.request({ clip_box: this.clipEnabled.checked ? this.clipBox() : null });
     this.clipEnabled.addEventListener('change', sendClip);
     for (const c of this.clip) c.addEventListener('input', () => { if (this.clipEnabled.checked) sendClip(); });
     const sendStream = () => {
@@ -260,33 +268,25 @@ export class Controls {
     };
     for (const c of [this.colorEncoding, this.depthEncoding, this.depthCompression, this.progressive, this.screenInterpolation, this.targetFps]) c.addEventListener('change', sendStream);
     this.jpegQuality.addEventListener('change', sendStream);
-    this.particles.addEventListener('change', () => app.setParticleCount(Number(this.particles.value)));
-    this.trails.addEventListener('change', () => { app.showTrails = this.trails.checked; app.geometryVersion++; });
-    this.bound.addEventListener('change', () => { app.boundEnabled = this.bound.checked; });
-    this.showBox.addEventListener('change', () => { app.overlay.showBox = this.showBox.checked; app.geometryVersion++; });
-    this.showAxes.addEventListener('change', () => { app.overlay.showAxes = this.showAxes.checked; app.geometryVersion++; });
+    const settings = app.settings;
+    const count = settings.particleCount;
+    this.particles.value = String(count.value);
+    this.particles.addEventListener('change', () => count.set(Number(this.particles.value)));
+    count.subscribe((n) => { this.particles.value = String(n); });
+    bindCheckbox(this.trails, settings.showTrails);
+    bindCheckbox(this.bound, settings.depthBound);
+    bindCheckbox(this.showBox, settings.showBox);
+    bindCheckbox(this.showAxes, settings.showAxes);
   }
 
-  /** Merges p into what goes out next; sends now if nothing is unanswered. */
-  queue(p: ObjectParams): void {
-    this.queued = { ...this.queued, ...p };
-    this.flush();
-  }
-
-  private flush(): void {
-    if (this.inFlight || Object.keys(this.queued).length === 0) return;
-    const p = this.queued;
-    this.queued = {};
-    this.inFlight = true;
-    this.app.setParams(p).catch(() => { /* shown in the error panel; controls resync */ }).finally(() => {
-      this.inFlight = false;
-      this.flush();
-    });
+  /** Asks for p (merged with other changes while a request is unanswered). */
+  private request(p: ObjectParams): void {
+    this.app.setParams(p).catch(() => { /* shown in the error panel; onParams resyncs the controls */ });
   }
 
   private sendTransferFunction(points: OpacityPoint[]): void {
     this.tfSent = true;
-    this.queue({ transfer_function: { points: transferFunctionPoints(this.colormap.value as Colormap, points) } });
+    this.request({ transfer_function: { points: transferFunctionPoints(this.colormap.value as Colormap, points) } });
   }
 
   private clipBox(): { min: [number, number, number]; max: [number, number, number] } {
@@ -427,7 +427,7 @@ export class Controls {
       c.addEventListener('change', () => {
         this.labelsHint.textContent = '';
         if (c.checked) this.selectedLabels.add(v); else this.selectedLabels.delete(v);
-        if (this.selectedLabels.size > 0) this.queue({ labels: [...this.selectedLabels].sort((a, b) => a - b) });
+        if (this.selectedLabels.size > 0) this.request({ labels: [...this.selectedLabels].sort((a, b) => a - b) });
       });
       return el('label', { class: 'label-toggle', for: c.id }, c, String(v));
     });
@@ -436,7 +436,7 @@ export class Controls {
       this.selectedLabels = new Set(values.filter((v) => v !== 0));
       if (this.selectedLabels.size === 0) return;
       for (const box of this.labels.querySelectorAll<HTMLInputElement>('input[type=checkbox]')) box.checked = this.selectedLabels.has(Number(box.value));
-      this.queue({ labels: [...this.selectedLabels].sort((a, b) => a - b) });
+      this.request({ labels: [...this.selectedLabels].sort((a, b) => a - b) });
     });
     this.labels.replaceChildren(...boxes, all);
   }
@@ -538,10 +538,6 @@ export class Controls {
     this.errorList.prepend(item);
     while (this.errorList.children.length > 5) this.errorList.lastElementChild!.remove();
     setTimeout(() => item.remove(), 15000);
-  }
-
-  setParticles(n: number): void {
-    this.particles.value = String(n);
   }
 
   private updateStats(): void {
