@@ -57,7 +57,7 @@ add_library(rs_render STATIC
   src/render/ray_packet.cpp
   src/render/frame_renderer.cpp
   src/render/frame_budget.cpp
-  src/render/scene.cpp
+  src/render/render_modes.cpp
   src/render/scene_json.cpp
   src/render/scene_builder.cpp
   src/render/metrics.cpp
@@ -135,6 +135,7 @@ target_link_libraries(rs_net PUBLIC rs_encode Threads::Threads PRIVATE websocket
 add_executable(raystream
   src/cli/main.cpp
   src/cli/cmd_info.cpp
+  src/cli/cmd_modes.cpp
   src/cli/cmd_render.cpp
   src/cli/cmd_bench.cpp
   src/cli/cmd_serve.cpp

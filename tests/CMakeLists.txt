@@ -26,6 +26,11 @@ endforeach()
 raystream_py_test(cli.Dispatch integration cli test_dispatch.Dispatch)
 raystream_py_test(proto.schemas unit proto test_schemas)
 raystream_py_test(proto.vectors unit proto test_vectors)
+# The schema enum and the page's module of render modes are generated from the C++ table
+# (server/src/render/render_modes.h): stale copies fail here.
+add_test(NAME proto.render_modes COMMAND ${RAYSTREAM_PYTHON} ${PROJECT_SOURCE_DIR}/proto/generate_render_modes.py
+         --check --bin $<TARGET_FILE:raystream>)
+set_tests_properties(proto.render_modes PROPERTIES TIMEOUT 60 LABELS unit)
 foreach(suite DefaultServer RestrictedServer Faults Overload Lifecycle)
   raystream_py_test(server.${suite} integration integration test_server.${suite})
 endforeach()

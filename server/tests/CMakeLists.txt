@@ -31,7 +31,7 @@ target_sources(render_tests PRIVATE
   render/frame_renderer_test.cpp
   render/reference_test.cpp
   render/metrics_test.cpp)
-target_sources(render_tests PRIVATE render/scene_json_test.cpp render/grid_tree_kernels_test.cpp
+target_sources(render_tests PRIVATE render/scene_json_test.cpp render/render_modes_test.cpp render/grid_tree_kernels_test.cpp
   render/tet_kernels_test.cpp render/grid_volume_test.cpp)
 target_sources(render_tests PRIVATE render/screen_interpolation_test.cpp render/frame_budget_test.cpp)
 # Numerical-stability hard cases (issue 8): fast paths against the reference on the inputs

@@ -12,7 +12,7 @@ import { defaultOpacity, normalizeOpacity, opacityAt, transferFunctionPoints } f
 import { mapColor } from '../src/render/colormaps';
 import { protoPath, readJson } from './helpers';
 
-interface Schema { $defs: { object: { properties: { mode: { enum: string[] } } } } }
+interface Schema { $defs: { object: { properties: { mode: { $ref: string } } }; render_mode: { enum: string[] } } }
 
 function clientValidator() {
   const ajv = new Ajv2020({ strict: false, allErrors: true });
@@ -21,7 +21,11 @@ function clientValidator() {
 }
 
 describe('render modes', () => {
-  const schemaModes = readJson<Schema>(protoPath('scene.schema.json')).$defs.object.properties.mode.enum;
+  const schema = readJson<Schema>(protoPath('scene.schema.json'));
+  const schemaModes = schema.$defs.render_mode.enum;
+  it('the object key mode refers to the generated enum', () => {
+    expect(schema.$defs.object.properties.mode.$ref).toBe('#/$defs/render_mode');
+  });
 
   it('the client knows exactly the modes of scene.schema.json', () => {
     expect([...kRenderModes].sort()).toEqual([...schemaModes].sort());

@@ -288,7 +288,8 @@ int runBench(int argc, char** argv) {
                  "Error keys: hit_mismatch_frac, depth_err_p50/p999 (cell units; tets: mean-edge units);\n"
                  "for surfaces and volume rendering rmse, psnr_db, max_abs are of the 8-bit colour; for\n"
                  "mip they are of the value, normalised by the value range (psnr_db of the colour).\n"
-                 "Tet meshes (gen:tetcube:Q, .vtu/.vtk files) take every mode; grids all but opaque.\n"
+                 "Grids take " + renderModeNames(DataKind::kGrid) + "; tet meshes (gen:tetcube:Q,\n"
+                 ".vtu/.vtk files) " + renderModeNames(DataKind::kTetMesh) + " (`raystream modes`).\n" +
                  "Volume mode without --tf: tets the colour map with opacity 0.5 x^2 over the field's\n"
                  "range (x in [0, 1]) per unit distance of a 32nd of the bounding-box diagonal; grids\n"
                  "opacity 0 up to the histogram's Otsu threshold, then a ramp to 0.5 at the top.\n"
@@ -296,7 +297,7 @@ int runBench(int argc, char** argv) {
   args.option("data", "FILE|gen:...", "data set (required)");
   args.option("field", "NAME", "field (default: the first)");
   args.option("time", "T", "time step (default 0)");
-  args.option("mode", "MODE", "iso | semi-iso-above | semi-iso-below | mip | volume (dvr) | xray; tets also opaque (required)");
+  args.option("mode", "MODE", renderModeNames() + "; dvr = volume (required)");
   args.option("iso", "V", "iso value (default: the middle of the value range)");
   args.option("mip-levels", "N", "MIP grey levels (0 = exact, default)");
   args.option("mip-threshold", "V", "MIP background-noise threshold (values at or below are not shown)");
@@ -354,28 +355,28 @@ int runBench(int argc, char** argv) {
   object.data = args.get("data");
   object.field = args.get("field");
   object.timeStep = args.getInt("time", 0, 0, 1000000);
-  const auto mode = parseRenderMode(args.get("mode") == "dvr" ? std::string("volume") : args.get("mode"));
-  if (!mode) throw errorf("raystream bench: --mode '", args.get("mode"), "' is not a render mode");
+  const auto mode = parseRenderMode(args.get("mode"), /*allowAlias=*/true);
+  if (!mode) throw errorf("raystream bench: --mode '", args.get("mode"), "' is not one of ", renderModeNames());
   object.mode = *mode;
   const auto accel = parseAccel(args.get("accel", "auto"));
   if (!accel) throw errorf("raystream bench: --accel '", args.get("accel"), "' is not one of ", kAccelNames);
   object.accel = *accel;
   object.packet = args.getInt("packet", 8, 1, 8);
   object.shadows = args.has("shadows");
-  object.mipLevels = args.getInt("mip-levels", 0, 0, 65536);
-  if (args.has("mip-threshold")) object.mipThreshold = parseNumber(args, "mip-threshold");
+  object.mip.levels = args.getInt("mip-levels", 0, 0, 65536);
+  if (args.has("mip-threshold")) object.mip.threshold = parseNumber(args, "mip-threshold");
   if (args.has("labels")) object.labels = args.getIntList("labels", "", INT64_MIN, INT64_MAX);
   object.labelData = args.get("label-data");
   if (args.has("label-opacity")) {
-    object.labelOpacity = parseNumber(args, "label-opacity");
-    if (!(object.labelOpacity >= 0.0 && object.labelOpacity <= 1.0))
+    object.volume.labelOpacity = parseNumber(args, "label-opacity");
+    if (!(object.volume.labelOpacity >= 0.0 && object.volume.labelOpacity <= 1.0))
       throw Error("raystream bench: --label-opacity must be in [0, 1]");
   }
-  object.earlyTermination = !args.has("no-early-termination");
-  object.preintegrated = args.has("preintegrated");
-  object.colorField = args.get("color-field");
-  object.isoLines = args.getInt("iso-lines", 0, 0, 1000);
-  object.meshEdges = args.has("mesh-edges");
+  object.volume.earlyTermination = !args.has("no-early-termination");
+  object.volume.preintegrated = args.has("preintegrated");
+  object.tet.colorField = args.get("color-field");
+  object.tet.isoLines = args.getInt("iso-lines", 0, 0, 1000);
+  object.tet.meshEdges = args.has("mesh-edges");
   if (args.has("tf")) {
     const std::string tf = args.get("tf");
     nlohmann::json j;
@@ -399,15 +400,17 @@ int runBench(int argc, char** argv) {
   DataSet data = openData(object.data);
   const bool mesh = data.mesh != nullptr;
   if (mesh && upsampleFactor > 1) throw Error("raystream bench: --upsample is for grids");
-  if (!mesh && object.mode == RenderMode::kOpaque)
-    throw errorf("raystream bench: --mode '", args.get("mode"),
-                 "' is for tet meshes; grids take iso, semi-iso-above, semi-iso-below, mip, volume (dvr), xray");
-  if (!mesh && (args.has("deform") || !object.colorField.empty() || object.isoLines || object.meshEdges))
+  try {
+    requireModeFor(object.mode, mesh ? DataKind::kTetMesh : DataKind::kGrid);
+  } catch (const Error& e) {
+    throw errorf("raystream bench: --", e.what());
+  }
+  if (!mesh && (args.has("deform") || !object.tet.colorField.empty() || object.tet.isoLines || object.tet.meshEdges))
     throw Error("raystream bench: --deform, --color-field, --iso-lines and --mesh-edges are for tet meshes");
   if (args.has("step")) {
     if (mesh) throw Error("raystream bench: --step is for grids (tets integrate per tet)");
-    object.sampleStep = parseNumber(args, "step");
-    if (!(object.sampleStep >= 1.0 / 64.0 && object.sampleStep <= 16.0))
+    object.volume.sampleStep = parseNumber(args, "step");
+    if (!(object.volume.sampleStep >= 1.0 / 64.0 && object.volume.sampleStep <= 16.0))
       throw Error("raystream bench: --step must be in [1/64, 16] cell edges");
   }
 
@@ -427,7 +430,7 @@ int runBench(int argc, char** argv) {
   }
   const ValueRange range = mesh ? data.mesh->field(object.field).range()
                                 : volume->fieldStep(object.field, object.timeStep).range();
-  object.iso = args.has("iso") ? parseNumber(args, "iso") : 0.5 * (range.min + range.max);
+  object.iso.value = args.has("iso") ? parseNumber(args, "iso") : 0.5 * (range.min + range.max);
 
   SceneDesc scene;
   scene.objects = {object};
@@ -505,8 +508,8 @@ int runBench(int argc, char** argv) {
   out["mode"] = renderModeName(object.mode);
   out["accel"] = mesh ? std::string(TetAccel::kName) : std::string(accelName(resolveGridAccel(object)));
   out["renderer"] = renderer->describe();
-  out["iso"] = object.iso;
-  out["mip_levels"] = object.mipLevels;
+  out["iso"] = object.iso.value;
+  out["mip_levels"] = object.mip.levels;
   out["packet"] = object.packet;
   out["shadows"] = object.shadows;
   out["width"] = width;
@@ -543,7 +546,7 @@ int runBench(int argc, char** argv) {
                    {"degenerate", st.degenerate}, {"inverted", st.inverted},
                    {"tree_s", st.buildSeconds},  {"records_s", st.recordsSeconds}};
     out["tree"]["tets_per_s"] = st.buildSeconds > 0 ? double(data.mesh->tets.size()) / st.buildSeconds : 0.0;
-    out["early_termination"] = object.earlyTermination;
+    out["early_termination"] = object.volume.earlyTermination;
     if (isSemiTransparent(object.mode)) out["lost_rays"] = run.lostRays;
   }
   if (!mesh) {  // every structure built, with its speed in grid points (voxels) per second
@@ -568,7 +571,7 @@ int runBench(int argc, char** argv) {
     if (play) throw Error("raystream bench: --reference compares one time step; leave out --play");
     const bool valueErrors = object.mode == RenderMode::kMip;
     const ReferenceCache refCache = ReferenceCache::make(args.get("reference-cache"), argc, argv);
-    if (!mesh) out["sample_step"] = object.sampleStep;
+    if (!mesh) out["sample_step"] = object.volume.sampleStep;
     if (mesh) {
       auto ref = makeReferenceTets(data.mesh, object, scene.lights);
       out["error"] = referenceErrors(*ref, run, compare, cameras, bounds, width, height, tetAccel->meanEdge(),

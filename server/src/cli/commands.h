@@ -9,5 +9,6 @@ int runRender(int argc, char** argv);
 int runBench(int argc, char** argv);
 int runServe(int argc, char** argv);
 int runBenchEncode(int argc, char** argv);
+int runModes(int argc, char** argv);
 
 }  // namespace rs

@@ -1,4 +1,4 @@
-// raystream: the render server's command line (info, render; serve and bench follow).
+// raystream: the render server's command line (serve, info, render, bench, modes, bench-encode, version).
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -30,6 +30,7 @@ const char* kUsage =
     "  info FILE        dims, spacing, type, value range, fields and memory of a data set\n"
     "  render           render a scene (or a camera path) to image files\n"
     "  bench            the thesis benchmark protocol on a data set and mode (speed and error)\n"
+    "  modes            the render modes: data kinds, compositing, default trees, the keys each reads\n"
     "  bench-encode     tile encodings: encode time, bytes per frame and the error they cause\n"
     "  version          versions of raystream and its libraries, the SIMD paths built and the one used\n"
     "\n"
@@ -58,6 +59,7 @@ int main(int argc, char** argv) {
     if (command == "render") return rs::runRender(argc - 2, argv + 2);
     if (command == "bench") return rs::runBench(argc - 2, argv + 2);
     if (command == "serve") return rs::runServe(argc - 2, argv + 2);
+    if (command == "modes") return rs::runModes(argc - 2, argv + 2);
     if (command == "bench-encode") return rs::runBenchEncode(argc - 2, argv + 2);
     if (command == "version" || command == "--version") {
       std::printf("raystream %s (protocol %d), built for x86-64-v3 (AVX2, FMA), kernels for %s; running %s%s\n",

@@ -796,7 +796,7 @@ FrameBudget::Scene Session::budgetSceneFor(const CameraRequest& cam) const {
   FrameBudget::Scene s;
   for (size_t i = 0; i < scene_->desc.objects.size(); ++i) {
     const ObjectDesc& d = scene_->desc.objects[i];
-    if (scene_->data[i].volume && d.mode == RenderMode::kMip && d.mipLevels == 0) s.exactMip = true;
+    if (scene_->data[i].volume && d.mode == RenderMode::kMip && d.mip.levels == 0) s.exactMip = true;
     for (int r = 1; r < kBudgetRungs; ++r)
       s.pyramidLevel[size_t(r)] = std::max(s.pyramidLevel[size_t(r)], pyramidLevelFor(i, cam, kBudgetScales[size_t(r)]));
   }
@@ -833,7 +833,7 @@ std::vector<const ObjectRenderer*> Session::objectsFor(const FrameQuality& q, co
     const ObjectDesc& d = scene_->desc.objects[i];
     const std::shared_ptr<const Volume>& volume = scene_->data[i].volume;
     if (!volume || int(i) == stepObject_ || q.full()) continue;
-    const int mip = d.mode == RenderMode::kMip && d.mipLevels == 0 ? q.mipLevels : 0;
+    const int mip = d.mode == RenderMode::kMip && d.mip.levels == 0 ? q.mipLevels : 0;
     int level = 0;
     if (q.pyramidLevel > 0) {
       CameraRequest c;
@@ -861,7 +861,7 @@ const ObjectRenderer* Session::variantRenderer(size_t i, int level, int mip) {
   auto it = variantRenderers_.find(key);
   if (it == variantRenderers_.end()) {
     ObjectDesc v = d;
-    v.mipLevels = mip ? mip : d.mipLevels;
+    v.mip.levels = mip ? mip : d.mip.levels;
     it = variantRenderers_.emplace(key, makeGridLevelRenderer(volume, v, scene_->desc.lights, ctx_.accel, level)).first;
   }
   return it->second.get();
@@ -874,7 +874,7 @@ void Session::prepareVariants() {
     const ObjectDesc& d = scene_->desc.objects[i];
     const std::shared_ptr<const Volume>& volume = scene_->data[i].volume;
     if (!volume || !d.labels.empty() || !d.labelData.empty() || int(i) == stepObject_) continue;
-    const int mip = d.mode == RenderMode::kMip && d.mipLevels == 0 ? kBudgetMipLevels : 0;
+    const int mip = d.mode == RenderMode::kMip && d.mip.levels == 0 ? kBudgetMipLevels : 0;
     for (int level = 0; level <= pyramidLevels(*volume); ++level)
       if (level > 0 || mip > 0) variantRenderer(i, level, mip);
   }
@@ -1275,10 +1275,10 @@ json Session::openedMessage(int width, int height) const {
       obj["has_regions"] = !d.mesh->regions.empty();
     }
     // The object's view parameters as the server holds them (after the scene's values).
-    obj["iso"] = o.iso;
+    obj["iso"] = o.iso.value;
     obj["colormap"] = o.colormap;
     obj["labels"] = o.labels;
-    obj["mip_levels"] = o.mipLevels;
+    obj["mip_levels"] = o.mip.levels;
     if (o.windowLo && o.windowHi) obj["window"] = {*o.windowLo, *o.windowHi};
     objects.push_back(obj);
   }

@@ -10,35 +10,9 @@
 #include <vector>
 
 #include "math/types.h"
+#include "render/render_modes.h"
 
 namespace rs {
-
-enum class RenderMode {
-  kIso,           // iso surface of a field (grids: exact trilinear, tets: linear)
-  kSemiIsoAbove,  // the region where the field is >= iso, as a solid (cut faces shown)
-  kSemiIsoBelow,  // the region where the field is <= iso
-  kMip,           // maximum intensity projection
-  kOpaque,        // tet meshes: the mesh as an opaque solid, coloured by the field
-  kVolume,        // emission-absorption volume rendering with a transfer function
-  kXray,          // the integral of the (windowed) field along the ray
-  kAverage        // grids: the mean of the windowed field along the ray's chord through the data
-};
-const char* renderModeName(RenderMode mode);
-std::optional<RenderMode> parseRenderMode(const std::string& name);
-inline constexpr const char* kRenderModeNames =
-    "iso, semi-iso-above, semi-iso-below, mip, opaque, volume, xray, average";
-// Modes composited over opaque objects (traced up to their depth) rather than merged by depth.
-inline bool isSemiTransparent(RenderMode m) {
-  return m == RenderMode::kMip || m == RenderMode::kVolume || m == RenderMode::kXray || m == RenderMode::kAverage;
-}
-
-// Which acceleration structure a grid kernel uses. kNone is the unaccelerated baseline
-// (cell-by-cell DDA); kAuto picks the cheapest structure that serves the mode
-// (render/kernels/grid/grid_factory.h says which).
-enum class AccelKind { kAuto, kNone, kBit, kBitmask, kMinMax, kMinMaxOpt, kMaxOpt };
-const char* accelName(AccelKind accel);
-std::optional<AccelKind> parseAccel(const std::string& name);
-inline constexpr const char* kAccelNames = "auto, none, bit, bitmask, minmax, minmax-opt, max-opt";
 
 struct Material {
   Vec3d color{0.92, 0.86, 0.78};
@@ -71,12 +45,59 @@ struct TransferFunction {
   double unitDistance = 0.0;
 };
 
+class JsonObject;
+
+// Per-mode options: each group is read from (and checked against) the object keys it owns
+// by its parse(); applyObjectParams (render/scene_json.h) hands every group the same
+// JSON object. Which mode reads which keys: render/render_modes.h.
+
+// iso, semi-iso-above, semi-iso-below. Key "iso".
+struct IsoOptions {
+  double value = 0.5;  // the iso value, in data units
+  void parse(JsonObject& j);
+};
+
+// mip. Keys "mip_levels", "mip_threshold" (null clears it).
+struct MipOptions {
+  // 0 = exact maxima; N = N discretized grey levels over the window (thesis 3.17).
+  int levels = 0;
+  // Values at or below this are background noise, not shown (thesis 3.17).
+  std::optional<double> threshold;
+  void parse(JsonObject& j);
+};
+
+// volume, xray, average. Keys "transfer_function", "early_termination", "sample_step",
+// "integration", "label_opacity".
+struct VolumeOptions {
+  TransferFunction transferFunction;
+  bool earlyTermination = true;  // stop rays once their opacity reaches 0.995
+  double sampleStep = 0.5;       // grids: sampling distance in smallest cell edges
+  // Grids, volume mode: false = the sampled midpoint rule (one transfer-function lookup per
+  // sample); true = pre-integrated segments between consecutive samples.
+  bool preintegrated = false;
+  // Label volumes without label_data: the labels' opacity per unit distance of the
+  // transfer function.
+  double labelOpacity = 0.5;
+  void parse(JsonObject& j);
+};
+
+// Tet meshes, every mode (thesis 4.7): colour by another field, iso lines of the coloured
+// field, mesh edges over the surface, and mesh clipping (whole tets inside the clip box and
+// behind the near plane, instead of smooth cuts). Keys "color_field", "iso_lines",
+// "mesh_edges", "mesh_clip".
+struct TetFeatureOptions {
+  std::string colorField;  // "" = the mode's own field
+  int isoLines = 0;        // lines at this many equal steps over the window; 0 = none
+  bool meshEdges = false;
+  bool meshClip = false;
+  void parse(JsonObject& j);
+};
+
 struct ObjectDesc {
   std::string data;       // file path or generator spec
   std::string field;      // "" = first field
   int timeStep = 0;
   RenderMode mode = RenderMode::kIso;
-  double iso = 0.5;
   // MIP / colour window [lo, hi] mapped to [0, 1]; unset: the field's value range.
   std::optional<double> windowLo, windowHi;
   Material material;
@@ -86,10 +107,6 @@ struct ObjectDesc {
   // Rays traced together through the trees: 1 (single rays), 4 (2x2) or 8 (4x2).
   int packet = 8;
   bool shadows = false;  // hard shadows of directional lights by shadow rays (thesis 2.6)
-  // MIP: 0 = exact maxima; N = N discretized grey levels over the window (thesis 3.17).
-  int mipLevels = 0;
-  // MIP: values at or below this are background noise, not shown (thesis 3.17).
-  std::optional<double> mipThreshold;
   // Label fields: the labels shown (rendered as the surfaces / solids of their regions
   // with the bitmask tree); empty: the field is scalar.
   // Tet meshes: the regions shown (the mesh's per-tet "region" ids; thesis 4.5.1.1).
@@ -97,23 +114,13 @@ struct ObjectDesc {
   // Grids, mode volume with labels: a second data set on the same grid whose (first)
   // field holds the labels (label + intensity: colour by label, opacity by this object's
   // field through the transfer function). Empty: the object's field is the label field,
-  // shown with labelOpacity (per unit distance of the transfer function).
+  // shown with volume.labelOpacity.
   std::string labelData;
-  double labelOpacity = 0.5;
-  // Volume rendering and x-ray.
-  TransferFunction transferFunction;
-  bool earlyTermination = true;  // stop rays once their opacity reaches 0.995
-  double sampleStep = 0.5;       // grids, volume / x-ray: sampling distance in smallest cell edges
-  // Grids, volume mode: false = the sampled midpoint rule (one transfer-function lookup per
-  // sample); true = pre-integrated segments between consecutive samples.
-  bool preintegrated = false;
-  // Tet meshes (thesis 4.7): colour by another field, iso lines of the coloured field,
-  // mesh edges over the surface, and mesh clipping (whole tets inside the clip box and
-  // behind the near plane, instead of smooth cuts).
-  std::string colorField;  // "" = the mode's own field
-  int isoLines = 0;        // lines at this many equal steps over the window; 0 = none
-  bool meshEdges = false;
-  bool meshClip = false;
+
+  IsoOptions iso;
+  MipOptions mip;
+  VolumeOptions volume;
+  TetFeatureOptions tet;
 };
 
 // Camera as the scene file gives it: explicit OpenGL matrices, or a look-at set, or

@@ -66,53 +66,17 @@ ObjectDesc parseObject(JsonObject& j, const std::string& baseDir) {
 
 }  // namespace
 
-void applyObjectParams(ObjectDesc& o, JsonObject& j) {
-  const auto isNull = [&](const char* key) { return j.has(key) && j.raw(key).is_null(); };
-  if (j.has("field")) o.field = j.string("field");
-  if (j.has("time")) o.timeStep = int(j.integer("time", 0, 1000000));
-  if (j.has("mode")) {
-    const std::string mode = j.string("mode");
-    const auto m = parseRenderMode(mode);
-    if (!m) j.fail("mode", "'" + mode + "' is not one of " + kRenderModeNames);
-    o.mode = *m;
-  }
-  if (j.has("iso")) o.iso = j.number("iso");
-  if (isNull("window")) {
-    o.windowLo.reset();
-    o.windowHi.reset();
-  } else if (j.has("window")) {
-    const std::vector<double> w = j.numbers("window", 2, 2);
-    if (!(w[1] > w[0])) j.fail("window", "needs lo < hi");
-    o.windowLo = w[0];
-    o.windowHi = w[1];
-  }
-  if (j.has("accel")) {
-    const std::string accel = j.string("accel");
-    const auto a = parseAccel(accel);
-    if (!a) j.fail("accel", "'" + accel + "' is not one of " + kAccelNames);
-    o.accel = *a;
-  }
-  if (auto mat = j.optObject("material")) o.material = parseMaterial(*mat);
-  if (j.has("colormap")) {
-    const std::string cm = j.string("colormap");
-    if (!ColorMap::preset(cm)) j.fail("colormap", "'" + cm + "' is not one of " + ColorMap::kPresetNames);
-    o.colormap = cm;
-  }
-  if (j.has("packet")) {
-    o.packet = int(j.integer("packet", 1, 8));
-    if (o.packet != 1 && o.packet != 4 && o.packet != 8) j.fail("packet", "must be 1, 4 (2x2 rays) or 8 (4x2 rays)");
-  }
-  if (j.has("shadows")) o.shadows = *j.optBool("shadows");
-  if (j.has("mip_levels")) o.mipLevels = int(j.integer("mip_levels", 0, 65536));
-  if (isNull("mip_threshold")) o.mipThreshold.reset();
-  else if (j.has("mip_threshold")) o.mipThreshold = j.number("mip_threshold");
-  if (j.has("labels")) {
-    o.labels.clear();
-    for (double v : j.numbers("labels", 0, 65536, -32768, 65535)) {
-      if (v != std::floor(v)) j.fail("labels", "label values must be integers");
-      o.labels.push_back(int64_t(v));
-    }
-  }
+void IsoOptions::parse(JsonObject& j) {
+  if (j.has("iso")) value = j.number("iso");
+}
+
+void MipOptions::parse(JsonObject& j) {
+  if (j.has("mip_levels")) levels = int(j.integer("mip_levels", 0, 65536));
+  if (j.has("mip_threshold") && j.raw("mip_threshold").is_null()) threshold.reset();
+  else if (j.has("mip_threshold")) threshold = j.number("mip_threshold");
+}
+
+void VolumeOptions::parse(JsonObject& j) {
   if (auto tf = j.optObject("transfer_function")) {
     TransferFunction f;
     if (tf->has("points")) {
@@ -146,20 +110,68 @@ void applyObjectParams(ObjectDesc& o, JsonObject& j) {
     }
     f.unitDistance = tf->optNumber("unit_distance", 1e-12, kBig).value_or(0.0);
     tf->finish();
-    o.transferFunction = std::move(f);
+    transferFunction = std::move(f);
   }
-  if (j.has("early_termination")) o.earlyTermination = *j.optBool("early_termination");
+  if (j.has("early_termination")) earlyTermination = *j.optBool("early_termination");
   if (j.has("integration")) {
     const std::string v = j.string("integration");
     if (v != "sampled" && v != "preintegrated") j.fail("integration", "'" + v + "' is not one of sampled, preintegrated");
-    o.preintegrated = v == "preintegrated";
+    preintegrated = v == "preintegrated";
   }
-  if (j.has("label_opacity")) o.labelOpacity = j.number("label_opacity", 0.0, 1.0);
-  if (j.has("sample_step")) o.sampleStep = j.number("sample_step", 1.0 / 64.0, 16.0);
-  if (j.has("color_field")) o.colorField = j.string("color_field");
-  if (j.has("iso_lines")) o.isoLines = int(j.integer("iso_lines", 0, 1000));
-  if (j.has("mesh_edges")) o.meshEdges = *j.optBool("mesh_edges");
-  if (j.has("mesh_clip")) o.meshClip = *j.optBool("mesh_clip");
+  if (j.has("label_opacity")) labelOpacity = j.number("label_opacity", 0.0, 1.0);
+  if (j.has("sample_step")) sampleStep = j.number("sample_step", 1.0 / 64.0, 16.0);
+}
+
+void TetFeatureOptions::parse(JsonObject& j) {
+  if (j.has("color_field")) colorField = j.string("color_field");
+  if (j.has("iso_lines")) isoLines = int(j.integer("iso_lines", 0, 1000));
+  if (j.has("mesh_edges")) meshEdges = *j.optBool("mesh_edges");
+  if (j.has("mesh_clip")) meshClip = *j.optBool("mesh_clip");
+}
+
+void applyObjectParams(ObjectDesc& o, JsonObject& j) {
+  const auto isNull = [&](const char* key) { return j.has(key) && j.raw(key).is_null(); };
+  if (j.has("field")) o.field = j.string("field");
+  if (j.has("time")) o.timeStep = int(j.integer("time", 0, 1000000));
+  if (j.has("mode")) {
+    const std::string mode = j.string("mode");
+    const auto m = parseRenderMode(mode);
+    if (!m) j.fail("mode", "'" + mode + "' is not one of " + renderModeNames());
+    o.mode = *m;
+  }
+  if (isNull("window")) {
+    o.windowLo.reset();
+    o.windowHi.reset();
+  } else if (j.has("window")) {
+    const std::vector<double> w = j.numbers("window", 2, 2);
+    if (!(w[1] > w[0])) j.fail("window", "needs lo < hi");
+    o.windowLo = w[0];
+    o.windowHi = w[1];
+  }
+  if (j.has("accel")) {
+    const std::string accel = j.string("accel");
+    const auto a = parseAccel(accel);
+    if (!a) j.fail("accel", "'" + accel + "' is not one of " + kAccelNames);
+    o.accel = *a;
+  }
+  if (auto mat = j.optObject("material")) o.material = parseMaterial(*mat);
+  if (j.has("colormap")) {
+    const std::string cm = j.string("colormap");
+    if (!ColorMap::preset(cm)) j.fail("colormap", "'" + cm + "' is not one of " + ColorMap::kPresetNames);
+    o.colormap = cm;
+  }
+  if (j.has("packet")) {
+    o.packet = int(j.integer("packet", 1, 8));
+    if (o.packet != 1 && o.packet != 4 && o.packet != 8) j.fail("packet", "must be 1, 4 (2x2 rays) or 8 (4x2 rays)");
+  }
+  if (j.has("shadows")) o.shadows = *j.optBool("shadows");
+  if (j.has("labels")) {
+    o.labels.clear();
+    for (double v : j.numbers("labels", 0, 65536, -32768, 65535)) {
+      if (v != std::floor(v)) j.fail("labels", "label values must be integers");
+      o.labels.push_back(int64_t(v));
+    }
+  }
   if (isNull("clip_box")) {
     o.clipBox.reset();
   } else if (auto clip = j.optObject("clip_box")) {
@@ -171,6 +183,10 @@ void applyObjectParams(ObjectDesc& o, JsonObject& j) {
     clip->finish();
     o.clipBox = b;
   }
+  o.iso.parse(j);
+  o.mip.parse(j);
+  o.volume.parse(j);
+  o.tet.parse(j);
 }
 
 CameraDesc parseCamera(JsonObject& j) {

@@ -1,6 +1,6 @@
 // Strict reading of JSON objects at the config / protocol edge.
 //
-// Every getter names the full path of the field in its error ("objects[0].iso: expected
+// Every getter names the full path of the field in its error ("objects[0].iso.value: expected
 // a number in [-1e30, 1e30], got \"high\""), and finish() rejects keys nobody asked for,
 // which catches typos. Errors are rs::Error.
 #pragma once

@@ -184,7 +184,7 @@ TEST(GridTreeKernels, MipGreyLevelsBoundTheError) {
   const Camera cam = orbitCamera(0.7, 0.4, 3.2);
   for (int levels : {256, 128, 32}) {
     ObjectDesc o = with(object("gen:marschner-lobb:41", RenderMode::kMip), AccelKind::kMaxOpt);
-    o.mipLevels = levels;
+    o.mip.levels = levels;
     const auto r = test::renderBoth(o, cam);
     // A maximum inside the lowest level is shown at its lower boundary: black, no pixel.
     EXPECT_LE(r.error.hitMismatchFrac, 0.005) << levels;
@@ -195,7 +195,7 @@ TEST(GridTreeKernels, MipGreyLevelsBoundTheError) {
 
 TEST(GridTreeKernels, MipBackgroundThreshold) {
   ObjectDesc o = with(object("gen:sphere:33", RenderMode::kMip), AccelKind::kMaxOpt);
-  o.mipThreshold = 1.2;  // distances from the centre above 1.2 only near the corners
+  o.mip.threshold = 1.2;  // distances from the centre above 1.2 only near the corners
   const Camera cam = orbitCamera(0.3, 0.2, 3.0);
   const auto r = test::renderBoth(o, cam);
   EXPECT_LE(r.error.hitMismatchFrac, 0.002) << r.error.toJson();
@@ -309,7 +309,7 @@ TEST(GridTreeKernels, InvalidCombinationsAreExplained) {
   ObjectDesc p = object("x", RenderMode::kIso);
   p.packet = 3;
   EXPECT_NE(err(p).find("packet 3"), std::string::npos);
-  EXPECT_NE(err(object("x", RenderMode::kOpaque)).find("tetrahedral meshes"), std::string::npos);
+  EXPECT_NE(err(object("x", RenderMode::kOpaque)).find("is for tet meshes; grids take iso"), std::string::npos);
 }
 
 }  // namespace

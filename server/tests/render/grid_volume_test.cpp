@@ -51,21 +51,21 @@ TEST(GridVolume, MatchesTheReference) {
   for (RenderMode mode : {RenderMode::kVolume, RenderMode::kXray, RenderMode::kAverage}) {
     ObjectDesc o = volumeObject("gen:marschner-lobb:41", mode);
     expectClose(test::renderBoth(o, orbit(0.4, 0.5, 3.5)), std::string(renderModeName(mode)) + " default tf");
-    o.transferFunction = mostlyTransparent();
+    o.volume.transferFunction = mostlyTransparent();
     expectClose(test::renderBoth(o, orbit(2.1, -0.3, 3.5)), std::string(renderModeName(mode)) + " transparent tf");
   }
   // Integer data, a non-uniform grid, a clip box, no early termination.
   ObjectDesc u8 = volumeObject("gen:marschner-lobb:33:type=uint8", RenderMode::kVolume);
-  u8.transferFunction = mostlyTransparent();
+  u8.volume.transferFunction = mostlyTransparent();
   expectClose(test::renderBoth(u8, orbit(0.9, 0.2, 3.5)), "uint8");
   for (const char* type : {"uint16", "int16"}) {  // the SIMD gathers of 16-bit types
     ObjectDesc o = volumeObject(std::string("gen:marschner-lobb:29:type=") + type, RenderMode::kVolume);
-    o.transferFunction = mostlyTransparent();
+    o.volume.transferFunction = mostlyTransparent();
     expectClose(test::renderBoth(o, orbit(2.5, 0.5, 3.5)), type);
   }
   ObjectDesc nu = volumeObject("gen:marschner-lobb:30:grid=nonuniform", RenderMode::kVolume);
   nu.clipBox = Box3d{Vec3d(-0.8, -1, -1), Vec3d(0.6, 0.5, 1)};
-  nu.earlyTermination = false;
+  nu.volume.earlyTermination = false;
   expectClose(test::renderBoth(nu, orbit(0.7, 0.4, 3.2)), "nonuniform clipped");
 }
 
@@ -120,12 +120,12 @@ TEST(GridVolume, PreintegrationPaysOnSharpTransferFunctions) {
   // step over.
   for (const char* data : {"gen:sphere:41", "gen:sphere:41:type=uint16", "gen:sphere:33:grid=nonuniform"}) {
     ObjectDesc o = volumeObject(data, RenderMode::kVolume);
-    o.transferFunction = sharpPeak();
+    o.volume.transferFunction = sharpPeak();
     if (std::string(data).find("uint16") == std::string::npos) o.windowLo = 0.0, o.windowHi = 1.0;  // shell r = 0.62
-    o.sampleStep = 1.0;
+    o.volume.sampleStep = 1.0;
     const Camera cam = orbit(0.6, 0.4, 3.5);
     const auto sampled = test::renderBoth(o, cam);
-    o.preintegrated = true;
+    o.volume.preintegrated = true;
     const auto pre = test::renderBoth(o, cam);
     expectClose(pre, std::string(data) + " preintegrated", 40.0);
     EXPECT_GE(pre.error.psnrDb, sampled.error.psnrDb + 3.0)
@@ -133,15 +133,15 @@ TEST(GridVolume, PreintegrationPaysOnSharpTransferFunctions) {
   }
   // A smooth transfer function: pre-integration keeps the accuracy.
   ObjectDesc o = volumeObject("gen:marschner-lobb:41", RenderMode::kVolume);
-  o.transferFunction = mostlyTransparent();
-  o.preintegrated = true;
+  o.volume.transferFunction = mostlyTransparent();
+  o.volume.preintegrated = true;
   expectClose(test::renderBoth(o, orbit(2.1, -0.3, 3.5)), "preintegrated, smooth tf");
 }
 
 TEST(GridVolume, SkippingChangesNothing) {
   for (RenderMode mode : {RenderMode::kVolume, RenderMode::kXray, RenderMode::kAverage}) {
     ObjectDesc skip = volumeObject("gen:marschner-lobb:41:type=uint8", mode);
-    skip.transferFunction = mostlyTransparent();
+    skip.volume.transferFunction = mostlyTransparent();
     skip.windowLo = 100.0;  // x-ray: values at or below 100 add nothing
     ObjectDesc every = skip;
     every.accel = AccelKind::kNone;
@@ -165,8 +165,8 @@ TEST(GridVolume, TransferFunctionChangeNeedsNoRebuild) {
   makeRenderers(scene, accel);
   const size_t trees = accel.entries().size();
   for (int k = 0; k < 3; ++k) {
-    scene.desc.objects[0].transferFunction = mostlyTransparent();
-    scene.desc.objects[0].transferFunction.points[2].opacity = 0.2 * k;
+    scene.desc.objects[0].volume.transferFunction = mostlyTransparent();
+    scene.desc.objects[0].volume.transferFunction.points[2].opacity = 0.2 * k;
     makeRenderers(scene, accel);
   }
   EXPECT_EQ(accel.entries().size(), trees);
@@ -206,14 +206,14 @@ ObjectDesc labelVolume(const std::string& labels, std::vector<int64_t> shown, co
 TEST(GridVolume, LabelVolumesMatchTheReference) {
   // Labels alone: shells of gen:labels, three of eight shown.
   ObjectDesc lab = labelVolume("gen:labels:40", {2, 3, 5});
-  lab.labelOpacity = 0.3;
+  lab.volume.labelOpacity = 0.3;
   expectClose(test::renderBoth(lab, orbit(0.4, 0.5, 3.5)), "labels");
-  lab.earlyTermination = false;
+  lab.volume.earlyTermination = false;
   expectClose(test::renderBoth(lab, orbit(2.0, -0.6, 3.0)), "labels, no early termination");
   // Label + intensity: opacity by Marschner-Lobb through the default and a sparse TF.
   ObjectDesc li = labelVolume("gen:labels:40", {1, 2, 4, 7}, "gen:marschner-lobb:40");
   expectClose(test::renderBoth(li, orbit(0.9, 0.3, 3.5)), "labels + intensity, default tf");
-  li.transferFunction = mostlyTransparent();
+  li.volume.transferFunction = mostlyTransparent();
   expectClose(test::renderBoth(li, orbit(-1.2, 0.7, 3.5)), "labels + intensity, transparent tf");
   // uint8 intensity on a uint16 label field, clipped.
   ObjectDesc u = labelVolume("gen:labels:33:type=uint16", {3, 4, 5, 6}, "gen:marschner-lobb:33:type=uint8");
@@ -235,7 +235,7 @@ TEST(GridVolume, LabelSkippingIsExactAndTogglingBuildsNothing) {
   AccelCache accel;
   SceneDesc desc;
   desc.objects = {labelVolume("gen:labels:32", {1}, "gen:sphere:32")};
-  desc.objects[0].transferFunction.points = {{0.0, Vec3d(1.0), 0.4}, {1.0, Vec3d(1.0), 0.4}};
+  desc.objects[0].volume.transferFunction.points = {{0.0, Vec3d(1.0), 0.4}, {1.0, Vec3d(1.0), 0.4}};
   BuiltScene scene = loadScene(desc, data);
   makeRenderers(scene, accel);
   const size_t trees = accel.entries().size();

@@ -196,7 +196,7 @@ void checkCamera(const std::shared_ptr<const Volume>& v, ObjectDesc desc, const 
       const auto fast = makeGridRenderer(v, d, lights, trees());
       const auto finer = [&](double k) {
         ObjectDesc fine = d;
-        fine.sampleStep /= k;
+        fine.volume.sampleStep /= k;
         const auto f = makeGridRenderer(v, fine, lights, trees());
         const auto r = makeReferenceObject(DataSet{v, nullptr}, fine, lights);
         return compareFrames(renderFrame({f.get()}, cam, options), renderReference({r.get()}, cam), cam, cell,
@@ -240,7 +240,7 @@ void checkRays(const std::shared_ptr<const Volume>& v, ObjectDesc desc, const Ra
       ASSERT_EQ(fast->localOrigin(), origin);
       const auto finer = [&](double k) {
         ObjectDesc fine = d;
-        fine.sampleStep /= k;
+        fine.volume.sampleStep /= k;
         const auto f = makeGridRenderer(v, fine, lights, trees());
         const auto r = makeReferenceObject(DataSet{v, nullptr}, fine, lights);
         return compareFrames(test::traceRaysFast(*f, gen, w, h), test::traceRaysReference(*r, gen, origin, w, h),
@@ -438,7 +438,7 @@ TEST(HardCasesGrid, TwoPointsAlongAnAxis) {
   checkCamera(generated("gen:marschner-lobb:9x2x9"), objectOf(RenderMode::kIso, 0.4), orbit(1.4, 0.3, 3.0), Limits{},
               "ML 9x2x9");
   ObjectDesc one = objectOf(RenderMode::kIso, 0.3);
-  one.sampleStep = 0.05;
+  one.volume.sampleStep = 0.05;
   checkCamera(generated("gen:ramp:2:dir=y"), one, orbit(0.3, 0.5, 3.0), Limits{}, "one cell");
 }
 
@@ -465,7 +465,7 @@ TEST(HardCasesGrid, HugeAnisotropy) {
   Limits lim;
   lim.cell = 100.0;
   ObjectDesc o = objectOf(RenderMode::kIso, 0.7);
-  o.sampleStep = 200.0;
+  o.volume.sampleStep = 200.0;
   const Vec3d centre(0.08, 0.08, 200);
   const Camera down = Camera::lookAtParallel(Vec3d(0.08, 0.08, 450), Vec3d(0.08, 0.08, 0), Vec3d(0, 1, 0), 0.09, 1.0,
                                              600.0, 32, 32);
@@ -500,7 +500,7 @@ TEST(HardCasesGrid, NonUniformRectilinearPlanes) {
   Limits lim;
   lim.cell = 2.0 / 14.0;
   ObjectDesc o = objectOf(RenderMode::kIso, 0.6);
-  o.sampleStep = 0.25 * lim.cell / v->minCellSize();
+  o.volume.sampleStep = 0.25 * lim.cell / v->minCellSize();
   checkCamera(v, o, orbit(0.8, 0.4, 3.2), lim, "random planes");
   checkCamera(generated("gen:marschner-lobb:20:grid=nonuniform"), objectOf(RenderMode::kIso, 0.5), orbit(2.0, -0.4, 3.4),
               Limits{}, "ML nonuniform");

@@ -17,7 +17,7 @@ inline ObjectDesc objectOf(RenderMode mode, double iso) {
   ObjectDesc o;
   o.data = "hard case";
   o.mode = mode;
-  o.iso = iso;
+  o.iso.value = iso;
   return o;
 }
 

@@ -120,7 +120,7 @@ std::vector<Case> cases() {
     ObjectDesc o;
     o.data = "gen:tetcube:3";
     o.mode = mode;
-    o.iso = 0.9;
+    o.iso.value = 0.9;
     o.packet = packet;
     out.push_back({what, o, surface, Vec3d(0.5)});
   }

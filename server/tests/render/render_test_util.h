@@ -31,7 +31,7 @@ inline ObjectDesc object(const std::string& data, RenderMode mode, double iso = 
   ObjectDesc o;
   o.data = data;
   o.mode = mode;
-  o.iso = iso;
+  o.iso.value = iso;
   o.accel = AccelKind::kNone;
   return o;
 }

@@ -27,7 +27,7 @@ TEST(SceneJson, ParsesAFullScene) {
   EXPECT_EQ(s.objects[0].material.color, Vec3d(1, 0, 0));
   EXPECT_EQ(s.objects[0].clipBox->lo.z, 0.0);
   EXPECT_EQ(s.objects[1].data, "scenes/vol.nii.gz");  // relative to the scene file
-  EXPECT_EQ(s.objects[1].iso, 42.0);
+  EXPECT_EQ(s.objects[1].iso.value, 42.0);
   EXPECT_EQ(s.objects[1].colormap, "bone");
   EXPECT_EQ(s.lights.size(), 1u);
   EXPECT_EQ(s.camera.kind, CameraDesc::Kind::kLookAt);

@@ -32,7 +32,7 @@ ObjectDesc iso(const std::string& data, double value) {
   ObjectDesc o;
   o.data = data;
   o.mode = RenderMode::kIso;
-  o.iso = value;
+  o.iso.value = value;
   o.accel = AccelKind::kAuto;  // the tree kernels in 4x2 packets, as served
   return o;
 }
@@ -208,8 +208,8 @@ TEST(ScreenInterpolation, TetEdgesAndIsoLinesKeepTheirWidth) {
     ObjectDesc tets;
     tets.data = "gen:tetcube:2";
     tets.mode = RenderMode::kOpaque;
-    tets.meshEdges = edges;
-    tets.isoLines = edges ? 0 : 8;
+    tets.tet.meshEdges = edges;
+    tets.tet.isoLines = edges ? 0 : 8;
     const Scene mesh(sceneOf({tets}));
     const Camera cam = Camera::lookAt(Vec3d(2.2, 1.7, 2.5), Vec3d(0.5), Vec3d(0, 0, 1), 40, 0.1, 10, 160, 160);
     const Frame full = mesh.render(cam, 0), fast = mesh.render(cam, 16);

@@ -58,7 +58,7 @@ ObjectDesc tetObject(RenderMode mode, double iso = 0.9) {
   ObjectDesc o;
   o.data = "mesh";
   o.mode = mode;
-  o.iso = iso;
+  o.iso.value = iso;
   return o;
 }
 
@@ -192,7 +192,7 @@ TEST(TetKernels, WatertightThroughVerticesEdgesAndFaces) {
   ObjectDesc d = tetObject(RenderMode::kXray);
   d.windowLo = 0.0;
   d.windowHi = 1.0;
-  d.transferFunction.unitDistance = 1.0;
+  d.volume.transferFunction.unitDistance = 1.0;
   // 8 sub-cubes per axis. Parallel views whose pixel centres lie on the vertex lattice
   // (rays along shared edges the whole way), halfway between (through face diagonals), on
   // quarters; along the main diagonal through shared vertices; from inside along an edge.
@@ -254,10 +254,10 @@ TEST(TetKernels, ClipBoxAndMeshClip) {
   expectVolumetric(renderTets(tetcube(3), d, orbit(0.4, 0.5)), "clip box volume", 40.0);
   // Whole tets: a box keeps the tets entirely inside it.
   d.mode = RenderMode::kOpaque;
-  d.meshClip = true;
+  d.tet.meshClip = true;
   const Result mc = renderTets(tetcube(3), d, orbit(0.4, 0.5));
   expectSurface(mc, "mesh clip opaque");
-  d.meshClip = false;
+  d.tet.meshClip = false;
   // A clip box of zero thickness keeps intervals of zero length: nothing is drawn.
   d.clipBox = Box3d{Vec3d(0.3, 0.0, 0.0), Vec3d(0.3, 1.0, 1.0)};
   const Result thin = renderTets(tetcube(3), d, orbit(0.4, 0.5));
@@ -268,12 +268,12 @@ TEST(TetKernels, ClipBoxAndMeshClip) {
 TEST(TetKernels, FeaturesMatchTheReference) {
   const auto mesh = featureMesh();
   ObjectDesc d = tetObject(RenderMode::kIso, 1.0);
-  d.colorField = "wave";
+  d.tet.colorField = "wave";
   expectSurface(renderTets(mesh, d, orbit(0.4, 0.5)), "iso coloured by wave");
-  d.isoLines = 8;
+  d.tet.isoLines = 8;
   expectSurface(renderTets(mesh, d, orbit(0.4, 0.5)), "iso lines of wave", 30.0);
   d = tetObject(RenderMode::kOpaque);
-  d.meshEdges = true;
+  d.tet.meshEdges = true;
   expectSurface(renderTets(mesh, d, orbit(0.4, 0.5)), "mesh edges", 30.0);
   // Shadows: the wavy iso surface of "wave" under a low sun shadows itself.
   d = tetObject(RenderMode::kIso, 0.6);
@@ -377,7 +377,7 @@ TEST(TetKernels, SliversInsideTheMesh) {
     ObjectDesc d = tetObject(RenderMode::kXray);
     d.windowLo = 0.0;
     d.windowHi = 1.0;
-    d.transferFunction.unitDistance = 1.0;
+    d.volume.transferFunction.unitDistance = 1.0;
     const Camera cam = orbit(0.5, 0.6, 2.6, 64);
     for (int w : {1, 8}) {
       d.packet = w;
@@ -438,7 +438,7 @@ TEST(TetKernels, FarBoundCutsVolumeRays) {
 
 TEST(TetKernels, BadOptionsAreClearErrors) {
   ObjectDesc d = tetObject(RenderMode::kIso);
-  d.colorField = "nope";
+  d.tet.colorField = "nope";
   EXPECT_NE(test::errorOf([&] { makeTetRenderer(tetcube(2), d, {}, test::accelCache()); }).find("nope"),
             std::string::npos);
   d = tetObject(RenderMode::kIso);

@@ -2,18 +2,18 @@
 // client-side checks of what we send, and readable text for the server's errors.
 import type { Vec3 } from '../math/mat4';
 import { kProtocol } from '../version';
+import { kRenderModeTable, type DataKind, type RenderMode } from './render_modes';
 
 export const kProtocolVersion = kProtocol;
 export const kSubprotocol = 'raystream';
 
-export type RenderMode = 'iso' | 'semi-iso-above' | 'semi-iso-below' | 'mip' | 'opaque' | 'volume' | 'xray' | 'average';
-/** Every mode of scene.schema.json, in its order. */
-export const kRenderModes: readonly RenderMode[] = ['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'opaque', 'volume', 'xray', 'average'];
-export type DataKind = 'grid' | 'tetmesh';
-/** Modes per data kind: grids refuse opaque, tet meshes average (server/src/render/kernels). */
+export type { DataKind, RenderMode } from './render_modes';
+/** Every mode of scene.schema.json, in its order (the server's table, render_modes.ts). */
+export const kRenderModes: readonly RenderMode[] = kRenderModeTable.map((m) => m.name);
+/** Modes per data kind: grids refuse opaque, tet meshes average. */
 export const kModesByKind: Record<DataKind, readonly RenderMode[]> = {
-  grid: ['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray', 'average'],
-  tetmesh: ['opaque', 'iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray'],
+  grid: kRenderModeTable.filter((m) => m.kinds.includes('grid')).map((m) => m.name),
+  tetmesh: kRenderModeTable.filter((m) => m.kinds.includes('tetmesh')).map((m) => m.name),
 };
 /** The modes an object of this kind can be rendered in (all of them for an unknown kind). */
 export function modesFor(kind: string | undefined): readonly RenderMode[] {
@@ -25,24 +25,24 @@ export function modesFor(kind: string | undefined): readonly RenderMode[] {
  * bound (RSDB, implicit merge) and composites the result over its local geometry. Iso,
  * semi-iso and opaque frames are opaque surfaces (alpha 1): merged by depth (explicit).
  */
-export const kSemiTransparentModes: readonly RenderMode[] = ['mip', 'volume', 'xray', 'average'];
+export const kSemiTransparentModes: readonly RenderMode[] = kRenderModeTable.filter((m) => m.semiTransparent).map((m) => m.name);
 /** The server's colour map where a scene names none (server/src/render/scene.h). */
 export const kDefaultColormap = 'viridis';
 
 /**
- * What the pixels' colours say about the values, for the colour bar: 'grey' for MIP and
- * x-ray (grey levels over the window, whatever the colour map), 'colormap' where values
- * are coloured by the map (tet opaque, volume, a tet colour field), 'none' for surfaces
- * in their material colour (grid iso / semi-iso, label maps, tet surfaces).
+ * What the pixels' colours say about the values, for the colour bar: 'grey' for MIP, x-ray
+ * and average (grey levels over the window, whatever the colour map), 'colormap' where
+ * values are coloured by the map (tet opaque, volume, a tet colour field), 'none' for
+ * surfaces in their material colour (grid iso / semi-iso, label maps, tet surfaces).
  */
 export function valueColoring(mode: RenderMode | undefined, kind: string | undefined, colorField?: string): 'grey' | 'colormap' | 'none' {
-  if (mode === 'mip' || mode === 'xray' || mode === 'average') return 'grey';
-  if (mode === 'volume' || mode === 'opaque') return 'colormap';
+  const coloring = kRenderModeTable.find((m) => m.name === mode)?.coloring ?? 'surface';
+  if (coloring !== 'surface') return coloring;
   return kind === 'tetmesh' && colorField ? 'colormap' : 'none';
 }
 
 /** Modes that use the iso value. */
-export const kIsoModes: readonly RenderMode[] = ['iso', 'semi-iso-above', 'semi-iso-below'];
+export const kIsoModes: readonly RenderMode[] = kRenderModeTable.filter((m) => m.keys.includes('iso')).map((m) => m.name);
 export const kColormaps = ['grayscale', 'viridis', 'bone', 'coolwarm'] as const;
 export type Colormap = (typeof kColormaps)[number];
 export const kColorEncodings = ['jpeg', 'png', 'raw', 'none'] as const;

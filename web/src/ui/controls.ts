@@ -5,9 +5,8 @@
 // and overlay rows are bound to the App's view settings both ways: a change from
 // elsewhere (the URL, the test hook) shows in the panel.
 //
-// What is offered follows the object: the modes its kind supports (grids: iso, semi-iso,
-// MIP; tet meshes: also opaque, volume, x-ray), rows only for the parameters the mode
-// uses, label toggles only for label data, tet options only for meshes.
+// What is offered follows the object: the modes its kind takes (the server's mode table,
+// protocol/render_modes.ts), rows only for the parameters the mode uses, label toggles only for label data, tet options only for meshes.
 import type { App } from '../app';
 import {
   kColormaps, kColorEncodings, kDefaultColormap, kDepthCompressions, kDepthEncodings, kIsoModes, labelKind, modesFor, valueColoring,

@@ -95,17 +95,16 @@ class RefGrid final : public ReferenceObject {
       lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
       hi_ = desc_.windowHi.value_or(r.valid() ? r.max : 1.0);
     }
-    if (desc_.mode == RenderMode::kOpaque)
-      throw errorf("reference: mode '", renderModeName(desc_.mode), "' is not defined for grids");
-    unitDistance_ = tfUnitDistance(desc_.transferFunction, vol_->bounds());
-    if (desc_.mode == RenderMode::kVolume && desc_.transferFunction.points.empty() &&
+    requireModeFor(desc_.mode, DataKind::kGrid);
+    unitDistance_ = tfUnitDistance(desc_.volume.transferFunction, vol_->bounds());
+    if (desc_.mode == RenderMode::kVolume && desc_.volume.transferFunction.points.empty() &&
         (!labelVolume_ || labelVol_))
-      desc_.transferFunction = defaultGridTransferFunction(*field_, desc_);  // as the fast path
-    if (desc_.mipThreshold) threshold_ = *desc_.mipThreshold;
+      desc_.volume.transferFunction = defaultGridTransferFunction(*field_, desc_);  // as the fast path
+    if (desc_.mip.threshold) threshold_ = *desc_.mip.threshold;
     // Label fields: the surfaces of the selected labels' regions, i.e. the iso 0.5 surface
     // of the indicator (1 on selected labels), as the bitmask kernels define it.
     selected_.insert(desc_.labels.begin(), desc_.labels.end());
-    if (!selected_.empty() && !labelVolume_) desc_.iso = 0.5;
+    if (!selected_.empty() && !labelVolume_) desc_.iso.value = 0.5;
   }
 
   Box3d worldBounds() const override { return bounds_; }
@@ -126,7 +125,7 @@ class RefGrid final : public ReferenceObject {
     RefFragment frag;
     if (bounds_.empty() || !clipRayToBox(ray.origin, ray.dir, bounds_, t0, t1)) return frag;
     const double dlen = glm::length(ray.dir);
-    const double hWorld = desc_.sampleStep * vol_->minCellSize() / 8.0;
+    const double hWorld = desc_.volume.sampleStep * vol_->minCellSize() / 8.0;
     const double h = hWorld / dlen;
     const double span = hi_ > lo_ ? hi_ - lo_ : 1.0;
     const bool xray = desc_.mode == RenderMode::kXray || desc_.mode == RenderMode::kAverage;
@@ -148,7 +147,7 @@ class RefGrid final : public ReferenceObject {
         sum += w * hWorld;
         continue;
       }
-      const TfSample e = evalTransferFunction(desc_.transferFunction, colormap_, x);
+      const TfSample e = evalTransferFunction(desc_.volume.transferFunction, colormap_, x);
       const double alpha = 1.0 - std::exp(-extinction(e.opacity, unitDistance_) * hWorld);
       if (!(alpha > 0.0)) continue;
       if (first == kInf) first = t;
@@ -176,10 +175,10 @@ class RefGrid final : public ReferenceObject {
     double t0 = tNear, t1 = tFar;
     RefFragment frag;
     if (bounds_.empty() || !clipRayToBox(ray.origin, ray.dir, bounds_, t0, t1)) return frag;
-    const double hWorld = desc_.sampleStep * vol_->minCellSize() / 8.0;
+    const double hWorld = desc_.volume.sampleStep * vol_->minCellSize() / 8.0;
     const double h = hWorld / glm::length(ray.dir);
     const double span = hi_ > lo_ ? hi_ - lo_ : 1.0;
-    const double labelSigma = extinction(desc_.labelOpacity, unitDistance_);
+    const double labelSigma = extinction(desc_.volume.labelOpacity, unitDistance_);
     double tr = 1.0, first = kInf;
     Vec3d c(0.0);
     const auto n = int64_t(std::floor((t1 - t0) / h));
@@ -210,7 +209,7 @@ class RefGrid final : public ReferenceObject {
       if (labelVol_) {
         if (!finite) continue;
         const double x = (trilinearAt(cell, iv, p) - lo_) / span;
-        sigma = extinction(evalTransferFunction(desc_.transferFunction, colormap_, x).opacity, unitDistance_);
+        sigma = extinction(evalTransferFunction(desc_.volume.transferFunction, colormap_, x).opacity, unitDistance_);
       }
       const double alpha = 1.0 - std::exp(-sigma * cover * hWorld);
       if (!(alpha > 0.0)) continue;
@@ -267,7 +266,7 @@ class RefGrid final : public ReferenceObject {
       }
       double c[8];
       if (!corners(cell, c)) continue;
-      const double target = mip ? 0.0 : desc_.iso;
+      const double target = mip ? 0.0 : desc_.iso.value;
       const auto f = [&](double u) {
         return trilinearAt(cell, c, ray.origin + (ta + u * (tb - ta)) * ray.dir) - target;
       };
@@ -379,7 +378,7 @@ class RefGrid final : public ReferenceObject {
                             bool shade) const {
     RefFragment frag;
     frag.t = t;
-    frag.value = desc_.iso;
+    frag.value = desc_.iso.value;
     if (!shade) {
       frag.rgba = Vec4d(1.0);
       return frag;

@@ -29,20 +29,20 @@ class RefTets final : public ReferenceObject {
       : mesh_(std::move(mesh)), desc_(desc), lights_(lights),
         colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))) {
     const MeshField& field = mesh_->field(desc_.field);
-    const MeshField& colorField = desc_.colorField.empty() ? field : mesh_->field(desc_.colorField);
+    const MeshField& colorField = desc_.tet.colorField.empty() ? field : mesh_->field(desc_.tet.colorField);
     const bool volumetric = isSemiTransparent(desc_.mode);
-    const ValueRange r = (desc_.colorField.empty() || volumetric) ? field.range() : colorField.range();
+    const ValueRange r = (desc_.tet.colorField.empty() || volumetric) ? field.range() : colorField.range();
     lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
     hi_ = desc_.windowHi.value_or(r.valid() ? r.max : 1.0);
     if (!(hi_ > lo_)) hi_ = lo_ + 1.0;
     meshBox_ = mesh_->bounds();
-    cutBox_ = desc_.clipBox.has_value() && !desc_.meshClip;
+    cutBox_ = desc_.clipBox.has_value() && !desc_.tet.meshClip;
     bounds_ = meshBox_;
     if (desc_.clipBox) bounds_ = bounds_.intersect(*desc_.clipBox);
     const Vec3d size = bounds_.hi - bounds_.lo;
     empty_ = desc_.clipBox && !(size.x > 0.0 && size.y > 0.0 && size.z > 0.0);  // a clip box without interior
-    unitDistance_ = tfUnitDistance(desc_.transferFunction, meshBox_);
-    if (desc_.mode == RenderMode::kAverage) throw Error("reference: mode 'average' is for grids");
+    unitDistance_ = tfUnitDistance(desc_.volume.transferFunction, meshBox_);
+    requireModeFor(desc_.mode, DataKind::kTetMesh);
     if (!desc_.labels.empty() && mesh_->regions.empty())
       throw Error("labels: this mesh has no per-tet 'region' cell field to select regions from");
     tets_.resize(mesh_->tets.size());
@@ -145,7 +145,7 @@ class RefTets final : public ReferenceObject {
     tet.valid = finite;
     if (!desc_.labels.empty())
       tet.on = std::find(desc_.labels.begin(), desc_.labels.end(), int64_t(mesh_->regions[t])) != desc_.labels.end();
-    if (desc_.meshClip && desc_.clipBox)
+    if (desc_.tet.meshClip && desc_.clipBox)
       for (int32_t id : ids) tet.on = tet.on && desc_.clipBox->contains(mesh_->points[size_t(id)]);
     return tet;
   }
@@ -219,7 +219,7 @@ class RefTets final : public ReferenceObject {
   // at or above (below) the iso value.
   Surface firstSurface(const Ray3d& ray, const std::vector<Segment>& segs) const {
     Surface best;
-    const double iso = desc_.iso;
+    const double iso = desc_.iso.value;
     const double tie = 1e-4 * meanEdge_ / glm::length(ray.dir);
     for (const Segment& s : segs) {
       if (s.tin > best.t + tie) break;  // sorted by entry: nothing later can be nearer
@@ -296,7 +296,7 @@ class RefTets final : public ReferenceObject {
     else n = Vec3d(0.0), n[-3 - s.face] = 1.0;
     const double len = glm::length(n);
     n = len > 0.0 ? n / len : toEye;
-    const bool byValue = desc_.mode == RenderMode::kOpaque || !desc_.colorField.empty();
+    const bool byValue = desc_.mode == RenderMode::kOpaque || !desc_.tet.colorField.empty();
     const double value = tet.colorAt(p);
     const double x = (value - lo_) / (hi_ - lo_);
     const Vec3d base = byValue ? colormap_.map(x) : Vec3d(desc_.material.color);
@@ -312,14 +312,14 @@ class RefTets final : public ReferenceObject {
     }
     Vec3d color = shadePhong<double>(desc_.material, lights_, n, toEye, base, shadowed.data());
     const double footprint = view.footprint(s.t);
-    if (desc_.isoLines > 0) {
-      const double step = 1.0 / desc_.isoLines;
+    if (desc_.tet.isoLines > 0) {
+      const double step = 1.0 / desc_.tet.isoLines;
       const double dv = std::abs(x - step * std::round(x / step));
       const double gx = glm::length(tet.cgrad) / (hi_ - lo_);
       const double dist = gx > 0.0 ? dv / gx : kInf;
       color = glm::mix(color, Vec3d(0.0), 0.8 * coverage(dist, footprint));
     }
-    if (desc_.meshEdges) {
+    if (desc_.tet.meshEdges) {
       double dist = kInf;  // to the nearest other face: the distance to the face's edges
       for (int i = 0; i < 4; ++i)
         if (i != s.face) dist = std::min(dist, std::max(glm::dot(tet.n[i], p - tet.v0) + tet.c[i], 0.0));
@@ -381,7 +381,7 @@ class RefTets final : public ReferenceObject {
                                        1.0, 1e5));
           const double h = len / n, dt = (s.tout - s.tin) / n;
           for (int k = 0; k < n && tr > 1e-12; ++k) {
-            const TfSample e = evalTransferFunction(desc_.transferFunction, colormap_, xin + (xout - xin) * (k + 0.5) / n);
+            const TfSample e = evalTransferFunction(desc_.volume.transferFunction, colormap_, xin + (xout - xin) * (k + 0.5) / n);
             const double alpha = 1.0 - std::exp(-extinction(e.opacity, unitDistance_) * h);
             if (!(alpha > 0.0)) continue;
             if (first == kInf) first = s.tin + dt * k;

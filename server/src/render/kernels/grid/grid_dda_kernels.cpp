@@ -20,7 +20,7 @@ class GridSurfaceDda final : public GridKernelBase<T> {
   using Base = GridKernelBase<T>;
   GridSurfaceDda(std::shared_ptr<const Volume> v, const FieldData& f, const ObjectDesc& d,
                  const std::vector<Light>& l)
-      : Base(std::move(v), d, l), iso_(float(d.iso)) {
+      : Base(std::move(v), d, l), iso_(float(d.iso.value)) {
     field_.view = GridView<T>(f.as<T>(), *this->volume_);
     field_.bind(this->planePtr_);
   }

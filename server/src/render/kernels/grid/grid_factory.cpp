@@ -41,7 +41,7 @@ std::unique_ptr<ObjectRenderer> makeTreeRenderer(std::shared_ptr<const Volume> v
     ScalarCorners<T> corners;
     corners.view = GridView<T>(field.as<T>(), *volume);
     auto k = std::make_unique<GridTreeSurface<T, Tree, ScalarCorners<T>>>(
-        volume, desc, lights, tree, corners, surfaceQuery<T>(kind, desc.iso), float(desc.iso),
+        volume, desc, lights, tree, corners, surfaceQuery<T>(kind, desc.iso.value), float(desc.iso.value),
         treeName(Tree::kName, desc, type));
     return k;
   };
@@ -103,7 +103,7 @@ std::unique_ptr<ObjectRenderer> makeTreeRenderer(std::shared_ptr<const Volume> v
 ObjectDesc withDefaultTransferFunction(const std::shared_ptr<const Volume>& volume, const FieldData& field,
                                        const ObjectDesc& desc, AccelCache& cache) {
   ObjectDesc resolved = desc;
-  if (desc.mode != RenderMode::kVolume || !desc.transferFunction.points.empty()) return resolved;
+  if (desc.mode != RenderMode::kVolume || !desc.volume.transferFunction.points.empty()) return resolved;
   struct DefaultTf {
     TransferFunction tf;
     uint64_t bytes() const { return sizeof(*this) + tf.points.size() * sizeof(TransferFunction::Point); }
@@ -112,11 +112,11 @@ ObjectDesc withDefaultTransferFunction(const std::shared_ptr<const Volume>& volu
   double lo, hi;
   valueWindow(field.range(), desc, lo, hi);
   const std::string key = "default-tf " + desc.colormap + " " + std::to_string(lo) + " " + std::to_string(hi) + " " +
-                          std::to_string(desc.transferFunction.unitDistance);
+                          std::to_string(desc.volume.transferFunction.unitDistance);
   const int variant = int(std::hash<std::string>{}(key) & 0x3fffffff);
   auto d = cache.get<DefaultTf>(volume, field, variant, cacheName("default-tf", *volume, desc, field.type()),
                                 [&] { return DefaultTf{defaultGridTransferFunction(field, desc)}; });
-  resolved.transferFunction = d->tf;
+  resolved.volume.transferFunction = d->tf;
   return resolved;
 }
 
@@ -166,7 +166,7 @@ std::unique_ptr<ObjectRenderer> makeVolumeRenderer(std::shared_ptr<const Volume>
     const std::string name = std::string("grid-") + renderModeName(desc.mode) + "/" +
                              (skip ? Tree::kName : "none") + " " + scalarName(type) +
                              (skip ? " skipping" : " every cell") +
-                             (resolved.preintegrated && desc.mode == RenderMode::kVolume ? " preintegrated" : "");
+                             (resolved.volume.preintegrated && desc.mode == RenderMode::kVolume ? " preintegrated" : "");
     return std::make_unique<GridTreeVolume<T, Tree>>(volume, field, resolved, lights, tree, skip, name);
   };
   switch (accel) {
@@ -189,9 +189,7 @@ std::unique_ptr<ObjectRenderer> gridRenderer(std::shared_ptr<const Volume> volum
                                              const std::vector<Light>& lights, AccelCache& cache,
                                              std::shared_ptr<const Volume> labelVolume) {
   const FieldData& field = volume->fieldStep(desc.field, desc.timeStep);
-  if (desc.mode == RenderMode::kOpaque)
-    throw Error("mode 'opaque' is for tetrahedral meshes; grids have iso, semi-iso-above, semi-iso-below, mip, "
-                "volume, xray");
+  requireModeFor(desc.mode, DataKind::kGrid);
   if (!desc.labelData.empty() && !labelVolume) throw Error("label_data is not loaded");  // a caller's bug
   if (labelVolume && desc.mode != RenderMode::kVolume)
     throw errorf("label_data colours volume rendering (mode volume), not mode '", renderModeName(desc.mode), "'");
@@ -243,15 +241,15 @@ std::unique_ptr<ObjectRenderer> gridLevelRenderer(std::shared_ptr<const Volume> 
   valueWindow(fine.range(), desc, lo, hi);
   v.windowLo = lo;
   v.windowHi = hi;
-  if (desc.mode == RenderMode::kVolume && v.transferFunction.points.empty())
-    v.transferFunction = defaultGridTransferFunction(fine, desc);
+  if (desc.mode == RenderMode::kVolume && v.volume.transferFunction.points.empty())
+    v.volume.transferFunction = defaultGridTransferFunction(fine, desc);
   // Average levels for every mode, MIP too: max levels keep every maximum but brighten the
   // whole picture (level 2 is the max of 7^3 points), 16 dB against the full frame where
   // average levels give 22 dB (tests/bench/RESULTS.md, interaction under a time budget).
   const std::shared_ptr<const Volume> data =
       pyramidVolume(cache, volume, desc.field, desc.timeStep, PyramidFilter::kAverage, level);
   v.timeStep = 0;
-  v.sampleStep = desc.sampleStep * volume->minCellSize() * double(1 << level) / data->minCellSize();
+  v.volume.sampleStep = desc.volume.sampleStep * volume->minCellSize() * double(1 << level) / data->minCellSize();
   return gridRenderer(data, v, lights, cache, nullptr);
 }
 

@@ -12,14 +12,7 @@ namespace rs {
 AccelKind resolveGridAccel(const ObjectDesc& desc) {
   if (desc.accel != AccelKind::kAuto) return desc.accel;
   if (!desc.labels.empty()) return AccelKind::kBitmask;
-  switch (desc.mode) {
-    case RenderMode::kSemiIsoAbove:
-    case RenderMode::kMip:
-    case RenderMode::kVolume:
-    case RenderMode::kXray:
-    case RenderMode::kAverage: return AccelKind::kMaxOpt;
-    default: return AccelKind::kMinMaxOpt;
-  }
+  return renderModeInfo(desc.mode).gridTree;
 }
 
 Box3d gridObjectBounds(const Volume& volume, const ObjectDesc& desc) {
@@ -68,7 +61,7 @@ TransferFunction defaultGridTransferFunction(const FieldData& field, const Objec
   const ColorMap cm = ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"));
   const double x0 = std::clamp((otsuThreshold(field, lo, hi) - lo) / (hi - lo), 0.0, 0.99);
   TransferFunction tf;
-  tf.unitDistance = desc.transferFunction.unitDistance;
+  tf.unitDistance = desc.volume.transferFunction.unitDistance;
   tf.points.push_back({0.0, cm.map(0.0), 0.0});
   for (int k = 0; k <= 8; ++k) {
     const double x = x0 + (1.0 - x0) * k / 8.0;

@@ -14,7 +14,8 @@ namespace rs {
 // object's time step if it has that many, else step 0).
 const FieldData& checkLabelData(const Volume& volume, const Volume& labels, const ObjectDesc& desc);
 
-// The accel "auto" resolves to for this object.
+// The accel "auto" resolves to for this object: the bitmask tree for label fields, else
+// the mode's tree (RenderModeInfo::gridTree).
 AccelKind resolveGridAccel(const ObjectDesc& desc);
 
 // The world box a grid object can draw: the grid's bounds cut by the clip box.

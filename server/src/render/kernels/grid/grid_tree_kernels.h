@@ -267,8 +267,8 @@ class GridTreeMip final : public GridKernelBase<T> {
     lo_ = float(lo);
     hi_ = float(hi);
     scale_ = hi > lo ? float(1.0 / (hi - lo)) : 0.0f;
-    levels_ = d.mipLevels;
-    threshold_ = d.mipThreshold ? float(*d.mipThreshold) : -std::numeric_limits<float>::infinity();
+    levels_ = d.mip.levels;
+    threshold_ = d.mip.threshold ? float(*d.mip.threshold) : -std::numeric_limits<float>::infinity();
     fieldMax_ = float(field.range().max);
     uniform_ = uniformSpacing(*this->volume_, inv_);
   }

@@ -165,10 +165,10 @@ class GridTreeVolume final : public GridVolumeKernel<T, GridTreeVolume<T, Tree>>
     lo_ = float(lo);
     inv_ = float(1.0 / (hi - lo));
     const ColorMap cm = ColorMap::preset(d.colormap).value_or(*ColorMap::preset("viridis"));
-    unitDistance_ = tfUnitDistance(d.transferFunction, this->volume_->bounds());
-    table_ = TransferTable(d.transferFunction, cm, unitDistance_);
-    stepWorld_ = float(d.sampleStep) * this->minCell_;
-    if (d.preintegrated && d.mode == RenderMode::kVolume) pre_ = PreintegratedTable(table_, stepWorld_);
+    unitDistance_ = tfUnitDistance(d.volume.transferFunction, this->volume_->bounds());
+    table_ = TransferTable(d.volume.transferFunction, cm, unitDistance_);
+    stepWorld_ = float(d.volume.sampleStep) * this->minCell_;
+    if (d.volume.preintegrated && d.mode == RenderMode::kVolume) pre_ = PreintegratedTable(table_, stepWorld_);
     // Volume, x-ray and average modes on uniform grids: eight samples at a time
     // (grid_volume_simd.h).
     simd_ = uniform_ &&
@@ -187,7 +187,7 @@ class GridTreeVolume final : public GridVolumeKernel<T, GridTreeVolume<T, Tree>>
       simdSampler_.lo = lo_;
       simdSampler_.invSpan = inv_;
       simdSampler_.step = stepWorld_;
-      simdSampler_.stopEarly = d.earlyTermination;
+      simdSampler_.stopEarly = d.volume.earlyTermination;
     }
     query_.qLo = 0;
     query_.qHi = std::numeric_limits<uint64_t>::max();
@@ -198,7 +198,7 @@ class GridTreeVolume final : public GridVolumeKernel<T, GridTreeVolume<T, Tree>>
         vHi = std::numeric_limits<double>::infinity();
         query_.qLo = uint64_t(keyFloor<T>(vLo) + 1 + Tree::kMaxSlack);
       } else {
-        visibleRange(d.transferFunction, cm, lo, hi, vLo, vHi);
+        visibleRange(d.volume.transferFunction, cm, lo, hi, vLo, vHi);
         if (!(vLo <= vHi)) {
           query_.qLo = std::numeric_limits<uint64_t>::max();  // nothing visible
           query_.qHi = 0;
@@ -221,7 +221,7 @@ class GridTreeVolume final : public GridVolumeKernel<T, GridTreeVolume<T, Tree>>
     if (!(dlen > 0.0f)) return;
     const float h = stepWorld_ / dlen;  // sample spacing in t
     const bool xray = this->desc_.mode == RenderMode::kXray || this->desc_.mode == RenderMode::kAverage;
-    const bool stopEarly = this->desc_.earlyTermination;
+    const bool stopEarly = this->desc_.volume.earlyTermination;
     float tr = 1.0f, r = 0.0f, g = 0.0f, b = 0.0f, sum = 0.0f, first = std::numeric_limits<float>::infinity();
     RaySampler sampler{this->planePtr_, o, d, t0, h, {this->dims_[0] - 2, this->dims_[1] - 2, this->dims_[2] - 2},
                        uniform_ ? inv_spacing_ : nullptr};
@@ -367,9 +367,9 @@ class GridLabelVolume final : public GridVolumeKernel<TL, GridLabelVolume<TL, TI
     selection_ = tree_->select(d.labels);
     uniform_ = uniformSpacing(*this->volume_, inv_spacing_);
     if (!skip) selection_.mask = ~uint64_t(0);
-    unitDistance_ = tfUnitDistance(d.transferFunction, this->volume_->bounds());
-    stepWorld_ = float(d.sampleStep) * this->minCell_;
-    labelSigma_ = float(extinction(d.labelOpacity, unitDistance_));
+    unitDistance_ = tfUnitDistance(d.volume.transferFunction, this->volume_->bounds());
+    stepWorld_ = float(d.volume.sampleStep) * this->minCell_;
+    labelSigma_ = float(extinction(d.volume.labelOpacity, unitDistance_));
     if (intensity) {
       hasIntensity_ = true;
       view_ = GridView<TI>(intensity->as<TI>(), *this->volume_, this->planes_);
@@ -379,7 +379,7 @@ class GridLabelVolume final : public GridVolumeKernel<TL, GridLabelVolume<TL, TI
       lo_ = float(lo);
       inv_ = float(1.0 / (hi - lo));
       const ColorMap cm = ColorMap::preset(d.colormap).value_or(*ColorMap::preset("viridis"));
-      table_ = TransferTable(d.transferFunction, cm, unitDistance_);
+      table_ = TransferTable(d.volume.transferFunction, cm, unitDistance_);
     }
   }
  private:
@@ -388,7 +388,7 @@ class GridLabelVolume final : public GridVolumeKernel<TL, GridLabelVolume<TL, TI
     const float dlen = glm::length(d);
     if (!(dlen > 0.0f)) return;
     const float h = stepWorld_ / dlen;
-    const bool stopEarly = this->desc_.earlyTermination;
+    const bool stopEarly = this->desc_.volume.earlyTermination;
     const int64_t nx = this->dims_[0], ny = this->dims_[1];
     const uint8_t* selected = selection_.selected.data();
     float tr = 1.0f, r = 0.0f, g = 0.0f, b = 0.0f, first = std::numeric_limits<float>::infinity();

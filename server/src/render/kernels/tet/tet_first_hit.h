@@ -108,7 +108,7 @@ inline void TetRenderer<W>::firstHit(const Setup& s, const F& cut0, const F& cut
   const SkdNode* nodes = acc.nodeData();
   const TetRecord* recs = acc.records();
   const uint32_t* ids = acc.ids();
-  const float iso = float(desc_.iso);
+  const float iso = float(desc_.iso.value);
   struct Entry {
     uint32_t node;
     float lo, hi;
@@ -202,7 +202,7 @@ RS_INLINE void TetRenderer<W>::testTet(const TetRecord& r, int32_t id, const Set
   // hit with the touched tet's normal.
   hit &= (farT - nearT > s.tieTol) | (farT >= limit);
   if (simd::none(hit)) return;
-  if (desc_.meshClip) hit &= !((face == I(kFaceCut)) & (s.cutFace == I(-2)));  // straddles the near plane
+  if (desc_.tet.meshClip) hit &= !((face == I(kFaceCut)) & (s.cutFace == I(-2)));  // straddles the near plane
   F t = nearT;
   if (interest != Interest::kAll) {
     // The field along the ray is linear in the tet: v(t) = a + b t.

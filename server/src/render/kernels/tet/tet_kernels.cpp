@@ -14,9 +14,8 @@ using tet::TetRenderer;
 // The factory of this ISA's compilation (kernel_isa.h); makeTetRenderer dispatches to it.
 std::unique_ptr<ObjectRenderer> tetRenderer(std::shared_ptr<const TetMesh> mesh, const ObjectDesc& desc,
                                             const std::vector<Light>& lights, std::shared_ptr<const TetAccel> accel) {
-  if (desc.mode == RenderMode::kAverage)
-    throw Error("mode 'average' is for grids; tet meshes have xray (the integral) and volume");
-  if (!desc.colorField.empty()) mesh->field(desc.colorField);  // names the fields if missing
+  requireModeFor(desc.mode, DataKind::kTetMesh);
+  if (!desc.tet.colorField.empty()) mesh->field(desc.tet.colorField);  // names the fields if missing
   switch (desc.packet) {
     case 1: return std::make_unique<TetRenderer<1>>(mesh, desc, lights, std::move(accel));
     case 4: return std::make_unique<TetRenderer<4>>(mesh, desc, lights, std::move(accel));

@@ -52,7 +52,7 @@ inline void TetRenderer<W>::march(const RayGen& gen, Setup& s, TileFragments& ou
       live[n++] = lane;
     }
     const WalkContext cx{acc_->records(), acc_->ids(), acc_ != shared_,
-                         desc_.earlyTermination && desc_.mode == RenderMode::kVolume, lo, inv, crack};
+                         desc_.volume.earlyTermination && desc_.mode == RenderMode::kVolume, lo, inv, crack};
     const auto finish = [&](int lane, int status) {
       if (status != kLeft) return;
       exited.set(lane, true);

@@ -10,7 +10,7 @@ namespace rs {
 
 Box3d tetObjectBounds(const TetMesh& mesh, const ObjectDesc& desc) {
   Box3d b = mesh.bounds();
-  if (desc.clipBox && !desc.meshClip) b = b.intersect(*desc.clipBox);
+  if (desc.clipBox && !desc.tet.meshClip) b = b.intersect(*desc.clipBox);
   return b;
 }
 
@@ -26,9 +26,9 @@ std::unique_ptr<ObjectRenderer> makeTetRenderer(std::shared_ptr<const TetMesh> m
                                                 const std::vector<Light>& lights, AccelCache& cache) {
   if (desc.accel != AccelKind::kAuto)
     throw errorf("accel '", accelName(desc.accel), "' is for grids; tet meshes use their skd-tree (accel auto)");
-  if (desc.mipLevels != 0) throw Error("mip_levels is for grids; tet MIP is exact");
+  if (desc.mip.levels != 0) throw Error("mip_levels is for grids; tet MIP is exact");
   if (desc.timeStep != 0) throw errorf("meshes have one time step; 'time' ", desc.timeStep, " does not exist");
-  if (!desc.colorField.empty()) mesh->field(desc.colorField);
+  if (!desc.tet.colorField.empty()) mesh->field(desc.tet.colorField);
   return makeTetRenderer(mesh, desc, lights, tetAccelFor(mesh, desc.field, cache));
 }
 

@@ -42,9 +42,9 @@ class TetRenderer final : public ObjectRenderer {
         colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))) {
     const MeshField& field = mesh_->field(desc_.field);
     const ValueRange r = field.range();
-    colorField_ = desc_.colorField.empty() ? &field : &mesh_->field(desc_.colorField);
+    colorField_ = desc_.tet.colorField.empty() ? &field : &mesh_->field(desc_.tet.colorField);
     const ValueRange cr = colorField_->range();
-    const bool ownWindow = desc_.colorField.empty() || isVolumetric();
+    const bool ownWindow = desc_.tet.colorField.empty() || isVolumetric();
     const ValueRange& wr = ownWindow ? r : cr;
     lo_ = desc_.windowLo.value_or(wr.valid() ? wr.min : 0.0);
     hi_ = desc_.windowHi.value_or(wr.valid() ? wr.max : 1.0);
@@ -54,7 +54,7 @@ class TetRenderer final : public ObjectRenderer {
     const Box3d meshBox = mesh_->bounds();
     meshLo_ = Vec3f(meshBox.lo - origin_);
     meshHi_ = Vec3f(meshBox.hi - origin_);
-    cutBox_ = desc_.clipBox.has_value() && !desc_.meshClip;
+    cutBox_ = desc_.clipBox.has_value() && !desc_.tet.meshClip;
     if (cutBox_) {
       clipLo_ = Vec3f(desc_.clipBox->lo - origin_);
       clipHi_ = Vec3f(desc_.clipBox->hi - origin_);
@@ -66,8 +66,8 @@ class TetRenderer final : public ObjectRenderer {
       empty_ = !(size.x > 0.0 && size.y > 0.0 && size.z > 0.0);
     }
     meanEdge_ = float(shared_->meanEdge());
-    unitDistance_ = tfUnitDistance(desc_.transferFunction, meshBox);
-    table_ = TransferTable(desc_.transferFunction, colormap_, unitDistance_);
+    unitDistance_ = tfUnitDistance(desc_.volume.transferFunction, meshBox);
+    table_ = TransferTable(desc_.volume.transferFunction, colormap_, unitDistance_);
     interest_ = desc_.mode == RenderMode::kIso            ? Interest::kIso
                 : desc_.mode == RenderMode::kSemiIsoAbove ? Interest::kAbove
                 : desc_.mode == RenderMode::kSemiIsoBelow ? Interest::kBelow
@@ -75,7 +75,7 @@ class TetRenderer final : public ObjectRenderer {
     // Regions of interest and mesh clipping are importance bits of this renderer's copy
     // of the tree (the records stay shared).
     const bool regions = !desc_.labels.empty();
-    if (regions || (desc_.meshClip && desc_.clipBox)) {
+    if (regions || (desc_.tet.meshClip && desc_.clipBox)) {
       if (regions && mesh_->regions.empty())
         throw Error("labels: this mesh has no per-tet 'region' cell field to select regions from");
       auto own = std::make_shared<TetAccel>(*shared_);
@@ -83,7 +83,7 @@ class TetRenderer final : public ObjectRenderer {
         if (regions && std::find(desc_.labels.begin(), desc_.labels.end(), int64_t(mesh_->regions[t])) ==
                            desc_.labels.end())
           return false;
-        if (desc_.meshClip && desc_.clipBox) {
+        if (desc_.tet.meshClip && desc_.clipBox) {
           for (int32_t v : mesh_->tets[t])
             if (!desc_.clipBox->contains(mesh_->points[size_t(v)])) return false;
         }

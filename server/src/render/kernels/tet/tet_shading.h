@@ -113,7 +113,7 @@ inline float TetRenderer<W>::refineHit(const TetRecord& r, int32_t tet, int face
   if (face == kFaceIso) {
     const Vec3f v0(mesh_->points[size_t(verts[0])] - origin_);
     const Vec3f g = gradientOf(r, r.s);
-    residual = r.s[0] + glm::dot(g, p - v0) - float(desc_.iso);
+    residual = r.s[0] + glm::dot(g, p - v0) - float(desc_.iso.value);
     slope = glm::dot(g, d);
   } else {
     const Vec3f vj(mesh_->points[size_t(verts[size_t((face + 1) % 4)])] - origin_);  // on the face
@@ -162,7 +162,7 @@ inline void TetRenderer<W>::shade(const RayGen& gen, const Setup& s, int lane, f
   n = len > 0.0f ? n / len : toEye;
   // Colour: opaque by the field (or colour field); surfaces by the material unless a
   // colour field is given.
-  const bool byValue = desc_.mode == RenderMode::kOpaque || !desc_.colorField.empty();
+  const bool byValue = desc_.mode == RenderMode::kOpaque || !desc_.tet.colorField.empty();
   float cs[4];
   const auto& verts = mesh_->tets[acc_->ids()[tet] & ~skd::kIdImportant];
   for (int i = 0; i < 4; ++i) cs[i] = colorField_->values[size_t(verts[size_t(i)])];
@@ -177,14 +177,14 @@ inline void TetRenderer<W>::shade(const RayGen& gen, const Setup& s, int lane, f
   // A pixel's size at depth t: rays are affine in the pixel (thesis 2.5.1).
   const float footprint =
       (gen.perspective ? glm::length(gen.dDirDx) * t : glm::length(gen.dOriginDx)) / gen.pixelStep;
-  if (desc_.isoLines > 0) {
-    const float step = 1.0f / float(desc_.isoLines);
+  if (desc_.tet.isoLines > 0) {
+    const float step = 1.0f / float(desc_.tet.isoLines);
     const float dv = std::abs(x - step * std::round(x / step));
     const float gx = glm::length(gradientOf(r, cs)) / float(hi_ - lo_);
     const float dist = gx > 0.0f ? dv / gx : kInfF;
     color = glm::mix(color, Vec3f(0.0f), 0.8f * coverage(dist, footprint));
   }
-  if (desc_.meshEdges) {
+  if (desc_.tet.meshEdges) {
     // Distance to the nearest other face of the tet: the surface point's distance to
     // the edges of the face it lies on.
     float dist = kInfF;

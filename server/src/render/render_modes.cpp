@@ -1,0 +1,62 @@
+#include "render/render_modes.h"
+
+#include "util/error.h"
+
+namespace rs {
+
+const char* accelName(AccelKind accel) {
+  switch (accel) {
+    case AccelKind::kAuto: return "auto";
+    case AccelKind::kNone: return "none";
+    case AccelKind::kBit: return "bit";
+    case AccelKind::kBitmask: return "bitmask";
+    case AccelKind::kMinMax: return "minmax";
+    case AccelKind::kMinMaxOpt: return "minmax-opt";
+    case AccelKind::kMaxOpt: return "max-opt";
+  }
+  return "?";
+}
+
+std::optional<AccelKind> parseAccel(const std::string& name) {
+  for (AccelKind a : {AccelKind::kAuto, AccelKind::kNone, AccelKind::kBit, AccelKind::kBitmask, AccelKind::kMinMax,
+                      AccelKind::kMinMaxOpt, AccelKind::kMaxOpt})
+    if (name == accelName(a)) return a;
+  return std::nullopt;
+}
+
+const char* dataKindName(DataKind kind) { return kind == DataKind::kGrid ? "grid" : "tetmesh"; }
+
+std::optional<RenderMode> parseRenderMode(const std::string& name, bool allowAlias) {
+  for (const RenderModeInfo& m : kRenderModeTable)
+    if (name == m.name || (allowAlias && *m.alias && name == m.alias)) return m.mode;
+  return std::nullopt;
+}
+
+bool modeTakes(RenderMode mode, DataKind kind) {
+  const RenderModeInfo& m = renderModeInfo(mode);
+  return kind == DataKind::kGrid ? m.grids : m.tets;
+}
+
+namespace {
+std::string joinNames(std::optional<DataKind> kind) {
+  std::string out;
+  for (const RenderModeInfo& m : kRenderModeTable) {
+    if (kind && !modeTakes(m.mode, *kind)) continue;
+    if (!out.empty()) out += ", ";
+    out += m.name;
+  }
+  return out;
+}
+}  // namespace
+
+std::string renderModeNames() { return joinNames(std::nullopt); }
+std::string renderModeNames(DataKind kind) { return joinNames(kind); }
+
+void requireModeFor(RenderMode mode, DataKind kind) {
+  if (modeTakes(mode, kind)) return;
+  const char* other = kind == DataKind::kGrid ? "tet meshes" : "grids";
+  throw errorf("mode '", renderModeName(mode), "' is for ", other, "; ",
+               kind == DataKind::kGrid ? "grids" : "tet meshes", " take ", renderModeNames(kind));
+}
+
+}  // namespace rs
