@@ -127,7 +127,12 @@ add_library(rs_net STATIC
   src/net/server_config.cpp
   src/net/data_access.cpp
   src/net/metrics.cpp
+  src/net/requests.cpp
+  src/net/replies.cpp
+  src/net/playback.cpp
   src/net/session.cpp
+  src/net/session_playback.cpp
+  src/net/session_replies.cpp
   src/net/scheduler.cpp
   src/net/server.cpp)
 target_link_libraries(rs_net PUBLIC rs_encode Threads::Threads PRIVATE websockets_shared)

@@ -61,6 +61,10 @@ raystream_test(accel_tests
   accel/tree_traversal_test.cpp
   accel/pyramid_test.cpp)
 
+# net/ without sockets: request parsing, and sessions driven on one thread.
+raystream_test(net_tests net/requests_test.cpp net/session_test.cpp)
+target_link_libraries(net_tests PRIVATE rs_net)
+
 # The tile test vectors of proto/vectors/tiles (regenerated and compared by proto.vectors).
 add_executable(make_proto_vectors tools/make_proto_vectors.cpp)
 target_link_libraries(make_proto_vectors PRIVATE rs_encode)

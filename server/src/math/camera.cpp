@@ -26,9 +26,9 @@ double maxAbs(const Mat4d& m) {
 Camera Camera::fromMatrices(const Mat4d& eyeFromWorld, const Mat4d& clipFromEye, int width,
                             int height) {
   if (width < 1 || height < 1 || width > kMaxViewport || height > kMaxViewport)
-    throw errorf("viewport ", width, "x", height, " is outside 1..", kMaxViewport, " pixels");
-  if (!allFinite(eyeFromWorld)) throw Error("modelview has a non-finite (NaN or Inf) entry");
-  if (!allFinite(clipFromEye)) throw Error("projection has a non-finite (NaN or Inf) entry");
+    throw CameraError("viewport", errorf("viewport ", width, "x", height, " is outside 1..", kMaxViewport, " pixels").what());
+  if (!allFinite(eyeFromWorld)) throw CameraError("modelview", "modelview has a non-finite (NaN or Inf) entry");
+  if (!allFinite(clipFromEye)) throw CameraError("projection", "projection has a non-finite (NaN or Inf) entry");
 
   // A singular modelview has no inverse: no ray origin. The threshold is relative to the
   // scale of the 3x3 block cubed (its determinant scales that way; translation does not).
@@ -37,10 +37,10 @@ Camera Camera::fromMatrices(const Mat4d& eyeFromWorld, const Mat4d& clipFromEye,
     for (int r = 0; r < 3; ++r) scale = std::max(scale, std::abs(eyeFromWorld[c][r]));
   const double det3 = glm::determinant(glm::dmat3(eyeFromWorld));
   if (!(std::abs(det3) > 1e-12 * scale * scale * scale))
-    throw errorf("modelview is singular (determinant ", det3, ")");
+    throw CameraError("modelview", errorf("modelview is singular (determinant ", det3, ")").what());
   if (eyeFromWorld[0][3] != 0.0 || eyeFromWorld[1][3] != 0.0 || eyeFromWorld[2][3] != 0.0 ||
       eyeFromWorld[3][3] != 1.0)
-    throw Error("modelview must be affine (last row 0 0 0 1)");
+    throw CameraError("modelview", "modelview must be affine (last row 0 0 0 1)");
 
   Camera cam;
   cam.width_ = width;
@@ -57,13 +57,13 @@ Camera Camera::fromMatrices(const Mat4d& eyeFromWorld, const Mat4d& clipFromEye,
   const bool lastRowParallel = std::abs(p[0][3]) <= tol && std::abs(p[1][3]) <= tol &&
                                std::abs(p[2][3]) <= tol && std::abs(p[3][3] - 1.0) <= tol;
   if (!lastRowPerspective && !lastRowParallel)
-    throw Error(
+    throw CameraError("projection", 
         "projection must be perspective (last row 0 0 -1 0) or parallel (last row 0 0 0 1)");
   cam.projection_ = lastRowPerspective ? Projection::kPerspective : Projection::kParallel;
 
   const glm::dmat2 xy(p[0][0], p[0][1], p[1][0], p[1][1]);
   const double detXY = glm::determinant(xy);
-  if (!(std::abs(detXY) > 1e-300)) throw Error("projection has a singular x/y block");
+  if (!(std::abs(detXY) > 1e-300)) throw CameraError("projection", "projection has a singular x/y block");
   cam.xyInverse_ = glm::inverse(xy);
 
   // Near and far from the depth row: z_ndc = (A z + B) / w (thesis 2.5.1).
@@ -72,15 +72,15 @@ Camera Camera::fromMatrices(const Mat4d& eyeFromWorld, const Mat4d& clipFromEye,
     cam.near_ = b / (a - 1.0);
     cam.far_ = b / (a + 1.0);
     if (!(cam.near_ > 0.0) || !(cam.far_ > cam.near_) || !std::isfinite(cam.far_))
-      throw errorf("perspective projection needs 0 < near < far; got near ", cam.near_,
-                   ", far ", cam.far_);
+      throw CameraError("projection", errorf("perspective projection needs 0 < near < far; got near ", cam.near_,
+                   ", far ", cam.far_).what());
   } else {
-    if (a == 0.0) throw Error("parallel projection has no depth range (entry [2][2] is 0)");
+    if (a == 0.0) throw CameraError("projection", "parallel projection has no depth range (entry [2][2] is 0)");
     cam.near_ = (b + 1.0) / a;
     cam.far_ = (b - 1.0) / a;
     if (!(cam.far_ > cam.near_))
-      throw errorf("parallel projection needs near < far; got near ", cam.near_, ", far ",
-                   cam.far_);
+      throw CameraError("projection", errorf("parallel projection needs near < far; got near ", cam.near_, ", far ",
+                   cam.far_).what());
   }
   return cam;
 }

@@ -11,7 +11,10 @@
 // - Window depth is OpenGL's [0, 1] depth with glDepthRange(0, 1): 0 at near, 1 at far.
 #pragma once
 
+#include <string>
+
 #include "math/types.h"
+#include "util/error.h"
 
 namespace rs {
 
@@ -22,9 +25,20 @@ struct Ray3d {
   Vec3d dir;  // eye-z rate 1: not unit length (see above)
 };
 
+// What fromMatrices refuses, with the input at fault as data: "viewport", "modelview" or
+// "projection" (the protocol's field names; the message names it too).
+class CameraError : public Error {
+ public:
+  CameraError(std::string field, const std::string& message) : Error(message), field_(std::move(field)) {}
+  const std::string& field() const { return field_; }
+
+ private:
+  std::string field_;
+};
+
 class Camera {
  public:
-  // Validates both matrices and the viewport; throws rs::Error naming what is wrong
+  // Validates both matrices and the viewport; throws CameraError naming what is wrong
   // (non-finite entries, singular modelview, unsupported projection, near/far order,
   // viewport outside 1..kMaxViewport).
   static Camera fromMatrices(const Mat4d& eyeFromWorld, const Mat4d& clipFromEye, int width,

@@ -1,5 +1,7 @@
 #include "net/session.h"
 
+#include <variant>
+
 #include <cmath>
 
 #include "accel/pyramid_cache.h"
@@ -10,6 +12,7 @@
 #include "render/scene_json.h"
 #include "util/base64.h"
 #include "util/format.h"
+#include "net/replies.h"
 #include "util/json_reader.h"
 
 namespace rs {
@@ -17,39 +20,17 @@ namespace {
 
 using nlohmann::json;
 
-json matrixJson(const Mat4d& m) {
-  json a = json::array();
-  for (int c = 0; c < 4; ++c)
-    for (int r = 0; r < 4; ++r) a.push_back(m[c][r]);
-  return a;
-}
-
 std::vector<uint8_t> wireBytes(const void* data, size_t n) {
   std::vector<uint8_t> b(kWirePadding + n);
   std::memcpy(b.data() + kWirePadding, data, n);
   return b;
 }
 
-// Rough bytes a grid object's trees will take (thesis 3.11-3.13), for the memory budget.
-uint64_t treeBytesEstimate(const Volume& v, const ObjectDesc& o) {
-  const FieldData& f = v.fieldStep(o.field, o.timeStep);
-  switch (resolveGridAccel(o)) {
-    case AccelKind::kNone: return 0;
-    case AccelKind::kMaxOpt: return f.bytes() / 2;
-    case AccelKind::kMinMaxOpt: return f.bytes();
-    case AccelKind::kMinMax: return 2 * f.bytes();
-    case AccelKind::kBitmask: return 4 * uint64_t(v.cellCount());
-    case AccelKind::kBit: return uint64_t(v.pointCount()) / 4;
-    default: return f.bytes();
-  }
-}
-
 }  // namespace
 
 Session::Session(uint64_t id, ServerContext& ctx, std::string origin)
-    : id_(id), ctx_(ctx), origin_(std::move(origin)), stream_(ctx.config.stream), progressive_(ctx.config.progressive),
-      screenInterpolation_(ctx.config.screenInterpolation) {
-  budget_ = ctx.config.budget;
+    : id_(id), ctx_(ctx), origin_(std::move(origin)) {
+  stream_ = {ctx.config.stream, ctx.config.progressive, ctx.config.screenInterpolation, ctx.config.budget};
 }
 
 // ---- service thread ----------------------------------------------------------------------
@@ -71,15 +52,6 @@ void Session::sendJson(const json& j) {
   ctx_.wakeNetwork();
 }
 
-namespace {
-json errorJson(const std::string& code, const std::string& message, const std::string& field,
-               const std::string& request) {
-  json e = {{"type", "error"}, {"code", code}, {"message", message}};
-  if (!field.empty()) e["field"] = field;
-  if (!request.empty()) e["request"] = request;
-  return e;
-}
-}  // namespace
 
 void Session::sendError(const std::string& code, const std::string& message, const std::string& field,
                         const std::string& request) {
@@ -144,9 +116,13 @@ void Session::onText(const std::string& text) {
   }
   std::string type;
   try {
-    JsonObject j(raw, "");
-    type = j.string("type", 64);
-    handle(type, j, raw);
+    type = parseRequestType(raw);
+    if (type != "hello") {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!helloDone_) throw ProtocolError("not_authenticated", "send 'hello' first", "type");
+    }
+    Request request = parseRequest(raw, ctx_.config.limits);
+    std::visit([&](auto& r) { handle(r); }, request);
   } catch (const ProtocolError& e) {
     sendError(e.code(), e.what(), e.field(), type);
   } catch (const FieldError& e) {  // the JSON readers' errors name their field
@@ -159,322 +135,116 @@ void Session::onText(const std::string& text) {
   }
 }
 
-void Session::handle(const std::string& type, JsonObject& j, const json& raw) {
-  const ServerConfig& cfg = ctx_.config;
-  if (type == "hello") {
-    const int64_t protocol = j.integer("protocol", 0, 1000);
-    if (protocol != kProtocolVersion)
-      throw ProtocolError("unsupported_protocol",
-                          "protocol " + std::to_string(protocol) + " is not supported; this server speaks " +
-                              std::to_string(kProtocolVersion),
-                          "protocol");
-    const std::optional<std::string> token = j.optString("token", 256);
-    j.optString("client", 256);
-    j.finish();
-    const TokenGrant* grant = nullptr;
-    if (token) {
-      for (const TokenGrant& g : cfg.tokens)
-        if (g.token == *token) grant = &g;
-      if (!grant) throw ProtocolError("not_authenticated", "token: not a valid token", "token");
-    } else if (cfg.authIsRequired()) {
-      throw ProtocolError("not_authenticated", "token: this server requires a token", "token");
-    }
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      helloDone_ = true;
-      grant_ = grant;
-    }
-    sendJson({{"type", "welcome"},
-              {"protocol", kProtocolVersion},
-              {"server", std::string("raystream ") + kVersion},
-              {"session", id_},
-              {"scenes", ctx_.access.scenes(grant)},
-              {"datasets", ctx_.access.datasets(grant)},
-              {"generators", cfg.allowGenerators},
-              {"limits",
-               {{"max_width", cfg.limits.maxWidth},
-                {"max_height", cfg.limits.maxHeight},
-                {"max_message_bytes", cfg.limits.maxMessageBytes},
-                {"max_fps", cfg.limits.maxFps},
-                {"max_path_frames", cfg.limits.maxPathFrames},
-                {"max_sessions", cfg.limits.maxSessions},
-                {"max_objects", cfg.limits.maxObjects}}},
-              {"stream",
-               {{"tile_size", stream_.tileSize},
-                {"color", colorEncodingName(stream_.color)},
-                {"jpeg_quality", stream_.jpegQuality},
-                {"depth", depthEncodingName(stream_.depth)},
-                {"depth_compression", compressionName(stream_.depthCompression)},
-                {"progressive", progressive_},
-                {"screen_interpolation", screenInterpolation_},
-                {"target_fps", budget_.targetFps},
-                {"max_error", budget_.maxError}}}});
-    return;
+// ---- requests (service thread; parsed by net/requests.h) ---------------------------------
+
+template <class Change>
+void Session::changeState(StateNeeded needed, Change&& change) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (needed == StateNeeded::kScene && !sceneReady_ && !pendingOpen_ && !opening_)
+      throw ProtocolError("no_scene", "open a scene first", "type");
+    if (needed == StateNeeded::kCamera && !camera_) throw ProtocolError("no_camera", "send 'set_camera' first", "type");
+    change();
   }
+  ctx_.wakeWorkers();
+}
+
+void Session::handle(HelloRequest& r) {
+  const ServerConfig& cfg = ctx_.config;
+  const TokenGrant* grant = nullptr;
+  if (r.token) {
+    for (const TokenGrant& g : cfg.tokens)
+      if (g.token == *r.token) grant = &g;
+    if (!grant) throw ProtocolError("not_authenticated", "token: not a valid token", "token");
+  } else if (cfg.authIsRequired()) {
+    throw ProtocolError("not_authenticated", "token: this server requires a token", "token");
+  }
+  StreamState stream;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    helloDone_ = true;
+    grant_ = grant;
+    stream = stream_;
+  }
+  sendJson(welcomeJson(cfg, id_, ctx_.access.scenes(grant), ctx_.access.datasets(grant), stream));
+}
+
+void Session::handle(PingRequest& r) { sendJson(pongJson(r.t)); }
+
+void Session::handle(OpenRequest& r) {
   const TokenGrant* grant;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (!helloDone_) throw ProtocolError("not_authenticated", "send 'hello' first", "type");
     grant = grant_;
   }
-  if (type == "ping") {
-    json pong = {{"type", "pong"}};
-    if (raw.contains("t")) pong["t"] = j.number("t", -1e300, 1e300);
-    j.finish();
-    sendJson(pong);
-    return;
-  }
-  if (type == "open") {
-    std::optional<std::array<int, 2>> viewport;
-    if (j.has("viewport")) {
-      const std::vector<double> v = j.numbers("viewport", 2, 2, 1, 16384);
-      if (v[0] > cfg.limits.maxWidth || v[1] > cfg.limits.maxHeight)
-        throw ProtocolError("limit", "viewport: larger than the server's limit", "viewport");
-      viewport = std::array<int, 2>{int(v[0]), int(v[1])};
-    }
-    SceneDesc desc;
-    const json& scene = j.raw("scene");
-    if (scene.is_string()) {
-      desc = ctx_.access.scene(scene.get<std::string>(), grant);
-    } else if (scene.is_object()) {
-      try {
-        desc = parseScene(scene, "");
-      } catch (const FieldError& e) {
-        throw ProtocolError("invalid_field", std::string("scene.") + e.what(), "scene." + e.field());
-      } catch (const Error& e) {
-        throw ProtocolError("invalid_field", std::string("scene: ") + e.what(), "scene");
-      }
-      ctx_.access.resolveScene(desc, grant);
-    } else {
-      throw ProtocolError("invalid_field", "scene: expected a scene name or a scene object", "scene");
-    }
-    if (int(desc.objects.size()) > cfg.limits.maxObjects)
+  if (r.sceneName) {
+    r.scene = ctx_.access.scene(*r.sceneName, grant);
+    if (int(r.scene.objects.size()) > ctx_.config.limits.maxObjects)
       throw ProtocolError("limit", "scene.objects: more objects than the server allows", "scene.objects");
-    j.finish();
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      pendingOpen_ = std::make_pair(std::move(desc), viewport);
-      pendingParams_.clear();
-      path_.reset();
-    }
-    ctx_.wakeWorkers();
-    return;
+  } else {
+    ctx_.access.resolveScene(r.scene, grant);
   }
-  if (type == "set_camera") {
-    CameraRequest c;
-    c.seq = uint32_t(j.integer("seq", 0, 0xffffffffll));
-    const auto mv = j.optMat4("modelview");
-    const auto pr = j.optMat4("projection");
-    if (!mv) throw ProtocolError("invalid_field", "modelview: is required", "modelview");
-    if (!pr) throw ProtocolError("invalid_field", "projection: is required", "projection");
-    const std::vector<double> v = j.numbers("viewport", 2, 2, 1, 16384);
-    if (v[0] != std::floor(v[0]) || v[1] != std::floor(v[1]))
-      throw ProtocolError("invalid_field", "viewport: width and height must be integers", "viewport");
-    if (v[0] > cfg.limits.maxWidth || v[1] > cfg.limits.maxHeight)
-      throw ProtocolError("limit",
-                          "viewport: " + formatNumber(v[0]) + "x" + formatNumber(v[1]) + " exceeds the limit of " +
-                              std::to_string(cfg.limits.maxWidth) + "x" + std::to_string(cfg.limits.maxHeight),
-                          "viewport");
-    j.finish();
-    c.modelview = *mv;
-    c.projection = *pr;
-    c.width = int(v[0]);
-    c.height = int(v[1]);
-    try {
-      Camera::fromMatrices(c.modelview, c.projection, c.width, c.height);  // validation only
-    } catch (const Error& e) {
-      const std::string msg = e.what();
-      const std::string field = msg.rfind("viewport", 0) == 0 ? "viewport"
-                                : msg.rfind("modelview", 0) == 0 ? "modelview"
-                                                                 : "projection";
-      throw ProtocolError("invalid_camera", msg, field);
-    }
-    c.at = Clock::now();
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (camera_) previousCameraAt_ = camera_->at;
-      camera_ = c;
-      // A refinement of the camera before is being rendered: drop it, this one goes first.
-      if (refining_) cancelRender_.store(true);
-    }
-    ctx_.wakeWorkers();
-    return;
-  }
-  if (type == "set_params") {
-    const int64_t object = j.optInteger("object", 0, 15).value_or(0);
-    // Validate on a copy now so the client hears about a bad field at once; the worker
-    // applies it to the scene in order.
-    ObjectDesc probe;
-    json params = raw;
-    params.erase("type");
-    params.erase("object");
-    JsonObject p(params, "");
-    applyObjectParams(probe, p);
-    p.finish();
-    j.has("object");
-    for (auto it = params.begin(); it != params.end(); ++it) j.has(it.key());
-    j.finish();
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (!sceneReady_ && !pendingOpen_ && !opening_) throw ProtocolError("no_scene", "open a scene first", "type");
-      pendingParams_.push_back({{"object", object}, {"params", params}});
-    }
-    ctx_.wakeWorkers();
-    return;
-  }
-  if (type == "set_stream") {
-    StreamSettings s;
-    bool progressive;
-    int interpolation;
-    BudgetSettings budget;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      s = stream_;
-      progressive = progressive_;
-      interpolation = screenInterpolation_;
-      budget = budget_;
-    }
-    s.tileSize = int(j.optInteger("tile_size", 8, 1024).value_or(s.tileSize));
-    if (auto v = j.optString("color"); v && !parseColorEncoding(*v, s.color))
-      throw ProtocolError("invalid_field", "color: '" + *v + "' is not one of jpeg, png, raw, none", "color");
-    s.jpegQuality = int(j.optInteger("jpeg_quality", 1, 100).value_or(s.jpegQuality));
-    if (auto v = j.optString("depth"); v && !parseDepthEncoding(*v, s.depth))
-      throw ProtocolError("invalid_field", "depth: '" + *v + "' is not one of u16, u24, f32, none", "depth");
-    if (auto v = j.optString("depth_compression"); v && !parseCompression(*v, s.depthCompression))
-      throw ProtocolError("invalid_field", "depth_compression: '" + *v + "' is not one of deflate, zstd, none",
-                          "depth_compression");
-    if (const char* why = streamSettingsProblem(s)) {
-      const std::string field = j.has("depth") ? "depth" : "color";
-      throw ProtocolError("invalid_field", field + ": " + why, field);
-    }
-    progressive = j.optBool("progressive").value_or(progressive);
-    const int before = interpolation;
-    interpolation = int(j.optInteger("screen_interpolation", 0, 255).value_or(interpolation));
-    budget.targetFps = j.optNumber("target_fps", 0, 1000).value_or(budget.targetFps);
-    budget.maxError = j.optNumber("max_error", 0, 1).value_or(budget.maxError);
-    j.finish();
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      stream_ = s;
-      progressive_ = progressive;
-      screenInterpolation_ = interpolation;
-      budget_ = budget;
-      if (interpolation != before) fullRequested_ = true;  // a new image of the current camera
-      resendAll_ = true;  // the client's tiles were in another encoding
-    }
-    sendJson({{"type", "stream"},
-              {"tile_size", s.tileSize},
-              {"color", colorEncodingName(s.color)},
-              {"jpeg_quality", s.jpegQuality},
-              {"depth", depthEncodingName(s.depth)},
-              {"depth_compression", compressionName(s.depthCompression)},
-              {"progressive", progressive},
-              {"screen_interpolation", interpolation},
-              {"target_fps", budget.targetFps},
-              {"max_error", budget.maxError}});
-    if (interpolation != before) ctx_.wakeWorkers();
-    return;
-  }
-  if (type == "request_frame") {
-    const bool all = j.optBool("all").value_or(false);
-    j.finish();
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (!camera_) throw ProtocolError("no_camera", "send 'set_camera' first", "type");
-      fullRequested_ = true;
-      if (all) resendAll_ = resendEmpty_ = true;
-    }
-    ctx_.wakeWorkers();
-    return;
-  }
-  if (type == "render_path") {
-    PathRequest r;
-    const json& id = j.raw("id");
-    if (!id.is_string() && !id.is_number_integer()) throw ProtocolError("invalid_field", "id: expected a string or an integer", "id");
-    r.id = id;
-    if (id.is_string() && id.get<std::string>().size() > 128) throw ProtocolError("invalid_field", "id: longer than 128 characters", "id");
-    const std::vector<double> v = j.numbers("viewport", 2, 2, 1, 16384);
-    if (v[0] > cfg.limits.maxWidth || v[1] > cfg.limits.maxHeight)
-      throw ProtocolError("limit", "viewport: exceeds the server's limit", "viewport");
-    r.width = int(v[0]);
-    r.height = int(v[1]);
-    const json& path = j.raw("path");  // (missing: the message's own field)
-    try {
-      r.cameras = parseCameraPath(path).cameras;
-    } catch (const FieldError& e) {
-      throw ProtocolError("invalid_field", std::string("path.") + e.what(), "path." + e.field());
-    } catch (const Error& e) {
-      throw ProtocolError("invalid_field", std::string("path: ") + e.what(), "path");
-    }
-    if (int(r.cameras.size()) > cfg.limits.maxPathFrames)
-      throw ProtocolError("limit", "path: " + std::to_string(r.cameras.size()) + " frames exceed the limit of " +
-                                       std::to_string(cfg.limits.maxPathFrames), "path");
-    j.finish();
-    r.started = Clock::now();
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (!sceneReady_ && !pendingOpen_ && !opening_) throw ProtocolError("no_scene", "open a scene first", "type");
-      path_ = std::move(r);
-    }
-    ctx_.wakeWorkers();
-    return;
-  }
-  if (type == "get_summary") {
-    SummaryRequest r;
-    r.object = int(j.optInteger("object", 0, kMaxObjects - 1).value_or(0));
-    r.preview = int(j.optInteger("preview", 0, kMaxPreview).value_or(64));
-    if (r.preview == 1) throw ProtocolError("invalid_field", "preview: 0 (none) or 2..128", "preview");
-    j.finish();
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (!sceneReady_ && !pendingOpen_ && !opening_) throw ProtocolError("no_scene", "open a scene first", "type");
-      pendingSummaries_.push_back(r);
-    }
-    ctx_.wakeWorkers();
-    return;
-  }
-  if (type == "play") {
-    PlayRequest r;
-    r.object = int(j.optInteger("object", 0, kMaxObjects - 1).value_or(0));
-    r.rate = j.number("rate", 0.0, 1000.0);
-    r.loop = j.optBool("loop").value_or(true);
-    r.skip = j.optBool("skip").value_or(true);
-    if (auto v = j.optInteger("from", 0, 1000000)) r.from = int(*v);
-    if (auto v = j.optInteger("to", 0, 1000000)) r.to = int(*v);
-    if (r.from && r.to && *r.from > *r.to) throw ProtocolError("invalid_field", "from: after 'to'", "from");
-    j.finish();
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (!sceneReady_ && !pendingOpen_ && !opening_) throw ProtocolError("no_scene", "open a scene first", "type");
-      pendingPlay_ = r;
-    }
-    ctx_.wakeWorkers();
-    return;
-  }
-  if (type == "get_stats") {
-    j.finish();
-    const Metrics& m = ctx_.metrics;
-    json structures = json::array();  // trees and pyramid levels, shared by all sessions
-    for (const AccelInfo& a : ctx_.accel.entries())
-      structures.push_back({{"name", a.name}, {"build_seconds", a.buildSeconds}, {"bytes", a.bytes}});
-    sendJson({{"type", "stats"},
-              {"structures", structures},
-              {"frames_full", m.framesFull.load()},
-              {"frames_coarse", m.framesCoarse.load()},
-              {"bytes_sent", m.bytesSent.load()},
-              {"render_ms_p50", 1000 * m.renderSeconds.quantile(0.5)},
-              {"latency_ms_p50", 1000 * m.latencySeconds.quantile(0.5)},
-              {"latency_ms_p95", 1000 * m.latencySeconds.quantile(0.95)},
-              {"data_bytes", ctx_.data.bytes()},
-              {"accel_bytes", ctx_.accel.bytes()}});
-    return;
-  }
-  throw ProtocolError("unknown_type",
-                      "type: '" + type +
-                          "' is not one of hello, open, set_camera, set_params, set_stream, request_frame, "
-                          "render_path, get_summary, play, get_stats, ping",
-                      "type");
+  changeState(StateNeeded::kNothing, [&] {
+    pendingOpen_ = std::make_pair(std::move(r.scene), r.viewport);
+    pendingParams_.clear();
+    path_.reset();
+  });
 }
+
+void Session::handle(CameraRequest& r) {
+  changeState(StateNeeded::kNothing, [&] {
+    if (camera_) previousCameraAt_ = camera_->at;
+    camera_ = r;
+    // A refinement of the camera before is being rendered: drop it, this one goes first.
+    if (refining_) cancelRender_.store(true);
+  });
+}
+
+void Session::handle(ParamsRequest& r) {
+  changeState(StateNeeded::kScene,
+              [&] { pendingParams_.push_back({{"object", r.object}, {"params", std::move(r.params)}}); });
+}
+
+void Session::handle(StreamRequest& r) {
+  StreamState before;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    before = stream_;
+  }
+  const StreamState s = applyStream(before, r);
+  const bool newImage = s.screenInterpolation != before.screenInterpolation;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stream_ = s;
+    if (newImage) fullRequested_ = true;  // a new image of the current camera
+    resendAll_ = true;  // the client's tiles were in another encoding
+  }
+  json answer = streamJson(s);
+  answer["type"] = "stream";
+  sendJson(answer);
+  if (newImage) ctx_.wakeWorkers();
+}
+
+void Session::handle(FrameRequest& r) {
+  changeState(StateNeeded::kCamera, [&] {
+    fullRequested_ = true;
+    if (r.all) resendAll_ = resendEmpty_ = true;
+  });
+}
+
+void Session::handle(PathRequest& r) {
+  changeState(StateNeeded::kScene, [&] { path_ = std::move(r); });
+}
+
+void Session::handle(SummaryRequest& r) {
+  changeState(StateNeeded::kScene, [&] { pendingSummaries_.push_back(r); });
+}
+
+void Session::handle(PlayRequest& r) {
+  changeState(StateNeeded::kScene, [&] { pendingPlay_ = r; });
+}
+
+void Session::handle(StatsRequest&) { sendJson(statsJson(ctx_.metrics, ctx_.accel, ctx_.data)); }
 
 bool Session::popOutgoing(OutMessage& m) {
   std::lock_guard<std::mutex> lock(mutex_);
@@ -618,8 +388,8 @@ void Session::work() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (closed_ || !sceneReady_ || framesQueued_ >= kMaxQueuedFrames) return;
-    stream = stream_;
-    budget = budget_;
+    stream = stream_.stream;
+    budget = stream_.budget;
     resend = resendAll_;
     resendEmpty = resendEmpty_;
     resendAll_ = resendEmpty_ = false;
@@ -646,7 +416,7 @@ void Session::work() {
         const bool moving = fresh && !fullRequested_ && previousCameraAt_ != Clock::time_point{} &&
                             camera_->at - previousCameraAt_ <
                                 std::chrono::duration<double, std::milli>(ctx_.config.refineAfterMs);
-        legacyCoarse = progressive_ && moving;
+        legacyCoarse = stream_.progressive && moving;
         rung = legacyCoarse ? kLegacyCoarseRung : 0;
       }
       // Full quality needs the client's bound of this very camera; budget frames take the
@@ -891,8 +661,8 @@ Session::RenderedFrame Session::renderAndQueue(const Camera& camera, uint32_t se
   StreamSettings stream;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    stream = stream_;
-    options.screenInterpolation = screenInterpolation_;
+    stream = stream_.stream;
+    options.screenInterpolation = stream_.screenInterpolation;
   }
   if (cancellable) options.cancel = &cancelRender_;
   RenderedFrame out;
@@ -962,7 +732,7 @@ void Session::checkBudgetForTrees(const SceneDesc& desc) {
   // Trees not built yet would exceed the budget: refuse before building.
   uint64_t needed = 0;
   for (size_t i = 0; i < scene_->data.size(); ++i)
-    if (scene_->data[i].volume) needed += treeBytesEstimate(*scene_->data[i].volume, desc.objects[i]);
+    if (scene_->data[i].volume) needed += gridTreeBytesEstimate(*scene_->data[i].volume, desc.objects[i]);
   const uint64_t used = ctx_.data.bytes() + ctx_.accel.bytes();
   if (used + needed > ctx_.memoryBudget)
     throw ProtocolError("over_budget", "the scene's acceleration structures need about " + formatBytes(needed) +
@@ -983,7 +753,7 @@ void Session::rebuildRenderers() {
   bool budgetActive;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    budgetActive = budget_.active();
+    budgetActive = stream_.budget.active();
   }
   if (budgetActive) prepareVariants();
   const double ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
@@ -1030,8 +800,8 @@ void Session::openScene(SceneDesc desc, std::optional<std::array<int, 2>> viewpo
       std::lock_guard<std::mutex> lock(mutex_);
       sceneReady_ = true;
       haveRendered_ = false;
-      if (scene_->desc.screenInterpolation) screenInterpolation_ = *scene_->desc.screenInterpolation;
-      opened["screen_interpolation"] = screenInterpolation_;
+      if (scene_->desc.screenInterpolation) stream_.screenInterpolation = *scene_->desc.screenInterpolation;
+      opened["screen_interpolation"] = stream_.screenInterpolation;
     }
     sendJson(opened);
   } catch (const ProtocolError& e) {
@@ -1066,7 +836,7 @@ void Session::applyParams(const std::vector<json>& updates) {
     std::lock_guard<std::mutex> lock(mutex_);
     // A new image of the current camera: within the budget first (a slider being dragged
     // is interaction too), else at full quality.
-    if (budget_.active()) paramsChanged_ = true;
+    if (stream_.budget.active()) paramsChanged_ = true;
     else fullRequested_ = true;
   } catch (const Error& e) {
     // Back to the parameters that worked; the client hears what was wrong.
@@ -1079,289 +849,6 @@ void Session::applyParams(const std::vector<json>& updates) {
     const auto* pe = dynamic_cast<const ProtocolError*>(&e);
     sendError(pe ? pe->code() : "invalid_params", e.what(), pe ? pe->field() : "", "set_params");
   }
-}
-
-int Session::Playback::due(Clock::time_point now, Clock::time_point* next, bool* ended) const {
-  const int count = last - first + 1;
-  if (ended) *ended = false;
-  const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / rate));
-  int64_t pos;  // steps after `first`, before wrapping
-  if (shown < 0) {
-    pos = startStep - first;
-    if (next) *next = now;
-  } else if (skip) {  // by the wall clock since the start
-    const int64_t k = int64_t(std::floor(std::chrono::duration<double>(now - started).count() * rate));
-    pos = int64_t(startStep - first) + k;
-    if (next) *next = started + (k + 1) * period;
-  } else {  // every step, at most `rate` per second
-    if (now < shownAt + period) {
-      if (next) *next = shownAt + period;
-      return shown;
-    }
-    pos = int64_t(shown - first) + 1;
-    if (next) *next = now;
-  }
-  if (!loop && pos >= count - 1) {
-    if (ended) *ended = true;
-    return last;
-  }
-  return first + int(pos % count);
-}
-
-void Session::buildStepRenderers() {
-  const size_t o = size_t(stepObject_);
-  int first, last;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (!play_) return;
-    first = play_->first;
-    last = play_->last;
-  }
-  const std::shared_ptr<const Volume>& volume = scene_->data[o].volume;
-  std::vector<std::unique_ptr<ObjectRenderer>> renderers(size_t(volume->timeSteps()));
-  for (int k = first; k <= last; ++k) {
-    ObjectDesc d = scene_->desc.objects[o];
-    d.timeStep = k;
-    renderers[size_t(k)] = makeGridRenderer(volume, d, scene_->desc.lights, ctx_.accel, scene_->labelData[o]);
-  }
-  stepRenderers_ = std::move(renderers);
-}
-
-void Session::stopPlayback(bool notify) {
-  if (stepObject_ < 0) return;
-  const int object = stepObject_;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    play_.reset();
-  }
-  stepRenderers_.clear();
-  stepObject_ = -1;
-  variantRenderers_.clear();  // they were made for the step before the playback
-  // The scene's own renderer shows the step the playback stopped at (trees are cached).
-  const ObjectDesc& d = scene_->desc.objects[size_t(object)];
-  scene_->renderers[size_t(object)] = makeGridRenderer(scene_->data[size_t(object)].volume, d, scene_->desc.lights,
-                                                       ctx_.accel, scene_->labelData[size_t(object)]);
-  if (notify)
-    sendJson({{"type", "playing"}, {"object", object}, {"playing", false}, {"step", d.timeStep},
-              {"steps", scene_->data[size_t(object)].volume->timeSteps()}});
-}
-
-void Session::startPlayback(const PlayRequest& r) {
-  auto fail = [&](const std::string& code, const std::string& message, const std::string& field) {
-    sendError(code, message, field, "play");
-  };
-  if (r.object >= int(scene_->data.size()))
-    return fail("invalid_field", "object: the scene has " + std::to_string(scene_->data.size()) + " objects", "object");
-  const DataSet& data = scene_->data[size_t(r.object)];
-  if (!data.volume || data.volume->timeSteps() < 2)
-    return fail("invalid_params",
-                "object " + std::to_string(r.object) + " has no time steps to play (a grid with time steps is needed)",
-                "object");
-  if (r.rate == 0.0) {
-    if (stepObject_ >= 0) {
-      stopPlayback(true);
-    } else {
-      const ObjectDesc& d = scene_->desc.objects[size_t(r.object)];
-      sendJson({{"type", "playing"}, {"object", r.object}, {"playing", false}, {"step", d.timeStep},
-                {"steps", data.volume->timeSteps()}});
-    }
-    return;
-  }
-  const int steps = data.volume->timeSteps();
-  const int first = r.from.value_or(0), last = r.to.value_or(steps - 1);
-  if (first >= steps) return fail("invalid_field", "from: the object has " + std::to_string(steps) + " time steps", "from");
-  if (last >= steps) return fail("invalid_field", "to: the object has " + std::to_string(steps) + " time steps", "to");
-  stopPlayback(false);
-  ObjectDesc& desc = scene_->desc.objects[size_t(r.object)];
-  // One tree per time step (thesis 3.14), built before the first frame.
-  const uint64_t perStep = treeBytesEstimate(*data.volume, desc);
-  const uint64_t needed = perStep * uint64_t(last - first);
-  const uint64_t used = ctx_.data.bytes() + ctx_.accel.bytes();
-  if (used + needed > ctx_.memoryBudget)
-    return fail("over_budget", "playing " + std::to_string(last - first + 1) + " time steps needs trees of about " +
-                                   formatBytes(needed) + " more; with " + formatBytes(used) +
-                                   " in use that exceeds the memory budget of " + formatBytes(ctx_.memoryBudget),
-                "");
-  Playback p;
-  p.object = r.object;
-  p.first = first;
-  p.last = last;
-  p.startStep = std::clamp(desc.timeStep, first, last);
-  p.rate = r.rate;
-  p.loop = r.loop;
-  p.skip = r.skip;
-  const size_t before = ctx_.accel.entries().size();
-  const auto start = Clock::now();
-  sendJson({{"type", "progress"}, {"stage", "build"}, {"fraction", 0.0}, {"message", "trees of every time step"}});
-  try {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      play_ = p;  // buildStepRenderers reads the range
-    }
-    stepObject_ = r.object;
-    buildStepRenderers();
-  } catch (const Error& e) {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      play_.reset();
-    }
-    stepRenderers_.clear();
-    stepObject_ = -1;
-    return fail("invalid_params", e.what(), "");
-  }
-  const double ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-  sendJson({{"type", "progress"}, {"stage", "build"}, {"fraction", 1.0}, {"elapsed_ms", ms},
-            {"message", std::to_string(ctx_.accel.entries().size() - before) + " structures built"}});
-  // Memory per step: the step's field and the trees its renderer uses.
-  const FieldData& f = data.volume->fieldStep(desc.field, p.startStep);
-  uint64_t accelPerStep = 0;
-  {
-    // Cache names end in "'<source>' field '<field>' step <k>" (render/kernels/grid/grid_factory.cpp).
-    const std::string needle =
-        "'" + data.volume->source + "' field '" + desc.field + "' step " + std::to_string(p.startStep);
-    for (const AccelInfo& a : ctx_.accel.entries())
-      if (a.name.size() >= needle.size() && a.name.compare(a.name.size() - needle.size(), needle.size(), needle) == 0)
-        accelPerStep += a.bytes;
-  }
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    play_->started = Clock::now();
-  }
-  sendJson({{"type", "playing"},
-            {"object", r.object},
-            {"playing", true},
-            {"rate", r.rate},
-            {"loop", r.loop},
-            {"skip", r.skip},
-            {"from", first},
-            {"to", last},
-            {"step", p.startStep},
-            {"steps", steps},
-            {"data_bytes_per_step", f.bytes()},
-            {"accel_bytes_per_step", accelPerStep}});
-}
-
-json Session::openedMessage(int width, int height) const {
-  const Camera cam = resolveCamera(scene_->desc.camera, scene_->bounds, width, height);
-  json objects = json::array();
-  for (size_t i = 0; i < scene_->data.size(); ++i) {
-    const DataSet& d = scene_->data[i];
-    const ObjectDesc& o = scene_->desc.objects[i];
-    std::string name = d.source();
-    if (name.rfind(ctx_.access.root() + "/", 0) == 0) name = name.substr(ctx_.access.root().size() + 1);
-    json obj = {{"data", name},
-                {"mode", renderModeName(o.mode)},
-                {"renderer", scene_->renderers[i]->describe()}};
-    if (d.volume) {
-      const FieldData& f = d.volume->fieldStep(o.field, o.timeStep);
-      obj["kind"] = "grid";
-      obj["dims"] = {d.volume->dims[0], d.volume->dims[1], d.volume->dims[2]};
-      obj["type"] = scalarName(f.type());
-      obj["range"] = {f.range().min, f.range().max};
-      obj["time_steps"] = d.volume->timeSteps();
-      obj["accel"] = accelName(resolveGridAccel(o));
-      if (const auto& lv = scene_->labelData[i]) {
-        std::string l = lv->source;
-        if (l.rfind(ctx_.access.root() + "/", 0) == 0) l = l.substr(ctx_.access.root().size() + 1);
-        obj["label_data"] = l;
-      }
-    } else {
-      const ValueRange r = d.mesh->field(o.field).range();
-      obj["kind"] = "tetmesh";
-      obj["tets"] = d.mesh->tetCount();
-      obj["points"] = d.mesh->points.size();
-      obj["range"] = {r.min, r.max};
-      obj["accel"] = "skd-tree";
-      obj["has_regions"] = !d.mesh->regions.empty();
-    }
-    // The object's view parameters as the server holds them (after the scene's values).
-    obj["iso"] = o.iso.value;
-    obj["colormap"] = o.colormap;
-    obj["labels"] = o.labels;
-    obj["mip_levels"] = o.mip.levels;
-    if (o.windowLo && o.windowHi) obj["window"] = {*o.windowLo, *o.windowHi};
-    objects.push_back(obj);
-  }
-  const Box3d& b = scene_->bounds;
-  return {{"type", "opened"},
-          {"objects", objects},
-          {"bounds", {{"min", {b.lo.x, b.lo.y, b.lo.z}}, {"max", {b.hi.x, b.hi.y, b.hi.z}}}},
-          {"background", {scene_->desc.background.x, scene_->desc.background.y, scene_->desc.background.z}},
-          {"camera",
-           {{"modelview", matrixJson(cam.eyeFromWorld())},
-            {"projection", matrixJson(cam.clipFromEye())},
-            {"viewport", {width, height}}}}};
-}
-
-namespace {
-
-// A field's summary, computed once per field step and preview size and shared by every
-// session like the trees (a warm page load does not wait for a pass over the data).
-struct CachedSummary {
-  FieldSummary summary;
-  uint64_t bytes() const { return sizeof(FieldSummary) + summary.preview.size() + 4 * summary.labels.size(); }
-};
-
-FieldSummary cachedGridSummary(AccelCache& cache, const std::shared_ptr<const Volume>& volume,
-                                      const FieldData& field, int preview) {
-  auto entry = cache.get<CachedSummary>(volume, field, preview, "summary (preview " + std::to_string(preview) + ") '" +
-                                                                     volume->source + "'",
-                                        [&] { return CachedSummary{summarizeGridField(*volume, field, preview)}; });
-  return entry->summary;
-}
-
-}  // namespace
-
-void Session::sendSummary(const SummaryRequest& r) {
-  if (r.object >= int(scene_->data.size()))
-    return sendError("invalid_field",
-                     "object: the scene has " + std::to_string(scene_->data.size()) + " objects", "object",
-                     "get_summary");
-  const DataSet& d = scene_->data[size_t(r.object)];
-  const ObjectDesc& o = scene_->desc.objects[size_t(r.object)];
-  json msg = {{"type", "summary"}, {"object", r.object}};
-  FieldSummary s;
-  if (d.volume) {
-    const FieldData& f = d.volume->fieldStep(o.field, o.timeStep);
-    s = cachedGridSummary(ctx_.accel, d.volume, f, r.preview);
-    msg["kind"] = "grid";
-    msg["scalar_type"] = scalarName(f.type());
-  } else {
-    s = summarizeValues(d.mesh->field(o.field).values);
-    msg["kind"] = "tetmesh";
-    msg["scalar_type"] = "float32";
-    if (!d.mesh->regions.empty()) {
-      std::vector<int32_t> regions = d.mesh->regions;
-      std::sort(regions.begin(), regions.end());
-      regions.erase(std::unique(regions.begin(), regions.end()), regions.end());
-      if (regions.size() > 1024) regions.resize(1024);
-      msg["regions"] = regions;
-    }
-  }
-  json fields = json::array();
-  if (d.volume)
-    for (const auto& f : d.volume->fields) fields.push_back(f.name);
-  else
-    for (const auto& f : d.mesh->fields) fields.push_back(f.name);
-  msg["fields"] = fields;
-  msg["field"] = d.volume ? d.volume->field(o.field).name : d.mesh->field(o.field).name;
-  msg["range"] = {s.range.min, s.range.max};
-  msg["histogram"] = {{"lo", s.range.min}, {"hi", s.range.max}, {"counts", s.histogram}};
-  if (const auto& lv = scene_->labelData[size_t(r.object)]) {
-    // label + intensity: the toggles are label_data's labels
-    const FieldSummary ls = cachedGridSummary(ctx_.accel, lv, checkLabelData(*d.volume, *lv, o), 0);
-    if (ls.hasLabels) msg["labels"] = ls.labels;
-    msg["label_data"] = true;
-  } else if (s.hasLabels) {
-    msg["labels"] = s.labels;
-  }
-  if (!s.preview.empty()) {
-    const Box3d b = d.volume->bounds();
-    msg["preview"] = {{"dims", s.previewDims},
-                      {"bounds", {{"min", {b.lo.x, b.lo.y, b.lo.z}}, {"max", {b.hi.x, b.hi.y, b.hi.z}}}},
-                      {"data", base64Encode(s.preview.data(), s.preview.size())}};
-  }
-  sendJson(msg);
 }
 
 }  // namespace rs

@@ -6,10 +6,13 @@
 //     Scheduler guarantees it) — and needsWork from any worker.
 //   - Everything both sides touch is guarded by mutex_; the scene, tile history and frame
 //     counter belong to the worker inside work().
-// Requests are validated on the service thread (errors are answered at once); slow work
+// Requests are parsed and validated on the service thread (net/requests.h: errors are
+// answered at once) and change the guarded state through changeState; slow work
 // (loading, tree builds, rendering, encoding) happens in work(). The latest camera wins:
 // a new camera replaces one not yet rendered. At most kMaxQueuedFrames frames wait in the
 // outbox; a session whose client does not read is not rendered for, so memory stays bounded.
+// Files: session.cpp (requests, the outbox, the worker), session_playback.cpp (time
+// series), session_replies.cpp (opened, summary); replies.h builds the other answers.
 #pragma once
 
 #include <atomic>
@@ -31,6 +34,8 @@
 #include "encode/tile_codec.h"
 #include "net/data_access.h"
 #include "net/metrics.h"
+#include "net/playback.h"
+#include "net/requests.h"
 #include "net/server_config.h"
 #include "render/frame_budget.h"
 #include "render/scene_builder.h"
@@ -38,8 +43,6 @@
 #include "util/version.h"
 
 namespace rs {
-
-using Clock = std::chrono::steady_clock;
 
 inline constexpr size_t kWirePadding = 16;  // LWS_PRE: libwebsockets writes its header there
 
@@ -91,44 +94,25 @@ class Session {
   void work();
 
  private:
-  struct CameraRequest {
-    Mat4d modelview{1.0}, projection{1.0};
-    int width = 0, height = 0;
-    uint32_t seq = 0;
-    Clock::time_point at;
-  };
-  struct SummaryRequest {
-    int object = 0;
-    int preview = 64;
-  };
-  // Time-series playback (thesis 3.14): one object's time steps at `rate` steps per second.
-  struct PlayRequest {
-    int object = 0;
-    double rate = 0.0;  // 0: stop
-    bool loop = true;
-    bool skip = true;   // real time: steps are dropped when frames take longer than 1 / rate
-    std::optional<int> from, to;
-  };
-  struct Playback {
-    int object = 0, first = 0, last = 0, startStep = 0;
-    double rate = 1.0;
-    bool loop = true, skip = true;
-    Clock::time_point started, shownAt;
-    int shown = -1;  // the step of the last frame rendered; -1: none yet
-    // The step due at `now`; *next (if given) is when it changes; *ended: the last step of
-    // a playback that does not loop.
-    int due(Clock::time_point now, Clock::time_point* next, bool* ended) const;
-  };
-  struct PathRequest {
-    nlohmann::json id;  // a string or an integer, echoed as sent
-    std::vector<CameraDesc> cameras;
-    int width = 512, height = 512;
-    size_t next = 0;
-    Clock::time_point started;
-  };
-
   // Service-thread helpers (mutex_ held by the caller where noted).
-  void handle(const std::string& type, JsonObject& j, const nlohmann::json& raw);
+  // One handler per request type (net/requests.h); each changes the guarded state through
+  // changeState or sends its answer.
+  void handle(HelloRequest& r);
+  void handle(PingRequest& r);
+  void handle(OpenRequest& r);
+  void handle(CameraRequest& r);
+  void handle(ParamsRequest& r);
+  void handle(StreamRequest& r);
+  void handle(FrameRequest& r);
+  void handle(PathRequest& r);
+  void handle(SummaryRequest& r);
+  void handle(PlayRequest& r);
+  void handle(StatsRequest& r);
+  // What a request needs before it may change the state: no_scene / no_camera otherwise.
+  enum class StateNeeded { kNothing, kScene, kCamera };
+  // Under mutex_: checks what is needed, runs change(), then wakes the workers.
+  template <class Change>
+  void changeState(StateNeeded needed, Change&& change);
   void sendJson(const nlohmann::json& j);  // takes mutex_
   void queueJsonLocked(const nlohmann::json& j);
   void sendError(const std::string& code, const std::string& message, const std::string& field,
@@ -193,7 +177,6 @@ class Session {
   uint32_t shownSeq_ = 0;         // and its camera
   bool renderingCamera_ = false;  // a worker renders a frame of camera_ (or of the one before)
   int nextRefineRung_ = 0;
-  BudgetSettings budget_;  // set_stream target_fps / max_error, the config's stream
   bool paramsChanged_ = false;  // budget on: set_params renders a budget frame, then refines
   bool refining_ = false;  // a worker renders a refinement of a resting camera (cancellable)
   std::atomic<bool> cancelRender_{false};  // set by set_camera while refining_
@@ -204,9 +187,9 @@ class Session {
   std::optional<PathRequest> path_;
   std::optional<PlayRequest> pendingPlay_;
   std::optional<Playback> play_;
-  StreamSettings stream_;
-  bool progressive_ = true;
-  int screenInterpolation_ = 0;  // set_stream / the scene's screen_interpolation / the config
+  // Encodings, progressive, screen interpolation and budget: the config's, then set_stream
+  // (screen interpolation also from the opened scene).
+  StreamState stream_;
   bool sceneReady_ = false;
   bool opening_ = false;  // a worker is loading a scene (pendingOpen_ already taken)
   Clock::time_point lastRender_{};

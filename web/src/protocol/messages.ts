@@ -10,10 +10,14 @@ export const kSubprotocol = 'raystream';
 export type { DataKind, RenderMode } from './render_modes';
 /** Every mode of scene.schema.json, in its order (the server's table, render_modes.ts). */
 export const kRenderModes: readonly RenderMode[] = kRenderModeTable.map((m) => m.name);
-/** Modes per data kind: grids refuse opaque, tet meshes average. */
+const modesOf = (kind: DataKind) => kRenderModeTable.filter((m) => m.kinds.includes(kind)).map((m) => m.name);
+/**
+ * Modes per data kind in the order the mode menu offers them: grids refuse opaque, tet
+ * meshes average; for tet meshes the mesh itself (opaque) comes first.
+ */
 export const kModesByKind: Record<DataKind, readonly RenderMode[]> = {
-  grid: kRenderModeTable.filter((m) => m.kinds.includes('grid')).map((m) => m.name),
-  tetmesh: kRenderModeTable.filter((m) => m.kinds.includes('tetmesh')).map((m) => m.name),
+  grid: modesOf('grid'),
+  tetmesh: ['opaque', ...modesOf('tetmesh').filter((m) => m !== 'opaque')],
 };
 /** The modes an object of this kind can be rendered in (all of them for an unknown kind). */
 export function modesFor(kind: string | undefined): readonly RenderMode[] {

@@ -15,6 +15,19 @@ AccelKind resolveGridAccel(const ObjectDesc& desc) {
   return renderModeInfo(desc.mode).gridTree;
 }
 
+uint64_t gridTreeBytesEstimate(const Volume& v, const ObjectDesc& o) {
+  const FieldData& f = v.fieldStep(o.field, o.timeStep);
+  switch (resolveGridAccel(o)) {
+    case AccelKind::kNone: return 0;
+    case AccelKind::kMaxOpt: return f.bytes() / 2;
+    case AccelKind::kMinMaxOpt: return f.bytes();
+    case AccelKind::kMinMax: return 2 * f.bytes();
+    case AccelKind::kBitmask: return 4 * uint64_t(v.cellCount());
+    case AccelKind::kBit: return uint64_t(v.pointCount()) / 4;
+    default: return f.bytes();
+  }
+}
+
 Box3d gridObjectBounds(const Volume& volume, const ObjectDesc& desc) {
   Box3d b = volume.bounds();
   if (desc.clipBox) b = b.intersect(*desc.clipBox);

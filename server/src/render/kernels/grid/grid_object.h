@@ -18,6 +18,10 @@ const FieldData& checkLabelData(const Volume& volume, const Volume& labels, cons
 // the mode's tree (RenderModeInfo::gridTree).
 AccelKind resolveGridAccel(const ObjectDesc& desc);
 
+// Rough bytes the object's trees will take (thesis 3.11-3.13), for a memory budget checked
+// before they are built.
+uint64_t gridTreeBytesEstimate(const Volume& volume, const ObjectDesc& desc);
+
 // The world box a grid object can draw: the grid's bounds cut by the clip box.
 Box3d gridObjectBounds(const Volume& volume, const ObjectDesc& desc);
 

@@ -1,0 +1,111 @@
+// Client messages (proto/protocol.md) parsed into typed requests: pure functions of the
+// message and the server's limits. No locks, no session state, no I/O: the session
+// (net/session.h) checks what needs its state (hello first, a scene open) and applies the
+// request; tests call these directly (server/tests/net/requests_test.cpp).
+//
+// A bad message throws ProtocolError (its code and field as data) or FieldError (code
+// invalid_field, the full path of the field: "scene.objects[0].mode", "path.keyframes[1]").
+#pragma once
+
+#include <array>
+#include <chrono>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "encode/tile_codec.h"
+#include "net/server_config.h"
+#include "render/frame_budget.h"
+#include "render/scene.h"
+
+namespace rs {
+
+using Clock = std::chrono::steady_clock;
+
+struct HelloRequest {  // the protocol version is checked by the parse
+  std::optional<std::string> token;
+};
+
+struct PingRequest {
+  std::optional<double> t;  // echoed in the pong
+};
+
+struct OpenRequest {
+  std::optional<std::string> sceneName;  // a scene of the scenes folder, or else
+  SceneDesc scene;                       // this inline scene (its data not yet resolved)
+  std::optional<std::array<int, 2>> viewport;
+};
+
+struct CameraRequest {
+  Mat4d modelview{1.0}, projection{1.0};  // validated by Camera::fromMatrices
+  int width = 0, height = 0;
+  uint32_t seq = 0;
+  Clock::time_point at;  // when it arrived
+};
+
+struct ParamsRequest {
+  int object = 0;
+  nlohmann::json params;  // the object keys, checked on a copy of an object (applyObjectParams)
+};
+
+// set_stream: only the keys given change (applyStream).
+struct StreamRequest {
+  std::optional<int> tileSize, jpegQuality, screenInterpolation;
+  std::optional<ColorEncoding> color;
+  std::optional<DepthEncoding> depth;
+  std::optional<Compression> depthCompression;
+  std::optional<bool> progressive;
+  std::optional<double> targetFps, maxError;
+};
+
+struct FrameRequest {
+  bool all = false;  // every tile again, the empty ones too
+};
+
+struct PathRequest {
+  nlohmann::json id;  // a string or an integer, echoed as sent
+  std::vector<CameraDesc> cameras;
+  int width = 512, height = 512;
+  size_t next = 0;  // the next frame to render (the session's progress)
+  Clock::time_point started;
+};
+
+struct SummaryRequest {
+  int object = 0;
+  int preview = 64;  // 0: none, else 2..kMaxPreview points per axis
+};
+
+// Time-series playback (thesis 3.14): one object's time steps at `rate` steps per second.
+struct PlayRequest {
+  int object = 0;
+  double rate = 0.0;  // 0: stop
+  bool loop = true;
+  bool skip = true;  // real time: steps are dropped when frames take longer than 1 / rate
+  std::optional<int> from, to;
+};
+
+struct StatsRequest {};
+
+using Request = std::variant<HelloRequest, PingRequest, OpenRequest, CameraRequest, ParamsRequest, StreamRequest,
+                             FrameRequest, PathRequest, SummaryRequest, PlayRequest, StatsRequest>;
+
+// The message's "type" (the session checks it against its state, e.g. hello first, before
+// the rest of the message is read), then the whole request.
+std::string parseRequestType(const nlohmann::json& message);
+Request parseRequest(const nlohmann::json& message, const ServerConfig::Limits& limits);
+
+// What set_stream changes, as one value.
+struct StreamState {
+  StreamSettings stream;
+  bool progressive = true;
+  int screenInterpolation = 0;
+  BudgetSettings budget;
+};
+// current with the request's keys applied; throws ProtocolError (invalid_field, naming the
+// key that makes it unstreamable) when the result cannot be streamed.
+StreamState applyStream(StreamState current, const StreamRequest& r);
+
+}  // namespace rs
