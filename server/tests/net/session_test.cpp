@@ -195,18 +195,13 @@ TEST(Session, StreamSettingsApplyToTheNextFrames) {
   EXPECT_EQ(f["tile_size"], 32);
 }
 
-TEST(Session, PlayNeedsTimeSteps) {
+// Summary, stats and play on the open scene (a grid without time steps cannot play).
+TEST(Session, SummaryStatsAndPlay) {
   Harness h;
   h.openBall();
   h.send(R"({"type": "play", "rate": 4})");
-  const json e = h.last();
-  EXPECT_EQ(e["code"], "invalid_params");
-  EXPECT_EQ(e["field"], "object");
-}
-
-TEST(Session, StatsAndSummary) {
-  Harness h;
-  h.openBall();
+  EXPECT_EQ(h.last()["code"], "invalid_params");
+  EXPECT_EQ(h.last()["field"], "object");
   h.send(R"({"type": "get_summary", "preview": 4})");
   const json s = h.last();
   EXPECT_EQ(s["type"], "summary");
