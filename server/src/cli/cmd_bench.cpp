@@ -178,6 +178,20 @@ nlohmann::json worstErrors(const std::function<Frame(const Camera&)>& other, con
     worst["max_abs"] = std::max(worst["max_abs"].get<double>(), valueErrors ? e.valueMaxAbs : e.maxAbs);
     worst["psnr_db"] = std::min(worst["psnr_db"].get<double>(), e.psnrDb);
     worst["value_mean_abs"] = std::max(worst["value_mean_abs"].get<double>(), e.valueMeanAbs);
+    worst["depth_err_p99"] = std::max(worst.value("depth_err_p99", 0.0), e.depthErrP99);
+    worst["depth_err_max"] = std::max(worst.value("depth_err_max", 0.0), e.depthErrMax);
+    // Where the depth errors lie (render/metrics.h): the worst frame's figures per class,
+    // pixel counts summed over the frames.
+    const std::pair<const char*, const FrameError::DepthClass*> classes[] = {
+        {"silhouette", &e.silhouette}, {"grazing", &e.grazing}, {"interior", &e.interior}};
+    for (const auto& [name, d] : classes) {
+      nlohmann::json& w = worst["depth_err_by_class"][name];
+      if (!w.is_object()) w = nlohmann::json::object();
+      w["pixels"] = w.value("pixels", int64_t(0)) + d->pixels;
+      for (const auto& [key, v] : {std::pair<const char*, double>{"p50", d->p50}, {"p99", d->p99},
+                                   {"p999", d->p999}, {"max", d->max}})
+        w[key] = std::max(w.value(key, 0.0), v);
+    }
   }
   worst["frames_compared"] = compare;
   worst[msKey] = compare.empty() ? 0.0 : otherMs / double(compare.size());

@@ -41,5 +41,30 @@ TEST(Metrics, CountsMismatchDepthInCellsAndColour) {
   EXPECT_THROW(compareFrames(a, Frame{}, cam, 1.0), Error);
 }
 
+// Depth errors by where the pixel lies in the reference: next to a miss (silhouette), on a
+// surface seen at a grazing angle (depth slope > kGrazingSlope per pixel footprint), or
+// elsewhere (interior).
+TEST(Metrics, DepthErrorsBySilhouetteGrazingInterior) {
+  const Camera cam = Camera::lookAtParallel(Vec3d(0, 0, 5), Vec3d(0), Vec3d(0, 1, 0), 1, 0.1, 100, 12, 12);
+  // Footprint 2/12 world per pixel; columns 0..5 a ramp of 1 per pixel (slope 6), 6..11 flat.
+  Frame ref;
+  ref.resize(12, 12);
+  for (int y = 0; y < 12; ++y)
+    for (int x = 0; x < 12; ++x) ref.depth[size_t(y * 12 + x)] = x < 6 ? 10.0f + float(x) : 3.0f;
+  ref.depth[9 * 12 + 9] = std::numeric_limits<float>::infinity();  // a miss: its 8 neighbours are silhouette
+  Frame test = ref;
+  test.depth[5 * 12 + 3] += 0.3f;  // grazing
+  test.depth[8 * 12 + 9] += 0.2f;  // silhouette
+  test.depth[3 * 12 + 8] += 0.1f;  // interior
+  const FrameError e = compareFrames(test, ref, cam, 1.0);
+  EXPECT_EQ(e.silhouette.pixels, 8);
+  EXPECT_NEAR(e.silhouette.max, 0.2, 1e-6);
+  EXPECT_NEAR(e.grazing.max, 0.3, 1e-6);
+  EXPECT_NEAR(e.interior.max, 0.1, 1e-6);
+  EXPECT_EQ(e.silhouette.pixels + e.grazing.pixels + e.interior.pixels, 143);
+  EXPECT_GE(e.grazing.pixels, 4 * 12);  // columns 1..4 at least (column 0 has no central difference)
+  EXPECT_NE(e.toJson().find("\"depth_err_by_class\": {\"silhouette\": {\"pixels\": 8"), std::string::npos) << e.toJson();
+}
+
 }  // namespace
 }  // namespace rs
