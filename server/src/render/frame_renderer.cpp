@@ -93,15 +93,7 @@ uint64_t renderInterpolated(const ObjectRenderer& object, const RayGen& gen, con
   s.ensureCorners(lattice);
   for (int c = 0; c < 4; ++c) {
     const int cx = (c & 1) * (kBlock - 1), cy = (c >> 1) * (kBlock - 1);
-    RayGen g = gen;
-    const float x = float(blocks.x0 + cx), y = float(blocks.y0 + cy);
-    g.origin0 = gen.origin0 + x * gen.dOriginDx + y * gen.dOriginDy;
-    g.dir0 = gen.dir0 + x * gen.dDirDx + y * gen.dDirDy;
-    g.dOriginDx = float(kBlock) * gen.dOriginDx;
-    g.dOriginDy = float(kBlock) * gen.dOriginDy;
-    g.dDirDx = float(kBlock) * gen.dDirDx;
-    g.dDirDy = float(kBlock) * gen.dDirDy;
-    g.pixelStep = float(kBlock) * gen.pixelStep;
+    const RayGen g = gen.lattice(blocks.x0 + cx, blocks.y0 + cy, kBlock);
     TileFragments cf;
     cf.stride = nx;
     cf.depth = s.cornerDepth.data();

@@ -24,11 +24,25 @@ struct RayGen {
   // Pixels between neighbouring rays: 1, or 4 for the corner lattice of screen interpolation.
   // Features sized in pixels (tet mesh edges, iso lines) take the footprint over this.
   float pixelStep = 1.0f;
+  // The same rays in double (local frame), for the few hits that are polished in double:
+  // where a ray grazes a surface its depth is ill-conditioned, and the float ray's rounding
+  // (1e-7 of the camera distance sideways) alone moves it by 1e-3 cells (issue 23).
+  struct Exact {
+    Vec3d origin0{0.0}, dOriginDx{0.0}, dOriginDy{0.0}, dir0{0.0}, dDirDx{0.0}, dDirDy{0.0};
+  } exact;
 
   static RayGen make(const Camera& camera, const Vec3d& localOrigin);
+  // Parallel rays from float vectors (tests): the double rays are the same rays.
+  static RayGen parallel(const Vec3f& origin0, const Vec3f& dOriginDx, const Vec3f& dOriginDy, const Vec3f& dir);
+  // The rays of every step-th pixel from (x0, y0) on: ray (i, j) is pixel (x0 + step i, y0 + step j).
+  RayGen lattice(int x0, int y0, int step) const;
   void ray(int x, int y, Vec3f& origin, Vec3f& dir) const {
     origin = origin0 + float(x) * dOriginDx + float(y) * dOriginDy;
     dir = dir0 + float(x) * dDirDx + float(y) * dDirDy;
+  }
+  void rayExact(int x, int y, Vec3d& origin, Vec3d& dir) const {
+    origin = exact.origin0 + double(x) * exact.dOriginDx + double(y) * exact.dOriginDy;
+    dir = exact.dir0 + double(x) * exact.dDirDx + double(y) * exact.dDirDy;
   }
 };
 

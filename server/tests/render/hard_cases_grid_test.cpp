@@ -506,6 +506,29 @@ TEST(HardCasesGrid, NonUniformRectilinearPlanes) {
               Limits{}, "ML nonuniform");
 }
 
+// Issue 23: planes geometric along x (cells grow 1.03-fold, the largest 18x the smallest),
+// a sinusoidal perturbation along y, uniform z; a ball's distance field whose iso surface
+// crosses cells of every size. Depth in units of the smallest cell, the bench's metric. At
+// silhouettes a ray grazes the surface: the float ray and the float cubic put those pixels up
+// to 5e-3 smallest cells off until grazing hits were polished in double
+// (GridKernelBase::polishedDepth); the ray traversal and its cells are the fast path's.
+TEST(HardCasesGrid, StronglyGradedPlanes) {
+  std::array<std::vector<double>, 3> planes;
+  double x = 0.0, step = 1.0;
+  for (int i = 0; i < 97; ++i, x += step, step *= 1.03) planes[0].push_back(x);
+  for (double& p : planes[0]) p = -1.0 + 2.0 * p / planes[0].back();
+  for (int j = 0; j < 81; ++j) {
+    const double u = -1.0 + 2.0 * j / 80.0;
+    planes[1].push_back(u + 0.35 * (2.0 / 80.0) * std::sin(3.0 * M_PI * u));
+  }
+  planes[2] = evenPlanes(61, -1.0, 2.0 / 60.0);
+  const auto v = makeVolume("graded planes", planes, [](double px, double py, double pz) {
+    return std::sqrt((px - 0.13) * (px - 0.13) + (py + 0.07) * (py + 0.07) + (pz - 0.05) * (pz - 0.05));
+  });
+  for (const RenderMode mode : {RenderMode::kIso, RenderMode::kSemiIsoAbove})
+    checkCamera(v, objectOf(mode, 0.6), orbit(0.7, 0.35, 3.4, 160), {mode}, Limits{}, "graded planes");
+}
+
 TEST(HardCasesGrid, OriginsAtAMillion) {
   const Vec3d c(1e6);
   checkCamera(generated("gen:marschner-lobb:17:origin=1000000"), objectOf(RenderMode::kIso, 0.5),

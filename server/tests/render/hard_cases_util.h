@@ -41,17 +41,9 @@ struct RaySet {
 };
 
 inline RayGen rayGen(const RaySet& s) {
-  RayGen g;
-  g.origin0 = s.o0;
-  g.dOriginDx = s.dx;
-  g.dOriginDy = s.dy;
-  g.dir0 = s.dir;
-  // +-0 components stay exactly what they are: x * (+-0) + (+-0) keeps the sign of dir.
-  for (int a = 0; a < 3; ++a) g.dDirDx[a] = g.dDirDy[a] = std::copysign(0.0f, s.dir[a]);
+  RayGen g = RayGen::parallel(s.o0, s.dx, s.dy, s.dir);
   g.tNear = 0.0f;
   g.tFar = 100.0f;
-  g.perspective = false;
-  g.viewDir = glm::normalize(s.dir);
   return g;
 }
 

@@ -36,7 +36,7 @@ class GridSurfaceDda final : public GridKernelBase<T> {
       int64_t cell[3];
       if (!firstHit(o, d, t0, t1, this->kind_, t, u, cell)) return;
       const int clipFace = this->kind_ != SurfaceKind::kIso && t == t0 ? face : -1;
-      this->writeHit(field_, pixel, out, o, d, t, cell[0], cell[1], cell[2], u, clipFace, gen.viewDir,
+      this->writeHit(field_, pixel, out, o, d, t, cell[0], cell[1], cell[2], u, clipFace, gen, iso_,
                      Vec3f(this->desc_.material.color),
                      [&](const Vec3f& p, const Vec3f& dir) { return occluded(p, dir); });
       out.value[pixel] = iso_;

@@ -243,25 +243,78 @@ class GridKernelBase : public ObjectRenderer {
     return true;
   }
 
+  // Hits where the ray meets the surface at less than this cosine are polished in double.
+  // At a silhouette the depth's sensitivity to the ray grows without bound, and two float
+  // roundings of about 1e-7 decide it: the ray's (origin and direction from the pixel's
+  // coordinates) and the cell cubic's coefficients and root. On a strongly graded grid they
+  // put silhouette pixels 5e-3 smallest cells off (issue 23). 0.2 is 78 degrees from facing
+  // the viewer: about 2 % of the hit pixels of a smooth surface.
+  static constexpr float kPolishCos = 0.2f;
+
+  // The depth of a hit in cell (i, j, k) again, in double: the pixel's ray from the camera in
+  // double, the cell's planes in double (the float planes are rounded), the cubic and its
+  // first root in double. Keeps t where the double ray has no root in the cell (a touch that
+  // rounding made a crossing, or a root in the next cell).
+  template <typename Corners>
+  float polishedDepth(const Corners& field, size_t pixel, const TileFragments& out, const RayGen& gen, int64_t i,
+                      int64_t j, int64_t k, float iso, float t) const {
+    float c[8];
+    if (!field.corners(i, j, k, c)) return t;
+    const int x = out.x0 + int(pixel % size_t(out.stride)), y = out.y0 + int(pixel / size_t(out.stride));
+    Vec3d o, d;
+    gen.rayExact(x, y, o, d);
+    const int64_t idx[3] = {i, j, k};
+    Vec3d lo, inv;
+    double tEnter = double(gen.tNear), tExit = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = volume_->planes[a][size_t(idx[a])] - origin_[a];
+      const double hi = volume_->planes[a][size_t(idx[a] + 1)] - origin_[a];
+      inv[a] = 1.0 / (hi - lo[a]);
+      const double spanLo = std::max(lo[a], double(clipLo_[a])), spanHi = std::min(hi, double(clipHi_[a]));
+      if (d[a] == 0.0) {
+        if (o[a] < spanLo || o[a] > spanHi) return t;
+        continue;
+      }
+      double ta = (spanLo - o[a]) / d[a], tb = (spanHi - o[a]) / d[a];
+      if (ta > tb) std::swap(ta, tb);
+      tEnter = std::max(tEnter, ta);
+      tExit = std::min(tExit, tb);
+    }
+    if (!(tEnter < tExit)) return t;
+    Vec3d u0, du;
+    for (int a = 0; a < 3; ++a) {
+      u0[a] = std::clamp((o[a] + tEnter * d[a] - lo[a]) * inv[a], 0.0, 1.0);
+      du[a] = d[a] * inv[a];
+    }
+    const CubicT<double> f = cellCubic(c, u0, du, double(iso));
+    double s = 0.0;
+    const bool inside = (kind_ == SurfaceKind::kAbove && f.d >= 0.0) || (kind_ == SurfaceKind::kBelow && f.d <= 0.0);
+    if (!inside && !firstRoot(f, tExit - tEnter, s)) return t;
+    return float(tEnter + s);
+  }
+
   // Shades a hit and writes the pixel. entryAxis >= 0 with t == rayT0: the ray entered a
   // solid (semi iso) through a face of the clip box: that face is the normal; -2: through
   // the near plane. occluded(p, towardsLight) answers shadow rays.
+  // iso: the surface's value in field (for the polish of grazing hits).
   template <typename Corners, typename Occluded>
   void writeHit(const Corners& field, size_t pixel, TileFragments& out, const Vec3f& o, const Vec3f& d,
-                float t, int64_t i, int64_t j, int64_t k, const Vec3f& u, int clipFace, const Vec3f& viewDir,
-                const Vec3f& base, Occluded&& occluded) const {
+                float t, int64_t i, int64_t j, int64_t k, const Vec3f& u, int clipFace, const RayGen& gen,
+                float iso, const Vec3f& base, Occluded&& occluded) const {
     const Vec3f toEye = -glm::normalize(d);
     Vec3f n;
     if (clipFace >= 0) {
       n = Vec3f(0.0f);
       n[clipFace] = d[clipFace] > 0.0f ? -1.0f : 1.0f;
     } else if (clipFace == -2) {
-      n = -viewDir;
+      n = -gen.viewDir;
     } else {
       float scale = 0.0f;
       const Vec3f g = field.gradient(i, j, k, u, &scale);
       const float len = glm::length(g);
       n = len > kGradientCancel * scale ? g / len : toEye;  // plateau, cancelled terms: face the viewer
+      if (len > kGradientCancel * scale && std::abs(glm::dot(n, toEye)) < kPolishCos)
+        t = polishedDepth(field, pixel, out, gen, i, j, k, iso, t);
     }
     uint8_t shadowed[8] = {};
     if (desc_.shadows) {

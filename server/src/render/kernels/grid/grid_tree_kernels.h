@@ -145,7 +145,7 @@ class GridTreeSurface final : public GridKernelBase<T> {
     } else {
       out.value[pixel] = iso_;
     }
-    this->writeHit(field_, pixel, out, o, d, t, cell[0], cell[1], cell[2], u, clipFace, gen.viewDir, base,
+    this->writeHit(field_, pixel, out, o, d, t, cell[0], cell[1], cell[2], u, clipFace, gen, iso_, base,
                    [&](const Vec3f& p, const Vec3f& dir) { return occluded(p, dir); });
   }
 
