@@ -70,7 +70,7 @@ double median(std::vector<double> v) {
 // The orbit: frame times, rays, lost rays, and the frames kept for the reference.
 struct OrbitRun {
   std::vector<double> ms;
-  uint64_t rays = 0, lostRays = 0, interpolatedPixels = 0;
+  uint64_t rays = 0, lostRays = 0, concaveExits = 0, interpolatedPixels = 0;
   double totalMs = 0.0;
   std::vector<Frame> kept;
 };
@@ -113,6 +113,7 @@ void keepFrame(OrbitRun& run, size_t f, Frame frame, const std::vector<int>& com
   run.totalMs += frame.stats.ms;
   run.rays += frame.stats.rays;
   run.lostRays += frame.stats.lostRays;
+  run.concaveExits += frame.stats.concaveExits;
   run.interpolatedPixels += frame.stats.interpolatedPixels;
   if (std::find(compare.begin(), compare.end(), int(f)) != compare.end())
     run.kept[f] = scale > 1 ? enlarged(frame, width, height) : std::move(frame);
@@ -166,6 +167,7 @@ nlohmann::json worstErrors(const std::function<Frame(const Camera&)>& other, con
                           {"rmse", 0.0},           {"psnr_db", 99.0},      {"max_abs", 0.0},
                           {"value_mean_abs", 0.0}};
   double otherMs = 0.0;
+  std::vector<nlohmann::json> worstPixels;
   for (int f : compare) {
     const Camera cam = resolveCamera(cameras[size_t(f)], bounds, width, height);
     const Frame r = other(cam);
@@ -180,6 +182,9 @@ nlohmann::json worstErrors(const std::function<Frame(const Camera&)>& other, con
     worst["value_mean_abs"] = std::max(worst["value_mean_abs"].get<double>(), e.valueMeanAbs);
     worst["depth_err_p99"] = std::max(worst.value("depth_err_p99", 0.0), e.depthErrP99);
     worst["depth_err_max"] = std::max(worst.value("depth_err_max", 0.0), e.depthErrMax);
+    for (const FrameError::WorstPixel& w : e.worst)
+      worstPixels.push_back({{"frame", f}, {"x", w.x}, {"y", w.y}, {"where", w.where}, {"err", w.err},
+                             {"depth", w.depth}, {"ref_depth", w.refDepth}});
     // Where the depth errors lie (render/metrics.h): the worst frame's figures per class,
     // pixel counts summed over the frames.
     const std::pair<const char*, const FrameError::DepthClass*> classes[] = {
@@ -194,6 +199,11 @@ nlohmann::json worstErrors(const std::function<Frame(const Camera&)>& other, con
     }
   }
   worst["frames_compared"] = compare;
+  // The largest depth errors of all compared frames, with their frame.
+  std::sort(worstPixels.begin(), worstPixels.end(),
+            [](const nlohmann::json& a, const nlohmann::json& b) { return a["err"].get<double>() > b["err"].get<double>(); });
+  if (worstPixels.size() > FrameError::kWorstPixels) worstPixels.resize(FrameError::kWorstPixels);
+  worst["worst_pixels"] = worstPixels;
   worst[msKey] = compare.empty() ? 0.0 : otherMs / double(compare.size());
   return worst;
 }
@@ -561,7 +571,10 @@ int runBench(int argc, char** argv) {
                    {"tree_s", st.buildSeconds},  {"records_s", st.recordsSeconds}};
     out["tree"]["tets_per_s"] = st.buildSeconds > 0 ? double(data.mesh->tets.size()) / st.buildSeconds : 0.0;
     out["early_termination"] = object.volume.earlyTermination;
-    if (isSemiTransparent(object.mode)) out["lost_rays"] = run.lostRays;
+    if (isSemiTransparent(object.mode)) {
+      out["lost_rays"] = run.lostRays;
+      out["concave_exits"] = run.concaveExits;
+    }
   }
   if (!mesh) {  // every structure built, with its speed in grid points (voxels) per second
     const double voxels = double(volume->dims[0]) * double(volume->dims[1]) * double(volume->dims[2]);
@@ -618,7 +631,10 @@ int runBench(int argc, char** argv) {
     putTimes(d, drun, frames);
     d["slowdown"] = run.totalMs > 0.0 ? drun.totalMs / run.totalMs : 0.0;
     d["rebuild_s"] = buildS;
-    if (isSemiTransparent(object.mode)) d["lost_rays"] = drun.lostRays;
+    if (isSemiTransparent(object.mode)) {
+      d["lost_rays"] = drun.lostRays;
+      d["concave_exits"] = drun.concaveExits;
+    }
     out["deform"] = d;
   }
 
@@ -653,7 +669,10 @@ int runBench(int argc, char** argv) {
                             .c_str()
                       : "");
     if (out.contains("error_vs_full")) std::printf("error vs full render: %s\n", out["error_vs_full"].dump().c_str());
-    if (out.contains("lost_rays")) std::printf("lost rays: %llu\n", (unsigned long long)out["lost_rays"].get<uint64_t>());
+    if (out.contains("lost_rays"))
+      std::printf("lost rays: %llu (and %llu real exits at concave edges)\n",
+                  (unsigned long long)out["lost_rays"].get<uint64_t>(),
+                  (unsigned long long)out["concave_exits"].get<uint64_t>());
     if (out.contains("deform")) std::printf("deform: %s\n", out["deform"].dump().c_str());
     if (out.contains("error")) std::printf("error: %s\n", out["error"].dump().c_str());
     std::printf("cpu: %s, kernels %s\n", out["cpu"].get<std::string>().c_str(), out["isa"].get<std::string>().c_str());

@@ -12,6 +12,7 @@ struct FrameStats {
   double ms = 0.0;                // wall time of the frame
   uint64_t rays = 0;              // primary rays traced
   uint64_t lostRays = 0;          // tet volume modes: rays that left the mesh through a crack
+  uint64_t concaveExits = 0;      // tet volume modes: real exits at concave edges, re-entered at once
   uint64_t interpolatedPixels = 0;  // screen interpolation: object pixels filled without a ray
   bool cancelled = false;         // RenderOptions::cancel was set: tiles are missing
   int tilesTotal = 0;             // tiles in the image

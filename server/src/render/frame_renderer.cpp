@@ -110,6 +110,7 @@ uint64_t renderInterpolated(const ObjectRenderer& object, const RayGen& gen, con
     object.renderTile(g, PixelRect{0, 0, nx, ny}, cf);
     f.rays += cf.rays;
     f.lostRays += cf.lostRays;
+    f.concaveExits += cf.concaveExits;
     for (int j = 0; j < ny; ++j)
       for (int i = 0; i < nx; ++i) {
         const size_t from = size_t(j) * size_t(nx) + size_t(i);
@@ -245,7 +246,7 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
   frame.stats.tilesRendered = int(tiles.size());
 
   tbb::enumerable_thread_specific<Scratch> scratch;
-  tbb::enumerable_thread_specific<uint64_t> rays(0), lost(0), interpolated(0);
+  tbb::enumerable_thread_specific<uint64_t> rays(0), lost(0), concave(0), interpolated(0);
   std::atomic<bool> cancelled{false};
   const size_t tilePixels = size_t(ts) * size_t(ts);
   tbb::parallel_for(
@@ -295,6 +296,7 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
               f.tFarLimit = pass == 1 ? limit : bound;
               f.rays = 0;
               f.lostRays = 0;
+              f.concaveExits = 0;
               std::fill_n(f.depth, tilePixels, std::numeric_limits<float>::infinity());
               std::fill_n(f.rgba, tilePixels * 4, 0.0f);
               std::fill_n(f.value, tilePixels, std::numeric_limits<float>::quiet_NaN());
@@ -305,6 +307,7 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
                 objects[k]->renderTile(gens[k], r, f);
               rays.local() += f.rays;
               lost.local() += f.lostRays;
+              concave.local() += f.concaveExits;
               ++usedCount;
               if (pass == 0 && bound) {
                 // Opaque kernels may ignore the limit: drop what lies behind the bound.
@@ -355,6 +358,7 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
   frame.stats.cancelled = cancelled.load();
   for (uint64_t r : rays) frame.stats.rays += r;
   for (uint64_t r : lost) frame.stats.lostRays += r;
+  for (uint64_t r : concave) frame.stats.concaveExits += r;
   for (uint64_t p : interpolated) frame.stats.interpolatedPixels += p;
   frame.stats.ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();

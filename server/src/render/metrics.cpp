@@ -54,6 +54,14 @@ FrameError compareFrames(const Frame& test, const Frame& ref, const Camera& came
           if (std::max(sx, sy) > FrameError::kGrazingSlope) cls = 1;
         }
         byClass[cls].push_back(err);
+        static const char* const kWhere[3] = {"silhouette", "grazing", "interior"};
+        if (e.worst.size() < FrameError::kWorstPixels || err > e.worst.back().err) {
+          if (e.worst.size() == FrameError::kWorstPixels) e.worst.pop_back();
+          const FrameError::WorstPixel w{x, y, kWhere[cls], err, double(test.depth[i]), double(ref.depth[i])};
+          e.worst.insert(std::upper_bound(e.worst.begin(), e.worst.end(), w,
+                                          [](const auto& p, const auto& q) { return p.err > q.err; }),
+                         w);
+        }
       }
       for (int ch = 0; ch < 3; ++ch) {
         const double d = double(test.rgba[i * 4 + size_t(ch)]) - double(ref.rgba[i * 4 + size_t(ch)]);
@@ -118,7 +126,14 @@ std::string FrameError::toJson() const {
       << ", \"p50\": " << formatNumber(d.p50) << ", \"p99\": " << formatNumber(d.p99)
       << ", \"p999\": " << formatNumber(d.p999) << ", \"max\": " << formatNumber(d.max) << "}";
   }
-  s << "}}";
+  s << "}, \"worst_pixels\": [";
+  for (size_t k = 0; k < worst.size(); ++k) {
+    const WorstPixel& w = worst[k];
+    s << (k ? ", " : "") << "{\"x\": " << w.x << ", \"y\": " << w.y << ", \"where\": \"" << w.where
+      << "\", \"err\": " << formatNumber(w.err) << ", \"depth\": " << formatNumber(w.depth)
+      << ", \"ref_depth\": " << formatNumber(w.refDepth) << "}";
+  }
+  s << "]}";
   return s.str();
 }
 

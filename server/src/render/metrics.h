@@ -2,6 +2,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "math/camera.h"
 #include "render/frame.h"
@@ -22,6 +23,15 @@ struct FrameError {
   };
   static constexpr double kGrazingSlope = 4.0;  // depth change per pixel footprint (tan 76 deg)
   DepthClass silhouette, grazing, interior;
+  // The pixels of the largest depth errors, largest first (up to kWorstPixels): where to look.
+  struct WorstPixel {
+    int x = 0, y = 0;
+    const char* where = "";  // "silhouette", "grazing" or "interior"
+    double err = 0.0;        // in units of cellSize
+    double depth = 0.0, refDepth = 0.0;
+  };
+  static constexpr size_t kWorstPixels = 5;
+  std::vector<WorstPixel> worst;
   // Colour over all pixels, 8-bit premultiplied RGB: RMSE, PSNR (99 when identical), max.
   double rmse = 0.0, psnrDb = 99.0, maxAbs = 0.0;
   // Frame::value over pixels with a value in both, divided by valueRange.

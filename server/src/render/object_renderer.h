@@ -27,6 +27,9 @@ struct TileFragments {
   const float* tFarLimit = nullptr;
   uint64_t rays = 0;       // kernel adds the rays it traced
   uint64_t lostRays = 0;   // tet volume modes: rays that left the mesh between tets (cracks)
+  // tet volume modes: rays that left through the boundary at a concave edge and came back
+  // within the crack distance (real exits, told apart from cracks in double; not lost)
+  uint64_t concaveExits = 0;
 
   size_t index(int x, int y) const { return size_t(y - y0) * size_t(stride) + size_t(x - x0); }
 };
