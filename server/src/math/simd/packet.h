@@ -15,6 +15,8 @@
 
 // Forces inlining of small functions on hot paths (traversal steps, packet ops).
 #define RS_INLINE inline __attribute__((always_inline))
+// Rare paths kept out of a hot loop (its registers and code size).
+#define RS_NOINLINE __attribute__((noinline))
 
 namespace rs::simd {
 

@@ -37,7 +37,11 @@ inline bool TetRenderer<W>::setup(const RayGen& gen, const RayPacket<W>& p, Tile
     s.rays.dPos[a] = s.rays.d[a] >= F(0.0f);
   }
   s.rays.setNorm(acc_->maxFaceNorm1());
-  (void)gen;
+  s.gen = &gen;
+  for (int lane = 0; lane < W; ++lane) {
+    s.px[lane] = p.px[lane];
+    s.py[lane] = p.py[lane];
+  }
   s.cut0 = p.tNear;
   s.cut1 = p.tFar;
   s.cutFace = I(-2);
@@ -204,6 +208,7 @@ RS_INLINE void TetRenderer<W>::testTet(const TetRecord& r, int32_t id, const Set
   if (simd::none(hit)) return;
   if (desc_.tet.meshClip) hit &= !((face == I(kFaceCut)) & (s.cutFace == I(-2)));  // straddles the near plane
   F t = nearT;
+  I tets(id);  // the hit's tet: this one, or the neighbour the exact crossing is in
   if (interest != Interest::kAll) {
     // The field along the ray is linear in the tet: v(t) = a + b t.
     F a(0.0f), b(0.0f);
@@ -239,6 +244,10 @@ RS_INLINE void TetRenderer<W>::testTet(const TetRecord& r, int32_t id, const Set
     hit &= inside | reaches;
     t = simd::select(inside, nearT, tc);
     face = simd::select(inside, interest == Interest::kIso ? I(kFaceIso) : face, I(kFaceIso));
+    const F margin = err * F(kVerifyMargin);
+    const M close = hit & ((simd::abs(dIn) <= margin) | (simd::abs(dOut) <= margin));
+    if (s.gen && simd::any(close)) [[unlikely]]
+      verifyClose(id, s, close, interest, iso, hit, t, face, tets);
   }
   M better = hit & (t < h.t);
   // Hits of two tets that tie (the ray meets the surface on a shared edge or vertex, hard
@@ -265,9 +274,141 @@ RS_INLINE void TetRenderer<W>::testTet(const TetRecord& r, int32_t id, const Set
     }
   }
   h.t = simd::select(better, t, h.t);
-  h.tet = simd::select(better, I(id), h.tet);
+  h.tet = simd::select(better, tets, h.tet);
   h.face = simd::select(better, face, h.face);
   h.crease = crease;
+}
+
+template <int W>
+RS_NOINLINE void TetRenderer<W>::verifyClose(int32_t id, const Setup& s, M close, Interest interest, float iso, M& hit,
+                                             F& t, I& face, I& tets) const {
+  for (int lane = 0; lane < W; ++lane) {
+    if (!close[lane]) continue;
+    float tl = t[lane];
+    bool atEntry = false;
+    int32_t rec = id;
+    if (!exactCrossing(rec, s, lane, interest, iso, tl, atEntry)) {
+      hit.set(lane, false);
+    } else if (!atEntry) {
+      t.set(lane, tl);
+      face.set(lane, kFaceIso);
+      tets.set(lane, rec);
+    }
+  }
+}
+
+template <int W>
+typename TetRenderer<W>::ExactSpan TetRenderer<W>::exactSpan(size_t tet, const Vec3d& o, const Vec3d& d) const {
+  ExactSpan e;
+  const auto& v = mesh_->tets[tet];
+  Vec3d p[4];
+  double val[4];
+  for (int i = 0; i < 4; ++i) {
+    p[i] = mesh_->points[size_t(v[size_t(i)])] - origin_;
+    val[i] = double(isoField_->values[size_t(v[size_t(i)])]);
+  }
+  const glm::dmat3 m(p[1] - p[0], p[2] - p[0], p[3] - p[0]);
+  const double det = glm::determinant(m);
+  if (!(std::abs(det) > 0.0) || !std::isfinite(det)) return e;
+  const glm::dmat3 inv = glm::inverse(m);
+  // Barycentric coordinates along the ray: l_i(t) = base_i + t rate_i (l_0 = 1 - the rest).
+  const Vec3d lo = inv * (o - p[0]), ld = inv * d;
+  const double base[4] = {1.0 - lo.x - lo.y - lo.z, lo.x, lo.y, lo.z};
+  const double rate[4] = {-(ld.x + ld.y + ld.z), ld.x, ld.y, ld.z};
+  e.valid = true;
+  e.t0 = -std::numeric_limits<double>::infinity();
+  e.t1 = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < 4; ++i) {
+    if (rate[i] == 0.0) {
+      if (base[i] < 0.0) e.t0 = std::numeric_limits<double>::infinity();  // parallel, outside
+      continue;
+    }
+    const double ti = -base[i] / rate[i];
+    if (rate[i] > 0.0 && ti > e.t0) {
+      e.t0 = ti;
+      e.entryFace = i;
+    } else if (rate[i] < 0.0 && ti < e.t1) {
+      e.t1 = ti;
+      e.exitFace = i;
+    }
+  }
+  if (!(e.t0 <= e.t1) || !std::isfinite(e.t0) || !std::isfinite(e.t1)) {
+    e.t0 = std::numeric_limits<double>::infinity();  // the exact ray misses the tet
+    return e;
+  }
+  for (int i = 0; i < 4; ++i) {
+    e.v0 += val[i] * (base[i] + e.t0 * rate[i]);
+    e.v1 += val[i] * (base[i] + e.t1 * rate[i]);
+  }
+  return e;
+}
+
+template <int W>
+RS_NOINLINE bool TetRenderer<W>::exactCrossing(int32_t& record, const Setup& s, int lane, Interest interest, float iso, float& t,
+                                   bool& atEntry) const {
+  if (mesh_->neighbors.size() != mesh_->tets.size()) return true;
+  const size_t tet = acc_->ids()[size_t(record)] & ~skd::kIdImportant;
+  Vec3d o, d;
+  s.gen->rayExact(s.px[lane], s.py[lane], o, d);
+  const ExactSpan a = exactSpan(tet, o, d);
+  if (!a.valid || !(a.t0 <= a.t1)) return true;  // degenerate, or the exact ray passes by: keep
+  double scale = std::abs(double(iso));
+  for (int32_t v : mesh_->tets[tet]) scale = std::max(scale, std::abs(double(isoField_->values[size_t(v)])));
+  const double tol = 1e-12 * scale, fiso = double(iso);
+  // Whether the field meets the surface on the span; tc: where, entry: already at its start.
+  const auto crosses = [&](const ExactSpan& e, double& tc, bool& entry) {
+    if (!e.valid || !(e.t0 <= e.t1)) return false;
+    const double in = e.v0 - fiso, out = e.v1 - fiso;
+    entry = interest == Interest::kAbove ? in >= -tol : interest == Interest::kBelow ? in <= tol : std::abs(in) <= tol;
+    if (entry) {
+      tc = e.t0;
+      return true;
+    }
+    const bool reaches = interest == Interest::kAbove   ? out >= -tol
+                         : interest == Interest::kBelow ? out <= tol
+                                                        : (std::abs(out) <= tol || (in < 0.0) != (out < 0.0));
+    if (!reaches) return false;
+    tc = in == out ? e.t0 : e.t0 + (e.t1 - e.t0) * std::clamp(in / (in - out), 0.0, 1.0);
+    return true;
+  };
+  double tc = 0.0;
+  bool entry = false;
+  if (crosses(a, tc, entry)) {
+    atEntry = entry;
+    if (!entry) t = float(tc);
+    return true;
+  }
+  // Not in this tet for the exact ray: in the neighbour across the face the float crossing
+  // was nearer to (the float ray saw a crossing that lies just across a shared face).
+  const bool nearExit = std::abs(double(t) - a.t1) < std::abs(double(t) - a.t0);
+  const int face = nearExit ? a.exitFace : a.entryFace;
+  if (face < 0) return false;
+  const int32_t next = mesh_->neighbors[tet][size_t(face)];
+  if (next < 0) return false;  // the mesh's boundary
+  if (!crosses(exactSpan(size_t(next), o, d), tc, entry)) return false;
+  // The neighbour's record: the one of the record's neighbours that is that tet.
+  const TetRecord& r = acc_->records()[size_t(record)];
+  int32_t found = -1;
+  for (int i = 0; i < 4; ++i) {
+    if (r.neighbor[i] < 0) continue;
+    const int32_t k = r.neighbor[i] & kNeighborIdMask;
+    if ((acc_->ids()[size_t(k)] & ~skd::kIdImportant) == uint32_t(next)) found = k;
+  }
+  if (found < 0) return true;  // no record of it (cannot happen for a matched face): keep
+  record = found;
+  t = float(tc);
+  return true;
+}
+
+template <int W>
+bool TetRenderer<W>::exitsAtBoundary(int32_t record, const Setup& s, int lane) const {
+  if (!s.gen || mesh_->neighbors.size() != mesh_->tets.size()) return false;
+  const size_t tet = acc_->ids()[size_t(record)] & ~skd::kIdImportant;
+  Vec3d o, d;
+  s.gen->rayExact(s.px[lane], s.py[lane], o, d);
+  const ExactSpan e = exactSpan(tet, o, d);
+  if (!e.valid || !(e.t0 <= e.t1) || e.exitFace < 0) return false;
+  return mesh_->neighbors[tet][size_t(e.exitFace)] < 0;
 }
 
 template <int W>

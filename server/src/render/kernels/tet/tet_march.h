@@ -23,6 +23,7 @@ inline void TetRenderer<W>::march(const RayGen& gen, Setup& s, TileFragments& ou
   M pending = s.active;
   const float crack = 1e-4f * meanEdge_;  // a re-entry this close to the exit: a crack
   float exitT[W] = {};
+  int32_t exitTet[W] = {};
   bool flatExit[W] = {};
   bool reentry = false;
   while (simd::any(pending)) {
@@ -35,8 +36,12 @@ inline void TetRenderer<W>::march(const RayGen& gen, Setup& s, TileFragments& ou
     int live[W], n = 0;
     for (int lane = 0; lane < W; ++lane) {
       if (!pending[lane] || !(h.t[lane] < kInfF)) continue;
-      if (reentry && !flatExit[lane] && (h.t[lane] - exitT[lane]) * dlen[lane] < 2.0f * crack)
-        lanes[lane].lost = true;
+      if (reentry && !flatExit[lane] && (h.t[lane] - exitT[lane]) * dlen[lane] < 2.0f * crack) {
+        if (exitsAtBoundary(exitTet[lane], s, lane))
+          ++lanes[lane].concaveExits;
+        else
+          lanes[lane].lost = true;
+      }
       flatExit[lane] = false;
       Walker& w = walkers[lane];
       w.st = &lanes[lane];
@@ -57,6 +62,7 @@ inline void TetRenderer<W>::march(const RayGen& gen, Setup& s, TileFragments& ou
       if (status != kLeft) return;
       exited.set(lane, true);
       exitT[lane] = walkers[lane].exitT;
+      exitTet[lane] = walkers[lane].cur;
       flatExit[lane] = walkers[lane].flat;
     };
     while (n > 0) {
@@ -102,6 +108,7 @@ inline void TetRenderer<W>::march(const RayGen& gen, Setup& s, TileFragments& ou
     if (!s.active[lane]) continue;
     const Lane& st = lanes[lane];
     out.lostRays += st.lost;
+    out.concaveExits += st.concaveExits;
     const size_t px = s.pixel[lane];
     float rgba[4] = {0, 0, 0, 0}, depth = kInfF, value = std::numeric_limits<float>::quiet_NaN();
     if (volume) {

@@ -41,6 +41,7 @@ class TetRenderer final : public ObjectRenderer {
       : mesh_(std::move(mesh)), desc_(desc), lights_(lights), shared_(std::move(shared)),
         colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))) {
     const MeshField& field = mesh_->field(desc_.field);
+    isoField_ = &field;
     const ValueRange r = field.range();
     colorField_ = desc_.tet.colorField.empty() ? &field : &mesh_->field(desc_.tet.colorField);
     const ValueRange cr = colorField_->range();
@@ -126,6 +127,9 @@ class TetRenderer final : public ObjectRenderer {
     F tieTol;          // hits this close in t tie (kFaceTie tet sizes along the ray)
     M active;
     size_t pixel[W];
+    // The pixels' rays in double (exactCrossing); null for rays of no pixel (shadow rays).
+    const RayGen* gen = nullptr;
+    int px[W], py[W];
   };
   void setTieTolerance(Setup& s) const;
   // The culling interval: the cut interval [cut0, cut1] inside the mesh box; and tieTol.
@@ -155,6 +159,32 @@ class TetRenderer final : public ObjectRenderer {
   // at the first hit (shadow rays).
   void firstHit(const Setup& s, const F& cut0, const F& cut1, M active, Interest interest, Hit& h,
                 bool anyHit = false) const;
+
+  // Iso and semi-iso hits decided within kVerifyMargin float roundings of the iso value at
+  // the tet's entry or exit are decided again in double with the pixel's exact ray: where a
+  // ray grazes the surface, the float ray and the slack that closes pinholes on shared faces
+  // (kIsoSlack) made rays that only come near the surface hit it, a layer or a tet mesh
+  // away from the true hit (issue 23). The exact ray's span in the tet (the mesh's double
+  // points) and, when it does not cross there, in the neighbour across the face the
+  // crossing was near. false: no crossing (drop the hit); true: t is the crossing, or is
+  // kept when the exact ray is inside already at the entry or the exact test cannot decide.
+  // 4 roundings (err is one rounding of the sum of four terms; the float ray's own rounding
+  // is of the same order): on the 1.88 M tet aneurysm 4 and 8 remove every far hit, 2 leaves
+  // one (5e-2 mean edges). Each doubling verifies twice the hits: 64 verified 10-40 % of the
+  // hits on gen:tetcube:6 and cost 17 % of its iso frame time, 4 about 1 % (RESULTS.md).
+  static constexpr float kVerifyMargin = 4.0f;
+  // The lanes of `close` of tet `id`'s test decided again (out of the test's hot loop).
+  void verifyClose(int32_t id, const Setup& s, M close, Interest interest, float iso, M& hit, F& t, I& face,
+                   I& tets) const;
+  // record: in, the tet's record; out, the record of the tet the crossing is in.
+  bool exactCrossing(int32_t& record, const Setup& s, int lane, Interest interest, float iso, float& t,
+                     bool& atEntry) const;
+  struct ExactSpan {
+    bool valid = false;  // false: a degenerate tet (no test)
+    double t0 = 0.0, t1 = 0.0, v0 = 0.0, v1 = 0.0;
+    int entryFace = -1, exitFace = -1;
+  };
+  ExactSpan exactSpan(size_t tet, const Vec3d& o, const Vec3d& d) const;
 
   RS_INLINE void testTet(const TetRecord& r, int32_t id, const Setup& s, const F& cut0, const F& cut1, M lanes,
                          Interest interest, float iso, Hit& h) const;
@@ -194,7 +224,18 @@ class TetRenderer final : public ObjectRenderer {
   // cancel, leaving errors of ~1e-2 tet sizes at 1 M tets. Evaluated at the hit relative
   // to a vertex on the surface, the residual is exact to float rounding of a tet-sized
   // difference: depth errors drop below 1e-4 tet sizes (tests, bench errors).
-  float refineHit(const TetRecord& r, int32_t tet, int face, const Vec3f& o, const Vec3f& d, float t) const;
+  // g: the tet's field gradient (iso hits).
+  float refineHit(const TetRecord& r, int32_t tet, int face, const Vec3f& o, const Vec3f& d, float t,
+                  const Vec3f& g) const;
+  // Iso hits that lie outside their tet after refineHit (by more than kPolishOutside in
+  // barycentric coordinates b) or where the ray meets the iso plane at less than kPolishCos:
+  // shade finds the crossing again in double with the pixel's exact ray, in the tet or across
+  // the face it is near (exactCrossing), as the grid kernels' polishedDepth. refineHit's float
+  // Newton step extrapolates the tet's plane: where the ray grazes the surface it went past
+  // the tet's exit face to 3e-2 mean edges off on the aneurysm (issue 23).
+  static constexpr float kPolishCos = 0.05f;
+  static constexpr float kPolishOutside = 1e-5f;
+  bool needsPolish(const Vec3f& g, const float b[4], const Vec3f& d) const;
 
   // Where the ray enters through an edge or a vertex, several faces tie; float rounding
   // picked one of them, often an inner face whose normal means nothing for the surface (hard
@@ -203,8 +244,9 @@ class TetRenderer final : public ObjectRenderer {
   // head-on gives the hit; where their normals differ the hit is on a crease (an edge of the
   // surface, or of the iso surface across a shared face), which has no normal: it faces the
   // viewer, as a hit entering through an inner face does. The reference decides alike.
+  // polished: t is already the exact crossing (exactCrossing moved the hit to this tet).
   void shade(const RayGen& gen, const Setup& s, int lane, float t, int32_t tet, int face, bool crease,
-             TileFragments& out) const;
+             TileFragments& out, bool polished = false) const;
 
   // A line of the given world distance from the point covers the pixel by this much: 1
   // within half a footprint, fading to 0 at one and a half.
@@ -222,10 +264,16 @@ class TetRenderer final : public ObjectRenderer {
   struct Lane {
     float first = kInfF, best = -kInfF, bestT = kInfF, sum = 0.0f;  // x-ray: first, sum; MIP: best
     bool lost = false;
+    uint32_t concaveExits = 0;
     uint64_t steps = 0;
   };
 
   void march(const RayGen& gen, Setup& s, TileFragments& out) const;
+  // A ray that left through the boundary of tet `record` and came back within the crack
+  // distance: whether the pixel's exact ray really leaves through a boundary face of it (a
+  // concave edge of the boundary) rather than through a face it shares (a crack: float
+  // rounding picked the wrong exit face). False where it cannot tell (no exact ray).
+  bool exitsAtBoundary(int32_t record, const Setup& s, int lane) const;
 
   // One ray walking from tet cur (entered through face `entry`, or a cut) at t towards
   // cut1 or the boundary.
@@ -268,6 +316,7 @@ class TetRenderer final : public ObjectRenderer {
   std::shared_ptr<const TetAccel> shared_, acc_;
   ColorMap colormap_;
   const MeshField* colorField_ = nullptr;
+  const MeshField* isoField_ = nullptr;  // the field the tree and records are of
   double lo_ = 0.0, hi_ = 1.0;
   Box3d bounds_;
   Vec3d origin_;

@@ -105,14 +105,13 @@ inline Vec3f TetRenderer<W>::gradientOf(const TetRecord& r, const float s[4]) co
 
 template <int W>
 inline float TetRenderer<W>::refineHit(const TetRecord& r, int32_t tet, int face, const Vec3f& o, const Vec3f& d,
-    float t) const {
+    float t, const Vec3f& g) const {
   if (face != kFaceIso && !(face >= 0 && face < 4)) return t;  // cuts: exact planes already
   const auto& verts = mesh_->tets[acc_->ids()[tet] & ~skd::kIdImportant];
   const Vec3f p = o + t * d;
   float residual, slope;
   if (face == kFaceIso) {
     const Vec3f v0(mesh_->points[size_t(verts[0])] - origin_);
-    const Vec3f g = gradientOf(r, r.s);
     residual = r.s[0] + glm::dot(g, p - v0) - float(desc_.iso.value);
     slope = glm::dot(g, d);
   } else {
@@ -128,8 +127,16 @@ inline float TetRenderer<W>::refineHit(const TetRecord& r, int32_t tet, int face
 }
 
 template <int W>
+inline bool TetRenderer<W>::needsPolish(const Vec3f& g, const float b[4], const Vec3f& d) const {
+  const float inside = std::min(std::min(b[0], b[1]), std::min(b[2], b[3]));
+  if (inside < -kPolishOutside) return true;
+  const float gd = glm::dot(g, d);
+  return gd * gd < kPolishCos * kPolishCos * glm::dot(g, g) * glm::dot(d, d);  // squared: no root per hit
+}
+
+template <int W>
 inline void TetRenderer<W>::shade(const RayGen& gen, const Setup& s, int lane, float t, int32_t tet, int face,
-    bool crease, TileFragments& out) const {
+    bool crease, TileFragments& out, bool polished) const {
   const TetRecord& r = acc_->records()[tet];
   const Vec3f o(s.rays.o[0][lane], s.rays.o[1][lane], s.rays.o[2][lane]);
   const Vec3f d(s.rays.d[0][lane], s.rays.d[1][lane], s.rays.d[2][lane]);
@@ -139,9 +146,21 @@ inline void TetRenderer<W>::shade(const RayGen& gen, const Setup& s, int lane, f
     face = hn.face;
     crease = crease || hn.crease;
   }
-  t = refineHit(r, tet, face, o, d, t);
+  const Vec3f gIso = face == kFaceIso ? gradientOf(r, r.s) : Vec3f(0.0f);  // the iso surface's normal
+  t = refineHit(r, tet, face, o, d, t, gIso);
   float b[4];
   barycentric(r, o, d, t, b);
+  if (face == kFaceIso && s.gen && !polished && needsPolish(gIso, b, d)) {
+    int32_t exactTet = tet;
+    float exact = t;
+    bool atEntry = false;
+    if (exactCrossing(exactTet, s, lane, interest_, float(desc_.iso.value), exact, atEntry) && !atEntry) {
+      // In the neighbour: shaded with its record (normal, value, colour).
+      if (exactTet != tet) return shade(gen, s, lane, exact, exactTet, kFaceIso, crease, out, true);
+      t = exact;
+      barycentric(r, o, d, t, b);
+    }
+  }
   if (face >= 0 && face < 4) b[face] = 0.0f;  // on that face exactly (thesis 4.6.4.1)
   Vec3f n;
   if (crease || (face >= 0 && face < 4 && innerFace(r, face))) {
@@ -151,7 +170,7 @@ inline void TetRenderer<W>::shade(const RayGen& gen, const Setup& s, int lane, f
   } else if (face >= 0 && face < 4) {
     n = Vec3f(r.nx[face], r.ny[face], r.nz[face]);
   } else if (face == kFaceIso) {
-    n = gradientOf(r, r.s);
+    n = gIso;
   } else {
     const int cf = s.cutFace[lane];
     n = Vec3f(0.0f);
