@@ -405,16 +405,21 @@ def gmsh_available():
     return subprocess.run(["/usr/bin/python3", "-c", "import gmsh"], capture_output=True).returncode == 0
 
 
+def make_mesh(test, name, *args):
+    """tests/data/make_tet_mesh.py into the test's folder."""
+    if not gmsh_available():
+        test.fail("python3-gmsh is not installed (docker/packages.txt, group test)")
+    out = test.path(name)
+    subprocess.run(["/usr/bin/python3", MAKE_TET_MESH, out, *args], check=True, capture_output=True, text=True)
+    return out
+
+
 class TetMeshes(Temp):
     """Real unstructured meshes made by gmsh (tests/data/make_tet_mesh.py): non-convex,
     several regions, inverted tets. The fast tet path against the reference, every mode."""
 
     def make(self, name, *args):
-        if not gmsh_available():
-            self.fail("python3-gmsh is not installed (docker/packages.txt, group test)")
-        out = self.path(name)
-        subprocess.run(["/usr/bin/python3", MAKE_TET_MESH, out, *args], check=True, capture_output=True, text=True)
-        return out
+        return make_mesh(self, name, *args)
 
     def compare(self, scene, name):
         path = self.write_json(name + ".json", scene)
@@ -448,3 +453,51 @@ class TetMeshes(Temp):
         p = run("render", "--scene", self.write_json("bad.json", scene), "--out", self.path("x.png"), check=False)
         self.assertEqual(p.returncode, 1)
         self.assertIn("no per-tet 'region' cell field", p.stderr)
+
+
+class RealMeshAccuracy(Temp):
+    """Issue 23's real-data classes on the suite's own meshes (tests/data/make_tet_mesh.py):
+    the fast tet paths against the double reference with `raystream bench --reference`.
+
+    - Iso on a gmsh aneurysm (gmsh-doc's vessel surface) with a Laplace potential and on the
+      bracket's wave field: rays that graze the surface took a hit where they only came near
+      it (a layer or 5 mean edges away) until such hits were decided again in double
+      (TetRenderer::exactCrossing, verifyClose, needsPolish). Targets: hit mismatch <= 1e-3, depth p99.9
+      <= 1e-3 mean edges, and no far hit (max <= 1e-2).
+    - Volume rendering of a sliver-rich jittered cavity: 0 lost rays (cracks), with the real
+      exits at concave edges of the cavity counted apart (concave_exits)."""
+
+    def make(self, name, *args):
+        return make_mesh(self, name, *args)
+
+    def bench(self, mesh, *args):
+        p = run("bench", "--data", mesh, "--json", *args)
+        return json.loads(p.stdout.strip().splitlines()[-1])
+
+    def check_iso(self, mesh, field, iso, size="192x192"):
+        s = self.bench(mesh, "--field", field, "--mode", "iso", "--iso", str(iso), "--size", size, "--frames", "4",
+                       "--reference", "--reference-frames", "4")
+        e = s["error"]
+        what = (mesh, field, iso, e)
+        self.assertGreater(sum(c["pixels"] for c in e["depth_err_by_class"].values()), 300, what)
+        self.assertLessEqual(e["hit_mismatch_frac"], 1e-3, what)
+        self.assertLessEqual(e["depth_err_p999"], 1e-3, what)
+        self.assertLessEqual(e["depth_err_max"], 1e-2, what)
+        # where the worst pixels are, for the record
+        self.assertLessEqual(len(e["worst_pixels"]), 5, what)
+
+    def test_aneurysm_iso_of_a_laplace_potential(self):
+        mesh = self.make("aneurysm.vtu", "--shape", "aneurysm", "--field", "laplace")
+        for iso in (0.5, 0.3, 0.7):
+            self.check_iso(mesh, "potential", iso)
+
+    def test_bracket_iso_of_the_wave_field(self):
+        mesh = self.make("bracket.vtu")
+        self.check_iso(mesh, "wave", 0.5, "256x256")
+
+    def test_jittered_cavity_volume_loses_no_ray(self):
+        mesh = self.make("cavity.vtu", "--shape", "shell", "--jitter", "0.4", "--field", "laplace")
+        s = self.bench(mesh, "--field", "potential", "--mode", "volume", "--size", "512x512", "--frames", "8")
+        self.assertEqual(s["lost_rays"], 0, s)
+        # The cavity's grazing rays leave and re-enter at once: real exits, counted apart.
+        self.assertGreater(s["concave_exits"], 0, s)
