@@ -462,8 +462,8 @@ class RealMeshAccuracy(Temp):
     - Iso on a gmsh aneurysm (gmsh-doc's vessel surface) with a Laplace potential and on the
       bracket's wave field: rays that graze the surface took a hit where they only came near
       it (a layer or 5 mean edges away) until such hits were decided again in double
-      (TetRenderer::exactCrossing, verifyClose, needsPolish). Targets: hit mismatch <= 1e-3, depth p99.9
-      <= 1e-3 mean edges, and no far hit (max <= 1e-2).
+      (TetRenderer::exactCrossing, verifyClose, needsPolish). Targets: hit mismatch <= 1e-3,
+      depth p99.9 <= 1e-3 mean edges, and no far hit (max <= 1e-2).
     - Volume rendering of a sliver-rich jittered cavity: 0 lost rays (cracks), with the real
       exits at concave edges of the cavity counted apart (concave_exits)."""
 
