@@ -6,7 +6,7 @@ find_package(glm CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
 find_package(TBB CONFIG REQUIRED)
 find_package(Threads REQUIRED)
-find_package(VTK 9.1 REQUIRED COMPONENTS IOXML IOImage IOLegacy)
+find_package(VTK 9.1 REQUIRED COMPONENTS IOXML IOImage IOLegacy IOGeometry)
 # OpenImageIO through pkg-config: its CMake config has packaging bugs on Debian 12.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 find_package(libwebsockets CONFIG REQUIRED)
@@ -25,7 +25,10 @@ target_link_libraries(rs_base PUBLIC glm::glm nlohmann_json::nlohmann_json)
 target_compile_definitions(rs_base PUBLIC GLM_FORCE_CXX17 GLM_ENABLE_EXPERIMENTAL)
 
 # VTK stays behind this library: nothing else includes VTK headers.
-add_library(rs_vtkio STATIC src/data/loaders/vtk_loader.cpp)
+# tri_mesh.cpp lives here, beside the loader that builds TriMesh: rs_data links rs_vtkio, so
+# an object of rs_data that only rs_vtkio needs would not be pulled in on static link lines.
+add_library(rs_vtkio STATIC src/data/loaders/vtk_loader.cpp src/data/loaders/surface_loader.cpp
+            src/data/tri_mesh.cpp)
 find_package(ZLIB REQUIRED)
 target_link_libraries(rs_vtkio PUBLIC rs_base TBB::tbb PRIVATE ${VTK_LIBRARIES} ZLIB::ZLIB)
 vtk_module_autoinit(TARGETS rs_vtkio MODULES ${VTK_LIBRARIES})

@@ -8,6 +8,7 @@ import os
 import struct
 import subprocess
 import tempfile
+import textwrap
 import unittest
 
 BIN = os.environ.get("RAYSTREAM_BIN", "build/bin/raystream")
@@ -501,3 +502,186 @@ class RealMeshAccuracy(Temp):
         self.assertEqual(s["lost_rays"], 0, s)
         # The cavity's grazing rays leave and re-enter at once: real exits, counted apart.
         self.assertGreater(s["concave_exits"], 0, s)
+
+
+def vtk_available():
+    return subprocess.run(["/usr/bin/python3", "-c", "import vtk"], capture_output=True).returncode == 0
+
+
+# A tetrahedron's boundary: 4 points, 4 triangles, in each surface format by hand.
+TET_POINTS = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1)]
+TET_FACES = [(0, 2, 1), (0, 1, 3), (0, 3, 2), (1, 2, 3)]
+
+
+class SurfaceFiles(Temp):
+    """Triangle surfaces (issue 18): STL (binary, ASCII), OBJ, PLY (ASCII, binary), VTK
+    polydata (.vtp, legacy .vtk) through `raystream info`; written by hand and by VTK's own
+    writers; bad files are clear errors, never crashes."""
+
+    def info(self, path):
+        return json.loads(run("info", path, "--json").stdout)
+
+    def write(self, name, data):
+        mode = "wb" if isinstance(data, bytes) else "w"
+        with open(self.path(name), mode) as f:
+            f.write(data)
+        return self.path(name)
+
+    def check_tet(self, path, fields=(), points=4):
+        j = self.info(path)
+        self.assertEqual(j["kind"], "surface", j)
+        self.assertEqual(j["triangles"], 4, j)
+        self.assertEqual(j["points"], points, j)
+        self.assertEqual(j["degenerate_triangles"], 0, j)
+        self.assertEqual(j["bounds"], [[0, 0, 0], [1, 1, 1]], j)
+        self.assertEqual([f["name"] for f in j["fields"]], list(fields), j)
+
+    def test_hand_written_files(self):
+        ascii_stl = "solid tet\n"
+        for f in TET_FACES:
+            ascii_stl += " facet normal 0 0 0\n  outer loop\n"
+            for v in f:
+                ascii_stl += "   vertex %g %g %g\n" % TET_POINTS[v]
+            ascii_stl += "  endloop\n endfacet\n"
+        self.check_tet(self.write("tet.stl", ascii_stl + "endsolid tet\n"))
+        binary = bytearray(b"binary tet".ljust(80, b" ")) + struct.pack("<I", 4)
+        for f in TET_FACES:
+            binary += struct.pack("<3f", 0, 0, 0)
+            for v in f:
+                binary += struct.pack("<3f", *TET_POINTS[v])
+            binary += b"\0\0"
+        self.check_tet(self.write("tetb.stl", bytes(binary)))
+        obj = "".join("v %g %g %g\n" % p for p in TET_POINTS)
+        obj += "".join("f %d %d %d\n" % tuple(v + 1 for v in f) for f in TET_FACES)
+        self.check_tet(self.write("tet.obj", obj))
+        # Negative (relative) indices and v//n forms, as exporters write them; VTK's reader
+        # gives each face corner with a normal a point of its own.
+        obj2 = "".join("v %g %g %g\n" % p for p in TET_POINTS) + "vn 0 0 1\n"
+        obj2 += "".join("f %d//1 %d//1 %d//1\n" % tuple(v - 4 for v in f) for f in TET_FACES)
+        self.check_tet(self.write("tet2.obj", obj2), ["Normals[0]", "Normals[1]", "Normals[2]"], points=12)
+        head = ("ply\nformat {}\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+                "property float temperature\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n")
+        body = "".join("%g %g %g %g\n" % (*p, 10 * i) for i, p in enumerate(TET_POINTS))
+        body += "".join("3 %d %d %d\n" % f for f in TET_FACES)
+        # PLY: every scalar vertex property besides x, y, z is a field.
+        self.check_tet(self.write("tet.ply", head.format("ascii 1.0") + body), ["temperature"])
+        b = head.format("binary_little_endian 1.0").encode()
+        b += b"".join(struct.pack("<4f", *p, 10 * i) for i, p in enumerate(TET_POINTS))
+        b += b"".join(struct.pack("<B3i", 3, *f) for f in TET_FACES)
+        self.check_tet(self.write("tetb.ply", b), ["temperature"])
+        t = [f for f in self.info(self.path("tetb.ply"))["fields"] if f["name"] == "temperature"][0]
+        self.assertEqual((t["min"], t["max"]), (0, 30))
+        bigend = head.format("binary_big_endian 1.0").encode()
+        bigend += b"".join(struct.pack(">4f", *p, 10 * i) for i, p in enumerate(TET_POINTS))
+        bigend += b"".join(struct.pack(">B3i", 3, *f) for f in TET_FACES)
+        self.check_tet(self.write("tetbe.ply", bigend), ["temperature"])
+        legacy = "# vtk DataFile Version 3.0\ntet\nASCII\nDATASET POLYDATA\nPOINTS 4 float\n"
+        legacy += "".join("%g %g %g\n" % p for p in TET_POINTS)
+        legacy += "POLYGONS 4 16\n" + "".join("3 %d %d %d\n" % f for f in TET_FACES)
+        legacy += "POINT_DATA 4\nSCALARS pressure float 1\nLOOKUP_TABLE default\n1 2 3 4\n"
+        self.check_tet(self.write("tet.vtk", legacy), ["pressure"])
+        # A quad becomes two triangles (a fan), noted.
+        quad = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n"
+        j = self.info(self.write("quad.obj", quad))
+        self.assertEqual(j["triangles"], 2, j)
+        self.assertTrue(any("fans" in n for n in j["notes"]), j)
+
+    @unittest.skipUnless(vtk_available(), "python3-vtk9 is not installed")
+    def test_files_written_by_vtk(self):
+        script = textwrap.dedent("""
+            import sys, vtk
+            s = vtk.vtkSphereSource(); s.SetThetaResolution(24); s.SetPhiResolution(12)
+            e = vtk.vtkElevationFilter(); e.SetInputConnection(s.GetOutputPort())
+            e.SetLowPoint(0, 0, -0.5); e.SetHighPoint(0, 0, 0.5); e.Update()
+            out = sys.argv[1]
+            def write(w, name, data, *setup):
+                w.SetInputData(data); w.SetFileName(out + "/" + name)
+                for f in setup: getattr(w, f)()
+                w.Write()
+            pd = e.GetOutput()
+            write(vtk.vtkSTLWriter(), "s.stl", pd, "SetFileTypeToBinary")
+            write(vtk.vtkSTLWriter(), "sa.stl", pd, "SetFileTypeToASCII")
+            write(vtk.vtkPLYWriter(), "s.ply", pd)
+            write(vtk.vtkOBJWriter(), "s.obj", pd)
+            write(vtk.vtkXMLPolyDataWriter(), "s.vtp", pd)
+            write(vtk.vtkPolyDataWriter(), "s.vtk", pd)
+            st = vtk.vtkStripper(); st.SetInputData(pd); st.Update()
+            write(vtk.vtkXMLPolyDataWriter(), "strips.vtp", st.GetOutput())
+        """)
+        subprocess.run(["/usr/bin/python3", "-c", script, self.dir], check=True, capture_output=True)
+        for name in ("s.stl", "sa.stl", "s.ply", "s.obj", "s.vtp", "s.vtk", "strips.vtp"):
+            j = self.info(self.path(name))
+            self.assertEqual(j["triangles"], 480, (name, j))
+            self.assertEqual(j["points"], 242, (name, j))
+            self.assertAlmostEqual(j["bounds"][1][2], 0.5, places=6)
+        names = [f["name"] for f in self.info(self.path("s.vtp"))["fields"]]
+        self.assertIn("Elevation", names)
+        self.assertIn("Normals[2]", names)
+        self.assertTrue(any("strips" in n for n in self.info(self.path("strips.vtp"))["notes"]))
+        text = run("info", self.path("s.ply")).stdout
+        self.assertIn("triangle surface", text)
+        self.assertIn("triangles: 480", text)
+
+    def test_bad_files_are_clear_errors(self):
+        pts = "".join("v %g %g %g\n" % p for p in TET_POINTS)
+        cases = {
+            "trunc.stl": (b"x" * 84 + b"\0" * 40, "is not an STL file"),
+            "count.stl": (bytes(80) + struct.pack("<I", 1000) + bytes(50), "is not an STL file"),
+            "range.obj": (pts + "f 1 2 9\n", "face vertex 9 of 4"),
+            "zero.obj": (pts + "f 0 1 2\n", "face vertex 0"),
+            "short.obj": (pts + "f 1 2\n", "needs 3 or more vertices"),
+            "noface.obj": (pts, "needs vertices and faces"),
+            "head.ply": ("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n",
+                         "no vertex element with x, y and z"),
+            "huge.ply": ("ply\nformat ascii 1.0\nelement vertex 999999999\nproperty float x\nproperty float y\n"
+                         "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n",
+                         "more than its"),
+            "index.ply": ("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                          "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+                          "0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n", "references vertex 7 of 3"),
+            "ids.vtk": ("# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\nPOINTS 3 float\n0 0 0 1 0 0 0 1 0\n"
+                        "POLYGONS 1 4\n3 0 1 5\n", "point id 5 of 3 points"),
+            "size.vtk": ("# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\nPOINTS 3 float\n0 0 0 1 0 0 0 1 0\n"
+                         "POLYGONS 1 9\n3 0 1 2\n", "values, CELLS says"),
+            "twice.vtk": ("# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\nPOINTS 3 float\n0 0 0 1 0 0 0 1 0\n"
+                          "POLYGONS 1 4\n3 0 1 2\nPOLYGONS 1 4\n3 0 1 2\n", "a second POLYGONS section"),
+            "lines.vtk": ("# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\nPOINTS 3 float\n0 0 0 1 0 0 0 1 0\n"
+                          "LINES 1 3\n2 0 1\n", "has no triangles"),
+            # fuzz_surface findings: each crashed VTK's readers before the checks
+            "texture.obj": (pts + "f 1/1/1 2/1/1 3/1/1\n", "face texture coordinate 1 of 0"),
+            "rows.ply": ("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                         "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+                         "0 0 1 0\n0 1 0\n1 0 0\n3 0 1 2\n", "more values than its properties"),
+            "ctrl.vtk": ("# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\x0bPOINTS 3 float\n"
+                         "0 0 0 1 0 0 0 1 0\nPOLYGONS 1 4\n3 0 1 2\n", "byte 11 at"),
+            "version.vtk": ("# vtk DataFile Version 5\xf1\xf1.1\nt\nASCII\nDATASET POLYDATA\nPOINTS 3 float\n"
+                            "0 0 0 1 0 0 0 1 0\nPOLYGONS 1 4\n3 0 1 2\n", "the first line must be"),
+            "nul.ply": ("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                        "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+                        "0 0 0\n1 0 0\n0 1 0\n3\0\0 0 1 2\n", "a control character"),
+            "slash.obj": (pts + "f 1/ 2 3\n", "bad face vertex '1/'"),
+            "twice.ply": ("ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nelement vertex 3\n"
+                          "property float x\nproperty float y\nproperty float z\nelement face 1\n"
+                          "property list uchar int vertex_indices\nend_header\n", "a second element 'vertex'"),
+            "binary.vtk": ("# vtk DataFile Version 3.0\nt\nBINARY\nDATASET POLYDATA\nPOINTS 3 float\n" + "\0" * 36,
+                           "binary legacy POLYDATA is not supported"),
+            "binary.stl": (b"solid \xff\xfe" + bytes(200), "binary bytes after 'solid'"),
+            "nan.obj": ("v 0 0 nan\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "a vertex needs 3 numbers"),
+            "nan.ply": ("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                        "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+                        "0 0 nan\n1 0 0\n0 1 0\n3 0 1 2\n", "not finite"),
+            "empty.vtp": ("<VTKFile type='PolyData'", "cannot read"),
+        }
+        for name, (data, message) in cases.items():
+            p = run("info", self.write(name, data), check=False)
+            self.assertEqual(p.returncode, 1, (name, p.stdout, p.stderr))
+            self.assertIn(message, p.stderr, name)
+            self.assertNotIn("Traceback", p.stderr)
+
+    def test_scenes_say_surfaces_are_not_rendered_yet(self):
+        obj = "".join("v %g %g %g\n" % p for p in TET_POINTS) + "".join(
+            "f %d %d %d\n" % tuple(v + 1 for v in f) for f in TET_FACES)
+        path = self.write("tet.obj", obj)
+        p = run("bench", "--data", path, "--mode", "iso", "--frames", "1", check=False)
+        self.assertEqual(p.returncode, 1, p.stderr)
+        self.assertIn("triangle surface", p.stderr)

@@ -2,6 +2,8 @@
 //   nifti  .nii (.nii.gz when the input starts with the gzip magic), through VTK's reader
 //   vtk    legacy .vtk and XML .vti / .vtr / .vtu, the extension sniffed from the content
 //   raw    raw + JSON sidecar: the sidecar text, a NUL byte, then the raw bytes
+//   surface  triangle surfaces: .ply ('ply' first), .vtp (<VTKFile), legacy .vtk (# vtk), .obj
+//            (a line starting 'v '), else .stl (binary or ASCII)
 // A loader must answer bad input with rs::Error (nothing else may escape, nothing may
 // crash or allocate beyond the budget), and what it returns must pass checkLoaded.
 #include <cstdint>
@@ -37,8 +39,16 @@ std::string writeInput(std::string_view in) {
   const std::string_view raw = nul == std::string_view::npos ? std::string_view() : in.substr(nul + 1);
   writeFile("in.raw", raw);
   return writeFile("in.raw.json", sidecar);
+#elif RS_FUZZ_FORMAT_SURFACE
+  const std::string_view head = in.substr(0, 512);
+  const char* ext = ".stl";
+  if (head.starts_with("ply")) ext = ".ply";
+  else if (head.find("<VTKFile") != std::string_view::npos) ext = ".vtp";
+  else if (head.starts_with("# vtk")) ext = ".vtk";
+  else if (head.starts_with("v ") || head.find("\nv ") != std::string_view::npos) ext = ".obj";
+  return writeFile(std::string("in") + ext, in);
 #else
-#error "define RS_FUZZ_FORMAT_NIFTI, RS_FUZZ_FORMAT_VTK or RS_FUZZ_FORMAT_RAW"
+#error "define RS_FUZZ_FORMAT_NIFTI, RS_FUZZ_FORMAT_VTK, RS_FUZZ_FORMAT_RAW or RS_FUZZ_FORMAT_SURFACE"
 #endif
 }
 

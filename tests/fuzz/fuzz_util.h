@@ -67,7 +67,7 @@ void mustValidate(const T& data, const char* what) {
 }
 
 inline void checkLoaded(const DataSet& d, uint64_t budget) {
-  RS_FUZZ_CHECK(d.isVolume() != d.isMesh());
+  RS_FUZZ_CHECK(int(d.isVolume()) + int(d.isMesh()) + int(d.isSurface()) == 1);
   RS_FUZZ_CHECK(d.memory().total() <= budget);
   if (d.isVolume()) {
     const Volume& v = *d.volume;
@@ -80,6 +80,11 @@ inline void checkLoaded(const DataSet& d, uint64_t budget) {
       }
       (void)summarizeGridField(v, f.steps.front(), 8);
     }
+  } else if (d.isSurface()) {
+    const TriMesh& m = *d.surface;
+    mustValidate(m, "surface");
+    RS_FUZZ_CHECK(m.degenerateCount() <= m.triangles.size());
+    for (const MeshField& f : m.fields) (void)summarizeValues(f.values);
   } else {
     const TetMesh& m = *d.mesh;
     mustValidate(m, "mesh");

@@ -7,13 +7,13 @@ message dictionary tests/fuzz/message.dict.
 The seeds are committed; rerun this after changing it (it rewrites the folders). Each
 seed is a small valid input (and a few near-valid ones) so that the fuzzer starts deep
 inside each parser: the shared protocol vectors (proto/vectors/messages/client.json)
-as messages, hand-made NIfTI-1/2 files, legacy and XML VTK files, raw + JSON sidecars.
+as messages, hand-made NIfTI-1/2 files, legacy and XML VTK files, raw + JSON sidecars,
+triangle surfaces (STL, OBJ, PLY, polydata).
 """
 import gzip
 import json
 import os
 import re
-import shutil
 import struct
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -177,10 +177,56 @@ def raw_seeds():
     return out
 
 
+def surface_seeds():
+    """Triangle surfaces: a tetrahedron's boundary in each format, and a few near-valid ones."""
+    pts = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1)]
+    faces = [(0, 2, 1), (0, 1, 3), (0, 3, 2), (1, 2, 3)]
+    out = []
+    stl = "solid t\n" + "".join(
+        " facet normal 0 0 0\n  outer loop\n" + "".join("   vertex %g %g %g\n" % pts[v] for v in f) +
+        "  endloop\n endfacet\n" for f in faces) + "endsolid t\n"
+    out.append(stl.encode())
+    b = bytearray(b"binary".ljust(80, b" ")) + struct.pack("<I", len(faces))
+    for f in faces:
+        b += struct.pack("<3f", 0, 0, 0) + b"".join(struct.pack("<3f", *pts[v]) for v in f) + b"\0\0"
+    out.append(bytes(b))
+    obj = "".join("v %g %g %g\n" % p for p in pts)
+    out.append((obj + "".join("f %d %d %d\n" % tuple(v + 1 for v in f) for f in faces)).encode())
+    out.append((obj + "vn 0 0 1\nvt 0 0\n" + "".join("f %d/1/1 %d/1/1 %d/1/1\n" % tuple(v - 4 for v in f)
+                                                     for f in faces) + "f 1 2 3 4\n").encode())
+    head = ("ply\nformat {}\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+            "element face 4\nproperty list uchar int vertex_indices\nend_header\n")
+    out.append((head.format("ascii 1.0") + "".join("%g %g %g\n" % p for p in pts) +
+                "".join("3 %d %d %d\n" % f for f in faces)).encode())
+    out.append(head.format("binary_little_endian 1.0").encode() + b"".join(struct.pack("<3f", *p) for p in pts) +
+               b"".join(struct.pack("<B3i", 3, *f) for f in faces))
+    legacy = ("# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\nPOINTS 4 float\n" +
+              "".join("%g %g %g\n" % p for p in pts) + "POLYGONS 4 16\n" +
+              "".join("3 %d %d %d\n" % f for f in faces) +
+              "TRIANGLE_STRIPS 1 5\n4 0 1 2 3\nPOINT_DATA 4\nSCALARS p float 1\nLOOKUP_TABLE default\n1 2 3 4\n")
+    out.append(legacy.encode())
+    out.append(("# vtk DataFile Version 5.1\nt\nASCII\nDATASET POLYDATA\nPOINTS 4 float\n" +
+                "".join("%g %g %g\n" % p for p in pts) +
+                "POLYGONS 5 12\nOFFSETS vtktypeint64\n0 3 6 9 12\nCONNECTIVITY vtktypeint64\n" +
+                " ".join("%d %d %d" % f for f in faces) + "\n").encode())
+    out.append(("<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"0.1\" byte_order=\"LittleEndian\">\n"
+                "<PolyData><Piece NumberOfPoints=\"4\" NumberOfPolys=\"4\">\n"
+                "<PointData Scalars=\"p\"><DataArray type=\"Float32\" Name=\"p\" format=\"ascii\">1 2 3 4</DataArray>"
+                "</PointData>\n<Points><DataArray type=\"Float32\" NumberOfComponents=\"3\" format=\"ascii\">" +
+                " ".join("%g %g %g" % p for p in pts) + "</DataArray></Points>\n<Polys>"
+                "<DataArray type=\"Int32\" Name=\"connectivity\" format=\"ascii\">" +
+                " ".join("%d %d %d" % f for f in faces) + "</DataArray>"
+                "<DataArray type=\"Int32\" Name=\"offsets\" format=\"ascii\">3 6 9 12</DataArray></Polys>\n"
+                "</Piece></PolyData>\n</VTKFile>\n").encode())
+    return out
+
+
 def write(name, seeds):
     d = os.path.join(HERE, "corpus", name)
-    shutil.rmtree(d, ignore_errors=True)
-    os.makedirs(d)
+    os.makedirs(d, exist_ok=True)
+    for f in os.listdir(d):  # the seeds only: inputs that once failed (regress-*) stay
+        if f.startswith("seed-"):
+            os.remove(os.path.join(d, f))
     for i, s in enumerate(seeds):
         with open(os.path.join(d, f"seed-{i:02d}"), "wb") as f:
             f.write(s)
@@ -227,6 +273,7 @@ def main():
     write("nifti", nifti_seeds())
     write("vtk", vtk_seeds())
     write("raw", raw_seeds())
+    write("surface", surface_seeds())
 
 
 if __name__ == "__main__":

@@ -84,7 +84,7 @@ bsd-2-clause bsd-2 bsd-3-clause bsd-3 bsd3 bsd-c3 bsd-3-clause-clear bsd-3-claus
 bsd-3-clause-alike-creatis bsd-3-clause-cambridge bsd-4-clause bsd-variant bsd-modified
 bsd-modified-1 ijg public-domain pd curl libpng ftl hdf4 hylafax qhull postgresql openldap-2.8
 ogdi-las offisev nrl-2-clause tu-berlin-2.0 attribution imath openexr cfitsio cc0-1.0 fsfullr
-janik-permissive iconv-pd mingw-pd old-glib-tests-permissive'''.split())
+janik-permissive iconv-pd mingw-pd old-glib-tests-permissive expat_or_publicdomain_or_dualexpatpd'''.split())
 SPDX = {'expat': 'MIT', 'bsd-3-clause': 'BSD-3-Clause', 'bsd-2-clause': 'BSD-2-Clause',
         'bsd-2': 'BSD-2-Clause', 'zlib': 'Zlib', 'pd': 'public-domain', 'apache': 'Apache-2.0'}
 # Debian's own names for BSD-3-Clause: renamed only if the file's text of that license has

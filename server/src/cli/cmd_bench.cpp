@@ -422,6 +422,9 @@ int runBench(int argc, char** argv) {
   if (how.scale > std::min(width, height)) throw errorf("raystream bench: --scale ", how.scale, " exceeds the viewport");
 
   DataSet data = openData(object.data);
+  if (data.surface)
+    throw errorf("raystream bench: '", object.data, "' is a triangle surface; rendering surfaces is not implemented yet "
+                 "(issue 18)");
   const bool mesh = data.mesh != nullptr;
   if (mesh && upsampleFactor > 1) throw Error("raystream bench: --upsample is for grids");
   try {

@@ -91,6 +91,25 @@ void printMesh(const TetMesh& m) {
   for (const std::string& n : m.notes) std::printf("note:     %s\n", n.c_str());
 }
 
+void printSurface(const TriMesh& m) {
+  const Box3d b = m.bounds();
+  std::printf("source:    %s\n", m.source.c_str());
+  std::printf("kind:      triangle surface\n");
+  std::printf("triangles: %zu (%zu degenerate)\n", m.triangles.size(), m.degenerateCount());
+  std::printf("points:    %zu\n", m.points.size());
+  std::printf("bounds:    [%s, %s] x [%s, %s] x [%s, %s]\n", formatNumber(b.lo.x).c_str(),
+              formatNumber(b.hi.x).c_str(), formatNumber(b.lo.y).c_str(), formatNumber(b.hi.y).c_str(),
+              formatNumber(b.lo.z).c_str(), formatNumber(b.hi.z).c_str());
+  std::printf("fields:%s\n", m.fields.empty() ? "    (none)" : "");
+  for (const MeshField& f : m.fields) {
+    const ValueRange r = f.range();
+    std::printf("  %-16s float32  range %s .. %s\n", f.name.c_str(), formatNumber(r.min).c_str(),
+                formatNumber(r.max).c_str());
+  }
+  std::printf("memory:    %s\n", formatBytes(m.memory().total()).c_str());
+  for (const std::string& n : m.notes) std::printf("note:      %s\n", n.c_str());
+}
+
 nlohmann::json volumeJson(const Volume& v) {
   nlohmann::json j;
   j["source"] = v.source;
@@ -114,20 +133,37 @@ nlohmann::json volumeJson(const Volume& v) {
   return j;
 }
 
-nlohmann::json meshJson(const TetMesh& m) {
-  nlohmann::json j;
-  j["source"] = m.source;
-  j["kind"] = "tetmesh";
-  j["tets"] = m.tets.size();
+// What tet meshes and surfaces report alike: points, bounds, per-point fields, memory, notes.
+template <typename Mesh>
+void meshTail(nlohmann::json& j, const Mesh& m) {
   j["points"] = m.points.size();
   const Box3d b = m.bounds();
   j["bounds"] = {{b.lo.x, b.lo.y, b.lo.z}, {b.hi.x, b.hi.y, b.hi.z}};
+  j["fields"] = nlohmann::json::array();
   for (const MeshField& f : m.fields) {
     const ValueRange r = f.range();
     j["fields"].push_back({{"name", f.name}, {"type", "float32"}, {"min", r.min}, {"max", r.max}});
   }
   j["memory"] = {{"owned_bytes", m.memory().ownedBytes}, {"mapped_bytes", 0}};
   j["notes"] = m.notes;
+}
+
+nlohmann::json meshJson(const TetMesh& m) {
+  nlohmann::json j;
+  j["source"] = m.source;
+  j["kind"] = "tetmesh";
+  j["tets"] = m.tets.size();
+  meshTail(j, m);
+  return j;
+}
+
+nlohmann::json surfaceJson(const TriMesh& m) {
+  nlohmann::json j;
+  j["source"] = m.source;
+  j["kind"] = "surface";
+  j["triangles"] = m.triangles.size();
+  j["degenerate_triangles"] = m.degenerateCount();
+  meshTail(j, m);
   return j;
 }
 
@@ -136,7 +172,8 @@ nlohmann::json meshJson(const TetMesh& m) {
 int runInfo(int argc, char** argv) {
   ArgParser args("raystream info", "raystream info FILE [--json]",
                  "Prints the grid dimensions, spacing, scalar type, value range, fields, time\n"
-                 "steps and memory of a data set (or the tets and points of a mesh).");
+                 "steps and memory of a data set (the tets and points of a mesh, the triangles, points\n"
+                 "and fields of a surface).");
   args.positional("FILE", std::string("data file or generator spec: ") + kSupportedSources);
   args.flag("json", "print one JSON object instead of text");
   args.option("max-bytes", "N", "memory budget for the data set (default: 3/4 of RAM)");
@@ -145,7 +182,10 @@ int runInfo(int argc, char** argv) {
   if (args.has("max-bytes")) options.maxBytes = uint64_t(args.getInt("max-bytes", 0, 1, INT32_MAX)) ;
   const DataSet d = openData(args.get("FILE"), options);
   if (args.has("json")) {
-    std::printf("%s\n", (d.volume ? volumeJson(*d.volume) : meshJson(*d.mesh)).dump(2).c_str());
+    const nlohmann::json j = d.volume ? volumeJson(*d.volume) : d.mesh ? meshJson(*d.mesh) : surfaceJson(*d.surface);
+    std::printf("%s\n", j.dump(2).c_str());
+  } else if (d.surface) {
+    printSurface(*d.surface);
   } else if (d.volume) {
     printVolume(*d.volume);
   } else {

@@ -36,7 +36,10 @@ uint64_t DataCache::evictUnused() {
   for (auto it = entries_.begin(); it != entries_.end();) {
     std::unique_lock<std::mutex> loading(it->second->loading, std::try_to_lock);
     const DataSet& d = it->second->data;
-    const long users = d.volume ? d.volume.use_count() : (d.mesh ? d.mesh.use_count() : 0);
+    const long users = d.volume    ? d.volume.use_count()
+                       : d.mesh    ? d.mesh.use_count()
+                       : d.surface ? d.surface.use_count()
+                                   : 0;
     if (loading.owns_lock() && it->second.use_count() == 1 && (!it->second->loaded || users == 1)) {
       if (it->second->loaded) freed += d.memory().total();
       loading.unlock();

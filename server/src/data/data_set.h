@@ -1,4 +1,5 @@
-// What a data source yields: a grid volume or a tetrahedral mesh, shared read-only.
+// What a data source yields: a grid volume, a tetrahedral mesh or a triangle surface, shared
+// read-only.
 #pragma once
 
 #include <cstdint>
@@ -6,18 +7,25 @@
 #include <string>
 
 #include "data/tet_mesh.h"
+#include "data/tri_mesh.h"
 #include "data/volume.h"
 
 namespace rs {
 
 struct DataSet {
-  std::shared_ptr<const Volume> volume;  // exactly one of the two is set
+  std::shared_ptr<const Volume> volume;  // exactly one of the three is set
   std::shared_ptr<const TetMesh> mesh;
+  std::shared_ptr<const TriMesh> surface;
 
   bool isVolume() const { return volume != nullptr; }
   bool isMesh() const { return mesh != nullptr; }
-  const std::string& source() const { return volume ? volume->source : mesh->source; }
-  MemoryReport memory() const { return volume ? volume->memory() : mesh->memory(); }
+  bool isSurface() const { return surface != nullptr; }
+  const std::string& source() const {
+    return volume ? volume->source : mesh ? mesh->source : surface->source;
+  }
+  MemoryReport memory() const {
+    return volume ? volume->memory() : mesh ? mesh->memory() : surface->memory();
+  }
 };
 
 struct LoadOptions {

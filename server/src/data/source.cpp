@@ -11,7 +11,8 @@
 namespace rs {
 
 const char* const kSupportedSources =
-    "gen:NAME:SIZE, .nii, .nii.gz, .vti, .vtr, .vtu, .vtk (legacy), raw + JSON sidecar (.json)";
+    "gen:NAME:SIZE, .nii, .nii.gz, .vti, .vtr, .vtu, .vtk (legacy), raw + JSON sidecar (.json); "
+    "triangle surfaces .stl, .obj, .ply, .vtp";
 
 uint64_t LoadOptions::budget() const {
   return maxBytes ? maxBytes : physicalMemoryBytes() / 4 * 3;
@@ -31,8 +32,10 @@ DataSet openData(const std::string& spec, const LoadOptions& options) {
   DataSet out;
   if (ends(".nii") || ends(".nii.gz")) {
     out.volume = std::make_shared<Volume>(loadNifti(spec, options));
-  } else if (ends(".vti") || ends(".vtr") || ends(".vtu") || ends(".vtk")) {
+  } else if (ends(".vti") || ends(".vtr") || ends(".vtu") || ends(".vtk") || ends(".vtp")) {
     out = loadVtkFile(spec, options);
+  } else if (ends(".stl") || ends(".STL") || ends(".obj") || ends(".ply")) {
+    out = loadSurfaceFile(spec, options);
   } else if (ends(".json")) {
     out.volume = std::make_shared<Volume>(loadRawVolume(spec, options));
   } else if (std::filesystem::exists(spec + ".json", ec)) {

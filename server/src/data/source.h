@@ -7,7 +7,7 @@
 
 namespace rs {
 
-// Supported: gen:..., .nii, .nii.gz, .vti, .vtr, .vtu, .vtk, and raw volumes given as
+// Supported: gen:..., .nii, .nii.gz, .vti, .vtr, .vtu, .vtk, .vtp, .stl, .obj, .ply, and raw volumes given as
 // their JSON sidecar (x.json) or as the raw file with a sidecar next to it (x.raw + x.raw.json).
 // Throws rs::Error naming the source and the problem.
 DataSet openData(const std::string& spec, const LoadOptions& options = {});

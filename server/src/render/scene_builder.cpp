@@ -19,6 +19,8 @@ BuiltScene loadScene(const SceneDesc& desc, DataCache& cache) {
     const ObjectDesc& o = desc.objects[i];
     try {
       DataSet d = cache.get(o.data);
+      if (d.surface)
+        throw errorf("'", o.data, "' is a triangle surface; scenes do not render surfaces yet (issue 18)");
       std::shared_ptr<const Volume> labels;
       if (!o.labelData.empty()) {
         if (!d.volume) throw Error("label_data is for grids; tet meshes have regions ('labels')");

@@ -272,7 +272,7 @@ TEST(Loaders, BadFilesGiveClearErrorsNamingTheFile) {
        "# vtk DataFile Version 3.0\nx\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 900000000 float\n0 0 0\n",
        "POINTS claims 900000000"},
       {"truncated.vtk", goodVtk.substr(0, goodVtk.size() / 2), "truncated.vtk"},
-      {"polydata.vtk", "# vtk DataFile Version 3.0\nx\nASCII\nDATASET POLYDATA\nPOINTS 0 float\n", "POLYDATA"},
+      {"polydata.vtk", "# vtk DataFile Version 3.0\nx\nASCII\nDATASET POLYDATA\nPOINTS 0 float\n", "has no points"},
       {"short.nii", nifti(8, 8, 8, 1, 2, 8, 1.0f, 2, std::string(100, '\0')), "truncated"},
       {"bad.nii", std::string(400, 'x'), "bad.nii"},
       {"bad.json", "{\"dims\": [2, 2], \"type\": \"uint8\"}", "'dims' must be an array of 3"},

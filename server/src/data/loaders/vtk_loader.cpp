@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <set>
 #include <fstream>
 #include <mutex>
 #include <new>
@@ -26,6 +27,8 @@
 #include <vtkNew.h>
 #include <vtkOutputWindow.h>
 #include <vtkPointData.h>
+#include <vtkPolyData.h>
+#include <vtkPolyDataReader.h>
 #include <vtkCellData.h>
 #include <vtkPoints.h>
 #include <vtkRectilinearGrid.h>
@@ -43,6 +46,7 @@
 #include <vtkXMLUnstructuredGridReader.h>
 #include <zlib.h>
 
+#include "data/loaders/vtk_run.h"
 #include "data/mapped_file.h"
 #include "util/error.h"
 #include "util/format.h"
@@ -80,39 +84,6 @@ class CapturingOutputWindow : public vtkOutputWindow {
   }
 };
 vtkStandardNewMacro(CapturingOutputWindow);
-
-void installOutputWindow() {
-  static std::once_flag once;
-  std::call_once(once, [] {
-    vtkNew<CapturingOutputWindow> window;
-    vtkOutputWindow::SetInstance(window);
-    vtkLogger::SetStderrVerbosity(vtkLogger::VERBOSITY_OFF);
-  });
-}
-
-// Runs a VTK step; VTK errors or allocation failures become an rs::Error about path.
-template <typename F>
-void runVtk(const std::string& path, const char* what, F&& step) {
-  installOutputWindow();
-  tlsVtkErrors.clear();
-  try {
-    step();
-  } catch (const std::bad_alloc&) {
-    throw errorf("'", path, "': out of memory while ", what);
-  }
-  if (!tlsVtkErrors.empty()) {
-    std::string msg;
-    msg.swap(tlsVtkErrors);
-    throw errorf("'", path, "': cannot read (", what, "): ", msg);
-  }
-}
-
-void checkBudget(const std::string& path, uint64_t bytes, const LoadOptions& options,
-                 const char* what) {
-  if (bytes > options.budget())
-    throw BudgetError(errorf("'", path, "': ", what, " need ", formatBytes(bytes),
-                 ", over the memory budget of ", formatBytes(options.budget())).what());
-}
 
 // VTK array -> native FieldData. Types we keep natively are copied as is; others are
 // converted (signed char -> int16; wider integers and doubles -> float32) with a note.
@@ -274,23 +245,7 @@ TetMesh meshFromUnstructured(vtkUnstructuredGrid* ug, const std::string& path) {
   }
   if (skippedLowDim)
     mesh.notes.push_back(std::to_string(skippedLowDim) + " 0D/1D/2D cells ignored");
-  vtkPointData* pd = ug->GetPointData();
-  for (int a = 0; a < pd->GetNumberOfArrays(); ++a) {
-    vtkDataArray* arr = pd->GetArray(a);
-    if (!arr) continue;
-    const std::string base = arr->GetName() && *arr->GetName() ? arr->GetName()
-                                                               : "field" + std::to_string(a);
-    if (arr->GetNumberOfTuples() != np)
-      throw errorf("'", path, "': point array '", base, "' has ", arr->GetNumberOfTuples(), " values for ", np,
-                   " points");
-    const int comps = arr->GetNumberOfComponents();
-    for (int c = 0; c < comps; ++c) {
-      MeshField f{comps == 1 ? base : base + "[" + std::to_string(c) + "]", {}};
-      f.values.resize(size_t(np));
-      for (vtkIdType i = 0; i < np; ++i) f.values[size_t(i)] = float(arr->GetComponent(i, c));
-      mesh.fields.push_back(std::move(f));
-    }
-  }
+  mesh.fields = pointFields(ug->GetPointData(), np, path);
   // Regions of interest (thesis 4.7.4): an integer cell array "region" (or gmsh's
   // physical / geometrical volume tags, as meshio names them).
   vtkCellData* cd = ug->GetCellData();
@@ -395,7 +350,39 @@ LegacyHeader readLegacyHeader(const std::string& path) {
 // METADATA; point or cell attributes end the walk (VTK stops reading the mesh there), any
 // other keyword before CELL_TYPES is an error. Binary files are not walked (their counts
 // are checked against the file size only).
-void checkLegacyCells(const std::string& path) {
+void checkLegacyCells(const std::string& path, bool polyData) {
+  if (polyData) {
+    // VTK's polydata reader splits lines and words its own way and read through a null
+    // buffer on a vertical tab in the DATASET line, or on other than digits in the version
+    // (fuzz_surface): the version line as the format has it, and text (ASCII; the title
+    // line may be UTF-8) everywhere else.
+    std::ifstream text(path, std::ios::binary);
+    std::string first;
+    std::getline(text, first);
+    while (!first.empty() && (first.back() == '\r' || first.back() == ' ')) first.pop_back();
+    const std::string prefix = "# vtk DataFile Version ";
+    const std::string version = first.substr(std::min(first.size(), prefix.size()));
+    const size_t dot = version.find('.');
+    const auto digits = [](const std::string& d) {
+      return !d.empty() && d.size() < 4 && d.find_first_not_of("0123456789") == std::string::npos;
+    };
+    if (first.rfind(prefix, 0) != 0 || dot == std::string::npos || !digits(version.substr(0, dot)) ||
+        !digits(version.substr(dot + 1)))
+      throw errorf("'", path, "': the first line must be '# vtk DataFile Version N.M', not '", first, "'");
+    std::string title;
+    std::getline(text, title);
+    char buf[65536];
+    uint64_t offset = first.size() + title.size() + 2;
+    while (text.read(buf, sizeof buf) || text.gcount() > 0) {
+      for (std::streamsize i = 0; i < text.gcount(); ++i) {
+        const unsigned char c = static_cast<unsigned char>(buf[i]);
+        if ((c < 32 && c != '\n' && c != '\r' && c != '\t') || c > 126)
+          throw errorf("'", path, "': byte ", int(c), " at ", offset + uint64_t(i),
+                       " is not text (an ASCII legacy VTK file)");
+      }
+      offset += uint64_t(text.gcount());
+    }
+  }
   std::ifstream in(path, std::ios::binary);
   std::string line;
   std::getline(in, line);  // "# vtk DataFile Version X.Y"
@@ -416,11 +403,22 @@ void checkLegacyCells(const std::string& path) {
     return v;
   };
   int64_t points = -1, cells = -1;
+  std::set<std::string> polySections;
   while (in >> tok) {
     const std::string key = upper(tok);
     // VTK matches keywords by prefix ("CELLSX 3" is read as CELLS): refuse such words.
-    for (const char* k : {"POINTS", "CELLS", "CELL_TYPES"})
+    for (const char* k : {"POINTS", "CELLS", "CELL_TYPES", "VERTICES", "LINES", "POLYGONS", "TRIANGLE_STRIPS"})
       if (key.starts_with(k) && key != k) throw bad("unknown keyword '" + tok + "'");
+    // Polydata: up to four cell sections of the CELLS layout, each once, after POINTS.
+    const bool polySection =
+        polyData && (key == "VERTICES" || key == "LINES" || key == "POLYGONS" || key == "TRIANGLE_STRIPS");
+    if (polySection) {
+      if (points < 0) throw bad(key + " before POINTS");
+      if (!polySections.insert(key).second) throw bad("a second " + key + " section");
+      cells = -1;
+    } else if (polyData && (key == "CELLS" || key == "CELL_TYPES")) {
+      throw bad("unknown keyword '" + tok + "' in polydata");
+    }
     if (key == "DATASET") {
       in >> tok;  // the type (readLegacyHeader read it)
       continue;
@@ -447,7 +445,7 @@ void checkLegacyCells(const std::string& path) {
         if (!(in >> tok) || (std::strtod(tok.c_str(), &end), *end != '\0'))
           throw bad("POINTS has fewer than 3 x " + std::to_string(points) + " coordinates");
       }
-    } else if (key == "CELLS") {
+    } else if (key == "CELLS" || polySection) {
       cells = integer("CELLS count");
       const int64_t size = integer("CELLS size");
       if (cells < 0 || size < 0) throw bad("negative CELLS counts");
@@ -603,6 +601,43 @@ void checkNiftiHeader(const std::string& path) {
 
 }  // namespace
 
+std::string& vtkThreadErrors() { return tlsVtkErrors; }
+
+void installVtkOutputWindow() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    vtkNew<CapturingOutputWindow> window;
+    vtkOutputWindow::SetInstance(window);
+    vtkLogger::SetStderrVerbosity(vtkLogger::VERBOSITY_OFF);
+  });
+}
+
+std::vector<MeshField> pointFields(vtkPointData* pd, long long np, const std::string& path) {
+  std::vector<MeshField> fields;
+  for (int a = 0; pd && a < pd->GetNumberOfArrays(); ++a) {
+    vtkDataArray* arr = pd->GetArray(a);
+    if (!arr) continue;
+    const std::string base = arr->GetName() && *arr->GetName() ? arr->GetName() : "field" + std::to_string(a);
+    if (arr->GetNumberOfTuples() != np)
+      throw errorf("'", path, "': point array '", base, "' has ", arr->GetNumberOfTuples(), " values for ", np,
+                   " points");
+    const int comps = arr->GetNumberOfComponents();
+    for (int c = 0; c < comps; ++c) {
+      MeshField f{comps == 1 ? base : base + "[" + std::to_string(c) + "]", {}};
+      f.values.resize(size_t(np));
+      for (vtkIdType i = 0; i < np; ++i) f.values[size_t(i)] = float(arr->GetComponent(i, c));
+      fields.push_back(std::move(f));
+    }
+  }
+  return fields;
+}
+
+void checkBudget(const std::string& path, uint64_t bytes, const LoadOptions& options, const char* what) {
+  if (bytes > options.budget())
+    throw BudgetError(errorf("'", path, "': ", what, " need ", formatBytes(bytes),
+                 ", over the memory budget of ", formatBytes(options.budget())).what());
+}
+
 Volume loadNifti(const std::string& path, const LoadOptions& options) {
   fileSize(path);  // clear error for a missing file
   checkNiftiHeader(path);
@@ -720,6 +755,8 @@ DataSet loadVtkFile(const std::string& path, const LoadOptions& options) {
                 options, "the points and cells");
     runVtk(path, "unstructured grid", [&] { reader->Update(); });
     out.mesh = std::make_shared<TetMesh>(meshFromUnstructured(reader->GetOutput(), path));
+  } else if (ends(".vtp")) {
+    out = loadSurfaceFile(path, options);
   } else if (ends(".vtk")) {
     const LegacyHeader h = readLegacyHeader(path);
     checkLegacySizes(path, h, options);
@@ -739,17 +776,27 @@ DataSet loadVtkFile(const std::string& path, const LoadOptions& options) {
       vol->validate();
       out.volume = vol;
     } else if (h.dataset == "UNSTRUCTURED_GRID") {
-      if (!h.binary) checkLegacyCells(path);
+      if (!h.binary) checkLegacyCells(path, false);
       vtkNew<vtkUnstructuredGridReader> reader;
       reader->SetFileName(path.c_str());
       runVtk(path, "unstructured grid", [&] { reader->Update(); });
       out.mesh = std::make_shared<TetMesh>(meshFromUnstructured(reader->GetOutput(), path));
+    } else if (h.dataset == "POLYDATA") {
+      // Binary legacy polydata is not walked before VTK reads it, and VTK's reader crashes on
+      // corrupt ones (fuzz_surface): refused; .vtp (or ASCII) carries the same.
+      if (h.binary)
+        throw errorf("'", path, "': binary legacy POLYDATA is not supported; write it as .vtp or as ASCII");
+      checkLegacyCells(path, true);
+      vtkNew<vtkPolyDataReader> reader;
+      reader->SetFileName(path.c_str());
+      runVtk(path, "polydata", [&] { reader->Update(); });
+      out.surface = std::make_shared<TriMesh>(surfaceFromPolyData(reader->GetOutput(), path));
     } else {
       throw errorf("'", path, "': legacy VTK dataset type '", h.dataset,
-                   "' is not supported (STRUCTURED_POINTS, RECTILINEAR_GRID, UNSTRUCTURED_GRID)");
+                   "' is not supported (STRUCTURED_POINTS, RECTILINEAR_GRID, UNSTRUCTURED_GRID, POLYDATA)");
     }
   } else {
-    throw errorf("'", path, "': unknown VTK file extension (.vti, .vtr, .vtu, .vtk)");
+    throw errorf("'", path, "': unknown VTK file extension (.vti, .vtr, .vtu, .vtp, .vtk)");
   }
   return out;
 }

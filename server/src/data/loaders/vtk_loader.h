@@ -1,5 +1,6 @@
-// Files read through VTK: .vti, .vtr, .vtu, legacy .vtk (structured points, rectilinear
-// grid, unstructured grid) and NIfTI (.nii, .nii.gz). The only files that include VTK.
+// Files read through VTK: .vti, .vtr, .vtu, .vtp, legacy .vtk (structured points, rectilinear
+// grid, unstructured grid, polydata), NIfTI (.nii, .nii.gz) and triangle surfaces (.stl,
+// .obj; .ply is read without VTK). The only files that include VTK.
 #pragma once
 
 #include <string>
@@ -18,6 +19,11 @@ DataSet loadVtkFile(const std::string& path, const LoadOptions& options);
 // order when qfac = -1 so that i, j, k stay right-handed). 4D files become time steps.
 // scl_slope/scl_inter are not applied (values stay in their native type); reported.
 Volume loadNifti(const std::string& path, const LoadOptions& options);
+
+// Triangle surfaces: .stl (binary or ASCII), .obj, .vtp through VTK, .ply by a reader of its
+// own (surface_loader.cpp). Polygons become triangle fans, strips triangles; vertices and
+// lines are ignored (noted).
+DataSet loadSurfaceFile(const std::string& path, const LoadOptions& options);
 
 std::string vtkVersion();
 

@@ -1,0 +1,49 @@
+// What the VTK-based loaders share (vtk_loader.cpp, surface_loader.cpp): VTK's messages
+// captured per thread and turned into rs::Error, and the memory budget check.
+#pragma once
+
+#include <cstdint>
+#include <new>
+#include <string>
+#include <vector>
+
+#include "data/data_set.h"
+#include "util/error.h"
+
+class vtkPointData;
+class vtkPolyData;
+
+namespace rs {
+
+// The messages VTK printed on this thread since the last clear (vtk_loader.cpp's window).
+std::string& vtkThreadErrors();
+void installVtkOutputWindow();
+
+// Runs a VTK step; VTK errors or allocation failures become an rs::Error about path.
+template <typename F>
+void runVtk(const std::string& path, const char* what, F&& step) {
+  installVtkOutputWindow();
+  vtkThreadErrors().clear();
+  try {
+    step();
+  } catch (const std::bad_alloc&) {
+    throw errorf("'", path, "': out of memory while ", what);
+  }
+  if (!vtkThreadErrors().empty()) {
+    std::string msg;
+    msg.swap(vtkThreadErrors());
+    throw errorf("'", path, "': cannot read (", what, "): ", msg);
+  }
+}
+
+// A VTK polydata's polygons and strips as triangles, its point arrays as fields (surface_loader.cpp).
+TriMesh surfaceFromPolyData(vtkPolyData* pd, const std::string& path);
+
+// A dataset's point arrays as float fields, one per component ("name[c]" for vectors);
+// throws where an array's length is not the point count.
+std::vector<MeshField> pointFields(vtkPointData* pd, long long np, const std::string& path);
+
+// Throws BudgetError when bytes exceed the options' budget.
+void checkBudget(const std::string& path, uint64_t bytes, const LoadOptions& options, const char* what);
+
+}  // namespace rs
