@@ -23,20 +23,10 @@ ValueRange MeshField::range() const {
   return r;
 }
 
-Box3d TetMesh::bounds() const {
-  Box3d b;
-  for (const Vec3d& p : points) b.extend(p);
-  return b;
-}
+Box3d TetMesh::bounds() const { return pointBounds(points); }
 
 const MeshField& TetMesh::field(const std::string& name) const {
-  if (fields.empty()) throw errorf("mesh '", source, "' has no point fields");
-  if (name.empty()) return fields.front();
-  for (const MeshField& f : fields)
-    if (f.name == name) return f;
-  std::string names;
-  for (const MeshField& f : fields) names += (names.empty() ? "'" : ", '") + f.name + "'";
-  throw errorf("mesh '", source, "' has no field '", name, "' (fields: ", names, ")");
+  return fieldByName(fields, "mesh '" + source + "'", name);
 }
 
 void TetMesh::buildNeighbors() {

@@ -11,6 +11,7 @@
 
 #include "data/volume.h"
 #include "math/types.h"
+#include "util/error.h"
 
 namespace rs {
 
@@ -19,6 +20,25 @@ struct MeshField {
   std::vector<float> values;  // one per point
   ValueRange range() const;
 };
+
+// What tet meshes and triangle surfaces share (inline: TriMesh lives in another library).
+inline Box3d pointBounds(const std::vector<Vec3d>& points) {
+  Box3d b;
+  for (const Vec3d& p : points) b.extend(p);
+  return b;
+}
+// The field by name ("" = the first); throws rs::Error naming the owner ("mesh 'x'") and
+// listing the names that exist.
+inline const MeshField& fieldByName(const std::vector<MeshField>& fields, const std::string& owner,
+                                    const std::string& name) {
+  if (fields.empty()) throw errorf(owner, " has no point fields");
+  if (name.empty()) return fields.front();
+  for (const MeshField& f : fields)
+    if (f.name == name) return f;
+  std::string names;
+  for (const MeshField& f : fields) names += (names.empty() ? "'" : ", '") + f.name + "'";
+  throw errorf(owner, " has no field '", name, "' (fields: ", names, ")");
+}
 
 class TetMesh {
  public:

@@ -8,20 +8,10 @@
 
 namespace rs {
 
-Box3d TriMesh::bounds() const {
-  Box3d b;
-  for (const Vec3d& p : points) b.extend(p);
-  return b;
-}
+Box3d TriMesh::bounds() const { return pointBounds(points); }
 
 const MeshField& TriMesh::field(const std::string& name) const {
-  if (fields.empty()) throw errorf("surface '", source, "' has no point fields");
-  if (name.empty()) return fields.front();
-  for (const MeshField& f : fields)
-    if (f.name == name) return f;
-  std::string names;
-  for (const MeshField& f : fields) names += (names.empty() ? "'" : ", '") + f.name + "'";
-  throw errorf("surface '", source, "' has no field '", name, "' (fields: ", names, ")");
+  return fieldByName(fields, "surface '" + source + "'", name);
 }
 
 void TriMesh::validate() const {

@@ -149,7 +149,7 @@ void checkObj(const std::string& path, const LoadOptions& options) {
 }
 
 // PLY, read here rather than by vtkPLYReader: the ply library under it trusts counts, list
-// lengths, indices, names and line ends, and fuzz_surface crashed it in seven ways (index
+// lengths, indices, names and line ends, and fuzz_surface crashed it in eight ways (index
 // past the vertices, misaligned rows, NUL bytes, repeated or unnamed elements, a last row
 // without a line end, ...); each check below answered one and the next run found another.
 // The format is small: a header (format, elements, properties), then every row of every
@@ -371,15 +371,8 @@ TriMesh readPly(const std::string& path, const LoadOptions& options) {
 TriMesh surfaceFromPolyData(vtkPolyData* pd, const std::string& path) {
   TriMesh mesh;
   mesh.source = path;
-  vtkPoints* pts = pd ? pd->GetPoints() : nullptr;
-  if (!pts || pts->GetNumberOfPoints() == 0) throw errorf("'", path, "' has no points");
-  const vtkIdType np = pts->GetNumberOfPoints();
-  mesh.points.resize(size_t(np));
-  for (vtkIdType i = 0; i < np; ++i) {
-    double p[3];
-    pts->GetPoint(i, p);
-    mesh.points[size_t(i)] = {p[0], p[1], p[2]};
-  }
+  mesh.points = pointsOf(pd ? pd->GetPoints() : nullptr, path);
+  const vtkIdType np = vtkIdType(mesh.points.size());
   const auto idOf = [&](vtkIdType id, vtkIdType cell) {
     if (id < 0 || id >= np) throw errorf("'", path, "': polygon ", cell, " references point ", id, " of ", np);
     return int32_t(id);
@@ -441,11 +434,7 @@ DataSet loadSurfaceFile(const std::string& path, const LoadOptions& options) {
   } else if (ends(".vtp")) {
     vtkNew<vtkXMLPolyDataReader> reader;
     reader->SetFileName(path.c_str());
-    runVtk(path, "polydata header", [&] { reader->UpdateInformation(); });
-    checkBudget(path, uint64_t(std::max<vtkIdType>(0, reader->GetNumberOfPoints())) * 24 +
-                          uint64_t(std::max<vtkIdType>(0, reader->GetNumberOfCells())) * 24,
-                options, "the points and cells");
-    runVtk(path, "polydata", [&] { reader->Update(); });
+    readXmlWithinBudget(*reader, path, "polydata", 24, options);
     pd = reader->GetOutput();
   } else {
     throw errorf("'", path, "': unknown surface file extension (.stl, .obj, .ply, .vtp)");

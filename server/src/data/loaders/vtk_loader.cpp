@@ -200,15 +200,8 @@ Volume volumeFromRectilinear(vtkRectilinearGrid* grid, const std::string& path) 
 TetMesh meshFromUnstructured(vtkUnstructuredGrid* ug, const std::string& path) {
   TetMesh mesh;
   mesh.source = path;
-  vtkPoints* pts = ug->GetPoints();
-  if (!pts || pts->GetNumberOfPoints() == 0) throw errorf("'", path, "' has no points");
-  const vtkIdType np = pts->GetNumberOfPoints();
-  mesh.points.resize(size_t(np));
-  for (vtkIdType i = 0; i < np; ++i) {
-    double p[3];
-    pts->GetPoint(i, p);
-    mesh.points[size_t(i)] = {p[0], p[1], p[2]};
-  }
+  mesh.points = pointsOf(ug->GetPoints(), path);
+  const vtkIdType np = vtkIdType(mesh.points.size());
   size_t skippedLowDim = 0;
   std::map<int, size_t> unsupported;
   vtkNew<vtkIdList> ids;
@@ -612,6 +605,17 @@ void installVtkOutputWindow() {
   });
 }
 
+std::vector<Vec3d> pointsOf(vtkPoints* pts, const std::string& path) {
+  if (!pts || pts->GetNumberOfPoints() == 0) throw errorf("'", path, "' has no points");
+  std::vector<Vec3d> out(size_t(pts->GetNumberOfPoints()));
+  for (size_t i = 0; i < out.size(); ++i) {
+    double p[3];
+    pts->GetPoint(vtkIdType(i), p);
+    out[i] = {p[0], p[1], p[2]};
+  }
+  return out;
+}
+
 std::vector<MeshField> pointFields(vtkPointData* pd, long long np, const std::string& path) {
   std::vector<MeshField> fields;
   for (int a = 0; pd && a < pd->GetNumberOfArrays(); ++a) {
@@ -749,11 +753,7 @@ DataSet loadVtkFile(const std::string& path, const LoadOptions& options) {
   } else if (ends(".vtu")) {
     vtkNew<vtkXMLUnstructuredGridReader> reader;
     reader->SetFileName(path.c_str());
-    runVtk(path, "unstructured grid header", [&] { reader->UpdateInformation(); });
-    checkBudget(path, uint64_t(std::max<vtkIdType>(0, reader->GetNumberOfPoints())) * 24 +
-                          uint64_t(std::max<vtkIdType>(0, reader->GetNumberOfCells())) * 32,
-                options, "the points and cells");
-    runVtk(path, "unstructured grid", [&] { reader->Update(); });
+    readXmlWithinBudget(*reader, path, "unstructured grid", 32, options);
     out.mesh = std::make_shared<TetMesh>(meshFromUnstructured(reader->GetOutput(), path));
   } else if (ends(".vtp")) {
     out = loadSurfaceFile(path, options);

@@ -11,6 +11,7 @@
 #include "util/error.h"
 
 class vtkPointData;
+class vtkPoints;
 class vtkPolyData;
 
 namespace rs {
@@ -39,11 +40,26 @@ void runVtk(const std::string& path, const char* what, F&& step) {
 // A VTK polydata's polygons and strips as triangles, its point arrays as fields (surface_loader.cpp).
 TriMesh surfaceFromPolyData(vtkPolyData* pd, const std::string& path);
 
+// A dataset's points in double; throws "has no points" where there are none.
+std::vector<Vec3d> pointsOf(vtkPoints* pts, const std::string& path);
+
 // A dataset's point arrays as float fields, one per component ("name[c]" for vectors);
 // throws where an array's length is not the point count.
 std::vector<MeshField> pointFields(vtkPointData* pd, long long np, const std::string& path);
 
 // Throws BudgetError when bytes exceed the options' budget.
 void checkBudget(const std::string& path, uint64_t bytes, const LoadOptions& options, const char* what);
+
+// An XML reader (.vtu, .vtp): its header first, the points (24 bytes each) and cells
+// (bytesPerCell each) it claims checked against the budget, then the data.
+template <typename Reader>
+void readXmlWithinBudget(Reader& reader, const std::string& path, const std::string& what, uint64_t bytesPerCell,
+                         const LoadOptions& options) {
+  runVtk(path, (what + " header").c_str(), [&] { reader.UpdateInformation(); });
+  const auto count = [](auto n) { return uint64_t(n > 0 ? n : 0); };
+  checkBudget(path, count(reader.GetNumberOfPoints()) * 24 + count(reader.GetNumberOfCells()) * bytesPerCell,
+              options, "the points and cells");
+  runVtk(path, what.c_str(), [&] { reader.Update(); });
+}
 
 }  // namespace rs
