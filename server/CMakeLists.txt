@@ -52,8 +52,12 @@ add_library(rs_accel STATIC
   src/accel/accel_cache.cpp
   src/accel/pyramid_cache.cpp
   src/accel/grid/grid_trees.cpp
-  src/accel/tet/tet_accel.cpp)
-target_link_libraries(rs_accel PUBLIC rs_data TBB::tbb)
+  src/accel/tet/tet_accel.cpp
+  src/accel/surface/surface_bvh.cpp)
+# Embree 3 (Debian's libembree-dev): the triangle surfaces' BVH and ray kernels.
+find_package(embree 3 CONFIG REQUIRED)
+target_link_libraries(rs_accel PUBLIC rs_data TBB::tbb ${EMBREE_LIBRARY})
+target_include_directories(rs_accel SYSTEM PUBLIC ${EMBREE_INCLUDE_DIRS})
 
 add_library(rs_render STATIC
   src/render/frame.cpp
@@ -70,9 +74,11 @@ add_library(rs_render STATIC
   src/render/kernels/grid/grid_object.cpp
   src/render/kernels/tet/tet_kernels.cpp
   src/render/kernels/tet/tet_object.cpp
+  src/render/kernels/surface/surface_renderer.cpp
   src/render/kernels/kernel_isa.cpp
   src/render/reference/reference_renderer.cpp
-  src/render/reference/reference_tets.cpp)
+  src/render/reference/reference_tets.cpp
+  src/render/reference/reference_surface.cpp)
 target_link_libraries(rs_render PUBLIC rs_accel rs_data TBB::tbb)
 
 # Runtime CPU dispatch (render/kernels/kernel_isa.h): the kernel sources compiled a second

@@ -36,6 +36,7 @@ describe('render modes', () => {
     expect([...modesFor('tetmesh')].sort()).toEqual(schemaModes.filter((m) => m !== 'average').sort());
     expect(modesFor('grid')).not.toContain('opaque');
     expect(modesFor(undefined)).toEqual(kRenderModes);
+    expect(modesFor('surface')).toEqual(['opaque']);
   });
 
   it('every mode offered validates in set_params (schema and client check)', () => {
@@ -63,6 +64,9 @@ describe('colour bar', () => {
     expect(valueColoring('opaque', 'tetmesh')).toBe('colormap');
     expect(valueColoring('volume', 'tetmesh')).toBe('colormap');
     expect(valueColoring('iso', 'grid')).toBe('none');
+    // Triangle surfaces: coloured by their point field, else in the material colour.
+    expect(valueColoring('opaque', 'surface', undefined, true)).toBe('colormap');
+    expect(valueColoring('opaque', 'surface', undefined, false)).toBe('none');
     expect(valueColoring('semi-iso-above', 'grid')).toBe('none');
     expect(valueColoring('iso', 'tetmesh')).toBe('none');
     expect(valueColoring('iso', 'tetmesh', 'wave')).toBe('colormap');

@@ -24,7 +24,9 @@
 #include "render/frame_renderer.h"
 #include "accel/tet/tet_accel.h"
 #include "render/kernels/grid/grid_factory.h"
+#include "accel/surface/surface_bvh.h"
 #include "render/kernels/kernel_isa.h"
+#include "render/kernels/surface/surface_kernels.h"
 #include "render/kernels/tet/tet_kernels.h"
 #include "render/metrics.h"
 #include "render/reference/reference_renderer.h"
@@ -295,6 +297,108 @@ std::vector<Vec3d> twisted(const std::vector<Vec3d>& points, const Box3d& box) {
   return out;
 }
 
+// The benchmark's lights: a headlight, and with shadows a directional light from the upper left.
+std::vector<Light> benchLights(bool shadows) {
+  std::vector<Light> lights{Light{}};
+  if (shadows) {
+    Light sun;
+    sun.type = Light::Type::kDirectional;
+    sun.direction = Vec3d(-0.4, -0.7, -0.6);
+    sun.intensity = 0.6;
+    lights[0].intensity = 0.5;
+    lights.push_back(sun);
+  }
+  return lights;
+}
+
+// Triangle surfaces (issue 18): the BVH build timed, the orbit, and with --reference the
+// error against the double-precision reference in units of the scene diagonal.
+int benchSurface(const ArgParser& args, int argc, char** argv, const std::shared_ptr<const TriMesh>& mesh,
+                 const ObjectDesc& object, int width, int height, int frames, int usedThreads,
+                 const OrbitSettings& how) {
+  checkSurfaceObject(*mesh, object);
+  const std::vector<Light> lights = benchLights(object.shadows);
+  const auto buildStart = std::chrono::steady_clock::now();
+  auto bvh = std::make_shared<const SurfaceBvh>(SurfaceBvh::build(*mesh, mesh->bounds().lo));
+  const double buildS = std::chrono::duration<double>(std::chrono::steady_clock::now() - buildStart).count();
+  auto renderer = makeSurfaceRenderer(mesh, object, lights, bvh);
+
+  CameraDesc base;
+  base.viewDirection = Vec3d(0, 0, 1);
+  base.up = Vec3d(0, 1, 0);
+  base.fovYDeg = 45.0;
+  const std::vector<CameraDesc> cameras = orbitCameras(base, Vec3d(1, 1, 0), frames);
+  const Box3d bounds = renderer->worldBounds();
+  const int refFrames = args.has("reference") ? std::min(frames, args.getInt("reference-frames", 5, 1, 100000)) : 0;
+  std::vector<int> compare;
+  for (int i = 0; i < refFrames; ++i) compare.push_back(int(int64_t(i) * frames / refFrames));
+  const OrbitRun run = runOrbit({renderer.get()}, cameras, bounds, width, height, compare, how);
+
+  nlohmann::json out;
+  out["data"] = mesh->source;
+  out["kind"] = "surface";
+  out["triangles"] = mesh->triangleCount();
+  out["points"] = mesh->points.size();
+  out["degenerate_triangles"] = mesh->degenerateCount();
+  if (!mesh->fields.empty()) out["field"] = mesh->field(object.field).name;
+  out["mode"] = renderModeName(object.mode);
+  out["accel"] = SurfaceBvh::kName;
+  out["renderer"] = renderer->describe();
+  out["packet"] = object.packet;
+  out["shadows"] = object.shadows;
+  out["width"] = width;
+  out["height"] = height;
+  out["frames"] = frames;
+  out["threads"] = usedThreads;
+  out["screen_interpolation"] = how.options.screenInterpolation;
+  out["scale"] = how.scale;
+  putTimes(out, run, frames);
+  out["rays_per_frame"] = double(run.rays) / double(frames);
+  out["build_s"] = buildS;
+  const SurfaceBvhStats& st = bvh->stats();
+  out["bvh"] = {{"quality", st.quality},
+                {"normals_s", st.normalsSeconds},
+                {"bvh_s", st.bvhSeconds},
+                {"bvh_bytes", st.bvhBytes},
+                {"s_per_million_triangles", st.triangles ? buildS * 1e6 / double(st.triangles) : 0.0}};
+  const uint64_t dataBytes = mesh->memory().ownedBytes;
+  out["data_bytes"] = dataBytes;
+  out["accel_bytes"] = bvh->bytes();
+  out["accel_to_data"] = dataBytes ? double(bvh->bytes()) / double(dataBytes) : 0.0;
+  out["accel_bytes_per_triangle"] = double(bvh->bytes()) / double(std::max<size_t>(1, mesh->triangleCount()));
+  out["cpu"] = cpuModel();
+  out["isa"] = isaName(activeIsa());
+  const double diagonal = std::max(1e-300, mesh->bounds().diagonal());
+  out["depth_unit"] = "scene diagonal";
+  if (refFrames > 0) {
+    const ReferenceCache refCache = ReferenceCache::make(args.get("reference-cache"), argc, argv);
+    auto ref = makeReferenceObject(DataSet{nullptr, nullptr, mesh}, object, lights);
+    double valueRange = 1.0;
+    if (!mesh->fields.empty()) {
+      const ValueRange r = mesh->field(object.field).range();
+      if (r.valid() && r.max > r.min) valueRange = r.max - r.min;
+    }
+    out["error"] = referenceErrors(*ref, run, compare, cameras, bounds, width, height, diagonal, valueRange,
+                                   /*valueErrors=*/false, refCache);
+  }
+  if (args.has("json")) {
+    std::printf("%s\n", out.dump().c_str());
+    return 0;
+  }
+  std::printf("%s  %s  %zu triangles, %zu points\n", out["renderer"].get<std::string>().c_str(), mesh->source.c_str(),
+              mesh->triangleCount(), mesh->points.size());
+  std::printf("%d frames %dx%d, %d threads: %.2f fps, median %.2f ms/frame (min %.2f, max %.2f), %.2f Mrays/s\n",
+              frames, width, height, usedThreads, out["fps"].get<double>(), out["ms_per_frame_median"].get<double>(),
+              out["ms_per_frame_min"].get<double>(), out["ms_per_frame_max"].get<double>(),
+              out["mrays_per_s"].get<double>());
+  std::printf("build %.3f s (normals %.3f s, BVH %.3f s, %.2f s per million triangles); data %s, accel %s\n", buildS,
+              st.normalsSeconds, st.bvhSeconds, out["bvh"]["s_per_million_triangles"].get<double>(),
+              formatBytes(dataBytes).c_str(), formatBytes(bvh->bytes()).c_str());
+  if (out.contains("error")) std::printf("error (depth in scene diagonals): %s\n", out["error"].dump().c_str());
+  std::printf("cpu: %s, kernels %s\n", out["cpu"].get<std::string>().c_str(), out["isa"].get<std::string>().c_str());
+  return 0;
+}
+
 uint64_t meshBytes(const TetMesh& m) {
   return m.points.size() * sizeof(Vec3d) + m.tets.size() * 16 + m.neighbors.size() * 16 + m.regions.size() * 4 +
          m.fields.size() * m.points.size() * sizeof(float);
@@ -313,7 +417,10 @@ int runBench(int argc, char** argv) {
                  "for surfaces and volume rendering rmse, psnr_db, max_abs are of the 8-bit colour; for\n"
                  "mip they are of the value, normalised by the value range (psnr_db of the colour).\n"
                  "Grids take " + renderModeNames(DataKind::kGrid) + "; tet meshes (gen:tetcube:Q,\n"
-                 ".vtu/.vtk files) " + renderModeNames(DataKind::kTetMesh) + " (`raystream modes`).\n" +
+                 ".vtu/.vtk files) " + renderModeNames(DataKind::kTetMesh) + "; triangle surfaces (.stl,\n"
+                 ".obj, .ply, .vtp, legacy .vtk POLYDATA) " + renderModeNames(DataKind::kSurface) +
+                 " (`raystream modes`); surface depth errors are in\n"
+                 "units of the scene diagonal.\n" +
                  "Volume mode without --tf: tets the colour map with opacity 0.5 x^2 over the field's\n"
                  "range (x in [0, 1]) per unit distance of a 32nd of the bounding-box diagonal; grids\n"
                  "opacity 0 up to the histogram's Otsu threshold, then a ramp to 0.5 at the top.\n"
@@ -422,15 +529,19 @@ int runBench(int argc, char** argv) {
   if (how.scale > std::min(width, height)) throw errorf("raystream bench: --scale ", how.scale, " exceeds the viewport");
 
   DataSet data = openData(object.data);
-  if (data.surface)
-    throw errorf("raystream bench: '", object.data, "' is a triangle surface; rendering surfaces is not implemented yet "
-                 "(issue 18)");
   const bool mesh = data.mesh != nullptr;
-  if (mesh && upsampleFactor > 1) throw Error("raystream bench: --upsample is for grids");
+  const bool surface = data.surface != nullptr;
+  if ((mesh || surface) && upsampleFactor > 1) throw Error("raystream bench: --upsample is for grids");
   try {
-    requireModeFor(object.mode, mesh ? DataKind::kTetMesh : DataKind::kGrid);
+    requireModeFor(object.mode, mesh ? DataKind::kTetMesh : surface ? DataKind::kSurface : DataKind::kGrid);
   } catch (const Error& e) {
     throw errorf("raystream bench: --", e.what());
+  }
+  if (surface) {
+    for (const char* o : {"deform", "play", "step", "label-data", "pyramid-level", "upsample", "labels", "color-field",
+                          "iso-lines", "mesh-edges"})
+      if (args.has(o)) throw errorf("raystream bench: --", o, " is not for surfaces");
+    return benchSurface(args, argc, argv, data.surface, object, width, height, frames, usedThreads, how);
   }
   if (!mesh && (args.has("deform") || !object.tet.colorField.empty() || object.tet.isoLines || object.tet.meshEdges))
     throw Error("raystream bench: --deform, --color-field, --iso-lines and --mesh-edges are for tet meshes");
@@ -461,15 +572,7 @@ int runBench(int argc, char** argv) {
 
   SceneDesc scene;
   scene.objects = {object};
-  scene.lights = {Light{}};
-  if (object.shadows) {
-    Light sun;
-    sun.type = Light::Type::kDirectional;
-    sun.direction = Vec3d(-0.4, -0.7, -0.6);
-    sun.intensity = 0.6;
-    scene.lights[0].intensity = 0.5;
-    scene.lights.push_back(sun);
-  }
+  scene.lights = benchLights(object.shadows);
   AccelCache cache;
   std::shared_ptr<TetAccel> tetAccel;
   const auto buildStart = std::chrono::steady_clock::now();
@@ -607,7 +710,7 @@ int runBench(int argc, char** argv) {
       out["error"] = referenceErrors(*ref, run, compare, cameras, bounds, width, height, tetAccel->meanEdge(),
                                      std::max(1e-30, double(range.max - range.min)), valueErrors, refCache);
     } else {
-      auto ref = makeReferenceObject(DataSet{volume, nullptr}, object, scene.lights, labelVolume);
+      auto ref = makeReferenceObject(DataSet{volume, nullptr, nullptr}, object, scene.lights, labelVolume);
       out["error"] = referenceErrors(*ref, run, compare, cameras, bounds, width, height, volume->minCellSize(),
                                      std::max(1e-30, range.max - range.min), valueErrors, refCache);
     }

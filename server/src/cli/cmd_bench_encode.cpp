@@ -67,15 +67,7 @@ int runBenchEncode(int argc, char** argv) {
   AccelCache accel;
   BuiltScene scene = loadScene(desc, cache);
   makeRenderers(scene, accel);
-  double cell = kInf;
-  for (const DataSet& d : scene.data) {
-    if (d.volume) cell = std::min(cell, d.volume->minCellSize());
-    if (d.mesh) {  // the edge of a cube of a tet's mean volume, as `raystream render` measures
-      const Vec3d size = d.mesh->bounds().size();
-      cell = std::min(cell, std::cbrt(std::max(1e-300, size.x * size.y * size.z) / double(d.mesh->tetCount())));
-    }
-  }
-  if (!(cell < kInf)) cell = 1.0;
+  const double cell = scene.depthUnit();
   const std::vector<CameraDesc> cams = orbitCameras(desc.camera, Vec3d(1, 1, 0), frames);
   std::vector<Frame> rendered;
   std::vector<Camera> cameras;

@@ -27,7 +27,7 @@ nlohmann::json modesJson() {
   nlohmann::json modes = nlohmann::json::array();
   for (const RenderModeInfo& m : renderModes()) {
     nlohmann::json kinds = nlohmann::json::array();
-    for (DataKind k : {DataKind::kGrid, DataKind::kTetMesh})
+    for (DataKind k : kDataKinds)
       if (modeTakes(m.mode, k)) kinds.push_back(dataKindName(k));
     nlohmann::json keys = nlohmann::json::array();
     for (std::string_view rest = m.keys; !rest.empty();) {

@@ -40,27 +40,16 @@ std::string numberedPath(const std::string& pattern, int frame, bool numbered) {
 
 // The cell size that depth errors are measured in, and the value range for value errors.
 void errorUnits(const BuiltScene& scene, double& cellSize, double& valueRange) {
-  cellSize = kInf;
+  cellSize = scene.depthUnit();
   valueRange = 1.0;
-  for (size_t i = 0; i < scene.data.size(); ++i) {
-    const DataSet& d = scene.data[i];
-    const ObjectDesc& o = scene.desc.objects[i];
-    if (d.volume) {
-      cellSize = std::min(cellSize, d.volume->minCellSize());
-      if (i == 0) {
-        const ValueRange& r = d.volume->fieldStep(o.field, o.timeStep).range();
-        valueRange = std::max(1e-30, o.windowHi.value_or(r.max) - o.windowLo.value_or(r.min));
-      }
-    } else {
-      const Box3d b = d.mesh->bounds();
-      const Vec3d s = b.size();
-      cellSize = std::min(cellSize, std::cbrt(std::max(1e-300, s.x * s.y * s.z) / double(d.mesh->tetCount())));
-      if (i == 0) {
-        const ValueRange r = d.mesh->field(o.field).range();
-        valueRange = std::max(1e-30, o.windowHi.value_or(r.max) - o.windowLo.value_or(r.min));
-      }
-    }
-  }
+  if (scene.data.empty()) return;
+  const DataSet& d = scene.data[0];
+  const ObjectDesc& o = scene.desc.objects[0];
+  ValueRange r{0.0, 1.0};
+  if (d.volume) r = d.volume->fieldStep(o.field, o.timeStep).range();
+  else if (d.mesh) r = d.mesh->field(o.field).range();
+  else if (!d.surface->fields.empty()) r = d.surface->field(o.field).range();
+  valueRange = std::max(1e-30, o.windowHi.value_or(r.max) - o.windowLo.value_or(r.min));
 }
 
 }  // namespace

@@ -31,6 +31,17 @@ class TriMesh {
   // Triangles that repeat a vertex or have no area, for info and notes.
   size_t degenerateCount() const;
   MemoryReport memory() const;
+
+  // Shading normals per triangle corner (unit, or 0 for a corner of a degenerate triangle):
+  // the area-weighted mean of the normals of the triangles around the corner's point whose
+  // normal is within featureAngleDeg of this triangle's (as vtkPolyDataNormals splits
+  // sharp edges), so curved surfaces shade smoothly and a mold's edges stay sharp. Normals
+  // follow the triangles' winding; shading is two-sided, so inconsistent winding does not
+  // matter. Double precision: the fast renderer rounds them, the reference uses them.
+  static constexpr double kFeatureAngleDeg = 30.0;
+  // The mean length of the triangles' edges (shadow-ray offsets are a hundredth of it).
+  double meanEdge() const;
+  std::vector<std::array<Vec3d, 3>> cornerNormals(double featureAngleDeg = kFeatureAngleDeg) const;
 };
 
 }  // namespace rs

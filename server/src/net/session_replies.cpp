@@ -36,6 +36,15 @@ json Session::openedMessage(int width, int height) const {
         if (l.rfind(ctx_.access.root() + "/", 0) == 0) l = l.substr(ctx_.access.root().size() + 1);
         obj["label_data"] = l;
       }
+    } else if (d.surface) {
+      obj["kind"] = dataKindName(DataKind::kSurface);
+      obj["triangles"] = d.surface->triangleCount();
+      obj["points"] = d.surface->points.size();
+      if (!d.surface->fields.empty()) {
+        const ValueRange r = d.surface->field(o.field).range();
+        obj["range"] = {r.min, r.max};
+      }
+      obj["accel"] = "embree-bvh";
     } else {
       const ValueRange r = d.mesh->field(o.field).range();
       obj["kind"] = dataKindName(DataKind::kTetMesh);
@@ -97,6 +106,12 @@ void Session::sendSummary(const SummaryRequest& r) {
     s = cachedGridSummary(ctx_.accel, d.volume, f, r.preview);
     msg["kind"] = "grid";
     msg["scalar_type"] = scalarName(f.type());
+  } else if (d.surface) {
+    // A surface without fields has no values: an empty summary (the page shows no colour bar).
+    if (!d.surface->fields.empty()) s = summarizeValues(d.surface->field(o.field).values);
+    else s.range.min = s.range.max = 0.0;
+    msg["kind"] = "surface";
+    msg["scalar_type"] = "float32";
   } else {
     s = summarizeValues(d.mesh->field(o.field).values);
     msg["kind"] = "tetmesh";
@@ -113,9 +128,11 @@ void Session::sendSummary(const SummaryRequest& r) {
   if (d.volume)
     for (const auto& f : d.volume->fields) fields.push_back(f.name);
   else
-    for (const auto& f : d.mesh->fields) fields.push_back(f.name);
+    for (const auto& f : d.surface ? d.surface->fields : d.mesh->fields) fields.push_back(f.name);
   msg["fields"] = fields;
-  msg["field"] = d.volume ? d.volume->field(o.field).name : d.mesh->field(o.field).name;
+  if (d.volume) msg["field"] = d.volume->field(o.field).name;
+  else if (d.mesh) msg["field"] = d.mesh->field(o.field).name;
+  else msg["field"] = d.surface->fields.empty() ? "" : d.surface->field(o.field).name;
   msg["range"] = {s.range.min, s.range.max};
   msg["histogram"] = {{"lo", s.range.min}, {"hi", s.range.max}, {"counts", s.histogram}};
   if (const auto& lv = scene_->labelData[size_t(r.object)]) {

@@ -24,7 +24,13 @@ std::optional<AccelKind> parseAccel(const std::string& name) {
   return std::nullopt;
 }
 
-const char* dataKindName(DataKind kind) { return kind == DataKind::kGrid ? "grid" : "tetmesh"; }
+const char* dataKindName(DataKind kind) {
+  return kind == DataKind::kGrid ? "grid" : kind == DataKind::kTetMesh ? "tetmesh" : "surface";
+}
+
+const char* dataKindPlural(DataKind kind) {
+  return kind == DataKind::kGrid ? "grids" : kind == DataKind::kTetMesh ? "tet meshes" : "surfaces";
+}
 
 std::optional<RenderMode> parseRenderMode(const std::string& name, bool allowAlias) {
   for (const RenderModeInfo& m : kRenderModeTable)
@@ -34,7 +40,7 @@ std::optional<RenderMode> parseRenderMode(const std::string& name, bool allowAli
 
 bool modeTakes(RenderMode mode, DataKind kind) {
   const RenderModeInfo& m = renderModeInfo(mode);
-  return kind == DataKind::kGrid ? m.grids : m.tets;
+  return kind == DataKind::kGrid ? m.grids : kind == DataKind::kTetMesh ? m.tets : m.surfaces;
 }
 
 namespace {
@@ -54,9 +60,11 @@ std::string renderModeNames(DataKind kind) { return joinNames(kind); }
 
 void requireModeFor(RenderMode mode, DataKind kind) {
   if (modeTakes(mode, kind)) return;
-  const char* other = kind == DataKind::kGrid ? "tet meshes" : "grids";
-  throw errorf("mode '", renderModeName(mode), "' is for ", other, "; ",
-               kind == DataKind::kGrid ? "grids" : "tet meshes", " take ", renderModeNames(kind));
+  std::string takers;
+  for (DataKind k : kDataKinds)
+    if (modeTakes(mode, k)) takers += std::string(takers.empty() ? "" : " and ") + dataKindPlural(k);
+  throw errorf("mode '", renderModeName(mode), "' is for ", takers, "; ", dataKindPlural(kind), " take ",
+               renderModeNames(kind));
 }
 
 }  // namespace rs

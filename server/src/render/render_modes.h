@@ -37,8 +37,10 @@ std::optional<AccelKind> parseAccel(const std::string& name);
 inline constexpr const char* kAccelNames = "auto, none, bit, bitmask, minmax, minmax-opt, max-opt";
 
 // The kinds of data an object renders.
-enum class DataKind { kGrid, kTetMesh };
-const char* dataKindName(DataKind kind);  // "grid", "tetmesh" (the protocol's names)
+enum class DataKind { kGrid, kTetMesh, kSurface };
+inline constexpr DataKind kDataKinds[] = {DataKind::kGrid, DataKind::kTetMesh, DataKind::kSurface};
+const char* dataKindName(DataKind kind);  // "grid", "tetmesh", "surface" (the protocol's names)
+const char* dataKindPlural(DataKind kind);  // "grids", "tet meshes", "surfaces" (messages)
 
 // What the pixel colours say about the values (the page's colour bar): grey levels over
 // the window, the object's colour map, or the material colour of a surface (tet surfaces
@@ -49,7 +51,7 @@ struct RenderModeInfo {
   RenderMode mode;
   const char* name;
   const char* alias;  // a second name the CLI accepts ("" = none)
-  bool grids, tets;   // the data kinds that take the mode
+  bool grids, tets, surfaces;  // the data kinds that take the mode
   // Composited over opaque objects (rays traced up to their depth), not merged by depth;
   // the page sends its depth as the rays' far bound for these.
   bool semiTransparent;
@@ -63,28 +65,29 @@ struct RenderModeInfo {
 };
 
 inline constexpr RenderModeInfo kRenderModeTable[] = {
-    {RenderMode::kIso, "iso", "", true, true, false, ValueColoring::kSurface, AccelKind::kMinMaxOpt,
+    {RenderMode::kIso, "iso", "", true, true, false, false, ValueColoring::kSurface, AccelKind::kMinMaxOpt,
      "iso, labels, material, shadows, packet, color_field, iso_lines, mesh_edges",
      "iso surface of the field at 'iso' (grids: exact trilinear; tets: linear per tet)"},
-    {RenderMode::kSemiIsoAbove, "semi-iso-above", "", true, true, false, ValueColoring::kSurface, AccelKind::kMaxOpt,
+    {RenderMode::kSemiIsoAbove, "semi-iso-above", "", true, true, false, false, ValueColoring::kSurface, AccelKind::kMaxOpt,
      "iso, labels, material, shadows, packet, color_field, iso_lines, mesh_edges",
      "the region where the field is >= iso, as a solid (cut faces at the clip box and near plane)"},
-    {RenderMode::kSemiIsoBelow, "semi-iso-below", "", true, true, false, ValueColoring::kSurface,
+    {RenderMode::kSemiIsoBelow, "semi-iso-below", "", true, true, false, false, ValueColoring::kSurface,
      AccelKind::kMinMaxOpt,
      "iso, labels, material, shadows, packet, color_field, iso_lines, mesh_edges",
      "the region where the field is <= iso, as a solid"},
-    {RenderMode::kMip, "mip", "", true, true, true, ValueColoring::kGrey, AccelKind::kMaxOpt,
+    {RenderMode::kMip, "mip", "", true, true, false, true, ValueColoring::kGrey, AccelKind::kMaxOpt,
      "window, mip_levels, mip_threshold, packet", "maximum intensity projection, grey over the window"},
-    {RenderMode::kOpaque, "opaque", "", false, true, false, ValueColoring::kColormap, AccelKind::kAuto,
-     "window, material, shadows, color_field, iso_lines, mesh_edges, mesh_clip",
-     "tet meshes: the mesh as an opaque solid, its boundary coloured by the field"},
-    {RenderMode::kVolume, "volume", "dvr", true, true, true, ValueColoring::kColormap, AccelKind::kMaxOpt,
+    {RenderMode::kOpaque, "opaque", "", false, true, true, false, ValueColoring::kColormap, AccelKind::kAuto,
+     "window, material, shadows, packet, color_field, iso_lines, mesh_edges, mesh_clip",
+     "tet meshes: the mesh as an opaque solid, its boundary coloured by the field; surfaces: the triangles, "
+     "coloured by a point field or the material"},
+    {RenderMode::kVolume, "volume", "dvr", true, true, false, true, ValueColoring::kColormap, AccelKind::kMaxOpt,
      "transfer_function, window, early_termination, sample_step, integration, labels, label_data, label_opacity",
      "emission-absorption volume rendering with transfer_function"},
-    {RenderMode::kXray, "xray", "", true, true, true, ValueColoring::kGrey, AccelKind::kMaxOpt,
+    {RenderMode::kXray, "xray", "", true, true, false, true, ValueColoring::kGrey, AccelKind::kMaxOpt,
      "window, transfer_function.unit_distance, sample_step",
      "the integral of the windowed field along the ray (1 - exp(-sum / unit_distance))"},
-    {RenderMode::kAverage, "average", "", true, false, true, ValueColoring::kGrey, AccelKind::kMaxOpt,
+    {RenderMode::kAverage, "average", "", true, false, false, true, ValueColoring::kGrey, AccelKind::kMaxOpt,
      "window, sample_step", "grids: the mean of the windowed field along the ray's chord through the data"},
 };
 
@@ -104,7 +107,7 @@ std::optional<RenderMode> parseRenderMode(const std::string& name, bool allowAli
 std::string renderModeNames();
 std::string renderModeNames(DataKind kind);
 bool modeTakes(RenderMode mode, DataKind kind);
-// Throws rs::Error "mode 'opaque' is for tet meshes; grids take iso, ..." when the kind
+// Throws rs::Error "mode 'opaque' is for tet meshes and surfaces; grids take iso, ..." when the kind
 // does not take the mode.
 void requireModeFor(RenderMode mode, DataKind kind);
 // Modes composited over opaque objects (traced up to their depth) rather than merged by depth.

@@ -1,8 +1,11 @@
 #include "render/scene_builder.h"
 
 #include "render/kernels/grid/grid_factory.h"
+#include "render/kernels/surface/surface_kernels.h"
 #include "render/kernels/tet/tet_kernels.h"
 #include "util/error.h"
+
+#include <cmath>
 
 namespace rs {
 
@@ -12,6 +15,19 @@ std::vector<const ObjectRenderer*> BuiltScene::objects() const {
   return out;
 }
 
+double BuiltScene::depthUnit() const {
+  double cell = kInf;
+  for (const DataSet& d : data) {
+    if (d.volume) cell = std::min(cell, d.volume->minCellSize());
+    if (d.mesh) {
+      const Vec3d size = d.mesh->bounds().size();
+      cell = std::min(cell, std::cbrt(std::max(1e-300, size.x * size.y * size.z) / double(d.mesh->tetCount())));
+    }
+  }
+  if (cell < kInf) return cell;
+  return bounds.empty() || !(bounds.diagonal() > 0.0) ? 1.0 : bounds.diagonal();
+}
+
 BuiltScene loadScene(const SceneDesc& desc, DataCache& cache) {
   BuiltScene scene;
   scene.desc = desc;
@@ -19,8 +35,6 @@ BuiltScene loadScene(const SceneDesc& desc, DataCache& cache) {
     const ObjectDesc& o = desc.objects[i];
     try {
       DataSet d = cache.get(o.data);
-      if (d.surface)
-        throw errorf("'", o.data, "' is a triangle surface; scenes do not render surfaces yet (issue 18)");
       std::shared_ptr<const Volume> labels;
       if (!o.labelData.empty()) {
         if (!d.volume) throw Error("label_data is for grids; tet meshes have regions ('labels')");
@@ -33,6 +47,9 @@ BuiltScene loadScene(const SceneDesc& desc, DataCache& cache) {
       if (d.volume) {
         d.volume->fieldStep(o.field, o.timeStep);  // throws with the names that exist
         scene.bounds.extend(gridObjectBounds(*d.volume, o));
+      } else if (d.surface) {
+        checkSurfaceObject(*d.surface, o);
+        scene.bounds.extend(surfaceObjectBounds(*d.surface, o));
       } else {
         d.mesh->field(o.field);
         if (o.timeStep != 0) throw errorf("meshes have one time step; 'time' ", o.timeStep, " does not exist");
@@ -58,6 +75,9 @@ void makeRenderers(BuiltScene& scene, AccelCache& accel) {
         scene.renderers.push_back(
             makeGridRenderer(scene.data[i].volume, scene.desc.objects[i], scene.desc.lights, accel,
                              scene.labelData[i]));
+      } else if (scene.data[i].surface) {
+        scene.renderers.push_back(
+            makeSurfaceRenderer(scene.data[i].surface, scene.desc.objects[i], scene.desc.lights, accel));
       } else {
         scene.renderers.push_back(
             makeTetRenderer(scene.data[i].mesh, scene.desc.objects[i], scene.desc.lights, accel));

@@ -22,6 +22,9 @@ struct BuiltScene {
   Box3d bounds;  // union of the objects' world bounds (clip boxes applied)
 
   std::vector<const ObjectRenderer*> objects() const;
+  // The length depth errors are measured in: the smallest grid cell, or for tet meshes the
+  // edge of a cube of a tet's mean volume; a scene of surfaces only: the scene diagonal.
+  double depthUnit() const;
 };
 
 // Loads every object's data and checks fields and time steps. Throws rs::Error naming

@@ -309,7 +309,7 @@ TEST(GridTreeKernels, InvalidCombinationsAreExplained) {
   ObjectDesc p = object("x", RenderMode::kIso);
   p.packet = 3;
   EXPECT_NE(err(p).find("packet 3"), std::string::npos);
-  EXPECT_NE(err(object("x", RenderMode::kOpaque)).find("is for tet meshes; grids take iso"), std::string::npos);
+  EXPECT_NE(err(object("x", RenderMode::kOpaque)).find("is for tet meshes and surfaces; grids take iso"), std::string::npos);
 }
 
 }  // namespace

@@ -18,10 +18,11 @@ const modesOf = (kind: DataKind) => kRenderModeTable.filter((m) => m.kinds.inclu
 export const kModesByKind: Record<DataKind, readonly RenderMode[]> = {
   grid: modesOf('grid'),
   tetmesh: ['opaque', ...modesOf('tetmesh').filter((m) => m !== 'opaque')],
+  surface: modesOf('surface'),
 };
 /** The modes an object of this kind can be rendered in (all of them for an unknown kind). */
 export function modesFor(kind: string | undefined): readonly RenderMode[] {
-  return kind === 'grid' || kind === 'tetmesh' ? kModesByKind[kind] : kRenderModes;
+  return kind === 'grid' || kind === 'tetmesh' || kind === 'surface' ? kModesByKind[kind] : kRenderModes;
 }
 /**
  * Modes whose picture is not one opaque surface per pixel (the server's isSemiTransparent):
@@ -37,9 +38,12 @@ export const kDefaultColormap = 'viridis';
  * What the pixels' colours say about the values, for the colour bar: 'grey' for MIP, x-ray
  * and average (grey levels over the window, whatever the colour map), 'colormap' where
  * values are coloured by the map (tet opaque, volume, a tet colour field), 'none' for
- * surfaces in their material colour (grid iso / semi-iso, label maps, tet surfaces).
+ * surfaces in their material colour (grid iso / semi-iso, label maps, tet surfaces, triangle
+ * surfaces without a point field: hasField false).
  */
-export function valueColoring(mode: RenderMode | undefined, kind: string | undefined, colorField?: string): 'grey' | 'colormap' | 'none' {
+export function valueColoring(mode: RenderMode | undefined, kind: string | undefined, colorField?: string,
+  hasField = true): 'grey' | 'colormap' | 'none' {
+  if (kind === 'surface' && !hasField) return 'none';
   const coloring = kRenderModeTable.find((m) => m.name === mode)?.coloring ?? 'surface';
   if (coloring !== 'surface') return coloring;
   return kind === 'tetmesh' && colorField ? 'colormap' : 'none';
@@ -81,6 +85,8 @@ export interface OpenedObject {
   data: string; mode: RenderMode; renderer?: string; kind: DataKind;
   dims?: [number, number, number]; type?: string; range?: [number, number]; time_steps?: number;
   accel?: string; iso?: number; tets?: number;
+  /** Triangle surfaces: their size (range only when they have a point field). */
+  triangles?: number; points?: number;
   /** Label + intensity: the data set holding the labels. */
   label_data?: string;
   /** Not sent by protocol-1 servers today; read when present. */
@@ -108,7 +114,7 @@ export interface FrameMsg {
   chosen?: { scale: number; mip_levels?: number; sample_step?: number; pyramid_level?: number; rung?: number; error_source?: string };
 }
 export interface SummaryMsg {
-  type: 'summary'; object: number; kind: 'grid' | 'tetmesh'; scalar_type: string; range: [number, number];
+  type: 'summary'; object: number; kind: DataKind; scalar_type: string; range: [number, number];
   histogram: { lo: number; hi: number; counts: number[] }; labels?: number[];
   /** Tet meshes with a 'region' cell field: its distinct ids. */
   regions?: number[];
@@ -183,6 +189,7 @@ export type LabelKind = 'labels' | 'maybe' | 'regions' | 'none';
 export function labelKind(obj: OpenedObject | undefined, summary: SummaryMsg | null, params: ObjectParams): LabelKind {
   if (!obj) return 'none';
   if (obj.kind === 'tetmesh') return 'regions';
+  if (obj.kind === 'surface') return 'none';
   const values = summary?.labels ?? [];
   if (values.length === 0) return 'none';
   if ((obj.labels && obj.labels.length > 0) || obj.accel === 'bitmask' || (params.labels && params.labels.length > 0)) return 'labels';

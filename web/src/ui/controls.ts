@@ -343,7 +343,9 @@ export class Controls {
     this.time.value = '0';
     this.timeValue.textContent = '0';
     this.playButton.textContent = 'play';
-    const what = obj?.kind === 'tetmesh' ? `tet mesh, ${obj.tets ?? '?'} tets` : `${obj?.kind ?? ''} ${obj?.dims?.join('x') ?? ''} ${obj?.type ?? ''}`;
+    const what = obj?.kind === 'tetmesh' ? `tet mesh, ${obj.tets ?? '?'} tets`
+      : obj?.kind === 'surface' ? `surface, ${obj.triangles ?? '?'} triangles`
+        : `${obj?.kind ?? ''} ${obj?.dims?.join('x') ?? ''} ${obj?.type ?? ''}`;
     this.setStatus(`scene open: ${obj?.data ?? ''} (${what})`);
     this.updateRows();
   }
@@ -466,7 +468,7 @@ export class Controls {
       : 'regions (tet mesh)';
     const volume = mode === 'volume';
     this.tf.setOpacityEditing(volume);
-    const coloring = valueColoring(mode, obj?.kind, this.app.params.color_field);
+    const coloring = valueColoring(mode, obj?.kind, this.app.params.color_field, obj?.range !== undefined);
     this.tfHeading.textContent = volume ? 'Transfer function' : coloring === 'colormap' ? 'Colour map and window'
       : coloring === 'grey' ? 'Window (grey levels)' : 'Histogram';
     show('colormap-row', coloring === 'colormap');
@@ -476,7 +478,7 @@ export class Controls {
   /** The map the pixels show: the chosen one where values are coloured, else grey. */
   private displayMap(): Colormap {
     const mode = (this.app.params.mode ?? this.object?.mode ?? 'iso') as RenderMode;
-    return valueColoring(mode, this.object?.kind, this.app.params.color_field) === 'colormap' ? this.colormap.value as Colormap : 'grayscale';
+    return valueColoring(mode, this.object?.kind, this.app.params.color_field, this.object?.range !== undefined) === 'colormap' ? this.colormap.value as Colormap : 'grayscale';
   }
 
   private findRow(id: string): HTMLElement | null {

@@ -1,4 +1,5 @@
 #include "render/reference/reference_renderer.h"
+#include "render/reference/reference_surface.h"
 #include "render/reference/reference_tets.h"
 #include "render/kernels/grid/grid_factory.h"
 #include "render/kernels/grid/grid_view.h"
@@ -457,6 +458,7 @@ std::unique_ptr<ReferenceObject> makeReferenceObject(const DataSet& data, const 
                                                      const std::vector<Light>& lights,
                                                      std::shared_ptr<const Volume> labelVolume) {
   if (data.volume) return std::make_unique<RefGrid>(data.volume, desc, lights, std::move(labelVolume));
+  if (data.surface) return makeReferenceSurface(data.surface, desc, lights);
   return makeReferenceTets(data.mesh, desc, lights);
 }
 

@@ -1,0 +1,47 @@
+// Triangle surfaces (thesis ch. 5: the casting mold; organ and brain surfaces, CAD parts),
+// ray traced with Embree's BVH and packet kernels (accel/surface/surface_bvh.h).
+//
+// Mode opaque: the surface shaded (Phong, two-sided, render/shading/phong.h) with smooth
+// normals that keep sharp edges (data/tri_mesh.h cornerNormals), coloured by a per-vertex
+// field through the colour map (linear over the triangle) or by the material colour when the
+// surface has no fields; hard shadows of directional lights by shadow rays (rtcOccluded);
+// the clip box and near plane cut the surface (rays start where they enter the box, so a
+// cut closed surface shows its inside); the client's depth bound ends rays early.
+// Packets of 1, 4 (2x2) or 8 (4x2) rays go through rtcIntersect1/4/8.
+//
+// Defined behaviour on degenerate input: triangles without area are never hit (Embree's
+// test, and the reference's); a ray meeting an edge or vertex shared by several triangles
+// hits one of them (the watertight test: no pinholes), at the same depth; where a hit
+// triangle's corner normals cancel, the geometric normal is used.
+// The reference (render/reference/reference_surface.cpp) follows the same rules.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "data/tri_mesh.h"
+#include "render/object_renderer.h"
+#include "render/scene.h"
+
+namespace rs {
+
+class AccelCache;
+class SurfaceBvh;
+
+// Throws rs::Error naming what is wrong (mode, field, keys that surfaces do not take).
+std::unique_ptr<ObjectRenderer> makeSurfaceRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
+                                                    const std::vector<Light>& lights, AccelCache& cache);
+// Over an explicit BVH (the benchmark, which times the build).
+std::unique_ptr<ObjectRenderer> makeSurfaceRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
+                                                    const std::vector<Light>& lights,
+                                                    std::shared_ptr<const SurfaceBvh> bvh);
+// The surface's shared BVH (built into the cache once).
+std::shared_ptr<const SurfaceBvh> surfaceBvhFor(const std::shared_ptr<const TriMesh>& mesh, AccelCache& cache);
+
+// Checks the object's keys against what surfaces take; throws rs::Error.
+void checkSurfaceObject(const TriMesh& mesh, const ObjectDesc& desc);
+
+// The world box a surface object can draw: its bounds cut by the clip box.
+Box3d surfaceObjectBounds(const TriMesh& mesh, const ObjectDesc& desc);
+
+}  // namespace rs

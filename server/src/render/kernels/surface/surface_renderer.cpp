@@ -1,0 +1,376 @@
+// The surface renderer (surface_kernels.h): primary rays in packets through Embree's
+// rtcIntersect1/4/8, shading per hit, shadow rays as packets through rtcOccluded1/4/8.
+#include <embree3/rtcore.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "accel/accel_cache.h"
+#include "accel/surface/surface_bvh.h"
+#include "render/kernels/surface/surface_kernels.h"
+#include "render/ray_packet.h"
+#include "render/shading/colormap.h"
+#include "render/shading/phong.h"
+#include "util/error.h"
+
+namespace rs {
+
+namespace {
+
+constexpr int kMaxLanes = 8;
+constexpr size_t kMaxLights = 8;  // shadow rays for the first eight lights (as the tet kernels)
+
+// Rays of one packet, structure of arrays, in the object's local frame; results written
+// back by trace(): tfar (the hit's t, unchanged when nothing was hit), prim (-1: none), u, v,
+// the geometric normal.
+struct Lanes {
+  int n = 0;  // 1, 4 or 8
+  alignas(32) int valid[kMaxLanes];
+  float ox[kMaxLanes], oy[kMaxLanes], oz[kMaxLanes], dx[kMaxLanes], dy[kMaxLanes], dz[kMaxLanes];
+  float tnear[kMaxLanes], tfar[kMaxLanes];
+  int prim[kMaxLanes];
+  float u[kMaxLanes], v[kMaxLanes], ngx[kMaxLanes], ngy[kMaxLanes], ngz[kMaxLanes];
+};
+
+template <typename Ray>
+void fillRays(const Lanes& l, Ray& r) {
+  for (int i = 0; i < l.n; ++i) {
+    r.org_x[i] = l.ox[i];
+    r.org_y[i] = l.oy[i];
+    r.org_z[i] = l.oz[i];
+    r.dir_x[i] = l.dx[i];
+    r.dir_y[i] = l.dy[i];
+    r.dir_z[i] = l.dz[i];
+    r.tnear[i] = l.tnear[i];
+    r.tfar[i] = l.tfar[i];
+    r.time[i] = 0.0f;
+    r.mask[i] = ~0u;  // Debian's Embree tests ray masks (EMBREE_RAY_MASK)
+    r.id[i] = unsigned(i);
+    r.flags[i] = 0;
+  }
+}
+
+template <typename RayHit>
+void readHits(const RayHit& rh, Lanes& l) {
+  for (int i = 0; i < l.n; ++i) {
+    const bool hit = l.valid[i] && rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
+    l.prim[i] = hit ? int(rh.hit.primID[i]) : -1;
+    if (!hit) continue;
+    l.tfar[i] = rh.ray.tfar[i];
+    l.u[i] = rh.hit.u[i];
+    l.v[i] = rh.hit.v[i];
+    l.ngx[i] = rh.hit.Ng_x[i];
+    l.ngy[i] = rh.hit.Ng_y[i];
+    l.ngz[i] = rh.hit.Ng_z[i];
+  }
+}
+
+template <typename RayHit>
+void intersectPacket(RTCScene scene, RTCIntersectContext& ctx, Lanes& l,
+                     void (*call)(const int*, RTCScene, RTCIntersectContext*, RayHit*)) {
+  alignas(64) RayHit rh;
+  fillRays(l, rh.ray);
+  for (int i = 0; i < l.n; ++i) {
+    rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+  }
+  call(l.valid, scene, &ctx, &rh);
+  readHits(rh, l);
+}
+
+void intersect(RTCScene scene, Lanes& l) {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;  // primary rays of neighbouring pixels
+  if (l.n == 8) return intersectPacket<RTCRayHit8>(scene, ctx, l, rtcIntersect8);
+  if (l.n == 4) return intersectPacket<RTCRayHit4>(scene, ctx, l, rtcIntersect4);
+  RTCRayHit rh;
+  rh.ray.org_x = l.ox[0];
+  rh.ray.org_y = l.oy[0];
+  rh.ray.org_z = l.oz[0];
+  rh.ray.dir_x = l.dx[0];
+  rh.ray.dir_y = l.dy[0];
+  rh.ray.dir_z = l.dz[0];
+  rh.ray.tnear = l.tnear[0];
+  rh.ray.tfar = l.tfar[0];
+  rh.ray.time = 0.0f;
+  rh.ray.mask = ~0u;
+  rh.ray.id = 0;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  if (l.valid[0]) rtcIntersect1(scene, &ctx, &rh);
+  const bool hit = l.valid[0] && rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+  l.prim[0] = hit ? int(rh.hit.primID) : -1;
+  if (hit) {
+    l.tfar[0] = rh.ray.tfar;
+    l.u[0] = rh.hit.u;
+    l.v[0] = rh.hit.v;
+    l.ngx[0] = rh.hit.Ng_x;
+    l.ngy[0] = rh.hit.Ng_y;
+    l.ngz[0] = rh.hit.Ng_z;
+  }
+}
+
+// Occlusion of the valid lanes; blocked[i] = 1 where something lies in [tnear, tfar].
+template <typename Ray>
+void occludedPacket(RTCScene scene, RTCIntersectContext& ctx, const Lanes& l, uint8_t* blocked,
+                    void (*call)(const int*, RTCScene, RTCIntersectContext*, Ray*)) {
+  alignas(64) Ray r;
+  fillRays(l, r);
+  call(l.valid, scene, &ctx, &r);
+  for (int i = 0; i < l.n; ++i) blocked[i] = l.valid[i] && r.tfar[i] < 0.0f;  // Embree sets tfar = -inf
+}
+
+void occluded(RTCScene scene, const Lanes& l, uint8_t* blocked) {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  if (l.n == 8) return occludedPacket<RTCRay8>(scene, ctx, l, blocked, rtcOccluded8);
+  if (l.n == 4) return occludedPacket<RTCRay4>(scene, ctx, l, blocked, rtcOccluded4);
+  RTCRay r;
+  r.org_x = l.ox[0];
+  r.org_y = l.oy[0];
+  r.org_z = l.oz[0];
+  r.dir_x = l.dx[0];
+  r.dir_y = l.dy[0];
+  r.dir_z = l.dz[0];
+  r.tnear = l.tnear[0];
+  r.tfar = l.tfar[0];
+  r.time = 0.0f;
+  r.mask = ~0u;
+  r.id = 0;
+  r.flags = 0;
+  blocked[0] = 0;
+  if (!l.valid[0]) return;
+  rtcOccluded1(scene, &ctx, &r);
+  blocked[0] = r.tfar < 0.0f;
+}
+
+class SurfaceRenderer final : public ObjectRenderer {
+ public:
+  SurfaceRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc, const std::vector<Light>& lights,
+                  std::shared_ptr<const SurfaceBvh> bvh)
+      : mesh_(std::move(mesh)), desc_(desc), lights_(lights), bvh_(std::move(bvh)),
+        colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))) {
+    checkSurfaceObject(*mesh_, desc_);
+    if (!mesh_->fields.empty()) {
+      field_ = &mesh_->field(desc_.field);
+      const ValueRange r = field_->range();
+      lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
+      hi_ = desc_.windowHi.value_or(r.valid() ? r.max : 1.0);
+      if (!(hi_ > lo_)) hi_ = lo_ + 1.0;
+    }
+    bounds_ = surfaceObjectBounds(*mesh_, desc_);
+    origin_ = bvh_->origin();
+    if (desc_.clipBox) {
+      clip_ = true;
+      clipLo_ = Vec3f(desc_.clipBox->lo - origin_);
+      clipHi_ = Vec3f(desc_.clipBox->hi - origin_);
+      const Box3d in = mesh_->bounds().intersect(*desc_.clipBox);
+      const Vec3d size = in.hi - in.lo;
+      empty_ = !(size.x > 0.0 && size.y > 0.0 && size.z > 0.0);  // as the grid and tet kernels
+    }
+    shadowOffset_ = float(0.01 * bvh_->meanEdge());
+    packet_ = desc_.packet;
+  }
+
+  Box3d worldBounds() const override { return bounds_; }
+  Vec3d localOrigin() const override { return origin_; }
+  std::string describe() const override {
+    return std::string("surface-") + renderModeName(desc_.mode) + "/" + SurfaceBvh::kName + " x" +
+           std::to_string(packet_);
+  }
+
+  void renderTile(const RayGen& gen, const PixelRect& rect, TileFragments& out) const override {
+    if (empty_) return;
+    const int pw = packet_ == 8 ? 4 : packet_ == 4 ? 2 : 1, ph = packet_ / pw;
+    Lanes l;
+    l.n = packet_;
+    int px[kMaxLanes], py[kMaxLanes];
+    for (int y = rect.y0; y < rect.y1; y += ph)
+      for (int x = rect.x0; x < rect.x1; x += pw) {
+        int any = 0;
+        for (int i = 0; i < l.n; ++i) {
+          px[i] = x + i % pw;
+          py[i] = y + i / pw;
+          l.valid[i] = 0;
+          if (!rect.contains(px[i], py[i])) continue;
+          ++out.rays;
+          Vec3f o, d;
+          gen.ray(px[i], py[i], o, d);
+          for (int a = 0; a < 3; ++a)  // as makePacket: denormal components are 0
+            if (std::abs(d[a]) < std::numeric_limits<float>::min()) d[a] = 0.0f;
+          float t0 = gen.tNear, t1 = gen.tFar;
+          if (out.tFarLimit) t1 = std::min(t1, out.tFarLimit[out.index(px[i], py[i])]);
+          if (clip_) clipToBox(o, d, t0, t1);
+          l.ox[i] = o.x, l.oy[i] = o.y, l.oz[i] = o.z;
+          l.dx[i] = d.x, l.dy[i] = d.y, l.dz[i] = d.z;
+          l.tnear[i] = std::max(t0, 0.0f);
+          l.tfar[i] = t1;
+          if (l.tnear[i] <= t1) l.valid[i] = -1, any = 1;
+        }
+        if (!any) continue;
+        intersect(bvh_->scene(), l);
+        shade(l, px, py, out);
+      }
+  }
+
+ private:
+  // [t0, t1] cut to the clip box (slabs; a ray parallel to a slab outside it is cut away).
+  void clipToBox(const Vec3f& o, const Vec3f& d, float& t0, float& t1) const {
+    for (int a = 0; a < 3; ++a) {
+      if (d[a] == 0.0f) {
+        if (o[a] < clipLo_[a] || o[a] > clipHi_[a]) t1 = -kInfF;
+        continue;
+      }
+      const float inv = 1.0f / d[a];
+      float ta = (clipLo_[a] - o[a]) * inv, tb = (clipHi_[a] - o[a]) * inv;
+      if (ta > tb) std::swap(ta, tb);
+      t0 = std::max(t0, ta);
+      t1 = std::min(t1, tb);
+    }
+  }
+
+  void shade(const Lanes& l, const int* px, const int* py, TileFragments& out) const {
+    Vec3f point[kMaxLanes], normal[kMaxLanes], toEye[kMaxLanes], facing[kMaxLanes];
+    float value[kMaxLanes];
+    uint8_t shadowed[kMaxLanes][kMaxLights] = {};
+    const auto& normals = bvh_->normals();
+    for (int i = 0; i < l.n; ++i) {
+      if (l.prim[i] < 0) continue;
+      const Vec3f d(l.dx[i], l.dy[i], l.dz[i]);
+      const float t = l.tfar[i];
+      point[i] = Vec3f(l.ox[i], l.oy[i], l.oz[i]) + t * d;
+      toEye[i] = -glm::normalize(d);
+      const size_t prim = size_t(l.prim[i]);
+      const float u = l.u[i], v = l.v[i], w = 1.0f - u - v;
+      const auto& cn = normals[prim];
+      Vec3f n = w * cn[0] + u * cn[1] + v * cn[2];
+      float len = glm::length(n);
+      const Vec3f ng(l.ngx[i], l.ngy[i], l.ngz[i]);
+      if (!(len > 1e-6f)) {  // corner normals that cancel: the triangle's own
+        n = ng;
+        len = glm::length(n);
+      }
+      normal[i] = len > 0.0f ? n / len : toEye[i];
+      const float ngl = glm::length(ng);
+      facing[i] = ngl > 0.0f ? ng / ngl : toEye[i];
+      if (glm::dot(facing[i], toEye[i]) < 0.0f) facing[i] = -facing[i];
+      value[i] = std::numeric_limits<float>::quiet_NaN();
+      if (field_) {
+        const auto& tri = mesh_->triangles[prim];
+        const auto& f = field_->values;
+        value[i] = w * f[size_t(tri[0])] + u * f[size_t(tri[1])] + v * f[size_t(tri[2])];
+      }
+    }
+    if (desc_.shadows) shadowRays(l, point, facing, shadowed);
+    for (int i = 0; i < l.n; ++i) {
+      if (l.prim[i] < 0) continue;
+      const Vec3f base = field_ ? Vec3f(colormap_.map((double(value[i]) - lo_) / (hi_ - lo_)))
+                                : Vec3f(desc_.material.color);
+      const Vec3f c = shadePhong<float>(desc_.material, lights_, normal[i], toEye[i], base, shadowed[i]);
+      const size_t p = out.index(px[i], py[i]);
+      out.depth[p] = l.tfar[i];
+      out.rgba[4 * p + 0] = c.r;
+      out.rgba[4 * p + 1] = c.g;
+      out.rgba[4 * p + 2] = c.b;
+      out.rgba[4 * p + 3] = 1.0f;
+      out.value[p] = value[i];
+    }
+  }
+
+  // One packet of shadow rays per directional light, from the hits that face it; each starts
+  // a hundredth of a mean triangle edge off the surface on the viewer's side (as the tet
+  // kernels and the reference), so a triangle does not shadow itself.
+  void shadowRays(const Lanes& l, const Vec3f* point, const Vec3f* facing,
+                  uint8_t (*shadowed)[kMaxLights]) const {
+    for (size_t li = 0; li < lights_.size() && li < kMaxLights; ++li) {
+      if (lights_[li].type != Light::Type::kDirectional) continue;
+      Vec3f towards = -glm::normalize(Vec3f(lights_[li].direction));
+      for (int a = 0; a < 3; ++a)
+        if (std::abs(towards[a]) < std::numeric_limits<float>::min()) towards[a] = 0.0f;
+      Lanes s;
+      s.n = l.n;
+      bool any = false;
+      for (int i = 0; i < l.n; ++i) {
+        s.valid[i] = 0;
+        if (l.prim[i] < 0 || glm::dot(facing[i], towards) <= 0.0f) continue;
+        const Vec3f start = point[i] + shadowOffset_ * facing[i];
+        s.ox[i] = start.x, s.oy[i] = start.y, s.oz[i] = start.z;
+        s.dx[i] = towards.x, s.dy[i] = towards.y, s.dz[i] = towards.z;
+        s.tnear[i] = 0.0f;
+        s.tfar[i] = kInfF;
+        s.valid[i] = -1;
+        any = true;
+      }
+      if (!any) continue;
+      uint8_t blocked[kMaxLanes];
+      occluded(bvh_->scene(), s, blocked);
+      for (int i = 0; i < l.n; ++i) shadowed[i][li] = blocked[i];
+    }
+  }
+
+  std::shared_ptr<const TriMesh> mesh_;
+  ObjectDesc desc_;
+  std::vector<Light> lights_;
+  std::shared_ptr<const SurfaceBvh> bvh_;
+  ColorMap colormap_;
+  const MeshField* field_ = nullptr;
+  double lo_ = 0.0, hi_ = 1.0;
+  Box3d bounds_;
+  Vec3d origin_{0.0};
+  bool clip_ = false, empty_ = false;
+  Vec3f clipLo_{0.0f}, clipHi_{0.0f};
+  float shadowOffset_ = 0.0f;
+  int packet_ = 8;
+};
+
+}  // namespace
+
+void checkSurfaceObject(const TriMesh& mesh, const ObjectDesc& desc) {
+  requireModeFor(desc.mode, DataKind::kSurface);
+  if (desc.accel != AccelKind::kAuto)
+    throw errorf("accel '", accelName(desc.accel), "' is for grids; surfaces use Embree's BVH (accel auto)");
+  if (desc.timeStep != 0) throw errorf("surfaces have one time step; 'time' ", desc.timeStep, " does not exist");
+  if (!desc.labels.empty()) throw Error("labels: surfaces have no regions");
+  if (!desc.labelData.empty()) throw Error("label_data is for grids");
+  if (!desc.tet.colorField.empty())
+    throw Error("color_field is for tet meshes; a surface is coloured by its 'field'");
+  if (desc.tet.isoLines != 0 || desc.tet.meshEdges || desc.tet.meshClip)
+    throw Error("iso_lines, mesh_edges and mesh_clip are for tet meshes");
+  if (desc.packet != 1 && desc.packet != 4 && desc.packet != 8)
+    throw errorf("packet ", desc.packet, ": surfaces trace packets of 1, 4 or 8 rays");
+  if (mesh.fields.empty()) {
+    if (!desc.field.empty())
+      throw errorf("field '", desc.field, "': surface '", mesh.source, "' has no fields (it is drawn in its material colour)");
+  } else {
+    mesh.field(desc.field);  // throws with the names that exist
+  }
+}
+
+Box3d surfaceObjectBounds(const TriMesh& mesh, const ObjectDesc& desc) {
+  Box3d b = mesh.bounds();
+  if (desc.clipBox) b = b.intersect(*desc.clipBox);
+  return b;
+}
+
+std::shared_ptr<const SurfaceBvh> surfaceBvhFor(const std::shared_ptr<const TriMesh>& mesh, AccelCache& cache) {
+  const std::string name = std::string(SurfaceBvh::kName) + " " + mesh->source;
+  return cache.get<SurfaceBvh>(std::shared_ptr<const void>(mesh), nullptr, 0, name,
+                               [&] { return SurfaceBvh::build(*mesh, mesh->bounds().lo); });
+}
+
+std::unique_ptr<ObjectRenderer> makeSurfaceRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
+                                                    const std::vector<Light>& lights, AccelCache& cache) {
+  checkSurfaceObject(*mesh, desc);
+  auto bvh = surfaceBvhFor(mesh, cache);
+  return makeSurfaceRenderer(std::move(mesh), desc, lights, std::move(bvh));
+}
+
+std::unique_ptr<ObjectRenderer> makeSurfaceRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
+                                                    const std::vector<Light>& lights,
+                                                    std::shared_ptr<const SurfaceBvh> bvh) {
+  return std::make_unique<SurfaceRenderer>(std::move(mesh), desc, lights, std::move(bvh));
+}
+
+}  // namespace rs

@@ -1,0 +1,240 @@
+// Reference for triangle surfaces: the nearest triangle along the ray in double precision
+// (Moller-Trumbore whose edge tests accept kEdgeSlack beyond the edges, so a ray through a
+// shared edge hits: rounding alone lets it miss both triangles), found
+// through a median-split BVH over triangle centroids. Shading follows the fast path's
+// conventions (render/kernels/surface/surface_kernels.h): corner normals interpolated by
+// the hit's barycentrics (the geometric normal where they cancel), the point field
+// interpolated linearly, two-sided Phong, shadow rays from a hundredth of a mean edge off
+// the surface on the viewer's side; the clip box and near plane cut the rays.
+#include "render/reference/reference_surface.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "render/kernels/surface/surface_kernels.h"
+#include "render/shading/colormap.h"
+#include "render/shading/phong.h"
+#include "util/error.h"
+
+namespace rs {
+namespace {
+
+struct Node {
+  Box3d box;
+  uint32_t first = 0, count = 0;  // leaf: triangles order[first, first + count)
+  uint32_t left = 0, right = 0;   // inner: children (count == 0)
+};
+
+// [t0, t1] of the ray inside box b, or false.
+bool slab(const Box3d& b, const Ray3d& r, double& t0, double& t1) {
+  for (int a = 0; a < 3; ++a) {
+    if (r.dir[a] == 0.0) {
+      if (r.origin[a] < b.lo[a] || r.origin[a] > b.hi[a]) return false;
+      continue;
+    }
+    double ta = (b.lo[a] - r.origin[a]) / r.dir[a], tb = (b.hi[a] - r.origin[a]) / r.dir[a];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+  }
+  return t0 <= t1;
+}
+
+class RefSurface final : public ReferenceObject {
+ public:
+  RefSurface(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc, const std::vector<Light>& lights)
+      : mesh_(std::move(mesh)), desc_(desc), lights_(lights),
+        colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))) {
+    checkSurfaceObject(*mesh_, desc_);
+    if (!mesh_->fields.empty()) {
+      field_ = &mesh_->field(desc_.field);
+      const ValueRange r = field_->range();
+      lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
+      hi_ = desc_.windowHi.value_or(r.valid() ? r.max : 1.0);
+      if (!(hi_ > lo_)) hi_ = lo_ + 1.0;
+    }
+    normals_ = mesh_->cornerNormals();
+    meanEdge_ = mesh_->meanEdge();
+    bounds_ = surfaceObjectBounds(*mesh_, desc_);
+    if (desc_.clipBox) {
+      const Vec3d size = mesh_->bounds().intersect(*desc_.clipBox).hi - mesh_->bounds().intersect(*desc_.clipBox).lo;
+      empty_ = !(size.x > 0.0 && size.y > 0.0 && size.z > 0.0);
+    }
+    build();
+  }
+
+  Box3d worldBounds() const override { return bounds_; }
+  bool opaque() const override { return true; }
+
+  RefFragment trace(const Ray3d& ray, double tNear, double tFar, const RefView& /*view*/) const override {
+    RefFragment frag;
+    if (empty_) return frag;
+    double t0 = std::max(tNear, 0.0), t1 = tFar;
+    if (desc_.clipBox && !slab(*desc_.clipBox, ray, t0, t1)) return frag;
+    Hit h;
+    if (!nearest(ray, t0, t1, false, h)) return frag;
+    const auto& tri = mesh_->triangles[h.prim];
+    const auto& cn = normals_[h.prim];
+    const double w = 1.0 - h.u - h.v;
+    const Vec3d toEye = -glm::normalize(ray.dir);
+    Vec3d n = w * cn[0] + h.u * cn[1] + h.v * cn[2];
+    if (!(glm::length(n) > 1e-6)) n = h.ng;
+    n = glm::length(n) > 0.0 ? glm::normalize(n) : toEye;
+    Vec3d facing = glm::length(h.ng) > 0.0 ? glm::normalize(h.ng) : toEye;
+    if (glm::dot(facing, toEye) < 0.0) facing = -facing;
+    double value = std::numeric_limits<double>::quiet_NaN();
+    if (field_) {
+      const auto& f = field_->values;
+      value = w * f[size_t(tri[0])] + h.u * f[size_t(tri[1])] + h.v * f[size_t(tri[2])];
+    }
+    const Vec3d base = field_ ? colormap_.map((value - lo_) / (hi_ - lo_)) : desc_.material.color;
+    std::vector<uint8_t> shadowed(lights_.size(), 0);
+    const Vec3d p = ray.origin + h.t * ray.dir;
+    if (desc_.shadows) {
+      for (size_t li = 0; li < lights_.size() && li < 8; ++li) {
+        if (lights_[li].type != Light::Type::kDirectional) continue;
+        const Vec3d towards = -glm::normalize(lights_[li].direction);
+        if (glm::dot(facing, towards) <= 0.0) continue;
+        Hit any;
+        shadowed[li] = nearest(Ray3d{p + (0.01 * meanEdge_) * facing, towards}, 0.0, kInf, true, any);
+      }
+    }
+    const Vec3d color = shadePhong<double>(desc_.material, lights_, n, toEye, base, shadowed.data());
+    frag.t = h.t;
+    frag.rgba = Vec4d(color, 1.0);
+    frag.value = value;
+    return frag;
+  }
+
+ private:
+  struct Hit {
+    double t = kInf, u = 0.0, v = 0.0;
+    size_t prim = 0;
+    Vec3d ng{0.0};
+  };
+
+  void build() {
+    const size_t n = mesh_->triangles.size();
+    order_.resize(n);
+    std::iota(order_.begin(), order_.end(), 0u);
+    centroids_.resize(n);
+    for (size_t t = 0; t < n; ++t) {
+      const auto& v = mesh_->triangles[t];
+      centroids_[t] = (mesh_->points[size_t(v[0])] + mesh_->points[size_t(v[1])] + mesh_->points[size_t(v[2])]) / 3.0;
+    }
+    nodes_.reserve(2 * n / 2 + 1);
+    nodes_.push_back({});
+    split(0, 0, uint32_t(n));
+    centroids_.clear();
+    centroids_.shrink_to_fit();
+  }
+
+  void split(uint32_t node, uint32_t first, uint32_t count) {
+    Box3d box, cbox;
+    for (uint32_t i = first; i < first + count; ++i) {
+      const auto& v = mesh_->triangles[order_[i]];
+      for (int c = 0; c < 3; ++c) box.extend(mesh_->points[size_t(v[size_t(c)])]);
+      cbox.extend(centroids_[order_[i]]);
+    }
+    nodes_[node].box = box;
+    const Vec3d size = cbox.hi - cbox.lo;
+    const int axis = size.x >= size.y && size.x >= size.z ? 0 : size.y >= size.z ? 1 : 2;
+    if (count <= 4 || !(size[axis] > 0.0)) {
+      nodes_[node].first = first;
+      nodes_[node].count = count;
+      return;
+    }
+    const uint32_t half = count / 2;
+    std::nth_element(order_.begin() + first, order_.begin() + first + half, order_.begin() + first + count,
+                     [&](uint32_t a, uint32_t b) { return centroids_[a][axis] < centroids_[b][axis]; });
+    const uint32_t l = uint32_t(nodes_.size());
+    nodes_.push_back({});
+    nodes_.push_back({});
+    nodes_[node].left = l;
+    nodes_[node].right = l + 1;
+    split(l, first, half);
+    split(l + 1, first + half, count - half);
+  }
+
+  // Barycentrics this far outside a triangle still hit it: a ray through a shared edge or
+  // vertex rounds to just outside every triangle there about once in 1e3 pixels with exact
+  // (0, 1) limits (rings of misses along the edges of a UV sphere's pole fan); 1e-12 of the
+  // triangle moves no hit measurably (double rounding is 1e-16).
+  static constexpr double kEdgeSlack = 1e-12;
+
+  // Moller-Trumbore in double; zero-area triangles (det 0) are never hit.
+  bool triangle(size_t prim, const Ray3d& r, double t0, double t1, Hit& h) const {
+    const auto& v = mesh_->triangles[prim];
+    const Vec3d& a = mesh_->points[size_t(v[0])];
+    const Vec3d e1 = mesh_->points[size_t(v[1])] - a, e2 = mesh_->points[size_t(v[2])] - a;
+    const Vec3d pv = glm::cross(r.dir, e2);
+    const double det = glm::dot(e1, pv);
+    if (det == 0.0 || !std::isfinite(det)) return false;
+    const double inv = 1.0 / det;
+    const Vec3d tv = r.origin - a;
+    const double u = glm::dot(tv, pv) * inv;
+    if (u < -kEdgeSlack || u > 1.0 + kEdgeSlack) return false;
+    const Vec3d qv = glm::cross(tv, e1);
+    const double w = glm::dot(r.dir, qv) * inv;
+    if (w < -kEdgeSlack || u + w > 1.0 + kEdgeSlack) return false;
+    const double t = glm::dot(e2, qv) * inv;
+    if (!(t >= t0 && t <= t1)) return false;
+    h.t = t;
+    h.u = u;
+    h.v = w;
+    h.prim = prim;
+    h.ng = glm::cross(e1, e2);
+    return true;
+  }
+
+  bool nearest(const Ray3d& r, double t0, double t1, bool any, Hit& best) const {
+    if (nodes_.empty()) return false;
+    uint32_t stack[128];
+    int top = 0;
+    stack[top++] = 0;
+    bool found = false;
+    while (top > 0) {
+      const Node& nd = nodes_[stack[--top]];
+      double a = t0, b = found ? best.t : t1;
+      if (!slab(nd.box, r, a, b)) continue;
+      if (nd.count > 0) {
+        for (uint32_t i = nd.first; i < nd.first + nd.count; ++i) {
+          Hit h;
+          if (triangle(order_[i], r, t0, found ? best.t : t1, h) && (!found || h.t < best.t)) {
+            best = h;
+            found = true;
+            if (any) return true;
+          }
+        }
+      } else if (top + 2 <= 128) {
+        stack[top++] = nd.left;
+        stack[top++] = nd.right;
+      }
+    }
+    return found;
+  }
+
+  std::shared_ptr<const TriMesh> mesh_;
+  ObjectDesc desc_;
+  std::vector<Light> lights_;
+  ColorMap colormap_;
+  const MeshField* field_ = nullptr;
+  double lo_ = 0.0, hi_ = 1.0;
+  std::vector<std::array<Vec3d, 3>> normals_;
+  double meanEdge_ = 0.0;
+  Box3d bounds_;
+  bool empty_ = false;
+  std::vector<Node> nodes_;
+  std::vector<uint32_t> order_;
+  std::vector<Vec3d> centroids_;
+};
+
+}  // namespace
+
+std::unique_ptr<ReferenceObject> makeReferenceSurface(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
+                                                      const std::vector<Light>& lights) {
+  return std::make_unique<RefSurface>(std::move(mesh), desc, lights);
+}
+
+}  // namespace rs

@@ -1,0 +1,17 @@
+// The triangle-surface part of the reference renderer (reference_surface.cpp): exact ray /
+// triangle intersection in double over a BVH of its own (median splits), independent of
+// Embree's.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "data/tri_mesh.h"
+#include "render/reference/reference_renderer.h"
+
+namespace rs {
+
+std::unique_ptr<ReferenceObject> makeReferenceSurface(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
+                                                      const std::vector<Light>& lights);
+
+}  // namespace rs

@@ -1,0 +1,335 @@
+// Triangle surfaces (issue 18): Embree's packets against the double reference (own BVH and
+// Moller-Trumbore), on analytic meshes built here; the hard cases (rays through shared
+// edges and vertices, far from the origin, degenerate triangles); clip box, near plane,
+// shadows; and a surface merged by depth with a grid in one scene.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "render/kernels/surface/surface_kernels.h"
+#include "render/reference/reference_surface.h"
+#include "render_test_util.h"
+#include "test_util.h"
+
+namespace rs {
+namespace {
+
+// A UV sphere: nu segments in longitude, nv in latitude; field "z" (the height).
+std::shared_ptr<TriMesh> uvSphere(const Vec3d& c, double r, int nu, int nv) {
+  auto m = std::make_shared<TriMesh>();
+  m->source = "sphere";
+  m->points.push_back(c + Vec3d(0, 0, r));
+  for (int j = 1; j < nv; ++j)
+    for (int i = 0; i < nu; ++i) {
+      const double th = M_PI * j / nv, ph = 2 * M_PI * i / nu;
+      m->points.push_back(c + r * Vec3d(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th)));
+    }
+  m->points.push_back(c + Vec3d(0, 0, -r));
+  const int32_t south = int32_t(m->points.size() - 1);
+  auto ring = [&](int j, int i) { return int32_t(1 + (j - 1) * nu + (i % nu)); };
+  for (int i = 0; i < nu; ++i) m->triangles.push_back({0, ring(1, i), ring(1, i + 1)});
+  for (int j = 1; j < nv - 1; ++j)
+    for (int i = 0; i < nu; ++i) {
+      m->triangles.push_back({ring(j, i), ring(j + 1, i), ring(j + 1, i + 1)});
+      m->triangles.push_back({ring(j, i), ring(j + 1, i + 1), ring(j, i + 1)});
+    }
+  for (int i = 0; i < nu; ++i) m->triangles.push_back({ring(nv - 1, i), south, ring(nv - 1, i + 1)});
+  MeshField z{"z", {}};
+  for (const Vec3d& p : m->points) z.values.push_back(float(p.z - c.z));
+  m->fields.push_back(z);
+  m->validate();
+  return m;
+}
+
+// A square of n x n quads (two triangles each) in the plane z = h over [x0, x0 + size]^2.
+void addPlane(TriMesh& m, double x0, double size, double h, int n) {
+  const int32_t base = int32_t(m.points.size());
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) m.points.push_back(Vec3d(x0 + size * i / n, x0 + size * j / n, h));
+  auto id = [&](int i, int j) { return base + int32_t(j * (n + 1) + i); };
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      m.triangles.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+      m.triangles.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+    }
+  for (MeshField& f : m.fields) f.values.resize(m.points.size(), 0.0f);
+}
+
+struct SurfaceRun {
+  Frame fast, ref;
+  FrameError error;  // depth in scene diagonals
+};
+
+SurfaceRun renderSurface(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc, const Camera& cam,
+                         const std::vector<Light>& lights = {Light{}}) {
+  auto fast = makeSurfaceRenderer(mesh, desc, lights, test::accelCache());
+  auto ref = makeReferenceSurface(mesh, desc, lights);
+  SurfaceRun r;
+  r.fast = renderFrame({fast.get()}, cam);
+  r.ref = renderReference({ref.get()}, cam);
+  double range = 1.0;
+  if (!mesh->fields.empty()) {
+    const ValueRange vr = mesh->field(desc.field).range();
+    range = std::max(1e-30, vr.max - vr.min);
+  }
+  r.error = compareFrames(r.fast, r.ref, cam, mesh->bounds().diagonal(), range);
+  return r;
+}
+
+ObjectDesc surfaceObject(const std::string& field = "") {
+  ObjectDesc o;
+  o.mode = RenderMode::kOpaque;
+  o.field = field;
+  return o;
+}
+
+size_t hits(const Frame& f) {
+  size_t n = 0;
+  for (size_t i = 0; i < f.pixelCount(); ++i) n += f.hit(i);
+  return n;
+}
+
+// The targets of issue 18: depth p99.9 <= 1e-4 of the scene diagonal; colours equal but
+// for rounding (a few pixels at edges between smooth-normal patches may pick the other
+// triangle of a shared edge, whose corner normals differ there).
+void expectClose(const SurfaceRun& r, double maxMismatch = 1e-4) {
+  EXPECT_LE(r.error.hitMismatchFrac, maxMismatch) << r.error.toJson();
+  EXPECT_LE(r.error.depthErrP999, 1e-4) << r.error.toJson();
+  EXPECT_LE(r.error.depthErrMax, 1e-3) << r.error.toJson();
+  EXPECT_GE(r.error.psnrDb, 50.0) << r.error.toJson();
+  if (r.error.hitMismatchFrac > maxMismatch || r.error.psnrDb < 50.0) test::printFrameDifferences(r.fast, r.ref);
+}
+
+TEST(SurfaceReference, SphereMatchesTheReferenceAndTheAnalyticDepth) {
+  auto sphere = uvSphere(Vec3d(0.3, -0.2, 0.1), 1.0, 96, 48);
+  const Camera cam = Camera::lookAt(Vec3d(0.5, 0.4, 4.0), Vec3d(0.3, -0.2, 0.1), Vec3d(0, 1, 0), 40.0, 0.1, 20.0, 160, 120);
+  for (const std::string field : {"", "z"}) {
+    SurfaceRun r = renderSurface(sphere, surfaceObject(field), cam);
+    SCOPED_TRACE("field '" + field + "'");
+    expectClose(r);
+    EXPECT_GT(hits(r.fast), 4000u);
+    if (!field.empty()) {
+      EXPECT_LE(r.error.valueMaxAbs, 1e-4) << r.error.toJson();
+    }
+    // The reference against the true sphere: a facet spans pi / 48 in longitude and
+    // latitude, so the mesh lies within twice the sagitta r (1 - cos(pi / 96)) of the sphere,
+    // 1.07e-3 r; along a ray meeting the sphere at angle theta from its normal, within that
+    // over cos(theta).
+    size_t checked = 0;
+    for (int y = 0; y < cam.height(); ++y)
+      for (int x = 0; x < cam.width(); ++x) {
+        const size_t i = size_t(y) * size_t(cam.width()) + size_t(x);
+        if (!r.ref.hit(i)) continue;
+        const Ray3d ray = cam.ray(x, y);
+        const Vec3d oc = ray.origin - Vec3d(0.3, -0.2, 0.1);
+        const double a = glm::dot(ray.dir, ray.dir), b = glm::dot(oc, ray.dir), c = glm::dot(oc, oc) - 1.0;
+        const double disc = b * b - a * c;
+        if (disc < 0.05 * a) continue;  // near the silhouette the depth is ill-conditioned
+        const double t = (-b - std::sqrt(disc)) / a;
+        const double cosTheta = std::sqrt(disc / a);  // r = 1
+        const double bound = 2.0 * (1.0 - std::cos(M_PI / 96)) / (cosTheta * std::sqrt(a));
+        EXPECT_NEAR(r.ref.depth[i], t, 1.05 * bound) << x << "," << y;
+        ++checked;
+      }
+    EXPECT_GT(checked, 3000u);
+  }
+}
+
+TEST(SurfaceKernels, PacketWidthsGiveTheSameFrame) {
+  auto sphere = uvSphere(Vec3d(0.0), 1.0, 48, 24);
+  const Camera cam = Camera::lookAt(Vec3d(1.0, 2.0, 3.0), Vec3d(0.0), Vec3d(0, 0, 1), 45.0, 0.1, 20.0, 97, 61);
+  std::vector<Frame> frames;
+  for (int packet : {1, 4, 8}) {
+    ObjectDesc o = surfaceObject("z");
+    o.packet = packet;
+    auto r = makeSurfaceRenderer(sphere, o, {Light{}}, test::accelCache());
+    EXPECT_NE(r->describe().find("x" + std::to_string(packet)), std::string::npos) << r->describe();
+    frames.push_back(renderFrame({r.get()}, cam));
+  }
+  for (size_t k = 1; k < frames.size(); ++k) {
+    const FrameError e = compareFrames(frames[k], frames[0], cam, sphere->bounds().diagonal(), 2.0);
+    EXPECT_EQ(e.hitMismatchFrac, 0.0) << e.toJson();
+    EXPECT_LE(e.depthErrMax, 1e-6) << e.toJson();
+    EXPECT_LE(e.maxAbs, 1.0) << e.toJson();
+  }
+}
+
+TEST(SurfaceReference, ClipBoxAndNearPlaneCutTheSurfaceOpen) {
+  auto sphere = uvSphere(Vec3d(0.0), 1.0, 96, 48);
+  const Camera cam = Camera::lookAt(Vec3d(0.0, 0.0, 4.0), Vec3d(0.0), Vec3d(0, 1, 0), 40.0, 0.1, 20.0, 128, 128);
+  ObjectDesc o = surfaceObject("z");
+  o.clipBox = Box3d{Vec3d(-2.0, -2.0, -2.0), Vec3d(2.0, 2.0, 0.25)};  // the cap towards the camera cut off
+  SurfaceRun r = renderSurface(sphere, o, cam);
+  expectClose(r);
+  // At the centre the ray passes the cut (z = 0.25) and meets the inside of the far side.
+  const size_t centre = size_t(64) * 128 + 64;
+  ASSERT_TRUE(r.fast.hit(centre));
+  EXPECT_NEAR(r.fast.depth[centre], 5.0, 0.01);
+  // The near plane inside the sphere: the same, from the camera's side.
+  const Camera inside = Camera::lookAt(Vec3d(0.0, 0.0, 4.0), Vec3d(0.0), Vec3d(0, 1, 0), 40.0, 4.2, 20.0, 128, 128);
+  SurfaceRun n = renderSurface(sphere, surfaceObject("z"), inside);
+  expectClose(n);
+  ASSERT_TRUE(n.fast.hit(centre));
+  EXPECT_NEAR(n.fast.depth[centre], 5.0, 0.01);
+  // A clip box without interior draws nothing (as grids and tets).
+  o.clipBox = Box3d{Vec3d(-2.0, -2.0, 0.0), Vec3d(2.0, 2.0, 0.0)};
+  SurfaceRun e = renderSurface(sphere, o, cam);
+  EXPECT_EQ(hits(e.fast), 0u);
+  EXPECT_EQ(hits(e.ref), 0u);
+}
+
+TEST(SurfaceReference, ShadowsOfADirectionalLight) {
+  // A sphere floating over a floor, lit from above at an angle: its shadow on the floor.
+  auto mesh = uvSphere(Vec3d(0.0, 0.0, 1.0), 0.5, 64, 32);
+  addPlane(*mesh, -2.0, 4.0, 0.0, 8);
+  mesh->validate();
+  Light head;
+  head.intensity = 0.4;
+  Light sun;
+  sun.type = Light::Type::kDirectional;
+  sun.direction = Vec3d(0.3, 0.2, -1.0);
+  sun.intensity = 0.7;
+  ObjectDesc o = surfaceObject();
+  mesh->fields.clear();
+  o.shadows = true;
+  const Camera cam = Camera::lookAt(Vec3d(0.0, -4.0, 4.0), Vec3d(0.0, 0.0, 0.3), Vec3d(0, 0, 1), 45.0, 0.1, 30.0, 128, 128);
+  SurfaceRun r = renderSurface(mesh, o, cam, {head, sun});
+  expectClose(r);
+  // The sun's shadow of the sphere's centre falls at (0, 0, 1) + s (0.3, 0.2, -1) at s = 1.
+  const Vec3d inShadow(0.3, 0.2, 0.0), lit(-1.2, 1.0, 0.0);
+  auto pixelOf = [&](const Vec3d& p) {
+    const Vec3d px = cam.project(p);
+    return size_t(std::floor(px.y)) * 128 + size_t(std::floor(px.x));
+  };
+  const size_t a = pixelOf(inShadow), b = pixelOf(lit);
+  ASSERT_TRUE(r.fast.hit(a) && r.fast.hit(b));
+  EXPECT_LT(int(r.fast.rgba[4 * a]) + 60, int(r.fast.rgba[4 * b]));
+  EXPECT_LT(int(r.ref.rgba[4 * a]) + 60, int(r.ref.rgba[4 * b]));
+}
+
+TEST(HardCasesSurface, RaysThroughSharedEdgesAndVerticesFindNoPinholes) {
+  // A plane of 32 x 32 quads seen head-on by a parallel camera whose pixel centres lie on
+  // the mesh's vertices, edges and diagonals: every ray meets an edge or a vertex.
+  auto mesh = std::make_shared<TriMesh>();
+  mesh->source = "plane";
+  addPlane(*mesh, 0.0, 1.0, 0.0, 32);
+  const Camera cam =
+      Camera::lookAtParallel(Vec3d(0.5, 0.5, 2.0), Vec3d(0.5, 0.5, 0.0), Vec3d(0, 1, 0), 0.5, 0.1, 10.0, 64, 64);
+  SurfaceRun r = renderSurface(mesh, surfaceObject(), cam);
+  // The square fills the view; the outermost rays touch its border (they may hit or not).
+  for (int y = 1; y < 63; ++y)
+    for (int x = 1; x < 63; ++x) {
+      const size_t i = size_t(y) * 64 + size_t(x);
+      EXPECT_TRUE(r.fast.hit(i)) << "fast pinhole at " << x << "," << y;
+      EXPECT_TRUE(r.ref.hit(i)) << "reference pinhole at " << x << "," << y;
+    }
+  EXPECT_LE(r.error.depthErrMax, 1e-6) << r.error.toJson();
+}
+
+TEST(HardCasesSurface, FarFromTheOriginKeepsFloatPrecision) {
+  // 1e6 away, the world frame's float spacing (0.06) is larger than the sphere's facets:
+  // the local frame keeps the depth at 1e-7 of the diagonal.
+  auto sphere = uvSphere(Vec3d(1e6, -2e6, 3e6), 1.0, 64, 32);
+  const Vec3d c(1e6, -2e6, 3e6);
+  const Camera cam = Camera::lookAt(c + Vec3d(0.0, 0.5, 4.0), c, Vec3d(0, 1, 0), 40.0, 0.1, 20.0, 96, 96);
+  SurfaceRun r = renderSurface(sphere, surfaceObject("z"), cam);
+  expectClose(r);
+  EXPECT_LE(r.error.depthErrP999, 1e-5) << r.error.toJson();
+}
+
+TEST(HardCasesSurface, DegenerateTrianglesAreNeverDrawn) {
+  // A repeated vertex, three collinear points, a needle of width 1e-30, and one good
+  // triangle: only the good one is drawn, by both renderers.
+  auto m = std::make_shared<TriMesh>();
+  m->source = "degenerate";
+  m->points = {Vec3d(0, 0, 0), Vec3d(1, 0, 0), Vec3d(0, 1, 0), Vec3d(0.5, 0, 0), Vec3d(1, 1e-30, 0),
+               Vec3d(-1, -1, 0.5), Vec3d(-0.2, -1, 0.5), Vec3d(-1, -0.2, 0.5)};
+  m->triangles = {{0, 0, 1}, {0, 3, 1}, {0, 1, 4}, {5, 6, 7}, {2, 2, 2}};
+  m->validate();
+  EXPECT_EQ(m->degenerateCount(), 3u);  // the needle has area (1e-30)
+  const Camera cam =
+      Camera::lookAtParallel(Vec3d(0.0, 0.0, 3.0), Vec3d(0.0), Vec3d(0, 1, 0), 1.2, 0.1, 10.0, 64, 64);
+  SurfaceRun r = renderSurface(m, surfaceObject(), cam);
+  EXPECT_EQ(r.error.hitMismatchFrac, 0.0) << r.error.toJson();
+  EXPECT_GT(hits(r.fast), 100u);
+  for (size_t i = 0; i < r.fast.pixelCount(); ++i) {
+    if (r.fast.hit(i)) EXPECT_NEAR(r.fast.depth[i], 2.5, 1e-5);  // the good triangle at z = 0.5
+  }
+}
+
+TEST(SurfaceKernels, BadObjectsAreClearErrors) {
+  auto sphere = uvSphere(Vec3d(0.0), 1.0, 8, 4);
+  auto message = [&](ObjectDesc o) {
+    try {
+      makeSurfaceRenderer(sphere, o, {Light{}}, test::accelCache());
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  ObjectDesc o = surfaceObject();
+  o.mode = RenderMode::kIso;
+  EXPECT_EQ(message(o), "mode 'iso' is for grids and tet meshes; surfaces take opaque");
+  o = surfaceObject("nope");
+  EXPECT_NE(message(o).find("'nope'"), std::string::npos) << message(o);
+  EXPECT_NE(message(o).find("z"), std::string::npos) << message(o);
+  o = surfaceObject();
+  o.accel = AccelKind::kMinMax;
+  EXPECT_NE(message(o).find("surfaces use Embree's BVH"), std::string::npos) << message(o);
+  o = surfaceObject();
+  o.timeStep = 2;
+  EXPECT_NE(message(o).find("one time step"), std::string::npos) << message(o);
+  o = surfaceObject();
+  o.labels = {1};
+  EXPECT_NE(message(o).find("labels"), std::string::npos) << message(o);
+  o = surfaceObject();
+  o.tet.meshEdges = true;
+  EXPECT_NE(message(o).find("for tet meshes"), std::string::npos) << message(o);
+  o = surfaceObject();
+  o.packet = 2;
+  EXPECT_NE(message(o).find("packets of 1, 4 or 8"), std::string::npos) << message(o);
+  auto bare = std::make_shared<TriMesh>(*sphere);
+  bare->fields.clear();
+  try {
+    makeSurfaceRenderer(bare, surfaceObject("z"), {Light{}}, test::accelCache());
+    ADD_FAILURE() << "a field of a surface without fields";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("has no fields"), std::string::npos) << e.what();
+  }
+}
+
+// A surface file in a scene with a grid: both drawn, merged by depth, as the reference.
+TEST(SurfaceReference, MergesByDepthWithAGridInOneScene) {
+  test::TempDir dir;
+  const std::string obj = dir.file("plane.obj");
+  {
+    std::ofstream f(obj);
+    // A square through the middle of the grid's iso sphere (radius 0.3 about the origin),
+    // tilted a little: half the sphere shows above it, the plane around it.
+    f << "v -0.8 -0.8 -0.05\nv 0.8 -0.8 -0.05\nv 0.8 0.8 0.05\nv -0.8 0.8 0.05\nf 1 2 3\nf 1 3 4\n";
+  }
+  SceneDesc desc;
+  ObjectDesc grid = test::object("gen:sphere:32", RenderMode::kIso, 0.3);
+  grid.accel = AccelKind::kAuto;
+  ObjectDesc surf = surfaceObject();
+  surf.data = obj;
+  surf.material.color = Vec3d(0.9, 0.2, 0.2);
+  desc.objects = {grid, surf};
+  const Camera cam = Camera::lookAt(Vec3d(0.0, -2.0, 1.6), Vec3d(0.0), Vec3d(0, 0, 1), 45.0, 0.1, 10.0, 96, 96);
+  const test::Rendered r = test::renderBoth(desc, cam);
+  EXPECT_LE(r.error.hitMismatchFrac, 1e-3) << r.error.toJson();
+  EXPECT_LE(r.error.depthErrP999, 1e-2) << r.error.toJson();
+  // Both objects show: red plane pixels and grey-white sphere pixels.
+  size_t red = 0, other = 0;
+  for (size_t i = 0; i < r.fast.pixelCount(); ++i) {
+    if (!r.fast.hit(i)) continue;
+    const int R = r.fast.rgba[4 * i], G = r.fast.rgba[4 * i + 1];
+    (R > 2 * G + 20 ? red : other)++;
+  }
+  EXPECT_GT(red, 500u);
+  EXPECT_GT(other, 300u);
+}
+
+}  // namespace
+}  // namespace rs
