@@ -400,6 +400,7 @@ if __name__ == "__main__":
 
 
 MAKE_TET_MESH = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "data", "make_tet_mesh.py")
+MAKE_SURFACE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "data", "make_surface.py")
 
 
 def gmsh_available():
@@ -678,10 +679,38 @@ class SurfaceFiles(Temp):
             self.assertIn(message, p.stderr, name)
             self.assertNotIn("Traceback", p.stderr)
 
-    def test_scenes_say_surfaces_are_not_rendered_yet(self):
-        obj = "".join("v %g %g %g\n" % p for p in TET_POINTS) + "".join(
-            "f %d %d %d\n" % tuple(v + 1 for v in f) for f in TET_FACES)
-        path = self.write("tet.obj", obj)
-        p = run("bench", "--data", path, "--mode", "iso", "--frames", "1", check=False)
+    def test_bench_and_render_surfaces(self):
+        """`raystream bench --data FILE --mode opaque --reference --json` (issue 18's keys) on
+        a VTK-made sphere with point fields, and `raystream render` of a scene with it."""
+        mesh = self.path("ball.vtp")
+        subprocess.run(["/usr/bin/python3", MAKE_SURFACE, mesh, "--shape", "sphere", "--res", "48"], check=True,
+                       capture_output=True, text=True)
+        p = run("bench", "--data", mesh, "--mode", "opaque", "--field", "wave", "--size", "96x96", "--frames", "4",
+                "--reference", "--reference-frames", "2", "--shadows", "--json")
+        j = json.loads(p.stdout)
+        self.assertEqual((j["kind"], j["triangles"], j["accel"]), ("surface", 2 * 48 * (24 - 2), "embree-bvh"))
+        for key in ("build_s", "fps", "ms_per_frame_median", "accel_bytes", "bvh"):
+            self.assertIn(key, j)
+        self.assertGreater(j["fps"], 0)
+        self.assertEqual(j["depth_unit"], "scene diagonal")
+        e = j["error"]
+        self.assertLessEqual(e["hit_mismatch_frac"], 1e-3, e)
+        self.assertLessEqual(e["depth_err_p999"], 1e-4, e)  # issue 18's target
+        self.assertGreaterEqual(e["psnr_db"], 40, e)
+        # Surfaces take opaque only; grid options are refused by name.
+        p = run("bench", "--data", mesh, "--mode", "iso", "--frames", "1", check=False)
         self.assertEqual(p.returncode, 1, p.stderr)
-        self.assertIn("triangle surface", p.stderr)
+        self.assertIn("surfaces take opaque", p.stderr)
+        p = run("bench", "--data", mesh, "--mode", "opaque", "--upsample", "2", "--frames", "1", check=False)
+        self.assertEqual(p.returncode, 1, p.stderr)
+        self.assertIn("--upsample is for grids", p.stderr)
+        scene = self.write("scene.json", json.dumps({"objects": [
+            {"data": mesh, "mode": "opaque", "field": "distance", "clip_box": {"min": [-2, -2, -2], "max": [2, 2, 0.3]}},
+            {"data": "gen:sphere:24", "mode": "iso", "iso": 0.3}]}))
+        out = self.path("x.png")
+        p = run("render", "--scene", scene, "--size", "64x64", "--out", out, "--compare-reference")
+        r = json.loads(p.stdout)
+        self.assertIn("surface-opaque", r["renderer"])
+        self.assertGreater(r["hit_pixels"], 500)
+        self.assertLessEqual(r["error"]["hit_mismatch_frac"], 2e-3, r["error"])
+        self.assertTrue(os.path.getsize(out) > 0)

@@ -1121,5 +1121,92 @@ class Lifecycle(unittest.TestCase):
             self.assertIn("requires tokens", p.stderr)
 
 
+def write_ply_sphere(path, n=48):
+    """An ASCII PLY UV sphere of radius 0.5 about the origin with a point field "height"."""
+    pts, tris = [(0.0, 0.0, 0.5)], []
+    for j in range(1, n // 2):
+        th = math.pi * j / (n // 2)
+        for i in range(n):
+            ph = 2 * math.pi * i / n
+            pts.append((0.5 * math.sin(th) * math.cos(ph), 0.5 * math.sin(th) * math.sin(ph), 0.5 * math.cos(th)))
+    pts.append((0.0, 0.0, -0.5))
+    ring = lambda j, i: 1 + (j - 1) * n + i % n
+    for i in range(n):
+        tris.append((0, ring(1, i), ring(1, i + 1)))
+        tris.append((ring(n // 2 - 1, i), len(pts) - 1, ring(n // 2 - 1, i + 1)))
+    for j in range(1, n // 2 - 1):
+        for i in range(n):
+            tris.append((ring(j, i), ring(j + 1, i), ring(j + 1, i + 1)))
+            tris.append((ring(j, i), ring(j + 1, i + 1), ring(j, i + 1)))
+    with open(path, "w") as f:
+        f.write("ply\nformat ascii 1.0\nelement vertex %d\nproperty float x\nproperty float y\nproperty float z\n"
+                "property float height\nelement face %d\nproperty list uchar int vertex_indices\nend_header\n"
+                % (len(pts), len(tris)))
+        for p in pts:
+            f.write("%r %r %r %r\n" % (p[0], p[1], p[2], p[2]))
+        for t in tris:
+            f.write("3 %d %d %d\n" % t)
+    return len(tris)
+
+
+class SurfaceScenes(unittest.TestCase):
+    """Triangle surfaces in sessions (issue 18): a PLY surface with a point field merged by
+    depth with a grid, against `raystream render`; a field-less STL; bad parameters for a
+    surface are errors that leave the session working."""
+
+    def test_surface_with_a_grid_and_bad_parameters(self):
+        with tempfile.TemporaryDirectory(prefix="raystream-surfaces-") as root:
+            triangles = write_ply_sphere(os.path.join(root, "ball.ply"))
+            with open(os.path.join(root, "flat.stl"), "wb") as f:  # one triangle behind the ball, binary STL
+                f.write(b"tri".ljust(80, b" ") + struct.pack("<I", 1) + struct.pack("<12f", 0, 0, 1, -1, -1, -0.8,
+                                                                                    1, -1, -0.8, 0, 1, -0.8) + b"\0\0")
+            scene = {"objects": [{"data": "ball.ply", "mode": "opaque", "field": "height", "colormap": "coolwarm"},
+                                 {"data": "gen:sphere:32", "mode": "iso", "iso": 0.35,
+                                  "clip_box": {"min": [0, -1, -1], "max": [1, 1, 1]}},
+                                 {"data": "flat.stl", "mode": "opaque"}]}
+            server = RunningServer({"data_root": root})
+            try:
+                async def go():
+                    async with RaystreamClient(server.url) as c:
+                        await c.hello()
+                        opened = await c.open(scene, (128, 128))
+                        cam = opened["camera"]
+                        first = await c.render(cam["modelview"], cam["projection"], (128, 128))
+                        summary = await c.summary(0, 0)
+                        bare = await c.summary(2, 0)
+                        await c.send({"type": "set_params", "object": 0, "mode": "iso"})
+                        bad_mode = await c.recv_json({"error"})
+                        await c.send({"type": "set_params", "object": 0, "field": "nope"})
+                        bad_field = await c.recv_json({"error"})
+                        await c.send({"type": "set_params", "object": 0, "colormap": "bone"})
+                        await c.recv_json({"params"})
+                        bone = await c.read_frame()
+                        return opened, first, summary, bare, bad_mode, bad_field, bone
+                opened, first, summary, bare, bad_mode, bad_field, bone = run(go())
+                ref = render_reference_cli(
+                    {"objects": [dict(o, data=o["data"] if o["data"].startswith("gen:") else os.path.join(root, o["data"]))
+                                 for o in scene["objects"]]},
+                    opened["camera"]["modelview"], opened["camera"]["projection"], (128, 128), root)
+            finally:
+                code, _ = server.stop()
+            self.assertEqual(code, 0)
+        ball, grid, flat = opened["objects"]
+        self.assertEqual((ball["kind"], ball["triangles"], ball["mode"]), ("surface", triangles, "opaque"))
+        self.assertEqual(ball["range"], [-0.5, 0.5])
+        self.assertIn("embree", ball["renderer"])
+        self.assertEqual(grid["kind"], "grid")
+        self.assertEqual((flat["kind"], flat["triangles"]), ("surface", 1))
+        self.assertNotIn("range", flat)
+        self.assertEqual((summary["kind"], summary["fields"], summary["field"]), ("surface", ["height"], "height"))
+        self.assertEqual((bare["fields"], bare["field"], bare["range"]), ([], "", [0, 0]))
+        self.assertIn("surfaces take opaque", bad_mode["message"])
+        self.assertIn("nope", bad_field["message"])
+        self.assertIn("height", bad_field["message"])
+        # The merged picture as `raystream render` draws it (JPEG colour: PSNR >= 30 dB).
+        self.assertGreaterEqual(psnr(first.image(), ref), 30.0)
+        self.assertGreater(int(np.isfinite(first.depth).sum()), 2000)
+        self.assertGreater(float(np.abs(first.image().astype(int) - bone.image().astype(int)).mean()), 1.0)
+
+
 if __name__ == "__main__":
     unittest.main()
