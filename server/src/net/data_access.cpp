@@ -156,6 +156,7 @@ SceneDesc DataAccess::scene(const std::string& name, const TokenGrant* grant) co
     const std::string where = "scene '" + name + "' objects[" + std::to_string(i) + "].";
     confine(s.objects[i].data, where + "data");
     if (!s.objects[i].labelData.empty()) confine(s.objects[i].labelData, where + "label_data");
+    if (!s.objects[i].surface.colorData.empty()) confine(s.objects[i].surface.colorData, where + "color_data");
   }
   return s;
 }
@@ -166,6 +167,8 @@ void DataAccess::resolveScene(SceneDesc& s, const TokenGrant* grant) const {
     s.objects[i].data = resolve(s.objects[i].data, grant, where + "data");
     if (!s.objects[i].labelData.empty())
       s.objects[i].labelData = resolve(s.objects[i].labelData, grant, where + "label_data");
+    if (!s.objects[i].surface.colorData.empty())
+      s.objects[i].surface.colorData = resolve(s.objects[i].surface.colorData, grant, where + "color_data");
   }
 }
 

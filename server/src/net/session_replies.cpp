@@ -15,12 +15,15 @@ using nlohmann::json;
 json Session::openedMessage(int width, int height) const {
   const Camera cam = resolveCamera(scene_->desc.camera, scene_->bounds, width, height);
   json objects = json::array();
+  // Paths as the client named them: relative to the data root.
+  const auto shown = [&](std::string path) {
+    if (path.rfind(ctx_.access.root() + "/", 0) == 0) path = path.substr(ctx_.access.root().size() + 1);
+    return path;
+  };
   for (size_t i = 0; i < scene_->data.size(); ++i) {
     const DataSet& d = scene_->data[i];
     const ObjectDesc& o = scene_->desc.objects[i];
-    std::string name = d.source();
-    if (name.rfind(ctx_.access.root() + "/", 0) == 0) name = name.substr(ctx_.access.root().size() + 1);
-    json obj = {{"data", name},
+    json obj = {{"data", shown(d.source())},
                 {"mode", renderModeName(o.mode)},
                 {"renderer", scene_->renderers[i]->describe()}};
     if (d.volume) {
@@ -31,11 +34,7 @@ json Session::openedMessage(int width, int height) const {
       obj["range"] = {f.range().min, f.range().max};
       obj["time_steps"] = d.volume->timeSteps();
       obj["accel"] = accelName(resolveGridAccel(o));
-      if (const auto& lv = scene_->labelData[i]) {
-        std::string l = lv->source;
-        if (l.rfind(ctx_.access.root() + "/", 0) == 0) l = l.substr(ctx_.access.root().size() + 1);
-        obj["label_data"] = l;
-      }
+      if (const auto& lv = scene_->labelData[i]) obj["label_data"] = shown(lv->source);
     } else if (d.surface) {
       obj["kind"] = dataKindName(DataKind::kSurface);
       obj["triangles"] = d.surface->triangleCount();
@@ -45,6 +44,11 @@ json Session::openedMessage(int width, int height) const {
         obj["range"] = {r.min, r.max};
       }
       obj["accel"] = "embree-bvh";
+      if (const auto& cv = scene_->colorData[i]) {
+        obj["color_data"] = shown(cv->source);
+        const FieldData& f = cv->fieldStep(o.tet.colorField, o.timeStep);
+        obj["range"] = {f.range().min, f.range().max};
+      }
     } else {
       const ValueRange r = d.mesh->field(o.field).range();
       obj["kind"] = dataKindName(DataKind::kTetMesh);

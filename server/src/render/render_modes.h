@@ -58,8 +58,9 @@ struct RenderModeInfo {
   ValueColoring coloring;
   AccelKind gridTree;   // grids: the tree accel "auto" picks (render/kernels/grid)
   // The object keys the mode reads beyond the common ones (data, field, time, mode, accel,
-  // clip_box, colormap), comma-separated; color_field, iso_lines, mesh_edges and mesh_clip
-  // are read by tet meshes only.
+  // clip_box, colormap), comma-separated; iso_lines, mesh_edges and mesh_clip are read by tet
+  // meshes only, color_data and color_interpolation by surfaces only; color_field by both
+  // (tets: a field of the mesh; surfaces: a field of color_data).
   const char* keys;
   const char* summary;  // one line for help texts and the schema
 };
@@ -78,7 +79,8 @@ inline constexpr RenderModeInfo kRenderModeTable[] = {
     {RenderMode::kMip, "mip", "", true, true, false, true, ValueColoring::kGrey, AccelKind::kMaxOpt,
      "window, mip_levels, mip_threshold, packet", "maximum intensity projection, grey over the window"},
     {RenderMode::kOpaque, "opaque", "", false, true, true, false, ValueColoring::kColormap, AccelKind::kAuto,
-     "window, material, shadows, packet, color_field, iso_lines, mesh_edges, mesh_clip",
+     "window, material, shadows, packet, color_field, iso_lines, mesh_edges, mesh_clip, color_data, "
+     "color_interpolation",
      "tet meshes: the mesh as an opaque solid, its boundary coloured by the field; surfaces: the triangles, "
      "coloured by a point field or the material"},
     {RenderMode::kVolume, "volume", "dvr", true, true, false, true, ValueColoring::kColormap, AccelKind::kMaxOpt,

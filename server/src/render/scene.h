@@ -93,6 +93,15 @@ struct TetFeatureOptions {
   void parse(JsonObject& j);
 };
 
+// Triangle surfaces coloured by another object's field (thesis 5.6.3). Key
+// "color_interpolation"; "color_data" is read with the scene (parseObject: not by set_params),
+// "color_field" by TetFeatureOptions.
+struct SurfaceMapOptions {
+  std::string colorData;  // a grid's data source; "" = the surface's own point field
+  bool nearest = false;   // the nearest grid point's value instead of the trilinear one
+  void parse(JsonObject& j);
+};
+
 struct ObjectDesc {
   std::string data;       // file path or generator spec
   std::string field;      // "" = first field
@@ -121,6 +130,7 @@ struct ObjectDesc {
   MipOptions mip;
   VolumeOptions volume;
   TetFeatureOptions tet;
+  SurfaceMapOptions surface;
 };
 
 // Camera as the scene file gives it: explicit OpenGL matrices, or a look-at set, or

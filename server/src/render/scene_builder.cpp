@@ -2,6 +2,7 @@
 
 #include "render/kernels/grid/grid_factory.h"
 #include "render/kernels/surface/surface_kernels.h"
+#include "render/reference/reference_surface.h"
 #include "render/kernels/tet/tet_kernels.h"
 #include "util/error.h"
 
@@ -44,11 +45,21 @@ BuiltScene loadScene(const SceneDesc& desc, DataCache& cache) {
         labels = l.volume;
       }
       scene.labelData.push_back(labels);
+      std::shared_ptr<const Volume> colors;
+      if (!o.surface.colorData.empty()) {
+        if (!d.surface) throw Error("color_data is for triangle surfaces");
+        DataSet c = cache.get(o.surface.colorData);
+        if (!c.volume)
+          throw errorf("color_data '", o.surface.colorData, "' is not a grid (surfaces are coloured by grids; tet "
+                       "meshes are not supported yet)");
+        colors = c.volume;
+      }
+      scene.colorData.push_back(colors);
       if (d.volume) {
         d.volume->fieldStep(o.field, o.timeStep);  // throws with the names that exist
         scene.bounds.extend(gridObjectBounds(*d.volume, o));
       } else if (d.surface) {
-        checkSurfaceObject(*d.surface, o);
+        checkSurfaceObject(*d.surface, o, scene.colorData.back().get());
         scene.bounds.extend(surfaceObjectBounds(*d.surface, o));
       } else {
         d.mesh->field(o.field);
@@ -77,7 +88,8 @@ void makeRenderers(BuiltScene& scene, AccelCache& accel) {
                              scene.labelData[i]));
       } else if (scene.data[i].surface) {
         scene.renderers.push_back(
-            makeSurfaceRenderer(scene.data[i].surface, scene.desc.objects[i], scene.desc.lights, accel));
+            makeSurfaceRenderer(scene.data[i].surface, scene.desc.objects[i], scene.desc.lights, accel,
+                                scene.colorData[i]));
       } else {
         scene.renderers.push_back(
             makeTetRenderer(scene.data[i].mesh, scene.desc.objects[i], scene.desc.lights, accel));
@@ -92,7 +104,11 @@ std::vector<std::unique_ptr<ReferenceObject>> makeReferenceObjects(const BuiltSc
   std::vector<std::unique_ptr<ReferenceObject>> out;
   for (size_t i = 0; i < scene.data.size(); ++i) {
     try {
-      out.push_back(makeReferenceObject(scene.data[i], scene.desc.objects[i], scene.desc.lights, scene.labelData[i]));
+      out.push_back(scene.data[i].surface
+                        ? makeReferenceSurface(scene.data[i].surface, scene.desc.objects[i], scene.desc.lights,
+                                               scene.colorData[i])
+                        : makeReferenceObject(scene.data[i], scene.desc.objects[i], scene.desc.lights,
+                                              scene.labelData[i]));
     } catch (const Error& e) {
       throw errorf("objects[", i, "]: ", e.what());
     }

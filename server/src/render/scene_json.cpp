@@ -47,18 +47,20 @@ Light parseLight(JsonObject& j) {
   return l;
 }
 
+// A data source key: a generator, or a path (relative ones against the scene file's folder).
+std::string dataSource(JsonObject& j, const char* key, const std::string& baseDir) {
+  std::string d = j.string(key);
+  if (d.empty()) j.fail(key, "must name a file or a generator (gen:NAME:SIZE)");
+  if (!isGeneratorSpec(d) && std::filesystem::path(d).is_relative() && !baseDir.empty())
+    d = (std::filesystem::path(baseDir) / d).lexically_normal().string();
+  return d;
+}
+
 ObjectDesc parseObject(JsonObject& j, const std::string& baseDir) {
   ObjectDesc o;
-  o.data = j.string("data");
-  if (o.data.empty()) j.fail("data", "must name a file or a generator (gen:NAME:SIZE)");
-  if (!isGeneratorSpec(o.data) && std::filesystem::path(o.data).is_relative() && !baseDir.empty())
-    o.data = (std::filesystem::path(baseDir) / o.data).lexically_normal().string();
-  if (j.has("label_data")) {
-    o.labelData = j.string("label_data");
-    if (o.labelData.empty()) j.fail("label_data", "must name a file or a generator (gen:NAME:SIZE)");
-    if (!isGeneratorSpec(o.labelData) && std::filesystem::path(o.labelData).is_relative() && !baseDir.empty())
-      o.labelData = (std::filesystem::path(baseDir) / o.labelData).lexically_normal().string();
-  }
+  o.data = dataSource(j, "data", baseDir);
+  if (j.has("label_data")) o.labelData = dataSource(j, "label_data", baseDir);
+  if (j.has("color_data")) o.surface.colorData = dataSource(j, "color_data", baseDir);
   applyObjectParams(o, j);
   j.finish();
   return o;
@@ -129,6 +131,13 @@ void TetFeatureOptions::parse(JsonObject& j) {
   if (j.has("mesh_clip")) meshClip = *j.optBool("mesh_clip");
 }
 
+void SurfaceMapOptions::parse(JsonObject& j) {
+  if (!j.has("color_interpolation")) return;
+  const std::string v = j.string("color_interpolation");
+  if (v != "linear" && v != "nearest") j.fail("color_interpolation", "'" + v + "' is not one of linear, nearest");
+  nearest = v == "nearest";
+}
+
 void applyObjectParams(ObjectDesc& o, JsonObject& j) {
   const auto isNull = [&](const char* key) { return j.has(key) && j.raw(key).is_null(); };
   if (j.has("field")) o.field = j.string("field");
@@ -187,6 +196,7 @@ void applyObjectParams(ObjectDesc& o, JsonObject& j) {
   o.mip.parse(j);
   o.volume.parse(j);
   o.tet.parse(j);
+  o.surface.parse(j);
 }
 
 CameraDesc parseCamera(JsonObject& j) {

@@ -8,6 +8,7 @@
 #include <fstream>
 
 #include "render/kernels/surface/surface_kernels.h"
+#include "data/data_cache.h"
 #include "render/reference/reference_surface.h"
 #include "render_test_util.h"
 #include "test_util.h"
@@ -62,14 +63,18 @@ struct SurfaceRun {
 };
 
 SurfaceRun renderSurface(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc, const Camera& cam,
-                         const std::vector<Light>& lights = {Light{}}) {
-  auto fast = makeSurfaceRenderer(mesh, desc, lights, test::accelCache());
-  auto ref = makeReferenceSurface(mesh, desc, lights);
+                         const std::vector<Light>& lights = {Light{}},
+                         std::shared_ptr<const Volume> colorVolume = nullptr) {
+  auto fast = makeSurfaceRenderer(mesh, desc, lights, test::accelCache(), colorVolume);
+  auto ref = makeReferenceSurface(mesh, desc, lights, colorVolume);
   SurfaceRun r;
   r.fast = renderFrame({fast.get()}, cam);
   r.ref = renderReference({ref.get()}, cam);
   double range = 1.0;
-  if (!mesh->fields.empty()) {
+  if (colorVolume) {
+    const ValueRange vr = colorVolume->fieldStep(desc.tet.colorField, desc.timeStep).range();
+    range = std::max(1e-30, vr.max - vr.min);
+  } else if (!mesh->fields.empty()) {
     const ValueRange vr = mesh->field(desc.field).range();
     range = std::max(1e-30, vr.max - vr.min);
   }
@@ -297,6 +302,48 @@ TEST(SurfaceKernels, BadObjectsAreClearErrors) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("has no fields"), std::string::npos) << e.what();
   }
+}
+
+// Results mapped onto a surface (thesis 5.6.3): a grid's field at the hit points, trilinear
+// and nearest, against the reference's own lookup; the material colour outside the grid.
+TEST(SurfaceReference, ColouredByAGridFieldAtTheHitPoints) {
+  DataCache data;
+  const std::shared_ptr<const Volume> grid = data.get("gen:marschner-lobb:24").volume;
+  // A sphere of radius 1.2 about the grid's centre: its caps lie outside the [-1, 1] grid.
+  auto sphere = uvSphere(Vec3d(0.0), 1.2, 96, 48);
+  const Camera cam = Camera::lookAt(Vec3d(0.3, 0.4, 5.0), Vec3d(0.0), Vec3d(0, 1, 0), 40.0, 0.1, 20.0, 128, 128);
+  ObjectDesc o = surfaceObject();
+  o.surface.colorData = "gen:marschner-lobb:24";
+  o.colormap = "coolwarm";
+  o.material.color = Vec3d(0.0, 1.0, 0.0);  // pure green where the grid has no value
+  o.material.specular = 0.0;
+  Frame linear;
+  for (bool nearest : {false, true}) {
+    SCOPED_TRACE(nearest ? "nearest" : "linear");
+    o.surface.nearest = nearest;
+    SurfaceRun r = renderSurface(sphere, o, cam, {Light{}}, grid);
+    expectClose(r);
+    EXPECT_LE(r.error.valueMaxAbs, 1e-4) << r.error.toJson();
+    size_t inside = 0, outside = 0;
+    for (size_t i = 0; i < r.fast.pixelCount(); ++i) {
+      if (!r.fast.hit(i)) continue;
+      (std::isfinite(r.fast.value[i]) ? inside : outside)++;
+      if (!std::isfinite(r.fast.value[i])) {
+        EXPECT_EQ(r.fast.rgba[4 * i], 0);
+        EXPECT_EQ(r.fast.rgba[4 * i + 2], 0);
+      }
+    }
+    EXPECT_GT(inside, 2000u);
+    EXPECT_GT(outside, 100u);  // the cap towards the camera (z > 1)
+    if (!nearest) linear = r.fast;
+    else EXPECT_GT(compareFrames(r.fast, linear, cam, 1.0, 1.0).valueMaxAbs, 0.05);  // voxels, not a blend
+  }
+  // Keys of color_data surfaces: a field or time step color_data does not have.
+  o.tet.colorField = "nope";
+  EXPECT_THROW(makeSurfaceRenderer(sphere, o, {Light{}}, test::accelCache(), grid), Error);
+  o.tet.colorField = "";
+  o.timeStep = 3;
+  EXPECT_THROW(makeSurfaceRenderer(sphere, o, {Light{}}, test::accelCache(), grid), Error);
 }
 
 // A surface file in a scene with a grid: both drawn, merged by depth, as the reference.

@@ -43,11 +43,19 @@ bool slab(const Box3d& b, const Ray3d& r, double& t0, double& t1) {
 
 class RefSurface final : public ReferenceObject {
  public:
-  RefSurface(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc, const std::vector<Light>& lights)
+  RefSurface(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc, const std::vector<Light>& lights,
+             std::shared_ptr<const Volume> colorVolume)
       : mesh_(std::move(mesh)), desc_(desc), lights_(lights),
-        colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))) {
-    checkSurfaceObject(*mesh_, desc_);
-    if (!mesh_->fields.empty()) {
+        colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))),
+        colorVolume_(std::move(colorVolume)) {
+    checkSurfaceObject(*mesh_, desc_, colorVolume_.get());
+    if (colorVolume_) {
+      colorStep_ = &colorVolume_->fieldStep(desc_.tet.colorField, desc_.timeStep);
+      const ValueRange r = colorStep_->range();
+      lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
+      hi_ = desc_.windowHi.value_or(r.valid() ? r.max : 1.0);
+      if (!(hi_ > lo_)) hi_ = lo_ + 1.0;
+    } else if (!mesh_->fields.empty()) {
       field_ = &mesh_->field(desc_.field);
       const ValueRange r = field_->range();
       lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
@@ -84,13 +92,15 @@ class RefSurface final : public ReferenceObject {
     Vec3d facing = glm::length(h.ng) > 0.0 ? glm::normalize(h.ng) : toEye;
     if (glm::dot(facing, toEye) < 0.0) facing = -facing;
     double value = std::numeric_limits<double>::quiet_NaN();
-    if (field_) {
+    const Vec3d p = ray.origin + h.t * ray.dir;
+    if (colorStep_) {
+      value = gridValue(p);
+    } else if (field_) {
       const auto& f = field_->values;
       value = w * f[size_t(tri[0])] + h.u * f[size_t(tri[1])] + h.v * f[size_t(tri[2])];
     }
-    const Vec3d base = field_ ? colormap_.map((value - lo_) / (hi_ - lo_)) : desc_.material.color;
+    const Vec3d base = std::isfinite(value) ? colormap_.map((value - lo_) / (hi_ - lo_)) : desc_.material.color;
     std::vector<uint8_t> shadowed(lights_.size(), 0);
-    const Vec3d p = ray.origin + h.t * ray.dir;
     if (desc_.shadows) {
       for (size_t li = 0; li < lights_.size() && li < 8; ++li) {
         if (lights_[li].type != Light::Type::kDirectional) continue;
@@ -113,6 +123,36 @@ class RefSurface final : public ReferenceObject {
     size_t prim = 0;
     Vec3d ng{0.0};
   };
+
+  // color_data at a world point: per axis the cell whose planes enclose it (lower_bound),
+  // then the trilinear blend as nested lerps along x, y, z (or the nearest point's value);
+  // NaN outside the grid and where a corner used is not finite.
+  double gridValue(const Vec3d& p) const {
+    const Volume& v = *colorVolume_;
+    int64_t c[3];
+    double f[3];
+    for (int a = 0; a < 3; ++a) {
+      const auto& pl = v.planes[size_t(a)];
+      if (p[a] < pl.front() || p[a] > pl.back() || !std::isfinite(p[a])) return std::numeric_limits<double>::quiet_NaN();
+      auto it = std::lower_bound(pl.begin() + 1, pl.end(), p[a]);  // first plane >= p past the first
+      c[a] = int64_t(it - pl.begin()) - 1;
+      f[a] = (p[a] - pl[size_t(c[a])]) / (pl[size_t(c[a]) + 1] - pl[size_t(c[a])]);
+    }
+    auto at = [&](int dx, int dy, int dz) {
+      return colorStep_->valueAt(uint64_t((c[0] + dx) + v.dims[0] * ((c[1] + dy) + v.dims[1] * (c[2] + dz))));
+    };
+    double r;
+    if (desc_.surface.nearest) {
+      r = at(f[0] >= 0.5, f[1] >= 0.5, f[2] >= 0.5);
+    } else {
+      double yz[2][2];
+      for (int dz = 0; dz < 2; ++dz)
+        for (int dy = 0; dy < 2; ++dy) yz[dz][dy] = at(0, dy, dz) + f[0] * (at(1, dy, dz) - at(0, dy, dz));
+      const double z0 = yz[0][0] + f[1] * (yz[0][1] - yz[0][0]), z1 = yz[1][0] + f[1] * (yz[1][1] - yz[1][0]);
+      r = z0 + f[2] * (z1 - z0);
+    }
+    return std::isfinite(r) ? r : std::numeric_limits<double>::quiet_NaN();
+  }
 
   void build() {
     const size_t n = mesh_->triangles.size();
@@ -220,6 +260,8 @@ class RefSurface final : public ReferenceObject {
   std::vector<Light> lights_;
   ColorMap colormap_;
   const MeshField* field_ = nullptr;
+  std::shared_ptr<const Volume> colorVolume_;
+  const FieldData* colorStep_ = nullptr;
   double lo_ = 0.0, hi_ = 1.0;
   std::vector<std::array<Vec3d, 3>> normals_;
   double meanEdge_ = 0.0;
@@ -233,8 +275,9 @@ class RefSurface final : public ReferenceObject {
 }  // namespace
 
 std::unique_ptr<ReferenceObject> makeReferenceSurface(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
-                                                      const std::vector<Light>& lights) {
-  return std::make_unique<RefSurface>(std::move(mesh), desc, lights);
+                                                      const std::vector<Light>& lights,
+                                                      std::shared_ptr<const Volume> colorVolume) {
+  return std::make_unique<RefSurface>(std::move(mesh), desc, lights, std::move(colorVolume));
 }
 
 }  // namespace rs

@@ -7,11 +7,13 @@
 #include <vector>
 
 #include "data/tri_mesh.h"
+#include "data/volume.h"
 #include "render/reference/reference_renderer.h"
 
 namespace rs {
 
 std::unique_ptr<ReferenceObject> makeReferenceSurface(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
-                                                      const std::vector<Light>& lights);
+                                                      const std::vector<Light>& lights,
+                                                      std::shared_ptr<const Volume> colorVolume = nullptr);
 
 }  // namespace rs

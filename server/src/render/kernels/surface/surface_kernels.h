@@ -3,8 +3,10 @@
 //
 // Mode opaque: the surface shaded (Phong, two-sided, render/shading/phong.h) with smooth
 // normals that keep sharp edges (data/tri_mesh.h cornerNormals), coloured by a per-vertex
-// field through the colour map (linear over the triangle) or by the material colour when the
-// surface has no fields; hard shadows of directional lights by shadow rays (rtcOccluded);
+// field through the colour map (linear over the triangle), or with color_data by a grid's
+// field at the hit point (thesis 5.6.3; trilinear, or the nearest grid point with
+// color_interpolation nearest; the material colour outside the grid or where a corner value
+// is not finite), or by the material colour when the surface has no fields; hard shadows of directional lights by shadow rays (rtcOccluded);
 // the clip box and near plane cut the surface (rays start where they enter the box, so a
 // cut closed surface shows its inside); the client's depth bound ends rays early.
 // Packets of 1, 4 (2x2) or 8 (4x2) rays go through rtcIntersect1/4/8.
@@ -27,19 +29,24 @@ namespace rs {
 
 class AccelCache;
 class SurfaceBvh;
+class Volume;
 
 // Throws rs::Error naming what is wrong (mode, field, keys that surfaces do not take).
+// colorVolume: the object's color_data (as loadScene loads it), or null.
 std::unique_ptr<ObjectRenderer> makeSurfaceRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
-                                                    const std::vector<Light>& lights, AccelCache& cache);
+                                                    const std::vector<Light>& lights, AccelCache& cache,
+                                                    std::shared_ptr<const Volume> colorVolume = nullptr);
 // Over an explicit BVH (the benchmark, which times the build).
 std::unique_ptr<ObjectRenderer> makeSurfaceRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
                                                     const std::vector<Light>& lights,
-                                                    std::shared_ptr<const SurfaceBvh> bvh);
+                                                    std::shared_ptr<const SurfaceBvh> bvh,
+                                                    std::shared_ptr<const Volume> colorVolume = nullptr);
 // The surface's shared BVH (built into the cache once).
 std::shared_ptr<const SurfaceBvh> surfaceBvhFor(const std::shared_ptr<const TriMesh>& mesh, AccelCache& cache);
 
-// Checks the object's keys against what surfaces take; throws rs::Error.
-void checkSurfaceObject(const TriMesh& mesh, const ObjectDesc& desc);
+// Checks the object's keys against what surfaces take (colorVolume: its color_data, or null);
+// throws rs::Error.
+void checkSurfaceObject(const TriMesh& mesh, const ObjectDesc& desc, const Volume* colorVolume = nullptr);
 
 // The world box a surface object can draw: its bounds cut by the clip box.
 Box3d surfaceObjectBounds(const TriMesh& mesh, const ObjectDesc& desc);

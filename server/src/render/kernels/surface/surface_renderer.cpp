@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "accel/accel_cache.h"
 #include "accel/surface/surface_bvh.h"
@@ -146,14 +147,78 @@ void occluded(RTCScene scene, const Lanes& l, uint8_t* blocked) {
   blocked[0] = r.tfar < 0.0f;
 }
 
+// A grid field sampled at world points (color_data): the cell by the axis' scaling where it
+// is regular, else by bisection of its planes; trilinear, or the nearest grid point. NaN
+// outside the grid and where a corner used is not finite (cells with non-finite corners are
+// empty, as in the grid kernels).
+class GridSampler {
+ public:
+  GridSampler(const Volume& v, const FieldData& f, bool nearest) : v_(v), f_(f), nearest_(nearest) {
+    for (int a = 0; a < 3; ++a) {
+      regular_[a] = v.regular(a);
+      lo_[a] = v.planes[size_t(a)].front();
+      hi_[a] = v.planes[size_t(a)].back();
+      invStep_[a] = double(v.dims[size_t(a)] - 1) / (hi_[a] - lo_[a]);
+    }
+  }
+
+  double sample(const Vec3d& p) const {
+    int64_t c[3];
+    double w[3];
+    for (int a = 0; a < 3; ++a) {
+      if (!(p[a] >= lo_[a] && p[a] <= hi_[a])) return std::numeric_limits<double>::quiet_NaN();
+      const auto& pl = v_.planes[size_t(a)];
+      const int64_t last = v_.dims[size_t(a)] - 2;
+      int64_t k;
+      if (regular_[a]) {
+        k = std::min<int64_t>(last, int64_t((p[a] - lo_[a]) * invStep_[a]));
+      } else {
+        k = std::min<int64_t>(last, int64_t(std::upper_bound(pl.begin(), pl.end(), p[a]) - pl.begin()) - 1);
+      }
+      k = std::max<int64_t>(0, k);
+      c[a] = k;
+      w[a] = std::clamp((p[a] - pl[size_t(k)]) / (pl[size_t(k) + 1] - pl[size_t(k)]), 0.0, 1.0);
+    }
+    const int64_t nx = v_.dims[0], nxy = v_.dims[0] * v_.dims[1];
+    auto at = [&](int64_t i, int64_t j, int64_t k) { return f_.valueAt(uint64_t(i + nx * j + nxy * k)); };
+    if (nearest_) {
+      const double x = at(c[0] + (w[0] >= 0.5), c[1] + (w[1] >= 0.5), c[2] + (w[2] >= 0.5));
+      return std::isfinite(x) ? x : std::numeric_limits<double>::quiet_NaN();
+    }
+    double sum = 0.0;
+    for (int corner = 0; corner < 8; ++corner) {
+      const int dx = corner & 1, dy = (corner >> 1) & 1, dz = corner >> 2;
+      const double x = at(c[0] + dx, c[1] + dy, c[2] + dz);
+      if (!std::isfinite(x)) return std::numeric_limits<double>::quiet_NaN();
+      sum += x * (dx ? w[0] : 1.0 - w[0]) * (dy ? w[1] : 1.0 - w[1]) * (dz ? w[2] : 1.0 - w[2]);
+    }
+    return sum;
+  }
+
+ private:
+  const Volume& v_;
+  const FieldData& f_;
+  bool nearest_;
+  bool regular_[3];
+  double lo_[3], hi_[3], invStep_[3];
+};
+
 class SurfaceRenderer final : public ObjectRenderer {
  public:
   SurfaceRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc, const std::vector<Light>& lights,
-                  std::shared_ptr<const SurfaceBvh> bvh)
+                  std::shared_ptr<const SurfaceBvh> bvh, std::shared_ptr<const Volume> colorVolume)
       : mesh_(std::move(mesh)), desc_(desc), lights_(lights), bvh_(std::move(bvh)),
-        colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))) {
-    checkSurfaceObject(*mesh_, desc_);
-    if (!mesh_->fields.empty()) {
+        colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))),
+        colorVolume_(std::move(colorVolume)) {
+    checkSurfaceObject(*mesh_, desc_, colorVolume_.get());
+    if (colorVolume_) {
+      const FieldData& f = colorVolume_->fieldStep(desc_.tet.colorField, desc_.timeStep);
+      sampler_.emplace(*colorVolume_, f, desc_.surface.nearest);
+      const ValueRange r = f.range();
+      lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
+      hi_ = desc_.windowHi.value_or(r.valid() ? r.max : 1.0);
+      if (!(hi_ > lo_)) hi_ = lo_ + 1.0;
+    } else if (!mesh_->fields.empty()) {
       field_ = &mesh_->field(desc_.field);
       const ValueRange r = field_->range();
       lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
@@ -257,7 +322,9 @@ class SurfaceRenderer final : public ObjectRenderer {
       facing[i] = ngl > 0.0f ? ng / ngl : toEye[i];
       if (glm::dot(facing[i], toEye[i]) < 0.0f) facing[i] = -facing[i];
       value[i] = std::numeric_limits<float>::quiet_NaN();
-      if (field_) {
+      if (sampler_) {
+        value[i] = float(sampler_->sample(origin_ + Vec3d(point[i])));
+      } else if (field_) {
         const auto& tri = mesh_->triangles[prim];
         const auto& f = field_->values;
         value[i] = w * f[size_t(tri[0])] + u * f[size_t(tri[1])] + v * f[size_t(tri[2])];
@@ -266,8 +333,9 @@ class SurfaceRenderer final : public ObjectRenderer {
     if (desc_.shadows) shadowRays(l, point, facing, shadowed);
     for (int i = 0; i < l.n; ++i) {
       if (l.prim[i] < 0) continue;
-      const Vec3f base = field_ ? Vec3f(colormap_.map((double(value[i]) - lo_) / (hi_ - lo_)))
-                                : Vec3f(desc_.material.color);
+      const bool byValue = (field_ || sampler_) && std::isfinite(value[i]);
+      const Vec3f base = byValue ? Vec3f(colormap_.map((double(value[i]) - lo_) / (hi_ - lo_)))
+                                 : Vec3f(desc_.material.color);
       const Vec3f c = shadePhong<float>(desc_.material, lights_, normal[i], toEye[i], base, shadowed[i]);
       const size_t p = out.index(px[i], py[i]);
       out.depth[p] = l.tfar[i];
@@ -316,6 +384,8 @@ class SurfaceRenderer final : public ObjectRenderer {
   std::shared_ptr<const SurfaceBvh> bvh_;
   ColorMap colormap_;
   const MeshField* field_ = nullptr;
+  std::shared_ptr<const Volume> colorVolume_;
+  std::optional<GridSampler> sampler_;
   double lo_ = 0.0, hi_ = 1.0;
   Box3d bounds_;
   Vec3d origin_{0.0};
@@ -327,15 +397,22 @@ class SurfaceRenderer final : public ObjectRenderer {
 
 }  // namespace
 
-void checkSurfaceObject(const TriMesh& mesh, const ObjectDesc& desc) {
+void checkSurfaceObject(const TriMesh& mesh, const ObjectDesc& desc, const Volume* colorVolume) {
   requireModeFor(desc.mode, DataKind::kSurface);
   if (desc.accel != AccelKind::kAuto)
     throw errorf("accel '", accelName(desc.accel), "' is for grids; surfaces use Embree's BVH (accel auto)");
-  if (desc.timeStep != 0) throw errorf("surfaces have one time step; 'time' ", desc.timeStep, " does not exist");
   if (!desc.labels.empty()) throw Error("labels: surfaces have no regions");
   if (!desc.labelData.empty()) throw Error("label_data is for grids");
-  if (!desc.tet.colorField.empty())
-    throw Error("color_field is for tet meshes; a surface is coloured by its 'field'");
+  if (colorVolume) {
+    colorVolume->fieldStep(desc.tet.colorField, desc.timeStep);  // throws with the names / steps that exist
+  } else {
+    if (!desc.surface.colorData.empty()) throw Error("color_data: the grid was not loaded");
+    if (desc.timeStep != 0)
+      throw errorf("surfaces have one time step; 'time' ", desc.timeStep, " does not exist (it picks color_data's)");
+    if (!desc.tet.colorField.empty())
+      throw Error("color_field of a surface names a field of its color_data; the surface's own point field is 'field'");
+    if (desc.surface.nearest) throw Error("color_interpolation is for surfaces with color_data");
+  }
   if (desc.tet.isoLines != 0 || desc.tet.meshEdges || desc.tet.meshClip)
     throw Error("iso_lines, mesh_edges and mesh_clip are for tet meshes");
   if (desc.packet != 1 && desc.packet != 4 && desc.packet != 8)
@@ -361,16 +438,18 @@ std::shared_ptr<const SurfaceBvh> surfaceBvhFor(const std::shared_ptr<const TriM
 }
 
 std::unique_ptr<ObjectRenderer> makeSurfaceRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
-                                                    const std::vector<Light>& lights, AccelCache& cache) {
-  checkSurfaceObject(*mesh, desc);
+                                                    const std::vector<Light>& lights, AccelCache& cache,
+                                                    std::shared_ptr<const Volume> colorVolume) {
+  checkSurfaceObject(*mesh, desc, colorVolume.get());
   auto bvh = surfaceBvhFor(mesh, cache);
-  return makeSurfaceRenderer(std::move(mesh), desc, lights, std::move(bvh));
+  return makeSurfaceRenderer(std::move(mesh), desc, lights, std::move(bvh), std::move(colorVolume));
 }
 
 std::unique_ptr<ObjectRenderer> makeSurfaceRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
                                                     const std::vector<Light>& lights,
-                                                    std::shared_ptr<const SurfaceBvh> bvh) {
-  return std::make_unique<SurfaceRenderer>(std::move(mesh), desc, lights, std::move(bvh));
+                                                    std::shared_ptr<const SurfaceBvh> bvh,
+                                                    std::shared_ptr<const Volume> colorVolume) {
+  return std::make_unique<SurfaceRenderer>(std::move(mesh), desc, lights, std::move(bvh), std::move(colorVolume));
 }
 
 }  // namespace rs
