@@ -75,6 +75,7 @@ add_library(rs_render STATIC
   src/render/kernels/tet/tet_kernels.cpp
   src/render/kernels/tet/tet_object.cpp
   src/render/kernels/surface/surface_renderer.cpp
+  src/render/kernels/surface/casting_renderer.cpp
   src/render/kernels/kernel_isa.cpp
   src/render/reference/reference_renderer.cpp
   src/render/reference/reference_tets.cpp

@@ -25,7 +25,8 @@ enum class RenderMode {
   kOpaque,        // tet meshes: the mesh as an opaque solid, coloured by the field
   kVolume,        // emission-absorption volume rendering with a transfer function
   kXray,          // the integral of the (windowed) field along the ray
-  kAverage        // grids: the mean of the windowed field along the ray's chord through the data
+  kAverage,       // grids: the mean of the windowed field along the ray's chord through the data
+  kCasting        // surfaces: a casting mold over the metal of a filling simulation (thesis 5.6)
 };
 
 // Which acceleration structure a grid kernel uses. kNone is the unaccelerated baseline
@@ -91,6 +92,10 @@ inline constexpr RenderModeInfo kRenderModeTable[] = {
      "the integral of the windowed field along the ray (1 - exp(-sum / unit_distance))"},
     {RenderMode::kAverage, "average", "", true, false, false, true, ValueColoring::kGrey, AccelKind::kMaxOpt,
      "window, sample_step", "grids: the mean of the windowed field along the ray's chord through the data"},
+    {RenderMode::kCasting, "casting", "", false, false, true, true, ValueColoring::kColormap, AccelKind::kAuto,
+     "color_data, color_field, metal_field, metal_iso, mold_opacity, value_regions, color_interpolation, window",
+     "surfaces: a casting mold, semi-transparent, over the metal of color_data's metal_field (where it is >= "
+     "metal_iso) coloured by its color_field, mapped onto the mold where the metal reaches it (thesis 5.6)"},
 };
 
 constexpr bool tableInEnumOrder() {

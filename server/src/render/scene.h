@@ -102,6 +102,17 @@ struct SurfaceMapOptions {
   void parse(JsonObject& j);
 };
 
+// Surfaces, mode casting (thesis 5.6): the mold over the metal of a filling simulation
+// (color_data). Keys "metal_field", "metal_iso", "mold_opacity", "value_regions".
+struct CastingOptions {
+  static constexpr int kBins = 32;  // result values discretized over the window (thesis 5.6.1)
+  std::string metalField;           // "" = color_data's first field
+  std::optional<double> metalIso;   // metal where metal_field >= this; unset: the middle of its range
+  double moldOpacity = 0.25;        // the mold's opacity where the metal does not reach it
+  uint32_t regionMask = ~0u;        // bit b: result values in bin b are shown (5.6.2)
+  void parse(JsonObject& j);
+};
+
 struct ObjectDesc {
   std::string data;       // file path or generator spec
   std::string field;      // "" = first field
@@ -131,6 +142,7 @@ struct ObjectDesc {
   VolumeOptions volume;
   TetFeatureOptions tet;
   SurfaceMapOptions surface;
+  CastingOptions casting;
 };
 
 // Camera as the scene file gives it: explicit OpenGL matrices, or a look-at set, or

@@ -138,6 +138,24 @@ void SurfaceMapOptions::parse(JsonObject& j) {
   nearest = v == "nearest";
 }
 
+void CastingOptions::parse(JsonObject& j) {
+  if (j.has("metal_field")) metalField = j.string("metal_field");
+  if (j.has("metal_iso") && j.raw("metal_iso").is_null()) metalIso.reset();
+  else if (j.has("metal_iso")) metalIso = j.number("metal_iso");
+  if (j.has("mold_opacity")) moldOpacity = j.number("mold_opacity", 0.0, 1.0);
+  if (j.has("value_regions")) {
+    if (j.raw("value_regions").is_null()) {
+      regionMask = ~0u;
+    } else {
+      regionMask = 0;
+      for (double v : j.numbers("value_regions", 0, kBins, 0, kBins - 1)) {
+        if (v != std::floor(v)) j.fail("value_regions", "bins are integers 0..31");
+        regionMask |= 1u << unsigned(v);
+      }
+    }
+  }
+}
+
 void applyObjectParams(ObjectDesc& o, JsonObject& j) {
   const auto isNull = [&](const char* key) { return j.has(key) && j.raw(key).is_null(); };
   if (j.has("field")) o.field = j.string("field");
@@ -197,6 +215,7 @@ void applyObjectParams(ObjectDesc& o, JsonObject& j) {
   o.volume.parse(j);
   o.tet.parse(j);
   o.surface.parse(j);
+  o.casting.parse(j);
 }
 
 CameraDesc parseCamera(JsonObject& j) {

@@ -48,6 +48,15 @@ std::shared_ptr<const SurfaceBvh> surfaceBvhFor(const std::shared_ptr<const TriM
 // throws rs::Error.
 void checkSurfaceObject(const TriMesh& mesh, const ObjectDesc& desc, const Volume* colorVolume = nullptr);
 
+// Mode casting (casting_renderer.cpp): the metal threshold (metal_iso, else the middle of
+// the metal field's range) and the region bin of a result value (0..31 over [lo, hi]).
+double castingMetalIso(const Volume& grid, const ObjectDesc& desc);
+int castingBin(double value, double lo, double hi);
+std::unique_ptr<ObjectRenderer> makeCastingRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
+                                                    const std::vector<Light>& lights,
+                                                    std::shared_ptr<const SurfaceBvh> bvh,
+                                                    std::shared_ptr<const Volume> grid);
+
 // The world box a surface object can draw: its bounds cut by the clip box.
 Box3d surfaceObjectBounds(const TriMesh& mesh, const ObjectDesc& desc);
 

@@ -1,0 +1,483 @@
+// Mode casting (thesis 5.6): a casting mold (the surface) over the metal of a filling
+// simulation on a rectilinear grid (color_data), in two ray casting passes per ray.
+//
+//   1. The mold: every triangle the ray meets in [t0, t1] (Embree packets, re-entered past
+//      each hit), each classified as entering or leaving the mold by its outward normal
+//      (the triangles' winding, right-handed). Entering / leaving pairs give the intervals
+//      inside the mold; a ray whose first hit leaves starts inside (a cut by the clip box
+//      or the near plane, 5.6.4), one whose last hit enters ends inside.
+//   2. The metal: in each interval the grid is walked cell by cell (3D DDA) and the first
+//      point where metal_field >= metal_iso is found exactly on the trilinear interpolant
+//      (the cubic along the ray, render/kernels/grid/iso_cubic.h); only cells holding
+//      metal whose result values fall in an active region are tested (5.6.2: results in 32
+//      bins over the window, a 32-bit mask per cell, the active mask per frame: toggling
+//      regions rebuilds nothing). The result (color_field) at the hit is the trilinear
+//      interpolant over the corners that hold metal, normalised by their weight (5.6.1),
+//      or the nearest metal corner's (color_interpolation nearest).
+//
+// Mapping (5.6.3): grid cells that a mold triangle's box overlaps are boundary cells; a
+// metal hit reached from a mold entry through boundary cells only lies at the mold wall, and
+// its result colour is shown on the mold's triangle (its normal, opaque). Otherwise the mold
+// triangles in front are drawn semi-transparent (mold_opacity, material colour) over the metal,
+// whose surface is shaded with the metal field's gradient; a pocket of air inside the metal
+// (a second entry into air) shows as such. Without metal on the ray the mold layers alone.
+//
+// Not yet: the thesis' explicit kd-tree over metal cells (cells are skipped one by one by
+// their masks), the metal surface as voxel faces with nearest interpolation (the result is
+// the nearest corner's; the surface stays trilinear), shadows.
+#include <embree3/rtcore.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "accel/surface/surface_bvh.h"
+#include "render/kernels/grid/iso_cubic.h"
+#include "render/kernels/surface/embree_packets.h"
+#include "render/kernels/surface/surface_kernels.h"
+#include "render/shading/colormap.h"
+#include "render/shading/phong.h"
+#include "util/error.h"
+
+namespace rs {
+namespace {
+
+using namespace surface;
+
+constexpr int kMaxLayers = 16;  // mold crossings kept per ray
+
+struct Crossing {
+  float t;
+  int prim;
+  float u, v;
+  bool enters;
+};
+
+class CastingRenderer final : public ObjectRenderer {
+ public:
+  CastingRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc, const std::vector<Light>& lights,
+                  std::shared_ptr<const SurfaceBvh> bvh, std::shared_ptr<const Volume> grid)
+      : mesh_(std::move(mesh)), desc_(desc), lights_(lights), bvh_(std::move(bvh)), grid_(std::move(grid)),
+        colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))) {
+    checkSurfaceObject(*mesh_, desc_, grid_.get());
+    origin_ = bvh_->origin();
+    metal_ = &grid_->fieldStep(desc_.casting.metalField, desc_.timeStep);
+    result_ = &grid_->fieldStep(desc_.tet.colorField, desc_.timeStep);
+    iso_ = castingMetalIso(*grid_, desc_);
+    const ValueRange r = result_->range();
+    lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
+    hi_ = desc_.windowHi.value_or(r.valid() ? r.max : 1.0);
+    if (!(hi_ > lo_)) hi_ = lo_ + 1.0;
+    for (int a = 0; a < 3; ++a) {
+      for (double p : grid_->planes[size_t(a)]) planes_[a].push_back(float(p - origin_[a]));
+      dims_[a] = grid_->dims[size_t(a)];
+    }
+    buildCells();
+    bounds_ = surfaceObjectBounds(*mesh_, desc_);
+    if (desc_.clipBox) {
+      clip_ = true;
+      clipLo_ = Vec3f(desc_.clipBox->lo - origin_);
+      clipHi_ = Vec3f(desc_.clipBox->hi - origin_);
+      const Box3d in = mesh_->bounds().intersect(*desc_.clipBox);
+      const Vec3d size = in.hi - in.lo;
+      empty_ = !(size.x > 0.0 && size.y > 0.0 && size.z > 0.0);
+    }
+    sameCrossing_ = float(1e-5 * mesh_->bounds().diagonal());
+  }
+
+  Box3d worldBounds() const override { return bounds_; }
+  Vec3d localOrigin() const override { return origin_; }
+  bool opaque() const override { return false; }
+  std::string describe() const override { return std::string("surface-casting/") + SurfaceBvh::kName + "+cells"; }
+
+  void renderTile(const RayGen& gen, const PixelRect& rect, TileFragments& out) const override {
+    if (empty_) return;
+    constexpr int pw = 4, ph = 2;
+    Lanes l;
+    l.n = 8;
+    int px[kMaxLanes], py[kMaxLanes];
+    float t0[kMaxLanes], t1[kMaxLanes];
+    Crossing hits[kMaxLanes][kMaxLayers];
+    int count[kMaxLanes];
+    for (int y = rect.y0; y < rect.y1; y += ph)
+      for (int x = rect.x0; x < rect.x1; x += pw) {
+        int any = 0;
+        for (int i = 0; i < l.n; ++i) {
+          px[i] = x + i % pw;
+          py[i] = y + i / pw;
+          l.valid[i] = 0;
+          count[i] = 0;
+          if (!rect.contains(px[i], py[i])) continue;
+          ++out.rays;
+          Vec3f o, d;
+          gen.ray(px[i], py[i], o, d);
+          for (int a = 0; a < 3; ++a)
+            if (std::abs(d[a]) < std::numeric_limits<float>::min()) d[a] = 0.0f;
+          float a0 = std::max(gen.tNear, 0.0f), a1 = gen.tFar;
+          if (out.tFarLimit) a1 = std::min(a1, out.tFarLimit[out.index(px[i], py[i])]);
+          if (clip_) clipToBox(o, d, a0, a1);
+          t0[i] = a0;
+          t1[i] = a1;
+          l.ox[i] = o.x, l.oy[i] = o.y, l.oz[i] = o.z;
+          l.dx[i] = d.x, l.dy[i] = d.y, l.dz[i] = d.z;
+          // The first pass runs to the camera's far plane: a ray's first crossing after t1
+          // still tells whether it is inside the mold at t1 (and so at t0).
+          l.tnear[i] = a0;
+          l.tfar[i] = gen.tFar;
+          if (a0 <= a1) l.valid[i] = -1, any = 1;
+        }
+        if (!any) continue;
+        firstPass(l, hits, count, t1);
+        for (int i = 0; i < l.n; ++i)
+          if (t0[i] <= t1[i] && rect.contains(px[i], py[i]))
+            shadeRay(Vec3f(l.ox[i], l.oy[i], l.oz[i]), Vec3f(l.dx[i], l.dy[i], l.dz[i]), t0[i], t1[i], hits[i],
+                     count[i], out.index(px[i], py[i]), out);
+      }
+  }
+
+ private:
+  // --- pass 1: the mold's crossings along each ray ---
+  void firstPass(Lanes& l, Crossing (*hits)[kMaxLayers], int* count, const float* t1) const {
+    for (int round = 0; round < kMaxLayers; ++round) {
+      int any = 0;
+      for (int i = 0; i < l.n; ++i) any |= l.valid[i];
+      if (!any) return;
+      intersect(bvh_->scene(), l);
+      for (int i = 0; i < l.n; ++i) {
+        if (!l.valid[i]) continue;
+        if (l.prim[i] < 0) {
+          l.valid[i] = 0;
+          continue;
+        }
+        const float t = l.tfar[i];
+        const bool enters = entering(size_t(l.prim[i]), Vec3f(l.dx[i], l.dy[i], l.dz[i]));
+        // A ray through an edge or vertex meets the triangles there at the same t: one crossing.
+        const bool repeat = count[i] > 0 && hits[i][count[i] - 1].enters == enters &&
+                            t - hits[i][count[i] - 1].t <= sameCrossing_;
+        if (!repeat) hits[i][count[i]++] = Crossing{t, l.prim[i], l.u[i], l.v[i], enters};
+        // Past t1 one crossing is enough (it says whether the ray is inside at t1).
+        if (t > t1[i] || count[i] == kMaxLayers) l.valid[i] = 0;
+        l.tnear[i] = t + sameCrossing_;
+        l.tfar[i] = std::numeric_limits<float>::infinity();
+      }
+    }
+  }
+
+  bool entering(size_t prim, const Vec3f& d) const {
+    const auto& v = mesh_->triangles[prim];
+    const Vec3d& a = mesh_->points[size_t(v[0])];
+    const Vec3d n = glm::cross(mesh_->points[size_t(v[1])] - a, mesh_->points[size_t(v[2])] - a);
+    return glm::dot(n, Vec3d(d)) < 0.0;
+  }
+
+  // --- pass 2 and the pixel ---
+  struct Metal {
+    bool hit = false;
+    float t = 0.0f;
+    Vec3f n{0.0f};
+    double value = 0.0;
+    bool mapped = false;
+  };
+
+  void shadeRay(const Vec3f& o, const Vec3f& d, float t0, float t1, const Crossing* hits, int n,
+                size_t pixel, TileFragments& out) const {
+    // The intervals inside the mold within [t0, t1].
+    const Vec3f toEye = -glm::normalize(d);
+    Vec4f acc(0.0f);  // premultiplied, front to back
+    float depth = kInfF;
+    double value = std::numeric_limits<double>::quiet_NaN();
+    bool inside = n > 0 && !hits[0].enters;  // the first crossing leaves: the ray starts inside
+    float start = t0;
+    int startHit = -1;  // the crossing the interval began at (-1: the cut at t0)
+    for (int k = 0; k <= n && acc.a < 0.999f; ++k) {
+      const bool past = k == n || hits[k].t > t1;
+      const float tk = past ? t1 : hits[k].t;
+      if (inside && tk > start) {
+        const Metal m = metal(o, d, start, tk, startHit >= 0);
+        if (m.hit) {
+          Vec3f c;
+          if (m.mapped) {
+            c = shadeColor(hits[startHit], toEye, valueColor(m.value));
+          } else {
+            c = shadePhong<float>(desc_.material, lights_, m.n, toEye, valueColor(m.value));
+          }
+          const float w = 1.0f - acc.a;
+          acc += Vec4f(w * c, w);
+          if (!(depth < kInfF)) depth = m.mapped ? hits[startHit].t : m.t;
+          value = m.value;
+          break;
+        }
+      }
+      if (past) break;
+      // The mold's triangle: semi-transparent.
+      const float alpha = float(desc_.casting.moldOpacity);
+      if (alpha > 0.0f) {
+        const Vec3f c = shadeColor(hits[k], toEye, Vec3f(desc_.material.color));
+        const float w = (1.0f - acc.a) * alpha;
+        acc += Vec4f(w * c, w);
+        if (!(depth < kInfF)) depth = hits[k].t;
+      }
+      inside = hits[k].enters;
+      start = hits[k].t;
+      startHit = k;
+    }
+    if (!(acc.a > 0.0f)) return;
+    out.depth[pixel] = depth;
+    for (int c = 0; c < 4; ++c) out.rgba[4 * pixel + size_t(c)] = acc[c];
+    out.value[pixel] = float(value);
+  }
+
+  Vec3f valueColor(double v) const { return Vec3f(colormap_.map((v - lo_) / (hi_ - lo_))); }
+
+  Vec3f shadeColor(const Crossing& h, const Vec3f& toEye, const Vec3f& base) const {
+    const auto& cn = bvh_->normals()[size_t(h.prim)];
+    Vec3f nrm = (1.0f - h.u - h.v) * cn[0] + h.u * cn[1] + h.v * cn[2];
+    const float len = glm::length(nrm);
+    nrm = len > 1e-6f ? nrm / len : toEye;
+    return shadePhong<float>(desc_.material, lights_, nrm, toEye, base);
+  }
+
+  // The first metal point in [a, b] (cells of active regions only) by a DDA over the grid.
+  Metal metal(const Vec3f& o, const Vec3f& d, float a, float b, bool fromMold) const {
+    Metal m;
+    // Cut to the grid's box.
+    for (int ax = 0; ax < 3; ++ax) {
+      const float lo = planes_[ax].front(), hi = planes_[ax].back();
+      if (d[ax] == 0.0f) {
+        if (o[ax] < lo || o[ax] > hi) return m;
+        continue;
+      }
+      float ta = (lo - o[ax]) / d[ax], tb = (hi - o[ax]) / d[ax];
+      if (ta > tb) std::swap(ta, tb);
+      if (ta > a) {  // the ray enters the grid after the interval starts: not from the mold wall
+        fromMold = false;
+        a = ta;
+      }
+      b = std::min(b, tb);
+    }
+    if (!(a <= b)) return m;
+    // The start cell.
+    int c[3];
+    float next[3];
+    int step[3];
+    const Vec3f p = o + a * d;
+    for (int ax = 0; ax < 3; ++ax) {
+      const auto& pl = planes_[ax];
+      int k = int(std::upper_bound(pl.begin(), pl.end(), p[ax]) - pl.begin()) - 1;
+      k = std::clamp(k, 0, int(dims_[ax]) - 2);
+      c[ax] = k;
+      step[ax] = d[ax] > 0.0f ? 1 : d[ax] < 0.0f ? -1 : 0;
+      next[ax] = step[ax] > 0 ? (pl[size_t(k) + 1] - o[ax]) / d[ax]
+                 : step[ax] < 0 ? (pl[size_t(k)] - o[ax]) / d[ax]
+                                : kInfF;
+    }
+    bool allBoundary = fromMold;
+    float tc = a;
+    for (int guard = 0; guard < 1 << 20; ++guard) {
+      const float te = std::min({next[0], next[1], next[2], b});
+      const size_t cell = cellIndex(c);
+      allBoundary = allBoundary && boundary_[cell];
+      if (cellMax_[cell] >= float(iso_) && (cellMask_[cell] & desc_.casting.regionMask)) {
+        float s;
+        if (cellHit(c, o, d, tc, te, s)) {
+          m.hit = true;
+          m.t = tc + s;
+          const Vec3f q = o + m.t * d;
+          m.value = resultAt(c, q);
+          m.mapped = allBoundary;
+          m.n = metalNormal(c, q, d, s == 0.0f && tc == a);
+          return m;
+        }
+      }
+      if (te >= b) return m;
+      const int ax = next[0] <= next[1] && next[0] <= next[2] ? 0 : next[1] <= next[2] ? 1 : 2;
+      c[ax] += step[ax];
+      if (c[ax] < 0 || c[ax] > int(dims_[ax]) - 2) return m;
+      next[ax] = step[ax] > 0 ? (planes_[ax][size_t(c[ax]) + 1] - o[ax]) / d[ax] : (planes_[ax][size_t(c[ax])] - o[ax]) / d[ax];
+      tc = te;
+    }
+    return m;
+  }
+
+  size_t cellIndex(const int* c) const {
+    return size_t(c[0]) + size_t(dims_[0] - 1) * (size_t(c[1]) + size_t(dims_[1] - 1) * size_t(c[2]));
+  }
+  size_t pointIndex(int i, int j, int k) const {
+    return size_t(i) + size_t(dims_[0]) * (size_t(j) + size_t(dims_[1]) * size_t(k));
+  }
+  void corners(const FieldData& f, const int* c, float v[8]) const {
+    for (int k = 0; k < 8; ++k)
+      v[k] = float(f.valueAt(pointIndex(c[0] + (k & 1), c[1] + ((k >> 1) & 1), c[2] + (k >> 2))));
+  }
+  Vec3f cellLocal(const int* c, const Vec3f& q) const {
+    Vec3f u;
+    for (int ax = 0; ax < 3; ++ax) {
+      const float lo = planes_[ax][size_t(c[ax])], hi = planes_[ax][size_t(c[ax]) + 1];
+      u[ax] = (q[ax] - lo) / (hi - lo);
+    }
+    return u;
+  }
+
+  // The first s in [0, te - tc] where the metal field reaches iso in cell c.
+  bool cellHit(const int* c, const Vec3f& o, const Vec3f& d, float tc, float te, float& s) const {
+    float v[8];
+    corners(*metal_, c, v);
+    const Vec3f u0 = cellLocal(c, o + tc * d);
+    Vec3f du;
+    for (int ax = 0; ax < 3; ++ax) du[ax] = d[ax] / (planes_[ax][size_t(c[ax]) + 1] - planes_[ax][size_t(c[ax])]);
+    const Cubic f = cellCubic<float>(v, u0, du, float(iso_));
+    if (f.eval(0.0f) >= 0.0f) {
+      s = 0.0f;
+      return true;
+    }
+    return firstRoot(f, te - tc, s);
+  }
+
+  // 5.6.1: the result over the corners that hold metal, normalised by their weight.
+  double resultAt(const int* c, const Vec3f& q) const {
+    float mv[8], rv[8];
+    corners(*metal_, c, mv);
+    corners(*result_, c, rv);
+    const Vec3f u = glm::clamp(cellLocal(c, q), Vec3f(0.0f), Vec3f(1.0f));
+    if (desc_.surface.nearest) {
+      // The nearest corner that holds metal.
+      float best = kInfF;
+      double out = std::numeric_limits<double>::quiet_NaN();
+      for (int k = 0; k < 8; ++k) {
+        if (!(mv[k] >= float(iso_))) continue;
+        const Vec3f e(float(k & 1), float((k >> 1) & 1), float(k >> 2));
+        const float dist = glm::dot(u - e, u - e);
+        if (dist < best) best = dist, out = rv[k];
+      }
+      return out;
+    }
+    double sum = 0.0, weight = 0.0;
+    for (int k = 0; k < 8; ++k) {
+      const double w = double((k & 1) ? u.x : 1.0f - u.x) * double(((k >> 1) & 1) ? u.y : 1.0f - u.y) *
+                       double((k >> 2) ? u.z : 1.0f - u.z);
+      if (!(mv[k] >= float(iso_)) || !std::isfinite(rv[k])) continue;
+      sum += w * rv[k];
+      weight += w;
+    }
+    return weight > 0.0 ? sum / weight : std::numeric_limits<double>::quiet_NaN();
+  }
+
+  // The metal surface's normal: minus the gradient of the trilinear metal field; at a cut
+  // (metal already at the ray's start) facing the viewer.
+  Vec3f metalNormal(const int* c, const Vec3f& q, const Vec3f& d, bool atStart) const {
+    if (atStart) return -glm::normalize(d);
+    float v[8];
+    corners(*metal_, c, v);
+    const Vec3f u = glm::clamp(cellLocal(c, q), Vec3f(0.0f), Vec3f(1.0f));
+    Vec3f g(0.0f);
+    for (int k = 0; k < 8; ++k) {
+      const float x = (k & 1) ? u.x : 1.0f - u.x, y = ((k >> 1) & 1) ? u.y : 1.0f - u.y, z = (k >> 2) ? u.z : 1.0f - u.z;
+      const float sx = (k & 1) ? 1.0f : -1.0f, sy = ((k >> 1) & 1) ? 1.0f : -1.0f, sz = (k >> 2) ? 1.0f : -1.0f;
+      g += v[k] * Vec3f(sx * y * z, x * sy * z, x * y * sz);
+    }
+    for (int ax = 0; ax < 3; ++ax) g[ax] /= planes_[ax][size_t(c[ax]) + 1] - planes_[ax][size_t(c[ax])];
+    const float len = glm::length(g);
+    return len > 0.0f ? -g / len : -glm::normalize(d);
+  }
+
+  // Per cell: the largest metal value, the mask of the result bins of its metal corners,
+  // and whether a mold triangle's box overlaps it.
+  void buildCells() {
+    const size_t cells = size_t(dims_[0] - 1) * size_t(dims_[1] - 1) * size_t(dims_[2] - 1);
+    cellMax_.assign(cells, -kInfF);
+    cellMask_.assign(cells, 0u);
+    boundary_.assign(cells, 0);
+    for (int k = 0; k + 1 < dims_[2]; ++k)
+      for (int j = 0; j + 1 < dims_[1]; ++j)
+        for (int i = 0; i + 1 < dims_[0]; ++i) {
+          const int c[3] = {i, j, k};
+          float mv[8], rv[8];
+          corners(*metal_, c, mv);
+          corners(*result_, c, rv);
+          const size_t cell = cellIndex(c);
+          for (int q = 0; q < 8; ++q) {
+            if (std::isfinite(mv[q])) cellMax_[cell] = std::max(cellMax_[cell], mv[q]);
+            if (mv[q] >= float(iso_) && std::isfinite(rv[q])) cellMask_[cell] |= 1u << castingBin(rv[q], lo_, hi_);
+          }
+        }
+    // A triangle in a grid plane (a mold face on a cell face) marks the cells on both sides:
+    // rays meet it a rounding away on either side. Boxes grow by a hundredth of a cell.
+    const double pad = 0.01 * grid_->minCellSize();
+    for (const auto& tri : mesh_->triangles) {
+      Box3d b;
+      for (int32_t v : tri) b.extend(mesh_->points[size_t(v)]);
+      b.lo -= Vec3d(pad);
+      b.hi += Vec3d(pad);
+      int r0[3], r1[3];
+      bool outside = false;
+      for (int ax = 0; ax < 3; ++ax) {
+        const auto& pl = grid_->planes[size_t(ax)];
+        r0[ax] = std::max(0, int(std::upper_bound(pl.begin(), pl.end(), b.lo[ax]) - pl.begin()) - 1);
+        r1[ax] = std::min(int(dims_[ax]) - 2, int(std::lower_bound(pl.begin(), pl.end(), b.hi[ax]) - pl.begin()) - 1);
+        if (b.hi[ax] < pl.front() || b.lo[ax] > pl.back()) outside = true;
+        r1[ax] = std::max(r1[ax], r0[ax]);
+      }
+      if (outside) continue;
+      for (int k = r0[2]; k <= r1[2]; ++k)
+        for (int j = r0[1]; j <= r1[1]; ++j)
+          for (int i = r0[0]; i <= r1[0]; ++i) {
+            const int c[3] = {i, j, k};
+            boundary_[cellIndex(c)] = 1;
+          }
+    }
+  }
+
+  void clipToBox(const Vec3f& o, const Vec3f& d, float& t0, float& t1) const {
+    for (int a = 0; a < 3; ++a) {
+      if (d[a] == 0.0f) {
+        if (o[a] < clipLo_[a] || o[a] > clipHi_[a]) t1 = -kInfF;
+        continue;
+      }
+      float ta = (clipLo_[a] - o[a]) / d[a], tb = (clipHi_[a] - o[a]) / d[a];
+      if (ta > tb) std::swap(ta, tb);
+      t0 = std::max(t0, ta);
+      t1 = std::min(t1, tb);
+    }
+  }
+
+  std::shared_ptr<const TriMesh> mesh_;
+  ObjectDesc desc_;
+  std::vector<Light> lights_;
+  std::shared_ptr<const SurfaceBvh> bvh_;
+  std::shared_ptr<const Volume> grid_;
+  ColorMap colormap_;
+  const FieldData* metal_ = nullptr;
+  const FieldData* result_ = nullptr;
+  double iso_ = 0.5, lo_ = 0.0, hi_ = 1.0;
+  std::vector<float> planes_[3];
+  int64_t dims_[3] = {0, 0, 0};
+  std::vector<float> cellMax_;
+  std::vector<uint32_t> cellMask_;
+  std::vector<uint8_t> boundary_;
+  Box3d bounds_;
+  Vec3d origin_{0.0};
+  bool clip_ = false, empty_ = false;
+  Vec3f clipLo_{0.0f}, clipHi_{0.0f};
+  float sameCrossing_ = 0.0f;
+};
+
+}  // namespace
+
+int castingBin(double value, double lo, double hi) {
+  const double x = (value - lo) / (hi - lo) * CastingOptions::kBins;
+  return std::clamp(int(std::floor(x)), 0, CastingOptions::kBins - 1);
+}
+
+double castingMetalIso(const Volume& grid, const ObjectDesc& desc) {
+  if (desc.casting.metalIso) return *desc.casting.metalIso;
+  const ValueRange r = grid.fieldStep(desc.casting.metalField, desc.timeStep).range();
+  return r.valid() ? 0.5 * (r.min + r.max) : 0.5;
+}
+
+std::unique_ptr<ObjectRenderer> makeCastingRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
+                                                    const std::vector<Light>& lights,
+                                                    std::shared_ptr<const SurfaceBvh> bvh,
+                                                    std::shared_ptr<const Volume> grid) {
+  return std::make_unique<CastingRenderer>(std::move(mesh), desc, lights, std::move(bvh), std::move(grid));
+}
+
+}  // namespace rs
