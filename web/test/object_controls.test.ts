@@ -33,10 +33,10 @@ describe('render modes', () => {
 
   it('grids get iso, semi-iso, MIP, volume and x-ray; tet meshes also opaque', () => {
     expect(modesFor('grid')).toEqual(['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray', 'average']);
-    expect([...modesFor('tetmesh')].sort()).toEqual(schemaModes.filter((m) => m !== 'average').sort());
+    expect([...modesFor('tetmesh')].sort()).toEqual(schemaModes.filter((m) => m !== 'average' && m !== 'casting').sort());
     expect(modesFor('grid')).not.toContain('opaque');
     expect(modesFor(undefined)).toEqual(kRenderModes);
-    expect(modesFor('surface')).toEqual(['opaque']);
+    expect(modesFor('surface')).toEqual(['opaque', 'casting']);
   });
 
   it('every mode offered validates in set_params (schema and client check)', () => {
@@ -51,7 +51,7 @@ describe('render modes', () => {
   });
 
   it('semi-transparent modes are those the server traces to a bound (MIP, volume, x-ray, average)', () => {
-    expect([...kSemiTransparentModes].sort()).toEqual(['average', 'mip', 'volume', 'xray']);
+    expect([...kSemiTransparentModes].sort()).toEqual(['average', 'casting', 'mip', 'volume', 'xray']);
     // Iso and semi-iso are opaque surfaces: merged by depth, no bound needed.
     for (const m of kIsoModes) expect(kSemiTransparentModes).not.toContain(m);
   });

@@ -28,17 +28,17 @@ TEST(RenderModes, NamesRoundTripAndAliasesOnlyWhenAsked) {
 }
 
 TEST(RenderModes, KindsAndTheirMessages) {
-  EXPECT_EQ(renderModeNames(), "iso, semi-iso-above, semi-iso-below, mip, opaque, volume, xray, average");
+  EXPECT_EQ(renderModeNames(), "iso, semi-iso-above, semi-iso-below, mip, opaque, volume, xray, average, casting");
   EXPECT_EQ(renderModeNames(DataKind::kGrid), "iso, semi-iso-above, semi-iso-below, mip, volume, xray, average");
   EXPECT_EQ(renderModeNames(DataKind::kTetMesh), "iso, semi-iso-above, semi-iso-below, mip, opaque, volume, xray");
-  EXPECT_EQ(renderModeNames(DataKind::kSurface), "opaque");
+  EXPECT_EQ(renderModeNames(DataKind::kSurface), "opaque, casting");
   EXPECT_NO_THROW(requireModeFor(RenderMode::kOpaque, DataKind::kTetMesh));
   EXPECT_NO_THROW(requireModeFor(RenderMode::kOpaque, DataKind::kSurface));
   try {
     requireModeFor(RenderMode::kIso, DataKind::kSurface);
     FAIL() << "surfaces took iso";
   } catch (const Error& e) {
-    EXPECT_STREQ(e.what(), "mode 'iso' is for grids and tet meshes; surfaces take opaque");
+    EXPECT_STREQ(e.what(), "mode 'iso' is for grids and tet meshes; surfaces take opaque, casting");
   }
   try {
     requireModeFor(RenderMode::kOpaque, DataKind::kGrid);

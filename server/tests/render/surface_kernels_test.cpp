@@ -275,7 +275,7 @@ TEST(SurfaceKernels, BadObjectsAreClearErrors) {
   };
   ObjectDesc o = surfaceObject();
   o.mode = RenderMode::kIso;
-  EXPECT_EQ(message(o), "mode 'iso' is for grids and tet meshes; surfaces take opaque");
+  EXPECT_EQ(message(o), "mode 'iso' is for grids and tet meshes; surfaces take opaque, casting");
   o = surfaceObject("nope");
   EXPECT_NE(message(o).find("'nope'"), std::string::npos) << message(o);
   EXPECT_NE(message(o).find("z"), std::string::npos) << message(o);
@@ -344,6 +344,138 @@ TEST(SurfaceReference, ColouredByAGridFieldAtTheHitPoints) {
   o.tet.colorField = "";
   o.timeStep = 3;
   EXPECT_THROW(makeSurfaceRenderer(sphere, o, {Light{}}, test::accelCache(), grid), Error);
+}
+
+// The casting mode's analytic case: a unit-box mold (outward triangles) over a grid whose
+// metal fills x < 0.6 except a spherical air pocket, the result field y.
+std::shared_ptr<TriMesh> boxMold(int n) {
+  auto m = std::make_shared<TriMesh>();
+  m->source = "box mold";
+  // Face of the unit box normal to axis a at side s (0 or 1), wound outwards.
+  for (int a = 0; a < 3; ++a)
+    for (int side = 0; side < 2; ++side) {
+      const int b = (a + 1) % 3, c = (a + 2) % 3;
+      const int32_t base = int32_t(m->points.size());
+      for (int j = 0; j <= n; ++j)
+        for (int i = 0; i <= n; ++i) {
+          Vec3d p;
+          p[a] = side;
+          p[b] = double(i) / n;
+          p[c] = double(j) / n;
+          m->points.push_back(p);
+        }
+      auto id = [&](int i, int j) { return base + int32_t(j * (n + 1) + i); };
+      for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i) {
+          // (b, c) is right-handed about +a: counter-clockwise seen from +a is outward at side 1.
+          if (side == 1) {
+            m->triangles.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+            m->triangles.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+          } else {
+            m->triangles.push_back({id(i, j), id(i + 1, j + 1), id(i + 1, j)});
+            m->triangles.push_back({id(i, j), id(i, j + 1), id(i + 1, j + 1)});
+          }
+        }
+    }
+  m->validate();
+  return m;
+}
+
+std::shared_ptr<Volume> castingGrid() {
+  auto v = std::make_shared<Volume>();
+  v->source = "casting grid";
+  const int n = 21;
+  const double h = 1.25 / (n - 1);
+  v->setRegularGrid({n, n, n}, Vec3d(-0.125), Vec3d(h));
+  Field metal{"fill", ScalarType::kFloat32, {FieldData::allocate(ScalarType::kFloat32, uint64_t(n) * n * n)}};
+  Field result{"temperature", ScalarType::kFloat32, {FieldData::allocate(ScalarType::kFloat32, uint64_t(n) * n * n)}};
+  auto* mv = static_cast<float*>(metal.steps[0].mutableData());
+  auto* rv = static_cast<float*>(result.steps[0].mutableData());
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        const Vec3d p = Vec3d(-0.125) + h * Vec3d(i, j, k);
+        const bool in = p.x >= 0 && p.x <= 1 && p.y >= 0 && p.y <= 1 && p.z >= 0 && p.z <= 1;
+        const bool pocket = glm::length(p - Vec3d(0.3, 0.5, 0.5)) < 0.15;
+        const size_t idx = size_t(i + n * (j + n * k));
+        mv[idx] = in && !pocket ? float(std::clamp((0.6 - p.x) / h + 0.5, 0.0, 1.0)) : 0.0f;
+        rv[idx] = float(p.y);
+      }
+  v->fields = {metal, result};
+  v->validate();
+  return v;
+}
+
+ObjectDesc castingObject() {
+  ObjectDesc o;
+  o.mode = RenderMode::kCasting;
+  o.surface.colorData = "casting grid";
+  o.casting.metalField = "fill";
+  o.casting.metalIso = 0.5;
+  o.tet.colorField = "temperature";
+  o.colormap = "coolwarm";
+  o.windowLo = 0.0;
+  o.windowHi = 1.0;
+  return o;
+}
+
+TEST(SurfaceReference, CastingMoldMetalMappingAndRegions) {
+  auto mold = boxMold(8);
+  auto grid = castingGrid();
+  // From the -z side (below), looking up at the mold's bottom face.
+  const Camera cam = Camera::lookAt(Vec3d(0.5, 0.5, -2.2), Vec3d(0.5, 0.5, 0.5), Vec3d(0, 1, 0), 40.0, 0.1, 10.0, 96, 96);
+  ObjectDesc o = castingObject();
+  SurfaceRun r = renderSurface(mold, o, cam, {Light{}}, grid);
+  EXPECT_LE(r.error.hitMismatchFrac, 1e-3) << r.error.toJson();
+  EXPECT_LE(r.error.depthErrP999, 1e-4) << r.error.toJson();
+  EXPECT_GE(r.error.psnrDb, 40.0) << r.error.toJson();
+  // Where the metal fills the box (x < 0.6) it touches the bottom wall: its result is mapped
+  // onto the mold (opaque, at the wall's depth 2.2); where it does not, the mold is drawn
+  // semi-transparent, its two walls over each other: alpha 1 - 0.75^2.
+  auto pixelOf = [&](const Vec3d& p) {
+    const Vec3d px = cam.project(p);
+    return size_t(std::floor(px.y)) * 96 + size_t(std::floor(px.x));
+  };
+  const size_t metal = pixelOf(Vec3d(0.2, 0.5, 0.0)), empty = pixelOf(Vec3d(0.85, 0.5, 0.0));
+  ASSERT_TRUE(r.fast.hit(metal) && r.fast.hit(empty));
+  EXPECT_EQ(r.fast.rgba[4 * metal + 3], 255);
+  EXPECT_NEAR(r.fast.depth[metal], 2.2, 1e-3);
+  EXPECT_NEAR(r.fast.value[metal], 0.5, 0.03);  // the result y at the hit
+  EXPECT_NEAR(r.fast.rgba[4 * empty + 3], std::lround(255 * (1 - 0.75 * 0.75)), 1);
+  EXPECT_FALSE(std::isfinite(r.fast.value[empty]));
+  // Regions: without the bins of y in [0.25, 0.75) the metal there is gone (the mold shows
+  // semi-transparent), the rest stays; nothing is rebuilt but the mask.
+  o.casting.regionMask = 0;
+  for (int b = 0; b < CastingOptions::kBins; ++b)
+    if (b < 8 || b >= 24) o.casting.regionMask |= 1u << b;
+  SurfaceRun g = renderSurface(mold, o, cam, {Light{}}, grid);
+  EXPECT_LE(g.error.hitMismatchFrac, 1e-3) << g.error.toJson();
+  EXPECT_GE(g.error.psnrDb, 40.0) << g.error.toJson();
+  if (g.error.psnrDb < 40.0) test::printFrameDifferences(g.fast, g.ref);
+  EXPECT_LT(g.fast.rgba[4 * metal + 3], 255);
+  const size_t low = pixelOf(Vec3d(0.2, 0.1, 0.0));
+  EXPECT_EQ(g.fast.rgba[4 * low + 3], 255);
+  // A cut through the air pocket (the clip box's face at z = 0.5, seen from below): the
+  // pocket is a hole in the metal's cut face, the metal around it is at the cut.
+  o = castingObject();
+  o.clipBox = Box3d{Vec3d(-1.0), Vec3d(2.0, 2.0, 0.5)};
+  const Camera top = Camera::lookAt(Vec3d(0.5, 0.5, 2.5), Vec3d(0.5, 0.5, 0.0), Vec3d(0, 1, 0), 40.0, 0.1, 10.0, 96, 96);
+  SurfaceRun c = renderSurface(mold, o, top, {Light{}}, grid);
+  EXPECT_LE(c.error.hitMismatchFrac, 1e-3) << c.error.toJson();
+  EXPECT_GE(c.error.psnrDb, 40.0) << c.error.toJson();
+  auto topPixel = [&](const Vec3d& p) {
+    const Vec3d px = top.project(p);
+    return size_t(std::floor(px.y)) * 96 + size_t(std::floor(px.x));
+  };
+  const size_t cut = topPixel(Vec3d(0.15, 0.2, 0.5)), pocket = topPixel(Vec3d(0.3, 0.5, 0.5));
+  ASSERT_TRUE(c.fast.hit(cut) && c.fast.hit(pocket));
+  EXPECT_NEAR(c.fast.depth[cut], 2.0, 1e-3);      // the metal at the cut (the ray starts inside)
+  EXPECT_GT(c.fast.depth[pocket], 2.0 + 0.05);     // through the pocket to its far side
+  // Bad keys: casting without color_data, or a metal field color_data does not have.
+  ObjectDesc bad = castingObject();
+  EXPECT_THROW(makeSurfaceRenderer(mold, bad, {Light{}}, test::accelCache()), Error);
+  bad.casting.metalField = "nope";
+  EXPECT_THROW(makeSurfaceRenderer(mold, bad, {Light{}}, test::accelCache(), grid), Error);
 }
 
 // A surface file in a scene with a grid: both drawn, merged by depth, as the reference.

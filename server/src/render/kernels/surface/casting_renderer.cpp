@@ -71,6 +71,14 @@ class CastingRenderer final : public ObjectRenderer {
       for (double p : grid_->planes[size_t(a)]) planes_[a].push_back(float(p - origin_[a]));
       dims_[a] = grid_->dims[size_t(a)];
     }
+    // The two fields of this step as float (2 x 4 bytes per grid point): the walk reads
+    // corners without the per-value type dispatch of FieldData::valueAt.
+    metalF_.resize(size_t(grid_->pointCount()));
+    resultF_.resize(size_t(grid_->pointCount()));
+    for (size_t i = 0; i < metalF_.size(); ++i) {
+      metalF_[i] = float(metal_->valueAt(i));
+      resultF_[i] = float(result_->valueAt(i));
+    }
     buildCells();
     bounds_ = surfaceObjectBounds(*mesh_, desc_);
     if (desc_.clipBox) {
@@ -304,9 +312,10 @@ class CastingRenderer final : public ObjectRenderer {
   size_t pointIndex(int i, int j, int k) const {
     return size_t(i) + size_t(dims_[0]) * (size_t(j) + size_t(dims_[1]) * size_t(k));
   }
-  void corners(const FieldData& f, const int* c, float v[8]) const {
-    for (int k = 0; k < 8; ++k)
-      v[k] = float(f.valueAt(pointIndex(c[0] + (k & 1), c[1] + ((k >> 1) & 1), c[2] + (k >> 2))));
+  void corners(const std::vector<float>& f, const int* c, float v[8]) const {
+    const size_t base = pointIndex(c[0], c[1], c[2]), dy = size_t(dims_[0]), dz = size_t(dims_[0] * dims_[1]);
+    v[0] = f[base], v[1] = f[base + 1], v[2] = f[base + dy], v[3] = f[base + dy + 1];
+    v[4] = f[base + dz], v[5] = f[base + dz + 1], v[6] = f[base + dz + dy], v[7] = f[base + dz + dy + 1];
   }
   Vec3f cellLocal(const int* c, const Vec3f& q) const {
     Vec3f u;
@@ -320,7 +329,7 @@ class CastingRenderer final : public ObjectRenderer {
   // The first s in [0, te - tc] where the metal field reaches iso in cell c.
   bool cellHit(const int* c, const Vec3f& o, const Vec3f& d, float tc, float te, float& s) const {
     float v[8];
-    corners(*metal_, c, v);
+    corners(metalF_, c, v);
     const Vec3f u0 = cellLocal(c, o + tc * d);
     Vec3f du;
     for (int ax = 0; ax < 3; ++ax) du[ax] = d[ax] / (planes_[ax][size_t(c[ax]) + 1] - planes_[ax][size_t(c[ax])]);
@@ -335,8 +344,8 @@ class CastingRenderer final : public ObjectRenderer {
   // 5.6.1: the result over the corners that hold metal, normalised by their weight.
   double resultAt(const int* c, const Vec3f& q) const {
     float mv[8], rv[8];
-    corners(*metal_, c, mv);
-    corners(*result_, c, rv);
+    corners(metalF_, c, mv);
+    corners(resultF_, c, rv);
     const Vec3f u = glm::clamp(cellLocal(c, q), Vec3f(0.0f), Vec3f(1.0f));
     if (desc_.surface.nearest) {
       // The nearest corner that holds metal.
@@ -362,11 +371,13 @@ class CastingRenderer final : public ObjectRenderer {
   }
 
   // The metal surface's normal: minus the gradient of the trilinear metal field; at a cut
-  // (metal already at the ray's start) facing the viewer.
+  // (metal already at the ray's start), or where the gradient cancels to below
+  // kCastingGradientCancel of the corners' scale (inside solid metal, at a region's cell
+  // face: float sums leave a random direction there), facing the viewer.
   Vec3f metalNormal(const int* c, const Vec3f& q, const Vec3f& d, bool atStart) const {
     if (atStart) return -glm::normalize(d);
     float v[8];
-    corners(*metal_, c, v);
+    corners(metalF_, c, v);
     const Vec3f u = glm::clamp(cellLocal(c, q), Vec3f(0.0f), Vec3f(1.0f));
     Vec3f g(0.0f);
     for (int k = 0; k < 8; ++k) {
@@ -374,9 +385,14 @@ class CastingRenderer final : public ObjectRenderer {
       const float sx = (k & 1) ? 1.0f : -1.0f, sy = ((k >> 1) & 1) ? 1.0f : -1.0f, sz = (k >> 2) ? 1.0f : -1.0f;
       g += v[k] * Vec3f(sx * y * z, x * sy * z, x * y * sz);
     }
-    for (int ax = 0; ax < 3; ++ax) g[ax] /= planes_[ax][size_t(c[ax]) + 1] - planes_[ax][size_t(c[ax])];
+    float scale = 0.0f;
+    for (int ax = 0; ax < 3; ++ax) {
+      const float edge = planes_[ax][size_t(c[ax]) + 1] - planes_[ax][size_t(c[ax])];
+      g[ax] /= edge;
+      for (int k = 0; k < 8; ++k) scale = std::max(scale, std::abs(v[k]) / edge);
+    }
     const float len = glm::length(g);
-    return len > 0.0f ? -g / len : -glm::normalize(d);
+    return len > float(kCastingGradientCancel) * scale ? -g / len : -glm::normalize(d);
   }
 
   // Per cell: the largest metal value, the mask of the result bins of its metal corners,
@@ -391,8 +407,8 @@ class CastingRenderer final : public ObjectRenderer {
         for (int i = 0; i + 1 < dims_[0]; ++i) {
           const int c[3] = {i, j, k};
           float mv[8], rv[8];
-          corners(*metal_, c, mv);
-          corners(*result_, c, rv);
+          corners(metalF_, c, mv);
+          corners(resultF_, c, rv);
           const size_t cell = cellIndex(c);
           for (int q = 0; q < 8; ++q) {
             if (std::isfinite(mv[q])) cellMax_[cell] = std::max(cellMax_[cell], mv[q]);
@@ -450,6 +466,7 @@ class CastingRenderer final : public ObjectRenderer {
   double iso_ = 0.5, lo_ = 0.0, hi_ = 1.0;
   std::vector<float> planes_[3];
   int64_t dims_[3] = {0, 0, 0};
+  std::vector<float> metalF_, resultF_;
   std::vector<float> cellMax_;
   std::vector<uint32_t> cellMask_;
   std::vector<uint8_t> boundary_;

@@ -51,6 +51,8 @@ void checkSurfaceObject(const TriMesh& mesh, const ObjectDesc& desc, const Volum
 // Mode casting (casting_renderer.cpp): the metal threshold (metal_iso, else the middle of
 // the metal field's range) and the region bin of a result value (0..31 over [lo, hi]).
 double castingMetalIso(const Volume& grid, const ObjectDesc& desc);
+// A metal gradient below this fraction of max |corner| / cell edge is no gradient.
+inline constexpr double kCastingGradientCancel = 1e-4;
 int castingBin(double value, double lo, double hi);
 std::unique_ptr<ObjectRenderer> makeCastingRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
                                                     const std::vector<Light>& lights,
