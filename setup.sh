@@ -80,7 +80,7 @@ build_fuzz() {
 if [ "$what" = fuzz ]; then
   build_fuzz
   seconds=${2:-600}
-  for name in message nifti vtk raw; do
+  for name in message nifti vtk raw surface; do
     tests/fuzz/run_fuzz.sh "build-fuzz/bin/fuzz_$name" "$name" build-fuzz/fuzz-work -max_total_time="$seconds" "${@:3}"
   done
   exit 0
@@ -88,6 +88,12 @@ fi
 
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j "$jobs"
+
+# The casting demo (configs/scenes/casting.json): a gmsh mold and a synthetic filling
+# simulation beside the scene, made once (about 10 s).
+if [ ! -f configs/scenes/casting/sim.raw.json ]; then
+  /usr/bin/python3 tests/data/make_casting.py configs/scenes/casting
+fi
 
 # The browser client (web/ -> web/dist, served by the server): locked npm packages.
 if [ ! -d web/node_modules ] || [ web/package-lock.json -nt web/node_modules/.package-lock.json ]; then

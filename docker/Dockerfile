@@ -14,6 +14,8 @@ WORKDIR /src
 COPY . .
 RUN cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF && \
     cmake --build build --target raystream
+# The casting demo beside its scene (configs/scenes/casting.json).
+RUN /usr/bin/python3 tests/data/make_casting.py configs/scenes/casting
 # The browser client (Vite 6 runs on Debian's Node.js 18).
 RUN cd web && rm -rf node_modules dist && npm ci --no-audit --no-fund && npm run build
 
@@ -27,7 +29,7 @@ RUN apt-get update && \
       xargs apt-get install -y && \
     rm -rf /var/lib/apt/lists/*
 COPY --from=build /src/build/bin/raystream /usr/local/bin/raystream
-COPY configs /opt/raystream/configs
+COPY --from=build /src/configs /opt/raystream/configs
 # The license and the third-party notices travel with the binaries (THIRD_PARTY.md).
 COPY LICENSE THIRD_PARTY.md CHANGELOG.md /opt/raystream/
 COPY --from=build /src/web/dist /opt/raystream/web/dist

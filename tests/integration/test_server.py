@@ -1207,6 +1207,69 @@ class SurfaceScenes(unittest.TestCase):
         self.assertGreater(int(np.isfinite(first.depth).sum()), 2000)
         self.assertGreater(float(np.abs(first.image().astype(int) - bone.image().astype(int)).mean()), 1.0)
 
+    def test_casting_scene_beside_its_data_plays_and_toggles_regions(self):
+        """configs/scenes/casting.json with the casting demo beside it (tests/data/make_casting.py,
+        coarse): listed, opened, each time step shows more metal, regions toggle in the next
+        frame, and the protocol's play plays the simulation's steps."""
+        with tempfile.TemporaryDirectory(prefix="raystream-casting-") as tmp:
+            scenes, root = os.path.join(tmp, "scenes"), os.path.join(tmp, "data")
+            os.makedirs(scenes)
+            os.makedirs(root)
+            subprocess.run(["/usr/bin/python3", os.path.join(ROOT, "tests", "data", "make_casting.py"),
+                            os.path.join(scenes, "casting"), "--size", "2.5", "--cell", "3", "--steps", "4"],
+                           check=True, capture_output=True)
+            with open(os.path.join(ROOT, "configs", "scenes", "casting.json")) as f:
+                scene = json.load(f)
+            scene["objects"][0]["time"] = 0
+            with open(os.path.join(scenes, "casting.json"), "w") as f:
+                json.dump(scene, f)
+            server = RunningServer({"data_root": root, "scenes_dir": scenes})
+            size = (96, 96)
+            try:
+                async def go():
+                    async with RaystreamClient(server.url) as c:
+                        welcome = await c.hello()
+                        await c.send({"type": "set_stream", "color": "png"})
+                        await c.recv_json({"stream"})
+                        opened = await c.open("casting", size)
+                        cam = opened["camera"]
+                        steps = [await c.render(cam["modelview"], cam["projection"], size)]
+                        for k in range(1, 4):
+                            await c.send({"type": "set_params", "time": k})
+                            await c.recv_json({"params"})
+                            steps.append(await c.read_frame())
+                        await c.send({"type": "set_params", "value_regions": []})
+                        await c.recv_json({"params"})
+                        none = await c.read_frame()
+                        await c.send({"type": "set_params", "value_regions": None, "time": 0})
+                        await c.recv_json({"params"})
+                        await c.read_frame()
+                        await c.send({"type": "play", "rate": 40, "loop": False, "skip": False})
+                        started = await c.recv_json({"playing"})
+                        played = []
+                        while True:
+                            m = await c.recv_json({"frame", "playing"})
+                            if m["type"] == "playing":
+                                break
+                            played.append((await c.read_frame(header=m)).header["time"][0])
+                        return welcome, opened, steps, none, started, played
+                welcome, opened, steps, none, started, played = run(go())
+            finally:
+                code, _ = server.stop()
+            self.assertEqual(code, 0)
+        self.assertIn("casting", welcome["scenes"])
+        obj = opened["objects"][0]
+        self.assertEqual((obj["kind"], obj["mode"], obj["time_steps"]), ("surface", "casting", 4))
+        self.assertNotIn(tmp, json.dumps(opened))  # no absolute paths of the server's machine
+        # Opaque pixels: metal (mapped onto the mold or seen through it); the rest is mold only.
+        metal = [int((f.rgba[..., 3] == 255).sum()) for f in steps]
+        self.assertEqual(metal, sorted(metal), metal)
+        self.assertGreater(metal[-1], metal[0] + 200, metal)
+        self.assertGreater(int((steps[-1].rgba[..., 3] > 0).sum()), 1000)
+        self.assertEqual(int((none.rgba[..., 3] == 255).sum()), 0)  # no region shown: no metal
+        self.assertEqual(started["steps"], 4)
+        self.assertEqual(played, [0, 1, 2, 3])  # from the step shown on
+
 
 if __name__ == "__main__":
     unittest.main()

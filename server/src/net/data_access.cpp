@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <optional>
 
 #include "data/generators/generators.h"
 #include "render/scene_json.h"
@@ -144,7 +145,29 @@ SceneDesc DataAccess::scene(const std::string& name, const TokenGrant* grant) co
   }
   // A grant of "scene:NAME" covers the scene's data; otherwise each source must be granted.
   const bool sceneGranted = grant && allowed("scene:" + name, grant);
+  // Relative sources that are not in the data root may lie beside the scene file, inside the
+  // scenes folder (operator configuration, trusted like the data root: the generated casting
+  // demo, configs/scenes/casting/); confined to that folder, and covered by the scene's grant.
+  std::error_code scenesEc;
+  const fs::path scenesRoot = fs::canonical(scenesDir_, scenesEc);
+  const auto besideScene = [&](const std::string& data) -> std::optional<std::string> {
+    if (scenesEc || isGeneratorSpec(data) || fs::path(data).is_absolute()) return std::nullopt;
+    for (const auto& part : fs::path(data))
+      if (part == "..") return std::nullopt;
+    if (fs::exists(fs::path(root_) / data, ec)) return std::nullopt;  // the data root's comes first
+    const fs::path full = fs::weakly_canonical(scenesRoot / data, ec);
+    if (ec || full.string().rfind(scenesRoot.string() + "/", 0) != 0 || !fs::is_regular_file(full, ec))
+      return std::nullopt;
+    return full.string();
+  };
   const auto confine = [&](std::string& data, const std::string& field) {
+    if (auto beside = besideScene(data)) {
+      if (grant && !sceneGranted)
+        throw ProtocolError("forbidden", field + ": '" + data + "' lies beside the scene; this token needs scene:" + name,
+                            field);
+      data = *beside;
+      return;
+    }
     if (fs::path(data).is_absolute()) {
       const std::string canon = fs::weakly_canonical(data, ec).string();
       if (canon.rfind(root_ + "/", 0) != 0) throw ProtocolError("forbidden", field + ": outside the data root");

@@ -6,11 +6,25 @@
 #include "net/session.h"
 #include "render/kernels/grid/grid_factory.h"
 #include "render/kernels/grid/grid_object.h"
+#include "render/kernels/surface/surface_kernels.h"
 #include "util/format.h"
 
 namespace rs {
 
 using nlohmann::json;
+
+std::shared_ptr<const Volume> Session::timeVolume(size_t object) const {
+  const DataSet& d = scene_->data[object];
+  if (d.volume) return d.volume;
+  return d.surface ? scene_->colorData[object] : nullptr;
+}
+
+std::unique_ptr<ObjectRenderer> Session::makeStepRenderer(size_t object, const ObjectDesc& desc) const {
+  const DataSet& d = scene_->data[object];
+  if (d.surface)
+    return makeSurfaceRenderer(d.surface, desc, scene_->desc.lights, ctx_.accel, scene_->colorData[object]);
+  return makeGridRenderer(d.volume, desc, scene_->desc.lights, ctx_.accel, scene_->labelData[object]);
+}
 
 void Session::buildStepRenderers() {
   const size_t o = size_t(stepObject_);
@@ -21,12 +35,11 @@ void Session::buildStepRenderers() {
     first = play_->first;
     last = play_->last;
   }
-  const std::shared_ptr<const Volume>& volume = scene_->data[o].volume;
-  std::vector<std::unique_ptr<ObjectRenderer>> renderers(size_t(volume->timeSteps()));
+  std::vector<std::unique_ptr<ObjectRenderer>> renderers(size_t(timeVolume(o)->timeSteps()));
   for (int k = first; k <= last; ++k) {
     ObjectDesc d = scene_->desc.objects[o];
     d.timeStep = k;
-    renderers[size_t(k)] = makeGridRenderer(volume, d, scene_->desc.lights, ctx_.accel, scene_->labelData[o]);
+    renderers[size_t(k)] = makeStepRenderer(o, d);
   }
   stepRenderers_ = std::move(renderers);
 }
@@ -43,11 +56,10 @@ void Session::stopPlayback(bool notify) {
   variantRenderers_.clear();  // they were made for the step before the playback
   // The scene's own renderer shows the step the playback stopped at (trees are cached).
   const ObjectDesc& d = scene_->desc.objects[size_t(object)];
-  scene_->renderers[size_t(object)] = makeGridRenderer(scene_->data[size_t(object)].volume, d, scene_->desc.lights,
-                                                       ctx_.accel, scene_->labelData[size_t(object)]);
+  scene_->renderers[size_t(object)] = makeStepRenderer(size_t(object), d);
   if (notify)
     sendJson({{"type", "playing"}, {"object", object}, {"playing", false}, {"step", d.timeStep},
-              {"steps", scene_->data[size_t(object)].volume->timeSteps()}});
+              {"steps", timeVolume(size_t(object))->timeSteps()}});
 }
 
 void Session::startPlayback(const PlayRequest& r) {
@@ -57,9 +69,11 @@ void Session::startPlayback(const PlayRequest& r) {
   if (r.object >= int(scene_->data.size()))
     return fail("invalid_field", "object: the scene has " + std::to_string(scene_->data.size()) + " objects", "object");
   const DataSet& data = scene_->data[size_t(r.object)];
-  if (!data.volume || data.volume->timeSteps() < 2)
+  const std::shared_ptr<const Volume> volume = timeVolume(size_t(r.object));
+  if (!volume || volume->timeSteps() < 2)
     return fail("invalid_params",
-                "object " + std::to_string(r.object) + " has no time steps to play (a grid with time steps is needed)",
+                "object " + std::to_string(r.object) +
+                    " has no time steps to play (a grid with time steps is needed, or a surface's color_data with them)",
                 "object");
   if (r.rate == 0.0) {
     if (stepObject_ >= 0) {
@@ -67,18 +81,21 @@ void Session::startPlayback(const PlayRequest& r) {
     } else {
       const ObjectDesc& d = scene_->desc.objects[size_t(r.object)];
       sendJson({{"type", "playing"}, {"object", r.object}, {"playing", false}, {"step", d.timeStep},
-                {"steps", data.volume->timeSteps()}});
+                {"steps", volume->timeSteps()}});
     }
     return;
   }
-  const int steps = data.volume->timeSteps();
+  const int steps = volume->timeSteps();
   const int first = r.from.value_or(0), last = r.to.value_or(steps - 1);
   if (first >= steps) return fail("invalid_field", "from: the object has " + std::to_string(steps) + " time steps", "from");
   if (last >= steps) return fail("invalid_field", "to: the object has " + std::to_string(steps) + " time steps", "to");
   stopPlayback(false);
   ObjectDesc& desc = scene_->desc.objects[size_t(r.object)];
   // One tree per time step (thesis 3.14), built before the first frame.
-  const uint64_t perStep = gridTreeBytesEstimate(*data.volume, desc);
+  // Surfaces keep per step the casting mode's float copies and cell masks (about 8 bytes per
+  // point and 9 per cell); the BVH is shared by every step.
+  const uint64_t perStep = data.volume ? gridTreeBytesEstimate(*data.volume, desc)
+                                       : uint64_t(volume->pointCount()) * 8 + uint64_t(volume->cellCount()) * 9;
   const uint64_t needed = perStep * uint64_t(last - first);
   const uint64_t used = ctx_.data.bytes() + ctx_.accel.bytes();
   if (used + needed > ctx_.memoryBudget)
@@ -117,12 +134,13 @@ void Session::startPlayback(const PlayRequest& r) {
   sendJson({{"type", "progress"}, {"stage", "build"}, {"fraction", 1.0}, {"elapsed_ms", ms},
             {"message", std::to_string(ctx_.accel.entries().size() - before) + " structures built"}});
   // Memory per step: the step's field and the trees its renderer uses.
-  const FieldData& f = data.volume->fieldStep(desc.field, p.startStep);
+  const FieldData& f = data.volume ? data.volume->fieldStep(desc.field, p.startStep)
+                                   : volume->fieldStep(desc.tet.colorField, p.startStep);
   uint64_t accelPerStep = 0;
   {
     // Cache names end in "'<source>' field '<field>' step <k>" (render/kernels/grid/grid_factory.cpp).
     const std::string needle =
-        "'" + data.volume->source + "' field '" + desc.field + "' step " + std::to_string(p.startStep);
+        "'" + volume->source + "' field '" + desc.field + "' step " + std::to_string(p.startStep);
     for (const AccelInfo& a : ctx_.accel.entries())
       if (a.name.size() >= needle.size() && a.name.compare(a.name.size() - needle.size(), needle.size(), needle) == 0)
         accelPerStep += a.bytes;

@@ -15,10 +15,10 @@ using nlohmann::json;
 json Session::openedMessage(int width, int height) const {
   const Camera cam = resolveCamera(scene_->desc.camera, scene_->bounds, width, height);
   json objects = json::array();
-  // Paths as the client named them: relative to the data root.
+  // Paths as the client named them: relative to the data root ("<scenes>/..." beside a scene).
   const auto shown = [&](std::string path) {
-    if (path.rfind(ctx_.access.root() + "/", 0) == 0) path = path.substr(ctx_.access.root().size() + 1);
-    return path;
+    if (path.rfind(ctx_.access.root() + "/", 0) == 0) return path.substr(ctx_.access.root().size() + 1);
+    return ctx_.access.hidePaths(path);
   };
   for (size_t i = 0; i < scene_->data.size(); ++i) {
     const DataSet& d = scene_->data[i];
@@ -46,6 +46,7 @@ json Session::openedMessage(int width, int height) const {
       obj["accel"] = "embree-bvh";
       if (const auto& cv = scene_->colorData[i]) {
         obj["color_data"] = shown(cv->source);
+        obj["time_steps"] = cv->timeSteps();
         const FieldData& f = cv->fieldStep(o.tet.colorField, o.timeStep);
         obj["range"] = {f.range().min, f.range().max};
       }
