@@ -30,6 +30,7 @@
 #include "render/kernels/tet/tet_kernels.h"
 #include "render/metrics.h"
 #include "render/reference/reference_renderer.h"
+#include "render/reference/reference_surface.h"
 #include "render/reference/reference_tets.h"
 #include "render/scene_builder.h"
 #include "render/scene_json.h"
@@ -316,12 +317,33 @@ std::vector<Light> benchLights(bool shadows) {
 int benchSurface(const ArgParser& args, int argc, char** argv, const std::shared_ptr<const TriMesh>& mesh,
                  const ObjectDesc& object, int width, int height, int frames, int usedThreads,
                  const OrbitSettings& how) {
-  checkSurfaceObject(*mesh, object);
+  std::shared_ptr<const Volume> colorVolume;
+  if (!object.surface.colorData.empty()) {
+    colorVolume = openData(object.surface.colorData).volume;
+    if (!colorVolume) throw errorf("raystream bench: --color-data '", object.surface.colorData, "' is not a grid");
+  }
+  checkSurfaceObject(*mesh, object, colorVolume.get());
   const std::vector<Light> lights = benchLights(object.shadows);
   const auto buildStart = std::chrono::steady_clock::now();
   auto bvh = std::make_shared<const SurfaceBvh>(SurfaceBvh::build(*mesh, mesh->bounds().lo));
   const double buildS = std::chrono::duration<double>(std::chrono::steady_clock::now() - buildStart).count();
-  auto renderer = makeSurfaceRenderer(mesh, object, lights, bvh);
+  auto renderer = makeSurfaceRenderer(mesh, object, lights, bvh, colorVolume);
+  // --play: color_data's next time step every frame, a renderer per step (casting: the cell
+  // masks and float fields of each step; the BVH is shared).
+  const bool play = args.has("play");
+  if (play && (!colorVolume || colorVolume->timeSteps() < 2))
+    throw Error("raystream bench: --play needs --color-data with time steps");
+  std::vector<std::unique_ptr<ObjectRenderer>> stepRenderers;
+  double stepBuildS = 0.0;
+  if (play) {
+    const auto t = std::chrono::steady_clock::now();
+    for (int k = 0; k < colorVolume->timeSteps(); ++k) {
+      ObjectDesc o = object;
+      o.timeStep = k;
+      stepRenderers.push_back(makeSurfaceRenderer(mesh, o, lights, bvh, colorVolume));
+    }
+    stepBuildS = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  }
 
   CameraDesc base;
   base.viewDirection = Vec3d(0, 0, 1);
@@ -332,10 +354,25 @@ int benchSurface(const ArgParser& args, int argc, char** argv, const std::shared
   const int refFrames = args.has("reference") ? std::min(frames, args.getInt("reference-frames", 5, 1, 100000)) : 0;
   std::vector<int> compare;
   for (int i = 0; i < refFrames; ++i) compare.push_back(int(int64_t(i) * frames / refFrames));
-  const OrbitRun run = runOrbit({renderer.get()}, cameras, bounds, width, height, compare, how);
+  OrbitRun run;
+  if (play) {
+    std::vector<std::vector<const ObjectRenderer*>> perStep;
+    for (const auto& r : stepRenderers) perStep.push_back({r.get()});
+    run = runOrbit(perStep, object.timeStep, cameras, bounds, width, height, compare, how);
+  } else {
+    run = runOrbit({renderer.get()}, cameras, bounds, width, height, compare, how);
+  }
 
   nlohmann::json out;
   out["data"] = mesh->source;
+  if (colorVolume) {
+    out["color_data"] = colorVolume->source;
+    out["time_steps"] = colorVolume->timeSteps();
+  }
+  if (play) {
+    out["play"] = true;
+    out["step_renderers_s"] = stepBuildS;
+  }
   out["kind"] = "surface";
   out["triangles"] = mesh->triangleCount();
   out["points"] = mesh->points.size();
@@ -371,10 +408,14 @@ int benchSurface(const ArgParser& args, int argc, char** argv, const std::shared
   const double diagonal = std::max(1e-300, mesh->bounds().diagonal());
   out["depth_unit"] = "scene diagonal";
   if (refFrames > 0) {
+    if (play) throw Error("raystream bench: --reference compares one time step; leave out --play");
     const ReferenceCache refCache = ReferenceCache::make(args.get("reference-cache"), argc, argv);
-    auto ref = makeReferenceObject(DataSet{nullptr, nullptr, mesh}, object, lights);
+    auto ref = makeReferenceSurface(mesh, object, lights, colorVolume);
     double valueRange = 1.0;
-    if (!mesh->fields.empty()) {
+    if (colorVolume) {
+      const ValueRange r = colorVolume->fieldStep(object.tet.colorField, object.timeStep).range();
+      if (r.valid() && r.max > r.min) valueRange = r.max - r.min;
+    } else if (!mesh->fields.empty()) {
       const ValueRange r = mesh->field(object.field).range();
       if (r.valid() && r.max > r.min) valueRange = r.max - r.min;
     }
@@ -451,7 +492,15 @@ int runBench(int argc, char** argv) {
   args.option("step", "H", "grids, volume / x-ray: sample spacing in smallest cell edges (default 0.5)");
   args.flag("preintegrated", "grids, volume mode: pre-integrated segments between samples (scene key "
                              "\"integration\": \"preintegrated\") instead of the sampled midpoint rule");
-  args.option("color-field", "NAME", "tets: colour surfaces by this field");
+  args.option("color-field", "NAME", "tets: colour surfaces by this field; surfaces: the field of --color-data");
+  args.option("color-data", "FILE|gen:...", "surfaces: colour by this grid's --color-field at the hit (mode opaque), or "
+                                            "the filling simulation of mode casting");
+  args.option("color-interpolation", "linear|nearest", "surfaces with --color-data: trilinear (default) or nearest");
+  args.option("metal-field", "NAME", "mode casting: the field of --color-data where the metal is (default: the first)");
+  args.option("metal-iso", "V", "mode casting: metal where --metal-field >= V (default: the middle of its range)");
+  args.option("mold-opacity", "A", "mode casting: the mold's opacity (default 0.25)");
+  args.option("value-regions", "B,B,...", "mode casting: the result bins shown (0..31 over the window; default all)");
+  args.option("window", "LO,HI", "colour window (default: the field's range)");
   args.option("iso-lines", "N", "tets: iso lines of the coloured field at N steps");
   args.flag("mesh-edges", "tets: draw the tet edges on surfaces");
   args.flag("deform", "tets: then twist the mesh (a quarter turn and a bend), update the tree in O(n) and "
@@ -508,6 +557,41 @@ int runBench(int argc, char** argv) {
   object.tet.colorField = args.get("color-field");
   object.tet.isoLines = args.getInt("iso-lines", 0, 0, 1000);
   object.tet.meshEdges = args.has("mesh-edges");
+  object.surface.colorData = args.get("color-data");
+  if (args.has("color-interpolation")) {
+    const std::string ci = args.get("color-interpolation");
+    if (ci != "linear" && ci != "nearest")
+      throw errorf("raystream bench: --color-interpolation '", ci, "' is not one of linear, nearest");
+    object.surface.nearest = ci == "nearest";
+  }
+  object.casting.metalField = args.get("metal-field");
+  if (args.has("metal-iso")) object.casting.metalIso = parseNumber(args, "metal-iso");
+  if (args.has("mold-opacity")) {
+    object.casting.moldOpacity = parseNumber(args, "mold-opacity");
+    if (!(object.casting.moldOpacity >= 0.0 && object.casting.moldOpacity <= 1.0))
+      throw Error("raystream bench: --mold-opacity must be in [0, 1]");
+  }
+  if (args.has("value-regions")) {
+    object.casting.regionMask = 0;
+    for (int64_t b : args.getIntList("value-regions", "", 0, CastingOptions::kBins - 1))
+      object.casting.regionMask |= 1u << unsigned(b);
+  }
+  if (args.has("window")) {
+    const std::string w = args.get("window");
+    const size_t comma = w.find(',');
+    double lo = 0, hi = 0;
+    size_t u1 = 0, u2 = 0;
+    try {
+      lo = std::stod(w.substr(0, comma), &u1);
+      hi = std::stod(w.substr(comma == std::string::npos ? w.size() : comma + 1), &u2);
+    } catch (...) {
+      u1 = 0;
+    }
+    if (comma == std::string::npos || u1 != comma || u2 != w.size() - comma - 1 || !(hi > lo))
+      throw errorf("raystream bench: --window '", w, "' is not LO,HI with LO < HI");
+    object.windowLo = lo;
+    object.windowHi = hi;
+  }
   if (args.has("tf")) {
     const std::string tf = args.get("tf");
     nlohmann::json j;
@@ -538,11 +622,13 @@ int runBench(int argc, char** argv) {
     throw errorf("raystream bench: --", e.what());
   }
   if (surface) {
-    for (const char* o : {"deform", "play", "step", "label-data", "pyramid-level", "upsample", "labels", "color-field",
-                          "iso-lines", "mesh-edges"})
+    for (const char* o : {"deform", "step", "label-data", "pyramid-level", "upsample", "labels", "iso-lines",
+                          "mesh-edges"})
       if (args.has(o)) throw errorf("raystream bench: --", o, " is not for surfaces");
     return benchSurface(args, argc, argv, data.surface, object, width, height, frames, usedThreads, how);
   }
+  for (const char* o : {"color-data", "color-interpolation", "metal-field", "metal-iso", "mold-opacity", "value-regions"})
+    if (args.has(o)) throw errorf("raystream bench: --", o, " is for triangle surfaces");
   if (!mesh && (args.has("deform") || !object.tet.colorField.empty() || object.tet.isoLines || object.tet.meshEdges))
     throw Error("raystream bench: --deform, --color-field, --iso-lines and --mesh-edges are for tet meshes");
   if (args.has("step")) {

@@ -18,7 +18,7 @@ TEST(RenderModes, NamesRoundTripAndAliasesOnlyWhenAsked) {
   for (const RenderModeInfo& m : renderModes()) {
     EXPECT_EQ(parseRenderMode(m.name), m.mode) << m.name;
     EXPECT_STREQ(renderModeName(m.mode), m.name);
-    EXPECT_TRUE(m.grids || m.tets) << m.name << " takes no data kind";
+    EXPECT_TRUE(m.grids || m.tets || m.surfaces) << m.name << " takes no data kind";
     EXPECT_GT(std::string(m.summary).size(), 10u) << m.name;
   }
   EXPECT_EQ(parseRenderMode("dvr", /*allowAlias=*/true), RenderMode::kVolume);

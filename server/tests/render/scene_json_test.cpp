@@ -58,6 +58,22 @@ TEST(SceneJson, ErrorsNameTheField) {
                 .find("must be <= max"),
             std::string::npos);
   EXPECT_NE(err(R"([1, 2])").find("expected a JSON object"), std::string::npos);
+  // Surface and casting keys (issue 18).
+  EXPECT_NE(err(R"({"objects": [{"data": "m.stl", "color_interpolation": "cubic"}]})")
+                .find("objects[0].color_interpolation: 'cubic' is not one of linear, nearest"),
+            std::string::npos);
+  EXPECT_NE(err(R"({"objects": [{"data": "m.stl", "color_data": ""}]})").find("objects[0].color_data: must name"),
+            std::string::npos);
+  EXPECT_NE(err(R"({"objects": [{"data": "m.stl", "mode": "casting", "mold_opacity": 1.5}]})").find("mold_opacity"),
+            std::string::npos);
+  EXPECT_NE(err(R"({"objects": [{"data": "m.stl", "mode": "casting", "value_regions": [3, 32]}]})")
+                .find("value_regions"),
+            std::string::npos);
+  EXPECT_NE(err(R"({"objects": [{"data": "m.stl", "mode": "casting", "value_regions": [1.5]}]})")
+                .find("value_regions: bins are integers 0..31"),
+            std::string::npos);
+  EXPECT_NE(err(R"({"objects": [{"data": "m.stl", "mode": "casting", "metal_iso": "x"}]})").find("metal_iso"),
+            std::string::npos);
 }
 
 TEST(SceneJson, BadFilesAreReported) {
