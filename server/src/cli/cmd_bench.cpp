@@ -298,6 +298,24 @@ std::vector<Vec3d> twisted(const std::vector<Vec3d>& points, const Box3d& box) {
   return out;
 }
 
+// The thesis protocol's cameras (3.15): on +z one diagonal away, 45 degrees, orbiting once
+// about (1, 1, 0) over the frames.
+std::vector<CameraDesc> protocolCameras(int frames) {
+  CameraDesc base;
+  base.viewDirection = Vec3d(0, 0, 1);
+  base.up = Vec3d(0, 1, 0);
+  base.fovYDeg = 45.0;
+  return orbitCameras(base, Vec3d(1, 1, 0), frames);
+}
+
+// With --reference: the frames compared, --reference-frames of them evenly spread.
+std::vector<int> comparedFrames(const ArgParser& args, int frames) {
+  const int n = args.has("reference") ? std::min(frames, args.getInt("reference-frames", 5, 1, 100000)) : 0;
+  std::vector<int> compare;
+  for (int i = 0; i < n; ++i) compare.push_back(int(int64_t(i) * frames / n));
+  return compare;
+}
+
 // The benchmark's lights: a headlight, and with shadows a directional light from the upper left.
 std::vector<Light> benchLights(bool shadows) {
   std::vector<Light> lights{Light{}};
@@ -345,15 +363,10 @@ int benchSurface(const ArgParser& args, int argc, char** argv, const std::shared
     stepBuildS = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
   }
 
-  CameraDesc base;
-  base.viewDirection = Vec3d(0, 0, 1);
-  base.up = Vec3d(0, 1, 0);
-  base.fovYDeg = 45.0;
-  const std::vector<CameraDesc> cameras = orbitCameras(base, Vec3d(1, 1, 0), frames);
+  const std::vector<CameraDesc> cameras = protocolCameras(frames);
   const Box3d bounds = renderer->worldBounds();
-  const int refFrames = args.has("reference") ? std::min(frames, args.getInt("reference-frames", 5, 1, 100000)) : 0;
-  std::vector<int> compare;
-  for (int i = 0; i < refFrames; ++i) compare.push_back(int(int64_t(i) * frames / refFrames));
+  const std::vector<int> compare = comparedFrames(args, frames);
+  const int refFrames = int(compare.size());
   OrbitRun run;
   if (play) {
     std::vector<std::vector<const ObjectRenderer*>> perStep;
@@ -692,15 +705,10 @@ int runBench(int argc, char** argv) {
   const std::vector<const ObjectRenderer*> objects{renderer.get()};
 
   // The protocol's cameras.
-  CameraDesc base;
-  base.viewDirection = Vec3d(0, 0, 1);
-  base.up = Vec3d(0, 1, 0);
-  base.fovYDeg = 45.0;
-  const std::vector<CameraDesc> cameras = orbitCameras(base, Vec3d(1, 1, 0), frames);
+  const std::vector<CameraDesc> cameras = protocolCameras(frames);
   const Box3d bounds = renderer->worldBounds();
-  const int refFrames = args.has("reference") ? std::min(frames, args.getInt("reference-frames", 5, 1, 100000)) : 0;
-  std::vector<int> compare;
-  for (int i = 0; i < refFrames; ++i) compare.push_back(int(int64_t(i) * frames / refFrames));
+  const std::vector<int> compare = comparedFrames(args, frames);
+  const int refFrames = int(compare.size());
   OrbitRun run;
   if (play) {
     std::vector<std::vector<const ObjectRenderer*>> perStep;

@@ -196,15 +196,11 @@ class RefSurface final : public ReferenceObject {
     if (colorVolume_) {
       colorStep_ = &colorVolume_->fieldStep(desc_.tet.colorField, desc_.timeStep);
       const ValueRange r = colorStep_->range();
-      lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
-      hi_ = desc_.windowHi.value_or(r.valid() ? r.max : 1.0);
-      if (!(hi_ > lo_)) hi_ = lo_ + 1.0;
+      colorWindow(desc_, r, lo_, hi_);
     } else if (!mesh_->fields.empty()) {
       field_ = &mesh_->field(desc_.field);
       const ValueRange r = field_->range();
-      lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
-      hi_ = desc_.windowHi.value_or(r.valid() ? r.max : 1.0);
-      if (!(hi_ > lo_)) hi_ = lo_ + 1.0;
+      colorWindow(desc_, r, lo_, hi_);
     }
     normals_ = mesh_->cornerNormals();
     meanEdge_ = mesh_->meanEdge();
@@ -324,9 +320,7 @@ class RefCasting final : public ReferenceObject {
     result_ = &grid_->fieldStep(desc_.tet.colorField, desc_.timeStep);
     iso_ = castingMetalIso(*grid_, desc_);
     const ValueRange r = result_->range();
-    lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
-    hi_ = desc_.windowHi.value_or(r.valid() ? r.max : 1.0);
-    if (!(hi_ > lo_)) hi_ = lo_ + 1.0;
+    colorWindow(desc_, r, lo_, hi_);
     normals_ = mesh_->cornerNormals();
     bounds_ = surfaceObjectBounds(*mesh_, desc_);
     if (desc_.clipBox) {

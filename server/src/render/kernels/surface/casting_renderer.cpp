@@ -64,9 +64,7 @@ class CastingRenderer final : public ObjectRenderer {
     result_ = &grid_->fieldStep(desc_.tet.colorField, desc_.timeStep);
     iso_ = castingMetalIso(*grid_, desc_);
     const ValueRange r = result_->range();
-    lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
-    hi_ = desc_.windowHi.value_or(r.valid() ? r.max : 1.0);
-    if (!(hi_ > lo_)) hi_ = lo_ + 1.0;
+    colorWindow(desc_, r, lo_, hi_);
     for (int a = 0; a < 3; ++a) {
       for (double p : grid_->planes[size_t(a)]) planes_[a].push_back(float(p - origin_[a]));
       dims_[a] = grid_->dims[size_t(a)];
@@ -82,9 +80,7 @@ class CastingRenderer final : public ObjectRenderer {
     buildCells();
     bounds_ = surfaceObjectBounds(*mesh_, desc_);
     if (desc_.clipBox) {
-      clip_ = true;
-      clipLo_ = Vec3f(desc_.clipBox->lo - origin_);
-      clipHi_ = Vec3f(desc_.clipBox->hi - origin_);
+      clip_ = LocalBox{Vec3f(desc_.clipBox->lo - origin_), Vec3f(desc_.clipBox->hi - origin_)};
       const Box3d in = mesh_->bounds().intersect(*desc_.clipBox);
       const Vec3d size = in.hi - in.lo;
       empty_ = !(size.x > 0.0 && size.y > 0.0 && size.z > 0.0);
@@ -117,14 +113,8 @@ class CastingRenderer final : public ObjectRenderer {
           if (!rect.contains(px[i], py[i])) continue;
           ++out.rays;
           Vec3f o, d;
-          gen.ray(px[i], py[i], o, d);
-          for (int a = 0; a < 3; ++a)
-            if (std::abs(d[a]) < std::numeric_limits<float>::min()) d[a] = 0.0f;
-          float a0 = std::max(gen.tNear, 0.0f), a1 = gen.tFar;
-          if (out.tFarLimit) a1 = std::min(a1, out.tFarLimit[out.index(px[i], py[i])]);
-          if (clip_) clipToBox(o, d, a0, a1);
-          t0[i] = a0;
-          t1[i] = a1;
+          pixelRay(gen, px[i], py[i], out, clip_, o, d, t0[i], t1[i]);
+          const float a0 = t0[i], a1 = t1[i];
           l.ox[i] = o.x, l.oy[i] = o.y, l.oz[i] = o.z;
           l.dx[i] = d.x, l.dy[i] = d.y, l.dz[i] = d.z;
           // The first pass runs to the camera's far plane: a ray's first crossing after t1
@@ -442,19 +432,6 @@ class CastingRenderer final : public ObjectRenderer {
     }
   }
 
-  void clipToBox(const Vec3f& o, const Vec3f& d, float& t0, float& t1) const {
-    for (int a = 0; a < 3; ++a) {
-      if (d[a] == 0.0f) {
-        if (o[a] < clipLo_[a] || o[a] > clipHi_[a]) t1 = -kInfF;
-        continue;
-      }
-      float ta = (clipLo_[a] - o[a]) / d[a], tb = (clipHi_[a] - o[a]) / d[a];
-      if (ta > tb) std::swap(ta, tb);
-      t0 = std::max(t0, ta);
-      t1 = std::min(t1, tb);
-    }
-  }
-
   std::shared_ptr<const TriMesh> mesh_;
   ObjectDesc desc_;
   std::vector<Light> lights_;
@@ -472,8 +449,8 @@ class CastingRenderer final : public ObjectRenderer {
   std::vector<uint8_t> boundary_;
   Box3d bounds_;
   Vec3d origin_{0.0};
-  bool clip_ = false, empty_ = false;
-  Vec3f clipLo_{0.0f}, clipHi_{0.0f};
+  std::optional<LocalBox> clip_;
+  bool empty_ = false;
   float sameCrossing_ = 0.0f;
 };
 

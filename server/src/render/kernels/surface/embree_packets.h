@@ -4,10 +4,46 @@
 
 #include <embree3/rtcore.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
+#include <optional>
+
+#include "render/object_renderer.h"
+#include "render/ray_packet.h"
 
 namespace rs::surface {
+
+// The clip box in the object's local frame.
+struct LocalBox {
+  Vec3f lo{0.0f}, hi{0.0f};
+};
+
+// Pixel (x, y)'s ray in the local frame (denormal direction components 0, as makePacket) and
+// its interval: the near plane and the far plane or the client's bound, cut to the clip box
+// (slabs; a ray parallel to a slab outside it gets an empty interval).
+inline void pixelRay(const RayGen& gen, int x, int y, const TileFragments& out, const std::optional<LocalBox>& clip,
+                     Vec3f& o, Vec3f& d, float& t0, float& t1) {
+  gen.ray(x, y, o, d);
+  for (int a = 0; a < 3; ++a)
+    if (std::abs(d[a]) < std::numeric_limits<float>::min()) d[a] = 0.0f;
+  t0 = std::max(gen.tNear, 0.0f);
+  t1 = gen.tFar;
+  if (out.tFarLimit) t1 = std::min(t1, out.tFarLimit[out.index(x, y)]);
+  if (!clip) return;
+  for (int a = 0; a < 3; ++a) {
+    if (d[a] == 0.0f) {
+      if (o[a] < clip->lo[a] || o[a] > clip->hi[a]) t1 = -std::numeric_limits<float>::infinity();
+      continue;
+    }
+    float ta = (clip->lo[a] - o[a]) / d[a], tb = (clip->hi[a] - o[a]) / d[a];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+  }
+}
 
 inline constexpr int kMaxLanes = 8;
 inline constexpr size_t kMaxLights = 8;  // shadow rays for the first eight lights (as the tet kernels)

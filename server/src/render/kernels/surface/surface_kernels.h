@@ -59,6 +59,13 @@ std::unique_ptr<ObjectRenderer> makeCastingRenderer(std::shared_ptr<const TriMes
                                                     std::shared_ptr<const SurfaceBvh> bvh,
                                                     std::shared_ptr<const Volume> grid);
 
+// The colour window [lo, hi]: the object's window, else the values' range (lo < hi always).
+inline void colorWindow(const ObjectDesc& desc, const ValueRange& r, double& lo, double& hi) {
+  lo = desc.windowLo.value_or(r.valid() ? r.min : 0.0);
+  hi = desc.windowHi.value_or(r.valid() ? r.max : 1.0);
+  if (!(hi > lo)) hi = lo + 1.0;
+}
+
 // The world box a surface object can draw: its bounds cut by the clip box.
 Box3d surfaceObjectBounds(const TriMesh& mesh, const ObjectDesc& desc);
 

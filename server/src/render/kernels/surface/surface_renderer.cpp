@@ -89,22 +89,16 @@ class SurfaceRenderer final : public ObjectRenderer {
       const FieldData& f = colorVolume_->fieldStep(desc_.tet.colorField, desc_.timeStep);
       sampler_.emplace(*colorVolume_, f, desc_.surface.nearest);
       const ValueRange r = f.range();
-      lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
-      hi_ = desc_.windowHi.value_or(r.valid() ? r.max : 1.0);
-      if (!(hi_ > lo_)) hi_ = lo_ + 1.0;
+      colorWindow(desc_, r, lo_, hi_);
     } else if (!mesh_->fields.empty()) {
       field_ = &mesh_->field(desc_.field);
       const ValueRange r = field_->range();
-      lo_ = desc_.windowLo.value_or(r.valid() ? r.min : 0.0);
-      hi_ = desc_.windowHi.value_or(r.valid() ? r.max : 1.0);
-      if (!(hi_ > lo_)) hi_ = lo_ + 1.0;
+      colorWindow(desc_, r, lo_, hi_);
     }
     bounds_ = surfaceObjectBounds(*mesh_, desc_);
     origin_ = bvh_->origin();
     if (desc_.clipBox) {
-      clip_ = true;
-      clipLo_ = Vec3f(desc_.clipBox->lo - origin_);
-      clipHi_ = Vec3f(desc_.clipBox->hi - origin_);
+      clip_ = LocalBox{Vec3f(desc_.clipBox->lo - origin_), Vec3f(desc_.clipBox->hi - origin_)};
       const Box3d in = mesh_->bounds().intersect(*desc_.clipBox);
       const Vec3d size = in.hi - in.lo;
       empty_ = !(size.x > 0.0 && size.y > 0.0 && size.z > 0.0);  // as the grid and tet kernels
@@ -136,15 +130,11 @@ class SurfaceRenderer final : public ObjectRenderer {
           if (!rect.contains(px[i], py[i])) continue;
           ++out.rays;
           Vec3f o, d;
-          gen.ray(px[i], py[i], o, d);
-          for (int a = 0; a < 3; ++a)  // as makePacket: denormal components are 0
-            if (std::abs(d[a]) < std::numeric_limits<float>::min()) d[a] = 0.0f;
-          float t0 = gen.tNear, t1 = gen.tFar;
-          if (out.tFarLimit) t1 = std::min(t1, out.tFarLimit[out.index(px[i], py[i])]);
-          if (clip_) clipToBox(o, d, t0, t1);
+          float t0, t1;
+          pixelRay(gen, px[i], py[i], out, clip_, o, d, t0, t1);
           l.ox[i] = o.x, l.oy[i] = o.y, l.oz[i] = o.z;
           l.dx[i] = d.x, l.dy[i] = d.y, l.dz[i] = d.z;
-          l.tnear[i] = std::max(t0, 0.0f);
+          l.tnear[i] = t0;
           l.tfar[i] = t1;
           if (l.tnear[i] <= t1) l.valid[i] = -1, any = 1;
         }
@@ -155,21 +145,6 @@ class SurfaceRenderer final : public ObjectRenderer {
   }
 
  private:
-  // [t0, t1] cut to the clip box (slabs; a ray parallel to a slab outside it is cut away).
-  void clipToBox(const Vec3f& o, const Vec3f& d, float& t0, float& t1) const {
-    for (int a = 0; a < 3; ++a) {
-      if (d[a] == 0.0f) {
-        if (o[a] < clipLo_[a] || o[a] > clipHi_[a]) t1 = -kInfF;
-        continue;
-      }
-      const float inv = 1.0f / d[a];
-      float ta = (clipLo_[a] - o[a]) * inv, tb = (clipHi_[a] - o[a]) * inv;
-      if (ta > tb) std::swap(ta, tb);
-      t0 = std::max(t0, ta);
-      t1 = std::min(t1, tb);
-    }
-  }
-
   void shade(const Lanes& l, const int* px, const int* py, TileFragments& out) const {
     Vec3f point[kMaxLanes], normal[kMaxLanes], toEye[kMaxLanes], facing[kMaxLanes];
     float value[kMaxLanes];
@@ -263,8 +238,8 @@ class SurfaceRenderer final : public ObjectRenderer {
   double lo_ = 0.0, hi_ = 1.0;
   Box3d bounds_;
   Vec3d origin_{0.0};
-  bool clip_ = false, empty_ = false;
-  Vec3f clipLo_{0.0f}, clipHi_{0.0f};
+  std::optional<LocalBox> clip_;
+  bool empty_ = false;
   float shadowOffset_ = 0.0f;
   int packet_ = 8;
 };
