@@ -1,7 +1,8 @@
 // Browser benchmark of the picture during motion (issue 16); prints numbers, asserts nothing.
 //   cd web && npm run bench -- motion [--seconds 20] [--modes iso,mip] [--out DIR]
-//                                     [--target-fps F] [--reps 10]
-// A real server and headless Chromium at ?size=512x512 on the default scene (MRI brain),
+//                                     [--target-fps F] [--reps 10] [--scene NAME]
+// A real server and headless Chromium at ?size=512x512 on the default scene (MRI brain; or
+// --scene NAME of configs/scenes, e.g. casting with --modes opaque,casting),
 // overlays and particles off, per mode:
 //  (a) a circular mouse drag (radius 128 px, one turn per 4 s, page.mouse.move at display
 //      rate) for --seconds: pictures drawn per second and server frames received /
@@ -23,12 +24,12 @@ import os from 'node:os';
 import { join, resolve } from 'node:path';
 import { median, missingPrerequisite, openClient, percentile, repoRoot, startBrowser, startServer } from './lib.mjs';
 
-const kSemiTransparent = ['mip', 'volume', 'xray', 'average'];
+const kSemiTransparent = ['mip', 'volume', 'xray', 'average', 'casting'];
 const kSize = 512;
 const kDisplayMs = 1000 / 60;
 
 function parseArgs(argv) {
-  const o = { seconds: 20, modes: ['iso', 'mip'], out: null, targetFps: null, reps: 10, sampleEvery: 0.5, radius: 128, periodS: 4 };
+  const o = { seconds: 20, modes: ['iso', 'mip'], out: null, targetFps: null, reps: 10, sampleEvery: 0.5, radius: 128, periodS: 4, scene: null };
   for (let i = 0; i < argv.length; ++i) {
     const k = argv[i], v = argv[i + 1];
     if (k === '--seconds') o.seconds = Number(v);
@@ -36,7 +37,8 @@ function parseArgs(argv) {
     else if (k === '--out') o.out = v;
     else if (k === '--target-fps') o.targetFps = Number(v);
     else if (k === '--reps') o.reps = Number(v);
-    else throw new Error(`unknown option ${k} (--seconds N, --modes a,b, --out DIR, --target-fps F, --reps N)`);
+    else if (k === '--scene') o.scene = v;
+    else throw new Error(`unknown option ${k} (--seconds N, --modes a,b, --out DIR, --target-fps F, --reps N, --scene NAME)`);
     i++;
   }
   return o;
@@ -242,7 +244,7 @@ export async function runMotionBench(argv) {
   }
   const outDir = o.out ? resolve(o.out) : mkdtempSync(join(os.tmpdir(), 'raystream-motion-bench-'));
   mkdirSync(outDir, { recursive: true });
-  console.log(`motion benchmark: ${os.cpus()[0]?.model ?? 'unknown CPU'}, ${os.cpus().length} cores; default scene ${kSize}x${kSize};` +
+  console.log(`motion benchmark: ${os.cpus()[0]?.model ?? 'unknown CPU'}, ${os.cpus().length} cores; scene ${o.scene ?? 'default'} ${kSize}x${kSize};` +
     ` modes ${o.modes.join(', ')}; drag ${o.seconds} s (radius ${o.radius} px, ${o.periodS} s per turn); output in ${outDir}`);
   // The default config's stream settings (configs/server.json: target_fps, refine_after_ms):
   // what a user of `./setup.sh run` gets; --target-fps overrides target_fps.
@@ -252,7 +254,7 @@ export async function runMotionBench(argv) {
   const { page } = browser;
   const results = { machine: { cpu: os.cpus()[0]?.model, cores: os.cpus().length }, options: o, modes: {} };
   try {
-    await openClient(page, server.url, `size=${kSize}x${kSize}`);
+    await openClient(page, server.url, `size=${kSize}x${kSize}${o.scene ? `&scene=${encodeURIComponent(o.scene)}` : ''}`);
     const renderer = await page.evaluate(() => {
       const gl = document.createElement('canvas').getContext('webgl2');
       const ext = gl.getExtension('WEBGL_debug_renderer_info');
@@ -326,7 +328,7 @@ export async function runMotionBench(argv) {
 function printTable(r) {
   const modes = Object.keys(r.modes);
   const row = (name, f) => console.log(`| ${name} | ${modes.map((m) => f(r.modes[m])).join(' | ')} |`);
-  console.log(`\n| 512x512, default scene | ${modes.join(' | ')} |`);
+  console.log(`\n| 512x512, scene ${o.scene ?? 'default'} | ${modes.join(' | ')} |`);
   console.log(`| --- | ${modes.map(() => '---').join(' | ')} |`);
   row('drag: pictures drawn / s', (m) => fmt(m.drag.drawsPerS));
   row('drag: server frames received / committed / displayed per s', (m) => `${fmt(m.drag.receivedPerS)} / ${fmt(m.drag.committedPerS)} / ${fmt(m.drag.displayedPerS)}`);

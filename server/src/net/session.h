@@ -148,8 +148,6 @@ class Session {
   void buildStepRenderers();
   // The grid that holds an object's time steps: its own, or a surface's color_data (null: none).
   std::shared_ptr<const Volume> timeVolume(size_t object) const;
-  // The object's renderer for desc (a time step of it): grid or surface.
-  std::unique_ptr<ObjectRenderer> makeStepRenderer(size_t object, const ObjectDesc& desc) const;
   void checkBudgetForTrees(const SceneDesc& desc);
   nlohmann::json openedMessage(int width, int height) const;
 

@@ -6,7 +6,6 @@
 #include "net/session.h"
 #include "render/kernels/grid/grid_factory.h"
 #include "render/kernels/grid/grid_object.h"
-#include "render/kernels/surface/surface_kernels.h"
 #include "util/format.h"
 
 namespace rs {
@@ -17,13 +16,6 @@ std::shared_ptr<const Volume> Session::timeVolume(size_t object) const {
   const DataSet& d = scene_->data[object];
   if (d.volume) return d.volume;
   return d.surface ? scene_->colorData[object] : nullptr;
-}
-
-std::unique_ptr<ObjectRenderer> Session::makeStepRenderer(size_t object, const ObjectDesc& desc) const {
-  const DataSet& d = scene_->data[object];
-  if (d.surface)
-    return makeSurfaceRenderer(d.surface, desc, scene_->desc.lights, ctx_.accel, scene_->colorData[object]);
-  return makeGridRenderer(d.volume, desc, scene_->desc.lights, ctx_.accel, scene_->labelData[object]);
 }
 
 void Session::buildStepRenderers() {
@@ -39,7 +31,7 @@ void Session::buildStepRenderers() {
   for (int k = first; k <= last; ++k) {
     ObjectDesc d = scene_->desc.objects[o];
     d.timeStep = k;
-    renderers[size_t(k)] = makeStepRenderer(o, d);
+    renderers[size_t(k)] = makeObjectRenderer(*scene_, o, d, ctx_.accel);
   }
   stepRenderers_ = std::move(renderers);
 }
@@ -56,7 +48,7 @@ void Session::stopPlayback(bool notify) {
   variantRenderers_.clear();  // they were made for the step before the playback
   // The scene's own renderer shows the step the playback stopped at (trees are cached).
   const ObjectDesc& d = scene_->desc.objects[size_t(object)];
-  scene_->renderers[size_t(object)] = makeStepRenderer(size_t(object), d);
+  scene_->renderers[size_t(object)] = makeObjectRenderer(*scene_, size_t(object), d, ctx_.accel);
   if (notify)
     sendJson({{"type", "playing"}, {"object", object}, {"playing", false}, {"step", d.timeStep},
               {"steps", timeVolume(size_t(object))->timeSteps()}});

@@ -2,7 +2,6 @@
 
 #include "render/kernels/grid/grid_factory.h"
 #include "render/kernels/surface/surface_kernels.h"
-#include "render/reference/reference_surface.h"
 #include "render/kernels/tet/tet_kernels.h"
 #include "util/error.h"
 
@@ -78,22 +77,19 @@ BuiltScene loadScene(const SceneDesc& desc, DataCache& cache) {
   return scene;
 }
 
+std::unique_ptr<ObjectRenderer> makeObjectRenderer(const BuiltScene& scene, size_t i, const ObjectDesc& desc,
+                                                   AccelCache& accel) {
+  const DataSet& d = scene.data[i];
+  if (d.volume) return makeGridRenderer(d.volume, desc, scene.desc.lights, accel, scene.labelData[i]);
+  if (d.surface) return makeSurfaceRenderer(d.surface, desc, scene.desc.lights, accel, scene.colorData[i]);
+  return makeTetRenderer(d.mesh, desc, scene.desc.lights, accel);
+}
+
 void makeRenderers(BuiltScene& scene, AccelCache& accel) {
   scene.renderers.clear();
   for (size_t i = 0; i < scene.data.size(); ++i) {
     try {
-      if (scene.data[i].volume) {
-        scene.renderers.push_back(
-            makeGridRenderer(scene.data[i].volume, scene.desc.objects[i], scene.desc.lights, accel,
-                             scene.labelData[i]));
-      } else if (scene.data[i].surface) {
-        scene.renderers.push_back(
-            makeSurfaceRenderer(scene.data[i].surface, scene.desc.objects[i], scene.desc.lights, accel,
-                                scene.colorData[i]));
-      } else {
-        scene.renderers.push_back(
-            makeTetRenderer(scene.data[i].mesh, scene.desc.objects[i], scene.desc.lights, accel));
-      }
+      scene.renderers.push_back(makeObjectRenderer(scene, i, scene.desc.objects[i], accel));
     } catch (const Error& e) {
       throw errorf("objects[", i, "]: ", e.what());
     }
@@ -104,11 +100,8 @@ std::vector<std::unique_ptr<ReferenceObject>> makeReferenceObjects(const BuiltSc
   std::vector<std::unique_ptr<ReferenceObject>> out;
   for (size_t i = 0; i < scene.data.size(); ++i) {
     try {
-      out.push_back(scene.data[i].surface
-                        ? makeReferenceSurface(scene.data[i].surface, scene.desc.objects[i], scene.desc.lights,
-                                               scene.colorData[i])
-                        : makeReferenceObject(scene.data[i], scene.desc.objects[i], scene.desc.lights,
-                                              scene.labelData[i]));
+      out.push_back(makeReferenceObject(scene.data[i], scene.desc.objects[i], scene.desc.lights, scene.labelData[i],
+                                        scene.colorData[i]));
     } catch (const Error& e) {
       throw errorf("objects[", i, "]: ", e.what());
     }

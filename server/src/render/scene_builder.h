@@ -34,6 +34,10 @@ BuiltScene loadScene(const SceneDesc& desc, DataCache& cache);
 // Fast kernels for every object (mode x accel x data type); acceleration structures come
 // from (and are built into) accel.
 void makeRenderers(BuiltScene& scene, AccelCache& accel);
+// The fast renderer of object i for desc (the scene's description of it, or a variant: a
+// time step, other parameters), with the object's label_data / color_data.
+std::unique_ptr<ObjectRenderer> makeObjectRenderer(const BuiltScene& scene, size_t i, const ObjectDesc& desc,
+                                                   AccelCache& accel);
 std::vector<std::unique_ptr<ReferenceObject>> makeReferenceObjects(const BuiltScene& scene);
 
 // kAuto / kLookAt cameras are fitted to bounds (near/far from the box when unset).

@@ -456,9 +456,10 @@ uint8_t toByte(double v) { return uint8_t(std::lround(std::clamp(v, 0.0, 1.0) * 
 
 std::unique_ptr<ReferenceObject> makeReferenceObject(const DataSet& data, const ObjectDesc& desc,
                                                      const std::vector<Light>& lights,
-                                                     std::shared_ptr<const Volume> labelVolume) {
+                                                     std::shared_ptr<const Volume> labelVolume,
+                                                     std::shared_ptr<const Volume> colorVolume) {
   if (data.volume) return std::make_unique<RefGrid>(data.volume, desc, lights, std::move(labelVolume));
-  if (data.surface) return makeReferenceSurface(data.surface, desc, lights);
+  if (data.surface) return makeReferenceSurface(data.surface, desc, lights, std::move(colorVolume));
   return makeReferenceTets(data.mesh, desc, lights);
 }
 
