@@ -353,17 +353,23 @@ int benchSurface(const ArgParser& args, int argc, char** argv, const std::shared
     throw Error("raystream bench: --play needs --color-data with time steps");
   std::vector<std::unique_ptr<ObjectRenderer>> stepRenderers;
   double stepBuildS = 0.0;
+  // Mode casting's steps share the mold's first pass (5.6.5) unless --no-pass-cache.
+  std::shared_ptr<StepShare> share;
+  if (play && object.mode == RenderMode::kCasting && !args.has("no-pass-cache")) share = makeCastingPassCache();
   if (play) {
     const auto t = std::chrono::steady_clock::now();
     for (int k = 0; k < colorVolume->timeSteps(); ++k) {
       ObjectDesc o = object;
       o.timeStep = k;
-      stepRenderers.push_back(makeSurfaceRenderer(mesh, o, lights, bvh, colorVolume));
+      stepRenderers.push_back(makeSurfaceRenderer(mesh, o, lights, bvh, colorVolume, share));
     }
     stepBuildS = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
   }
 
-  const std::vector<CameraDesc> cameras = protocolCameras(frames);
+  std::vector<CameraDesc> cameras = protocolCameras(frames);
+  // --still: the first camera for every frame (the thesis' 4D animation runs while the
+  // camera stands; 5.6.5).
+  if (args.has("still")) cameras.assign(size_t(frames), cameras[0]);
   const Box3d bounds = renderer->worldBounds();
   const std::vector<int> compare = comparedFrames(args, frames);
   const int refFrames = int(compare.size());
@@ -385,7 +391,13 @@ int benchSurface(const ArgParser& args, int argc, char** argv, const std::shared
   if (play) {
     out["play"] = true;
     out["step_renderers_s"] = stepBuildS;
+    out["pass_cache"] = share != nullptr;
+    if (share) {
+      out["pass_cache_bytes"] = share->bytes();
+      out["pass_cache_reused_rays_per_frame"] = double(share->reusedRays()) / double(frames);
+    }
   }
+  out["still"] = args.has("still");
   out["kind"] = "surface";
   out["triangles"] = mesh->triangleCount();
   out["points"] = mesh->points.size();
@@ -520,6 +532,10 @@ int runBench(int argc, char** argv) {
                       "render the orbit again: update time and speed after the deformation");
   args.flag("play", "grids with time steps: the next time step every frame (thesis 3.15 variant); one tree per "
                     "step, all built first, memory per step reported");
+  args.flag("still", "every frame from the protocol's first camera (with --play: the thesis' 4D animation, "
+                     "camera standing)");
+  args.flag("no-pass-cache", "mode casting with --play: both ray casting passes every step (no cached first "
+                             "pass shared by the steps; thesis 5.6.5)");
   args.option("screen-interpolation", "T", "thresholded screen interpolation (thesis 5.7.4.2) at T in 8-bit colour "
                                           "units: corner rays of 4x4 blocks first, the rest interpolated where the "
                                           "corners differ by less (0 = off, default)");
@@ -705,7 +721,10 @@ int runBench(int argc, char** argv) {
   const std::vector<const ObjectRenderer*> objects{renderer.get()};
 
   // The protocol's cameras.
-  const std::vector<CameraDesc> cameras = protocolCameras(frames);
+  std::vector<CameraDesc> cameras = protocolCameras(frames);
+  // --still: the first camera for every frame (the thesis' 4D animation runs while the
+  // camera stands; 5.6.5).
+  if (args.has("still")) cameras.assign(size_t(frames), cameras[0]);
   const Box3d bounds = renderer->worldBounds();
   const std::vector<int> compare = comparedFrames(args, frames);
   const int refFrames = int(compare.size());
@@ -791,6 +810,7 @@ int runBench(int argc, char** argv) {
     out["data_bytes_per_step"] = volume->fieldStep(object.field, 0).bytes();
     out["accel_bytes_per_step"] = double(accelBytes) / double(volume->timeSteps());
   }
+  out["still"] = args.has("still");
   out["cpu"] = cpuModel();
   out["isa"] = isaName(activeIsa());  // the kernels' path (render/kernels/kernel_isa.h)
 

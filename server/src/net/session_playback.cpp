@@ -28,10 +28,12 @@ void Session::buildStepRenderers() {
     last = play_->last;
   }
   std::vector<std::unique_ptr<ObjectRenderer>> renderers(size_t(timeVolume(o)->timeSteps()));
+  // The steps share what their kernel keeps across frames (casting: the mold's first pass).
+  const auto share = makeStepShare(*scene_, o, scene_->desc.objects[o]);
   for (int k = first; k <= last; ++k) {
     ObjectDesc d = scene_->desc.objects[o];
     d.timeStep = k;
-    renderers[size_t(k)] = makeObjectRenderer(*scene_, o, d, ctx_.accel);
+    renderers[size_t(k)] = makeObjectRenderer(*scene_, o, d, ctx_.accel, share);
   }
   stepRenderers_ = std::move(renderers);
 }

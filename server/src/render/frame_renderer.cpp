@@ -245,6 +245,13 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
   }
   frame.stats.tilesRendered = int(tiles.size());
 
+  for (size_t k = 0; k < n; ++k) objects[k]->beginFrame(gens[k], camera.width(), camera.height());
+  struct EndFrame {
+    const std::vector<const ObjectRenderer*>& objects;
+    ~EndFrame() {
+      for (const ObjectRenderer* o : objects) o->endFrame();
+    }
+  } endFrame{objects};
   tbb::enumerable_thread_specific<Scratch> scratch;
   tbb::enumerable_thread_specific<uint64_t> rays(0), lost(0), concave(0), interpolated(0);
   std::atomic<bool> cancelled{false};

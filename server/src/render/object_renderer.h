@@ -1,7 +1,9 @@
 // The kernel interface: one ObjectRenderer per scene object (data set x mode x accel).
 //
 // Thread contract: built once, then immutable; renderTile is called concurrently from all
-// render workers for different tiles and must not allocate, lock, log or throw.
+// render workers for different tiles and must not allocate, lock, log or throw. beginFrame
+// and endFrame bracket every frame (single-threaded, before and after its tiles): a kernel
+// that keeps state across frames (the casting mold's cached first pass) prepares it there.
 #pragma once
 
 #include <cstdint>
@@ -48,6 +50,23 @@ class ObjectRenderer {
   // Opaque objects (surfaces) are rendered first; the others (MIP, later DVR, x-ray) are
   // then traced only up to the nearest opaque depth of each pixel and composited over it.
   virtual bool opaque() const { return true; }
+  // Before the frame's first tile (gen: the rays of the frame's pixels) and after its last.
+  virtual void beginFrame(const RayGen& gen, int width, int height) const {
+    (void)gen, (void)width, (void)height;
+  }
+  virtual void endFrame() const {}
+};
+
+// What the renderers of one object's time steps share during a playback (thesis 5.6.5: the
+// casting mold's first pass, kept across steps while the camera stands still). Made once per
+// playback (makeStepShare, render/scene_builder.h); a kernel that keeps nothing gets none.
+class StepShare {
+ public:
+  virtual ~StepShare() = default;
+  virtual std::string describe() const = 0;
+  virtual uint64_t bytes() const = 0;
+  // Rays whose kept state was used (casting: first passes not traced again).
+  virtual uint64_t reusedRays() const = 0;
 };
 
 }  // namespace rs

@@ -29,7 +29,10 @@ struct RayGen {
   // (1e-7 of the camera distance sideways) alone moves it by 1e-3 cells (issue 23).
   struct Exact {
     Vec3d origin0{0.0}, dOriginDx{0.0}, dOriginDy{0.0}, dir0{0.0}, dDirDx{0.0}, dDirDy{0.0};
+    bool operator==(const Exact&) const = default;
   } exact;
+  // The same rays (a kernel's cache across frames is keyed by them).
+  bool operator==(const RayGen&) const = default;
 
   static RayGen make(const Camera& camera, const Vec3d& localOrigin);
   // Parallel rays from float vectors (tests): the double rays are the same rays.

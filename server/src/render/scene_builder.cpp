@@ -78,11 +78,17 @@ BuiltScene loadScene(const SceneDesc& desc, DataCache& cache) {
 }
 
 std::unique_ptr<ObjectRenderer> makeObjectRenderer(const BuiltScene& scene, size_t i, const ObjectDesc& desc,
-                                                   AccelCache& accel) {
+                                                   AccelCache& accel, std::shared_ptr<StepShare> share) {
   const DataSet& d = scene.data[i];
   if (d.volume) return makeGridRenderer(d.volume, desc, scene.desc.lights, accel, scene.labelData[i]);
-  if (d.surface) return makeSurfaceRenderer(d.surface, desc, scene.desc.lights, accel, scene.colorData[i]);
+  if (d.surface)
+    return makeSurfaceRenderer(d.surface, desc, scene.desc.lights, accel, scene.colorData[i], std::move(share));
   return makeTetRenderer(d.mesh, desc, scene.desc.lights, accel);
+}
+
+std::shared_ptr<StepShare> makeStepShare(const BuiltScene& scene, size_t i, const ObjectDesc& desc) {
+  if (scene.data[i].surface && desc.mode == RenderMode::kCasting) return makeCastingPassCache();
+  return nullptr;
 }
 
 void makeRenderers(BuiltScene& scene, AccelCache& accel) {

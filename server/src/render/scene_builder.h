@@ -37,7 +37,10 @@ void makeRenderers(BuiltScene& scene, AccelCache& accel);
 // The fast renderer of object i for desc (the scene's description of it, or a variant: a
 // time step, other parameters), with the object's label_data / color_data.
 std::unique_ptr<ObjectRenderer> makeObjectRenderer(const BuiltScene& scene, size_t i, const ObjectDesc& desc,
-                                                   AccelCache& accel);
+                                                   AccelCache& accel, std::shared_ptr<StepShare> share = nullptr);
+// What the renderers of object i's time steps share during one playback (object_renderer.h),
+// or null when its kernel keeps nothing across frames (today: mode casting's first pass).
+std::shared_ptr<StepShare> makeStepShare(const BuiltScene& scene, size_t i, const ObjectDesc& desc);
 std::vector<std::unique_ptr<ReferenceObject>> makeReferenceObjects(const BuiltScene& scene);
 
 // kAuto / kLookAt cameras are fitted to bounds (near/far from the box when unset).

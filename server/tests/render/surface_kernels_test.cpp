@@ -478,6 +478,92 @@ TEST(SurfaceReference, CastingMoldMetalMappingAndRegions) {
   EXPECT_THROW(makeSurfaceRenderer(mold, bad, {Light{}}, test::accelCache(), grid), Error);
 }
 
+// 4D animation (5.6.5): the steps' renderers share the mold's first pass. Every frame with
+// the cache equals the frame without it bit for bit: while the camera stands, after it moves,
+// and when the client's depth bound shortens and then lengthens the rays again.
+TEST(SurfaceKernels, CastingCachedFirstPassEqualsRecomputing) {
+  auto mold = boxMold(8);
+  auto grid = castingGrid();
+  // Four steps: the metal front advances in x (0.2, 0.4, 0.6, 0.8); the result is y + step.
+  {
+    const int n = int(grid->dims[0]);
+    const double h = grid->planes[0][1] - grid->planes[0][0];
+    Field& metal = grid->fields[0];
+    Field& result = grid->fields[1];
+    const FieldData first = result.steps[0];
+    metal.steps.clear();
+    result.steps.clear();
+    for (int k = 0; k < 4; ++k) {
+      FieldData m = FieldData::allocate(ScalarType::kFloat32, uint64_t(n) * n * n);
+      FieldData r = FieldData::allocate(ScalarType::kFloat32, uint64_t(n) * n * n);
+      auto* mv = static_cast<float*>(m.mutableData());
+      auto* rv = static_cast<float*>(r.mutableData());
+      for (int z = 0; z < n; ++z)
+        for (int y = 0; y < n; ++y)
+          for (int x = 0; x < n; ++x) {
+            const Vec3d p(grid->planes[0][size_t(x)], grid->planes[1][size_t(y)], grid->planes[2][size_t(z)]);
+            const bool in = p.x >= 0 && p.x <= 1 && p.y >= 0 && p.y <= 1 && p.z >= 0 && p.z <= 1;
+            const size_t idx = size_t(x + n * (y + n * z));
+            mv[idx] = in ? float(std::clamp((0.2 * (k + 1) - p.x) / h + 0.5, 0.0, 1.0)) : 0.0f;
+            rv[idx] = float(first.valueAt(idx) + 0.1 * k);
+          }
+      metal.steps.push_back(m);
+      result.steps.push_back(r);
+    }
+    grid->validate();
+  }
+  ObjectDesc o = castingObject();
+  o.windowHi = 1.5;
+  std::shared_ptr<StepShare> share = makeCastingPassCache();
+  std::vector<std::unique_ptr<ObjectRenderer>> cached, fresh;
+  for (int k = 0; k < 4; ++k) {
+    o.timeStep = k;
+    cached.push_back(makeSurfaceRenderer(mold, o, {Light{}}, test::accelCache(), grid, share));
+    fresh.push_back(makeSurfaceRenderer(mold, o, {Light{}}, test::accelCache(), grid));
+  }
+  EXPECT_NE(cached[0]->describe().find("pass-cache"), std::string::npos);
+  const Camera a = Camera::lookAt(Vec3d(-0.8, -1.4, 1.9), Vec3d(0.5), Vec3d(0, 0, 1), 40.0, 0.1, 10.0, 80, 64);
+  const Camera b = Camera::lookAt(Vec3d(1.9, -1.2, 1.1), Vec3d(0.5), Vec3d(0, 0, 1), 40.0, 0.1, 10.0, 80, 64);
+  // The client's bound: a plane through the box (rays end inside it), then none.
+  std::vector<float> bound(size_t(80 * 64));
+  for (size_t i = 0; i < bound.size(); ++i) bound[i] = float(2.2 + 0.4 * double(i % 80) / 80.0);
+  struct Shot {
+    const Camera* cam;
+    int step;
+    bool bounded;
+  };
+  std::vector<Shot> shots;
+  for (int round = 0; round < 2; ++round)
+    for (int k = 0; k < 4; ++k) shots.push_back({&a, k, false});
+  for (int k = 0; k < 4; ++k) shots.push_back({&a, k, true});
+  for (int k = 0; k < 4; ++k) shots.push_back({&a, 3 - k, false});
+  // Camera b stores its lists under the bound first (they end past the bound's depth), then
+  // the unbounded rays need more than was kept and are traced again.
+  for (int round = 0; round < 2; ++round)
+    for (int k = 0; k < 4; ++k) shots.push_back({&b, k, true});
+  for (int round = 0; round < 2; ++round)
+    for (int k = 0; k < 4; ++k) shots.push_back({&b, k, false});
+  size_t lit = 0;
+  for (const Shot& s : shots) {
+    RenderOptions opt;
+    if (s.bounded) opt.farBound = bound.data();
+    const Frame x = renderFrame({cached[size_t(s.step)].get()}, *s.cam, opt);
+    const Frame y = renderFrame({fresh[size_t(s.step)].get()}, *s.cam, opt);
+    ASSERT_EQ(x.rgba, y.rgba) << "step " << s.step << (s.bounded ? " bounded" : "");
+    for (size_t i = 0; i < x.pixelCount(); ++i) {
+      ASSERT_EQ(x.depth[i], y.depth[i]) << i;
+      ASSERT_TRUE(x.value[i] == y.value[i] || (std::isnan(x.value[i]) && std::isnan(y.value[i]))) << i;
+      lit += x.rgba[4 * i + 3] == 255;
+    }
+  }
+  EXPECT_GT(lit, 1000u);  // the metal is seen (opaque pixels)
+  // Each camera's first frame traces, its second stores, the rest reuse (most rays hit the box).
+  EXPECT_GT(share->reusedRays(), uint64_t(10 * 80 * 64 / 2)) << share->reusedRays();
+  // The steps differ: the front moves (a frame per step is not one frame four times).
+  const Frame s0 = renderFrame({cached[0].get()}, a), s3 = renderFrame({cached[3].get()}, a);
+  EXPECT_NE(s0.rgba, s3.rgba);
+}
+
 // A surface file in a scene with a grid: both drawn, merged by depth, as the reference.
 TEST(SurfaceReference, MergesByDepthWithAGridInOneScene) {
   test::TempDir dir;

@@ -34,4 +34,27 @@ glm::vec<3, Real> shadePhong(const Material& m, const std::vector<Light>& lights
   return color;
 }
 
+// The same model split into the part that scales the base colour and the part that adds to
+// it: shading = base * k + s (componentwise). For kernels that keep a surface's lighting and
+// colour it later (the casting mold's cached first pass).
+template <typename Real>
+void phongTerms(const Material& m, const std::vector<Light>& lights, glm::vec<3, Real> n,
+                const glm::vec<3, Real>& toEye, glm::vec<3, Real>& k, glm::vec<3, Real>& s) {
+  using V = glm::vec<3, Real>;
+  if (glm::dot(n, toEye) < Real(0)) n = -n;
+  k = V(Real(m.ambient));
+  s = V(Real(0));
+  for (const Light& light : lights) {
+    const V l = light.type == Light::Type::kHeadlight ? toEye : -glm::normalize(V(light.direction));
+    const Real ndl = glm::dot(n, l);
+    if (ndl <= Real(0)) continue;
+    const V r = Real(2) * ndl * n - l;
+    const Real rdv = glm::dot(r, toEye);
+    const Real spec = rdv > Real(0) ? Real(m.specular) * std::pow(rdv, Real(m.shininess)) : Real(0);
+    const V lc = Real(light.intensity) * V(light.color);
+    k += lc * (Real(m.diffuse) * ndl);
+    s += lc * spec;
+  }
+}
+
 }  // namespace rs

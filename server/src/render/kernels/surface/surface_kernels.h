@@ -35,12 +35,14 @@ class Volume;
 // colorVolume: the object's color_data (as loadScene loads it), or null.
 std::unique_ptr<ObjectRenderer> makeSurfaceRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
                                                     const std::vector<Light>& lights, AccelCache& cache,
-                                                    std::shared_ptr<const Volume> colorVolume = nullptr);
+                                                    std::shared_ptr<const Volume> colorVolume = nullptr,
+                                                    std::shared_ptr<StepShare> share = nullptr);
 // Over an explicit BVH (the benchmark, which times the build).
 std::unique_ptr<ObjectRenderer> makeSurfaceRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
                                                     const std::vector<Light>& lights,
                                                     std::shared_ptr<const SurfaceBvh> bvh,
-                                                    std::shared_ptr<const Volume> colorVolume = nullptr);
+                                                    std::shared_ptr<const Volume> colorVolume = nullptr,
+                                                    std::shared_ptr<StepShare> share = nullptr);
 // The surface's shared BVH (built into the cache once).
 std::shared_ptr<const SurfaceBvh> surfaceBvhFor(const std::shared_ptr<const TriMesh>& mesh, AccelCache& cache);
 
@@ -57,7 +59,11 @@ int castingBin(double value, double lo, double hi);
 std::unique_ptr<ObjectRenderer> makeCastingRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
                                                     const std::vector<Light>& lights,
                                                     std::shared_ptr<const SurfaceBvh> bvh,
-                                                    std::shared_ptr<const Volume> grid);
+                                                    std::shared_ptr<const Volume> grid,
+                                                    std::shared_ptr<StepShare> share = nullptr);
+// What the casting renderers of one playback's steps share (5.6.5): the mold's first pass
+// per pixel while the camera stands still, and the mold's boundary cells.
+std::shared_ptr<StepShare> makeCastingPassCache();
 
 // The colour window [lo, hi]: the object's window, else the values' range (lo < hi always).
 inline void colorWindow(const ObjectDesc& desc, const ValueRange& r, double& lo, double& hi) {

@@ -293,18 +293,21 @@ std::shared_ptr<const SurfaceBvh> surfaceBvhFor(const std::shared_ptr<const TriM
 
 std::unique_ptr<ObjectRenderer> makeSurfaceRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
                                                     const std::vector<Light>& lights, AccelCache& cache,
-                                                    std::shared_ptr<const Volume> colorVolume) {
+                                                    std::shared_ptr<const Volume> colorVolume,
+                                                    std::shared_ptr<StepShare> share) {
   checkSurfaceObject(*mesh, desc, colorVolume.get());
   auto bvh = surfaceBvhFor(mesh, cache);
-  return makeSurfaceRenderer(std::move(mesh), desc, lights, std::move(bvh), std::move(colorVolume));
+  return makeSurfaceRenderer(std::move(mesh), desc, lights, std::move(bvh), std::move(colorVolume), std::move(share));
 }
 
 std::unique_ptr<ObjectRenderer> makeSurfaceRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
                                                     const std::vector<Light>& lights,
                                                     std::shared_ptr<const SurfaceBvh> bvh,
-                                                    std::shared_ptr<const Volume> colorVolume) {
+                                                    std::shared_ptr<const Volume> colorVolume,
+                                                    std::shared_ptr<StepShare> share) {
   if (desc.mode == RenderMode::kCasting)
-    return makeCastingRenderer(std::move(mesh), desc, lights, std::move(bvh), std::move(colorVolume));
+    return makeCastingRenderer(std::move(mesh), desc, lights, std::move(bvh), std::move(colorVolume),
+                               std::move(share));
   return std::make_unique<SurfaceRenderer>(std::move(mesh), desc, lights, std::move(bvh), std::move(colorVolume));
 }
 
