@@ -20,7 +20,7 @@
 // bounds sent, the last picture's camera) is dispatched as signals that the test hook counts.
 import { Connection, WorkerConnection, type ConnectionEvents, type SessionConnection } from './protocol/connection';
 import {
-  describeError, helloMsg, kDefaultColormap, kSemiTransparentModes, setCameraMsg, setParamsMsg, valueColoring,
+  describeError, helloMsg, kColormaps, kDefaultColormap, kSemiTransparentModes, setCameraMsg, setParamsMsg, valueColoring,
   type ErrorMsg, type FrameMsg, type ObjectParams, type OpenedMsg, type PlayingMsg, type ServerMsg, type StreamSettings,
   type SummaryMsg, type WelcomeMsg, type Colormap,
 } from './protocol/messages';
@@ -116,6 +116,8 @@ export class App {
   private openedMsg: OpenedMsg | null = null;
   private summaryMsg: SummaryMsg | null = null;
   private summaryAvailable = true;
+  /** The near plane's cut (OrbitCamera.setNearCut), kept across view resets. */
+  private nearCut = 0;
   private camera: OrbitCamera | null = null;
   /** What the server has for object `object` (confirmed by `params`). */
   private confirmed: ObjectParams = {};
@@ -383,6 +385,7 @@ export class App {
     this.backgroundRgb = (m.background ?? [0, 0, 0]) as Vec3;
     const [w, h] = this.viewport();
     this.camera = OrbitCamera.fromMatrices(m.camera.modelview, m.camera.projection, w, h, m.bounds);
+    this.nearCut = 0; // a new scene starts uncut
     const url = new URLSearchParams(location.search);
     if (url.get('projection') === 'parallel') this.camera.setKind('parallel');
     this.sentCameraVersion = -1;
@@ -394,7 +397,11 @@ export class App {
     this.object = m.objects[this.object] ? this.object : 0;
     this.confirmed = { mode: o.mode, iso: o.iso };
     if (o.labels) this.confirmed.labels = o.labels;
-    this.legend.window = o.range ? [o.range[0], o.range[1]] : [0, 1];
+    // The scene's colour map and window, as the server holds them (the colour bar shows them).
+    if (o.colormap && (kColormaps as readonly string[]).includes(o.colormap)) this.confirmed.colormap = o.colormap as Colormap;
+    if (o.window) this.confirmed.window = [o.window[0], o.window[1]];
+    if (this.confirmed.colormap) this.legend.colormap = this.confirmed.colormap;
+    this.legend.window = o.window ? [o.window[0], o.window[1]] : o.range ? [o.range[0], o.range[1]] : [0, 1];
     this.legend.clipBox = null;
     this.events.onProgress?.('done', 1);
     this.events.onOpened?.(m);
@@ -492,11 +499,12 @@ export class App {
 
   private onFrameMessage(m: FrameMsg): void {
     this.onFrameArrived(m);
-    if (m.time) this.events.onTime?.(m.time);
     this.pipeline.onFrame(m);
   }
 
   private onFrameArrived(m: FrameMsg): void {
+    // The time slider follows the frames (on either decoding path).
+    if (m.time) this.events.onTime?.(m.time);
     if (this.boundInFlight && m.seq >= this.boundInFlight.seq) this.boundInFlight = null;
   }
 
@@ -838,12 +846,18 @@ export class App {
   pan(dx: number, dy: number): void { this.camera?.pan(dx, dy); }
   zoom(f: number): void { this.camera?.zoom(f); }
   setProjection(kind: ProjectionKind): void { this.camera?.setKind(kind); }
+  /** Slices by the near plane (a fraction of the bounds' depth; kept across view resets). */
+  setNearCut(f: number): void {
+    this.nearCut = f;
+    this.camera?.setNearCut(f);
+  }
 
   resetView(): void {
     if (!this.openedMsg) return;
     const [w, h] = this.viewport();
     const version = (this.camera?.version ?? 0) + 1;
     this.camera = OrbitCamera.fromMatrices(this.openedMsg.camera.modelview, this.openedMsg.camera.projection, w, h, this.openedMsg.bounds);
+    this.camera.setNearCut(this.nearCut);
     this.camera.version = version + 1;
   }
 

@@ -86,18 +86,20 @@ function probeMany(app: App, points: [number, number][]): ProbeResult[] {
 }
 
 /** The shown server frame in numbers: hit pixels, their mean depth and colour. */
-function serverFrameSummary(app: App): { hits: number; meanDepth: number; meanColor: number[]; width: number; height: number } | null {
+function serverFrameSummary(app: App): { hits: number; opaque: number; minDepth: number; meanDepth: number; meanColor: number[]; width: number; height: number } | null {
   if (!app.layer.shown) return null;
   const { rgba, depth, width, height } = app.layer.readAll();
-  let hits = 0, sumDepth = 0;
+  let hits = 0, opaque = 0, sumDepth = 0, minDepth = Infinity;
   const sumColor = [0, 0, 0, 0];
   for (let i = 0; i < width * height; ++i) {
     if (!(depth[i] < Infinity)) continue;
     hits++;
+    if (rgba[4 * i + 3] === 255) opaque++;
+    minDepth = Math.min(minDepth, depth[i]);
     sumDepth += depth[i];
     for (let c = 0; c < 4; ++c) sumColor[c] += rgba[4 * i + c];
   }
-  return { hits, meanDepth: hits ? sumDepth / hits : 0, meanColor: sumColor.map((v) => (hits ? v / hits : 0)), width, height };
+  return { hits, opaque, minDepth, meanDepth: hits ? sumDepth / hits : 0, meanColor: sumColor.map((v) => (hits ? v / hits : 0)), width, height };
 }
 
 export function installTestHook(app: App): void {

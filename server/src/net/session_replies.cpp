@@ -6,6 +6,7 @@
 #include "net/replies.h"
 #include "net/session.h"
 #include "render/kernels/grid/grid_object.h"
+#include "render/kernels/surface/surface_kernels.h"
 #include "util/base64.h"
 
 namespace rs {
@@ -49,6 +50,17 @@ json Session::openedMessage(int width, int height) const {
         obj["time_steps"] = cv->timeSteps();
         const FieldData& f = cv->fieldStep(o.tet.colorField, o.timeStep);
         obj["range"] = {f.range().min, f.range().max};
+        obj["color_interpolation"] = o.surface.nearest ? "nearest" : "linear";
+        if (o.mode == RenderMode::kCasting) {
+          json bins = json::array();
+          for (int b = 0; b < CastingOptions::kBins; ++b)
+            if (o.casting.regionMask & (1u << b)) bins.push_back(b);
+          obj["casting"] = {{"metal_field", cv->field(o.casting.metalField).name},
+                            {"metal_iso", castingMetalIso(*cv, o)},
+                            {"mold_opacity", o.casting.moldOpacity},
+                            {"value_regions", bins},
+                            {"bins", CastingOptions::kBins}};
+        }
       }
     } else {
       const ValueRange r = d.mesh->field(o.field).range();

@@ -31,6 +31,9 @@ export class OrbitCamera {
   bounds: Bounds = { min: [-1, -1, -1], max: [1, 1, 1] };
   /** Incremented on every change, so a frame loop can tell if the camera moved. */
   version = 0;
+  /** Slicing by the near plane (thesis 5.6.4): the fraction of the bounds' depth, from their
+   * front, that the near plane cuts away (0 = none, below 1). Server and page cut alike. */
+  private nearCutFraction = 0;
   /** Exact matrices to show instead of the orbit's (benchmarks revisit a camera they saw);
    * any orbit, pan, zoom or projection change goes back to the orbit. */
   private pinned: { modelview: number[]; projection: number[] } | null = null;
@@ -129,6 +132,16 @@ export class OrbitCamera {
     this.version++;
   }
 
+  get nearCut(): number { return this.nearCutFraction; }
+
+  setNearCut(f: number): void {
+    const v = Math.min(Math.max(f, 0), 0.99);
+    if (v === this.nearCutFraction) return;
+    this.unpin();
+    this.nearCutFraction = v;
+    this.version++;
+  }
+
   setKind(kind: ProjectionKind): void {
     if (kind === this.kind) return;
     this.unpin();
@@ -157,8 +170,15 @@ export class OrbitCamera {
     // Perspective depth precision falls with far / near: keep near >= far / 1000. A
     // parallel view may start behind its eye (glOrtho allows near < 0), so zooming in,
     // which moves the eye into the bounds, never clips them.
-    if (this.kind === 'parallel') return { near: centreDepth - r, far: centreDepth + r };
-    const near = Math.max(centreDepth - r, far / 1000);
+    // The near cut: a plane through the bounds (sphere) at the chosen fraction of its depth.
+    const r0 = boundsRadius(this.bounds);
+    const cut = centreDepth - r0 + this.nearCutFraction * 2 * r0;
+    if (this.kind === 'parallel') {
+      const near = this.nearCutFraction > 0 ? Math.max(centreDepth - r, cut) : centreDepth - r;
+      return { near, far: centreDepth + r };
+    }
+    let near = Math.max(centreDepth - r, far / 1000);
+    if (this.nearCutFraction > 0) near = Math.min(Math.max(near, cut), far * 0.999);
     return { near, far };
   }
 

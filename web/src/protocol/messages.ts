@@ -81,10 +81,21 @@ export interface WelcomeMsg {
   datasets: string[]; generators?: boolean; limits: Record<string, number>; stream: StreamSettings;
 }
 export interface ProgressMsg { type: 'progress'; stage: 'load' | 'build'; fraction: number; message?: string; elapsed_ms?: number }
+/** Mode casting: result values in this many equal bins over the window (value_regions). */
+export const kCastingBins = 32;
+export interface CastingState {
+  metal_field: string; metal_iso: number; mold_opacity: number; value_regions: number[]; bins: number;
+}
 export interface OpenedObject {
   data: string; mode: RenderMode; renderer?: string; kind: DataKind;
+  /** Surfaces coloured by a grid's field (thesis 5.6.3). */
+  color_data?: string; color_interpolation?: 'linear' | 'nearest';
+  /** Mode casting: what the server holds. */
+  casting?: CastingState;
   dims?: [number, number, number]; type?: string; range?: [number, number]; time_steps?: number;
   accel?: string; iso?: number; tets?: number;
+  /** The colour window, when the scene sets one; the colour map the server uses. */
+  window?: [number, number]; colormap?: string;
   /** Triangle surfaces: their size (range only when they have a point field). */
   triangles?: number; points?: number;
   /** Label + intensity: the data set holding the labels. */
@@ -164,6 +175,13 @@ export interface ObjectParams {
   iso_lines?: number;
   mesh_edges?: boolean;
   mesh_clip?: boolean;
+  /** Surfaces with color_data: trilinear (linear) or the nearest grid point's value. */
+  color_interpolation?: 'linear' | 'nearest';
+  /** Mode casting (thesis 5.6): the metal threshold, the mold's opacity, the result bins shown. */
+  metal_field?: string;
+  metal_iso?: number | null;
+  mold_opacity?: number;
+  value_regions?: number[] | null;
 }
 
 /** scene.schema.json transfer_function: [x, r, g, b, opacity] over the window, x non-decreasing. */
@@ -279,7 +297,9 @@ const kObjectParamChecks: Record<string, Check> = {
   packet: oneOf([1, 4, 8]), shadows: bool, mip_levels: int(0, 65536), mip_threshold: nullable(num),
   labels: (v) => (Array.isArray(v) && v.length >= 1 && v.every((x) => Number.isInteger(x)) ? null : 'a non-empty list of integers'),
   transfer_function: transferFunction, early_termination: bool, sample_step: (v) => (typeof v === 'number' && v >= 1 / 64 && v <= 16 ? null : 'a number in [1/64, 16]'), label_opacity: range01, integration: oneOf(['sampled', 'preintegrated']), color_field: str(), iso_lines: int(0, 1000),
-  mesh_edges: bool, mesh_clip: bool,
+  mesh_edges: bool, mesh_clip: bool, color_interpolation: oneOf(['linear', 'nearest']), metal_field: str(), metal_iso: nullable(num),
+  mold_opacity: range01,
+  value_regions: nullable((v) => (Array.isArray(v) && v.length <= kCastingBins && v.every((x) => Number.isInteger(x) && x >= 0 && x < kCastingBins) ? null : `a list of bins 0..${kCastingBins - 1}`)),
 };
 
 const kMessageChecks: Record<string, { required: string[]; fields: Record<string, Check> }> = {

@@ -9,10 +9,11 @@
 // protocol/render_modes.ts), rows only for the parameters the mode uses, label toggles only for label data, tet options only for meshes.
 import type { App } from '../app';
 import {
-  kColormaps, kColorEncodings, kDefaultColormap, kDepthCompressions, kDepthEncodings, kIsoModes, labelKind, modesFor, valueColoring,
+  kCastingBins, kColormaps, kColorEncodings, kDefaultColormap, kDepthCompressions, kDepthEncodings, kIsoModes, labelKind, modesFor, valueColoring,
   type Colormap, type ObjectParams, type OpenedMsg, type OpenedObject, type PlayingMsg, type RenderMode, type StreamSettings, type SummaryMsg, type WelcomeMsg,
 } from '../protocol/messages';
 import { TransferFunctionEditor } from './tf_editor';
+import { mapColor } from '../render/colormaps';
 import { formatNumber, niceLength } from '../render/overlays';
 import { transferFunctionPoints, type OpacityPoint } from '../render/transfer_function';
 import { aboutLine } from '../version';
@@ -90,6 +91,18 @@ export class Controls {
   private readonly meshClip = checkbox('mesh-clip', false);
   private readonly isoLines = el('input', { id: 'iso-lines', type: 'number', min: '0', max: '1000', step: '1', value: '0' });
   private readonly tetSection: HTMLElement;
+  // Mode casting (thesis 5.6): the mold's opacity, the metal threshold, the colour bar's
+  // ranges as region toggles (5.6.2), the result's interpolation (5.4).
+  private readonly castingSection: HTMLElement;
+  private readonly moldOpacity = range('mold-opacity', 0, 1, 0.01, 0.25);
+  private readonly moldOpacityValue = el('output', { id: 'mold-opacity-value', for: 'mold-opacity' });
+  private readonly metalIso = el('input', { id: 'metal-iso', type: 'number', step: 'any' });
+  private readonly colorInterpolation = select('color-interpolation', ['linear', 'nearest'], 'linear');
+  private readonly regionStrip = el('div', { id: 'value-regions', class: 'region-strip', role: 'group', 'aria-label': 'value regions shown (colour bar ranges)' });
+  private readonly regionButtons: HTMLButtonElement[] = [];
+  private shownRegions = new Set<number>();
+  private readonly nearCut = range('near-cut', 0, 0.99, 0.01, 0);
+  private readonly nearCutValue = el('output', { id: 'near-cut-value', for: 'near-cut' });
   private readonly timeSection: HTMLElement;
   private readonly time = range('time', 0, 0, 1, 0);
   private readonly timeValue = el('output', { id: 'time-value', for: 'time' });
@@ -128,7 +141,10 @@ export class Controls {
 
   constructor(private readonly app: App, panel: HTMLElement, overlay: HTMLElement) {
     this.tf = new TransferFunctionEditor({
-      onWindow: (w) => this.request({ window: w }),
+      onWindow: (w) => {
+        this.request({ window: w });
+        if (!this.castingSection.hidden) this.paintRegions();
+      },
       onOpacity: (points) => this.sendTransferFunction(points),
     });
     this.status = el('div', { id: 'status', class: 'status', role: 'status' }, 'starting');
@@ -151,6 +167,22 @@ export class Controls {
       labelled('clip whole tets', this.meshClip),
       labelled('iso lines (0 = none)', this.isoLines));
     this.tetSection.hidden = true;
+    for (let b = 0; b < kCastingBins; ++b) {
+      const button = el('button', { type: 'button', class: 'region-toggle', 'data-bin': String(b), 'aria-pressed': 'true' });
+      this.regionButtons.push(button);
+    }
+    const regionAll = el('button', { type: 'button', id: 'regions-all' }, 'all');
+    const regionNone = el('button', { type: 'button', id: 'regions-none' }, 'none');
+    regionAll.addEventListener('click', () => this.setRegions(new Set(this.regionButtons.map((_, b) => b))));
+    regionNone.addEventListener('click', () => this.setRegions(new Set()));
+    this.regionStrip.append(...this.regionButtons);
+    this.castingSection = el('section', { id: 'casting-options' }, el('h2', {}, 'Casting'),
+      labelled('mold opacity', this.moldOpacity, this.moldOpacityValue),
+      labelled('metal where metal field >=', this.metalIso),
+      el('div', { class: 'region-row', id: 'value-regions-row' },
+        el('div', { class: 'region-head' }, el('span', {}, 'value regions: the colour bar\'s ranges (click to hide or show)'), regionAll, regionNone),
+        this.regionStrip));
+    this.castingSection.hidden = true;
     this.timeSection = el('section', { id: 'time-options' }, el('h2', {}, 'Time steps'),
       labelled('time step', this.time, this.timeValue),
       labelled('steps per second', this.playRate),
@@ -170,11 +202,14 @@ export class Controls {
         labelled('shadows', this.shadows),
         this.labelsBox),
       this.tetSection,
+      this.castingSection,
       this.timeSection,
       el('section', {}, this.tfHeading,
         labelled('colour map', this.colormap),
+        labelled('values between grid points', this.colorInterpolation),
         this.tf.element),
-      el('section', {}, el('h2', {}, 'Clip box'), labelled('clip', this.clipEnabled), ...clipRows),
+      el('section', {}, el('h2', {}, 'Slicing: clip box and near plane'), labelled('clip', this.clipEnabled), ...clipRows,
+        labelled('near plane cut (fraction of the depth)', this.nearCut, this.nearCutValue)),
       el('section', {}, el('h2', {}, 'Local geometry'),
         labelled('particles', this.particles),
         labelled('trajectories', this.trails),
@@ -239,6 +274,7 @@ export class Controls {
       // Sent opacity points carry the old map's colours.
       if (this.tfSent) p.transfer_function = { points: transferFunctionPoints(map, this.tf.opacity) };
       this.request(p);
+      if (!this.castingSection.hidden) this.paintRegions();
     });
     this.labelsBox.addEventListener('toggle', () => { if (this.labelsBox.open) this.buildLabelBoxes(); });
     this.regionsInput.addEventListener('change', () => {
@@ -249,6 +285,30 @@ export class Controls {
         return;
       }
       this.request({ labels: ids });
+    });
+    this.moldOpacity.addEventListener('input', () => {
+      this.moldOpacityValue.textContent = this.moldOpacity.value;
+      this.request({ mold_opacity: Number(this.moldOpacity.value) });
+    });
+    this.metalIso.addEventListener('change', () => {
+      const v = Number(this.metalIso.value);
+      if (this.metalIso.value.trim() === '' || !Number.isFinite(v)) {
+        this.app.reportError(`metal threshold: "${this.metalIso.value}" is not a number`);
+        return;
+      }
+      this.request({ metal_iso: v });
+    });
+    for (const [b, button] of this.regionButtons.entries()) {
+      button.addEventListener('click', () => {
+        const next = new Set(this.shownRegions);
+        if (next.has(b)) next.delete(b); else next.add(b);
+        this.setRegions(next);
+      });
+    }
+    this.colorInterpolation.addEventListener('change', () => this.request({ color_interpolation: this.colorInterpolation.value as 'linear' | 'nearest' }));
+    this.nearCut.addEventListener('input', () => {
+      this.nearCutValue.textContent = this.nearCut.value;
+      this.app.setNearCut(Number(this.nearCut.value));
     });
     const sendClip = () => this.request({ clip_box: this.clipEnabled.checked ? this.clipBox() : null });
     this.clipEnabled.addEventListener('change', sendClip);
@@ -281,6 +341,28 @@ export class Controls {
   /** Asks for p (merged with other changes while a request is unanswered). */
   private request(p: ObjectParams): void {
     this.app.setParams(p).catch(() => { /* shown in the error panel; onParams resyncs the controls */ });
+  }
+
+  /** Shows the result bins in `bins` (the server's value_regions; null there means all). */
+  private setRegions(bins: Set<number>): void {
+    this.shownRegions = bins;
+    this.paintRegions();
+    this.request({ value_regions: bins.size === kCastingBins ? null : [...bins].sort((a, b) => a - b) });
+  }
+
+  /** Each toggle in its bin's colour over the window, pressed when shown. */
+  private paintRegions(): void {
+    const map = this.colormap.value as Colormap;
+    const [lo, hi] = this.tf.window;
+    for (const [b, button] of this.regionButtons.entries()) {
+      const on = this.shownRegions.has(b);
+      const [r, g, bl] = mapColor(map, (b + 0.5) / kCastingBins);
+      button.style.background = `rgb(${Math.round(255 * r)}, ${Math.round(255 * g)}, ${Math.round(255 * bl)})`;
+      button.setAttribute('aria-pressed', String(on));
+      const a = lo + ((hi - lo) * b) / kCastingBins, z = lo + ((hi - lo) * (b + 1)) / kCastingBins;
+      button.title = `bin ${b}: ${formatNumber(a)} .. ${formatNumber(z)} ${on ? '(shown)' : '(hidden)'}`;
+      button.setAttribute('aria-label', button.title);
+    }
   }
 
   private sendTransferFunction(points: OpacityPoint[]): void {
@@ -325,7 +407,9 @@ export class Controls {
     this.object = obj;
     this.summary = null;
     this.setObjectRange(obj?.range ?? [0, 1]);
-    this.tf.set(this.objectRange, this.displayMap());
+    // The scene's colour map and window, when it sets them (the server reports them).
+    if (obj?.colormap && (kColormaps as readonly string[]).includes(obj.colormap)) this.colormap.value = obj.colormap;
+    this.tf.set(obj?.window ?? this.objectRange, this.displayMap());
     this.tfSent = false;
     this.clipEnabled.checked = false;
     for (let a = 0; a < 3; ++a) { this.clip[2 * a].value = '0'; this.clip[2 * a + 1].value = '1'; }
@@ -337,6 +421,14 @@ export class Controls {
     this.meshEdges.checked = false;
     this.meshClip.checked = false;
     this.isoLines.value = '0';
+    const casting = obj?.casting;
+    this.moldOpacity.value = String(casting?.mold_opacity ?? 0.25);
+    this.moldOpacityValue.textContent = this.moldOpacity.value;
+    this.metalIso.value = casting ? String(casting.metal_iso) : '';
+    this.shownRegions = new Set(casting?.value_regions ?? this.regionButtons.map((_, b) => b));
+    this.colorInterpolation.value = obj?.color_interpolation ?? 'linear';
+    this.nearCut.value = '0';
+    this.nearCutValue.textContent = '0';
     const steps = obj?.time_steps ?? 1;
     this.timeSection.hidden = steps < 2;
     this.time.max = String(Math.max(0, steps - 1));
@@ -452,6 +544,8 @@ export class Controls {
     show('mip-levels-row', !tet && mode === 'mip');
     show('shadows-row', mode === 'iso' || mode === 'semi-iso-above' || mode === 'semi-iso-below' || mode === 'opaque');
     this.tetSection.hidden = !tet;
+    this.castingSection.hidden = mode !== 'casting';
+    show('color-interpolation-row', obj?.color_data !== undefined);
     const kind = labelKind(obj, this.summary, this.app.params);
     this.labelsBox.hidden = kind === 'none';
     this.labels.hidden = kind === 'regions';
@@ -473,6 +567,7 @@ export class Controls {
       : coloring === 'grey' ? 'Window (grey levels)' : 'Histogram';
     show('colormap-row', coloring === 'colormap');
     this.tf.set(this.tf.window, this.displayMap());
+    if (mode === 'casting') this.paintRegions();
   }
 
   /** The map the pixels show: the chosen one where values are coloured, else grey. */
