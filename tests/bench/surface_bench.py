@@ -14,6 +14,11 @@ filling simulation), then runs `raystream bench` on each case:
             diagonals, hit mismatch, colour PSNR; build_s (corner normals + Embree's BVH)
   casting   mode casting, one time step and --play (the next step every frame), all regions
             and the hottest third switched off; the reference at 128x128 on 3 frames
+  4D        thesis 5.6.5: --play with the camera standing (--still) and orbiting, each with
+            the cached first pass and without it (--no-pass-cache); runs interleaved, three
+            of each, medians of their per-frame medians; the ratio is the speed-up per step
+            (the cached frames equal the recomputed ones bit for bit: render_tests
+            SurfaceKernels.CastingCachedFirstPassEqualsRecomputing)
 
 Medians of one run each; compare only numbers of one run (the machine is shared).
 """
@@ -85,6 +90,20 @@ def main():
     print(row("casting --play (24 steps)", bench(args.bin, *cast, "--play", "--frames", "48")))
     print(row("casting step 16, 128x128 vs reference", bench(args.bin, *cast, "--time", "16", "--size", "128x128",
                                                              "--frames", "12", "--reference", "--reference-frames", "3")))
+    print("\n| 4D animation (24 steps, 48 frames) | ms per step, cached | ms per step, both passes | speed-up | cache MB | reused rays per frame |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for camera, extra in (("camera standing (--still)", ["--still"]), ("camera orbiting", [])):
+        runs = {"cache": [], "none": []}
+        last = None
+        for _ in range(1 if args.quick else 3):
+            for key, flags in (("cache", []), ("none", ["--no-pass-cache"])):
+                j = bench(args.bin, *cast, "--play", "--frames", "48", *extra, *flags)
+                runs[key].append(j["ms_per_frame_median"])
+                if key == "cache":
+                    last = j
+        c, n = sorted(runs["cache"])[len(runs["cache"]) // 2], sorted(runs["none"])[len(runs["none"]) // 2]
+        print("| %s | %.1f | %.1f | %.2f | %.1f | %.0f |" % (camera, c, n, n / c, last["pass_cache_bytes"] / 2**20,
+                                                            last["pass_cache_reused_rays_per_frame"]))
     j = bench(args.bin, *cast, "--time", "16", "--frames", "1")
     print("\ncpu: %s, kernels %s, %s threads" % (j["cpu"], j["isa"], j["threads"]))
 
