@@ -53,6 +53,7 @@ add_library(rs_accel STATIC
   src/accel/pyramid_cache.cpp
   src/accel/grid/grid_trees.cpp
   src/accel/tet/tet_accel.cpp
+  src/accel/tet/tet_locator.cpp
   src/accel/surface/surface_bvh.cpp)
 # Embree 3 (Debian's libembree-dev): the triangle surfaces' BVH and ray kernels.
 find_package(embree 3 CONFIG REQUIRED)

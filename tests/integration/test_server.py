@@ -1207,6 +1207,43 @@ class SurfaceScenes(unittest.TestCase):
         self.assertGreater(int(np.isfinite(first.depth).sum()), 2000)
         self.assertGreater(float(np.abs(first.image().astype(int) - bone.image().astype(int)).mean()), 1.0)
 
+    def test_surface_coloured_by_a_tet_mesh(self):
+        """color_data a tet mesh (gen:tetcube, field "distance"): opened names it with its range,
+        the picture is `raystream render`'s, nearest differs from linear, mode casting (grids
+        only) is a clear error that leaves the session working."""
+        with tempfile.TemporaryDirectory(prefix="raystream-surface-tets-") as root:
+            write_ply_sphere(os.path.join(root, "ball.ply"))
+            scene = {"objects": [{"data": "ball.ply", "mode": "opaque", "color_data": "gen:tetcube:3:origin=-0.45",
+                                  "color_field": "distance", "colormap": "viridis"}]}
+            server = RunningServer({"data_root": root})
+            try:
+                async def go():
+                    async with RaystreamClient(server.url) as c:
+                        await c.hello()
+                        opened = await c.open(scene, (96, 96))
+                        cam = opened["camera"]
+                        first = await c.render(cam["modelview"], cam["projection"], (96, 96))
+                        await c.send({"type": "set_params", "object": 0, "mode": "casting"})
+                        casting = await c.recv_json({"error"})
+                        await c.send({"type": "set_params", "object": 0, "color_interpolation": "nearest"})
+                        await c.recv_json({"params"})
+                        nearest = await c.read_frame()
+                        return opened, first, casting, nearest
+                opened, first, casting, nearest = run(go())
+                ref = render_reference_cli({"objects": [dict(scene["objects"][0], data=os.path.join(root, "ball.ply"))]},
+                                           opened["camera"]["modelview"], opened["camera"]["projection"], (96, 96), root)
+            finally:
+                code, _ = server.stop()
+            self.assertEqual(code, 0)
+        ball = opened["objects"][0]
+        self.assertEqual((ball["kind"], ball["color_data"], ball["time_steps"]), ("surface", "gen:tetcube:3:origin=-0.45", 1))
+        self.assertAlmostEqual(ball["range"][0], 0.0)
+        self.assertAlmostEqual(ball["range"][1], math.sqrt(3), places=5)
+        self.assertEqual(ball["color_interpolation"], "linear")
+        self.assertIn("needs a grid", casting["message"])
+        self.assertGreaterEqual(psnr(first.image(), ref), 30.0)
+        self.assertGreater(float(np.abs(first.image().astype(int) - nearest.image().astype(int)).mean()), 0.5)
+
     def test_casting_scene_beside_its_data_plays_and_toggles_regions(self):
         """configs/scenes/casting.json with the casting demo beside it (tests/data/make_casting.py,
         coarse): listed, opened, each time step shows more metal, regions toggle in the next

@@ -25,6 +25,7 @@
 #include "accel/tet/tet_accel.h"
 #include "render/kernels/grid/grid_factory.h"
 #include "accel/surface/surface_bvh.h"
+#include "accel/tet/tet_locator.h"
 #include "render/kernels/kernel_isa.h"
 #include "render/kernels/surface/surface_kernels.h"
 #include "render/kernels/tet/tet_kernels.h"
@@ -336,16 +337,27 @@ int benchSurface(const ArgParser& args, int argc, char** argv, const std::shared
                  const ObjectDesc& object, int width, int height, int frames, int usedThreads,
                  const OrbitSettings& how) {
   std::shared_ptr<const Volume> colorVolume;
+  std::shared_ptr<const TetMesh> colorMesh;
+  std::shared_ptr<const TetLocator> colorLocator;
   if (!object.surface.colorData.empty()) {
-    colorVolume = openData(object.surface.colorData).volume;
-    if (!colorVolume) throw errorf("raystream bench: --color-data '", object.surface.colorData, "' is not a grid");
+    const DataSet c = openData(object.surface.colorData);
+    colorVolume = c.volume;
+    colorMesh = c.mesh;
+    if (!colorVolume && !colorMesh)
+      throw errorf("raystream bench: --color-data '", object.surface.colorData, "' is not a grid or a tet mesh");
   }
-  checkSurfaceObject(*mesh, object, colorVolume.get());
+  checkSurfaceObject(*mesh, object, colorVolume.get(), colorMesh.get());
+  double locatorS = 0.0;
+  if (colorMesh) {
+    const auto t = std::chrono::steady_clock::now();
+    colorLocator = std::make_shared<const TetLocator>(TetLocator::build(colorMesh));
+    locatorS = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  }
   const std::vector<Light> lights = benchLights(object.shadows);
   const auto buildStart = std::chrono::steady_clock::now();
   auto bvh = std::make_shared<const SurfaceBvh>(SurfaceBvh::build(*mesh, mesh->bounds().lo));
   const double buildS = std::chrono::duration<double>(std::chrono::steady_clock::now() - buildStart).count();
-  auto renderer = makeSurfaceRenderer(mesh, object, lights, bvh, colorVolume);
+  auto renderer = makeSurfaceRenderer(mesh, object, lights, bvh, colorVolume, nullptr, colorLocator);
   // --play: color_data's next time step every frame, a renderer per step (casting: the cell
   // masks and float fields of each step; the BVH is shared).
   const bool play = args.has("play");
@@ -398,6 +410,12 @@ int benchSurface(const ArgParser& args, int argc, char** argv, const std::shared
     }
   }
   out["still"] = args.has("still");
+  if (colorMesh) {
+    out["color_data"] = colorMesh->source;
+    out["color_data_tets"] = colorMesh->tetCount();
+    out["tet_locator_s"] = locatorS;
+    out["tet_locator_bytes"] = colorLocator->bytes();
+  }
   out["kind"] = "surface";
   out["triangles"] = mesh->triangleCount();
   out["points"] = mesh->points.size();
@@ -435,9 +453,12 @@ int benchSurface(const ArgParser& args, int argc, char** argv, const std::shared
   if (refFrames > 0) {
     if (play) throw Error("raystream bench: --reference compares one time step; leave out --play");
     const ReferenceCache refCache = ReferenceCache::make(args.get("reference-cache"), argc, argv);
-    auto ref = makeReferenceSurface(mesh, object, lights, colorVolume);
+    auto ref = makeReferenceSurface(mesh, object, lights, colorVolume, colorMesh);
     double valueRange = 1.0;
-    if (colorVolume) {
+    if (colorMesh) {
+      const ValueRange r = colorMesh->field(object.tet.colorField).range();
+      if (r.valid() && r.max > r.min) valueRange = r.max - r.min;
+    } else if (colorVolume) {
       const ValueRange r = colorVolume->fieldStep(object.tet.colorField, object.timeStep).range();
       if (r.valid() && r.max > r.min) valueRange = r.max - r.min;
     } else if (!mesh->fields.empty()) {
@@ -518,9 +539,9 @@ int runBench(int argc, char** argv) {
   args.flag("preintegrated", "grids, volume mode: pre-integrated segments between samples (scene key "
                              "\"integration\": \"preintegrated\") instead of the sampled midpoint rule");
   args.option("color-field", "NAME", "tets: colour surfaces by this field; surfaces: the field of --color-data");
-  args.option("color-data", "FILE|gen:...", "surfaces: colour by this grid's --color-field at the hit (mode opaque), or "
-                                            "the filling simulation of mode casting");
-  args.option("color-interpolation", "linear|nearest", "surfaces with --color-data: trilinear (default) or nearest");
+  args.option("color-data", "FILE|gen:...", "surfaces: colour by this grid's or tet mesh's --color-field at the hit "
+                                            "(mode opaque), or the filling simulation (a grid) of mode casting");
+  args.option("color-interpolation", "linear|nearest", "surfaces with --color-data: trilinear / P1 (default) or nearest");
   args.option("metal-field", "NAME", "mode casting: the field of --color-data where the metal is (default: the first)");
   args.option("metal-iso", "V", "mode casting: metal where --metal-field >= V (default: the middle of its range)");
   args.option("mold-opacity", "A", "mode casting: the mold's opacity (default 0.25)");

@@ -45,6 +45,13 @@ json Session::openedMessage(int width, int height) const {
         obj["range"] = {r.min, r.max};
       }
       obj["accel"] = "embree-bvh";
+      if (const auto& cm = scene_->colorMesh[i]) {
+        obj["color_data"] = shown(cm->source);
+        obj["time_steps"] = 1;
+        const ValueRange r = cm->field(o.tet.colorField).range();
+        obj["range"] = {r.min, r.max};
+        obj["color_interpolation"] = o.surface.nearest ? "nearest" : "linear";
+      }
       if (const auto& cv = scene_->colorData[i]) {
         obj["color_data"] = shown(cv->source);
         obj["time_steps"] = cv->timeSteps();

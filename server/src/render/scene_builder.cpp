@@ -45,20 +45,23 @@ BuiltScene loadScene(const SceneDesc& desc, DataCache& cache) {
       }
       scene.labelData.push_back(labels);
       std::shared_ptr<const Volume> colors;
+      std::shared_ptr<const TetMesh> colorMesh;
       if (!o.surface.colorData.empty()) {
         if (!d.surface) throw Error("color_data is for triangle surfaces");
         DataSet c = cache.get(o.surface.colorData);
-        if (!c.volume)
-          throw errorf("color_data '", o.surface.colorData, "' is not a grid (surfaces are coloured by grids; tet "
-                       "meshes are not supported yet)");
+        if (!c.volume && !c.mesh)
+          throw errorf("color_data '", o.surface.colorData, "' is a triangle surface (surfaces are coloured by a "
+                       "grid or a tet mesh)");
         colors = c.volume;
+        colorMesh = c.mesh;
       }
       scene.colorData.push_back(colors);
+      scene.colorMesh.push_back(colorMesh);
       if (d.volume) {
         d.volume->fieldStep(o.field, o.timeStep);  // throws with the names that exist
         scene.bounds.extend(gridObjectBounds(*d.volume, o));
       } else if (d.surface) {
-        checkSurfaceObject(*d.surface, o, scene.colorData.back().get());
+        checkSurfaceObject(*d.surface, o, scene.colorData.back().get(), scene.colorMesh.back().get());
         scene.bounds.extend(surfaceObjectBounds(*d.surface, o));
       } else {
         d.mesh->field(o.field);
@@ -82,7 +85,8 @@ std::unique_ptr<ObjectRenderer> makeObjectRenderer(const BuiltScene& scene, size
   const DataSet& d = scene.data[i];
   if (d.volume) return makeGridRenderer(d.volume, desc, scene.desc.lights, accel, scene.labelData[i]);
   if (d.surface)
-    return makeSurfaceRenderer(d.surface, desc, scene.desc.lights, accel, scene.colorData[i], std::move(share));
+    return makeSurfaceRenderer(d.surface, desc, scene.desc.lights, accel, scene.colorData[i], std::move(share),
+                               scene.colorMesh[i]);
   return makeTetRenderer(d.mesh, desc, scene.desc.lights, accel);
 }
 
@@ -107,7 +111,7 @@ std::vector<std::unique_ptr<ReferenceObject>> makeReferenceObjects(const BuiltSc
   for (size_t i = 0; i < scene.data.size(); ++i) {
     try {
       out.push_back(makeReferenceObject(scene.data[i], scene.desc.objects[i], scene.desc.lights, scene.labelData[i],
-                                        scene.colorData[i]));
+                                        scene.colorData[i], scene.colorMesh[i]));
     } catch (const Error& e) {
       throw errorf("objects[", i, "]: ", e.what());
     }

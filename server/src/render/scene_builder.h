@@ -18,7 +18,8 @@ struct BuiltScene {
   SceneDesc desc;
   std::vector<DataSet> data;  // per object
   std::vector<std::shared_ptr<const Volume>> labelData;  // per object: its label_data, or null
-  std::vector<std::shared_ptr<const Volume>> colorData;  // per object: a surface's color_data, or null
+  std::vector<std::shared_ptr<const Volume>> colorData;  // per object: a surface's color_data grid, or null
+  std::vector<std::shared_ptr<const TetMesh>> colorMesh;  // per object: a surface's color_data tet mesh, or null
   std::vector<std::unique_ptr<ObjectRenderer>> renderers;  // empty until makeRenderers
   Box3d bounds;  // union of the objects' world bounds (clip boxes applied)
 

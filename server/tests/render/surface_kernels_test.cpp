@@ -7,6 +7,7 @@
 #include <cmath>
 #include <fstream>
 
+#include "accel/tet/tet_locator.h"
 #include "render/kernels/surface/surface_kernels.h"
 #include "data/data_cache.h"
 #include "render/reference/reference_surface.h"
@@ -259,7 +260,9 @@ TEST(HardCasesSurface, DegenerateTrianglesAreNeverDrawn) {
   EXPECT_EQ(r.error.hitMismatchFrac, 0.0) << r.error.toJson();
   EXPECT_GT(hits(r.fast), 100u);
   for (size_t i = 0; i < r.fast.pixelCount(); ++i) {
-    if (r.fast.hit(i)) EXPECT_NEAR(r.fast.depth[i], 2.5, 1e-5);  // the good triangle at z = 0.5
+    if (r.fast.hit(i)) {
+      EXPECT_NEAR(r.fast.depth[i], 2.5, 1e-5);  // the good triangle at z = 0.5
+    }
   }
 }
 
@@ -344,6 +347,80 @@ TEST(SurfaceReference, ColouredByAGridFieldAtTheHitPoints) {
   o.tet.colorField = "";
   o.timeStep = 3;
   EXPECT_THROW(makeSurfaceRenderer(sphere, o, {Light{}}, test::accelCache(), grid), Error);
+}
+
+// color_data a tet mesh (thesis 5.6.3 with an unstructured simulation): the point field
+// at the hit by point location and P1 interpolation. A linear field is reproduced exactly,
+// so fast and reference agree to float rounding of the hit points; the sphere's caps outside
+// the cube get the material colour; nearest takes the tet's nearest vertex's value.
+TEST(SurfaceReference, ColouredByATetMeshFieldAtTheHitPoints) {
+  DataCache data;
+  auto cube = std::make_shared<TetMesh>(*data.get("gen:tetcube:3").mesh);
+  MeshField lin{"lin", {}};
+  for (const Vec3d& p : cube->points) lin.values.push_back(float(p.x + 2.0 * p.y - 0.5 * p.z));
+  cube->fields = {lin};
+  auto sphere = uvSphere(Vec3d(0.5), 0.62, 96, 48);
+  const Camera cam = Camera::lookAt(Vec3d(0.8, 0.9, 3.4), Vec3d(0.5), Vec3d(0, 1, 0), 40.0, 0.1, 20.0, 112, 112);
+  ObjectDesc o = surfaceObject();
+  o.surface.colorData = "tet cube";
+  o.colormap = "coolwarm";
+  o.material.color = Vec3d(0.0, 1.0, 0.0);
+  o.material.specular = 0.0;
+  Frame linear;
+  for (bool nearest : {false, true}) {
+    SCOPED_TRACE(nearest ? "nearest" : "linear");
+    o.surface.nearest = nearest;
+    auto fast = makeSurfaceRenderer(sphere, o, {Light{}}, test::accelCache(), nullptr, nullptr, cube);
+    auto ref = makeReferenceSurface(sphere, o, {Light{}}, nullptr, cube);
+    SurfaceRun r;
+    r.fast = renderFrame({fast.get()}, cam);
+    r.ref = renderReference({ref.get()}, cam);
+    r.error = compareFrames(r.fast, r.ref, cam, sphere->bounds().diagonal(), 3.5);
+    // nearest: a hit within rounding of a tet's mid-plane may take either vertex.
+    expectClose(r, nearest ? 2e-3 : 1e-4);
+    if (!nearest) {
+      EXPECT_LE(r.error.valueMaxAbs, 1e-4) << r.error.toJson();
+    }
+    size_t inside = 0, outside = 0;
+    for (size_t i = 0; i < r.fast.pixelCount(); ++i) {
+      if (!r.fast.hit(i)) continue;
+      const float v = r.fast.value[i];
+      (std::isfinite(v) ? inside : outside)++;
+      if (std::isfinite(v)) {
+        EXPECT_GE(v, -0.5f - 1e-4f);
+        EXPECT_LE(v, 3.0f + 1e-4f);
+      } else {
+        EXPECT_EQ(r.fast.rgba[4 * i], 0);  // the material colour: pure green
+      }
+    }
+    EXPECT_GT(inside, 1000u);
+    EXPECT_GT(outside, 100u);
+    if (!nearest) linear = r.fast;
+    else EXPECT_GT(compareFrames(r.fast, linear, cam, 1.0, 1.0).valueMaxAbs, 0.05);
+  }
+  // The locator alone: a vertex, a face centre, a point outside; the linear field exactly.
+  const TetLocator loc = TetLocator::build(cube);
+  for (const Vec3d& p : {Vec3d(0.25, 0.5, 0.75), Vec3d(0.0, 0.3, 0.9), Vec3d(1.0, 1.0, 1.0), Vec3d(0.51, 0.49, 0.5)})
+  for (int32_t start : {-1, 0, int32_t(cube->tetCount() - 1)}) {  // from the bins, and walks from far tets
+    int32_t hint = start;
+    EXPECT_NEAR(loc.sample(cube->fields[0], p, false, &hint), p.x + 2.0 * p.y - 0.5 * p.z, 1e-6) << p.x << " " << p.y;
+  }
+  EXPECT_TRUE(std::isnan(loc.sample(cube->fields[0], Vec3d(1.01, 0.5, 0.5), false)));
+  // Keys: a field the mesh does not have, a time step, and mode casting (grids only).
+  o.surface.nearest = false;
+  o.tet.colorField = "nope";
+  EXPECT_THROW(makeSurfaceRenderer(sphere, o, {Light{}}, test::accelCache(), nullptr, nullptr, cube), Error);
+  o.tet.colorField = "";
+  o.timeStep = 1;
+  EXPECT_THROW(makeSurfaceRenderer(sphere, o, {Light{}}, test::accelCache(), nullptr, nullptr, cube), Error);
+  o.timeStep = 0;
+  o.mode = RenderMode::kCasting;
+  try {
+    makeSurfaceRenderer(sphere, o, {Light{}}, test::accelCache(), nullptr, nullptr, cube);
+    ADD_FAILURE() << "casting over a tet mesh";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("needs a grid"), std::string::npos) << e.what();
+  }
 }
 
 // The casting mode's analytic case: a unit-box mold (outward triangles) over a grid whose

@@ -457,9 +457,11 @@ uint8_t toByte(double v) { return uint8_t(std::lround(std::clamp(v, 0.0, 1.0) * 
 std::unique_ptr<ReferenceObject> makeReferenceObject(const DataSet& data, const ObjectDesc& desc,
                                                      const std::vector<Light>& lights,
                                                      std::shared_ptr<const Volume> labelVolume,
-                                                     std::shared_ptr<const Volume> colorVolume) {
+                                                     std::shared_ptr<const Volume> colorVolume,
+                                                     std::shared_ptr<const TetMesh> colorMesh) {
   if (data.volume) return std::make_unique<RefGrid>(data.volume, desc, lights, std::move(labelVolume));
-  if (data.surface) return makeReferenceSurface(data.surface, desc, lights, std::move(colorVolume));
+  if (data.surface)
+    return makeReferenceSurface(data.surface, desc, lights, std::move(colorVolume), std::move(colorMesh));
   return makeReferenceTets(data.mesh, desc, lights);
 }
 

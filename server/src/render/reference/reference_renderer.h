@@ -58,11 +58,12 @@ class ReferenceObject {
 
 // Throws rs::Error for modes the reference does not know.
 // labelVolume: the object's label_data (as for makeGridRenderer), or null.
-// colorVolume: a surface's color_data (as for makeSurfaceRenderer), or null.
+// colorVolume / colorMesh: a surface's color_data (as for makeSurfaceRenderer), or null.
 std::unique_ptr<ReferenceObject> makeReferenceObject(const DataSet& data, const ObjectDesc& desc,
                                                      const std::vector<Light>& lights,
                                                      std::shared_ptr<const Volume> labelVolume = nullptr,
-                                                     std::shared_ptr<const Volume> colorVolume = nullptr);
+                                                     std::shared_ptr<const Volume> colorVolume = nullptr,
+                                                     std::shared_ptr<const TetMesh> colorMesh = nullptr);
 
 // Every pixel, in parallel over rows; merges objects as renderFrame does (opaque nearest
 // first, then the semi-transparent ones bounded by it, composited over). farBound: as

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <numeric>
 
+#include "accel/tet/tet_locator.h"
 #include "render/kernels/surface/surface_kernels.h"
 #include "render/shading/colormap.h"
 #include "render/shading/phong.h"
@@ -188,12 +189,20 @@ class RefTriangleBvh {
 class RefSurface final : public ReferenceObject {
  public:
   RefSurface(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc, const std::vector<Light>& lights,
-             std::shared_ptr<const Volume> colorVolume)
+             std::shared_ptr<const Volume> colorVolume, std::shared_ptr<const TetMesh> colorMesh)
       : mesh_(std::move(mesh)), desc_(desc), lights_(lights),
         colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))),
-        colorVolume_(std::move(colorVolume)), bvh_(*mesh_) {
-    checkSurfaceObject(*mesh_, desc_, colorVolume_.get());
-    if (colorVolume_) {
+        colorVolume_(std::move(colorVolume)), colorMesh_(std::move(colorMesh)), bvh_(*mesh_) {
+    checkSurfaceObject(*mesh_, desc_, colorVolume_.get(), colorMesh_.get());
+    if (colorMesh_) {
+      tetField_ = &colorMesh_->field(desc_.tet.colorField);
+      colorWindow(desc_, tetField_->range(), lo_, hi_);
+      for (size_t t = 0; t < colorMesh_->tetCount(); ++t) {
+        Box3d b;
+        for (int32_t v : colorMesh_->tets[t]) b.extend(colorMesh_->points[size_t(v)]);
+        tetBoxes_.push_back(b);
+      }
+    } else if (colorVolume_) {
       colorStep_ = &colorVolume_->fieldStep(desc_.tet.colorField, desc_.timeStep);
       const ValueRange r = colorStep_->range();
       colorWindow(desc_, r, lo_, hi_);
@@ -234,6 +243,8 @@ class RefSurface final : public ReferenceObject {
     const Vec3d p = ray.origin + h.t * ray.dir;
     if (colorStep_) {
       value = gridValue(p);
+    } else if (colorMesh_) {
+      value = tetValue(p);
     } else if (field_) {
       const auto& f = field_->values;
       value = w * f[size_t(tri[0])] + h.u * f[size_t(tri[1])] + h.v * f[size_t(tri[2])];
@@ -257,6 +268,43 @@ class RefSurface final : public ReferenceObject {
   }
 
  private:
+  // A tet mesh's color_data at a world point: every tet whose box holds the point (with the
+  // fast path's slack) is tested; the one whose smallest barycentric coordinate is largest,
+  // if within TetLocator::kOutside, gives the P1 value (or its nearest vertex's).
+  double tetValue(const Vec3d& p) const {
+    const TetMesh& m = *colorMesh_;
+    const Vec3d pad = TetLocator::kBoundsPad * (m.bounds().hi - m.bounds().lo);
+    double best = -kInf;
+    std::array<double, 4> w{}, bw{};
+    int64_t found = -1;
+    for (size_t t = 0; t < m.tetCount(); ++t) {
+      const Box3d& b = tetBoxes_[t];
+      if (p.x < b.lo.x - pad.x || p.y < b.lo.y - pad.y || p.z < b.lo.z - pad.z || p.x > b.hi.x + pad.x ||
+          p.y > b.hi.y + pad.y || p.z > b.hi.z + pad.z)
+        continue;
+      const auto& v = m.tets[t];
+      if (!tetBarycentric(m.points[size_t(v[0])], m.points[size_t(v[1])], m.points[size_t(v[2])],
+                          m.points[size_t(v[3])], p, w))
+        continue;
+      const double worst = std::min({w[0], w[1], w[2], w[3]});
+      if (worst > best) best = worst, bw = w, found = int64_t(t);
+    }
+    if (found < 0 || best < -TetLocator::kOutside) return std::numeric_limits<double>::quiet_NaN();
+    if (best < 0.0) {
+      double sum = 0.0;
+      for (double& x : bw) sum += (x = std::max(x, 0.0));
+      for (double& x : bw) x /= sum;
+    }
+    const auto& v = m.tets[size_t(found)];
+    double r = 0.0;
+    if (desc_.surface.nearest) {
+      r = tetField_->values[size_t(v[size_t(std::max_element(bw.begin(), bw.end()) - bw.begin())])];
+    } else {
+      for (int k = 0; k < 4; ++k) r += bw[size_t(k)] * double(tetField_->values[size_t(v[size_t(k)])]);
+    }
+    return std::isfinite(r) ? r : std::numeric_limits<double>::quiet_NaN();
+  }
+
   // color_data at a world point: per axis the cell whose planes enclose it (lower_bound),
   // then the trilinear blend as nested lerps along x, y, z (or the nearest point's value);
   // NaN outside the grid and where a corner used is not finite.
@@ -293,6 +341,9 @@ class RefSurface final : public ReferenceObject {
   ColorMap colormap_;
   const MeshField* field_ = nullptr;
   std::shared_ptr<const Volume> colorVolume_;
+  std::shared_ptr<const TetMesh> colorMesh_;
+  const MeshField* tetField_ = nullptr;
+  std::vector<Box3d> tetBoxes_;
   const FieldData* colorStep_ = nullptr;
   double lo_ = 0.0, hi_ = 1.0;
   std::vector<std::array<Vec3d, 3>> normals_;
@@ -558,10 +609,13 @@ class RefCasting final : public ReferenceObject {
 
 std::unique_ptr<ReferenceObject> makeReferenceSurface(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
                                                       const std::vector<Light>& lights,
-                                                      std::shared_ptr<const Volume> colorVolume) {
-  if (desc.mode == RenderMode::kCasting)
+                                                      std::shared_ptr<const Volume> colorVolume,
+                                                      std::shared_ptr<const TetMesh> colorMesh) {
+  if (desc.mode == RenderMode::kCasting) {
+    checkSurfaceObject(*mesh, desc, colorVolume.get(), colorMesh.get());
     return std::make_unique<RefCasting>(std::move(mesh), desc, lights, std::move(colorVolume));
-  return std::make_unique<RefSurface>(std::move(mesh), desc, lights, std::move(colorVolume));
+  }
+  return std::make_unique<RefSurface>(std::move(mesh), desc, lights, std::move(colorVolume), std::move(colorMesh));
 }
 
 }  // namespace rs

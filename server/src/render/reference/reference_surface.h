@@ -6,6 +6,7 @@
 #include <memory>
 #include <vector>
 
+#include "data/tet_mesh.h"
 #include "data/tri_mesh.h"
 #include "data/volume.h"
 #include "render/reference/reference_renderer.h"
@@ -14,6 +15,7 @@ namespace rs {
 
 std::unique_ptr<ReferenceObject> makeReferenceSurface(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
                                                       const std::vector<Light>& lights,
-                                                      std::shared_ptr<const Volume> colorVolume = nullptr);
+                                                      std::shared_ptr<const Volume> colorVolume = nullptr,
+                                                      std::shared_ptr<const TetMesh> colorMesh = nullptr);
 
 }  // namespace rs

@@ -29,26 +29,35 @@ namespace rs {
 
 class AccelCache;
 class SurfaceBvh;
+class TetLocator;
+class TetMesh;
 class Volume;
 
 // Throws rs::Error naming what is wrong (mode, field, keys that surfaces do not take).
-// colorVolume: the object's color_data (as loadScene loads it), or null.
+// colorVolume / colorMesh: the object's color_data (as loadScene loads it: a grid or a tet
+// mesh), or null; share: what a playback's step renderers share (makeCastingPassCache).
 std::unique_ptr<ObjectRenderer> makeSurfaceRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
                                                     const std::vector<Light>& lights, AccelCache& cache,
                                                     std::shared_ptr<const Volume> colorVolume = nullptr,
-                                                    std::shared_ptr<StepShare> share = nullptr);
-// Over an explicit BVH (the benchmark, which times the build).
+                                                    std::shared_ptr<StepShare> share = nullptr,
+                                                    std::shared_ptr<const TetMesh> colorMesh = nullptr);
+// Over an explicit BVH (the benchmark, which times the build); a tet mesh's color_data comes
+// with its point locator.
 std::unique_ptr<ObjectRenderer> makeSurfaceRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
                                                     const std::vector<Light>& lights,
                                                     std::shared_ptr<const SurfaceBvh> bvh,
                                                     std::shared_ptr<const Volume> colorVolume = nullptr,
-                                                    std::shared_ptr<StepShare> share = nullptr);
+                                                    std::shared_ptr<StepShare> share = nullptr,
+                                                    std::shared_ptr<const TetLocator> colorMesh = nullptr);
 // The surface's shared BVH (built into the cache once).
 std::shared_ptr<const SurfaceBvh> surfaceBvhFor(const std::shared_ptr<const TriMesh>& mesh, AccelCache& cache);
+// A tet mesh's point locator (color_data of surfaces; built into the cache once).
+std::shared_ptr<const TetLocator> tetLocatorFor(const std::shared_ptr<const TetMesh>& mesh, AccelCache& cache);
 
-// Checks the object's keys against what surfaces take (colorVolume: its color_data, or null);
-// throws rs::Error.
-void checkSurfaceObject(const TriMesh& mesh, const ObjectDesc& desc, const Volume* colorVolume = nullptr);
+// Checks the object's keys against what surfaces take (colorVolume / colorMesh: its
+// color_data, or null); throws rs::Error.
+void checkSurfaceObject(const TriMesh& mesh, const ObjectDesc& desc, const Volume* colorVolume = nullptr,
+                        const TetMesh* colorMesh = nullptr);
 
 // Mode casting (casting_renderer.cpp): the metal threshold (metal_iso, else the middle of
 // the metal field's range) and the region bin of a result value (0..31 over [lo, hi]).

@@ -8,6 +8,7 @@
 
 #include "accel/accel_cache.h"
 #include "accel/surface/surface_bvh.h"
+#include "accel/tet/tet_locator.h"
 #include "render/kernels/surface/embree_packets.h"
 #include "render/kernels/surface/surface_kernels.h"
 #include "render/ray_packet.h"
@@ -80,12 +81,16 @@ class GridSampler {
 class SurfaceRenderer final : public ObjectRenderer {
  public:
   SurfaceRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc, const std::vector<Light>& lights,
-                  std::shared_ptr<const SurfaceBvh> bvh, std::shared_ptr<const Volume> colorVolume)
+                  std::shared_ptr<const SurfaceBvh> bvh, std::shared_ptr<const Volume> colorVolume,
+                  std::shared_ptr<const TetLocator> colorMesh)
       : mesh_(std::move(mesh)), desc_(desc), lights_(lights), bvh_(std::move(bvh)),
         colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))),
-        colorVolume_(std::move(colorVolume)) {
-    checkSurfaceObject(*mesh_, desc_, colorVolume_.get());
-    if (colorVolume_) {
+        colorVolume_(std::move(colorVolume)), locator_(std::move(colorMesh)) {
+    checkSurfaceObject(*mesh_, desc_, colorVolume_.get(), locator_ ? &locator_->mesh() : nullptr);
+    if (locator_) {
+      tetField_ = &locator_->mesh().field(desc_.tet.colorField);
+      colorWindow(desc_, tetField_->range(), lo_, hi_);
+    } else if (colorVolume_) {
       const FieldData& f = colorVolume_->fieldStep(desc_.tet.colorField, desc_.timeStep);
       sampler_.emplace(*colorVolume_, f, desc_.surface.nearest);
       const ValueRange r = f.range();
@@ -120,6 +125,7 @@ class SurfaceRenderer final : public ObjectRenderer {
     Lanes l;
     l.n = packet_;
     int px[kMaxLanes], py[kMaxLanes];
+    int32_t tetHint = -1;
     for (int y = rect.y0; y < rect.y1; y += ph)
       for (int x = rect.x0; x < rect.x1; x += pw) {
         int any = 0;
@@ -140,12 +146,13 @@ class SurfaceRenderer final : public ObjectRenderer {
         }
         if (!any) continue;
         intersect(bvh_->scene(), l);
-        shade(l, px, py, out);
+        shade(l, px, py, out, tetHint);
       }
   }
 
  private:
-  void shade(const Lanes& l, const int* px, const int* py, TileFragments& out) const {
+  // tetHint: the tet of the previous hit (color_data a tet mesh), for the locator's walk.
+  void shade(const Lanes& l, const int* px, const int* py, TileFragments& out, int32_t& tetHint) const {
     Vec3f point[kMaxLanes], normal[kMaxLanes], toEye[kMaxLanes], facing[kMaxLanes];
     float value[kMaxLanes];
     uint8_t shadowed[kMaxLanes][kMaxLights] = {};
@@ -173,6 +180,8 @@ class SurfaceRenderer final : public ObjectRenderer {
       value[i] = std::numeric_limits<float>::quiet_NaN();
       if (sampler_) {
         value[i] = float(sampler_->sample(origin_ + Vec3d(point[i])));
+      } else if (locator_) {
+        value[i] = float(locator_->sample(*tetField_, origin_ + Vec3d(point[i]), desc_.surface.nearest, &tetHint));
       } else if (field_) {
         const auto& tri = mesh_->triangles[prim];
         const auto& f = field_->values;
@@ -182,7 +191,7 @@ class SurfaceRenderer final : public ObjectRenderer {
     if (desc_.shadows) shadowRays(l, point, facing, shadowed);
     for (int i = 0; i < l.n; ++i) {
       if (l.prim[i] < 0) continue;
-      const bool byValue = (field_ || sampler_) && std::isfinite(value[i]);
+      const bool byValue = (field_ || sampler_ || locator_) && std::isfinite(value[i]);
       const Vec3f base = byValue ? Vec3f(colormap_.map((double(value[i]) - lo_) / (hi_ - lo_)))
                                  : Vec3f(desc_.material.color);
       const Vec3f c = shadePhong<float>(desc_.material, lights_, normal[i], toEye[i], base, shadowed[i]);
@@ -235,6 +244,8 @@ class SurfaceRenderer final : public ObjectRenderer {
   const MeshField* field_ = nullptr;
   std::shared_ptr<const Volume> colorVolume_;
   std::optional<GridSampler> sampler_;
+  std::shared_ptr<const TetLocator> locator_;  // color_data a tet mesh: its point locator
+  const MeshField* tetField_ = nullptr;
   double lo_ = 0.0, hi_ = 1.0;
   Box3d bounds_;
   Vec3d origin_{0.0};
@@ -246,21 +257,27 @@ class SurfaceRenderer final : public ObjectRenderer {
 
 }  // namespace
 
-void checkSurfaceObject(const TriMesh& mesh, const ObjectDesc& desc, const Volume* colorVolume) {
+void checkSurfaceObject(const TriMesh& mesh, const ObjectDesc& desc, const Volume* colorVolume,
+                        const TetMesh* colorMesh) {
   requireModeFor(desc.mode, DataKind::kSurface);
   if (desc.accel != AccelKind::kAuto)
     throw errorf("accel '", accelName(desc.accel), "' is for grids; surfaces use Embree's BVH (accel auto)");
   if (!desc.labels.empty()) throw Error("labels: surfaces have no regions");
   if (!desc.labelData.empty()) throw Error("label_data is for grids");
   if (desc.mode == RenderMode::kCasting) {
+    if (colorMesh) throw Error("mode casting needs a grid as color_data (the filling simulation), not a tet mesh");
     if (!colorVolume) throw Error("mode casting needs color_data: the grid of the filling simulation");
     if (desc.shadows) throw Error("shadows: mode casting has no shadows yet");
     colorVolume->fieldStep(desc.casting.metalField, desc.timeStep);  // throws with the names / steps that exist
   }
-  if (colorVolume) {
+  if (colorMesh) {
+    colorMesh->field(desc.tet.colorField);  // throws with the names that exist
+    if (desc.timeStep != 0)
+      throw errorf("tet meshes have one time step; 'time' ", desc.timeStep, " does not exist (color_data is a tet mesh)");
+  } else if (colorVolume) {
     colorVolume->fieldStep(desc.tet.colorField, desc.timeStep);  // throws with the names / steps that exist
   } else {
-    if (!desc.surface.colorData.empty()) throw Error("color_data: the grid was not loaded");
+    if (!desc.surface.colorData.empty()) throw Error("color_data: the grid or tet mesh was not loaded");
     if (desc.timeStep != 0)
       throw errorf("surfaces have one time step; 'time' ", desc.timeStep, " does not exist (it picks color_data's)");
     if (!desc.tet.colorField.empty())
@@ -291,24 +308,36 @@ std::shared_ptr<const SurfaceBvh> surfaceBvhFor(const std::shared_ptr<const TriM
                                [&] { return SurfaceBvh::build(*mesh, mesh->bounds().lo); });
 }
 
+std::shared_ptr<const TetLocator> tetLocatorFor(const std::shared_ptr<const TetMesh>& mesh, AccelCache& cache) {
+  return cache.get<TetLocator>(std::shared_ptr<const void>(mesh), nullptr, 0, "tet-locator " + mesh->source,
+                               [&] { return TetLocator::build(mesh); });
+}
+
 std::unique_ptr<ObjectRenderer> makeSurfaceRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
                                                     const std::vector<Light>& lights, AccelCache& cache,
                                                     std::shared_ptr<const Volume> colorVolume,
-                                                    std::shared_ptr<StepShare> share) {
-  checkSurfaceObject(*mesh, desc, colorVolume.get());
+                                                    std::shared_ptr<StepShare> share,
+                                                    std::shared_ptr<const TetMesh> colorMesh) {
+  checkSurfaceObject(*mesh, desc, colorVolume.get(), colorMesh.get());
   auto bvh = surfaceBvhFor(mesh, cache);
-  return makeSurfaceRenderer(std::move(mesh), desc, lights, std::move(bvh), std::move(colorVolume), std::move(share));
+  auto locator = colorMesh ? tetLocatorFor(colorMesh, cache) : nullptr;
+  return makeSurfaceRenderer(std::move(mesh), desc, lights, std::move(bvh), std::move(colorVolume), std::move(share),
+                             std::move(locator));
 }
 
 std::unique_ptr<ObjectRenderer> makeSurfaceRenderer(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc,
                                                     const std::vector<Light>& lights,
                                                     std::shared_ptr<const SurfaceBvh> bvh,
                                                     std::shared_ptr<const Volume> colorVolume,
-                                                    std::shared_ptr<StepShare> share) {
-  if (desc.mode == RenderMode::kCasting)
+                                                    std::shared_ptr<StepShare> share,
+                                                    std::shared_ptr<const TetLocator> colorMesh) {
+  if (desc.mode == RenderMode::kCasting) {
+    if (colorMesh) checkSurfaceObject(*mesh, desc, colorVolume.get(), &colorMesh->mesh());  // the clear error
     return makeCastingRenderer(std::move(mesh), desc, lights, std::move(bvh), std::move(colorVolume),
                                std::move(share));
-  return std::make_unique<SurfaceRenderer>(std::move(mesh), desc, lights, std::move(bvh), std::move(colorVolume));
+  }
+  return std::make_unique<SurfaceRenderer>(std::move(mesh), desc, lights, std::move(bvh), std::move(colorVolume),
+                                           std::move(colorMesh));
 }
 
 }  // namespace rs
