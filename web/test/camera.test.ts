@@ -146,6 +146,34 @@ function corners(): Vec3[] {
   return out;
 }
 
+describe('OrbitCamera near plane cut (slicing, thesis 5.6.4)', () => {
+  for (const kind of ['perspective', 'parallel'] as const) {
+    it(`${kind}: the near plane moves through the bounds with the cut, far stays, matrices stay valid`, () => {
+      const cam = startCamera(kind);
+      const before = nearFar(cam.projection(), kind);
+      const c = boundsCentre(bounds);
+      const eyeToCentre = dot(sub(c, cam.eye), sub(cam.target, cam.eye)) / length(sub(cam.target, cam.eye));
+      const v0 = cam.version;
+      cam.setNearCut(0.5);
+      expect(cam.version).toBeGreaterThan(v0);
+      const half = nearFar(cam.projection(), kind);
+      expectValidCamera(cam.modelview(), cam.projection());
+      // At 0.5 the plane passes through the bounds' centre.
+      expect(half.near).toBeCloseTo(eyeToCentre, 6);
+      expect(half.far).toBeCloseTo(before.far, 6);
+      cam.setNearCut(0.99);
+      const deep = nearFar(cam.projection(), kind);
+      expect(deep.near).toBeGreaterThan(half.near);
+      expect(deep.near).toBeLessThan(deep.far);
+      expect(cam.nearCut).toBe(0.99);
+      cam.setNearCut(5); // clamped below 1
+      expect(cam.nearCut).toBe(0.99);
+      cam.setNearCut(0);
+      expect(nearFar(cam.projection(), kind).near).toBeCloseTo(before.near, 6);
+    });
+  }
+});
+
 describe('ViewCamera unprojection', () => {
   const cameras: [string, ViewCamera][] = [
     ['perspective', new ViewCamera(lookAt([3, 2, 5], [0, 0, 0], [0, 1, 0]), perspective(0.8, 640 / 480, 0.5, 30), 640, 480)],
