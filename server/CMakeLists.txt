@@ -43,6 +43,7 @@ add_library(rs_data STATIC
   src/data/resample.cpp
   src/data/pyramid.cpp
   src/data/summary.cpp
+  src/data/advection.cpp
   src/data/loaders/raw_loader.cpp
   src/data/generators/generators.cpp)
 target_link_libraries(rs_data PUBLIC rs_base TBB::tbb PRIVATE rs_vtkio nlohmann_json::nlohmann_json)

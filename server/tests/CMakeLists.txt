@@ -21,7 +21,8 @@ raystream_test(data_tests
   data/volume_test.cpp
   data/generators_test.cpp
   data/loaders_test.cpp
-  data/summary_test.cpp)
+  data/summary_test.cpp
+  data/advection_test.cpp)
 
 raystream_test(render_tests
   render/grid_kernels_test.cpp)

@@ -1,0 +1,172 @@
+#include "data/advection.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "util/error.h"
+
+namespace rs {
+
+GridVectorField GridVectorField::make(std::shared_ptr<const Volume> volume, const std::string& spec) {
+  if (!volume) throw Error("vector field: no grid");
+  GridVectorField f;
+  std::array<std::string, 3> names;
+  const size_t comma = spec.find(',');
+  if (comma == std::string::npos) {
+    for (int i = 0; i < 3; ++i) names[size_t(i)] = spec + "[" + std::to_string(i) + "]";
+  } else {
+    std::vector<std::string> parts;
+    size_t start = 0;
+    for (;;) {
+      const size_t c = spec.find(',', start);
+      parts.push_back(spec.substr(start, c == std::string::npos ? std::string::npos : c - start));
+      if (c == std::string::npos) break;
+      start = c + 1;
+    }
+    if (parts.size() != 3 || std::any_of(parts.begin(), parts.end(), [](const std::string& s) { return s.empty(); }))
+      throw errorf("vector field '", spec, "': name one vector array (\"v\": its fields v[0], v[1], v[2]) or three "
+                   "fields (\"vx,vy,vz\")");
+    for (int i = 0; i < 3; ++i) names[size_t(i)] = parts[size_t(i)];
+  }
+  std::string missing, have;
+  for (const Field& x : volume->fields) have += (have.empty() ? "'" : ", '") + x.name + "'";
+  for (int i = 0; i < 3; ++i) {
+    const Field* found = nullptr;
+    for (const Field& x : volume->fields)
+      if (x.name == names[size_t(i)]) found = &x;
+    if (!found) missing += (missing.empty() ? "'" : ", '") + names[size_t(i)] + "'";
+    f.fields_[size_t(i)] = found;
+  }
+  if (!missing.empty())
+    throw errorf("vector field '", spec, "': '", volume->source, "' has no field ", missing, " (fields: ", have, ")");
+  f.steps_ = int(f.fields_[0]->steps.size());
+  for (int i = 1; i < 3; ++i)
+    if (int(f.fields_[size_t(i)]->steps.size()) != f.steps_)
+      throw errorf("vector field '", spec, "': the components have different numbers of time steps");
+  f.names_ = names;
+  f.volume_ = std::move(volume);
+  // The largest speed over the grid points of every step (for the step size).
+  const int64_t n = f.volume_->pointCount();
+  for (int s = 0; s < f.steps_; ++s)
+    for (int64_t i = 0; i < n; ++i) {
+      const double x = f.fields_[0]->steps[size_t(s)].valueAt(uint64_t(i)),
+                   y = f.fields_[1]->steps[size_t(s)].valueAt(uint64_t(i)),
+                   z = f.fields_[2]->steps[size_t(s)].valueAt(uint64_t(i));
+      const double speed = std::sqrt(x * x + y * y + z * z);
+      if (std::isfinite(speed)) f.maxSpeed_ = std::max(f.maxSpeed_, speed);
+    }
+  return f;
+}
+
+GridVectorField::Sample GridVectorField::sampleStep(const Vec3d& p, int step, Vec3d& v) const {
+  const Volume& g = *volume_;
+  int64_t c[3];
+  double w[3];
+  for (int a = 0; a < 3; ++a) {
+    const auto& pl = g.planes[size_t(a)];
+    if (!std::isfinite(p[a])) return Sample::kNotFinite;
+    if (!(p[a] >= pl.front() && p[a] <= pl.back())) return Sample::kOutside;
+    int64_t k = int64_t(std::upper_bound(pl.begin(), pl.end(), p[a]) - pl.begin()) - 1;
+    k = std::clamp<int64_t>(k, 0, g.dims[size_t(a)] - 2);
+    c[a] = k;
+    w[a] = (p[a] - pl[size_t(k)]) / (pl[size_t(k) + 1] - pl[size_t(k)]);
+  }
+  const int64_t nx = g.dims[0], nxy = g.dims[0] * g.dims[1];
+  for (int comp = 0; comp < 3; ++comp) {
+    const FieldData& f = fields_[size_t(comp)]->steps[size_t(step)];
+    double sum = 0.0;
+    for (int corner = 0; corner < 8; ++corner) {
+      const int dx = corner & 1, dy = (corner >> 1) & 1, dz = corner >> 2;
+      const double x = f.valueAt(uint64_t((c[0] + dx) + nx * (c[1] + dy) + nxy * (c[2] + dz)));
+      if (!std::isfinite(x)) return Sample::kNotFinite;
+      sum += x * (dx ? w[0] : 1.0 - w[0]) * (dy ? w[1] : 1.0 - w[1]) * (dz ? w[2] : 1.0 - w[2]);
+    }
+    v[comp] = sum;
+  }
+  return Sample::kOk;
+}
+
+GridVectorField::Sample GridVectorField::sample(const Vec3d& p, double t, Vec3d& v) const {
+  if (steps_ == 1) return sampleStep(p, 0, v);
+  const double tc = std::clamp(t, 0.0, double(steps_ - 1));
+  const int s0 = std::min(int(std::floor(tc)), steps_ - 2);
+  const double f = tc - s0;
+  Vec3d a, b;
+  if (const Sample r = sampleStep(p, s0, a); r != Sample::kOk) return r;
+  if (f == 0.0) {
+    v = a;
+    return Sample::kOk;
+  }
+  if (const Sample r = sampleStep(p, s0 + 1, b); r != Sample::kOk) return r;
+  v = a + f * (b - a);
+  return Sample::kOk;
+}
+
+double advectionStep(const GridVectorField& field, const AdvectOptions& options) {
+  if (!(options.stepCells > 0.0) || !std::isfinite(options.stepCells))
+    throw errorf("advection: step_cells ", options.stepCells, " must be a positive number");
+  if (!(field.maxSpeed() > 0.0)) return 0.0;  // a still field: tracers stay
+  return options.stepCells * field.minCell() / field.maxSpeed();
+}
+
+GridVectorField::Sample rk4Step(const GridVectorField& field, Vec3d& p, double fieldTime, double dt,
+                                double stepTime) {
+  using S = GridVectorField::Sample;
+  Vec3d k1, k2, k3, k4;
+  const double h = 0.5 * dt;
+  if (const S r = field.sample(p, fieldTime, k1); r != S::kOk) return r;
+  if (const S r = field.sample(p + h * k1, fieldTime + h * stepTime, k2); r != S::kOk) return r;
+  if (const S r = field.sample(p + h * k2, fieldTime + h * stepTime, k3); r != S::kOk) return r;
+  if (const S r = field.sample(p + dt * k3, fieldTime + dt * stepTime, k4); r != S::kOk) return r;
+  p += (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+  return S::kOk;
+}
+
+std::vector<Track> advect(const GridVectorField& field, const std::vector<Vec3d>& seeds, const AdvectOptions& options) {
+  using S = GridVectorField::Sample;
+  if (options.steps < 0) throw errorf("advection: steps ", options.steps, " must be >= 0");
+  if (options.keepEvery < 1) throw errorf("advection: keep_every ", options.keepEvery, " must be >= 1");
+  if (!(options.stepTime > 0.0) || !std::isfinite(options.stepTime))
+    throw errorf("advection: step_time ", options.stepTime, " must be a positive number");
+  const double dt = advectionStep(field, options);
+  std::vector<Track> tracks(seeds.size());
+  tbb::parallel_for(size_t(0), seeds.size(), [&](size_t i) {
+    Track& tr = tracks[i];
+    Vec3d p = seeds[i];
+    tr.points.push_back(p);
+    Vec3d v;
+    if (const S r = field.sample(p, options.startTime, v); r != S::kOk) {
+      tr.end = r == S::kOutside ? Track::End::kLeft : Track::End::kNotFinite;
+      return;
+    }
+    if (dt == 0.0) {
+      tr.end = Track::End::kStill;
+      return;
+    }
+    for (int s = 0; s < options.steps; ++s) {
+      const S r = rk4Step(field, p, options.startTime + s * dt * options.stepTime, dt, options.stepTime);
+      if (r != S::kOk) {
+        tr.end = r == S::kOutside ? Track::End::kLeft : Track::End::kNotFinite;
+        if (tr.points.back() != p) tr.points.push_back(p);
+        return;
+      }
+      if ((s + 1) % options.keepEvery == 0 || s + 1 == options.steps) tr.points.push_back(p);
+    }
+    tr.end = Track::End::kSteps;
+  });
+  return tracks;
+}
+
+const char* trackEndName(Track::End e) {
+  switch (e) {
+    case Track::End::kSteps: return "steps";
+    case Track::End::kLeft: return "left";
+    case Track::End::kNotFinite: return "not_finite";
+    case Track::End::kStill: return "still";
+  }
+  return "?";
+}
+
+}  // namespace rs

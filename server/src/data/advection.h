@@ -1,0 +1,80 @@
+// Tracers in a grid's vector field (issue 25, part 2): the field's three components sampled
+// trilinearly at world points, and particles advected by the classical fourth-order
+// Runge-Kutta method (RK4) with a fixed step.
+//
+// The vector field: three fields of one grid. A VTK vector array "v" loads as the fields
+// "v[0]", "v[1]", "v[2]" (data/loaders/vtk_loader.cpp), so the spec "v" names them; or
+// "vx,vy,vz" names three fields. Time-varying fields: each time step of the components is a
+// snapshot; between snapshots the velocity is interpolated linearly in time (steps one
+// `step_time` apart).
+//
+// The step: `step_cells` (default 0.25) is how far the fastest point of the field moves in
+// one step, in cells of the grid's smallest cell edge: dt = step_cells * min_cell / max_speed.
+// A tracer stops when it leaves the grid (its last point is the last inside), where the field
+// is not finite, or after `steps` steps.
+//
+// Exactness: trilinear interpolation reproduces fields linear in x, y, z, so on a rotation
+// field v = (-y, x, 0) only RK4's error remains; its radius drift per revolution at the
+// default step is below 1e-9 of the radius (data_tests Advection.*).
+#pragma once
+
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "data/volume.h"
+#include "math/types.h"
+
+namespace rs {
+
+class GridVectorField {
+ public:
+  // Throws rs::Error naming the fields that are missing (and those that exist), a grid with
+  // fewer than two points on an axis, or components whose time steps differ.
+  static GridVectorField make(std::shared_ptr<const Volume> volume, const std::string& spec);
+
+  enum class Sample { kOk, kOutside, kNotFinite };
+  // The velocity at p at time t (in time steps, fractional: linear between steps; clamped to
+  // the first and last step); kOutside outside the grid, kNotFinite where a value used is not.
+  Sample sample(const Vec3d& p, double t, Vec3d& v) const;
+  double maxSpeed() const { return maxSpeed_; }
+  double minCell() const { return volume_->minCellSize(); }
+  Box3d bounds() const { return volume_->bounds(); }
+  int timeSteps() const { return steps_; }
+  const std::string& component(int i) const { return names_[size_t(i)]; }
+
+ private:
+  std::shared_ptr<const Volume> volume_;
+  std::array<const Field*, 3> fields_{};
+  std::array<std::string, 3> names_;
+  int steps_ = 1;
+  double maxSpeed_ = 0.0;
+  Sample sampleStep(const Vec3d& p, int step, Vec3d& v) const;
+};
+
+struct AdvectOptions {
+  double stepCells = 0.25;  // the fastest point moves this many (smallest) cells per step
+  int steps = 100;          // steps per tracer at most
+  int keepEvery = 1;        // a track keeps every k-th point (and the last)
+  double startTime = 0.0;   // the field's time (in its time steps) at the seeds
+  double stepTime = 1.0;    // field time steps per unit of advection time (time-varying fields)
+};
+
+struct Track {
+  std::vector<Vec3d> points;  // the seed first
+  enum class End { kSteps, kLeft, kNotFinite, kStill } end = End::kSteps;
+};
+
+// dt of one step for these options (world time units of the field's velocity).
+double advectionStep(const GridVectorField& field, const AdvectOptions& options);
+// Every seed advected (in parallel); seeds outside the grid give one-point tracks that left.
+std::vector<Track> advect(const GridVectorField& field, const std::vector<Vec3d>& seeds,
+                          const AdvectOptions& options);
+// One RK4 step of dt from p, the field at time fieldTime (its steps; a stage at advection
+// time s past the start sees fieldTime + s * stepTime); p is unchanged unless kOk.
+GridVectorField::Sample rk4Step(const GridVectorField& field, Vec3d& p, double fieldTime, double dt, double stepTime);
+
+const char* trackEndName(Track::End e);
+
+}  // namespace rs
