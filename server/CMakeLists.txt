@@ -156,7 +156,9 @@ add_executable(raystream
   src/cli/cmd_render.cpp
   src/cli/cmd_bench.cpp
   src/cli/cmd_serve.cpp
-  src/cli/cmd_bench_encode.cpp)
+  src/cli/cmd_bench_encode.cpp
+  src/cli/cmd_advect.cpp
+  src/cli/cli_util.cpp)
 target_link_libraries(raystream PRIVATE rs_render rs_encode rs_net)
 
 if(BUILD_TESTING AND NOT RAYSTREAM_NO_UNIT_TESTS)

@@ -20,7 +20,7 @@ function(raystream_py_test name label dir module)
     TIMEOUT 600 LABELS ${label})
 endfunction()
 
-foreach(suite Info Render Bench BenchEncode CameraPaths BadInput TetMeshes RealMeshAccuracy SurfaceFiles)
+foreach(suite Info Render Bench BenchEncode CameraPaths BadInput TetMeshes RealMeshAccuracy SurfaceFiles Advect)
   raystream_py_test(cli.${suite} integration cli test_cli.${suite})
 endforeach()
 raystream_py_test(cli.Dispatch integration cli test_dispatch.Dispatch)

@@ -714,3 +714,62 @@ class SurfaceFiles(Temp):
         self.assertGreater(r["hit_pixels"], 500)
         self.assertLessEqual(r["error"]["hit_mismatch_frac"], 2e-3, r["error"])
         self.assertTrue(os.path.getsize(out) > 0)
+
+
+def write_rotation_vtk(path, n=17):
+    """A legacy ASCII VTK grid on [-1, 1]^3 with the vector array "velocity" = (-y, x, 0)."""
+    h = 2.0 / (n - 1)
+    lines = ["# vtk DataFile Version 3.0", "rotation", "ASCII", "DATASET STRUCTURED_POINTS",
+             f"DIMENSIONS {n} {n} {n}", f"ORIGIN -1 -1 -1", f"SPACING {h} {h} {h}",
+             f"POINT_DATA {n ** 3}", "VECTORS velocity float"]
+    for k in range(n):
+        for j in range(n):
+            for i in range(n):
+                x, y = -1 + h * i, -1 + h * j
+                lines.append(f"{-y} {x} 0")
+    with open(path, "w") as f:
+        f.write("\n".join(lines) + "\n")
+
+
+class Advect(Temp):
+    def test_rotation_tracks_keep_their_radius_and_are_written(self):
+        grid = self.path("rotation.vtk")
+        write_rotation_vtk(grid)
+        out = self.path("tracks.csv")
+        p = run("advect", "--data", grid, "--vector", "velocity", "--seeds", "50", "--steps", "300",
+                "--seed-box", "-0.6,-0.6,-0.4,0.6,0.6,0.4", "--out", out, "--json")
+        j = json.loads(p.stdout)
+        self.assertEqual(j["vector"], ["velocity[0]", "velocity[1]", "velocity[2]"])
+        self.assertEqual((j["tracers"], j["integrator"]), (50, "rk4"))
+        self.assertEqual(j["ends"]["steps"], 50)  # radius <= 0.85: none leaves [-1, 1]^2
+        self.assertAlmostEqual(j["dt"], 0.25 * 0.125 / j["max_speed"])
+        self.assertGreater(j["tracer_steps_per_s"], 0)
+        tracks = {}
+        with open(out) as f:
+            self.assertEqual(f.readline().strip(), "track,point,x,y,z")
+            for line in f:
+                t, k, x, y, z = line.split(",")
+                tracks.setdefault(int(t), []).append((float(x), float(y), float(z)))
+        self.assertEqual(len(tracks), 50)
+        for pts in tracks.values():
+            self.assertEqual(len(pts), 301)
+            r0 = (pts[0][0] ** 2 + pts[0][1] ** 2) ** 0.5
+            for x, y, z in pts:
+                self.assertAlmostEqual((x * x + y * y) ** 0.5, r0, places=6)
+                self.assertAlmostEqual(z, pts[0][2], places=9)
+
+    def test_bad_arguments(self):
+        grid = self.path("rotation.vtk")
+        write_rotation_vtk(grid, 5)
+        p = run("advect", "--data", grid, "--vector", "wind", check=False)
+        self.assertEqual(p.returncode, 1)
+        self.assertIn("'wind[0]'", p.stderr)
+        self.assertIn("'velocity[0]'", p.stderr)  # the fields that exist
+        p = run("advect", "--data", grid, "--vector", "velocity", "--seed-box", "1,2,3", check=False)
+        self.assertIn("--seed-box '1,2,3'", p.stderr)
+        p = run("advect", "--data", grid, "--vector", "velocity", "--step-cells", "-1", check=False)
+        self.assertIn("step_cells", p.stderr)
+        p = run("advect", "--data", "gen:tetcube:1", "--vector", "v", check=False)
+        self.assertIn("not a grid", p.stderr)
+        p = run("advect", "--data", grid, check=False)
+        self.assertIn("--vector is required", p.stderr)

@@ -18,6 +18,7 @@
 
 #include "accel/accel_cache.h"
 #include "accel/pyramid_cache.h"
+#include "cli/cli_util.h"
 #include "cli/commands.h"
 #include "data/resample.h"
 #include "data/source.h"
@@ -43,27 +44,6 @@
 
 namespace rs {
 namespace {
-
-std::string cpuModel() {
-  std::ifstream in("/proc/cpuinfo");
-  std::string line;
-  while (std::getline(in, line))
-    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
-  return "unknown";
-}
-
-double parseNumber(const ArgParser& args, const std::string& name) {
-  const std::string v = args.get(name);
-  size_t used = 0;
-  double x = 0;
-  try {
-    x = std::stod(v, &used);
-  } catch (...) {
-    used = 0;
-  }
-  if (used != v.size() || !std::isfinite(x)) throw errorf("raystream bench: --", name, " '", v, "' is not a number");
-  return x;
-}
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());

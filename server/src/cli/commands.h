@@ -10,5 +10,6 @@ int runBench(int argc, char** argv);
 int runServe(int argc, char** argv);
 int runBenchEncode(int argc, char** argv);
 int runModes(int argc, char** argv);
+int runAdvect(int argc, char** argv);
 
 }  // namespace rs

@@ -1,4 +1,5 @@
-// raystream: the render server's command line (serve, info, render, bench, modes, bench-encode, version).
+// raystream: the render server's command line (serve, info, render, bench, modes, bench-encode, advect,
+// version).
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -32,6 +33,7 @@ const char* kUsage =
     "  bench            the thesis benchmark protocol on a data set and mode (speed and error)\n"
     "  modes            the render modes: data kinds, compositing, default trees, the keys each reads\n"
     "  bench-encode     tile encodings: encode time, bytes per frame and the error they cause\n"
+    "  advect           tracers through a grid's vector field (RK4), timed; tracks as CSV\n"
     "  version          versions of raystream and its libraries, the SIMD paths built and the one used\n"
     "\n"
     "Run 'raystream <command> --help' for the options of a command.\n";
@@ -61,6 +63,7 @@ int main(int argc, char** argv) {
     if (command == "serve") return rs::runServe(argc - 2, argv + 2);
     if (command == "modes") return rs::runModes(argc - 2, argv + 2);
     if (command == "bench-encode") return rs::runBenchEncode(argc - 2, argv + 2);
+    if (command == "advect") return rs::runAdvect(argc - 2, argv + 2);
     if (command == "version" || command == "--version") {
       std::printf("raystream %s (protocol %d), built for x86-64-v3 (AVX2, FMA), kernels for %s; running %s%s\n",
                   rs::kVersion, rs::kProtocolVersion,
