@@ -8,21 +8,12 @@ import { after, before, describe, it } from 'node:test';
 import assert from 'node:assert/strict';
 import { existsSync } from 'node:fs';
 import { join } from 'node:path';
-import { artifactsDir, median, missingPrerequisite, openClient, repoRoot, startBrowser, startServer } from './lib.mjs';
+import { artifactsDir, median, missingPrerequisite, openClient, repoRoot, setSlider, startBrowser, startServer } from './lib.mjs';
 
 const kSize = 512;
 const castingData = join(repoRoot, 'configs', 'scenes', 'casting', 'sim.raw.json');
 const missing = missingPrerequisite() ?? (existsSync(castingData) ? null : `${castingData} (run setup.sh: tests/data/make_casting.py)`);
 if (missing && process.env.RAYSTREAM_E2E_REQUIRED === '1') throw new Error(`browser tests cannot run: ${missing}`);
-
-/** Moves a range input like a drag does: value, then input and change events. */
-async function setSlider(page, selector, value) {
-  await page.locator(selector).evaluate((el, v) => {
-    el.value = String(v);
-    el.dispatchEvent(new Event('input', { bubbles: true }));
-    el.dispatchEvent(new Event('change', { bubbles: true }));
-  }, value);
-}
 
 /** The next full-quality lossless frame after `after` (frame counter), and its summary. */
 async function nextFullFrame(page, after) {

@@ -7,7 +7,7 @@ import assert from 'node:assert/strict';
 import { readFileSync, rmSync } from 'node:fs';
 import { join } from 'node:path';
 import {
-  artifactsDir, makeScenesDir, missingPrerequisite, openClient, repoRoot, startBrowser, startServer,
+  artifactsDir, makeScenesDir, missingPrerequisite, openClient, repoRoot, setSlider, startBrowser, startServer,
 } from './lib.mjs';
 
 const missing = missingPrerequisite();
@@ -85,15 +85,6 @@ function checkExplicitMerge(probes, minEach) {
   for (const p of [...alone, ...inFront]) {
     assert.ok(near(p.final.slice(0, 3), boxColor, 2), `visible box at ${p.x},${p.y} (edge ${p.edge}): final ${p.final}, box ${boxColor}, server depth ${p.server.depth}, box depth ${p.local.depth}`);
   }
-}
-
-/** Moves a range input like a drag does: value, then an input event. */
-async function setSlider(page, selector, value) {
-  await page.locator(selector).evaluate((el, v) => {
-    el.value = String(v);
-    el.dispatchEvent(new Event('input', { bubbles: true }));
-    el.dispatchEvent(new Event('change', { bubbles: true }));
-  }, value);
 }
 
 const near = (a, b, tol) => a.every((v, i) => Math.abs(v - b[i]) <= tol);

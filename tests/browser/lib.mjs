@@ -150,3 +150,12 @@ export function makeScenesDir() {
   }));
   return dir;
 }
+
+/** Moves a range input like a drag does: value, then input and change events. */
+export async function setSlider(page, selector, value) {
+  await page.locator(selector).evaluate((el, v) => {
+    el.value = String(v);
+    el.dispatchEvent(new Event('input', { bubbles: true }));
+    el.dispatchEvent(new Event('change', { bubbles: true }));
+  }, value);
+}
