@@ -90,8 +90,8 @@ cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j "$jobs"
 
 # The casting demo (configs/scenes/casting.json): a gmsh mold and a synthetic filling
-# simulation beside the scene, made once (about 10 s).
-if [ ! -f configs/scenes/casting/sim.raw.json ]; then
+# simulation beside the scene, made once (about 10 s; again when it predates the velocity).
+if ! grep -q '"velocity\[0\]"' configs/scenes/casting/sim.raw.json 2>/dev/null; then
   /usr/bin/python3 tests/data/make_casting.py configs/scenes/casting
 fi
 

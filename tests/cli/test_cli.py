@@ -773,3 +773,32 @@ class Advect(Temp):
         self.assertIn("not a grid", p.stderr)
         p = run("advect", "--data", grid, check=False)
         self.assertIn("--vector is required", p.stderr)
+
+    def test_the_casting_demos_flow(self):
+        """The casting demo's velocity (tests/data/make_casting.py, coarse): a vector field of
+        the raw sidecar; tracers in the metal move, those in air stay."""
+        demo = self.path("casting")
+        subprocess.run(["/usr/bin/python3", os.path.join(ROOT, "tests", "data", "make_casting.py"), demo,
+                        "--size", "2.5", "--cell", "3", "--steps", "4"], check=True, capture_output=True)
+        out = self.path("flow.csv")
+        j = json.loads(run("advect", "--data", os.path.join(demo, "sim.raw.json"), "--vector", "velocity",
+                           "--time", "3", "--seeds", "400", "--steps", "50", "--out", out, "--json").stdout)
+        self.assertEqual(j["time_steps"], 4)
+        self.assertAlmostEqual(j["max_speed"], 500.0, delta=1.0)
+        moved = still = 0
+        first, last = {}, {}
+        with open(out) as f:
+            next(f)
+            for line in f:
+                t, k, x, y, z = line.split(",")
+                p = (float(x), float(y), float(z))
+                first.setdefault(t, p)
+                last[t] = p
+        for t, p in first.items():
+            d = sum((a - b) ** 2 for a, b in zip(p, last[t])) ** 0.5
+            if d > 3.0:
+                moved += 1
+            elif d == 0.0:
+                still += 1
+        self.assertGreater(moved, 10)   # seeds in the metal (about a sixth of the box)
+        self.assertGreater(still, 200)  # seeds in air

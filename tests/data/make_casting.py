@@ -21,6 +21,11 @@ Needs Debian's python3-gmsh and python3-numpy (run it with /usr/bin/python3). Wr
                        temperature  float32 (degrees C): 1420 at the front when the metal
                                     arrives, cooling with the time since it arrived and
                                     faster near the mold wall; 20 where there is no metal
+                       velocity[0], velocity[1], velocity[2]
+                                    float32 (mm/s): the flow, a vector field (the layout
+                                    of a VTK vector array "velocity"): along the direction
+                                    the front advances (the arrival time's gradient), 500
+                                    mm/s at the front, slowing behind it; 0 in air
 
 The filling: the metal reaches each point of the part at a time proportional to the
 point's distance from the sprue's top through the part (a breadth-first search over the
@@ -156,7 +161,22 @@ def simulation(out_dir, cell, steps):
         shrunk[:, :, 1:] &= layer[:, :, :-1]; shrunk[:, :, :-1] &= layer[:, :, 1:]
         wall[shrunk] = w
         layer = shrunk
-    fills, temps = [], []
+    # The direction the front advances: the arrival time's gradient through the part (central
+    # differences where both neighbours are metal, one-sided at walls), unit length.
+    distf = dist.astype(np.float64)
+    grad = []
+    for axis in range(3):
+        ax = 2 - axis  # arrays are [z][y][x]
+        fwd = np.roll(distf, -1, axis=ax) - distf
+        bwd = distf - np.roll(distf, 1, axis=ax)
+        fv = reach & np.roll(reach, -1, axis=ax)
+        bv = reach & np.roll(reach, 1, axis=ax)
+        g = np.where(fv & bv, 0.5 * (fwd + bwd), np.where(fv, fwd, np.where(bv, bwd, 0.0)))
+        grad.append(g)
+    grad = np.stack(grad, axis=-1)
+    norm = np.linalg.norm(grad, axis=-1, keepdims=True)
+    direction = np.where(norm > 0, grad / np.maximum(norm, 1e-30), 0.0)
+    fills, temps, vels = [], [], []
     for k in range(steps):
         front = last * (k + 1) / steps
         frac = np.clip(front - dist + 0.5, 0.0, 1.0) * reach
@@ -164,12 +184,17 @@ def simulation(out_dir, cell, steps):
         temp = 1420.0 - 260.0 * age * (1.0 + 0.6 * (5.0 - wall) / 5.0)
         fills.append(np.round(255.0 * frac).astype(np.uint8))
         temps.append(np.where(frac > 0.0, temp, 20.0).astype(np.float32))
+        speed = np.where(frac > 0.0, 500.0 * np.exp(-3.0 * age), 0.0)
+        vels.append((direction * speed[..., None]).astype(np.float32))
     raw = os.path.join(out_dir, "sim.raw")
     with open(raw, "wb") as f:
         for a in fills:
             f.write(a.tobytes())
         for a in temps:
             f.write(a.astype("<f4").tobytes())
+        for c in range(3):
+            for a in vels:
+                f.write(np.ascontiguousarray(a[..., c]).astype("<f4").tobytes())
     npts = int(np.prod(dims))
     sidecar = {
         "file": "sim.raw",
@@ -180,6 +205,9 @@ def simulation(out_dir, cell, steps):
         "fields": [
             {"name": "fill", "type": "uint8", "offset": 0, "time_steps": steps},
             {"name": "temperature", "type": "float32", "offset": npts * steps, "time_steps": steps},
+        ] + [
+            {"name": "velocity[%d]" % c, "type": "float32", "offset": npts * steps * (5 + 4 * c), "time_steps": steps}
+            for c in range(3)
         ],
     }
     with open(os.path.join(out_dir, "sim.raw.json"), "w") as f:
