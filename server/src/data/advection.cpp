@@ -47,6 +47,25 @@ GridVectorField GridVectorField::make(std::shared_ptr<const Volume> volume, cons
       throw errorf("vector field '", spec, "': the components have different numbers of time steps");
   f.names_ = names;
   f.volume_ = std::move(volume);
+  const Volume& g = *f.volume_;
+  for (int a = 0; a < 3; ++a) {
+    f.regular_[size_t(a)] = g.regular(a);
+    f.lo_[size_t(a)] = g.planes[size_t(a)].front();
+    f.invStep_[size_t(a)] = double(g.dims[size_t(a)] - 1) / (g.planes[size_t(a)].back() - g.planes[size_t(a)].front());
+  }
+  f.values_.resize(size_t(f.steps_));
+  for (int s = 0; s < f.steps_; ++s)
+    for (int c = 0; c < 3; ++c) {
+      const FieldData& d = f.fields_[size_t(c)]->steps[size_t(s)];
+      if (d.type() == ScalarType::kFloat32) {
+        f.values_[size_t(s)][size_t(c)] = static_cast<const float*>(d.data());
+      } else {
+        std::vector<float> copy(size_t(g.pointCount()));
+        for (size_t i = 0; i < copy.size(); ++i) copy[i] = float(d.valueAt(i));
+        f.owned_.push_back(std::move(copy));
+        f.values_[size_t(s)][size_t(c)] = f.owned_.back().data();
+      }
+    }
   // The largest speed over the grid points of every step (for the step size).
   const int64_t n = f.volume_->pointCount();
   for (int s = 0; s < f.steps_; ++s)
@@ -68,20 +87,28 @@ GridVectorField::Sample GridVectorField::sampleStep(const Vec3d& p, int step, Ve
     const auto& pl = g.planes[size_t(a)];
     if (!std::isfinite(p[a])) return Sample::kNotFinite;
     if (!(p[a] >= pl.front() && p[a] <= pl.back())) return Sample::kOutside;
-    int64_t k = int64_t(std::upper_bound(pl.begin(), pl.end(), p[a]) - pl.begin()) - 1;
-    k = std::clamp<int64_t>(k, 0, g.dims[size_t(a)] - 2);
+    const int64_t last = g.dims[size_t(a)] - 2;
+    int64_t k = regular_[size_t(a)] ? int64_t((p[a] - lo_[size_t(a)]) * invStep_[size_t(a)])
+                                    : int64_t(std::upper_bound(pl.begin(), pl.end(), p[a]) - pl.begin()) - 1;
+    k = std::clamp<int64_t>(k, 0, last);
     c[a] = k;
     w[a] = (p[a] - pl[size_t(k)]) / (pl[size_t(k) + 1] - pl[size_t(k)]);
   }
   const int64_t nx = g.dims[0], nxy = g.dims[0] * g.dims[1];
+  const int64_t base = c[0] + nx * c[1] + nxy * c[2];
+  const int64_t off[8] = {0, 1, nx, nx + 1, nxy, nxy + 1, nxy + nx, nxy + nx + 1};
+  double wt[8];
+  for (int corner = 0; corner < 8; ++corner) {
+    const int dx = corner & 1, dy = (corner >> 1) & 1, dz = corner >> 2;
+    wt[corner] = (dx ? w[0] : 1.0 - w[0]) * (dy ? w[1] : 1.0 - w[1]) * (dz ? w[2] : 1.0 - w[2]);
+  }
   for (int comp = 0; comp < 3; ++comp) {
-    const FieldData& f = fields_[size_t(comp)]->steps[size_t(step)];
+    const float* f = values_[size_t(step)][size_t(comp)] + base;
     double sum = 0.0;
     for (int corner = 0; corner < 8; ++corner) {
-      const int dx = corner & 1, dy = (corner >> 1) & 1, dz = corner >> 2;
-      const double x = f.valueAt(uint64_t((c[0] + dx) + nx * (c[1] + dy) + nxy * (c[2] + dz)));
+      const double x = f[off[corner]];
       if (!std::isfinite(x)) return Sample::kNotFinite;
-      sum += x * (dx ? w[0] : 1.0 - w[0]) * (dy ? w[1] : 1.0 - w[1]) * (dz ? w[2] : 1.0 - w[2]);
+      sum += x * wt[corner];
     }
     v[comp] = sum;
   }

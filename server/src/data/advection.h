@@ -47,6 +47,12 @@ class GridVectorField {
  private:
   std::shared_ptr<const Volume> volume_;
   std::array<const Field*, 3> fields_{};
+  // Per step and component the values as float: the field's own storage when it is float32,
+  // else a copy (owned_). Per axis: regular (index by scaling) or not (binary search).
+  std::vector<std::array<const float*, 3>> values_;
+  std::vector<std::vector<float>> owned_;
+  std::array<bool, 3> regular_{};
+  std::array<double, 3> lo_{}, invStep_{};
   std::array<std::string, 3> names_;
   int steps_ = 1;
   double maxSpeed_ = 0.0;

@@ -124,6 +124,38 @@ TEST(Advection, TimeVaryingFieldsAreInterpolatedBetweenSteps) {
   EXPECT_NEAR(glm::length(t[0].points.back() - Vec3d(0.0, 0.0, 0.0)), 0.0, 1e-12);
 }
 
+TEST(Advection, GradedGridsAreSampledExactlyForLinearFields) {
+  // Planes graded quadratically (binary search per axis) and a regular grid (index by
+  // scaling) give the same trilinear values: a linear field's, to float storage.
+  auto graded = std::make_shared<Volume>();
+  graded->source = "graded";
+  const int n = 12;
+  graded->dims = {n, n, n};
+  for (int a = 0; a < 3; ++a)
+    for (int i = 0; i < n; ++i) graded->planes[size_t(a)].push_back(-1.0 + 2.0 * double(i * i) / double((n - 1) * (n - 1)));
+  const auto lin = [](const Vec3d& p) { return Vec3d(p.x + 2.0 * p.y, 0.5 * p.z - p.x, 0.25); };
+  for (int c = 0; c < 3; ++c) {
+    Field f{"v[" + std::to_string(c) + "]", ScalarType::kFloat32, {FieldData::allocate(ScalarType::kFloat32, uint64_t(n) * n * n)}};
+    auto* x = static_cast<float*>(f.steps[0].mutableData());
+    for (int k = 0; k < n; ++k)
+      for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i)
+          x[i + n * (j + n * k)] = float(lin(Vec3d(graded->planes[0][size_t(i)], graded->planes[1][size_t(j)], graded->planes[2][size_t(k)]))[c]);
+    graded->fields.push_back(f);
+  }
+  graded->validate();
+  ASSERT_FALSE(graded->regular(0));
+  const auto gf = GridVectorField::make(graded, "v");
+  const auto rf = GridVectorField::make(vectorGrid(9, {lin}), "v");
+  for (const Vec3d& p : {Vec3d(0.1, -0.7, 0.33), Vec3d(-0.99, 0.99, 0.0), Vec3d(0.5, 0.5, -0.25), Vec3d(1.0, 1.0, 1.0)}) {
+    Vec3d a, b;
+    ASSERT_EQ(gf.sample(p, 0.0, a), GridVectorField::Sample::kOk);
+    ASSERT_EQ(rf.sample(p, 0.0, b), GridVectorField::Sample::kOk);
+    EXPECT_NEAR(glm::length(a - lin(p)), 0.0, 1e-6);
+    EXPECT_NEAR(glm::length(b - lin(p)), 0.0, 1e-6);
+  }
+}
+
 TEST(Advection, BadInputIsAClearError) {
   auto grid = vectorGrid(5, {rotation});
   try {
