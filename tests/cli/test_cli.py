@@ -717,18 +717,9 @@ class SurfaceFiles(Temp):
 
 
 def write_rotation_vtk(path, n=17):
-    """A legacy ASCII VTK grid on [-1, 1]^3 with the vector array "velocity" = (-y, x, 0)."""
-    h = 2.0 / (n - 1)
-    lines = ["# vtk DataFile Version 3.0", "rotation", "ASCII", "DATASET STRUCTURED_POINTS",
-             f"DIMENSIONS {n} {n} {n}", f"ORIGIN -1 -1 -1", f"SPACING {h} {h} {h}",
-             f"POINT_DATA {n ** 3}", "VECTORS velocity float"]
-    for k in range(n):
-        for j in range(n):
-            for i in range(n):
-                x, y = -1 + h * i, -1 + h * j
-                lines.append(f"{-y} {x} 0")
-    with open(path, "w") as f:
-        f.write("\n".join(lines) + "\n")
+    """The rotation field (-y, x, 0) of tests/data/make_vector_field.py."""
+    subprocess.run(["/usr/bin/python3", os.path.join(ROOT, "tests", "data", "make_vector_field.py"), path,
+                    "--n", str(n)], check=True, capture_output=True)
 
 
 class Advect(Temp):

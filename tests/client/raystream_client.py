@@ -95,6 +95,27 @@ def decode_tile(data):
     return hd, rgba, depth
 
 
+TRACKS_MAGIC = 0x4B545352  # "RSTK"
+
+
+def decode_tracks(data):
+    """One binary tracks message (proto/protocol.md, "Tracks") -> (header dict, list of
+    (positions float32 Nx3, speeds float32 N) per track)."""
+    if len(data) < 32:
+        raise ValueError("tracks message shorter than its header")
+    magic, version, header_bytes, tracers, points, flags, dt, keep_every = struct.unpack_from("<IHHIIIfI", data)
+    if magic != TRACKS_MAGIC or version != 1:
+        raise ValueError("not a Raystream tracks message")
+    offsets = np.frombuffer(data, np.uint32, tracers + 1, header_bytes)
+    at = header_bytes + 4 * (tracers + 1)
+    xyz = np.frombuffer(data, np.float32, 3 * points, at).reshape(points, 3)
+    speed = np.frombuffer(data, np.float32, points, at + 12 * points) if flags & 1 else np.zeros(points, np.float32)
+    if len(data) != at + 12 * points + (4 * points if flags & 1 else 0) or offsets[-1] != points:
+        raise ValueError("tracks message lengths do not add up")
+    tracks = [(xyz[offsets[i]:offsets[i + 1]], speed[offsets[i]:offsets[i + 1]]) for i in range(tracers)]
+    return {"tracers": tracers, "points": points, "flags": flags, "dt": dt, "keep_every": keep_every}, tracks
+
+
 class Frame:
     """A frame as the client holds it: tiles applied onto the previous frame's pixels."""
 
@@ -234,6 +255,23 @@ class RaystreamClient:
     async def set_camera(self, modelview, projection, viewport, seq):
         await self.send({"type": "set_camera", "seq": seq, "modelview": list(modelview),
                          "projection": list(projection), "viewport": list(viewport)})
+
+    async def trace(self, vector, seeds, obj=0, **options):
+        """Tracers through object obj's vector field: sends `trace` (seeds: {"points": [x, y, z,
+        ...]} or {"count": N, "box": {...}}; options: steps, step_cells, time, keep_every, id),
+        returns (the `traced` message, its decoded tracks)."""
+        await self.send({"type": "trace", "object": obj, "vector": vector, "seeds": seeds, **options})
+        traced = await self.recv_json({"traced"}, timeout=600)
+        while True:
+            data = await asyncio.wait_for(self.ws.recv(), 600)
+            if isinstance(data, bytes) and struct.unpack_from("<I", data)[0] == TRACKS_MAGIC:
+                return traced, decode_tracks(data)[1]
+            if not isinstance(data, bytes):  # a frame header in between: skip its tiles
+                m = json.loads(data)
+                self.messages.append(m)
+                if m["type"] == "frame":
+                    for _ in range(m["tiles"]):
+                        await asyncio.wait_for(self.ws.recv(), 600)
 
     async def render(self, modelview, projection, viewport, seq=1, full=True):
         """Sets the camera and returns its (full quality, if asked) frame."""

@@ -1310,3 +1310,76 @@ class SurfaceScenes(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+class Tracers(unittest.TestCase):
+    """`trace` (issue 25): tracers through a grid's vector field over the protocol. The rotation
+    field's tracks keep their radius (to float32), random seeds fill the box asked for, bad
+    requests are clear errors that leave the session working."""
+
+    def test_trace_rotation_field(self):
+        with tempfile.TemporaryDirectory(prefix="raystream-tracers-") as root:
+            subprocess.run(["/usr/bin/python3", os.path.join(ROOT, "tests", "data", "make_vector_field.py"),
+                            os.path.join(root, "rotation.vtk"), "--n", "17"], check=True, capture_output=True)
+            write_ply_sphere(os.path.join(root, "ball.ply"))
+            scene = {"objects": [{"data": "rotation.vtk", "mode": "mip"}, {"data": "ball.ply", "mode": "opaque"}]}
+            server = RunningServer({"data_root": root})
+            try:
+                async def go():
+                    async with RaystreamClient(server.url) as c:
+                        await c.hello()
+                        opened = await c.open(scene, (64, 64))
+                        seeds = [0.5, 0.0, 0.1, 0.0, -0.3, -0.2, 0.6, 0.6, 0.0]
+                        given = await c.trace("velocity", {"points": seeds}, steps=300, keep_every=3, id="t1")
+                        box = {"min": [-0.5, -0.5, -0.5], "max": [0.5, 0.5, 0.5]}
+                        spread = await c.trace("velocity", {"count": 500, "box": box, "random_seed": 7}, steps=10)
+                        errors = []
+                        for bad in ({"vector": "wind", "seeds": {"count": 1}},
+                                    {"vector": "velocity", "object": 1, "seeds": {"count": 1}},
+                                    {"vector": "velocity", "seeds": {"count": 1000000}, "steps": 100000},
+                                    {"vector": "velocity", "seeds": {"points": [1, 2]}},
+                                    {"vector": "velocity", "seeds": {"count": 3, "box": {"min": [1, 1, 1], "max": [0, 0, 0]}}}):
+                            await c.send({"type": "trace", **bad})
+                            errors.append(await c.recv_json({"error"}))
+                        cam = opened["camera"]
+                        after = await c.render(cam["modelview"], cam["projection"], (64, 64))
+                        return given, spread, errors, after
+                given, spread, errors, after = run(go())
+            finally:
+                code, _ = server.stop()
+            self.assertEqual(code, 0)
+        import jsonschema
+        with open(os.path.join(ROOT, "proto", "server_messages.schema.json")) as f:
+            schema = json.load(f)
+        for t in (given[0], spread[0]):
+            jsonschema.validate(t, schema, cls=jsonschema.Draft202012Validator)
+        traced, tracks = given
+        self.assertEqual((traced["id"], traced["tracers"], traced["integrator"]), ("t1", 3, "rk4"))
+        self.assertEqual(traced["vector"], ["velocity[0]", "velocity[1]", "velocity[2]"])
+        self.assertEqual(traced["ends"]["steps"], 3)
+        self.assertEqual(traced["points"], sum(len(p) for p, _ in tracks))
+        self.assertAlmostEqual(traced["dt"], 0.25 * 0.125 / traced["max_speed"])
+        seeds = ((0.5, 0.0, 0.1), (0.0, -0.3, -0.2), (0.6, 0.6, 0.0))
+        for i, (pts, speed) in enumerate(tracks):
+            self.assertEqual(len(pts), 101)  # the seed and every 3rd of 300 steps
+            s = seeds[i]
+            np.testing.assert_allclose(pts[0], s, atol=1e-7)
+            r0 = math.hypot(s[0], s[1])
+            np.testing.assert_allclose(np.hypot(pts[:, 0], pts[:, 1]), r0, rtol=2e-6)  # float32 positions
+            np.testing.assert_allclose(pts[:, 2], s[2], atol=1e-7)
+            np.testing.assert_allclose(speed, r0, rtol=2e-6)  # |(-y, x, 0)| = r
+            # 300 steps of dt: the angle travelled.
+            a = math.atan2(pts[-1, 1], pts[-1, 0]) - math.atan2(s[1], s[0])
+            self.assertAlmostEqual(math.remainder(a - 300 * traced["dt"], 2 * math.pi), 0.0, places=5)
+        traced, tracks = spread
+        self.assertEqual((traced["tracers"], traced["ends"]["steps"]), (500, 500))
+        starts = np.array([p[0] for p, _ in tracks])
+        self.assertTrue(np.all(np.abs(starts) <= 0.5 + 1e-6))
+        self.assertGreater(float(starts.std(axis=0).min()), 0.2)  # spread over the box
+        self.assertIn("'wind[0]'", errors[0]["message"])
+        self.assertIn("'velocity[0]'", errors[0]["message"])
+        self.assertIn("triangle surface", errors[1]["message"])
+        self.assertEqual(errors[2]["code"], "limit")
+        self.assertIn("seeds.points", errors[3]["message"])
+        self.assertIn("min must not exceed max", errors[4]["message"])
+        self.assertGreater(int(np.isfinite(after.depth).sum()), 100)  # the session still renders

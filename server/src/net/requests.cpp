@@ -189,6 +189,54 @@ PlayRequest parsePlay(JsonObject& j) {
   return r;
 }
 
+TraceRequest parseTrace(JsonObject& j) {
+  TraceRequest r;
+  if (j.has("id")) {
+    const json& id = j.raw("id");
+    if (!id.is_string() && !id.is_number_integer())
+      throw ProtocolError("invalid_field", "id: expected a string or an integer", "id");
+    if (id.is_string() && id.get<std::string>().size() > 128)
+      throw ProtocolError("invalid_field", "id: longer than 128 characters", "id");
+    r.id = id;
+  }
+  r.object = int(j.optInteger("object", 0, kMaxObjects - 1).value_or(0));
+  r.vector = j.string("vector", 256);
+  if (r.vector.empty()) throw ProtocolError("invalid_field", "vector: empty (a vector array's name or three field names)", "vector");
+  JsonObject seeds = j.object("seeds");
+  if (seeds.has("points")) {
+    if (seeds.has("box") || seeds.has("count"))
+      throw ProtocolError("invalid_field", "seeds: either points, or count (and box)", "seeds.points");
+    const std::vector<double> v = seeds.numbers("points", 3, size_t(3) * TraceRequest::kMaxTracers);
+    if (v.size() % 3 != 0) throw ProtocolError("invalid_field", "seeds.points: x, y, z per seed (a multiple of 3 numbers)", "seeds.points");
+    for (size_t i = 0; i < v.size(); i += 3) r.points.push_back(Vec3d(v[i], v[i + 1], v[i + 2]));
+  } else {
+    r.count = int(seeds.integer("count", 1, TraceRequest::kMaxTracers));
+    if (auto b = seeds.optObject("box")) {
+      const auto lo = b->numbers("min", 3, 3), hi = b->numbers("max", 3, 3);
+      b->finish();
+      for (int a = 0; a < 3; ++a)
+        if (!(lo[size_t(a)] <= hi[size_t(a)]))
+          throw ProtocolError("invalid_field", "seeds.box: min must not exceed max", "seeds.box.min");
+      r.box = Box3d{Vec3d(lo[0], lo[1], lo[2]), Vec3d(hi[0], hi[1], hi[2])};
+    }
+    r.randomSeed = int(seeds.optInteger("random_seed", 0, 1 << 30).value_or(1));
+  }
+  seeds.finish();
+  r.options.steps = int(j.optInteger("steps", 0, 100000).value_or(200));
+  r.options.stepCells = j.optNumber("step_cells", 1e-3, 64.0).value_or(0.25);
+  r.options.startTime = j.optNumber("time", 0.0, 1e9).value_or(0.0);
+  r.options.stepTime = j.optNumber("step_time", 1e-9, 1e9).value_or(1.0);
+  r.options.keepEvery = int(j.optInteger("keep_every", 1, 100000).value_or(1));
+  const int64_t tracers = r.points.empty() ? r.count : int64_t(r.points.size());
+  const int64_t points = tracers * (int64_t(r.options.steps) / r.options.keepEvery + 2);
+  if (points > TraceRequest::kMaxPoints)
+    throw ProtocolError("limit", "trace: " + std::to_string(tracers) + " tracers x " + std::to_string(r.options.steps) +
+                                     " steps keep up to " + std::to_string(points) + " points, more than " +
+                                     std::to_string(TraceRequest::kMaxPoints) + " (fewer tracers or steps, or keep_every)",
+                        "seeds");
+  return r;
+}
+
 Request parseBody(const std::string& type, JsonObject& j, const json& message, const Limits& limits) {
   if (type == "hello") return parseHello(j);
   if (type == "ping") return parsePing(j);
@@ -201,10 +249,11 @@ Request parseBody(const std::string& type, JsonObject& j, const json& message, c
   if (type == "get_summary") return parseSummary(j);
   if (type == "play") return parsePlay(j);
   if (type == "get_stats") return StatsRequest{};
+  if (type == "trace") return parseTrace(j);
   throw ProtocolError("unknown_type",
                       "type: '" + type +
                           "' is not one of hello, open, set_camera, set_params, set_stream, request_frame, "
-                          "render_path, get_summary, play, get_stats, ping",
+                          "render_path, get_summary, play, get_stats, trace, ping",
                       "type");
 }
 

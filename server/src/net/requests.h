@@ -16,6 +16,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "data/advection.h"
 #include "encode/tile_codec.h"
 #include "net/server_config.h"
 #include "render/frame_budget.h"
@@ -89,8 +90,23 @@ struct PlayRequest {
 
 struct StatsRequest {};
 
+// Tracers through an object's vector field (data/advection.h): answered by `traced` and one
+// binary tracks message (proto/protocol.md, "Tracks").
+struct TraceRequest {
+  nlohmann::json id;  // echoed as sent (a string or an integer), or null
+  int object = 0;
+  std::string vector;
+  std::vector<Vec3d> points;  // the seeds given, or `count` spread at random in `box`
+  std::optional<Box3d> box;   // unset with a count: the object's grid box
+  int count = 0;
+  int randomSeed = 1;
+  AdvectOptions options;
+  static constexpr int kMaxTracers = 1000000;
+  static constexpr int64_t kMaxPoints = 20000000;  // over all tracks (80 MB of positions)
+};
+
 using Request = std::variant<HelloRequest, PingRequest, OpenRequest, CameraRequest, ParamsRequest, StreamRequest,
-                             FrameRequest, PathRequest, SummaryRequest, PlayRequest, StatsRequest>;
+                             FrameRequest, PathRequest, SummaryRequest, PlayRequest, StatsRequest, TraceRequest>;
 
 // The message's "type" (the session checks it against its state, e.g. hello first, before
 // the rest of the message is read), then the whole request.

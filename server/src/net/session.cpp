@@ -246,6 +246,10 @@ void Session::handle(PlayRequest& r) {
 
 void Session::handle(StatsRequest&) { sendJson(statsJson(ctx_.metrics, ctx_.accel, ctx_.data)); }
 
+void Session::handle(TraceRequest& r) {
+  changeState(StateNeeded::kScene, [&] { pendingTraces_.push_back(std::move(r)); });
+}
+
 bool Session::popOutgoing(OutMessage& m) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (out_.empty()) return false;
@@ -291,7 +295,7 @@ bool Session::needsWork(Clock::time_point now, Clock::time_point& wakeAt) const 
   std::lock_guard<std::mutex> lock(mutex_);
   if (closed_) return false;
   if (pendingOpen_ || !pendingParams_.empty()) return true;
-  if (sceneReady_ && (!pendingSummaries_.empty() || pendingPlay_)) return true;
+  if (sceneReady_ && (!pendingSummaries_.empty() || !pendingTraces_.empty() || pendingPlay_)) return true;
   if (!sceneReady_ || framesQueued_ >= kMaxQueuedFrames) return false;
   const auto minInterval = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(1.0 / ctx_.config.limits.maxFps));
@@ -329,6 +333,7 @@ void Session::work() {
   std::optional<std::pair<SceneDesc, std::optional<std::array<int, 2>>>> open;
   std::vector<json> params;
   std::vector<SummaryRequest> summaries;
+  std::vector<TraceRequest> traces;
   std::optional<PlayRequest> playRequest;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -338,8 +343,11 @@ void Session::work() {
     if (!open) params.swap(pendingParams_);
     // The first frame of a scene goes before its summaries (the page shows the data first).
     const bool firstFrameDue = camera_ && !haveRendered_ && framesQueued_ < kMaxQueuedFrames;
-    if (!open && params.empty() && sceneReady_ && !firstFrameDue) summaries.swap(pendingSummaries_);
-    if (!open && params.empty() && summaries.empty() && sceneReady_) playRequest.swap(pendingPlay_);
+    if (!open && params.empty() && sceneReady_ && !firstFrameDue) {
+      summaries.swap(pendingSummaries_);
+      traces.swap(pendingTraces_);
+    }
+    if (!open && params.empty() && summaries.empty() && traces.empty() && sceneReady_) playRequest.swap(pendingPlay_);
   }
   if (open) {
     openScene(std::move(open->first), open->second);
@@ -350,6 +358,7 @@ void Session::work() {
       if (!sceneReady_) {  // the open failed and there is no scene: nothing to answer with
         orphans.swap(pendingSummaries_);
         pendingParams_.clear();
+        pendingTraces_.clear();
         path_.reset();
       }
     }
@@ -361,8 +370,9 @@ void Session::work() {
     applyParams(params);
     return;
   }
-  if (!summaries.empty()) {
+  if (!summaries.empty() || !traces.empty()) {
     for (const SummaryRequest& r : summaries) sendSummary(r);
+    for (const TraceRequest& r : traces) sendTracks(r);
     return;
   }
   if (playRequest) {

@@ -1,7 +1,12 @@
 // The session's answers about its scene (proto/protocol.md): "opened" (objects, bounds,
-// camera, fields) and "summary" (value statistics, histogram, preview), built by the worker
-// from the loaded data.
+// camera, fields), "summary" (value statistics, histogram, preview) and "traced" with its
+// tracks, built by the worker from the loaded data.
+#include <cstring>
+#include <limits>
+#include <random>
+
 #include "accel/pyramid_cache.h"
+#include "data/advection.h"
 #include "data/summary.h"
 #include "net/replies.h"
 #include "net/session.h"
@@ -174,6 +179,117 @@ void Session::sendSummary(const SummaryRequest& r) {
                       {"data", base64Encode(s.preview.data(), s.preview.size())}};
   }
   sendJson(msg);
+}
+
+}  // namespace rs
+
+namespace rs {
+
+// `trace`: the tracers advected now (on the session's worker; data/advection.h), answered by
+// `traced` (what was done, how the tracks ended) and one binary tracks message (RSTK,
+// proto/protocol.md "Tracks": offsets, float32 world positions, float32 speeds).
+void Session::sendTracks(const TraceRequest& r) {
+  const auto fail = [&](const std::string& code, const std::string& message, const std::string& field) {
+    sendError(code, message, field, "trace");
+  };
+  if (r.object >= int(scene_->data.size()))
+    return fail("invalid_field", "object: the scene has " + std::to_string(scene_->data.size()) + " objects", "object");
+  const DataSet& d = scene_->data[size_t(r.object)];
+  if (!d.volume)
+    return fail("invalid_field",
+                "object " + std::to_string(r.object) + " is a " + (d.surface ? "triangle surface" : "tet mesh") +
+                    ": tracers need a grid's vector field",
+                "object");
+  std::optional<GridVectorField> field;
+  try {
+    field.emplace(GridVectorField::make(d.volume, r.vector));
+  } catch (const Error& e) {
+    return fail("invalid_field", ctx_.access.hidePaths(e.what()), "vector");
+  }
+  std::vector<Vec3d> seeds = r.points;
+  if (seeds.empty()) {
+    const Box3d box = r.box.value_or(field->bounds());
+    std::mt19937_64 rng(uint64_t(r.randomSeed));
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    seeds.resize(size_t(r.count));
+    for (Vec3d& p : seeds)
+      for (int a = 0; a < 3; ++a) p[a] = box.lo[a] + u(rng) * (box.hi[a] - box.lo[a]);
+  }
+  const auto start = Clock::now();
+  std::vector<Track> tracks;
+  try {
+    tracks = advect(*field, seeds, r.options);
+  } catch (const Error& e) {
+    return fail("invalid_field", e.what(), "step_cells");
+  }
+  const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  const double dt = advectionStep(*field, r.options);
+  // The binary message: header, offsets, positions, speeds.
+  uint64_t points = 0;
+  for (const Track& t : tracks) points += t.points.size();
+  constexpr uint32_t kMagic = 0x4B545352;  // "RSTK"
+  constexpr uint16_t kVersion = 1, kHeader = 32;
+  const size_t bytes = kHeader + 4 * (tracks.size() + 1) + 16 * points;
+  std::vector<uint8_t> msg(kWirePadding + bytes, 0);
+  uint8_t* b = msg.data() + kWirePadding;
+  auto put32 = [&](size_t at, uint32_t v) { std::memcpy(b + at, &v, 4); };
+  auto putF = [&](size_t at, float v) { std::memcpy(b + at, &v, 4); };
+  put32(0, kMagic);
+  std::memcpy(b + 4, &kVersion, 2);
+  std::memcpy(b + 6, &kHeader, 2);
+  put32(8, uint32_t(tracks.size()));
+  put32(12, uint32_t(points));
+  put32(16, 1u);  // flags: bit 0, speeds follow the positions
+  putF(20, float(dt));
+  put32(24, uint32_t(r.options.keepEvery));
+  size_t at = kHeader, xyz = kHeader + 4 * (tracks.size() + 1), speed = xyz + 12 * points;
+  uint32_t offset = 0;
+  json ends = {{"steps", 0}, {"left", 0}, {"not_finite", 0}, {"still", 0}};
+  for (const Track& t : tracks) {
+    put32(at, offset);
+    at += 4;
+    ends[trackEndName(t.end)] = ends[trackEndName(t.end)].get<int64_t>() + 1;
+    for (size_t k = 0; k < t.points.size(); ++k) {
+      const Vec3d& p = t.points[k];
+      for (int c = 0; c < 3; ++c) putF(xyz + 4 * c, float(p[c]));
+      xyz += 12;
+      // The speed at the point, at its time (its step's, keep_every steps apart; the last
+      // point of a track may be nearer the one before).
+      Vec3d v(0.0);
+      const double time = r.options.startTime + double(k * size_t(r.options.keepEvery)) * dt * r.options.stepTime;
+      const bool ok = field->sample(p, time, v) == GridVectorField::Sample::kOk;
+      putF(speed, ok ? float(glm::length(v)) : std::numeric_limits<float>::quiet_NaN());
+      speed += 4;
+    }
+    offset += uint32_t(t.points.size());
+  }
+  put32(at, offset);
+  json reply = {{"type", "traced"},
+                {"object", r.object},
+                {"vector", {field->component(0), field->component(1), field->component(2)}},
+                {"tracers", tracks.size()},
+                {"points", points},
+                {"steps", r.options.steps},
+                {"step_cells", r.options.stepCells},
+                {"keep_every", r.options.keepEvery},
+                {"dt", dt},
+                {"time", r.options.startTime},
+                {"max_speed", field->maxSpeed()},
+                {"integrator", "rk4"},
+                {"ends", ends},
+                {"seconds", seconds},
+                {"bytes", bytes}};
+  if (!r.id.is_null()) reply["id"] = r.id;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (closed_) return;
+    queueJsonLocked(reply);
+    OutMessage m;
+    m.binary = true;
+    m.bytes = std::move(msg);
+    out_.push_back(std::move(m));
+  }
+  ctx_.wakeNetwork();
 }
 
 }  // namespace rs
