@@ -23,7 +23,11 @@ import {
   describeError, helloMsg, kColormaps, kDefaultColormap, kSemiTransparentModes, setCameraMsg, setParamsMsg, valueColoring,
   type ErrorMsg, type FrameMsg, type ObjectParams, type OpenedMsg, type PlayingMsg, type ServerMsg, type StreamSettings,
   type SummaryMsg, type WelcomeMsg, type Colormap,
+  type TraceRequest, type TracedMsg,
 } from './protocol/messages';
+import { decodeTracks, type Tracks } from './protocol/tracks';
+import { LineBatch } from './gl/lines';
+import { mapColor } from './render/colormaps';
 import { BoundCompression, BoundEncoding, encodeDepthBound } from './protocol/depth_bound';
 import { deflateWithStreams } from './protocol/tile';
 import { MainThreadDecoder } from './render/tile_decoder';
@@ -116,6 +120,10 @@ export class App {
   private openedMsg: OpenedMsg | null = null;
   private summaryMsg: SummaryMsg | null = null;
   private summaryAvailable = true;
+  /** Tracers from the server (`trace`): drawn as lines coloured by speed, depth-merged as the box. */
+  private readonly trackLines: LineBatch;
+  private tracks: { msg: TracedMsg | null; tracks: Tracks; segments: number } | null = null;
+  private lastTraced: TracedMsg | null = null;
   /** The near plane's cut (OrbitCamera.setNearCut), kept across view resets. */
   private nearCut = 0;
   private camera: OrbitCamera | null = null;
@@ -184,6 +192,7 @@ export class App {
     this.layer = new ServerLayer(gl);
     this.overlays = new Overlays(gl);
     this.particles = new ParticleSystem(gl);
+    this.trackLines = new LineBatch(gl);
     this.localDepth = new LocalDepth<BoundTag>(gl);
     const query = new URLSearchParams(globalThis.location?.search ?? '');
     // GPU timer queries only when asked for (?gputimer=1, the benchmark): reading their
@@ -254,6 +263,7 @@ export class App {
       },
       onMessage: (m) => this.onMessage(m),
       onBinary: (d) => this.pipeline.onTile(d),
+      onTracks: (d) => this.onTracks(d),
       onDecodedFrame: (m, frame) => {
         this.onFrameArrived(m);
         this.pipeline.onDecodedFrame(m, frame);
@@ -348,6 +358,9 @@ export class App {
         this.playingNow = m.playing;
         this.events.onPlaying?.(m);
         break;
+      case 'traced':
+        this.lastTraced = m;
+        break;
       case 'error':
         this.onServerError(m);
         break;
@@ -386,6 +399,7 @@ export class App {
     const [w, h] = this.viewport();
     this.camera = OrbitCamera.fromMatrices(m.camera.modelview, m.camera.projection, w, h, m.bounds);
     this.nearCut = 0; // a new scene starts uncut
+    this.clearTracks();
     const url = new URLSearchParams(location.search);
     if (url.get('projection') === 'parallel') this.camera.setKind('parallel');
     this.sentCameraVersion = -1;
@@ -408,6 +422,67 @@ export class App {
     this.events.onParams?.(this.confirmed);
     this.syncStreamForMode();
     if (this.summaryAvailable) this.conn?.send({ type: 'get_summary', object: this.object, preview: 64 });
+  }
+
+  // ---- Tracers ----------------------------------------------------------------------
+
+  /** Asks the server for tracers through the open object's vector field (answer: onTracks). */
+  trace(r: TraceRequest): boolean {
+    return this.conn?.send({ type: 'trace', object: this.object, ...r }) ?? false;
+  }
+
+  /** What the page shows of the last tracers: their counts (null: none). */
+  get tracksShown(): { tracers: number; points: number; segments: number; ends: TracedMsg['ends'] | null } | null {
+    const t = this.tracks;
+    return t ? { tracers: t.tracks.tracers, points: t.tracks.points, segments: t.segments, ends: t.msg?.ends ?? null } : null;
+  }
+
+  /** The tracks' points (world), for probes. */
+  get trackPositions(): Float32Array | null { return this.tracks?.tracks.positions ?? null; }
+
+  clearTracks(): void {
+    this.tracks = null;
+    this.trackLines.setVertices(new Float32Array(0));
+    this.geometryVersion++;
+  }
+
+  private static readonly kMaxTrackSegments = 4_000_000;
+
+  private onTracks(data: ArrayBuffer): void {
+    let t: Tracks;
+    try {
+      t = decodeTracks(data);
+    } catch (e) {
+      this.reportError(`tracks: ${(e as Error).message}`);
+      return;
+    }
+    // Segments between consecutive points of each track, coloured by speed through the
+    // colour map over [0, the fastest point]; at most kMaxTrackSegments (then every k-th track).
+    let top = 0;
+    if (t.speeds) for (const v of t.speeds) if (v > top) top = v;
+    const total = t.points - t.tracers;
+    const every = Math.max(1, Math.ceil(total / App.kMaxTrackSegments));
+    let n = 0;
+    for (let i = 0; i < t.tracers; i += every) n += Math.max(0, t.offsets[i + 1] - t.offsets[i] - 1);
+    const v = new Float32Array(n * 14);
+    let at = 0;
+    const map = this.legend.colormap;
+    const colour = (k: number) => {
+      const s = t.speeds ? t.speeds[k] : 0;
+      return Number.isFinite(s) && top > 0 ? mapColor(map, s / top) : [1, 1, 1];
+    };
+    for (let i = 0; i < t.tracers; i += every) {
+      for (let k = t.offsets[i]; k + 1 < t.offsets[i + 1]; ++k) {
+        for (const q of [k, k + 1]) {
+          v[at++] = t.positions[3 * q]; v[at++] = t.positions[3 * q + 1]; v[at++] = t.positions[3 * q + 2];
+          const c = colour(q);
+          v[at++] = c[0]; v[at++] = c[1]; v[at++] = c[2]; v[at++] = 1;
+        }
+      }
+    }
+    this.trackLines.setVertices(v);
+    this.tracks = { msg: this.lastTraced, tracks: t, segments: n };
+    this.geometryVersion++;
   }
 
   private onSummary(s: SummaryMsg): void {
@@ -766,6 +841,7 @@ export class App {
     gl.viewport(0, 0, view.width, view.height);
     this.overlays.drawWorld(view, this.openedMsg.bounds, this.overlayOptions());
     const m = this.overlays.clipFromWorld(view);
+    this.trackLines.draw(m);
     this.particles.draw(m);
     if (this.settings.showTrails.value) this.particles.drawTrails(m);
   }

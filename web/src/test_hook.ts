@@ -4,7 +4,7 @@
 // read: pixel probes, counters of pictures drawn and bounds sent, the last picture's
 // camera, the errors reported, kept pictures.
 import type { App } from './app';
-import type { ObjectParams, StreamSettings } from './protocol/messages';
+import type { ObjectParams, StreamSettings, TraceRequest } from './protocol/messages';
 import { texelOfPixel, type ShownFrame } from './render/server_layer';
 import { fromArray, multiply, type Vec3 } from './math/mat4';
 import { ViewCamera } from './math/view_camera';
@@ -137,6 +137,7 @@ export function installTestHook(app: App): void {
         errors: [...probes.errors],
         viewport: app.viewport(),
         decodeOn: app.decodeOn,
+        tracks: app.tracksShown,
       };
     },
     get stats() { return app.stats(); },
@@ -158,6 +159,10 @@ export function installTestHook(app: App): void {
     setParticles(n: number) { settings.particleCount.set(n); },
     setAnimate(on: boolean) { settings.animateParticles.set(on); },
     setBound(on: boolean) { settings.depthBound.set(on); },
+    /** Tracers (issue 25): sends `trace`; the tracks show when they arrive (state.tracks). */
+    trace(r: TraceRequest) { return app.trace(r); },
+    /** The drawn tracks' points (world, x y z flat), or null. */
+    trackPositions() { const p = app.trackPositions; return p ? Array.from(p) : null; },
     setTrails(on: boolean) { settings.showTrails.set(on); },
     setOverlay(o: Partial<Record<OverlaySwitch, boolean>>) {
       const unknown = Object.keys(o).filter((k) => !(kOverlaySwitches as readonly string[]).includes(k));

@@ -62,6 +62,19 @@ export class LineBatch {
     } else gl.bufferSubData(gl.ARRAY_BUFFER, 0, this.data);
   }
 
+  /** Replaces the batch with these vertices (x, y, z, r, g, b, a each; pairs are segments). */
+  setVertices(v: Float32Array<ArrayBuffer>): void {
+    const gl = this.gl;
+    this.staging.length = 0;
+    this.data = v;
+    this.count = v.length / 7;
+    gl.bindBuffer(gl.ARRAY_BUFFER, this.buffer);
+    if (v.byteLength > this.capacityBytes) {
+      this.capacityBytes = v.byteLength;
+      gl.bufferData(gl.ARRAY_BUFFER, v, gl.DYNAMIC_DRAW);
+    } else if (v.byteLength > 0) gl.bufferSubData(gl.ARRAY_BUFFER, 0, v);
+  }
+
   get vertexCount(): number {
     return this.count;
   }

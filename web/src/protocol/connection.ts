@@ -8,6 +8,7 @@
 import { checkClientMessage, kSubprotocol, parseServerMessage, type FrameMsg, type ServerMsg } from './messages';
 import type { FromWorker, ToWorker } from '../render/session_worker_messages';
 import { fromTransferred, type DecodedGpuTile } from '../render/tile_decoder';
+import { isTracksMessage } from './tracks';
 
 /** A frame whose tiles were decoded off the main thread. */
 export interface DecodedFrame {
@@ -26,6 +27,8 @@ export interface ConnectionEvents {
   onMessage(m: ServerMsg): void;
   /** A raw tile (Connection only). */
   onBinary(data: ArrayBuffer): void;
+  /** A binary tracks message (the answer to `trace`, protocol/tracks.ts), on either path. */
+  onTracks?(data: ArrayBuffer): void;
   /** A frame with its decoded tiles (WorkerConnection only; frames skip onMessage). */
   onDecodedFrame?(m: FrameMsg, frame: DecodedFrame): void;
   onClose(reason: string): void;
@@ -86,7 +89,8 @@ export class Connection implements SessionConnection {
         this.events.onMessage(m);
       } else {
         this.bytesReceived += (e.data as ArrayBuffer).byteLength;
-        this.events.onBinary(e.data as ArrayBuffer);
+        if (isTracksMessage(e.data as ArrayBuffer)) this.events.onTracks?.(e.data as ArrayBuffer);
+        else this.events.onBinary(e.data as ArrayBuffer);
       }
     };
     ws.onclose = (e) => this.events.onClose(e.reason || `connection closed (code ${e.code})`);
@@ -160,6 +164,10 @@ export class WorkerConnection implements SessionConnection {
         break;
       case 'error':
         this.events.onLocalError(m.text);
+        break;
+      case 'tracks':
+        this.bytesReceived += m.data.byteLength;
+        this.events.onTracks?.(m.data);
         break;
       case 'message':
       case 'frame': {

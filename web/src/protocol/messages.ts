@@ -147,8 +147,19 @@ export interface PlayingMsg {
   skip?: boolean; from?: number; to?: number; data_bytes_per_step?: number; accel_bytes_per_step?: number;
 }
 
+/** The answer to trace (a binary tracks message follows: protocol/tracks.ts). */
+export interface TracedMsg {
+  type: 'traced'; object: number; vector: string[]; tracers: number; points: number; steps: number; step_cells: number;
+  keep_every?: number; dt: number; time?: number; max_speed?: number; integrator: 'rk4';
+  ends: { steps?: number; left?: number; not_finite?: number; still?: number }; seconds?: number; bytes: number; id?: string | number;
+}
+export interface TraceRequest {
+  vector: string;
+  seeds: { points: number[] } | { count: number; box?: BoundsMsg; random_seed?: number };
+  object?: number; steps?: number; step_cells?: number; time?: number; step_time?: number; keep_every?: number; id?: string | number;
+}
 export type ServerMsg = WelcomeMsg | ProgressMsg | OpenedMsg | FrameMsg | SummaryMsg | ErrorMsg | StreamMsg |
-  ParamsMsg | StatsMsg | PongMsg | PathDoneMsg | PlayingMsg;
+  ParamsMsg | StatsMsg | PongMsg | PathDoneMsg | PlayingMsg | TracedMsg;
 
 /** Parameters of set_params the UI changes (scene.schema.json object keys except data). */
 export interface ObjectParams {
@@ -317,6 +328,25 @@ const kMessageChecks: Record<string, { required: string[]; fields: Record<string
       max_error: (v) => (typeof v === 'number' && v >= 0 && v <= 1 ? null : 'a number in 0..1 (0 = off)') },
   },
   request_frame: { required: [], fields: { all: bool } },
+  trace: {
+    required: ['vector', 'seeds'],
+    fields: {
+      id: (v) => ((typeof v === 'string' && v.length <= 128) || Number.isInteger(v) ? null : 'a string or an integer'),
+      object: int(0, 15), vector: (v) => (typeof v === 'string' && v.length >= 1 && v.length <= 256 ? null : 'a vector array name or three field names'),
+      seeds: (v) => {
+        if (!isObj(v)) return 'an object: points, or count (and box)';
+        if ('points' in v) {
+          const p = v.points;
+          return Array.isArray(p) && p.length >= 3 && p.length % 3 === 0 && p.every((x) => typeof x === 'number' && Number.isFinite(x)) && !('count' in v)
+            ? null : 'points: x, y, z per seed (a multiple of 3 finite numbers), without count';
+        }
+        return typeof v.count === 'number' && Number.isInteger(v.count) && v.count >= 1 && v.count <= 1000000 ? null : 'count: an integer in 1..1000000';
+      },
+      steps: int(0, 100000), step_cells: (v) => (typeof v === 'number' && v >= 0.001 && v <= 64 ? null : 'a number in [0.001, 64]'),
+      time: (v) => (typeof v === 'number' && v >= 0 ? null : 'a number >= 0'), step_time: (v) => (typeof v === 'number' && v > 0 ? null : 'a number > 0'),
+      keep_every: int(1, 100000),
+    },
+  },
   render_path: {
     required: ['id', 'path', 'viewport'],
     fields: { id: (v) => (typeof v === 'string' || Number.isInteger(v) ? null : 'a string or an integer'), path: (v) => (isObj(v) ? null : 'a camera path object'), viewport },

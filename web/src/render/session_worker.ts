@@ -10,6 +10,7 @@
 import { ColorEncoding, isEmptyTile } from '../protocol/tile';
 import { decodeTileHere, type DecodedGpuTile } from './tile_decoder';
 import type { FromWorker, ToWorker, TransferredTile } from './session_worker_messages';
+import { isTracksMessage } from '../protocol/tracks';
 
 interface WorkerScope {
   onmessage: ((e: MessageEvent<ToWorker>) => void) | null;
@@ -47,8 +48,8 @@ function flush(): void {
   }
 }
 
-function push(message: FromWorker): void {
-  out.push({ ready: true, message });
+function push(message: FromWorker, transfer?: Transferable[]): void {
+  out.push({ ready: true, message, transfer });
   flush();
 }
 
@@ -105,6 +106,10 @@ function onText(text: string): void {
 
 function onBinary(data: ArrayBuffer): void {
   const r = receiving;
+  if (!r && isTracksMessage(data)) {
+    push({ ev: 'tracks', data }, [data]);
+    return;
+  }
   if (!r) {
     push({ ev: 'error', text: 'a tile arrived outside a frame' });
     return;

@@ -1,0 +1,108 @@
+// End-to-end, tracers (issue 25): `trace` from the page against a real server, the tracks
+// drawn as local geometry and merged by depth with the server's surface both ways. The
+// field: the rotation (-y, x, 0) of tests/data/make_vector_field.py; the surface: its
+// component velocity[0] = -y at iso 0.05, the plane y = -0.05 (off the grid plane y = 0, where
+// the iso value would equal grid values), which the tracks' circles about the
+// z axis cross: the half towards the camera is in front of it, the other half behind.
+import { after, before, describe, it } from 'node:test';
+import assert from 'node:assert/strict';
+import { execFileSync } from 'node:child_process';
+import { mkdtempSync, rmSync, writeFileSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { artifactsDir, missingPrerequisite, openClient, repoRoot, startBrowser, startServer } from './lib.mjs';
+
+const missing = missingPrerequisite();
+if (missing && process.env.RAYSTREAM_E2E_REQUIRED === '1') throw new Error(`browser tests cannot run: ${missing}`);
+const kSize = 400;
+const near = (a, b, tol) => a.every((v, i) => Math.abs(v - b[i]) <= tol);
+
+describe('tracers in the page', { skip: missing ?? false }, () => {
+  let server, browser, page, shots, scenes;
+
+  before(async () => {
+    shots = artifactsDir();
+    console.log(`# screenshots in ${shots}`);
+    scenes = mkdtempSync(join(tmpdir(), 'raystream-e2e-tracers-'));
+    execFileSync('/usr/bin/python3', [join(repoRoot, 'tests', 'data', 'make_vector_field.py'), join(scenes, 'rotation.vtk'), '--n', '17']);
+    writeFileSync(join(scenes, 'flow.json'), JSON.stringify({
+      objects: [{ data: 'rotation.vtk', field: 'velocity[0]', mode: 'iso', iso: 0.05 }],
+      camera: { view_direction: [0.35, 1, -0.45], up: [0, 0, 1], fov_y_deg: 45, distance: 1.6 },
+    }));
+    server = await startServer({ scenes_dir: scenes });
+    browser = await startBrowser();
+    page = browser.page;
+    await openClient(page, server.url, `size=${kSize}x${kSize}&scene=flow`);
+    await page.evaluate(() => window.raystream.setOverlay({ showBox: false, showAxes: false }));
+  });
+
+  after(async () => {
+    await browser?.close();
+    await server?.stop();
+    if (scenes) rmSync(scenes, { recursive: true, force: true });
+  });
+
+  it('draws the tracks where their points project, in front of and behind the surface', async () => {
+    const sent = await page.evaluate(() => window.raystream.trace({
+      vector: 'velocity', seeds: { points: [0.5, 0, 0.2, 0.35, 0, -0.25, 0.6, 0, 0.4] }, steps: 300,
+    }));
+    assert.equal(sent, true);
+    await page.waitForFunction(() => window.raystream.state.tracks?.tracers === 3, null, { timeout: 30000 });
+    const st = await page.evaluate(() => window.raystream.state.tracks);
+    assert.equal(st.points, 3 * 301);
+    assert.equal(st.ends.steps, 3);
+    await page.evaluate(() => window.raystream.requestFrame(true));
+    await page.waitForTimeout(500);
+    await page.screenshot({ path: join(shots, 'tracers.png') });
+    // Segment midpoints, projected; the pixel there shows the track where it is nearer than
+    // the plane, the plane where it is farther.
+    const probes = await page.evaluate(() => {
+      const rs = window.raystream;
+      const p = rs.trackPositions();
+      const pts = [], meta = [];
+      for (let t = 0; t < 3; ++t)
+        for (let k = 0; k < 300; k += 3) {
+          const a = 3 * (t * 301 + k), b = a + 3;
+          const m = [(p[a] + p[b]) / 2, (p[a + 1] + p[b + 1]) / 2, (p[a + 2] + p[b + 2]) / 2];
+          const w = rs.project(m);
+          if (!w) continue;
+          pts.push([Math.floor(w[0]), Math.floor(w[1])]);
+          meta.push({ y: m[1], linear: rs.linearDepth(m) });
+        }
+      return rs.probeMany(pts).map((r, i) => ({ ...r, ...meta[i] }));
+    });
+    const drawn = probes.filter((q) => Number.isFinite(q.local.depth));
+    assert.ok(drawn.length > 0.6 * probes.length, `${drawn.length} of ${probes.length} midpoints on a track pixel`);
+    // The local depth is the track's own at that pixel (but where another track crosses it
+    // nearer, on screen).
+    const own = drawn.filter((q) => Math.abs(q.local.depth - q.linear) < 0.02 * q.linear);
+    assert.ok(own.length >= 0.9 * drawn.length, `${own.length} of ${drawn.length} track pixels at their own depth`);
+    const inFront = [], behind = [];
+    for (const q of own) {
+      if (!q.server || !Number.isFinite(q.server.depth)) continue;
+      if (q.local.depth < q.server.depth * 0.97) inFront.push(q);
+      else if (q.local.depth > q.server.depth * 1.03) behind.push(q);
+    }
+    assert.ok(inFront.length >= 10, `track in front of the plane at ${inFront.length} pixels`);
+    assert.ok(behind.length >= 10, `track behind the plane at ${behind.length} pixels`);
+    // In front: the track's colour; behind: the plane's. The camera is on the +y side (a
+    // scene's view_direction points from the target to the eye).
+    for (const q of inFront) {
+      assert.ok(q.y > -0.05 - 0.03, `a track point at y = ${q.y} in front of the plane y = -0.05`);
+      assert.ok(near(q.final.slice(0, 3), q.local.rgba.slice(0, 3), 3), `in front at ${q.x},${q.y}: final ${q.final}, track ${q.local.rgba}`);
+    }
+    for (const q of behind) {
+      assert.ok(q.y < -0.05 + 0.03, `a track point at y = ${q.y} behind the plane y = -0.05`);
+      assert.ok(near(q.final.slice(0, 3), q.server.rgba.slice(0, 3), 3), `behind at ${q.x},${q.y}: final ${q.final}, plane ${q.server.rgba}`);
+    }
+    assert.deepEqual(await page.evaluate(() => window.raystream.state.errors), []);
+  });
+
+  it('a bad trace is refused with a readable error and the tracks stay', async () => {
+    const refused = await page.evaluate(() => window.raystream.trace({ vector: 'velocity', seeds: { points: [1, 2] } }));
+    assert.equal(refused, false); // the client-side check
+    await page.evaluate(() => window.raystream.trace({ vector: 'wind', seeds: { count: 5 } }));
+    await page.waitForFunction(() => window.raystream.state.errors.some((e) => e.includes('wind')), null, { timeout: 30000 });
+    assert.equal((await page.evaluate(() => window.raystream.state.tracks)).tracers, 3);
+  });
+});
