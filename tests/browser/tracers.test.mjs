@@ -105,4 +105,28 @@ describe('tracers in the page', { skip: missing ?? false }, () => {
     await page.waitForFunction(() => window.raystream.state.errors.some((e) => e.includes('wind')), null, { timeout: 30000 });
     assert.equal((await page.evaluate(() => window.raystream.state.tracks)).tracers, 3);
   });
+
+  it('the panel traces: the vector fields offered, seeds in the clip box, the status, clear', async () => {
+    assert.equal(await page.locator('#tracer-options').isVisible(), true);
+    assert.deepEqual(await page.locator('#tracer-vector option').evaluateAll((os) => os.map((o) => o.value)), ['velocity']);
+    await page.locator('#tracer-count').fill('50');
+    await page.locator('#tracer-steps').fill('100');
+    // Seeds in the clip box's lower x quarter.
+    await page.locator('#clip-enabled').check();
+    await page.locator('#clip-x-max').evaluate((el) => { el.value = '0.25'; el.dispatchEvent(new Event('input', { bubbles: true })); });
+    await page.locator('#trace').click();
+    await page.waitForFunction(() => window.raystream.state.tracks?.tracers === 50, null, { timeout: 30000 });
+    assert.match(await page.textContent('#tracer-status'), /^50 tracks, \d+ points/);
+    const seedsX = await page.evaluate(() => {
+      const p = window.raystream.trackPositions(), o = window.raystream.trackOffsets();
+      const xs = o.slice(0, -1).map((k) => p[3 * k]);
+      return { min: Math.min(...xs), max: Math.max(...xs) };
+    });
+    assert.ok(seedsX.max <= -0.5 + 1e-6, `seeds up to x = ${seedsX.max} (the clip box ends at x = -0.5)`);
+    assert.ok(seedsX.min >= -1 - 1e-6, `seeds from x = ${seedsX.min}`);
+    await page.screenshot({ path: join(shots, 'tracers-panel.png') });
+    await page.locator('#tracks-clear').click();
+    assert.equal(await page.evaluate(() => window.raystream.state.tracks), null);
+    await page.locator('#clip-enabled').uncheck();
+  });
 });

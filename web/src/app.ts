@@ -81,6 +81,8 @@ export interface AppEvents {
   /** A frame arrived rendered at these time steps (one per object). */
   onTime?(steps: number[]): void;
   onPlaying?(m: PlayingMsg): void;
+  /** Tracks arrived and are drawn (their counts, how they ended). */
+  onTracks?(t: { tracers: number; points: number; ends: TracedMsg['ends'] | null }): void;
 }
 
 /** A picture drawn into the canvas: by the frame loop, or on request (probes, snapshots). */
@@ -439,6 +441,7 @@ export class App {
 
   /** The tracks' points (world), for probes. */
   get trackPositions(): Float32Array | null { return this.tracks?.tracks.positions ?? null; }
+  get trackOffsets(): Uint32Array | null { return this.tracks?.tracks.offsets ?? null; }
 
   clearTracks(): void {
     this.tracks = null;
@@ -483,6 +486,7 @@ export class App {
     this.trackLines.setVertices(v);
     this.tracks = { msg: this.lastTraced, tracks: t, segments: n };
     this.geometryVersion++;
+    this.events.onTracks?.({ tracers: t.tracers, points: t.points, ends: this.lastTraced?.ends ?? null });
   }
 
   private onSummary(s: SummaryMsg): void {

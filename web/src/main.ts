@@ -34,6 +34,7 @@ function main(): void {
       onStatus: (text) => controls?.setStatus(text),
       onTime: (steps) => controls?.onTime(steps),
       onPlaying: (m) => controls?.onPlaying(m),
+      onTracks: (t) => controls?.onTracks(t),
     });
   } catch (e) {
     overlay.textContent = `This browser cannot run the client: ${(e as Error).message}`;

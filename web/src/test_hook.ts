@@ -163,6 +163,8 @@ export function installTestHook(app: App): void {
     trace(r: TraceRequest) { return app.trace(r); },
     /** The drawn tracks' points (world, x y z flat), or null. */
     trackPositions() { const p = app.trackPositions; return p ? Array.from(p) : null; },
+    /** Where each drawn track starts in trackPositions (points; tracers + 1 entries). */
+    trackOffsets() { const o = app.trackOffsets; return o ? Array.from(o) : null; },
     setTrails(on: boolean) { settings.showTrails.set(on); },
     setOverlay(o: Partial<Record<OverlaySwitch, boolean>>) {
       const unknown = Object.keys(o).filter((k) => !(kOverlaySwitches as readonly string[]).includes(k));

@@ -101,6 +101,13 @@ export class Controls {
   private readonly regionStrip = el('div', { id: 'value-regions', class: 'region-strip', role: 'group', 'aria-label': 'value regions shown (colour bar ranges)' });
   private readonly regionButtons: HTMLButtonElement[] = [];
   private shownRegions = new Set<number>();
+  // Tracers (issue 25): a grid's vector fields (the summary's fields NAME[0..2]), seeds spread
+  // in the clip box when it is on (else the grid's box), steps; trace / clear.
+  private readonly tracerSection: HTMLElement;
+  private readonly tracerVector = select('tracer-vector', []);
+  private readonly tracerCount = el('input', { id: 'tracer-count', type: 'number', min: '1', max: '1000000', step: '1', value: '1000' });
+  private readonly tracerSteps = el('input', { id: 'tracer-steps', type: 'number', min: '1', max: '100000', step: '1', value: '200' });
+  private readonly tracerStatus = el('div', { id: 'tracer-status', class: 'hint' });
   private readonly nearCut = range('near-cut', 0, 0.99, 0.01, 0);
   private readonly nearCutValue = el('output', { id: 'near-cut-value', for: 'near-cut' });
   private readonly timeSection: HTMLElement;
@@ -183,6 +190,17 @@ export class Controls {
         el('div', { class: 'region-head' }, el('span', {}, 'value regions: the colour bar\'s ranges (click to hide or show)'), regionAll, regionNone),
         this.regionStrip));
     this.castingSection.hidden = true;
+    const traceButton = el('button', { type: 'button', id: 'trace' }, 'trace');
+    const clearButton = el('button', { type: 'button', id: 'tracks-clear' }, 'clear');
+    traceButton.addEventListener('click', () => this.sendTrace());
+    clearButton.addEventListener('click', () => { this.app.clearTracks(); this.tracerStatus.textContent = ''; });
+    this.tracerSection = el('section', { id: 'tracer-options' }, el('h2', {}, 'Tracers'),
+      labelled('vector field', this.tracerVector),
+      labelled('tracers (in the clip box, else the grid)', this.tracerCount),
+      labelled('RK4 steps', this.tracerSteps),
+      el('div', { class: 'field' }, traceButton, clearButton),
+      this.tracerStatus);
+    this.tracerSection.hidden = true;
     this.timeSection = el('section', { id: 'time-options' }, el('h2', {}, 'Time steps'),
       labelled('time step', this.time, this.timeValue),
       labelled('steps per second', this.playRate),
@@ -203,6 +221,7 @@ export class Controls {
         this.labelsBox),
       this.tetSection,
       this.castingSection,
+      this.tracerSection,
       this.timeSection,
       el('section', {}, this.tfHeading,
         labelled('colour map', this.colormap),
@@ -341,6 +360,23 @@ export class Controls {
   /** Asks for p (merged with other changes while a request is unanswered). */
   private request(p: ObjectParams): void {
     this.app.setParams(p).catch(() => { /* shown in the error panel; onParams resyncs the controls */ });
+  }
+
+  /** Tracers from the panel: count seeds at random in the clip box (when on) or the grid. */
+  private sendTrace(): void {
+    const count = Math.round(Number(this.tracerCount.value)), steps = Math.round(Number(this.tracerSteps.value));
+    if (!(count >= 1 && count <= 1000000)) return this.app.reportError(`tracers: "${this.tracerCount.value}" must be an integer in 1..1000000`);
+    if (!(steps >= 1 && steps <= 100000)) return this.app.reportError(`RK4 steps: "${this.tracerSteps.value}" must be an integer in 1..100000`);
+    const seeds: { count: number; box?: { min: [number, number, number]; max: [number, number, number] } } = { count };
+    if (this.clipEnabled.checked) seeds.box = this.clipBox();
+    this.tracerStatus.textContent = `tracing ${count} tracers, ${steps} steps ...`;
+    if (!this.app.trace({ vector: this.tracerVector.value, seeds, steps })) this.tracerStatus.textContent = 'not sent (see the errors)';
+  }
+
+  /** What the last tracers did (the App calls this when their tracks are drawn). */
+  onTracks(t: { tracers: number; points: number; ends: Record<string, number | undefined> | null }): void {
+    const ends = t.ends ? Object.entries(t.ends).filter(([, n]) => n).map(([k, n]) => `${n} ${k.replace('_', ' ')}`).join(', ') : '';
+    this.tracerStatus.textContent = `${t.tracers} tracks, ${t.points} points${ends ? ` (ended: ${ends})` : ''}`;
   }
 
   /** Shows the result bins in `bins` (the server's value_regions; null there means all). */
@@ -488,6 +524,12 @@ export class Controls {
 
   onSummary(s: SummaryMsg): void {
     this.summary = s;
+    // Vector fields: NAME[0], NAME[1], NAME[2] among a grid's fields (how VTK vector arrays load).
+    const names = new Set(s.fields ?? []);
+    const vectors = [...names].filter((f) => f.endsWith('[0]')).map((f) => f.slice(0, -3))
+      .filter((v) => names.has(`${v}[1]`) && names.has(`${v}[2]`));
+    this.tracerVector.replaceChildren(...vectors.map((v) => el('option', { value: v }, v)));
+    this.tracerSection.hidden = this.object?.kind !== 'grid' || vectors.length === 0;
     // Tet meshes report no range in `opened`: the summary's is the field's.
     if (!this.object?.range && s.range[1] >= s.range[0]) {
       this.setObjectRange([s.range[0], s.range[1]]);
