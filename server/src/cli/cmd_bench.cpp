@@ -280,13 +280,16 @@ std::vector<Vec3d> twisted(const std::vector<Vec3d>& points, const Box3d& box) {
 }
 
 // The thesis protocol's cameras (3.15): on +z one diagonal away, 45 degrees, orbiting once
-// about (1, 1, 0) over the frames.
-std::vector<CameraDesc> protocolCameras(int frames) {
+// about (1, 1, 0) over the frames; still (--still): the first camera for every frame (the
+// thesis' 4D animation runs while the camera stands; 5.6.5).
+std::vector<CameraDesc> protocolCameras(int frames, bool still = false) {
   CameraDesc base;
   base.viewDirection = Vec3d(0, 0, 1);
   base.up = Vec3d(0, 1, 0);
   base.fovYDeg = 45.0;
-  return orbitCameras(base, Vec3d(1, 1, 0), frames);
+  std::vector<CameraDesc> cameras = orbitCameras(base, Vec3d(1, 1, 0), frames);
+  if (still) cameras.assign(size_t(frames), cameras[0]);
+  return cameras;
 }
 
 // With --reference: the frames compared, --reference-frames of them evenly spread.
@@ -358,10 +361,7 @@ int benchSurface(const ArgParser& args, int argc, char** argv, const std::shared
     stepBuildS = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
   }
 
-  std::vector<CameraDesc> cameras = protocolCameras(frames);
-  // --still: the first camera for every frame (the thesis' 4D animation runs while the
-  // camera stands; 5.6.5).
-  if (args.has("still")) cameras.assign(size_t(frames), cameras[0]);
+  const std::vector<CameraDesc> cameras = protocolCameras(frames, args.has("still"));
   const Box3d bounds = renderer->worldBounds();
   const std::vector<int> compare = comparedFrames(args, frames);
   const int refFrames = int(compare.size());
@@ -722,10 +722,7 @@ int runBench(int argc, char** argv) {
   const std::vector<const ObjectRenderer*> objects{renderer.get()};
 
   // The protocol's cameras.
-  std::vector<CameraDesc> cameras = protocolCameras(frames);
-  // --still: the first camera for every frame (the thesis' 4D animation runs while the
-  // camera stands; 5.6.5).
-  if (args.has("still")) cameras.assign(size_t(frames), cameras[0]);
+  const std::vector<CameraDesc> cameras = protocolCameras(frames, args.has("still"));
   const Box3d bounds = renderer->worldBounds();
   const std::vector<int> compare = comparedFrames(args, frames);
   const int refFrames = int(compare.size());

@@ -147,14 +147,19 @@ StreamRequest parseStream(JsonObject& j) {
   return r;
 }
 
-PathRequest parsePath(JsonObject& j, const Limits& limits) {
-  PathRequest r;
+// A request's "id": a string (up to 128 characters) or an integer, echoed in the answer.
+json parseId(JsonObject& j) {
   const json& id = j.raw("id");
   if (!id.is_string() && !id.is_number_integer())
     throw ProtocolError("invalid_field", "id: expected a string or an integer", "id");
   if (id.is_string() && id.get<std::string>().size() > 128)
     throw ProtocolError("invalid_field", "id: longer than 128 characters", "id");
-  r.id = id;
+  return id;
+}
+
+PathRequest parsePath(JsonObject& j, const Limits& limits) {
+  PathRequest r;
+  r.id = parseId(j);
   const std::vector<double> v = j.numbers("viewport", 2, 2, 1, 16384);
   if (v[0] > limits.maxWidth || v[1] > limits.maxHeight)
     throw ProtocolError("limit", "viewport: exceeds the server's limit", "viewport");
@@ -191,14 +196,7 @@ PlayRequest parsePlay(JsonObject& j) {
 
 TraceRequest parseTrace(JsonObject& j) {
   TraceRequest r;
-  if (j.has("id")) {
-    const json& id = j.raw("id");
-    if (!id.is_string() && !id.is_number_integer())
-      throw ProtocolError("invalid_field", "id: expected a string or an integer", "id");
-    if (id.is_string() && id.get<std::string>().size() > 128)
-      throw ProtocolError("invalid_field", "id: longer than 128 characters", "id");
-    r.id = id;
-  }
+  if (j.has("id")) r.id = parseId(j);
   r.object = int(j.optInteger("object", 0, kMaxObjects - 1).value_or(0));
   r.vector = j.string("vector", 256);
   if (r.vector.empty()) throw ProtocolError("invalid_field", "vector: empty (a vector array's name or three field names)", "vector");
