@@ -316,7 +316,7 @@ export async function runMotionBench(argv) {
     console.log(`\n(d) page load (warm server) -> first frame displayed: median ${fmt(median(loads.map((x) => x.firstMs)), 0)} ms` +
       ` (${loads.map((x) => x.firstQuality).join(', ')}), first full frame ${fmt(median(loads.map((x) => x.fullMs)), 0)} ms`);
     results.pageLoad = { firstMs: median(loads.map((x) => x.firstMs)), fullMs: median(loads.map((x) => x.fullMs)), values: loads };
-    printTable(results);
+    printTable(results, o.scene);
     writeFileSync(join(outDir, 'motion.json'), JSON.stringify(results, null, 1));
     console.log(`\nJSON and screenshots in ${outDir}`);
   } finally {
@@ -325,10 +325,10 @@ export async function runMotionBench(argv) {
   }
 }
 
-function printTable(r) {
+function printTable(r, scene) {
   const modes = Object.keys(r.modes);
   const row = (name, f) => console.log(`| ${name} | ${modes.map((m) => f(r.modes[m])).join(' | ')} |`);
-  console.log(`\n| 512x512, scene ${o.scene ?? 'default'} | ${modes.join(' | ')} |`);
+  console.log(`\n| 512x512, scene ${scene ?? 'default'} | ${modes.join(' | ')} |`);
   console.log(`| --- | ${modes.map(() => '---').join(' | ')} |`);
   row('drag: pictures drawn / s', (m) => fmt(m.drag.drawsPerS));
   row('drag: server frames received / committed / displayed per s', (m) => `${fmt(m.drag.receivedPerS)} / ${fmt(m.drag.committedPerS)} / ${fmt(m.drag.displayedPerS)}`);
