@@ -338,9 +338,9 @@ const kMessageChecks: Record<string, { required: string[]; fields: Record<string
         if ('points' in v) {
           const p = v.points;
           return Array.isArray(p) && p.length >= 3 && p.length % 3 === 0 && p.every((x) => typeof x === 'number' && Number.isFinite(x)) && !('count' in v)
-            ? null : 'points: x, y, z per seed (a multiple of 3 finite numbers), without count';
+            ? null : '@points x, y, z per seed (a multiple of 3 finite numbers), without count';
         }
-        return typeof v.count === 'number' && Number.isInteger(v.count) && v.count >= 1 && v.count <= 1000000 ? null : 'count: an integer in 1..1000000';
+        return typeof v.count === 'number' && Number.isInteger(v.count) && v.count >= 1 && v.count <= 1000000 ? null : '@count an integer in 1..1000000';
       },
       steps: int(0, 100000), step_cells: (v) => (typeof v === 'number' && v >= 0.001 && v <= 64 ? null : 'a number in [0.001, 64]'),
       time: (v) => (typeof v === 'number' && v >= 0 ? null : 'a number >= 0'), step_time: (v) => (typeof v === 'number' && v > 0 ? null : 'a number > 0'),
@@ -374,7 +374,9 @@ export function checkClientMessage(m: unknown): ClientCheckError | null {
     const check = spec.fields[k];
     if (!check) return { code: 'invalid_field', field: k, message: `${m.type}: unknown key "${k}"` };
     const err = check(v);
-    if (err) return { code: 'invalid_field', field: k, message: `${m.type}: "${k}" is ${JSON.stringify(v)}; it must be ${err}` };
+    // "@sub what": the error is in the key's member sub (the server names "key.sub").
+    const sub = err?.startsWith('@') ? err.slice(1, err.indexOf(' ')) : null;
+    if (err) return { code: 'invalid_field', field: sub ? `${k}.${sub}` : k, message: `${m.type}: "${k}" is ${JSON.stringify(v)}; it must be ${sub ? err.slice(err.indexOf(' ') + 1) : err}` };
   }
   for (const r of spec.required) {
     if (!(r in m)) return { code: 'invalid_field', field: r, message: `${m.type}: "${r}" is missing` };
