@@ -44,9 +44,13 @@ add_library(rs_data STATIC
   src/data/pyramid.cpp
   src/data/summary.cpp
   src/data/advection.cpp
+  src/data/point_set.cpp
+  src/data/loaders/hdf5_points.cpp
   src/data/loaders/raw_loader.cpp
   src/data/generators/generators.cpp)
-target_link_libraries(rs_data PUBLIC rs_base TBB::tbb PRIVATE rs_vtkio nlohmann_json::nlohmann_json)
+# HDF5 (Debian's libhdf5-dev, serial C library): point sets from .h5 files.
+find_package(HDF5 REQUIRED COMPONENTS C)
+target_link_libraries(rs_data PUBLIC rs_base TBB::tbb PRIVATE rs_vtkio nlohmann_json::nlohmann_json HDF5::HDF5)
 
 # Acceleration structures (thesis ch. 3: implicit kd-trees over grids).
 add_library(rs_accel STATIC
@@ -145,6 +149,7 @@ add_library(rs_net STATIC
   src/net/session.cpp
   src/net/session_playback.cpp
   src/net/session_replies.cpp
+  src/net/particle_message.cpp
   src/net/scheduler.cpp
   src/net/server.cpp)
 target_link_libraries(rs_net PUBLIC rs_encode Threads::Threads PRIVATE websockets_shared)

@@ -22,7 +22,10 @@ raystream_test(data_tests
   data/generators_test.cpp
   data/loaders_test.cpp
   data/summary_test.cpp
-  data/advection_test.cpp)
+  data/advection_test.cpp
+  data/point_set_test.cpp)
+find_package(HDF5 REQUIRED COMPONENTS C)
+target_link_libraries(data_tests PRIVATE HDF5::HDF5)  # the tests write their HDF5 files
 
 raystream_test(render_tests
   render/grid_kernels_test.cpp)
@@ -65,7 +68,7 @@ raystream_test(accel_tests
   accel/pyramid_test.cpp)
 
 # net/ without sockets: request parsing, and sessions driven on one thread.
-raystream_test(net_tests net/requests_test.cpp net/session_test.cpp)
+raystream_test(net_tests net/requests_test.cpp net/session_test.cpp net/particle_message_test.cpp)
 target_link_libraries(net_tests PRIVATE rs_net)
 
 # The tile test vectors of proto/vectors/tiles (regenerated and compared by proto.vectors).

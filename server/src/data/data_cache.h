@@ -10,6 +10,7 @@
 #include <string>
 
 #include "data/data_set.h"
+#include "data/point_set.h"
 
 namespace rs {
 
@@ -17,6 +18,8 @@ class DataCache {
  public:
   explicit DataCache(LoadOptions options = {}) : options_(options) {}
   DataSet get(const std::string& spec);  // throws rs::Error from the loader
+  // A point set (data/point_set.h), cached like the data sets (by file and options).
+  std::shared_ptr<const PointSet> getPoints(const std::string& path, const PointSetOptions& options);
   size_t size() const;
   // Memory of the loaded data sets (owned + mapped).
   uint64_t bytes() const;
@@ -28,7 +31,11 @@ class DataCache {
     std::mutex loading;
     bool loaded = false;
     DataSet data;
+    std::shared_ptr<const PointSet> points;  // the entries of getPoints
+    long users() const;
+    uint64_t bytes() const;
   };
+  std::shared_ptr<Entry> entry(const std::string& key);
   LoadOptions options_;
   mutable std::mutex mutex_;
   std::map<std::string, std::shared_ptr<Entry>> entries_;

@@ -181,6 +181,8 @@ SceneDesc DataAccess::scene(const std::string& name, const TokenGrant* grant) co
     if (!s.objects[i].labelData.empty()) confine(s.objects[i].labelData, where + "label_data");
     if (!s.objects[i].surface.colorData.empty()) confine(s.objects[i].surface.colorData, where + "color_data");
   }
+  for (size_t i = 0; i < s.particles.size(); ++i)
+    confine(s.particles[i].data, "scene '" + name + "' particles[" + std::to_string(i) + "].data");
   return s;
 }
 
@@ -193,6 +195,8 @@ void DataAccess::resolveScene(SceneDesc& s, const TokenGrant* grant) const {
     if (!s.objects[i].surface.colorData.empty())
       s.objects[i].surface.colorData = resolve(s.objects[i].surface.colorData, grant, where + "color_data");
   }
+  for (size_t i = 0; i < s.particles.size(); ++i)
+    s.particles[i].data = resolve(s.particles[i].data, grant, "scene.particles[" + std::to_string(i) + "].data");
 }
 
 }  // namespace rs

@@ -235,6 +235,27 @@ TraceRequest parseTrace(JsonObject& j) {
   return r;
 }
 
+ParticlesRequest parseParticles(JsonObject& j) {
+  ParticlesRequest r;
+  if (j.has("id")) r.id = parseId(j);
+  r.set = int(j.optInteger("set", 0, ParticleDesc::kMaxSets - 1).value_or(0));
+  if (j.has("steps")) {
+    const std::vector<double> v = j.numbers("steps", 1, ParticlesRequest::kMaxSteps, 0, PointSet::kMaxSteps - 1);
+    r.steps.clear();
+    for (double x : v) {
+      if (x != std::floor(x)) throw ProtocolError("invalid_field", "steps: step indices are integers", "steps");
+      r.steps.push_back(int(x));
+    }
+  }
+  r.colorBy = j.optString("color_by", 256);
+  r.maxCount = uint32_t(j.optInteger("max_count", 0, PointSet::kMaxCount).value_or(0));
+  const std::string enc = j.optString("encoding", 16).value_or("uint16");
+  if (enc != "uint16" && enc != "float32")
+    throw ProtocolError("invalid_field", "encoding: '" + enc + "' is not one of uint16, float32", "encoding");
+  r.float32 = enc == "float32";
+  return r;
+}
+
 Request parseBody(const std::string& type, JsonObject& j, const json& message, const Limits& limits) {
   if (type == "hello") return parseHello(j);
   if (type == "ping") return parsePing(j);
@@ -248,10 +269,11 @@ Request parseBody(const std::string& type, JsonObject& j, const json& message, c
   if (type == "play") return parsePlay(j);
   if (type == "get_stats") return StatsRequest{};
   if (type == "trace") return parseTrace(j);
+  if (type == "get_particles") return parseParticles(j);
   throw ProtocolError("unknown_type",
                       "type: '" + type +
                           "' is not one of hello, open, set_camera, set_params, set_stream, request_frame, "
-                          "render_path, get_summary, play, get_stats, trace, ping",
+                          "render_path, get_summary, play, get_stats, trace, get_particles, ping",
                       "type");
 }
 

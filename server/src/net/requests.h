@@ -17,6 +17,8 @@
 #include <nlohmann/json.hpp>
 
 #include "data/advection.h"
+#include "data/point_set.h"
+#include "render/scene.h"
 #include "encode/tile_codec.h"
 #include "net/server_config.h"
 #include "render/frame_budget.h"
@@ -105,8 +107,21 @@ struct TraceRequest {
   static constexpr int64_t kMaxPoints = 20000000;  // over all tracks (80 MB of positions)
 };
 
+// A scene's particles (data/point_set.h) for the page: answered per step by `particles` and
+// one binary particles message (proto/protocol.md, "Particles").
+struct ParticlesRequest {
+  nlohmann::json id;
+  int set = 0;
+  std::vector<int> steps{0};
+  std::optional<std::string> colorBy;  // unset: the scene's; "" = no values
+  uint32_t maxCount = 0;               // 0: all; else the first max_count (a uniform subsample)
+  bool float32 = false;                // positions and values as float32 instead of 16-bit quantized
+  static constexpr int kMaxSteps = 64;  // per request
+};
+
 using Request = std::variant<HelloRequest, PingRequest, OpenRequest, CameraRequest, ParamsRequest, StreamRequest,
-                             FrameRequest, PathRequest, SummaryRequest, PlayRequest, StatsRequest, TraceRequest>;
+                             FrameRequest, PathRequest, SummaryRequest, PlayRequest, StatsRequest, TraceRequest,
+                             ParticlesRequest>;
 
 // The message's "type" (the session checks it against its state, e.g. hello first, before
 // the rest of the message is read), then the whole request.

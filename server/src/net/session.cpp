@@ -250,6 +250,10 @@ void Session::handle(TraceRequest& r) {
   changeState(StateNeeded::kScene, [&] { pendingTraces_.push_back(std::move(r)); });
 }
 
+void Session::handle(ParticlesRequest& r) {
+  changeState(StateNeeded::kScene, [&] { pendingTraces_.push_back(std::move(r)); });
+}
+
 bool Session::popOutgoing(OutMessage& m) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (out_.empty()) return false;
@@ -333,7 +337,7 @@ void Session::work() {
   std::optional<std::pair<SceneDesc, std::optional<std::array<int, 2>>>> open;
   std::vector<json> params;
   std::vector<SummaryRequest> summaries;
-  std::vector<TraceRequest> traces;
+  std::vector<std::variant<TraceRequest, ParticlesRequest>> traces;
   std::optional<PlayRequest> playRequest;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -372,7 +376,10 @@ void Session::work() {
   }
   if (!summaries.empty() || !traces.empty()) {
     for (const SummaryRequest& r : summaries) sendSummary(r);
-    for (const TraceRequest& r : traces) sendTracks(r);
+    for (const auto& q : traces) {
+      if (const auto* t = std::get_if<TraceRequest>(&q)) sendTracks(*t);
+      else sendParticles(std::get<ParticlesRequest>(q));
+    }
     return;
   }
   if (playRequest) {

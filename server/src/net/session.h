@@ -109,6 +109,7 @@ class Session {
   void handle(PlayRequest& r);
   void handle(StatsRequest& r);
   void handle(TraceRequest& r);
+  void handle(ParticlesRequest& r);
   // What a request needs before it may change the state: no_scene / no_camera otherwise.
   enum class StateNeeded { kNothing, kScene, kCamera };
   // Under mutex_: checks what is needed, runs change(), then wakes the workers.
@@ -145,6 +146,7 @@ class Session {
   int pyramidLevelFor(size_t object, const CameraRequest& cam, double scale) const;
   void sendSummary(const SummaryRequest& r);
   void sendTracks(const TraceRequest& r);
+  void sendParticles(const ParticlesRequest& r);
   void startPlayback(const PlayRequest& r);
   void stopPlayback(bool notify);
   void buildStepRenderers();
@@ -167,7 +169,8 @@ class Session {
   std::optional<std::pair<SceneDesc, std::optional<std::array<int, 2>>>> pendingOpen_;
   std::vector<nlohmann::json> pendingParams_;
   std::vector<SummaryRequest> pendingSummaries_;
-  std::vector<TraceRequest> pendingTraces_;
+  // Questions about the loaded scene answered by the worker, in arrival order.
+  std::vector<std::variant<TraceRequest, ParticlesRequest>> pendingTraces_;
   std::shared_ptr<const DepthBound> bound_;  // the client's latest depth bound, if any
   std::optional<CameraRequest> camera_;
   Clock::time_point previousCameraAt_{};

@@ -8,6 +8,7 @@
 #include "accel/pyramid_cache.h"
 #include "data/advection.h"
 #include "data/summary.h"
+#include "net/particle_message.h"
 #include "net/replies.h"
 #include "net/session.h"
 #include "render/kernels/grid/grid_object.h"
@@ -91,9 +92,37 @@ json Session::openedMessage(int width, int height) const {
     if (o.windowLo && o.windowHi) obj["window"] = {*o.windowLo, *o.windowHi};
     objects.push_back(obj);
   }
+  json particles = json::array();
+  for (size_t i = 0; i < scene_->particles.size(); ++i) {
+    const PointSet& p = *scene_->particles[i];
+    const ParticleDesc& d = scene_->desc.particles[i];
+    json attrs = json::array();
+    for (const PointAttribute& a : p.attributes)
+      attrs.push_back({{"name", a.name}, {"components", a.components}, {"range", {a.lo, a.hi}}});
+    const Box3d pb = p.bounds();
+    json set = {{"data", shown(p.source)},
+                {"count", p.count},
+                {"steps", p.steps},
+                {"times", p.times},
+                {"attributes", attrs},
+                {"bounds", {{"min", {pb.lo.x, pb.lo.y, pb.lo.z}}, {"max", {pb.hi.x, pb.hi.y, pb.hi.z}}}},
+                {"matched_by_id", p.matchedById},
+                {"color_by", d.colorBy},
+                {"colormap", d.colormap},
+                {"color", {d.color.x, d.color.y, d.color.z}},
+                {"radius", scene_->particleRadius(i)},
+                {"notes", p.notes}};
+    if (!d.colorBy.empty()) {
+      const auto [lo, hi] = p.channelRange(d.colorBy);
+      set["range"] = {lo, hi};
+      set["window"] = {d.windowLo.value_or(lo), d.windowHi.value_or(hi)};
+    }
+    particles.push_back(set);
+  }
   const Box3d& b = scene_->bounds;
   return {{"type", "opened"},
           {"objects", objects},
+          {"particles", particles},
           {"bounds", {{"min", {b.lo.x, b.lo.y, b.lo.z}}, {"max", {b.hi.x, b.hi.y, b.hi.z}}}},
           {"background", {scene_->desc.background.x, scene_->desc.background.y, scene_->desc.background.z}},
           {"camera",
@@ -281,6 +310,63 @@ void Session::sendTracks(const TraceRequest& r) {
                 {"bytes", bytes}};
   if (!r.id.is_null()) reply["id"] = r.id;
   {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (closed_) return;
+    queueJsonLocked(reply);
+    OutMessage m;
+    m.binary = true;
+    m.bytes = std::move(msg);
+    out_.push_back(std::move(m));
+  }
+  ctx_.wakeNetwork();
+}
+
+}  // namespace rs
+
+namespace rs {
+
+void Session::sendParticles(const ParticlesRequest& r) {
+  const auto fail = [&](const std::string& code, const std::string& message, const std::string& field) {
+    sendError(code, message, field, "get_particles");
+  };
+  if (r.set >= int(scene_->particles.size()))
+    return fail("invalid_field", "set: the scene has " + std::to_string(scene_->particles.size()) + " particle sets", "set");
+  const PointSet& p = *scene_->particles[size_t(r.set)];
+  const ParticleDesc& d = scene_->desc.particles[size_t(r.set)];
+  for (int s : r.steps)
+    if (s >= p.steps)
+      return fail("invalid_field", "steps: step " + std::to_string(s) + " does not exist (" + std::to_string(p.steps) + " steps)",
+                  "steps");
+  const std::string colorBy = r.colorBy.value_or(d.colorBy);
+  std::pair<double, double> range{0.0, 0.0};
+  try {
+    range = p.channelRange(colorBy);
+  } catch (const Error& e) {
+    return fail("invalid_field", "color_by: " + ctx_.access.hidePaths(e.what()), "color_by");
+  }
+  ParticleEncoding enc;
+  enc.count = r.maxCount;
+  enc.float32 = r.float32;
+  enc.valueLo = range.first;
+  enc.valueHi = range.second;
+  for (int s : r.steps) {
+    ParticleMessageInfo info;
+    std::vector<uint8_t> msg = encodeParticles(p, uint32_t(r.set), s, p.channel(colorBy, s), enc, kWirePadding, info);
+    json reply = {{"type", "particles"},
+                  {"set", r.set},
+                  {"step", s},
+                  {"time", p.times[size_t(s)]},
+                  {"count", std::min(r.maxCount == 0 ? p.count : r.maxCount, p.count)},
+                  {"total", p.count},
+                  {"color_by", colorBy},
+                  {"encoding", r.float32 ? "float32" : "uint16"},
+                  {"max_error", {info.maxError.x, info.maxError.y, info.maxError.z}},
+                  {"bytes", info.bytes}};
+    if (!colorBy.empty()) {
+      reply["range"] = {range.first, range.second};
+      reply["value_max_error"] = info.valueMaxError;
+    }
+    if (!r.id.is_null()) reply["id"] = r.id;
     std::lock_guard<std::mutex> lock(mutex_);
     if (closed_) return;
     queueJsonLocked(reply);

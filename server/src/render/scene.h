@@ -164,8 +164,23 @@ struct CameraDesc {
   Mat4d modelview{1.0}, projection{1.0};
 };
 
+// A point set of the user's (data/point_set.h; scene key "particles"): read and served by
+// the server, drawn by the page (round sprites of a world-space radius, coloured by an
+// attribute through a colour map), merged by depth with the server's frames.
+struct ParticleDesc {
+  std::string data;       // .csv, .vtp, .vtp.series, .h5
+  std::string positions;  // CSV: "a,b,c" columns; HDF5: the dataset path; "": found
+  std::string colorBy;    // an attribute, "v" (a vector's length) or "v[k]"; "": one colour
+  std::string colormap = "viridis";
+  std::optional<double> windowLo, windowHi;  // unset: the attribute's range
+  Vec3d color{0.95, 0.7, 0.25};              // without color_by
+  double radius = 0.0;                       // world units; 0: 1/250 of the scene's diagonal
+  static constexpr int kMaxSets = 16;
+};
+
 struct SceneDesc {
   std::vector<ObjectDesc> objects;
+  std::vector<ParticleDesc> particles;
   std::vector<Light> lights{Light{}};
   CameraDesc camera;
   Vec3d background{0.0, 0.0, 0.0};

@@ -28,6 +28,12 @@ double BuiltScene::depthUnit() const {
   return bounds.empty() || !(bounds.diagonal() > 0.0) ? 1.0 : bounds.diagonal();
 }
 
+double BuiltScene::particleRadius(size_t i) const {
+  const double r = desc.particles[i].radius;
+  if (r > 0.0) return r;
+  return bounds.empty() || !(bounds.diagonal() > 0.0) ? 1.0 : bounds.diagonal() / 250.0;
+}
+
 BuiltScene loadScene(const SceneDesc& desc, DataCache& cache) {
   BuiltScene scene;
   scene.desc = desc;
@@ -75,6 +81,19 @@ BuiltScene loadScene(const SceneDesc& desc, DataCache& cache) {
       throw BudgetError(errorf("objects[", i, "]: ", e.what()).what());
     } catch (const Error& e) {
       throw errorf("objects[", i, "]: ", e.what());
+    }
+  }
+  for (size_t i = 0; i < desc.particles.size(); ++i) {
+    const ParticleDesc& p = desc.particles[i];
+    try {
+      std::shared_ptr<const PointSet> set = cache.getPoints(p.data, PointSetOptions{p.positions});
+      if (!p.colorBy.empty()) set->channelRange(p.colorBy);  // throws with the names that exist
+      scene.particles.push_back(set);
+      scene.bounds.extend(set->bounds());
+    } catch (const BudgetError& e) {
+      throw BudgetError(errorf("particles[", i, "]: ", e.what()).what());
+    } catch (const Error& e) {
+      throw errorf("particles[", i, "]: ", e.what());
     }
   }
   return scene;

@@ -20,8 +20,11 @@ struct BuiltScene {
   std::vector<std::shared_ptr<const Volume>> labelData;  // per object: its label_data, or null
   std::vector<std::shared_ptr<const Volume>> colorData;  // per object: a surface's color_data grid, or null
   std::vector<std::shared_ptr<const TetMesh>> colorMesh;  // per object: a surface's color_data tet mesh, or null
+  std::vector<std::shared_ptr<const PointSet>> particles;  // per desc.particles (drawn by the page)
   std::vector<std::unique_ptr<ObjectRenderer>> renderers;  // empty until makeRenderers
-  Box3d bounds;  // union of the objects' world bounds (clip boxes applied)
+  Box3d bounds;  // union of the objects' world bounds (clip boxes applied) and the particles'
+  // The radius particle set i is drawn with (its desc's, or 1/250 of the bounds' diagonal).
+  double particleRadius(size_t i) const;
 
   std::vector<const ObjectRenderer*> objects() const;
   // The length depth errors are measured in: the smallest grid cell, or for tet meshes the

@@ -263,11 +263,32 @@ CameraDesc parseCamera(JsonObject& j) {
   return c;
 }
 
+ParticleDesc parseParticles(JsonObject& j, const std::string& baseDir) {
+  ParticleDesc p;
+  p.data = dataSource(j, "data", baseDir);
+  p.positions = j.optString("positions", 1024).value_or("");
+  p.colorBy = j.optString("color_by", 256).value_or("");
+  p.colormap = j.optString("colormap", 64).value_or(p.colormap);
+  if (!ColorMap::preset(p.colormap)) j.fail("colormap", "'" + p.colormap + "' is not one of " + ColorMap::kPresetNames);
+  if (j.has("window")) {
+    const std::vector<double> w = j.numbers("window", 2, 2);
+    if (!(w[0] < w[1])) j.fail("window", "needs lo < hi");
+    p.windowLo = w[0];
+    p.windowHi = w[1];
+  }
+  p.color = j.optVec3("color", 0.0, 1.0).value_or(p.color);
+  p.radius = j.optNumber("radius", 0.0, 1e30).value_or(0.0);
+  j.finish();
+  return p;
+}
+
 SceneDesc parseScene(const json& root, const std::string& baseDir) {
   JsonObject j(root, "");
   SceneDesc s;
   for (JsonObject& o : j.objects("objects", size_t(kMaxObjects))) s.objects.push_back(parseObject(o, baseDir));
   if (s.objects.empty()) j.fail("objects", "needs at least one object");
+  if (j.has("particles"))
+    for (JsonObject& p : j.objects("particles", size_t(ParticleDesc::kMaxSets))) s.particles.push_back(parseParticles(p, baseDir));
   if (j.has("lights")) {
     s.lights.clear();
     for (JsonObject& l : j.objects("lights", 8)) s.lights.push_back(parseLight(l));

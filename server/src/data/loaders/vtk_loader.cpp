@@ -42,12 +42,14 @@
 #include <vtkUnstructuredGrid.h>
 #include <vtkUnstructuredGridReader.h>
 #include <vtkXMLImageDataReader.h>
+#include <vtkXMLPolyDataReader.h>
 #include <vtkXMLRectilinearGridReader.h>
 #include <vtkXMLUnstructuredGridReader.h>
 #include <zlib.h>
 
 #include "data/loaders/vtk_run.h"
 #include "data/mapped_file.h"
+#include "data/point_set.h"
 #include "util/error.h"
 #include "util/format.h"
 
@@ -799,6 +801,59 @@ DataSet loadVtkFile(const std::string& path, const LoadOptions& options) {
     throw errorf("'", path, "': unknown VTK file extension (.vti, .vtr, .vtu, .vtp, .vtk)");
   }
   return out;
+}
+
+}  // namespace rs
+
+namespace rs {
+
+PointStep readVtkPointStep(const std::string& path, const LoadOptions& options) {
+  fileSize(path);
+  vtkNew<vtkXMLPolyDataReader> reader;
+  reader->SetFileName(path.c_str());
+  readXmlWithinBudget(*reader, path, "polydata", 16, options);
+  vtkPolyData* pd = reader->GetOutput();
+  vtkPoints* pts = pd ? pd->GetPoints() : nullptr;
+  if (!pts || pts->GetNumberOfPoints() == 0) throw errorf("'", path, "' has no points");
+  const vtkIdType n = pts->GetNumberOfPoints();
+  if (uint64_t(n) > PointSet::kMaxCount) throw errorf("'", path, "': ", n, " points, more than ", PointSet::kMaxCount);
+  PointStep st;
+  st.xyz.resize(size_t(n) * 3);
+  for (vtkIdType i = 0; i < n; ++i) {
+    double p[3];
+    pts->GetPoint(i, p);
+    for (int c = 0; c < 3; ++c) {
+      if (std::isinf(p[c])) throw errorf("'", path, "': point ", i, " is infinite");
+      st.xyz[size_t(i) * 3 + size_t(c)] = float(p[c]);
+    }
+  }
+  vtkPointData* data = pd->GetPointData();
+  for (int a = 0; data && a < data->GetNumberOfArrays(); ++a) {
+    vtkDataArray* arr = data->GetArray(a);
+    if (!arr) continue;  // string arrays and the like
+    const std::string name = arr->GetName() && *arr->GetName() ? arr->GetName() : "field" + std::to_string(a);
+    if (arr->GetNumberOfTuples() != n)
+      throw errorf("'", path, "': point array '", name, "' has ", arr->GetNumberOfTuples(), " values for ", n, " points");
+    const int comps = arr->GetNumberOfComponents();
+    std::string l = name;
+    for (char& ch : l) ch = char(std::tolower(static_cast<unsigned char>(ch)));
+    if (comps == 1 && (l == "id" || l == "ids" || l == "particleid" || l == "particle_id" || l == "pid") && st.ids.empty()) {
+      st.ids.resize(size_t(n));
+      for (vtkIdType i = 0; i < n; ++i) {
+        const double v = arr->GetComponent(i, 0);
+        if (!(v == std::floor(v)) || std::abs(v) > 9e15)
+          throw errorf("'", path, "': id array '", name, "': ", v, " at point ", i, " is not an integer");
+        st.ids[size_t(i)] = int64_t(v);
+      }
+      continue;
+    }
+    if (comps != 1 && comps != 3) continue;  // tensors and 2-vectors are not attributes of particles
+    PointAttribute at{name, comps, std::vector<float>(size_t(n) * size_t(comps))};
+    for (vtkIdType i = 0; i < n; ++i)
+      for (int c = 0; c < comps; ++c) at.values[size_t(i) * size_t(comps) + size_t(c)] = float(arr->GetComponent(i, c));
+    st.attributes.push_back(std::move(at));
+  }
+  return st;
 }
 
 }  // namespace rs

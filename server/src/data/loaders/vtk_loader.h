@@ -25,6 +25,11 @@ Volume loadNifti(const std::string& path, const LoadOptions& options);
 // lines are ignored (noted).
 DataSet loadSurfaceFile(const std::string& path, const LoadOptions& options);
 
+struct PointStep;
+// A .vtp file's points and point arrays (1 or 3 components; an integer "id" array becomes the
+// particles' ids), its cells ignored: one step of a point set (data/point_set.h).
+PointStep readVtkPointStep(const std::string& path, const LoadOptions& options);
+
 std::string vtkVersion();
 
 }  // namespace rs
