@@ -95,6 +95,13 @@ if ! grep -q '"velocity\[0\]"' configs/scenes/casting/sim.raw.json 2>/dev/null; 
   /usr/bin/python3 tests/data/make_casting.py configs/scenes/casting
 fi
 
+# The particles demo (configs/scenes/particles.json): 30 000 particles swirling round the
+# brain over 48 steps, a VTK file series beside the scene (about 1 s, 54 MB).
+if [ ! -f configs/scenes/particles/swirl.vtp.series ]; then
+  /usr/bin/python3 tests/data/make_particles.py configs/scenes/particles/swirl.vtp.series \
+    --count 30000 --steps 48 --box 0,0,0,150,185,158 --missing 0.03
+fi
+
 # The browser client (web/ -> web/dist, served by the server): locked npm packages.
 if [ ! -d web/node_modules ] || [ web/package-lock.json -nt web/node_modules/.package-lock.json ]; then
   (cd web && npm ci --no-audit --no-fund --loglevel=error)

@@ -116,6 +116,46 @@ def decode_tracks(data):
     return {"tracers": tracers, "points": points, "flags": flags, "dt": dt, "keep_every": keep_every}, tracks
 
 
+PARTICLES_MAGIC = 0x54505352  # "RSPT"
+PARTICLE_ABSENT = 65535
+
+
+def decode_particles(data):
+    """One binary particles message (proto/protocol.md, "Particles") -> (header dict, world
+    positions float64 Nx3 with NaN rows for absent particles, values float64 N or None)."""
+    if len(data) < 64:
+        raise ValueError("particles message shorter than its header")
+    magic, version, header_bytes, pset, step, count, total, flags, t = struct.unpack_from("<IHHIIIIIf", data)
+    if magic != PARTICLES_MAGIC or version != 1:
+        raise ValueError("not a Raystream particles message")
+    origin = np.array(struct.unpack_from("<3f", data, 32), np.float64)
+    scale = np.array(struct.unpack_from("<3f", data, 44), np.float64)
+    value_lo, value_scale = struct.unpack_from("<2f", data, 56)
+    quantized, with_values, values_quantized = bool(flags & 1), bool(flags & 2), bool(flags & 4)
+    pos_bytes = (6 * count + 3) // 4 * 4 if quantized else 12 * count
+    val_bytes = (2 if values_quantized else 4) * count if with_values else 0
+    if len(data) != header_bytes + pos_bytes + val_bytes:
+        raise ValueError("particles message lengths do not add up")
+    if quantized:
+        q = np.frombuffer(data, np.uint16, 3 * count, header_bytes).reshape(count, 3)
+        xyz = origin + q.astype(np.float64) * scale
+        xyz[q[:, 0] == PARTICLE_ABSENT] = np.nan
+    else:
+        xyz = np.frombuffer(data, np.float32, 3 * count, header_bytes).reshape(count, 3).astype(np.float64)
+    values = None
+    if with_values:
+        at = header_bytes + pos_bytes
+        if values_quantized:
+            qv = np.frombuffer(data, np.uint16, count, at)
+            values = value_lo + qv.astype(np.float64) * value_scale
+            values[qv == PARTICLE_ABSENT] = np.nan
+        else:
+            values = np.frombuffer(data, np.float32, count, at).astype(np.float64)
+    header = {"set": pset, "step": step, "count": count, "total": total, "flags": flags, "time": t,
+              "origin": origin, "scale": scale}
+    return header, xyz, values
+
+
 class Frame:
     """A frame as the client holds it: tiles applied onto the previous frame's pixels."""
 
@@ -272,6 +312,26 @@ class RaystreamClient:
                 if m["type"] == "frame":
                     for _ in range(m["tiles"]):
                         await asyncio.wait_for(self.ws.recv(), 600)
+
+    async def particles(self, pset=0, steps=(0,), **options):
+        """A point set's steps (get_particles; options: color_by, max_count, encoding, id):
+        returns [(the `particles` message, header, positions, values)] in step order sent."""
+        await self.send({"type": "get_particles", "set": pset, "steps": list(steps), **options})
+        out = []
+        while len(out) < len(steps):
+            msg = await self.recv_json({"particles"}, timeout=600)
+            while True:
+                data = await asyncio.wait_for(self.ws.recv(), 600)
+                if isinstance(data, bytes) and struct.unpack_from("<I", data)[0] == PARTICLES_MAGIC:
+                    out.append((msg, *decode_particles(data)))
+                    break
+                if not isinstance(data, bytes):  # a frame header in between: skip its tiles
+                    m = json.loads(data)
+                    self.messages.append(m)
+                    if m["type"] == "frame":
+                        for _ in range(m["tiles"]):
+                            await asyncio.wait_for(self.ws.recv(), 600)
+        return out
 
     async def render(self, modelview, projection, viewport, seq=1, full=True):
         """Sets the camera and returns its (full quality, if asked) frame."""

@@ -1383,3 +1383,123 @@ class Tracers(unittest.TestCase):
         self.assertIn("seeds.points", errors[3]["message"])
         self.assertIn("min must not exceed max", errors[4]["message"])
         self.assertGreater(int(np.isfinite(after.depth).sum()), 100)  # the session still renders
+
+
+class Particles(unittest.TestCase):
+    """Point sets (issue 25): a scene's particles from a CSV (with ids and times) and a VTK file
+    series over the protocol. `opened` lists them; `get_particles` sends each step's positions
+    (16-bit within the stated error, or float32 exactly) and colour values; particles keep
+    their index across steps; bad requests and bad files are clear errors that leave the
+    session working."""
+
+    def test_particles_over_the_protocol(self):
+        gen = os.path.join(ROOT, "tests", "data", "make_particles.py")
+        with tempfile.TemporaryDirectory(prefix="raystream-particles-") as root:
+            subprocess.run(["/usr/bin/python3", gen, os.path.join(root, "swirl.csv"), "--count", "3000", "--steps", "5",
+                            "--missing", "0.1"], check=True, capture_output=True)
+            subprocess.run(["/usr/bin/python3", gen, os.path.join(root, "s.vtp.series"), "--count", "500", "--steps", "3"],
+                           check=True, capture_output=True)
+            write_ply_sphere(os.path.join(root, "ball.ply"))
+            with open(os.path.join(root, "broken.csv"), "w") as f:
+                f.write("x,y,z\n1,2,3\n4,five,6\n")
+            scene = {"objects": [{"data": "ball.ply", "mode": "opaque"}],
+                     "particles": [{"data": "swirl.csv", "color_by": "speed", "radius": 0.02},
+                                   {"data": "s.vtp.series", "colormap": "coolwarm", "color_by": "velocity[2]"}]}
+            server = RunningServer({"data_root": root})
+            try:
+                async def go():
+                    async with RaystreamClient(server.url) as c:
+                        await c.hello()
+                        opened = await c.open(scene, (64, 64))
+                        q = await c.particles(0, [0, 1, 4], id="p1")
+                        f = await c.particles(0, [1], encoding="float32", color_by="height")
+                        sub = await c.particles(0, [2], max_count=100, color_by="")
+                        series = await c.particles(1, [0, 2])
+                        errors = []
+                        for bad in ({"set": 2}, {"steps": [5]}, {"color_by": "pressure"}, {"encoding": "png"},
+                                    {"steps": []}, {"max_count": -1}, {"colour_by": "speed"}):
+                            await c.send({"type": "get_particles", **bad})
+                            errors.append(await c.recv_json({"error"}))
+                        cam = opened["camera"]
+                        after = await c.render(cam["modelview"], cam["projection"], (64, 64))
+                    async with RaystreamClient(server.url) as c:
+                        await c.hello()
+                        await c.send({"type": "open", "scene": {"objects": [{"data": "ball.ply", "mode": "opaque"}],
+                                                                "particles": [{"data": "broken.csv"}]}})
+                        bad_open = await c.recv_json({"error"})
+                    return opened, q, f, sub, series, errors, after, bad_open
+                opened, q, f, sub, series, errors, after, bad_open = run(go())
+            finally:
+                code, _ = server.stop()
+            self.assertEqual(code, 0)
+            # The file as written, by id and time, to compare with.
+            rows = np.loadtxt(os.path.join(root, "swirl.csv"), delimiter=",", skiprows=1)
+        import glob
+        import jsonschema
+        store = {}
+        for path in glob.glob(os.path.join(ROOT, "proto", "*.schema.json")):
+            with open(path) as fh:
+                sch = json.load(fh)
+            store[sch["$id"]] = sch
+        base = "https://raystream.dev/proto/"
+        check = jsonschema.Draft202012Validator(store[base + "server_messages.schema.json"],
+                                                resolver=jsonschema.RefResolver(base, None, store=store))
+        check.validate(opened)
+        for m in [x[0] for x in q + f + sub + series]:
+            check.validate(m)
+        p0, p1 = opened["particles"]
+        self.assertEqual((p0["count"], p0["steps"], p0["matched_by_id"]), (3000, 5, True))
+        np.testing.assert_allclose(p0["times"], [0.0, 0.1, 0.2, 0.3, 0.4])
+        self.assertEqual([a["name"] for a in p0["attributes"]], ["speed", "velocity", "height"])
+        self.assertEqual(p0["radius"], 0.02)
+        self.assertEqual((p1["steps"], p1["color_by"], p1["colormap"]), (3, "velocity[2]", "coolwarm"))
+        # The scene's bounds hold the particles.
+        lo, hi = np.array(opened["bounds"]["min"]), np.array(opened["bounds"]["max"])
+        self.assertTrue(np.all(lo <= np.array(p0["bounds"]["min"]) + 1e-9) and np.all(hi >= np.array(p0["bounds"]["max"]) - 1e-9))
+
+        msg, hd, xyz, speed = q[0]
+        self.assertEqual((msg["id"], msg["step"], msg["count"], msg["encoding"], hd["count"]), ("p1", 0, 3000, "uint16", 3000))
+        err = np.array(msg["max_error"])
+        extent = np.array(p0["bounds"]["max"]) - np.array(p0["bounds"]["min"])
+        self.assertTrue(np.all(err <= extent / 65534 / 2 * 1.001 + 1e-12), err)
+        # Every present particle of step 0 is a row of the file at time 0 within the error,
+        # and its speed within the value error.
+        rows0 = rows[rows[:, 1] == 0.0]
+        present = ~np.isnan(xyz[:, 0])
+        self.assertEqual(int(present.sum()), len(rows0))
+        from scipy.spatial import cKDTree
+        d, idx = cKDTree(rows0[:, 2:5]).query(xyz[present])
+        self.assertLessEqual(float(d.max()), float(np.linalg.norm(err)) * 1.01 + 1e-9)
+        self.assertLessEqual(float(np.abs(speed[present] - rows0[idx, 5]).max()), msg["value_max_error"] * 1.01 + 1e-9)
+        # Index k is the same particle in every step: its id is the same row id.
+        ids0 = rows0[idx, 0]
+        _, _, xyz1, _ = q[1]
+        rows1 = rows[rows[:, 1] == rows[:, 1][rows[:, 1] > 0].min()]
+        both = present & ~np.isnan(xyz1[:, 0])
+        d1, idx1 = cKDTree(rows1[:, 2:5]).query(xyz1[both])
+        self.assertLessEqual(float(d1.max()), float(np.linalg.norm(err)) * 1.01 + 1e-9)
+        ids_both = np.full(3000, -1.0)
+        ids_both[present] = ids0
+        np.testing.assert_array_equal(ids_both[both], rows1[idx1, 0])
+        # float32: exact; the heights asked for instead of the speeds.
+        fm, fh, fxyz, height = f[0]
+        self.assertEqual((fm["encoding"], fm["color_by"], fm["max_error"]), ("float32", "height", [0.0, 0.0, 0.0]))
+        np.testing.assert_allclose(fxyz[both], xyz1[both], atol=float(np.linalg.norm(err)) * 1.01)
+        fp = ~np.isnan(fxyz[:, 0])
+        np.testing.assert_allclose(height[fp], fxyz[fp, 2] - (-1.0), atol=1e-5)  # height = z - box lo
+        # max_count: the first 100 of the set's order, without values.
+        sm, sh, sxyz, svals = sub[0]
+        self.assertEqual((sm["count"], sh["count"], sh["total"], svals), (100, 100, 3000, None))
+        # The file series: no missing particles, both steps of 500.
+        self.assertEqual([s[1]["count"] for s in series], [500, 500])
+        self.assertFalse(np.isnan(series[1][2]).any())
+        self.assertEqual(series[0][0]["color_by"], "velocity[2]")
+        # Errors: clear, each naming its field; the session still renders.
+        self.assertEqual([e["field"] for e in errors], ["set", "steps", "color_by", "encoding", "steps", "max_count", "colour_by"])
+        self.assertIn("2 particle sets", errors[0]["message"])
+        self.assertIn("step 5 does not exist (5 steps)", errors[1]["message"])
+        self.assertIn("speed, velocity (vector), height", errors[2]["message"])
+        self.assertGreater(int(np.isfinite(after.depth).sum()), 100)
+        self.assertEqual(bad_open["code"], "load_failed")
+        self.assertIn("line 3, column 'y': 'five' is not a number", bad_open["message"])
+        self.assertIn("particles[0]", bad_open["message"])

@@ -23,10 +23,11 @@ import {
   describeError, helloMsg, kColormaps, kDefaultColormap, kSemiTransparentModes, setCameraMsg, setParamsMsg, valueColoring,
   type ErrorMsg, type FrameMsg, type ObjectParams, type OpenedMsg, type PlayingMsg, type ServerMsg, type StreamSettings,
   type SummaryMsg, type WelcomeMsg, type Colormap,
-  type TraceRequest, type TracedMsg,
+  type TraceRequest, type TracedMsg, type ParticlesMsg,
 } from './protocol/messages';
 import { decodeTracks, type Tracks } from './protocol/tracks';
 import { LineBatch } from './gl/lines';
+import { PointSets } from './render/point_sets';
 import { mapColor } from './render/colormaps';
 import { BoundCompression, BoundEncoding, encodeDepthBound } from './protocol/depth_bound';
 import { deflateWithStreams } from './protocol/tile';
@@ -124,6 +125,13 @@ export class App {
   private summaryAvailable = true;
   /** Tracers from the server (`trace`): drawn as lines coloured by speed, depth-merged as the box. */
   private readonly trackLines: LineBatch;
+  /** The scene's point sets (opened.particles), fetched by step and drawn as sprites. */
+  readonly pointSets: PointSets;
+  private pointSetsVersion = -1;
+  /** The last `particles` message (its encoding error), per set. */
+  readonly particlesInfo = new Map<number, ParticlesMsg>();
+  private lastCameraVersion = -1;
+  private lastCameraChange = 0;
   private tracks: { msg: TracedMsg | null; tracks: Tracks; segments: number } | null = null;
   private lastTraced: TracedMsg | null = null;
   /** The near plane's cut (OrbitCamera.setNearCut), kept across view resets. */
@@ -195,6 +203,7 @@ export class App {
     this.overlays = new Overlays(gl);
     this.particles = new ParticleSystem(gl);
     this.trackLines = new LineBatch(gl);
+    this.pointSets = new PointSets(gl, (m) => this.conn?.send(m) ?? false);
     this.localDepth = new LocalDepth<BoundTag>(gl);
     const query = new URLSearchParams(globalThis.location?.search ?? '');
     // GPU timer queries only when asked for (?gputimer=1, the benchmark): reading their
@@ -266,6 +275,13 @@ export class App {
       onMessage: (m) => this.onMessage(m),
       onBinary: (d) => this.pipeline.onTile(d),
       onTracks: (d) => this.onTracks(d),
+      onParticles: (d) => {
+        try {
+          this.pointSets.onData(d);
+        } catch (e) {
+          this.reportError(`particles: ${(e as Error).message}`);
+        }
+      },
       onDecodedFrame: (m, frame) => {
         this.onFrameArrived(m);
         this.pipeline.onDecodedFrame(m, frame);
@@ -363,6 +379,9 @@ export class App {
       case 'traced':
         this.lastTraced = m;
         break;
+      case 'particles':
+        this.particlesInfo.set(m.set, m);
+        break;
       case 'error':
         this.onServerError(m);
         break;
@@ -402,6 +421,8 @@ export class App {
     this.camera = OrbitCamera.fromMatrices(m.camera.modelview, m.camera.projection, w, h, m.bounds);
     this.nearCut = 0; // a new scene starts uncut
     this.clearTracks();
+    this.particlesInfo.clear();
+    this.pointSets.setScene(m.particles);
     const url = new URLSearchParams(location.search);
     if (url.get('projection') === 'parallel') this.camera.setKind('parallel');
     this.sentCameraVersion = -1;
@@ -668,6 +689,19 @@ export class App {
       this.particleStepMs = performance.now() - t0;
       this.geometryVersion++;
     }
+    // Point sets: playback, and the level of detail while the view moves (the camera changed
+    // in the last 200 ms, or the steps play).
+    const camVersion = this.camera?.version ?? -1;
+    if (camVersion !== this.lastCameraVersion) { this.lastCameraVersion = camVersion; this.lastCameraChange = now; }
+    const moving = now - this.lastCameraChange < 200 || this.pointSets.playing;
+    if (this.pointSets.count > 0) {
+      this.pointSets.advance(dt);
+      if (dt > 0) this.pointSets.noteFrame(dt * 1000, moving);
+    }
+    if (this.pointSets.version !== this.pointSetsVersion) {
+      this.pointSetsVersion = this.pointSets.version;
+      this.geometryVersion++;
+    }
     this.maybeSendCamera();
     this.pipeline.uploadReady();
     const key = this.drawKey();
@@ -779,7 +813,8 @@ export class App {
   /** Whether drawLocalOpaque would draw nothing (no box, axes, clip box or particles). */
   private localOpaqueEmpty(): boolean {
     const s = this.settings;
-    return !s.showBox.value && !s.showAxes.value && !this.legend.clipBox && this.particles.count === 0;
+    return !s.showBox.value && !s.showAxes.value && !this.legend.clipBox && this.particles.count === 0 &&
+      this.pointSets.count === 0 && !this.tracks;
   }
 
   /** Encodes and sends a bound after the ones before it (seq order on the wire). */
@@ -846,6 +881,7 @@ export class App {
     this.overlays.drawWorld(view, this.openedMsg.bounds, this.overlayOptions());
     const m = this.overlays.clipFromWorld(view);
     this.trackLines.draw(m);
+    this.pointSets.draw(view, m);
     this.particles.draw(m);
     if (this.settings.showTrails.value) this.particles.drawTrails(m);
   }

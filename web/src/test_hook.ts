@@ -138,6 +138,8 @@ export function installTestHook(app: App): void {
         viewport: app.viewport(),
         decodeOn: app.decodeOn,
         tracks: app.tracksShown,
+        pointSets: app.pointSets.state,
+        particlesInfo: [...app.particlesInfo.values()],
       };
     },
     get stats() { return app.stats(); },
@@ -159,6 +161,16 @@ export function installTestHook(app: App): void {
     setParticles(n: number) { settings.particleCount.set(n); },
     setAnimate(on: boolean) { settings.animateParticles.set(on); },
     setBound(on: boolean) { settings.depthBound.set(on); },
+    /** Point sets (issue 25): the continuous time in steps, playback, colour, size. */
+    setParticleTime(t: number) { app.pointSets.setTime(t); },
+    playParticles(on: boolean, rate?: number) { app.pointSets.playing = on; if (rate) app.pointSets.rate = rate; },
+    setParticleColorBy(set: number, colorBy: string) { app.pointSets.setColorBy(set, colorBy); },
+    setParticleRadiusScale(set: number, k: number) { app.pointSets.setRadiusScale(set, k); },
+    setParticleLod(lod: number) { app.pointSets.lod = lod; },
+    /** World positions of a set's particles at the current time (x y z flat; NaN hidden), as drawn. */
+    particlePositions(set = 0, n?: number) { return app.pointSets.positions(set, n); },
+    particleValues(set = 0, n?: number) { return app.pointSets.values(set, n); },
+    particleColor(set: number, value: number) { return app.pointSets.colorOf(set, value); },
     /** Tracers (issue 25): sends `trace`; the tracks show when they arrive (state.tracks). */
     trace(r: TraceRequest) { return app.trace(r); },
     /** The drawn tracks' points (world, x y z flat), or null. */

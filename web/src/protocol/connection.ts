@@ -9,6 +9,7 @@ import { checkClientMessage, kSubprotocol, parseServerMessage, type FrameMsg, ty
 import type { FromWorker, ToWorker } from '../render/session_worker_messages';
 import { fromTransferred, type DecodedGpuTile } from '../render/tile_decoder';
 import { isTracksMessage } from './tracks';
+import { isParticlesMessage } from './particles';
 
 /** A frame whose tiles were decoded off the main thread. */
 export interface DecodedFrame {
@@ -29,6 +30,8 @@ export interface ConnectionEvents {
   onBinary(data: ArrayBuffer): void;
   /** A binary tracks message (the answer to `trace`, protocol/tracks.ts), on either path. */
   onTracks?(data: ArrayBuffer): void;
+  /** A binary particles message (the answer to `get_particles`, protocol/particles.ts), on either path. */
+  onParticles?(data: ArrayBuffer): void;
   /** A frame with its decoded tiles (WorkerConnection only; frames skip onMessage). */
   onDecodedFrame?(m: FrameMsg, frame: DecodedFrame): void;
   onClose(reason: string): void;
@@ -90,6 +93,7 @@ export class Connection implements SessionConnection {
       } else {
         this.bytesReceived += (e.data as ArrayBuffer).byteLength;
         if (isTracksMessage(e.data as ArrayBuffer)) this.events.onTracks?.(e.data as ArrayBuffer);
+        else if (isParticlesMessage(e.data as ArrayBuffer)) this.events.onParticles?.(e.data as ArrayBuffer);
         else this.events.onBinary(e.data as ArrayBuffer);
       }
     };
@@ -167,7 +171,8 @@ export class WorkerConnection implements SessionConnection {
         break;
       case 'tracks':
         this.bytesReceived += m.data.byteLength;
-        this.events.onTracks?.(m.data);
+        if (isParticlesMessage(m.data)) this.events.onParticles?.(m.data);
+        else this.events.onTracks?.(m.data);
         break;
       case 'message':
       case 'frame': {

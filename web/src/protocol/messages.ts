@@ -103,8 +103,34 @@ export interface OpenedObject {
   /** Not sent by protocol-1 servers today; read when present. */
   labels?: number[];
 }
+/** One point set as `opened` describes it (proto/protocol.md, "Particles"). */
+export interface OpenedParticles {
+  data: string;
+  count: number;
+  steps: number;
+  times: number[];
+  attributes: { name: string; components: number; range: [number, number] }[];
+  bounds: { min: [number, number, number]; max: [number, number, number] };
+  matched_by_id?: boolean;
+  color_by: string;
+  colormap: string;
+  color: [number, number, number];
+  radius: number;
+  range?: [number, number];
+  window?: [number, number];
+  notes?: string[];
+}
+
+/** The `particles` JSON before each binary step. */
+export interface ParticlesMsg {
+  type: 'particles'; set: number; step: number; time: number; count: number; total: number; color_by: string;
+  encoding: 'uint16' | 'float32'; max_error: [number, number, number]; range?: [number, number]; value_max_error?: number; bytes: number;
+}
+
 export interface OpenedMsg {
   type: 'opened'; objects: OpenedObject[]; bounds: BoundsMsg; background?: Vec3; screen_interpolation?: number;
+  /** The scene's point sets, drawn by the page (render/point_sets.ts). */
+  particles?: OpenedParticles[];
   camera: { modelview: number[]; projection: number[]; viewport: [number, number] };
 }
 export interface FrameMsg {
@@ -159,7 +185,7 @@ export interface TraceRequest {
   object?: number; steps?: number; step_cells?: number; time?: number; step_time?: number; keep_every?: number; id?: string | number;
 }
 export type ServerMsg = WelcomeMsg | ProgressMsg | OpenedMsg | FrameMsg | SummaryMsg | ErrorMsg | StreamMsg |
-  ParamsMsg | StatsMsg | PongMsg | PathDoneMsg | PlayingMsg | TracedMsg;
+  ParamsMsg | StatsMsg | PongMsg | PathDoneMsg | PlayingMsg | TracedMsg | ParticlesMsg;
 
 /** Parameters of set_params the UI changes (scene.schema.json object keys except data). */
 export interface ObjectParams {
@@ -354,6 +380,14 @@ const kMessageChecks: Record<string, { required: string[]; fields: Record<string
   play: {
     required: ['rate'],
     fields: { object: int(0, 15), rate: (v) => (typeof v === 'number' && v >= 0 && v <= 1000 ? null : 'a number in [0, 1000] (0 stops)'), loop: bool, skip: bool, from: int(0, 1000000), to: int(0, 1000000) },
+  },
+  get_particles: {
+    required: [],
+    fields: {
+      id: (v) => ((typeof v === 'string' && v.length <= 128) || Number.isInteger(v) ? null : 'a string or an integer'),
+      set: int(0, 15), steps: (v) => (Array.isArray(v) && v.length >= 1 && v.length <= 64 && v.every((x) => Number.isInteger(x) && x >= 0 && x < 100000) ? null : 'a list of 1..64 step indices'),
+      color_by: str(256), max_count: int(0, 50000000), encoding: oneOf(['uint16', 'float32']),
+    },
   },
   get_stats: { required: [], fields: {} },
   get_summary: { required: [], fields: { object: int(0, 15), preview: (v) => (v !== 1 && int(0, 128)(v) === null ? null : '0 (no preview) or an integer in 2..128') } },

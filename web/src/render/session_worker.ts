@@ -11,6 +11,7 @@ import { ColorEncoding, isEmptyTile } from '../protocol/tile';
 import { decodeTileHere, type DecodedGpuTile } from './tile_decoder';
 import type { FromWorker, ToWorker, TransferredTile } from './session_worker_messages';
 import { isTracksMessage } from '../protocol/tracks';
+import { isParticlesMessage } from '../protocol/particles';
 
 interface WorkerScope {
   onmessage: ((e: MessageEvent<ToWorker>) => void) | null;
@@ -106,7 +107,7 @@ function onText(text: string): void {
 
 function onBinary(data: ArrayBuffer): void {
   const r = receiving;
-  if (!r && isTracksMessage(data)) {
+  if (!r && (isTracksMessage(data) || isParticlesMessage(data))) {
     push({ ev: 'tracks', data }, [data]);
     return;
   }

@@ -33,7 +33,7 @@ export type FromWorker =
   | { ev: 'message'; text: string; bytes: number }
   /** A frame message with its tiles, all decoded, in arrival order. */
   | { ev: 'frame'; text: string; tiles: TransferredTile[]; arrivedAt: number; lastTileAt: number; bytes: number; raw?: ArrayBuffer[] }
-  /** A binary tracks message (protocol/tracks.ts), in arrival order, its buffer transferred. */
+  /** A binary tracks or particles message (protocol/tracks.ts, particles.ts), in arrival order, its buffer transferred. */
   | { ev: 'tracks'; data: ArrayBuffer }
   | { ev: 'close'; reason: string }
   | { ev: 'error'; text: string };

@@ -13,6 +13,8 @@ import {
   type Colormap, type ObjectParams, type OpenedMsg, type OpenedObject, type PlayingMsg, type RenderMode, type StreamSettings, type SummaryMsg, type WelcomeMsg,
 } from '../protocol/messages';
 import { TransferFunctionEditor } from './tf_editor';
+import { checkbox, el, labelled, range, select } from './dom';
+import { ParticlesPanel } from './particles_panel';
 import { mapColor } from '../render/colormaps';
 import { formatNumber, niceLength } from '../render/overlays';
 import { transferFunctionPoints, type OpacityPoint } from '../render/transfer_function';
@@ -24,35 +26,6 @@ function formatBytesShort(n: number): string {
   if (n < 1024 * 1024) return `${(n / 1024).toFixed(1)} KiB`;
   if (n < 1024 ** 3) return `${(n / 1024 ** 2).toFixed(1)} MiB`;
   return `${(n / 1024 ** 3).toFixed(2)} GiB`;
-}
-
-function el<K extends keyof HTMLElementTagNameMap>(tag: K, attrs: Record<string, string> = {}, ...children: (Node | string)[]): HTMLElementTagNameMap[K] {
-  const e = document.createElement(tag);
-  for (const [k, v] of Object.entries(attrs)) e.setAttribute(k, v);
-  e.append(...children);
-  return e;
-}
-
-function labelled(text: string, control: HTMLElement, extra?: HTMLElement): HTMLElement {
-  const id = control.id;
-  return el('div', { class: 'field', id: `${id}-row` }, el('label', { for: id }, text), control, ...(extra ? [extra] : []));
-}
-
-function select(id: string, options: readonly string[], value?: string): HTMLSelectElement {
-  const s = el('select', { id });
-  for (const o of options) s.append(el('option', { value: o }, o));
-  if (value !== undefined) s.value = value;
-  return s;
-}
-
-function range(id: string, min: number, max: number, step: number, value: number): HTMLInputElement {
-  return el('input', { id, type: 'range', min: String(min), max: String(max), step: String(step), value: String(value) });
-}
-
-function checkbox(id: string, checked: boolean): HTMLInputElement {
-  const c = el('input', { id, type: 'checkbox' });
-  c.checked = checked;
-  return c;
 }
 
 /** The checkbox shows the setting and sets it. */
@@ -104,6 +77,7 @@ export class Controls {
   // Tracers (issue 25): a grid's vector fields (the summary's fields NAME[0..2]), seeds spread
   // in the clip box when it is on (else the grid's box), steps; trace / clear.
   private readonly tracerSection: HTMLElement;
+  private readonly particlesPanel: ParticlesPanel;
   private readonly tracerVector = select('tracer-vector', []);
   private readonly tracerCount = el('input', { id: 'tracer-count', type: 'number', min: '1', max: '1000000', step: '1', value: '1000' });
   private readonly tracerSteps = el('input', { id: 'tracer-steps', type: 'number', min: '1', max: '100000', step: '1', value: '200' });
@@ -201,6 +175,7 @@ export class Controls {
       el('div', { class: 'field' }, traceButton, clearButton),
       this.tracerStatus);
     this.tracerSection.hidden = true;
+    this.particlesPanel = new ParticlesPanel(this.app);
     this.timeSection = el('section', { id: 'time-options' }, el('h2', {}, 'Time steps'),
       labelled('time step', this.time, this.timeValue),
       labelled('steps per second', this.playRate),
@@ -222,6 +197,7 @@ export class Controls {
       this.tetSection,
       this.castingSection,
       this.tracerSection,
+      this.particlesPanel.element,
       this.timeSection,
       el('section', {}, this.tfHeading,
         labelled('colour map', this.colormap),
@@ -437,6 +413,7 @@ export class Controls {
   }
 
   onOpened(o: OpenedMsg, sceneName?: string): void {
+    this.particlesPanel.onOpened(o);
     if (sceneName) this.scene.value = sceneName;
     if (o.screen_interpolation !== undefined) this.setScreenInterpolation(o.screen_interpolation);
     const obj = o.objects[this.app.objectIndex];
