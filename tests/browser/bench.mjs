@@ -1,7 +1,8 @@
 // Browser client benchmark: prints numbers, asserts nothing. Run: cd web && npm run bench
 // (needs build/bin/raystream, web/dist, /usr/bin/chromium, mricron-data).
 // `npm run bench -- motion [--seconds 20] [--modes iso,mip] [--out DIR] [--target-fps F]`
-// measures the picture during motion instead (motion_bench.mjs).
+// measures the picture during motion instead (motion_bench.mjs); `npm run bench -- particles`
+// the scene's own particles, 100 k and 1 M (particles_bench.mjs).
 // The page and the server share the machine's cores; WebGL is whatever the browser has
 // (headless Debian Chromium: SwiftShader, a CPU rasterizer).
 //
@@ -20,6 +21,13 @@
 import os from 'node:os';
 import { execFileSync } from 'node:child_process';
 import { median, missingPrerequisite, openClient, percentile, startBrowser, startServer, chromiumPath } from './lib.mjs';
+
+if (process.argv[2] === 'particles') {
+  const { runParticlesBench } = await import('./particles_bench.mjs');
+  await runParticlesBench(process.argv.slice(3));
+  await new Promise((r) => process.stdout.write('', r));
+  process.exit(0);
+}
 
 if (process.argv[2] === 'motion') {
   const { runMotionBench } = await import('./motion_bench.mjs');

@@ -132,6 +132,8 @@ export class App {
   readonly particlesInfo = new Map<number, ParticlesMsg>();
   private lastCameraVersion = -1;
   private lastCameraChange = 0;
+  private ticksSinceCameraChange = 0;
+  private drewLastTick = false;
   private tracks: { msg: TracedMsg | null; tracks: Tracks; segments: number } | null = null;
   private lastTraced: TracedMsg | null = null;
   /** The near plane's cut (OrbitCamera.setNearCut), kept across view resets. */
@@ -691,12 +693,16 @@ export class App {
     }
     // Point sets: playback, and the level of detail while the view moves (the camera changed
     // in the last 200 ms, or the steps play).
+    // Moving: the camera changed in this tick or the last, or within 250 ms (a slow picture
+    // longer than that does not end the motion).
     const camVersion = this.camera?.version ?? -1;
-    if (camVersion !== this.lastCameraVersion) { this.lastCameraVersion = camVersion; this.lastCameraChange = now; }
-    const moving = now - this.lastCameraChange < 200 || this.pointSets.playing;
+    this.ticksSinceCameraChange++;
+    if (camVersion !== this.lastCameraVersion) { this.lastCameraVersion = camVersion; this.lastCameraChange = now; this.ticksSinceCameraChange = 0; }
+    const moving = now - this.lastCameraChange < 250 || this.ticksSinceCameraChange <= 2 || this.pointSets.playing;
     if (this.pointSets.count > 0) {
       this.pointSets.advance(dt);
-      if (dt > 0) this.pointSets.noteFrame(dt * 1000, moving);
+      // The interval after a tick that drew is what a picture costs (the GPU work included).
+      if (dt > 0 && (this.drewLastTick || !moving)) this.pointSets.noteFrame(dt * 1000, moving);
     }
     if (this.pointSets.version !== this.pointSetsVersion) {
       this.pointSetsVersion = this.pointSets.version;
@@ -705,6 +711,7 @@ export class App {
     this.maybeSendCamera();
     this.pipeline.uploadReady();
     const key = this.drawKey();
+    this.drewLastTick = key !== this.lastDrawKey;
     if (key !== this.lastDrawKey) {
       this.drawPicture(true);
       this.lastDrawKey = key;

@@ -166,7 +166,8 @@ export function installTestHook(app: App): void {
     playParticles(on: boolean, rate?: number) { app.pointSets.playing = on; if (rate) app.pointSets.rate = rate; },
     setParticleColorBy(set: number, colorBy: string) { app.pointSets.setColorBy(set, colorBy); },
     setParticleRadiusScale(set: number, k: number) { app.pointSets.setRadiusScale(set, k); },
-    setParticleLod(lod: number) { app.pointSets.lod = lod; },
+    /** The user's cap on particles drawn (Infinity: all). */
+    setParticleLod(n: number) { app.pointSets.setMaxDrawn(n); },
     /** World positions of a set's particles at the current time (x y z flat; NaN hidden), as drawn. */
     particlePositions(set = 0, n?: number) { return app.pointSets.positions(set, n); },
     particleValues(set = 0, n?: number) { return app.pointSets.values(set, n); },

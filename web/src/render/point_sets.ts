@@ -49,7 +49,7 @@ void main() {
   vec3 a = uQuantized ? uOriginA + aPosA * uScaleA : aPosA;
   vec3 b = uQuantized ? uOriginB + aPosB * uScaleB : aPosB;
   float t = noA ? 1.0 : noB ? 0.0 : uMix;
-  vec3 p = mix(a, b, t);
+  vec3 p = noA ? b : noB ? a : mix(a, b, t);  // an absent side may be NaN (float32)
   gl_Position = uClipFromWorld * vec4(p, 1.0);
   gl_PointSize = clamp(2.0 * uRadiusPx / gl_Position.w, 1.0, uMaxPointSize);
   if (uHasValues) {
@@ -116,6 +116,8 @@ export class PointSets {
   loop = true;
   /** Most particles drawn while the view moves (adapted to the frame time); Infinity at rest. */
   lod = Infinity;
+  /** Most particles drawn at any time (the user's cap; Infinity: all). */
+  maxDrawn = Infinity;
   /** Frame time the level of detail aims for while moving. */
   targetMs = 1000 / 30;
   /** Particles asked for per step (the first max of the set's order: a bounded download). */
@@ -151,8 +153,15 @@ export class PointSets {
     this.time = 0;
     this.playing = false;
     this.lod = Infinity;
+    this.maxDrawn = Infinity;
     this.version++;
     this.request();
+  }
+
+  /** The user's cap on particles drawn (Infinity: all). */
+  setMaxDrawn(n: number): void {
+    const v = n > 0 ? n : Infinity;
+    if (v !== this.maxDrawn) { this.maxDrawn = v; this.version++; }
   }
 
   /** Colour by another attribute ("" = the set's one colour): the steps are fetched again. */
@@ -226,7 +235,7 @@ export class PointSets {
     this.frameMs = this.frameMs ? 0.7 * this.frameMs + 0.3 * ms : ms;
     const total = this.totalParticles;
     if (total === 0) return;
-    const current = Math.min(this.lod, total);
+    const current = Math.min(this.lod, this.maxDrawn, total);
     if (this.frameMs > 1.15 * this.targetMs) this.lod = Math.max(20000, Math.floor(current * Math.max(0.5, this.targetMs / this.frameMs)));
     else if (this.frameMs < 0.7 * this.targetMs && current < total) this.lod = Math.min(total, Math.ceil(current * 1.2));
   }
@@ -289,7 +298,8 @@ export class PointSets {
   /** Draws every visible set with the view's camera (depth test and write as the caller set them). */
   draw(view: ViewCamera, clipFromWorld: Float32Array): void {
     const gl = this.gl;
-    let budget = this.lod;
+    const cap = Math.min(this.lod, this.maxDrawn);
+    let budget = cap;
     const total = this.totalParticles;
     for (const s of this.sets) {
       s.drawn = 0;
@@ -297,8 +307,8 @@ export class PointSets {
       const p = this.pair(s);
       if (!p) continue;
       // The set's share of the level of detail (sets in proportion to their size).
-      const share = budget === Infinity ? Infinity : Math.floor(this.lod * (s.info.count / Math.max(1, total)));
-      const n = Math.min(p.a.msg.count, share);
+      const share = cap === Infinity ? Infinity : Math.floor(cap * (s.info.count / Math.max(1, total)));
+      const n = Math.min(p.a.msg.count, share, budget);
       if (n <= 0) continue;
       const now = performance.now();
       p.a.used = p.b.used = now;
@@ -353,7 +363,7 @@ export class PointSets {
       const noA = Number.isNaN(a[0]), noB = Number.isNaN(b[0]);
       const hidden = (noA && noB) || (noA && p.mix < 0.5) || (noB && p.mix >= 0.5);
       const t = noA ? 1 : noB ? 0 : p.mix;
-      for (let c = 0; c < 3; ++c) out[3 * k + c] = hidden ? NaN : a[c] + (b[c] - a[c]) * t;
+      for (let c = 0; c < 3; ++c) out[3 * k + c] = hidden ? NaN : noA ? b[c] : noB ? a[c] : a[c] + (b[c] - a[c]) * t;
     }
     return out;
   }

@@ -19,6 +19,7 @@ export class ParticlesPanel {
   private readonly timeValue = el('output', { id: 'particle-time-value', for: 'particle-time' });
   private readonly play = el('button', { id: 'particle-play', type: 'button' }, 'play');
   private readonly rate = el('input', { id: 'particle-rate', type: 'number', min: '0.1', max: '120', step: '0.5', value: '4' });
+  private readonly maxDrawn = select('particle-max', ['all', '3000000', '1000000', '300000', '100000', '30000', '10000'], 'all');
   private readonly status = el('div', { id: 'particle-status', class: 'hint' });
   private sets: OpenedParticles[] = [];
 
@@ -31,6 +32,7 @@ export class ParticlesPanel {
       labelled('size (x the set\'s radius, log2)', this.size, this.sizeValue),
       labelled('time (steps, blended between)', this.time, this.timeValue),
       labelled('steps per second', this.rate),
+      labelled('most drawn (the first of a uniform order)', this.maxDrawn),
       el('div', { class: 'field' }, this.play),
       this.status);
     this.element.hidden = true;
@@ -50,6 +52,7 @@ export class ParticlesPanel {
       const r = Number(this.rate.value);
       if (r > 0) ps().rate = r;
     });
+    this.maxDrawn.addEventListener('change', () => ps().setMaxDrawn(this.maxDrawn.value === 'all' ? Infinity : Number(this.maxDrawn.value)));
     this.play.addEventListener('click', () => { ps().playing = !ps().playing; this.refresh(); });
     setInterval(() => this.refresh(), 250);
   }
