@@ -1333,18 +1333,23 @@ class Tracers(unittest.TestCase):
                         given = await c.trace("velocity", {"points": seeds}, steps=300, keep_every=3, id="t1")
                         box = {"min": [-0.5, -0.5, -0.5], "max": [0.5, 0.5, 0.5]}
                         spread = await c.trace("velocity", {"count": 500, "box": box, "random_seed": 7}, steps=10)
+                        plane = await c.trace("velocity", {"count": 64, "plane": {"origin": [0, 0, 0.25], "normal": [0, 0, 1]}}, steps=5)
+                        fastest = await c.trace("velocity", {"count": 20, "largest": "speed"}, steps=0)
                         errors = []
                         for bad in ({"vector": "wind", "seeds": {"count": 1}},
                                     {"vector": "velocity", "object": 1, "seeds": {"count": 1}},
                                     {"vector": "velocity", "seeds": {"count": 1000000}, "steps": 100000},
                                     {"vector": "velocity", "seeds": {"points": [1, 2]}},
-                                    {"vector": "velocity", "seeds": {"count": 3, "box": {"min": [1, 1, 1], "max": [0, 0, 0]}}}):
+                                    {"vector": "velocity", "seeds": {"count": 3, "box": {"min": [1, 1, 1], "max": [0, 0, 0]}}},
+                                    {"vector": "velocity", "seeds": {"count": 3, "largest": "pressure"}},
+                                    {"vector": "velocity", "seeds": {"count": 3, "plane": {"origin": [0, 0, 5], "normal": [0, 0, 1]}}},
+                                    {"vector": "velocity", "seeds": {"count": 3, "plane": {"origin": [0, 0, 0], "normal": [0, 0, 0]}}}):
                             await c.send({"type": "trace", **bad})
                             errors.append(await c.recv_json({"error"}))
                         cam = opened["camera"]
                         after = await c.render(cam["modelview"], cam["projection"], (64, 64))
-                        return given, spread, errors, after
-                given, spread, errors, after = run(go())
+                        return given, spread, plane, fastest, errors, after
+                given, spread, plane, fastest, errors, after = run(go())
             finally:
                 code, _ = server.stop()
             self.assertEqual(code, 0)
@@ -1382,6 +1387,18 @@ class Tracers(unittest.TestCase):
         self.assertEqual(errors[2]["code"], "limit")
         self.assertIn("seeds.points", errors[3]["message"])
         self.assertIn("min must not exceed max", errors[4]["message"])
+        self.assertIn("pressure", errors[5]["message"])
+        self.assertEqual(errors[5]["field"], "seeds.largest")
+        self.assertIn("does not cross the box", errors[6]["message"])
+        self.assertEqual(errors[7]["field"], "seeds.plane.normal")
+        # Plane seeds: on z = 0.25, spread over the grid's box.
+        starts = np.array([p[0] for p, _ in plane[1]])
+        self.assertEqual(len(starts), 64)
+        np.testing.assert_allclose(starts[:, 2], 0.25, atol=1e-6)
+        self.assertGreater(float(starts[:, 0].max() - starts[:, 0].min()), 1.5)
+        # The fastest grid points of the rotation: its four vertical edges, |x| = |y| = 1.
+        starts = np.array([p[0] for p, _ in fastest[1]])
+        np.testing.assert_allclose(np.hypot(starts[:, 0], starts[:, 1]), math.sqrt(2), atol=1e-6)
         self.assertGreater(int(np.isfinite(after.depth).sum()), 100)  # the session still renders
 
 

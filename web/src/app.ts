@@ -451,6 +451,12 @@ export class App {
 
   // ---- Tracers ----------------------------------------------------------------------
 
+  /** The scene's box (the tracers' seeding without a clip box). */
+  gridBox(): { min: [number, number, number]; max: [number, number, number] } | null {
+    const b = this.openedMsg?.bounds;
+    return b ? { min: [b.min[0], b.min[1], b.min[2]], max: [b.max[0], b.max[1], b.max[2]] } : null;
+  }
+
   /** Asks the server for tracers through the open object's vector field (answer: onTracks). */
   trace(r: TraceRequest): boolean {
     return this.conn?.send({ type: 'trace', object: this.object, ...r }) ?? false;

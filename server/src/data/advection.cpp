@@ -186,6 +186,72 @@ std::vector<Track> advect(const GridVectorField& field, const std::vector<Vec3d>
   return tracks;
 }
 
+double GridVectorField::speedAt(int64_t i, int step) const {
+  const auto& v = values_[size_t(std::clamp(step, 0, steps_ - 1))];
+  const double x = v[0][i], y = v[1][i], z = v[2][i];
+  return std::sqrt(x * x + y * y + z * z);
+}
+
+std::vector<Vec3d> seedsAtLargest(const GridVectorField& field, const std::string& by, int n, int step) {
+  const Volume& g = field.volume();
+  const int64_t count = g.pointCount();
+  const FieldData* scalar = nullptr;
+  if (!by.empty() && by != "speed") scalar = &g.fieldStep(by, std::clamp(step, 0, std::max(0, int(g.field(by).steps.size()) - 1)));
+  std::vector<std::pair<double, int64_t>> values;
+  values.reserve(size_t(count));
+  for (int64_t i = 0; i < count; ++i) {
+    const double v = scalar ? scalar->valueAt(uint64_t(i)) : field.speedAt(i, step);
+    if (std::isfinite(v)) values.emplace_back(-v, i);
+  }
+  const size_t k = std::min(values.size(), size_t(std::max(0, n)));
+  std::partial_sort(values.begin(), values.begin() + std::ptrdiff_t(k), values.end());
+  std::vector<Vec3d> seeds;
+  const int64_t nx = g.dims[0], ny = g.dims[1];
+  for (size_t j = 0; j < k; ++j) {
+    const int64_t i = values[j].second;
+    seeds.push_back(Vec3d(g.planes[0][size_t(i % nx)], g.planes[1][size_t((i / nx) % ny)], g.planes[2][size_t(i / (nx * ny))]));
+  }
+  return seeds;
+}
+
+std::vector<Vec3d> seedsOnPlane(const Box3d& box, const Vec3d& origin, const Vec3d& normal, int n) {
+  const double len = glm::length(normal);
+  if (!(len > 0.0) || !std::isfinite(len)) throw Error("seeds.plane.normal: must be a non-zero vector");
+  const Vec3d nn = normal / len;
+  // Tangents u, v of the plane; the box's corners projected on them bound the lattice.
+  const Vec3d helper = std::abs(nn.x) < 0.9 ? Vec3d(1, 0, 0) : Vec3d(0, 1, 0);
+  const Vec3d u = glm::normalize(glm::cross(nn, helper)), v = glm::cross(nn, u);
+  double u0 = kInf, u1 = -kInf, v0 = kInf, v1 = -kInf;
+  for (int c = 0; c < 8; ++c) {
+    const Vec3d corner((c & 1) ? box.hi.x : box.lo.x, (c & 2) ? box.hi.y : box.lo.y, (c & 4) ? box.hi.z : box.lo.z);
+    const Vec3d d = corner - origin;
+    u0 = std::min(u0, glm::dot(d, u)), u1 = std::max(u1, glm::dot(d, u));
+    v0 = std::min(v0, glm::dot(d, v)), v1 = std::max(v1, glm::dot(d, v));
+  }
+  const double slack = 1e-12 * std::max(1.0, glm::length(box.size()));
+  const auto inside = [&](const Vec3d& p) {
+    for (int a = 0; a < 3; ++a)
+      if (p[a] < box.lo[a] - slack || p[a] > box.hi[a] + slack) return false;
+    return true;
+  };
+  std::vector<Vec3d> points;
+  if (n <= 0) return points;
+  // Refine the lattice until at least n of its points lie inside; then take n evenly.
+  for (int64_t k = int64_t(std::ceil(std::sqrt(double(n)))); k <= 16 * int64_t(std::ceil(std::sqrt(double(n)))) + 16; k = k * 5 / 4 + 1) {
+    points.clear();
+    for (int64_t j = 0; j < k; ++j)
+      for (int64_t i = 0; i < k; ++i) {
+        const Vec3d p = origin + u * (u0 + (u1 - u0) * (i + 0.5) / double(k)) + v * (v0 + (v1 - v0) * (j + 0.5) / double(k));
+        if (inside(p)) points.push_back(p);
+      }
+    if (points.size() >= size_t(n)) break;
+  }
+  if (points.size() <= size_t(n)) return points;
+  std::vector<Vec3d> out;
+  for (int i = 0; i < n; ++i) out.push_back(points[size_t(double(i) * double(points.size()) / n)]);
+  return out;
+}
+
 const char* trackEndName(Track::End e) {
   switch (e) {
     case Track::End::kSteps: return "steps";

@@ -42,6 +42,9 @@ class GridVectorField {
   double minCell() const { return volume_->minCellSize(); }
   Box3d bounds() const { return volume_->bounds(); }
   int timeSteps() const { return steps_; }
+  const Volume& volume() const { return *volume_; }
+  // The speed at grid point i (x fastest) of a time step (NaN where a component is not finite).
+  double speedAt(int64_t i, int step) const;
   const std::string& component(int i) const { return names_[size_t(i)]; }
 
  private:
@@ -82,5 +85,16 @@ std::vector<Track> advect(const GridVectorField& field, const std::vector<Vec3d>
 GridVectorField::Sample rk4Step(const GridVectorField& field, Vec3d& p, double fieldTime, double dt, double stepTime);
 
 const char* trackEndName(Track::End e);
+
+// Seeding (issue 25, "seeds placed by the user or the server's seeding of the field's largest
+// values"):
+// The n grid points where `by` is largest at the field's time step `step` ("" or "speed": the
+// field's length; else a field of the grid by name), the larger first, ties by index; points
+// where it is not finite never. Throws rs::Error for a field the grid lacks.
+std::vector<Vec3d> seedsAtLargest(const GridVectorField& field, const std::string& by, int n, int step);
+// n seeds spread evenly over the part of the plane (through origin, normal) inside box: a
+// square lattice, as fine as n needs, every point inside the box. Fewer when the plane misses
+// the box (none) or touches it at an edge. Throws rs::Error for a zero normal.
+std::vector<Vec3d> seedsOnPlane(const Box3d& box, const Vec3d& origin, const Vec3d& normal, int n);
 
 }  // namespace rs

@@ -218,6 +218,18 @@ TraceRequest parseTrace(JsonObject& j) {
       r.box = Box3d{Vec3d(lo[0], lo[1], lo[2]), Vec3d(hi[0], hi[1], hi[2])};
     }
     r.randomSeed = int(seeds.optInteger("random_seed", 0, 1 << 30).value_or(1));
+    if (auto p = seeds.optObject("plane")) {
+      const auto o = p->optVec3("origin", -1e30, 1e30), n = p->optVec3("normal", -1e30, 1e30);
+      if (!o) throw ProtocolError("invalid_field", "seeds.plane.origin: a point [x, y, z] is required", "seeds.plane.origin");
+      if (!n || glm::length(*n) == 0.0)
+        throw ProtocolError("invalid_field", "seeds.plane.normal: a non-zero vector [x, y, z] is required", "seeds.plane.normal");
+      p->finish();
+      r.plane = std::pair{*o, *n};
+    }
+    if (seeds.has("largest")) {
+      r.largest = seeds.string("largest", 256);
+      if (r.plane) throw ProtocolError("invalid_field", "seeds: either plane or largest", "seeds.largest");
+    }
   }
   seeds.finish();
   r.options.steps = int(j.optInteger("steps", 0, 100000).value_or(200));

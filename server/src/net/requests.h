@@ -100,6 +100,10 @@ struct TraceRequest {
   std::string vector;
   std::vector<Vec3d> points;  // the seeds given, or `count` spread at random in `box`
   std::optional<Box3d> box;   // unset with a count: the object's grid box
+  // With a count, instead of random seeds: a lattice on a plane (in the box), or the grid
+  // points where a value is largest ("speed" or a field's name).
+  std::optional<std::pair<Vec3d, Vec3d>> plane;  // origin, normal
+  std::optional<std::string> largest;
   int count = 0;
   int randomSeed = 1;
   AdvectOptions options;

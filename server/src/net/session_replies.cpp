@@ -236,7 +236,16 @@ void Session::sendTracks(const TraceRequest& r) {
     return fail("invalid_field", ctx_.access.hidePaths(e.what()), "vector");
   }
   std::vector<Vec3d> seeds = r.points;
-  if (seeds.empty()) {
+  if (r.largest) {
+    try {
+      seeds = seedsAtLargest(*field, *r.largest, r.count, int(std::floor(r.options.startTime)));
+    } catch (const Error& e) {
+      return fail("invalid_field", "seeds.largest: " + ctx_.access.hidePaths(e.what()), "seeds.largest");
+    }
+  } else if (r.plane) {
+    seeds = seedsOnPlane(r.box.value_or(field->bounds()), r.plane->first, r.plane->second, r.count);
+    if (seeds.empty()) return fail("invalid_field", "seeds.plane: the plane does not cross the box", "seeds.plane");
+  } else if (seeds.empty()) {
     const Box3d box = r.box.value_or(field->bounds());
     std::mt19937_64 rng(uint64_t(r.randomSeed));
     std::uniform_real_distribution<double> u(0.0, 1.0);

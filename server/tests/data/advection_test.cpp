@@ -7,6 +7,7 @@
 #include <functional>
 
 #include "data/advection.h"
+#include "test_util.h"
 #include "util/error.h"
 
 namespace rs {
@@ -185,6 +186,38 @@ TEST(Advection, BadInputIsAClearError) {
   // A still field: tracers stay.
   const auto still = GridVectorField::make(vectorGrid(3, {[](const Vec3d&) { return Vec3d(0.0); }}), "v");
   EXPECT_EQ(advect(still, {Vec3d(0.0)}, AdvectOptions{})[0].end, Track::End::kStill);
+}
+
+TEST(Advection, SeedsAtTheLargestSpeedsAndOnPlanes) {
+  // Rotation: the speed is the distance from the z axis, largest at the grid's four vertical
+  // edges (|x| = |y| = 1).
+  const auto field = GridVectorField::make(vectorGrid(9, {rotation}), "v");
+  const auto top = seedsAtLargest(field, "speed", 36, 0);
+  ASSERT_EQ(top.size(), 36u);  // 4 edges x 9 points
+  for (const Vec3d& p : top) EXPECT_NEAR(std::hypot(p.x, p.y), std::sqrt(2.0), 1e-12);
+  EXPECT_EQ(seedsAtLargest(field, "", 1000, 0).size(), 729u);  // no more than the grid has
+  EXPECT_NE(test::errorOf([&] { seedsAtLargest(field, "pressure", 3, 0); }).find("pressure"), std::string::npos);
+  // By another field: v[0] = -y is largest at y = -1.
+  for (const Vec3d& p : seedsAtLargest(field, "v[0]", 9, 0)) EXPECT_EQ(p.y, -1.0);
+
+  const Box3d box{Vec3d(-1.0), Vec3d(1.0)};
+  const auto flat = seedsOnPlane(box, Vec3d(0.0, 0.0, 0.25), Vec3d(0.0, 0.0, 2.0), 100);
+  ASSERT_EQ(flat.size(), 100u);
+  double lo = 1, hi = -1;
+  for (const Vec3d& p : flat) {
+    EXPECT_NEAR(p.z, 0.25, 1e-12);
+    lo = std::min(lo, p.x), hi = std::max(hi, p.x);
+  }
+  EXPECT_LT(lo, -0.8);  // spread over the plane's part in the box
+  EXPECT_GT(hi, 0.8);
+  const auto oblique = seedsOnPlane(box, Vec3d(0.0), Vec3d(1.0, 1.0, 1.0), 50);
+  ASSERT_EQ(oblique.size(), 50u);
+  for (const Vec3d& p : oblique) {
+    EXPECT_NEAR(p.x + p.y + p.z, 0.0, 1e-9);
+    for (int a = 0; a < 3; ++a) EXPECT_LE(std::abs(p[a]), 1.0 + 1e-9);
+  }
+  EXPECT_TRUE(seedsOnPlane(box, Vec3d(0.0, 0.0, 3.0), Vec3d(0.0, 0.0, 1.0), 10).empty());  // misses the box
+  EXPECT_THROW(seedsOnPlane(box, Vec3d(0.0), Vec3d(0.0), 10), Error);
 }
 
 }  // namespace

@@ -181,7 +181,13 @@ export interface TracedMsg {
 }
 export interface TraceRequest {
   vector: string;
-  seeds: { points: number[] } | { count: number; box?: BoundsMsg; random_seed?: number };
+  seeds: { points: number[] } | {
+    count: number; box?: BoundsMsg; random_seed?: number;
+    /** A lattice on this plane (inside box) instead of random seeds. */
+    plane?: { origin: Vec3; normal: Vec3 };
+    /** The grid points where this is largest ("speed": the field's length; or a field). */
+    largest?: string;
+  };
   object?: number; steps?: number; step_cells?: number; time?: number; step_time?: number; keep_every?: number; id?: string | number;
 }
 export type ServerMsg = WelcomeMsg | ProgressMsg | OpenedMsg | FrameMsg | SummaryMsg | ErrorMsg | StreamMsg |
@@ -366,6 +372,7 @@ const kMessageChecks: Record<string, { required: string[]; fields: Record<string
           return Array.isArray(p) && p.length >= 3 && p.length % 3 === 0 && p.every((x) => typeof x === 'number' && Number.isFinite(x)) && !('count' in v)
             ? null : '@points x, y, z per seed (a multiple of 3 finite numbers), without count';
         }
+        if ('plane' in v && 'largest' in v) return '@largest either plane or largest';
         return typeof v.count === 'number' && Number.isInteger(v.count) && v.count >= 1 && v.count <= 1000000 ? null : '@count an integer in 1..1000000';
       },
       steps: int(0, 100000), step_cells: (v) => (typeof v === 'number' && v >= 0.001 && v <= 64 ? null : 'a number in [0.001, 64]'),

@@ -8,6 +8,7 @@
 // What is offered follows the object: the modes its kind takes (the server's mode table,
 // protocol/render_modes.ts), rows only for the parameters the mode uses, label toggles only for label data, tet options only for meshes.
 import type { App } from '../app';
+import type { TraceRequest } from '../protocol/messages';
 import {
   kCastingBins, kColormaps, kColorEncodings, kDefaultColormap, kDepthCompressions, kDepthEncodings, kIsoModes, labelKind, modesFor, valueColoring,
   type Colormap, type ObjectParams, type OpenedMsg, type OpenedObject, type PlayingMsg, type RenderMode, type StreamSettings, type SummaryMsg, type WelcomeMsg,
@@ -81,6 +82,8 @@ export class Controls {
   private readonly tracerVector = select('tracer-vector', []);
   private readonly tracerCount = el('input', { id: 'tracer-count', type: 'number', min: '1', max: '1000000', step: '1', value: '1000' });
   private readonly tracerSteps = el('input', { id: 'tracer-steps', type: 'number', min: '1', max: '100000', step: '1', value: '200' });
+  private readonly tracerSeeding = select('tracer-seeding', ['box', 'plane x', 'plane y', 'plane z', 'largest speed'], 'box');
+  private readonly tracerPlaneAt = range('tracer-plane-at', 0, 1, 0.01, 0.5);
   private readonly tracerStatus = el('div', { id: 'tracer-status', class: 'hint' });
   private readonly nearCut = range('near-cut', 0, 0.99, 0.01, 0);
   private readonly nearCutValue = el('output', { id: 'near-cut-value', for: 'near-cut' });
@@ -171,6 +174,8 @@ export class Controls {
     this.tracerSection = el('section', { id: 'tracer-options' }, el('h2', {}, 'Tracers'),
       labelled('vector field', this.tracerVector),
       labelled('tracers (in the clip box, else the grid)', this.tracerCount),
+      labelled('seeds: at random, on a plane, where fastest', this.tracerSeeding),
+      labelled('plane position (fraction of the box)', this.tracerPlaneAt),
       labelled('RK4 steps', this.tracerSteps),
       el('div', { class: 'field' }, traceButton, clearButton),
       this.tracerStatus);
@@ -343,10 +348,28 @@ export class Controls {
     const count = Math.round(Number(this.tracerCount.value)), steps = Math.round(Number(this.tracerSteps.value));
     if (!(count >= 1 && count <= 1000000)) return this.app.reportError(`tracers: "${this.tracerCount.value}" must be an integer in 1..1000000`);
     if (!(steps >= 1 && steps <= 100000)) return this.app.reportError(`RK4 steps: "${this.tracerSteps.value}" must be an integer in 1..100000`);
-    const seeds: { count: number; box?: { min: [number, number, number]; max: [number, number, number] } } = { count };
-    if (this.clipEnabled.checked) seeds.box = this.clipBox();
+    const seeds: TraceRequest['seeds'] = { count };
+    const box = this.clipEnabled.checked ? this.clipBox() : null;
+    if (box) (seeds as { box?: unknown }).box = box;
+    const how = this.tracerSeeding.value;
+    if (how.startsWith('plane')) {
+      // A plane across the clip box (else the grid's box) at the slider's fraction of its axis.
+      const axis = 'xyz'.indexOf(how.slice(-1));
+      const b = box ?? this.app.gridBox();
+      if (b) {
+        const origin: [number, number, number] = [0, 1, 2].map((a) => (b.min[a] + b.max[a]) / 2) as [number, number, number];
+        origin[axis] = b.min[axis] + Number(this.tracerPlaneAt.value) * (b.max[axis] - b.min[axis]);
+        const normal: [number, number, number] = [0, 0, 0];
+        normal[axis] = 1;
+        (seeds as { plane?: unknown }).plane = { origin, normal };
+      }
+    } else if (how === 'largest speed') {
+      (seeds as { largest?: string }).largest = 'speed';
+    }
+    // Time-varying fields: the tracers start at the time step shown.
+    const time = this.object?.time_steps && this.object.time_steps > 1 ? Number(this.time.value) : undefined;
     this.tracerStatus.textContent = `tracing ${count} tracers, ${steps} steps ...`;
-    if (!this.app.trace({ vector: this.tracerVector.value, seeds, steps })) this.tracerStatus.textContent = 'not sent (see the errors)';
+    if (!this.app.trace({ vector: this.tracerVector.value, seeds, steps, ...(time ? { time } : {}) })) this.tracerStatus.textContent = 'not sent (see the errors)';
   }
 
   /** What the last tracers did (the App calls this when their tracks are drawn). */
