@@ -98,6 +98,33 @@ describe('tracers in the page', { skip: missing ?? false }, () => {
     assert.deepEqual(await page.evaluate(() => window.raystream.state.errors), []);
   });
 
+  it('moves a head along each track (the time slider of the Particles panel)', async () => {
+    const heads = await page.evaluate(() => window.raystream.state.pointSets.sets.findIndex((s) => s.local && s.data === 'tracer heads'));
+    assert.ok(heads >= 0, 'the tracks come with a local point set of their heads');
+    assert.equal(await page.locator('#particle-options').isVisible(), true);
+    await page.evaluate(() => window.raystream.setParticleTime(120.5));
+    await page.waitForTimeout(300);
+    await page.screenshot({ path: join(shots, 'tracers-heads.png') });
+    const r = await page.evaluate((heads) => {
+      const rs = window.raystream;
+      const p = rs.trackPositions(), h = rs.particlePositions(heads);
+      const out = [];
+      for (let t = 0; t < 3; ++t) {
+        const a = 3 * (t * 301 + 120), b = a + 3;
+        const want = [0, 1, 2].map((c) => (p[a + c] + p[b + c]) / 2); // halfway between points 120 and 121
+        const got = [h[3 * t], h[3 * t + 1], h[3 * t + 2]];
+        const s = rs.project(got);
+        const probe = rs.probe(Math.floor(s[0]), Math.floor(s[1]));
+        out.push({ want, got, local: probe.local.depth, linear: rs.linearDepth(got) });
+      }
+      return out;
+    }, heads);
+    for (const q of r) {
+      assert.ok(near(q.got, q.want, 1e-5), `head at ${q.got}, the track halfway between its points 120 and 121 at ${q.want}`);
+      assert.ok(q.local <= q.linear * 1.01, `the head is drawn there (local depth ${q.local}, its own ${q.linear})`);
+    }
+  });
+
   it('a bad trace is refused with a readable error and the tracks stay', async () => {
     const refused = await page.evaluate(() => window.raystream.trace({ vector: 'velocity', seeds: { points: [1, 2] } }));
     assert.equal(refused, false); // the client-side check

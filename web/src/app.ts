@@ -26,6 +26,7 @@ import {
   type TraceRequest, type TracedMsg, type ParticlesMsg,
 } from './protocol/messages';
 import { decodeTracks, type Tracks } from './protocol/tracks';
+import type { ParticleStep } from './protocol/particles';
 import { LineBatch } from './gl/lines';
 import { PointSets } from './render/point_sets';
 import { mapColor } from './render/colormaps';
@@ -474,11 +475,49 @@ export class App {
 
   clearTracks(): void {
     this.tracks = null;
+    this.pointSets.setLocal(App.kHeadsName, null, null);
     this.trackLines.setVertices(new Float32Array(0));
     this.geometryVersion++;
   }
 
   private static readonly kMaxTrackSegments = 4_000_000;
+  static readonly kHeadsName = 'tracer heads';
+  /** Heads are animated for at most this many (tracers x steps). */
+  private static readonly kMaxHeadSlots = 8_000_000;
+
+  /**
+   * The tracers' heads as a local point set (render/point_sets.ts): step k holds every
+   * track's k-th point (hidden once the track has ended), coloured by speed like the tracks,
+   * so the panel's time slider and play move a head along each track (its trail drawn behind).
+   */
+  private setTracerHeads(t: Tracks, top: number): void {
+    let steps = 0;
+    for (let i = 0; i < t.tracers; ++i) steps = Math.max(steps, t.offsets[i + 1] - t.offsets[i]);
+    if (steps < 2 || t.tracers * steps > App.kMaxHeadSlots) {
+      this.pointSets.setLocal(App.kHeadsName, null, null);
+      return;
+    }
+    const dt = t.dt * t.keepEvery;
+    const msgs: ParticleStep[] = [];
+    for (let k = 0; k < steps; ++k) {
+      const positions = new Float32Array(3 * t.tracers).fill(NaN), values = new Float32Array(t.tracers).fill(NaN);
+      for (let i = 0; i < t.tracers; ++i) {
+        const q = t.offsets[i] + k;
+        if (q >= t.offsets[i + 1]) continue;
+        positions.set(t.positions.subarray(3 * q, 3 * q + 3), 3 * i);
+        if (t.speeds) values[i] = t.speeds[q];
+      }
+      msgs.push({ set: -1, step: k, count: t.tracers, total: t.tracers, time: k * dt, quantized: false, origin: [0, 0, 0], scale: [0, 0, 0],
+        valueLo: 0, valueScale: 1, positions, values: t.speeds ? values : null });
+    }
+    const b = this.openedMsg?.bounds;
+    const diag = b ? Math.hypot(b.max[0] - b.min[0], b.max[1] - b.min[1], b.max[2] - b.min[2]) : 1;
+    this.pointSets.setLocal(App.kHeadsName, {
+      data: App.kHeadsName, count: t.tracers, steps, times: msgs.map((m) => m.time), attributes: t.speeds ? [{ name: 'speed', components: 1, range: [0, top] }] : [],
+      bounds: b ?? { min: [0, 0, 0], max: [1, 1, 1] }, color_by: t.speeds ? 'speed' : '', colormap: this.legend.colormap,
+      color: [1, 1, 1], radius: diag / 150, range: [0, top], window: [0, top > 0 ? top : 1],
+    }, msgs);
+  }
 
   private onTracks(data: ArrayBuffer): void {
     let t: Tracks;
@@ -514,6 +553,7 @@ export class App {
     }
     this.trackLines.setVertices(v);
     this.tracks = { msg: this.lastTraced, tracks: t, segments: n };
+    this.setTracerHeads(t, top);
     this.geometryVersion++;
     this.events.onTracks?.({ tracers: t.tracers, points: t.points, ends: this.lastTraced?.ends ?? null });
   }

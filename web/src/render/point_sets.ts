@@ -85,6 +85,8 @@ interface StepBuffers {
 
 interface SetState {
   info: OpenedParticles;
+  /** Made in the page (the tracers' heads): every step here, nothing to request or evict. */
+  local: boolean;
   steps: Map<number, StepBuffers>;
   requested: Set<number>;
   colorBy: string;
@@ -141,12 +143,15 @@ export class PointSets {
   get steps(): number { return this.sets.reduce((n, s) => Math.max(n, s.info.steps), 1); }
   info(i: number): OpenedParticles | null { return this.sets[i]?.info ?? null; }
 
+  /** The sets as `opened` describes them (the page's own ones too). */
+  get infos(): OpenedParticles[] { return this.sets.map((s) => s.info); }
+
   /** A new scene's sets (opened.particles); drops what the last scene had. */
   setScene(sets: OpenedParticles[] | undefined): void {
     for (const s of this.sets) this.dropSteps(s);
     for (const s of this.sets) this.gl.deleteTexture(s.lut);
     this.sets = (sets ?? []).map((info) => ({
-      info, steps: new Map(), requested: new Set(), colorBy: info.color_by, colormap: (info.colormap as Colormap) ?? 'viridis',
+      info, local: false, steps: new Map(), requested: new Set(), colorBy: info.color_by, colormap: (info.colormap as Colormap) ?? 'viridis',
       window: info.window ?? info.range ?? [0, 1], radiusScale: 1, visible: true, lut: this.makeLut((info.colormap as Colormap) ?? 'viridis'),
       lutName: info.colormap, drawn: 0,
     }));
@@ -164,10 +169,33 @@ export class PointSets {
     if (v !== this.maxDrawn) { this.maxDrawn = v; this.version++; }
   }
 
+  /**
+   * A set made in the page (name: its `data`), all steps given (decoded messages of float32
+   * positions); replaces the local set of that name, or removes it (steps null).
+   */
+  setLocal(name: string, info: OpenedParticles | null, steps: ParticleStep[] | null): number {
+    const at = this.sets.findIndex((s) => s.local && s.info.data === name);
+    if (at >= 0) {
+      this.dropSteps(this.sets[at]);
+      this.gl.deleteTexture(this.sets[at].lut);
+      this.sets.splice(at, 1);
+    }
+    this.version++;
+    if (!info || !steps) return -1;
+    const colormap = (info.colormap as Colormap) ?? 'viridis';
+    const s: SetState = {
+      info, local: true, steps: new Map(), requested: new Set(), colorBy: info.color_by, colormap, window: info.window ?? info.range ?? [0, 1],
+      radiusScale: 1, visible: true, lut: this.makeLut(colormap), lutName: colormap, drawn: 0,
+    };
+    this.sets.push(s);
+    for (const m of steps) this.upload(s, m);
+    return this.sets.length - 1;
+  }
+
   /** Colour by another attribute ("" = the set's one colour): the steps are fetched again. */
   setColorBy(i: number, colorBy: string): void {
     const s = this.sets[i];
-    if (!s || s.colorBy === colorBy) return;
+    if (!s || s.colorBy === colorBy || s.local) return;
     s.colorBy = colorBy;
     const a = s.info.attributes.find((x) => x.name === colorBy || colorBy.startsWith(`${x.name}[`));
     s.window = colorBy === s.info.color_by && s.info.window ? s.info.window : a ? [a.range[0], a.range[1]] : [0, 1];
@@ -243,7 +271,7 @@ export class PointSets {
   /** Asks for the steps the time needs (and the next, to play on) that are not here yet. */
   private request(at = Math.floor(this.time)): void {
     this.sets.forEach((s, i) => {
-      if (!s.visible) return;
+      if (!s.visible || s.local) return;
       const want = [at, at + 1, at + 2].map((k) => Math.min(k, s.info.steps - 1)).filter((k) => k >= 0);
       const missing = [...new Set(want)].filter((k) => !s.steps.has(k) && !s.requested.has(k));
       if (missing.length === 0) return;
@@ -257,8 +285,15 @@ export class PointSets {
   onData(data: ArrayBuffer): void {
     const m = decodeParticles(data);
     const s = this.sets[m.set];
-    if (!s) return;
+    if (!s || s.local) return;
     s.requested.delete(m.step);
+    this.upload(s, m);
+    this.evict(s);
+    this.version++;
+    this.request();
+  }
+
+  private upload(s: SetState, m: ParticleStep): void {
     const gl = this.gl;
     const pos = gl.createBuffer()!;
     gl.bindBuffer(gl.ARRAY_BUFFER, pos);
@@ -273,9 +308,6 @@ export class PointSets {
     const old = s.steps.get(m.step);
     if (old) this.free(old);
     s.steps.set(m.step, { msg: m, pos, val, bytes: m.positions.byteLength + (m.values?.byteLength ?? 0), used: performance.now() });
-    this.evict(s);
-    this.version++;
-    this.request();
   }
 
   /** The two steps and the blend the time needs for set s (the nearest loaded when one is missing). */
@@ -395,7 +427,7 @@ export class PointSets {
       time: this.time, playing: this.playing, rate: this.rate,
       sets: this.sets.map((s) => ({
         data: s.info.data, count: s.info.count, steps: s.info.steps, loaded: [...s.steps.keys()].sort((a, b) => a - b),
-        drawn: s.drawn, colorBy: s.colorBy, visible: s.visible, radius: s.info.radius * s.radiusScale, lod: this.lod,
+        drawn: s.drawn, colorBy: s.colorBy, visible: s.visible, radius: s.info.radius * s.radiusScale, lod: this.lod, local: s.local,
       })),
     };
   }
@@ -422,7 +454,7 @@ export class PointSets {
 
   /** Keeps the cached steps under cacheBytes: the least recently drawn go first (never the pair in use). */
   private evict(s: SetState): void {
-    const all = this.sets.flatMap((x) => [...x.steps.entries()].map(([k, b]) => ({ set: x, k, b })));
+    const all = this.sets.filter((x) => !x.local).flatMap((x) => [...x.steps.entries()].map(([k, b]) => ({ set: x, k, b })));
     let bytes = all.reduce((n, e) => n + e.b.bytes, 0);
     if (bytes <= this.cacheBytes) return;
     const keep = new Set<StepBuffers>();

@@ -170,7 +170,7 @@ export class Controls {
     const traceButton = el('button', { type: 'button', id: 'trace' }, 'trace');
     const clearButton = el('button', { type: 'button', id: 'tracks-clear' }, 'clear');
     traceButton.addEventListener('click', () => this.sendTrace());
-    clearButton.addEventListener('click', () => { this.app.clearTracks(); this.tracerStatus.textContent = ''; });
+    clearButton.addEventListener('click', () => { this.app.clearTracks(); this.tracerStatus.textContent = ''; this.particlesPanel.setsChanged(); });
     this.tracerSection = el('section', { id: 'tracer-options' }, el('h2', {}, 'Tracers'),
       labelled('vector field', this.tracerVector),
       labelled('tracers (in the clip box, else the grid)', this.tracerCount),
@@ -374,6 +374,7 @@ export class Controls {
 
   /** What the last tracers did (the App calls this when their tracks are drawn). */
   onTracks(t: { tracers: number; points: number; ends: Record<string, number | undefined> | null }): void {
+    this.particlesPanel.setsChanged();
     const ends = t.ends ? Object.entries(t.ends).filter(([, n]) => n).map(([k, n]) => `${n} ${k.replace('_', ' ')}`).join(', ') : '';
     this.tracerStatus.textContent = `${t.tracers} tracks, ${t.points} points${ends ? ` (ended: ${ends})` : ''}`;
   }

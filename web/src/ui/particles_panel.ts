@@ -57,11 +57,18 @@ export class ParticlesPanel {
     setInterval(() => this.refresh(), 250);
   }
 
-  onOpened(o: OpenedMsg): void {
-    this.sets = o.particles ?? [];
+  onOpened(_o: OpenedMsg): void {
+    this.setsChanged();
+  }
+
+  /** The page's sets changed (a scene opened, tracer heads came or went). */
+  setsChanged(): void {
+    const keep = this.set.value;
+    this.sets = this.app.pointSets.infos;
     this.element.hidden = this.sets.length === 0;
     this.set.replaceChildren(...this.sets.map((s, i) => el('option', { value: String(i) }, `${i}: ${s.data} (${s.count.toLocaleString('en')})`)));
     this.set.parentElement!.hidden = this.sets.length < 2;
+    if (keep && Number(keep) < this.sets.length) this.set.value = keep;
     this.showSet();
   }
 
