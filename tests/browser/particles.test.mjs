@@ -155,6 +155,17 @@ describe('particles in the page', { skip: missing ?? false }, () => {
     const frontOne = shown.find((q) => q.world[1] > 0.35 && Math.abs(q.world[2] - 0.7) > 0.01);
     const expected = await page.evaluate(() => window.raystream.particleColor(0, 0).map((c) => Math.round(255 * c)));
     assert.ok(near(frontOne.final.slice(0, 3), expected, 8), `one colour: ${frontOne.final} vs ${expected}`);
+    // Back to temp: only the values travel (positions: false); the colours follow them.
+    await page.locator('#particle-color-by').selectOption('temp');
+    await page.waitForFunction(() => window.raystream.particleValues(0) !== null, null, { timeout: 10000 });
+    const info = await page.evaluate(() => window.raystream.state.particlesInfo[0]);
+    assert.equal(info.positions, false);
+    assert.equal(info.bytes, 64 + 2 * 18);
+    await page.waitForTimeout(200);
+    const again = await probeParticles();
+    for (const q of again.shown.filter((x) => x.world[1] > 0)) {
+      assert.ok(near(q.final.slice(0, 3), q.color, 8), `particle ${q.i} back in its colour: ${q.final} vs ${q.color}`);
+    }
     assert.deepEqual(await page.evaluate(() => window.raystream.state.errors), []);
   });
 });

@@ -122,7 +122,8 @@ PARTICLE_ABSENT = 65535
 
 def decode_particles(data):
     """One binary particles message (proto/protocol.md, "Particles") -> (header dict, world
-    positions float64 Nx3 with NaN rows for absent particles, values float64 N or None)."""
+    positions float64 Nx3 with NaN rows for absent particles (None in a values-only message),
+    values float64 N or None)."""
     if len(data) < 64:
         raise ValueError("particles message shorter than its header")
     magic, version, header_bytes, pset, step, count, total, flags, t = struct.unpack_from("<IHHIIIIIf", data)
@@ -132,11 +133,14 @@ def decode_particles(data):
     scale = np.array(struct.unpack_from("<3f", data, 44), np.float64)
     value_lo, value_scale = struct.unpack_from("<2f", data, 56)
     quantized, with_values, values_quantized = bool(flags & 1), bool(flags & 2), bool(flags & 4)
-    pos_bytes = (6 * count + 3) // 4 * 4 if quantized else 12 * count
+    has_positions = not flags & 8
+    pos_bytes = 0 if not has_positions else (6 * count + 3) // 4 * 4 if quantized else 12 * count
     val_bytes = (2 if values_quantized else 4) * count if with_values else 0
     if len(data) != header_bytes + pos_bytes + val_bytes:
         raise ValueError("particles message lengths do not add up")
-    if quantized:
+    if not has_positions:
+        xyz = None
+    elif quantized:
         q = np.frombuffer(data, np.uint16, 3 * count, header_bytes).reshape(count, 3)
         xyz = origin + q.astype(np.float64) * scale
         xyz[q[:, 0] == PARTICLE_ABSENT] = np.nan

@@ -1432,9 +1432,11 @@ class Particles(unittest.TestCase):
                         f = await c.particles(0, [1], encoding="float32", color_by="height")
                         sub = await c.particles(0, [2], max_count=100, color_by="")
                         series = await c.particles(1, [0, 2])
+                        only = await c.particles(0, [1], color_by="height", positions=False)
                         errors = []
                         for bad in ({"set": 2}, {"steps": [5]}, {"color_by": "pressure"}, {"encoding": "png"},
-                                    {"steps": []}, {"max_count": -1}, {"colour_by": "speed"}):
+                                    {"steps": []}, {"max_count": -1}, {"colour_by": "speed"},
+                                    {"positions": False, "color_by": ""}):
                             await c.send({"type": "get_particles", **bad})
                             errors.append(await c.recv_json({"error"}))
                         cam = opened["camera"]
@@ -1444,8 +1446,8 @@ class Particles(unittest.TestCase):
                         await c.send({"type": "open", "scene": {"objects": [{"data": "ball.ply", "mode": "opaque"}],
                                                                 "particles": [{"data": "broken.csv"}]}})
                         bad_open = await c.recv_json({"error"})
-                    return opened, q, f, sub, series, errors, after, bad_open
-                opened, q, f, sub, series, errors, after, bad_open = run(go())
+                    return opened, q, f, sub, series, only, errors, after, bad_open
+                opened, q, f, sub, series, only, errors, after, bad_open = run(go())
             finally:
                 code, _ = server.stop()
             self.assertEqual(code, 0)
@@ -1462,7 +1464,7 @@ class Particles(unittest.TestCase):
         check = jsonschema.Draft202012Validator(store[base + "server_messages.schema.json"],
                                                 resolver=jsonschema.RefResolver(base, None, store=store))
         check.validate(opened)
-        for m in [x[0] for x in q + f + sub + series]:
+        for m in [x[0] for x in q + f + sub + series + only]:
             check.validate(m)
         p0, p1 = opened["particles"]
         self.assertEqual((p0["count"], p0["steps"], p0["matched_by_id"]), (3000, 5, True))
@@ -1512,7 +1514,13 @@ class Particles(unittest.TestCase):
         self.assertFalse(np.isnan(series[1][2]).any())
         self.assertEqual(series[0][0]["color_by"], "velocity[2]")
         # Errors: clear, each naming its field; the session still renders.
-        self.assertEqual([e["field"] for e in errors], ["set", "steps", "color_by", "encoding", "steps", "max_count", "colour_by"])
+        # Values only: the same heights as with the positions, 64 + 2 bytes a particle.
+        om, oh, oxyz, oheight = only[0]
+        self.assertEqual((om["positions"], om["bytes"], oxyz), (False, 64 + 2 * 3000, None))
+        fq = ~np.isnan(oheight)
+        np.testing.assert_allclose(oheight[fq], height[fq], atol=om["value_max_error"] * 1.01 + 1e-9)
+        self.assertEqual([e["field"] for e in errors],
+                         ["set", "steps", "color_by", "encoding", "steps", "max_count", "colour_by", "positions"])
         self.assertIn("2 particle sets", errors[0]["message"])
         self.assertIn("step 5 does not exist (5 steps)", errors[1]["message"])
         self.assertIn("speed, velocity (vector), height", errors[2]["message"])

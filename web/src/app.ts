@@ -384,6 +384,7 @@ export class App {
         break;
       case 'particles':
         this.particlesInfo.set(m.set, m);
+        this.pointSets.onInfo(m);
         break;
       case 'error':
         this.onServerError(m);
@@ -507,7 +508,7 @@ export class App {
         positions.set(t.positions.subarray(3 * q, 3 * q + 3), 3 * i);
         if (t.speeds) values[i] = t.speeds[q];
       }
-      msgs.push({ set: -1, step: k, count: t.tracers, total: t.tracers, time: k * dt, quantized: false, origin: [0, 0, 0], scale: [0, 0, 0],
+      msgs.push({ set: -1, step: k, count: t.tracers, total: t.tracers, time: k * dt, quantized: false, hasPositions: true, origin: [0, 0, 0], scale: [0, 0, 0],
         valueLo: 0, valueScale: 1, positions, values: t.speeds ? values : null });
     }
     const b = this.openedMsg?.bounds;

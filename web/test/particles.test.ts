@@ -4,8 +4,8 @@
 import { describe, expect, it } from 'vitest';
 import { decodeParticles, isParticlesMessage, kAbsent, kParticlesMagic, particlePosition, particleValue } from '../src/protocol/particles';
 
-function message(o: { count: number; total?: number; quantized: boolean; values?: number[]; q?: number[]; f?: number[] }): ArrayBuffer {
-  const posBytes = o.quantized ? Math.ceil((6 * o.count) / 4) * 4 : 12 * o.count;
+function message(o: { count: number; total?: number; quantized: boolean; values?: number[]; q?: number[]; f?: number[]; noPositions?: boolean }): ArrayBuffer {
+  const posBytes = o.noPositions ? 0 : o.quantized ? Math.ceil((6 * o.count) / 4) * 4 : 12 * o.count;
   const valBytes = o.values ? o.count * (o.quantized ? 2 : 4) : 0;
   const b = new ArrayBuffer(64 + posBytes + valBytes);
   const v = new DataView(b);
@@ -16,13 +16,13 @@ function message(o: { count: number; total?: number; quantized: boolean; values?
   v.setUint32(12, 5, true);
   v.setUint32(16, o.count, true);
   v.setUint32(20, o.total ?? o.count, true);
-  v.setUint32(24, (o.quantized ? 1 : 0) | (o.values ? 2 : 0) | (o.values && o.quantized ? 4 : 0), true);
+  v.setUint32(24, (o.quantized ? 1 : 0) | (o.values ? 2 : 0) | (o.values && o.quantized ? 4 : 0) | (o.noPositions ? 8 : 0), true);
   v.setFloat32(28, 0.5, true);
   [10, 20, 30].forEach((x, a) => v.setFloat32(32 + 4 * a, x, true));
   [0.5, 0.25, 2].forEach((x, a) => v.setFloat32(44 + 4 * a, x, true));
   v.setFloat32(56, -1, true);
   v.setFloat32(60, 0.5, true);
-  if (o.quantized) o.q!.forEach((x, i) => v.setUint16(64 + 2 * i, x, true));
+  if (o.noPositions) { /* values only */ } else if (o.quantized) o.q!.forEach((x, i) => v.setUint16(64 + 2 * i, x, true));
   else o.f!.forEach((x, i) => v.setFloat32(64 + 4 * i, x, true));
   o.values?.forEach((x, i) => (o.quantized ? v.setUint16(64 + posBytes + 2 * i, x, true) : v.setFloat32(64 + posBytes + 4 * i, x, true)));
   return b;
@@ -47,6 +47,13 @@ describe('particles message', () => {
     expect(particlePosition(s, 0)).toEqual([1, 2, 3]);
     expect(particlePosition(s, 1)[0]).toBeNaN();
     expect(particleValue(s, 0)).toBe(7.5);
+  });
+
+  it('decodes a values-only message (flags bit 3)', () => {
+    const s = decodeParticles(message({ count: 3, quantized: true, noPositions: true, values: [0, 2, kAbsent] }));
+    expect(s.hasPositions).toBe(false);
+    expect(s.positions.length).toBe(0);
+    expect([particleValue(s, 0), particleValue(s, 1)]).toEqual([-1, 0]);
   });
 
   it('refuses messages whose lengths do not add up', () => {

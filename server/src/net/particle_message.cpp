@@ -21,7 +21,7 @@ std::vector<uint8_t> encodeParticles(const PointSet& set, uint32_t setIndex, int
                                      const ParticleEncoding& e, size_t padding, ParticleMessageInfo& info) {
   const uint32_t n = std::min(e.count == 0 ? set.count : e.count, set.count);
   const bool withValues = !values.empty();
-  const size_t posBytes = e.float32 ? size_t(n) * 12 : (size_t(n) * 6 + 3) / 4 * 4;
+  const size_t posBytes = !e.positions ? 0 : e.float32 ? size_t(n) * 12 : (size_t(n) * 6 + 3) / 4 * 4;
   const size_t valBytes = withValues ? size_t(n) * (e.float32 ? 4 : 2) : 0;
   const size_t bytes = kParticlesHeader + posBytes + valBytes;
   std::vector<uint8_t> msg(padding + bytes, 0);
@@ -35,7 +35,7 @@ std::vector<uint8_t> encodeParticles(const PointSet& set, uint32_t setIndex, int
   put32(12, uint32_t(step));
   put32(16, n);
   put32(20, set.count);
-  put32(24, (e.float32 ? 0u : 1u) | (withValues ? 2u : 0u) | (withValues && !e.float32 ? 4u : 0u));
+  put32(24, (e.float32 ? 0u : 1u) | (withValues ? 2u : 0u) | (withValues && !e.float32 ? 4u : 0u) | (e.positions ? 0u : 8u));
   putF(28, float(set.times[size_t(step)]));
   // 16-bit positions: origin + q * scale over the set's bounds (every step alike, so the page
   // blends two steps' codes with one transform); 65534 steps leave 65535 for "absent".
@@ -51,7 +51,9 @@ std::vector<uint8_t> encodeParticles(const PointSet& set, uint32_t setIndex, int
   const float* p = set.stepPositions(step);
   uint8_t* out = b + kParticlesHeader;
   info.maxError = Vec3d(0.0);
-  if (e.float32) {
+  if (!e.positions) {
+    // values only
+  } else if (e.float32) {
     std::memcpy(out, p, size_t(n) * 12);
   } else {
     auto* q = reinterpret_cast<uint16_t*>(out);  // 64-byte header, vector storage: aligned

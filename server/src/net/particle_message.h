@@ -14,6 +14,7 @@ namespace rs {
 struct ParticleEncoding {
   uint32_t count = 0;     // the first count particles of the set's order (a uniform subsample)
   bool float32 = false;   // else 16-bit: positions over the set's bounds, values over [lo, hi]
+  bool positions = true;  // false: the values only (flags bit 3)
   double valueLo = 0.0, valueHi = 0.0;  // the range 16-bit values are quantized over
 };
 

@@ -265,6 +265,9 @@ ParticlesRequest parseParticles(JsonObject& j) {
   if (enc != "uint16" && enc != "float32")
     throw ProtocolError("invalid_field", "encoding: '" + enc + "' is not one of uint16, float32", "encoding");
   r.float32 = enc == "float32";
+  r.positions = j.optBool("positions").value_or(true);
+  if (!r.positions && r.colorBy && r.colorBy->empty())
+    throw ProtocolError("invalid_field", "positions: false needs values (a color_by)", "positions");
   return r;
 }
 

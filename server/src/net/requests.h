@@ -120,6 +120,7 @@ struct ParticlesRequest {
   std::optional<std::string> colorBy;  // unset: the scene's; "" = no values
   uint32_t maxCount = 0;               // 0: all; else the first max_count (a uniform subsample)
   bool float32 = false;                // positions and values as float32 instead of 16-bit quantized
+  bool positions = true;               // false: the values only (a new color_by for steps the client has)
   static constexpr int kMaxSteps = 64;  // per request
 };
 

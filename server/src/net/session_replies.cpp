@@ -356,6 +356,9 @@ void Session::sendParticles(const ParticlesRequest& r) {
   ParticleEncoding enc;
   enc.count = r.maxCount;
   enc.float32 = r.float32;
+  enc.positions = r.positions;
+  if (!r.positions && colorBy.empty())
+    return fail("invalid_field", "positions: false needs values (the set has no color_by; name one)", "positions");
   enc.valueLo = range.first;
   enc.valueHi = range.second;
   for (int s : r.steps) {
@@ -369,6 +372,7 @@ void Session::sendParticles(const ParticlesRequest& r) {
                   {"total", p.count},
                   {"color_by", colorBy},
                   {"encoding", r.float32 ? "float32" : "uint16"},
+                  {"positions", r.positions},
                   {"max_error", {info.maxError.x, info.maxError.y, info.maxError.z}},
                   {"bytes", info.bytes}};
     if (!colorBy.empty()) {

@@ -124,7 +124,7 @@ export interface OpenedParticles {
 /** The `particles` JSON before each binary step. */
 export interface ParticlesMsg {
   type: 'particles'; set: number; step: number; time: number; count: number; total: number; color_by: string;
-  encoding: 'uint16' | 'float32'; max_error: [number, number, number]; range?: [number, number]; value_max_error?: number; bytes: number;
+  encoding: 'uint16' | 'float32'; positions?: boolean; max_error: [number, number, number]; range?: [number, number]; value_max_error?: number; bytes: number;
 }
 
 export interface OpenedMsg {
@@ -393,7 +393,7 @@ const kMessageChecks: Record<string, { required: string[]; fields: Record<string
     fields: {
       id: (v) => ((typeof v === 'string' && v.length <= 128) || Number.isInteger(v) ? null : 'a string or an integer'),
       set: int(0, 15), steps: (v) => (Array.isArray(v) && v.length >= 1 && v.length <= 64 && v.every((x) => Number.isInteger(x) && x >= 0 && x < 100000) ? null : 'a list of 1..64 step indices'),
-      color_by: str(256), max_count: int(0, 50000000), encoding: oneOf(['uint16', 'float32']),
+      color_by: str(256), max_count: int(0, 50000000), encoding: oneOf(['uint16', 'float32']), positions: bool,
     },
   },
   get_stats: { required: [], fields: {} },

@@ -14,6 +14,8 @@ export interface ParticleStep {
   total: number;
   time: number;
   quantized: boolean;
+  /** False: a values-only message (flags bit 3; get_particles positions: false). */
+  hasPositions: boolean;
   /** 16-bit positions: world = origin + q * scale (per axis). */
   origin: [number, number, number];
   scale: [number, number, number];
@@ -37,9 +39,9 @@ export function decodeParticles(data: ArrayBuffer): ParticleStep {
   if (version !== 1) throw new Error(`particles message version ${version} (this client reads 1)`);
   if (headerBytes < 64 || headerBytes % 4 !== 0) throw new Error(`particles message header of ${headerBytes} bytes`);
   const count = v.getUint32(16, true), total = v.getUint32(20, true), flags = v.getUint32(24, true);
-  const quantized = (flags & 1) !== 0, withValues = (flags & 2) !== 0, valuesQuantized = (flags & 4) !== 0;
+  const quantized = (flags & 1) !== 0, withValues = (flags & 2) !== 0, valuesQuantized = (flags & 4) !== 0, hasPositions = (flags & 8) === 0;
   if (count > total) throw new Error(`particles message: ${count} particles of a set of ${total}`);
-  const posBytes = quantized ? Math.ceil((6 * count) / 4) * 4 : 12 * count;
+  const posBytes = !hasPositions ? 0 : quantized ? Math.ceil((6 * count) / 4) * 4 : 12 * count;
   const valBytes = withValues ? count * (valuesQuantized ? 2 : 4) : 0;
   const expected = headerBytes + posBytes + valBytes;
   if (data.byteLength !== expected) {
@@ -47,9 +49,9 @@ export function decodeParticles(data: ArrayBuffer): ParticleStep {
   }
   const f = (at: number) => v.getFloat32(at, true);
   return {
-    set: v.getUint32(8, true), step: v.getUint32(12, true), count, total, time: f(28), quantized,
+    set: v.getUint32(8, true), step: v.getUint32(12, true), count, total, time: f(28), quantized, hasPositions,
     origin: [f(32), f(36), f(40)], scale: [f(44), f(48), f(52)], valueLo: f(56), valueScale: f(60),
-    positions: quantized ? new Uint16Array(data, headerBytes, 3 * count) : new Float32Array(data, headerBytes, 3 * count),
+    positions: quantized ? new Uint16Array(data, headerBytes, hasPositions ? 3 * count : 0) : new Float32Array(data, headerBytes, hasPositions ? 3 * count : 0),
     values: !withValues ? null
       : valuesQuantized ? new Uint16Array(data, headerBytes + posBytes, count) : new Float32Array(data, headerBytes + posBytes, count),
   };

@@ -13,7 +13,7 @@
 import { Program } from '../gl/program';
 import { createTexture2D } from '../gl/texture';
 import type { ViewCamera } from '../math/view_camera';
-import type { Colormap, OpenedParticles } from '../protocol/messages';
+import type { Colormap, OpenedParticles, ParticlesMsg } from '../protocol/messages';
 import { decodeParticles, particlePosition, particleValue, type ParticleStep } from '../protocol/particles';
 import { mapColor } from './colormaps';
 
@@ -77,6 +77,8 @@ void main() {
 
 interface StepBuffers {
   msg: ParticleStep;
+  /** The colour channel the values are of ("" = none). */
+  valuesOf: string;
   pos: WebGLBuffer;
   val: WebGLBuffer | null;
   bytes: number;
@@ -192,14 +194,22 @@ export class PointSets {
     return this.sets.length - 1;
   }
 
-  /** Colour by another attribute ("" = the set's one colour): the steps are fetched again. */
+  /**
+   * Colour by another attribute ("" = the set's one colour). Only the values travel: the steps
+   * here keep their positions and ask for the new values (get_particles positions: false).
+   */
   setColorBy(i: number, colorBy: string): void {
     const s = this.sets[i];
     if (!s || s.colorBy === colorBy || s.local) return;
     s.colorBy = colorBy;
     const a = s.info.attributes.find((x) => x.name === colorBy || colorBy.startsWith(`${x.name}[`));
     s.window = colorBy === s.info.color_by && s.info.window ? s.info.window : a ? [a.range[0], a.range[1]] : [0, 1];
-    this.dropSteps(s);
+    const have = [...s.steps.keys()];
+    if (colorBy && have.length > 0) {
+      const msg: Record<string, unknown> = { type: 'get_particles', set: i, steps: have.slice(0, 64), color_by: colorBy, positions: false };
+      if (s.info.count > this.maxRequest) msg.max_count = this.maxRequest;
+      this.send(msg);
+    }
     this.version++;
     this.request();
   }
@@ -281,19 +291,45 @@ export class PointSets {
     });
   }
 
+  /** The colour channel of each binary message on its way, from its `particles` message. */
+  private readonly channels = new Map<string, string>();
+
+  /** A `particles` message: the binary message after it is of this colour channel. */
+  onInfo(m: ParticlesMsg): void {
+    this.channels.set(`${m.set}:${m.step}`, m.color_by);
+    if (this.channels.size > 4096) this.channels.delete(this.channels.keys().next().value!);
+  }
+
   /** A binary particles message arrived. Throws on a malformed message. */
   onData(data: ArrayBuffer): void {
     const m = decodeParticles(data);
     const s = this.sets[m.set];
     if (!s || s.local) return;
+    const key = `${m.set}:${m.step}`;
+    const channel = this.channels.get(key) ?? s.colorBy;
+    this.channels.delete(key);
+    if (!m.hasPositions) {
+      // New values for a step here (a new colour channel).
+      const b = s.steps.get(m.step);
+      if (!b || !m.values) return;
+      const gl = this.gl;
+      if (!b.val) b.val = gl.createBuffer()!;
+      gl.bindBuffer(gl.ARRAY_BUFFER, b.val);
+      gl.bufferData(gl.ARRAY_BUFFER, m.values, gl.STATIC_DRAW);
+      gl.bindBuffer(gl.ARRAY_BUFFER, null);
+      b.msg = { ...b.msg, values: m.values, valueLo: m.valueLo, valueScale: m.valueScale };
+      b.valuesOf = channel;
+      this.version++;
+      return;
+    }
     s.requested.delete(m.step);
-    this.upload(s, m);
+    this.upload(s, m, m.values ? channel : '');
     this.evict(s);
     this.version++;
     this.request();
   }
 
-  private upload(s: SetState, m: ParticleStep): void {
+  private upload(s: SetState, m: ParticleStep, valuesOf = m.values ? s.colorBy : ''): void {
     const gl = this.gl;
     const pos = gl.createBuffer()!;
     gl.bindBuffer(gl.ARRAY_BUFFER, pos);
@@ -307,7 +343,7 @@ export class PointSets {
     gl.bindBuffer(gl.ARRAY_BUFFER, null);
     const old = s.steps.get(m.step);
     if (old) this.free(old);
-    s.steps.set(m.step, { msg: m, pos, val, bytes: m.positions.byteLength + (m.values?.byteLength ?? 0), used: performance.now() });
+    s.steps.set(m.step, { msg: m, valuesOf, pos, val, bytes: m.positions.byteLength + (m.values?.byteLength ?? 0), used: performance.now() });
   }
 
   /** The two steps and the blend the time needs for set s (the nearest loaded when one is missing). */
@@ -346,7 +382,8 @@ export class PointSets {
       p.a.used = p.b.used = now;
       const radiusPx = s.info.radius * s.radiusScale * view.clipFromEye[5] * view.height / 2;
       const quantized = p.a.msg.quantized;
-      const hasValues = !!(p.a.val && p.b.val);
+      // Values of another channel (a new color_by on its way) are not drawn with this window.
+      const hasValues = !!(p.a.val && p.b.val) && s.colorBy !== '' && p.a.valuesOf === s.colorBy && p.b.valuesOf === s.colorBy;
       this.program.use()
         .mat4('uClipFromWorld', clipFromWorld)
         .vec3('uOriginA', p.a.msg.origin).vec3('uScaleA', p.a.msg.scale)
@@ -404,7 +441,7 @@ export class PointSets {
   values(i: number, n = Infinity): Float32Array | null {
     const s = this.sets[i];
     const p = s && this.pair(s);
-    if (!p || !p.a.msg.values) return null;
+    if (!p || !p.a.msg.values || !s.colorBy || p.a.valuesOf !== s.colorBy) return null;
     const count = Math.min(p.a.msg.count, n);
     const out = new Float32Array(count);
     for (let k = 0; k < count; ++k) {
