@@ -59,6 +59,7 @@ add_library(rs_accel STATIC
   src/accel/grid/grid_trees.cpp
   src/accel/tet/tet_accel.cpp
   src/accel/tet/tet_locator.cpp
+  src/accel/tet/tet_vector_field.cpp
   src/accel/surface/surface_bvh.cpp)
 # Embree 3 (Debian's libembree-dev): the triangle surfaces' BVH and ray kernels.
 find_package(embree 3 CONFIG REQUIRED)

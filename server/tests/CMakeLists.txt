@@ -65,7 +65,8 @@ raystream_test(encode_tests encode/image_io_test.cpp encode/tile_codec_test.cpp 
 raystream_test(accel_tests
   accel/grid_trees_test.cpp
   accel/tree_traversal_test.cpp
-  accel/pyramid_test.cpp)
+  accel/pyramid_test.cpp
+  accel/tet_vector_field_test.cpp)
 
 # net/ without sockets: request parsing, and sessions driven on one thread.
 raystream_test(net_tests net/requests_test.cpp net/session_test.cpp net/particle_message_test.cpp)

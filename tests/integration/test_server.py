@@ -1402,6 +1402,64 @@ class Tracers(unittest.TestCase):
         self.assertGreater(int(np.isfinite(after.depth).sum()), 100)  # the session still renders
 
 
+def write_rotating_tets(path, n=6):
+    """A unit cube of tets (VTK's triangle filter over an n^3 image) with the point vector
+    array "velocity" = (-(y - 0.5), x - 0.5, 0), as .vtu."""
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    from vtkmodules.vtkCommonDataModel import vtkImageData
+    from vtkmodules.vtkFiltersGeneral import vtkDataSetTriangleFilter
+    from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridWriter
+    img = vtkImageData()
+    img.SetDimensions(n, n, n)
+    img.SetSpacing(1.0 / (n - 1), 1.0 / (n - 1), 1.0 / (n - 1))
+    tf = vtkDataSetTriangleFilter()
+    tf.SetInputData(img)
+    tf.Update()
+    ug = tf.GetOutput()
+    pts = np.array([ug.GetPoint(i) for i in range(ug.GetNumberOfPoints())])
+    v = np.stack([-(pts[:, 1] - 0.5), pts[:, 0] - 0.5, np.zeros(len(pts))], 1)
+    arr = numpy_to_vtk(np.ascontiguousarray(v, np.float32), deep=True)
+    arr.SetName("velocity")
+    ug.GetPointData().AddArray(arr)
+    w = vtkXMLUnstructuredGridWriter()
+    w.SetFileName(path)
+    w.SetInputData(ug)
+    w.Write()
+
+
+class TetTracers(unittest.TestCase):
+    """`trace` through a tet mesh's vector field (P1 in each tet): a rotation's circles."""
+
+    def test_trace_in_a_tet_mesh(self):
+        with tempfile.TemporaryDirectory(prefix="raystream-tet-tracers-") as root:
+            write_rotating_tets(os.path.join(root, "spin.vtu"))
+            scene = {"objects": [{"data": "spin.vtu", "field": "velocity[0]", "mode": "opaque"}]}
+            server = RunningServer({"data_root": root})
+            try:
+                async def go():
+                    async with RaystreamClient(server.url) as c:
+                        await c.hello()
+                        await c.open(scene, (64, 64))
+                        given = await c.trace("velocity", {"points": [0.8, 0.5, 0.3, 0.5, 0.2, 0.7]}, steps=400)
+                        fastest = await c.trace("velocity", {"count": 4, "largest": "speed"}, steps=0)
+                        await c.send({"type": "trace", "vector": "wind", "seeds": {"count": 1}})
+                        err = await c.recv_json({"error"})
+                        return given, fastest, err
+                given, fastest, err = run(go())
+            finally:
+                code, _ = server.stop()
+            self.assertEqual(code, 0)
+        traced, tracks = given
+        self.assertEqual(traced["ends"]["steps"], 2)
+        for (pts, speed), seed in zip(tracks, ((0.8, 0.5, 0.3), (0.5, 0.2, 0.7))):
+            r0 = math.hypot(seed[0] - 0.5, seed[1] - 0.5)
+            np.testing.assert_allclose(np.hypot(pts[:, 0] - 0.5, pts[:, 1] - 0.5), r0, rtol=2e-5)
+            np.testing.assert_allclose(speed, r0, rtol=2e-5)
+        starts = np.array([p[0] for p, _ in fastest[1]])
+        np.testing.assert_allclose(np.hypot(starts[:, 0] - 0.5, starts[:, 1] - 0.5), math.sqrt(0.5), atol=1e-6)
+        self.assertIn("'wind[0]'", err["message"])
+
+
 class Particles(unittest.TestCase):
     """Point sets (issue 25): a scene's particles from a CSV (with ids and times) and a VTK file
     series over the protocol. `opened` lists them; `get_particles` sends each step's positions

@@ -11,6 +11,7 @@
 
 #include "cli/cli_util.h"
 #include "cli/commands.h"
+#include "accel/tet/tet_vector_field.h"
 #include "data/advection.h"
 #include "data/source.h"
 #include "util/error.h"
@@ -46,8 +47,12 @@ int runAdvect(int argc, char** argv) {
     threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
                                                     size_t(args.getInt("threads", 0, 1, 1024)));
   const DataSet data = openData(args.get("data"));
-  if (!data.volume) throw errorf("raystream advect: '", args.get("data"), "' is not a grid (tracers need a grid's vector field)");
-  const GridVectorField field = GridVectorField::make(data.volume, args.get("vector"));
+  if (data.surface)
+    throw errorf("raystream advect: '", args.get("data"), "' is a triangle surface (tracers need a grid's or a tet mesh's vector field)");
+  std::unique_ptr<VectorField> fieldPtr;
+  if (data.volume) fieldPtr = std::make_unique<GridVectorField>(GridVectorField::make(data.volume, args.get("vector")));
+  else fieldPtr = TetVectorField::make(data.mesh, args.get("vector"));
+  const VectorField& field = *fieldPtr;
   AdvectOptions o;
   o.steps = args.getInt("steps", 200, 0, 100000000);
   o.keepEvery = args.getInt("keep-every", 1, 1, 100000000);

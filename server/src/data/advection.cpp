@@ -9,27 +9,32 @@
 
 namespace rs {
 
-GridVectorField GridVectorField::make(std::shared_ptr<const Volume> volume, const std::string& spec) {
-  if (!volume) throw Error("vector field: no grid");
-  GridVectorField f;
+std::array<std::string, 3> vectorComponents(const std::string& spec) {
   std::array<std::string, 3> names;
   const size_t comma = spec.find(',');
   if (comma == std::string::npos) {
     for (int i = 0; i < 3; ++i) names[size_t(i)] = spec + "[" + std::to_string(i) + "]";
-  } else {
-    std::vector<std::string> parts;
-    size_t start = 0;
-    for (;;) {
-      const size_t c = spec.find(',', start);
-      parts.push_back(spec.substr(start, c == std::string::npos ? std::string::npos : c - start));
-      if (c == std::string::npos) break;
-      start = c + 1;
-    }
-    if (parts.size() != 3 || std::any_of(parts.begin(), parts.end(), [](const std::string& s) { return s.empty(); }))
-      throw errorf("vector field '", spec, "': name one vector array (\"v\": its fields v[0], v[1], v[2]) or three "
-                   "fields (\"vx,vy,vz\")");
-    for (int i = 0; i < 3; ++i) names[size_t(i)] = parts[size_t(i)];
+    return names;
   }
+  std::vector<std::string> parts;
+  size_t start = 0;
+  for (;;) {
+    const size_t c = spec.find(',', start);
+    parts.push_back(spec.substr(start, c == std::string::npos ? std::string::npos : c - start));
+    if (c == std::string::npos) break;
+    start = c + 1;
+  }
+  if (parts.size() != 3 || std::any_of(parts.begin(), parts.end(), [](const std::string& s) { return s.empty(); }))
+    throw errorf("vector field '", spec, "': name one vector array (\"v\": its fields v[0], v[1], v[2]) or three "
+                 "fields (\"vx,vy,vz\")");
+  for (int i = 0; i < 3; ++i) names[size_t(i)] = parts[size_t(i)];
+  return names;
+}
+
+GridVectorField GridVectorField::make(std::shared_ptr<const Volume> volume, const std::string& spec) {
+  if (!volume) throw Error("vector field: no grid");
+  GridVectorField f;
+  const std::array<std::string, 3> names = vectorComponents(spec);
   std::string missing, have;
   for (const Field& x : volume->fields) have += (have.empty() ? "'" : ", '") + x.name + "'";
   for (int i = 0; i < 3; ++i) {
@@ -115,7 +120,7 @@ GridVectorField::Sample GridVectorField::sampleStep(const Vec3d& p, int step, Ve
   return Sample::kOk;
 }
 
-GridVectorField::Sample GridVectorField::sample(const Vec3d& p, double t, Vec3d& v) const {
+GridVectorField::Sample GridVectorField::sample(const Vec3d& p, double t, Vec3d& v, int32_t*) const {
   if (steps_ == 1) return sampleStep(p, 0, v);
   const double tc = std::clamp(t, 0.0, double(steps_ - 1));
   const int s0 = std::min(int(std::floor(tc)), steps_ - 2);
@@ -131,28 +136,28 @@ GridVectorField::Sample GridVectorField::sample(const Vec3d& p, double t, Vec3d&
   return Sample::kOk;
 }
 
-double advectionStep(const GridVectorField& field, const AdvectOptions& options) {
+double advectionStep(const VectorField& field, const AdvectOptions& options) {
   if (!(options.stepCells > 0.0) || !std::isfinite(options.stepCells))
     throw errorf("advection: step_cells ", options.stepCells, " must be a positive number");
   if (!(field.maxSpeed() > 0.0)) return 0.0;  // a still field: tracers stay
   return options.stepCells * field.minCell() / field.maxSpeed();
 }
 
-GridVectorField::Sample rk4Step(const GridVectorField& field, Vec3d& p, double fieldTime, double dt,
-                                double stepTime) {
-  using S = GridVectorField::Sample;
+VectorField::Sample rk4Step(const VectorField& field, Vec3d& p, double fieldTime, double dt, double stepTime,
+                            int32_t* hint) {
+  using S = VectorField::Sample;
   Vec3d k1, k2, k3, k4;
   const double h = 0.5 * dt;
-  if (const S r = field.sample(p, fieldTime, k1); r != S::kOk) return r;
-  if (const S r = field.sample(p + h * k1, fieldTime + h * stepTime, k2); r != S::kOk) return r;
-  if (const S r = field.sample(p + h * k2, fieldTime + h * stepTime, k3); r != S::kOk) return r;
-  if (const S r = field.sample(p + dt * k3, fieldTime + dt * stepTime, k4); r != S::kOk) return r;
+  if (const S r = field.sample(p, fieldTime, k1, hint); r != S::kOk) return r;
+  if (const S r = field.sample(p + h * k1, fieldTime + h * stepTime, k2, hint); r != S::kOk) return r;
+  if (const S r = field.sample(p + h * k2, fieldTime + h * stepTime, k3, hint); r != S::kOk) return r;
+  if (const S r = field.sample(p + dt * k3, fieldTime + dt * stepTime, k4, hint); r != S::kOk) return r;
   p += (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
   return S::kOk;
 }
 
-std::vector<Track> advect(const GridVectorField& field, const std::vector<Vec3d>& seeds, const AdvectOptions& options) {
-  using S = GridVectorField::Sample;
+std::vector<Track> advect(const VectorField& field, const std::vector<Vec3d>& seeds, const AdvectOptions& options) {
+  using S = VectorField::Sample;
   if (options.steps < 0) throw errorf("advection: steps ", options.steps, " must be >= 0");
   if (options.keepEvery < 1) throw errorf("advection: keep_every ", options.keepEvery, " must be >= 1");
   if (!(options.stepTime > 0.0) || !std::isfinite(options.stepTime))
@@ -164,7 +169,8 @@ std::vector<Track> advect(const GridVectorField& field, const std::vector<Vec3d>
     Vec3d p = seeds[i];
     tr.points.push_back(p);
     Vec3d v;
-    if (const S r = field.sample(p, options.startTime, v); r != S::kOk) {
+    int32_t hint = -1;
+    if (const S r = field.sample(p, options.startTime, v, &hint); r != S::kOk) {
       tr.end = r == S::kOutside ? Track::End::kLeft : Track::End::kNotFinite;
       return;
     }
@@ -173,7 +179,7 @@ std::vector<Track> advect(const GridVectorField& field, const std::vector<Vec3d>
       return;
     }
     for (int s = 0; s < options.steps; ++s) {
-      const S r = rk4Step(field, p, options.startTime + s * dt * options.stepTime, dt, options.stepTime);
+      const S r = rk4Step(field, p, options.startTime + s * dt * options.stepTime, dt, options.stepTime, &hint);
       if (r != S::kOk) {
         tr.end = r == S::kOutside ? Track::End::kLeft : Track::End::kNotFinite;
         if (tr.points.back() != p) tr.points.push_back(p);
@@ -192,7 +198,12 @@ double GridVectorField::speedAt(int64_t i, int step) const {
   return std::sqrt(x * x + y * y + z * z);
 }
 
-std::vector<Vec3d> seedsAtLargest(const GridVectorField& field, const std::string& by, int n, int step) {
+std::vector<Vec3d> seedsAtLargest(const VectorField& field, const std::string& by, int n, int step) {
+  return field.largest(by, n, step);
+}
+
+std::vector<Vec3d> GridVectorField::largest(const std::string& by, int n, int step) const {
+  const GridVectorField& field = *this;
   const Volume& g = field.volume();
   const int64_t count = g.pointCount();
   const FieldData* scalar = nullptr;

@@ -6,6 +6,7 @@
 #include <random>
 
 #include "accel/pyramid_cache.h"
+#include "accel/tet/tet_vector_field.h"
 #include "data/advection.h"
 #include "data/summary.h"
 #include "net/particle_message.h"
@@ -224,14 +225,14 @@ void Session::sendTracks(const TraceRequest& r) {
   if (r.object >= int(scene_->data.size()))
     return fail("invalid_field", "object: the scene has " + std::to_string(scene_->data.size()) + " objects", "object");
   const DataSet& d = scene_->data[size_t(r.object)];
-  if (!d.volume)
+  if (d.surface)
     return fail("invalid_field",
-                "object " + std::to_string(r.object) + " is a " + (d.surface ? "triangle surface" : "tet mesh") +
-                    ": tracers need a grid's vector field",
+                "object " + std::to_string(r.object) + " is a triangle surface: tracers need a grid's or a tet mesh's vector field",
                 "object");
-  std::optional<GridVectorField> field;
+  std::unique_ptr<VectorField> field;
   try {
-    field.emplace(GridVectorField::make(d.volume, r.vector));
+    if (d.volume) field = std::make_unique<GridVectorField>(GridVectorField::make(d.volume, r.vector));
+    else field = TetVectorField::make(d.mesh, r.vector);
   } catch (const Error& e) {
     return fail("invalid_field", ctx_.access.hidePaths(e.what()), "vector");
   }
@@ -295,7 +296,8 @@ void Session::sendTracks(const TraceRequest& r) {
       // point of a track may be nearer the one before).
       Vec3d v(0.0);
       const double time = r.options.startTime + double(k * size_t(r.options.keepEvery)) * dt * r.options.stepTime;
-      const bool ok = field->sample(p, time, v) == GridVectorField::Sample::kOk;
+      int32_t hint = -1;
+      const bool ok = field->sample(p, time, v, &hint) == VectorField::Sample::kOk;
       putF(speed, ok ? float(glm::length(v)) : std::numeric_limits<float>::quiet_NaN());
       speed += 4;
     }

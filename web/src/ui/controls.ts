@@ -530,7 +530,7 @@ export class Controls {
     const vectors = [...names].filter((f) => f.endsWith('[0]')).map((f) => f.slice(0, -3))
       .filter((v) => names.has(`${v}[1]`) && names.has(`${v}[2]`));
     this.tracerVector.replaceChildren(...vectors.map((v) => el('option', { value: v }, v)));
-    this.tracerSection.hidden = this.object?.kind !== 'grid' || vectors.length === 0;
+    this.tracerSection.hidden = (this.object?.kind !== 'grid' && this.object?.kind !== 'tetmesh') || vectors.length === 0;
     // Tet meshes report no range in `opened`: the summary's is the field's.
     if (!this.object?.range && s.range[1] >= s.range[0]) {
       this.setObjectRange([s.range[0], s.range[1]]);
