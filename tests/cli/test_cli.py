@@ -760,8 +760,11 @@ class Advect(Temp):
         self.assertIn("--seed-box '1,2,3'", p.stderr)
         p = run("advect", "--data", grid, "--vector", "velocity", "--step-cells", "-1", check=False)
         self.assertIn("step_cells", p.stderr)
+        # A tet mesh works when it has the field (server test TetTracers); this one has not.
         p = run("advect", "--data", "gen:tetcube:1", "--vector", "v", check=False)
-        self.assertIn("not a grid", p.stderr)
+        self.assertEqual(p.returncode, 1)
+        self.assertIn("has no field 'v[0]'", p.stderr)
+        self.assertIn("'distance'", p.stderr)
         p = run("advect", "--data", grid, check=False)
         self.assertIn("--vector is required", p.stderr)
 
