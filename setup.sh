@@ -80,7 +80,7 @@ build_fuzz() {
 if [ "$what" = fuzz ]; then
   build_fuzz
   seconds=${2:-600}
-  for name in message nifti vtk raw surface; do
+  for name in message nifti vtk raw surface points hdf5; do
     tests/fuzz/run_fuzz.sh "build-fuzz/bin/fuzz_$name" "$name" build-fuzz/fuzz-work -max_total_time="$seconds" "${@:3}"
   done
   exit 0

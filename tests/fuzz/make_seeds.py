@@ -8,7 +8,8 @@ The seeds are committed; rerun this after changing it (it rewrites the folders).
 seed is a small valid input (and a few near-valid ones) so that the fuzzer starts deep
 inside each parser: the shared protocol vectors (proto/vectors/messages/client.json)
 as messages, hand-made NIfTI-1/2 files, legacy and XML VTK files, raw + JSON sidecars,
-triangle surfaces (STL, OBJ, PLY, polydata).
+triangle surfaces (STL, OBJ, PLY, polydata), point sets (CSV, .vtp; the HDF5 seeds are
+files written by the HDF5 library, kept as they are).
 """
 import gzip
 import json
@@ -221,6 +222,28 @@ def surface_seeds():
     return out
 
 
+def points_seeds():
+    """Point sets: CSV variants (ids and times, vectors, ParaView's Points:k, tabs, a BOM,
+    quoted names, empty cells) and .vtp points. The HDF5 target's seeds (corpus/hdf5:
+    hdf5-h5md, hdf5-plain) are files the HDF5 library wrote, kept as they are."""
+    out = [
+        b"x,y,z\n0,0,0\n1,2,3\n",
+        b"id,time,x,y,z,speed,velocity:0,velocity:1,velocity:2\n1,0,0,0,0,1,1,0,0\n2,0,1,0,0,2,0,2,0\n1,0.5,0,1,0,3,0,0,3\n",
+        b'"Points:0","Points:1","Points:2",temp\n0.5,0.25,1e-3,20\n-1,+2,3,\n',
+        b"\xef\xbb\xbfa\tb\tc\tx_x\tx_y\tx_z\n1\t2\t3\t4\t5\t6\n",
+        b"# comment\nstep;x;y;z\n0;1;1;1\n1;2;2;2\n1;3;3;3\n",
+        b"X,Y,Z,pid,mass\n1,1,1,4,nan\n2,2,2,4,1\n",
+    ]
+    out.append(('<?xml version="1.0"?>\n<VTKFile type="PolyData" version="0.1" byte_order="LittleEndian">\n<PolyData>\n'
+                '<Piece NumberOfPoints="3" NumberOfVerts="0" NumberOfLines="0" NumberOfStrips="0" NumberOfPolys="0">\n'
+                '<PointData><DataArray type="Float32" Name="temp" format="ascii">1 2 3</DataArray>\n'
+                '<DataArray type="Float32" Name="vel" NumberOfComponents="3" format="ascii">1 0 0 0 1 0 0 0 1</DataArray>\n'
+                '<DataArray type="Int32" Name="id" format="ascii">4 5 6</DataArray></PointData>\n'
+                '<Points><DataArray type="Float32" NumberOfComponents="3" format="ascii">0 0 0 1 0 0 0 1 0</DataArray></Points>\n'
+                '</Piece></PolyData>\n</VTKFile>\n').encode())
+    return out
+
+
 def write(name, seeds):
     d = os.path.join(HERE, "corpus", name)
     os.makedirs(d, exist_ok=True)
@@ -274,6 +297,7 @@ def main():
     write("vtk", vtk_seeds())
     write("raw", raw_seeds())
     write("surface", surface_seeds())
+    write("points", points_seeds())
 
 
 if __name__ == "__main__":

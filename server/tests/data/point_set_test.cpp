@@ -187,6 +187,11 @@ TEST(PointSetVtk, PolydataPointsAndSeries) {
   EXPECT_NE(errorOf([&] { openPointSet(dir.file("typo.vtp.series"), {}); }).find("time"), std::string::npos);
   writeFile(dir.file("broken.vtp"), vtpText({{0, 0, 0}}, {1}, {1.0f}).substr(0, 200));
   EXPECT_NE(errorOf([&] { openPointSet(dir.file("broken.vtp"), {}); }).find("broken.vtp"), std::string::npos);
+  // A huge component count: refused before VTK's reader loops on it (found by fuzz_points).
+  std::string huge = vtpText({{0, 0, 0}}, {1}, {1.0f});
+  huge.replace(huge.find("NumberOfComponents=\"3\""), 22, "NumberOfComponents=\"38888888888888\"");
+  writeFile(dir.file("huge.vtp"), huge);
+  EXPECT_NE(errorOf([&] { openPointSet(dir.file("huge.vtp"), {}); }).find("is not an integer in 1..1024"), std::string::npos);
   EXPECT_NE(errorOf([&] { openPointSet(dir.file("none.csv"), {}); }).find("cannot open"), std::string::npos);
   EXPECT_NE(errorOf([&] { openPointSet(dir.file("p0.stl"), {}); }).find("not a point set file"), std::string::npos);
 }
@@ -286,6 +291,14 @@ TEST(PointSetHdf5, BrokenFilesAreRefusedClearly) {
   writeDataset(g, "/temperature", {3}, {1, 2, 3});
   H5Fclose(g);
   EXPECT_NE(errorOf([&] { openPointSet(dir.file("none.h5"), {}); }).find("no positions dataset"), std::string::npos);
+  // Groups linked in a cycle (hard links to the parent): searched once each, refused (found
+  // by fuzz_hdf5: the search walked the cycle to its depth limit, exponentially).
+  const hid_t c = H5Fcreate(dir.file("cycle.h5").c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  const hid_t g1 = H5Gcreate2(c, "/a", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  for (const char* n : {"/a/b", "/a/c", "/a/d", "/a/e"}) H5Lcreate_hard(c, "/a", c, n, H5P_DEFAULT, H5P_DEFAULT);
+  H5Gclose(g1);
+  H5Fclose(c);
+  EXPECT_NE(errorOf([&] { openPointSet(dir.file("cycle.h5"), {}); }).find("no positions dataset"), std::string::npos);
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <mutex>
+#include <set>
 
 #include "data/point_set.h"
 #include "util/error.h"
@@ -69,6 +70,10 @@ struct Shape {
   }
 };
 
+// Links of one group looked at (a point file holds a few datasets and groups; a corrupt or
+// hostile one may claim millions).
+constexpr size_t kMaxChildren = 4096;
+
 class Reader {
  public:
   Reader(std::string source, const LoadOptions& load) : source_(std::move(source)), load_(load) {}
@@ -81,13 +86,13 @@ class Reader {
   bool isDataset(hid_t file, const std::string& path) const {
     if (!linkExists(file, path)) return false;
     H5O_info_t info;
-    if (H5Oget_info_by_name(file, path.c_str(), &info, H5P_DEFAULT) < 0) return (H5Eclear2(H5E_DEFAULT), false);
+    if (H5Oget_info_by_name2(file, path.c_str(), &info, H5O_INFO_BASIC, H5P_DEFAULT) < 0) return (H5Eclear2(H5E_DEFAULT), false);
     return info.type == H5O_TYPE_DATASET;
   }
   bool isGroup(hid_t file, const std::string& path) const {
     if (!linkExists(file, path)) return false;
     H5O_info_t info;
-    if (H5Oget_info_by_name(file, path.c_str(), &info, H5P_DEFAULT) < 0) return (H5Eclear2(H5E_DEFAULT), false);
+    if (H5Oget_info_by_name2(file, path.c_str(), &info, H5O_INFO_BASIC, H5P_DEFAULT) < 0) return (H5Eclear2(H5E_DEFAULT), false);
     return info.type == H5O_TYPE_GROUP;
   }
   // Every link of the path must exist (H5Lexists fails on a missing parent).
@@ -141,7 +146,7 @@ class Reader {
         g.get(), H5_INDEX_NAME, H5_ITER_INC, &idx,
         [](hid_t, const char* name, const H5L_info_t*, void* data) -> herr_t {
           auto* v = static_cast<std::vector<std::string>*>(data);
-          if (v->size() >= 100000) return 1;
+          if (v->size() >= kMaxChildren) return 1;
           v->push_back(name);
           return 0;
         },
@@ -151,9 +156,27 @@ class Reader {
   }
 
   // The first dataset below group (depth first, name order) whose name is a positions name.
-  std::string findPositions(hid_t file, const std::string& group, int depth) const {
+  // Groups may link to each other in cycles (hard links): each object is visited once, and
+  // at most kMaxVisits links are looked at.
+  std::string findPositions(hid_t file, const std::string& group) const {
+    std::set<haddr_t> visited;
+    size_t budget = kMaxVisits;
+    return findPositions(file, group, 0, visited, budget);
+  }
+
+  const std::string& source() const { return source_; }
+
+ private:
+  static constexpr size_t kMaxVisits = 4096;
+
+  std::string findPositions(hid_t file, const std::string& group, int depth, std::set<haddr_t>& visited, size_t& budget) const {
     if (depth > 16) return "";
+    H5O_info_t gi;
+    if (H5Oget_info_by_name2(file, group.c_str(), &gi, H5O_INFO_BASIC, H5P_DEFAULT) < 0) return (H5Eclear2(H5E_DEFAULT), "");
+    if (!visited.insert(gi.addr).second) return "";
     for (const std::string& c : children(file, group)) {
+      if (budget == 0) return "";
+      --budget;
       const std::string path = (group == "/" ? "" : group) + "/" + c;
       std::string l = c;
       for (char& ch : l) ch = char(std::tolower(static_cast<unsigned char>(ch)));
@@ -162,16 +185,13 @@ class Reader {
             l == "pos")
           return path;
       } else if (isGroup(file, path)) {
-        const std::string f = findPositions(file, path, depth + 1);
+        const std::string f = findPositions(file, path, depth + 1, visited, budget);
         if (!f.empty()) return f;
       }
     }
     return "";
   }
 
-  const std::string& source() const { return source_; }
-
- private:
   std::string source_;
   const LoadOptions& load_;
 };
@@ -243,7 +263,7 @@ PointSet readPointHdf5(const std::string& path, const PointSetOptions& options, 
       break;
     }
   }
-  if (positions.empty()) positions = r.findPositions(file.get(), "/", 0);
+  if (positions.empty()) positions = r.findPositions(file.get(), "/");
   if (positions.empty())
     throw errorf("'", path, "': no positions dataset (H5MD /particles/<group>/position/value, a dataset named ",
                  "position(s), coords, points or xyz, or name it with 'positions')");

@@ -598,6 +598,27 @@ void checkNiftiHeader(const std::string& path) {
 
 std::string& vtkThreadErrors() { return tlsVtkErrors; }
 
+void checkXmlComponents(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string head(size_t(4) << 20, '\0');
+  in.read(head.data(), std::streamsize(head.size()));
+  head.resize(size_t(in.gcount()));
+  const size_t appended = head.find("<AppendedData");
+  if (appended != std::string::npos) head.resize(appended);
+  const std::string key = "NumberOfComponents=";
+  for (size_t at = head.find(key); at != std::string::npos; at = head.find(key, at + key.size())) {
+    size_t v = at + key.size();
+    if (v < head.size() && (head[v] == '"' || head[v] == '\'')) ++v;
+    size_t end = v;
+    while (end < head.size() && end - v < 12 && std::isdigit(static_cast<unsigned char>(head[end]))) ++end;
+    const std::string digits = head.substr(v, end - v);
+    const bool closed = end < head.size() && (head[end] == '"' || head[end] == '\'');
+    if (digits.empty() || !closed || digits.size() > 5 || std::stoi(digits) < 1 || std::stoi(digits) > kMaxXmlComponents)
+      throw errorf("'", path, "': NumberOfComponents=\"", head.substr(v, std::min<size_t>(24, head.size() - v)),
+                   "...\" is not an integer in 1..", kMaxXmlComponents);
+  }
+}
+
 void installVtkOutputWindow() {
   static std::once_flag once;
   std::call_once(once, [] {

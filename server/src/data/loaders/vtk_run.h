@@ -52,9 +52,16 @@ void checkBudget(const std::string& path, uint64_t bytes, const LoadOptions& opt
 
 // An XML reader (.vtu, .vtp): its header first, the points (24 bytes each) and cells
 // (bytesPerCell each) it claims checked against the budget, then the data.
+// The XML header's NumberOfComponents values (up to the appended data) must be integers in
+// 1..kMaxXmlComponents: VTK 9.1's reader loops for minutes on a huge one (found by
+// fuzz_points). Throws rs::Error naming the value.
+inline constexpr int kMaxXmlComponents = 1024;
+void checkXmlComponents(const std::string& path);
+
 template <typename Reader>
 void readXmlWithinBudget(Reader& reader, const std::string& path, const std::string& what, uint64_t bytesPerCell,
                          const LoadOptions& options) {
+  checkXmlComponents(path);
   runVtk(path, (what + " header").c_str(), [&] { reader.UpdateInformation(); });
   const auto count = [](auto n) { return uint64_t(n > 0 ? n : 0); };
   checkBudget(path, count(reader.GetNumberOfPoints()) * 24 + count(reader.GetNumberOfCells()) * bytesPerCell,
