@@ -71,6 +71,28 @@ class Info(Temp):
         self.assertAlmostEqual(info["spacing"][0], 0.5, places=6)
         self.assertGreater(info["memory"]["owned_bytes"], 301 * 370 * 316)
 
+    def test_point_sets(self):
+        gen = os.path.join(ROOT, "tests", "data", "make_particles.py")
+        csv = os.path.join(self.dir, "p.csv")
+        subprocess.run(["/usr/bin/python3", gen, csv, "--count", "200", "--steps", "3", "--missing", "0.05"], check=True)
+        out = run("info", csv).stdout
+        self.assertIn("kind:       point set", out)
+        self.assertIn("200 per step (matched across steps by id)", out)
+        self.assertIn("velocity         vector", out)
+        info = json.loads(run("info", csv, "--json").stdout)
+        self.assertEqual((info["kind"], info["count"], info["steps"]), ("points", 200, 3))
+        self.assertEqual([a["name"] for a in info["attributes"]], ["speed", "velocity", "height"])
+        series = os.path.join(self.dir, "s.vtp.series")
+        subprocess.run(["/usr/bin/python3", gen, series, "--count", "50", "--steps", "2"], check=True)
+        self.assertEqual(json.loads(run("info", series, "--json").stdout)["steps"], 2)
+        one = json.loads(run("info", "--points", os.path.join(self.dir, "s_0000.vtp"), "--json").stdout)
+        self.assertEqual(one["count"], 50)
+        with open(os.path.join(self.dir, "bad.csv"), "w") as f:
+            f.write("x,y\n1,2\n")
+        p = run("info", os.path.join(self.dir, "bad.csv"), check=False)
+        self.assertEqual(p.returncode, 1)
+        self.assertIn("no position columns", p.stderr)
+
     def test_generator_and_mesh(self):
         out = run("info", "gen:tetcube:2").stdout
         self.assertIn("320 (192 boundary faces", out)

@@ -4,6 +4,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "data/point_set.h"
+
 #include "cli/commands.h"
 #include "data/source.h"
 #include "util/args.h"
@@ -167,19 +169,70 @@ nlohmann::json surfaceJson(const TriMesh& m) {
   return j;
 }
 
+nlohmann::json pointsJson(const PointSet& p) {
+  nlohmann::json j;
+  j["source"] = p.source;
+  j["kind"] = "points";
+  j["count"] = p.count;
+  j["steps"] = p.steps;
+  j["times"] = p.times;
+  j["matched_by_id"] = p.matchedById;
+  const Box3d b = p.bounds();
+  j["bounds"] = {{b.lo.x, b.lo.y, b.lo.z}, {b.hi.x, b.hi.y, b.hi.z}};
+  j["attributes"] = nlohmann::json::array();
+  for (const PointAttribute& a : p.attributes)
+    j["attributes"].push_back({{"name", a.name}, {"components", a.components}, {"min", a.lo}, {"max", a.hi}});
+  j["memory"] = {{"owned_bytes", p.memory().ownedBytes}, {"mapped_bytes", 0}};
+  j["notes"] = p.notes;
+  return j;
+}
+
+void printPoints(const PointSet& p) {
+  const Box3d b = p.bounds();
+  std::printf("source:     %s\n", p.source.c_str());
+  std::printf("kind:       point set\n");
+  std::printf("particles:  %u per step%s\n", p.count, p.matchedById ? " (matched across steps by id)" : "");
+  std::printf("steps:      %d", p.steps);
+  if (p.steps > 1) std::printf(" (times %s .. %s)", formatNumber(p.times.front()).c_str(), formatNumber(p.times.back()).c_str());
+  std::printf("\nbounds:     [%s, %s] x [%s, %s] x [%s, %s]\n", formatNumber(b.lo.x).c_str(), formatNumber(b.hi.x).c_str(),
+              formatNumber(b.lo.y).c_str(), formatNumber(b.hi.y).c_str(), formatNumber(b.lo.z).c_str(), formatNumber(b.hi.z).c_str());
+  std::printf("attributes:%s\n", p.attributes.empty() ? " (none)" : "");
+  for (const PointAttribute& a : p.attributes)
+    std::printf("  %-16s %-7s range %s .. %s\n", a.name.c_str(), a.components == 3 ? "vector" : "scalar",
+                formatNumber(a.lo).c_str(), formatNumber(a.hi).c_str());
+  std::printf("memory:     %s\n", formatBytes(p.memory().total()).c_str());
+  for (const std::string& n : p.notes) std::printf("note:       %s\n", n.c_str());
+}
+
+bool isPointFile(const std::string& path) {
+  std::string l = path;
+  for (char& c : l) c = char(std::tolower(static_cast<unsigned char>(c)));
+  for (const char* e : {".csv", ".txt", ".h5", ".hdf5", ".vtp.series"})
+    if (l.ends_with(e)) return true;
+  return false;
+}
+
 }  // namespace
 
 int runInfo(int argc, char** argv) {
   ArgParser args("raystream info", "raystream info FILE [--json]",
                  "Prints the grid dimensions, spacing, scalar type, value range, fields, time\n"
                  "steps and memory of a data set (the tets and points of a mesh, the triangles, points\n"
-                 "and fields of a surface).");
+                 "and fields of a surface; the particles, steps and attributes of a point set: .csv,\n"
+                 ".h5, .vtp.series, or any .vtp with --points).");
   args.positional("FILE", std::string("data file or generator spec: ") + kSupportedSources);
   args.flag("json", "print one JSON object instead of text");
+  args.flag("points", "read the file as a point set (data/point_set.h), e.g. a .vtp of points");
   args.option("max-bytes", "N", "memory budget for the data set (default: 3/4 of RAM)");
   if (!args.parse(argc, argv)) return 0;
   LoadOptions options;
   if (args.has("max-bytes")) options.maxBytes = uint64_t(args.getInt("max-bytes", 0, 1, INT32_MAX)) ;
+  if (args.has("points") || isPointFile(args.get("FILE"))) {
+    const auto p = openPointSet(args.get("FILE"), {}, options);
+    if (args.has("json")) std::printf("%s\n", pointsJson(*p).dump(2).c_str());
+    else printPoints(*p);
+    return 0;
+  }
   const DataSet d = openData(args.get("FILE"), options);
   if (args.has("json")) {
     const nlohmann::json j = d.volume ? volumeJson(*d.volume) : d.mesh ? meshJson(*d.mesh) : surfaceJson(*d.surface);
