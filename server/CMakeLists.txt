@@ -134,7 +134,8 @@ pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 find_package(zstd CONFIG REQUIRED)
 
 # OpenImageIO, libjpeg-turbo, zlib and zstd stay behind this library.
-add_library(rs_encode STATIC src/encode/image_io.cpp src/encode/tile_codec.cpp src/encode/depth_bound.cpp)
+add_library(rs_encode STATIC src/encode/image_io.cpp src/encode/tile_codec.cpp src/encode/depth_bound.cpp
+            src/encode/particle_message.cpp)
 target_link_libraries(rs_encode PUBLIC rs_render
   PRIVATE PkgConfig::OIIO PkgConfig::TURBOJPEG ZLIB::ZLIB zstd::libzstd_shared)
 
@@ -150,7 +151,6 @@ add_library(rs_net STATIC
   src/net/session.cpp
   src/net/session_playback.cpp
   src/net/session_replies.cpp
-  src/net/particle_message.cpp
   src/net/scheduler.cpp
   src/net/server.cpp)
 target_link_libraries(rs_net PUBLIC rs_encode Threads::Threads PRIVATE websockets_shared)

@@ -19,7 +19,7 @@ HERE = os.path.dirname(__file__)
 sys.path.insert(0, os.path.join(HERE, "..", "client"))
 sys.path.insert(0, os.path.join(HERE, "..", "integration"))
 
-from raystream_client import RaystreamClient, decode_tile  # noqa: E402
+from raystream_client import RaystreamClient, decode_particles, decode_tile  # noqa: E402
 from server_fixture import RunningServer  # noqa: E402
 from test_schemas import PROTO, load, validator  # noqa: E402  (the schema store, shared)
 
@@ -129,6 +129,31 @@ class TileVectors(unittest.TestCase):
                 if finite.any():
                     err = np.max(np.abs(depth[finite] - want_depth[finite]) / np.abs(want_depth[finite]))
                     self.assertLessEqual(err, max(v["depth_tolerance"], 1e-7))
+
+
+class ParticleVectors(unittest.TestCase):
+    def test_particles_decode_to_their_positions_and_values(self):
+        d = os.path.join(PROTO, "vectors", "particles")
+        index = load(os.path.join(d, "index.json"))
+        self.assertEqual(len(index), 4)
+        for v in index:
+            with self.subTest(v["name"]):
+                with open(os.path.join(d, v["file"]), "rb") as f:
+                    hd, xyz, values = decode_particles(f.read())
+                self.assertEqual((hd["set"], hd["step"], hd["count"], hd["total"]), (v["set"], v["step"], v["count"], v["total"]))
+                self.assertAlmostEqual(hd["time"], v["time"], places=6)
+                if v["positions"] is None:
+                    self.assertIsNone(xyz)
+                else:
+                    want = np.array([[np.nan if c is None else c for c in p] for p in v["positions"]], float)
+                    np.testing.assert_array_equal(np.isnan(xyz), np.isnan(want))
+                    np.testing.assert_allclose(xyz[~np.isnan(want)], want[~np.isnan(want)], rtol=0, atol=1e-12)
+                if v["values"] is None:
+                    self.assertIsNone(values)
+                else:
+                    want = np.array([np.nan if x is None else x for x in v["values"]], float)
+                    np.testing.assert_array_equal(np.isnan(values), np.isnan(want))
+                    np.testing.assert_allclose(values[~np.isnan(want)], want[~np.isnan(want)], rtol=0, atol=1e-12)
 
 
 class MessageVectors(unittest.TestCase):

@@ -9,7 +9,7 @@
 #include "accel/tet/tet_vector_field.h"
 #include "data/advection.h"
 #include "data/summary.h"
-#include "net/particle_message.h"
+#include "encode/particle_message.h"
 #include "net/replies.h"
 #include "net/session.h"
 #include "render/kernels/grid/grid_object.h"

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "accel/tet/tet_vector_field.h"
 #include "data/generators/generators.h"
@@ -41,8 +42,9 @@ TEST(TetVectorField, RotationKeepsItsCircles) {
       drift = std::max(drift, std::abs(std::hypot(p.x - 0.5, p.y - 0.5) - r0) / r0);
       ASSERT_NEAR(p.z, seeds[i].z, 1e-6);
     }
-    // Float32 field values bound the accuracy here (the grid test's field is exact).
-    EXPECT_LT(drift, 1e-5);
+    // The cube's points are multiples of 1/8: the float32 values are exact, as on the grid.
+    std::printf("tet mesh rotation, seed %zu: radius drift %.3g per revolution (%d steps)\n", i, drift, steps);
+    EXPECT_LT(drift, 1e-8);
     EXPECT_LT(glm::length(tracks[i].points.back() - seeds[i]) / r0, 1e-4);
   }
   // Seeds outside the mesh leave at once; the fastest vertices lie on the vertical edges.

@@ -8,7 +8,7 @@
 #include <random>
 
 #include "data/point_set.h"
-#include "net/particle_message.h"
+#include "encode/particle_message.h"
 
 namespace rs {
 namespace {

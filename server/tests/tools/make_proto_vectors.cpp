@@ -3,11 +3,14 @@
 //                 names, with the decoded pixels the encoder promises (exact for lossless);
 //   depth_bound/  client depth bound messages (RSDB) with the depth they decode to;
 //   camera/       cameras.json: cameras from modelview / projection with the server's rays,
-//                 projections and depth conversions (what a client's camera math must match).
+//                 projections and depth conversions (what a client's camera math must match);
+//   particles/    particles messages (RSPT) of a small point set in every encoding, with the
+//                 positions and values they decode to.
 //
 //   make_proto_vectors VECTORS_DIR
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -16,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "encode/depth_bound.h"
+#include "encode/particle_message.h"
 #include "encode/tile_codec.h"
 #include "math/camera.h"
 
@@ -159,6 +163,95 @@ void writeCameras(const std::filesystem::path& dir) {
 
 }  // namespace
 
+// A point set of 8 particles in 2 steps (particle 5 absent from step 1, particle 2's value
+// not finite in step 0), messages in each encoding, and what they decode to: world positions
+// as origin + q * scale in double of the float32 header values (null where absent), values
+// likewise (null where none).
+void writeParticles(const std::filesystem::path& dir) {
+  std::filesystem::create_directories(dir);
+  std::vector<PointStep> steps(2);
+  for (int s = 0; s < 2; ++s) {
+    steps[size_t(s)].time = 0.25 * s;
+    steps[size_t(s)].attributes.push_back({"speed", 1, {}});
+    for (int i = 0; i < 8; ++i) {
+      if (s == 1 && i == 5) continue;
+      steps[size_t(s)].ids.push_back(i);
+      for (int c = 0; c < 3; ++c) steps[size_t(s)].xyz.push_back(float(-1.0 + 0.3 * i + 0.7 * c + 0.05 * s * (c + 1)));
+      steps[size_t(s)].attributes[0].values.push_back(s == 0 && i == 2 ? std::numeric_limits<float>::quiet_NaN() : float(2.0 + i + 0.5 * s));
+    }
+  }
+  const PointSet set = assemblePointSet("vectors", std::move(steps), {});
+  struct Case {
+    const char* name;
+    int step;
+    bool float32, values, positions;
+    uint32_t count;
+  };
+  const Case cases[] = {
+      {"uint16_values", 1, false, true, true, 0},
+      {"float32_values", 0, true, true, true, 0},
+      {"uint16_values_only", 0, false, true, false, 0},
+      {"uint16_first3", 1, false, false, true, 3},
+  };
+  nlohmann::json index = nlohmann::json::array();
+  const auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  for (const Case& c : cases) {
+    ParticleEncoding e;
+    e.count = c.count;
+    e.float32 = c.float32;
+    e.positions = c.positions;
+    e.valueLo = set.attributes[0].lo;
+    e.valueHi = set.attributes[0].hi;
+    ParticleMessageInfo info;
+    const std::vector<float> values = c.values ? set.channel("speed", c.step) : std::vector<float>{};
+    const std::vector<uint8_t> msg = encodeParticles(set, 4, c.step, values, e, 0, info);
+    const std::string file = std::string(c.name) + ".bin";
+    std::ofstream(dir / file, std::ios::binary).write(reinterpret_cast<const char*>(msg.data()), std::streamsize(msg.size()));
+    // Decoded as a client decodes it.
+    float origin[3], scale[3], lo, vs;
+    std::memcpy(origin, msg.data() + 32, 12);
+    std::memcpy(scale, msg.data() + 44, 12);
+    std::memcpy(&lo, msg.data() + 56, 4);
+    std::memcpy(&vs, msg.data() + 60, 4);
+    const uint32_t n = c.count ? c.count : set.count;
+    nlohmann::json pos = nlohmann::json::array(), val = nlohmann::json::array();
+    const size_t posBytes = !c.positions ? 0 : c.float32 ? size_t(n) * 12 : (size_t(n) * 6 + 3) / 4 * 4;
+    for (uint32_t i = 0; i < n && c.positions; ++i) {
+      nlohmann::json p = nlohmann::json::array();
+      for (int a = 0; a < 3; ++a) {
+        if (c.float32) {
+          float f;
+          std::memcpy(&f, msg.data() + 64 + 12 * i + 4 * size_t(a), 4);
+          p.push_back(num(f));
+        } else {
+          uint16_t q, qx;
+          std::memcpy(&q, msg.data() + 64 + 6 * i + 2 * size_t(a), 2);
+          std::memcpy(&qx, msg.data() + 64 + 6 * i, 2);
+          p.push_back(qx == kParticleAbsent ? nlohmann::json(nullptr) : nlohmann::json(double(origin[a]) + q * double(scale[a])));
+        }
+      }
+      pos.push_back(p);
+    }
+    for (uint32_t i = 0; i < n && c.values; ++i) {
+      if (c.float32) {
+        float f;
+        std::memcpy(&f, msg.data() + 64 + posBytes + 4 * i, 4);
+        val.push_back(num(f));
+      } else {
+        uint16_t q;
+        std::memcpy(&q, msg.data() + 64 + posBytes + 2 * i, 2);
+        val.push_back(q == kParticleAbsent ? nlohmann::json(nullptr) : nlohmann::json(double(lo) + q * double(vs)));
+      }
+    }
+    index.push_back({{"name", c.name}, {"file", file}, {"set", 4}, {"step", c.step}, {"count", n}, {"total", set.count},
+                     {"time", set.times[size_t(c.step)]}, {"encoding", c.float32 ? "float32" : "uint16"},
+                     {"has_positions", c.positions}, {"positions", c.positions ? pos : nlohmann::json(nullptr)},
+                     {"values", c.values ? val : nlohmann::json(nullptr)},
+                     {"max_error", {info.maxError.x, info.maxError.y, info.maxError.z}}, {"value_max_error", info.valueMaxError}});
+  }
+  std::ofstream(dir / "index.json") << index.dump(2) << "\n";
+}
+
 int main(int argc, char** argv) {
   if (argc != 2) {
     std::fprintf(stderr, "usage: make_proto_vectors VECTORS_DIR\n");
@@ -167,6 +260,7 @@ int main(int argc, char** argv) {
   const std::filesystem::path root(argv[1]);
   writeDepthBounds(root / "depth_bound");
   writeCameras(root / "camera");
+  writeParticles(root / "particles");
   const std::filesystem::path dir = root / "tiles";
   std::filesystem::create_directories(dir);
   struct Case {

@@ -1,4 +1,4 @@
-#include "net/particle_message.h"
+#include "encode/particle_message.h"
 
 #include <algorithm>
 #include <cmath>
