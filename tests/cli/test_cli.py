@@ -10,6 +10,7 @@ import subprocess
 import tempfile
 import textwrap
 import unittest
+import numpy as np
 
 BIN = os.environ.get("RAYSTREAM_BIN", "build/bin/raystream")
 ROOT = os.environ.get("RAYSTREAM_ROOT", os.path.join(os.path.dirname(__file__), "..", ".."))
@@ -782,7 +783,18 @@ class Advect(Temp):
         self.assertIn("--seed-box '1,2,3'", p.stderr)
         p = run("advect", "--data", grid, "--vector", "velocity", "--step-cells", "-1", check=False)
         self.assertIn("step_cells", p.stderr)
-        # A tet mesh works when it has the field (server test TetTracers); this one has not.
+        # A tet mesh's field: the rotation about the cube's centre line keeps its circles.
+        mesh = os.path.join(self.dir, "spin.vtu")
+        subprocess.run(["/usr/bin/python3", os.path.join(ROOT, "tests", "data", "make_vector_field.py"), mesh, "--n", "6"], check=True)
+        tracks = os.path.join(self.dir, "tet_tracks.csv")
+        info = json.loads(run("advect", "--data", mesh, "--vector", "velocity", "--seeds", "20", "--steps", "50",
+                              "--seed-box", "0.3,0.3,0.1,0.7,0.7,0.9", "--out", tracks, "--json").stdout)
+        self.assertEqual((info["ends"]["steps"], info["data"]), (20, mesh))
+        rows = np.loadtxt(tracks, delimiter=",", skiprows=1)
+        for t in range(20):
+            r = np.hypot(rows[rows[:, 0] == t, 2] - 0.5, rows[rows[:, 0] == t, 3] - 0.5)
+            np.testing.assert_allclose(r, r[0], rtol=1e-6)
+        # A tet mesh without the field is refused for the field.
         p = run("advect", "--data", "gen:tetcube:1", "--vector", "v", check=False)
         self.assertEqual(p.returncode, 1)
         self.assertIn("has no field 'v[0]'", p.stderr)

@@ -1402,37 +1402,13 @@ class Tracers(unittest.TestCase):
         self.assertGreater(int(np.isfinite(after.depth).sum()), 100)  # the session still renders
 
 
-def write_rotating_tets(path, n=6):
-    """A unit cube of tets (VTK's triangle filter over an n^3 image) with the point vector
-    array "velocity" = (-(y - 0.5), x - 0.5, 0), as .vtu."""
-    from vtkmodules.util.numpy_support import numpy_to_vtk
-    from vtkmodules.vtkCommonDataModel import vtkImageData
-    from vtkmodules.vtkFiltersGeneral import vtkDataSetTriangleFilter
-    from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridWriter
-    img = vtkImageData()
-    img.SetDimensions(n, n, n)
-    img.SetSpacing(1.0 / (n - 1), 1.0 / (n - 1), 1.0 / (n - 1))
-    tf = vtkDataSetTriangleFilter()
-    tf.SetInputData(img)
-    tf.Update()
-    ug = tf.GetOutput()
-    pts = np.array([ug.GetPoint(i) for i in range(ug.GetNumberOfPoints())])
-    v = np.stack([-(pts[:, 1] - 0.5), pts[:, 0] - 0.5, np.zeros(len(pts))], 1)
-    arr = numpy_to_vtk(np.ascontiguousarray(v, np.float32), deep=True)
-    arr.SetName("velocity")
-    ug.GetPointData().AddArray(arr)
-    w = vtkXMLUnstructuredGridWriter()
-    w.SetFileName(path)
-    w.SetInputData(ug)
-    w.Write()
-
-
 class TetTracers(unittest.TestCase):
     """`trace` through a tet mesh's vector field (P1 in each tet): a rotation's circles."""
 
     def test_trace_in_a_tet_mesh(self):
         with tempfile.TemporaryDirectory(prefix="raystream-tet-tracers-") as root:
-            write_rotating_tets(os.path.join(root, "spin.vtu"))
+            subprocess.run(["/usr/bin/python3", os.path.join(ROOT, "tests", "data", "make_vector_field.py"),
+                            os.path.join(root, "spin.vtu"), "--n", "6"], check=True, capture_output=True)
             scene = {"objects": [{"data": "spin.vtu", "field": "velocity[0]", "mode": "opaque"}]}
             server = RunningServer({"data_root": root})
             try:

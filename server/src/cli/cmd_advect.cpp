@@ -102,7 +102,7 @@ int runAdvect(int argc, char** argv) {
       }
     if (!out) throw errorf("raystream advect: writing '", args.get("out"), "' failed");
   }
-  nlohmann::json j = {{"data", data.volume->source},
+  nlohmann::json j = {{"data", data.source()},
                       {"vector", {field.component(0), field.component(1), field.component(2)}},
                       {"time_steps", field.timeSteps()},
                       {"tracers", n},
