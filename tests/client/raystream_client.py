@@ -306,16 +306,21 @@ class RaystreamClient:
         returns (the `traced` message, its decoded tracks)."""
         await self.send({"type": "trace", "object": obj, "vector": vector, "seeds": seeds, **options})
         traced = await self.recv_json({"traced"}, timeout=600)
+        return traced, decode_tracks(await self.recv_binary(TRACKS_MAGIC))[1]
+
+    async def recv_binary(self, magic, timeout=600):
+        """The next binary message starting with `magic` (uint32, little endian); the frames
+        that come in between are skipped with their tiles."""
         while True:
-            data = await asyncio.wait_for(self.ws.recv(), 600)
-            if isinstance(data, bytes) and struct.unpack_from("<I", data)[0] == TRACKS_MAGIC:
-                return traced, decode_tracks(data)[1]
-            if not isinstance(data, bytes):  # a frame header in between: skip its tiles
+            data = await asyncio.wait_for(self.ws.recv(), timeout)
+            if isinstance(data, bytes) and struct.unpack_from("<I", data)[0] == magic:
+                return data
+            if not isinstance(data, bytes):
                 m = json.loads(data)
                 self.messages.append(m)
                 if m["type"] == "frame":
                     for _ in range(m["tiles"]):
-                        await asyncio.wait_for(self.ws.recv(), 600)
+                        await asyncio.wait_for(self.ws.recv(), timeout)
 
     async def particles(self, pset=0, steps=(0,), **options):
         """A point set's steps (get_particles; options: color_by, max_count, encoding, id):
@@ -324,17 +329,7 @@ class RaystreamClient:
         out = []
         while len(out) < len(steps):
             msg = await self.recv_json({"particles"}, timeout=600)
-            while True:
-                data = await asyncio.wait_for(self.ws.recv(), 600)
-                if isinstance(data, bytes) and struct.unpack_from("<I", data)[0] == PARTICLES_MAGIC:
-                    out.append((msg, *decode_particles(data)))
-                    break
-                if not isinstance(data, bytes):  # a frame header in between: skip its tiles
-                    m = json.loads(data)
-                    self.messages.append(m)
-                    if m["type"] == "frame":
-                        for _ in range(m["tiles"]):
-                            await asyncio.wait_for(self.ws.recv(), 600)
+            out.append((msg, *decode_particles(await self.recv_binary(PARTICLES_MAGIC))))
         return out
 
     async def render(self, modelview, projection, viewport, seq=1, full=True):

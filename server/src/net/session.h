@@ -147,6 +147,8 @@ class Session {
   void sendSummary(const SummaryRequest& r);
   void sendTracks(const TraceRequest& r);
   void sendParticles(const ParticlesRequest& r);
+  // A JSON reply and the binary message that follows it, queued together (nothing between).
+  void queueReplyWithBinary(const nlohmann::json& reply, std::vector<uint8_t> binary);
   void startPlayback(const PlayRequest& r);
   void stopPlayback(bool notify);
   void buildStepRenderers();

@@ -320,16 +320,18 @@ void Session::sendTracks(const TraceRequest& r) {
                 {"seconds", seconds},
                 {"bytes", bytes}};
   if (!r.id.is_null()) reply["id"] = r.id;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (closed_) return;
-    queueJsonLocked(reply);
-    OutMessage m;
-    m.binary = true;
-    m.bytes = std::move(msg);
-    out_.push_back(std::move(m));
-  }
+  queueReplyWithBinary(reply, std::move(msg));
   ctx_.wakeNetwork();
+}
+
+void Session::queueReplyWithBinary(const json& reply, std::vector<uint8_t> binary) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (closed_) return;
+  queueJsonLocked(reply);
+  OutMessage m;
+  m.binary = true;
+  m.bytes = std::move(binary);
+  out_.push_back(std::move(m));
 }
 
 }  // namespace rs
@@ -382,13 +384,7 @@ void Session::sendParticles(const ParticlesRequest& r) {
       reply["value_max_error"] = info.valueMaxError;
     }
     if (!r.id.is_null()) reply["id"] = r.id;
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (closed_) return;
-    queueJsonLocked(reply);
-    OutMessage m;
-    m.binary = true;
-    m.bytes = std::move(msg);
-    out_.push_back(std::move(m));
+    queueReplyWithBinary(reply, std::move(msg));
   }
   ctx_.wakeNetwork();
 }
