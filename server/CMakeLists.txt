@@ -151,6 +151,7 @@ add_library(rs_net STATIC
   src/net/session.cpp
   src/net/session_playback.cpp
   src/net/session_replies.cpp
+  src/net/session_pick.cpp
   src/net/scheduler.cpp
   src/net/server.cpp)
 target_link_libraries(rs_net PUBLIC rs_encode Threads::Threads PRIVATE websockets_shared)

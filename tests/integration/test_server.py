@@ -1562,3 +1562,76 @@ class Particles(unittest.TestCase):
         self.assertEqual(bad_open["code"], "load_failed")
         self.assertIn("line 3, column 'y': 'five' is not a number", bad_open["message"])
         self.assertIn("particles[0]", bad_open["message"])
+
+
+class Pick(unittest.TestCase):
+    """`pick` (issue 20): what lies at a pixel, by the reference renderer. On the ramp's iso plane
+    x = 0 the point is on the plane, projects back to the pixel, and its value is the iso value
+    (trilinear interpolation is exact on a ramp); the fast frame's depth agrees; the background
+    is no hit; bad requests are clear errors."""
+
+    def test_pick_on_a_plane_and_a_mesh(self):
+        scene = {"objects": [{"data": "gen:ramp:33:dir=x", "mode": "iso", "iso": 0.5}],
+                 "camera": {"view_direction": [1, 0.4, 0.3], "up": [0, 0, 1]}}
+        server = RunningServer({})
+        try:
+            async def go():
+                async with RaystreamClient(server.url) as c:
+                    await c.hello()
+                    await c.send({"type": "pick", "x": 10, "y": 10})
+                    no_camera = await c.recv_json({"error"})
+                    opened = await c.open(scene, (64, 64))
+                    cam = opened["camera"]
+                    await c.send({"type": "pick", "x": 10, "y": 10})
+                    no_cam = await c.recv_json({"error"})  # opened, no set_camera yet
+                    await c.send({"type": "set_stream", "depth": "f32", "color": "png"})
+                    await c.recv_json({"stream"})
+                    frame = await c.render(cam["modelview"], cam["projection"], (64, 64))
+                    picks = []
+                    for x, y in ((32.5, 32.5), (20.25, 40.75), (0.5, 0.5)):
+                        await c.send({"type": "pick", "x": x, "y": y, "id": f"p{x}"})
+                        picks.append(await c.recv_json({"picked"}))
+                    # The camera given with the pick (another viewport: the same point at twice the pixel).
+                    await c.send({"type": "pick", "x": 65.0, "y": 65.0, "modelview": cam["modelview"],
+                                  "projection": cam["projection"], "viewport": [128, 128]})
+                    given = await c.recv_json({"picked"})
+                    errors = []
+                    for bad in ({"x": 100, "y": 1}, {"x": 1}, {"x": 1, "y": 1, "modelview": cam["modelview"]}):
+                        await c.send({"type": "pick", **bad})
+                        errors.append(await c.recv_json({"error"}))
+                    await c.open({"objects": [{"data": "gen:tetcube:2", "mode": "opaque"}]}, (64, 64))
+                    await c.render(cam["modelview"], cam["projection"], (64, 64))
+                    await c.send({"type": "pick", "x": 32.5, "y": 32.5, "modelview": opened["camera"]["modelview"],
+                                  "projection": opened["camera"]["projection"], "viewport": [64, 64]})
+                    tet = await c.recv_json({"picked", "error"})
+                    return no_camera, no_cam, opened, frame, picks, given, errors, tet
+            no_camera, no_cam, opened, frame, picks, given, errors, tet = run(go())
+        finally:
+            code, _ = server.stop()
+        self.assertEqual(code, 0)
+        self.assertEqual((no_camera["code"], no_camera["request"]), ("no_scene", "pick"))  # before open
+        self.assertEqual((no_cam["code"], no_cam["field"]), ("no_camera", "modelview"))
+        mv = np.array(opened["camera"]["modelview"], float).reshape(4, 4).T
+        pr = np.array(opened["camera"]["projection"], float).reshape(4, 4).T
+        for p in picks[:2]:
+            self.assertTrue(p["hit"], p)
+            w = np.array(p["world"])
+            self.assertAlmostEqual(w[0], 0.0, places=9)               # on the plane x = 0
+            self.assertAlmostEqual(p["values"]["value"], 0.5, places=9)  # the ramp's value there
+            clip = pr @ mv @ np.array([*w, 1.0])
+            ndc = clip[:3] / clip[3]
+            px = ((ndc[0] + 1) / 2 * 64, (1 - ndc[1]) / 2 * 64)
+            np.testing.assert_allclose(px, (p["x"], p["y"]), atol=1e-6)  # projects back to the pixel
+            self.assertAlmostEqual(-(mv @ np.array([*w, 1.0]))[2], p["depth"], places=9)
+            # The fast frame's depth at that pixel (its centre; float32 depth), within its own error.
+            if p["x"] % 1 == 0.5 and p["y"] % 1 == 0.5:
+                fd = frame.depth[int(p["y"]), int(p["x"])]
+                self.assertLess(abs(fd - p["depth"]) / p["depth"], 1e-5)
+        self.assertEqual(picks[0]["id"], "p32.5")
+        self.assertFalse(picks[2]["hit"])
+        self.assertTrue(given["hit"])
+        np.testing.assert_allclose(given["world"], picks[0]["world"], atol=1e-9)
+        self.assertEqual([e["field"] for e in errors], ["x", "y", "projection"])
+        self.assertEqual((tet["type"], tet["kind"], tet["hit"]), ("picked", "tetmesh", True))
+        w = np.array(tet["world"])
+        self.assertLess(abs(tet["values"]["distance"] - np.linalg.norm(w)), 0.05)  # P1 of |p| on 1/4 cells

@@ -271,6 +271,30 @@ ParticlesRequest parseParticles(JsonObject& j) {
   return r;
 }
 
+PickRequest parsePick(JsonObject& j, const Limits& limits) {
+  PickRequest r;
+  if (j.has("id")) r.id = parseId(j);
+  r.x = j.number("x", 0.0, 1e6);
+  r.y = j.number("y", 0.0, 1e6);
+  const bool any = j.has("modelview") || j.has("projection") || j.has("viewport");
+  if (any) {
+    r.modelview = j.optMat4("modelview");
+    r.projection = j.optMat4("projection");
+    if (!r.modelview) throw ProtocolError("invalid_field", "modelview: is required with projection and viewport", "modelview");
+    if (!r.projection) throw ProtocolError("invalid_field", "projection: is required with modelview and viewport", "projection");
+    if (!j.has("viewport")) throw ProtocolError("invalid_field", "viewport: is required with modelview and projection", "viewport");
+    const std::array<int, 2> v = parseViewport(j, limits);
+    r.width = v[0];
+    r.height = v[1];
+    try {
+      Camera::fromMatrices(*r.modelview, *r.projection, r.width, r.height);
+    } catch (const CameraError& e) {
+      throw ProtocolError("invalid_camera", e.what(), e.field());
+    }
+  }
+  return r;
+}
+
 Request parseBody(const std::string& type, JsonObject& j, const json& message, const Limits& limits) {
   if (type == "hello") return parseHello(j);
   if (type == "ping") return parsePing(j);
@@ -285,10 +309,11 @@ Request parseBody(const std::string& type, JsonObject& j, const json& message, c
   if (type == "get_stats") return StatsRequest{};
   if (type == "trace") return parseTrace(j);
   if (type == "get_particles") return parseParticles(j);
+  if (type == "pick") return parsePick(j, limits);
   throw ProtocolError("unknown_type",
                       "type: '" + type +
                           "' is not one of hello, open, set_camera, set_params, set_stream, request_frame, "
-                          "render_path, get_summary, play, get_stats, trace, get_particles, ping",
+                          "render_path, get_summary, play, get_stats, trace, get_particles, pick, ping",
                       "type");
 }
 

@@ -124,9 +124,19 @@ struct ParticlesRequest {
   static constexpr int kMaxSteps = 64;  // per request
 };
 
+// Pick and probe (issue 20): what lies at a pixel, by the reference renderer (exact):
+// answered by `picked`. The camera: the one given (modelview, projection, viewport), else
+// the session's last set_camera.
+struct PickRequest {
+  nlohmann::json id;
+  double x = 0.0, y = 0.0;  // pixel coordinates, rows from the top; the centre of pixel (i, j) is (i + 0.5, j + 0.5)
+  std::optional<Mat4d> modelview, projection;
+  int width = 0, height = 0;
+};
+
 using Request = std::variant<HelloRequest, PingRequest, OpenRequest, CameraRequest, ParamsRequest, StreamRequest,
                              FrameRequest, PathRequest, SummaryRequest, PlayRequest, StatsRequest, TraceRequest,
-                             ParticlesRequest>;
+                             ParticlesRequest, PickRequest>;
 
 // The message's "type" (the session checks it against its state, e.g. hello first, before
 // the rest of the message is read), then the whole request.

@@ -254,6 +254,10 @@ void Session::handle(ParticlesRequest& r) {
   changeState(StateNeeded::kScene, [&] { pendingTraces_.push_back(std::move(r)); });
 }
 
+void Session::handle(PickRequest& r) {
+  changeState(StateNeeded::kScene, [&] { pendingTraces_.push_back(std::move(r)); });
+}
+
 bool Session::popOutgoing(OutMessage& m) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (out_.empty()) return false;
@@ -337,7 +341,7 @@ void Session::work() {
   std::optional<std::pair<SceneDesc, std::optional<std::array<int, 2>>>> open;
   std::vector<json> params;
   std::vector<SummaryRequest> summaries;
-  std::vector<std::variant<TraceRequest, ParticlesRequest>> traces;
+  std::vector<std::variant<TraceRequest, ParticlesRequest, PickRequest>> traces;
   std::optional<PlayRequest> playRequest;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -378,7 +382,8 @@ void Session::work() {
     for (const SummaryRequest& r : summaries) sendSummary(r);
     for (const auto& q : traces) {
       if (const auto* t = std::get_if<TraceRequest>(&q)) sendTracks(*t);
-      else sendParticles(std::get<ParticlesRequest>(q));
+      else if (const auto* p = std::get_if<ParticlesRequest>(&q)) sendParticles(*p);
+      else sendPick(std::get<PickRequest>(q));
     }
     return;
   }
@@ -807,6 +812,7 @@ void Session::openScene(SceneDesc desc, std::optional<std::array<int, 2>> viewpo
     stepRenderers_.clear();
     stepObject_ = -1;
     scene_ = std::move(built);
+    pickLocators_.clear();
     rebuildRenderers();
     history_.clear();
     const int w = viewport ? (*viewport)[0] : scene_->desc.width;

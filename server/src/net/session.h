@@ -29,6 +29,7 @@
 #include <nlohmann/json.hpp>
 
 #include "accel/accel_cache.h"
+#include "accel/tet/tet_locator.h"
 #include "data/data_cache.h"
 #include "encode/depth_bound.h"
 #include "encode/tile_codec.h"
@@ -110,6 +111,7 @@ class Session {
   void handle(StatsRequest& r);
   void handle(TraceRequest& r);
   void handle(ParticlesRequest& r);
+  void handle(PickRequest& r);
   // What a request needs before it may change the state: no_scene / no_camera otherwise.
   enum class StateNeeded { kNothing, kScene, kCamera };
   // Under mutex_: checks what is needed, runs change(), then wakes the workers.
@@ -147,6 +149,7 @@ class Session {
   void sendSummary(const SummaryRequest& r);
   void sendTracks(const TraceRequest& r);
   void sendParticles(const ParticlesRequest& r);
+  void sendPick(const PickRequest& r);  // net/session_pick.cpp
   // A JSON reply and the binary message that follows it, queued together (nothing between).
   void queueReplyWithBinary(const nlohmann::json& reply, std::vector<uint8_t> binary);
   void startPlayback(const PlayRequest& r);
@@ -172,7 +175,9 @@ class Session {
   std::vector<nlohmann::json> pendingParams_;
   std::vector<SummaryRequest> pendingSummaries_;
   // Questions about the loaded scene answered by the worker, in arrival order.
-  std::vector<std::variant<TraceRequest, ParticlesRequest>> pendingTraces_;
+  std::vector<std::variant<TraceRequest, ParticlesRequest, PickRequest>> pendingTraces_;
+  // Picks: the tet locators of the scene's meshes, built at the first pick that needs one.
+  std::map<const TetMesh*, std::shared_ptr<const TetLocator>> pickLocators_;
   std::shared_ptr<const DepthBound> bound_;  // the client's latest depth bound, if any
   std::optional<CameraRequest> camera_;
   Clock::time_point previousCameraAt_{};

@@ -345,7 +345,7 @@ const kObjectParamChecks: Record<string, Check> = {
   value_regions: nullable((v) => (Array.isArray(v) && v.length <= kCastingBins && v.every((x) => Number.isInteger(x) && x >= 0 && x < kCastingBins) ? null : `a list of bins 0..${kCastingBins - 1}`)),
 };
 
-const kMessageChecks: Record<string, { required: string[]; fields: Record<string, Check> }> = {
+const kMessageChecks: Record<string, { required: string[]; fields: Record<string, Check>; together?: string[] }> = {
   hello: { required: ['protocol'], fields: { protocol: (v) => (v === kProtocolVersion ? null : `protocol ${kProtocolVersion}`), token: str(256), client: str(256) } },
   open: {
     required: ['scene'],
@@ -396,6 +396,16 @@ const kMessageChecks: Record<string, { required: string[]; fields: Record<string
       color_by: str(256), max_count: int(0, 50000000), encoding: oneOf(['uint16', 'float32']), positions: bool,
     },
   },
+  pick: {
+    required: ['x', 'y'],
+    fields: {
+      id: (v) => ((typeof v === 'string' && v.length <= 128) || Number.isInteger(v) ? null : 'a string or an integer'),
+      x: (v) => (typeof v === 'number' && v >= 0 && v <= 1e6 ? null : 'a pixel coordinate >= 0'),
+      y: (v) => (typeof v === 'number' && v >= 0 && v <= 1e6 ? null : 'a pixel coordinate >= 0'),
+      modelview: numArray(16), projection: numArray(16), viewport,
+    },
+    together: ['modelview', 'projection', 'viewport'],
+  },
   get_stats: { required: [], fields: {} },
   get_summary: { required: [], fields: { object: int(0, 15), preview: (v) => (v !== 1 && int(0, 128)(v) === null ? null : '0 (no preview) or an integer in 2..128') } },
   ping: { required: [], fields: { t: num } },
@@ -421,6 +431,11 @@ export function checkClientMessage(m: unknown): ClientCheckError | null {
   }
   for (const r of spec.required) {
     if (!(r in m)) return { code: 'invalid_field', field: r, message: `${m.type}: "${r}" is missing` };
+  }
+  // Keys given all together or not at all (the server names the first missing one).
+  if (spec.together && spec.together.some((k) => k in m)) {
+    const missing = spec.together.find((k) => !(k in m));
+    if (missing) return { code: 'invalid_field', field: missing, message: `${m.type}: "${missing}" is required with ${spec.together.filter((k) => k !== missing).join(' and ')}` };
   }
   return null;
 }

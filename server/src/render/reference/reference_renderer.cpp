@@ -510,4 +510,33 @@ Frame renderReference(const std::vector<const ReferenceObject*>& objects, const 
   return frame;
 }
 
+RefPick pickReference(const std::vector<const ReferenceObject*>& objects, const Camera& camera, double x, double y) {
+  RefView view;
+  view.viewDir = camera.viewDirection();
+  view.perspective = camera.projection() == Projection::kPerspective;
+  const Camera::RayBasis basis = camera.rayBasis();
+  view.pixelDir = glm::length(basis.dDirDx);
+  view.pixelOrigin = glm::length(basis.dOriginDx);
+  const Ray3d ray = camera.ray(x, y);
+  RefPick best;
+  double opaqueT = camera.zFar();
+  for (int pass = 0; pass < 2 && best.object < 0; ++pass) {
+    for (size_t i = 0; i < objects.size(); ++i) {
+      const ReferenceObject* o = objects[i];
+      if (o->opaque() != (pass == 0)) continue;
+      const RefFragment f = o->trace(ray, camera.zNear(), pass == 0 ? camera.zFar() : opaqueT, view);
+      if (!(f.t < kInf && f.rgba.a > 0.0) || !(f.t < best.t)) continue;
+      best.object = int(i);
+      best.t = f.t;
+      best.fragment = f;
+      if (pass == 0) opaqueT = f.t;
+    }
+  }
+  if (best.object >= 0) {
+    best.world = ray.origin + best.t * ray.dir;
+    best.linearDepth = camera.linearDepth(best.world);
+  }
+  return best;
+}
+
 }  // namespace rs

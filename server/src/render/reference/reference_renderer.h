@@ -65,6 +65,18 @@ std::unique_ptr<ReferenceObject> makeReferenceObject(const DataSet& data, const 
                                                      std::shared_ptr<const Volume> colorVolume = nullptr,
                                                      std::shared_ptr<const TetMesh> colorMesh = nullptr);
 
+// What the reference sees at one pixel (pick and probe, issue 20): the nearest opaque
+// object's fragment, else the nearest semi-transparent one (where its first contribution
+// lies), as renderReference merges them. object -1: nothing there.
+struct RefPick {
+  int object = -1;
+  double t = kInf;
+  Vec3d world{0.0};
+  double linearDepth = kInf;
+  RefFragment fragment;
+};
+RefPick pickReference(const std::vector<const ReferenceObject*>& objects, const Camera& camera, double x, double y);
+
 // Every pixel, in parallel over rows; merges objects as renderFrame does (opaque nearest
 // first, then the semi-transparent ones bounded by it, composited over). farBound: as
 // RenderOptions::farBound.
