@@ -23,7 +23,7 @@ import {
   describeError, helloMsg, kColormaps, kDefaultColormap, kSemiTransparentModes, setCameraMsg, setParamsMsg, valueColoring,
   type ErrorMsg, type FrameMsg, type ObjectParams, type OpenedMsg, type PlayingMsg, type ServerMsg, type StreamSettings,
   type SummaryMsg, type WelcomeMsg, type Colormap,
-  type TraceRequest, type TracedMsg, type ParticlesMsg,
+  type TraceRequest, type TracedMsg, type ParticlesMsg, type PickedMsg,
 } from './protocol/messages';
 import { decodeTracks, type Tracks } from './protocol/tracks';
 import type { ParticleStep } from './protocol/particles';
@@ -207,6 +207,7 @@ export class App {
     this.particles = new ParticleSystem(gl);
     this.trackLines = new LineBatch(gl);
     this.pointSets = new PointSets(gl, (m) => this.conn?.send(m) ?? false);
+    this.measureLines = new LineBatch(gl);
     this.localDepth = new LocalDepth<BoundTag>(gl);
     const query = new URLSearchParams(globalThis.location?.search ?? '');
     // GPU timer queries only when asked for (?gputimer=1, the benchmark): reading their
@@ -382,6 +383,12 @@ export class App {
       case 'traced':
         this.lastTraced = m;
         break;
+      case 'picked': {
+        const key = String(m.id);
+        const wait = this.pickWaiters.get(key);
+        if (wait) { this.pickWaiters.delete(key); wait(m); }
+        break;
+      }
       case 'particles':
         this.particlesInfo.set(m.set, m);
         this.pointSets.onInfo(m);
@@ -427,6 +434,7 @@ export class App {
     this.clearTracks();
     this.particlesInfo.clear();
     this.pointSets.setScene(m.particles);
+    this.clearMeasure();
     const url = new URLSearchParams(location.search);
     if (url.get('projection') === 'parallel') this.camera.setKind('parallel');
     this.sentCameraVersion = -1;
@@ -452,6 +460,58 @@ export class App {
   }
 
   // ---- Tracers ----------------------------------------------------------------------
+
+  // ---- Pick and probe ----------------------------------------------------------------
+
+  private pickSeq = 0;
+  private readonly pickWaiters = new Map<string, (m: PickedMsg) => void>();
+  /** Measured points (world), at most two: the measurement line between them. */
+  readonly measure: [number, number, number][] = [];
+  private readonly measureLines: LineBatch;
+
+  /**
+   * What lies at a pixel of the view drawn (x, y in its pixels from the top left, the centre
+   * of pixel i at i + 0.5): the server's reference renderer answers `picked` for exactly the
+   * camera the picture was drawn with. Resolves null when nothing could be sent.
+   */
+  pick(x: number, y: number): Promise<PickedMsg | null> {
+    const view = this.currentView();
+    if (!view || !this.conn?.open) return Promise.resolve(null);
+    const id = `pick${++this.pickSeq}`;
+    const sent = this.conn.send({
+      type: 'pick', id, x, y, modelview: Array.from(view.eyeFromWorld), projection: Array.from(view.clipFromEye), viewport: [view.width, view.height],
+    });
+    if (!sent) return Promise.resolve(null);
+    return new Promise((resolve) => {
+      this.pickWaiters.set(id, resolve);
+      setTimeout(() => { if (this.pickWaiters.delete(id)) resolve(null); }, 10000);
+    });
+  }
+
+  /** Adds a measured point (a third starts over); the distance is measureDistance. */
+  addMeasurePoint(p: [number, number, number]): void {
+    if (this.measure.length >= 2) this.measure.length = 0;
+    this.measure.push(p);
+    this.updateMeasureLines();
+  }
+
+  clearMeasure(): void {
+    this.measure.length = 0;
+    this.updateMeasureLines();
+  }
+
+  get measureDistance(): number | null {
+    const [a, b] = this.measure;
+    return a && b ? Math.hypot(b[0] - a[0], b[1] - a[1], b[2] - a[2]) : null;
+  }
+
+  private updateMeasureLines(): void {
+    this.measureLines.clear();
+    const [a, b] = this.measure;
+    if (a && b) this.measureLines.add(a, b, [1, 0.85, 0.2, 1]);
+    this.measureLines.commit();
+    this.geometryVersion++;
+  }
 
   /** The scene's box (the tracers' seeding without a clip box). */
   gridBox(): { min: [number, number, number]; max: [number, number, number] } | null {
@@ -935,6 +995,12 @@ export class App {
     this.overlays.drawWorld(view, this.openedMsg.bounds, this.overlayOptions());
     const m = this.overlays.clipFromWorld(view);
     this.trackLines.draw(m);
+    // The measurement on top of everything (no depth test, so no depth written either).
+    if (this.measure.length === 2) {
+      gl.disable(gl.DEPTH_TEST);
+      this.measureLines.draw(m);
+      gl.enable(gl.DEPTH_TEST);
+    }
     this.pointSets.draw(view, m);
     this.particles.draw(m);
     if (this.settings.showTrails.value) this.particles.drawTrails(m);

@@ -5,6 +5,7 @@ import { App } from './app';
 import { Controls } from './ui/controls';
 import { attachInput } from './ui/input';
 import { installTestHook } from './test_hook';
+import { Probe } from './ui/probe';
 
 function serverUrl(): string {
   const q = new URLSearchParams(location.search);
@@ -49,10 +50,11 @@ function main(): void {
   }
   controls = new Controls(app, panel, overlay);
   attachInput(app, canvas);
+  const probe = new Probe(app, canvas, canvas.parentElement!);
   // The particles list follows the setting (Controls subscribes).
   const particles = Number(q.get('particles') ?? 0);
   if (particles > 0) app.settings.particleCount.set(particles);
-  installTestHook(app);
+  installTestHook(app, probe);
   app.connect(serverUrl());
   app.start();
 }

@@ -4,6 +4,7 @@
 // read: pixel probes, counters of pictures drawn and bounds sent, the last picture's
 // camera, the errors reported, kept pictures.
 import type { App } from './app';
+import type { Probe } from './ui/probe';
 import type { ObjectParams, StreamSettings, TraceRequest } from './protocol/messages';
 import { texelOfPixel, type ShownFrame } from './render/server_layer';
 import { fromArray, multiply, type Vec3 } from './math/mat4';
@@ -102,7 +103,7 @@ function serverFrameSummary(app: App): { hits: number; opaque: number; minDepth:
   return { hits, opaque, minDepth, meanDepth: hits ? sumDepth / hits : 0, meanColor: sumColor.map((v) => (hits ? v / hits : 0)), width, height };
 }
 
-export function installTestHook(app: App): void {
+export function installTestHook(app: App, probe?: Probe): void {
   const probes = new Probes(app);
   const settings = app.settings;
   /** Pictures read back from the canvas, by name, rows from the top. */
@@ -161,6 +162,14 @@ export function installTestHook(app: App): void {
     setParticles(n: number) { settings.particleCount.set(n); },
     setAnimate(on: boolean) { settings.animateParticles.set(on); },
     setBound(on: boolean) { settings.depthBound.set(on); },
+    /** Pick and probe (issue 20): what the server's reference sees at a view pixel (x, y from the top left, centres at +0.5). */
+    pick(x: number, y: number) { return app.pick(x, y); },
+    /** The probe box at canvas CSS pixel (x, y), as when the pointer rests there; resolves the answer. */
+    probeAt(x: number, y: number) { return probe?.probeAt(x, y) ?? Promise.resolve(null); },
+    probeText() { return document.getElementById('probe-text')?.textContent ?? ''; },
+    measureAt(x: number, y: number) { return probe?.measureAt(x, y) ?? Promise.resolve(); },
+    setMeasuring(on: boolean) { probe?.setMeasuring(on); },
+    get measure() { return { points: app.measure.map((p) => [...p]), distance: app.measureDistance }; },
     /** Point sets (issue 25): the continuous time in steps, playback, colour, size. */
     setParticleTime(t: number) { app.pointSets.setTime(t); },
     playParticles(on: boolean, rate?: number) { app.pointSets.playing = on; if (rate) app.pointSets.rate = rate; },

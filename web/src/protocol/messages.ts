@@ -190,8 +190,15 @@ export interface TraceRequest {
   };
   object?: number; steps?: number; step_cells?: number; time?: number; step_time?: number; keep_every?: number; id?: string | number;
 }
+/** The answer to pick (proto/protocol.md, "Pick"). */
+export interface PickedMsg {
+  type: 'picked'; x: number; y: number; hit: boolean; id?: string | number;
+  object?: number; kind?: DataKind; mode?: string; world?: [number, number, number]; depth?: number; value?: number | null;
+  values?: Record<string, number | null>; label?: number | null; tet?: number; region?: number; vertex?: number;
+  color_data_values?: Record<string, number | null>;
+}
 export type ServerMsg = WelcomeMsg | ProgressMsg | OpenedMsg | FrameMsg | SummaryMsg | ErrorMsg | StreamMsg |
-  ParamsMsg | StatsMsg | PongMsg | PathDoneMsg | PlayingMsg | TracedMsg | ParticlesMsg;
+  ParamsMsg | StatsMsg | PongMsg | PathDoneMsg | PlayingMsg | TracedMsg | ParticlesMsg | PickedMsg;
 
 /** Parameters of set_params the UI changes (scene.schema.json object keys except data). */
 export interface ObjectParams {
