@@ -29,6 +29,7 @@ import { decodeTracks, type Tracks } from './protocol/tracks';
 import type { ParticleStep } from './protocol/particles';
 import { LineBatch } from './gl/lines';
 import { PointSets } from './render/point_sets';
+import { readViewState, writeViewState, type ViewState } from './state/url_state';
 import { mapColor } from './render/colormaps';
 import { BoundCompression, BoundEncoding, encodeDepthBound } from './protocol/depth_bound';
 import { deflateWithStreams } from './protocol/tile';
@@ -455,6 +456,7 @@ export class App {
     this.events.onProgress?.('done', 1);
     this.events.onOpened?.(m);
     this.events.onParams?.(this.confirmed);
+    this.applyUrlViewOnce();
     this.syncStreamForMode();
     if (this.summaryAvailable) this.conn?.send({ type: 'get_summary', object: this.object, preview: 64 });
   }
@@ -511,6 +513,55 @@ export class App {
     if (a && b) this.measureLines.add(a, b, [1, 0.85, 0.2, 1]);
     this.measureLines.commit();
     this.geometryVersion++;
+  }
+
+  // ---- The view in the address (shareable state) -----------------------------------
+
+  private urlViewApplied = false;
+
+  /** The view as a link restores it (state/url_state.ts). */
+  viewState(): ViewState {
+    const c = this.confirmed;
+    return {
+      mode: c.mode, iso: c.iso, colormap: c.colormap, window: c.window ?? undefined,
+      clip: this.legend.clipBox ?? undefined, camera: this.camera?.state,
+    };
+  }
+
+  /** The page's address with the scene and the view in it (the other parameters kept). */
+  shareLink(): string {
+    const q = new URLSearchParams(location.search);
+    if (this.sceneName) q.set('scene', this.sceneName);
+    writeViewState(q, this.viewState());
+    return `${location.origin}${location.pathname}?${q.toString()}`;
+  }
+
+  /**
+   * The first scene opened takes the view the address gives (mode, iso, colour map, window,
+   * clip box, camera) when it is the address's scene; what does not parse is reported.
+   */
+  private applyUrlViewOnce(): void {
+    if (this.urlViewApplied) return;
+    this.urlViewApplied = true;
+    const q = new URLSearchParams(location.search);
+    const wanted = q.get('scene');
+    if (wanted && wanted !== this.sceneName) return;
+    const { state, problems } = readViewState(q);
+    for (const p of problems) this.reportError(`address: ${p}`);
+    const params: ObjectParams = {};
+    if (state.mode) params.mode = state.mode as ObjectParams['mode'];
+    if (state.iso !== undefined) params.iso = state.iso;
+    if (state.colormap) params.colormap = state.colormap;
+    if (state.window) params.window = state.window;
+    if (state.clip) params.clip_box = state.clip;
+    if (Object.keys(params).length > 0) this.setParams(params).catch((e) => this.reportError(`address: ${(e as Error).message}`));
+    if (state.camera && this.camera) {
+      try {
+        this.camera.setState(state.camera);
+      } catch (e) {
+        this.reportError(`address: ${(e as Error).message}`);
+      }
+    }
   }
 
   /** The scene's box (the tracers' seeding without a clip box). */

@@ -6,6 +6,7 @@ import { Controls } from './ui/controls';
 import { attachInput } from './ui/input';
 import { installTestHook } from './test_hook';
 import { Probe } from './ui/probe';
+import { KeyHelp } from './ui/help';
 
 function serverUrl(): string {
   const q = new URLSearchParams(location.search);
@@ -51,10 +52,12 @@ function main(): void {
   controls = new Controls(app, panel, overlay);
   attachInput(app, canvas);
   const probe = new Probe(app, canvas, canvas.parentElement!);
+  const keyHelp = new KeyHelp(canvas, canvas.parentElement!);
+  controls.keyHelp = keyHelp;
   // The particles list follows the setting (Controls subscribes).
   const particles = Number(q.get('particles') ?? 0);
   if (particles > 0) app.settings.particleCount.set(particles);
-  installTestHook(app, probe);
+  installTestHook(app, probe, keyHelp);
   app.connect(serverUrl());
   app.start();
 }

@@ -5,6 +5,7 @@
 // camera, the errors reported, kept pictures.
 import type { App } from './app';
 import type { Probe } from './ui/probe';
+import type { KeyHelp } from './ui/help';
 import type { ObjectParams, StreamSettings, TraceRequest } from './protocol/messages';
 import { texelOfPixel, type ShownFrame } from './render/server_layer';
 import { fromArray, multiply, type Vec3 } from './math/mat4';
@@ -103,7 +104,7 @@ function serverFrameSummary(app: App): { hits: number; opaque: number; minDepth:
   return { hits, opaque, minDepth, meanDepth: hits ? sumDepth / hits : 0, meanColor: sumColor.map((v) => (hits ? v / hits : 0)), width, height };
 }
 
-export function installTestHook(app: App, probe?: Probe): void {
+export function installTestHook(app: App, probe?: Probe, keyHelp?: KeyHelp): void {
   const probes = new Probes(app);
   const settings = app.settings;
   /** Pictures read back from the canvas, by name, rows from the top. */
@@ -162,6 +163,10 @@ export function installTestHook(app: App, probe?: Probe): void {
     setParticles(n: number) { settings.particleCount.set(n); },
     setAnimate(on: boolean) { settings.animateParticles.set(on); },
     setBound(on: boolean) { settings.depthBound.set(on); },
+    /** Shareable state (issue 20): the link to this view, the view it holds, whether the key list shows. */
+    shareLink() { return app.shareLink(); },
+    viewState() { return app.viewState(); },
+    get keysShown() { return keyHelp?.shown ?? false; },
     /** Pick and probe (issue 20): what the server's reference sees at a view pixel (x, y from the top left, centres at +0.5). */
     pick(x: number, y: number) { return app.pick(x, y); },
     /** The probe box at canvas CSS pixel (x, y), as when the pointer rests there; resolves the answer. */

@@ -17,6 +17,10 @@ export interface Bounds {
 /** Closest pitch to the turntable axis; keeps the view from flipping over the pole. */
 const kMinPoleAngle = (3 * Math.PI) / 180;
 
+export interface OrbitState {
+  target: Vec3; dir: Vec3; distance: number; up: Vec3; fovY: number; kind: ProjectionKind;
+}
+
 export class OrbitCamera {
   target: Vec3 = [0, 0, 0];
   distance = 3;
@@ -86,6 +90,24 @@ export class OrbitCamera {
 
   get eye(): Vec3 {
     return add(this.target, scale(this.offsetDir, this.distance));
+  }
+
+  /** What a link restores (state/url_state.ts): target, the direction to the eye, distance, up, field of view, kind. */
+  get state(): OrbitState {
+    return { target: [...this.target], dir: [...this.offsetDir], distance: this.distance, up: [...this.worldUp], fovY: this.fovY, kind: this.kind };
+  }
+
+  setState(s: OrbitState): void {
+    const n = length(s.dir);
+    if (!(n > 0) || !(s.distance > 0) || !(s.fovY > 0 && s.fovY < Math.PI) || !(length(s.up) > 0)) throw new Error('camera state: a zero direction or up, or a distance or field of view out of range');
+    this.unpin();
+    this.target = [...s.target];
+    this.offsetDir = scale(s.dir, 1 / n);
+    this.distance = s.distance;
+    this.worldUp = normalize(s.up);
+    this.fovY = s.fovY;
+    this.kind = s.kind;
+    this.version++;
   }
 
   /** Turntable rotation: yaw about worldUp, then pitch about the camera's right axis (radians). */

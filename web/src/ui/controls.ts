@@ -79,6 +79,8 @@ export class Controls {
   // in the clip box when it is on (else the grid's box), steps; trace / clear.
   private readonly tracerSection: HTMLElement;
   private readonly particlesPanel: ParticlesPanel;
+  /** The key list (`?`), set by main.ts. */
+  keyHelp: { toggle(): void } | null = null;
   private readonly tracerVector = select('tracer-vector', []);
   private readonly tracerCount = el('input', { id: 'tracer-count', type: 'number', min: '1', max: '1000000', step: '1', value: '1000' });
   private readonly tracerSteps = el('input', { id: 'tracer-steps', type: 'number', min: '1', max: '100000', step: '1', value: '200' });
@@ -192,7 +194,9 @@ export class Controls {
       el('section', {}, el('h2', {}, 'Scene'),
         labelled('scene', this.scene),
         labelled('projection', this.projection),
-        el('div', { class: 'field' }, el('button', { id: 'reset-view', type: 'button' }, 'reset view (R)'))),
+        el('div', { class: 'field' }, el('button', { id: 'reset-view', type: 'button' }, 'reset view (R)'),
+          el('button', { id: 'share-link', type: 'button', title: 'put the scene, mode, colours, clip box and camera in the address and copy it' }, 'link to this view'),
+          el('button', { id: 'show-keys', type: 'button' }, 'keys (?)'))),
       el('section', {}, el('h2', {}, 'Rendering'),
         labelled('mode', this.mode),
         labelled('iso value', this.iso, this.isoValue),
@@ -242,6 +246,13 @@ export class Controls {
     this.scene.addEventListener('change', () => app.openScene(this.scene.value));
     this.projection.addEventListener('change', () => app.setProjection(this.projection.value as 'perspective' | 'parallel'));
     document.getElementById('reset-view')!.addEventListener('click', () => app.resetView());
+    document.getElementById('share-link')!.addEventListener('click', () => {
+      const url = app.shareLink();
+      history.replaceState(null, '', url);
+      navigator.clipboard?.writeText(url).then(() => this.setStatus('link to this view copied (and in the address bar)'),
+        () => this.setStatus('link to this view: in the address bar'));
+    });
+    document.getElementById('show-keys')!.addEventListener('click', () => this.keyHelp?.toggle());
     this.mode.addEventListener('change', () => this.request({ mode: this.mode.value as RenderMode }));
     this.iso.addEventListener('input', () => {
       this.isoValue.textContent = formatNumber(Number(this.iso.value));

@@ -1,0 +1,92 @@
+// End-to-end, shareable state (issue 20): the view in the address (mode, colour map, window,
+// clip box, camera) opens the same picture in a new page; a bad address is reported, not
+// fatal; `?` shows the key list.
+import { after, before, describe, it } from 'node:test';
+import assert from 'node:assert/strict';
+import { execFileSync } from 'node:child_process';
+import { mkdtempSync, rmSync, writeFileSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { missingPrerequisite, openClient, repoRoot, startBrowser, startServer } from './lib.mjs';
+
+const missing = missingPrerequisite();
+if (missing && process.env.RAYSTREAM_E2E_REQUIRED === '1') throw new Error(`browser tests cannot run: ${missing}`);
+
+describe('the view in the address', { skip: missing ?? false }, () => {
+  let server, browser, page, scenes;
+
+  before(async () => {
+    scenes = mkdtempSync(join(tmpdir(), 'raystream-e2e-share-'));
+    execFileSync('/usr/bin/python3', [join(repoRoot, 'tests', 'data', 'make_vector_field.py'), join(scenes, 'rotation.vtk'), '--n', '17']);
+    writeFileSync(join(scenes, 'plane.json'), JSON.stringify({
+      objects: [{ data: 'rotation.vtk', field: 'velocity[0]', mode: 'iso', iso: 0.05 }],
+      camera: { view_direction: [0.35, 1, -0.45], up: [0, 0, 1], fov_y_deg: 45, distance: 1.6 },
+    }));
+    server = await startServer({ scenes_dir: scenes });
+    browser = await startBrowser();
+    page = browser.page;
+    await openClient(page, server.url, 'size=256x256&scene=plane');
+  });
+
+  after(async () => {
+    await browser?.close();
+    await server?.stop();
+    if (scenes) rmSync(scenes, { recursive: true, force: true });
+  });
+
+  const view = (p) => p.evaluate(() => {
+    const v = window.raystream.app.currentView();
+    return { mv: Array.from(v.eyeFromWorld), pr: Array.from(v.clipFromEye) };
+  });
+
+  it('a link opens the same mode, colours, clip box and camera', async () => {
+    await page.evaluate(() => window.raystream.orbit(0.5, 0.2));
+    await page.evaluate(() => window.raystream.setParams({
+      mode: 'mip', colormap: 'coolwarm', window: [-0.5, 0.75], clip_box: { min: [-0.8, -1, -1], max: [0.6, 1, 0.9] },
+    }));
+    const link = await page.evaluate(() => window.raystream.shareLink());
+    assert.match(link, /[?&]scene=plane/);
+    assert.match(link, /[?&]mode=mip/);
+    assert.match(link, /[?&]cam=/);
+    const want = await view(page);
+    const second = await browser.context.newPage();
+    await second.setViewportSize({ width: 900, height: 620 });
+    await second.goto(link);
+    await second.waitForFunction(() => window.raystream?.state.opened && window.raystream.state.params.mode === 'mip' &&
+      window.raystream.lastFrame?.quality === 'full', null, { timeout: 60000 });
+    const st = await second.evaluate(() => window.raystream.state);
+    assert.equal(st.params.colormap, 'coolwarm');
+    assert.deepEqual(st.params.window, [-0.5, 0.75]);
+    assert.deepEqual(st.params.clip_box, { min: [-0.8, -1, -1], max: [0.6, 1, 0.9] });
+    const got = await view(second);
+    for (let i = 0; i < 16; ++i) {
+      assert.ok(Math.abs(got.mv[i] - want.mv[i]) < 1e-6, `modelview[${i}]: ${got.mv[i]} vs ${want.mv[i]}`);
+      assert.ok(Math.abs(got.pr[i] - want.pr[i]) < 1e-6, `projection[${i}]: ${got.pr[i]} vs ${want.pr[i]}`);
+    }
+    assert.deepEqual(st.errors, []);
+    await second.close();
+  });
+
+  it('an address that does not parse is reported and the scene opens as it is', async () => {
+    const bad = await browser.context.newPage();
+    await bad.goto(`${server.url}/?size=256x256&scene=plane&mode=wobble&cam=1,2,3&window=5,1`);
+    await bad.waitForFunction(() => window.raystream?.state.opened && window.raystream.lastFrame?.quality === 'full', null, { timeout: 60000 });
+    const st = await bad.evaluate(() => window.raystream.state);
+    assert.equal(st.params.mode, 'iso');
+    assert.ok(st.errors.some((e) => e.includes('address: mode "wobble"')), JSON.stringify(st.errors));
+    assert.ok(st.errors.some((e) => e.includes('address: cam is not')));
+    assert.ok(st.errors.some((e) => e.includes('address: window "5,1"')));
+    await bad.close();
+  });
+
+  it('? shows the key list and Escape closes it', async () => {
+    await page.locator('#view').focus();
+    await page.keyboard.press('?');
+    assert.equal(await page.evaluate(() => window.raystream.keysShown), true);
+    assert.match(await page.textContent('#key-help'), /measure: click two points/);
+    await page.keyboard.press('Escape');
+    assert.equal(await page.evaluate(() => window.raystream.keysShown), false);
+    await page.locator('#show-keys').click();
+    assert.equal(await page.evaluate(() => window.raystream.keysShown), true);
+  });
+});

@@ -1,0 +1,80 @@
+// The view in the page's address (issue 20, shareable state): the scene, mode, iso value,
+// colour map and window, clip box, and the camera (target, direction, distance, up, field of
+// view, projection) as query parameters, so a link opens the same picture. Values that do not
+// parse are ignored and reported (the page opens with the scene's own).
+import type { OrbitState } from '../math/orbit_camera';
+import { kColormaps, kRenderModes, type Colormap } from '../protocol/messages';
+
+export interface ViewState {
+  mode?: string;
+  iso?: number;
+  colormap?: Colormap;
+  window?: [number, number];
+  clip?: { min: [number, number, number]; max: [number, number, number] };
+  camera?: OrbitState;
+}
+
+/** The query keys this module owns (the rest of the address is kept as it is). */
+export const kViewKeys = ['mode', 'iso', 'colormap', 'window', 'clip', 'cam'] as const;
+
+const fmt = (v: number) => Number(v.toPrecision(9)).toString();
+
+function numbers(text: string | null, n: number): number[] | null {
+  if (text === null) return null;
+  const v = text.split(',').map(Number);
+  return v.length === n && v.every(Number.isFinite) ? v : null;
+}
+
+/** Writes the state into the parameters (removing the keys it does not set). */
+export function writeViewState(q: URLSearchParams, s: ViewState): void {
+  for (const k of kViewKeys) q.delete(k);
+  if (s.mode) q.set('mode', s.mode);
+  if (s.iso !== undefined) q.set('iso', fmt(s.iso));
+  if (s.colormap) q.set('colormap', s.colormap);
+  if (s.window) q.set('window', s.window.map(fmt).join(','));
+  if (s.clip) q.set('clip', [...s.clip.min, ...s.clip.max].map(fmt).join(','));
+  if (s.camera) {
+    const c = s.camera;
+    q.set('cam', [...c.target, ...c.dir, c.distance, ...c.up, c.fovY * 180 / Math.PI].map(fmt).join(',') + (c.kind === 'parallel' ? ',parallel' : ''));
+  }
+}
+
+/** Reads the state; `problems` lists what was given but could not be used. */
+export function readViewState(q: URLSearchParams): { state: ViewState; problems: string[] } {
+  const state: ViewState = {};
+  const problems: string[] = [];
+  const mode = q.get('mode');
+  if (mode !== null) {
+    if ((kRenderModes as readonly string[]).includes(mode)) state.mode = mode;
+    else problems.push(`mode "${mode}" is not one of ${kRenderModes.join(', ')}`);
+  }
+  const iso = numbers(q.get('iso'), 1);
+  if (iso) state.iso = iso[0];
+  else if (q.has('iso')) problems.push(`iso "${q.get('iso')}" is not a number`);
+  const cm = q.get('colormap');
+  if (cm !== null) {
+    if ((kColormaps as readonly string[]).includes(cm)) state.colormap = cm as Colormap;
+    else problems.push(`colormap "${cm}" is not one of ${kColormaps.join(', ')}`);
+  }
+  const w = numbers(q.get('window'), 2);
+  if (w && w[0] < w[1]) state.window = [w[0], w[1]];
+  else if (q.has('window')) problems.push(`window "${q.get('window')}" is not lo,hi with lo < hi`);
+  const c = numbers(q.get('clip'), 6);
+  if (c && c[0] <= c[3] && c[1] <= c[4] && c[2] <= c[5]) state.clip = { min: [c[0], c[1], c[2]], max: [c[3], c[4], c[5]] };
+  else if (q.has('clip')) problems.push(`clip "${q.get('clip')}" is not x0,y0,z0,x1,y1,z1 with each min <= max`);
+  const cam = q.get('cam');
+  if (cam !== null) {
+    const parts = cam.split(',');
+    const parallel = parts[parts.length - 1] === 'parallel';
+    const v = (parallel ? parts.slice(0, -1) : parts).map(Number);
+    if (v.length === 11 && v.every(Number.isFinite) && v[6] > 0 && v[10] > 0 && v[10] < 180 && Math.hypot(v[3], v[4], v[5]) > 0 && Math.hypot(v[7], v[8], v[9]) > 0) {
+      state.camera = {
+        target: [v[0], v[1], v[2]], dir: [v[3], v[4], v[5]], distance: v[6], up: [v[7], v[8], v[9]],
+        fovY: (v[10] * Math.PI) / 180, kind: parallel ? 'parallel' : 'perspective',
+      };
+    } else {
+      problems.push('cam is not target x,y,z, direction x,y,z, distance, up x,y,z, fov_deg[,parallel]');
+    }
+  }
+  return { state, problems };
+}
