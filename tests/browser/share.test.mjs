@@ -18,6 +18,10 @@ describe('the view in the address', { skip: missing ?? false }, () => {
   before(async () => {
     scenes = mkdtempSync(join(tmpdir(), 'raystream-e2e-share-'));
     execFileSync('/usr/bin/python3', [join(repoRoot, 'tests', 'data', 'make_vector_field.py'), join(scenes, 'rotation.vtk'), '--n', '17']);
+    writeFileSync(join(scenes, 'two.json'), JSON.stringify({
+      objects: [{ data: 'rotation.vtk', field: 'velocity[0]', mode: 'iso', iso: 0.05 }, { data: 'gen:sphere:24', mode: 'iso', iso: 0.3 }],
+      camera: { view_direction: [0.35, 1, -0.45], up: [0, 0, 1], fov_y_deg: 45, distance: 1.6 },
+    }));
     writeFileSync(join(scenes, 'plane.json'), JSON.stringify({
       objects: [{ data: 'rotation.vtk', field: 'velocity[0]', mode: 'iso', iso: 0.05 }],
       camera: { view_direction: [0.35, 1, -0.45], up: [0, 0, 1], fov_y_deg: 45, distance: 1.6 },
@@ -77,6 +81,24 @@ describe('the view in the address', { skip: missing ?? false }, () => {
     assert.ok(st.errors.some((e) => e.includes('address: cam is not')));
     assert.ok(st.errors.some((e) => e.includes('address: window "5,1"')));
     await bad.close();
+  });
+
+  it('edits each object of a multi-object scene', async () => {
+    const multi = await browser.context.newPage();
+    await multi.goto(`${server.url}/?size=256x256&scene=two`);
+    await multi.waitForFunction(() => window.raystream?.state.opened && window.raystream.lastFrame?.quality === 'full', null, { timeout: 60000 });
+    assert.equal(await multi.locator('#object-select-row').isVisible(), true);
+    await multi.locator('#object-select').selectOption('1');
+    await multi.waitForFunction(() => window.raystream.state.params.iso === 0.3, null, { timeout: 10000 });
+    await multi.locator('#mode').selectOption('mip');
+    await multi.waitForFunction(() => window.raystream.state.params.mode === 'mip', null, { timeout: 20000 });
+    await multi.locator('#object-select').selectOption('0');
+    await multi.waitForFunction(() => window.raystream.state.params.iso === 0.05, null, { timeout: 10000 });
+    assert.equal((await multi.evaluate(() => window.raystream.state.params)).mode, 'iso');  // object 0 unchanged
+    await multi.locator('#object-select').selectOption('1');
+    await multi.waitForFunction(() => window.raystream.state.params.mode === 'mip', null, { timeout: 10000 });  // kept
+    assert.deepEqual(await multi.evaluate(() => window.raystream.state.errors), []);
+    await multi.close();
   });
 
   it('? shows the key list and Escape closes it', async () => {

@@ -436,6 +436,7 @@ export class App {
     this.particlesInfo.clear();
     this.pointSets.setScene(m.particles);
     this.clearMeasure();
+    this.edited.clear();
     const url = new URLSearchParams(location.search);
     if (url.get('projection') === 'parallel') this.camera.setKind('parallel');
     this.sentCameraVersion = -1;
@@ -443,15 +444,8 @@ export class App {
     this.boundActive = false;
     this.dropBounds();
     this.paramsQueue.sceneChanged();
-    const o = m.objects[this.object] ?? m.objects[0];
     this.object = m.objects[this.object] ? this.object : 0;
-    this.confirmed = { mode: o.mode, iso: o.iso };
-    if (o.labels) this.confirmed.labels = o.labels;
-    // The scene's colour map and window, as the server holds them (the colour bar shows them).
-    if (o.colormap && (kColormaps as readonly string[]).includes(o.colormap)) this.confirmed.colormap = o.colormap as Colormap;
-    if (o.window) this.confirmed.window = [o.window[0], o.window[1]];
-    if (this.confirmed.colormap) this.legend.colormap = this.confirmed.colormap;
-    this.legend.window = o.window ? [o.window[0], o.window[1]] : o.range ? [o.range[0], o.range[1]] : [0, 1];
+    this.adoptObject(m.objects[this.object]);
     this.legend.clipBox = null;
     this.events.onProgress?.('done', 1);
     this.events.onOpened?.(m);
@@ -514,6 +508,40 @@ export class App {
     this.measureLines.commit();
     this.geometryVersion++;
   }
+
+  /** The panel and the colour bar follow object o of `opened` (its mode, iso, colours). */
+  private adoptObject(o: OpenedMsg['objects'][number]): void {
+    this.confirmed = { mode: o.mode, iso: o.iso };
+    if (o.labels) this.confirmed.labels = o.labels;
+    // The scene's colour map and window, as the server holds them (the colour bar shows them).
+    if (o.colormap && (kColormaps as readonly string[]).includes(o.colormap)) this.confirmed.colormap = o.colormap as Colormap;
+    if (o.window) this.confirmed.window = [o.window[0], o.window[1]];
+    if (this.confirmed.colormap) this.legend.colormap = this.confirmed.colormap;
+    this.legend.window = o.window ? [o.window[0], o.window[1]] : o.range ? [o.range[0], o.range[1]] : [0, 1];
+  }
+
+  /**
+   * Edits object i of a multi-object scene (issue 20): the panel's controls, set_params and
+   * the summary are then about it. Its parameters as the server last confirmed them are those
+   * of `opened` updated by what this page changed since.
+   */
+  selectObject(i: number): void {
+    const m = this.openedMsg;
+    if (!m || !m.objects[i] || i === this.object) return;
+    this.edited.set(this.object, { ...this.confirmed });
+    this.object = i;
+    this.adoptObject(m.objects[i]);
+    const kept = this.edited.get(i);
+    if (kept) this.confirmed = { ...kept };
+    this.summaryMsg = null;
+    this.events.onOpened?.(m);
+    this.events.onParams?.(this.confirmed);
+    this.syncStreamForMode();
+    if (this.summaryAvailable) this.conn?.send({ type: 'get_summary', object: this.object, preview: 64 });
+  }
+
+  /** Per object: what the server confirmed for it while another was selected. */
+  private readonly edited = new Map<number, ObjectParams>();
 
   // ---- The view in the address (shareable state) -----------------------------------
 

@@ -79,6 +79,7 @@ export class Controls {
   // in the clip box when it is on (else the grid's box), steps; trace / clear.
   private readonly tracerSection: HTMLElement;
   private readonly particlesPanel: ParticlesPanel;
+  private readonly objectSelect = select('object-select', []);
   /** The key list (`?`), set by main.ts. */
   keyHelp: { toggle(): void } | null = null;
   private readonly tracerVector = select('tracer-vector', []);
@@ -198,6 +199,7 @@ export class Controls {
           el('button', { id: 'share-link', type: 'button', title: 'put the scene, mode, colours, clip box and camera in the address and copy it' }, 'link to this view'),
           el('button', { id: 'show-keys', type: 'button' }, 'keys (?)'))),
       el('section', {}, el('h2', {}, 'Rendering'),
+        labelled('object (of the scene)', this.objectSelect),
         labelled('mode', this.mode),
         labelled('iso value', this.iso, this.isoValue),
         labelled('MIP levels (0 = exact)', this.mipLevels),
@@ -253,6 +255,7 @@ export class Controls {
         () => this.setStatus('link to this view: in the address bar'));
     });
     document.getElementById('show-keys')!.addEventListener('click', () => this.keyHelp?.toggle());
+    this.objectSelect.addEventListener('change', () => app.selectObject(Number(this.objectSelect.value)));
     this.mode.addEventListener('change', () => this.request({ mode: this.mode.value as RenderMode }));
     this.iso.addEventListener('input', () => {
       this.isoValue.textContent = formatNumber(Number(this.iso.value));
@@ -449,6 +452,9 @@ export class Controls {
 
   onOpened(o: OpenedMsg, sceneName?: string): void {
     this.particlesPanel.onOpened(o);
+    this.objectSelect.replaceChildren(...o.objects.map((x, i) => el('option', { value: String(i) }, `${i}: ${x.data.split('/').pop()} (${x.kind})`)));
+    this.objectSelect.value = String(this.app.objectIndex);
+    this.objectSelect.parentElement!.hidden = o.objects.length < 2;
     if (sceneName) this.scene.value = sceneName;
     if (o.screen_interpolation !== undefined) this.setScreenInterpolation(o.screen_interpolation);
     const obj = o.objects[this.app.objectIndex];
