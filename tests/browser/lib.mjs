@@ -2,7 +2,7 @@
 // free port serving web/dist, and headless Debian Chromium (SwiftShader WebGL2) driven by
 // playwright-core. Nothing is downloaded: the browser is /usr/bin/chromium (or
 // RAYSTREAM_CHROMIUM).
-import { spawn } from 'node:child_process';
+import { execFileSync, spawn } from 'node:child_process';
 import { copyFileSync, existsSync, mkdtempSync, mkdirSync, readdirSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { dirname, isAbsolute, join, resolve } from 'node:path';
@@ -158,4 +158,20 @@ export async function setSlider(page, selector, value) {
     el.dispatchEvent(new Event('input', { bubbles: true }));
     el.dispatchEvent(new Event('change', { bubbles: true }));
   }, value);
+}
+
+/**
+ * The browser tests' exact surface: the rotation field of tests/data/make_vector_field.py in
+ * DIR/rotation.vtk, and DIR/NAME.json showing its velocity[0] = -y at iso 0.05 (the plane
+ * y = -0.05) seen from the +y side; `more` adds scene keys (objects replace the plane's list).
+ */
+export function writeRotationPlaneScene(dir, name, more = {}) {
+  if (!existsSync(join(dir, 'rotation.vtk'))) {
+    execFileSync('/usr/bin/python3', [join(repoRoot, 'tests', 'data', 'make_vector_field.py'), join(dir, 'rotation.vtk'), '--n', '17']);
+  }
+  writeFileSync(join(dir, `${name}.json`), JSON.stringify({
+    objects: [{ data: 'rotation.vtk', field: 'velocity[0]', mode: 'iso', iso: 0.05 }],
+    camera: { view_direction: [0.35, 1, -0.45], up: [0, 0, 1], fov_y_deg: 45, distance: 1.6 },
+    ...more,
+  }));
 }

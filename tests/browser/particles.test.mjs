@@ -5,11 +5,10 @@
 // on the +y side, so particles at y = 0.4 are in front of it, those at y = -0.5 behind.
 import { after, before, describe, it } from 'node:test';
 import assert from 'node:assert/strict';
-import { execFileSync } from 'node:child_process';
 import { mkdtempSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
-import { artifactsDir, missingPrerequisite, openClient, repoRoot, startBrowser, startServer } from './lib.mjs';
+import { artifactsDir, missingPrerequisite, openClient, startBrowser, startServer, writeRotationPlaneScene } from './lib.mjs';
 
 const missing = missingPrerequisite();
 if (missing && process.env.RAYSTREAM_E2E_REQUIRED === '1') throw new Error(`browser tests cannot run: ${missing}`);
@@ -38,13 +37,10 @@ describe('particles in the page', { skip: missing ?? false }, () => {
     shots = artifactsDir();
     console.log(`# screenshots in ${shots}`);
     scenes = mkdtempSync(join(tmpdir(), 'raystream-e2e-particles-'));
-    execFileSync('/usr/bin/python3', [join(repoRoot, 'tests', 'data', 'make_vector_field.py'), join(scenes, 'rotation.vtk'), '--n', '17']);
     writeFileSync(join(scenes, 'dots.csv'), particlesCsv());
-    writeFileSync(join(scenes, 'dots.json'), JSON.stringify({
-      objects: [{ data: 'rotation.vtk', field: 'velocity[0]', mode: 'iso', iso: 0.05 }],
+    writeRotationPlaneScene(scenes, 'dots', {
       particles: [{ data: 'dots.csv', color_by: 'temp', colormap: 'viridis', window: [0, 100], radius: 0.045 }],
-      camera: { view_direction: [0.35, 1, -0.45], up: [0, 0, 1], fov_y_deg: 45, distance: 1.6 },
-    }));
+    });
     server = await startServer({ scenes_dir: scenes });
     browser = await startBrowser();
     page = browser.page;

@@ -3,11 +3,10 @@
 // fatal; `?` shows the key list.
 import { after, before, describe, it } from 'node:test';
 import assert from 'node:assert/strict';
-import { execFileSync } from 'node:child_process';
-import { mkdtempSync, rmSync, writeFileSync } from 'node:fs';
+import { mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
-import { missingPrerequisite, openClient, repoRoot, startBrowser, startServer } from './lib.mjs';
+import { missingPrerequisite, openClient, startBrowser, startServer, writeRotationPlaneScene } from './lib.mjs';
 
 const missing = missingPrerequisite();
 if (missing && process.env.RAYSTREAM_E2E_REQUIRED === '1') throw new Error(`browser tests cannot run: ${missing}`);
@@ -17,15 +16,10 @@ describe('the view in the address', { skip: missing ?? false }, () => {
 
   before(async () => {
     scenes = mkdtempSync(join(tmpdir(), 'raystream-e2e-share-'));
-    execFileSync('/usr/bin/python3', [join(repoRoot, 'tests', 'data', 'make_vector_field.py'), join(scenes, 'rotation.vtk'), '--n', '17']);
-    writeFileSync(join(scenes, 'two.json'), JSON.stringify({
+    writeRotationPlaneScene(scenes, 'two', {
       objects: [{ data: 'rotation.vtk', field: 'velocity[0]', mode: 'iso', iso: 0.05 }, { data: 'gen:sphere:24', mode: 'iso', iso: 0.3 }],
-      camera: { view_direction: [0.35, 1, -0.45], up: [0, 0, 1], fov_y_deg: 45, distance: 1.6 },
-    }));
-    writeFileSync(join(scenes, 'plane.json'), JSON.stringify({
-      objects: [{ data: 'rotation.vtk', field: 'velocity[0]', mode: 'iso', iso: 0.05 }],
-      camera: { view_direction: [0.35, 1, -0.45], up: [0, 0, 1], fov_y_deg: 45, distance: 1.6 },
-    }));
+    });
+    writeRotationPlaneScene(scenes, 'plane');
     server = await startServer({ scenes_dir: scenes });
     browser = await startBrowser();
     page = browser.page;

@@ -465,17 +465,26 @@ std::unique_ptr<ReferenceObject> makeReferenceObject(const DataSet& data, const 
   return makeReferenceTets(data.mesh, desc, lights);
 }
 
-Frame renderReference(const std::vector<const ReferenceObject*>& objects, const Camera& camera,
-                      const float* farBound) {
-  const auto start = std::chrono::steady_clock::now();
-  Frame frame;
-  frame.resize(camera.width(), camera.height());
+namespace {
+
+RefView refViewOf(const Camera& camera) {
   RefView view;
   view.viewDir = camera.viewDirection();
   view.perspective = camera.projection() == Projection::kPerspective;
   const Camera::RayBasis basis = camera.rayBasis();
   view.pixelDir = glm::length(basis.dDirDx);
   view.pixelOrigin = glm::length(basis.dOriginDx);
+  return view;
+}
+
+}  // namespace
+
+Frame renderReference(const std::vector<const ReferenceObject*>& objects, const Camera& camera,
+                      const float* farBound) {
+  const auto start = std::chrono::steady_clock::now();
+  Frame frame;
+  frame.resize(camera.width(), camera.height());
+  const RefView view = refViewOf(camera);
   tbb::parallel_for(0, camera.height(), [&](int y) {
     std::vector<RefFragment> frags;
     for (int x = 0; x < camera.width(); ++x) {
@@ -511,12 +520,7 @@ Frame renderReference(const std::vector<const ReferenceObject*>& objects, const 
 }
 
 RefPick pickReference(const std::vector<const ReferenceObject*>& objects, const Camera& camera, double x, double y) {
-  RefView view;
-  view.viewDir = camera.viewDirection();
-  view.perspective = camera.projection() == Projection::kPerspective;
-  const Camera::RayBasis basis = camera.rayBasis();
-  view.pixelDir = glm::length(basis.dDirDx);
-  view.pixelOrigin = glm::length(basis.dOriginDx);
+  const RefView view = refViewOf(camera);
   const Ray3d ray = camera.ray(x, y);
   RefPick best;
   double opaqueT = camera.zFar();
