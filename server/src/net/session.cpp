@@ -477,7 +477,10 @@ void Session::work() {
     lastRender_ = Clock::now();
   }
   if (resend) history_.clear(resendEmpty);
-  if (playStep >= 0) scene_->desc.objects[size_t(playObject)].timeStep = playStep;
+  if (playStep >= 0 && scene_->desc.objects[size_t(playObject)].timeStep != playStep) {
+    scene_->desc.objects[size_t(playObject)].timeStep = playStep;
+    ++descVersion_;
+  }
   try {
     if (pathCamera) {
       const Camera camera = resolveCamera(*pathCamera, scene_->bounds, pathW, pathH);
@@ -813,6 +816,7 @@ void Session::openScene(SceneDesc desc, std::optional<std::array<int, 2>> viewpo
     stepObject_ = -1;
     scene_ = std::move(built);
     pickLocators_.clear();
+    ++descVersion_;
     rebuildRenderers();
     history_.clear();
     const int w = viewport ? (*viewport)[0] : scene_->desc.width;
@@ -839,6 +843,7 @@ void Session::openScene(SceneDesc desc, std::optional<std::array<int, 2>> viewpo
 
 void Session::applyParams(const std::vector<json>& updates) {
   if (!scene_) return;
+  ++descVersion_;
   SceneDesc backup = scene_->desc;
   try {
     bool stop = false;  // a new time step for the played object ends the playback

@@ -176,8 +176,12 @@ class Session {
   std::vector<SummaryRequest> pendingSummaries_;
   // Questions about the loaded scene answered by the worker, in arrival order.
   std::vector<std::variant<TraceRequest, ParticlesRequest, PickRequest>> pendingTraces_;
-  // Picks: the tet locators of the scene's meshes, built at the first pick that needs one.
+  // Picks: the tet locators of the scene's meshes, built at the first pick that needs one, and
+  // the reference objects of the scene's description as of descVersion_ (bumped whenever the
+  // description changes: a scene, set_params, a played step), rebuilt when it moved on.
   std::map<const TetMesh*, std::shared_ptr<const TetLocator>> pickLocators_;
+  std::vector<std::unique_ptr<ReferenceObject>> pickRefs_;
+  uint64_t descVersion_ = 0, pickRefsVersion_ = ~uint64_t(0);
   std::shared_ptr<const DepthBound> bound_;  // the client's latest depth bound, if any
   std::optional<CameraRequest> camera_;
   Clock::time_point previousCameraAt_{};

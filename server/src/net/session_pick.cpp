@@ -82,14 +82,18 @@ void Session::sendPick(const PickRequest& r) {
                 "x, y: (" + std::to_string(r.x) + ", " + std::to_string(r.y) + ") lies outside the viewport " +
                     std::to_string(cam->width()) + " x " + std::to_string(cam->height()),
                 r.x > cam->width() ? "x" : "y");
-  std::vector<std::unique_ptr<ReferenceObject>> refs;
-  try {
-    refs = makeReferenceObjects(*scene_);
-  } catch (const Error& e) {
-    return fail("invalid_params", ctx_.access.hidePaths(e.what()), "type");
+  if (pickRefsVersion_ != descVersion_) {
+    // Built once per description (a surface's reference builds its BVH), not per pick.
+    pickRefs_.clear();
+    try {
+      pickRefs_ = makeReferenceObjects(*scene_);
+    } catch (const Error& e) {
+      return fail("invalid_params", ctx_.access.hidePaths(e.what()), "type");
+    }
+    pickRefsVersion_ = descVersion_;
   }
   std::vector<const ReferenceObject*> objects;
-  for (const auto& o : refs) objects.push_back(o.get());
+  for (const auto& o : pickRefs_) objects.push_back(o.get());
   // Camera::ray takes the pixel's corner coordinates (its centre at +0.5).
   const RefPick hit = pickReference(objects, *cam, r.x - 0.5, r.y - 0.5);
   json reply = {{"type", "picked"}, {"x", r.x}, {"y", r.y}, {"hit", hit.object >= 0}};
