@@ -1595,6 +1595,11 @@ class Pick(unittest.TestCase):
                     await c.send({"type": "pick", "x": 65.0, "y": 65.0, "modelview": cam["modelview"],
                                   "projection": cam["projection"], "viewport": [128, 128]})
                     given = await c.recv_json({"picked"})
+                    # A new iso value moves the plane to x = 0.5: the next pick sees it.
+                    await c.send({"type": "set_params", "iso": 0.75})
+                    await c.recv_json({"params"})
+                    await c.send({"type": "pick", "x": 32.5, "y": 32.5})
+                    moved = await c.recv_json({"picked"})
                     errors = []
                     for bad in ({"x": 100, "y": 1}, {"x": 1}, {"x": 1, "y": 1, "modelview": cam["modelview"]}):
                         await c.send({"type": "pick", **bad})
@@ -1604,8 +1609,8 @@ class Pick(unittest.TestCase):
                     await c.send({"type": "pick", "x": 32.5, "y": 32.5, "modelview": opened["camera"]["modelview"],
                                   "projection": opened["camera"]["projection"], "viewport": [64, 64]})
                     tet = await c.recv_json({"picked", "error"})
-                    return no_camera, no_cam, opened, frame, picks, given, errors, tet
-            no_camera, no_cam, opened, frame, picks, given, errors, tet = run(go())
+                    return no_camera, no_cam, opened, frame, picks, given, moved, errors, tet
+            no_camera, no_cam, opened, frame, picks, given, moved, errors, tet = run(go())
         finally:
             code, _ = server.stop()
         self.assertEqual(code, 0)
@@ -1632,6 +1637,8 @@ class Pick(unittest.TestCase):
         self.assertTrue(given["hit"])
         np.testing.assert_allclose(given["world"], picks[0]["world"], atol=1e-9)
         self.assertEqual([e["field"] for e in errors], ["x", "y", "projection"])
+        self.assertAlmostEqual(moved["world"][0], 0.5, places=9)
+        self.assertAlmostEqual(moved["values"]["value"], 0.75, places=9)
         self.assertEqual((tet["type"], tet["kind"], tet["hit"]), ("picked", "tetmesh", True))
         w = np.array(tet["world"])
         self.assertLess(abs(tet["values"]["distance"] - np.linalg.norm(w)), 0.05)  # P1 of |p| on 1/4 cells
