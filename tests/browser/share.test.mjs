@@ -42,7 +42,9 @@ describe('the view in the address', { skip: missing ?? false }, () => {
     await page.evaluate(() => window.raystream.setParams({
       mode: 'mip', colormap: 'coolwarm', window: [-0.5, 0.75], clip_box: { min: [-0.8, -1, -1], max: [0.6, 1, 0.9] },
     }));
+    await page.evaluate(() => window.raystream.app.setBackground([0.2, 0.4, 0.6]));
     const link = await page.evaluate(() => window.raystream.shareLink());
+    assert.match(link, /[?&]bg=0\.2%2C0\.4%2C0\.6/);
     assert.match(link, /[?&]scene=plane/);
     assert.match(link, /[?&]mode=mip/);
     assert.match(link, /[?&]cam=/);
@@ -62,6 +64,9 @@ describe('the view in the address', { skip: missing ?? false }, () => {
       assert.ok(Math.abs(got.pr[i] - want.pr[i]) < 1e-6, `projection[${i}]: ${got.pr[i]} vs ${want.pr[i]}`);
     }
     assert.deepEqual(st.errors, []);
+    // The background, page side: a pixel outside the data shows it.
+    const corner = await second.evaluate(() => window.raystream.probe(1, 1).final);
+    assert.deepEqual(corner.slice(0, 3), [51, 102, 153]);
     await second.close();
   });
 

@@ -249,6 +249,16 @@ export class App {
   /** The object the controls edit (index into opened.objects). */
   get objectIndex(): number { return this.object; }
   get background(): Readonly<Vec3> { return this.backgroundRgb; }
+
+  /**
+   * The view's background (issue 20). The server's tiles carry coverage, not a background, so
+   * this is the page's alone: the server's pictures are composited over it.
+   */
+  setBackground(rgb: Vec3): void {
+    if (!rgb.every((c) => Number.isFinite(c) && c >= 0 && c <= 1)) throw new Error(`background: ${rgb} is not three numbers in [0, 1]`);
+    this.backgroundRgb = [rgb[0], rgb[1], rgb[2]];
+    this.screenVersion++;
+  }
   /** The scene name last opened (welcome.scenes). */
   get sceneName(): string | null { return this.openedScene; }
   /** The seq of the last set_camera sent. */
@@ -552,7 +562,7 @@ export class App {
     const c = this.confirmed;
     return {
       mode: c.mode, iso: c.iso, colormap: c.colormap, window: c.window ?? undefined,
-      clip: this.legend.clipBox ?? undefined, camera: this.camera?.state,
+      clip: this.legend.clipBox ?? undefined, camera: this.camera?.state, background: [...this.backgroundRgb] as Vec3,
     };
   }
 
@@ -583,6 +593,7 @@ export class App {
     if (state.window) params.window = state.window;
     if (state.clip) params.clip_box = state.clip;
     if (Object.keys(params).length > 0) this.setParams(params).catch((e) => this.reportError(`address: ${(e as Error).message}`));
+    if (state.background) this.setBackground(state.background);
     if (state.camera && this.camera) {
       try {
         this.camera.setState(state.camera);

@@ -12,10 +12,12 @@ export interface ViewState {
   window?: [number, number];
   clip?: { min: [number, number, number]; max: [number, number, number] };
   camera?: OrbitState;
+  /** The page's background, RGB in [0, 1]. */
+  background?: [number, number, number];
 }
 
 /** The query keys this module owns (the rest of the address is kept as it is). */
-export const kViewKeys = ['mode', 'iso', 'colormap', 'window', 'clip', 'cam'] as const;
+export const kViewKeys = ['mode', 'iso', 'colormap', 'window', 'clip', 'cam', 'bg'] as const;
 
 const fmt = (v: number) => Number(v.toPrecision(9)).toString();
 
@@ -33,6 +35,7 @@ export function writeViewState(q: URLSearchParams, s: ViewState): void {
   if (s.colormap) q.set('colormap', s.colormap);
   if (s.window) q.set('window', s.window.map(fmt).join(','));
   if (s.clip) q.set('clip', [...s.clip.min, ...s.clip.max].map(fmt).join(','));
+  if (s.background) q.set('bg', s.background.map((v) => fmt(v)).join(','));
   if (s.camera) {
     const c = s.camera;
     q.set('cam', [...c.target, ...c.dir, c.distance, ...c.up, c.fovY * 180 / Math.PI].map(fmt).join(',') + (c.kind === 'parallel' ? ',parallel' : ''));
@@ -62,6 +65,9 @@ export function readViewState(q: URLSearchParams): { state: ViewState; problems:
   const c = numbers(q.get('clip'), 6);
   if (c && c[0] <= c[3] && c[1] <= c[4] && c[2] <= c[5]) state.clip = { min: [c[0], c[1], c[2]], max: [c[3], c[4], c[5]] };
   else if (q.has('clip')) problems.push(`clip "${q.get('clip')}" is not x0,y0,z0,x1,y1,z1 with each min <= max`);
+  const bg = numbers(q.get('bg'), 3);
+  if (bg && bg.every((v) => v >= 0 && v <= 1)) state.background = [bg[0], bg[1], bg[2]];
+  else if (q.has('bg')) problems.push(`bg "${q.get('bg')}" is not r,g,b in [0, 1]`);
   const cam = q.get('cam');
   if (cam !== null) {
     const parts = cam.split(',');

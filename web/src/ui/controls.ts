@@ -107,6 +107,7 @@ export class Controls {
   private readonly bound = checkbox('depth-bound', true);
   private readonly projection = select('projection', ['perspective', 'parallel']);
   private readonly showBox = checkbox('show-box', true);
+  private readonly backgroundColor = el('input', { id: 'background', type: 'color', value: '#000000' });
   private readonly showAxes = checkbox('show-axes', true);
   private readonly statsBox: HTMLElement;
   private readonly progressBox: HTMLElement;
@@ -219,6 +220,7 @@ export class Controls {
       el('section', {}, el('h2', {}, 'Local geometry'),
         labelled('particles', this.particles),
         labelled('trajectories', this.trails),
+        labelled('background', this.backgroundColor),
         labelled('bounding box', this.showBox),
         labelled('axes', this.showAxes),
         labelled('depth bound (MIP, volume, x-ray)', this.bound)),
@@ -256,6 +258,10 @@ export class Controls {
     });
     document.getElementById('show-keys')!.addEventListener('click', () => this.keyHelp?.toggle());
     this.objectSelect.addEventListener('change', () => app.selectObject(Number(this.objectSelect.value)));
+    this.backgroundColor.addEventListener('input', () => {
+      const h = this.backgroundColor.value;
+      app.setBackground([1, 3, 5].map((i) => parseInt(h.slice(i, i + 2), 16) / 255) as [number, number, number]);
+    });
     this.mode.addEventListener('change', () => this.request({ mode: this.mode.value as RenderMode }));
     this.iso.addEventListener('input', () => {
       this.isoValue.textContent = formatNumber(Number(this.iso.value));
@@ -452,6 +458,8 @@ export class Controls {
 
   onOpened(o: OpenedMsg, sceneName?: string): void {
     this.particlesPanel.onOpened(o);
+    const bg = this.app.background;
+    this.backgroundColor.value = '#' + [0, 1, 2].map((c) => Math.round(bg[c] * 255).toString(16).padStart(2, '0')).join('');
     this.objectSelect.replaceChildren(...o.objects.map((x, i) => el('option', { value: String(i) }, `${i}: ${x.data.split('/').pop()} (${x.kind})`)));
     this.objectSelect.value = String(this.app.objectIndex);
     this.objectSelect.parentElement!.hidden = o.objects.length < 2;
