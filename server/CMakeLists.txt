@@ -36,6 +36,7 @@ vtk_module_autoinit(TARGETS rs_vtkio MODULES ${VTK_LIBRARIES})
 add_library(rs_data STATIC
   src/data/field_data.cpp
   src/data/volume.cpp
+  src/data/grid_sample.cpp
   src/data/tet_mesh.cpp
   src/data/mapped_file.cpp
   src/data/source.cpp
@@ -75,6 +76,7 @@ add_library(rs_render STATIC
   src/render/scene_json.cpp
   src/render/scene_builder.cpp
   src/render/metrics.cpp
+  src/render/slice_image.cpp
   src/render/shading/colormap.cpp
   src/render/kernels/grid/grid_dda_kernels.cpp
   src/render/kernels/grid/grid_factory.cpp
@@ -86,7 +88,9 @@ add_library(rs_render STATIC
   src/render/kernels/kernel_isa.cpp
   src/render/reference/reference_renderer.cpp
   src/render/reference/reference_tets.cpp
-  src/render/reference/reference_surface.cpp)
+  src/render/reference/reference_surface.cpp
+  src/render/reference/reference_slice.cpp
+  src/render/kernels/slice/slice_renderer.cpp)
 target_link_libraries(rs_render PUBLIC rs_accel rs_data TBB::tbb)
 
 # Runtime CPU dispatch (render/kernels/kernel_isa.h): the kernel sources compiled a second
@@ -135,7 +139,7 @@ find_package(zstd CONFIG REQUIRED)
 
 # OpenImageIO, libjpeg-turbo, zlib and zstd stay behind this library.
 add_library(rs_encode STATIC src/encode/image_io.cpp src/encode/tile_codec.cpp src/encode/depth_bound.cpp
-            src/encode/particle_message.cpp)
+            src/encode/particle_message.cpp src/encode/slice_message.cpp)
 target_link_libraries(rs_encode PUBLIC rs_render
   PRIVATE PkgConfig::OIIO PkgConfig::TURBOJPEG ZLIB::ZLIB zstd::libzstd_shared)
 

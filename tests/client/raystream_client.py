@@ -116,8 +116,23 @@ def decode_tracks(data):
     return {"tracers": tracers, "points": points, "flags": flags, "dt": dt, "keep_every": keep_every}, tracks
 
 
+SLICE_MAGIC = 0x4C535352  # "RSSL"
 PARTICLES_MAGIC = 0x54505352  # "RSPT"
 PARTICLE_ABSENT = 65535
+
+
+def decode_slice(data):
+    """One binary slice message (proto/protocol.md, "Slices") -> (header dict, RGBA uint8
+    HxWx4 with row 0 at the top, values float32 HxW with NaN where the plane has no data, or
+    None when the message has no values)."""
+    magic, version, header_bytes, w, h, flags, obj = struct.unpack_from("<IHHIIII", data)
+    if magic != SLICE_MAGIC or version != 1:
+        raise ValueError("not a version 1 slice message")
+    rgba = np.frombuffer(data, np.uint8, w * h * 4, header_bytes).reshape(h, w, 4)
+    values = None
+    if flags & 1:
+        values = np.frombuffer(data, "<f4", w * h, header_bytes + w * h * 4).reshape(h, w)
+    return {"width": w, "height": h, "flags": flags, "object": obj}, rgba, values
 
 
 def decode_particles(data):
@@ -331,6 +346,15 @@ class RaystreamClient:
             msg = await self.recv_json({"particles"}, timeout=600)
             out.append((msg, *decode_particles(await self.recv_binary(PARTICLES_MAGIC))))
         return out
+
+    async def slice(self, plane, viewport, obj=0, **options):
+        """One slice plane of object obj as a 2D image (get_slice; plane: {"axis", "position"}
+        or {"point", "normal"}; options: rect, up, time, values, id): returns (the `slice`
+        message, RGBA HxWx4, values HxW or None)."""
+        await self.send({"type": "get_slice", "object": obj, "plane": plane, "viewport": list(viewport), **options})
+        msg = await self.recv_json({"slice"}, timeout=600)
+        _, rgba, values = decode_slice(await self.recv_binary(SLICE_MAGIC))
+        return msg, rgba, values
 
     async def render(self, modelview, projection, viewport, seq=1, full=True):
         """Sets the camera and returns its (full quality, if asked) frame."""

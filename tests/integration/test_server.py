@@ -1569,6 +1569,97 @@ class Particles(unittest.TestCase):
         self.assertIn("particles[0]", bad_open["message"])
 
 
+class Slices(unittest.TestCase):
+    """Slices (issue 20): the `slices` key drawn in the 3D view with the object's mode (a pick on
+    a slice says so), and `get_slice` as 2D images whose values are the field at each pixel's
+    centre (trilinear is exact on a ramp; tets: P1 of |p|), with the geometry the reply states;
+    bad requests are clear errors and the session goes on."""
+
+    def test_slices_in_3d_and_as_images(self):
+        scene = {"objects": [{"data": "gen:ramp:17x9x5:dir=y", "mode": "iso", "iso": 0.9,
+                              "slices": [{"axis": "z", "position": 0.3}]}],
+                 "camera": {"view_direction": [0.2, -0.3, 1], "up": [0, 1, 0]}}
+        server = RunningServer({})
+        try:
+            async def go():
+                async with RaystreamClient(server.url) as c:
+                    await c.hello()
+                    opened = await c.open(scene, (64, 64))
+                    cam = opened["camera"]
+                    await c.render(cam["modelview"], cam["projection"], (64, 64))
+                    await c.send({"type": "pick", "x": 32.5, "y": 32.5})
+                    pick = await c.recv_json({"picked"})
+                    axial = await c.slice({"axis": "z", "position": 0.3}, (40, 20), id="a")
+                    oblique = await c.slice({"point": [0, 0, 0], "normal": [1, 1, 0]}, (16, 16),
+                                            rect=[-0.5, -0.5, 0.5, 0.5], up=[0, 0, 1], values=False)
+                    errors = []
+                    for bad in ({"viewport": [8, 8]},
+                                {"plane": {"axis": "w", "position": 0}, "viewport": [8, 8]},
+                                {"plane": {"axis": "x", "position": 0}, "viewport": [99999, 8]},
+                                {"plane": {"axis": "x", "position": 0}, "viewport": [8, 8], "rect": [1, 0, 0, 1]},
+                                {"plane": {"axis": "z", "position": 0}, "viewport": [8, 8], "up": [0, 0, 1]},
+                                {"plane": {"axis": "x", "position": 0}, "viewport": [8, 8], "object": 3},
+                                {"plane": {"axis": "x", "position": 0}, "viewport": [8, 8], "time": 5}):
+                        await c.send({"type": "get_slice", **bad})
+                        errors.append(await c.recv_json({"error"}))
+                    after = await c.slice({"axis": "x", "position": 0.0}, (8, 8))
+                    await c.open({"objects": [{"data": "gen:tetcube:2", "mode": "slice",
+                                               "slices": [{"axis": "x", "position": 0.5}]}]}, (64, 64))
+                    tet = await c.slice({"axis": "x", "position": 0.5}, (32, 32))
+                    return opened, pick, axial, oblique, errors, after, tet
+            opened, pick, axial, oblique, errors, after, tet = run(go())
+        finally:
+            code, _ = server.stop()
+        self.assertEqual(code, 0)
+        self.assertEqual(opened["objects"][0]["slices"], [{"axis": "z", "position": 0.3}])
+        # The camera looks down z onto the slice at z = 0.3 (in front of the iso plane y = 0.8).
+        self.assertTrue(pick["hit"] and pick["slice"], pick)
+        self.assertAlmostEqual(pick["world"][2], 0.3, places=9)
+        self.assertAlmostEqual(pick["value"], (pick["world"][1] + 1) / 2, places=6)
+        msg, rgba, values = axial
+        self.assertEqual((msg["viewport"], msg["id"], msg["plane"]["axis"]), ([40, 20], "a", "z"))
+        self.assertEqual((msg["u"], msg["v"]), ([1, 0, 0], [0, 1, 0]))
+        self.assertEqual(rgba.shape, (20, 40, 4))
+        s0, t0, s1, t1 = msg["rect"]
+        inside = 0
+        for j in range(20):
+            for i in range(40):
+                s = s0 + (i + 0.5) * (s1 - s0) / 40
+                t = t1 - (j + 0.5) * (t1 - t0) / 20
+                if abs(s) > 1:
+                    self.assertTrue(np.isnan(values[j, i]))
+                    self.assertEqual(rgba[j, i, 3], 0)
+                else:
+                    self.assertAlmostEqual(float(values[j, i]), (t + 1) / 2, places=6)
+                    self.assertEqual(rgba[j, i, 3], 255)
+                    inside += 1
+        self.assertEqual(inside, msg["samples"])
+        self.assertGreater(inside, 300)
+        np.testing.assert_allclose(msg["range"], [float(np.nanmin(values)), float(np.nanmax(values))], rtol=1e-6)
+        self.assertEqual(msg["window"], [0.0, 1.0])
+        omsg, orgba, ovalues = oblique
+        self.assertIsNone(ovalues)
+        self.assertEqual(omsg["rect"], [-0.5, -0.5, 0.5, 0.5])
+        np.testing.assert_allclose(omsg["v"], [0, 0, 1], atol=1e-12)
+        self.assertTrue((orgba[..., 3] == 255).all())  # the square lies inside the grid
+        self.assertEqual([e["field"] for e in errors],
+                         ["plane", "plane.axis", "viewport", "rect", "up", "object", "time"])
+        self.assertTrue(all(e["request"] == "get_slice" for e in errors[4:]), errors)
+        self.assertEqual(after[0]["samples"], 64)
+        tmsg, _, tvalues = tet
+        s0, t0, s1, t1 = tmsg["rect"]
+        checked = 0
+        for j in range(32):
+            for i in range(32):
+                if np.isnan(tvalues[j, i]):
+                    continue
+                p = np.array(tmsg["origin"]) + (s0 + (i + 0.5) * (s1 - s0) / 32) * np.array(tmsg["u"]) + \
+                    (t1 - (j + 0.5) * (t1 - t0) / 32) * np.array(tmsg["v"])
+                self.assertLess(abs(float(tvalues[j, i]) - np.linalg.norm(p)), 0.05)  # P1 of |p| on 1/4 cells
+                checked += 1
+        self.assertGreater(checked, 400)
+
+
 class Pick(unittest.TestCase):
     """`pick` (issue 20): what lies at a pixel, by the reference renderer. On the ramp's iso plane
     x = 0 the point is on the plane, projects back to the pixel, and its value is the iso value

@@ -175,6 +175,8 @@ class MessageVectors(unittest.TestCase):
                             if m["type"] == "frame":
                                 for _ in range(m["tiles"]):
                                     await c.ws.recv()
+                            elif m["type"] in ("slice", "particles", "traced"):
+                                await c.ws.recv()  # its binary message
                         else:
                             e = await c.recv_json({"error"}, timeout=60)
                             self.assertEqual(e["code"], v["code"], (v["message"], e))

@@ -295,6 +295,28 @@ PickRequest parsePick(JsonObject& j, const Limits& limits) {
   return r;
 }
 
+SliceRequest parseSlice(JsonObject& j, const Limits& limits) {
+  SliceRequest r;
+  if (j.has("id")) r.id = parseId(j);
+  r.object = int(j.optInteger("object", 0, kMaxObjects - 1).value_or(0));
+  JsonObject plane = j.object("plane");
+  r.plane = parseSlicePlane(plane);
+  const std::array<int, 2> v = parseViewport(j, limits);
+  r.width = v[0];
+  r.height = v[1];
+  if (j.has("rect")) {
+    const std::vector<double> q = j.numbers("rect", 4, 4, -1e15, 1e15);
+    if (!(q[2] > q[0]) || !(q[3] > q[1]))
+      throw ProtocolError("invalid_field", "rect: needs s0 < s1 and t0 < t1 ([s0, t0, s1, t1])", "rect");
+    r.rect = std::array<double, 4>{q[0], q[1], q[2], q[3]};
+  }
+  r.up = j.optVec3("up", -1e15, 1e15);
+  if (r.up && !(glm::length(*r.up) > 0.0)) throw ProtocolError("invalid_field", "up: must not be the zero vector", "up");
+  if (auto t = j.optInteger("time", 0, 1000000)) r.time = int(*t);
+  r.values = j.optBool("values").value_or(true);
+  return r;
+}
+
 Request parseBody(const std::string& type, JsonObject& j, const json& message, const Limits& limits) {
   if (type == "hello") return parseHello(j);
   if (type == "ping") return parsePing(j);
@@ -310,10 +332,11 @@ Request parseBody(const std::string& type, JsonObject& j, const json& message, c
   if (type == "trace") return parseTrace(j);
   if (type == "get_particles") return parseParticles(j);
   if (type == "pick") return parsePick(j, limits);
+  if (type == "get_slice") return parseSlice(j, limits);
   throw ProtocolError("unknown_type",
                       "type: '" + type +
                           "' is not one of hello, open, set_camera, set_params, set_stream, request_frame, "
-                          "render_path, get_summary, play, get_stats, trace, get_particles, pick, ping",
+                          "render_path, get_summary, play, get_stats, trace, get_particles, pick, get_slice, ping",
                       "type");
 }
 

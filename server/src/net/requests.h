@@ -134,9 +134,22 @@ struct PickRequest {
   int width = 0, height = 0;
 };
 
+// A slice plane of an object as a 2D image (issue 20; render/slice_image.h): answered by
+// `slice` and one binary slice message (proto/protocol.md, "Slices").
+struct SliceRequest {
+  nlohmann::json id;
+  int object = 0;
+  SlicePlane plane;
+  int width = 0, height = 0;
+  std::optional<std::array<double, 4>> rect;  // s0, t0, s1, t1 in plane coordinates
+  std::optional<Vec3d> up;
+  std::optional<int> time;  // unset: the object's time step
+  bool values = true;       // the float32 values after the colours
+};
+
 using Request = std::variant<HelloRequest, PingRequest, OpenRequest, CameraRequest, ParamsRequest, StreamRequest,
                              FrameRequest, PathRequest, SummaryRequest, PlayRequest, StatsRequest, TraceRequest,
-                             ParticlesRequest, PickRequest>;
+                             ParticlesRequest, PickRequest, SliceRequest>;
 
 // The message's "type" (the session checks it against its state, e.g. hello first, before
 // the rest of the message is read), then the whole request.

@@ -258,6 +258,10 @@ void Session::handle(PickRequest& r) {
   changeState(StateNeeded::kScene, [&] { pendingTraces_.push_back(std::move(r)); });
 }
 
+void Session::handle(SliceRequest& r) {
+  changeState(StateNeeded::kScene, [&] { pendingTraces_.push_back(std::move(r)); });
+}
+
 bool Session::popOutgoing(OutMessage& m) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (out_.empty()) return false;
@@ -341,7 +345,7 @@ void Session::work() {
   std::optional<std::pair<SceneDesc, std::optional<std::array<int, 2>>>> open;
   std::vector<json> params;
   std::vector<SummaryRequest> summaries;
-  std::vector<std::variant<TraceRequest, ParticlesRequest, PickRequest>> traces;
+  std::vector<std::variant<TraceRequest, ParticlesRequest, PickRequest, SliceRequest>> traces;
   std::optional<PlayRequest> playRequest;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -383,7 +387,8 @@ void Session::work() {
     for (const auto& q : traces) {
       if (const auto* t = std::get_if<TraceRequest>(&q)) sendTracks(*t);
       else if (const auto* p = std::get_if<ParticlesRequest>(&q)) sendParticles(*p);
-      else sendPick(std::get<PickRequest>(q));
+      else if (const auto* k = std::get_if<PickRequest>(&q)) sendPick(*k);
+      else sendSlice(std::get<SliceRequest>(q));
     }
     return;
   }
@@ -624,10 +629,10 @@ int Session::pyramidLevelFor(size_t object, const CameraRequest& cam, double sca
 
 std::vector<const ObjectRenderer*> Session::objectsFor(const FrameQuality& q, const Camera& camera) {
   std::vector<const ObjectRenderer*> objects = scene_->objects();
-  for (size_t i = 0; i < objects.size(); ++i) {
+  for (size_t i = 0; i < scene_->desc.objects.size(); ++i) {
     const ObjectDesc& d = scene_->desc.objects[i];
     const std::shared_ptr<const Volume>& volume = scene_->data[i].volume;
-    if (!volume || int(i) == stepObject_ || q.full()) continue;
+    if (!volume || int(i) == stepObject_ || q.full() || d.mode == RenderMode::kSlice) continue;
     const int mip = d.mode == RenderMode::kMip && d.mip.levels == 0 ? q.mipLevels : 0;
     int level = 0;
     if (q.pyramidLevel > 0) {
@@ -645,6 +650,18 @@ std::vector<const ObjectRenderer*> Session::objectsFor(const FrameQuality& q, co
     const int step = scene_->desc.objects[size_t(stepObject_)].timeStep;
     if (step >= 0 && size_t(step) < stepRenderers_.size() && stepRenderers_[size_t(step)])
       objects[size_t(stepObject_)] = stepRenderers_[size_t(step)].get();
+    // Its slices (drawn beside another mode) at the step shown: cheap to make, kept per step.
+    const std::vector<size_t> owners = scene_->sliceOwners();
+    const auto it = std::find(owners.begin(), owners.end(), size_t(stepObject_));
+    if (it != owners.end()) {
+      auto& r = stepSliceRenderers_[step];
+      if (!r) {
+        ObjectDesc d = scene_->desc.objects[size_t(stepObject_)];
+        d.timeStep = step;
+        r = makeSliceRenderer(*scene_, size_t(stepObject_), d, ctx_.accel);
+      }
+      objects[scene_->desc.objects.size() + size_t(it - owners.begin())] = r.get();
+    }
   }
   return objects;
 }
@@ -668,7 +685,8 @@ void Session::prepareVariants() {
   for (size_t i = 0; i < scene_->desc.objects.size(); ++i) {
     const ObjectDesc& d = scene_->desc.objects[i];
     const std::shared_ptr<const Volume>& volume = scene_->data[i].volume;
-    if (!volume || !d.labels.empty() || !d.labelData.empty() || int(i) == stepObject_) continue;
+    if (!volume || !d.labels.empty() || !d.labelData.empty() || int(i) == stepObject_ || d.mode == RenderMode::kSlice)
+      continue;
     const int mip = d.mode == RenderMode::kMip && d.mip.levels == 0 ? kBudgetMipLevels : 0;
     for (int level = 0; level <= pyramidLevels(*volume); ++level)
       if (level > 0 || mip > 0) variantRenderer(i, level, mip);
@@ -814,6 +832,7 @@ void Session::openScene(SceneDesc desc, std::optional<std::array<int, 2>> viewpo
     }
     stepRenderers_.clear();
     stepObject_ = -1;
+    stepSliceRenderers_.clear();
     scene_ = std::move(built);
     pickLocators_.clear();
     ++descVersion_;

@@ -112,6 +112,7 @@ class Session {
   void handle(TraceRequest& r);
   void handle(ParticlesRequest& r);
   void handle(PickRequest& r);
+  void handle(SliceRequest& r);
   // What a request needs before it may change the state: no_scene / no_camera otherwise.
   enum class StateNeeded { kNothing, kScene, kCamera };
   // Under mutex_: checks what is needed, runs change(), then wakes the workers.
@@ -150,6 +151,7 @@ class Session {
   void sendTracks(const TraceRequest& r);
   void sendParticles(const ParticlesRequest& r);
   void sendPick(const PickRequest& r);  // net/session_pick.cpp
+  void sendSlice(const SliceRequest& r);  // net/session_pick.cpp
   // A JSON reply and the binary message that follows it, queued together (nothing between).
   void queueReplyWithBinary(const nlohmann::json& reply, std::vector<uint8_t> binary);
   void startPlayback(const PlayRequest& r);
@@ -175,7 +177,7 @@ class Session {
   std::vector<nlohmann::json> pendingParams_;
   std::vector<SummaryRequest> pendingSummaries_;
   // Questions about the loaded scene answered by the worker, in arrival order.
-  std::vector<std::variant<TraceRequest, ParticlesRequest, PickRequest>> pendingTraces_;
+  std::vector<std::variant<TraceRequest, ParticlesRequest, PickRequest, SliceRequest>> pendingTraces_;
   // Picks: the tet locators of the scene's meshes, built at the first pick that needs one, and
   // the reference objects of the scene's description as of descVersion_ (bumped whenever the
   // description changes: a scene, set_params, a played step), rebuilt when it moved on.
@@ -224,6 +226,7 @@ class Session {
   // While playing: the played object's renderer per time step (null outside the range);
   // their trees stay in the AccelCache while these hold them.
   std::vector<std::unique_ptr<ObjectRenderer>> stepRenderers_;
+  std::map<int, std::unique_ptr<ObjectRenderer>> stepSliceRenderers_;  // its slices per step, as drawn
   int stepObject_ = -1;
   TileHistory history_;
   uint32_t frameId_ = 0;

@@ -1,3 +1,5 @@
+// Slices as 2D images (get_slice, proto/protocol.md "Slices"): the object's field on the plane
+// by the slice renderer's sampler, at the object's time step or the one asked for.
 // Pick and probe (issue 20, proto/protocol.md "Pick"): what lies at a pixel, found by the
 // reference renderer (double precision, the same merge of objects as its frames), and the data's
 // values there: a grid's fields trilinearly at the object's time step (its label at the nearest
@@ -6,8 +8,13 @@
 #include <algorithm>
 #include <cmath>
 
+#include "data/grid_sample.h"
+#include "encode/slice_message.h"
 #include "net/session.h"
+#include "render/kernels/slice/slice_renderer.h"
+#include "render/kernels/surface/surface_kernels.h"
 #include "render/scene_builder.h"
+#include "render/slice_image.h"
 
 namespace rs {
 
@@ -17,45 +24,9 @@ namespace {
 
 json number(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
-// Trilinear value of a grid field at p (NaN outside or where a corner is not finite).
-double trilinear(const Volume& g, const FieldData& f, const Vec3d& p) {
-  int64_t c[3];
-  double w[3];
-  for (int a = 0; a < 3; ++a) {
-    const auto& pl = g.planes[size_t(a)];
-    if (!(p[a] >= pl.front() && p[a] <= pl.back())) return std::numeric_limits<double>::quiet_NaN();
-    int64_t k = int64_t(std::upper_bound(pl.begin(), pl.end(), p[a]) - pl.begin()) - 1;
-    k = std::clamp<int64_t>(k, 0, g.dims[size_t(a)] - 2);
-    c[a] = k;
-    w[a] = (p[a] - pl[size_t(k)]) / (pl[size_t(k) + 1] - pl[size_t(k)]);
-  }
-  double sum = 0.0;
-  for (int corner = 0; corner < 8; ++corner) {
-    const int dx = corner & 1, dy = (corner >> 1) & 1, dz = corner >> 2;
-    const uint64_t i = uint64_t((c[0] + dx) + g.dims[0] * ((c[1] + dy) + g.dims[1] * (c[2] + dz)));
-    const double v = f.valueAt(i);
-    if (!std::isfinite(v)) return std::numeric_limits<double>::quiet_NaN();
-    sum += v * (dx ? w[0] : 1.0 - w[0]) * (dy ? w[1] : 1.0 - w[1]) * (dz ? w[2] : 1.0 - w[2]);
-  }
-  return sum;
-}
-
-// The value at the grid point nearest p (labels are not interpolated).
-double nearestValue(const Volume& g, const FieldData& f, const Vec3d& p) {
-  uint64_t idx[3];
-  for (int a = 0; a < 3; ++a) {
-    const auto& pl = g.planes[size_t(a)];
-    const auto it = std::lower_bound(pl.begin(), pl.end(), p[a]);
-    size_t k = size_t(it - pl.begin());
-    if (k == pl.size() || (k > 0 && p[a] - pl[k - 1] < pl[k] - p[a])) k = k > 0 ? k - 1 : 0;
-    idx[a] = k;
-  }
-  return f.valueAt(idx[0] + uint64_t(g.dims[0]) * (idx[1] + uint64_t(g.dims[1]) * idx[2]));
-}
-
 json gridValues(const Volume& g, int timeStep, const Vec3d& p) {
   json values = json::object();
-  for (const Field& f : g.fields) values[f.name] = number(trilinear(g, f.steps[size_t(std::clamp(timeStep, 0, int(f.steps.size()) - 1))], p));
+  for (const Field& f : g.fields) values[f.name] = number(sampleTrilinear(g, f.steps[size_t(std::clamp(timeStep, 0, int(f.steps.size()) - 1))], p));
   return values;
 }
 
@@ -99,11 +70,15 @@ void Session::sendPick(const PickRequest& r) {
   json reply = {{"type", "picked"}, {"x", r.x}, {"y", r.y}, {"hit", hit.object >= 0}};
   if (!r.id.is_null()) reply["id"] = r.id;
   if (hit.object >= 0) {
-    const size_t i = size_t(hit.object);
+    // The slices of an object drawn in another mode are a reference object of their own.
+    const size_t n = scene_->desc.objects.size();
+    const bool onSlice = size_t(hit.object) >= n || scene_->desc.objects[size_t(hit.object)].mode == RenderMode::kSlice;
+    const size_t i = size_t(hit.object) >= n ? scene_->sliceOwners()[size_t(hit.object) - n] : size_t(hit.object);
     const DataSet& d = scene_->data[i];
     const ObjectDesc& o = scene_->desc.objects[i];
     const Vec3d& p = hit.world;
-    reply["object"] = hit.object;
+    reply["object"] = i;
+    reply["slice"] = onSlice;
     reply["mode"] = renderModeName(o.mode);
     reply["world"] = {p.x, p.y, p.z};
     reply["depth"] = hit.linearDepth;
@@ -115,7 +90,7 @@ void Session::sendPick(const PickRequest& r) {
       const Volume* lv = scene_->labelData[i] ? scene_->labelData[i].get() : (!o.labels.empty() ? d.volume.get() : nullptr);
       if (lv) {
         const Field& lf = lv == d.volume.get() ? d.volume->field(o.field) : lv->fields.front();
-        reply["label"] = number(nearestValue(*lv, lf.steps.front(), p));
+        reply["label"] = number(sampleNearest(*lv, lf.steps.front(), p));
       }
     } else if (d.mesh) {
       reply["kind"] = "tetmesh";
@@ -152,6 +127,69 @@ void Session::sendPick(const PickRequest& r) {
     }
   }
   sendJson(reply);
+}
+
+void Session::sendSlice(const SliceRequest& r) {
+  const auto fail = [&](const std::string& code, const std::string& message, const std::string& field) {
+    sendError(code, message, field, "get_slice");
+  };
+  if (size_t(r.object) >= scene_->desc.objects.size())
+    return fail("invalid_field", "object: the scene has " + std::to_string(scene_->desc.objects.size()) + " objects",
+                "object");
+  const size_t i = size_t(r.object);
+  const DataSet& d = scene_->data[i];
+  if (d.surface) return fail("invalid_field", "object: slices are for grids and tet meshes; object " +
+                                                  std::to_string(i) + " is a triangle surface", "object");
+  ObjectDesc desc = scene_->desc.objects[i];
+  if (r.time) {
+    const int steps = d.volume ? d.volume->timeSteps() : 1;
+    if (*r.time >= steps)
+      return fail("invalid_field", "time: step " + std::to_string(*r.time) + " does not exist (" +
+                                       std::to_string(steps) + " steps)", "time");
+    desc.timeStep = *r.time;
+  }
+  SliceImage img;
+  double lo = 0.0, hi = 1.0;
+  bool labels = false;
+  try {
+    std::optional<SliceSampler> sampler;
+    if (d.volume) {
+      sampler.emplace(d.volume, desc);
+    } else {
+      sampler.emplace(tetLocatorFor(d.mesh, ctx_.accel), desc);
+    }
+    const SliceView view = makeSliceView(r.plane, sampler->box(), r.width, r.height, r.rect, r.up);
+    img = renderSliceImage(*sampler, view);
+    lo = sampler->windowLo();
+    hi = sampler->windowHi();
+    labels = sampler->labels();
+  } catch (const Error& e) {
+    return fail("invalid_field", ctx_.access.hidePaths(e.what()), r.up ? "up" : "plane");
+  }
+  const SliceView& v = img.view;
+  std::vector<uint8_t> msg = encodeSlice(img, uint32_t(i), r.values, kWirePadding);
+  json reply = {{"type", "slice"},
+                {"object", r.object},
+                {"viewport", {v.width, v.height}},
+                {"plane", {{"point", {v.plane.point.x, v.plane.point.y, v.plane.point.z}},
+                           {"normal", {v.plane.normal.x, v.plane.normal.y, v.plane.normal.z}}}},
+                {"origin", {v.origin.x, v.origin.y, v.origin.z}},
+                {"u", {v.u.x, v.u.y, v.u.z}},
+                {"v", {v.v.x, v.v.y, v.v.z}},
+                {"rect", v.rect},
+                {"pixel_size", {(v.rect[2] - v.rect[0]) / v.width, (v.rect[3] - v.rect[1]) / v.height}},
+                {"window", {lo, hi}},
+                {"colormap", desc.colormap},
+                {"labels", labels},
+                {"time", desc.timeStep},
+                {"samples", img.samples},
+                {"values", r.values},
+                {"bytes", msg.size() - kWirePadding}};
+  if (v.plane.axis >= 0) reply["plane"]["axis"] = std::string(1, char('x' + v.plane.axis));
+  reply["range"] = img.samples ? json::array({img.lo, img.hi}) : json(nullptr);
+  if (!r.id.is_null()) reply["id"] = r.id;
+  queueReplyWithBinary(reply, std::move(msg));
+  ctx_.wakeNetwork();
 }
 
 }  // namespace rs

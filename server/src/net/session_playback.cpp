@@ -36,6 +36,7 @@ void Session::buildStepRenderers() {
     renderers[size_t(k)] = makeObjectRenderer(*scene_, o, d, ctx_.accel, share);
   }
   stepRenderers_ = std::move(renderers);
+  stepSliceRenderers_.clear();
 }
 
 void Session::stopPlayback(bool notify) {
@@ -46,6 +47,7 @@ void Session::stopPlayback(bool notify) {
     play_.reset();
   }
   stepRenderers_.clear();
+  stepSliceRenderers_.clear();
   stepObject_ = -1;
   variantRenderers_.clear();  // they were made for the step before the playback
   // The scene's own renderer shows the step the playback stopped at (trees are cached).

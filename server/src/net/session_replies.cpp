@@ -91,6 +91,14 @@ json Session::openedMessage(int width, int height) const {
     obj["labels"] = o.labels;
     obj["mip_levels"] = o.mip.levels;
     if (o.windowLo && o.windowHi) obj["window"] = {*o.windowLo, *o.windowHi};
+    json slices = json::array();
+    for (const SlicePlane& s : o.slices) {
+      if (s.axis >= 0)
+        slices.push_back({{"axis", std::string(1, char('x' + s.axis))}, {"position", s.point[size_t(s.axis)]}});
+      else
+        slices.push_back({{"point", {s.point.x, s.point.y, s.point.z}}, {"normal", {s.normal.x, s.normal.y, s.normal.z}}});
+    }
+    obj["slices"] = slices;
     objects.push_back(obj);
   }
   json particles = json::array();

@@ -26,7 +26,8 @@ enum class RenderMode {
   kVolume,        // emission-absorption volume rendering with a transfer function
   kXray,          // the integral of the (windowed) field along the ray
   kAverage,       // grids: the mean of the windowed field along the ray's chord through the data
-  kCasting        // surfaces: a casting mold over the metal of a filling simulation (thesis 5.6)
+  kCasting,       // surfaces: a casting mold over the metal of a filling simulation (thesis 5.6)
+  kSlice          // grids and tets: the object's slice planes alone (ObjectDesc::slices)
 };
 
 // Which acceleration structure a grid kernel uses. kNone is the unaccelerated baseline
@@ -59,7 +60,7 @@ struct RenderModeInfo {
   ValueColoring coloring;
   AccelKind gridTree;   // grids: the tree accel "auto" picks (render/kernels/grid)
   // The object keys the mode reads beyond the common ones (data, field, time, mode, accel,
-  // clip_box, colormap), comma-separated; iso_lines, mesh_edges and mesh_clip are read by tet
+  // clip_box, colormap; slices for grids and tet meshes), comma-separated; iso_lines, mesh_edges and mesh_clip are read by tet
   // meshes only, color_data and color_interpolation by surfaces only; color_field by both
   // (tets: a field of the mesh; surfaces: a field of color_data).
   const char* keys;
@@ -96,6 +97,10 @@ inline constexpr RenderModeInfo kRenderModeTable[] = {
      "color_data, color_field, metal_field, metal_iso, mold_opacity, value_regions, color_interpolation, window",
      "surfaces: a casting mold, semi-transparent, over the metal of color_data's metal_field (where it is >= "
      "metal_iso) coloured by its color_field, mapped onto the mold where the metal reaches it (thesis 5.6)"},
+    {RenderMode::kSlice, "slice", "", true, true, false, false, ValueColoring::kColormap, AccelKind::kNone,
+     "slices, window, labels",
+     "the object's slices alone: the field sampled exactly on each plane (trilinear / barycentric), coloured by "
+     "the colour map over the window (label fields by label), opaque"},
 };
 
 constexpr bool tableInEnumOrder() {

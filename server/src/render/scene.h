@@ -113,6 +113,19 @@ struct CastingOptions {
   void parse(JsonObject& j);
 };
 
+// A slice plane through a grid or tet mesh (issue 20): the field sampled exactly on the plane
+// (trilinear / barycentric), coloured by the object's colour map over its window (label
+// fields: by label), opaque, cut to the object's bounds and clip box. Key "slices": a list of
+// {"axis": "x" | "y" | "z", "position": world coordinate} or {"point": [..], "normal": [..]}.
+// Mode "slice" draws the slices alone; every other mode of grids and tet meshes draws them
+// with the object (a volume in front of a slice is composited over it).
+struct SlicePlane {
+  Vec3d point{0.0};
+  Vec3d normal{0.0, 0.0, 1.0};  // unit
+  int axis = -1;                // 0, 1, 2 for an axis plane (normal +x, +y, +z), else -1
+  static constexpr size_t kMax = 8;
+};
+
 struct ObjectDesc {
   std::string data;       // file path or generator spec
   std::string field;      // "" = first field
@@ -136,6 +149,8 @@ struct ObjectDesc {
   // field through the transfer function). Empty: the object's field is the label field,
   // shown with volume.labelOpacity.
   std::string labelData;
+
+  std::vector<SlicePlane> slices;
 
   IsoOptions iso;
   MipOptions mip;

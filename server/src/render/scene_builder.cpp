@@ -1,6 +1,8 @@
 #include "render/scene_builder.h"
 
+#include "render/frame_renderer.h"
 #include "render/kernels/grid/grid_factory.h"
+#include "render/kernels/slice/slice_renderer.h"
 #include "render/kernels/surface/surface_kernels.h"
 #include "render/kernels/tet/tet_kernels.h"
 #include "util/error.h"
@@ -12,6 +14,15 @@ namespace rs {
 std::vector<const ObjectRenderer*> BuiltScene::objects() const {
   std::vector<const ObjectRenderer*> out;
   for (const auto& r : renderers) out.push_back(r.get());
+  for (const auto& r : sliceRenderers) out.push_back(r.get());
+  return out;
+}
+
+std::vector<size_t> BuiltScene::sliceOwners() const {
+  std::vector<size_t> out;
+  for (size_t i = 0; i < desc.objects.size() && i < data.size(); ++i)
+    if (!desc.objects[i].slices.empty() && desc.objects[i].mode != RenderMode::kSlice && !data[i].surface)
+      out.push_back(i);
   return out;
 }
 
@@ -102,6 +113,12 @@ BuiltScene loadScene(const SceneDesc& desc, DataCache& cache) {
 std::unique_ptr<ObjectRenderer> makeObjectRenderer(const BuiltScene& scene, size_t i, const ObjectDesc& desc,
                                                    AccelCache& accel, std::shared_ptr<StepShare> share) {
   const DataSet& d = scene.data[i];
+  if (d.surface && !desc.slices.empty()) throw Error("slices are for grids and tet meshes");
+  if (desc.mode == RenderMode::kSlice) {
+    if (d.volume) return makeGridSliceRenderer(d.volume, desc);
+    if (d.mesh) return makeTetSliceRenderer(d.mesh, desc, accel);
+    requireModeFor(desc.mode, DataKind::kSurface);
+  }
   if (d.volume) return makeGridRenderer(d.volume, desc, scene.desc.lights, accel, scene.labelData[i]);
   if (d.surface)
     return makeSurfaceRenderer(d.surface, desc, scene.desc.lights, accel, scene.colorData[i], std::move(share),
@@ -114,11 +131,31 @@ std::shared_ptr<StepShare> makeStepShare(const BuiltScene& scene, size_t i, cons
   return nullptr;
 }
 
+std::unique_ptr<ObjectRenderer> makeSliceRenderer(const BuiltScene& scene, size_t i, const ObjectDesc& desc,
+                                                  AccelCache& accel) {
+  const DataSet& d = scene.data[i];
+  if (desc.slices.empty() || desc.mode == RenderMode::kSlice || d.surface) return nullptr;
+  if (d.volume) return makeGridSliceRenderer(d.volume, desc);
+  return makeTetSliceRenderer(d.mesh, desc, accel);
+}
+
 void makeRenderers(BuiltScene& scene, AccelCache& accel) {
   scene.renderers.clear();
+  scene.sliceRenderers.clear();
+  const size_t total = scene.data.size() + scene.sliceOwners().size();
+  if (total > size_t(kMaxObjects))
+    throw errorf("a scene draws at most ", kMaxObjects, " objects (the slices of an object in another mode count as "
+                 "one more), not ", total);
   for (size_t i = 0; i < scene.data.size(); ++i) {
     try {
       scene.renderers.push_back(makeObjectRenderer(scene, i, scene.desc.objects[i], accel));
+    } catch (const Error& e) {
+      throw errorf("objects[", i, "]: ", e.what());
+    }
+  }
+  for (size_t i : scene.sliceOwners()) {
+    try {
+      scene.sliceRenderers.push_back(makeSliceRenderer(scene, i, scene.desc.objects[i], accel));
     } catch (const Error& e) {
       throw errorf("objects[", i, "]: ", e.what());
     }
@@ -131,6 +168,13 @@ std::vector<std::unique_ptr<ReferenceObject>> makeReferenceObjects(const BuiltSc
     try {
       out.push_back(makeReferenceObject(scene.data[i], scene.desc.objects[i], scene.desc.lights, scene.labelData[i],
                                         scene.colorData[i], scene.colorMesh[i]));
+    } catch (const Error& e) {
+      throw errorf("objects[", i, "]: ", e.what());
+    }
+  }
+  for (size_t i : scene.sliceOwners()) {
+    try {
+      out.push_back(makeReferenceSlice(scene.data[i], scene.desc.objects[i]));
     } catch (const Error& e) {
       throw errorf("objects[", i, "]: ", e.what());
     }

@@ -22,11 +22,17 @@ struct BuiltScene {
   std::vector<std::shared_ptr<const TetMesh>> colorMesh;  // per object: a surface's color_data tet mesh, or null
   std::vector<std::shared_ptr<const PointSet>> particles;  // per desc.particles (drawn by the page)
   std::vector<std::unique_ptr<ObjectRenderer>> renderers;  // empty until makeRenderers
+  // The slice planes of objects drawn in another mode, one opaque renderer per such object
+  // (sliceOwners(): whose), after the objects' own in objects().
+  std::vector<std::unique_ptr<ObjectRenderer>> sliceRenderers;
   Box3d bounds;  // union of the objects' world bounds (clip boxes applied) and the particles'
   // The radius particle set i is drawn with (its desc's, or 1/250 of the bounds' diagonal).
   double particleRadius(size_t i) const;
 
   std::vector<const ObjectRenderer*> objects() const;
+  // The objects (indices) that have slices drawn by a renderer of their own: slices given and
+  // a mode other than slice. Frames and references list them after the objects, in order.
+  std::vector<size_t> sliceOwners() const;
   // The length depth errors are measured in: the smallest grid cell, or for tet meshes the
   // edge of a cube of a tet's mean volume; a scene of surfaces only: the scene diagonal.
   double depthUnit() const;
@@ -45,6 +51,11 @@ std::unique_ptr<ObjectRenderer> makeObjectRenderer(const BuiltScene& scene, size
 // What the renderers of object i's time steps share during one playback (object_renderer.h),
 // or null when its kernel keeps nothing across frames (today: mode casting's first pass).
 std::shared_ptr<StepShare> makeStepShare(const BuiltScene& scene, size_t i, const ObjectDesc& desc);
+// The slice renderer of object i drawn in another mode (null when it has no slices or its mode
+// is slice).
+std::unique_ptr<ObjectRenderer> makeSliceRenderer(const BuiltScene& scene, size_t i, const ObjectDesc& desc,
+                                                  AccelCache& accel);
+// One per object, then one per sliceOwners() entry (their slices).
 std::vector<std::unique_ptr<ReferenceObject>> makeReferenceObjects(const BuiltScene& scene);
 
 // kAuto / kLookAt cameras are fitted to bounds (near/far from the box when unset).

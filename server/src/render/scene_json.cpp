@@ -156,6 +156,39 @@ void CastingOptions::parse(JsonObject& j) {
   }
 }
 
+SlicePlane parseSlicePlane(JsonObject& j) {
+  SlicePlane s;
+  const bool axis = j.has("axis") || j.has("position");
+  const bool general = j.has("point") || j.has("normal");
+  if (axis == general) j.fail("axis", "give either axis and position, or point and normal");
+  if (axis) {
+    if (!j.has("axis")) j.fail("axis", "is required with 'position'");
+    const std::string a = j.string("axis", 8);
+    if (a != "x" && a != "y" && a != "z") j.fail("axis", "'" + a + "' is not one of x, y, z");
+    s.axis = a[0] - 'x';
+    if (!j.has("position")) j.fail("position", "is required with 'axis'");
+    const double position = j.number("position", -kBig, kBig);
+    s.normal = Vec3d(0.0);
+    s.normal[s.axis] = 1.0;
+    s.point = Vec3d(0.0);
+    s.point[s.axis] = position;
+  } else {
+    const auto point = j.optVec3("point", -kBig, kBig);
+    const auto normal = j.optVec3("normal", -kBig, kBig);
+    if (!point) j.fail("point", "is required with 'normal'");
+    if (!normal) j.fail("normal", "is required with 'point'");
+    const double len = glm::length(*normal);
+    if (!(len > 1e-300) || !std::isfinite(len)) j.fail("normal", "must not be the zero vector");
+    s.point = *point;
+    s.normal = *normal / len;
+    for (int a = 0; a < 3; ++a)
+      if (std::abs(s.normal[a]) == 1.0) s.axis = a;  // an axis plane given as point + normal
+    if (s.axis >= 0 && s.normal[s.axis] < 0.0) s.axis = -1;
+  }
+  j.finish();
+  return s;
+}
+
 void applyObjectParams(ObjectDesc& o, JsonObject& j) {
   const auto isNull = [&](const char* key) { return j.has(key) && j.raw(key).is_null(); };
   if (j.has("field")) o.field = j.string("field");
@@ -209,6 +242,12 @@ void applyObjectParams(ObjectDesc& o, JsonObject& j) {
       clip->fail("min", "must be <= max on every axis (a box of zero thickness is allowed)");
     clip->finish();
     o.clipBox = b;
+  }
+  if (isNull("slices")) {
+    o.slices.clear();
+  } else if (j.has("slices")) {
+    o.slices.clear();
+    for (JsonObject& sj : j.objects("slices", SlicePlane::kMax)) o.slices.push_back(parseSlicePlane(sj));
   }
   o.iso.parse(j);
   o.mip.parse(j);

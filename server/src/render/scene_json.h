@@ -23,6 +23,8 @@ CameraDesc parseCamera(JsonObject& j);
 // null clears window, mip_threshold and clip_box. Throws rs::Error naming the field. The
 // caller decides about unknown keys (j.finish()).
 void applyObjectParams(ObjectDesc& o, JsonObject& j);
+// One entry of "slices" (scene.h SlicePlane); get_slice reads its plane with it too.
+SlicePlane parseSlicePlane(JsonObject& j);
 
 // A camera path, one camera per frame, from any of:
 //   {"cameras": [camera, ...]}                              explicit

@@ -28,9 +28,9 @@ TEST(RenderModes, NamesRoundTripAndAliasesOnlyWhenAsked) {
 }
 
 TEST(RenderModes, KindsAndTheirMessages) {
-  EXPECT_EQ(renderModeNames(), "iso, semi-iso-above, semi-iso-below, mip, opaque, volume, xray, average, casting");
-  EXPECT_EQ(renderModeNames(DataKind::kGrid), "iso, semi-iso-above, semi-iso-below, mip, volume, xray, average");
-  EXPECT_EQ(renderModeNames(DataKind::kTetMesh), "iso, semi-iso-above, semi-iso-below, mip, opaque, volume, xray");
+  EXPECT_EQ(renderModeNames(), "iso, semi-iso-above, semi-iso-below, mip, opaque, volume, xray, average, casting, slice");
+  EXPECT_EQ(renderModeNames(DataKind::kGrid), "iso, semi-iso-above, semi-iso-below, mip, volume, xray, average, slice");
+  EXPECT_EQ(renderModeNames(DataKind::kTetMesh), "iso, semi-iso-above, semi-iso-below, mip, opaque, volume, xray, slice");
   EXPECT_EQ(renderModeNames(DataKind::kSurface), "opaque, casting");
   EXPECT_NO_THROW(requireModeFor(RenderMode::kOpaque, DataKind::kTetMesh));
   EXPECT_NO_THROW(requireModeFor(RenderMode::kOpaque, DataKind::kSurface));
@@ -45,7 +45,7 @@ TEST(RenderModes, KindsAndTheirMessages) {
     FAIL() << "grids took opaque";
   } catch (const Error& e) {
     EXPECT_STREQ(e.what(), "mode 'opaque' is for tet meshes and surfaces; grids take iso, semi-iso-above, semi-iso-below, mip, "
-                           "volume, xray, average");
+                           "volume, xray, average, slice");
   }
   try {
     requireModeFor(RenderMode::kAverage, DataKind::kTetMesh);
@@ -61,7 +61,7 @@ TEST(RenderModes, SemiTransparencyAndDefaultTreesComeFromTheTable) {
   EXPECT_TRUE(isSemiTransparent(RenderMode::kMip));
   EXPECT_TRUE(isSemiTransparent(RenderMode::kAverage));
   for (const RenderModeInfo& m : renderModes()) {
-    if (!m.grids) continue;
+    if (!m.grids || m.mode == RenderMode::kSlice) continue;  // slices sample the grid, no tree
     ObjectDesc o;
     o.mode = m.mode;
     EXPECT_EQ(resolveGridAccel(o), m.gridTree) << m.name;

@@ -459,6 +459,7 @@ std::unique_ptr<ReferenceObject> makeReferenceObject(const DataSet& data, const 
                                                      std::shared_ptr<const Volume> labelVolume,
                                                      std::shared_ptr<const Volume> colorVolume,
                                                      std::shared_ptr<const TetMesh> colorMesh) {
+  if (desc.mode == RenderMode::kSlice && !data.surface) return makeReferenceSlice(data, desc);
   if (data.volume) return std::make_unique<RefGrid>(data.volume, desc, lights, std::move(labelVolume));
   if (data.surface)
     return makeReferenceSurface(data.surface, desc, lights, std::move(colorVolume), std::move(colorMesh));

@@ -65,6 +65,10 @@ std::unique_ptr<ReferenceObject> makeReferenceObject(const DataSet& data, const 
                                                      std::shared_ptr<const Volume> colorVolume = nullptr,
                                                      std::shared_ptr<const TetMesh> colorMesh = nullptr);
 
+// The object's slice planes (scene.h SlicePlane) as an opaque reference object of their own
+// (grids and tet meshes; mode slice: the object itself).
+std::unique_ptr<ReferenceObject> makeReferenceSlice(const DataSet& data, const ObjectDesc& desc);
+
 // What the reference sees at one pixel (pick and probe, issue 20): the nearest opaque
 // object's fragment, else the nearest semi-transparent one (where its first contribution
 // lies), as renderReference merges them. object -1: nothing there.
