@@ -19,12 +19,14 @@
 // confirmed (params, stream, playing) is read-only outside. What only tests read (draws,
 // bounds sent, the last picture's camera) is dispatched as signals that the test hook counts.
 import { Connection, WorkerConnection, type ConnectionEvents, type SessionConnection } from './protocol/connection';
+import { decodeSlice, type SliceImage } from './protocol/slice';
 import {
   describeError, helloMsg, kColormaps, kDefaultColormap, kSemiTransparentModes, setCameraMsg, setParamsMsg, valueColoring,
   type ErrorMsg, type FrameMsg, type ObjectParams, type OpenedMsg, type PlayingMsg, type ServerMsg, type StreamSettings,
   type SummaryMsg, type WelcomeMsg, type Colormap,
-  type TraceRequest, type TracedMsg, type ParticlesMsg, type PickedMsg,
+  type TraceRequest, type TracedMsg, type ParticlesMsg, type PickedMsg, type SliceMsg, type SlicePlaneMsg,
 } from './protocol/messages';
+import { SliceState } from './state/slice_state';
 import { decodeTracks, type Tracks } from './protocol/tracks';
 import type { ParticleStep } from './protocol/particles';
 import { LineBatch } from './gl/lines';
@@ -290,6 +292,7 @@ export class App {
       onMessage: (m) => this.onMessage(m),
       onBinary: (d) => this.pipeline.onTile(d),
       onTracks: (d) => this.onTracks(d),
+      onSlice: (d) => this.onSliceData(d),
       onParticles: (d) => {
         try {
           this.pointSets.onData(d);
@@ -371,6 +374,7 @@ export class App {
         const answered = this.paramsQueue.answered();
         if (answered && answered.object === this.object) this.confirmed = { ...this.confirmed, ...answered.params };
         this.events.onParams?.(this.confirmed);
+        for (const f of this.sceneListeners) f('params');
         this.syncOverlayFromParams();
         this.syncStreamForMode();
         this.paramsQueue.flush(); // after what the answer sent (set_stream for volume mode)
@@ -394,6 +398,9 @@ export class App {
       case 'traced':
         this.lastTraced = m;
         break;
+      case 'slice':
+        this.sliceMsgs.push(m);
+        break;
       case 'picked': {
         const key = String(m.id);
         const wait = this.pickWaiters.get(key);
@@ -413,6 +420,7 @@ export class App {
   }
 
   private onServerError(e: ErrorMsg): void {
+    if (e.request === 'get_slice') this.sliceWaiters.shift()?.resolve(null);
     if (e.request === 'set_params') {
       this.paramsQueue.failed(describeError(e));
       this.events.onParams?.(this.confirmed); // controls go back to what the server has
@@ -460,9 +468,54 @@ export class App {
     this.events.onProgress?.('done', 1);
     this.events.onOpened?.(m);
     this.events.onParams?.(this.confirmed);
+    this.slices.fromOpened(m, this.object);
     this.applyUrlViewOnce();
+    for (const f of this.sceneListeners) f('opened');
     this.syncStreamForMode();
     if (this.summaryAvailable) this.conn?.send({ type: 'get_summary', object: this.object, preview: 64 });
+  }
+
+  // ---- Slices (issue 20) -------------------------------------------------------------
+
+  /** The slice planes' state the panel and the 2D views share (state/slice_state.ts). */
+  readonly slices = new SliceState();
+  /** Called on a new scene, a confirmed set_params and a new object selected. */
+  readonly sceneListeners = new Set<(why: 'opened' | 'params' | 'object') => void>();
+  private sliceSeq = 0;
+  private readonly sliceMsgs: SliceMsg[] = [];
+  private readonly sliceWaiters: { id: string; resolve: (r: { msg: SliceMsg; image: SliceImage } | null) => void }[] = [];
+
+  /**
+   * One slice plane of the object being edited as a 2D image (get_slice): resolves with the
+   * answer and its decoded image, or null when it could not be sent or the server refused it.
+   */
+  getSlice(req: { plane: SlicePlaneMsg; viewport: [number, number]; rect?: [number, number, number, number]; object?: number }): Promise<{ msg: SliceMsg; image: SliceImage } | null> {
+    if (!this.conn?.open) return Promise.resolve(null);
+    const id = `slice${++this.sliceSeq}`;
+    if (!this.conn.send({ type: 'get_slice', id, object: req.object ?? this.object, plane: req.plane, viewport: req.viewport, ...(req.rect ? { rect: req.rect } : {}) })) return Promise.resolve(null);
+    return new Promise((resolve) => this.sliceWaiters.push({ id, resolve }));
+  }
+
+  private onSliceData(d: ArrayBuffer): void {
+    const msg = this.sliceMsgs.shift();
+    if (!msg) return this.reportError('a slice image arrived without its slice message');
+    const at = this.sliceWaiters.findIndex((w) => w.id === String(msg.id));
+    const waiter = at >= 0 ? this.sliceWaiters.splice(at, 1)[0] : null;
+    try {
+      waiter?.resolve({ msg, image: decodeSlice(d) });
+    } catch (e) {
+      this.reportError(`slice: ${(e as Error).message}`);
+      waiter?.resolve(null);
+    }
+  }
+
+  /** The object's slice planes shown in the 3D view, as the panel has them, to the server. */
+  applySlices3d(): void {
+    if (this.slices.object !== this.object) return; // a triangle surface is selected: no slices
+    const planes = this.slices.planes3d();
+    const now = JSON.stringify(this.confirmed.slices ?? []);
+    if (JSON.stringify(planes) === now) return;
+    this.setParams({ slices: planes }).catch((e) => this.reportError(`slices: ${(e as Error).message}`));
   }
 
   // ---- Tracers ----------------------------------------------------------------------
@@ -523,6 +576,7 @@ export class App {
   private adoptObject(o: OpenedMsg['objects'][number]): void {
     this.confirmed = { mode: o.mode, iso: o.iso };
     if (o.labels) this.confirmed.labels = o.labels;
+    if (o.slices) this.confirmed.slices = o.slices;
     // The scene's colour map and window, as the server holds them (the colour bar shows them).
     if (o.colormap && (kColormaps as readonly string[]).includes(o.colormap)) this.confirmed.colormap = o.colormap as Colormap;
     if (o.window) this.confirmed.window = [o.window[0], o.window[1]];
@@ -546,6 +600,8 @@ export class App {
     this.summaryMsg = null;
     this.events.onOpened?.(m);
     this.events.onParams?.(this.confirmed);
+    this.slices.fromOpened(m, i);
+    for (const f of this.sceneListeners) f('object');
     this.syncStreamForMode();
     if (this.summaryAvailable) this.conn?.send({ type: 'get_summary', object: this.object, preview: 64 });
   }
@@ -563,6 +619,7 @@ export class App {
     return {
       mode: c.mode, iso: c.iso, colormap: c.colormap, window: c.window ?? undefined,
       clip: this.legend.clipBox ?? undefined, camera: this.camera?.state, background: [...this.backgroundRgb] as Vec3,
+      slices: this.slices.position ? { position: [...this.slices.position] as Vec3, shown: [...this.slices.shown], views: this.slices.views } : undefined,
     };
   }
 
@@ -592,6 +649,12 @@ export class App {
     if (state.colormap) params.colormap = state.colormap;
     if (state.window) params.window = state.window;
     if (state.clip) params.clip_box = state.clip;
+    if (state.slices) {
+      this.slices.views = state.slices.views;
+      this.slices.shown = [...state.slices.shown];
+      state.slices.position.forEach((v, a) => this.slices.setPosition(a, v));
+      if (this.slices.object === this.object) params.slices = this.slices.planes3d();
+    }
     if (Object.keys(params).length > 0) this.setParams(params).catch((e) => this.reportError(`address: ${(e as Error).message}`));
     if (state.background) this.setBackground(state.background);
     if (state.camera && this.camera) {

@@ -7,6 +7,7 @@ import { attachInput } from './ui/input';
 import { installTestHook } from './test_hook';
 import { Probe } from './ui/probe';
 import { KeyHelp } from './ui/help';
+import { SliceViews } from './ui/slice_views';
 
 function serverUrl(): string {
   const q = new URLSearchParams(location.search);
@@ -53,11 +54,12 @@ function main(): void {
   attachInput(app, canvas);
   const probe = new Probe(app, canvas, canvas.parentElement!);
   const keyHelp = new KeyHelp(canvas, canvas.parentElement!);
+  const sliceViews = new SliceViews(app, panel, canvas.parentElement!);
   controls.keyHelp = keyHelp;
   // The particles list follows the setting (Controls subscribes).
   const particles = Number(q.get('particles') ?? 0);
   if (particles > 0) app.settings.particleCount.set(particles);
-  installTestHook(app, probe, keyHelp);
+  installTestHook(app, probe, keyHelp, sliceViews);
   app.connect(serverUrl());
   app.start();
 }

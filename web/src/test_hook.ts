@@ -5,6 +5,7 @@
 // camera, the errors reported, kept pictures.
 import type { App } from './app';
 import type { Probe } from './ui/probe';
+import type { SliceViews } from './ui/slice_views';
 import type { KeyHelp } from './ui/help';
 import type { ObjectParams, StreamSettings, TraceRequest } from './protocol/messages';
 import { texelOfPixel, type ShownFrame } from './render/server_layer';
@@ -104,7 +105,7 @@ function serverFrameSummary(app: App): { hits: number; opaque: number; minDepth:
   return { hits, opaque, minDepth, meanDepth: hits ? sumDepth / hits : 0, meanColor: sumColor.map((v) => (hits ? v / hits : 0)), width, height };
 }
 
-export function installTestHook(app: App, probe?: Probe, keyHelp?: KeyHelp): void {
+export function installTestHook(app: App, probe?: Probe, keyHelp?: KeyHelp, sliceViews?: SliceViews): void {
   const probes = new Probes(app);
   const settings = app.settings;
   /** Pictures read back from the canvas, by name, rows from the top. */
@@ -174,6 +175,15 @@ export function installTestHook(app: App, probe?: Probe, keyHelp?: KeyHelp): voi
     probeText() { return document.getElementById('probe-text')?.textContent ?? ''; },
     measureAt(x: number, y: number) { return probe?.measureAt(x, y) ?? Promise.resolve(); },
     setMeasuring(on: boolean) { probe?.setMeasuring(on); },
+    /** Slices (issue 20): the 2D views' last answers and counters, the shared slice state. */
+    sliceViews() { return { ...(sliceViews?.state() ?? { views: [], sent3d: 0 }), position: app.slices.position, shown: app.slices.shown, on: app.slices.views }; },
+    /** One 2D view's image pixel (i, j) from the top left as drawn (RGBA) and its value. */
+    slicePixel(axis: 'x' | 'y' | 'z', i: number, j: number) {
+      const c = document.getElementById(`slice-view-${axis}`) as HTMLCanvasElement | null;
+      const px = c?.getContext('2d')?.getImageData(i, j, 1, 1).data;
+      const v = sliceViews?.views.find((w) => w.axis === axis)?.image;
+      return { rgba: px ? Array.from(px) : null, value: v?.values ? v.values[j * v.width + i] : null, width: v?.width ?? 0 };
+    },
     get measure() { return { points: app.measure.map((p) => [...p]), distance: app.measureDistance }; },
     /** Point sets (issue 25): the continuous time in steps, playback, colour, size. */
     setParticleTime(t: number) { app.pointSets.setTime(t); },

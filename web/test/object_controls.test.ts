@@ -31,8 +31,8 @@ describe('render modes', () => {
     expect([...kRenderModes].sort()).toEqual([...schemaModes].sort());
   });
 
-  it('grids get iso, semi-iso, MIP, volume and x-ray; tet meshes also opaque', () => {
-    expect(modesFor('grid')).toEqual(['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray', 'average']);
+  it('grids get iso, semi-iso, MIP, volume, x-ray, average and slice; tet meshes also opaque', () => {
+    expect(modesFor('grid')).toEqual(['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray', 'average', 'slice']);
     expect([...modesFor('tetmesh')].sort()).toEqual(schemaModes.filter((m) => m !== 'average' && m !== 'casting').sort());
     expect(modesFor('grid')).not.toContain('opaque');
     expect(modesFor(undefined)).toEqual(kRenderModes);

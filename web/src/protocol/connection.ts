@@ -10,6 +10,7 @@ import type { FromWorker, ToWorker } from '../render/session_worker_messages';
 import { fromTransferred, type DecodedGpuTile } from '../render/tile_decoder';
 import { isTracksMessage } from './tracks';
 import { isParticlesMessage } from './particles';
+import { isSliceMessage } from './slice';
 
 /** A frame whose tiles were decoded off the main thread. */
 export interface DecodedFrame {
@@ -32,6 +33,7 @@ export interface ConnectionEvents {
   onTracks?(data: ArrayBuffer): void;
   /** A binary particles message (the answer to `get_particles`, protocol/particles.ts), on either path. */
   onParticles?(data: ArrayBuffer): void;
+  onSlice?(data: ArrayBuffer): void;
   /** A frame with its decoded tiles (WorkerConnection only; frames skip onMessage). */
   onDecodedFrame?(m: FrameMsg, frame: DecodedFrame): void;
   onClose(reason: string): void;
@@ -94,6 +96,7 @@ export class Connection implements SessionConnection {
         this.bytesReceived += (e.data as ArrayBuffer).byteLength;
         if (isTracksMessage(e.data as ArrayBuffer)) this.events.onTracks?.(e.data as ArrayBuffer);
         else if (isParticlesMessage(e.data as ArrayBuffer)) this.events.onParticles?.(e.data as ArrayBuffer);
+        else if (isSliceMessage(e.data as ArrayBuffer)) this.events.onSlice?.(e.data as ArrayBuffer);
         else this.events.onBinary(e.data as ArrayBuffer);
       }
     };
@@ -172,6 +175,7 @@ export class WorkerConnection implements SessionConnection {
       case 'tracks':
         this.bytesReceived += m.data.byteLength;
         if (isParticlesMessage(m.data)) this.events.onParticles?.(m.data);
+        else if (isSliceMessage(m.data)) this.events.onSlice?.(m.data);
         else this.events.onTracks?.(m.data);
         break;
       case 'message':

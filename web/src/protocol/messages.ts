@@ -102,6 +102,8 @@ export interface OpenedObject {
   label_data?: string;
   /** Not sent by protocol-1 servers today; read when present. */
   labels?: number[];
+  /** The object's slice planes as the server holds them. */
+  slices?: SlicePlaneMsg[];
 }
 /** One point set as `opened` describes it (proto/protocol.md, "Particles"). */
 export interface OpenedParticles {
@@ -196,9 +198,21 @@ export interface PickedMsg {
   object?: number; kind?: DataKind; mode?: string; world?: [number, number, number]; depth?: number; value?: number | null;
   values?: Record<string, number | null>; label?: number | null; tet?: number; region?: number; vertex?: number;
   color_data_values?: Record<string, number | null>;
+  /** The point lies on one of the object's slice planes. */
+  slice?: boolean;
+}
+/** A slice plane (common.schema.json#/$defs/slice_plane): an axis plane or point + normal. */
+export type SlicePlaneMsg = { axis: 'x' | 'y' | 'z'; position: number } | { point: Vec3; normal: Vec3 };
+/** The answer to get_slice (proto/protocol.md, "Slices"); a binary slice message follows. */
+export interface SliceMsg {
+  type: 'slice'; object: number; viewport: [number, number]; id?: string | number;
+  plane: { point: Vec3; normal: Vec3; axis?: 'x' | 'y' | 'z' };
+  origin: Vec3; u: Vec3; v: Vec3; rect: [number, number, number, number]; pixel_size: [number, number];
+  window: [number, number]; colormap: string; labels: boolean; time: number; samples: number;
+  range: [number, number] | null; values: boolean; bytes: number;
 }
 export type ServerMsg = WelcomeMsg | ProgressMsg | OpenedMsg | FrameMsg | SummaryMsg | ErrorMsg | StreamMsg |
-  ParamsMsg | StatsMsg | PongMsg | PathDoneMsg | PlayingMsg | TracedMsg | ParticlesMsg | PickedMsg;
+  ParamsMsg | StatsMsg | PongMsg | PathDoneMsg | PlayingMsg | TracedMsg | ParticlesMsg | PickedMsg | SliceMsg;
 
 /** Parameters of set_params the UI changes (scene.schema.json object keys except data). */
 export interface ObjectParams {
@@ -232,6 +246,8 @@ export interface ObjectParams {
   metal_iso?: number | null;
   mold_opacity?: number;
   value_regions?: number[] | null;
+  /** Slice planes through grids and tet meshes (null or [] clears). */
+  slices?: SlicePlaneMsg[] | null;
 }
 
 /** scene.schema.json transfer_function: [x, r, g, b, opacity] over the window, x non-decreasing. */
@@ -341,6 +357,29 @@ function range01(v: unknown): string | null {
   return typeof v === 'number' && v >= 0 && v <= 1 ? null : 'a number in [0, 1]';
 }
 
+const slicePlane: Check = (v) => {
+  if (!isObj(v)) return 'a plane: {axis, position} or {point, normal}';
+  const keys = Object.keys(v);
+  if ('axis' in v || 'position' in v) {
+    if ('point' in v || 'normal' in v) return '@axis either axis and position, or point and normal';
+    if (!['x', 'y', 'z'].includes(v.axis as string)) return '@axis one of "x", "y", "z"';
+    if (typeof v.position !== 'number' || !Number.isFinite(v.position)) return '@position a finite number';
+    return keys.every((k) => k === 'axis' || k === 'position') ? null : `@${keys.find((k) => k !== 'axis' && k !== 'position')} an unknown key`;
+  }
+  const vec = (x: unknown) => Array.isArray(x) && x.length === 3 && x.every((c) => typeof c === 'number' && Number.isFinite(c));
+  if (!vec(v.point)) return '@point three finite numbers';
+  if (!vec(v.normal) || (v.normal as number[]).every((c) => c === 0)) return '@normal three finite numbers, not all 0';
+  return keys.every((k) => k === 'point' || k === 'normal') ? null : `@${keys.find((k) => k !== 'point' && k !== 'normal')} an unknown key`;
+};
+const slices: Check = (v) => {
+  if (!Array.isArray(v) || v.length > 8) return 'a list of at most 8 planes';
+  for (let i = 0; i < v.length; i++) {
+    const e = slicePlane(v[i]);
+    if (e) return e.startsWith('@') ? `@[${i}].${e.slice(1)}` : `@[${i}] ${e}`;
+  }
+  return null;
+};
+
 const kObjectParamChecks: Record<string, Check> = {
   object: int(0, 15), field: str(), time: int(0, Number.MAX_SAFE_INTEGER), mode: oneOf(kRenderModes), iso: num,
   window: nullable(numArray(2)), accel: oneOf(kAccels), material, colormap: oneOf(kColormaps), clip_box: nullable(box),
@@ -348,7 +387,7 @@ const kObjectParamChecks: Record<string, Check> = {
   labels: (v) => (Array.isArray(v) && v.length >= 1 && v.every((x) => Number.isInteger(x)) ? null : 'a non-empty list of integers'),
   transfer_function: transferFunction, early_termination: bool, sample_step: (v) => (typeof v === 'number' && v >= 1 / 64 && v <= 16 ? null : 'a number in [1/64, 16]'), label_opacity: range01, integration: oneOf(['sampled', 'preintegrated']), color_field: str(), iso_lines: int(0, 1000),
   mesh_edges: bool, mesh_clip: bool, color_interpolation: oneOf(['linear', 'nearest']), metal_field: str(), metal_iso: nullable(num),
-  mold_opacity: range01,
+  mold_opacity: range01, slices: nullable(slices),
   value_regions: nullable((v) => (Array.isArray(v) && v.length <= kCastingBins && v.every((x) => Number.isInteger(x) && x >= 0 && x < kCastingBins) ? null : `a list of bins 0..${kCastingBins - 1}`)),
 };
 
@@ -413,6 +452,15 @@ const kMessageChecks: Record<string, { required: string[]; fields: Record<string
     },
     together: ['modelview', 'projection', 'viewport'],
   },
+  get_slice: {
+    required: ['plane', 'viewport'],
+    fields: {
+      id: (v) => ((typeof v === 'string' && v.length <= 128) || Number.isInteger(v) ? null : 'a string or an integer'),
+      object: int(0, 15), plane: slicePlane, viewport,
+      rect: (v) => (Array.isArray(v) && v.length === 4 && v.every((x) => typeof x === 'number' && Number.isFinite(x)) ? null : '[s0, t0, s1, t1]'),
+      up: numArray(3), time: int(0, 1000000), values: bool,
+    },
+  },
   get_stats: { required: [], fields: {} },
   get_summary: { required: [], fields: { object: int(0, 15), preview: (v) => (v !== 1 && int(0, 128)(v) === null ? null : '0 (no preview) or an integer in 2..128') } },
   ping: { required: [], fields: { t: num } },
@@ -434,7 +482,7 @@ export function checkClientMessage(m: unknown): ClientCheckError | null {
     const err = check(v);
     // "@sub what": the error is in the key's member sub (the server names "key.sub").
     const sub = err?.startsWith('@') ? err.slice(1, err.indexOf(' ')) : null;
-    if (err) return { code: 'invalid_field', field: sub ? `${k}.${sub}` : k, message: `${m.type}: "${k}" is ${JSON.stringify(v)}; it must be ${sub ? err.slice(err.indexOf(' ') + 1) : err}` };
+    if (err) return { code: 'invalid_field', field: sub ? (sub.startsWith('[') ? `${k}${sub}` : `${k}.${sub}`) : k, message: `${m.type}: "${k}" is ${JSON.stringify(v)}; it must be ${sub ? err.slice(err.indexOf(' ') + 1) : err}` };
   }
   for (const r of spec.required) {
     if (!(r in m)) return { code: 'invalid_field', field: r, message: `${m.type}: "${r}" is missing` };

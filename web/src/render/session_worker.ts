@@ -12,6 +12,7 @@ import { decodeTileHere, type DecodedGpuTile } from './tile_decoder';
 import type { FromWorker, ToWorker, TransferredTile } from './session_worker_messages';
 import { isTracksMessage } from '../protocol/tracks';
 import { isParticlesMessage } from '../protocol/particles';
+import { isSliceMessage } from '../protocol/slice';
 
 interface WorkerScope {
   onmessage: ((e: MessageEvent<ToWorker>) => void) | null;
@@ -107,7 +108,7 @@ function onText(text: string): void {
 
 function onBinary(data: ArrayBuffer): void {
   const r = receiving;
-  if (!r && (isTracksMessage(data) || isParticlesMessage(data))) {
+  if (!r && (isTracksMessage(data) || isParticlesMessage(data) || isSliceMessage(data))) {
     push({ ev: 'tracks', data }, [data]);
     return;
   }

@@ -14,10 +14,12 @@ export interface ViewState {
   camera?: OrbitState;
   /** The page's background, RGB in [0, 1]. */
   background?: [number, number, number];
+  /** The slice planes (state/slice_state.ts): positions, which are in 3D, the 2D views on. */
+  slices?: { position: [number, number, number]; shown: [boolean, boolean, boolean]; views: boolean };
 }
 
 /** The query keys this module owns (the rest of the address is kept as it is). */
-export const kViewKeys = ['mode', 'iso', 'colormap', 'window', 'clip', 'cam', 'bg'] as const;
+export const kViewKeys = ['mode', 'iso', 'colormap', 'window', 'clip', 'cam', 'bg', 'slices'] as const;
 
 const fmt = (v: number) => Number(v.toPrecision(9)).toString();
 
@@ -36,6 +38,11 @@ export function writeViewState(q: URLSearchParams, s: ViewState): void {
   if (s.window) q.set('window', s.window.map(fmt).join(','));
   if (s.clip) q.set('clip', [...s.clip.min, ...s.clip.max].map(fmt).join(','));
   if (s.background) q.set('bg', s.background.map((v) => fmt(v)).join(','));
+  // slices=x,y,z[,xyz shown in 3D][,2d]: e.g. "0.1,0,-0.3,xz,2d"
+  if (s.slices && (s.slices.views || s.slices.shown.some(Boolean))) {
+    const shown = ['x', 'y', 'z'].filter((_, a) => s.slices!.shown[a]).join('');
+    q.set('slices', [...s.slices.position.map(fmt), ...(shown ? [shown] : []), ...(s.slices.views ? ['2d'] : [])].join(','));
+  }
   if (s.camera) {
     const c = s.camera;
     q.set('cam', [...c.target, ...c.dir, c.distance, ...c.up, c.fovY * 180 / Math.PI].map(fmt).join(',') + (c.kind === 'parallel' ? ',parallel' : ''));
@@ -68,6 +75,20 @@ export function readViewState(q: URLSearchParams): { state: ViewState; problems:
   const bg = numbers(q.get('bg'), 3);
   if (bg && bg.every((v) => v >= 0 && v <= 1)) state.background = [bg[0], bg[1], bg[2]];
   else if (q.has('bg')) problems.push(`bg "${q.get('bg')}" is not r,g,b in [0, 1]`);
+  const sl = q.get('slices');
+  if (sl !== null) {
+    const parts = sl.split(',');
+    const p = parts.slice(0, 3).map(Number);
+    const rest = parts.slice(3);
+    const views = rest.includes('2d');
+    const letters = rest.filter((x) => x !== '2d');
+    if (p.length === 3 && p.every(Number.isFinite) && letters.length <= 1 && /^x?y?z?$/.test(letters[0] ?? '')) {
+      const shown = ['x', 'y', 'z'].map((a) => (letters[0] ?? '').includes(a)) as [boolean, boolean, boolean];
+      state.slices = { position: [p[0], p[1], p[2]], shown, views };
+    } else {
+      problems.push('slices is not x,y,z[,axes in 3D such as xz][,2d]');
+    }
+  }
   const cam = q.get('cam');
   if (cam !== null) {
     const parts = cam.split(',');
