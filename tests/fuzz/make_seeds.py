@@ -60,6 +60,16 @@ def message_seeds():
                  {"type": "open", "scene": {"objects": [{"data": "../x"}]}},
                  {"type": "open", "scene": "missing"}]),
         (0, [{"type": "ping"}, {"type": "hello", "protocol": 1, "token": "x" * 40}]),
+        (HELLO | TETS | CAMERA, [{"type": "set_params", "slices": [{"axis": "x", "position": 0.5},
+                                                                   {"point": [0.2, 0.2, 0.2], "normal": [1, 2, 3]}]},
+                                 {"type": "request_frame"},
+                                 {"type": "get_slice", "plane": {"point": [0.5, 0.5, 0.5], "normal": [0, 1, 1]},
+                                  "viewport": [12, 9], "up": [1, 0, 0]},
+                                 {"type": "set_params", "mode": "slice", "slices": None},
+                                 {"type": "pick", "x": 10, "y": 10}]),
+        (HELLO | GRID | CAMERA, [{"type": "set_params", "mode": "slice", "clip_box": {"min": [0, 0, 0], "max": [0, 1, 1]}},
+                                 {"type": "get_slice", "plane": {"axis": "z", "position": 0}, "viewport": [16, 16],
+                                  "rect": [-1e300, -1, 1e300, 1]}]),
     ]
     for flags, msgs in seqs:
         seeds.append(bytes([flags]) + "\n".join(json.dumps(m) for m in msgs).encode())
