@@ -5,7 +5,8 @@
 // hello, an open of a small grid or tet scene and a camera, so that the fuzzer reaches the
 // requests that need a scene. After every message the session's work runs to completion
 // (loads, tree builds, frames, paths, summaries) on this thread, and everything it sends
-// is checked: text is JSON with a type, a frame announces exactly the tiles that follow.
+// is checked: text is JSON with a type, a frame announces exactly the tiles that follow, and
+// traced, particles and slice are each followed by one binary message.
 // One Session per input; the data, tree caches and metrics live across inputs, as in a
 // server.
 #include <cstdint>
@@ -92,6 +93,8 @@ void pump(rs::Session& s) {
           tilesExpected = j["tiles"].get<int>();
           RS_FUZZ_CHECK(tilesExpected >= 0);
         }
+        // One binary message follows each of these (tracks, particles, a slice image).
+        if (j["type"] == "traced" || j["type"] == "particles" || j["type"] == "slice") tilesExpected = 1;
         if (j["type"] == "error") RS_FUZZ_CHECK(j["code"] != "internal" && j["code"] != "render_failed");
       }
       s.onWritten(m);
