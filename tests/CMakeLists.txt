@@ -12,6 +12,24 @@ if(NOT RAYSTREAM_PYTHON)
   set(RAYSTREAM_PYTHON ${Python3_EXECUTABLE})
 endif()
 
+# The Python package (proto/python, importable as `raystream`) is installed into a virtual
+# environment in the build tree that also sees Debian's packages (NumPy, websockets, Pillow,
+# jsonschema: PEP 668 keeps pip out of the system interpreter); every Python test runs with
+# it, so the suite uses the package as a user installs it. Reinstalled when its sources change.
+set(RAYSTREAM_SYSTEM_PYTHON ${RAYSTREAM_PYTHON})
+set(RAYSTREAM_PYENV ${CMAKE_BINARY_DIR}/pyenv)
+file(GLOB RAYSTREAM_PY_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/proto/python/raystream/*.py)
+add_custom_command(
+  OUTPUT ${RAYSTREAM_PYENV}/installed.stamp
+  COMMAND ${RAYSTREAM_SYSTEM_PYTHON} -m venv --system-site-packages ${RAYSTREAM_PYENV}
+  COMMAND ${RAYSTREAM_PYENV}/bin/python3 -m pip install --no-deps --no-build-isolation --no-index --quiet
+          --force-reinstall ${PROJECT_SOURCE_DIR}/proto/python
+  COMMAND ${CMAKE_COMMAND} -E touch ${RAYSTREAM_PYENV}/installed.stamp
+  DEPENDS ${RAYSTREAM_PY_SOURCES} ${PROJECT_SOURCE_DIR}/proto/python/pyproject.toml
+  COMMENT "Installing the raystream Python package into build/pyenv")
+add_custom_target(python_package ALL DEPENDS ${RAYSTREAM_PYENV}/installed.stamp)
+set(RAYSTREAM_PYTHON ${RAYSTREAM_PYENV}/bin/python3)
+
 function(raystream_py_test name label dir module)
   add_test(NAME ${name} COMMAND ${RAYSTREAM_PYTHON} -m unittest -v ${module}
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${dir})
@@ -41,6 +59,8 @@ foreach(suite Tls Isolation)
 endforeach()
 # Release basics: every version text agrees with version.json; THIRD_PARTY.md is current.
 raystream_py_test(release.versions unit release test_versions)
+# The installed Python package against a real server (proto/python).
+raystream_py_test(python.package integration python test_package)
 raystream_py_test(release.third_party unit release test_third_party)
 # The short load run (tests/load/load.py is the full generator): about 35 s.
 raystream_py_test(load.short load load test_load)

@@ -29,7 +29,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "integration"))
 from server_fixture import RunningServer  # noqa: E402
-from raystream_client import RaystreamClient, orbit_modelview  # noqa: E402
+from raystream import RaystreamClient, orbit_modelview  # noqa: E402
 
 SIZE = (512, 512)
 

@@ -22,7 +22,6 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.environ.get("RAYSTREAM_ROOT", os.path.abspath(os.path.join(HERE, "..", "..")))
 BIN = os.environ.get("RAYSTREAM_BIN", os.path.join(ROOT, "build", "bin", "raystream"))
 sys.path.insert(0, os.path.join(ROOT, "tests", "integration"))
-sys.path.insert(0, os.path.join(ROOT, "tests", "client"))
 
 
 def cpu_has_avx512():

@@ -9,7 +9,10 @@ import tempfile
 import time
 import urllib.request
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "client"))
+try:
+    import raystream  # noqa: F401  the installed package (the test setup installs proto/python into build/pyenv)
+except ImportError:  # run by hand with another interpreter: the package's source
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "proto", "python"))
 
 BIN = os.environ.get("RAYSTREAM_BIN", "build/bin/raystream")
 ROOT = os.environ.get("RAYSTREAM_ROOT", os.path.join(os.path.dirname(__file__), "..", ".."))

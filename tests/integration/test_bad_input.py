@@ -22,7 +22,7 @@ import numpy as np
 import websockets
 
 from server_fixture import RunningServer
-from raystream_client import RaystreamClient
+from raystream import RaystreamClient
 
 IDENT = [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, -3, 1]
 PROJ = [1.8, 0, 0, 0, 0, 1.8, 0, 0, 0, 0, -1.02, -1, 0, 0, -0.2, 0]

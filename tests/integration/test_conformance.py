@@ -18,7 +18,7 @@ import numpy as np
 
 from raw_ws import RawWebSocket, UpgradeRefused
 from server_fixture import ROOT, RunningServer
-from raystream_client import RaystreamClient, ServerError, decode_tile
+from raystream import RaystreamClient, ServerError, decode_tile
 
 IDENT = [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, -3, 1]
 PROJ = [1.8, 0, 0, 0, 0, 1.8, 0, 0, 0, 0, -1.2, -1, 0, 0, -2.2, 0]

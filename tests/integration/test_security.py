@@ -18,7 +18,7 @@ import numpy as np
 import websockets
 
 from server_fixture import BIN, RunningServer
-from raystream_client import RaystreamClient, ServerError
+from raystream import RaystreamClient, ServerError
 
 
 def run(coro):

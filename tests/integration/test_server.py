@@ -21,7 +21,7 @@ from PIL import Image
 
 from raw_ws import RawWebSocket
 from server_fixture import BIN, ROOT, RunningServer
-from raystream_client import RaystreamClient, ServerError, decode_tile, orbit_modelview
+from raystream import RaystreamClient, ServerError, decode_tile, orbit_modelview
 
 CH2BETTER = "/usr/share/mricron/templates/ch2better.nii.gz"
 HAVE_DATA = os.path.exists(CH2BETTER)

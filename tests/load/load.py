@@ -38,7 +38,7 @@ import websockets
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "integration"))
 from server_fixture import RunningServer  # noqa: E402
-from raystream_client import orbit_modelview, percentile as pct  # noqa: E402
+from raystream import orbit_modelview, percentile as pct  # noqa: E402
 
 MRICRON = "/usr/share/mricron/templates"
 

@@ -1,6 +1,6 @@
 """proto/vectors against the Python decoder, the schemas and a running server.
 
-- Tile vectors decode (tests/client/raystream_client.py) to their stated pixels.
+- Tile vectors decode (the raystream package, proto/python) to their stated pixels.
 - Depth bound vectors decode to their depth; the Python encoder's messages decode the same.
 - Camera vectors: rays and depth conversions from the matrices (numpy) match the server's.
 - Client message vectors: the schema accepts the valid ones; a live server answers each
@@ -16,11 +16,10 @@ import unittest
 import numpy as np
 
 HERE = os.path.dirname(__file__)
-sys.path.insert(0, os.path.join(HERE, "..", "client"))
 sys.path.insert(0, os.path.join(HERE, "..", "integration"))
 
-from raystream_client import RaystreamClient, decode_particles, decode_tile  # noqa: E402
-from server_fixture import RunningServer  # noqa: E402
+from server_fixture import RunningServer  # noqa: E402  (first: it finds the raystream package)
+from raystream import RaystreamClient, decode_particles, decode_tile  # noqa: E402
 from test_schemas import PROTO, load, validator  # noqa: E402  (the schema store, shared)
 
 CLIENT = validator("client_messages")

@@ -16,7 +16,6 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.environ.get("RAYSTREAM_ROOT", os.path.join(HERE, "..", ".."))
 BIN = os.environ.get("RAYSTREAM_BIN", os.path.join(ROOT, "build", "bin", "raystream"))
 sys.path.insert(0, os.path.join(ROOT, "tests", "integration"))
-sys.path.insert(0, os.path.join(ROOT, "tests", "client"))
 
 SEMVER = re.compile(r"^(0|[1-9]\d*)\.(0|[1-9]\d*)\.(0|[1-9]\d*)(-[0-9A-Za-z.-]+)?(\+[0-9A-Za-z.-]+)?$")
 
@@ -45,7 +44,7 @@ class Versions(unittest.TestCase):
 
     def test_server(self):
         from server_fixture import RunningServer
-        from raystream_client import RaystreamClient
+        from raystream import RaystreamClient
         server = RunningServer({})
         try:
             status, text = server.get("/healthz")
@@ -61,6 +60,12 @@ class Versions(unittest.TestCase):
             self.assertEqual(w["protocol"], P)
         finally:
             server.stop()
+
+    def test_python_package(self):
+        text = read("proto", "python", "pyproject.toml")
+        self.assertRegex(text, r'(?m)^version = "' + re.escape(V) + '"$')
+        self.assertIn(f'__version__ = "{V}"', read("proto", "python", "raystream", "_version.py"))
+        self.assertRegex(read("proto", "python", "raystream", "client.py"), rf"(?m)^PROTOCOL = {P}$")
 
     def test_web_package(self):
         self.assertEqual(json.loads(read("web", "package.json"))["version"], V)

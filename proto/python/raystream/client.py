@@ -1,7 +1,6 @@
-#!/usr/bin/env python3
-"""A scripted client for the Raystream render server (protocol: proto/protocol.md).
+"""The asynchronous client of the Raystream render server (protocol: proto/protocol.md).
 
-Library:
+Library (raystream.Session wraps this for scripts and notebooks without asyncio):
     async with RaystreamClient("ws://127.0.0.1:8080/ws") as c:
         await c.hello()
         opened = await c.open("default", viewport=(512, 512))
@@ -9,10 +8,10 @@ Library:
         frame.save_png("frame.png")           # colour over the scene background
         frame.depth                           # numpy float32, linear depth, inf = no hit
 
-Command line (needs python3-websockets, python3-pil, python3-numpy; zstd tiles need
-python3-zstandard):
-    raystream_client.py --url ws://127.0.0.1:8080/ws --scene default --out frame.png
-    raystream_client.py --scene default --orbit 50 --out frames/f.png   # the thesis orbit
+Command line (python -m raystream, or raystream-client once installed; needs websockets,
+Pillow, NumPy; zstd tiles need zstandard):
+    python -m raystream --url ws://127.0.0.1:8080/ws --scene default --out frame.png
+    python -m raystream --scene default --orbit 50 --out frames/f.png   # the thesis orbit
 """
 import argparse
 import asyncio
@@ -27,6 +26,8 @@ import numpy as np
 import websockets
 from PIL import Image
 
+from ._version import __version__
+
 try:
     import zstandard
 except ImportError:  # only needed for zstd depth tiles
@@ -35,9 +36,9 @@ except ImportError:  # only needed for zstd depth tiles
 HEADER = struct.Struct("<IHHIIHHHHBBBBIIffI")
 MAGIC = 0x4C545352  # "RSTL"
 EMPTY = 1
-# The session protocol this client speaks: version.json at the repository root.
-with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "version.json")) as _f:
-    PROTOCOL = json.load(_f)["protocol"]
+# The session protocol this client speaks (version.json at the repository root; the release
+# test tests/release/test_versions.py checks that they agree).
+PROTOCOL = 1
 
 
 class ServerError(Exception):
@@ -241,7 +242,7 @@ class RaystreamClient:
                     await asyncio.wait_for(self.ws.recv(), timeout)
 
     async def hello(self):
-        msg = {"type": "hello", "protocol": PROTOCOL, "client": "raystream_client.py"}
+        msg = {"type": "hello", "protocol": PROTOCOL, "client": f"raystream-python/{__version__}"}
         if self.token:
             msg["token"] = self.token
         await self.send(msg)
@@ -435,6 +436,3 @@ def main():
     ap.add_argument("--out", default="frame.png")
     asyncio.run(main_async(ap.parse_args()))
 
-
-if __name__ == "__main__":
-    main()
