@@ -37,6 +37,7 @@ add_library(rs_data STATIC
   src/data/field_data.cpp
   src/data/volume.cpp
   src/data/grid_sample.cpp
+  src/data/label_table.cpp
   src/data/tet_mesh.cpp
   src/data/mapped_file.cpp
   src/data/source.cpp

@@ -147,7 +147,7 @@ describe('web client against a real server', { skip: missing ?? false }, () => {
   });
 
   it('offers the grid modes, and no label toggles for the intensity volume', async () => {
-    assert.deepEqual(await modeOptions(page), ['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray', 'average']);
+    assert.deepEqual(await modeOptions(page), ['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray', 'average', 'slice']);
     assert.deepEqual(await page.locator('#scene option').evaluateAll((os) => os.map((o) => o.value)), ['default', 'e2e-labelmap', 'e2e-tetmesh', 'e2e-timeseries']);
     await page.waitForFunction(() => window.raystream.state.summary, null, { timeout: 30000 });
     // The brain is uint8 with 81 distinct values: offered collapsed, as a maybe-label-map,
@@ -417,7 +417,7 @@ describe('web client against a real server', { skip: missing ?? false }, () => {
     const st = await page.evaluate(() => window.raystream.state);
     assert.match(st.scene[0], /aal\.nii\.gz$/);
     assert.equal(st.objects[0].accel, 'bitmask', 'a scene with labels is rendered from the bitmask tree');
-    assert.deepEqual(await modeOptions(page), ['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray', 'average']);
+    assert.deepEqual(await modeOptions(page), ['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray', 'average', 'slice']);
     assert.equal(await page.locator('#labels').isVisible(), true);
     const boxes = page.locator('#labels input[type=checkbox]');
     assert.equal(await boxes.count(), st.summary.labels.length);
@@ -473,7 +473,7 @@ describe('web client against a real server', { skip: missing ?? false }, () => {
   it('a tet mesh offers the tet modes; volume edits the transfer function, x-ray and volume are cut by the bound', async () => {
     const errors0 = (await page.evaluate(() => window.raystream.state.errors)).length;
     await openSceneFromList(page, 'e2e-tetmesh');
-    assert.deepEqual(await modeOptions(page), ['opaque', 'iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray']);
+    assert.deepEqual(await modeOptions(page), ['opaque', 'iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray', 'slice']);
     assert.equal(await page.locator('#tet-options').isVisible(), true);
     assert.equal(await page.locator('#mip-levels').isVisible(), false);
     assert.equal(await page.locator('#iso').isVisible(), false, 'opaque mode has no iso value');

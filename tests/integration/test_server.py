@@ -1569,6 +1569,144 @@ class Particles(unittest.TestCase):
         self.assertIn("particles[0]", bad_open["message"])
 
 
+@unittest.skipUnless(HAVE_DATA, "mricron-data is not installed")
+class ColorsAndLights(unittest.TestCase):
+    """Colour maps, label tables and lights (issue 20): welcome lists the server's maps (built in
+    and the colormaps_dir's .lut tables) as the samples the page draws with; the AAL atlas takes
+    its colours and names from aal.nii.lut / aal.nii.txt beside it (slices coloured exactly so,
+    picks named); a scene's own stops colour what it shows; set_lights changes the shading; bad
+    names, stops and lights are clear errors and the session goes on."""
+
+    def test_maps_labels_and_lights(self):
+        root = "/usr/share/mricron/templates"
+        lut = open(os.path.join(root, "aal.nii.lut"), "rb").read()
+        names = {int(l.split()[0]): l.split()[1] for l in open(os.path.join(root, "aal.nii.txt")) if l.strip()}
+        server = RunningServer({"data_root": root, "colormaps_dir": "/usr/share/mricron/lut"})
+        try:
+            async def go():
+                async with RaystreamClient(server.url) as c:
+                    welcome = await c.hello()
+                    atlas = {"objects": [{"data": "aal.nii.gz", "mode": "slice", "labels": list(range(1, 117))}],
+                             "camera": {"view_direction": [0, 0, 1], "up": [0, 1, 0]}}
+                    opened = await c.open(atlas, (64, 64))
+                    axial = await c.slice({"axis": "z", "position": 90}, (48, 48))
+                    await c.send({"type": "set_stream", "color": "png"})
+                    await c.recv_json({"stream"})
+                    cam = opened["camera"]
+                    await c.render(cam["modelview"], cam["projection"], (64, 64))
+                    pick = None
+                    for y in range(12, 56, 6):  # AAL labels grey matter only: look for a labelled pixel
+                        for x in range(12, 56, 6):
+                            await c.send({"type": "pick", "x": x + 0.5, "y": y + 0.5})
+                            p = await c.recv_json({"picked"})
+                            if p["hit"] and p.get("label"):
+                                pick = pick or p
+                    errors = []
+                    for bad in ({"colormap": "nonsense"}, {"colormap": {"stops": [[0, 0, 0, 0]]}},
+                                {"colormap": {"stops": [[0, 0, 0, 0], [1, 1, 1, 2]]}}):
+                        await c.send({"type": "set_params", **bad})
+                        errors.append(await c.recv_json({"error"}))
+                    mri = {"objects": [{"data": "ch2better.nii.gz", "mode": "slice", "window": [0, 100],
+                                        "colormap": {"stops": [[0, 0, 0, 1], [0.5, 1, 0, 0], [1, 1, 1, 0]]}}]}
+                    opened2 = await c.open(mri, (64, 64))
+                    custom = await c.slice({"axis": "z", "position": 80}, (48, 48))
+                    await c.send({"type": "set_params", "colormap": "NIH_fire"})
+                    await c.recv_json({"params"})
+                    fire = await c.slice({"axis": "z", "position": 80}, (48, 48))
+                    return welcome, opened, axial, pick, errors, opened2, custom, fire
+            welcome, opened, axial, pick, errors, opened2, custom, fire = run(go())
+
+            async def lights():
+                async with RaystreamClient(server.url) as c:
+                    await c.hello()
+                    opened = await c.open({"objects": [{"data": "ch2better.nii.gz", "mode": "iso", "iso": 50}],
+                                           "lights": [{"type": "headlight"}]}, (64, 64))
+                    cam = opened["camera"]
+                    before = await c.render(cam["modelview"], cam["projection"], (64, 64), seq=1)
+                    await c.send({"type": "set_lights", "lights": [{"type": "headlight", "intensity": 0.3},
+                                                                   {"type": "directional", "direction": [1, 0, 0],
+                                                                    "intensity": 1.2}]})
+                    answer = await c.recv_json({"lights"})
+                    after = await c.render(cam["modelview"], cam["projection"], (64, 64), seq=2)
+                    bad = []
+                    for ls in ([{"type": "spot"}], [{"type": "headlight"}] * 9,
+                               [{"type": "directional", "direction": [0, 0, 0]}]):
+                        await c.send({"type": "set_lights", "lights": ls})
+                        bad.append(await c.recv_json({"error"}))
+                    again = await c.render(cam["modelview"], cam["projection"], (64, 64), seq=3)
+                    return opened, before, answer, after, bad, again
+            lopened, before, answer, after, bad, again = run(lights())
+        finally:
+            code, _ = server.stop()
+        self.assertEqual(code, 0)
+        maps = {m["name"]: m["colors"] for m in welcome["colormaps"]}
+        for n in ("grayscale", "viridis", "magma", "inferno", "plasma", "cubehelix", "turbo", "coolwarm", "bone", "hot",
+                  "jet", "NIH_fire", "bone-lut", "blue_otto"):
+            self.assertIn(n, maps)
+            self.assertEqual(len(maps[n]), 256 * 6)
+        self.assertEqual(maps["grayscale"][:6] + maps["grayscale"][-6:], "000000ffffff")
+        o = opened["objects"][0]
+        self.assertEqual(o["label_names"]["1"], "Precentral_L")
+        self.assertEqual(o["label_table"]["colors"], "aal.nii.lut")
+        self.assertEqual(len(o["label_colors"]), 256 * 6)
+        # Each labelled pixel of the slice has the table's colour of its label.
+        msg, rgba, values = axial
+        seen = set()
+        for j in range(48):
+            for i in range(48):
+                v = values[j, i]
+                if np.isnan(v) or v == 0:
+                    continue
+                k = int(v) % 256
+                np.testing.assert_array_equal(rgba[j, i, :3], [lut[k], lut[256 + k], lut[512 + k]])
+                seen.add(int(v))
+        self.assertGreater(len(seen), 10)
+        self.assertTrue(msg["labels"])
+        self.assertIsNotNone(pick, "a pick on a labelled pixel")
+        self.assertEqual(pick["label_name"], names[pick["label"]])
+        self.assertEqual([e["field"] for e in errors], ["colormap", "colormap.stops", "colormap.stops"])
+        self.assertIn("NIH_fire", errors[0]["message"])  # the names that exist
+        # The scene's own stops: value v in the window [0, 100] -> blue, red, yellow.
+        self.assertEqual(opened2["objects"][0]["colormap"], "custom")
+        self.assertEqual(len(opened2["objects"][0]["colormap_colors"]), 256 * 6)
+        cmsg, crgba, cvalues = custom
+
+        def stops(x):
+            pts = [(0, (0, 0, 1)), (0.5, (1, 0, 0)), (1, (1, 1, 0))]
+            x = min(1, max(0, x))
+            for (x0, c0), (x1, c1) in zip(pts, pts[1:]):
+                if x <= x1:
+                    f = (x - x0) / (x1 - x0)
+                    return [round(255 * (a + (b - a) * f)) for a, b in zip(c0, c1)]
+        checked = 0
+        for j in range(0, 48, 3):
+            for i in range(0, 48, 3):
+                if np.isnan(cvalues[j, i]):
+                    continue
+                want = stops(float(cvalues[j, i]) / 100)
+                self.assertLessEqual(np.abs(crgba[j, i, :3].astype(int) - want).max(), 1)
+                checked += 1
+        self.assertGreater(checked, 50)
+        fmsg, frgba, fvalues = fire
+        fire_hex = maps["NIH_fire"]
+        j, i = np.argwhere(np.isfinite(fvalues) & (fvalues > 30))[0]
+        x = min(1.0, float(fvalues[j, i]) / 100)
+        k = x * 255
+        lo, hi = int(np.floor(k)), min(255, int(np.floor(k)) + 1)
+        c_lo = np.array([int(fire_hex[lo * 6 + 2 * q:lo * 6 + 2 * q + 2], 16) for q in range(3)])
+        c_hi = np.array([int(fire_hex[hi * 6 + 2 * q:hi * 6 + 2 * q + 2], 16) for q in range(3)])
+        self.assertLessEqual(np.abs(frgba[j, i, :3].astype(int) - (c_lo + (c_hi - c_lo) * (k - lo))).max(), 1.5)
+        # Lights.
+        self.assertEqual(lopened["lights"], [{"type": "headlight", "color": [1, 1, 1], "intensity": 1}])
+        self.assertEqual([l["type"] for l in answer["lights"]], ["headlight", "directional"])
+        self.assertEqual(answer["lights"][1]["direction"], [1, 0, 0])
+        hit = np.isfinite(before.depth)
+        self.assertGreater(float(np.abs(before.image().astype(int) - after.image().astype(int))[hit].mean()), 5)
+        self.assertEqual([e["field"] for e in bad], ["lights[0].type", "lights", "lights[0].direction"])
+        self.assertEqual([e["request"] for e in bad], ["set_lights"] * 3)
+        np.testing.assert_array_equal(again.image(), after.image())  # the bad ones changed nothing
+
+
 class Slices(unittest.TestCase):
     """Slices (issue 20): the `slices` key drawn in the 3D view with the object's mode (a pick on
     a slice says so), and `get_slice` as 2D images whose values are the field at each pixel's

@@ -21,10 +21,10 @@
 import { Connection, WorkerConnection, type ConnectionEvents, type SessionConnection } from './protocol/connection';
 import { decodeSlice, type SliceImage } from './protocol/slice';
 import {
-  describeError, helloMsg, kColormaps, kDefaultColormap, kSemiTransparentModes, setCameraMsg, setParamsMsg, valueColoring,
+  describeError, helloMsg, kDefaultColormap, kSemiTransparentModes, setCameraMsg, setParamsMsg, valueColoring,
   type ErrorMsg, type FrameMsg, type ObjectParams, type OpenedMsg, type PlayingMsg, type ServerMsg, type StreamSettings,
   type SummaryMsg, type WelcomeMsg, type Colormap,
-  type TraceRequest, type TracedMsg, type ParticlesMsg, type PickedMsg, type SliceMsg, type SlicePlaneMsg,
+  type TraceRequest, type TracedMsg, type ParticlesMsg, type PickedMsg, type SliceMsg, type SlicePlaneMsg, type LightMsg,
 } from './protocol/messages';
 import { SliceState } from './state/slice_state';
 import { decodeTracks, type Tracks } from './protocol/tracks';
@@ -32,11 +32,11 @@ import type { ParticleStep } from './protocol/particles';
 import { LineBatch } from './gl/lines';
 import { PointSets } from './render/point_sets';
 import { readViewState, writeViewState, type ViewState } from './state/url_state';
-import { mapColor } from './render/colormaps';
+import { mapColor, setColormapColors, setServedColormaps } from './render/colormaps';
 import { BoundCompression, BoundEncoding, encodeDepthBound } from './protocol/depth_bound';
 import { deflateWithStreams } from './protocol/tile';
 import { MainThreadDecoder } from './render/tile_decoder';
-import { OrbitCamera, type Bounds } from './math/orbit_camera';
+import { OrbitCamera, type Bounds, type OrbitState } from './math/orbit_camera';
 import type { ViewCamera } from './math/view_camera';
 import type { Vec3 } from './math/mat4';
 import type { ProjectionKind } from './math/depth';
@@ -193,6 +193,11 @@ export class App {
   private readonly drawnSignal = new Signal<[DrawnPicture]>();
   private readonly boundSignal = new Signal<[BoundEvent]>();
   private readonly errorSignal = new Signal<[string]>();
+  private readonly lightsSignal = new Signal<[LightMsg[]]>();
+  /** The scene's lights as the server holds them (opened, then each set_lights answer). */
+  readonly lightsChanged: Subscribable<[LightMsg[]]> = this.lightsSignal;
+  /** The lights last confirmed. */
+  lights: LightMsg[] = [];
   /** Each picture drawn into the canvas. */
   readonly drawn: Subscribable<[DrawnPicture]> = this.drawnSignal;
   /** Each depth bound computed, and again when sent. */
@@ -352,6 +357,7 @@ export class App {
     switch (m.type) {
       case 'welcome': {
         this.welcome = m;
+        setServedColormaps(m.colormaps);
         this.streamSettings = { ...m.stream };
         this.events.onWelcome?.(m);
         this.events.onStream?.(this.streamSettings);
@@ -400,6 +406,10 @@ export class App {
         break;
       case 'slice':
         this.sliceMsgs.push(m);
+        break;
+      case 'lights':
+        this.lights = m.lights;
+        this.lightsSignal.dispatch(m.lights);
         break;
       case 'picked': {
         const key = String(m.id);
@@ -469,6 +479,8 @@ export class App {
     this.events.onOpened?.(m);
     this.events.onParams?.(this.confirmed);
     this.slices.fromOpened(m, this.object);
+    this.lights = m.lights ?? [];
+    this.lightsSignal.dispatch(this.lights);
     this.applyUrlViewOnce();
     for (const f of this.sceneListeners) f('opened');
     this.syncStreamForMode();
@@ -507,6 +519,11 @@ export class App {
       this.reportError(`slice: ${(e as Error).message}`);
       waiter?.resolve(null);
     }
+  }
+
+  /** Replaces the scene's lights (set_lights; the answer updates `lights`). */
+  setLights(lights: LightMsg[]): boolean {
+    return this.conn?.send({ type: 'set_lights', lights }) ?? false;
   }
 
   /** The object's slice planes shown in the 3D view, as the panel has them, to the server. */
@@ -577,8 +594,9 @@ export class App {
     this.confirmed = { mode: o.mode, iso: o.iso };
     if (o.labels) this.confirmed.labels = o.labels;
     if (o.slices) this.confirmed.slices = o.slices;
+    if (o.colormap === 'custom' && o.colormap_colors) setColormapColors('custom', o.colormap_colors);
     // The scene's colour map and window, as the server holds them (the colour bar shows them).
-    if (o.colormap && (kColormaps as readonly string[]).includes(o.colormap)) this.confirmed.colormap = o.colormap as Colormap;
+    if (o.colormap) this.confirmed.colormap = o.colormap;
     if (o.window) this.confirmed.window = [o.window[0], o.window[1]];
     if (this.confirmed.colormap) this.legend.colormap = this.confirmed.colormap;
     this.legend.window = o.window ? [o.window[0], o.window[1]] : o.range ? [o.range[0], o.range[1]] : [0, 1];
@@ -619,6 +637,7 @@ export class App {
     return {
       mode: c.mode, iso: c.iso, colormap: c.colormap, window: c.window ?? undefined,
       clip: this.legend.clipBox ?? undefined, camera: this.camera?.state, background: [...this.backgroundRgb] as Vec3,
+      stream: { color: this.streamSettings?.color, jpeg_quality: this.streamSettings?.jpeg_quality, target_fps: this.streamSettings?.target_fps },
       slices: this.slices.position ? { position: [...this.slices.position] as Vec3, shown: [...this.slices.shown], views: this.slices.views } : undefined,
     };
   }
@@ -657,6 +676,7 @@ export class App {
     }
     if (Object.keys(params).length > 0) this.setParams(params).catch((e) => this.reportError(`address: ${(e as Error).message}`));
     if (state.background) this.setBackground(state.background);
+    if (state.stream) this.setStream(state.stream as StreamSettings, true);
     if (state.camera && this.camera) {
       try {
         this.camera.setState(state.camera);
@@ -900,9 +920,36 @@ export class App {
     });
   }
 
-  /** A viewport of this size whatever the canvas's layout size (?size=WxH). */
+  /** A viewport of this size whatever the canvas's layout size (?size=WxH); null: the layout's. */
   fixViewport(width: number, height: number): void {
     this.fixedViewport = [width, height];
+  }
+  /** The server frame shown now, or null. */
+  get shownFrame(): FrameMsg | null { return this.layer.shown?.msg ?? null; }
+  /** The camera as it is now has been sent to the server (its frames carry seq). */
+  get cameraSent(): boolean { return !!this.camera && this.camera.version === this.sentCameraVersion; }
+  /** The server's limits (welcome.limits). */
+  get limits(): Record<string, number> { return this.welcome?.limits ?? {}; }
+  get fixedSize(): [number, number] | null { return this.fixedViewport ? [...this.fixedViewport] : null; }
+  unfixViewport(): void { this.fixedViewport = null; }
+
+  /** The orbit camera's state (target, direction, distance, up, field of view), or null. */
+  orbitState(): OrbitState | null { return this.camera?.state ?? null; }
+  setOrbitState(s: OrbitState): void { this.camera?.setState(s); }
+
+  /**
+   * The merged picture as drawn now (the server's frame with the local geometry), copied into
+   * a 2D canvas: drawn and read in one task (the WebGL canvas keeps no drawing buffer).
+   */
+  capturePicture(into?: HTMLCanvasElement): HTMLCanvasElement {
+    this.draw();
+    const out = into ?? document.createElement('canvas');
+    if (out.width !== this.canvas.width || out.height !== this.canvas.height) {
+      out.width = this.canvas.width;
+      out.height = this.canvas.height;
+    }
+    out.getContext('2d')!.drawImage(this.canvas, 0, 0);
+    return out;
   }
 
   viewport(): [number, number] {

@@ -8,6 +8,8 @@ import { installTestHook } from './test_hook';
 import { Probe } from './ui/probe';
 import { KeyHelp } from './ui/help';
 import { SliceViews } from './ui/slice_views';
+import { CapturePanel } from './ui/capture';
+import { LightsPanel } from './ui/lights_panel';
 
 function serverUrl(): string {
   const q = new URLSearchParams(location.search);
@@ -55,6 +57,8 @@ function main(): void {
   const probe = new Probe(app, canvas, canvas.parentElement!);
   const keyHelp = new KeyHelp(canvas, canvas.parentElement!);
   const sliceViews = new SliceViews(app, panel, canvas.parentElement!);
+  new LightsPanel(app, panel);
+  new CapturePanel(app, panel);
   controls.keyHelp = keyHelp;
   // The particles list follows the setting (Controls subscribes).
   const particles = Number(q.get('particles') ?? 0);

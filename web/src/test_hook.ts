@@ -5,6 +5,8 @@
 // camera, the errors reported, kept pictures.
 import type { App } from './app';
 import type { Probe } from './ui/probe';
+import { mapColor } from './render/colormaps';
+import { recordOrbit, savePicture } from './ui/capture';
 import type { SliceViews } from './ui/slice_views';
 import type { KeyHelp } from './ui/help';
 import type { ObjectParams, StreamSettings, TraceRequest } from './protocol/messages';
@@ -175,6 +177,54 @@ export function installTestHook(app: App, probe?: Probe, keyHelp?: KeyHelp, slic
     probeText() { return document.getElementById('probe-text')?.textContent ?? ''; },
     measureAt(x: number, y: number) { return probe?.measureAt(x, y) ?? Promise.resolve(); },
     setMeasuring(on: boolean) { probe?.setMeasuring(on); },
+    /** Pictures and movies (issue 20): the PNG at scale x the view, decoded (size, RGBA bytes as base64). */
+    async savePicture(scale = 1) {
+      const blob = await savePicture(app, scale);
+      const bmp = await createImageBitmap(blob);
+      const c = document.createElement('canvas');
+      c.width = bmp.width;
+      c.height = bmp.height;
+      const ctx = c.getContext('2d')!;
+      ctx.drawImage(bmp, 0, 0);
+      const data = ctx.getImageData(0, 0, c.width, c.height).data;
+      let bin = '';
+      for (let i = 0; i < data.length; i += 0x8000) bin += String.fromCharCode(...data.subarray(i, i + 0x8000));
+      return { width: c.width, height: c.height, bytes: blob.size, png: new Uint8Array(await blob.slice(0, 8).arrayBuffer()).join(','), rgba: btoa(bin) };
+    },
+    /** Records an orbit movie and reads it back in a <video>: its duration and first frame against the captured one. */
+    async recordOrbit(frames = 8, fps = 8) {
+      const r = await recordOrbit(app, frames, fps);
+      const head = Array.from(new Uint8Array(await r.blob.slice(0, 4).arrayBuffer()));
+      const video = document.createElement('video');
+      video.muted = true;
+      video.src = URL.createObjectURL(r.blob);
+      await new Promise<void>((res, rej) => { video.onloadedmetadata = () => res(); video.onerror = () => rej(new Error('the movie does not load')); });
+      // MediaRecorder's WebM has no duration in its header: seeking to the end finds it.
+      if (!Number.isFinite(video.duration)) {
+        video.currentTime = 1e9;
+        await new Promise<void>((res) => { video.ondurationchange = () => { if (Number.isFinite(video.duration)) res(); }; setTimeout(res, 5000); });
+      }
+      const duration = video.duration;
+      video.currentTime = 0;
+      await new Promise<void>((res) => { video.onseeked = () => res(); setTimeout(res, 5000); });
+      const c = document.createElement('canvas');
+      c.width = r.first.width;
+      c.height = r.first.height;
+      const ctx = c.getContext('2d')!;
+      ctx.drawImage(video, 0, 0, c.width, c.height);
+      const a = ctx.getImageData(0, 0, c.width, c.height).data;
+      const b = r.first.getContext('2d')!.getImageData(0, 0, c.width, c.height).data;
+      let diff = 0, lit = 0;
+      for (let i = 0; i < a.length; i += 4) {
+        for (let k = 0; k < 3; k++) diff += Math.abs(a[i + k] - b[i + k]);
+        lit += b[i] + b[i + 1] + b[i + 2] > 60 ? 1 : 0;
+      }
+      URL.revokeObjectURL(video.src);
+      return { bytes: r.blob.size, mimeType: r.mimeType, head, duration, width: video.videoWidth, height: video.videoHeight,
+        meanAbsDiff: diff / (a.length / 4 * 3), litFraction: lit / (a.length / 4) };
+    },
+    /** The page's colour of x in [0, 1] of a colour map (the server's samples, welcome.colormaps). */
+    colormapColor(name: string, x: number) { return mapColor(name, x); },
     /** Slices (issue 20): the 2D views' last answers and counters, the shared slice state. */
     sliceViews() { return { ...(sliceViews?.state() ?? { views: [], sent3d: 0 }), position: app.slices.position, shown: app.slices.shown, on: app.slices.views }; },
     /** One 2D view's image pixel (i, j) from the top left as drawn (RGBA) and its value. */

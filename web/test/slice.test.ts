@@ -89,6 +89,19 @@ describe('slice state', () => {
   });
 });
 
+describe('stream settings in the address', () => {
+  it('round-trips and reports what does not parse', () => {
+    const q = new URLSearchParams();
+    writeViewState(q, { stream: { color: 'png', jpeg_quality: 90, target_fps: 15 } });
+    expect(q.get('stream')).toBe('png,90,15');
+    expect(readViewState(q).state.stream).toEqual({ color: 'png', jpeg_quality: 90, target_fps: 15 });
+    expect(readViewState(new URLSearchParams('stream=jpeg,,30')).state.stream).toEqual({ color: 'jpeg', target_fps: 30 });
+    const bad = readViewState(new URLSearchParams('stream=gif,500'));
+    expect(bad.state.stream).toBeUndefined();
+    expect(bad.problems[0]).toMatch(/colour "gif", quality "500"/);
+  });
+});
+
 describe('client checks', () => {
   it('get_slice and slices name the field the server names', () => {
     expect(checkClientMessage({ type: 'get_slice', plane: { axis: 'z', position: 0 }, viewport: [8, 8] })).toBeNull();
@@ -97,5 +110,9 @@ describe('client checks', () => {
     expect(checkClientMessage({ type: 'set_params', slices: [{ axis: 'q', position: 0 }] })?.field).toBe('slices[0].axis');
     expect(checkClientMessage({ type: 'set_params', slices: null })).toBeNull();
     expect(checkClientMessage({ type: 'set_params', slices: [{ point: [0, 0, 0], normal: [0, 0, 0] }] })?.field).toBe('slices[0].normal');
+    expect(checkClientMessage({ type: 'set_params', colormap: { stops: [[0, 0, 0, 0], [1, 1, 1, 1]] } })).toBeNull();
+    expect(checkClientMessage({ type: 'set_params', colormap: { stops: [[0, 0, 0]] } })?.field).toBe('colormap.stops');
+    expect(checkClientMessage({ type: 'set_lights', lights: [{ type: 'directional', direction: [1, 0, 0], intensity: 0.5 }] })).toBeNull();
+    expect(checkClientMessage({ type: 'set_lights', lights: [{ type: 'spot' }] })?.field).toBe('lights[0].type');
   });
 });

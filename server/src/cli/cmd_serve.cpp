@@ -6,6 +6,7 @@
 
 #include "cli/commands.h"
 #include "net/server.h"
+#include "render/shading/colormap.h"
 #include "util/args.h"
 #include "util/error.h"
 
@@ -46,6 +47,7 @@ int runServe(int argc, char** argv) {
   if (config.authIsRequired() && config.tokens.empty())
     throw errorf("binding to ", config.bind, " requires tokens in the config (auth_required is '", config.authRequired,
                  "')");
+  registerColorTables(config.colormapsDir);
   std::unique_ptr<tbb::global_control> limit;
   if (config.threads > 0)
     limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(config.threads));

@@ -3,6 +3,7 @@
 #include <filesystem>
 
 #include "data/generators/generators.h"
+#include "data/label_table.h"
 #include "data/loaders/raw_loader.h"
 #include "data/loaders/vtk_loader.h"
 #include "data/mapped_file.h"
@@ -43,6 +44,18 @@ DataSet openData(const std::string& spec, const LoadOptions& options) {
   } else {
     throw errorf("'", spec, "': unknown file type (supported: ", kSupportedSources,
                  "; a raw file needs a sidecar '", spec, ".json')");
+  }
+  if (out.volume) {
+    // mricron's atlases carry their label colours and names beside them (aal.nii.lut, .txt).
+    auto table = findLabelTable(spec);
+    if (table) {
+      auto v = std::const_pointer_cast<Volume>(out.volume);
+      v->labelTable = std::move(table);
+      v->notes.push_back("label table: " + std::string(v->labelTable->colors.empty() ? "" : "colours") +
+                         (v->labelTable->colors.empty() || v->labelTable->names.empty() ? "" : " and ") +
+                         (v->labelTable->names.empty() ? "" : std::to_string(v->labelTable->names.size()) + " names") +
+                         " from the files beside it");
+    }
   }
   return out;
 }

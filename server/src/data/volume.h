@@ -9,6 +9,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,8 @@ struct MemoryReport {
   uint64_t mappedBytes = 0;  // file pages mapped (resident only when touched)
   uint64_t total() const { return ownedBytes + mappedBytes; }
 };
+
+struct LabelTable;  // data/label_table.h
 
 struct Field {
   std::string name;
@@ -37,6 +40,9 @@ class Volume {
   std::string unit;                            // spatial unit if known ("mm"), else ""
   std::vector<Field> fields;
   std::vector<std::string> notes;              // loader remarks shown by `info`
+  // Label maps: the colours and names of their labels (data/label_table.h), when the file
+  // has tables beside it; null otherwise.
+  std::shared_ptr<const LabelTable> labelTable;
 
   // Sets dims and regular planes origin + i * spacing.
   void setRegularGrid(const std::array<int64_t, 3>& dims, const Vec3d& origin,

@@ -3,6 +3,7 @@
 #include "accel/accel_cache.h"
 #include "data/data_cache.h"
 #include "net/metrics.h"
+#include "render/shading/colormap.h"
 #include "util/version.h"
 
 namespace rs {
@@ -53,7 +54,20 @@ json welcomeJson(const ServerConfig& cfg, uint64_t session, const std::vector<st
             {"max_path_frames", cfg.limits.maxPathFrames},
             {"max_sessions", cfg.limits.maxSessions},
             {"max_objects", cfg.limits.maxObjects}}},
-          {"stream", streamJson(stream)}};
+          {"stream", streamJson(stream)},
+          {"colormaps", colormapsJson()}};
+}
+
+json colormapsJson() {
+  // The page draws colour bars and transfer functions with the server's maps: 256 samples
+  // each, "rrggbb" per sample. Made once (the registry is fixed once the server serves).
+  static const json maps = [] {
+    json out = json::array();
+    for (const std::string& n : ColorMap::names())
+      if (auto m = ColorMap::preset(n)) out.push_back({{"name", n}, {"colors", m->hexSamples(256)}});
+    return out;
+  }();
+  return maps;
 }
 
 json pongJson(std::optional<double> t) {

@@ -26,6 +26,8 @@ nlohmann::json streamJson(const StreamState& s);
 nlohmann::json welcomeJson(const ServerConfig& config, uint64_t session, const std::vector<std::string>& scenes,
                            const std::vector<std::string>& datasets, const StreamState& stream);
 nlohmann::json pongJson(std::optional<double> t);
+// Every colour map the server knows, for the page: [{"name", "colors": 256 x "rrggbb"}].
+nlohmann::json colormapsJson();
 nlohmann::json statsJson(const Metrics& metrics, const AccelCache& accel, const DataCache& data);
 
 }  // namespace rs

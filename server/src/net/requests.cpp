@@ -116,6 +116,13 @@ ParamsRequest parseParams(JsonObject& j, const json& message) {
   return r;
 }
 
+LightsRequest parseLights(JsonObject& j) {
+  LightsRequest r;
+  for (JsonObject& l : j.objects("lights", 8)) parseLight(l);  // checked now: the client hears at once
+  r.lights = j.raw("lights");
+  return r;
+}
+
 StreamRequest parseStream(JsonObject& j) {
   StreamRequest r;
   const auto tile = j.optInteger("tile_size", 8, 1024);
@@ -333,10 +340,11 @@ Request parseBody(const std::string& type, JsonObject& j, const json& message, c
   if (type == "get_particles") return parseParticles(j);
   if (type == "pick") return parsePick(j, limits);
   if (type == "get_slice") return parseSlice(j, limits);
+  if (type == "set_lights") return parseLights(j);
   throw ProtocolError("unknown_type",
                       "type: '" + type +
                           "' is not one of hello, open, set_camera, set_params, set_stream, request_frame, "
-                          "render_path, get_summary, play, get_stats, trace, get_particles, pick, get_slice, ping",
+                          "render_path, get_summary, play, get_stats, trace, get_particles, pick, get_slice, set_lights, ping",
                       "type");
 }
 

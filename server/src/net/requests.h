@@ -54,6 +54,12 @@ struct ParamsRequest {
   nlohmann::json params;  // the object keys, checked on a copy of an object (applyObjectParams)
 };
 
+// set_lights (issue 20): the scene's lights replaced (0..8, scene schema $defs/light); the
+// session's worker applies it in order with set_params and answers `lights`.
+struct LightsRequest {
+  nlohmann::json lights;  // checked by parseLight on a copy
+};
+
 // set_stream: only the keys given change (applyStream).
 struct StreamRequest {
   std::optional<int> tileSize, jpegQuality, screenInterpolation;
@@ -149,7 +155,7 @@ struct SliceRequest {
 
 using Request = std::variant<HelloRequest, PingRequest, OpenRequest, CameraRequest, ParamsRequest, StreamRequest,
                              FrameRequest, PathRequest, SummaryRequest, PlayRequest, StatsRequest, TraceRequest,
-                             ParticlesRequest, PickRequest, SliceRequest>;
+                             ParticlesRequest, PickRequest, SliceRequest, LightsRequest>;
 
 // The message's "type" (the session checks it against its state, e.g. hello first, before
 // the rest of the message is read), then the whole request.

@@ -34,6 +34,7 @@ ServerConfig parseServerConfig(const std::string& text, const std::string& what)
     c.dataRoot = j.optString("data_root").value_or(c.dataRoot);
     c.webRoot = j.optString("web_root").value_or(c.webRoot);
     c.scenesDir = j.optString("scenes_dir").value_or(c.scenesDir);
+    c.colormapsDir = j.optString("colormaps_dir").value_or(c.colormapsDir);
     c.threads = int(j.optInteger("threads", 0, 1024).value_or(0));
     c.memoryBudget = uint64_t(j.optInteger("memory_budget_mb", 0, int64_t(1) << 30).value_or(0)) << 20;
     c.allowGenerators = j.optBool("allow_generators").value_or(true);

@@ -24,6 +24,8 @@ struct ServerConfig {
   std::string dataRoot = "/usr/share/mricron/templates";
   std::string webRoot = "web/dist";
   std::string scenesDir = "configs/scenes";
+  // Colour tables (.lut, ImageJ / mricron) registered as named colour maps at start; "" none.
+  std::string colormapsDir;
   int threads = 0;             // render threads; 0 = all cores
   uint64_t memoryBudget = 0;   // bytes for data sets + trees; 0 = 3/4 of RAM
   bool allowGenerators = true;

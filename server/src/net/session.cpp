@@ -2,6 +2,7 @@
 
 #include <variant>
 
+#include <algorithm>
 #include <cmath>
 
 #include "accel/pyramid_cache.h"
@@ -256,6 +257,11 @@ void Session::handle(ParticlesRequest& r) {
 
 void Session::handle(PickRequest& r) {
   changeState(StateNeeded::kScene, [&] { pendingTraces_.push_back(std::move(r)); });
+}
+
+void Session::handle(LightsRequest& r) {
+  // Through the parameters' queue: applied in order with set_params, between frames.
+  changeState(StateNeeded::kScene, [&] { pendingParams_.push_back({{"lights", std::move(r.lights)}}); });
 }
 
 void Session::handle(SliceRequest& r) {
@@ -866,7 +872,18 @@ void Session::applyParams(const std::vector<json>& updates) {
   SceneDesc backup = scene_->desc;
   try {
     bool stop = false;  // a new time step for the played object ends the playback
+    bool objectParams = false, lights = false;
     for (const json& u : updates) {
+      if (u.contains("lights")) {  // set_lights
+        std::vector<Light> ls;
+        const json holder = {{"lights", u["lights"]}};  // JsonObject keeps a pointer to it
+        JsonObject wrap(holder, "");
+        for (JsonObject& l : wrap.objects("lights", 8)) ls.push_back(parseLight(l));
+        scene_->desc.lights = std::move(ls);
+        lights = true;
+        continue;
+      }
+      objectParams = true;
       const size_t object = u["object"].get<size_t>();
       if (object >= scene_->desc.objects.size())
         throw ProtocolError("invalid_field", "object: the scene has " + std::to_string(scene_->desc.objects.size()) +
@@ -879,7 +896,12 @@ void Session::applyParams(const std::vector<json>& updates) {
     rebuildRenderers();
     if (stop) stopPlayback(true);
     if (stepObject_ >= 0) buildStepRenderers();  // the new parameters at every step
-    sendJson({{"type", "params"}, {"objects", nlohmann::json::array()}});
+    if (lights) {
+      json list = json::array();
+      for (const Light& l : scene_->desc.lights) list.push_back(lightJson(l));
+      sendJson({{"type", "lights"}, {"lights", list}});
+    }
+    if (objectParams) sendJson({{"type", "params"}, {"objects", nlohmann::json::array()}});
     std::lock_guard<std::mutex> lock(mutex_);
     // A new image of the current camera: within the budget first (a slider being dragged
     // is interaction too), else at full quality.
@@ -894,7 +916,8 @@ void Session::applyParams(const std::vector<json>& updates) {
     } catch (const Error&) {
     }
     const auto* pe = dynamic_cast<const ProtocolError*>(&e);
-    sendError(pe ? pe->code() : "invalid_params", e.what(), pe ? pe->field() : "", "set_params");
+    const bool wasLights = std::any_of(updates.begin(), updates.end(), [](const json& u) { return u.contains("lights"); });
+    sendError(pe ? pe->code() : "invalid_params", e.what(), pe ? pe->field() : "", wasLights ? "set_lights" : "set_params");
   }
 }
 

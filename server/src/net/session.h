@@ -113,6 +113,7 @@ class Session {
   void handle(ParticlesRequest& r);
   void handle(PickRequest& r);
   void handle(SliceRequest& r);
+  void handle(LightsRequest& r);
   // What a request needs before it may change the state: no_scene / no_camera otherwise.
   enum class StateNeeded { kNothing, kScene, kCamera };
   // Under mutex_: checks what is needed, runs change(), then wakes the workers.

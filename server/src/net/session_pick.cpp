@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "data/grid_sample.h"
+#include "data/label_table.h"
 #include "encode/slice_message.h"
 #include "net/session.h"
 #include "render/kernels/slice/slice_renderer.h"
@@ -90,7 +91,12 @@ void Session::sendPick(const PickRequest& r) {
       const Volume* lv = scene_->labelData[i] ? scene_->labelData[i].get() : (!o.labels.empty() ? d.volume.get() : nullptr);
       if (lv) {
         const Field& lf = lv == d.volume.get() ? d.volume->field(o.field) : lv->fields.front();
-        reply["label"] = number(sampleNearest(*lv, lf.steps.front(), p));
+        const double label = sampleNearest(*lv, lf.steps.front(), p);
+        reply["label"] = number(label);
+        if (lv->labelTable && std::isfinite(label)) {
+          const auto it = lv->labelTable->names.find(int64_t(label));
+          if (it != lv->labelTable->names.end()) reply["label_name"] = it->second;
+        }
       }
     } else if (d.mesh) {
       reply["kind"] = "tetmesh";

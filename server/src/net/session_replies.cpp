@@ -8,10 +8,12 @@
 #include "accel/pyramid_cache.h"
 #include "accel/tet/tet_vector_field.h"
 #include "data/advection.h"
+#include "data/label_table.h"
 #include "data/summary.h"
 #include "encode/particle_message.h"
 #include "net/replies.h"
 #include "net/session.h"
+#include "render/scene_json.h"
 #include "render/kernels/grid/grid_object.h"
 #include "render/kernels/surface/surface_kernels.h"
 #include "util/base64.h"
@@ -88,6 +90,28 @@ json Session::openedMessage(int width, int height) const {
     // The object's view parameters as the server holds them (after the scene's values).
     obj["iso"] = o.iso.value;
     obj["colormap"] = o.colormap;
+    if (!o.colormapStops.empty()) obj["colormap_colors"] = objectColorMap(o).hexSamples(256);
+    // Label maps: the names (and where colours and names came from) of their label table.
+    const Volume* labelGrid = scene_->labelData[i] ? scene_->labelData[i].get() : d.volume.get();
+    if (labelGrid && labelGrid->labelTable) {
+      const LabelTable& t = *labelGrid->labelTable;
+      json names = json::object();
+      for (const auto& [id, name] : t.names) names[std::to_string(id)] = name;
+      obj["label_names"] = names;
+      obj["label_table"] = {{"colors", t.colorsSource.empty() ? json(nullptr) : json(shown(t.colorsSource))},
+                            {"names", t.namesSource.empty() ? json(nullptr) : json(shown(t.namesSource))}};
+      if (!o.labelColors.empty()) {
+        std::string hex;
+        static const char* kHex = "0123456789abcdef";
+        for (const Vec3f& c : o.labelColors)
+          for (int ch = 0; ch < 3; ++ch) {
+            const int v = int(std::lround(std::clamp(c[ch], 0.0f, 1.0f) * 255.0f));
+            hex += kHex[v >> 4];
+            hex += kHex[v & 15];
+          }
+        obj["label_colors"] = hex;  // 256 x "rrggbb": label l takes entry l mod 256
+      }
+    }
     obj["labels"] = o.labels;
     obj["mip_levels"] = o.mip.levels;
     if (o.windowLo && o.windowHi) obj["window"] = {*o.windowLo, *o.windowHi};
@@ -131,6 +155,11 @@ json Session::openedMessage(int width, int height) const {
   const Box3d& b = scene_->bounds;
   return {{"type", "opened"},
           {"objects", objects},
+          {"lights", [&] {
+             json list = json::array();
+             for (const Light& l : scene_->desc.lights) list.push_back(lightJson(l));
+             return list;
+           }()},
           {"particles", particles},
           {"bounds", {{"min", {b.lo.x, b.lo.y, b.lo.z}}, {"max", {b.hi.x, b.hi.y, b.hi.z}}}},
           {"background", {scene_->desc.background.x, scene_->desc.background.y, scene_->desc.background.z}},

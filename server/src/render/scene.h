@@ -11,6 +11,7 @@
 
 #include "math/types.h"
 #include "render/render_modes.h"
+#include "render/shading/colormap.h"
 
 namespace rs {
 
@@ -135,6 +136,11 @@ struct ObjectDesc {
   std::optional<double> windowLo, windowHi;
   Material material;
   std::string colormap = "viridis";  // value colouring where a mode colours by value
+  // A scene's own colour map ("colormap": {"stops": [[x, r, g, b], ...]}); empty: the named one.
+  std::vector<ColorMap::Stop> colormapStops;
+  // Label colours from the data's label table (data/label_table.h), 256 entries (label l:
+  // entry l mod 256), set by loadScene; empty: labelColor's distinct hues.
+  std::vector<Vec3f> labelColors;
   AccelKind accel = AccelKind::kAuto;
   std::optional<Box3d> clipBox;  // world space; the object is cut to it
   // Rays traced together through the trees: 1 (single rays), 4 (2x2) or 8 (4x2).
@@ -205,5 +211,18 @@ struct SceneDesc {
   // server's default (sessions: the config's stream.screen_interpolation, then set_stream).
   std::optional<int> screenInterpolation;
 };
+
+// The colour map an object colours values with: its own stops, else its named map (viridis
+// for a name that is not known, which parsing refuses).
+inline ColorMap objectColorMap(const ObjectDesc& d) {
+  if (!d.colormapStops.empty()) return ColorMap(d.colormapStops);
+  if (auto m = ColorMap::preset(d.colormap)) return *m;
+  return *ColorMap::preset("viridis");
+}
+
+// The colour of label l of an object: its label table's, else a distinct hue per label.
+inline Vec3f objectLabelColor(const ObjectDesc& d, int64_t l) {
+  return d.labelColors.size() == 256 ? d.labelColors[size_t(uint64_t(l) & 255u)] : labelColor(l);
+}
 
 }  // namespace rs

@@ -1,5 +1,6 @@
 #include "render/scene_builder.h"
 
+#include "data/label_table.h"
 #include "render/frame_renderer.h"
 #include "render/kernels/grid/grid_factory.h"
 #include "render/kernels/slice/slice_renderer.h"
@@ -87,6 +88,10 @@ BuiltScene loadScene(const SceneDesc& desc, DataCache& cache) {
         if (o.clipBox) b = b.intersect(*o.clipBox);
         scene.bounds.extend(b);
       }
+      // Label colours from the label map's table (mricron's .lut beside the atlas).
+      const Volume* labelGrid = labels ? labels.get() : d.volume.get();
+      if (labelGrid && labelGrid->labelTable && labelGrid->labelTable->colors.size() == 256)
+        scene.desc.objects[i].labelColors = labelGrid->labelTable->colors;
       scene.data.push_back(std::move(d));
     } catch (const BudgetError& e) {
       throw BudgetError(errorf("objects[", i, "]: ", e.what()).what());

@@ -29,23 +29,6 @@ Material parseMaterial(JsonObject& j) {
   return m;
 }
 
-Light parseLight(JsonObject& j) {
-  Light l;
-  const std::string type = j.optString("type").value_or("headlight");
-  if (type == "headlight") {
-    l.type = Light::Type::kHeadlight;
-  } else if (type == "directional") {
-    l.type = Light::Type::kDirectional;
-    l.direction = j.optVec3("direction", -kBig, kBig).value_or(l.direction);
-    if (glm::length(l.direction) == 0.0) j.fail("direction", "must not be the zero vector");
-  } else {
-    j.fail("type", "'" + type + "' is not one of headlight, directional");
-  }
-  l.color = j.optVec3("color", 0.0, 1.0).value_or(l.color);
-  l.intensity = j.optNumber("intensity", 0.0, 10.0).value_or(l.intensity);
-  j.finish();
-  return l;
-}
 
 // A data source key: a generator, or a path (relative ones against the scene file's folder).
 std::string dataSource(JsonObject& j, const char* key, const std::string& baseDir) {
@@ -103,7 +86,7 @@ void VolumeOptions::parse(JsonObject& j) {
       // Colours of a colour map with the default opacity ramp, sampled at 17 points.
       const std::string name = tf->string("preset");
       const auto cm = ColorMap::preset(name);
-      if (!cm) tf->fail("preset", "'" + name + "' is not one of " + ColorMap::kPresetNames);
+      if (!cm) tf->fail("preset", "'" + name + "' is not one of " + ColorMap::presetNames());
       if (!f.points.empty()) tf->fail("preset", "give either 'preset' or 'points'");
       for (int i = 0; i <= 16; ++i) {
         const double x = i / 16.0;
@@ -154,6 +137,32 @@ void CastingOptions::parse(JsonObject& j) {
       }
     }
   }
+}
+
+Light parseLight(JsonObject& j) {
+  Light l;
+  const std::string type = j.optString("type").value_or("headlight");
+  if (type == "headlight") {
+    l.type = Light::Type::kHeadlight;
+  } else if (type == "directional") {
+    l.type = Light::Type::kDirectional;
+    l.direction = j.optVec3("direction", -kBig, kBig).value_or(l.direction);
+    if (glm::length(l.direction) == 0.0) j.fail("direction", "must not be the zero vector");
+  } else {
+    j.fail("type", "'" + type + "' is not one of headlight, directional");
+  }
+  l.color = j.optVec3("color", 0.0, 1.0).value_or(l.color);
+  l.intensity = j.optNumber("intensity", 0.0, 10.0).value_or(l.intensity);
+  j.finish();
+  return l;
+}
+
+nlohmann::json lightJson(const Light& l) {
+  nlohmann::json j = {{"type", l.type == Light::Type::kHeadlight ? "headlight" : "directional"},
+                      {"color", {l.color.x, l.color.y, l.color.z}},
+                      {"intensity", l.intensity}};
+  if (l.type == Light::Type::kDirectional) j["direction"] = {l.direction.x, l.direction.y, l.direction.z};
+  return j;
 }
 
 SlicePlane parseSlicePlane(JsonObject& j) {
@@ -216,9 +225,36 @@ void applyObjectParams(ObjectDesc& o, JsonObject& j) {
   }
   if (auto mat = j.optObject("material")) o.material = parseMaterial(*mat);
   if (j.has("colormap")) {
-    const std::string cm = j.string("colormap");
-    if (!ColorMap::preset(cm)) j.fail("colormap", "'" + cm + "' is not one of " + ColorMap::kPresetNames);
-    o.colormap = cm;
+    if (j.raw("colormap").is_object()) {
+      // The scene's own map: {"stops": [[x, r, g, b], ...]}, x increasing over [0, 1].
+      JsonObject cj = j.object("colormap");
+      std::vector<ColorMap::Stop> stops;
+      const auto& raw = cj.raw("stops");
+      if (!raw.is_array() || raw.size() < 2 || raw.size() > 256)
+        cj.fail("stops", "must be 2..256 stops [x, r, g, b] (x from 0 to 1, colours in [0, 1])");
+      for (size_t i = 0; i < raw.size(); ++i) {
+        const nlohmann::json& e = raw[i];
+        const std::string at = "stop " + std::to_string(i) + " ";
+        if (!e.is_array() || e.size() != 4) cj.fail("stops", at + "must be [x, r, g, b], got " + jsonSnippet(e));
+        double v[4];
+        for (int k = 0; k < 4; ++k) {
+          if (!e[size_t(k)].is_number()) cj.fail("stops", at + "must be 4 numbers, got " + jsonSnippet(e));
+          v[k] = e[size_t(k)].get<double>();
+          if (!(v[k] >= 0.0 && v[k] <= 1.0)) cj.fail("stops", at + "has " + jsonSnippet(e[size_t(k)]) + " outside [0, 1]");
+        }
+        if (!stops.empty() && !(v[0] > stops.back().x)) cj.fail("stops", at + "x must increase from stop to stop");
+        stops.push_back({v[0], Vec3d(v[1], v[2], v[3])});
+      }
+      if (stops.front().x != 0.0 || stops.back().x != 1.0) cj.fail("stops", "must run from x = 0 to x = 1");
+      cj.finish();
+      o.colormap = "custom";
+      o.colormapStops = std::move(stops);
+    } else {
+      const std::string cm = j.string("colormap", 64);
+      if (!ColorMap::preset(cm)) j.fail("colormap", "'" + cm + "' is not one of " + ColorMap::presetNames());
+      o.colormap = cm;
+      o.colormapStops.clear();
+    }
   }
   if (j.has("packet")) {
     o.packet = int(j.integer("packet", 1, 8));
@@ -308,7 +344,7 @@ ParticleDesc parseParticles(JsonObject& j, const std::string& baseDir) {
   p.positions = j.optString("positions", 1024).value_or("");
   p.colorBy = j.optString("color_by", 256).value_or("");
   p.colormap = j.optString("colormap", 64).value_or(p.colormap);
-  if (!ColorMap::preset(p.colormap)) j.fail("colormap", "'" + p.colormap + "' is not one of " + ColorMap::kPresetNames);
+  if (!ColorMap::preset(p.colormap)) j.fail("colormap", "'" + p.colormap + "' is not one of " + ColorMap::presetNames());
   if (j.has("window")) {
     const std::vector<double> w = j.numbers("window", 2, 2);
     if (!(w[0] < w[1])) j.fail("window", "needs lo < hi");

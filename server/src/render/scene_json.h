@@ -23,6 +23,9 @@ CameraDesc parseCamera(JsonObject& j);
 // null clears window, mip_threshold and clip_box. Throws rs::Error naming the field. The
 // caller decides about unknown keys (j.finish()).
 void applyObjectParams(ObjectDesc& o, JsonObject& j);
+// One entry of "lights" (scene schema $defs/light), and back (set_lights, opened.lights).
+Light parseLight(JsonObject& j);
+nlohmann::json lightJson(const Light& l);
 // One entry of "slices" (scene.h SlicePlane); get_slice reads its plane with it too.
 SlicePlane parseSlicePlane(JsonObject& j);
 

@@ -51,8 +51,10 @@ export function valueColoring(mode: RenderMode | undefined, kind: string | undef
 
 /** Modes that use the iso value. */
 export const kIsoModes: readonly RenderMode[] = kRenderModeTable.filter((m) => m.keys.includes('iso')).map((m) => m.name);
-export const kColormaps = ['grayscale', 'viridis', 'bone', 'coolwarm'] as const;
-export type Colormap = (typeof kColormaps)[number];
+/** The server's built-in colour maps (it may offer more: welcome.colormaps). */
+export const kColormaps = ['grayscale', 'viridis', 'magma', 'inferno', 'plasma', 'cubehelix', 'turbo', 'coolwarm', 'bone', 'hot', 'jet'] as const;
+/** A colour map's name: a built-in one, one the server registered, or 'custom' (the scene's stops). */
+export type Colormap = string;
 export const kColorEncodings = ['jpeg', 'png', 'raw', 'none'] as const;
 export const kDepthEncodings = ['u16', 'u24', 'f32', 'none'] as const;
 export const kDepthCompressions = ['deflate', 'zstd', 'none'] as const;
@@ -79,6 +81,8 @@ export interface StreamSettings {
 export interface WelcomeMsg {
   type: 'welcome'; protocol: number; server: string; session: number; scenes: string[];
   datasets: string[]; generators?: boolean; limits: Record<string, number>; stream: StreamSettings;
+  /** Every colour map the server knows: 256 samples as "rrggbb" each. */
+  colormaps?: { name: string; colors: string }[];
 }
 export interface ProgressMsg { type: 'progress'; stage: 'load' | 'build'; fraction: number; message?: string; elapsed_ms?: number }
 /** Mode casting: result values in this many equal bins over the window (value_regions). */
@@ -104,6 +108,12 @@ export interface OpenedObject {
   labels?: number[];
   /** The object's slice planes as the server holds them. */
   slices?: SlicePlaneMsg[];
+  /** A scene's own colour map (colormap "custom"): 256 samples as "rrggbb". */
+  colormap_colors?: string;
+  /** Label maps with a label table (mricron's .lut / .txt beside the atlas): names by id, colours. */
+  label_names?: Record<string, string>;
+  label_colors?: string;
+  label_table?: { colors: string | null; names: string | null };
 }
 /** One point set as `opened` describes it (proto/protocol.md, "Particles"). */
 export interface OpenedParticles {
@@ -134,7 +144,13 @@ export interface OpenedMsg {
   /** The scene's point sets, drawn by the page (render/point_sets.ts). */
   particles?: OpenedParticles[];
   camera: { modelview: number[]; projection: number[]; viewport: [number, number] };
+  /** The scene's lights (set_lights replaces them). */
+  lights?: LightMsg[];
 }
+/** A light of the scene schema ($defs/light). */
+export interface LightMsg { type: 'headlight' | 'directional'; direction?: Vec3; color?: Vec3; intensity?: number }
+/** The answer to set_lights. */
+export interface LightsMsg { type: 'lights'; lights: LightMsg[] }
 export interface FrameMsg {
   type: 'frame'; frame: number; seq: number; width: number; height: number; scale: number;
   quality: 'coarse' | 'full'; tiles: number; tiles_total?: number; tile_size?: number;
@@ -200,6 +216,8 @@ export interface PickedMsg {
   color_data_values?: Record<string, number | null>;
   /** The point lies on one of the object's slice planes. */
   slice?: boolean;
+  /** The label's name from the label table. */
+  label_name?: string;
 }
 /** A slice plane (common.schema.json#/$defs/slice_plane): an axis plane or point + normal. */
 export type SlicePlaneMsg = { axis: 'x' | 'y' | 'z'; position: number } | { point: Vec3; normal: Vec3 };
@@ -212,7 +230,7 @@ export interface SliceMsg {
   range: [number, number] | null; values: boolean; bytes: number;
 }
 export type ServerMsg = WelcomeMsg | ProgressMsg | OpenedMsg | FrameMsg | SummaryMsg | ErrorMsg | StreamMsg |
-  ParamsMsg | StatsMsg | PongMsg | PathDoneMsg | PlayingMsg | TracedMsg | ParticlesMsg | PickedMsg | SliceMsg;
+  ParamsMsg | StatsMsg | PongMsg | PathDoneMsg | PlayingMsg | TracedMsg | ParticlesMsg | PickedMsg | SliceMsg | LightsMsg;
 
 /** Parameters of set_params the UI changes (scene.schema.json object keys except data). */
 export interface ObjectParams {
@@ -341,7 +359,7 @@ const material: Check = (v) => {
 function transferFunction(v: unknown): string | null {
   if (!isObj(v)) return 'an object {points?, preset?, unit_distance?}';
   for (const [k, x] of Object.entries(v)) {
-    if (k === 'preset') { const e = oneOf(kColormaps)(x); if (e) return `preset: ${e}`; continue; }
+    if (k === 'preset') { const e = str(64)(x); if (e) return `preset: ${e}`; continue; }
     if (k === 'unit_distance') { if (!(typeof x === 'number' && x > 0 && Number.isFinite(x))) return 'unit_distance: a number > 0'; continue; }
     if (k !== 'points') return `an object without key ${k}`;
     if (!Array.isArray(x) || x.length < 2 || x.length > 256) return 'points: 2..256 entries [x, r, g, b, opacity]';
@@ -380,9 +398,18 @@ const slices: Check = (v) => {
   return null;
 };
 
+const colormapParam: Check = (v) => {
+  if (typeof v === 'string') return v.length >= 1 && v.length <= 64 ? null : 'a colour map name';
+  if (!isObj(v) || Object.keys(v).some((k) => k !== 'stops')) return 'a colour map name or {stops: [[x, r, g, b], ...]}';
+  const s = v.stops;
+  if (!Array.isArray(s) || s.length < 2 || s.length > 256) return '@stops 2..256 stops [x, r, g, b]';
+  for (const e of s) if (!Array.isArray(e) || e.length !== 4 || !e.every((c) => typeof c === 'number' && c >= 0 && c <= 1)) return '@stops stops of 4 numbers in [0, 1]';
+  return null;
+};
+
 const kObjectParamChecks: Record<string, Check> = {
   object: int(0, 15), field: str(), time: int(0, Number.MAX_SAFE_INTEGER), mode: oneOf(kRenderModes), iso: num,
-  window: nullable(numArray(2)), accel: oneOf(kAccels), material, colormap: oneOf(kColormaps), clip_box: nullable(box),
+  window: nullable(numArray(2)), accel: oneOf(kAccels), material, colormap: colormapParam, clip_box: nullable(box),
   packet: oneOf([1, 4, 8]), shadows: bool, mip_levels: int(0, 65536), mip_threshold: nullable(num),
   labels: (v) => (Array.isArray(v) && v.length >= 1 && v.every((x) => Number.isInteger(x)) ? null : 'a non-empty list of integers'),
   transfer_function: transferFunction, early_termination: bool, sample_step: (v) => (typeof v === 'number' && v >= 1 / 64 && v <= 16 ? null : 'a number in [1/64, 16]'), label_opacity: range01, integration: oneOf(['sampled', 'preintegrated']), color_field: str(), iso_lines: int(0, 1000),
@@ -459,6 +486,25 @@ const kMessageChecks: Record<string, { required: string[]; fields: Record<string
       object: int(0, 15), plane: slicePlane, viewport,
       rect: (v) => (Array.isArray(v) && v.length === 4 && v.every((x) => typeof x === 'number' && Number.isFinite(x)) ? null : '[s0, t0, s1, t1]'),
       up: numArray(3), time: int(0, 1000000), values: bool,
+    },
+  },
+  set_lights: {
+    required: ['lights'],
+    fields: {
+      lights: (v) => {
+        if (!Array.isArray(v) || v.length > 8) return 'a list of at most 8 lights';
+        for (let i = 0; i < v.length; i++) {
+          const l = v[i];
+          if (!isObj(l)) return `@[${i}] an object {type, direction, color, intensity}`;
+          const bad = Object.keys(l).find((k) => !['type', 'direction', 'color', 'intensity'].includes(k));
+          if (bad) return `@[${i}].${bad} an unknown key`;
+          if (l.type !== undefined && l.type !== 'headlight' && l.type !== 'directional') return `@[${i}].type headlight or directional`;
+          if (l.intensity !== undefined && !(typeof l.intensity === 'number' && l.intensity >= 0 && l.intensity <= 10)) return `@[${i}].intensity a number in [0, 10]`;
+          if (l.direction !== undefined && numArray(3)(l.direction)) return `@[${i}].direction [x, y, z]`;
+          if (l.color !== undefined && (numArray(3)(l.color) || !(l.color as number[]).every((c) => c >= 0 && c <= 1))) return `@[${i}].color [r, g, b] in [0, 1]`;
+        }
+        return null;
+      },
     },
   },
   get_stats: { required: [], fields: {} },

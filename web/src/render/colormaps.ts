@@ -1,10 +1,13 @@
-// The server's colour maps (server/src/render/shading/colormap.cpp), for the colour bar
-// and the transfer function editor: piecewise linear between the same stops.
+// The server's colour maps (server/src/render/shading/colormap.cpp), for the colour bar, the
+// transfer function editor and the particles: the 256 samples of each map welcome.colormaps
+// sends, interpolated linearly (the server interpolates its own stops, so the two agree to a
+// fraction of a colour step). Before the welcome, and for servers without the list, a few
+// built-in maps by their stops.
 import type { Colormap } from '../protocol/messages';
 
 type Stop = [number, [number, number, number]];
 
-const kStops: Record<Colormap, Stop[]> = {
+const kStops: Record<string, Stop[]> = {
   grayscale: [[0, [0, 0, 0]], [1, [1, 1, 1]]],
   viridis: [
     [0.0, [0.267, 0.005, 0.329]], [0.125, [0.279, 0.175, 0.483]], [0.25, [0.23, 0.322, 0.546]],
@@ -15,10 +18,38 @@ const kStops: Record<Colormap, Stop[]> = {
   coolwarm: [[0, [0.23, 0.299, 0.754]], [0.5, [0.865, 0.865, 0.865]], [1, [0.706, 0.016, 0.15]]],
 };
 
+/** The server's maps (welcome.colormaps: 256 samples each), by name; they win over kStops. */
+const served = new Map<string, Float32Array>();
+
+/** Takes the server's colour maps ("rrggbb" x 256 per map). */
+export function setServedColormaps(maps: readonly { name: string; colors: string }[] | undefined): void {
+  for (const m of maps ?? []) setColormapColors(m.name, m.colors);
+}
+
+/** One map's samples ("rrggbb" per sample, evenly spaced over [0, 1]); bad text is ignored. */
+export function setColormapColors(name: string, hex: string): void {
+  if (!/^([0-9a-f]{6}){2,}$/i.test(hex)) return;
+  const n = hex.length / 6;
+  const out = new Float32Array(n * 3);
+  for (let i = 0; i < n * 3; i++) out[i] = parseInt(hex.slice(i * 2, i * 2 + 2), 16) / 255;
+  served.set(name, out);
+}
+
+/** The names the server offers (in its order), else the built-in ones. */
+export function colormapNames(): string[] {
+  return served.size ? [...served.keys()].filter((n) => n !== 'custom') : Object.keys(kStops);
+}
+
 export function mapColor(name: Colormap, x: number): [number, number, number] {
-  const stops = kStops[name] ?? kStops.grayscale;
   if (Number.isNaN(x)) return [0, 0, 0];
   x = Math.min(1, Math.max(0, x));
+  const s = served.get(name);
+  if (s) {
+    const n = s.length / 3;
+    const f = x * (n - 1), i = Math.min(n - 2, Math.floor(f)), t = f - i;
+    return [0, 1, 2].map((c) => s[i * 3 + c] + (s[(i + 1) * 3 + c] - s[i * 3 + c]) * t) as [number, number, number];
+  }
+  const stops = kStops[name] ?? kStops.grayscale;
   if (x <= stops[0][0]) return stops[0][1];
   for (let i = 1; i < stops.length; ++i) {
     if (x <= stops[i][0]) {

@@ -3,7 +3,7 @@
 // view, projection) as query parameters, so a link opens the same picture. Values that do not
 // parse are ignored and reported (the page opens with the scene's own).
 import type { OrbitState } from '../math/orbit_camera';
-import { kColormaps, kRenderModes, type Colormap } from '../protocol/messages';
+import { kRenderModes, type Colormap } from '../protocol/messages';
 
 export interface ViewState {
   mode?: string;
@@ -14,12 +14,14 @@ export interface ViewState {
   camera?: OrbitState;
   /** The page's background, RGB in [0, 1]. */
   background?: [number, number, number];
+  /** Stream settings the viewer chose: colour encoding, JPEG quality, frames/s under motion. */
+  stream?: { color?: string; jpeg_quality?: number; target_fps?: number };
   /** The slice planes (state/slice_state.ts): positions, which are in 3D, the 2D views on. */
   slices?: { position: [number, number, number]; shown: [boolean, boolean, boolean]; views: boolean };
 }
 
 /** The query keys this module owns (the rest of the address is kept as it is). */
-export const kViewKeys = ['mode', 'iso', 'colormap', 'window', 'clip', 'cam', 'bg', 'slices'] as const;
+export const kViewKeys = ['mode', 'iso', 'colormap', 'window', 'clip', 'cam', 'bg', 'slices', 'stream'] as const;
 
 const fmt = (v: number) => Number(v.toPrecision(9)).toString();
 
@@ -38,6 +40,10 @@ export function writeViewState(q: URLSearchParams, s: ViewState): void {
   if (s.window) q.set('window', s.window.map(fmt).join(','));
   if (s.clip) q.set('clip', [...s.clip.min, ...s.clip.max].map(fmt).join(','));
   if (s.background) q.set('bg', s.background.map((v) => fmt(v)).join(','));
+  // stream=color[,jpeg quality][,fps]: e.g. "jpeg,85,30", "png,,15"
+  if (s.stream && (s.stream.color || s.stream.jpeg_quality !== undefined || s.stream.target_fps !== undefined)) {
+    q.set('stream', [s.stream.color ?? '', s.stream.jpeg_quality ?? '', s.stream.target_fps ?? ''].join(',').replace(/,+$/, ''));
+  }
   // slices=x,y,z[,xyz shown in 3D][,2d]: e.g. "0.1,0,-0.3,xz,2d"
   if (s.slices && (s.slices.views || s.slices.shown.some(Boolean))) {
     const shown = ['x', 'y', 'z'].filter((_, a) => s.slices!.shown[a]).join('');
@@ -63,8 +69,9 @@ export function readViewState(q: URLSearchParams): { state: ViewState; problems:
   else if (q.has('iso')) problems.push(`iso "${q.get('iso')}" is not a number`);
   const cm = q.get('colormap');
   if (cm !== null) {
-    if ((kColormaps as readonly string[]).includes(cm)) state.colormap = cm as Colormap;
-    else problems.push(`colormap "${cm}" is not one of ${kColormaps.join(', ')}`);
+    // Any name the server may know (it checks; its list is in welcome.colormaps).
+    if (/^[A-Za-z0-9_.+-]{1,64}$/.test(cm) && cm !== 'custom') state.colormap = cm as Colormap;
+    else problems.push(`colormap "${cm}" is not a colour map name`);
   }
   const w = numbers(q.get('window'), 2);
   if (w && w[0] < w[1]) state.window = [w[0], w[1]];
@@ -75,6 +82,17 @@ export function readViewState(q: URLSearchParams): { state: ViewState; problems:
   const bg = numbers(q.get('bg'), 3);
   if (bg && bg.every((v) => v >= 0 && v <= 1)) state.background = [bg[0], bg[1], bg[2]];
   else if (q.has('bg')) problems.push(`bg "${q.get('bg')}" is not r,g,b in [0, 1]`);
+  const st = q.get('stream');
+  if (st !== null) {
+    const [color, quality, fps] = st.split(',');
+    const out: NonNullable<ViewState['stream']> = {};
+    const bad: string[] = [];
+    if (color) { if (['jpeg', 'png', 'raw'].includes(color)) out.color = color; else bad.push(`colour "${color}"`); }
+    if (quality) { const v = Number(quality); if (Number.isInteger(v) && v >= 1 && v <= 100) out.jpeg_quality = v; else bad.push(`quality "${quality}"`); }
+    if (fps) { const v = Number(fps); if (Number.isFinite(v) && v >= 0 && v <= 1000) out.target_fps = v; else bad.push(`fps "${fps}"`); }
+    if (bad.length) problems.push(`stream: ${bad.join(', ')} (stream=jpeg|png|raw[,quality 1..100][,frames/s])`);
+    if (Object.keys(out).length) state.stream = out;
+  }
   const sl = q.get('slices');
   if (sl !== null) {
     const parts = sl.split(',');

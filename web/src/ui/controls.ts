@@ -16,7 +16,7 @@ import {
 import { TransferFunctionEditor } from './tf_editor';
 import { checkbox, el, labelled, range, select } from './dom';
 import { ParticlesPanel } from './particles_panel';
-import { mapColor } from '../render/colormaps';
+import { colormapNames, mapColor } from '../render/colormaps';
 import { formatNumber, niceLength } from '../render/overlays';
 import { transferFunctionPoints, type OpacityPoint } from '../render/transfer_function';
 import { aboutLine } from '../version';
@@ -445,6 +445,10 @@ export class Controls {
   onWelcome(w: WelcomeMsg): void {
     this.about.textContent = aboutLine(w.server, w.protocol);
     this.scene.replaceChildren(...w.scenes.map((s) => el('option', { value: s }, s)));
+    const current = this.colormap.value;
+    this.colormap.replaceChildren(...colormapNames().map((n) => el('option', { value: n }, n)));
+    this.colormap.value = colormapNames().includes(current) ? current : kDefaultColormap;
+    this.particlesPanel.setColormapNames(colormapNames());
   }
 
   private setObjectRange(r: [number, number]): void {
@@ -470,7 +474,11 @@ export class Controls {
     this.summary = null;
     this.setObjectRange(obj?.range ?? [0, 1]);
     // The scene's colour map and window, when it sets them (the server reports them).
-    if (obj?.colormap && (kColormaps as readonly string[]).includes(obj.colormap)) this.colormap.value = obj.colormap;
+    if (obj?.colormap) {
+      // A scene's own map shows as "custom" until another is chosen.
+      if (![...this.colormap.options].some((o) => o.value === obj.colormap)) this.colormap.append(el('option', { value: obj.colormap }, obj.colormap));
+      this.colormap.value = obj.colormap;
+    }
     this.tf.set(obj?.window ?? this.objectRange, this.displayMap());
     this.tfSent = false;
     this.clipEnabled.checked = false;
@@ -590,7 +598,12 @@ export class Controls {
         if (c.checked) this.selectedLabels.add(v); else this.selectedLabels.delete(v);
         if (this.selectedLabels.size > 0) this.request({ labels: [...this.selectedLabels].sort((a, b) => a - b) });
       });
-      return el('label', { class: 'label-toggle', for: c.id }, c, String(v));
+      // The label table's name (mricron atlases) as the tooltip, and its colour as a swatch.
+      const name = this.object?.label_names?.[String(v)];
+      const hex = this.object?.label_colors;
+      const k = ((v % 256) + 256) % 256;
+      const swatch = hex && hex.length === 256 * 6 ? el('span', { class: 'label-swatch', style: `background:#${hex.slice(k * 6, k * 6 + 6)}` }) : null;
+      return el('label', { class: 'label-toggle', for: c.id, ...(name ? { title: `${v} ${name}` } : {}) }, c, ...(swatch ? [swatch] : []), name ? `${v} ${name}` : String(v));
     });
     const all = el('button', { type: 'button', id: 'labels-all' }, 'all');
     all.addEventListener('click', () => {

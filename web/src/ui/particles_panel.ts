@@ -23,6 +23,13 @@ export class ParticlesPanel {
   private readonly status = el('div', { id: 'particle-status', class: 'hint' });
   private sets: OpenedParticles[] = [];
 
+  /** The colour maps offered (the server's list, from welcome). */
+  setColormapNames(names: readonly string[]): void {
+    const current = this.colormap.value;
+    this.colormap.replaceChildren(...names.map((n) => el('option', { value: n }, n)));
+    if (names.includes(current)) this.colormap.value = current;
+  }
+
   constructor(private readonly app: App) {
     this.element = el('section', { id: 'particle-options' }, el('h2', {}, 'Particles'),
       labelled('point set', this.set),
@@ -82,7 +89,8 @@ export class ParticlesPanel {
     }
     this.colorBy.replaceChildren(...options.map((v) => el('option', { value: v }, v === '' ? '(one colour)' : v)));
     this.colorBy.value = s.color_by;
-    if ((kColormaps as readonly string[]).includes(s.colormap)) this.colormap.value = s.colormap;
+    if (![...this.colormap.options].some((o) => o.value === s.colormap)) this.colormap.append(el('option', { value: s.colormap }, s.colormap));
+    this.colormap.value = s.colormap;
     this.time.max = String(Math.max(0, s.steps - 1));
     this.time.parentElement!.hidden = s.steps < 2;
     this.rate.parentElement!.hidden = s.steps < 2;

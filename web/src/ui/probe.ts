@@ -13,11 +13,11 @@ const kRestMs = 120;
 export function describePick(m: PickedMsg): string {
   if (!m.hit || !m.world) return 'nothing here';
   const w = m.world.map((v) => formatNumber(v)).join(', ');
-  const lines = [`object ${m.object} (${m.kind}, ${m.mode}) at (${w})`];
+  const lines = [`object ${m.object} (${m.kind}, ${m.mode}${m.slice ? ', on a slice' : ''}) at (${w})`];
   const values = Object.entries(m.values ?? {});
   for (const [k, v] of values.slice(0, 6)) lines.push(`${k} = ${v === null ? 'none' : formatNumber(v)}`);
   if (values.length > 6) lines.push(`... ${values.length - 6} more fields`);
-  if (m.label !== undefined && m.label !== null) lines.push(`label ${m.label}`);
+  if (m.label !== undefined && m.label !== null) lines.push(`label ${m.label}${m.label_name ? ` (${m.label_name})` : ''}`);
   if (m.region !== undefined) lines.push(`region ${m.region}`);
   for (const [k, v] of Object.entries(m.color_data_values ?? {}).slice(0, 4)) lines.push(`colour data ${k} = ${v === null ? 'none' : formatNumber(v)}`);
   return lines.join('\n');

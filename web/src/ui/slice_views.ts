@@ -239,7 +239,9 @@ export class SliceViews {
       if (!hit || !img) { view.readout.textContent = ''; return; }
       const v = img.values ? img.values[hit.j * img.width + hit.i] : NaN;
       const w = hit.world.map((x) => formatNumber(x)).join(', ');
-      view.readout.textContent = `(${w}) ${Number.isNaN(v) ? 'no data' : (view.msg?.labels ? `label ${v}` : formatNumber(v))}`;
+      const names = this.app.opened?.objects[this.app.slices.object]?.label_names;
+      const label = view.msg?.labels ? `label ${v}${names?.[String(v)] ? ` ${names[String(v)]}` : ''}` : '';
+      view.readout.textContent = `(${w}) ${Number.isNaN(v) ? 'no data' : (label || formatNumber(v))}`;
     });
     c.addEventListener('pointerleave', () => { view.readout.textContent = ''; });
     c.addEventListener('wheel', (e) => {

@@ -81,7 +81,7 @@ class RefGrid final : public ReferenceObject {
           std::shared_ptr<const Volume> labelVolume)
       : vol_(std::move(vol)), labelVol_(std::move(labelVolume)), desc_(desc), lights_(lights),
         field_(&vol_->fieldStep(desc.field, desc.timeStep)),
-        colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))) {
+        colormap_(objectColorMap(desc)) {
     // Label volumes (mode volume with labels): the label field is label_data's or the
     // object's own; with label_data the object's field is the intensity.
     labelVolume_ = desc_.mode == RenderMode::kVolume && !desc_.labels.empty();
@@ -215,7 +215,7 @@ class RefGrid final : public ReferenceObject {
       const double alpha = 1.0 - std::exp(-sigma * cover * hWorld);
       if (!(alpha > 0.0)) continue;
       if (first == kInf) first = t;
-      c += tr * alpha * Vec3d(labelColor(label));
+      c += tr * alpha * Vec3d(objectLabelColor(desc_, label));
       tr *= 1.0 - alpha;
     }
     const double a = 1.0 - tr;
@@ -429,7 +429,7 @@ class RefGrid final : public ReferenceObject {
         const double w = (a ? u.x : 1.0 - u.x) * (b ? u.y : 1.0 - u.y) * (d ? u.z : 1.0 - u.z);
         if (w > best) best = w, frag.value = v;
       }
-      base = Vec3d(labelColor(int64_t(frag.value)));
+      base = Vec3d(objectLabelColor(desc_, int64_t(frag.value)));
     }
     frag.rgba = Vec4d(shadePhong<double>(desc_.material, lights_, n, toEye, base, shadowed), 1.0);
     return frag;

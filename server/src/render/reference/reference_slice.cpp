@@ -20,7 +20,7 @@ namespace {
 class RefSlice final : public ReferenceObject {
  public:
   RefSlice(const DataSet& data, const ObjectDesc& desc)
-      : volume_(data.volume), colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))) {
+      : desc_(desc), volume_(data.volume), colormap_(objectColorMap(desc)) {
     ValueRange r;
     if (volume_) {
       field_ = &volume_->fieldStep(desc.field, desc.timeStep);
@@ -65,7 +65,7 @@ class RefSlice final : public ReferenceObject {
       if (std::isnan(v)) continue;
       best.t = t;
       best.value = v;
-      const Vec3d rgb = labels_ ? Vec3d(labelColor(int64_t(v))) : colormap_.map((v - lo_) / (hi_ - lo_));
+      const Vec3d rgb = labels_ ? Vec3d(objectLabelColor(desc_, int64_t(v))) : colormap_.map((v - lo_) / (hi_ - lo_));
       best.rgba = Vec4d(rgb, 1.0);
     }
     return best;
@@ -98,6 +98,7 @@ class RefSlice final : public ReferenceObject {
     return v;
   }
 
+  ObjectDesc desc_;
   std::shared_ptr<const Volume> volume_;
   const FieldData* field_ = nullptr;
   std::shared_ptr<const TetLocator> locator_;

@@ -191,7 +191,7 @@ class RefSurface final : public ReferenceObject {
   RefSurface(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc, const std::vector<Light>& lights,
              std::shared_ptr<const Volume> colorVolume, std::shared_ptr<const TetMesh> colorMesh)
       : mesh_(std::move(mesh)), desc_(desc), lights_(lights),
-        colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))),
+        colormap_(objectColorMap(desc)),
         colorVolume_(std::move(colorVolume)), colorMesh_(std::move(colorMesh)), bvh_(*mesh_) {
     checkSurfaceObject(*mesh_, desc_, colorVolume_.get(), colorMesh_.get());
     if (colorMesh_) {
@@ -364,7 +364,7 @@ class RefCasting final : public ReferenceObject {
   RefCasting(std::shared_ptr<const TriMesh> mesh, const ObjectDesc& desc, const std::vector<Light>& lights,
              std::shared_ptr<const Volume> grid)
       : mesh_(std::move(mesh)), desc_(desc), lights_(lights),
-        colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))), grid_(std::move(grid)),
+        colormap_(objectColorMap(desc)), grid_(std::move(grid)),
         bvh_(*mesh_) {
     checkSurfaceObject(*mesh_, desc_, grid_.get());
     metal_ = &grid_->fieldStep(desc_.casting.metalField, desc_.timeStep);

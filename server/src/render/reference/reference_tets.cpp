@@ -27,7 +27,7 @@ class RefTets final : public ReferenceObject {
  public:
   RefTets(std::shared_ptr<const TetMesh> mesh, const ObjectDesc& desc, const std::vector<Light>& lights)
       : mesh_(std::move(mesh)), desc_(desc), lights_(lights),
-        colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))) {
+        colormap_(objectColorMap(desc)) {
     const MeshField& field = mesh_->field(desc_.field);
     const MeshField& colorField = desc_.tet.colorField.empty() ? field : mesh_->field(desc_.tet.colorField);
     const bool volumetric = isSemiTransparent(desc_.mode);

@@ -71,7 +71,7 @@ TransferFunction defaultGridTransferFunction(const FieldData& field, const Objec
   double lo, hi;
   valueWindow(field.range(), desc, lo, hi);
   if (!(hi > lo)) hi = lo + 1.0;
-  const ColorMap cm = ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"));
+  const ColorMap cm = objectColorMap(desc);
   const double x0 = std::clamp((otsuThreshold(field, lo, hi) - lo) / (hi - lo), 0.0, 0.99);
   TransferFunction tf;
   tf.unitDistance = desc.volume.transferFunction.unitDistance;

@@ -140,7 +140,7 @@ class GridTreeSurface final : public GridKernelBase<T> {
     Vec3f base(this->desc_.material.color);
     if constexpr (std::is_same_v<Corners, LabelCorners<T>>) {
       const T label = field_.labelAt(cell[0], cell[1], cell[2], u);
-      base = labelColor(int64_t(label));
+      base = objectLabelColor(this->desc_, int64_t(label));
       out.value[pixel] = float(label);
     } else {
       out.value[pixel] = iso_;

@@ -164,7 +164,7 @@ class GridTreeVolume final : public GridVolumeKernel<T, GridTreeVolume<T, Tree>>
     if (!(hi > lo)) hi = lo + 1.0;
     lo_ = float(lo);
     inv_ = float(1.0 / (hi - lo));
-    const ColorMap cm = ColorMap::preset(d.colormap).value_or(*ColorMap::preset("viridis"));
+    const ColorMap cm = objectColorMap(d);
     unitDistance_ = tfUnitDistance(d.volume.transferFunction, this->volume_->bounds());
     table_ = TransferTable(d.volume.transferFunction, cm, unitDistance_);
     stepWorld_ = float(d.volume.sampleStep) * this->minCell_;
@@ -378,7 +378,7 @@ class GridLabelVolume final : public GridVolumeKernel<TL, GridLabelVolume<TL, TI
       if (!(hi > lo)) hi = lo + 1.0;
       lo_ = float(lo);
       inv_ = float(1.0 / (hi - lo));
-      const ColorMap cm = ColorMap::preset(d.colormap).value_or(*ColorMap::preset("viridis"));
+      const ColorMap cm = objectColorMap(d);
       table_ = TransferTable(d.volume.transferFunction, cm, unitDistance_);
     }
   }
@@ -426,7 +426,7 @@ class GridLabelVolume final : public GridVolumeKernel<TL, GridLabelVolume<TL, TI
       const float alpha = slabOpacity(sigma * cover * stepWorld_);
       if (!(alpha > 0.0f)) return false;
       if (!haveColor || label != colorLabel) {
-        color = labelColor(int64_t(label));
+        color = objectLabelColor(this->desc_, int64_t(label));
         colorLabel = label;
         haveColor = true;
       }

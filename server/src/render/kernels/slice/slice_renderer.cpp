@@ -118,10 +118,11 @@ double slicePlaneHit(const SlicePlane& s, const Vec3d& origin, const Vec3d& dir)
 
 SliceSampler::SliceSampler(std::shared_ptr<const Volume> volume, const ObjectDesc& desc)
     : volume_(std::move(volume)),
-      colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))) {
+      colormap_(objectColorMap(desc)) {
   const FieldData& f = volume_->fieldStep(desc.field, desc.timeStep);
   field_ = &f;
   labels_ = !desc.labels.empty();
+  labelColors_ = desc.labelColors;
   shown_ = desc.labels;
   std::sort(shown_.begin(), shown_.end());
   box_ = volume_->bounds();
@@ -131,7 +132,7 @@ SliceSampler::SliceSampler(std::shared_ptr<const Volume> volume, const ObjectDes
 
 SliceSampler::SliceSampler(std::shared_ptr<const TetLocator> locator, const ObjectDesc& desc)
     : locator_(std::move(locator)),
-      colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))) {
+      colormap_(objectColorMap(desc)) {
   const MeshField& f = locator_->mesh().field(desc.field);
   field_ = &f;
   if (!locator_->mesh().regions.empty()) shown_ = desc.labels;
@@ -171,7 +172,7 @@ double SliceSampler::sample(const Vec3d& p, int32_t& hint) const {
 Vec4d SliceSampler::color(double value) const {
   Vec3d rgb;
   if (labels_) {
-    const Vec3f c = labelColor(int64_t(value));
+    const Vec3f c = labelColors_.size() == 256 ? labelColors_[size_t(uint64_t(int64_t(value)) & 255u)] : labelColor(int64_t(value));
     rgb = Vec3d(c);
   } else {
     rgb = colormap_->map((value - lo_) / (hi_ - lo_));

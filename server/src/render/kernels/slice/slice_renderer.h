@@ -53,6 +53,7 @@ class SliceSampler {
   std::shared_ptr<const TetLocator> locator_;
   std::vector<int64_t> shown_;   // labels (grids) / regions (tets) shown; empty: all
   bool labels_ = false;          // grids: a label field (nearest, label colours)
+  std::vector<Vec3f> labelColors_;  // the label table's (objectLabelColor), or empty
   Box3d box_;
   double lo_ = 0.0, hi_ = 1.0;
   std::optional<ColorMap> colormap_;

@@ -198,7 +198,7 @@ class CastingRenderer final : public ObjectRenderer {
                   std::shared_ptr<CastingPassCache> cache)
       : mesh_(std::move(mesh)), desc_(desc), lights_(lights), bvh_(std::move(bvh)), grid_(std::move(grid)),
         cache_(std::move(cache)),
-        colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))) {
+        colormap_(objectColorMap(desc)) {
     checkSurfaceObject(*mesh_, desc_, grid_.get());
     origin_ = bvh_->origin();
     metal_ = &grid_->fieldStep(desc_.casting.metalField, desc_.timeStep);

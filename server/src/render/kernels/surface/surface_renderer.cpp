@@ -84,7 +84,7 @@ class SurfaceRenderer final : public ObjectRenderer {
                   std::shared_ptr<const SurfaceBvh> bvh, std::shared_ptr<const Volume> colorVolume,
                   std::shared_ptr<const TetLocator> colorMesh)
       : mesh_(std::move(mesh)), desc_(desc), lights_(lights), bvh_(std::move(bvh)),
-        colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))),
+        colormap_(objectColorMap(desc)),
         colorVolume_(std::move(colorVolume)), locator_(std::move(colorMesh)) {
     checkSurfaceObject(*mesh_, desc_, colorVolume_.get(), locator_ ? &locator_->mesh() : nullptr);
     if (locator_) {

@@ -39,7 +39,7 @@ class TetRenderer final : public ObjectRenderer {
   TetRenderer(std::shared_ptr<const TetMesh> mesh, const ObjectDesc& desc, const std::vector<Light>& lights,
               std::shared_ptr<const TetAccel> shared)
       : mesh_(std::move(mesh)), desc_(desc), lights_(lights), shared_(std::move(shared)),
-        colormap_(ColorMap::preset(desc.colormap).value_or(*ColorMap::preset("viridis"))) {
+        colormap_(objectColorMap(desc)) {
     const MeshField& field = mesh_->field(desc_.field);
     isoField_ = &field;
     const ValueRange r = field.range();
