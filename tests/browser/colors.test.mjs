@@ -8,7 +8,7 @@ import assert from 'node:assert/strict';
 import { mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
-import { artifactsDir, dataRoot, missingPrerequisite, openClient, startBrowser, startServer } from './lib.mjs';
+import { artifactsDir, dataRoot, missingPrerequisite, openClient, setSlider, startBrowser, startServer } from './lib.mjs';
 
 const missing = missingPrerequisite();
 if (missing && process.env.RAYSTREAM_E2E_REQUIRED === '1') throw new Error(`browser tests cannot run: ${missing}`);
@@ -101,5 +101,27 @@ describe('colour maps and label tables in the page', { skip: missing ?? false },
       assert.ok(checked >= 3, `${map}: ${checked} pixels checked`);
     }
     await page.screenshot({ path: join(shots, 'colors-coolwarm.png') });
+  });
+
+  it('sets the lights from the panel: a dimmer headlight, then a key light', async () => {
+    await page.evaluate(() => window.raystream.app.setParams({ mode: 'iso', iso: 50 }));
+    await page.waitForFunction(() => window.raystream.state.params.mode === 'iso', null, { timeout: 20000 });
+    const settle = async () => {
+      await page.waitForTimeout(300);
+      await page.waitForFunction(() => window.raystream.lastFrame?.quality === 'full', null, { timeout: 30000 });
+      return page.evaluate(() => window.raystream.serverFrameSummary());
+    };
+    const lit = await settle();
+    const sum = (c) => c[0] + c[1] + c[2];
+    await setSlider(page, '#light-head', 0.25);
+    await page.waitForFunction(() => window.raystream.app.lights.length === 1 && Math.abs(window.raystream.app.lights[0].intensity - 0.25) < 1e-9, null, { timeout: 20000 });
+    const dim = await settle();
+    assert.ok(sum(dim.meanColor) < 0.6 * sum(lit.meanColor), `a quarter headlight darkens the surface: ${dim.meanColor} vs ${lit.meanColor}`);
+    await page.locator('#light-key').check();
+    await page.waitForFunction(() => window.raystream.app.lights.some((l) => l.type === 'directional' && l.direction), null, { timeout: 20000 });
+    const key = await settle();
+    assert.ok(sum(key.meanColor) > sum(dim.meanColor) + 10, `the key light adds light: ${key.meanColor} vs ${dim.meanColor}`);
+    assert.match(await page.textContent('#lights-status'), /2 lights; key light travels/);
+    await page.screenshot({ path: join(shots, 'colors-lights.png') });
   });
 });

@@ -125,6 +125,33 @@ class Render(Temp):
         self.assertLessEqual(e["depth_err_p999"], 1e-3, e)
         self.assertGreaterEqual(e["psnr_db"], 45, e)
 
+    def test_slices_pick_and_colour_tables(self):
+        # A slice through a ramp seen from +z: the pick lands on the plane z = 0.25 with the ramp's
+        # value (x + 1) / 2 there; the colour table comes from --colormaps-dir.
+        scene = {"objects": [{"data": "gen:ramp:33:dir=x", "mode": "slice", "slices": [{"axis": "z", "position": 0.25}],
+                              "colormap": "NIH_fire"}],
+                 "camera": {"view_direction": [0, 0, 1], "up": [0, 1, 0]}, "size": [64, 64]}
+        path = self.write_json("slice.json", scene)
+        out = self.path("slice.png")
+        luts = "/usr/share/mricron/lut"
+        if not os.path.isdir(luts):
+            self.skipTest(f"{luts} is not installed")
+        p = run("render", "--scene", path, "--out", out, "--pick", "40.5,32.5", "--colormaps-dir", luts,
+                "--compare-reference")
+        pick = next(json.loads(l)["pick"] for l in p.stdout.splitlines() if l.startswith('{"pick"'))
+        self.assertTrue(pick["hit"] and pick["slice"])
+        self.assertAlmostEqual(pick["world"][2], 0.25, places=9)
+        self.assertAlmostEqual(pick["value"], (pick["world"][0] + 1) / 2, places=9)
+        e = stats_lines(p.stdout)[0]["error"]
+        self.assertEqual(e["hit_mismatch_frac"], 0)
+        self.assertLessEqual(e["max_abs"], 1)
+        # Without the tables the name is unknown; a bad --pick is refused, each with one clear line.
+        bad = run("render", "--scene", path, "--out", out, check=False)
+        self.assertEqual(bad.returncode, 1)
+        self.assertIn("'NIH_fire' is not one of grayscale", bad.stderr)
+        bad = run("render", "--scene", path, "--out", out, "--colormaps-dir", luts, "--pick", "4,x", check=False)
+        self.assertEqual(bad.stderr.strip(), "raystream render: --pick '4,x' is not X,Y (pixel coordinates >= 0)")
+
     def test_mip_matches_the_reference(self):
         with open(DEFAULT_SCENE) as f:
             scene = json.load(f)

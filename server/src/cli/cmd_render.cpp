@@ -1,10 +1,14 @@
 // raystream render: a scene (and optionally a camera path) to image files.
-#include <cctype>
 #include <algorithm>
+#include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 
 #include <tbb/global_control.h>
+
+#include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
 #include "encode/image_io.h"
@@ -13,6 +17,7 @@
 #include "render/reference/reference_renderer.h"
 #include "render/scene_builder.h"
 #include "render/scene_json.h"
+#include "render/shading/colormap.h"
 #include "util/args.h"
 #include "util/error.h"
 #include "util/format.h"
@@ -75,6 +80,10 @@ int runRender(int argc, char** argv) {
   args.option("screen-interpolation", "T", "thresholded screen interpolation at T (8-bit colour units, 0 = off; "
                                           "default: the scene's \"screen_interpolation\")");
   args.flag("stats", "print one JSON line of statistics per frame");
+  args.option("pick", "X,Y", "also print what lies at pixel (X, Y) from the top left (pixel centres at +0.5), by "
+                             "the reference renderer: one JSON line per frame");
+  args.option("colormaps-dir", "DIR", "register the .lut colour tables of DIR as colour maps (as serve's "
+                                      "colormaps_dir)");
   args.flag("play", "time series: frame f shows time step (time + f) mod steps of every object with time steps "
                     "(one frame per step, or per camera of --camera-path); one tree per step");
   if (!args.parse(argc, argv)) return 0;
@@ -89,6 +98,17 @@ int runRender(int argc, char** argv) {
   options.tileSize = args.getInt("tile", 32, 4, 1024);
   const int repeat = args.getInt("repeat", 1, 1, 1000);
 
+  if (args.has("colormaps-dir") && registerColorTables(args.get("colormaps-dir")).empty())
+    throw errorf("raystream render: --colormaps-dir '", args.get("colormaps-dir"), "' holds no .lut colour tables");
+  std::optional<std::pair<double, double>> pickAt;
+  if (args.has("pick")) {
+    const std::string p = args.get("pick");
+    double x = 0.0, y = 0.0;
+    char comma = 0, rest = 0;
+    if (std::sscanf(p.c_str(), "%lf%c%lf%c", &x, &comma, &y, &rest) != 3 || comma != ',' || !(x >= 0.0) || !(y >= 0.0))
+      throw errorf("raystream render: --pick '", p, "' is not X,Y (pixel coordinates >= 0)");
+    pickAt = std::make_pair(x, y);
+  }
   SceneDesc desc = loadSceneFile(args.get("scene"));
   args.getSize("size", desc.width, desc.height);
   options.screenInterpolation = args.getInt("screen-interpolation", desc.screenInterpolation.value_or(0), 0, 255);
@@ -118,7 +138,7 @@ int runRender(int argc, char** argv) {
   if (!useReference) makeRenderers(scene, accel);
   std::vector<std::unique_ptr<ReferenceObject>> refObjects;
   std::vector<const ReferenceObject*> refs;
-  if (useReference || compare) {
+  if (useReference || compare || pickAt) {
     refObjects = makeReferenceObjects(scene);
     for (const auto& r : refObjects) refs.push_back(r.get());
   }
@@ -130,7 +150,7 @@ int runRender(int argc, char** argv) {
       for (size_t i = 0; i < scene.data.size(); ++i)
         scene.desc.objects[i].timeStep = (firstStep[i] + int(f)) % stepCount[i];
       if (!useReference) makeRenderers(scene, accel);
-      if (useReference || compare) {
+      if (useReference || compare || pickAt) {
         refObjects = makeReferenceObjects(scene);
         refs.clear();
         for (const auto& r : refObjects) refs.push_back(r.get());
@@ -182,6 +202,25 @@ int runRender(int argc, char** argv) {
         std::printf(", \"reference_ms\": %s, \"cell_size\": %s, \"error\": %s", formatNumber(refMs).c_str(),
                     formatNumber(cellSize).c_str(), errorJson.c_str());
       std::printf("}\n");
+      std::fflush(stdout);
+    }
+    if (pickAt) {
+      if (pickAt->first > camera.width() || pickAt->second > camera.height())
+        throw errorf("raystream render: --pick ", pickAt->first, ",", pickAt->second, " lies outside the ",
+                     camera.width(), " x ", camera.height(), " image");
+      // As the protocol's pick: the reference's merge of the objects at the pixel.
+      const RefPick hit = pickReference(refs, camera, pickAt->first - 0.5, pickAt->second - 0.5);
+      nlohmann::json j = {{"frame", f}, {"x", pickAt->first}, {"y", pickAt->second}, {"hit", hit.object >= 0}};
+      if (hit.object >= 0) {
+        const size_t n = scene.desc.objects.size();
+        const size_t o = size_t(hit.object) >= n ? scene.sliceOwners()[size_t(hit.object) - n] : size_t(hit.object);
+        j["object"] = o;
+        j["slice"] = size_t(hit.object) >= n || scene.desc.objects[o].mode == RenderMode::kSlice;
+        j["world"] = {hit.world.x, hit.world.y, hit.world.z};
+        j["depth"] = hit.linearDepth;
+        j["value"] = std::isfinite(hit.fragment.value) ? nlohmann::json(hit.fragment.value) : nlohmann::json(nullptr);
+      }
+      std::printf("%s\n", nlohmann::json{{"pick", j}}.dump().c_str());
       std::fflush(stdout);
     }
   }

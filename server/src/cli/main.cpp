@@ -76,7 +76,11 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "raystream: unknown command '%s'\n\n%s", command.c_str(), kUsage);
     return 2;
   } catch (const rs::Error& e) {
-    std::fprintf(stderr, "raystream %s: %s\n", command.c_str(), e.what());
+    // Messages that name their command already ("raystream render: --scene is required") keep
+    // one prefix.
+    const std::string prefix = "raystream " + command + ": ";
+    const std::string what = e.what();
+    std::fprintf(stderr, "%s%s\n", what.rfind(prefix, 0) == 0 ? "" : prefix.c_str(), what.c_str());
     return 1;
   } catch (const std::bad_alloc&) {
     std::fprintf(stderr, "raystream %s: out of memory\n", command.c_str());

@@ -39,6 +39,8 @@ export class Probe {
       el('label', { for: 'measure' }, this.measureBox, ' measure (M): click two points'), this.measureText);
     this.element.hidden = true;
     parent.append(this.element);
+    // What it showed was about the scene and parameters before.
+    app.sceneListeners.add((why) => { if (why !== 'params' || !this.measureBox.checked) this.element.hidden = true; });
     this.measureBox.addEventListener('change', () => { if (!this.measureBox.checked) this.clearMeasure(); });
     canvas.addEventListener('pointermove', (e) => {
       clearTimeout(this.timer);
