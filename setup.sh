@@ -96,10 +96,13 @@ if ! grep -q '"velocity\[0\]"' configs/scenes/casting/sim.raw.json 2>/dev/null; 
 fi
 
 # The particles demo (configs/scenes/particles.json): 30 000 particles swirling round the
-# brain over 48 steps, a VTK file series beside the scene (about 1 s, 54 MB).
-if [ ! -f configs/scenes/particles/swirl.vtp.series ]; then
+# brain over 48 steps, a VTK file series beside the scene (about 1 s, 54 MB). The box is the
+# brain's in its RAS frame (ch2better's sform); made again when it changes.
+particles_box=-75,-107,-69.5,75,77.5,88
+if [ ! -f configs/scenes/particles/swirl.vtp.series ] || [ "$(cat configs/scenes/particles/box 2>/dev/null)" != "$particles_box" ]; then
   /usr/bin/python3 tests/data/make_particles.py configs/scenes/particles/swirl.vtp.series \
-    --count 30000 --steps 48 --box 0,0,0,150,185,158 --missing 0.03
+    --count 30000 --steps 48 --box="$particles_box" --missing 0.03
+  echo "$particles_box" > configs/scenes/particles/box
 fi
 
 # The browser client (web/ -> web/dist, served by the server): locked npm packages.

@@ -18,7 +18,7 @@ RUN cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF 
 RUN /usr/bin/python3 tests/data/make_casting.py configs/scenes/casting
 # The particles demo beside its scene (configs/scenes/particles.json).
 RUN /usr/bin/python3 tests/data/make_particles.py configs/scenes/particles/swirl.vtp.series \
-      --count 30000 --steps 48 --box 0,0,0,150,185,158 --missing 0.03
+      --count 30000 --steps 48 --box=-75,-107,-69.5,75,77.5,88 --missing 0.03
 # The browser client (Vite 6 runs on Debian's Node.js 18).
 RUN cd web && rm -rf node_modules dist && npm ci --no-audit --no-fund && npm run build
 

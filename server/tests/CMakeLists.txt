@@ -39,7 +39,7 @@ target_sources(render_tests PRIVATE render/scene_json_test.cpp render/render_mod
   render/tet_kernels_test.cpp render/grid_volume_test.cpp)
 target_sources(render_tests PRIVATE render/screen_interpolation_test.cpp render/frame_budget_test.cpp)
 # Triangle surfaces (issue 18): Embree against the double reference, with their hard cases.
-target_sources(render_tests PRIVATE render/surface_kernels_test.cpp render/slice_test.cpp render/colormap_test.cpp)
+target_sources(render_tests PRIVATE render/surface_kernels_test.cpp render/slice_test.cpp render/colormap_test.cpp render/oriented_test.cpp)
 # Numerical-stability hard cases (issue 8): fast paths against the reference on the inputs
 # where float arithmetic breaks first. Small data and viewports: they run in every CI run.
 target_sources(render_tests PRIVATE render/hard_cases_grid_test.cpp render/hard_cases_tet_test.cpp)

@@ -66,7 +66,7 @@ export async function runParticlesBench(argv) {
     let server, browser;
     try {
       execFileSync('/usr/bin/python3', [join(repoRoot, 'tests', 'data', 'make_particles.py'), join(dir, 'swirl.vtp.series'),
-        '--count', String(n), '--steps', String(o.steps), '--box', '0,0,0,150,185,158', '--missing', '0.03']);
+        '--count', String(n), '--steps', String(o.steps), '--box=-75,-107,-69.5,75,77.5,88', '--missing', '0.03']);
       writeFileSync(join(dir, 'bench.json'), JSON.stringify({
         objects: [{ data: '/usr/share/mricron/templates/ch2better.nii.gz', mode: 'iso', iso: 50 }],
         particles: [{ data: 'swirl.vtp.series', color_by: 'speed', radius: 0.5 }],

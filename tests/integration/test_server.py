@@ -1589,7 +1589,7 @@ class ColorsAndLights(unittest.TestCase):
                     atlas = {"objects": [{"data": "aal.nii.gz", "mode": "slice", "labels": list(range(1, 117))}],
                              "camera": {"view_direction": [0, 0, 1], "up": [0, 1, 0]}}
                     opened = await c.open(atlas, (64, 64))
-                    axial = await c.slice({"axis": "z", "position": 90}, (48, 48))
+                    axial = await c.slice({"axis": "z", "position": 10}, (48, 48))  # RAS mm (the sform)
                     await c.send({"type": "set_stream", "color": "png"})
                     await c.recv_json({"stream"})
                     cam = opened["camera"]
@@ -1609,10 +1609,10 @@ class ColorsAndLights(unittest.TestCase):
                     mri = {"objects": [{"data": "ch2better.nii.gz", "mode": "slice", "window": [0, 100],
                                         "colormap": {"stops": [[0, 0, 0, 1], [0.5, 1, 0, 0], [1, 1, 1, 0]]}}]}
                     opened2 = await c.open(mri, (64, 64))
-                    custom = await c.slice({"axis": "z", "position": 80}, (48, 48))
+                    custom = await c.slice({"axis": "z", "position": 10}, (48, 48))
                     await c.send({"type": "set_params", "colormap": "NIH_fire"})
                     await c.recv_json({"params"})
-                    fire = await c.slice({"axis": "z", "position": 80}, (48, 48))
+                    fire = await c.slice({"axis": "z", "position": 10}, (48, 48))
                     return welcome, opened, axial, pick, errors, opened2, custom, fire
             welcome, opened, axial, pick, errors, opened2, custom, fire = run(go())
 

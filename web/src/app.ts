@@ -1183,7 +1183,7 @@ export class App {
     const s = this.settings;
     return {
       showBox: s.showBox.value, showAxes: s.showAxes.value, showColorBar: s.showColorBar.value, showScaleBar: s.showScaleBar.value,
-      ...this.legend,
+      ...this.legend, space: this.openedMsg?.objects.find((o) => o.space)?.space ?? '',
     };
   }
 

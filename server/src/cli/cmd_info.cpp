@@ -50,6 +50,13 @@ void printVolume(const Volume& v) {
               formatNumber(b.hi.x).c_str(), formatNumber(b.lo.y).c_str(), formatNumber(b.hi.y).c_str(),
               formatNumber(b.lo.z).c_str(), formatNumber(b.hi.z).c_str(),
               v.unit.empty() ? "" : (" " + v.unit).c_str());
+  if (v.worldFromGrid) {
+    const Box3d w = v.worldBounds();
+    std::printf("world:    [%s, %s] x [%s, %s] x [%s, %s]%s%s\n", formatNumber(w.lo.x).c_str(),
+                formatNumber(w.hi.x).c_str(), formatNumber(w.lo.y).c_str(), formatNumber(w.hi.y).c_str(),
+                formatNumber(w.lo.z).c_str(), formatNumber(w.hi.z).c_str(), v.unit.empty() ? "" : (" " + v.unit).c_str(),
+                v.space.empty() ? " (the grid placed by its transform)" : (" (" + v.space + ": x right, y anterior, z superior)").c_str());
+  }
   std::printf("fields:\n");
   for (const Field& f : v.fields) {
     const ValueRange& r = f.steps.front().range();

@@ -20,6 +20,8 @@ std::shared_ptr<Volume> downsampleVolume(const Volume& v, const std::string& fie
   auto out = std::make_shared<Volume>();
   out->source = v.source;
   out->unit = v.unit;
+  out->worldFromGrid = v.worldFromGrid;
+  out->space = v.space;
   std::array<int64_t, 3> m{};
   for (int a = 0; a < 3; ++a) {
     const int64_t n = v.dims[size_t(a)];

@@ -101,4 +101,20 @@ MemoryReport Volume::memory() const {
   return m;
 }
 
+Box3d Volume::worldBounds() const {
+  const Box3d b = bounds();
+  if (!worldFromGrid) return b;
+  Box3d w;
+  for (int c = 0; c < 8; ++c) w.extend(Vec3d(*worldFromGrid * Vec4d(b.corner(c), 1.0)));
+  return w;
+}
+
+Vec3d Volume::gridPoint(const Vec3d& world) const {
+  if (!worldFromGrid) return world;
+  // Rigid: the inverse is the transposed rotation.
+  const Mat4d& m = *worldFromGrid;
+  const Vec3d d = world - Vec3d(m[3]);
+  return {glm::dot(Vec3d(m[0]), d), glm::dot(Vec3d(m[1]), d), glm::dot(Vec3d(m[2]), d)};
+}
+
 }  // namespace rs

@@ -10,6 +10,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -43,6 +44,17 @@ class Volume {
   // Label maps: the colours and names of their labels (data/label_table.h), when the file
   // has tables beside it; null otherwise.
   std::shared_ptr<const LabelTable> labelTable;
+  // The data's physical frame (issue 20): world = worldFromGrid * grid coordinates, a rigid
+  // transform (rotation, possibly improper, and translation), from NIfTI's sform / qform or
+  // VTK's origin and direction; unset: the grid's coordinates are world coordinates.
+  // `space` names the world frame ("RAS": scanner / template coordinates, x to the right,
+  // y anterior, z superior), "" when the file says nothing.
+  std::optional<Mat4d> worldFromGrid;
+  std::string space;
+  // The world box of the grid (its bounds through worldFromGrid).
+  Box3d worldBounds() const;
+  // Grid coordinates of a world point (world itself without a transform).
+  Vec3d gridPoint(const Vec3d& world) const;
 
   // Sets dims and regular planes origin + i * spacing.
   void setRegularGrid(const std::array<int64_t, 3>& dims, const Vec3d& origin,

@@ -16,6 +16,7 @@ using Vec4d = glm::dvec4;
 using Vec3f = glm::vec3;
 using Vec4f = glm::vec4;
 using Mat4d = glm::dmat4;
+using Mat3d = glm::dmat3;
 using Vec3i = glm::ivec3;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();

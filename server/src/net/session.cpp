@@ -618,7 +618,7 @@ int Session::pyramidLevelFor(size_t object, const CameraRequest& cam, double sca
   const int levels = pyramidLevels(*volume);
   if (levels == 0) return 0;
   const Box3d box = volume->bounds();
-  const Vec3d centre = 0.5 * (box.lo + box.hi);
+  const Vec3d centre = volume->worldFromGrid ? Vec3d(*volume->worldFromGrid * Vec4d(box.center(), 1.0)) : box.center();
   const bool perspective = cam.projection[3][3] == 0.0;
   const double zEye = -(cam.modelview * Vec4d(centre, 1.0)).z;
   if (perspective && !(zEye > 0.0)) return 0;

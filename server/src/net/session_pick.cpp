@@ -27,7 +27,7 @@ json number(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 json gridValues(const Volume& g, int timeStep, const Vec3d& p) {
   json values = json::object();
-  for (const Field& f : g.fields) values[f.name] = number(sampleTrilinear(g, f.steps[size_t(std::clamp(timeStep, 0, int(f.steps.size()) - 1))], p));
+  for (const Field& f : g.fields) values[f.name] = number(sampleTrilinear(g, f.steps[size_t(std::clamp(timeStep, 0, int(f.steps.size()) - 1))], g.gridPoint(p)));
   return values;
 }
 
@@ -86,12 +86,16 @@ void Session::sendPick(const PickRequest& r) {
     reply["value"] = number(hit.fragment.value);  // what the mode shows there (iso: the iso value; MIP: the maximum)
     if (d.volume) {
       reply["kind"] = "grid";
+      if (d.volume->worldFromGrid) {  // where the point lies in the grid (its own frame)
+        const Vec3d g = d.volume->gridPoint(p);
+        reply["grid"] = {g.x, g.y, g.z};
+      }
       reply["values"] = gridValues(*d.volume, o.timeStep, p);
       // Label maps: the label at the nearest grid point (of label_data, or the object's field).
       const Volume* lv = scene_->labelData[i] ? scene_->labelData[i].get() : (!o.labels.empty() ? d.volume.get() : nullptr);
       if (lv) {
         const Field& lf = lv == d.volume.get() ? d.volume->field(o.field) : lv->fields.front();
-        const double label = sampleNearest(*lv, lf.steps.front(), p);
+        const double label = sampleNearest(*lv, lf.steps.front(), lv->gridPoint(p));
         reply["label"] = number(label);
         if (lv->labelTable && std::isfinite(label)) {
           const auto it = lv->labelTable->names.find(int64_t(label));

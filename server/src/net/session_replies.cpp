@@ -45,6 +45,17 @@ json Session::openedMessage(int width, int height) const {
       obj["time_steps"] = d.volume->timeSteps();
       obj["accel"] = accelName(resolveGridAccel(o));
       if (const auto& lv = scene_->labelData[i]) obj["label_data"] = shown(lv->source);
+      // The physical frame (NIfTI qform / sform, VTK direction): world = world_from_grid * grid,
+      // column major; `space` "RAS" when the file places it in scanner / template coordinates.
+      if (d.volume->worldFromGrid) {
+        json m = json::array();
+        for (int c = 0; c < 4; ++c)
+          for (int r = 0; r < 4; ++r) m.push_back((*d.volume->worldFromGrid)[c][r]);
+        obj["world_from_grid"] = m;
+        const Box3d gb = d.volume->bounds();
+        obj["grid_bounds"] = {{"min", {gb.lo.x, gb.lo.y, gb.lo.z}}, {"max", {gb.hi.x, gb.hi.y, gb.hi.z}}};
+      }
+      if (!d.volume->space.empty()) obj["space"] = d.volume->space;
     } else if (d.surface) {
       obj["kind"] = dataKindName(DataKind::kSurface);
       obj["triangles"] = d.surface->triangleCount();
@@ -240,7 +251,9 @@ void Session::sendSummary(const SummaryRequest& r) {
     msg["labels"] = s.labels;
   }
   if (!s.preview.empty()) {
-    const Box3d b = d.volume->bounds();
+    // The preview's box in the world (a grid placed by a translation, as the MRI templates
+    // are, moves with it; a rotated one is given by its world box).
+    const Box3d b = d.volume->worldBounds();
     msg["preview"] = {{"dims", s.previewDims},
                       {"bounds", {{"min", {b.lo.x, b.lo.y, b.lo.z}}, {"max", {b.hi.x, b.hi.y, b.hi.z}}}},
                       {"data", base64Encode(s.preview.data(), s.preview.size())}};

@@ -224,8 +224,13 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
   std::vector<RayGen> gens(n);
   PixelRect all{camera.width(), camera.height(), 0, 0};
   for (size_t k = 0; k < n; ++k) {
-    rects[k] = boundingViewport(camera, objects[k]->worldBounds());
-    gens[k] = RayGen::make(camera, objects[k]->localOrigin());
+    // An object in its own frame sees the camera composed with its transform.
+    const Mat4d* placed = objects[k]->frameTransform();
+    const Camera objectCamera =
+        placed ? Camera::fromMatrices(camera.eyeFromWorld() * *placed, camera.clipFromEye(), camera.width(), camera.height())
+               : camera;
+    rects[k] = boundingViewport(objectCamera, objects[k]->worldBounds());
+    gens[k] = RayGen::make(objectCamera, objects[k]->localOrigin());
     if (rects[k].empty()) continue;
     all = {std::min(all.x0, rects[k].x0), std::min(all.y0, rects[k].y0),
            std::max(all.x1, rects[k].x1), std::max(all.y1, rects[k].y1)};

@@ -39,8 +39,13 @@ struct TileFragments {
 class ObjectRenderer {
  public:
   virtual ~ObjectRenderer() = default;
-  // World-space box that holds everything the object can draw (clip box applied).
+  // World-space box that holds everything the object can draw (clip box applied); in the
+  // object's own frame when frameTransform() is set.
   virtual Box3d worldBounds() const = 0;
+  // Objects placed by a rigid transform (a grid in its physical frame, issue 20): world =
+  // transform * frame; the frame renderer then traces the object with the camera composed
+  // with it (a rigid map keeps every ray's t). Null: the object's frame is the world.
+  virtual const Mat4d* frameTransform() const { return nullptr; }
   // The double-precision origin of the object's local float frame (see ray_packet.h).
   virtual Vec3d localOrigin() const { return worldBounds().lo; }
   // Renders the pixels of rect (inside one tile) with rays from gen (local frame).

@@ -4,6 +4,7 @@
 #include "render/frame_renderer.h"
 #include "render/kernels/grid/grid_factory.h"
 #include "render/kernels/slice/slice_renderer.h"
+#include "render/transformed_renderer.h"
 #include "render/kernels/surface/surface_kernels.h"
 #include "render/kernels/tet/tet_kernels.h"
 #include "util/error.h"
@@ -77,7 +78,8 @@ BuiltScene loadScene(const SceneDesc& desc, DataCache& cache) {
       scene.colorMesh.push_back(colorMesh);
       if (d.volume) {
         d.volume->fieldStep(o.field, o.timeStep);  // throws with the names that exist
-        scene.bounds.extend(gridObjectBounds(*d.volume, o));
+        const Box3d gb = gridObjectBounds(*d.volume, o);  // the grid's frame: placed in the world
+        scene.bounds.extend(d.volume->worldFromGrid ? boxToWorld(gb, *d.volume->worldFromGrid) : gb);
       } else if (d.surface) {
         checkSurfaceObject(*d.surface, o, scene.colorData.back().get(), scene.colorMesh.back().get());
         scene.bounds.extend(surfaceObjectBounds(*d.surface, o));

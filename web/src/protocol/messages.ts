@@ -108,6 +108,9 @@ export interface OpenedObject {
   labels?: number[];
   /** The object's slice planes as the server holds them. */
   slices?: SlicePlaneMsg[];
+  /** Grids placed in their physical frame (NIfTI qform / sform, VTK direction): world = world_from_grid * grid
+   *  (column major), the grid's own box, and the world frame's name ("RAS"). */
+  world_from_grid?: number[]; grid_bounds?: BoundsMsg; space?: string;
   /** A scene's own colour map (colormap "custom"): 256 samples as "rrggbb". */
   colormap_colors?: string;
   /** Label maps with a label table (mricron's .lut / .txt beside the atlas): names by id, colours. */

@@ -44,6 +44,8 @@ export interface OverlayOptions {
   window: [number, number];
   showColorBar: boolean;
   showScaleBar: boolean;
+  /** The world frame's anatomical meaning ("RAS": +x right, +y anterior, +z superior), or "". */
+  space?: string;
 }
 
 export class Overlays {
@@ -106,7 +108,8 @@ export class Overlays {
     const m = this.clipFromWorld(camera);
     const viewport: [number, number] = [camera.width, camera.height];
     const size = [0, 1, 2].map((a) => bounds.max[a] - bounds.min[a]);
-    const names = ['x', 'y', 'z'];
+    // Scanner / template coordinates (NIfTI qform / sform): the axes' anatomical directions.
+    const names = o.space === 'RAS' ? ['x  R', 'y  A', 'z  S'] : ['x', 'y', 'z'];
     const colors = ['#ff6b6b', '#66e066', '#7f9bff'];
     for (let a = 0; a < 3; ++a) {
       const end: Vec3 = [...bounds.min] as Vec3;

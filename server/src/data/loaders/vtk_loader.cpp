@@ -152,6 +152,32 @@ void addGridFields(Volume& vol, vtkDataSet* ds, const std::string& path) {
   if (vol.fields.empty()) throw errorf("'", path, "' has no point-data arrays to render");
 }
 
+// A rigid transform from a 3 x 3 matrix and a translation: the matrix's nearest rotation
+// (possibly improper: flips are kept) by the polar decomposition (Higham's iteration); `note`
+// says how far the matrix was from one (scaling or shear beyond 1e-6).
+Mat4d rigidTransform(const Mat3d& m, const Vec3d& t, std::string& note) {
+  Mat3d r = m;
+  const double det = glm::determinant(r);
+  if (!(std::abs(det) > 1e-12) || !std::isfinite(det)) {
+    note = "; the matrix is singular: identity used";
+    r = Mat3d(1.0);
+  } else {
+    for (int it = 0; it < 50; ++it) {
+      const Mat3d next = 0.5 * (r + glm::transpose(glm::inverse(r)));
+      double change = 0.0;
+      for (int c = 0; c < 3; ++c) change = std::max(change, glm::length(next[c] - r[c]));
+      r = next;
+      if (change < 1e-15) break;
+    }
+    double dev = 0.0;
+    for (int c = 0; c < 3; ++c) dev = std::max(dev, glm::length(m[c] - r[c]));
+    if (dev > 1e-6) note = "; its scaling / shear (" + formatNumber(dev) + ") left out: the nearest rotation is used";
+  }
+  Mat4d out(r);
+  out[3] = Vec4d(t, 1.0);
+  return out;
+}
+
 Volume volumeFromImage(vtkImageData* img, const std::string& path) {
   int ext[6];
   img->GetExtent(ext);
@@ -172,9 +198,22 @@ Volume volumeFromImage(vtkImageData* img, const std::string& path) {
     s[a] = spacing[a];
     o[a] = origin[a] + ext[2 * a] * spacing[a];
   }
-  vol.setRegularGrid(dims, o, s);
   vtkMatrix3x3* dir = img->GetDirectionMatrix();
-  if (dir && !dir->IsIdentity()) vol.notes.push_back("direction matrix ignored (axes kept aligned)");
+  if (dir && !dir->IsIdentity()) {
+    // VTK: world = origin + direction * (index * spacing). The grid keeps index * spacing; the
+    // direction and origin are its world transform.
+    Mat3d d;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) d[c][r] = dir->GetElement(r, c);
+    Vec3d g;
+    for (int a = 0; a < 3; ++a) g[a] = ext[2 * a] * spacing[a];
+    vol.setRegularGrid(dims, g, s);
+    std::string note;
+    vol.worldFromGrid = rigidTransform(d, Vec3d(origin[0], origin[1], origin[2]), note);
+    vol.notes.push_back("direction matrix applied (world = origin + direction * grid)" + note);
+  } else {
+    vol.setRegularGrid(dims, o, s);
+  }
   addGridFields(vol, img, path);
   return vol;
 }
@@ -721,21 +760,29 @@ Volume loadNifti(const std::string& path, const LoadOptions& options) {
       }
       break;
   }
-  const auto matrixNote = [](const char* name, int code, vtkMatrix4x4* m) {
+  // The physical frame: the sform if it has a code, else the qform (as NIfTI readers choose),
+  // through VTK's matrices, which map VTK's data coordinates (index * spacing, slices already
+  // reversed for qfac -1) to NIfTI's RAS coordinates.
+  const auto apply = [&](const char* name, int code, vtkMatrix4x4* m) {
+    if (!m) return false;
+    Mat3d r;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) r[j][i] = m->GetElement(i, j);
+    std::string note;
+    vol.worldFromGrid = rigidTransform(r, Vec3d(m->GetElement(0, 3), m->GetElement(1, 3), m->GetElement(2, 3)), note);
+    vol.space = "RAS";
     std::ostringstream s;
-    s << name << " (code " << code << ") not applied; grid axes are the voxel axes i, j, k";
-    if (m) {
-      s << "; matrix rows:";
-      for (int r = 0; r < 3; ++r)
-        s << " [" << m->GetElement(r, 0) << " " << m->GetElement(r, 1) << " " << m->GetElement(r, 2)
-          << " | " << m->GetElement(r, 3) << "]";
-    }
-    return s.str();
+    s << name << " (code " << code << ") applied: world = RAS millimetres" << note << "; rows:";
+    for (int i = 0; i < 3; ++i)
+      s << " [" << m->GetElement(i, 0) << " " << m->GetElement(i, 1) << " " << m->GetElement(i, 2) << " | "
+        << m->GetElement(i, 3) << "]";
+    vol.notes.push_back(s.str());
+    return true;
   };
-  if (hdr->GetQFormCode() > 0)
-    vol.notes.push_back(matrixNote("qform", hdr->GetQFormCode(), reader->GetQFormMatrix()));
-  if (hdr->GetSFormCode() > 0)
-    vol.notes.push_back(matrixNote("sform", hdr->GetSFormCode(), reader->GetSFormMatrix()));
+  bool placed = false;
+  if (hdr->GetSFormCode() > 0) placed = apply("sform", hdr->GetSFormCode(), reader->GetSFormMatrix());
+  if (!placed && hdr->GetQFormCode() > 0) placed = apply("qform", hdr->GetQFormCode(), reader->GetQFormMatrix());
+  if (!placed) vol.notes.push_back("no qform / sform: world coordinates are the voxel axes times the spacing");
   if (reader->GetQFac() < 0) vol.notes.push_back("qfac = -1: slice order reversed (as VTK reads it)");
   const double slope = hdr->GetSclSlope(), inter = hdr->GetSclInter();
   if (slope != 0.0 && (slope != 1.0 || inter != 0.0))

@@ -1,6 +1,7 @@
 // Runtime CPU dispatch (see kernel_isa.h) and the public kernel factories, which call the
 // active ISA's entries. Compiled once, at the baseline.
 #include "render/kernels/kernel_isa.h"
+#include "render/transformed_renderer.h"
 
 #include <atomic>
 #include <cstdlib>
@@ -112,15 +113,27 @@ const TetEntries& tetEntries(Isa isa) {
 
 }  // namespace kernels
 
+// Grids in a physical frame are traced in their grid frame (render/transformed_renderer.h).
 std::unique_ptr<ObjectRenderer> makeGridRenderer(std::shared_ptr<const Volume> volume, const ObjectDesc& desc,
                                                  const std::vector<Light>& lights, AccelCache& cache,
                                                  std::shared_ptr<const Volume> labelVolume) {
+  if (volume->worldFromGrid) {
+    const Mat4d t = *volume->worldFromGrid;
+    return std::make_unique<TransformedRenderer>(
+        kernels::gridEntries(activeIsa()).renderer(std::move(volume), desc, lightsInFrame(lights, t), cache,
+                                                   std::move(labelVolume)), t);
+  }
   return kernels::gridEntries(activeIsa()).renderer(std::move(volume), desc, lights, cache, std::move(labelVolume));
 }
 
 std::unique_ptr<ObjectRenderer> makeGridLevelRenderer(std::shared_ptr<const Volume> volume, const ObjectDesc& desc,
                                                       const std::vector<Light>& lights, AccelCache& cache,
                                                       int level) {
+  if (volume->worldFromGrid) {
+    const Mat4d t = *volume->worldFromGrid;
+    return std::make_unique<TransformedRenderer>(
+        kernels::gridEntries(activeIsa()).levelRenderer(std::move(volume), desc, lightsInFrame(lights, t), cache, level), t);
+  }
   return kernels::gridEntries(activeIsa()).levelRenderer(std::move(volume), desc, lights, cache, level);
 }
 

@@ -1,4 +1,5 @@
 #include "render/reference/reference_renderer.h"
+#include "render/transformed_renderer.h"
 #include "render/reference/reference_surface.h"
 #include "render/reference/reference_tets.h"
 #include "render/kernels/grid/grid_factory.h"
@@ -452,6 +453,35 @@ class RefGrid final : public ReferenceObject {
 
 uint8_t toByte(double v) { return uint8_t(std::lround(std::clamp(v, 0.0, 1.0) * 255.0)); }
 
+// A reference object in a rigidly placed frame: each world ray enters the frame (its own
+// inverse rotation and translation, in double), t unchanged.
+class RefInFrame final : public ReferenceObject {
+ public:
+  RefInFrame(std::unique_ptr<ReferenceObject> inner, const Mat4d& worldFromFrame)
+      : inner_(std::move(inner)), rot_(worldFromFrame), origin_(worldFromFrame[3]) {}
+  Box3d worldBounds() const override { return boxToWorld(inner_->worldBounds(), worldFrom()); }
+  bool opaque() const override { return inner_->opaque(); }
+  RefFragment trace(const Ray3d& ray, double tNear, double tFar, const RefView& view) const override {
+    const Mat3d inv = glm::transpose(rot_);
+    Ray3d local = ray;
+    local.origin = inv * (ray.origin - origin_);
+    local.dir = inv * ray.dir;
+    RefView v = view;
+    v.viewDir = inv * view.viewDir;
+    return inner_->trace(local, tNear, tFar, v);
+  }
+
+ private:
+  Mat4d worldFrom() const {
+    Mat4d m(rot_);
+    m[3] = Vec4d(origin_, 1.0);
+    return m;
+  }
+  std::unique_ptr<ReferenceObject> inner_;
+  Mat3d rot_;
+  Vec3d origin_;
+};
+
 }  // namespace
 
 std::unique_ptr<ReferenceObject> makeReferenceObject(const DataSet& data, const ObjectDesc& desc,
@@ -460,6 +490,12 @@ std::unique_ptr<ReferenceObject> makeReferenceObject(const DataSet& data, const 
                                                      std::shared_ptr<const Volume> colorVolume,
                                                      std::shared_ptr<const TetMesh> colorMesh) {
   if (desc.mode == RenderMode::kSlice && !data.surface) return makeReferenceSlice(data, desc);
+  if (data.volume && data.volume->worldFromGrid) {
+    // Traced in the grid's frame: rays (and directional lights) turned into it; t is kept.
+    const Mat4d t = *data.volume->worldFromGrid;
+    return std::make_unique<RefInFrame>(std::make_unique<RefGrid>(data.volume, desc, lightsInFrame(lights, t),
+                                                                  std::move(labelVolume)), t);
+  }
   if (data.volume) return std::make_unique<RefGrid>(data.volume, desc, lights, std::move(labelVolume));
   if (data.surface)
     return makeReferenceSurface(data.surface, desc, lights, std::move(colorVolume), std::move(colorMesh));

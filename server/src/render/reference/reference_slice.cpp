@@ -12,6 +12,7 @@
 #include "render/kernels/slice/slice_renderer.h"
 #include "render/reference/reference_renderer.h"
 #include "render/shading/colormap.h"
+#include "render/transformed_renderer.h"
 
 namespace rs {
 
@@ -39,10 +40,11 @@ class RefSlice final : public ReferenceObject {
     lo_ = desc.windowLo.value_or(r.valid() ? r.min : 0.0);
     hi_ = desc.windowHi.value_or(r.valid() ? r.max : 1.0);
     if (!(hi_ > lo_)) hi_ = lo_ + 1.0;
-    planes_ = slicePlanesOf(desc, box_);
+    worldBox_ = volume_ && volume_->worldFromGrid ? boxToWorld(box_, *volume_->worldFromGrid) : box_;
+    planes_ = slicePlanesOf(desc, worldBox_);
   }
 
-  Box3d worldBounds() const override { return box_; }
+  Box3d worldBounds() const override { return worldBox_; }
   bool opaque() const override { return true; }
 
   RefFragment trace(const Ray3d& ray, double tNear, double tFar, const RefView&) const override {
@@ -54,6 +56,7 @@ class RefSlice final : public ReferenceObject {
       const double t = (s.normal.x * q.x + s.normal.y * q.y + s.normal.z * q.z) / dn;
       if (!(t >= tNear && t <= tFar && t < best.t)) continue;
       Vec3d p = ray.origin + t * ray.dir;
+      if (volume_) p = volume_->gridPoint(p);  // the grid's own frame
       bool inside = true;
       for (int a = 0; a < 3; ++a) {
         const double slack = 1e-9 * std::max(1.0, box_.hi[a] - box_.lo[a]);
@@ -105,7 +108,7 @@ class RefSlice final : public ReferenceObject {
   const MeshField* meshField_ = nullptr;
   bool labels_ = false, regions_ = false;
   std::set<int64_t> shown_;
-  Box3d box_;
+  Box3d box_, worldBox_;
   double lo_ = 0.0, hi_ = 1.0;
   ColorMap colormap_;
   std::vector<SlicePlane> planes_;

@@ -7,6 +7,7 @@
 #include "accel/tet/tet_locator.h"
 #include "data/grid_sample.h"
 #include "render/kernels/surface/surface_kernels.h"
+#include "render/transformed_renderer.h"
 #include "util/error.h"
 
 namespace rs {
@@ -71,8 +72,7 @@ class SliceRenderer final : public ObjectRenderer {
           const double t = slicePlaneHit(s, o, d);
           if (!(t >= double(gen.tNear) && t <= tFar && t < best)) continue;
           const Vec3d p = o + t * d;
-          if (!insideBox(sampler_.box(), p)) continue;
-          const double v = sampler_.sample(clampToBox(sampler_.box(), p), hint);
+          const double v = sampler_.sample(p, hint);
           if (std::isnan(v)) continue;
           best = t;
           value = v;
@@ -127,6 +127,7 @@ SliceSampler::SliceSampler(std::shared_ptr<const Volume> volume, const ObjectDes
   std::sort(shown_.begin(), shown_.end());
   box_ = volume_->bounds();
   if (desc.clipBox) box_ = box_.intersect(*desc.clipBox);
+  worldBox_ = volume_->worldFromGrid ? boxToWorld(box_, *volume_->worldFromGrid) : box_;
   window(f.range(), desc, lo_, hi_);
 }
 
@@ -139,11 +140,15 @@ SliceSampler::SliceSampler(std::shared_ptr<const TetLocator> locator, const Obje
   std::sort(shown_.begin(), shown_.end());
   box_ = locator_->mesh().bounds();
   if (desc.clipBox) box_ = box_.intersect(*desc.clipBox);
+  worldBox_ = box_;
   window(f.range(), desc, lo_, hi_);
 }
 
-double SliceSampler::sample(const Vec3d& p, int32_t& hint) const {
+double SliceSampler::sample(const Vec3d& world, int32_t& hint) const {
+  // In the data's frame (a grid placed by its qform / sform), cut to its box.
+  Vec3d p = volume_ ? volume_->gridPoint(world) : world;
   if (!insideBox(box_, p)) return kNaN;
+  p = clampToBox(box_, p);
   if (volume_) {
     const FieldData& f = *static_cast<const FieldData*>(field_);
     if (!labels_) return sampleTrilinear(*volume_, f, p);

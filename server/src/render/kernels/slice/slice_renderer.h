@@ -41,8 +41,9 @@ class SliceSampler {
   double sample(const Vec3d& p, int32_t& hint) const;
   // Premultiplied colour of a sampled value (alpha 1; never called with NaN).
   Vec4d color(double value) const;
-  // The box the planes are cut to: the data's bounds and the clip box.
-  const Box3d& box() const { return box_; }
+  // The world box of what the planes are cut to: the data's bounds and the clip box (a box in
+  // the data's own frame, placed in the world for grids with a qform / sform).
+  const Box3d& box() const { return worldBox_; }
   double windowLo() const { return lo_; }
   double windowHi() const { return hi_; }
   bool labels() const { return labels_; }
@@ -54,7 +55,8 @@ class SliceSampler {
   std::vector<int64_t> shown_;   // labels (grids) / regions (tets) shown; empty: all
   bool labels_ = false;          // grids: a label field (nearest, label colours)
   std::vector<Vec3f> labelColors_;  // the label table's (objectLabelColor), or empty
-  Box3d box_;
+  Box3d box_;       // in the data's frame
+  Box3d worldBox_;  // its world box
   double lo_ = 0.0, hi_ = 1.0;
   std::optional<ColorMap> colormap_;
 };
