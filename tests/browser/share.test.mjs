@@ -70,6 +70,38 @@ describe('the view in the address', { skip: missing ?? false }, () => {
     await second.close();
   });
 
+  it('a link keeps the transfer function and the stream settings', async () => {
+    await page.evaluate(() => window.raystream.setParams({ mode: 'volume', window: null, clip_box: null }));
+    await page.waitForFunction(() => window.raystream.state.params.mode === 'volume', null, { timeout: 20000 });
+    // The editor's opacity points, as the panel sends them.
+    const opacity = [{ x: 0, a: 0 }, { x: 0.3, a: 0.05 }, { x: 0.7, a: 0.6 }, { x: 1, a: 0.9 }];
+    await page.evaluate((o) => {
+      window.raystream.app.tfOpacity = o;
+      return window.raystream.app.setParams({ transfer_function: { points: [[0, 0, 0, 1, 0], [0.3, 0, 0, 1, 0.05], [0.7, 1, 0, 0, 0.6], [1, 1, 1, 0, 0.9]] } });
+    }, opacity);
+    await page.waitForFunction(() => window.raystream.state.params.transfer_function, null, { timeout: 20000 });
+    await page.evaluate(() => window.raystream.setStream({ color: 'png', jpeg_quality: 70, target_fps: 15 }));
+    await page.waitForFunction(() => window.raystream.state.stream.color === 'png' && window.raystream.state.stream.target_fps === 15, null, { timeout: 20000 });
+    const link = await page.evaluate(() => window.raystream.shareLink());
+    assert.match(link, /[?&]tf=0%3A0%2C0\.3%3A0\.05%2C0\.7%3A0\.6%2C1%3A0\.9/);
+    assert.match(link, /[?&]stream=png%2C70%2C15/);
+    const second = await browser.context.newPage();
+    await second.goto(link);
+    await second.waitForFunction(() => window.raystream?.state.opened && window.raystream.state.params.mode === 'volume' &&
+      window.raystream.state.params.transfer_function && window.raystream.state.stream.color === 'png', null, { timeout: 60000 });
+    const st = await second.evaluate(() => window.raystream.state);
+    // The opacity at the points as sent (the colours are the colour map's samples there).
+    const pts = st.params.transfer_function.points;
+    for (const o of opacity) {
+      const p = pts.find((q) => Math.abs(q[0] - o.x) < 1e-9);
+      assert.ok(p && Math.abs(p[4] - o.a) < 1e-6, `opacity at ${o.x}: ${p}`);
+    }
+    assert.equal(st.stream.target_fps, 15);
+    assert.equal(st.stream.jpeg_quality, 70);
+    assert.deepEqual(await second.evaluate(() => window.raystream.app.tfOpacity), opacity);
+    await second.close();
+  });
+
   it('an address that does not parse is reported and the scene opens as it is', async () => {
     const bad = await browser.context.newPage();
     await bad.goto(`${server.url}/?size=256x256&scene=plane&mode=wobble&cam=1,2,3&window=5,1`);

@@ -27,6 +27,7 @@ import {
   type TraceRequest, type TracedMsg, type ParticlesMsg, type PickedMsg, type SliceMsg, type SlicePlaneMsg, type LightMsg,
 } from './protocol/messages';
 import { SliceState } from './state/slice_state';
+import { transferFunctionPoints } from './render/transfer_function';
 import { decodeTracks, type Tracks } from './protocol/tracks';
 import type { ParticleStep } from './protocol/particles';
 import { LineBatch } from './gl/lines';
@@ -196,6 +197,8 @@ export class App {
   private readonly lightsSignal = new Signal<[LightMsg[]]>();
   /** The scene's lights as the server holds them (opened, then each set_lights answer). */
   readonly lightsChanged: Subscribable<[LightMsg[]]> = this.lightsSignal;
+  /** The transfer function's opacity points as the panel last sent them (the link keeps them). */
+  tfOpacity: { x: number; a: number }[] | null = null;
   /** The lights last confirmed. */
   lights: LightMsg[] = [];
   /** Each picture drawn into the canvas. */
@@ -479,6 +482,7 @@ export class App {
     this.events.onOpened?.(m);
     this.events.onParams?.(this.confirmed);
     this.slices.fromOpened(m, this.object);
+    this.tfOpacity = null;
     this.lights = m.lights ?? [];
     this.lightsSignal.dispatch(this.lights);
     this.applyUrlViewOnce();
@@ -637,6 +641,7 @@ export class App {
     return {
       mode: c.mode, iso: c.iso, colormap: c.colormap, window: c.window ?? undefined,
       clip: this.legend.clipBox ?? undefined, camera: this.camera?.state, background: [...this.backgroundRgb] as Vec3,
+      tf: this.tfOpacity && this.confirmed.transfer_function ? this.tfOpacity.map((p) => ({ ...p })) : undefined,
       stream: { color: this.streamSettings?.color, jpeg_quality: this.streamSettings?.jpeg_quality, target_fps: this.streamSettings?.target_fps },
       slices: this.slices.position ? { position: [...this.slices.position] as Vec3, shown: [...this.slices.shown], views: this.slices.views } : undefined,
     };
@@ -668,6 +673,10 @@ export class App {
     if (state.colormap) params.colormap = state.colormap;
     if (state.window) params.window = state.window;
     if (state.clip) params.clip_box = state.clip;
+    if (state.tf) {
+      this.tfOpacity = state.tf.map((p) => ({ ...p }));
+      params.transfer_function = { points: transferFunctionPoints(params.colormap ?? this.confirmed.colormap ?? kDefaultColormap, this.tfOpacity) };
+    }
     if (state.slices) {
       this.slices.views = state.slices.views;
       this.slices.shown = [...state.slices.shown];

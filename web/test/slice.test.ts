@@ -102,6 +102,20 @@ describe('stream settings in the address', () => {
   });
 });
 
+describe('the transfer function in the address', () => {
+  it('keeps the opacity points and refuses what is not one', () => {
+    const q = new URLSearchParams();
+    writeViewState(q, { tf: [{ x: 0, a: 0 }, { x: 0.25, a: 0.5 }, { x: 1, a: 1 }] });
+    expect(q.get('tf')).toBe('0:0,0.25:0.5,1:1');
+    expect(readViewState(q).state.tf).toEqual([{ x: 0, a: 0 }, { x: 0.25, a: 0.5 }, { x: 1, a: 1 }]);
+    for (const bad of ['0:0', '0:0,0.5:2', '0.5:0,0.2:1', 'a:b,c:d']) {
+      const r = readViewState(new URLSearchParams(`tf=${bad}`));
+      expect(r.state.tf).toBeUndefined();
+      expect(r.problems[0]).toMatch(/^tf /);
+    }
+  });
+});
+
 describe('client checks', () => {
   it('get_slice and slices name the field the server names', () => {
     expect(checkClientMessage({ type: 'get_slice', plane: { axis: 'z', position: 0 }, viewport: [8, 8] })).toBeNull();

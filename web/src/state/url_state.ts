@@ -14,6 +14,8 @@ export interface ViewState {
   camera?: OrbitState;
   /** The page's background, RGB in [0, 1]. */
   background?: [number, number, number];
+  /** The transfer function's opacity points over the window (the editor's), x and opacity in [0, 1]. */
+  tf?: { x: number; a: number }[];
   /** Stream settings the viewer chose: colour encoding, JPEG quality, frames/s under motion. */
   stream?: { color?: string; jpeg_quality?: number; target_fps?: number };
   /** The slice planes (state/slice_state.ts): positions, which are in 3D, the 2D views on. */
@@ -21,7 +23,7 @@ export interface ViewState {
 }
 
 /** The query keys this module owns (the rest of the address is kept as it is). */
-export const kViewKeys = ['mode', 'iso', 'colormap', 'window', 'clip', 'cam', 'bg', 'slices', 'stream'] as const;
+export const kViewKeys = ['mode', 'iso', 'colormap', 'window', 'clip', 'cam', 'bg', 'slices', 'stream', 'tf'] as const;
 
 const fmt = (v: number) => Number(v.toPrecision(9)).toString();
 
@@ -40,6 +42,8 @@ export function writeViewState(q: URLSearchParams, s: ViewState): void {
   if (s.window) q.set('window', s.window.map(fmt).join(','));
   if (s.clip) q.set('clip', [...s.clip.min, ...s.clip.max].map(fmt).join(','));
   if (s.background) q.set('bg', s.background.map((v) => fmt(v)).join(','));
+  // tf=x:a,x:a,... (opacity points over the window)
+  if (s.tf && s.tf.length >= 2) q.set('tf', s.tf.map((p) => `${fmt(p.x)}:${fmt(p.a)}`).join(','));
   // stream=color[,jpeg quality][,fps]: e.g. "jpeg,85,30", "png,,15"
   if (s.stream && (s.stream.color || s.stream.jpeg_quality !== undefined || s.stream.target_fps !== undefined)) {
     q.set('stream', [s.stream.color ?? '', s.stream.jpeg_quality ?? '', s.stream.target_fps ?? ''].join(',').replace(/,+$/, ''));
@@ -82,6 +86,13 @@ export function readViewState(q: URLSearchParams): { state: ViewState; problems:
   const bg = numbers(q.get('bg'), 3);
   if (bg && bg.every((v) => v >= 0 && v <= 1)) state.background = [bg[0], bg[1], bg[2]];
   else if (q.has('bg')) problems.push(`bg "${q.get('bg')}" is not r,g,b in [0, 1]`);
+  const tf = q.get('tf');
+  if (tf !== null) {
+    const pts = tf.split(',').map((p) => p.split(':').map(Number));
+    if (pts.length >= 2 && pts.length <= 64 && pts.every((p) => p.length === 2 && p.every((v) => Number.isFinite(v) && v >= 0 && v <= 1)) &&
+        pts.every((p, i) => i === 0 || p[0] >= pts[i - 1][0])) state.tf = pts.map(([x, a]) => ({ x, a }));
+    else problems.push('tf is not x:opacity pairs in [0, 1] with x not decreasing (2..64 of them)');
+  }
   const st = q.get('stream');
   if (st !== null) {
     const [color, quality, fps] = st.split(',');

@@ -423,6 +423,7 @@ export class Controls {
 
   private sendTransferFunction(points: OpacityPoint[]): void {
     this.tfSent = true;
+    this.app.tfOpacity = points.map((p) => ({ ...p }));
     this.request({ transfer_function: { points: transferFunctionPoints(this.colormap.value as Colormap, points) } });
   }
 
@@ -547,6 +548,11 @@ export class Controls {
     if (p.mesh_clip !== undefined) this.meshClip.checked = p.mesh_clip;
     if (p.iso_lines !== undefined) this.isoLines.value = String(p.iso_lines);
     if (p.colormap) this.colormap.value = p.colormap;
+    // A link's transfer function (the App sent it): the editor shows its opacity points.
+    if (this.app.tfOpacity && p.transfer_function && !this.tfSent) {
+      this.tf.setOpacity(this.app.tfOpacity.map((q) => ({ ...q })));
+      this.tfSent = true;
+    }
     this.tf.set(p.window ?? this.objectRange, this.displayMap());
     if (p.labels) {
       this.selectedLabels = new Set(p.labels);
