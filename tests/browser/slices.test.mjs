@@ -125,6 +125,28 @@ describe('slices and the 2D views in the page', { skip: missing ?? false }, () =
     assert.ok(Math.abs(s1.position[1] - s0.position[1] - cell) < 1e-9, `stepped ${s1.position[1] - s0.position[1]}, cell ${cell}`);
   });
 
+  it('an oblique plane through the crosshair faces the view', async () => {
+    await page.evaluate(() => window.raystream.orbit(0.4, 0.25));
+    await page.locator('#slice-oblique').check();
+    await page.waitForFunction(() => (window.raystream.state.params.slices ?? []).some((p) => p.normal), null, { timeout: 20000 });
+    const s = await page.evaluate(() => window.raystream.sliceViews());
+    const plane = (await page.evaluate(() => window.raystream.state.params.slices)).find((p) => p.normal);
+    const dir = (await page.evaluate(() => window.raystream.app.orbitState())).dir;
+    const n = Math.hypot(...dir);
+    dir.forEach((v, i) => assert.ok(Math.abs(plane.normal[i] - v / n) < 1e-9, `normal ${plane.normal} faces the view ${dir}`));
+    plane.point.forEach((v, i) => assert.ok(Math.abs(v - s.position[i]) < 1e-9, 'through the crosshair point'));
+    await page.waitForFunction(() => window.raystream.lastFrame?.quality === 'full', null, { timeout: 30000 });
+    await page.waitForTimeout(300);
+    await page.waitForFunction(() => window.raystream.lastFrame?.quality === 'full', null, { timeout: 30000 });
+    // Off the crosshair along the screen's x: the pick lies on the oblique plane.
+    const at = await page.evaluate((p) => window.raystream.project(p), s.position);
+    const pick = await page.evaluate(([x, y]) => window.raystream.pick(x + 40, y), [at[0], at[1]]);
+    assert.equal(pick.hit, true);
+    const off = [0, 1, 2].reduce((sum, i) => sum + (pick.world[i] - plane.point[i]) * plane.normal[i], 0);
+    assert.ok(Math.abs(off) < 1e-6, `the pick is on the plane (${off} off it)`);
+    await page.screenshot({ path: join(shots, 'slices-oblique.png') });
+  });
+
   it('the link restores the planes, which are in 3D, and the views', async () => {
     const link = await page.evaluate(() => window.raystream.app.shareLink());
     const s = await page.evaluate(() => window.raystream.sliceViews());
@@ -136,8 +158,9 @@ describe('slices and the 2D views in the page', { skip: missing ?? false }, () =
       const r = await other.evaluate(() => window.raystream.sliceViews());
       r.position.forEach((v, a) => assert.ok(Math.abs(v - s.position[a]) < 1e-6 * Math.max(1, Math.abs(v)), `axis ${a}: ${v} vs ${s.position[a]}`));
       assert.deepEqual(r.shown, s.shown);
+      assert.ok(r.oblique && r.oblique.every((v, i) => Math.abs(v - s.oblique[i]) < 1e-6), 'the oblique plane too');
       assert.equal(r.on, true);
-      await other.waitForFunction(() => (window.raystream.state.params.slices ?? []).length === 1, null, { timeout: 20000 });
+      await other.waitForFunction(() => (window.raystream.state.params.slices ?? []).length === 2, null, { timeout: 20000 });  // axial + oblique
     } finally {
       await other.close();
     }

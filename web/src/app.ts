@@ -643,7 +643,7 @@ export class App {
       clip: this.legend.clipBox ?? undefined, camera: this.camera?.state, background: [...this.backgroundRgb] as Vec3,
       tf: this.tfOpacity && this.confirmed.transfer_function ? this.tfOpacity.map((p) => ({ ...p })) : undefined,
       stream: { color: this.streamSettings?.color, jpeg_quality: this.streamSettings?.jpeg_quality, target_fps: this.streamSettings?.target_fps },
-      slices: this.slices.position ? { position: [...this.slices.position] as Vec3, shown: [...this.slices.shown], views: this.slices.views } : undefined,
+      slices: this.slices.position ? { position: [...this.slices.position] as Vec3, shown: [...this.slices.shown], views: this.slices.views, oblique: this.slices.oblique } : undefined,
     };
   }
 
@@ -680,6 +680,7 @@ export class App {
     if (state.slices) {
       this.slices.views = state.slices.views;
       this.slices.shown = [...state.slices.shown];
+      this.slices.oblique = state.slices.oblique ?? null;
       state.slices.position.forEach((v, a) => this.slices.setPosition(a, v));
       if (this.slices.object === this.object) params.slices = this.slices.planes3d();
     }

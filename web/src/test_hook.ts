@@ -226,7 +226,7 @@ export function installTestHook(app: App, probe?: Probe, keyHelp?: KeyHelp, slic
     /** The page's colour of x in [0, 1] of a colour map (the server's samples, welcome.colormaps). */
     colormapColor(name: string, x: number) { return mapColor(name, x); },
     /** Slices (issue 20): the 2D views' last answers and counters, the shared slice state. */
-    sliceViews() { return { ...(sliceViews?.state() ?? { views: [], sent3d: 0 }), position: app.slices.position, shown: app.slices.shown, on: app.slices.views }; },
+    sliceViews() { return { ...(sliceViews?.state() ?? { views: [], sent3d: 0 }), position: app.slices.position, shown: app.slices.shown, on: app.slices.views, oblique: app.slices.oblique }; },
     /** One 2D view's image pixel (i, j) from the top left as drawn (RGBA) and its value. */
     slicePixel(axis: 'x' | 'y' | 'z', i: number, j: number) {
       const c = document.getElementById(`slice-view-${axis}`) as HTMLCanvasElement | null;

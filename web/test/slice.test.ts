@@ -80,10 +80,14 @@ describe('slice state', () => {
     const q = new URLSearchParams('scene=x');
     writeViewState(q, { slices: { position: [0.1, -0.25, 3], shown: [true, false, true], views: true } });
     expect(q.get('slices')).toBe('0.1,-0.25,3,xz,2d');
-    expect(readViewState(q).state.slices).toEqual({ position: [0.1, -0.25, 3], shown: [true, false, true], views: true });
+    expect(readViewState(q).state.slices).toEqual({ position: [0.1, -0.25, 3], shown: [true, false, true], views: true, oblique: null });
     const bad = readViewState(new URLSearchParams('slices=1,2'));
     expect(bad.state.slices).toBeUndefined();
     expect(bad.problems[0]).toMatch(/slices/);
+    writeViewState(q, { slices: { position: [1, 2, 3], shown: [false, false, false], views: false, oblique: [0, 0.6, 0.8] } });
+    expect(q.get('slices')).toBe('1,2,3,n0:0.6:0.8');
+    expect(readViewState(q).state.slices?.oblique).toEqual([0, 0.6, 0.8]);
+    expect(readViewState(new URLSearchParams('slices=1,2,3,n0:0:0')).problems[0]).toMatch(/slices/);
     writeViewState(q, { slices: { position: [0, 0, 0], shown: [false, false, false], views: false } });
     expect(q.has('slices')).toBe(false); // nothing to restore
   });

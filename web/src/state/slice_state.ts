@@ -21,6 +21,9 @@ export class SliceState {
   shown: [boolean, boolean, boolean] = [false, false, false];
   /** The 2D views on. */
   views = false;
+  /** An oblique plane through the crosshair point, its normal fixed when it was aimed (the view's
+   *  direction then, towards the eye), drawn in 3D; null: none. */
+  oblique: Vec3 | null = null;
   /** The scene's box and the smallest step per axis (a grid's cell, else 1/100 of the box). */
   bounds: { min: Vec3; max: Vec3 } | null = null;
   step: Vec3 = [0.01, 0.01, 0.01];
@@ -41,8 +44,15 @@ export class SliceState {
     }) as Vec3;
     this.position = [0, 1, 2].map((a) => 0.5 * (b.min[a] + b.max[a])) as Vec3;
     this.shown = [false, false, false];
+    this.oblique = null;
     for (const s of o?.slices ?? []) {
-      if (!('axis' in s)) continue;
+      if (!('axis' in s)) {
+        if (!this.oblique) {
+          this.oblique = [...s.normal] as Vec3;
+          this.position = [...s.point] as Vec3;
+        }
+        continue;
+      }
       const a = kAxes.indexOf(s.axis);
       this.position[a] = s.position;
       this.shown[a] = true;
@@ -54,6 +64,7 @@ export class SliceState {
     if (!this.position) return [];
     const out: SlicePlaneMsg[] = [];
     kAxes.forEach((axis, a) => { if (this.shown[a]) out.push({ axis, position: this.position![a] }); });
+    if (this.oblique) out.push({ point: [...this.position] as Vec3, normal: [...this.oblique] as Vec3 });
     return out;
   }
 

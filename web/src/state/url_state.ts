@@ -19,7 +19,7 @@ export interface ViewState {
   /** Stream settings the viewer chose: colour encoding, JPEG quality, frames/s under motion. */
   stream?: { color?: string; jpeg_quality?: number; target_fps?: number };
   /** The slice planes (state/slice_state.ts): positions, which are in 3D, the 2D views on. */
-  slices?: { position: [number, number, number]; shown: [boolean, boolean, boolean]; views: boolean };
+  slices?: { position: [number, number, number]; shown: [boolean, boolean, boolean]; views: boolean; oblique?: [number, number, number] | null };
 }
 
 /** The query keys this module owns (the rest of the address is kept as it is). */
@@ -49,9 +49,11 @@ export function writeViewState(q: URLSearchParams, s: ViewState): void {
     q.set('stream', [s.stream.color ?? '', s.stream.jpeg_quality ?? '', s.stream.target_fps ?? ''].join(',').replace(/,+$/, ''));
   }
   // slices=x,y,z[,xyz shown in 3D][,2d]: e.g. "0.1,0,-0.3,xz,2d"
-  if (s.slices && (s.slices.views || s.slices.shown.some(Boolean))) {
+  // ...[,nX:Y:Z]: an oblique plane through the point with that normal
+  if (s.slices && (s.slices.views || s.slices.shown.some(Boolean) || s.slices.oblique)) {
     const shown = ['x', 'y', 'z'].filter((_, a) => s.slices!.shown[a]).join('');
-    q.set('slices', [...s.slices.position.map(fmt), ...(shown ? [shown] : []), ...(s.slices.views ? ['2d'] : [])].join(','));
+    const n = s.slices.oblique ? [`n${s.slices.oblique.map(fmt).join(':')}`] : [];
+    q.set('slices', [...s.slices.position.map(fmt), ...(shown ? [shown] : []), ...(s.slices.views ? ['2d'] : []), ...n].join(','));
   }
   if (s.camera) {
     const c = s.camera;
@@ -110,12 +112,15 @@ export function readViewState(q: URLSearchParams): { state: ViewState; problems:
     const p = parts.slice(0, 3).map(Number);
     const rest = parts.slice(3);
     const views = rest.includes('2d');
-    const letters = rest.filter((x) => x !== '2d');
-    if (p.length === 3 && p.every(Number.isFinite) && letters.length <= 1 && /^x?y?z?$/.test(letters[0] ?? '')) {
+    const normalText = rest.find((x) => x.startsWith('n'));
+    const normal = normalText ? normalText.slice(1).split(':').map(Number) : null;
+    const letters = rest.filter((x) => x !== '2d' && x !== normalText);
+    const normalOk = !normal || (normal.length === 3 && normal.every(Number.isFinite) && normal.some((v) => v !== 0));
+    if (p.length === 3 && p.every(Number.isFinite) && letters.length <= 1 && /^x?y?z?$/.test(letters[0] ?? '') && normalOk) {
       const shown = ['x', 'y', 'z'].map((a) => (letters[0] ?? '').includes(a)) as [boolean, boolean, boolean];
-      state.slices = { position: [p[0], p[1], p[2]], shown, views };
+      state.slices = { position: [p[0], p[1], p[2]], shown, views, oblique: normal ? [normal[0], normal[1], normal[2]] : null };
     } else {
-      problems.push('slices is not x,y,z[,axes in 3D such as xz][,2d]');
+      problems.push('slices is not x,y,z[,axes in 3D such as xz][,2d][,nX:Y:Z]');
     }
   }
   const cam = q.get('cam');

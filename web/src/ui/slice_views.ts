@@ -33,6 +33,7 @@ export class SliceViews {
   readonly element: HTMLElement;
   readonly section: HTMLElement;
   private readonly viewsBox = checkbox('slice-views-on', false);
+  private readonly obliqueBox = checkbox('slice-oblique', false);
   private readonly shown: HTMLInputElement[] = [];
   private readonly sliders: HTMLInputElement[] = [];
   private readonly outputs: HTMLOutputElement[] = [];
@@ -59,9 +60,21 @@ export class SliceViews {
       });
       slider.addEventListener('input', () => this.move(a, Number(slider.value)));
     });
+    const aim = el('button', { type: 'button', id: 'slice-oblique-aim', title: 'turn the oblique plane to face the view' }, 'face the view');
     this.section = el('section', { id: 'slices-section' }, el('h2', {}, 'Slices'),
       el('div', { class: 'field' }, el('label', { for: this.viewsBox.id }, this.viewsBox, ' 2D views (axial, coronal, sagittal)')),
-      ...rows, this.hint);
+      ...rows,
+      el('div', { class: 'field slice-row' }, el('label', { for: this.obliqueBox.id }, this.obliqueBox, ' oblique plane through the crosshair, in 3D'), aim),
+      this.hint);
+    this.obliqueBox.addEventListener('change', () => {
+      this.app.slices.oblique = this.obliqueBox.checked ? this.viewNormal() : null;
+      this.send3d();
+    });
+    aim.addEventListener('click', () => {
+      this.app.slices.oblique = this.viewNormal();
+      this.obliqueBox.checked = !!this.app.slices.oblique;
+      this.send3d();
+    });
     panel.append(this.section);
     this.viewsBox.addEventListener('change', () => {
       this.app.slices.views = this.viewsBox.checked;
@@ -101,6 +114,8 @@ export class SliceViews {
     const usable = s.object >= 0;
     this.hint.textContent = !usable ? 'the scene has no grid or tet mesh to slice'
       : s.object !== this.app.objectIndex ? `2D views of object ${s.object}; select it to draw its planes in 3D` : '';
+    this.obliqueBox.checked = !!s.oblique;
+    this.obliqueBox.disabled = !usable || s.object !== this.app.objectIndex;
     kAxes.forEach((_, a) => {
       this.shown[a].checked = s.shown[a];
       this.shown[a].disabled = !usable || s.object !== this.app.objectIndex;
@@ -141,7 +156,15 @@ export class SliceViews {
         else this.draw(view); // only its crosshairs moved
       }
     }
-    if (axes.some((a) => this.app.slices.shown[a])) this.send3d();
+    if (axes.some((a) => this.app.slices.shown[a]) || this.app.slices.oblique) this.send3d();
+  }
+
+  /** The view's direction (from the target towards the eye), the oblique plane's normal. */
+  private viewNormal(): [number, number, number] | null {
+    const s = this.app.orbitState();
+    if (!s) return null;
+    const n = Math.hypot(...s.dir) || 1;
+    return s.dir.map((v) => v / n) as [number, number, number];
   }
 
   private send3d(): void {
