@@ -12,17 +12,6 @@ namespace {
 
 constexpr uint64_t kMaxTableBytes = 16ull << 20;
 
-std::string readSmallFile(const std::filesystem::path& p) {
-  std::error_code ec;
-  const auto size = std::filesystem::file_size(p, ec);
-  if (ec) throw errorf("'", p.string(), "': ", ec.message());
-  if (size > kMaxTableBytes) throw errorf("'", p.string(), "': ", size, " bytes; a label table has at most 16 MiB");
-  std::ifstream in(p, std::ios::binary);
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (!in.good() && !in.eof()) throw errorf("'", p.string(), "': cannot be read");
-  return bytes;
-}
-
 bool isNumber(const std::string& w, double& v) {
   if (w.empty()) return false;
   char* end = nullptr;
@@ -31,6 +20,18 @@ bool isNumber(const std::string& w, double& v) {
 }
 
 }  // namespace
+
+std::string readTableFile(const std::string& path) {
+  const std::filesystem::path p(path);
+  std::error_code ec;
+  const auto size = std::filesystem::file_size(p, ec);
+  if (ec) throw errorf("'", p.string(), "': ", ec.message());
+  if (size > kMaxTableBytes) throw errorf("'", p.string(), "': ", size, " bytes; a colour table or label list has at most 16 MiB");
+  std::ifstream in(p, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (!in.good() && !in.eof()) throw errorf("'", p.string(), "': cannot be read");
+  return bytes;
+}
 
 std::vector<Vec3f> parseLutColors(const std::string& bytes, const std::string& what) {
   std::vector<Vec3f> c(256, Vec3f(0.0f));
@@ -102,11 +103,11 @@ std::shared_ptr<const LabelTable> findLabelTable(const std::string& dataPath) {
   if (lut.empty() && txt.empty()) return nullptr;
   auto t = std::make_shared<LabelTable>();
   if (!lut.empty()) {
-    t->colors = parseLutColors(readSmallFile(lut), "label colours '" + lut.filename().string() + "'");
+    t->colors = parseLutColors(readTableFile(lut.string()), "label colours '" + lut.filename().string() + "'");
     t->colorsSource = lut.string();
   }
   if (!txt.empty()) {
-    t->names = parseLabelNames(readSmallFile(txt), "label names '" + txt.filename().string() + "'");
+    t->names = parseLabelNames(readTableFile(txt.string()), "label names '" + txt.filename().string() + "'");
     t->namesSource = txt.string();
   }
   return t;

@@ -30,6 +30,10 @@ std::vector<Vec3f> parseLutColors(const std::string& bytes, const std::string& w
 // first word is not an integer are skipped. Throws rs::Error for a file over 16 MiB.
 std::map<int64_t, std::string> parseLabelNames(const std::string& text, const std::string& what);
 
+// A colour table or label list file's bytes; throws rs::Error naming it when it cannot be read
+// or has more than 16 MiB.
+std::string readTableFile(const std::string& path);
+
 // The tables beside a grid file: for D.nii.gz (or D.nii, D.vti, ...) the first of
 // D.nii.lut / D.lut for colours and D.nii.txt / D.txt for names. Null when there are none.
 // A broken table throws rs::Error naming it (a label map with wrong colours or names is

@@ -111,17 +111,8 @@ json Session::openedMessage(int width, int height) const {
       obj["label_names"] = names;
       obj["label_table"] = {{"colors", t.colorsSource.empty() ? json(nullptr) : json(shown(t.colorsSource))},
                             {"names", t.namesSource.empty() ? json(nullptr) : json(shown(t.namesSource))}};
-      if (!o.labelColors.empty()) {
-        std::string hex;
-        static const char* kHex = "0123456789abcdef";
-        for (const Vec3f& c : o.labelColors)
-          for (int ch = 0; ch < 3; ++ch) {
-            const int v = int(std::lround(std::clamp(c[ch], 0.0f, 1.0f) * 255.0f));
-            hex += kHex[v >> 4];
-            hex += kHex[v & 15];
-          }
-        obj["label_colors"] = hex;  // 256 x "rrggbb": label l takes entry l mod 256
-      }
+      if (!o.labelColors.empty())  // 256 x "rrggbb": label l takes entry l mod 256
+        obj["label_colors"] = hexColors(std::vector<Vec3d>(o.labelColors.begin(), o.labelColors.end()));
     }
     obj["labels"] = o.labels;
     obj["mip_levels"] = o.mip.levels;

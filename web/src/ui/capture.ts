@@ -7,6 +7,7 @@
 // renders so the movie plays at the chosen rate whatever the render time.
 import type { App } from '../app';
 import type { OrbitState } from '../math/orbit_camera';
+import { normalize, rotate } from '../math/mat4';
 import { el, select } from './dom';
 
 const kScales = ['1', '2', '4'];
@@ -49,14 +50,9 @@ export async function savePicture(app: App, scale = 1, offer = false): Promise<B
   }
 }
 
+/** The state with its direction to the eye turned by angle about its up axis. */
 function turned(s: OrbitState, angle: number): OrbitState {
-  // Rodrigues: the direction to the eye about the up axis.
-  const u = s.up, n = Math.hypot(u[0], u[1], u[2]) || 1;
-  const k = [u[0] / n, u[1] / n, u[2] / n], d = s.dir;
-  const c = Math.cos(angle), sn = Math.sin(angle), dot = k[0] * d[0] + k[1] * d[1] + k[2] * d[2];
-  const cross = [k[1] * d[2] - k[2] * d[1], k[2] * d[0] - k[0] * d[2], k[0] * d[1] - k[1] * d[0]];
-  const dir = [0, 1, 2].map((i) => d[i] * c + cross[i] * sn + k[i] * dot * (1 - c)) as [number, number, number];
-  return { ...s, dir };
+  return { ...s, dir: rotate(s.dir, normalize(s.up), angle) };
 }
 
 export interface MovieResult { blob: Blob; frames: number; mimeType: string; first: HTMLCanvasElement }

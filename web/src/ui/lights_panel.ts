@@ -5,7 +5,7 @@
 // stays fixed on the data as the camera moves, as a light in a room does.
 import type { App } from '../app';
 import type { LightMsg } from '../protocol/messages';
-import type { Vec3 } from '../math/mat4';
+import { cross, normalize, type Vec3 } from '../math/mat4';
 import { checkbox, el, range } from './dom';
 
 export class LightsPanel {
@@ -43,13 +43,14 @@ export class LightsPanel {
     const s = this.app.orbitState();
     if (!s) return null;
     const az = (Number(this.azimuth.value) * Math.PI) / 180, el = (Number(this.elevation.value) * Math.PI) / 180;
-    const back = s.dir;  // from the target towards the eye
-    const upLen = Math.hypot(...s.up) || 1;
-    const up = s.up.map((v) => v / upLen) as Vec3;
-    const right: Vec3 = [up[1] * back[2] - up[2] * back[1], up[2] * back[0] - up[0] * back[2], up[0] * back[1] - up[1] * back[0]];
-    const rl = Math.hypot(...right) || 1;
-    const r = right.map((v) => v / rl);
-    const u = [back[1] * r[2] - back[2] * r[1], back[2] * r[0] - back[0] * r[2], back[0] * r[1] - back[1] * r[0]];
+    let back: Vec3, r: Vec3;
+    try {
+      back = normalize(s.dir);  // from the target towards the eye
+      r = normalize(cross(normalize(s.up), back));
+    } catch {
+      return null;  // looking along the up axis: no view plane to aim in
+    }
+    const u = cross(back, r);
     // Where the light comes from, then the way it travels.
     const from = [0, 1, 2].map((i) => Math.cos(el) * Math.sin(az) * r[i] + Math.sin(el) * u[i] + Math.cos(el) * Math.cos(az) * back[i]);
     return from.map((v) => -v) as Vec3;

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <mutex>
 #include <numbers>
@@ -30,7 +29,9 @@ std::vector<ColorMap::Stop> sampled(int n, const auto& f) {
   return s;
 }
 
-double srgbOf(double c) {
+// sRGB transfer functions (linear light <-> display values).
+double toLinear(double c) { return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4); }
+double toSrgb(double c) {
   c = std::clamp(c, 0.0, 1.0);
   return c <= 0.0031308 ? 12.92 * c : 1.055 * std::pow(c, 1.0 / 2.4) - 0.055;
 }
@@ -51,7 +52,7 @@ std::vector<ColorMap::Stop> oiioMap(const char* name) {
     float c[3];
     rgb.getpixel(i, 0, c, 3);
     // OpenImageIO's tables are scene-linear; the renderers' colours are display (sRGB) values.
-    s.push_back({double(i) / double(kSamples - 1), Vec3d(srgbOf(c[0]), srgbOf(c[1]), srgbOf(c[2]))});
+    s.push_back({double(i) / double(kSamples - 1), Vec3d(toSrgb(c[0]), toSrgb(c[1]), toSrgb(c[2]))});
   }
   return s;
 }
@@ -68,8 +69,6 @@ Vec3d cubehelix(double x) {
 // Moreland (2009), "Diverging Color Maps for Scientific Visualization": the two ends in Msh
 // (polar CIELAB), interpolated through an unsaturated white middle, the hue of the
 // saturated end adjusted near it. sRGB / D65 conversions.
-double toLinear(double c) { return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4); }
-double toSrgb(double c) { return c <= 0.0031308 ? 12.92 * c : 1.055 * std::pow(c, 1.0 / 2.4) - 0.055; }
 constexpr Vec3d kWhite{0.95047, 1.0, 1.08883};
 double labF(double t) { return t > 216.0 / 24389.0 ? std::cbrt(t) : (24389.0 / 27.0 * t + 16.0) / 116.0; }
 double labFinv(double t) { return t * t * t > 216.0 / 24389.0 ? t * t * t : (116.0 * t - 16.0) / (24389.0 / 27.0); }
@@ -90,7 +89,7 @@ Vec3d srgbOfMsh(const Vec3d& v) {
   const Vec3d xyz(kWhite.x * labFinv(fx), kWhite.y * labFinv(fy), kWhite.z * labFinv(fz));
   const Vec3d l(3.2406 * xyz.x - 1.5372 * xyz.y - 0.4986 * xyz.z, -0.9689 * xyz.x + 1.8758 * xyz.y + 0.0415 * xyz.z,
                 0.0557 * xyz.x - 0.2040 * xyz.y + 1.0570 * xyz.z);
-  return {toSrgb(std::clamp(l.x, 0.0, 1.0)), toSrgb(std::clamp(l.y, 0.0, 1.0)), toSrgb(std::clamp(l.z, 0.0, 1.0))};
+  return {toSrgb(l.x), toSrgb(l.y), toSrgb(l.z)};
 }
 
 double adjustHue(const Vec3d& sat, double mUnsat) {
@@ -211,18 +210,23 @@ Vec3d ColorMap::map(double x) const {
   return glm::mix(a.rgb, b.rgb, f);
 }
 
-std::string ColorMap::hexSamples(int n) const {
+std::string hexColors(const std::vector<Vec3d>& colors) {
   static const char* kHex = "0123456789abcdef";
   std::string out;
-  for (int i = 0; i < n; ++i) {
-    const Vec3d c = map(double(i) / double(n - 1));
+  out.reserve(colors.size() * 6);
+  for (const Vec3d& c : colors)
     for (int ch = 0; ch < 3; ++ch) {
       const int v = int(std::lround(std::clamp(c[ch], 0.0, 1.0) * 255.0));
       out += kHex[v >> 4];
       out += kHex[v & 15];
     }
-  }
   return out;
+}
+
+std::string ColorMap::hexSamples(int n) const {
+  std::vector<Vec3d> c;
+  for (int i = 0; i < n; ++i) c.push_back(map(double(i) / double(n - 1)));
+  return hexColors(c);
 }
 
 std::vector<std::string> registerColorTables(const std::string& dir) {
@@ -243,10 +247,7 @@ std::vector<std::string> registerColorTables(const std::string& dir) {
     std::string name = f.stem().string();
     if (std::find(builtIns.begin(), builtIns.end(), name) != builtIns.end()) name += "-lut";
     try {
-      if (fs::file_size(f) > (16u << 20)) throw errorf("larger than 16 MiB");
-      std::ifstream in(f, std::ios::binary);
-      const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-      ColorMap::registerMap(name, ColorMap::fromLut(bytes, f.filename().string()));
+      ColorMap::registerMap(name, ColorMap::fromLut(readTableFile(f.string()), f.filename().string()));
       out.push_back(name);
     } catch (const std::exception& e) {
       std::fprintf(stderr, "raystream: colour table '%s' skipped: %s\n", f.string().c_str(), e.what());

@@ -48,6 +48,10 @@ class ColorMap {
   std::vector<Stop> stops_;
 };
 
+// Colours as "rrggbb" hex per colour (components clamped to [0, 1], rounded to 8 bits): the
+// protocol's form of colour tables (welcome.colormaps, opened label_colors).
+std::string hexColors(const std::vector<Vec3d>& colors);
+
 // Registers every .lut file of dir (sorted by name) as a colour map named by its file stem
 // ("NIH_fire"; a built-in name gets "-lut"); a table that does not parse is skipped with a
 // warning on stderr. Returns the names registered; "" registers nothing.
