@@ -23,8 +23,8 @@ const kYaw = 0.085, kPitch = 0.03;
  * direction; the measured values per mode are printed (18-35 dB on this machine).
  */
 const kMinPsnrDb = 16;
-const kGridModes = ['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray', 'average'];
-const kTetModes = ['opaque', 'iso', 'semi-iso-above', 'volume', 'mip', 'xray'];
+const kGridModes = ['iso', 'semi-iso-above', 'semi-iso-below', 'mip', 'volume', 'xray', 'average', 'slice'];
+const kTetModes = ['opaque', 'iso', 'semi-iso-above', 'volume', 'mip', 'xray', 'slice'];
 const kSemiTransparent = ['mip', 'volume', 'xray', 'average'];
 
 /** Waits until the page shows the full frame of its newest camera (with its bound if semi). */
