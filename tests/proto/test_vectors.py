@@ -19,7 +19,7 @@ HERE = os.path.dirname(__file__)
 sys.path.insert(0, os.path.join(HERE, "..", "integration"))
 
 from server_fixture import RunningServer  # noqa: E402  (first: it finds the raystream package)
-from raystream import RaystreamClient, decode_particles, decode_tile  # noqa: E402
+from raystream import RaystreamClient, decode_particles, decode_slice, decode_tile  # noqa: E402
 from test_schemas import PROTO, load, validator  # noqa: E402  (the schema store, shared)
 
 CLIENT = validator("client_messages")
@@ -153,6 +153,24 @@ class ParticleVectors(unittest.TestCase):
                     want = np.array([np.nan if x is None else x for x in v["values"]], float)
                     np.testing.assert_array_equal(np.isnan(values), np.isnan(want))
                     np.testing.assert_allclose(values[~np.isnan(want)], want[~np.isnan(want)], rtol=0, atol=1e-12)
+
+
+class SliceVectors(unittest.TestCase):
+    def test_slices_decode_to_their_colours_and_values(self):
+        d = os.path.join(PROTO, "vectors", "slices")
+        index = load(os.path.join(d, "index.json"))
+        self.assertEqual(sorted(v["has_values"] for v in index), [False, True])
+        for v in index:
+            with self.subTest(v["name"]):
+                with open(os.path.join(d, v["file"]), "rb") as f:
+                    hd, rgba, values = decode_slice(f.read())
+                self.assertEqual((hd["width"], hd["height"], hd["object"]), (v["width"], v["height"], v["object"]))
+                np.testing.assert_array_equal(rgba.reshape(-1), np.array(v["rgba"], np.uint8))
+                if v["values"] is None:
+                    self.assertIsNone(values)
+                else:
+                    want = np.array([np.nan if x is None else x for x in v["values"]], np.float32)
+                    np.testing.assert_array_equal(values.reshape(-1), want)  # NaN where NaN, exact elsewhere
 
 
 class MessageVectors(unittest.TestCase):

@@ -119,7 +119,7 @@ TEST(ProtoVectors, TheEncoderWritesTheCommittedVectors) {
   test::TempDir dir;
   const std::string cmd = std::string(MAKE_PROTO_VECTORS) + " " + dir.file("vectors");
   ASSERT_EQ(std::system(cmd.c_str()), 0);
-  for (const char* sub : {"tiles", "depth_bound", "camera", "particles"})
+  for (const char* sub : {"tiles", "depth_bound", "camera", "particles", "slices"})
     for (const auto& entry : std::filesystem::directory_iterator(vectorsRoot() / sub)) {
       const std::string name = std::string(sub) + "/" + entry.path().filename().string();
       const std::string committed = test::readFile(entry.path().string());

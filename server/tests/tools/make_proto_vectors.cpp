@@ -5,7 +5,9 @@
 //   camera/       cameras.json: cameras from modelview / projection with the server's rays,
 //                 projections and depth conversions (what a client's camera math must match);
 //   particles/    particles messages (RSPT) of a small point set in every encoding, with the
-//                 positions and values they decode to.
+//                 positions and values they decode to;
+//   slices/       slice messages (RSSL) of a ramp, with and without values, with the colours
+//                 and values they decode to.
 //
 //   make_proto_vectors VECTORS_DIR
 #include <cmath>
@@ -19,7 +21,9 @@
 #include <nlohmann/json.hpp>
 
 #include "encode/depth_bound.h"
+#include "data/source.h"
 #include "encode/particle_message.h"
+#include "encode/slice_message.h"
 #include "encode/tile_codec.h"
 #include "math/camera.h"
 
@@ -252,6 +256,46 @@ void writeParticles(const std::filesystem::path& dir) {
   std::ofstream(dir / "index.json") << index.dump(2) << "\n";
 }
 
+// A 5 x 4 x 3 ramp along x ((x + 1) / 2 on [-1, 1]^3, grayscale over its range) cut by an axial
+// plane (with values, the box on the plane widened to square pixels: columns outside the grid
+// have no value) and by an oblique one in a given rectangle (colours only).
+void writeSlices(const std::filesystem::path& dir) {
+  std::filesystem::create_directories(dir);
+  const DataSet d = openData("gen:ramp:5x4x3");
+  ObjectDesc o;
+  o.colormap = "grayscale";
+  const SliceSampler sampler(d.volume, o);
+  SlicePlane axial;
+  axial.axis = 2;
+  axial.normal = Vec3d(0, 0, 1);
+  axial.point = Vec3d(0, 0, 0.25);
+  SlicePlane oblique;
+  oblique.point = Vec3d(0.1, 0.0, 0.0);
+  oblique.normal = glm::normalize(Vec3d(1, 1, 0));
+  struct Case {
+    const char* name;
+    SliceView view;
+    bool values;
+  };
+  const Case cases[] = {
+      {"axial_values", makeSliceView(axial, sampler.box(), 6, 4), true},
+      {"oblique_colors", makeSliceView(oblique, sampler.box(), 4, 3, std::array<double, 4>{-0.5, -0.5, 0.5, 0.5}, Vec3d(0, 0, 1)), false},
+  };
+  nlohmann::json index = nlohmann::json::array();
+  for (const Case& c : cases) {
+    const SliceImage img = renderSliceImage(sampler, c.view);
+    const std::vector<uint8_t> msg = encodeSlice(img, 2, c.values, 0);
+    const std::string file = std::string(c.name) + ".bin";
+    std::ofstream(dir / file, std::ios::binary).write(reinterpret_cast<const char*>(msg.data()), std::streamsize(msg.size()));
+    nlohmann::json values = nlohmann::json::array();
+    for (float v : img.values) values.push_back(std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v));
+    index.push_back({{"name", c.name}, {"file", file}, {"width", c.view.width}, {"height", c.view.height},
+                     {"object", 2}, {"has_values", c.values}, {"rgba", img.rgba},
+                     {"values", c.values ? values : nlohmann::json(nullptr)}});
+  }
+  std::ofstream(dir / "index.json") << index.dump(1) << "\n";
+}
+
 int main(int argc, char** argv) {
   if (argc != 2) {
     std::fprintf(stderr, "usage: make_proto_vectors VECTORS_DIR\n");
@@ -261,6 +305,7 @@ int main(int argc, char** argv) {
   writeDepthBounds(root / "depth_bound");
   writeCameras(root / "camera");
   writeParticles(root / "particles");
+  writeSlices(root / "slices");
   const std::filesystem::path dir = root / "tiles";
   std::filesystem::create_directories(dir);
   struct Case {
