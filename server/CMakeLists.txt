@@ -46,17 +46,40 @@ add_library(rs_data STATIC
   src/data/pyramid.cpp
   src/data/summary.cpp
   src/data/advection.cpp
+  src/data/raw_writer.cpp
   src/data/point_set.cpp
+  src/data/loaders/elements.cpp
   src/data/loaders/hdf5_points.cpp
+  src/data/loaders/hdf5_volume.cpp
+  src/data/loaders/zarr_loader.cpp
   src/data/loaders/raw_loader.cpp
   src/data/generators/generators.cpp)
-# HDF5 (Debian's libhdf5-dev, serial C library): point sets from .h5 files.
+# ITK (NRRD, MetaImage, DICOM through GDCM), OpenVDB and the TIFF reader (OpenImageIO) stay behind this library, as VTK
+# behind rs_vtkio: nothing else includes their headers. A cycle of static libraries with rs_data
+# (Volume, FieldData), which CMake repeats on link lines.
+find_package(ITK REQUIRED COMPONENTS ITKIOImageBase ITKIONRRD ITKIOMeta ITKIOGDCM ITKGDCM)
+# OpenVDB: Debian ships FindOpenVDB.cmake, whose own FindTBB clashes with oneTBB's config;
+# the shared library brings its dependencies, so its headers and the library suffice.
+find_path(OPENVDB_INCLUDE_DIR openvdb/openvdb.h REQUIRED)
+find_library(OPENVDB_LIBRARY openvdb REQUIRED)
+add_library(rs_formats STATIC src/data/loaders/itk_loader.cpp src/data/loaders/vdb_loader.cpp
+            src/data/loaders/tiff_loader.cpp)
+target_include_directories(rs_formats SYSTEM PRIVATE ${ITK_INCLUDE_DIRS} ${OPENVDB_INCLUDE_DIR})
+target_link_libraries(rs_formats PUBLIC rs_base TBB::tbb PRIVATE ${ITK_LIBRARIES} gdcmCommon ${OPENVDB_LIBRARY} PkgConfig::OIIO)
+
+# HDF5 (Debian's libhdf5-dev, serial C library): point sets and volumes from .h5 files.
+# Zarr chunks: Debian's libblosc, libzstd and zlib.
 find_package(HDF5 REQUIRED COMPONENTS C)
-target_link_libraries(rs_data PUBLIC rs_base TBB::tbb PRIVATE rs_vtkio nlohmann_json::nlohmann_json HDF5::HDF5)
+pkg_check_modules(BLOSC REQUIRED IMPORTED_TARGET blosc)
+find_package(zstd CONFIG REQUIRED)
+target_link_libraries(rs_data PUBLIC rs_base TBB::tbb PRIVATE rs_vtkio rs_formats nlohmann_json::nlohmann_json HDF5::HDF5
+                      PkgConfig::BLOSC zstd::libzstd_shared ZLIB::ZLIB)
+target_link_libraries(rs_formats PRIVATE rs_data)
 
 # Acceleration structures (thesis ch. 3: implicit kd-trees over grids).
 add_library(rs_accel STATIC
   src/accel/accel_cache.cpp
+  src/accel/tree_store.cpp
   src/accel/pyramid_cache.cpp
   src/accel/grid/grid_trees.cpp
   src/accel/tet/tet_accel.cpp
@@ -170,6 +193,7 @@ add_executable(raystream
   src/cli/cmd_serve.cpp
   src/cli/cmd_bench_encode.cpp
   src/cli/cmd_advect.cpp
+  src/cli/cmd_convert.cpp
   src/cli/cli_util.cpp)
 target_link_libraries(raystream PRIVATE rs_render rs_encode rs_net)
 

@@ -42,6 +42,12 @@ foreach(suite Info Render Bench BenchEncode CameraPaths BadInput TetMeshes RealM
   raystream_py_test(cli.${suite} integration cli test_cli.${suite})
 endforeach()
 raystream_py_test(cli.Dispatch integration cli test_dispatch.Dispatch)
+# The format readers (issue 19): samples written by h5py, zarr, tifffile, pydicom and by ITK's and
+# OpenVDB's writers (make_native_samples).
+foreach(suite Readers BadFiles StoredTrees)
+  raystream_py_test(cli.Formats.${suite} integration cli test_formats.${suite})
+  set_property(TEST cli.Formats.${suite} APPEND PROPERTY ENVIRONMENT "RAYSTREAM_NATIVE_SAMPLES=$<TARGET_FILE:make_native_samples>")
+endforeach()
 raystream_py_test(proto.schemas unit proto test_schemas)
 raystream_py_test(proto.vectors unit proto test_vectors)
 # The schema enum and the page's module of render modes are generated from the C++ table

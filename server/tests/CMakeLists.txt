@@ -66,6 +66,7 @@ raystream_test(accel_tests
   accel/grid_trees_test.cpp
   accel/tree_traversal_test.cpp
   accel/pyramid_test.cpp
+  accel/tree_store_test.cpp
   accel/tet_vector_field_test.cpp)
 
 # net/ without sockets: request parsing, and sessions driven on one thread.
@@ -78,3 +79,9 @@ target_link_libraries(make_proto_vectors PRIVATE rs_encode)
 target_compile_definitions(encode_tests PRIVATE RAYSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                  MAKE_PROTO_VECTORS="$<TARGET_FILE:make_proto_vectors>")
 add_dependencies(encode_tests make_proto_vectors)
+
+# The NRRD, MetaImage and OpenVDB samples of the format tests (tests/cli/test_formats.py),
+# written by ITK's and OpenVDB's own writers.
+add_executable(make_native_samples tools/make_native_samples.cpp)
+target_include_directories(make_native_samples SYSTEM PRIVATE ${ITK_INCLUDE_DIRS} ${OPENVDB_INCLUDE_DIR})
+target_link_libraries(make_native_samples PRIVATE ${ITK_LIBRARIES} ${OPENVDB_LIBRARY} nlohmann_json::nlohmann_json TBB::tbb)

@@ -4,10 +4,16 @@
 //   raw    raw + JSON sidecar: the sidecar text, a NUL byte, then the raw bytes
 //   surface  triangle surfaces: .ply ('ply' first), .vtp (<VTKFile), legacy .vtk (# vtk), .obj
 //            (a line starting 'v '), else .stl (binary or ASCII)
+//   zarr     a Zarr v2 array folder: the .zarray text, a NUL byte, then chunk 0.0.0's bytes (at
+//            0/0/0 when the text asks for "/" separators); other chunks are absent (fill value)
+//   itk      the image readers: .nrrd ('NRRD' first) and .mha (MetaImage keys) through ITK, else
+//            .tif through OpenImageIO
+//   vdb      OpenVDB .vdb (long runs only: OpenVDB's tree payload reading trusts the file)
 // A loader must answer bad input with rs::Error (nothing else may escape, nothing may
 // crash or allocate beyond the budget), and what it returns must pass checkLoaded.
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <string>
 #include <string_view>
 
@@ -47,8 +53,27 @@ std::string writeInput(std::string_view in) {
   else if (head.starts_with("# vtk")) ext = ".vtk";
   else if (head.starts_with("v ") || head.find("\nv ") != std::string_view::npos) ext = ".obj";
   return writeFile(std::string("in") + ext, in);
+#elif RS_FUZZ_FORMAT_ZARR
+  const size_t nul = in.find('\0');
+  const std::string_view meta = in.substr(0, nul);
+  const std::string_view c0 = nul == std::string_view::npos ? std::string_view() : in.substr(nul + 1);
+  std::error_code ec;
+  std::filesystem::remove_all(rs::fuzz::scratch() / "in.zarr", ec);
+  std::filesystem::create_directories(rs::fuzz::scratch() / "in.zarr" / "0" / "0", ec);
+  writeFile("in.zarr/.zarray", meta);
+  const bool nested = meta.find("\"/\"") != std::string_view::npos;
+  writeFile(nested ? "in.zarr/0/0/0" : "in.zarr/0.0.0", c0);
+  return (rs::fuzz::scratch() / "in.zarr").string();
+#elif RS_FUZZ_FORMAT_ITK
+  const std::string_view head = in.substr(0, 256);
+  const char* ext = ".tif";
+  if (head.starts_with("NRRD")) ext = ".nrrd";
+  else if (head.find("NDims") != std::string_view::npos || head.find("ObjectType") != std::string_view::npos) ext = ".mha";
+  return writeFile(std::string("in") + ext, in);
+#elif RS_FUZZ_FORMAT_VDB
+  return writeFile("in.vdb", in);
 #else
-#error "define RS_FUZZ_FORMAT_NIFTI, RS_FUZZ_FORMAT_VTK, RS_FUZZ_FORMAT_RAW or RS_FUZZ_FORMAT_SURFACE"
+#error "define RS_FUZZ_FORMAT_NIFTI, VTK, RAW, SURFACE, ZARR, ITK or VDB"
 #endif
 }
 

@@ -12,6 +12,7 @@
 #include <string>
 #include <string_view>
 
+#include "data/loaders/hdf5_volume.h"
 #include "data/point_set.h"
 #include "fuzz_util.h"
 #include "util/error.h"
@@ -42,6 +43,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {
     rs::PointSet p;
 #if RS_FUZZ_POINTS_HDF5
+    // The same image as a volume (data/loaders/hdf5_volume.h), then as points.
+    try {
+      rs::DataSet d;
+      d.volume = std::make_shared<rs::Volume>(rs::loadHdf5Volume("in.h5", load, &in));
+      rs::fuzz::checkLoaded(d, kBudget);
+    } catch (const rs::Error&) {
+    }
     p = rs::readPointHdf5("in.h5", {}, load, &in);
 #else
     if (in.find("<VTKFile") != std::string::npos) {

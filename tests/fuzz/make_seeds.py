@@ -9,7 +9,9 @@ seed is a small valid input (and a few near-valid ones) so that the fuzzer start
 inside each parser: the shared protocol vectors (proto/vectors/messages/client.json)
 as messages, hand-made NIfTI-1/2 files, legacy and XML VTK files, raw + JSON sidecars,
 triangle surfaces (STL, OBJ, PLY, polydata), point sets (CSV, .vtp; the HDF5 seeds are
-files written by the HDF5 library, kept as they are).
+files written by the HDF5 library, kept as they are). The seeds named lib-* (corpus/zarr, itk,
+vdb, hdf5) are files the formats' own writers made (tests/data/make_format_samples.py and
+make_native_samples; a Zarr seed is the .zarray, a NUL, then chunk 0.0.0): kept as they are.
 """
 import gzip
 import json

@@ -16,7 +16,7 @@ dict=()
 # Leaks are findings. The targets that run VTK unwind malloc stacks fully
 # (fast_unwind_on_malloc=0, 4-10x slower) so that lsan.supp can match VTK's frames.
 unwind=""
-case "$name" in nifti|vtk|surface|points|hdf5) unwind=":fast_unwind_on_malloc=0" ;; esac
+case "$name" in nifti|vtk|surface|points|hdf5|itk|vdb) unwind=":fast_unwind_on_malloc=0" ;; esac
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:allocator_may_return_null=1$unwind}
 export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$here/lsan.supp:print_suppressions=0}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "accel/tree_store.h"
 #include "util/error.h"
 
 namespace rs {
@@ -45,7 +46,39 @@ std::shared_ptr<const Volume> pyramidVolume(AccelCache& cache, const std::shared
     const std::shared_ptr<const Volume> below = pyramidVolume(cache, volume, field, step, filter, level - 1);
     const int belowStep = level - 1 == 0 ? step : 0;
     const std::string belowField = level - 1 == 0 ? field : std::string();
-    std::shared_ptr<Volume> v = downsampleVolume(*below, belowField, belowStep, filter);
+    // A volume with a tree folder (a converted one, accel/tree_store.h) keeps its levels there
+    // too: mapped when stored, else built and stored, with their own trees beside them.
+    const FieldData& base = volume->fieldStep(field, step);
+    const std::string kind = "level" + std::to_string(level) + "-" + pyramidFilterName(filter);
+    std::shared_ptr<Volume> v;
+    std::string path;
+    uint64_t fp = 0;
+    if (!volume->treeDir.empty()) {
+      fp = fieldFingerprint(base);
+      path = treeFilePath(volume->treeDir, kind.c_str(), base.type(), fp);
+      v = coarserGrid(*below, filter);
+      const std::array<int32_t, 3> dims{int32_t(v->dims[0]), int32_t(v->dims[1]), int32_t(v->dims[2])};
+      if (auto f = loadTreeFile(path, kind.c_str(), uint32_t(scalarSize(base.type())), fp, dims);
+          f && f->keyCount == uint64_t(v->pointCount())) {
+        v->fields.push_back({volume->field(field).name, base.type(), {FieldData(base.type(), f->keyCount, f->keys, f->owner, true)}});
+        v->notes.push_back("stored in " + path);
+      } else {
+        v.reset();
+      }
+    }
+    if (!v) {
+      v = downsampleVolume(*below, belowField, belowStep, filter);
+      if (!path.empty()) {
+        const FieldData& d = v->fields.front().steps.front();
+        const std::array<int32_t, 3> dims{int32_t(v->dims[0]), int32_t(v->dims[1]), int32_t(v->dims[2])};
+        try {
+          saveTreeFile(path, kind.c_str(), uint32_t(scalarSize(d.type())), fp, dims, dims, d.data(), d.count());
+        } catch (const Error&) {
+          // a read-only folder: the level still serves this process
+        }
+      }
+    }
+    v->treeDir = volume->treeDir;
     // Its trees are listed under this name (stats, /metrics), apart from the finest's.
     v->source = volume->source + " (pyramid level " + std::to_string(level) + ")";
     return PyramidLevel{v};

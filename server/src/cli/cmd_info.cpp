@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "data/loaders/hdf5_volume.h"
 #include "data/point_set.h"
 
 #include "cli/commands.h"
@@ -131,6 +132,13 @@ nlohmann::json volumeJson(const Volume& v) {
   j["spacing"] = spacing;
   const Box3d b = v.bounds();
   j["bounds"] = {{b.lo.x, b.lo.y, b.lo.z}, {b.hi.x, b.hi.y, b.hi.z}};
+  if (v.worldFromGrid) {
+    const Mat4d& m = *v.worldFromGrid;
+    for (int r = 0; r < 4; ++r) j["world_from_grid"].push_back({m[0][r], m[1][r], m[2][r], m[3][r]});
+    const Box3d w = v.worldBounds();
+    j["world_bounds"] = {{w.lo.x, w.lo.y, w.lo.z}, {w.hi.x, w.hi.y, w.hi.z}};
+  }
+  if (!v.space.empty()) j["space"] = v.space;
   for (const Field& f : v.fields) {
     const ValueRange& r = f.steps.front().range();
     j["fields"].push_back({{"name", f.name}, {"type", scalarName(f.type)}, {"min", r.min}, {"max", r.max},
@@ -214,8 +222,10 @@ void printPoints(const PointSet& p) {
 bool isPointFile(const std::string& path) {
   std::string l = path;
   for (char& c : l) c = char(std::tolower(static_cast<unsigned char>(c)));
-  for (const char* e : {".csv", ".txt", ".h5", ".hdf5", ".vtp.series"})
+  for (const char* e : {".csv", ".txt", ".vtp.series"})
     if (l.ends_with(e)) return true;
+  // HDF5 holds either: point sets have an H5MD /particles group or a positions dataset.
+  if (l.ends_with(".h5") || l.ends_with(".hdf5")) return hdf5IsPointFile(path);
   return false;
 }
 
@@ -226,7 +236,7 @@ int runInfo(int argc, char** argv) {
                  "Prints the grid dimensions, spacing, scalar type, value range, fields, time\n"
                  "steps and memory of a data set (the tets and points of a mesh, the triangles, points\n"
                  "and fields of a surface; the particles, steps and attributes of a point set: .csv,\n"
-                 ".h5, .vtp.series, or any .vtp with --points).");
+                 ".h5 with particles, .vtp.series, or any .vtp with --points).");
   args.positional("FILE", std::string("data file or generator spec: ") + kSupportedSources);
   args.flag("json", "print one JSON object instead of text");
   args.flag("points", "read the file as a point set (data/point_set.h), e.g. a .vtp of points");

@@ -11,5 +11,6 @@ int runServe(int argc, char** argv);
 int runBenchEncode(int argc, char** argv);
 int runModes(int argc, char** argv);
 int runAdvect(int argc, char** argv);
+int runConvert(int argc, char** argv);
 
 }  // namespace rs

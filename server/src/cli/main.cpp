@@ -1,4 +1,4 @@
-// raystream: the render server's command line (serve, info, render, bench, modes, bench-encode, advect,
+// raystream: the render server's command line (serve, info, render, bench, modes, bench-encode, advect, convert,
 // version).
 #include <cstdio>
 #include <cstdlib>
@@ -14,6 +14,7 @@
 #include "cli/commands.h"
 #include "data/loaders/vtk_loader.h"
 #include "encode/image_io.h"
+#include "data/source.h"
 #include "net/library_versions.h"
 #include "render/kernels/kernel_isa.h"
 #include "util/version.h"
@@ -34,6 +35,7 @@ const char* kUsage =
     "  modes            the render modes: data kinds, compositing, default trees, the keys each reads\n"
     "  bench-encode     tile encodings: encode time, bytes per frame and the error they cause\n"
     "  advect           tracers through a grid's vector field (RK4), timed; tracks as CSV\n"
+    "  convert          a grid volume from any format into a raw file + JSON sidecar\n"
     "  version          versions of raystream and its libraries, the SIMD paths built and the one used\n"
     "\n"
     "Run 'raystream <command> --help' for the options of a command.\n";
@@ -64,6 +66,7 @@ int main(int argc, char** argv) {
     if (command == "modes") return rs::runModes(argc - 2, argv + 2);
     if (command == "bench-encode") return rs::runBenchEncode(argc - 2, argv + 2);
     if (command == "advect") return rs::runAdvect(argc - 2, argv + 2);
+    if (command == "convert") return rs::runConvert(argc - 2, argv + 2);
     if (command == "version" || command == "--version") {
       std::printf("raystream %s (protocol %d), built for x86-64-v3 (AVX2, FMA), kernels for %s; running %s%s\n",
                   rs::kVersion, rs::kProtocolVersion,
@@ -71,6 +74,7 @@ int main(int argc, char** argv) {
                   rs::isaName(rs::activeIsa()), std::getenv("RAYSTREAM_ISA") ? " (RAYSTREAM_ISA)" : "");
       std::printf("VTK %s, OpenImageIO %s, libwebsockets %s, oneTBB %s\n", rs::vtkVersion().c_str(),
                   rs::openImageIoVersion().c_str(), rs::libwebsocketsVersion().c_str(), TBB_VERSION_STRING);
+      std::printf("readers: %s\n", rs::readerLibraryVersions().c_str());
       return 0;
     }
     std::fprintf(stderr, "raystream: unknown command '%s'\n\n%s", command.c_str(), kUsage);

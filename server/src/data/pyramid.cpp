@@ -13,25 +13,29 @@ namespace rs {
 
 const char* pyramidFilterName(PyramidFilter f) { return f == PyramidFilter::kMax ? "max" : "average"; }
 
-std::shared_ptr<Volume> downsampleVolume(const Volume& v, const std::string& fieldName, int step,
-                                         PyramidFilter filter) {
-  const Field& field = v.field(fieldName);
-  const FieldData& src = v.fieldStep(fieldName, step);
+std::shared_ptr<Volume> coarserGrid(const Volume& v, PyramidFilter filter) {
   auto out = std::make_shared<Volume>();
   out->source = v.source;
   out->unit = v.unit;
   out->worldFromGrid = v.worldFromGrid;
   out->space = v.space;
-  std::array<int64_t, 3> m{};
   for (int a = 0; a < 3; ++a) {
     const int64_t n = v.dims[size_t(a)];
-    m[size_t(a)] = coarserPoints(n);
-    out->dims[size_t(a)] = m[size_t(a)];
-    out->planes[size_t(a)].resize(size_t(m[size_t(a)]));
-    for (int64_t j = 0; j < m[size_t(a)]; ++j)
-      out->planes[size_t(a)][size_t(j)] = v.planes[size_t(a)][size_t(pyramidFineIndex(j, m[size_t(a)], n))];
+    const int64_t m = coarserPoints(n);
+    out->dims[size_t(a)] = m;
+    out->planes[size_t(a)].resize(size_t(m));
+    for (int64_t j = 0; j < m; ++j) out->planes[size_t(a)][size_t(j)] = v.planes[size_t(a)][size_t(pyramidFineIndex(j, m, n))];
   }
   out->notes.push_back(std::string("pyramid level (") + pyramidFilterName(filter) + " of 3 x 3 x 3 fine points)");
+  return out;
+}
+
+std::shared_ptr<Volume> downsampleVolume(const Volume& v, const std::string& fieldName, int step,
+                                         PyramidFilter filter) {
+  const Field& field = v.field(fieldName);
+  const FieldData& src = v.fieldStep(fieldName, step);
+  std::shared_ptr<Volume> out = coarserGrid(v, filter);
+  const std::array<int64_t, 3> m = out->dims;
   FieldData dst = FieldData::allocate(src.type(), uint64_t(out->pointCount()));
   const int64_t nx = v.dims[0], ny = v.dims[1], nz = v.dims[2];
   const int64_t mx = m[0], my = m[1], mz = m[2];

@@ -29,6 +29,9 @@ inline int64_t coarserPoints(int64_t n) { return n <= 2 ? n : (n + 1) / 2; }
 // The fine point under coarse point j of m on an axis of n fine points.
 inline int64_t pyramidFineIndex(int64_t j, int64_t m, int64_t n) { return j + 1 == m ? n - 1 : 2 * j; }
 
+// The grid of the next coarser level (dims, planes, unit, placement; no fields).
+std::shared_ptr<Volume> coarserGrid(const Volume& volume, PyramidFilter filter);
+
 // The next coarser level of one field step of `volume`: a volume with that field only
 // (same name, same scalar type, one time step). Throws rs::Error for a bad field / step.
 std::shared_ptr<Volume> downsampleVolume(const Volume& volume, const std::string& field, int step,

@@ -15,4 +15,7 @@ DataSet openData(const std::string& spec, const LoadOptions& options = {});
 // The extensions and forms openData accepts, for help texts and error messages.
 extern const char* const kSupportedSources;
 
+// The readers' libraries: "ITK 5.2.1, OpenVDB 10.0, HDF5 1.10.8, blosc ..., zstd ..., zlib ...".
+std::string readerLibraryVersions();
+
 }  // namespace rs

@@ -51,6 +51,9 @@ class Volume {
   // y anterior, z superior), "" when the file says nothing.
   std::optional<Mat4d> worldFromGrid;
   std::string space;
+  // Where this volume's key trees are stored (accel/tree_store.h; a raw sidecar's "trees"
+  // folder), "" for none: trees are built in memory at first use.
+  std::string treeDir;
   // The world box of the grid (its bounds through worldFromGrid).
   Box3d worldBounds() const;
   // Grid coordinates of a world point (world itself without a transform).
@@ -78,5 +81,10 @@ class Volume {
   void validate() const;
   MemoryReport memory() const;
 };
+
+// A rigid transform from a 3 x 3 matrix (columns: where the grid axes point) and a
+// translation: the matrix's nearest rotation, possibly improper (flips are kept), by the polar
+// decomposition; `note` says how far the matrix was from one (scaling or shear beyond 1e-6).
+Mat4d rigidTransform(const Mat3d& m, const Vec3d& t, std::string& note);
 
 }  // namespace rs

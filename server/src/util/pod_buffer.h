@@ -1,6 +1,7 @@
 // A heap array of trivially copyable values that is NOT zero-filled: large buffers written
 // in parallel (trees, cell keys) are first touched by the threads that fill them instead
-// of by one memset.
+// of by one memset. Or values borrowed from elsewhere (a tree memory-mapped from its stored
+// file, accel/tree_store.h), kept alive by their owner; those are read-only.
 #pragma once
 
 #include <sys/mman.h>
@@ -29,8 +30,19 @@ class PodBuffer {
     void* p = std::aligned_alloc(align, (bytes + align - 1) / align * align);
     if (!p) throw std::bad_alloc();
     if (bytes >= kHuge) madvise(p, (bytes + align - 1) / align * align, MADV_HUGEPAGE);
-    data_.reset(static_cast<T*>(p));
+    data_ = std::shared_ptr<T>(static_cast<T*>(p), [](T* q) { std::free(q); });
   }
+  // n values at p, alive as long as owner is; never written.
+  static PodBuffer borrowed(const T* p, size_t n, std::shared_ptr<const void> owner) {
+    PodBuffer b;
+    b.size_ = n;
+    b.data_ = std::shared_ptr<T>(std::const_pointer_cast<void>(std::move(owner)), const_cast<T*>(p));
+    return b;
+  }
+  PodBuffer(PodBuffer&&) noexcept = default;
+  PodBuffer& operator=(PodBuffer&&) noexcept = default;
+  PodBuffer(const PodBuffer&) = delete;
+  PodBuffer& operator=(const PodBuffer&) = delete;
   T* data() { return data_.get(); }
   const T* data() const { return data_.get(); }
   size_t size() const { return size_; }
@@ -39,10 +51,7 @@ class PodBuffer {
 
  private:
   static constexpr size_t kHuge = size_t(2) << 20;
-  struct Free {
-    void operator()(T* p) const { std::free(p); }
-  };
-  std::unique_ptr<T, Free> data_;
+  std::shared_ptr<T> data_;
   size_t size_ = 0;
 };
 

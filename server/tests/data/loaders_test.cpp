@@ -293,7 +293,7 @@ TEST(Loaders, BadFilesGiveClearErrorsNamingTheFile) {
   }
   EXPECT_NE(test::errorOf([&] { openData(dir.file("missing.nii")); }).find("does not exist"), std::string::npos);
   std::filesystem::create_directories(dir.file("folder.vti"));
-  EXPECT_NE(test::errorOf([&] { openData(dir.file("folder.vti")); }).find("not a regular file"), std::string::npos);
+  EXPECT_NE(test::errorOf([&] { openData(dir.file("folder.vti")); }).find("is neither a Zarr store"), std::string::npos);
 }
 
 // Inputs the fuzzers found (tests/fuzz/corpus/*/regress-*): each crashed VTK or the loader

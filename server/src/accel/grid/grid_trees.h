@@ -40,6 +40,20 @@ namespace rs {
 // Cells per axis of a volume.
 std::array<int32_t, 3> cellDims(const Volume& volume);
 
+// A key tree as it is stored in a file (accel/tree_store.h): its cell counts (and the padded
+// ones of the even trees) and its keys; the view is what a tree hands out to be written.
+template <typename Key>
+struct StoredTree {
+  std::array<int32_t, 3> cells, padded;
+  PodBuffer<Key> keys;
+};
+template <typename Key>
+struct StoredTreeView {
+  std::array<int32_t, 3> cells, padded;
+  const Key* keys;
+  size_t count;
+};
+
 // How the key trees are built; every setting gives the same bytes (tests compare them).
 struct TreeBuildOptions {
   // Subtrees of at most this many cells are built by a flat program per box shape (the
@@ -60,6 +74,9 @@ class MinMaxTree {
   };
 
   MinMaxTree(const Volume& volume, const FieldData& field, const TreeBuildOptions& options = {});
+  // From its stored form (accel/tree_store.h).
+  explicit MinMaxTree(StoredTree<Key> s) : cells_(s.cells), attr_(std::move(s.keys)) {}
+  StoredTreeView<Key> stored() const { return {cells_, cells_, attr_.data(), attr_.size()}; }
   Node rootNode() const;
   bool isLeaf(const Node& n) const { return n.box.volume() == 1; }
   int32_t split(const Node& n, int axis) const { return medianSplit(n.box, axis); }
@@ -90,6 +107,9 @@ class MinMaxOptTree {
   };
 
   MinMaxOptTree(const Volume& volume, const FieldData& field, const TreeBuildOptions& options = {});
+  // From its stored form (accel/tree_store.h).
+  explicit MinMaxOptTree(StoredTree<Key> s) : cells_(s.cells), padded_(s.padded), slots_(std::move(s.keys)) {}
+  StoredTreeView<Key> stored() const { return {cells_, padded_, slots_.data(), slots_.size()}; }
   Node rootNode() const;
   bool isLeaf(const Node& n) const { return n.box.volume() == 1; }
   int32_t split(const Node& n, int axis) const { return evenSplit(n.box, axis); }
@@ -123,6 +143,9 @@ class MaxOptTree {
   };
 
   MaxOptTree(const Volume& volume, const FieldData& field, const TreeBuildOptions& options = {});
+  // From its stored form (accel/tree_store.h).
+  explicit MaxOptTree(StoredTree<Key> s) : cells_(s.cells), padded_(s.padded), slots_(std::move(s.keys)) {}
+  StoredTreeView<Key> stored() const { return {cells_, padded_, slots_.data(), slots_.size()}; }
   Node rootNode() const;
   bool isLeaf(const Node& n) const { return n.box.volume() == 1; }
   int32_t split(const Node& n, int axis) const { return evenSplit(n.box, axis); }

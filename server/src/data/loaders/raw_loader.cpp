@@ -1,5 +1,6 @@
 #include "data/loaders/raw_loader.h"
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -105,7 +106,7 @@ Volume loadRawVolume(const std::string& sidecarPath, const LoadOptions& options)
   if (!j.is_object()) fail(path, "the top level must be a JSON object");
   checkKeys(path, j,
             {"file", "dims", "type", "spacing", "origin", "unit", "planes", "offset", "endian",
-             "time_steps", "field", "fields"},
+             "time_steps", "field", "fields", "world_from_grid", "space", "trees"},
             "");
 
   // Grid.
@@ -147,6 +148,42 @@ Volume loadRawVolume(const std::string& sidecarPath, const LoadOptions& options)
         vol.planes[size_t(a)][i] = c[i].get<double>();
       }
     }
+  }
+
+  if (j.contains("world_from_grid")) {
+    // 4 rows of 4 numbers, the last 0 0 0 1: a rigid transform (the nearest one is used).
+    const json& m = j["world_from_grid"];
+    const auto bad = [&] { fail(path, "'world_from_grid' must be 4 rows of 4 finite numbers, the last row 0 0 0 1"); };
+    if (!m.is_array() || m.size() != 4) bad();
+    Mat3d r;
+    Vec3d t;
+    for (int i = 0; i < 4; ++i) {
+      if (!m[size_t(i)].is_array() || m[size_t(i)].size() != 4) bad();
+      for (int k = 0; k < 4; ++k) {
+        const json& v = m[size_t(i)][size_t(k)];
+        if (!v.is_number() || !std::isfinite(v.get<double>())) bad();
+        const double x = v.get<double>();
+        if (i == 3) {
+          if (x != (k == 3 ? 1.0 : 0.0)) bad();
+        } else if (k == 3) {
+          t[i] = x;
+        } else {
+          r[k][i] = x;
+        }
+      }
+    }
+    std::string note;
+    vol.worldFromGrid = rigidTransform(r, t, note);
+    if (!note.empty()) vol.notes.push_back("world_from_grid" + note);
+  }
+  if (j.contains("trees")) {
+    if (!j["trees"].is_string() || j["trees"].get<std::string>().empty()) fail(path, "'trees' must be a folder name");
+    const std::filesystem::path t(j["trees"].get<std::string>());
+    vol.treeDir = (t.is_relative() ? std::filesystem::path(path).parent_path() / t : t).string();
+  }
+  if (j.contains("space")) {
+    if (!j["space"].is_string() || (j["space"] != "RAS" && j["space"] != "")) fail(path, "'space' must be \"RAS\" or \"\"");
+    vol.space = j["space"].get<std::string>();
   }
 
   // Fields.

@@ -152,32 +152,6 @@ void addGridFields(Volume& vol, vtkDataSet* ds, const std::string& path) {
   if (vol.fields.empty()) throw errorf("'", path, "' has no point-data arrays to render");
 }
 
-// A rigid transform from a 3 x 3 matrix and a translation: the matrix's nearest rotation
-// (possibly improper: flips are kept) by the polar decomposition (Higham's iteration); `note`
-// says how far the matrix was from one (scaling or shear beyond 1e-6).
-Mat4d rigidTransform(const Mat3d& m, const Vec3d& t, std::string& note) {
-  Mat3d r = m;
-  const double det = glm::determinant(r);
-  if (!(std::abs(det) > 1e-12) || !std::isfinite(det)) {
-    note = "; the matrix is singular: identity used";
-    r = Mat3d(1.0);
-  } else {
-    for (int it = 0; it < 50; ++it) {
-      const Mat3d next = 0.5 * (r + glm::transpose(glm::inverse(r)));
-      double change = 0.0;
-      for (int c = 0; c < 3; ++c) change = std::max(change, glm::length(next[c] - r[c]));
-      r = next;
-      if (change < 1e-15) break;
-    }
-    double dev = 0.0;
-    for (int c = 0; c < 3; ++c) dev = std::max(dev, glm::length(m[c] - r[c]));
-    if (dev > 1e-6) note = "; its scaling / shear (" + formatNumber(dev) + ") left out: the nearest rotation is used";
-  }
-  Mat4d out(r);
-  out[3] = Vec4d(t, 1.0);
-  return out;
-}
-
 Volume volumeFromImage(vtkImageData* img, const std::string& path) {
   int ext[6];
   img->GetExtent(ext);

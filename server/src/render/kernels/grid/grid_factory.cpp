@@ -1,3 +1,4 @@
+#include "accel/tree_store.h"
 #include "render/kernels/grid/grid_factory.h"
 
 #include <array>
@@ -37,7 +38,7 @@ std::unique_ptr<ObjectRenderer> makeTreeRenderer(std::shared_ptr<const Volume> v
   auto scalarSurface = [&](auto treeTag) -> std::unique_ptr<ObjectRenderer> {
     using Tree = typename decltype(treeTag)::type;
     auto tree = cache.get<Tree>(volume, field, 0, cacheName(Tree::kName, *volume, desc, type),
-                                [&] { return Tree(*volume, field); });
+                                [&] { return storedOrBuiltTree<Tree>(*volume, field); });
     ScalarCorners<T> corners;
     corners.view = GridView<T>(field.as<T>(), *volume);
     auto k = std::make_unique<GridTreeSurface<T, Tree, ScalarCorners<T>>>(
@@ -48,7 +49,7 @@ std::unique_ptr<ObjectRenderer> makeTreeRenderer(std::shared_ptr<const Volume> v
   auto mip = [&](auto treeTag) -> std::unique_ptr<ObjectRenderer> {
     using Tree = typename decltype(treeTag)::type;
     auto tree = cache.get<Tree>(volume, field, 0, cacheName(Tree::kName, *volume, desc, type),
-                                [&] { return Tree(*volume, field); });
+                                [&] { return storedOrBuiltTree<Tree>(*volume, field); });
     return std::make_unique<GridTreeMip<T, Tree>>(volume, field, desc, lights, tree, treeName(Tree::kName, desc, type));
   };
   switch (accel) {
@@ -162,7 +163,7 @@ std::unique_ptr<ObjectRenderer> makeVolumeRenderer(std::shared_ptr<const Volume>
     std::shared_ptr<const Tree> tree;  // no skipping: one span over the grid, no tree
     if (skip)
       tree = cache.get<Tree>(volume, field, 0, cacheName(Tree::kName, *volume, desc, type),
-                             [&] { return Tree(*volume, field); });
+                             [&] { return storedOrBuiltTree<Tree>(*volume, field); });
     const std::string name = std::string("grid-") + renderModeName(desc.mode) + "/" +
                              (skip ? Tree::kName : "none") + " " + scalarName(type) +
                              (skip ? " skipping" : " every cell") +
