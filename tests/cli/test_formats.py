@@ -299,6 +299,10 @@ class BadFiles(Samples):
         with h5py.File(p, "w") as f:
             f["a"] = np.zeros((1, 4, 4), np.float32)
         self.assertIn("points along z", self.expect_error(p))
+        p = os.path.join(self.dir, "bad", "lzf.h5")
+        with h5py.File(p, "w") as f:  # h5py's own LZF filter: not in the HDF5 library
+            f.create_dataset("v", data=np.zeros((4, 4, 4), np.float32), compression="lzf")
+        self.assertIn("required filter 'lzf' is not registered", self.expect_error(p))
         self.write(os.path.join(self.dir, "bad", "text.h5"), b"not hdf5 at all\n" * 10)
         self.assertIn("not an HDF5 file", self.expect_error(os.path.join(self.dir, "bad", "text.h5")))
         self.assertIn("over the memory budget", self.expect_error(self.sample("volume.h5"), "--max-bytes", "100"))

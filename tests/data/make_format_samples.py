@@ -95,18 +95,52 @@ def write_tiff(out, manifest):
     v = field()
     tifffile.imwrite(os.path.join(out, "stack.tif"), v)  # multi-page: one page per z
     manifest["stack.tif"] = {"dims": [NX, NY, NZ], "fields": {"intensity": ["uint16", 1.0]}}
+    # real-world variants: deflate-compressed, tiled, big-endian (Motorola byte order)
+    tifffile.imwrite(os.path.join(out, "deflate.tif"), v, compression="zlib")
+    tifffile.imwrite(os.path.join(out, "tiled.tif"), v, tile=(16, 16))
+    tifffile.imwrite(os.path.join(out, "big_endian.tif"), v, byteorder=">")
+    for name in ("deflate.tif", "tiled.tif", "big_endian.tif"):
+        manifest[name] = {"dims": [NX, NY, NZ], "fields": {"intensity": ["uint16", 1.0]}}
     os.makedirs(os.path.join(out, "slices"), exist_ok=True)
     for z in range(NZ):  # names that sort wrongly as text: s2 before s10
         tifffile.imwrite(os.path.join(out, "slices", "s%d.tif" % (z * 4)), v[z].astype(np.uint16))
     manifest["slices"] = {"dims": [NX, NY, NZ], "fields": {"intensity": ["uint16", 1.0]}}
 
 
+def write_headers(out, manifest):
+    """Variants ITK's writers do not make: a big-endian NRRD and a MetaImage with MSB data,
+    headers written by hand as the formats specify (teem's NRRD0004, MetaIO's keys)."""
+    v = field(np.int16)
+    raw = v.astype(">i2").tobytes()
+    with open(os.path.join(out, "big_endian.nrrd"), "wb") as f:
+        f.write(b"NRRD0004\ntype: short\ndimension: 3\nspace: left-posterior-superior\n"
+                b"sizes: 7 6 5\nspace directions: (1,0,0) (0,1,0) (0,0,2)\nkinds: domain domain domain\n"
+                b"endian: big\nencoding: raw\nspace origin: (0,0,0)\n\n" + raw)
+    manifest["big_endian.nrrd"] = {"dims": [NX, NY, NZ], "spacing": [1.0, 1.0, 2.0], "space": "RAS",
+                                   "world_from_grid": [[-1, 0, 0, 0], [0, -1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]],
+                                   "fields": {"intensity": ["int16", 1.0]}}
+    with open(os.path.join(out, "msb.raw"), "wb") as f:
+        f.write(raw)
+    with open(os.path.join(out, "msb.mhd"), "w") as f:
+        f.write("ObjectType = Image\nNDims = 3\nBinaryData = True\nBinaryDataByteOrderMSB = True\n"
+                "CompressedData = False\nTransformMatrix = 1 0 0 0 1 0 0 0 1\nOffset = 0 0 0\n"
+                "ElementSpacing = 1 1 1\nDimSize = 7 6 5\nElementType = MET_SHORT\nElementDataFile = msb.raw\n")
+    manifest["msb.mhd"] = {"dims": [NX, NY, NZ], "space": "RAS",
+                           "world_from_grid": [[-1, 0, 0, 0], [0, -1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]],
+                           "fields": {"intensity": ["int16", 1.0]}}
+
+
 def write_dicom(out, manifest):
+    write_dicom_series(out, manifest, "dicom", explicit=True, intercept=0)
+    write_dicom_series(out, manifest, "dicom_implicit_hu", explicit=False, intercept=-1024)
+
+
+def write_dicom_series(out, manifest, name, explicit, intercept):
     import pydicom
     from pydicom.dataset import Dataset, FileMetaDataset
-    from pydicom.uid import ExplicitVRLittleEndian, generate_uid
+    from pydicom.uid import ExplicitVRLittleEndian, ImplicitVRLittleEndian, generate_uid
     v = field(np.int16)
-    folder = os.path.join(out, "dicom")
+    folder = os.path.join(out, name)
     os.makedirs(folder, exist_ok=True)
     series, study = generate_uid(), generate_uid()
     spacing = (0.8, 0.9, 2.5)  # column (x), row (y), slice
@@ -116,7 +150,7 @@ def write_dicom(out, manifest):
         meta = FileMetaDataset()
         meta.MediaStorageSOPClassUID = "1.2.840.10008.5.1.4.1.1.2"  # CT Image Storage
         meta.MediaStorageSOPInstanceUID = generate_uid()
-        meta.TransferSyntaxUID = ExplicitVRLittleEndian
+        meta.TransferSyntaxUID = ExplicitVRLittleEndian if explicit else ImplicitVRLittleEndian
         ds = Dataset()
         ds.file_meta = meta
         ds.SOPClassUID = meta.MediaStorageSOPClassUID
@@ -139,22 +173,22 @@ def write_dicom(out, manifest):
         ds.BitsAllocated = ds.BitsStored = 16
         ds.HighBit = 15
         ds.PixelRepresentation = 1
-        ds.RescaleIntercept = 0
+        ds.RescaleIntercept = intercept  # CT: Hounsfield units = stored - 1024
         ds.RescaleSlope = 1
         ds.PixelData = v[z].tobytes()
-        ds.is_little_endian, ds.is_implicit_VR = True, False
+        ds.is_little_endian, ds.is_implicit_VR = True, not explicit
         ds.save_as(os.path.join(folder, "IM%04d" % n), write_like_original=False)
     # LPS origin (-100, -80, 40) -> RAS (100, 80, 40); x and y axes point to -x, -y in RAS
-    manifest["dicom"] = {"dims": [NX, NY, NZ], "spacing": list(spacing), "unit": "mm", "space": "RAS",
-                         "world_from_grid": [[-1, 0, 0, 100.0], [0, -1, 0, 80.0], [0, 0, 1, 40.0], [0, 0, 0, 1]],
-                         "fields": {"intensity": ["int16", 1.0]}}
+    manifest[name] = {"dims": [NX, NY, NZ], "spacing": list(spacing), "unit": "mm", "space": "RAS",
+                      "world_from_grid": [[-1, 0, 0, 100.0], [0, -1, 0, 80.0], [0, 0, 1, 40.0], [0, 0, 0, 1]],
+                      "fields": {"intensity": ["int16", 1.0]}, "offset": intercept}
 
 
 def main():
     out = sys.argv[1]
     os.makedirs(out, exist_ok=True)
     manifest = {}
-    for w in (write_hdf5, write_zarr, write_tiff, write_dicom):
+    for w in (write_hdf5, write_zarr, write_tiff, write_headers, write_dicom):
         w(out, manifest)
     path = os.path.join(out, "manifest.json")
     old = json.load(open(path)) if os.path.exists(path) else {}

@@ -60,6 +60,7 @@ int runConvert(int argc, char** argv) {
     std::printf("%s: %lld x %lld x %lld points, %zu field(s), %s read in %.2f s (%.0f M points/s), written in %.2f s\n",
                 out.c_str(), (long long)d.volume->dims[0], (long long)d.volume->dims[1], (long long)d.volume->dims[2],
                 d.volume->fields.size(), formatBytes(bytes).c_str(), readS, points / readS / 1e6, writeS);
+  d.volume.reset();  // the copy in memory goes before the trees are built (huge volumes)
   if (trees) {
     // Built from the written copy (memory-mapped), as a server opening OUT would.
     const DataSet written = openData(out, options);

@@ -24,18 +24,27 @@ inline std::mutex& hdf5Lock() {
 }
 
 // The innermost message of HDF5's error stack ("" when empty).
+// The outermost message of HDF5's error stack and its cause (a missing filter, else the
+// innermost message): "can't read data: required filter 'lzf' is not registered"; "" when empty.
 inline std::string hdf5Message() {
-  std::string msg;
+  std::vector<std::string> msgs;
   H5Ewalk2(
       H5E_DEFAULT, H5E_WALK_DOWNWARD,
       [](unsigned, const H5E_error2_t* e, void* data) -> herr_t {
-        auto* m = static_cast<std::string*>(data);
-        if (m->empty() && e && e->desc) *m = e->desc;
+        if (e && e->desc) static_cast<std::vector<std::string>*>(data)->push_back(e->desc);
         return 0;
       },
-      &msg);
+      &msgs);
   H5Eclear2(H5E_DEFAULT);
-  return msg;
+  if (msgs.empty()) return "";
+  // The cause: a missing filter (a compression HDF5 itself lacks) says most; else the deepest.
+  std::string cause = msgs.back();
+  for (const std::string& m : msgs)
+    if (m.find("filter") != std::string::npos) {
+      cause = m;
+      break;
+    }
+  return cause == msgs.front() ? cause : msgs.front() + ": " + cause;
 }
 
 // Closes an HDF5 handle at scope exit.

@@ -430,7 +430,31 @@ Volume loadImageFolder(const std::string& dir, const LoadOptions& options) {
       case ScalarType::kFloat32: vol = readSeries<float>(names, io, medical, where); break;
     }
     vol.source = dir;
-    const std::string note = conversionNote("intensity", *type);
+    std::string note = conversionNote("intensity", *type);
+    if (dicom && (*type == ElementType::kInt32 || *type == ElementType::kUint32)) {
+      // GDCM widens rescaled pixels to 32 bits (CT: stored - 1024 Hounsfield units); when the
+      // values are whole and fit 16 bits they are kept in 16 bits: half the memory of float32.
+      FieldData& f = vol.fields.front().steps.front();
+      const float* src = f.as<float>();
+      bool whole = true;
+      float lo = 0, hi = 0;
+      for (uint64_t i = 0; i < f.count() && whole; ++i) {
+        whole = src[i] == std::floor(src[i]);
+        lo = i ? std::min(lo, src[i]) : src[i];
+        hi = i ? std::max(hi, src[i]) : src[i];
+      }
+      const std::optional<ScalarType> narrow = !whole ? std::nullopt
+                                               : lo >= -32768 && hi <= 32767 ? std::optional(ScalarType::kInt16)
+                                               : lo >= 0 && hi <= 65535 ? std::optional(ScalarType::kUint16)
+                                                                          : std::nullopt;
+      if (narrow) {
+        FieldData n = FieldData::allocate(*narrow, f.count());
+        convertElements(src, ElementType::kFloat32, false, f.count(), *narrow, n.mutableData());
+        vol.fields.front() = {vol.fields.front().name, *narrow, {n}};
+        note = std::string("rescaled values are whole numbers in ") + formatNumber(lo) + " .. " + formatNumber(hi) +
+               ": stored as " + scalarName(*narrow);
+      }
+    }
     if (!note.empty()) notes.push_back(note);
     vol.notes.insert(vol.notes.end(), notes.begin(), notes.end());
     vol.validate();
