@@ -60,6 +60,8 @@ def main():
         for name, path in files.items():
             size = sum(os.path.getsize(os.path.join(r, f)) for r, _, fs in os.walk(path) for f in fs) \
                 if os.path.isdir(path) else os.path.getsize(path)
+            if path.endswith("raw.json"):
+                size += os.path.getsize(os.path.join(d, "raw"))
             times = []
             for i in range(a.repeat):
                 out = os.path.join(d, "out.json")

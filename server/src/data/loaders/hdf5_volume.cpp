@@ -185,8 +185,11 @@ Volume loadHdf5Volume(const std::string& path, const LoadOptions& options, const
 
   Vec3d spacing(1.0);
   std::shared_ptr<const MappedFile> mapping;
+  // A chunk cache that holds a whole layer of chunks, so that each chunk is decoded once.
+  Handle dapl(H5Pcreate(H5P_DATASET_ACCESS), H5Pclose);
+  H5Pset_chunk_cache(dapl.get(), 100003, size_t(256) << 20, 1.0);
   for (const Candidate* c : fields) {
-    Handle ds(H5Dopen2(file.get(), c->path.c_str(), H5P_DEFAULT), H5Dclose);
+    Handle ds(H5Dopen2(file.get(), c->path.c_str(), dapl.get()), H5Dclose);
     if (!ds.ok()) r.fail("cannot open dataset '" + c->path + "'");
     Handle fileType(H5Dget_type(ds.get()), H5Tclose);
     if (c == fields.front()) {
@@ -209,15 +212,16 @@ Volume loadHdf5Volume(const std::string& path, const LoadOptions& options, const
       Handle space(H5Dget_space(ds.get()), H5Sclose);
       for (uint64_t t = 0; t < steps; ++t) {
         FieldData step = FieldData::allocate(stored, points);
+        // Memory shaped as the file's step (a flat memory space made HDF5 map every element:
+        // 6 s instead of 1 s for 512^3 gzip-chunked points).
         Handle fileSpace(H5Scopy(space.get()), H5Sclose);
+        const hsize_t memDims[4] = {1, shape[rank - 3], shape[rank - 2], shape[rank - 1]};
+        Handle memSpace(H5Screate_simple(int(rank), rank == 4 ? memDims : memDims + 1, nullptr), H5Sclose);
         if (rank == 4) {
           const hsize_t start[4] = {t, 0, 0, 0};
-          const hsize_t count[4] = {1, shape[1], shape[2], shape[3]};
-          if (H5Sselect_hyperslab(fileSpace.get(), H5S_SELECT_SET, start, nullptr, count, nullptr) < 0)
+          if (H5Sselect_hyperslab(fileSpace.get(), H5S_SELECT_SET, start, nullptr, memDims, nullptr) < 0)
             r.fail("cannot select step " + std::to_string(t) + " of '" + c->path + "'");
         }
-        const hsize_t memDims[1] = {points};
-        Handle memSpace(H5Screate_simple(1, memDims, nullptr), H5Sclose);
         if (H5Dread(ds.get(), nativeType(stored), memSpace.get(), fileSpace.get(), H5P_DEFAULT, step.mutableData()) < 0)
           r.fail("cannot read dataset '" + c->path + "'");
         f.steps.push_back(std::move(step));
