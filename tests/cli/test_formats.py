@@ -260,6 +260,17 @@ class BadFiles(Samples):
         self.write(os.path.join(self.dir, "bad", "empty.nrrd"), b"")
         self.expect_error(os.path.join(self.dir, "bad", "empty.nrrd"))
         self.assertIn("over the memory budget", self.expect_error(self.sample("rotated.nrrd"), "--max-bytes", "100"))
+        # Detached data outside the header's folder is refused (a header inside the server's data
+        # root must not read files elsewhere).
+        secret = os.path.join(self.dir, "secret.raw")
+        self.write(secret, b"\1" * 420)
+        for name, line in [("escape.nhdr", "data file: ../secret.raw"), ("absolute.nhdr", "data file: " + secret)]:
+            p = os.path.join(self.dir, "bad", name)
+            self.write(p, ("NRRD0004\ntype: short\ndimension: 3\nsizes: 7 6 5\nencoding: raw\n" + line + "\n").encode())
+            self.assertIn("lies outside the header's folder", self.expect_error(p))
+        p = self.copy("header.mhd", "escape.mhd")
+        self.write(p, open(p).read().replace("ElementDataFile = header.raw", "ElementDataFile = ../secret.raw"), "w")
+        self.assertIn("lies outside the header's folder", self.expect_error(p))
 
     def test_image_folders(self):
         d = self.copy("dicom", "dicom_broken")

@@ -231,6 +231,39 @@ bool hasDicomPreamble(const fs::path& p) {
 
 constexpr size_t kMaxFolderFiles = 100000;
 
+// A detached header's data file must lie in the header's folder or below it: a header inside
+// the server's data root must not read files outside it ("data file: /etc/shadow",
+// "ElementDataFile = ../../secret.raw").
+void checkDetachedPath(const std::string& value, const char* key, const std::string& where) {
+  std::string file = value;
+  const size_t space = file.find_first_of(" \t");
+  if (space != std::string::npos) file = file.substr(0, space);  // "name%03d.raw 1 10 1"
+  if (file == "LOCAL" || file == "LIST") return;
+  const std::filesystem::path p(file);
+  bool up = false;
+  for (const auto& part : p) up = up || part == "..";
+  if (p.is_absolute() || up)
+    throw errorf(where, ": its ", key, " '", file, "' lies outside the header's folder (only files beside it or below are read)");
+}
+
+// NRRD's "data file:" (a detached header, .nhdr) checked before ITK opens it.
+void checkNrrdHeader(const std::string& path, const std::string& where) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  size_t read = 0;
+  while (read < 64 * 1024 && std::getline(in, line)) {
+    read += line.size() + 1;
+    if (line.empty() || line == "\r") break;  // the end of the header
+    for (const char* key : {"data file:", "datafile:"})
+      if (line.rfind(key, 0) == 0) {
+        std::string v = line.substr(std::strlen(key));
+        while (!v.empty() && std::isspace(static_cast<unsigned char>(v.front()))) v.erase(0, 1);
+        while (!v.empty() && std::isspace(static_cast<unsigned char>(v.back()))) v.pop_back();
+        checkDetachedPath(v, "data file", where);
+      }
+  }
+}
+
 // MetaIO trusts a compressed header: with CompressedData = True and no usable
 // CompressedDataSize or ElementDataFile it asked for 2^63 bytes (found by fuzz_itk). The
 // header's keys are checked here first (text lines "Key = Value" up to ElementDataFile).
@@ -266,6 +299,7 @@ void checkMetaImageHeader(const std::string& path, const std::string& where) {
     }
   }
   if (dataFile.empty()) throw errorf(where, ": the MetaImage header has no ElementDataFile");
+  checkDetachedPath(dataFile, "ElementDataFile", where);
   if (compressed) {
     std::error_code ec;
     const std::filesystem::path data = dataFile == "LOCAL" ? std::filesystem::path(path)
@@ -286,6 +320,7 @@ Volume loadItkImage(const std::string& path, const LoadOptions& options) {
   if (!io) throw errorf(where, ": not an ITK image file (.nrrd, .nhdr, .mha, .mhd, .dcm)");
   const bool medical = true;
   if (lower(path).ends_with(".mha") || lower(path).ends_with(".mhd")) checkMetaImageHeader(path, where);
+  if (lower(path).ends_with(".nrrd") || lower(path).ends_with(".nhdr")) checkNrrdHeader(path, where);
   return guarded(where, [&] {
     if (!io->CanReadFile(path.c_str())) throw errorf(where, ": ITK's ", io->GetNameOfClass(), " cannot read it");
     io->SetFileName(path);
