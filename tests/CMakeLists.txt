@@ -55,7 +55,8 @@ raystream_py_test(proto.vectors unit proto test_vectors)
 add_test(NAME proto.render_modes COMMAND ${RAYSTREAM_PYTHON} ${PROJECT_SOURCE_DIR}/proto/generate_render_modes.py
          --check --bin $<TARGET_FILE:raystream>)
 set_tests_properties(proto.render_modes PROPERTIES TIMEOUT 60 LABELS unit)
-foreach(suite DefaultServer RestrictedServer Faults Overload Lifecycle SurfaceScenes Tracers TetTracers Particles Pick Slices ColorsAndLights)
+foreach(suite DefaultServer RestrictedServer Faults Overload Lifecycle SurfaceScenes Tracers TetTracers Particles Pick Slices ColorsAndLights
+              BuildProgress)
   raystream_py_test(server.${suite} integration integration test_server.${suite})
 endforeach()
 raystream_py_test(server.BadInput integration integration test_bad_input)

@@ -1876,3 +1876,66 @@ class Pick(unittest.TestCase):
         self.assertEqual((tet["type"], tet["kind"], tet["hit"]), ("picked", "tetmesh", True))
         w = np.array(tet["world"])
         self.assertLess(abs(tet["values"]["distance"] - np.linalg.norm(w)), 0.05)  # P1 of |p| on 1/4 cells
+
+
+class BuildProgress(unittest.TestCase):
+    """Trees being built are reported (issue 19): `progress` every 250 ms with the running tree's
+    fraction, an estimate of the time left and its name; the closing message counts trees built
+    and trees mapped. A converted volume (`raystream convert`) maps its stored trees: none is
+    built, and its picture equals the one from the original file."""
+
+    def test_fractions_while_building_and_mapped_trees_after_convert(self):
+        root = tempfile.TemporaryDirectory(prefix="raystream-root-")
+        try:
+            src = os.path.join(root.name, "brain.nii.gz")
+            if not os.path.exists(CH2BETTER):
+                self.skipTest("mricron-data is not installed")
+            import shutil
+            shutil.copy(CH2BETTER, src)
+            p = subprocess.run([BIN, "convert", src, os.path.join(root.name, "brain.json")], capture_output=True, text=True)
+            self.assertEqual(p.returncode, 0, p.stderr)
+            server = RunningServer({"data_root": root.name})
+            try:
+                async def go():
+                    async with RaystreamClient(server.url) as c:
+                        await c.hello()
+                        # 768^3 points: a tree of 450 M cells, over a second on this machine
+                        start = len(c.messages)
+                        await c.open({"objects": [{"data": "gen:marschner-lobb:768", "mode": "iso", "iso": 0.5}]}, (64, 64))
+                        big = [m for m in c.messages[start:] if m.get("type") == "progress" and m.get("stage") == "build"]
+                        frames = []
+                        counts = []
+                        for data in ("brain.nii.gz", "brain.json"):
+                            start = len(c.messages)
+                            opened = await c.open({"objects": [{"data": data, "mode": "iso", "iso": 50}]}, (96, 96))
+                            counts.append([m for m in c.messages[start:] if m.get("type") == "progress" and m.get("fraction") == 1
+                                           and m.get("stage") == "build"][-1])
+                            cam = opened["camera"]
+                            frames.append(await c.render(cam["modelview"], cam["projection"], (96, 96)))
+                        return big, counts, frames
+                big, counts, frames = run(go())
+            finally:
+                code, _ = server.stop()
+            self.assertEqual(code, 0)
+        finally:
+            root.cleanup()
+        running = [m for m in big if 0 < m["fraction"] < 1]
+        self.assertGreater(len(running), 0, big)
+        for m in running:
+            self.assertLessEqual(m["fraction"], 0.99)
+            self.assertGreaterEqual(m["eta_ms"], 0)
+            self.assertIn("minmax-opt tree of", m["message"])
+            self.assertIn("s left", m["message"])
+        fractions = [m["fraction"] for m in running]
+        self.assertEqual(fractions, sorted(fractions))
+        self.assertEqual(big[-1]["fraction"], 1)
+        self.assertGreaterEqual(big[-1]["trees_built"], 1)
+        self.assertEqual(big[-1]["trees_mapped"], 0)
+        nii, conv = counts
+        self.assertGreaterEqual(nii["trees_built"], 1)
+        self.assertEqual(nii["trees_mapped"], 0)
+        self.assertEqual(conv["trees_built"], 0, conv)
+        self.assertGreaterEqual(conv["trees_mapped"], 1, conv)
+        self.assertIn("mapped from their stored files", conv["message"])
+        a, b = frames
+        np.testing.assert_array_equal(a.rgba, b.rgba)

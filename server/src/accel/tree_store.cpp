@@ -37,6 +37,11 @@ uint64_t fnv(uint64_t h, const uint8_t* p, size_t n) {
 
 }  // namespace
 
+BuildProgress*& currentBuildProgress() {
+  thread_local BuildProgress* p = nullptr;
+  return p;
+}
+
 uint64_t fieldFingerprint(const FieldData& field) {
   uint64_t h = 14695981039346656037ull;
   const uint64_t count = field.count();

@@ -9,7 +9,10 @@
 // header does not match is ignored (and replaced when the folder is writable).
 #pragma once
 
+#include <atomic>
+#include <chrono>
 #include <cstdint>
+#include <mutex>
 #include <optional>
 #include <string>
 
@@ -40,21 +43,65 @@ void saveTreeFile(const std::string& path, const char* kind, uint32_t keyBytes, 
                   const std::array<int32_t, 3>& cells, const std::array<int32_t, 3>& padded, const void* keys,
                   uint64_t keyCount);
 
+// What the tree builds of one thread report while they run (a session sends it as progress
+// messages, net/session.cpp): set for the calling thread with BuildProgressScope; every
+// storedOrBuiltTree on that thread counts its trees and hands the cell counter to its build.
+struct BuildProgress {
+  std::atomic<uint64_t> doneCells{0}, totalCells{0};
+  std::atomic<int> built{0}, mapped{0};
+  std::atomic<int64_t> startNs{0};  // of the build running, steady clock
+  std::mutex mutex;
+  std::string name;  // of the build running
+};
+// The calling thread's reporter (null: none). Defined in tree_store.cpp, not inline: the kernel
+// objects built per ISA may not define globals (server/cmake/isa_object.cmake).
+BuildProgress*& currentBuildProgress();
+class BuildProgressScope {
+ public:
+  explicit BuildProgressScope(BuildProgress* p) : old_(currentBuildProgress()) { currentBuildProgress() = p; }
+  ~BuildProgressScope() { currentBuildProgress() = old_; }
+  BuildProgressScope(const BuildProgressScope&) = delete;
+  BuildProgressScope& operator=(const BuildProgressScope&) = delete;
+
+ private:
+  BuildProgress* old_;
+};
+
+template <typename Tree>
+Tree buildTreeReporting(const Volume& volume, const FieldData& field) {
+  BuildProgress* p = currentBuildProgress();
+  if (!p) return Tree(volume, field);
+  {
+    std::lock_guard<std::mutex> lock(p->mutex);
+    p->name = std::string(Tree::kName) + " tree of " + std::to_string(volume.cellCount()) + " cells";
+  }
+  p->doneCells = 0;
+  p->totalCells = uint64_t(volume.cellCount());
+  p->startNs = std::chrono::steady_clock::now().time_since_epoch().count();
+  TreeBuildOptions options;
+  options.doneCells = &p->doneCells;
+  Tree t(volume, field, options);
+  p->totalCells = 0;
+  ++p->built;
+  return t;
+}
+
 // The tree of a field step: mapped from volume.treeDir when stored there, else built (and
 // then stored when the volume has a tree folder that can be written). `loaded` tells which.
 template <typename Tree>
 Tree storedOrBuiltTree(const Volume& volume, const FieldData& field, bool* loaded = nullptr) {
   using Key = typename Tree::Key;
   if (loaded) *loaded = false;
-  if (volume.treeDir.empty()) return Tree(volume, field);
+  if (volume.treeDir.empty()) return buildTreeReporting<Tree>(volume, field);
   const uint64_t fp = fieldFingerprint(field);
   const std::string path = treeFilePath(volume.treeDir, Tree::kName, field.type(), fp);
   if (auto f = loadTreeFile(path, Tree::kName, sizeof(Key), fp, cellDims(volume))) {
     if (loaded) *loaded = true;
+    if (BuildProgress* p = currentBuildProgress()) ++p->mapped;
     return Tree(StoredTree<Key>{f->cells, f->padded,
                                 PodBuffer<Key>::borrowed(static_cast<const Key*>(f->keys), size_t(f->keyCount), f->owner)});
   }
-  Tree tree(volume, field);
+  Tree tree = buildTreeReporting<Tree>(volume, field);
   try {
     const StoredTreeView<Key> v = tree.stored();
     saveTreeFile(path, Tree::kName, sizeof(Key), fp, v.cells, v.padded, v.keys, v.count);

@@ -1,11 +1,15 @@
 #include "net/session.h"
 
+
 #include <variant>
 
 #include <algorithm>
+#include <condition_variable>
+#include <thread>
 #include <cmath>
 
 #include "accel/pyramid_cache.h"
+#include "accel/tree_store.h"
 #include "data/data_set.h"
 #include "data/summary.h"
 #include "render/frame_renderer.h"
@@ -796,18 +800,60 @@ void Session::rebuildRenderers() {
   const size_t before = ctx_.accel.entries().size();
   const auto start = Clock::now();
   sendJson({{"type", "progress"}, {"stage", "build"}, {"fraction", 0.0}, {"message", "acceleration structures"}});
-  makeRenderers(*scene_, ctx_.accel);
-  variantRenderers_.clear();  // budget-frame variants of the old parameters
-  calibrationFrames_.clear();  // rendered with the old parameters
-  bool budgetActive;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    budgetActive = stream_.budget.active();
+  // While trees are built, a reporter sends the running build's fraction and an estimate of
+  // the time left, every 250 ms (accel/tree_store.h: BuildProgress).
+  BuildProgress progress;
+  std::mutex reporterMutex;
+  std::condition_variable reporterWake;
+  bool reporterStop = false;
+  std::thread reporter([&] {
+    std::unique_lock<std::mutex> lock(reporterMutex);
+    while (!reporterWake.wait_for(lock, std::chrono::milliseconds(250), [&] { return reporterStop; })) {
+      const uint64_t total = progress.totalCells, done = progress.doneCells;
+      if (total == 0 || done == 0) continue;
+      const double fraction = std::min(0.99, double(done) / double(total));
+      const double ranMs = double(Clock::now().time_since_epoch().count() - progress.startNs) / 1e6;
+      const double etaMs = ranMs / fraction * (1.0 - fraction);
+      std::string name;
+      {
+        std::lock_guard<std::mutex> n(progress.mutex);
+        name = progress.name;
+      }
+      sendJson({{"type", "progress"}, {"stage", "build"}, {"fraction", fraction}, {"eta_ms", etaMs},
+                {"message", name + ": " + std::to_string(int(fraction * 100)) + " %, about " +
+                                std::to_string(int(std::ceil(etaMs / 1000.0))) + " s left"}});
+    }
+  });
+  const auto stopReporter = [&] {
+    {
+      std::lock_guard<std::mutex> lock(reporterMutex);
+      reporterStop = true;
+    }
+    reporterWake.notify_all();
+    if (reporter.joinable()) reporter.join();
+  };
+  try {
+    BuildProgressScope scope(&progress);
+    makeRenderers(*scene_, ctx_.accel);
+    variantRenderers_.clear();  // budget-frame variants of the old parameters
+    calibrationFrames_.clear();  // rendered with the old parameters
+    bool budgetActive;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      budgetActive = stream_.budget.active();
+    }
+    if (budgetActive) prepareVariants();
+  } catch (...) {
+    stopReporter();
+    throw;
   }
-  if (budgetActive) prepareVariants();
+  stopReporter();
   const double ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   json done = {{"type", "progress"}, {"stage", "build"}, {"fraction", 1.0}, {"elapsed_ms", ms}};
   done["message"] = std::to_string(ctx_.accel.entries().size() - before) + " structures built";
+  if (progress.mapped > 0) done["message"] = done["message"].get<std::string>() + " (" + std::to_string(progress.mapped) + " trees mapped from their stored files)";
+  done["trees_built"] = progress.built.load();
+  done["trees_mapped"] = progress.mapped.load();
   sendJson(done);
 }
 

@@ -84,7 +84,10 @@ export interface WelcomeMsg {
   /** Every colour map the server knows: 256 samples as "rrggbb" each. */
   colormaps?: { name: string; colors: string }[];
 }
-export interface ProgressMsg { type: 'progress'; stage: 'load' | 'build'; fraction: number; message?: string; elapsed_ms?: number }
+export interface ProgressMsg {
+  type: 'progress'; stage: 'load' | 'build'; fraction: number; message?: string; elapsed_ms?: number;
+  eta_ms?: number; trees_built?: number; trees_mapped?: number;
+}
 /** Mode casting: result values in this many equal bins over the window (value_regions). */
 export const kCastingBins = 32;
 export interface CastingState {

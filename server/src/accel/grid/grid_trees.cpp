@@ -482,7 +482,9 @@ MinMaxTree<T>::MinMaxTree(const Volume& volume, const FieldData& field, const Tr
   auto assign = [&](auto&& self, const IBox& b, int64_t pos, const CellKeys<T>* cells) -> Range {
     if (!cells && b.volume() <= regionCells<Key>()) {
       const CellKeys<T> region(volume, field, true, true, &b);
-      return self(self, b, pos, &region);
+      const Range out = self(self, b, pos, &region);
+      if (options.doneCells) options.doneCells->fetch_add(uint64_t(b.volume()), std::memory_order_relaxed);
+      return out;
     }
     if (cells && b.volume() <= options.programCells)
       return runProgram<Merge>(programFor(programs, b), *cells, b, pos, attr);
@@ -564,7 +566,9 @@ MinMaxOptTree<T>::MinMaxOptTree(const Volume& volume, const FieldData& field, co
       root, 2, SplitRule::kEvenMinMax, regionCells<Key>(),
       [&](const IBox& b, int64_t pos) {
         const CellKeys<T> cells(volume, field, true, true, &b);
-        return Builder{cells, slots, programs, options.programCells}.build(b, pos);
+        const Range out = Builder{cells, slots, programs, options.programCells}.build(b, pos);
+        if (options.doneCells) options.doneCells->fetch_add(uint64_t(b.vol), std::memory_order_relaxed);
+        return out;
       },
       [&](const Range& L, const Range& R, int64_t pos) { return Merge::node(L, R, slots + pos); });
   slots_[0] = top.lo;
@@ -633,7 +637,9 @@ MaxOptTree<T>::MaxOptTree(const Volume& volume, const FieldData& field, const Tr
       root, 1, SplitRule::kEvenMax, regionCells<Key>(),
       [&](const IBox& b, int64_t pos) {
         const CellKeys<T> cells(volume, field, false, true, &b);
-        return Builder{cells, slots, programs, options.programCells}.build(b, pos);
+        const Key out = Builder{cells, slots, programs, options.programCells}.build(b, pos);
+        if (options.doneCells) options.doneCells->fetch_add(uint64_t(b.vol), std::memory_order_relaxed);
+        return out;
       },
       [&](Key L, Key R, int64_t pos) { return MaxOptMerge<Key>::node(L, R, slots + pos); });
 }

@@ -22,6 +22,7 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <cstring>
 #include <cstdint>
 #include <memory>
@@ -60,6 +61,9 @@ struct TreeBuildOptions {
   // recursion's merges in post-order over a scratch array of the box's cells) instead of
   // recursive calls; 0 recurses down to single cells (thesis Alg. 3 / 7 as written).
   int64_t programCells = 512;
+  // When set, the cells of each finished region (up to 256 K cells) are added here while the
+  // build runs, from any of its threads: a session reports the fraction (net/session.cpp).
+  std::atomic<uint64_t>* doneCells = nullptr;
 };
 
 template <typename T>
