@@ -310,6 +310,17 @@ class BadFiles(Samples):
         with h5py.File(p, "w") as f:
             f["a"] = np.zeros((1, 4, 4), np.float32)
         self.assertIn("points along z", self.expect_error(p))
+        # A deflated chunk damaged (decoded in parallel by the reader, not by HDF5)
+        p = os.path.join(self.dir, "bad", "bad_chunk.h5")
+        with h5py.File(p, "w") as f:
+            f.create_dataset("v", data=base_field().astype(np.uint16), chunks=(5, 6, 7), compression="gzip", shuffle=True)
+        with h5py.File(p, "r") as f:
+            info = f["v"].id.get_chunk_info(0)
+        data = bytearray(open(p, "rb").read())
+        for i in range(info.byte_offset + 2, info.byte_offset + info.size):
+            data[i] ^= 0x5A
+        self.write(p, bytes(data))
+        self.assertIn("does not inflate to its size", self.expect_error(p))
         p = os.path.join(self.dir, "bad", "lzf.h5")
         with h5py.File(p, "w") as f:  # h5py's own LZF filter: not in the HDF5 library
             f.create_dataset("v", data=np.zeros((4, 4, 4), np.float32), compression="lzf")

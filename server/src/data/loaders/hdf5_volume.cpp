@@ -3,6 +3,11 @@
 #include "data/loaders/hdf5_volume.h"
 
 #include <algorithm>
+#include <atomic>
+#include <cstring>
+
+#include <tbb/parallel_for.h>
+#include <zlib.h>
 #include <cmath>
 #include <set>
 
@@ -122,6 +127,99 @@ std::optional<haddr_t> mappableOffset(hid_t ds, hid_t fileType, ScalarType store
   return offset;
 }
 
+// Chunked datasets compressed with deflate, shuffled or not (what h5py and most writers make),
+// are decoded here in parallel instead of by the serial library under its lock: HDF5 gives each
+// chunk's place in the file, the mapped file its bytes, zlib inflates them, the shuffle is undone
+// and the chunk is converted into the steps. Returns false (nothing written) for any other
+// layout or pipeline, which H5Dread then reads.
+bool readDeflatedChunks(hid_t ds, hid_t fileType, const Candidate& c, ScalarType stored, std::vector<FieldData>& steps,
+                        const MappedFile& file, const std::string& where) {
+  Handle dcpl(H5Dget_create_plist(ds), H5Pclose);
+  if (!dcpl.ok() || H5Pget_layout(dcpl.get()) != H5D_CHUNKED) return (H5Eclear2(H5E_DEFAULT), false);
+  const int rank = int(c.dims.size());
+  hsize_t chunk[4] = {1, 1, 1, 1};
+  if (H5Pget_chunk(dcpl.get(), rank, chunk) != rank) return (H5Eclear2(H5E_DEFAULT), false);
+  const int nf = H5Pget_nfilters(dcpl.get());
+  bool shuffle = false, deflate = false;
+  for (int i = 0; i < nf; ++i) {
+    unsigned flags = 0, cd[8];
+    size_t ncd = 8;
+    char name[64];
+    unsigned config = 0;
+    const H5Z_filter_t id = H5Pget_filter2(dcpl.get(), unsigned(i), &flags, &ncd, cd, sizeof name, name, &config);
+    if (id == H5Z_FILTER_SHUFFLE && i == 0) shuffle = true;
+    else if (id == H5Z_FILTER_DEFLATE && i == nf - 1) deflate = true;
+    else return false;
+  }
+  if (!deflate) return false;
+  const H5T_order_t order = H5Tget_order(fileType);
+  if (order != H5T_ORDER_LE && order != H5T_ORDER_BE) return false;
+  const bool swap = (order == H5T_ORDER_BE) == kLittleEndianHost;
+  hsize_t count = 0;
+  Handle space(H5Dget_space(ds), H5Sclose);
+  if (!space.ok() || H5Dget_num_chunks(ds, space.get(), &count) < 0) return (H5Eclear2(H5E_DEFAULT), false);
+  struct Chunk {
+    hsize_t offset[4];
+    haddr_t addr;
+    hsize_t size;
+  };
+  std::vector<Chunk> chunks(static_cast<size_t>(count));
+  for (hsize_t i = 0; i < count; ++i) {
+    Chunk& k = chunks[size_t(i)];
+    unsigned mask = 0;
+    if (H5Dget_chunk_info(ds, space.get(), i, k.offset, &mask, &k.addr, &k.size) < 0 || mask != 0 || k.addr == HADDR_UNDEF ||
+        k.addr > file.size() || k.size > file.size() - k.addr)
+      return (H5Eclear2(H5E_DEFAULT), false);
+  }
+  const size_t esize = elementSize(c.type), ssize = scalarSize(stored);
+  uint64_t chunkElems = 1;
+  for (int d = 0; d < rank; ++d) chunkElems *= chunk[d];
+  if (chunkElems * esize > (1ull << 31)) return false;
+  // Fill value of the chunks never written.
+  double fill = 0;
+  if (H5Pget_fill_value(dcpl.get(), H5T_NATIVE_DOUBLE, &fill) < 0) H5Eclear2(H5E_DEFAULT);
+  if (fill != 0 && std::isfinite(fill))
+    for (FieldData& f : steps) {
+      std::vector<uint8_t> one(ssize);
+      convertElements(&fill, ElementType::kFloat64, false, 1, stored, one.data());
+      auto* p = static_cast<uint8_t*>(f.mutableData());
+      for (uint64_t i = 0; i < f.count(); ++i) std::memcpy(p + i * ssize, one.data(), ssize);
+    }
+  const uint64_t nx = c.dims[size_t(rank - 1)], ny = c.dims[size_t(rank - 2)], nz = c.dims[size_t(rank - 3)];
+  const hsize_t cx = chunk[rank - 1], cy = chunk[rank - 2], cz = chunk[rank - 3], ct = rank == 4 ? chunk[0] : 1;
+  const uint64_t chunkBytes = chunkElems * esize;
+  std::atomic<bool> bad{false};
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, chunks.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+    std::vector<uint8_t> raw(static_cast<size_t>(chunkBytes)), plain(shuffle ? static_cast<size_t>(chunkBytes) : 0);
+    for (size_t i = r.begin(); i != r.end() && !bad; ++i) {
+      const Chunk& k = chunks[i];
+      uLongf got = uLongf(chunkBytes);
+      if (uncompress(raw.data(), &got, file.data() + k.addr, uLong(k.size)) != Z_OK || got != chunkBytes) {
+        bad = true;
+        return;
+      }
+      const uint8_t* elems = raw.data();
+      if (shuffle) {  // byte planes back into elements
+        for (size_t b = 0; b < esize; ++b)
+          for (uint64_t e = 0; e < chunkElems; ++e) plain[size_t(e * esize + b)] = raw[size_t(b * chunkElems + e)];
+        elems = plain.data();
+      }
+      const hsize_t t0 = rank == 4 ? k.offset[0] : 0;
+      const hsize_t z0 = k.offset[rank - 3], y0 = k.offset[rank - 2], x0 = k.offset[rank - 1];
+      const uint64_t runX = std::min<uint64_t>(cx, nx - x0);
+      for (hsize_t t = 0; t < ct && t0 + t < steps.size(); ++t)
+        for (hsize_t z = 0; z < cz && z0 + z < nz; ++z)
+          for (hsize_t y = 0; y < cy && y0 + y < ny; ++y) {
+            const uint8_t* src = elems + (((t * cz + z) * cy + y) * cx) * esize;
+            auto* dst = static_cast<uint8_t*>(steps[size_t(t0 + t)].mutableData()) + (((z0 + z) * ny + (y0 + y)) * nx + x0) * ssize;
+            convertElements(src, c.type, swap, runX, stored, dst);
+          }
+    }
+  });
+  if (bad) throw errorf(where, ": dataset '", c.path, "' has a chunk that does not inflate to its size (corrupt file)");
+  return true;
+}
+
 }  // namespace
 
 bool hdf5IsPointFile(const std::string& path) {
@@ -185,6 +283,7 @@ Volume loadHdf5Volume(const std::string& path, const LoadOptions& options, const
 
   Vec3d spacing(1.0);
   std::shared_ptr<const MappedFile> mapping;
+  bool mappedAny = false;
   // A chunk cache that holds a whole layer of chunks, so that each chunk is decoded once.
   Handle dapl(H5Pcreate(H5P_DATASET_ACCESS), H5Pclose);
   H5Pset_chunk_cache(dapl.get(), 100003, size_t(256) << 20, 1.0);
@@ -208,6 +307,18 @@ Volume loadHdf5Volume(const std::string& path, const LoadOptions& options, const
       if (*offset + stepBytes * steps > mapping->size()) throw errorf("'", path, "': dataset '", c->path, "' lies beyond the end of the file");
       for (uint64_t t = 0; t < steps; ++t)
         f.steps.emplace_back(stored, points, mapping->data() + *offset + t * stepBytes, mapping, true);
+      mappedAny = true;
+    } else if (std::vector<FieldData> parallel = [&] {
+                 std::vector<FieldData> out;
+                 if (image) return out;
+                 if (!mapping) mapping = MappedFile::open(path);
+                 for (uint64_t t = 0; t < steps; ++t) out.push_back(FieldData::allocate(stored, points));
+                 if (!readDeflatedChunks(ds.get(), fileType.get(), *c, stored, out, *mapping, "'" + path + "'")) out.clear();
+                 return out;
+               }();
+               !parallel.empty()) {
+      f.steps = std::move(parallel);
+      vol.notes.push_back("dataset '" + c->path + "': deflate chunks decoded in parallel");
     } else {
       Handle space(H5Dget_space(ds.get()), H5Sclose);
       for (uint64_t t = 0; t < steps; ++t) {
@@ -232,7 +343,7 @@ Volume loadHdf5Volume(const std::string& path, const LoadOptions& options, const
     vol.fields.push_back(std::move(f));
   }
   vol.setRegularGrid(dims, Vec3d(0.0), spacing);
-  if (mapping) vol.notes.push_back("contiguous datasets are memory-mapped from the file");
+  if (mappedAny) vol.notes.push_back("contiguous datasets are memory-mapped from the file");
   vol.validate();
   return vol;
 }
