@@ -141,6 +141,14 @@ void convertFrom(const uint8_t* src, bool swap, uint64_t count, ScalarType to, u
 
 }  // namespace
 
+void fillElements(FieldData& field, double value) {
+  const size_t size = scalarSize(field.type());
+  uint8_t one[8];
+  convertElements(&value, ElementType::kFloat64, false, 1, field.type(), one);
+  auto* p = static_cast<uint8_t*>(field.mutableData());
+  for (uint64_t i = 0; i < field.count(); ++i) std::memcpy(p + i * size, one, size);
+}
+
 void convertElements(const void* src, ElementType from, bool swap, uint64_t count, ScalarType to, void* dst) {
   const auto* s = static_cast<const uint8_t*>(src);
   auto* d = static_cast<uint8_t*>(dst);

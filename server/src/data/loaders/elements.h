@@ -10,6 +10,7 @@
 #include <string>
 #include <string_view>
 
+#include "data/field_data.h"
 #include "data/scalar_type.h"
 
 namespace rs {
@@ -35,6 +36,9 @@ std::optional<NumpyType> parseNumpyType(std::string_view s);
 // dst: integers to a narrower or signed integer type are clamped, values to float rounded to
 // nearest. src and dst need no alignment.
 void convertElements(const void* src, ElementType from, bool swap, uint64_t count, ScalarType to, void* dst);
+
+// Sets every value of a freshly allocated field to `value` in its stored type (a fill value).
+void fillElements(FieldData& field, double value);
 
 // True when elements of this machine are little-endian (x86, ARM: always here).
 constexpr bool kLittleEndianHost = true;

@@ -179,12 +179,7 @@ bool readDeflatedChunks(hid_t ds, hid_t fileType, const Candidate& c, ScalarType
   double fill = 0;
   if (H5Pget_fill_value(dcpl.get(), H5T_NATIVE_DOUBLE, &fill) < 0) H5Eclear2(H5E_DEFAULT);
   if (fill != 0 && std::isfinite(fill))
-    for (FieldData& f : steps) {
-      std::vector<uint8_t> one(ssize);
-      convertElements(&fill, ElementType::kFloat64, false, 1, stored, one.data());
-      auto* p = static_cast<uint8_t*>(f.mutableData());
-      for (uint64_t i = 0; i < f.count(); ++i) std::memcpy(p + i * ssize, one.data(), ssize);
-    }
+    for (FieldData& f : steps) fillElements(f, fill);
   const uint64_t nx = c.dims[size_t(rank - 1)], ny = c.dims[size_t(rank - 2)], nz = c.dims[size_t(rank - 3)];
   const hsize_t cx = chunk[rank - 1], cy = chunk[rank - 2], cz = chunk[rank - 3], ct = rank == 4 ? chunk[0] : 1;
   const uint64_t chunkBytes = chunkElems * esize;

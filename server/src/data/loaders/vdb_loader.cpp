@@ -83,20 +83,16 @@ class VdbCheck {
     if (n > data_.size() - at_) truncated();
     at_ += size_t(n);
   }
-  uint32_t u32() {
-    uint32_t v;
-    if (4 > data_.size() - at_) truncated();
-    std::memcpy(&v, data_.data() + at_, 4);
-    at_ += 4;
+  template <typename T>
+  T read() {
+    T v;
+    if (sizeof v > data_.size() - at_) truncated();
+    std::memcpy(&v, data_.data() + at_, sizeof v);
+    at_ += sizeof v;
     return v;
   }
-  uint64_t u64() {
-    uint64_t v;
-    if (8 > data_.size() - at_) truncated();
-    std::memcpy(&v, data_.data() + at_, 8);
-    at_ += 8;
-    return v;
-  }
+  uint32_t u32() { return read<uint32_t>(); }
+  uint64_t u64() { return read<uint64_t>(); }
   uint8_t byte() {
     if (at_ >= data_.size()) truncated();
     return uint8_t(data_[at_++]);

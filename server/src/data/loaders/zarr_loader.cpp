@@ -187,6 +187,7 @@ enum class Role { kX, kY, kZ, kTime, kChannel };
 
 struct LevelInfo {
   fs::path array;                  // the array's folder
+  ZarrArrayMeta meta;              // its .zarray
   std::vector<Role> roles;         // per array dimension
   std::vector<double> scale, translation;  // per array dimension
   std::vector<std::string> channelNames;
@@ -341,7 +342,8 @@ LevelInfo describe(const fs::path& path, const std::string& where) {
   info.notes.insert(info.notes.begin(), std::string("Zarr v2") + (multiscale.is_null() ? " array" : " (OME-Zarr " +
                     (multiscale.contains("version") ? multiscale["version"].dump() : std::string("?")) + ")"));
   // Roles, transforms, channel names.
-  const ZarrArrayMeta meta = parseZarrArray(readSmallFile(info.array / ".zarray", ".zarray"), info.array.string() + "/.zarray");
+  info.meta = parseZarrArray(readSmallFile(info.array / ".zarray", ".zarray"), info.array.string() + "/.zarray");
+  const ZarrArrayMeta& meta = info.meta;
   const size_t rank = meta.shape.size();
   info.scale.assign(rank, 1.0);
   info.translation.assign(rank, 0.0);
@@ -373,7 +375,7 @@ Volume loadZarr(const std::string& spec, const LoadOptions& options) {
   const fs::path path(trimmed);
   const std::string where = "'" + spec + "'";
   LevelInfo info = describe(path, where);
-  const ZarrArrayMeta meta = parseZarrArray(readSmallFile(info.array / ".zarray", ".zarray"), info.array.string() + "/.zarray");
+  const ZarrArrayMeta& meta = info.meta;
   const size_t rank = meta.shape.size();
 
   int dimOf[5] = {-1, -1, -1, -1, -1};  // by Role
@@ -415,16 +417,9 @@ Volume loadZarr(const std::string& spec, const LoadOptions& options) {
     const std::string note = conversionNote(name, meta.dtype.type);
     if (!note.empty() && c == 0) vol.notes.push_back(note);
   }
-  if (meta.fill != 0.0) {
-    std::vector<uint8_t> one(scalarSize(stored));
-    const double fill = meta.fill;
-    convertElements(&fill, ElementType::kFloat64, false, 1, stored, one.data());
+  if (meta.fill != 0.0)
     for (Field& f : vol.fields)
-      for (FieldData& s : f.steps) {
-        uint8_t* p = static_cast<uint8_t*>(s.mutableData());
-        for (uint64_t i = 0; i < points; ++i) std::memcpy(p + i * one.size(), one.data(), one.size());
-      }
-  }
+      for (FieldData& s : f.steps) fillElements(s, meta.fill);
 
   // Chunks, decoded in parallel.
   std::vector<uint64_t> grid(rank);
