@@ -387,7 +387,8 @@ class BadFiles(Samples):
         run("convert", self.sample("rotated.nrrd"), out, "--no-trees")
         meta = json.load(open(out))
         self.assertNotIn("trees", meta)
-        for key, value, words in [("trees", "", "'trees'"), ("trees", 3, "'trees'"),
+        for key, value, words in [("trees", "", "'trees'"), ("trees", 3, "'trees'"), ("trees", "/tmp/x", "beside the sidecar"),
+                                  ("trees", "../x.trees", "beside the sidecar"),
                                   ("world_from_grid", [[1, 0, 0, 0]], "world_from_grid"),
                                   ("world_from_grid", [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 1, 1]], "last row"),
                                   ("space", "LPS", "'space'")]:

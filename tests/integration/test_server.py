@@ -1919,6 +1919,18 @@ class BuildProgress(unittest.TestCase):
             self.assertEqual(code, 0)
         finally:
             root.cleanup()
+        import glob
+        import jsonschema
+        store = {}
+        for path in glob.glob(os.path.join(ROOT, "proto", "*.schema.json")):
+            with open(path) as fh:
+                sch = json.load(fh)
+            store[sch["$id"]] = sch
+        base = "https://raystream.dev/proto/"
+        check = jsonschema.Draft202012Validator(store[base + "server_messages.schema.json"],
+                                                resolver=jsonschema.RefResolver(base, None, store=store))
+        for m in big + counts:
+            self.assertEqual(list(check.iter_errors(m)), [], m)
         running = [m for m in big if 0 < m["fraction"] < 1]
         self.assertGreater(len(running), 0, big)
         for m in running:

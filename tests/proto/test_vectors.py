@@ -6,6 +6,7 @@
 - Client message vectors: the schema accepts the valid ones; a live server answers each
   with the stated message type or error code / field; every JSON message it sends
   validates against server_messages.schema.json.
+- Server message vectors: the schema accepts the valid ones and refuses the others.
 """
 import asyncio
 import json
@@ -171,6 +172,18 @@ class SliceVectors(unittest.TestCase):
                 else:
                     want = np.array([np.nan if x is None else x for x in v["values"]], np.float32)
                     np.testing.assert_array_equal(values.reshape(-1), want)  # NaN where NaN, exact elsewhere
+
+
+class ServerMessageVectors(unittest.TestCase):
+    """proto/vectors/messages/server.json: server messages as the schema takes them (the page's
+    test, web/test/messages.test.ts, reads the same file)."""
+
+    def test_schema_agrees_with_the_vectors(self):
+        vectors = json.load(open(os.path.join(PROTO, "vectors", "messages", "server.json")))
+        self.assertGreaterEqual(len(vectors), 6)
+        for v in vectors:
+            ok = not list(SERVER.iter_errors(v["message"]))
+            self.assertEqual(ok, v["valid"], v["note"])
 
 
 class MessageVectors(unittest.TestCase):

@@ -12,13 +12,35 @@ import { protoPath, readJson } from './helpers';
 interface MessageVector { message: Record<string, unknown>; valid: boolean | 'schema-only'; answer?: string; code?: string; field?: string }
 const vectors = readJson<MessageVector[]>(protoPath('vectors', 'messages', 'client.json'));
 
-function schemaValidator() {
+function schemaValidator(name = 'client_messages.schema.json') {
   const ajv = new Ajv2020({ strict: false, allErrors: true });
   for (const f of readdirSync(protoPath()).filter((n) => n.endsWith('.schema.json'))) {
     ajv.addSchema(readJson<object>(protoPath(f)), f);
   }
-  return ajv.getSchema('client_messages.schema.json')!;
+  return ajv.getSchema(name)!;
 }
+
+// proto/vectors/messages/server.json, also read by tests/proto/test_vectors.py.
+describe('server message vectors', () => {
+  const serverVectors = readJson<{ note: string; message: Record<string, unknown>; valid: boolean }[]>(
+    protoPath('vectors', 'messages', 'server.json'));
+  const validate = schemaValidator('server_messages.schema.json');
+  it('has vectors', () => expect(serverVectors.length).toBeGreaterThanOrEqual(6));
+  for (const v of serverVectors) {
+    it(v.note, () => {
+      expect(validate(v.message), JSON.stringify(validate.errors)).toBe(v.valid);
+      if (v.valid) {
+        const m = parseServerMessage(JSON.stringify(v.message));
+        expect(m.type).toBe('progress');
+        if (m.type === 'progress') {
+          expect(m.fraction).toBe(v.message.fraction);
+          expect(m.eta_ms).toBe(v.message.eta_ms);
+          expect(m.trees_mapped).toBe(v.message.trees_mapped);
+        }
+      }
+    });
+  }
+});
 
 describe('client message vectors', () => {
   it('has vectors', () => expect(vectors.length).toBeGreaterThan(10));

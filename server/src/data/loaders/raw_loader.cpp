@@ -178,8 +178,13 @@ Volume loadRawVolume(const std::string& sidecarPath, const LoadOptions& options)
   }
   if (j.contains("trees")) {
     if (!j["trees"].is_string() || j["trees"].get<std::string>().empty()) fail(path, "'trees' must be a folder name");
+    // Written to while serving (trees built later are stored): only a folder beside the sidecar
+    // or below it, never elsewhere.
     const std::filesystem::path t(j["trees"].get<std::string>());
-    vol.treeDir = (t.is_relative() ? std::filesystem::path(path).parent_path() / t : t).string();
+    bool up = false;
+    for (const auto& part : t) up = up || part == "..";
+    if (t.is_absolute() || up) fail(path, "'trees' must be a folder beside the sidecar or below it, got " + j["trees"].dump());
+    vol.treeDir = (std::filesystem::path(path).parent_path() / t).string();
   }
   if (j.contains("space")) {
     if (!j["space"].is_string() || (j["space"] != "RAS" && j["space"] != "")) fail(path, "'space' must be \"RAS\" or \"\"");

@@ -13,7 +13,7 @@
 //   "field"       field name (default "value")
 //   "world_from_grid"  4 rows of 4 numbers: the grid's rigid placement in the world (as
 //                 `info` reports it; the last row 0 0 0 1), "space" ("RAS" or "")
-//   "trees"       a folder of stored key trees (accel/tree_store.h), relative to the sidecar:
+//   "trees"       a folder of stored key trees (accel/tree_store.h), beside the sidecar or below:
 //                 trees found there are mapped instead of built, trees built are stored there
 //   "fields"      instead of the single-field keys: a list of {"name", "type", "file",
 //                 "offset", "endian", "time_steps"} sharing the grid keys
