@@ -264,9 +264,10 @@ void checkNrrdHeader(const std::string& path, const std::string& where) {
   }
 }
 
-// MetaIO trusts a compressed header: with CompressedData = True and no usable
-// CompressedDataSize or ElementDataFile it asked for 2^63 bytes (found by fuzz_itk). The
-// header's keys are checked here first (text lines "Key = Value" up to ElementDataFile).
+// MetaIO trusts its header: with CompressedData = True and no usable CompressedDataSize or
+// ElementDataFile it asked for 2^63 bytes, NDims = -3 made it read numbers forever, and a long
+// key overran a buffer (all found by fuzz_itk). The header's keys are checked here first (text lines "Key = Value" up
+// to ElementDataFile).
 void checkMetaImageHeader(const std::string& path, const std::string& where) {
   std::ifstream in(path, std::ios::binary);
   std::string line, dataFile;
@@ -275,8 +276,17 @@ void checkMetaImageHeader(const std::string& path, const std::string& where) {
   size_t read = 0;
   while (read < 64 * 1024 && std::getline(in, line)) {
     read += line.size() + 1;
+    // MetaIO copies keys and values into fixed buffers of 255 bytes (a 256-byte key overran one:
+    // fuzz_itk): every header line must be a short "Key = Value" with a plain key.
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;  // blank
+    if (line.size() > 200) throw errorf(where, ": a MetaImage header line of ", line.size(), " characters (at most 200)");
     const size_t eq = line.find('=');
-    if (eq == std::string::npos) continue;
+    if (eq == std::string::npos) throw errorf(where, ": MetaImage header line '", line.substr(0, 40), "' is not 'Key = Value'");
+    for (size_t i = 0; i < eq; ++i) {
+      const unsigned char ch = static_cast<unsigned char>(line[i]);
+      if (!std::isalnum(ch) && ch != '_' && ch != ' ' && ch != '\t')
+        throw errorf(where, ": the MetaImage header has a key with a character ", int(ch), " (keys are letters, digits, _)");
+    }
     auto trim = [](std::string t) {
       while (!t.empty() && std::isspace(static_cast<unsigned char>(t.back()))) t.pop_back();
       size_t b = 0;
@@ -287,6 +297,8 @@ void checkMetaImageHeader(const std::string& path, const std::string& where) {
     for (char c : value)
       if (static_cast<unsigned char>(c) < 0x20 && c != '\t') throw errorf(where, ": the MetaImage header's ", key, " holds control characters");
     if (key == "CompressedData") compressed = !value.empty() && (value[0] == 'T' || value[0] == 't' || value[0] == '1');  // as MetaIO reads it
+    if (key == "NDims" && value != "3" && value != "4")  // MetaIO loops over NDims values: -3 never ended (fuzz_itk)
+      throw errorf(where, ": NDims = ", value, "; volumes have 3 dimensions (or 4: time steps)");
     if (key == "CompressedDataSize") {
       char* end = nullptr;
       const unsigned long long n = std::strtoull(value.c_str(), &end, 10);
