@@ -47,6 +47,7 @@ add_library(rs_data STATIC
   src/data/summary.cpp
   src/data/advection.cpp
   src/data/raw_writer.cpp
+  src/data/bricked_volume.cpp
   src/data/point_set.cpp
   src/data/loaders/elements.cpp
   src/data/loaders/hdf5_points.cpp
@@ -80,6 +81,7 @@ target_link_libraries(rs_formats PRIVATE rs_data)
 add_library(rs_accel STATIC
   src/accel/accel_cache.cpp
   src/accel/tree_store.cpp
+  src/accel/brick_writer.cpp
   src/accel/pyramid_cache.cpp
   src/accel/grid/grid_trees.cpp
   src/accel/tet/tet_accel.cpp
@@ -88,7 +90,7 @@ add_library(rs_accel STATIC
   src/accel/surface/surface_bvh.cpp)
 # Embree 3 (Debian's libembree-dev): the triangle surfaces' BVH and ray kernels.
 find_package(embree 3 CONFIG REQUIRED)
-target_link_libraries(rs_accel PUBLIC rs_data TBB::tbb ${EMBREE_LIBRARY})
+target_link_libraries(rs_accel PUBLIC rs_data TBB::tbb ${EMBREE_LIBRARY} PRIVATE zstd::libzstd_shared)
 target_include_directories(rs_accel SYSTEM PUBLIC ${EMBREE_INCLUDE_DIRS})
 
 add_library(rs_render STATIC
@@ -96,6 +98,7 @@ add_library(rs_render STATIC
   src/render/ray_packet.cpp
   src/render/frame_renderer.cpp
   src/render/frame_budget.cpp
+  src/render/bricked_renderer.cpp
   src/render/render_modes.cpp
   src/render/scene_json.cpp
   src/render/scene_builder.cpp

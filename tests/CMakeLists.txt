@@ -56,7 +56,7 @@ add_test(NAME proto.render_modes COMMAND ${RAYSTREAM_PYTHON} ${PROJECT_SOURCE_DI
          --check --bin $<TARGET_FILE:raystream>)
 set_tests_properties(proto.render_modes PROPERTIES TIMEOUT 60 LABELS unit)
 foreach(suite DefaultServer RestrictedServer Faults Overload Lifecycle SurfaceScenes Tracers TetTracers Particles Pick Slices ColorsAndLights
-              BuildProgress)
+              BuildProgress OutOfCore)
   raystream_py_test(server.${suite} integration integration test_server.${suite})
 endforeach()
 raystream_py_test(server.BadInput integration integration test_bad_input)

@@ -38,6 +38,8 @@ target_sources(render_tests PRIVATE
 target_sources(render_tests PRIVATE render/scene_json_test.cpp render/render_modes_test.cpp render/grid_tree_kernels_test.cpp
   render/tet_kernels_test.cpp render/grid_volume_test.cpp)
 target_sources(render_tests PRIVATE render/screen_interpolation_test.cpp render/frame_budget_test.cpp)
+# Out-of-core volumes (issue 19): the bricked layout and its renderer against one grid.
+target_sources(render_tests PRIVATE render/bricked_test.cpp)
 # Triangle surfaces (issue 18): Embree against the double reference, with their hard cases.
 target_sources(render_tests PRIVATE render/surface_kernels_test.cpp render/slice_test.cpp render/colormap_test.cpp render/oriented_test.cpp)
 # Numerical-stability hard cases (issue 8): fast paths against the reference on the inputs

@@ -1951,3 +1951,147 @@ class BuildProgress(unittest.TestCase):
         self.assertIn("mapped from their stored files", conv["message"])
         a, b = frames
         np.testing.assert_array_equal(a.rgba, b.rgba)
+
+
+class OutOfCore(unittest.TestCase):
+    """Out-of-core volumes (issue 19): a volume converted to bricks (`raystream convert
+    --bricked`) is drawn at once from its top level, then refined as bricks arrive (the server
+    renders the resting camera again on its own); with the cache large enough the picture ends
+    equal to `raystream render` of it (which waits for every brick); with a cache too small the
+    resident bytes stay within it, the session settles instead of trading bricks, and still
+    answers new cameras; a damaged brick file costs its region's detail, not the session."""
+
+    @classmethod
+    def setUpClass(cls):
+        if not HAVE_DATA:
+            raise unittest.SkipTest("mricron-data is not installed")
+        cls.root = tempfile.TemporaryDirectory(prefix="raystream-root-")
+        import shutil
+        shutil.copy(CH2BETTER, os.path.join(cls.root.name, "brain.nii.gz"))
+        side = os.path.join(cls.root.name, "brain.json")
+        p = subprocess.run([BIN, "convert", os.path.join(cls.root.name, "brain.nii.gz"), side, "--bricked", "--brick", "64"],
+                           capture_output=True, text=True)
+        assert p.returncode == 0, p.stderr
+        # A copy whose level-0 bricks are damaged past their index (zstd's checksums fail).
+        os.makedirs(os.path.join(cls.root.name, "bad"))
+        shutil.copytree(os.path.join(cls.root.name, "brain.bricks"), os.path.join(cls.root.name, "bad", "brain.bricks"))
+        shutil.copy(side, os.path.join(cls.root.name, "bad", "brain.json"))
+        level0 = os.path.join(cls.root.name, "bad", "brain.bricks", "level-0.bricks")
+        with open(level0, "rb") as fh:
+            data = bytearray(fh.read())
+        for i in range(len(data) // 2, len(data) - 16, 997):
+            data[i] ^= 0x5A
+        with open(level0, "wb") as fh:
+            fh.write(bytes(data))
+        import glob
+        import jsonschema
+        store = {}
+        for path in glob.glob(os.path.join(ROOT, "proto", "*.schema.json")):
+            with open(path) as fh:
+                sch = json.load(fh)
+            store[sch["$id"]] = sch
+        base = "https://raystream.dev/proto/"
+        cls.check = jsonschema.Draft202012Validator(store[base + "server_messages.schema.json"],
+                                                    resolver=jsonschema.RefResolver(base, None, store=store))
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.root.cleanup()
+
+    def scene(self, data="brain.json", mode="iso", **extra):
+        return {"objects": [{"data": data, "mode": mode, "iso": 50, **extra}], "size": [192, 192]}
+
+    def test_refined_as_bricks_arrive_until_equal_to_the_render_command(self):
+        server = RunningServer({"data_root": self.root.name, "brick_cache_mb": 256})
+        try:
+            async def go():
+                async with RaystreamClient(server.url) as c:
+                    await c.hello()
+                    # brick_pixels 0: level 0 everywhere at rest (by default levels whose cells
+                    # stay under a pixel, coarser here).
+                    opened = await c.open(self.scene(brick_pixels=0), (192, 192))
+                    cam = opened["camera"]
+                    await c.send({"type": "set_stream", "color": "png"})  # lossless: compared exactly
+                    await c.recv_json({"stream"})
+                    await c.set_camera(cam["modelview"], cam["projection"], (192, 192), 1)
+                    frames = []
+                    while True:
+                        f = await c.read_frame(timeout=60)
+                        frames.append(f)
+                        if f.header["quality"] == "full" and f.header["bricks"]["missing"] == 0:
+                            break
+                    # render_path waits for every brick of each frame.
+                    path = {"cameras": [{"modelview": cam["modelview"], "projection": cam["projection"]}]}
+                    pf = await c.render_path(path, (192, 192))
+                    await c.open(self.scene(), (192, 192))
+                    lod = await c.render(cam["modelview"], cam["projection"], (192, 192), seq=5)
+                    return cam, frames, pf, lod
+            cam, frames, pf, lod = run(go())
+            metrics = server.metrics()
+        finally:
+            code, _ = server.stop()
+        self.assertEqual(code, 0)
+        for f in frames + pf:
+            self.assertEqual(list(self.check.iter_errors(f.header)), [], f.header)
+        first, last = frames[0].header["bricks"], frames[-1].header["bricks"]
+        self.assertGreater(first["missing"], 0)  # drawn at once from what was resident
+        self.assertGreater(len(frames), 1)
+        self.assertEqual(last["finest_level"], 0)
+        self.assertLessEqual(last["cache_bytes"], last["cache_budget"])
+        self.assertEqual(pf[0].header["bricks"]["missing"], 0)
+        self.assertGreater(metrics["raystream_brick_loads_total"], 0)
+        self.assertEqual(metrics["raystream_bricked_volumes"], 1)
+        # The same picture as the render command of the same camera (it waits for bricks).
+        self.assertGreater(lod.header["bricks"]["coarsest_level"], 0)  # 192^2: far cells of level 1 are under a pixel
+        with tempfile.TemporaryDirectory() as tmp:
+            ref = render_reference_cli(dict(self.scene(), objects=[dict(self.scene(brick_pixels=0)["objects"][0],
+                                       data=os.path.join(self.root.name, "brain.json"))]),
+                                       cam["modelview"], cam["projection"], (192, 192), tmp)
+        got = frames[-1].image().astype(int)
+        self.assertLessEqual(np.abs(got - ref.astype(int)).max(), 1)
+        # And close to the volume it was converted from (brick faces, float rounding).
+        with tempfile.TemporaryDirectory() as tmp:
+            flat = render_reference_cli(dict(self.scene(), objects=[dict(self.scene()["objects"][0], data=CH2BETTER)]),
+                                        cam["modelview"], cam["projection"], (192, 192), tmp)
+        self.assertGreater(psnr(got, flat), 45.0)
+
+    def test_a_small_cache_is_kept_and_the_session_settles(self):
+        server = RunningServer({"data_root": self.root.name, "brick_cache_mb": 4})
+        try:
+            async def go():
+                async with RaystreamClient(server.url) as c:
+                    await c.hello()
+                    opened = await c.open(self.scene(), (192, 192))
+                    cam = opened["camera"]
+                    await c.set_camera(cam["modelview"], cam["projection"], (192, 192), 1)
+                    first = []
+                    t0 = time.monotonic()
+                    while True:  # until the server stops sending (no brick fits any more)
+                        try:
+                            first.append(await c.read_frame(timeout=2.0))
+                        except asyncio.TimeoutError:
+                            break
+                        self.assertLess(time.monotonic() - t0, 30, "the server kept refining")
+                    # A new camera still gets its frames.
+                    mv = orbit_modelview(opened, 30.0)
+                    moved = await c.render(mv, cam["projection"], (192, 192), seq=2)
+                    # A damaged copy: frames come, from coarser levels where bricks fail.
+                    opened = await c.open(self.scene("bad/brain.json"), (192, 192))
+                    bad = await c.render(opened["camera"]["modelview"], opened["camera"]["projection"], (192, 192), seq=3)
+                    return first, moved, bad
+            first, moved, bad = run(go())
+            metrics = server.metrics()
+            alive = server.alive()
+        finally:
+            code, _ = server.stop()
+        self.assertTrue(alive)
+        self.assertEqual(code, 0)
+        for f in first + [moved, bad]:
+            b = f.header["bricks"]
+            self.assertLessEqual(b["cache_bytes"], b["cache_budget"])
+            self.assertEqual(b["cache_budget"], 4 << 20)
+        self.assertGreater(first[-1].header["bricks"]["missing"], 0)
+        self.assertGreater(first[-1].header["bricks"]["refused"], 0)
+        self.assertGreater((moved.image() != 0).any(axis=2).sum(), 1000)
+        self.assertGreater((bad.image() != 0).any(axis=2).sum(), 1000)
+        self.assertLessEqual(metrics["raystream_brick_cache_bytes"], metrics["raystream_brick_cache_budget_bytes"])

@@ -889,6 +889,8 @@ export class App {
 
   // ---- Frames -------------------------------------------------------------------------
 
+  private bricksPending = false;
+
   private onFrameMessage(m: FrameMsg): void {
     this.onFrameArrived(m);
     this.pipeline.onFrame(m);
@@ -897,6 +899,19 @@ export class App {
   private onFrameArrived(m: FrameMsg): void {
     // The time slider follows the frames (on either decoding path).
     if (m.time) this.events.onTime?.(m.time);
+    // Out-of-core volumes: a full frame drawn partly from coarser levels says so until the
+    // bricks it lacked have arrived (the server sends the camera again as they do).
+    if (m.bricks && m.quality === 'full') {
+      const b = m.bricks;
+      if (b.missing > 0) {
+        const fraction = Math.max(0, b.regions - b.missing) / Math.max(1, b.regions);
+        this.events.onProgress?.('bricks', fraction,
+          `reading bricks: ${b.missing} of ${b.regions} regions drawn coarser until theirs arrive`);
+      } else if (this.bricksPending) {
+        this.events.onProgress?.('done', 1);
+      }
+      this.bricksPending = b.missing > 0;
+    }
     if (this.boundInFlight && m.seq >= this.boundInFlight.seq) this.boundInFlight = null;
   }
 

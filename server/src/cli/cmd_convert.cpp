@@ -1,10 +1,12 @@
 // raystream convert IN OUT: a data set in another layout.
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <type_traits>
 
 #include <nlohmann/json.hpp>
 
+#include "accel/brick_writer.h"
 #include "accel/pyramid_cache.h"
 #include "accel/tree_store.h"
 #include "cli/commands.h"
@@ -16,6 +18,43 @@
 #include "util/format.h"
 
 namespace rs {
+
+namespace {
+
+// --bricked: one field step written as bricks, slab by slab (from the data, or upsampled).
+int convertBricked(ArgParser& args, const DataSet& d, int factor, const std::string& out) {
+  BrickWriteOptions opt;
+  opt.brick = args.getInt("brick", 256, 4, 4096);
+  if (opt.brick % 2 != 0) throw errorf("raystream convert: --brick ", opt.brick, " must be even");
+  const Volume& v = *d.volume;
+  const Field& field = v.field(args.get("field", ""));
+  if (v.timeSteps() > 1) std::fprintf(stderr, "raystream convert: --bricked writes time step 0 of %d\n", v.timeSteps());
+  std::shared_ptr<Volume> grid = factor > 1 ? upsampledGrid(v, factor) : std::make_shared<Volume>(v);
+  grid->fields.clear();
+  const FieldData& data = field.steps.front();
+  const uint64_t rowBytes = uint64_t(grid->dims[0] * grid->dims[1]) * scalarSize(field.type);
+  const SlabSource source = [&](int64_t z0, int64_t z1, void* dst) {
+    if (factor > 1) upsampleSlab(v, field.name, 0, factor, z0, z1, dst);
+    else std::memcpy(dst, static_cast<const uint8_t*>(data.data()) + uint64_t(z0) * rowBytes, size_t(uint64_t(z1 - z0 + 1) * rowBytes));
+  };
+  const BrickWriteReport r = writeBrickedVolume(*grid, field.type, field.name, source, out, opt);
+  const double points = double(r.points);
+  nlohmann::json report = {{"out", out}, {"dims", grid->dims}, {"bricked", true}, {"brick", opt.brick},
+                           {"levels", r.levels}, {"bricks", r.bricks}, {"disk_bytes", r.diskBytes},
+                           {"raw_bytes", r.rawBytes}, {"seconds", r.seconds}, {"points_per_s", points / r.seconds},
+                           {"source_s", r.sourceSeconds}, {"bricks_s", r.brickSeconds},
+                           {"downsample_s", r.downsampleSeconds}};
+  if (args.has("json")) std::printf("%s\n", report.dump(1).c_str());
+  else
+    std::printf("%s: %lld x %lld x %lld points in %d levels of %lld bricks (%d^3 cells), %s on disk (%s of points and "
+                "trees), %.1f s (%.0f M points/s; source %.1f s, bricks and trees %.1f s, levels %.1f s)\n",
+                out.c_str(), (long long)grid->dims[0], (long long)grid->dims[1], (long long)grid->dims[2], r.levels,
+                (long long)r.bricks, opt.brick, formatBytes(r.diskBytes).c_str(), formatBytes(r.rawBytes).c_str(),
+                r.seconds, points / r.seconds / 1e6, r.sourceSeconds, r.brickSeconds, r.downsampleSeconds);
+  return 0;
+}
+
+}  // namespace
 
 int runConvert(int argc, char** argv) {
   ArgParser args("raystream convert", "raystream convert IN OUT [options]",
@@ -30,6 +69,11 @@ int runConvert(int argc, char** argv) {
   args.positional("OUT", "where to write it: NAME.json (raw + sidecar)");
   args.option("max-bytes", "N", "memory budget for the data set (default: 3/4 of RAM)");
   args.option("upsample", "K", "upsample the first field K times per axis first (trilinear): big test volumes from a small one");
+  args.flag("bricked", "write the out-of-core layout instead (OUT.bricks/: every level in bricks with their trees, "
+                       "read brick by brick under a cache budget; level 0 streams through in slabs, so IN may be "
+                       "larger than RAM, and --upsample K never holds the result)");
+  args.option("brick", "N", "cells per brick and axis of --bricked (even, default 256)");
+  args.option("field", "NAME", "the field --bricked writes (default: the first)");
   args.flag("no-trees", "write the data only (trees are then built at first use, in memory)");
   args.flag("json", "print one JSON object (times, sizes, trees)");
   if (!args.parse(argc, argv)) return 0;
@@ -41,6 +85,7 @@ int runConvert(int argc, char** argv) {
   DataSet d = openData(in, options);
   if (!d.volume) throw errorf("raystream convert: '", in, "' is not a grid volume (meshes and surfaces are not converted)");
   const int factor = args.getInt("upsample", 1, 1, 16);
+  if (args.has("bricked")) return convertBricked(args, d, factor, out);
   if (factor > 1) {
     auto up = upsample(*d.volume, "", 0, factor, options.budget());
     up->worldFromGrid = d.volume->worldFromGrid;

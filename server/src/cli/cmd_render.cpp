@@ -12,6 +12,7 @@
 
 #include "cli/commands.h"
 #include "encode/image_io.h"
+#include "render/bricked_renderer.h"
 #include "render/frame_renderer.h"
 #include "render/metrics.h"
 #include "render/reference/reference_renderer.h"
@@ -75,6 +76,7 @@ int runRender(int argc, char** argv) {
   args.flag("reference", "render with the double-precision reference renderer (slow)");
   args.flag("compare-reference", "also render the reference and print the error against it");
   args.option("threads", "N", "render threads (default: all cores)");
+  args.option("brick-cache-mb", "N", "out-of-core (bricked) volumes: bricks kept resident (default: half the memory budget)");
   args.option("tile", "N", "tile size in pixels (default 32)");
   args.option("repeat", "N", "render each frame N times and report the median time (default 1)");
   args.option("screen-interpolation", "T", "thresholded screen interpolation at T (8-bit colour units, 0 = off; "
@@ -116,7 +118,9 @@ int runRender(int argc, char** argv) {
   const bool path = args.has("camera-path");
   if (path) cameras = loadCameraPathFile(args.get("camera-path")).cameras;
 
-  DataCache cache;
+  LoadOptions loadOptions;
+  if (args.has("brick-cache-mb")) loadOptions.brickCacheBytes = uint64_t(args.getInt("brick-cache-mb", 0, 1, 1 << 30)) << 20;
+  DataCache cache(loadOptions);
   BuiltScene scene = loadScene(desc, cache);
   const bool play = args.has("play");
   std::vector<int> firstStep(scene.data.size(), 0), stepCount(scene.data.size(), 1);
@@ -160,7 +164,7 @@ int runRender(int argc, char** argv) {
     Frame frame;
     std::vector<double> times;
     for (int r = 0; r < repeat; ++r) {
-      frame = useReference ? renderReference(refs, camera) : renderFrame(scene.objects(), camera, options);
+      frame = useReference ? renderReference(refs, camera) : renderFrameWithBricks(scene.objects(), camera, options);
       times.push_back(frame.stats.ms);
     }
     std::sort(times.begin(), times.end());

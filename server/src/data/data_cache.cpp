@@ -52,6 +52,16 @@ uint64_t DataCache::bytes() const {
   return total;
 }
 
+std::vector<std::shared_ptr<const BrickedVolume>> DataCache::bricked() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<std::shared_ptr<const BrickedVolume>> out;
+  for (const auto& [spec, e] : entries_) {
+    std::unique_lock<std::mutex> loading(e->loading, std::try_to_lock);
+    if (loading.owns_lock() && e->loaded && e->data.bricked) out.push_back(e->data.bricked);
+  }
+  return out;
+}
+
 uint64_t DataCache::evictUnused() {
   std::lock_guard<std::mutex> lock(mutex_);
   uint64_t freed = 0;

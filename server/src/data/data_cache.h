@@ -23,6 +23,8 @@ class DataCache {
   size_t size() const;
   // Memory of the loaded data sets (owned + mapped).
   uint64_t bytes() const;
+  // The out-of-core volumes loaded (their brick caches, for /metrics).
+  std::vector<std::shared_ptr<const BrickedVolume>> bricked() const;
   // Drops data sets nobody else holds (sessions keep theirs alive); returns bytes freed.
   uint64_t evictUnused();
 

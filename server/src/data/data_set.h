@@ -12,10 +12,15 @@
 
 namespace rs {
 
+class BrickedVolume;  // data/bricked_volume.h
+
 struct DataSet {
   std::shared_ptr<const Volume> volume;  // exactly one of the three is set
   std::shared_ptr<const TetMesh> mesh;
   std::shared_ptr<const TriMesh> surface;
+  // Out-of-core grids: the bricks (read into a cache under a budget); `volume` is then
+  // their top level, for what needs a whole grid (slices, picks, histograms).
+  std::shared_ptr<const BrickedVolume> bricked;
 
   bool isVolume() const { return volume != nullptr; }
   bool isMesh() const { return mesh != nullptr; }
@@ -33,6 +38,9 @@ struct LoadOptions {
   // or generators that would exceed it are refused before anything is allocated.
   uint64_t maxBytes = 0;  // 0: three quarters of physical memory
   uint64_t budget() const;
+  // Bytes of bricks an out-of-core volume keeps resident (data/bricked_volume.h); 0: half
+  // the budget.
+  uint64_t brickCacheBytes = 0;
 };
 
 }  // namespace rs

@@ -10,11 +10,7 @@
 
 namespace rs {
 
-uint64_t writeRawVolume(const Volume& v, const std::string& sidecar, bool trees) {
-  if (!sidecar.ends_with(".json")) throw errorf("'", sidecar, "': a raw volume's sidecar must end in .json");
-  const std::filesystem::path side(sidecar);
-  const std::string rawName = side.stem().string() + ".raw";
-  const std::filesystem::path raw = side.parent_path() / rawName;
+nlohmann::json gridSidecarKeys(const Volume& v) {
   nlohmann::json j;
   j["dims"] = {v.dims[0], v.dims[1], v.dims[2]};
   bool regular = true;
@@ -38,6 +34,15 @@ uint64_t writeRawVolume(const Volume& v, const std::string& sidecar, bool trees)
     j["world_from_grid"] = rows;
   }
   if (!v.space.empty()) j["space"] = v.space;
+  return j;
+}
+
+uint64_t writeRawVolume(const Volume& v, const std::string& sidecar, bool trees) {
+  if (!sidecar.ends_with(".json")) throw errorf("'", sidecar, "': a raw volume's sidecar must end in .json");
+  const std::filesystem::path side(sidecar);
+  const std::string rawName = side.stem().string() + ".raw";
+  const std::filesystem::path raw = side.parent_path() / rawName;
+  nlohmann::json j = gridSidecarKeys(v);
   if (trees) j["trees"] = side.stem().string() + ".trees";
   // Written beside and renamed over: a server may have the old file mapped (truncating a
   // mapped file would make its readers fault).

@@ -6,6 +6,8 @@
 
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "data/volume.h"
 
 namespace rs {
@@ -13,6 +15,10 @@ namespace rs {
 // sidecar: "DIR/NAME.json"; the data goes to "DIR/NAME.raw"; with `trees`, the sidecar names
 // the folder "NAME.trees" for stored trees (accel/tree_store.h). Throws rs::Error naming the
 // file. Returns the bytes written.
+// The sidecar's grid keys of a volume: dims, spacing and origin (or planes), unit,
+// world_from_grid, space.
+nlohmann::json gridSidecarKeys(const Volume& volume);
+
 uint64_t writeRawVolume(const Volume& volume, const std::string& sidecar, bool trees = false);
 
 }  // namespace rs

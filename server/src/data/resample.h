@@ -15,4 +15,11 @@ namespace rs {
 std::shared_ptr<Volume> upsample(const Volume& volume, const std::string& field, int step, int factor,
                                  uint64_t maxBytes);
 
+// The grid upsample() gives (dims, planes, unit, placement; no fields).
+std::shared_ptr<Volume> upsampledGrid(const Volume& volume, int factor);
+// Planes z0..z1 (inclusive) of what upsample() gives, into out (x fastest): big volumes
+// written slab by slab without holding them.
+void upsampleSlab(const Volume& volume, const std::string& field, int step, int factor, int64_t z0, int64_t z1,
+                  void* out);
+
 }  // namespace rs

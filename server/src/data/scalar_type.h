@@ -57,6 +57,15 @@ T roundToScalar(double v) {
   }
 }
 
+// The ScalarType of a C++ type (the inverse of visitScalar).
+template <typename T>
+constexpr ScalarType scalarTypeOf() {
+  if constexpr (std::is_same_v<T, uint8_t>) return ScalarType::kUint8;
+  else if constexpr (std::is_same_v<T, uint16_t>) return ScalarType::kUint16;
+  else if constexpr (std::is_same_v<T, int16_t>) return ScalarType::kInt16;
+  else return ScalarType::kFloat32;
+}
+
 // Calls f(T{}) with T the C++ type of t: visitScalar(t, [&](auto tag) { using T = ...; }).
 template <typename F>
 decltype(auto) visitScalar(ScalarType t, F&& f) {

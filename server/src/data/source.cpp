@@ -62,9 +62,9 @@ DataSet openData(const std::string& spec, const LoadOptions& options) {
   } else if (ends(".stl") || ends(".STL") || ends(".obj") || ends(".ply")) {
     out = loadSurfaceFile(spec, options);
   } else if (ends(".json")) {
-    out.volume = std::make_shared<Volume>(loadRawVolume(spec, options));
+    out.volume = std::make_shared<Volume>(loadRawVolume(spec, options, &out.bricked));
   } else if (std::filesystem::exists(spec + ".json", ec)) {
-    out.volume = std::make_shared<Volume>(loadRawVolume(spec + ".json", options));
+    out.volume = std::make_shared<Volume>(loadRawVolume(spec + ".json", options, &out.bricked));
   } else {
     throw errorf("'", spec, "': unknown file type (supported: ", kSupportedSources,
                  "; a raw file needs a sidecar '", spec, ".json')");

@@ -1,5 +1,7 @@
 #include "net/server.h"
 
+#include "data/bricked_volume.h"
+
 #include <libwebsockets.h>
 #include <sys/resource.h>
 
@@ -67,7 +69,7 @@ lws_protocols kProtocols[] = {
 Server::Server(ServerConfig config)
     : config_(std::move(config)),
       access_(config_),
-      data_(LoadOptions{config_.memoryBudget ? config_.memoryBudget : LoadOptions{}.budget()}),
+      data_(LoadOptions{config_.memoryBudget ? config_.memoryBudget : LoadOptions{}.budget(), config_.brickCacheBytes}),
       context_{config_, access_, data_, accel_, metrics_, nullptr, nullptr, 0} {
   context_.memoryBudget = config_.memoryBudget ? config_.memoryBudget : LoadOptions{}.budget();
   context_.wakeNetwork = [this] {
@@ -385,6 +387,33 @@ std::string Server::metricsText() const {
   gauge("raystream_memory_budget_bytes", "Budget for data sets and acceleration structures.",
         double(context_.memoryBudget));
   gauge("raystream_process_resident_bytes", "Resident memory of the server process.", double(residentBytes()));
+  {
+    // Out-of-core volumes (data/bricked_volume.h): their brick caches, summed.
+    BrickCacheStats b;
+    int64_t volumes = 0;
+    for (const auto& v : data_.bricked()) {
+      const BrickCacheStats c = v->stats();
+      ++volumes;
+      b.budget += c.budget;
+      b.bytes += c.bytes;
+      b.resident += c.resident;
+      b.loads += c.loads;
+      b.evictions += c.evictions;
+      b.refused += c.refused;
+      b.failures += c.failures;
+      b.readBytes += c.readBytes;
+      b.loadSeconds += c.loadSeconds;
+    }
+    gauge("raystream_bricked_volumes", "Out-of-core (bricked) volumes loaded.", double(volumes));
+    gauge("raystream_brick_cache_bytes", "Bricks resident (points and trees) over all out-of-core volumes.", double(b.bytes));
+    gauge("raystream_brick_cache_budget_bytes", "Their budgets, summed.", double(b.budget));
+    gauge("raystream_bricks_resident", "Bricks resident.", double(b.resident));
+    counter("raystream_brick_loads_total", "Bricks read from disk.", b.loads);
+    counter("raystream_brick_evictions_total", "Bricks dropped for others of higher priority.", b.evictions);
+    counter("raystream_brick_refused_total", "Brick reads refused: no room under the budget.", b.refused);
+    counter("raystream_brick_failures_total", "Bricks that could not be read (damaged files).", b.failures);
+    counter("raystream_brick_read_bytes_total", "Compressed bytes of bricks read.", b.readBytes);
+  }
   s << "# HELP raystream_process_cpu_seconds_total User and system CPU time of the server process.\n"
        "# TYPE raystream_process_cpu_seconds_total counter\nraystream_process_cpu_seconds_total "
     << cpuSeconds() << "\n";

@@ -37,6 +37,7 @@ ServerConfig parseServerConfig(const std::string& text, const std::string& what)
     c.colormapsDir = j.optString("colormaps_dir").value_or(c.colormapsDir);
     c.threads = int(j.optInteger("threads", 0, 1024).value_or(0));
     c.memoryBudget = uint64_t(j.optInteger("memory_budget_mb", 0, int64_t(1) << 30).value_or(0)) << 20;
+    c.brickCacheBytes = uint64_t(j.optInteger("brick_cache_mb", 0, int64_t(1) << 30).value_or(0)) << 20;
     c.allowGenerators = j.optBool("allow_generators").value_or(true);
     if (auto a = j.optString("auth_required")) {
       if (*a != "auto" && *a != "always" && *a != "never") j.fail("auth_required", "must be auto, always or never");

@@ -28,6 +28,9 @@ struct ServerConfig {
   std::string colormapsDir;
   int threads = 0;             // render threads; 0 = all cores
   uint64_t memoryBudget = 0;   // bytes for data sets + trees; 0 = 3/4 of RAM
+  // Bytes of bricks each out-of-core volume keeps resident (data/bricked_volume.h); 0 = half
+  // the memory budget.
+  uint64_t brickCacheBytes = 0;
   bool allowGenerators = true;
   // Auth: required = "auto" (when binding to anything but loopback), "always", "never".
   std::string authRequired = "auto";

@@ -12,6 +12,8 @@
 #include "accel/tree_store.h"
 #include "data/data_set.h"
 #include "data/summary.h"
+#include "data/bricked_volume.h"
+#include "render/bricked_renderer.h"
 #include "render/frame_renderer.h"
 #include "render/kernels/grid/grid_factory.h"
 #include "render/scene_json.h"
@@ -337,6 +339,14 @@ bool Session::needsWork(Clock::time_point now, Clock::time_point& wakeAt) const 
   const bool fresh =
       !haveRendered_ || camera_->seq != renderedSeq_ || fullRequested_ || paramsChanged_ || playDue;
   const bool refine = haveRendered_ && renderedRung_ > 0;
+  if (!fresh && !refine && bricksWaiting_ && camera_->seq == bricksSeq_) {
+    // A full frame lacked bricks: again once one arrived, polled.
+    const Clock::time_point ready =
+        lastRender_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(kBrickRefreshMs));
+    if (now >= ready && bricksGenerationLocked() != bricksGeneration_) return true;
+    wakeAt = std::min(wakeAt, std::max(ready, now + std::chrono::milliseconds(20)));
+    return false;
+  }
   if (!fresh && !refine) return false;
   Clock::time_point ready = lastRender_ + minInterval;
   // Budget frames refine at once in steps; the last step (full quality, the costly one)
@@ -441,6 +451,10 @@ void Session::work() {
     } else if (camera_) {
       cam = camera_;
       const bool fresh = !haveRendered_ || camera_->seq != renderedSeq_;
+      // Bricks arrived for the full frame of a resting camera: render it again.
+      if (!fresh && bricksWaiting_ && camera_->seq == bricksSeq_ && renderedRung_ == 0 &&
+          bricksGenerationLocked() != bricksGeneration_)
+        fullRequested_ = true;
       if (budget.active()) {
         // Frames under a time budget: a new camera (moving, or the first after a pause)
         // gets what the budget allows, a resting one the next refinement step.
@@ -501,7 +515,7 @@ void Session::work() {
       const Camera camera = resolveCamera(*pathCamera, scene_->bounds, pathW, pathH);
       json extra = {{"path", {{"id", pathId}, {"index", pathIndex}, {"count", pathCount}}}};
       if (pathIndex == 0) history_.clear();
-      renderAndQueue(camera, 0, FrameQuality{}, extra, std::nullopt);
+      renderAndQueue(camera, 0, FrameQuality{}, extra, std::nullopt, nullptr, {}, false, true);
       ++ctx_.metrics.framesPath;
       if (pathIndex + 1 == pathCount) sendJson({{"type", "path_done"}, {"id", pathId}, {"frames", pathCount}});
     } else if (cam) {
@@ -572,6 +586,11 @@ void Session::work() {
         std::lock_guard<std::mutex> lock(mutex_);
         refining_ = false;
         renderingCamera_ = false;
+        if (quality.full()) {
+          bricksWaiting_ = rendered.missingBricks > 0;
+          bricksSeq_ = cam->seq;
+          bricksGeneration_ = rendered.bricksGeneration;
+        }
         shownRung_ = quality.rung;
         shownSeq_ = cam->seq;
         // The client's bound of this camera arrived while its full frame was rendered
@@ -602,11 +621,59 @@ void Session::work() {
   }
 }
 
+namespace {
+
+// The frame header's "bricks" (null without bricked objects): what the cut drew and lacked,
+// and the caches; missing and generation (per bricked data set, the oldest cut's) for the refresh.
+json brickFrameJson(const std::vector<const ObjectRenderer*>& objects, int& missing, uint64_t& generation) {
+  std::map<const BrickedVolume*, uint64_t> seen;
+  int regions = 0, finest = -1, coarsest = -1;
+  missing = 0;
+  for (const ObjectRenderer* o : objects) {
+    const auto* b = dynamic_cast<const BrickedRenderer*>(o);
+    if (!b) continue;
+    const BrickFrameStats st = b->lastFrame();
+    missing += st.missing;
+    regions += st.instances;
+    if (st.finestLevel >= 0) finest = finest < 0 ? st.finestLevel : std::min(finest, st.finestLevel);
+    coarsest = std::max(coarsest, st.coarsestLevel);
+    auto [it, fresh] = seen.emplace(&b->bricks(), st.generation);
+    if (!fresh) it->second = std::min(it->second, st.generation);
+  }
+  generation = 0;
+  if (seen.empty()) return nullptr;
+  uint64_t bytes = 0, budget = 0, loads = 0, evictions = 0, refused = 0;
+  int64_t resident = 0, queued = 0;
+  for (const auto& [v, g] : seen) {
+    generation += g;
+    const BrickCacheStats c = v->stats();
+    bytes += c.bytes;
+    budget += c.budget;
+    loads += c.loads;
+    evictions += c.evictions;
+    refused += c.refused;
+    resident += c.resident;
+    queued += c.queued;
+  }
+  return {{"missing", missing}, {"regions", regions},    {"finest_level", finest}, {"coarsest_level", coarsest},
+          {"resident", resident}, {"queued", queued},    {"loads", loads},         {"evictions", evictions}, {"refused", refused}, {"cache_bytes", bytes},
+          {"cache_budget", budget}};
+}
+
+}  // namespace
+
+uint64_t Session::bricksGenerationLocked() const {
+  uint64_t g = 0;
+  for (const auto& b : bricked_) g += b->generation();
+  return g;
+}
+
 FrameBudget::Scene Session::budgetSceneFor(const CameraRequest& cam) const {
   FrameBudget::Scene s;
   for (size_t i = 0; i < scene_->desc.objects.size(); ++i) {
     const ObjectDesc& d = scene_->desc.objects[i];
-    if (scene_->data[i].volume && d.mode == RenderMode::kMip && d.mip.levels == 0) s.exactMip = true;
+    if (scene_->data[i].volume && !scene_->data[i].bricked && d.mode == RenderMode::kMip && d.mip.levels == 0)
+      s.exactMip = true;
     for (int r = 1; r < kBudgetRungs; ++r)
       s.pyramidLevel[size_t(r)] = std::max(s.pyramidLevel[size_t(r)], pyramidLevelFor(i, cam, kBudgetScales[size_t(r)]));
   }
@@ -618,7 +685,8 @@ FrameBudget::Scene Session::budgetSceneFor(const CameraRequest& cam) const {
 int Session::pyramidLevelFor(size_t object, const CameraRequest& cam, double scale) const {
   const std::shared_ptr<const Volume>& volume = scene_->data[object].volume;
   const ObjectDesc& d = scene_->desc.objects[object];
-  if (!volume || !d.labels.empty() || !d.labelData.empty() || int(object) == stepObject_) return 0;
+  if (!volume || scene_->data[object].bricked || !d.labels.empty() || !d.labelData.empty() || int(object) == stepObject_)
+    return 0;
   const int levels = pyramidLevels(*volume);
   if (levels == 0) return 0;
   const Box3d box = volume->bounds();
@@ -642,7 +710,8 @@ std::vector<const ObjectRenderer*> Session::objectsFor(const FrameQuality& q, co
   for (size_t i = 0; i < scene_->desc.objects.size(); ++i) {
     const ObjectDesc& d = scene_->desc.objects[i];
     const std::shared_ptr<const Volume>& volume = scene_->data[i].volume;
-    if (!volume || int(i) == stepObject_ || q.full() || d.mode == RenderMode::kSlice) continue;
+    // Bricked objects pick their levels by the frame's pixels themselves.
+    if (!volume || scene_->data[i].bricked || int(i) == stepObject_ || q.full() || d.mode == RenderMode::kSlice) continue;
     const int mip = d.mode == RenderMode::kMip && d.mip.levels == 0 ? q.mipLevels : 0;
     int level = 0;
     if (q.pyramidLevel > 0) {
@@ -695,7 +764,8 @@ void Session::prepareVariants() {
   for (size_t i = 0; i < scene_->desc.objects.size(); ++i) {
     const ObjectDesc& d = scene_->desc.objects[i];
     const std::shared_ptr<const Volume>& volume = scene_->data[i].volume;
-    if (!volume || !d.labels.empty() || !d.labelData.empty() || int(i) == stepObject_ || d.mode == RenderMode::kSlice)
+    if (!volume || scene_->data[i].bricked || !d.labels.empty() || !d.labelData.empty() || int(i) == stepObject_ ||
+        d.mode == RenderMode::kSlice)
       continue;
     const int mip = d.mode == RenderMode::kMip && d.mip.levels == 0 ? kBudgetMipLevels : 0;
     for (int level = 0; level <= pyramidLevels(*volume); ++level)
@@ -707,7 +777,7 @@ Session::RenderedFrame Session::renderAndQueue(const Camera& camera, uint32_t se
                                                const json& extra, std::optional<Clock::time_point> requested,
                                                const DepthBound* bound,
                                                const std::function<void(const Frame&, json&)>& finish,
-                                               bool cancellable) {
+                                               bool cancellable, bool completeBricks) {
   std::vector<const ObjectRenderer*> objects = objectsFor(quality, camera);
   RenderOptions options;
   if (bound) options.farBound = bound->depth.data();
@@ -719,8 +789,10 @@ Session::RenderedFrame Session::renderAndQueue(const Camera& camera, uint32_t se
   }
   if (cancellable) options.cancel = &cancelRender_;
   RenderedFrame out;
-  out.frame = renderFrame(objects, camera, options);
+  out.frame = completeBricks && !bricked_.empty() ? renderFrameWithBricks(objects, camera, options, 60.0)
+                                                  : renderFrame(objects, camera, options);
   if (out.frame.stats.cancelled) return out;  // nothing sent, the tile history unchanged
+  json bricks = brickFrameJson(objects, out.missingBricks, out.bricksGeneration);
   const Frame& frame = out.frame;
   // The tile header's byte holds the scale rounded; the frame message has it exactly.
   const uint8_t scaleByte = uint8_t(std::clamp(std::lround(quality.scale), 1l, 255l));
@@ -754,6 +826,7 @@ Session::RenderedFrame Session::renderAndQueue(const Camera& camera, uint32_t se
   json times = json::array();
   for (const ObjectDesc& o : scene_->desc.objects) times.push_back(o.timeStep);
   header["time"] = times;
+  if (!bricks.is_null()) header["bricks"] = bricks;
   for (auto it = extra.begin(); it != extra.end(); ++it) header[it.key()] = it.value();
   if (finish) finish(frame, header);
   {
@@ -898,6 +971,11 @@ void Session::openScene(SceneDesc desc, std::optional<std::array<int, 2>> viewpo
       std::lock_guard<std::mutex> lock(mutex_);
       sceneReady_ = true;
       haveRendered_ = false;
+      bricked_.clear();
+      for (const DataSet& d : scene_->data)
+        if (d.bricked && std::find(bricked_.begin(), bricked_.end(), d.bricked) == bricked_.end())
+          bricked_.push_back(d.bricked);
+      bricksWaiting_ = false;
       if (scene_->desc.screenInterpolation) stream_.screenInterpolation = *scene_->desc.screenInterpolation;
       opened["screen_interpolation"] = stream_.screenInterpolation;
     }

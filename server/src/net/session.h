@@ -133,6 +133,8 @@ class Session {
   struct RenderedFrame {
     Frame frame;
     double encodeMs = 0.0;
+    int missingBricks = 0;          // bricked objects: bricks the frame lacked
+    uint64_t bricksGeneration = 0;  // the caches' generation its cuts saw
   };
   // Renders with the quality's renderers, encodes and queues the frame; extra keys go into
   // its header, then finish (if any) sees the frame and completes the header.
@@ -140,7 +142,7 @@ class Session {
                                const nlohmann::json& extra, std::optional<Clock::time_point> requested,
                                const DepthBound* bound = nullptr,
                                const std::function<void(const Frame&, nlohmann::json&)>& finish = {},
-                               bool cancellable = false);
+                               bool cancellable = false, bool completeBricks = false);
   // The renderers of a frame of this quality: the scene's, the playing step's, or budget
   // variants (grey levels, pyramid levels; built on first use, kept until parameters change).
   std::vector<const ObjectRenderer*> objectsFor(const FrameQuality& quality, const Camera& camera);
@@ -213,6 +215,15 @@ class Session {
   // (screen interpolation also from the opened scene).
   StreamState stream_;
   bool sceneReady_ = false;
+  // Out-of-core objects (render/bricked_renderer.h): the scene's bricked data, and the camera
+  // whose full frame lacked bricks with the caches' generation then; when a brick arrives the
+  // frame is rendered again (at most every kBrickRefreshMs).
+  std::vector<std::shared_ptr<const BrickedVolume>> bricked_;
+  bool bricksWaiting_ = false;
+  uint32_t bricksSeq_ = 0;
+  uint64_t bricksGeneration_ = 0;
+  static constexpr double kBrickRefreshMs = 100.0;
+  uint64_t bricksGenerationLocked() const;
   bool opening_ = false;  // a worker is loading a scene (pendingOpen_ already taken)
   Clock::time_point lastRender_{};
 

@@ -229,6 +229,7 @@ Frame renderFrame(const std::vector<const ObjectRenderer*>& objects, const Camer
     const Camera objectCamera =
         placed ? Camera::fromMatrices(camera.eyeFromWorld() * *placed, camera.clipFromEye(), camera.width(), camera.height())
                : camera;
+    objects[k]->prepareFrame(objectCamera);
     rects[k] = boundingViewport(objectCamera, objects[k]->worldBounds());
     gens[k] = RayGen::make(objectCamera, objects[k]->localOrigin());
     if (rects[k].empty()) continue;

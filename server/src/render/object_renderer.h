@@ -10,6 +10,7 @@
 #include <string>
 
 #include "math/bounding_viewport.h"
+#include "math/camera.h"
 #include "render/ray_packet.h"
 
 namespace rs {
@@ -55,6 +56,9 @@ class ObjectRenderer {
   // Opaque objects (surfaces) are rendered first; the others (MIP, later DVR, x-ray) are
   // then traced only up to the nearest opaque depth of each pixel and composited over it.
   virtual bool opaque() const { return true; }
+  // Before beginFrame, with the camera in the object's frame (the frame renderer's): objects
+  // that choose what to draw by the view (out-of-core bricks) do it here.
+  virtual void prepareFrame(const Camera& camera) const { (void)camera; }
   // Before the frame's first tile (gen: the rays of the frame's pixels) and after its last.
   virtual void beginFrame(const RayGen& gen, int width, int height) const {
     (void)gen, (void)width, (void)height;

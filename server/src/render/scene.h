@@ -79,6 +79,10 @@ struct VolumeOptions {
   // Label volumes without label_data: the labels' opacity per unit distance of the
   // transfer function.
   double labelOpacity = 0.5;
+  // Grids, not from JSON: samples lie at t0 + (n + 1/2) h from the ray's entry t0 into this
+  // box (the grid's frame) instead of the object's own: the bricks of an out-of-core volume
+  // (render/bricked_renderer.h) sample where the whole grid would.
+  std::optional<Box3d> latticeBox;
   void parse(JsonObject& j);
 };
 
@@ -143,6 +147,9 @@ struct ObjectDesc {
   std::vector<Vec3f> labelColors;
   AccelKind accel = AccelKind::kAuto;
   std::optional<Box3d> clipBox;  // world space; the object is cut to it
+  // Out-of-core grids (render/bricked_renderer.h): the largest cell, in frame pixels, of the
+  // levels drawn at full quality (0: level 0 everywhere). Key "brick_pixels".
+  double brickPixels = 1.0;
   // Rays traced together through the trees: 1 (single rays), 4 (2x2) or 8 (4x2).
   int packet = 8;
   bool shadows = false;  // hard shadows of directional lights by shadow rays (thesis 2.6)

@@ -1,5 +1,7 @@
 #include "render/scene_builder.h"
 
+#include "render/bricked_renderer.h"
+
 #include "data/label_table.h"
 #include "render/frame_renderer.h"
 #include "render/kernels/grid/grid_factory.h"
@@ -126,6 +128,7 @@ std::unique_ptr<ObjectRenderer> makeObjectRenderer(const BuiltScene& scene, size
     if (d.mesh) return makeTetSliceRenderer(d.mesh, desc, accel);
     requireModeFor(desc.mode, DataKind::kSurface);
   }
+  if (d.bricked) return makeBrickedRenderer(d.bricked, desc, scene.desc.lights, desc.brickPixels);
   if (d.volume) return makeGridRenderer(d.volume, desc, scene.desc.lights, accel, scene.labelData[i]);
   if (d.surface)
     return makeSurfaceRenderer(d.surface, desc, scene.desc.lights, accel, scene.colorData[i], std::move(share),
@@ -173,6 +176,9 @@ std::vector<std::unique_ptr<ReferenceObject>> makeReferenceObjects(const BuiltSc
   std::vector<std::unique_ptr<ReferenceObject>> out;
   for (size_t i = 0; i < scene.data.size(); ++i) {
     try {
+      if (scene.data[i].bricked)
+        throw Error("the reference renderer needs the whole grid in memory, and this one is out of core (bricked): "
+                    "compare against the volume it was converted from");
       out.push_back(makeReferenceObject(scene.data[i], scene.desc.objects[i], scene.desc.lights, scene.labelData[i],
                                         scene.colorData[i], scene.colorMesh[i]));
     } catch (const Error& e) {

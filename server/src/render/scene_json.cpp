@@ -261,6 +261,7 @@ void applyObjectParams(ObjectDesc& o, JsonObject& j) {
     if (o.packet != 1 && o.packet != 4 && o.packet != 8) j.fail("packet", "must be 1, 4 (2x2 rays) or 8 (4x2 rays)");
   }
   if (j.has("shadows")) o.shadows = *j.optBool("shadows");
+  if (j.has("brick_pixels")) o.brickPixels = j.number("brick_pixels", 0.0, 64.0);
   if (j.has("labels")) {
     o.labels.clear();
     for (double v : j.numbers("labels", 0, 65536, -32768, 65535)) {

@@ -173,6 +173,13 @@ export interface FrameMsg {
   estimated_error?: number;
   /** What the server's time budget chose for this frame. */
   chosen?: { scale: number; mip_levels?: number; sample_step?: number; pyramid_level?: number; rung?: number; error_source?: string };
+  /** Scenes with out-of-core (bricked) volumes: what the frame drew from the bricks resident;
+   * with missing > 0 the server sends the camera again as bricks arrive. */
+  bricks?: BricksMsg;
+}
+export interface BricksMsg {
+  missing: number; regions: number; finest_level: number; coarsest_level: number; resident: number; queued: number;
+  loads: number; evictions: number; refused: number; cache_bytes: number; cache_budget: number;
 }
 export interface SummaryMsg {
   type: 'summary'; object: number; kind: DataKind; scalar_type: string; range: [number, number];

@@ -703,7 +703,8 @@ export class Controls {
       return;
     }
     this.progressBar.value = fraction;
-    this.progressText.textContent = `${stage === 'build' ? 'building trees' : 'loading'} ${Math.round(fraction * 100)} %${message ? `: ${message}` : ''}`;
+    const what = stage === 'build' ? 'building trees' : stage === 'bricks' ? 'refining' : 'loading';
+    this.progressText.textContent = `${what} ${Math.round(fraction * 100)} %${message ? `: ${message}` : ''}`;
     // The last progress message of a stage has fraction 1; opened / the next frame follow.
     if (done) {
       if (!this.progressBox.hidden) this.progressTimer = setTimeout(() => { this.progressBox.hidden = true; }, 400);

@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "data/bricked_volume.h"
 #include "data/mapped_file.h"
 #include "util/error.h"
 #include "util/json_reader.h"
@@ -93,7 +94,8 @@ FieldSpec readFieldSpec(const std::string& path, const json& j, const FieldSpec&
 
 }  // namespace
 
-Volume loadRawVolume(const std::string& sidecarPath, const LoadOptions& options) {
+Volume loadRawVolume(const std::string& sidecarPath, const LoadOptions& options,
+                     std::shared_ptr<const BrickedVolume>* bricked) {
   const std::string& path = sidecarPath;
   std::ifstream in(path);
   if (!in) throw errorf("cannot open raw volume sidecar '", path, "'");
@@ -106,7 +108,7 @@ Volume loadRawVolume(const std::string& sidecarPath, const LoadOptions& options)
   if (!j.is_object()) fail(path, "the top level must be a JSON object");
   checkKeys(path, j,
             {"file", "dims", "type", "spacing", "origin", "unit", "planes", "offset", "endian",
-             "time_steps", "field", "fields", "world_from_grid", "space", "trees"},
+             "time_steps", "field", "fields", "world_from_grid", "space", "trees", "bricks"},
             "");
 
   // Grid.
@@ -189,6 +191,17 @@ Volume loadRawVolume(const std::string& sidecarPath, const LoadOptions& options)
   if (j.contains("space")) {
     if (!j["space"].is_string() || (j["space"] != "RAS" && j["space"] != "")) fail(path, "'space' must be \"RAS\" or \"\"");
     vol.space = j["space"].get<std::string>();
+  }
+
+  if (j.contains("bricks")) {
+    // Out of core (data/bricked_volume.h): the grid from here, the data from the bricks.
+    if (j.contains("file") || j.contains("fields") || j.contains("trees"))
+      fail(path, "a bricked volume ('bricks') has no 'file', 'fields' or 'trees'");
+    if (!bricked) fail(path, "is a bricked (out-of-core) volume; this command reads only volumes that fit in memory");
+    const uint64_t cache = options.brickCacheBytes ? options.brickCacheBytes : options.budget() / 2;
+    auto b = BrickedVolume::open(path, j["bricks"].dump(), vol, cache);
+    *bricked = b;
+    return *b->proxy();
   }
 
   // Fields.

@@ -15,6 +15,9 @@
 //                 `info` reports it; the last row 0 0 0 1), "space" ("RAS" or "")
 //   "trees"       a folder of stored key trees (accel/tree_store.h), beside the sidecar or below:
 //                 trees found there are mapped instead of built, trees built are stored there
+//   "bricks"      an out-of-core volume (data/bricked_volume.h): {"folder", "brick", "levels",
+//                 "type", "field"}; the data is read brick by brick, *bricked is set and the
+//                 volume returned is its top level (bricked must then be non-null)
 //   "fields"      instead of the single-field keys: a list of {"name", "type", "file",
 //                 "offset", "endian", "time_steps"} sharing the grid keys
 #pragma once
@@ -26,6 +29,7 @@
 namespace rs {
 
 // sidecarPath: the .json file. Throws rs::Error naming the file and the problem.
-Volume loadRawVolume(const std::string& sidecarPath, const LoadOptions& options);
+Volume loadRawVolume(const std::string& sidecarPath, const LoadOptions& options,
+                     std::shared_ptr<const BrickedVolume>* bricked = nullptr);
 
 }  // namespace rs

@@ -39,18 +39,10 @@ void valueWindow(const ValueRange& range, const ObjectDesc& desc, double& lo, do
   hi = desc.windowHi.value_or(range.valid() ? range.max : 1.0);
 }
 
-double otsuThreshold(const FieldData& field, double lo, double hi) {
-  std::array<uint64_t, 256> bins{};
-  const double scale = hi > lo ? 256.0 / (hi - lo) : 0.0;
-  visitScalar(field.type(), [&](auto tag) {
-    using T = decltype(tag);
-    const T* v = field.as<T>();
-    for (uint64_t i = 0, n = field.count(); i < n; ++i) {
-      const double x = double(v[i]);
-      if (!std::isfinite(x)) continue;
-      ++bins[size_t(std::clamp(int((x - lo) * scale), 0, 255))];
-    }
-  });
+namespace {
+
+// Otsu's cut of a 256-bin histogram over [lo, hi]: the upper edge of the last background bin.
+double otsuOfBins(const std::array<uint64_t, 256>& bins, double lo, double hi) {
   double total = 0.0, sumAll = 0.0;
   for (int b = 0; b < 256; ++b) total += double(bins[size_t(b)]), sumAll += double(b) * double(bins[size_t(b)]);
   double w0 = 0.0, sum0 = 0.0, best = -1.0;
@@ -64,15 +56,12 @@ double otsuThreshold(const FieldData& field, double lo, double hi) {
     const double between = w0 * w1 * (m0 - m1) * (m0 - m1);
     if (between > best) best = between, cut = b;
   }
-  return lo + (double(cut) + 1.0) * (hi - lo) / 256.0;  // the upper edge of the last background bin
+  return lo + (double(cut) + 1.0) * (hi - lo) / 256.0;
 }
 
-TransferFunction defaultGridTransferFunction(const FieldData& field, const ObjectDesc& desc) {
-  double lo, hi;
-  valueWindow(field.range(), desc, lo, hi);
-  if (!(hi > lo)) hi = lo + 1.0;
+TransferFunction defaultFromThreshold(double threshold, double lo, double hi, const ObjectDesc& desc) {
   const ColorMap cm = objectColorMap(desc);
-  const double x0 = std::clamp((otsuThreshold(field, lo, hi) - lo) / (hi - lo), 0.0, 0.99);
+  const double x0 = std::clamp((threshold - lo) / (hi - lo), 0.0, 0.99);
   TransferFunction tf;
   tf.unitDistance = desc.volume.transferFunction.unitDistance;
   tf.points.push_back({0.0, cm.map(0.0), 0.0});
@@ -81,6 +70,42 @@ TransferFunction defaultGridTransferFunction(const FieldData& field, const Objec
     tf.points.push_back({x, cm.map(x), 0.5 * k / 8.0});
   }
   return tf;
+}
+
+}  // namespace
+
+double otsuThreshold(const FieldData& field, double lo, double hi) {
+  std::array<uint64_t, 256> bins{};
+  const double scale = hi > lo ? 256.0 / (hi - lo) : 0.0;
+  visitScalar(field.type(), [&](auto tag) {
+    using T = decltype(tag);
+    const T* v = field.as<T>();
+    for (uint64_t i = 0, n = field.count(); i < n; ++i) {
+      const double x = double(v[i]);
+      if (!std::isfinite(x)) continue;
+      ++bins[size_t(std::clamp(int((x - lo) * scale), 0, 255))];
+    }
+  });
+  return otsuOfBins(bins, lo, hi);
+}
+
+TransferFunction defaultGridTransferFunction(const FieldData& field, const ObjectDesc& desc) {
+  double lo, hi;
+  valueWindow(field.range(), desc, lo, hi);
+  if (!(hi > lo)) hi = lo + 1.0;
+  return defaultFromThreshold(otsuThreshold(field, lo, hi), lo, hi, desc);
+}
+
+TransferFunction defaultGridTransferFunction(const ValueRange& range,
+                                             const std::vector<std::pair<double, uint64_t>>& histogram,
+                                             const ObjectDesc& desc) {
+  double lo, hi;
+  valueWindow(range, desc, lo, hi);
+  if (!(hi > lo)) hi = lo + 1.0;
+  std::array<uint64_t, 256> bins{};
+  const double scale = 256.0 / (hi - lo);
+  for (const auto& [value, count] : histogram) bins[size_t(std::clamp(int((value - lo) * scale), 0, 255))] += count;
+  return defaultFromThreshold(otsuOfBins(bins, lo, hi), lo, hi, desc);
 }
 
 const FieldData& checkLabelData(const Volume& volume, const Volume& labels, const ObjectDesc& desc) {

@@ -3,6 +3,9 @@
 // Baseline code (compiled once; grid_factory.cpp, the kernels' factory, is compiled per ISA).
 #pragma once
 
+#include <utility>
+#include <vector>
+
 #include "data/volume.h"
 #include "render/scene.h"
 #include "render/shading/transfer_function.h"
@@ -34,6 +37,11 @@ void valueWindow(const ValueRange& range, const ObjectDesc& desc, double& lo, do
 // window's top, coloured by the object's colour map (unit_distance as given, default a
 // 32nd of the box diagonal). One pass over the field; the fast path caches it per field.
 TransferFunction defaultGridTransferFunction(const FieldData& field, const ObjectDesc& desc);
+// The same from a histogram (value, how many points hold it): out-of-core volumes, whose
+// level 0 is not in memory (data/bricked_volume.h).
+TransferFunction defaultGridTransferFunction(const ValueRange& range,
+                                             const std::vector<std::pair<double, uint64_t>>& histogram,
+                                             const ObjectDesc& desc);
 // Otsu's threshold (the value maximizing the between-class variance) of field over
 // [lo, hi], 256 bins; non-finite values are ignored.
 double otsuThreshold(const FieldData& field, double lo, double hi);

@@ -136,17 +136,34 @@ template <typename T, typename Derived>
 class GridVolumeKernel : public GridKernelBase<T> {
  public:
   GridVolumeKernel(std::shared_ptr<const Volume> v, const ObjectDesc& d, const std::vector<Light>& l, std::string name)
-      : GridKernelBase<T>(std::move(v), d, l), name_(std::move(name)) {}
+      : GridKernelBase<T>(std::move(v), d, l), name_(std::move(name)) {
+    if (d.volume.latticeBox) {
+      lattice_ = true;
+      latticeLo_ = Vec3f(d.volume.latticeBox->lo - this->origin_);
+      latticeHi_ = Vec3f(d.volume.latticeBox->hi - this->origin_);
+    }
+  }
   std::string describe() const override { return name_; }
   bool opaque() const override { return false; }
   void renderTile(const RayGen& gen, const PixelRect& rect, TileFragments& out) const override {
     const Derived& self = static_cast<const Derived&>(*this);
     this->template forEachRay<8>(gen, rect, out, [&](const Vec3f& o, const Vec3f& d, float t0, float t1, int,
-                                                     size_t pixel) { self.trace(o, d, t0, t1, pixel, out); });
+                                                     size_t pixel) {
+      // The sample lattice's origin: the ray's entry into the lattice box (else t0).
+      float tl = t0;
+      if (lattice_) {
+        float a = gen.tNear, b = std::numeric_limits<float>::max();
+        int face;
+        if (clipToBox(o, d, latticeLo_, latticeHi_, a, b, face)) tl = a;
+      }
+      self.trace(o, d, t0, t1, pixel, out, tl);
+    });
   }
 
  private:
   std::string name_;
+  bool lattice_ = false;
+  Vec3f latticeLo_{0.0f}, latticeHi_{0.0f};
 };
 
 template <typename T, typename Tree>
@@ -216,14 +233,15 @@ class GridTreeVolume final : public GridVolumeKernel<T, GridTreeVolume<T, Tree>>
   }
  private:
   friend class GridVolumeKernel<T, GridTreeVolume<T, Tree>>;
-  void trace(const Vec3f& o, const Vec3f& d, float t0, float t1, size_t pixel, TileFragments& out) const {
+  // Samples at tl + (n + 1/2) h inside [t0, t1] (tl: the lattice's origin, t0 without one).
+  void trace(const Vec3f& o, const Vec3f& d, float t0, float t1, size_t pixel, TileFragments& out, float tl) const {
     const float dlen = glm::length(d);
     if (!(dlen > 0.0f)) return;
     const float h = stepWorld_ / dlen;  // sample spacing in t
     const bool xray = this->desc_.mode == RenderMode::kXray || this->desc_.mode == RenderMode::kAverage;
     const bool stopEarly = this->desc_.volume.earlyTermination;
     float tr = 1.0f, r = 0.0f, g = 0.0f, b = 0.0f, sum = 0.0f, first = std::numeric_limits<float>::infinity();
-    RaySampler sampler{this->planePtr_, o, d, t0, h, {this->dims_[0] - 2, this->dims_[1] - 2, this->dims_[2] - 2},
+    RaySampler sampler{this->planePtr_, o, d, tl, h, {this->dims_[0] - 2, this->dims_[1] - 2, this->dims_[2] - 2},
                        uniform_ ? inv_spacing_ : nullptr};
     float c[8];
     bool valid = false;
@@ -273,10 +291,10 @@ class GridTreeVolume final : public GridVolumeKernel<T, GridTreeVolume<T, Tree>>
           hi[a] = int32_t(std::min<int64_t>(box.hi[a] - 1, this->dims_[a] - 2));
         }
         if (xray) {
-          simdSampler_.spanSum(lo, hi, ov, dv, t0, h, n, f, col);
+          simdSampler_.spanSum(lo, hi, ov, dv, tl, h, n, f, col);
           return false;
         }
-        return simdSampler_.span(lo, hi, ov, dv, t0, h, n, f, col);
+        return simdSampler_.span(lo, hi, ov, dv, tl, h, n, f, col);
       };
       if (skip_) {
         // Adjacent visible nodes are sampled as one span (full lanes, one setup), at most
@@ -384,7 +402,7 @@ class GridLabelVolume final : public GridVolumeKernel<TL, GridLabelVolume<TL, TI
   }
  private:
   friend class GridVolumeKernel<TL, GridLabelVolume<TL, TI>>;
-  void trace(const Vec3f& o, const Vec3f& d, float t0, float t1, size_t pixel, TileFragments& out) const {
+  void trace(const Vec3f& o, const Vec3f& d, float t0, float t1, size_t pixel, TileFragments& out, float) const {
     const float dlen = glm::length(d);
     if (!(dlen > 0.0f)) return;
     const float h = stepWorld_ / dlen;
