@@ -44,7 +44,7 @@ endforeach()
 raystream_py_test(cli.Dispatch integration cli test_dispatch.Dispatch)
 # The format readers (issue 19): samples written by h5py, zarr, tifffile, pydicom and by ITK's and
 # OpenVDB's writers (make_native_samples).
-foreach(suite Readers BadFiles StoredTrees)
+foreach(suite Readers BadFiles StoredTrees OutOfCore)
   raystream_py_test(cli.Formats.${suite} integration cli test_formats.${suite})
   set_property(TEST cli.Formats.${suite} APPEND PROPERTY ENVIRONMENT "RAYSTREAM_NATIVE_SAMPLES=$<TARGET_FILE:make_native_samples>")
 endforeach()

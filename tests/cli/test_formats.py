@@ -220,6 +220,71 @@ class StoredTrees(unittest.TestCase):
         self.assertIn("world_from_grid", json.loads(p.stdout))
 
 
+class OutOfCore(unittest.TestCase):
+    """`raystream convert --bricked`: the out-of-core layout (data/bricked_volume.h) from a file
+    and from an upsampled one written slab by slab; `info` shows its levels; commands that need
+    the whole grid in memory refuse it clearly; `render` waits for its bricks and draws the
+    picture of the original (brick_pixels 0: level 0 everywhere)."""
+
+    def setUp(self):
+        self._tmp = tempfile.TemporaryDirectory(prefix="raystream-bricks-")
+        self.dir = self._tmp.name
+
+    def tearDown(self):
+        self._tmp.cleanup()
+
+    def render(self, data, name, mode="iso"):
+        scene = json.load(open(os.path.join(ROOT, "configs", "scenes", "default.json")))
+        scene["objects"][0].update({"data": data, "mode": mode, "brick_pixels": 0})
+        scene["size"] = [128, 128]
+        path = os.path.join(self.dir, name + ".json")
+        json.dump(scene, open(path, "w"))
+        out = os.path.join(self.dir, name + ".png")
+        run("render", "--scene", path, "--out", out, "--brick-cache-mb", "256")
+        from PIL import Image
+        return np.asarray(Image.open(out).convert("RGB")).astype(int)
+
+    def test_convert_info_render_and_refusals(self):
+        if not os.path.exists(CH2BETTER):
+            self.skipTest("mricron-data is not installed")
+        out = os.path.join(self.dir, "brain.json")
+        r = json.loads(run("convert", CH2BETTER, out, "--bricked", "--brick", "64", "--json").stdout)
+        self.assertEqual(r["dims"], [301, 370, 316])
+        self.assertEqual(r["levels"], 4)
+        self.assertTrue(os.path.exists(os.path.join(self.dir, "brain.bricks", "level-0.bricks")))
+        info = json.loads(run("info", out, "--json").stdout)
+        self.assertEqual(info["bricked"]["dims"], [301, 370, 316])
+        self.assertEqual([l["dims"] for l in info["bricked"]["levels"]][-1], info["dims"])  # the top level as the proxy
+        self.assertEqual(info["bricked"]["levels"][0]["bricks"], [5, 6, 5])
+        text = run("info", out).stdout
+        self.assertIn("out of core", text)
+        self.assertIn("level 3:", text)
+        for mode in ("iso", "mip"):
+            a, b = self.render(CH2BETTER, "flat_" + mode, mode), self.render(out, "bricked_" + mode, mode)
+            self.assertLessEqual(np.abs(a - b).max(), 2, mode)
+        # Upsampled slab by slab (never the whole result in memory).
+        up = os.path.join(self.dir, "up.json")
+        r = json.loads(run("convert", CH2BETTER, up, "--bricked", "--upsample", "2", "--json").stdout)
+        self.assertEqual(r["dims"], [602, 740, 632])
+        self.assertEqual(r["levels"], 3)
+        # Refusals, each naming what to do instead.
+        p = run("convert", out, os.path.join(self.dir, "again.json"), check=False)
+        self.assertNotEqual(p.returncode, 0)
+        self.assertIn("out of core", p.stderr)
+        p = run("bench", "--data", out, "--mode", "iso", "--frames", "1", check=False)
+        self.assertNotEqual(p.returncode, 0)
+        self.assertIn("out_of_core_bench.py", p.stderr)
+        p = run("convert", CH2BETTER, os.path.join(self.dir, "odd.json"), "--bricked", "--brick", "7", check=False)
+        self.assertNotEqual(p.returncode, 0)
+        self.assertIn("must be even", p.stderr)
+        scene = {"objects": [{"data": out, "mode": "iso", "iso": 50}], "size": [32, 32]}
+        path = os.path.join(self.dir, "ref.json")
+        json.dump(scene, open(path, "w"))
+        p = run("render", "--scene", path, "--out", os.path.join(self.dir, "r.png"), "--compare-reference", check=False)
+        self.assertNotEqual(p.returncode, 0)
+        self.assertIn("out of core", p.stderr)
+
+
 class BadFiles(Samples):
     def expect_error(self, path, *extra):
         p = run("info", path, *extra, check=False)

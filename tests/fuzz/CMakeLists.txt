@@ -14,6 +14,10 @@ foreach(format nifti vtk raw surface zarr itk vdb)
   target_link_libraries(fuzz_${format} PRIVATE rs_data)
 endforeach()
 
+# Out-of-core volumes: a bricked sidecar and its level files, read and drawn (rs_net: the renderer).
+add_executable(fuzz_bricks fuzz_bricks.cpp)
+target_link_libraries(fuzz_bricks PRIVATE rs_net)
+
 add_executable(fuzz_points fuzz_points.cpp)
 target_link_libraries(fuzz_points PRIVATE rs_data)
 # HDF5 point files: long runs only (fuzz_points.cpp says why), no short run in the suite.
@@ -21,7 +25,7 @@ add_executable(fuzz_hdf5 fuzz_points.cpp)
 target_compile_definitions(fuzz_hdf5 PRIVATE RS_FUZZ_POINTS_HDF5=1)
 target_link_libraries(fuzz_hdf5 PRIVATE rs_data)
 
-set(RAYSTREAM_FUZZ_TARGETS fuzz_message fuzz_nifti fuzz_vtk fuzz_raw fuzz_surface fuzz_points fuzz_zarr fuzz_itk)
+set(RAYSTREAM_FUZZ_TARGETS fuzz_message fuzz_nifti fuzz_vtk fuzz_raw fuzz_surface fuzz_points fuzz_zarr fuzz_itk fuzz_bricks)
 # OpenVDB reads a grid's tree with the sizes the file gives (vdb_loader.cpp checks the header,
 # metadata and descriptors first, not the payload): long runs only, like HDF5.
 set(RAYSTREAM_FUZZ_LONG_ONLY fuzz_hdf5 fuzz_vdb)
@@ -42,6 +46,7 @@ set(RAYSTREAM_FUZZ_RUNS_surface 5000)
 set(RAYSTREAM_FUZZ_RUNS_points 6000)
 set(RAYSTREAM_FUZZ_RUNS_zarr 20000)
 set(RAYSTREAM_FUZZ_RUNS_itk 5000)
+set(RAYSTREAM_FUZZ_RUNS_bricks 3000)
 foreach(t ${RAYSTREAM_FUZZ_TARGETS})
   string(REPLACE "fuzz_" "" name ${t})
   add_test(NAME fuzz.${name}

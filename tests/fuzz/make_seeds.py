@@ -12,6 +12,8 @@ triangle surfaces (STL, OBJ, PLY, polydata), point sets (CSV, .vtp; the HDF5 see
 files written by the HDF5 library, kept as they are). The seeds named lib-* (corpus/zarr, itk,
 vdb, hdf5) are files the formats' own writers made (tests/data/make_format_samples.py and
 make_native_samples; a Zarr seed is the .zarray, a NUL, then chunk 0.0.0): kept as they are.
+So are corpus/bricks/lib-*: what `raystream convert gen:... --bricked --brick 4` wrote, packed
+as fuzz_bricks.cpp reads them (sidecar, level-0.bricks, level-1.bricks with u32 lengths).
 """
 import gzip
 import json

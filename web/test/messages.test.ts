@@ -31,11 +31,16 @@ describe('server message vectors', () => {
       expect(validate(v.message), JSON.stringify(validate.errors)).toBe(v.valid);
       if (v.valid) {
         const m = parseServerMessage(JSON.stringify(v.message));
-        expect(m.type).toBe('progress');
+        expect(m.type).toBe(v.message.type);
         if (m.type === 'progress') {
           expect(m.fraction).toBe(v.message.fraction);
           expect(m.eta_ms).toBe(v.message.eta_ms);
           expect(m.trees_mapped).toBe(v.message.trees_mapped);
+        }
+        if (m.type === 'frame') {
+          // Out-of-core volumes: what the frame lacked (the page shows "refining" while > 0).
+          expect(m.bricks?.missing).toBe((v.message.bricks as { missing: number }).missing);
+          expect(m.bricks?.cache_budget).toBe((v.message.bricks as { cache_budget: number }).cache_budget);
         }
       }
     });

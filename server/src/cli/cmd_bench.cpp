@@ -643,6 +643,9 @@ int runBench(int argc, char** argv) {
   if (how.scale > std::min(width, height)) throw errorf("raystream bench: --scale ", how.scale, " exceeds the viewport");
 
   DataSet data = openData(object.data);
+  if (data.bricked)
+    throw errorf("raystream bench: '", object.data, "' is out of core (bricked): bench measures volumes in memory; "
+                 "tests/bench/out_of_core_bench.py measures these through the server (open, first image, orbit, rest)");
   const bool mesh = data.mesh != nullptr;
   const bool surface = data.surface != nullptr;
   if ((mesh || surface) && upsampleFactor > 1) throw Error("raystream bench: --upsample is for grids");

@@ -83,6 +83,8 @@ int runConvert(int argc, char** argv) {
   if (!out.ends_with(".json")) throw errorf("raystream convert: OUT '", out, "' must end in .json (a raw volume's sidecar)");
   const auto t0 = std::chrono::steady_clock::now();
   DataSet d = openData(in, options);
+  if (d.bricked)
+    throw errorf("raystream convert: '", in, "' is out of core (bricked); convert the volume it was made from instead");
   if (!d.volume) throw errorf("raystream convert: '", in, "' is not a grid volume (meshes and surfaces are not converted)");
   const int factor = args.getInt("upsample", 1, 1, 16);
   if (args.has("bricked")) return convertBricked(args, d, factor, out);

@@ -8,6 +8,7 @@
 #include "data/point_set.h"
 
 #include "cli/commands.h"
+#include "data/bricked_volume.h"
 #include "data/source.h"
 #include "util/args.h"
 #include "util/format.h"
@@ -231,6 +232,31 @@ bool isPointFile(const std::string& path) {
 
 }  // namespace
 
+// Out-of-core volumes: level 0 and the levels' bricks.
+nlohmann::json brickedJson(const BrickedVolume& b) {
+  nlohmann::json levels = nlohmann::json::array();
+  for (int k = 0; k < b.levels(); ++k)
+    levels.push_back({{"level", k}, {"dims", b.level(k).dims}, {"bricks", b.level(k).bricks}});
+  const BrickCacheStats s = b.stats();
+  return {{"dims", b.grid().dims},     {"type", scalarName(b.type())}, {"field", b.fieldName()},
+          {"range", {b.range().min, b.range().max}}, {"brick", b.brickSize()}, {"levels", levels},
+          {"disk_bytes", b.bytesOnDisk()}, {"cache_budget", s.budget}};
+}
+
+void printBricked(const BrickedVolume& b) {
+  const auto& d = b.grid().dims;
+  std::printf("source:   %s\nkind:     grid, out of core (bricked)\n", b.source().c_str());
+  std::printf("dims:     %lld x %lld x %lld points (level 0)\n", (long long)d[0], (long long)d[1], (long long)d[2]);
+  std::printf("field:    %s %s, range %s .. %s\n", b.fieldName().c_str(), scalarName(b.type()),
+              formatNumber(b.range().min).c_str(), formatNumber(b.range().max).c_str());
+  for (int k = 0; k < b.levels(); ++k) {
+    const auto& l = b.level(k);
+    std::printf("level %d:  %lld x %lld x %lld points in %lld bricks of %d^3 cells\n", k, (long long)l.dims[0],
+                (long long)l.dims[1], (long long)l.dims[2], (long long)l.brickCount(), b.brickSize());
+  }
+  std::printf("disk:     %s; cache budget %s\n", formatBytes(b.bytesOnDisk()).c_str(), formatBytes(b.stats().budget).c_str());
+}
+
 int runInfo(int argc, char** argv) {
   ArgParser args("raystream info", "raystream info FILE [--json]",
                  "Prints the grid dimensions, spacing, scalar type, value range, fields, time\n"
@@ -252,8 +278,13 @@ int runInfo(int argc, char** argv) {
   }
   const DataSet d = openData(args.get("FILE"), options);
   if (args.has("json")) {
-    const nlohmann::json j = d.volume ? volumeJson(*d.volume) : d.mesh ? meshJson(*d.mesh) : surfaceJson(*d.surface);
+    nlohmann::json j = d.volume ? volumeJson(*d.volume) : d.mesh ? meshJson(*d.mesh) : surfaceJson(*d.surface);
+    if (d.bricked) j["bricked"] = brickedJson(*d.bricked);
     std::printf("%s\n", j.dump(2).c_str());
+  } else if (d.bricked) {
+    printBricked(*d.bricked);
+    std::printf("top level (what slices, picks and histograms use):\n");
+    printVolume(*d.volume);
   } else if (d.surface) {
     printSurface(*d.surface);
   } else if (d.volume) {

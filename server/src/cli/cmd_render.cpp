@@ -169,6 +169,11 @@ int runRender(int argc, char** argv) {
     }
     std::sort(times.begin(), times.end());
     const double median = times[times.size() / 2];
+    if (const int missing = useReference ? 0 : missingBricks(scene.objects()))
+      std::fprintf(stderr,
+                   "raystream render: %d brick(s) of out-of-core volumes did not fit in the brick cache; their regions "
+                   "are drawn from coarser levels (raise --brick-cache-mb)\n",
+                   missing);
     const std::string out = numberedPath(args.get("out"), int(f), numbered);
     writeColorImage(out, frame, desc.background, !args.has("transparent"));
     if (args.has("depth-out")) writeDepthImage(numberedPath(args.get("depth-out"), int(f), numbered), frame);

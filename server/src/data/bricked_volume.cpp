@@ -216,7 +216,9 @@ std::shared_ptr<BrickedVolume> BrickedVolume::open(const std::string& sidecar, c
                          std::to_string(proxy->dims[0]) + " x " + std::to_string(proxy->dims[1]) + " x " +
                          std::to_string(proxy->dims[2]) + ")");
   v->proxy_ = proxy;
-  v->loaders_.emplace_back([p = v.get()] { p->loaderLoop(); });
+  // Two readers: decompressing a 256^3 brick and its trees takes about 0.1 s on one core;
+  // at rest the render threads are idle.
+  for (int i = 0; i < 2; ++i) v->loaders_.emplace_back([p = v.get()] { p->loaderLoop(); });
   return v;
 }
 
@@ -244,8 +246,9 @@ Box3d BrickedVolume::box(int level, int64_t index) const {
 
 uint64_t BrickedVolume::estimate(int level, int64_t index) const {
   const auto d = geometry(level, index).pointDims();
-  // points + a min/max-opt tree (about the points' size) + a max-opt tree (about half)
-  return uint64_t(d[0] * d[1] * d[2]) * scalarSize(type_) * 5 / 2;
+  // points + a min/max-opt tree (a key of the points' size per padded cell) + a max-opt tree
+  // (half that): a little under 3x the points (the budget is checked again once it is read)
+  return uint64_t(d[0] * d[1] * d[2]) * scalarSize(type_) * 3;
 }
 
 std::shared_ptr<const LoadedBrick> BrickedVolume::read(int level, int64_t index) const {
@@ -326,7 +329,7 @@ void BrickedVolume::request(int level, int64_t index, double priority, uint64_t 
     std::lock_guard<std::mutex> lock(mutex_);
     const uint64_t k = key(level, index);
     auto s = slots_.find(k);
-    if (s != slots_.end() && s->second.brick) return;
+    if ((s != slots_.end() && s->second.brick) || inFlight_.count(k)) return;
     auto r = refusedAt_.find(k);
     if (r != refusedAt_.end() && now - r->second < 1000) return;  // did not fit a moment ago
     Request& q = queue_[k];
@@ -394,6 +397,8 @@ void BrickedVolume::loaderLoop() {
         continue;
       }
       priority = best;
+      ++loading_;
+      inFlight_.insert(k);
     }
     const int level = int(k >> 56);
     const int64_t index = int64_t(k & ((uint64_t(1) << 56) - 1));
@@ -408,21 +413,46 @@ void BrickedVolume::loaderLoop() {
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     {
       std::lock_guard<std::mutex> lock(mutex_);
+      --loading_;
+      inFlight_.erase(k);
       if (!b) {
         ++stats_.failures;
         stats_.lastError = error;
         refusedAt_[k] = nowMs() + 60000;  // a damaged brick is not read again for a minute
         continue;
       }
-      Slot& s = slots_[k];
-      s.brick = b;
-      s.lastUseMs = nowMs();
-      s.priority = priority;  // as the frame that asked ranked it
-      stats_.bytes += b->bytes;
+      if (auto it = slots_.find(k); it != slots_.end() && it->second.brick) continue;  // (read twice: keep one)
       ++stats_.loads;
       stats_.loadSeconds += seconds;
       const BrickIndexEntry& e = entry(level, index);
       stats_.readBytes += e.dataBytes + e.minmaxBytes + e.maxBytes;
+      // The estimate made room; the brick as read may be larger: drop more of lower priority,
+      // or the brick itself, so that the budget holds.
+      const int64_t now = nowMs();
+      auto rank = [&](const Slot& sl) {
+        return now - sl.lastUseMs > 2000 ? -std::numeric_limits<double>::infinity() : sl.priority;
+      };
+      while (stats_.bytes + b->bytes > stats_.budget) {
+        auto victim = slots_.end();
+        for (auto it = slots_.begin(); it != slots_.end(); ++it)
+          if (it->second.brick && !it->second.pinned && rank(it->second) < priority &&
+              (victim == slots_.end() || rank(it->second) < rank(victim->second)))
+            victim = it;
+        if (victim == slots_.end()) break;
+        stats_.bytes -= victim->second.brick->bytes;
+        ++stats_.evictions;
+        slots_.erase(victim);
+      }
+      if (stats_.bytes + b->bytes > stats_.budget) {
+        refusedAt_[k] = now;
+        ++stats_.refused;
+        continue;
+      }
+      Slot& s = slots_[k];
+      s.brick = b;
+      s.lastUseMs = now;
+      s.priority = priority;  // as the frame that asked ranked it
+      stats_.bytes += b->bytes;
     }
     ++generation_;
   }
@@ -434,6 +464,7 @@ BrickCacheStats BrickedVolume::stats() const {
   s.resident = 0;
   for (const auto& [k, slot] : slots_) s.resident += slot.brick ? 1 : 0;
   s.queued = int64_t(queue_.size());
+  s.loading = loading_ > 0;
   s.generation = generation_.load();
   return s;
 }

@@ -20,7 +20,7 @@
 // trees (accel/grid/grid_trees.h), each a 32-byte head (cells, padded cells, key count)
 // and its keys. Trees are stored with the data so that opening or reopening builds nothing.
 //
-// The cache: bricks are read (pread + zstd) by a loader thread in the order renderers ask
+// The cache: bricks are read (pread + zstd) by two loader threads in the order renderers ask
 // for them (priority: coarse first, then nearest the view), and kept while the resident
 // bytes (points and trees, as decompressed) stay within the budget; the least recently used
 // brick of lower priority is dropped to make room (see resident()), and a brick that does not
@@ -40,6 +40,7 @@
 #include <string>
 #include <thread>
 #include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
 #include "data/volume.h"
@@ -113,6 +114,7 @@ struct LoadedBrick {
 struct BrickCacheStats {
   uint64_t budget = 0, bytes = 0;
   int64_t resident = 0, queued = 0;
+  bool loading = false;  // bricks are being read
   uint64_t loads = 0, evictions = 0, refused = 0, failures = 0;
   double loadSeconds = 0.0;     // sum over loads
   uint64_t readBytes = 0;       // compressed bytes read
@@ -208,11 +210,13 @@ class BrickedVolume {
   mutable std::condition_variable cv_;
   mutable std::unordered_map<uint64_t, Slot> slots_;
   mutable std::unordered_map<uint64_t, Request> queue_;
-  mutable std::unordered_map<uint64_t, int64_t> refusedAt_;  // did not fit: not retried for a while
+  mutable std::unordered_map<uint64_t, int64_t> refusedAt_;
+  mutable std::unordered_set<uint64_t> inFlight_;  // being read by a loader  // did not fit: not retried for a while
   mutable BrickCacheStats stats_;
   mutable std::atomic<uint64_t> generation_{0};
   mutable std::atomic<uint64_t> cuts_{0};
   bool stop_ = false;
+  int loading_ = 0;  // bricks being read
   std::vector<std::thread> loaders_;
 };
 

@@ -536,12 +536,21 @@ Frame renderFrameWithBricks(const std::vector<const ObjectRenderer*>& objects, c
         generation += st.generation;
       }
     if (!lacking || frame.stats.cancelled) break;
-    // Wait for a brick to arrive (or give up).
+    // Wait for a brick to arrive; stop when none is on its way (the rest did not fit).
     for (;;) {
       uint64_t now = 0;
+      bool busy = false;
       for (const ObjectRenderer* o : objects)
-        if (const auto* b = dynamic_cast<const BrickedRenderer*>(o)) now += b->bricks().generation();
+        if (const auto* b = dynamic_cast<const BrickedRenderer*>(o)) {
+          now += b->bricks().generation();
+          const BrickCacheStats s = b->bricks().stats();
+          busy = busy || s.queued > 0 || s.loading;
+        }
       if (now != generation) break;
+      if (!busy) {
+        if (rounds) *rounds = n;
+        return frame;
+      }
       if (std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() > timeoutS) {
         if (rounds) *rounds = n;
         return frame;

@@ -50,7 +50,9 @@ std::unique_ptr<BrickedRenderer> makeBrickedRenderer(std::shared_ptr<const Brick
 
 // A frame with every brick it wants (scripts, regression images, benchmarks): renders, and
 // while a bricked object lacked bricks, waits for the loader and renders again, up to
-// timeoutS seconds. `rounds` (if given) counts the frames rendered.
+// timeoutS seconds, or until no read is on its way (bricks that do not fit in the cache are
+// never read: missingBricks() then says how many regions stayed coarser). `rounds` (if
+// given) counts the frames rendered.
 struct RenderOptions;
 Frame renderFrameWithBricks(const std::vector<const ObjectRenderer*>& objects, const Camera& camera,
                             const RenderOptions& options, double timeoutS = 600.0, int* rounds = nullptr);
