@@ -130,7 +130,9 @@ def main():
                             "render_ms_median": statistics.median([h["render_ms"] for h in moving]) if moving else None,
                             "scale_median": statistics.median([h["scale"] for h in moving]) if moving else None,
                             "levels": sorted({(h["bricks"]["finest_level"], h["bricks"]["coarsest_level"]) for h in moving}),
-                            "missing_median": statistics.median([h["bricks"]["missing"] for h in moving]) if moving else None}
+                            "missing_median": statistics.median([h["bricks"]["missing"] for h in moving]) if moving else None,
+                            # the server's estimate of each frame's error against full quality (RMS, fraction of 255)
+                            "estimated_error_median": statistics.median([h["estimated_error"] for h in moving]) if moving else None}
             # At rest: until a full frame lacks nothing, or nothing came for 5 s (settled).
             t_rest = time.monotonic()
             last = None

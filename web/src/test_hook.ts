@@ -40,6 +40,7 @@ function frameInfo(f: ShownFrame | null) {
     frame: m.frame, seq: m.seq, quality: m.quality, scale: m.scale, width: m.width, height: m.height, tiles: m.tiles,
     tiles_total: m.tiles_total, render_ms: m.render_ms, rays: m.rays ?? 0, interpolated: m.interpolated ?? 0, depth_bound: m.depth_bound ?? false, modelview: m.modelview, projection: m.projection, jpeg: f.jpeg,
     time: m.time ?? [], viewport: m.viewport ?? null, estimated_error: m.estimated_error ?? null, chosen: m.chosen ?? null,
+    bricks: m.bricks ?? null,
   };
 }
 

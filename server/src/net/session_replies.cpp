@@ -6,6 +6,7 @@
 #include <random>
 
 #include "accel/pyramid_cache.h"
+#include "data/bricked_volume.h"
 #include "accel/tet/tet_vector_field.h"
 #include "data/advection.h"
 #include "data/label_table.h"
@@ -56,6 +57,15 @@ json Session::openedMessage(int width, int height) const {
         obj["grid_bounds"] = {{"min", {gb.lo.x, gb.lo.y, gb.lo.z}}, {"max", {gb.hi.x, gb.hi.y, gb.hi.z}}};
       }
       if (!d.volume->space.empty()) obj["space"] = d.volume->space;
+      if (d.bricked) {
+        // Out of core: level 0's grid and range (d.volume is the top level, for slices and picks).
+        const BrickedVolume& b = *d.bricked;
+        obj["dims"] = {b.grid().dims[0], b.grid().dims[1], b.grid().dims[2]};
+        obj["range"] = {b.range().min, b.range().max};
+        obj["bricked"] = {{"levels", b.levels()}, {"brick", b.brickSize()}, {"disk_bytes", b.bytesOnDisk()},
+                          {"top_dims", {d.volume->dims[0], d.volume->dims[1], d.volume->dims[2]}},
+                          {"cache_budget", b.stats().budget}};
+      }
     } else if (d.surface) {
       obj["kind"] = dataKindName(DataKind::kSurface);
       obj["triangles"] = d.surface->triangleCount();
