@@ -27,6 +27,21 @@ CH2BETTER = "/usr/share/mricron/templates/ch2better.nii.gz"
 HAVE_DATA = os.path.exists(CH2BETTER)
 
 
+def server_message_validator():
+    """A validator of server messages against proto/server_messages.schema.json (with the
+    schemas it refers to)."""
+    import glob
+    import jsonschema
+    store = {}
+    for path in glob.glob(os.path.join(ROOT, "proto", "*.schema.json")):
+        with open(path) as fh:
+            sch = json.load(fh)
+        store[sch["$id"]] = sch
+    base = "https://raystream.dev/proto/"
+    return jsonschema.Draft202012Validator(store[base + "server_messages.schema.json"],
+                                           resolver=jsonschema.RefResolver(base, None, store=store))
+
+
 def run(coro):
     return asyncio.run(asyncio.wait_for(coro, 90))
 
@@ -1492,16 +1507,7 @@ class Particles(unittest.TestCase):
             self.assertEqual(code, 0)
             # The file as written, by id and time, to compare with.
             rows = np.loadtxt(os.path.join(root, "swirl.csv"), delimiter=",", skiprows=1)
-        import glob
-        import jsonschema
-        store = {}
-        for path in glob.glob(os.path.join(ROOT, "proto", "*.schema.json")):
-            with open(path) as fh:
-                sch = json.load(fh)
-            store[sch["$id"]] = sch
-        base = "https://raystream.dev/proto/"
-        check = jsonschema.Draft202012Validator(store[base + "server_messages.schema.json"],
-                                                resolver=jsonschema.RefResolver(base, None, store=store))
+        check = server_message_validator()
         check.validate(opened)
         for m in [x[0] for x in q + f + sub + series + only]:
             check.validate(m)
@@ -1919,16 +1925,7 @@ class BuildProgress(unittest.TestCase):
             self.assertEqual(code, 0)
         finally:
             root.cleanup()
-        import glob
-        import jsonschema
-        store = {}
-        for path in glob.glob(os.path.join(ROOT, "proto", "*.schema.json")):
-            with open(path) as fh:
-                sch = json.load(fh)
-            store[sch["$id"]] = sch
-        base = "https://raystream.dev/proto/"
-        check = jsonschema.Draft202012Validator(store[base + "server_messages.schema.json"],
-                                                resolver=jsonschema.RefResolver(base, None, store=store))
+        check = server_message_validator()
         for m in big + counts:
             self.assertEqual(list(check.iter_errors(m)), [], m)
         running = [m for m in big if 0 < m["fraction"] < 1]
@@ -1983,16 +1980,7 @@ class OutOfCore(unittest.TestCase):
             data[i] ^= 0x5A
         with open(level0, "wb") as fh:
             fh.write(bytes(data))
-        import glob
-        import jsonschema
-        store = {}
-        for path in glob.glob(os.path.join(ROOT, "proto", "*.schema.json")):
-            with open(path) as fh:
-                sch = json.load(fh)
-            store[sch["$id"]] = sch
-        base = "https://raystream.dev/proto/"
-        cls.check = jsonschema.Draft202012Validator(store[base + "server_messages.schema.json"],
-                                                    resolver=jsonschema.RefResolver(base, None, store=store))
+        cls.check = server_message_validator()
 
     @classmethod
     def tearDownClass(cls):

@@ -94,13 +94,9 @@ std::shared_ptr<Volume> upsample(const Volume& v, const std::string& fieldName, 
   const UpsampleAxes ax(v, factor);
   const Field& field = v.field(fieldName);
   const FieldData& src = v.fieldStep(fieldName, step);
-  auto out = std::make_shared<Volume>();
-  out->source = v.source + " (upsampled " + std::to_string(factor) + "x)";
-  out->unit = v.unit;
-  out->notes = v.notes;
-  out->notes.push_back("upsampled " + std::to_string(factor) + "x per axis by trilinear interpolation");
-  out->dims = ax.dims;
-  out->planes = ax.planes;
+  std::shared_ptr<Volume> out = upsampledGrid(v, factor);
+  out->worldFromGrid.reset();  // as before: callers place the result themselves
+  out->space.clear();
   const uint64_t count = uint64_t(out->pointCount());
   if (count * scalarSize(src.type()) > maxBytes)
     throw BudgetError(errorf("upsampling ", factor, "x needs ", count * scalarSize(src.type()), " bytes, over the budget of ",
