@@ -93,7 +93,7 @@ BrickGeometry brickGeometry(const BrickLevelGrid& level, int brick, int64_t inde
 }
 
 std::shared_ptr<BrickedVolume> BrickedVolume::open(const std::string& sidecar, const std::string& specJson,
-                                                   const Volume& grid, uint64_t cacheBudget) {
+                                                   const Volume& grid, uint64_t cacheBudget, uint64_t maxBytes) {
   auto fail = [&](const std::string& what) -> Error { return errorf("bricked volume '", sidecar, "': ", what); };
   nlohmann::json spec;
   try {
@@ -195,6 +195,12 @@ std::shared_ptr<BrickedVolume> BrickedVolume::open(const std::string& sidecar, c
   // The top level (one brick): read now, kept always.
   const int top = v->levels() - 1;
   if (v->levels_.back().grid.brickCount() != 1) throw fail("the top level has more than one brick");
+  // The top level's brick is read now and kept: it must fit in the data set's budget (a brick
+  // of the other levels that does not fit in the cache is simply never read).
+  if (v->estimate(top, 0) > maxBytes)
+    throw BudgetError(errorf("bricked volume '", sidecar, "': its top level's brick needs about ",
+                             formatBytes(v->estimate(top, 0)), ", over the memory budget of ", formatBytes(maxBytes))
+                          .what());
   auto topBrick = v->read(top, 0);
   {
     std::lock_guard<std::mutex> lock(v->mutex_);

@@ -126,9 +126,10 @@ class BrickedVolume {
  public:
   // `grid` has the dims, planes, placement and unit of level 0 (no fields); `spec` is the
   // sidecar's "bricks" object. Reads and checks every level's header and index, and reads
-  // the top level. Throws rs::Error naming the file and what is wrong.
+  // the top level (BudgetError when it would exceed maxBytes). Throws rs::Error naming the
+  // file and what is wrong.
   static std::shared_ptr<BrickedVolume> open(const std::string& sidecar, const std::string& specJson, const Volume& grid,
-                                             uint64_t cacheBudget);
+                                             uint64_t cacheBudget, uint64_t maxBytes);
   ~BrickedVolume();
   BrickedVolume(const BrickedVolume&) = delete;
   BrickedVolume& operator=(const BrickedVolume&) = delete;

@@ -298,6 +298,11 @@ TEST(Bricked, DamagedFilesAndSidecarsAreClearErrors) {
     std::ofstream out(level0, std::ios::binary | std::ios::trunc);
     out << bytes;
   }
+  // A top level that would exceed the data set's budget is refused before it is read.
+  LoadOptions tiny;
+  tiny.maxBytes = 1000;
+  tiny.brickCacheBytes = 1000;
+  EXPECT_THROW((void)openData(side, tiny), BudgetError);
   // Sidecars.
   std::ifstream sin(side);
   const std::string sidecar((std::istreambuf_iterator<char>(sin)), std::istreambuf_iterator<char>());

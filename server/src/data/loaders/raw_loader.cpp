@@ -199,7 +199,7 @@ Volume loadRawVolume(const std::string& sidecarPath, const LoadOptions& options,
       fail(path, "a bricked volume ('bricks') has no 'file', 'fields' or 'trees'");
     if (!bricked) fail(path, "is a bricked (out-of-core) volume; this command reads only volumes that fit in memory");
     const uint64_t cache = options.brickCacheBytes ? options.brickCacheBytes : options.budget() / 2;
-    auto b = BrickedVolume::open(path, j["bricks"].dump(), vol, cache);
+    auto b = BrickedVolume::open(path, j["bricks"].dump(), vol, cache, options.budget());
     *bricked = b;
     return *b->proxy();
   }
