@@ -291,11 +291,14 @@ class Bricked final : public BrickedRenderer {
       f.value = s.value.data() + slot * pixels;
       return f;
     };
+    // Regions are culled by their bounding viewports in frame pixels; a lattice's rect is in
+    // lattice steps (screen interpolation's corner rays): then every region traces the rect.
     auto overlaps = [&](const Instance& in) {
-      return std::max(rect.x0, in.rect.x0) < std::min(rect.x1, in.rect.x1) &&
-             std::max(rect.y0, in.rect.y0) < std::min(rect.y1, in.rect.y1);
+      return !same || (std::max(rect.x0, in.rect.x0) < std::min(rect.x1, in.rect.x1) &&
+                       std::max(rect.y0, in.rect.y0) < std::min(rect.y1, in.rect.y1));
     };
     auto sub = [&](const Instance& in) {
+      if (!same) return rect;
       return PixelRect{std::max(rect.x0, in.rect.x0), std::max(rect.y0, in.rect.y0), std::min(rect.x1, in.rect.x1),
                        std::min(rect.y1, in.rect.y1)};
     };

@@ -181,6 +181,29 @@ TEST(Bricked, PicturesEqualTheWholeGridsInEveryMode) {
   }
 }
 
+TEST(Bricked, ScreenInterpolationTracesTheBricksOfItsCornerLattices) {
+  test::TempDir dir;
+  const DataSet src = openData("gen:marschner-lobb:57");
+  const DataSet d = openData(writeBricked(dir, *src.volume, 8), cacheOf(uint64_t(1) << 30));
+  const Camera camera = viewOf(*src.volume, 160);
+  ObjectDesc o;
+  o.mode = RenderMode::kIso;
+  o.iso.value = 0.5;
+  o.brickPixels = 0.0;
+  RenderOptions opt;
+  opt.screenInterpolation = 8;
+  const auto flat = makeGridRenderer(src.volume, o, {}, test::accelCache());
+  const auto bricked = makeBrickedRenderer(d.bricked, o, {}, 0.0);
+  (void)renderFrameWithBricks({bricked.get()}, camera, {}, 60.0);  // every brick resident
+  const Frame a = renderFrame({flat.get()}, camera, opt);
+  const Frame b = renderFrame({bricked.get()}, camera, opt);
+  EXPECT_GT(b.stats.interpolatedPixels, 1000u);
+  const Compared e = compare(a, b);
+  EXPECT_GT(e.hits, 1000);
+  EXPECT_LE(e.rms, 0.5);
+  EXPECT_LE(e.over2, 0.002);
+}
+
 TEST(Bricked, CoarseLevelsWhileBricksAreMissingAndBudgetsAreKept) {
   test::TempDir dir;
   const DataSet src = openData("gen:marschner-lobb:57");
