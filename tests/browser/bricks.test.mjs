@@ -54,24 +54,30 @@ describe('out-of-core volume in the page', { skip: missing ?? false }, () => {
   it('draws at once, refines as bricks arrive, and stays whole while moving', async () => {
     // Watch the progress text and the frames from the start.
     await page.addInitScript(() => {
-      window.__bricks = { texts: [], missing: [] };
+      window.__bricks = { texts: [], missing: [], errors: [] };
       const poll = () => {
-        const t = document.querySelector('#progress span')?.textContent ?? '';
-        if (t && window.__bricks.texts[window.__bricks.texts.length - 1] !== t) window.__bricks.texts.push(t);
-        const f = window.raystream?.lastFrame;
-        if (f?.bricks && f.quality === 'full') {
-          window.__bricks.missing.push(f.bricks.missing);
-          if (!window.__bricks.first) {  // the first picture, as it was drawn
-            window.raystream.setOverlay({ showBox: false, showAxes: false, showColorBar: false, showScaleBar: false });
-            window.__bricks.first = { frame: f, shot: window.raystream.snapshot('first') };
-          }
-        }
         requestAnimationFrame(poll);
+        try {
+          const t = document.querySelector('#progress span')?.textContent ?? '';
+          if (t && window.__bricks.texts[window.__bricks.texts.length - 1] !== t) window.__bricks.texts.push(t);
+          const f = window.raystream?.lastFrame;
+          if (f?.bricks && f.quality === 'full') {
+            window.__bricks.missing.push(f.bricks.missing);
+            if (!window.__bricks.first) {  // the first picture, as it was drawn (retried until it can be taken)
+              window.raystream.setOverlay({ showBox: false, showAxes: false, showColorBar: false, showScaleBar: false });
+              window.__bricks.first = { frame: f, shot: window.raystream.snapshot('first') };
+            }
+          }
+        } catch (e) {
+          if (window.__bricks.errors.length < 5) window.__bricks.errors.push(String(e));
+        }
       };
       requestAnimationFrame(poll);
     });
     await openClient(page, server.url, `size=${kSize}x${kSize}&scene=bricks`);
+    await page.waitForFunction(() => window.__bricks.first, null, { timeout: 60000, polling: 50 }).catch(() => {});
     const first = await page.evaluate(() => window.__bricks.first);
+    assert.ok(first, `no first picture taken: ${JSON.stringify(await page.evaluate(() => window.__bricks))}`);
     const firstPng = await page.evaluate(() => window.raystream.picturePng('first'));
     writeFileSync(join(shots, 'bricks_first.png'), Buffer.from(firstPng.split(',')[1], 'base64'));
     await restingRefined(page);

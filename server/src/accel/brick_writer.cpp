@@ -9,6 +9,7 @@
 #include <type_traits>
 
 #include <nlohmann/json.hpp>
+#include <tbb/blocked_range2d.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 #include <zstd.h>
@@ -133,58 +134,59 @@ void downsampleSlab(const T* slab, int64_t z0, int64_t zCount, const std::array<
                     T* out) {
   const AxisTaps tx(n[0]), ty(n[1]), tz(n[2]);
   const int64_t mx = int64_t(tx.fine.size()), my = int64_t(ty.fine.size());
-  tbb::parallel_for(k0, k1 + 1, [&](int64_t k) {
-    std::vector<float> sum(size_t(n[0] * n[1])), wsum(size_t(n[0] * n[1]));
-    std::vector<float> rowSum(size_t(n[0] * my)), rowW(size_t(n[0] * my));
-    const int64_t fz = tz.fine[size_t(k)];
-    // z
-    for (int64_t dz = -1; dz <= 1; ++dz) {
-      const int64_t z = fz + dz;
-      if (z < 0 || z >= n[2]) continue;
-      if (z < z0 || z >= z0 + zCount) throw errorf("internal: slab misses fine plane ", z);
-      const float w = dz == 0 ? 0.5f : 0.25f;
-      const T* p = slab + (z - z0) * n[0] * n[1];
-      for (int64_t i = 0; i < n[0] * n[1]; ++i) {
-        const float v = float(p[i]);
-        if (std::isfinite(v)) {
-          sum[size_t(i)] += w * v;
-          wsum[size_t(i)] += w;
-        }
-      }
+  // Row by row (three fine planes, three fine rows per coarse row: a few KB of scratch), the
+  // same sums in the same order as a whole-plane pass: z first, then y, then x.
+  for (int64_t dz = -1; dz <= 1; ++dz)
+    for (int64_t k = k0; k <= k1; ++k) {
+      const int64_t z = tz.fine[size_t(k)] + dz;
+      if (z >= 0 && z < n[2] && (z < z0 || z >= z0 + zCount)) throw errorf("internal: slab misses fine plane ", z);
     }
-    // y
-    for (int64_t j = 0; j < my; ++j) {
-      const int64_t fy = ty.fine[size_t(j)];
-      float* rs = rowSum.data() + j * n[0];
-      float* rw = rowW.data() + j * n[0];
-      for (int64_t dy = -1; dy <= 1; ++dy) {
-        const int64_t y = fy + dy;
-        if (y < 0 || y >= n[1]) continue;
-        const float w = dy == 0 ? 0.5f : 0.25f;
-        const float* s = sum.data() + y * n[0];
-        const float* sw = wsum.data() + y * n[0];
-        for (int64_t i = 0; i < n[0]; ++i) {
-          rs[i] += w * s[i];
-          rw[i] += w * sw[i];
+  tbb::parallel_for(tbb::blocked_range2d<int64_t>(k0, k1 + 1, 0, my), [&](const tbb::blocked_range2d<int64_t>& r) {
+    const size_t nx = static_cast<size_t>(n[0]);
+    std::vector<float> zs(nx), zw(nx), rs(nx), rw(nx);
+    for (int64_t k = r.rows().begin(); k != r.rows().end(); ++k) {
+      const int64_t fz = tz.fine[size_t(k)];
+      for (int64_t j = r.cols().begin(); j != r.cols().end(); ++j) {
+        const int64_t fy = ty.fine[size_t(j)];
+        std::fill(rs.begin(), rs.end(), 0.0f);
+        std::fill(rw.begin(), rw.end(), 0.0f);
+        for (int64_t dy = -1; dy <= 1; ++dy) {
+          const int64_t y = fy + dy;
+          if (y < 0 || y >= n[1]) continue;
+          std::fill(zs.begin(), zs.end(), 0.0f);
+          std::fill(zw.begin(), zw.end(), 0.0f);
+          for (int64_t dz = -1; dz <= 1; ++dz) {
+            const int64_t z = fz + dz;
+            if (z < 0 || z >= n[2]) continue;
+            const float w = dz == 0 ? 0.5f : 0.25f;
+            const T* p = slab + ((z - z0) * n[1] + y) * n[0];
+            for (int64_t i = 0; i < n[0]; ++i) {
+              const float v = float(p[i]);
+              if (std::isfinite(v)) {
+                zs[size_t(i)] += w * v;
+                zw[size_t(i)] += w;
+              }
+            }
+          }
+          const float wy = dy == 0 ? 0.5f : 0.25f;
+          for (int64_t i = 0; i < n[0]; ++i) {
+            rs[size_t(i)] += wy * zs[size_t(i)];
+            rw[size_t(i)] += wy * zw[size_t(i)];
+          }
         }
-      }
-    }
-    // x
-    T* o = out + (k - k0) * mx * my;
-    for (int64_t j = 0; j < my; ++j) {
-      const float* rs = rowSum.data() + j * n[0];
-      const float* rw = rowW.data() + j * n[0];
-      for (int64_t i = 0; i < mx; ++i) {
-        const int64_t fx = tx.fine[size_t(i)];
-        float s = 0.0f, w = 0.0f;
-        for (int64_t dx = -1; dx <= 1; ++dx) {
-          const int64_t x = fx + dx;
-          if (x < 0 || x >= n[0]) continue;
-          const float wx = dx == 0 ? 0.5f : 0.25f;
-          s += wx * rs[x];
-          w += wx * rw[x];
+        T* o = out + ((k - k0) * my + j) * mx;
+        for (int64_t i = 0; i < mx; ++i) {
+          const int64_t fx = tx.fine[size_t(i)];
+          float sx = 0.0f, wx = 0.0f;
+          for (int64_t dx = -1; dx <= 1; ++dx) {
+            const int64_t x = fx + dx;
+            if (x < 0 || x >= n[0]) continue;
+            const float w = dx == 0 ? 0.5f : 0.25f;
+            sx += w * rs[size_t(x)];
+            wx += w * rw[size_t(x)];
+          }
+          o[i] = wx > 0.0f ? roundToScalar<T>(sx / wx) : roundToScalar<T>(std::numeric_limits<double>::quiet_NaN());
         }
-        o[j * mx + i] = w > 0.0f ? roundToScalar<T>(s / w) : roundToScalar<T>(std::numeric_limits<double>::quiet_NaN());
       }
     }
   });
